@@ -1,0 +1,29 @@
+// Multiplies a source level by its texels' solid angles from the normalizer / solid-angle
+// table, once per source level, so that each gather tap is a single load (rgb·Ω, Ω).
+// Mirrored by the solid-angle weighting in src/reference/gather.rs.
+
+// Keep in sync with WeightParams in src/gpu/gather.rs.
+struct WeightParams {
+    texel_count: u32,
+    // 1: weight by solid angle; 0: every texel weighs 1.
+    solid_angle: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: WeightParams;
+// xyz = unit direction, w = solid angle (built in f64 on the CPU).
+@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
+
+@compute @workgroup_size(64, 1, 1)
+fn weight(@builtin(global_invocation_id) gid: vec3<u32>) {
+    // 2D dispatch: more than 65535 workgroups' worth of texels on big cubes.
+    let i = gid.y * 65535u * 64u + gid.x;
+    if (i >= params.texel_count) {
+        return;
+    }
+    let omega = select(1.0, table[i].w, params.solid_angle != 0u);
+    dst[i] = vec4(src[i].xyz * omega, omega);
+}

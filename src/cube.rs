@@ -1,0 +1,195 @@
+//! Cube conventions: face order, face basis, texel ↔ direction, texel solid angle.
+//!
+//! Mirrored by `shaders/cube.wgsl`; DESIGN.md §3 is the single source of the table below.
+//! Faces are ordered +X, −X, +Y, −Y, +Z, −Z. Texel (i, j) of an N×N face has centre
+//! coordinates a = 2(i+½)/N − 1 (right) and b = 2(j+½)/N − 1 (down); its direction is
+//! `forward + a·right + b·down`, normalised.
+
+/// Number of cube faces.
+pub const FACES: usize = 6;
+
+/// Face names in storage order.
+pub const FACE_NAMES: [&str; FACES] = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"];
+
+/// Orthonormal basis of one face: the texel grid's right (a) and down (b) axes and the face normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaceBasis {
+    pub right: [f64; 3],
+    pub down: [f64; 3],
+    pub forward: [f64; 3],
+}
+
+/// The face basis table (Vulkan face selection inverted; checked on lavapipe by sampling a cube).
+/// Keep in sync with `FACE_BASIS` in shaders/cube.wgsl.
+pub const FACE_BASIS: [FaceBasis; FACES] = [
+    // +X: ( 1, −b, −a)
+    FaceBasis { right: [0.0, 0.0, -1.0], down: [0.0, -1.0, 0.0], forward: [1.0, 0.0, 0.0] },
+    // −X: (−1, −b,  a)
+    FaceBasis { right: [0.0, 0.0, 1.0], down: [0.0, -1.0, 0.0], forward: [-1.0, 0.0, 0.0] },
+    // +Y: ( a,  1,  b)
+    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, 0.0, 1.0], forward: [0.0, 1.0, 0.0] },
+    // −Y: ( a, −1, −b)
+    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, 0.0, -1.0], forward: [0.0, -1.0, 0.0] },
+    // +Z: ( a, −b,  1)
+    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, -1.0, 0.0], forward: [0.0, 0.0, 1.0] },
+    // −Z: (−a, −b, −1)
+    FaceBasis { right: [-1.0, 0.0, 0.0], down: [0.0, -1.0, 0.0], forward: [0.0, 0.0, -1.0] },
+];
+
+/// Face-plane coordinate of texel centre `i` on an N-texel axis: 2(i+½)/N − 1.
+#[inline]
+pub fn texel_center(i: u32, face_size: u32) -> f64 {
+    2.0 * (i as f64 + 0.5) / face_size as f64 - 1.0
+}
+
+/// Unnormalised direction of face-plane point (a, b) on `face`.
+#[inline]
+pub fn face_point(face: usize, a: f64, b: f64) -> [f64; 3] {
+    let f = &FACE_BASIS[face];
+    [
+        f.forward[0] + a * f.right[0] + b * f.down[0],
+        f.forward[1] + a * f.right[1] + b * f.down[1],
+        f.forward[2] + a * f.right[2] + b * f.down[2],
+    ]
+}
+
+/// Unit direction through the centre of texel (x, y) of `face` on an N×N face.
+pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] {
+    normalize(face_point(face, texel_center(x, face_size), texel_center(y, face_size)))
+}
+
+/// The face a direction falls on, and its face-plane coordinates (a, b) in [−1, 1].
+/// Ties go to the first of X, Y, Z (the same rule as the texel table's corners never reach).
+pub fn direction_to_face(d: [f64; 3]) -> (usize, f64, f64) {
+    let [x, y, z] = d;
+    let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
+    let face = if ax >= ay && ax >= az {
+        if x >= 0.0 { 0 } else { 1 }
+    } else if ay >= az {
+        if y >= 0.0 { 2 } else { 3 }
+    } else if z >= 0.0 {
+        4
+    } else {
+        5
+    };
+    let f = &FACE_BASIS[face];
+    let major = dot(d, f.forward);
+    (face, dot(d, f.right) / major, dot(d, f.down) / major)
+}
+
+/// Solid angle of the face-plane rectangle [0, x] × [0, y] (signed), the area-element integral
+/// A(x, y) = atan2(xy, √(x² + y² + 1)). CubeMapGen's `AreaElement`.
+#[inline]
+fn area_element(x: f64, y: f64) -> f64 {
+    (x * y).atan2((x * x + y * y + 1.0).sqrt())
+}
+
+/// Exact solid angle subtended by texel (x, y) of an N×N face (CubeMapGen's `TexelCoordSolidAngle`).
+/// In f64 on purpose: in f32 the four-term difference cancels (11 % off at 1024², 160 % at 4096²).
+pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
+    let n = face_size as f64;
+    let x0 = 2.0 * x as f64 / n - 1.0;
+    let y0 = 2.0 * y as f64 / n - 1.0;
+    let x1 = 2.0 * (x + 1) as f64 / n - 1.0;
+    let y1 = 2.0 * (y + 1) as f64 / n - 1.0;
+    area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1)
+}
+
+/// One entry of the normalizer / solid-angle table: unit direction of the texel centre and the
+/// texel's solid angle (CubeMapGen's normalizer cube).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelInfo {
+    pub direction: [f64; 3],
+    pub solid_angle: f64,
+}
+
+/// The normalizer / solid-angle table of an N×N cube, indexed `(face * N + y) * N + x`.
+/// Built once per source size.
+pub fn texel_table(face_size: u32) -> Vec<TexelInfo> {
+    let n = face_size;
+    let mut table = Vec::with_capacity(FACES * (n * n) as usize);
+    // Solid angle depends only on (x, y), not the face: compute one face and reuse it.
+    let omega: Vec<f64> = (0..n * n).map(|k| texel_solid_angle(k % n, k / n, n)).collect();
+    for face in 0..FACES {
+        for y in 0..n {
+            for x in 0..n {
+                table.push(TexelInfo {
+                    direction: texel_direction(face, x, y, n),
+                    solid_angle: omega[(y * n + x) as usize],
+                });
+            }
+        }
+    }
+    table
+}
+
+#[inline]
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+pub fn normalize(v: [f64; 3]) -> [f64; 3] {
+    let len = dot(v, v).sqrt();
+    [v[0] / len, v[1] / len, v[2] / len]
+}
+
+/// Squared chord length |a − b|² between two unit vectors: the angle-accurate inside test
+/// (1 − dot loses everything below ~0.014° in f32).
+#[inline]
+pub fn chord2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    dot(d, d)
+}
+
+/// Angle between unit vectors from their chord: θ = 2·asin(|a − b| / 2).
+#[inline]
+pub fn chord2_to_angle(c2: f64) -> f64 {
+    2.0 * (0.5 * c2.sqrt()).min(1.0).asin()
+}
+
+/// Squared chord of a half-angle: 4·sin²(θ/2).
+#[inline]
+pub fn angle_to_chord2(theta: f64) -> f64 {
+    let s = (0.5 * theta).sin();
+    4.0 * s * s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solid_angles_sum_to_4pi() {
+        for n in [1u32, 2, 3, 5, 7, 16, 255, 256, 1024] {
+            let face: f64 = (0..n * n).map(|k| texel_solid_angle(k % n, k / n, n)).sum();
+            let total = 6.0 * face;
+            assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "n={n}: {total}");
+        }
+    }
+
+    #[test]
+    fn basis_is_right_handed_orthonormal_and_matches_table() {
+        for (face, f) in FACE_BASIS.iter().enumerate() {
+            assert_eq!(dot(f.right, f.down), 0.0);
+            assert_eq!(dot(f.right, f.forward), 0.0);
+            assert_eq!(dot(f.down, f.forward), 0.0);
+            // Each face's texel centres must select that face (the Vulkan face-selection rule).
+            for (x, y) in [(0, 0), (3, 0), (0, 3), (3, 3), (1, 2)] {
+                let d = texel_direction(face, x, y, 4);
+                let (f2, a, b) = direction_to_face(d);
+                assert_eq!(f2, face);
+                assert!((a - texel_center(x, 4)).abs() < 1e-12);
+                assert!((b - texel_center(y, 4)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn chord_angle_round_trip_at_tiny_angles() {
+        for theta in [1e-7, 1e-4, 0.01, 0.5, 1.5, 3.0] {
+            let back = chord2_to_angle(angle_to_chord2(theta));
+            assert!((back - theta).abs() <= 1e-12 * theta.max(1.0), "{theta} -> {back}");
+        }
+    }
+}

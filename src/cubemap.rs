@@ -1,0 +1,76 @@
+//! The `Cubemap` data type: six square faces of RGBA f32 per mip level.
+
+use crate::cube::FACES;
+
+/// One mip level: six N×N faces of RGBA f32, texel (face, x, y) at `(face * N + y) * N + x`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CubeLevel {
+    pub face_size: u32,
+    pub texels: Vec<[f32; 4]>,
+}
+
+impl CubeLevel {
+    /// A level filled with one value.
+    pub fn filled(face_size: u32, value: [f32; 4]) -> Self {
+        let n = face_size as usize;
+        Self { face_size, texels: vec![value; FACES * n * n] }
+    }
+
+    /// A level whose texels are `f(face, x, y)`.
+    pub fn from_fn(face_size: u32, mut f: impl FnMut(usize, u32, u32) -> [f32; 4]) -> Self {
+        let n = face_size;
+        let mut texels = Vec::with_capacity(FACES * (n * n) as usize);
+        for face in 0..FACES {
+            for y in 0..n {
+                for x in 0..n {
+                    texels.push(f(face, x, y));
+                }
+            }
+        }
+        Self { face_size, texels }
+    }
+
+    #[inline]
+    pub fn index(&self, face: usize, x: u32, y: u32) -> usize {
+        let n = self.face_size as usize;
+        (face * n + y as usize) * n + x as usize
+    }
+
+    #[inline]
+    pub fn get(&self, face: usize, x: u32, y: u32) -> [f32; 4] {
+        self.texels[self.index(face, x, y)]
+    }
+
+    #[inline]
+    pub fn set(&mut self, face: usize, x: u32, y: u32, value: [f32; 4]) {
+        let i = self.index(face, x, y);
+        self.texels[i] = value;
+    }
+
+    /// The texels of one face, row-major.
+    pub fn face(&self, face: usize) -> &[[f32; 4]] {
+        let n2 = (self.face_size * self.face_size) as usize;
+        &self.texels[face * n2..(face + 1) * n2]
+    }
+}
+
+/// A cube map with a mip chain; `levels[0]` is the largest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cubemap {
+    pub levels: Vec<CubeLevel>,
+}
+
+impl Cubemap {
+    pub fn from_level(level: CubeLevel) -> Self {
+        Self { levels: vec![level] }
+    }
+
+    /// Face size of level 0.
+    pub fn face_size(&self) -> u32 {
+        self.levels[0].face_size
+    }
+
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+}

@@ -1,0 +1,391 @@
+//! The wgpu executor: device setup, pipelines built once, per-level encoding, readback.
+//!
+//! Algorithm code receives a device and never creates one: [`Gpu::new`] picks an adapter,
+//! [`Gpu::from_device`] adopts an engine's, and both share the same inner code.
+
+pub mod gather;
+pub mod readback;
+pub mod shaders;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use wgpu::util::DeviceExt;
+
+use crate::cube::{self, FACES};
+use crate::cubemap::{CubeLevel, Cubemap};
+use crate::plan::{LevelPlan, Plan, Source};
+use crate::reference::{self, TapCounts};
+use crate::report::LevelReport;
+use crate::{Error, Result};
+
+use gather::{GatherParams, GatherPipelines, WeightParams, PARAMS_STRIDE};
+
+/// How the GPU executor splits and checks its work.
+#[derive(Clone, Debug)]
+pub struct GpuOptions {
+    /// Upper bound on source-texel visits per submission, so that no dispatch runs long enough
+    /// to trip a driver watchdog (Windows TDR is 2 s) and progress can move.
+    pub max_visits_per_submit: f64,
+    /// Walk every texel of every face instead of the cone regions (the brute-force check).
+    pub all_texels: bool,
+    /// Longest wait for one submission before the bake is abandoned with an error.
+    pub timeout: Duration,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions { max_visits_per_submit: 1.5e8, all_texels: false, timeout: Duration::from_secs(120) }
+    }
+}
+
+/// A device with the pipelines built for it, reusable across levels and files.
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter_info: wgpu::AdapterInfo,
+    gather: GatherPipelines,
+    /// Normalizer / solid-angle tables by face size, built once per size.
+    tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+impl Gpu {
+    /// Picks an adapter: `WGPU_ADAPTER_NAME` (substring, case-insensitive) and `WGPU_BACKEND`
+    /// are honoured; otherwise a discrete GPU, then integrated, then virtual, then a CPU
+    /// adapter such as lavapipe.
+    pub fn new() -> Result<Gpu> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Gpu> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+        let adapters = instance.enumerate_adapters(backends).await;
+        let names: Vec<String> =
+            adapters.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)).collect();
+        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(want) => {
+                let want = want.to_lowercase();
+                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&want)).ok_or_else(|| {
+                    Error::NoAdapter(format!("WGPU_ADAPTER_NAME={want} matches none of [{}]", names.join(", ")))
+                })?
+            }
+            Err(_) => {
+                let rank = |t: wgpu::DeviceType| match t {
+                    wgpu::DeviceType::DiscreteGpu => 0,
+                    wgpu::DeviceType::IntegratedGpu => 1,
+                    wgpu::DeviceType::VirtualGpu => 2,
+                    wgpu::DeviceType::Cpu => 3,
+                    wgpu::DeviceType::Other => 4,
+                };
+                adapters
+                    .into_iter()
+                    .filter(|a| a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS))
+                    .min_by_key(|a| rank(a.get_info().device_type))
+                    .ok_or_else(|| Error::NoAdapter(format!("backends {backends:?} offer no compute-capable adapter")))?
+            }
+        };
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("cubefilter.device"),
+                required_features: wgpu::Features::empty(),
+                // The adapter's own limits: large cubes need big storage buffers.
+                required_limits: adapter.limits(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| Error::Gpu(format!("the adapter refused a device: {e}")))?;
+        Self::from_device(device, queue, adapter.get_info())
+    }
+
+    /// Adopts an existing device (an engine's), building the pipelines on it.
+    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, adapter_info: wgpu::AdapterInfo) -> Result<Gpu> {
+        let lost = Arc::new(Mutex::new(None));
+        let lost_cb = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut l) = lost_cb.lock() {
+                *l = Some(format!("{reason:?}: {message}"));
+            }
+        });
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let gather = GatherPipelines::new(&device);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("building the pipelines failed: {e}")));
+        }
+        Ok(Gpu { device, queue, adapter_info, gather, tables: Mutex::new(HashMap::new()), lost })
+    }
+
+    /// "name (backend, type)" of the adapter that runs the bakes.
+    pub fn adapter_name(&self) -> String {
+        let i = &self.adapter_info;
+        format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
+    }
+
+    fn check_lost(&self) -> Result<()> {
+        match self.lost.lock().ok().and_then(|l| l.clone()) {
+            Some(m) => Err(Error::Gpu(format!("the device was lost ({m}); the driver may have reset it: try a smaller --size or another adapter"))),
+            None => Ok(()),
+        }
+    }
+
+    /// The normalizer / solid-angle table of an N×N cube on the device (built in f64, uploaded
+    /// as f32: the solid-angle formula cancels catastrophically in f32).
+    fn table(&self, face_size: u32) -> Arc<wgpu::Buffer> {
+        let mut tables = self.tables.lock().expect("table cache poisoned");
+        tables
+            .entry(face_size)
+            .or_insert_with(|| {
+                let data: Vec<[f32; 4]> = cube::texel_table(face_size)
+                    .iter()
+                    .map(|t| {
+                        let d = t.direction;
+                        [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
+                    })
+                    .collect();
+                Arc::new(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&format!("cubefilter.table.{face_size}")),
+                    contents: bytemuck::cast_slice(&data),
+                    usage: wgpu::BufferUsages::STORAGE,
+                }))
+            })
+            .clone()
+    }
+
+    fn level_buffer(&self, label: &str, face_size: u32, contents: Option<&[[f32; 4]]>) -> Result<wgpu::Buffer> {
+        let size = (FACES as u64) * (face_size as u64).pow(2) * 16;
+        let limits = self.device.limits();
+        let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        if size > max {
+            return Err(Error::Gpu(format!(
+                "a {face_size}² RGBA32F level needs a {:.0} MiB buffer but {} allows {:.0} MiB: use a smaller --size or --backend cpu",
+                size as f64 / 1048576.0,
+                self.adapter_info.name,
+                max as f64 / 1048576.0
+            )));
+        }
+        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        Ok(match contents {
+            Some(texels) => self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::cast_slice(texels),
+                usage,
+            }),
+            None => self.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false }),
+        })
+    }
+
+    /// Runs `plan` over `base`. `progress` is told each finished level.
+    pub fn bake(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        options: &GpuOptions,
+        progress: &mut dyn FnMut(&LevelReport),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let result = self.bake_inner(base, plan, options, progress);
+        let validation = pollster::block_on(validation.pop());
+        let oom = pollster::block_on(oom.pop());
+        if let Some(e) = oom {
+            return Err(Error::Gpu(format!("out of GPU memory: {e}; use a smaller --size")));
+        }
+        if let Some(e) = validation {
+            return Err(Error::Gpu(format!("validation error (a cubefilter bug, please report it): {e}")));
+        }
+        self.check_lost()?;
+        result
+    }
+
+    fn bake_inner(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        options: &GpuOptions,
+        progress: &mut dyn FnMut(&LevelReport),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        let base_buffer = self.level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))?;
+        let mut outputs: Vec<wgpu::Buffer> = Vec::with_capacity(plan.levels.len());
+        // Solid-angle-weighted copies of the levels that serve as sources, made once each.
+        let mut weighted: HashMap<Source, wgpu::Buffer> = HashMap::new();
+        let mut levels = Vec::with_capacity(plan.levels.len());
+        let mut reports = Vec::with_capacity(plan.levels.len());
+        for lp in &plan.levels {
+            let start = Instant::now();
+            if !weighted.contains_key(&lp.source) {
+                let raw = match lp.source {
+                    Source::Base => &base_buffer,
+                    Source::Level(k) => &outputs[k as usize],
+                };
+                let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
+                weighted.insert(lp.source, w);
+            }
+            let src = &weighted[&lp.source];
+            let (level, counts, dst) = self.gather_level(lp, src, options)?;
+            let mut level = level;
+            if lp.average_faces {
+                reference::average_faces(&mut level);
+                self.queue.write_buffer(&dst, 0, bytemuck::cast_slice(&level.texels));
+            }
+            let report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+            progress(&report);
+            reports.push(report);
+            levels.push(level);
+            outputs.push(dst);
+        }
+        Ok((Cubemap { levels }, reports))
+    }
+
+    /// A source level multiplied by its texels' solid angles (weight.wgsl).
+    fn weight_source(&self, raw: &wgpu::Buffer, face_size: u32, solid_angle: bool) -> Result<wgpu::Buffer> {
+        let texels = FACES as u32 * face_size * face_size;
+        let out = self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
+        let table = self.table(face_size);
+        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.weight.params"),
+            contents: bytemuck::bytes_of(&WeightParams { texel_count: texels, solid_angle: solid_angle as u32, ..Default::default() }),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cubefilter.weight"),
+            layout: &self.gather.weight_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: table.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: raw.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: out.as_entire_binding() },
+            ],
+        });
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cubefilter.weight") });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cubefilter.weight"), timestamp_writes: None });
+            pass.set_pipeline(&self.gather.weight);
+            pass.set_bind_group(0, &bind_group, &[]);
+            let groups = texels.div_ceil(64);
+            pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
+        }
+        self.queue.submit([encoder.finish()]);
+        Ok(out)
+    }
+
+    /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
+    /// bounded by the visit budget. Returns the level, its tap counts and its buffer.
+    fn gather_level(&self, lp: &LevelPlan, src: &wgpu::Buffer, options: &GpuOptions) -> Result<(CubeLevel, TapCounts, wgpu::Buffer)> {
+        let n = lp.face_size;
+        let texels = FACES as u64 * (n as u64).pow(2);
+        let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
+        let level_params = GatherParams::for_level(lp, options.all_texels);
+        let chunks = gather::max_region_rows(lp, options.all_texels).div_ceil(level_params.chunk_rows).max(1);
+        let accum = if chunks > 1 { Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?) } else { None };
+
+        // Tiles of whole output rows (on all six faces), sized to the visit budget.
+        let per_texel = gather::estimated_visits(lp, options.all_texels);
+        let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
+        let rows_per_tile = ((options.max_visits_per_submit / per_chunk_row).floor() as u32).clamp(1, n);
+        let tiles = n.div_ceil(rows_per_tile);
+        let items = (tiles * chunks) as u64;
+        let mut params_bytes = vec![0u8; (items * PARAMS_STRIDE) as usize];
+        for t in 0..tiles {
+            for c in 0..chunks {
+                let mut flags = level_params.flags;
+                if c == 0 {
+                    flags |= gather::FLAG_FIRST_CHUNK;
+                }
+                if c + 1 == chunks {
+                    flags |= gather::FLAG_LAST_CHUNK;
+                }
+                let p = GatherParams {
+                    row_offset: t * rows_per_tile,
+                    row_count: rows_per_tile.min(n - t * rows_per_tile),
+                    stats_slot: t * chunks + c,
+                    chunk_index: c,
+                    flags,
+                    ..level_params
+                };
+                let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
+                params_bytes[at..at + std::mem::size_of::<GatherParams>()].copy_from_slice(bytemuck::bytes_of(&p));
+            }
+        }
+        let label = |what: &str| format!("cubefilter.gather.level{}.{what}", lp.level);
+        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&label("params")),
+            contents: &params_bytes,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let stats_size = 8 * items;
+        let stats = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&label("stats")),
+            contents: &vec![0u8; stats_size as usize],
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        });
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label("bind_group")),
+            layout: &self.gather.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &params,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
+                    }),
+                },
+                wgpu::BindGroupEntry { binding: 1, resource: src.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: dst.as_entire_binding() },
+                // A one-chunk level never touches accum; bind dst there to avoid allocating it.
+                wgpu::BindGroupEntry { binding: 3, resource: accum.as_ref().unwrap_or(&dst).as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: stats.as_entire_binding() },
+            ],
+        });
+        let pipeline = self.gather.pipeline(lp.kernel);
+        // Batch dispatches into submissions of at most the visit budget.
+        let item_visits = per_chunk_row * rows_per_tile as f64;
+        let per_submit = ((options.max_visits_per_submit / item_visits).floor() as u32).max(1);
+        let mut item = 0u32;
+        while (item as u64) < items {
+            let batch_end = (item + per_submit).min(items as u32);
+            let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(&label("encoder")) });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&label("pass")), timestamp_writes: None });
+                pass.set_pipeline(pipeline);
+                for k in item..batch_end {
+                    let t = k / chunks;
+                    let rows = rows_per_tile.min(n - t * rows_per_tile);
+                    pass.set_bind_group(0, &bind_group, &[(k as u64 * PARAMS_STRIDE) as u32]);
+                    pass.dispatch_workgroups(n.div_ceil(8), rows.div_ceil(8), FACES as u32);
+                }
+            }
+            let index = self.queue.submit([encoder.finish()]);
+            wait_for(&self.device, index, options.timeout)?;
+            self.check_lost()?;
+            item = batch_end;
+        }
+        let texel_data: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &dst, 16 * texels)?).to_vec();
+        let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &stats, stats_size)?).to_vec();
+        let counts = counters.chunks(2).fold(TapCounts::default(), |mut c, p| {
+            c += TapCounts { visited: p[0] as u64, inside: p[1] as u64 };
+            c
+        });
+        Ok((CubeLevel { face_size: n, texels: texel_data }, counts, dst))
+    }
+}
+
+/// Blocks until submission `index` is done.
+pub(crate) fn wait(device: &wgpu::Device, index: wgpu::SubmissionIndex) -> Result<()> {
+    wait_for(device, index, Duration::from_secs(120))
+}
+
+fn wait_for(device: &wgpu::Device, index: wgpu::SubmissionIndex, timeout: Duration) -> Result<()> {
+    device
+        .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: Some(timeout) })
+        .map(|_| ())
+        .map_err(|e| match e {
+            wgpu::PollError::Timeout => Error::Gpu(format!(
+                "a submission did not finish within {} s; lower the work per submission or use a smaller --size",
+                timeout.as_secs()
+            )),
+            other => Error::Gpu(format!("waiting for the GPU failed: {other}")),
+        })
+}

@@ -1,0 +1,28 @@
+//! WGSL sources: one file per pass in `shaders/`, each prepended with the shared `cube.wgsl`.
+
+/// Shared helpers (face basis, texel ↔ direction). Mirrors src/cube.rs.
+pub const CUBE_WGSL: &str = include_str!("../../shaders/cube.wgsl");
+/// The angular-extent gather pass. Mirrors src/reference/gather.rs.
+pub const GATHER_WGSL: &str = include_str!("../../shaders/gather.wgsl");
+/// Multiplies a source level by its texels' solid angles, once per source level.
+pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
+
+/// Every assembled module, by name: what the pipelines compile and what the tests validate.
+pub fn modules() -> Vec<(&'static str, String)> {
+    vec![("gather", assemble(GATHER_WGSL)), ("weight", assemble(WEIGHT_WGSL))]
+}
+
+/// A pass's full source: the shared helpers, then the pass.
+pub fn assemble(pass: &str) -> String {
+    format!("{CUBE_WGSL}\n{pass}")
+}
+
+/// Parses and validates a module with naga, returning its IR and layout info, or naga's
+/// span-annotated diagnostic.
+pub fn validate(name: &str, source: &str) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string_with_path(source, name))?;
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .map_err(|e| e.emit_to_string_with_path(source, name))?;
+    Ok((module, info))
+}

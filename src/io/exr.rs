@@ -1,0 +1,280 @@
+//! OpenEXR input and output through the `exr` crate (which, unlike most readers, decodes the
+//! DWAB files in shared/data/hdri).
+
+use std::path::Path;
+
+use ::exr::prelude::traits::*;
+use ::exr::prelude::{
+    ChannelDescription, Encoding, Image as ExrImage, ImageAttributes, IntegerBounds, Layer,
+    LayerAttributes, SpecificChannels, Vec2,
+};
+
+use super::{cube_to_cross, write_atomically, Image};
+use crate::{Cubemap, Error, Result};
+
+/// Outputs are lossless: ZIP over 16-scan-line blocks is read by every EXR reader and keeps
+/// f32 bit-exact (DWA would reintroduce the ringing that sanitising removed).
+const OUTPUT_ENCODING: Encoding = Encoding::SMALL_LOSSLESS;
+
+/// Reads the first layer (part) that has R, G and B channels, as RGBA f32; f16, f32 and u32
+/// samples are converted, and a missing A channel reads as 1.
+///
+/// A file whose layers have no R, G, B is an [`Error::Input`] listing the channels it does
+/// have (often "Y" for luminance-only files, or "diffuse.R" style names); a truncated or
+/// corrupt file is an [`Error::Input`] with the decoder's reason.
+pub fn read_exr(path: &Path) -> Result<Image> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    // The header first: it is cheap, and without it we could not name the channels present.
+    let meta = ::exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| input_error(e.to_string()))?;
+    let has = |header: &::exr::meta::header::Header, name: &str| {
+        header.channels.list.iter().any(|c| c.name.eq(name))
+    };
+    if !meta
+        .headers
+        .iter()
+        .any(|h| has(h, "R") && has(h, "G") && has(h, "B"))
+    {
+        let channels: Vec<String> = meta
+            .headers
+            .iter()
+            .flat_map(|h| h.channels.list.iter().map(|c| c.name.to_string()))
+            .collect();
+        return Err(input_error(format!(
+            "no layer has R, G and B channels (channels present: {})",
+            if channels.is_empty() {
+                "none".to_string()
+            } else {
+                channels.join(", ")
+            }
+        )));
+    }
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(new_image, set_pixel)
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| input_error(e.to_string()))?;
+    Ok(image.layer_data.channel_data.pixels)
+}
+
+/// Writes one RGBA f32 layer, losslessly.
+pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
+    let exr = ExrImage::from_layer(rgba_layer(image, LayerAttributes::default()));
+    write_atomically(path, |w| {
+        exr.write().to_buffered(w).map_err(|e| Error::Output {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+    })
+}
+
+/// Writes every mip level of `cube` into one multi-part EXR: part k is named "level<k>" and is
+/// the horizontal cross of level k (4N_k × 3N_k, RGBA f32; unused tiles transparent black).
+/// Parts of different sizes are legal OpenEXR 2 and the `exr` crate writes them, so no
+/// side-car files are needed; note that single-part viewers show only "level0".
+pub fn write_exr_levels(path: &Path, cube: &Cubemap) -> Result<()> {
+    let crosses: Vec<Image> = cube.levels.iter().map(cube_to_cross).collect();
+    let largest = crosses
+        .iter()
+        .map(|c| Vec2(c.width as usize, c.height as usize))
+        .max_by_key(|s| s.area());
+    let display = IntegerBounds::from_dimensions(largest.unwrap_or(Vec2(0, 0)));
+    let layers: Vec<_> = crosses
+        .iter()
+        .enumerate()
+        .map(|(k, cross)| rgba_layer(cross, LayerAttributes::named(format!("level{k}").as_str())))
+        .collect();
+    if layers.is_empty() {
+        return Err(Error::Output {
+            path: path.to_owned(),
+            reason: "the cube map has no levels".into(),
+        });
+    }
+    let exr = ExrImage::from_layers(ImageAttributes::new(display), layers);
+    write_atomically(path, |w| {
+        exr.write().to_buffered(w).map_err(|e| Error::Output {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+    })
+}
+
+/// Reads every RGB(A) layer of a file such as [`write_exr_levels`] writes, in file order
+/// (level 0 first), as RGBA f32 images.
+pub fn read_exr_levels(path: &Path) -> Result<Vec<Image>> {
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(new_image, set_pixel)
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| Error::Input {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
+    Ok(image
+        .layer_data
+        .into_iter()
+        .map(|layer| layer.channel_data.pixels)
+        .collect())
+}
+
+fn new_image<C>(size: Vec2<usize>, _: &C) -> Image {
+    Image::new(size.width() as u32, size.height() as u32)
+}
+
+fn set_pixel(image: &mut Image, pos: Vec2<usize>, (r, g, b, a): (f32, f32, f32, f32)) {
+    image.set(pos.x() as u32, pos.y() as u32, [r, g, b, a]);
+}
+
+type RgbaDescription = (
+    ChannelDescription,
+    ChannelDescription,
+    ChannelDescription,
+    ChannelDescription,
+);
+
+/// An RGBA f32 layer that reads its pixels from `image` while the file is encoded.
+fn rgba_layer(
+    image: &Image,
+    attributes: LayerAttributes,
+) -> Layer<
+    SpecificChannels<impl Fn(Vec2<usize>) -> (f32, f32, f32, f32) + Sync + '_, RgbaDescription>,
+> {
+    let size = Vec2(image.width as usize, image.height as usize);
+    let pixels = SpecificChannels::rgba(move |pos: Vec2<usize>| {
+        let [r, g, b, a] = image.get(pos.x() as u32, pos.y() as u32);
+        (r, g, b, a)
+    });
+    Layer::new(size, attributes, OUTPUT_ENCODING, pixels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::test_support::{data_dir, scratch_dir};
+    use crate::CubeLevel;
+
+    fn pattern(width: u32, height: u32) -> Image {
+        let mut image = Image::new(width, height);
+        for y in 0..height {
+            for x in 0..width {
+                // Values f16 could not hold, to prove the f32 path is exact.
+                image.set(
+                    x,
+                    y,
+                    [
+                        x as f32 + 0.123_456_78,
+                        y as f32 * 1e5,
+                        -1.0 / (1 + x + y) as f32,
+                        0.5,
+                    ],
+                );
+            }
+        }
+        image
+    }
+
+    #[test]
+    fn write_read_round_trip_is_exact() {
+        let dir = scratch_dir("exr-round-trip");
+        let path = dir.join("pattern.exr");
+        let image = pattern(37, 11);
+        write_exr(&path, &image).unwrap();
+        assert_eq!(read_exr(&path).unwrap(), image);
+    }
+
+    #[test]
+    fn levels_round_trip_with_parts_of_different_sizes() {
+        let dir = scratch_dir("exr-levels");
+        let path = dir.join("levels.exr");
+        let levels: Vec<CubeLevel> = [5u32, 2, 1]
+            .iter()
+            .map(|&n| CubeLevel::from_fn(n, |f, x, y| [f as f32, x as f32, y as f32, n as f32]))
+            .collect();
+        let cube = Cubemap { levels };
+        write_exr_levels(&path, &cube).unwrap();
+        let back = read_exr_levels(&path).unwrap();
+        assert_eq!(back.len(), 3);
+        for (level, image) in cube.levels.iter().zip(&back) {
+            assert_eq!(*image, cube_to_cross(level));
+        }
+        let meta = ::exr::meta::MetaData::read_from_file(&path, false).unwrap();
+        let names: Vec<String> = meta
+            .headers
+            .iter()
+            .map(|h| h.own_attributes.layer_name.as_ref().unwrap().to_string())
+            .collect();
+        assert_eq!(names, ["level0", "level1", "level2"]);
+        // Nothing but the one file (no side-cars, no temp files).
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn missing_rgb_names_the_channels_present() {
+        let dir = scratch_dir("exr-no-rgb");
+        let path = dir.join("luma.exr");
+        let size = Vec2(4, 2);
+        let layer = Layer::new(
+            size,
+            LayerAttributes::default(),
+            OUTPUT_ENCODING,
+            SpecificChannels::build()
+                .with_channel("Y")
+                .with_channel("Z")
+                .with_pixel_fn(|_pos| (1.0f32, 2.0f32)),
+        );
+        ExrImage::from_layer(layer).write().to_file(&path).unwrap();
+        let err = read_exr(&path).unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, Error::Input { .. }), "{err:?}");
+        assert!(msg.contains("Y, Z") && msg.contains("R, G and B"), "{msg}");
+    }
+
+    #[test]
+    fn truncated_and_missing_files_are_input_errors() {
+        let dir = scratch_dir("exr-truncated");
+        let path = dir.join("whole.exr");
+        write_exr(&path, &pattern(64, 64)).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        for keep in [10, 400, bytes.len() / 2, bytes.len() - 10] {
+            let cut = dir.join(format!("cut{keep}.exr"));
+            std::fs::write(&cut, &bytes[..keep]).unwrap();
+            match read_exr(&cut) {
+                Err(Error::Input { path, reason }) => {
+                    assert_eq!(path, cut);
+                    assert!(!reason.is_empty());
+                }
+                other => panic!("truncated to {keep} bytes: expected Error::Input, got {other:?}"),
+            }
+        }
+        let missing = dir.join("nope.exr");
+        assert!(matches!(read_exr(&missing), Err(Error::Input { .. })));
+    }
+
+    #[test]
+    fn reads_the_dwab_hdris() {
+        let Some(data) = data_dir() else { return };
+        for name in ["city.exr", "studio.exr"] {
+            let image = read_exr(&data.join("hdri").join(name)).unwrap();
+            assert_eq!((image.width, image.height), (512, 256), "{name}");
+            assert!(
+                image.pixels.iter().all(|p| p[3] == 1.0),
+                "{name}: missing alpha must read as 1"
+            );
+            let peak = image
+                .pixels
+                .iter()
+                .flat_map(|p| p[..3].iter().copied())
+                .fold(0.0f32, f32::max);
+            assert!(peak > 10.0, "{name}: peak {peak}");
+        }
+    }
+}

@@ -1,0 +1,654 @@
+//! Source layouts and their conversion to a cube: lat-long (equirectangular) and horizontal cross.
+//!
+//! Conventions are DESIGN.md §3 and are converted here, at the edge of the system, never
+//! pre-flipped elsewhere. Lat-long: u = ½ + atan2(z, x)/2π, v = acos(y)/π, v = 0 the top row
+//! (the glTF-IBL-Sampler / three.js convention). Horizontal cross (4N × 3N): +Y at row 0
+//! column 1; row 1 is −X, +Z, +X, −Z; −Y at row 2 column 1; no flips.
+
+use std::borrow::Cow;
+use std::f64::consts::PI;
+
+use super::Image;
+use crate::cube::{face_point, FACES};
+use crate::{CubeLevel, Error, Result};
+
+/// How the six directions of the environment are laid out in an input image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// Equirectangular, 2:1.
+    LatLong,
+    /// Horizontal cross, 4:3, faces N = width / 4.
+    HorizontalCross,
+}
+
+/// Recognises the layout from the image size alone: 2:1 is lat-long, 4:3 with a width
+/// divisible by 4 is a horizontal cross.
+pub fn detect_layout(width: u32, height: u32) -> Result<Layout> {
+    let (w, h) = (width as u64, height as u64);
+    if h > 0 && w == 2 * h {
+        Ok(Layout::LatLong)
+    } else if h > 0 && 3 * w == 4 * h && w % 4 == 0 {
+        Ok(Layout::HorizontalCross)
+    } else {
+        Err(Error::InvalidInput(format!(
+            "input is {width}×{height}: expected a 2:1 lat-long map or a 4:3 horizontal cross \
+             (width a multiple of 4)"
+        )))
+    }
+}
+
+/// (column, row) of each face's tile in the horizontal cross, faces in storage order.
+const CROSS_TILES: [(u32, u32); FACES] = [
+    (2, 1), // +X
+    (0, 1), // −X
+    (1, 0), // +Y
+    (1, 2), // −Y
+    (1, 1), // +Z
+    (3, 1), // −Z
+];
+
+/// Cuts a horizontal cross (4N × 3N) into a cube level of face size N; the unused tiles are ignored.
+pub fn cross_to_cube(image: &Image) -> Result<CubeLevel> {
+    let n = image.width / 4;
+    if n == 0 || image.width != 4 * n || image.height != 3 * n {
+        return Err(Error::InvalidInput(format!(
+            "input is {}×{}: a horizontal cross must be 4N×3N with N ≥ 1",
+            image.width, image.height
+        )));
+    }
+    Ok(CubeLevel::from_fn(n, |face, x, y| {
+        let (col, row) = CROSS_TILES[face];
+        image.get(col * n + x, row * n + y)
+    }))
+}
+
+/// Lays a cube level out as a horizontal cross (4N × 3N); the six unused tiles are black with
+/// alpha 0, so a viewer shows them as empty rather than as a black environment.
+pub fn cube_to_cross(level: &CubeLevel) -> Image {
+    let n = level.face_size;
+    let mut image = Image::new(4 * n, 3 * n);
+    for (face, &(col, row)) in CROSS_TILES.iter().enumerate() {
+        for y in 0..n {
+            for x in 0..n {
+                image.set(col * n + x, row * n + y, level.get(face, x, y));
+            }
+        }
+    }
+    image
+}
+
+/// Unit direction of lat-long coordinates (u, v) ∈ [0, 1]²: u = ½ + atan2(z, x)/2π,
+/// v = acos(y)/π (v = 0 is +Y, the top row).
+pub fn latlong_direction(u: f64, v: f64) -> [f64; 3] {
+    let phi = 2.0 * PI * (u - 0.5);
+    let theta = PI * v;
+    let (sin_theta, cos_theta) = theta.sin_cos();
+    [sin_theta * phi.cos(), cos_theta, sin_theta * phi.sin()]
+}
+
+/// Lat-long coordinates (u, v) of a direction (any length > 0); u ∈ (0, 1], v ∈ [0, 1].
+/// The polar angle comes from atan2(|xz|, y), not acos(y): acos loses half the digits near the
+/// poles, where cube texels of large faces are smallest.
+pub fn direction_to_latlong(d: [f64; 3]) -> (f64, f64) {
+    let [x, y, z] = d;
+    let u = 0.5 + z.atan2(x) / (2.0 * PI);
+    let v = x.hypot(z).atan2(y) / PI;
+    (u, v)
+}
+
+/// Most taps per texel axis; beyond this the source is first halved (see [`halve_latlong`]).
+const MAX_TAPS_PER_AXIS: u32 = 16;
+/// Taps per (effective) source pixel along each axis. Bilinear reconstruction is a tent, whose
+/// spectrum falls only as 1/f², so a one-pixel sun sampled by a grid of taps aliases: measured
+/// worst cases over sun positions are 3.6 % at 2 taps per pixel, 1.6 % at 3–4 and 0.9 % at
+/// 4.5 (see the `sun_smaller_than_a_texel_keeps_its_energy` test).
+const TAPS_PER_PIXEL: f64 = 4.5;
+
+/// Resamples a lat-long map into a cube level of face size N by integrating each cube texel's
+/// footprint: S×S bilinear taps (wrapping in u, clamped in v) spread evenly over the texel's
+/// face-plane square, each weighted by its differential solid angle 1/(1 + a² + b²)^{3/2}, then
+/// normalised. A single tap at the texel centre would lose or double a sun smaller than a texel;
+/// this keeps the map's energy Σ Ω·value (DESIGN.md §3), and a constant map stays constant.
+///
+/// S is chosen so that taps fall about [`TAPS_PER_PIXEL`] to a source pixel. Two energy-
+/// preserving reductions keep that true where the source pixels are smaller than the taps:
+/// a small cube from a large map first halves the map until S ≤ [`MAX_TAPS_PER_AXIS`], and
+/// rows near the poles, whose pixels are narrower by sin θ, are averaged down in u
+/// (see [`TapSource`]). Without either, a bright pixel can fall between taps and vanish.
+/// Faces are resampled in parallel.
+pub fn latlong_to_cube(image: &Image, face_size: u32) -> CubeLevel {
+    assert!(face_size > 0, "face size must be at least 1");
+    assert!(image.width > 0 && image.height > 0, "empty lat-long map");
+    let n = face_size;
+    let texel = 2.0 / n as f64; // face-plane texel size = its angle at the face centre
+    let taps_for = |height: u32| (TAPS_PER_PIXEL * texel / (PI / height as f64)).ceil();
+    let mut source = Cow::Borrowed(image);
+    while taps_for(source.height) > MAX_TAPS_PER_AXIS as f64
+        && source.width % 2 == 0
+        && source.height % 2 == 0
+    {
+        source = Cow::Owned(halve_latlong(&source));
+    }
+    let taps = (taps_for(source.height) as u32).clamp(2, MAX_TAPS_PER_AXIS);
+    // Taps are farthest apart (in angle) at the face centre, where the face plane is tangent.
+    let source = TapSource::new(&source, texel / taps as f64);
+
+    let texels_per_face = (n * n) as usize;
+    let mut texels = vec![[0.0f32; 4]; FACES * texels_per_face];
+    std::thread::scope(|scope| {
+        for (face, out) in texels.chunks_mut(texels_per_face).enumerate() {
+            let source = &source;
+            scope.spawn(move || resample_face(source, face, n, taps, out));
+        }
+    });
+    CubeLevel {
+        face_size: n,
+        texels,
+    }
+}
+
+/// One face of [`latlong_to_cube`].
+fn resample_face(source: &TapSource, face: usize, n: u32, taps: u32, out: &mut [[f32; 4]]) {
+    let texel = 2.0 / n as f64;
+    let step = texel / taps as f64;
+    for y in 0..n {
+        for x in 0..n {
+            let a0 = -1.0 + x as f64 * texel;
+            let b0 = -1.0 + y as f64 * texel;
+            let mut sum = [0.0f64; 4];
+            let mut weight_sum = 0.0f64;
+            for j in 0..taps {
+                let b = b0 + (j as f64 + 0.5) * step;
+                for i in 0..taps {
+                    let a = a0 + (i as f64 + 0.5) * step;
+                    let r2 = 1.0 + a * a + b * b;
+                    let weight = 1.0 / (r2 * r2.sqrt());
+                    let (u, v) = direction_to_latlong(face_point(face, a, b));
+                    let value = source.sample(u, v);
+                    for c in 0..4 {
+                        sum[c] += weight * value[c];
+                    }
+                    weight_sum += weight;
+                }
+            }
+            out[(y * n + x) as usize] = sum.map(|s| (s / weight_sum) as f32);
+        }
+    }
+}
+
+/// A lat-long map ready for tapping, with two corrections that keep Σ ΔΩ·value exact.
+///
+/// *Rows near the poles* are sin θ narrower than they are tall, so taps spaced for the pixel
+/// height would skip most of their pixels; such rows are averaged down in u (exactly, by
+/// overlap, so each row keeps its energy) to as many pixels as the taps resolve, and sampled
+/// on that coarser grid. Rows that need no reduction are read from the image in place.
+///
+/// *Interpolation in v* is linear between per-row knots θ_k rather than between row centres.
+/// With centres, the tent of a pole row (flat from the pole to its centre, then falling)
+/// integrates to 8 % more than the row's solid angle, because sin θ grows across it: a sun in
+/// the first row would come out 8 % too bright. The knots are chosen so that each row's tent,
+/// weighted by sin θ, integrates to exactly that row's solid angle (see [`row_knots`]); they
+/// differ from the centres by 0.07 pixel in the first row and by under 0.01 from the fifth on.
+struct TapSource<'a> {
+    image: &'a Image,
+    /// Per row: `Some(pixels)` where the row was reduced.
+    reduced: Vec<Option<Vec<[f32; 4]>>>,
+    /// Polar angle of each row's interpolation knot, increasing.
+    knots: Vec<f64>,
+}
+
+impl<'a> TapSource<'a> {
+    /// `tap_angle`: the largest angular spacing between neighbouring taps.
+    fn new(image: &'a Image, tap_angle: f64) -> Self {
+        let (w, h) = (image.width, image.height);
+        let reduced = (0..h)
+            .map(|y| {
+                let sin_theta = (PI * (y as f64 + 0.5) / h as f64).sin();
+                // Pixels of angular width 2π·sin θ / m, each spanning TAPS_PER_PIXEL taps.
+                let m = (2.0 * PI * sin_theta / (TAPS_PER_PIXEL * tap_angle)).floor();
+                let m = m.clamp(1.0, w as f64) as u32;
+                (m < w).then(|| {
+                    let row = &image.pixels[(y * w) as usize..((y + 1) * w) as usize];
+                    resample_row(row, m)
+                })
+            })
+            .collect();
+        Self {
+            image,
+            reduced,
+            knots: row_knots(h),
+        }
+    }
+
+    fn row(&self, y: usize) -> &[[f32; 4]] {
+        match &self.reduced[y] {
+            Some(row) => row,
+            None => {
+                let w = self.image.width as usize;
+                &self.image.pixels[y * w..(y + 1) * w]
+            }
+        }
+    }
+
+    /// Bilinear lookup at (u, v): linear in u along each of the two nearest rows on that row's
+    /// own grid (pixel centres at u·W_row − ½, wrapping: the seam at u = 0 is continuous on the
+    /// sphere), then linear in θ = πv between the rows' knots (clamped: rows stop at the poles).
+    fn sample(&self, u: f64, v: f64) -> [f64; 4] {
+        let theta = PI * v;
+        let knots = &self.knots;
+        let last = knots.len() - 1;
+        // Knots sit within a tenth of a pixel of the row centres: start there, then settle.
+        let guess = (v * knots.len() as f64 - 0.5).floor().clamp(0.0, last as f64) as usize;
+        let mut k = guess;
+        while k > 0 && theta < knots[k] {
+            k -= 1;
+        }
+        while k < last && theta >= knots[k + 1] {
+            k += 1;
+        }
+        if k == last || theta <= knots[k] {
+            // Beyond the first or last knot: that row alone.
+            return sample_row(self.row(k), u);
+        }
+        let fy = (theta - knots[k]) / (knots[k + 1] - knots[k]);
+        let top = sample_row(self.row(k), u);
+        let bottom = sample_row(self.row(k + 1), u);
+        let mut out = [0.0; 4];
+        for c in 0..4 {
+            out[c] = top[c] + fy * (bottom[c] - top[c]);
+        }
+        out
+    }
+}
+
+/// Interpolation knots t_0 < … < t_{H−1} (polar angles) for the rows of an H-row lat-long map,
+/// such that the hat functions on them, weighted by sin θ, integrate to each row's exact
+/// solid angle (up to the common 2π/W).
+///
+/// With hats on knots, rows 0..=j together weigh 1 up to t_j and fall linearly to 0 at t_{j+1},
+/// so their integral is 1 − (sin t_{j+1} − sin t_j)/(t_{j+1} − t_j); it must equal the rows'
+/// exact 1 − cos θ_{j+1}, θ_{j+1} = π(j+1)/H being the lower edge of row j. That is: the mean
+/// of cos over [t_j, t_{j+1}] equals cos θ_{j+1}. Each equation fixes one knot from its
+/// neighbour. Solved from the equator, where sin θ is flat and the centres are exact, towards
+/// the poles (the other direction zig-zags), and mirrored, since the sphere is symmetric.
+fn row_knots(height: u32) -> Vec<f64> {
+    let h = height as usize;
+    let pixel = PI / h as f64;
+    let mut knots: Vec<f64> = (0..h).map(|k| (k as f64 + 0.5) * pixel).collect();
+    // The last knot of the upper half: its row centre (odd H: the equator itself, exactly).
+    let start = (h - 1) / 2;
+    for j in (0..start).rev() {
+        let next = knots[j + 1];
+        let target = (PI * (j + 1) as f64 / h as f64).cos();
+        // mean_cos(t) over [t, next] grows as t falls; the root lies in (0, next).
+        let mean_cos = |t: f64| (next.sin() - t.sin()) / (next - t);
+        let (mut lo, mut hi) = (0.0, next);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if mean_cos(mid) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-15 * next {
+                break;
+            }
+        }
+        knots[j] = 0.5 * (lo + hi);
+    }
+    for j in 0..h / 2 {
+        knots[h - 1 - j] = PI - knots[j];
+    }
+    knots
+}
+
+/// Linear interpolation along one periodic row at u ∈ [0, 1].
+fn sample_row(row: &[[f32; 4]], u: f64) -> [f64; 4] {
+    let w = row.len();
+    let px = u * w as f64 - 0.5;
+    let x0 = px.floor();
+    let fx = px - x0;
+    // px ∈ [−½, W − ½] for u ∈ [0, 1]: one conditional wrap each way, no integer division.
+    let mut i0 = x0 as isize;
+    if i0 < 0 {
+        i0 += w as isize;
+    }
+    let i0 = (i0 as usize).min(w - 1);
+    let i1 = if i0 + 1 == w { 0 } else { i0 + 1 };
+    let (p0, p1) = (row[i0], row[i1]);
+    let mut out = [0.0; 4];
+    for c in 0..4 {
+        out[c] = p0[c] as f64 + fx * (p1[c] as f64 - p0[c] as f64);
+    }
+    out
+}
+
+/// Averages a periodic row of W pixels down to `m` ≤ W pixels, each the exact mean of the
+/// source span it covers (fractional pixels counted by overlap), so the row's sum × pixel
+/// width, i.e. its energy, is unchanged.
+fn resample_row(row: &[[f32; 4]], m: u32) -> Vec<[f32; 4]> {
+    let span = row.len() as f64 / m as f64;
+    (0..m)
+        .map(|j| {
+            let (lo, hi) = (j as f64 * span, (j + 1) as f64 * span);
+            let mut sum = [0.0f64; 4];
+            let first = lo.floor() as usize;
+            let last = (hi.ceil() as usize).min(row.len());
+            for (x, p) in row.iter().enumerate().take(last).skip(first) {
+                let overlap = hi.min(x as f64 + 1.0) - lo.max(x as f64);
+                for c in 0..4 {
+                    sum[c] += overlap * p[c] as f64;
+                }
+            }
+            sum.map(|s| (s / span) as f32)
+        })
+        .collect()
+}
+
+/// Solid angle of one lat-long pixel in row `row` of a W×H map: (2π/W)·(cos θ_top − cos θ_bottom).
+pub(crate) fn latlong_pixel_solid_angle(row: u32, width: u32, height: u32) -> f64 {
+    let theta_top = PI * row as f64 / height as f64;
+    let theta_bottom = PI * (row + 1) as f64 / height as f64;
+    2.0 * PI / width as f64 * (theta_top.cos() - theta_bottom.cos())
+}
+
+/// Halves a lat-long map, each pixel the solid-angle-weighted mean of the 2×2 pixels it
+/// replaces, so Σ ΔΩ·value is unchanged: a small cube then taps pixels no smaller than its
+/// tap spacing, and a one-pixel sun cannot slip between taps.
+fn halve_latlong(image: &Image) -> Image {
+    let (w, h) = (image.width / 2, image.height / 2);
+    let mut out = Image::new(w, h);
+    for y in 0..h {
+        // Row weights ∝ solid angle; the 2π/W factor is common and cancels.
+        let w0 = latlong_pixel_solid_angle(2 * y, image.width, image.height);
+        let w1 = latlong_pixel_solid_angle(2 * y + 1, image.width, image.height);
+        let total = 2.0 * (w0 + w1);
+        for x in 0..w {
+            let (p00, p10) = (image.get(2 * x, 2 * y), image.get(2 * x + 1, 2 * y));
+            let (p01, p11) = (image.get(2 * x, 2 * y + 1), image.get(2 * x + 1, 2 * y + 1));
+            let mut value = [0.0f32; 4];
+            for c in 0..4 {
+                let s = w0 * (p00[c] as f64 + p10[c] as f64) + w1 * (p01[c] as f64 + p11[c] as f64);
+                value[c] = (s / total) as f32;
+            }
+            out.set(x, y, value);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cube::{texel_direction, texel_solid_angle};
+
+    #[test]
+    fn detect_layout_accepts_2_to_1_and_4_to_3() {
+        assert_eq!(detect_layout(512, 256).unwrap(), Layout::LatLong);
+        assert_eq!(detect_layout(2, 1).unwrap(), Layout::LatLong);
+        assert_eq!(detect_layout(64, 48).unwrap(), Layout::HorizontalCross);
+        assert_eq!(detect_layout(4, 3).unwrap(), Layout::HorizontalCross);
+        for (w, h) in [(1000u32, 999u32), (0, 0), (256, 256), (48, 64), (6, 4)] {
+            let err = detect_layout(w, h).unwrap_err();
+            let msg = err.to_string();
+            assert!(msg.contains(&format!("{w}×{h}")), "{msg}");
+            assert!(msg.contains("2:1") && msg.contains("4:3"), "{msg}");
+        }
+        assert_eq!(
+            detect_layout(1000, 999).unwrap_err().to_string(),
+            "input is 1000×999: expected a 2:1 lat-long map or a 4:3 horizontal cross (width a multiple of 4)"
+        );
+    }
+
+    /// A cube whose every texel encodes (face, x, y), so a misplaced or flipped tile shows.
+    fn face_id_cube(n: u32) -> CubeLevel {
+        CubeLevel::from_fn(n, |face, x, y| [face as f32, x as f32, y as f32, 1.0])
+    }
+
+    #[test]
+    fn cross_round_trips_and_matches_the_documented_tiles() {
+        for n in [1, 2, 3, 5, 16] {
+            let cube = face_id_cube(n);
+            let cross = cube_to_cross(&cube);
+            assert_eq!((cross.width, cross.height), (4 * n, 3 * n));
+            assert_eq!(cross_to_cube(&cross).unwrap(), cube);
+            // +Y above +Z, −Y below it, row 1 = −X +Z +X −Z, no flips.
+            assert_eq!(cross.get(n, 0), [2.0, 0.0, 0.0, 1.0]);
+            assert_eq!(cross.get(n, 2 * n + n - 1), [3.0, 0.0, (n - 1) as f32, 1.0]);
+            for (col, face) in [(0, 1.0), (1, 4.0), (2, 0.0), (3, 5.0)] {
+                assert_eq!(
+                    cross.get(col * n + n - 1, n),
+                    [face, (n - 1) as f32, 0.0, 1.0]
+                );
+            }
+            assert_eq!(
+                cross.get(0, 0),
+                [0.0; 4],
+                "unused tiles are transparent black"
+            );
+        }
+        assert!(matches!(
+            cross_to_cube(&Image::new(64, 47)),
+            Err(Error::InvalidInput(_))
+        ));
+        assert!(matches!(
+            cross_to_cube(&Image::new(3, 3)),
+            Err(Error::InvalidInput(_))
+        ));
+    }
+
+    #[test]
+    fn cross_neighbours_are_continuous_on_the_sphere() {
+        // Adjacent tiles in the cross must be adjacent on the cube: the texel just across a
+        // tile border points (almost) the same way as the one inside it.
+        let n = 8;
+        let directions = CubeLevel::from_fn(n, |face, x, y| {
+            let d = texel_direction(face, x, y, n);
+            [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]
+        });
+        let cross = cube_to_cross(&directions);
+        let close = |p: [f32; 4], q: [f32; 4]| {
+            let d2: f32 = (0..3).map(|c| (p[c] - q[c]).powi(2)).sum();
+            d2.sqrt() < 2.5 / n as f32
+        };
+        for k in 0..n {
+            // Along row 1: −X|+Z, +Z|+X, +X|−Z.
+            for col in 1..4 {
+                assert!(close(
+                    cross.get(col * n - 1, n + k),
+                    cross.get(col * n, n + k)
+                ));
+            }
+            // +Y above +Z, +Z above −Y.
+            assert!(close(cross.get(n + k, n - 1), cross.get(n + k, n)));
+            assert!(close(cross.get(n + k, 2 * n - 1), cross.get(n + k, 2 * n)));
+        }
+    }
+
+    #[test]
+    fn latlong_direction_round_trip() {
+        for &u in &[0.01, 0.25, 0.5, 0.75, 0.999, 1.0] {
+            for &v in &[1e-9, 0.01, 0.3, 0.5, 0.9, 1.0 - 1e-9] {
+                let d = latlong_direction(u, v);
+                assert!((crate::cube::dot(d, d) - 1.0).abs() < 1e-14);
+                let (u2, v2) = direction_to_latlong(d);
+                assert!(
+                    (u2 - u).abs() < 1e-12 && (v2 - v).abs() < 1e-12,
+                    "({u}, {v}) -> ({u2}, {v2})"
+                );
+            }
+        }
+        // The convention itself: centre of the map looks down +X, u = ¾ is +Z, top row is +Y.
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
+        assert!(close(latlong_direction(0.5, 0.5), [1.0, 0.0, 0.0]));
+        assert!(close(latlong_direction(0.75, 0.5), [0.0, 0.0, 1.0]));
+        assert!(close(latlong_direction(0.0, 0.5), [-1.0, 0.0, 0.0]));
+        assert!(close(latlong_direction(0.3, 0.0), [0.0, 1.0, 0.0]));
+        let (_, v) = direction_to_latlong([0.0, -2.0, 0.0]);
+        assert_eq!(v, 1.0);
+    }
+
+    fn latlong_energy(image: &Image) -> [f64; 3] {
+        let mut e = [0.0; 3];
+        for y in 0..image.height {
+            let omega = latlong_pixel_solid_angle(y, image.width, image.height);
+            for x in 0..image.width {
+                let p = image.get(x, y);
+                for c in 0..3 {
+                    e[c] += omega * p[c] as f64;
+                }
+            }
+        }
+        e
+    }
+
+    fn cube_energy(level: &CubeLevel) -> [f64; 3] {
+        let n = level.face_size;
+        let mut e = [0.0; 3];
+        for face in 0..FACES {
+            for y in 0..n {
+                for x in 0..n {
+                    let omega = texel_solid_angle(x, y, n);
+                    let p = level.get(face, x, y);
+                    for c in 0..3 {
+                        e[c] += omega * p[c] as f64;
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn latlong_pixel_solid_angles_sum_to_4pi() {
+        let total: f64 = (0..256)
+            .map(|y| 512.0 * latlong_pixel_solid_angle(y, 512, 256))
+            .sum();
+        assert!((total - 4.0 * PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn constant_map_gives_constant_cube() {
+        let value = [0.25, 3.0, 1234.5, 1.0];
+        let image = Image::filled(64, 32, value);
+        for n in [1, 2, 3, 7, 16, 64] {
+            let cube = latlong_to_cube(&image, n);
+            for t in &cube.texels {
+                for c in 0..4 {
+                    assert!(((t[c] - value[c]) / value[c]).abs() <= 1e-6, "n={n}: {t:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gradient_map_orientation_matches_convention() {
+        // Encode the direction in the map; the cube texel must then hold (about) its own direction.
+        let (w, h) = (256, 128);
+        let mut image = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let d = latlong_direction((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+                image.set(x, y, [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]);
+            }
+        }
+        let n = 16;
+        let cube = latlong_to_cube(&image, n);
+        for face in 0..FACES {
+            for (x, y) in [(0, 0), (5, 9), (15, 15), (8, 0)] {
+                let d = texel_direction(face, x, y, n);
+                let t = cube.get(face, x, y);
+                let err: f64 = (0..3)
+                    .map(|c| (t[c] as f64 - d[c]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(err < 0.05, "face {face} ({x}, {y}): {t:?} vs {d:?}");
+            }
+        }
+    }
+
+    /// A one-pixel "sun" at many places, from the equator to the poles and across face edges,
+    /// into cubes from much coarser to finer than the map: its energy must land once.
+    #[test]
+    fn sun_smaller_than_a_texel_keeps_its_energy() {
+        let (w, h) = (512, 256);
+        let mut worst = (0.0f64, 0, 0, 0);
+        // A fixed pseudo-random set of positions, plus the poles' first and last rows.
+        let mut state = 12345u64;
+        let mut next = |m: u32| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 33) % m as u64) as u32
+        };
+        let mut positions: Vec<(u32, u32)> = (0..24).map(|_| (next(w), next(h))).collect();
+        positions.extend([(0, 0), (77, 1), (300, 3), (128, 250), (400, 255), (256, 128), (64, 128)]);
+        for &(sx, sy) in &positions {
+            let mut image = Image::new(w, h);
+            image.set(sx, sy, [1.0e4, 2.0e4, 5.0e3, 1.0]);
+            let expected = latlong_energy(&image);
+            for n in [1, 4, 16, 32, 64, 100, 128, 300] {
+                let got = cube_energy(&latlong_to_cube(&image, n));
+                for c in 0..3 {
+                    let rel = (got[c] - expected[c]) / expected[c];
+                    if rel.abs() > worst.0 {
+                        worst = (rel.abs(), sx, sy, n);
+                    }
+                }
+            }
+        }
+        eprintln!("worst sun energy error {:.4} at ({}, {}) n={}", worst.0, worst.1, worst.2, worst.3);
+        assert!(worst.0 < 0.012, "sun energy off by {:.4} at ({}, {}) n={}", worst.0, worst.1, worst.2, worst.3);
+    }
+
+    #[test]
+    fn row_knots_give_each_row_its_solid_angle() {
+        for h in [1u32, 2, 3, 5, 8, 64, 256, 1001] {
+            let knots = row_knots(h);
+            assert_eq!(knots.len(), h as usize);
+            assert!(knots.windows(2).all(|k| k[0] < k[1]), "h={h}: knots not increasing");
+            for j in 0..h as usize - 1 {
+                // Rows 0..=j weigh 1 up to t_j and fall linearly to 0 at t_{j+1}.
+                let (a, b) = (knots[j], knots[j + 1]);
+                let integral = 1.0 - (b.sin() - a.sin()) / (b - a);
+                let exact = 1.0 - (PI * (j + 1) as f64 / h as f64).cos();
+                assert!((integral - exact).abs() < 1e-13, "h={h} j={j}: {integral} vs {exact}");
+            }
+            let pixel = PI / h as f64;
+            for (k, t) in knots.iter().enumerate() {
+                assert!((t / pixel - (k as f64 + 0.5)).abs() < 0.07, "h={h} k={k}");
+            }
+        }
+    }
+
+    #[test]
+    fn halving_preserves_energy() {
+        let mut image = Image::new(64, 32);
+        for y in 0..32 {
+            for x in 0..64 {
+                image.set(
+                    x,
+                    y,
+                    [
+                        (x * y) as f32,
+                        (x + 3 * y) as f32,
+                        ((x ^ y) % 7) as f32,
+                        1.0,
+                    ],
+                );
+            }
+        }
+        let e0 = latlong_energy(&image);
+        let mut level = image;
+        while level.height > 1 {
+            level = halve_latlong(&level);
+            let e = latlong_energy(&level);
+            for c in 0..3 {
+                assert!(
+                    ((e[c] - e0[c]) / e0[c]).abs() < 1e-6,
+                    "{}×{}",
+                    level.width,
+                    level.height
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,258 @@
+//! Input sanitising: the shaders may assume every value is finite and non-negative (DESIGN.md §4).
+//!
+//! Real HDRIs break that: DWAB ringing leaves negative radiance next to lights (down to −149
+//! in studio.exr), and on a small cube one negative texel shifts every filtered level by tens
+//! of percent. So right after loading, before any resampling, every colour value is made
+//! finite, non-negative and at most a ceiling, and every change is counted for the report.
+
+use serde::Serialize;
+
+use super::Image;
+use crate::{Error, Result};
+
+/// What [`sanitize`] does with out-of-range values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SanitizeOptions {
+    /// Ceiling for finite values; +Inf also becomes this. Default 1e8: far above any real
+    /// radiance, far below where f32 sums over millions of taps would overflow.
+    pub clamp_max: f32,
+    /// Negative values are an error instead of being set to 0.
+    pub strict: bool,
+}
+
+impl Default for SanitizeOptions {
+    fn default() -> Self {
+        Self {
+            clamp_max: 1e8,
+            strict: false,
+        }
+    }
+}
+
+/// What [`sanitize`] found, counted per colour value (a pixel with three negative channels
+/// counts three). Each value is counted once, in the first category it matches.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SanitizeStats {
+    /// NaN, set to 0.
+    pub nan: u64,
+    /// +Inf, set to `clamp_max`.
+    pub pos_inf: u64,
+    /// −Inf, set to 0.
+    pub neg_inf: u64,
+    /// Finite negative values, set to 0.
+    pub negative: u64,
+    /// Finite values above `clamp_max`, set to it.
+    pub clamped: u64,
+    /// The most negative finite value seen (0 if none).
+    pub most_negative: f32,
+    /// The largest finite value seen before clamping (0 if none was finite).
+    pub max_value: f32,
+}
+
+impl SanitizeStats {
+    /// Whether any value was changed.
+    pub fn changed_anything(&self) -> bool {
+        self.nan + self.pos_inf + self.neg_inf + self.negative + self.clamped > 0
+    }
+}
+
+/// Makes R, G and B finite and within [0, `clamp_max`] in place and sets alpha to 1 (the bake
+/// carries no coverage; a stray alpha would only leak into the output). NaN → 0; +Inf and
+/// values above `clamp_max` → `clamp_max`; −Inf and negatives → 0, or with `strict` an
+/// [`Error::InvalidInput`] and the image untouched.
+pub fn sanitize(image: &mut Image, opts: &SanitizeOptions) -> Result<SanitizeStats> {
+    if !(opts.clamp_max.is_finite() && opts.clamp_max > 0.0) {
+        return Err(Error::Settings(format!(
+            "clamp maximum must be finite and positive, got {}",
+            opts.clamp_max
+        )));
+    }
+    if opts.strict {
+        check_no_negatives(image)?;
+    }
+    let mut stats = SanitizeStats {
+        nan: 0,
+        pos_inf: 0,
+        neg_inf: 0,
+        negative: 0,
+        clamped: 0,
+        most_negative: 0.0,
+        max_value: f32::NEG_INFINITY,
+    };
+    for pixel in &mut image.pixels {
+        for value in &mut pixel[..3] {
+            let v = *value;
+            if v.is_finite() {
+                stats.max_value = stats.max_value.max(v);
+            }
+            *value = if v.is_nan() {
+                stats.nan += 1;
+                0.0
+            } else if v == f32::INFINITY {
+                stats.pos_inf += 1;
+                opts.clamp_max
+            } else if v == f32::NEG_INFINITY {
+                stats.neg_inf += 1;
+                0.0
+            } else if v < 0.0 {
+                stats.negative += 1;
+                stats.most_negative = stats.most_negative.min(v);
+                0.0
+            } else if v > opts.clamp_max {
+                stats.clamped += 1;
+                opts.clamp_max
+            } else {
+                v
+            };
+        }
+        pixel[3] = 1.0;
+    }
+    if stats.max_value == f32::NEG_INFINITY {
+        stats.max_value = 0.0;
+    }
+    Ok(stats)
+}
+
+/// The `strict` pre-pass: fails before anything is modified.
+fn check_no_negatives(image: &Image) -> Result<()> {
+    let mut texels = 0u64;
+    let mut most_negative = 0.0f32;
+    for pixel in &image.pixels {
+        // `v < 0.0` is false for NaN and true for −Inf, which is as negative as it gets.
+        let negatives = pixel[..3].iter().filter(|&&v| v < 0.0);
+        let mut any = false;
+        for &v in negatives {
+            any = true;
+            most_negative = most_negative.min(v);
+        }
+        texels += any as u64;
+    }
+    if texels == 0 {
+        return Ok(());
+    }
+    Err(Error::InvalidInput(format!(
+        "{texels} texel{} of the input {} negative (most negative value {most_negative}); \
+         drop --strict to set negative values to zero",
+        if texels == 1 { "" } else { "s" },
+        if texels == 1 { "is" } else { "are" },
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image_of(values: &[[f32; 4]]) -> Image {
+        Image {
+            width: values.len() as u32,
+            height: 1,
+            pixels: values.to_vec(),
+        }
+    }
+
+    #[test]
+    fn counts_and_replaces_every_kind() {
+        let nan = f32::NAN;
+        let inf = f32::INFINITY;
+        let mut image = image_of(&[
+            [1.0, 2.0, 3.0, 0.5],
+            [nan, -inf, inf, nan],
+            [-0.5, -149.25, 2e8, 7.0],
+            [1e8, 5e9, -1e-30, 1.0],
+            [0.0, -0.0, 42.0, -1.0],
+        ]);
+        let stats = sanitize(&mut image, &SanitizeOptions::default()).unwrap();
+        assert_eq!(
+            stats,
+            SanitizeStats {
+                nan: 1,
+                pos_inf: 1,
+                neg_inf: 1,
+                negative: 3,
+                clamped: 2,
+                most_negative: -149.25,
+                max_value: 5e9,
+            }
+        );
+        assert_eq!(
+            image.pixels,
+            vec![
+                [1.0, 2.0, 3.0, 1.0],
+                [0.0, 0.0, 1e8, 1.0],
+                [0.0, 0.0, 1e8, 1.0],
+                [1e8, 1e8, 0.0, 1.0],
+                [0.0, 0.0, 42.0, 1.0],
+            ]
+        );
+        assert!(image
+            .pixels
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && *v >= 0.0));
+        assert!(stats.changed_anything());
+        // And the stats serialise for the report.
+        let json = serde_json::to_string(&stats).unwrap();
+        assert!(json.contains("\"most_negative\":-149.25"), "{json}");
+    }
+
+    #[test]
+    fn clean_image_is_untouched_apart_from_alpha() {
+        let mut image = image_of(&[[0.0, 1.0, 65504.0, 0.0]]);
+        let stats = sanitize(
+            &mut image,
+            &SanitizeOptions {
+                clamp_max: 1e5,
+                strict: true,
+            },
+        )
+        .unwrap();
+        assert!(!stats.changed_anything());
+        assert_eq!(stats.max_value, 65504.0);
+        assert_eq!(stats.most_negative, 0.0);
+        assert_eq!(image.pixels, vec![[0.0, 1.0, 65504.0, 1.0]]);
+    }
+
+    #[test]
+    fn strict_rejects_negatives_without_touching_the_image() {
+        let original = image_of(&[
+            [-1.0, -3.5, 1.0, 1.0],
+            [1.0, 1.0, 1.0, 1.0],
+            [0.0, f32::NAN, -0.25, 1.0],
+        ]);
+        let mut image = original.clone();
+        let err = sanitize(
+            &mut image,
+            &SanitizeOptions {
+                strict: true,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, Error::InvalidInput(_)));
+        assert!(
+            msg.contains("2 texels") && msg.contains("-3.5") && msg.contains("--strict"),
+            "{msg}"
+        );
+        assert_eq!(
+            format!("{:?}", image.pixels),
+            format!("{:?}", original.pixels)
+        );
+    }
+
+    #[test]
+    fn rejects_a_nonsense_clamp() {
+        let mut image = image_of(&[[1.0; 4]]);
+        for clamp_max in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            let err = sanitize(
+                &mut image,
+                &SanitizeOptions {
+                    clamp_max,
+                    strict: false,
+                },
+            )
+            .unwrap_err();
+            assert!(matches!(err, Error::Settings(_)), "{clamp_max}: {err:?}");
+        }
+    }
+}

@@ -1,0 +1,12 @@
+pub mod cube;
+pub mod cubemap;
+pub mod error;
+pub mod io;
+
+pub use cubemap::{CubeLevel, Cubemap};
+pub use error::{Error, Result};
+pub mod plan;
+pub mod reference;
+pub mod report;
+pub mod gpu;
+pub mod bake;

@@ -1,0 +1,367 @@
+//! The plan: every output level's size, kernel, extent and source, computed on the CPU before
+//! any GPU work. All filtering policy lives here as plain data; the GPU and CPU executors run
+//! the same plan, so they can be compared texel for texel, and `--dry-run` prints it.
+
+use serde::Serialize;
+
+use crate::{Error, Result};
+
+/// Angular fall-off of the filter kernel (CubeMapGen's filter types).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kernel {
+    /// Uniform weight inside the cone.
+    Disc,
+    /// Weight falls linearly with angle, from 1 at the centre to 0 at the rim: 1 − θ/θmax.
+    Cone,
+    /// Weight cos θ (CubeMapGen's "cosine": the dot product, clamped at 0).
+    Cosine,
+    /// Angular Gaussian exp(−θ²/2σ²) with σ = θmax/3 (three deviations at the rim).
+    Gaussian,
+    /// Phong lobe cosⁿθ, cut off where it falls below ε (cmft's radiance filter).
+    CosinePower,
+}
+
+impl Kernel {
+    /// Index used by the shaders' `KERNEL` override constant. Keep in sync with shaders/gather.wgsl.
+    pub fn shader_id(self) -> u32 {
+        match self {
+            Kernel::Disc => 0,
+            Kernel::Cone => 1,
+            Kernel::Cosine => 2,
+            Kernel::Gaussian => 3,
+            Kernel::CosinePower => 4,
+        }
+    }
+
+    pub const ALL: [Kernel; 5] =
+        [Kernel::Disc, Kernel::Cone, Kernel::Cosine, Kernel::Gaussian, Kernel::CosinePower];
+}
+
+/// How cmft turns a gloss value's specular power into the lobe it filters with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lighting {
+    /// n
+    Phong,
+    /// n + 1 (Phong lobe times the cosine term)
+    PhongBrdf,
+    /// n / 4 (Blinn half-vector lobe approximated around the reflection vector)
+    Blinn,
+    /// n / 4 + 1
+    BlinnBrdf,
+}
+
+impl Lighting {
+    pub fn apply(self, specular_power: f64) -> f64 {
+        match self {
+            Lighting::Phong => specular_power,
+            Lighting::PhongBrdf => specular_power + 1.0,
+            Lighting::Blinn => specular_power / 4.0,
+            Lighting::BlinnBrdf => specular_power / 4.0 + 1.0,
+        }
+    }
+}
+
+/// The angle or gloss schedule that decides each level's extent.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "schedule", rename_all = "kebab-case")]
+pub enum Schedule {
+    /// CubeMapGen: level 0 filtered from the source with `base_angle_deg`, level 1 from level 0
+    /// with `mip_angle_deg`, each later level from the previous one with the angle times
+    /// `mip_scale`. Angles are CubeMapGen's full cone apex in degrees.
+    CubeMapGen { base_angle_deg: f64, mip_angle_deg: f64, mip_scale: f64 },
+    /// cmft radiance: every level m of L from the base, gloss = 1 − m/(L−1),
+    /// n = lighting(2^(gloss_scale·gloss + gloss_bias)), θmax = acos(ε^(1/n)).
+    Cmft { gloss_scale: f64, gloss_bias: f64, lighting: Lighting, epsilon: f64 },
+}
+
+/// Everything that decides what a bake computes. Start from a preset, then override fields.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Settings {
+    pub schedule: Schedule,
+    pub kernel: Kernel,
+    /// Number of output levels; `None` means the full chain down to 1×1.
+    pub levels: Option<u32>,
+    /// Weight each tap by its texel's solid angle (CubeMapGen's default; off only to mimic
+    /// tools that do not).
+    pub solid_angle_weighting: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self::cubemapgen()
+    }
+}
+
+impl Settings {
+    /// CubeMapGen's defaults: cosine kernel, base angle 0 (level 0 is the source at one texel's
+    /// extent), initial mip angle 1°, ×2 per level, solid-angle weighting on.
+    pub fn cubemapgen() -> Self {
+        Settings {
+            schedule: Schedule::CubeMapGen { base_angle_deg: 0.0, mip_angle_deg: 1.0, mip_scale: 2.0 },
+            kernel: Kernel::Cosine,
+            levels: None,
+            solid_angle_weighting: true,
+        }
+    }
+
+    /// cmft's radiance defaults: cosine power, gloss scale 10, bias 1, phong-brdf, ε = 1e-5,
+    /// 9 levels.
+    pub fn cmft() -> Self {
+        Settings {
+            schedule: Schedule::Cmft {
+                gloss_scale: 10.0,
+                gloss_bias: 1.0,
+                lighting: Lighting::PhongBrdf,
+                epsilon: 1e-5,
+            },
+            kernel: Kernel::CosinePower,
+            levels: Some(9),
+            solid_angle_weighting: true,
+        }
+    }
+
+    /// Checks ranges once, with a message that names the offending value.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Settings(m));
+        if let Some(0) = self.levels {
+            return bad("--levels must be at least 1".into());
+        }
+        match self.schedule {
+            Schedule::CubeMapGen { base_angle_deg, mip_angle_deg, mip_scale } => {
+                for (name, v) in [("--base-angle", base_angle_deg), ("--mip-angle", mip_angle_deg)] {
+                    if !(0.0..=360.0).contains(&v) {
+                        return bad(format!("{name} {v} is outside 0..=360 degrees (full cone apex)"));
+                    }
+                }
+                if !(mip_scale.is_finite() && mip_scale > 0.0) {
+                    return bad(format!("--mip-scale {mip_scale} must be a positive number"));
+                }
+                if self.kernel == Kernel::CosinePower {
+                    return bad("the cosine-power kernel needs a gloss schedule: use --preset cmft".into());
+                }
+            }
+            Schedule::Cmft { gloss_scale, gloss_bias, epsilon, .. } => {
+                if !(gloss_scale.is_finite() && gloss_bias.is_finite()) {
+                    return bad("--gloss-scale and --gloss-bias must be finite".into());
+                }
+                if !(epsilon > 0.0 && epsilon < 1.0) {
+                    return bad(format!("cut-off epsilon {epsilon} must be in (0, 1)"));
+                }
+                if self.kernel != Kernel::CosinePower {
+                    return bad(format!(
+                        "the cmft schedule filters with the cosine-power kernel, not {:?}",
+                        self.kernel
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where a level's gather reads from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// The full-resolution input cube.
+    Base,
+    /// An earlier output level (after its fixup), CubeMapGen's chain.
+    Level(u32),
+}
+
+/// One output level of the plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LevelPlan {
+    pub level: u32,
+    pub face_size: u32,
+    pub kernel: Kernel,
+    /// Half-angle of the cone the gather visits (after clamping), radians.
+    pub half_angle_rad: f64,
+    /// The half-angle the schedule asked for before clamping, radians.
+    pub requested_half_angle_rad: f64,
+    /// Exponent n of the cosine-power lobe (0 for other kernels).
+    pub cosine_power: f64,
+    pub source: Source,
+    pub source_size: u32,
+    /// Cone radius measured in source texels at a face centre (θ / (2/N)): the size of the
+    /// per-face bounding region the gather walks.
+    pub box_radius_texels: f64,
+    /// Expected source texels inside one output texel's cone (cone solid angle / mean texel
+    /// solid angle), used to bound the work per submission.
+    pub expected_taps: f64,
+    /// Replace the level by the average of its six texels (cmft's 1×1 level).
+    pub average_faces: bool,
+    pub solid_angle_weighting: bool,
+}
+
+/// The whole bake, level by level.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    pub base_size: u32,
+    pub settings: Settings,
+    pub levels: Vec<LevelPlan>,
+}
+
+/// Largest level count for a face size: down to 1×1.
+pub fn full_chain_levels(face_size: u32) -> u32 {
+    32 - face_size.max(1).leading_zeros()
+}
+
+/// Face size of mip `level` of a base of `face_size` (never below 1).
+pub fn level_size(face_size: u32, level: u32) -> u32 {
+    (face_size >> level).max(1)
+}
+
+fn cone_solid_angle(half_angle_rad: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos())
+}
+
+impl Plan {
+    pub fn new(base_size: u32, settings: &Settings) -> Result<Plan> {
+        settings.validate()?;
+        if base_size == 0 {
+            return Err(Error::InvalidInput("the input cube has face size 0".into()));
+        }
+        let max_levels = full_chain_levels(base_size);
+        let count = settings.levels.unwrap_or(max_levels).min(max_levels);
+        let mut levels = Vec::with_capacity(count as usize);
+        for m in 0..count {
+            let face_size = level_size(base_size, m);
+            let (source, requested, cosine_power) = match settings.schedule {
+                Schedule::CubeMapGen { base_angle_deg, mip_angle_deg, mip_scale } => {
+                    let apex_deg = if m == 0 {
+                        base_angle_deg
+                    } else {
+                        mip_angle_deg * mip_scale.powi(m as i32 - 1)
+                    };
+                    let source = if m == 0 { Source::Base } else { Source::Level(m - 1) };
+                    (source, (0.5 * apex_deg).to_radians(), 0.0)
+                }
+                Schedule::Cmft { gloss_scale, gloss_bias, lighting, epsilon } => {
+                    let gloss = if count > 1 { 1.0 - m as f64 / (count - 1) as f64 } else { 1.0 };
+                    let n = lighting.apply(2f64.powf(gloss_scale * gloss + gloss_bias));
+                    // Where cosⁿθ falls to ε.
+                    let theta = epsilon.powf(1.0 / n).acos();
+                    (Source::Base, theta, n)
+                }
+            };
+            let source_size = match source {
+                Source::Base => base_size,
+                Source::Level(k) => level_size(base_size, k),
+            };
+            // Below one texel the cone would hold no texel centre but its own: CubeMapGen clamps
+            // to atan(1/N) of the source; cmft clamps to atan(1/N) of the output level.
+            let min_angle = match settings.schedule {
+                Schedule::CubeMapGen { .. } => (1.0 / source_size as f64).atan(),
+                Schedule::Cmft { .. } => (1.0 / face_size as f64).atan(),
+            };
+            let max_angle = std::f64::consts::FRAC_PI_2;
+            let half_angle_rad = requested.clamp(min_angle, max_angle);
+            let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
+            let is_cmft = matches!(settings.schedule, Schedule::Cmft { .. });
+            levels.push(LevelPlan {
+                level: m,
+                face_size,
+                kernel: settings.kernel,
+                half_angle_rad,
+                requested_half_angle_rad: requested,
+                cosine_power,
+                source,
+                source_size,
+                box_radius_texels: half_angle_rad / (2.0 / source_size as f64),
+                expected_taps: (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0),
+                average_faces: is_cmft && face_size == 1,
+                solid_angle_weighting: settings.solid_angle_weighting,
+            });
+        }
+        Ok(Plan { base_size, settings: settings.clone(), levels })
+    }
+
+    /// Total expected inside-the-cone taps (a work estimate, not a measurement).
+    pub fn expected_taps(&self) -> f64 {
+        self.levels.iter().map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2)).sum()
+    }
+
+    /// A human-readable table of the plan (what `--dry-run` prints).
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>8} {:>9} {:>12}",
+            "level", "size", "kernel", "half-angle°", "requested°", "power", "source", "box r(tx)", "taps/texel"
+        );
+        for l in &self.levels {
+            let src = match l.source {
+                Source::Base => "base".to_string(),
+                Source::Level(k) => format!("L{k}"),
+            };
+            let _ = writeln!(
+                s,
+                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>8} {:>9.2} {:>12.0}{}",
+                l.level,
+                l.face_size,
+                format!("{:?}", l.kernel).to_lowercase(),
+                l.half_angle_rad.to_degrees(),
+                l.requested_half_angle_rad.to_degrees(),
+                l.cosine_power,
+                src,
+                l.box_radius_texels,
+                l.expected_taps,
+                if l.average_faces { "  (then mean of six)" } else { "" }
+            );
+        }
+        let _ = writeln!(s, "expected inside-cone taps in total: {:.3e}", self.expected_taps());
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cmft_schedule_matches_golden_parameters() {
+        // ../shared/data/golden/cases.json, cmft_phong-brdf_gloss10_bias1_levels5.
+        let mut s = Settings::cmft();
+        s.levels = Some(5);
+        let plan = Plan::new(16, &s).unwrap();
+        let powers = [2049.0, 363.03867196751236, 65.0, 12.313708498984761, 3.0];
+        let thetas = [0.10590832189278619, 0.2505149062735771, 0.5777791958054366, 1.167341233909065, 1.5492503128796957];
+        for (l, (n, t)) in plan.levels.iter().zip(powers.iter().zip(thetas)) {
+            assert!((l.cosine_power - n).abs() < 1e-9 * n, "{l:?}");
+            assert!((l.half_angle_rad - t).abs() < 1e-12, "{l:?}");
+            assert_eq!(l.source, Source::Base);
+        }
+        assert!(plan.levels[4].average_faces);
+    }
+
+    #[test]
+    fn cubemapgen_schedule_halves_apex_and_clamps() {
+        let mut s = Settings::cubemapgen();
+        s.kernel = Kernel::Cone;
+        s.schedule = Schedule::CubeMapGen { base_angle_deg: 8.0, mip_angle_deg: 10.0, mip_scale: 2.0 };
+        let plan = Plan::new(16, &s).unwrap();
+        let apex = [8.0, 10.0, 20.0, 40.0, 80.0];
+        for (l, a) in plan.levels.iter().zip(apex) {
+            let want = (0.5f64 * a).to_radians().max((1.0 / l.source_size as f64).atan());
+            assert!((l.half_angle_rad - want).abs() < 1e-15, "{l:?}");
+        }
+        assert_eq!(plan.levels[3].source, Source::Level(2));
+        // Base angle 0 clamps to one source texel.
+        let plan = Plan::new(64, &Settings::cubemapgen()).unwrap();
+        assert!((plan.levels[0].half_angle_rad - (1.0f64 / 64.0).atan()).abs() < 1e-15);
+        assert_eq!(plan.levels.len(), 7);
+    }
+
+    #[test]
+    fn odd_and_tiny_sizes_plan() {
+        for n in [1u32, 2, 3, 5, 7, 4096] {
+            let plan = Plan::new(n, &Settings::cmft()).unwrap();
+            assert_eq!(plan.levels.len() as u32, full_chain_levels(n).min(9));
+            assert_eq!(plan.levels.last().unwrap().face_size, level_size(n, plan.levels.len() as u32 - 1));
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! The angular-extent gather in f64. Mirrors shaders/gather.wgsl.
+//!
+//! Every output texel is the average of all source texels whose centre lies inside the cone of
+//! half-angle θmax around the output texel's direction, weighted by the kernel's fall-off and
+//! by the texel's solid angle. The cone's per-face regions (see `region`) keep the walk to the
+//! texels that matter, each visited once.
+
+use crate::cube::{self, TexelInfo, FACES, FACE_BASIS};
+use crate::cubemap::CubeLevel;
+use crate::plan::{Kernel, LevelPlan};
+
+use super::region::{self, RegionCone};
+
+/// Which source texels a gather visits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Walk {
+    /// Per-face cone regions (the product).
+    Regions,
+    /// Every texel of every face (the brute-force check of the regions).
+    AllTexels,
+}
+
+/// Per-level constants of the fall-off, derived once from the plan.
+#[derive(Clone, Copy, Debug)]
+pub struct Falloff {
+    pub kernel: Kernel,
+    pub half_angle_rad: f64,
+    /// Inside test bound: 4·sin²(θmax/2).
+    pub chord2_max: f64,
+    pub cosine_power: f64,
+    /// 1/(2σ²) of the angular Gaussian, σ = θmax/3.
+    pub gauss_k: f64,
+}
+
+impl Falloff {
+    pub fn new(level: &LevelPlan) -> Self {
+        let sigma = level.half_angle_rad / 3.0;
+        Falloff {
+            kernel: level.kernel,
+            half_angle_rad: level.half_angle_rad,
+            chord2_max: cube::angle_to_chord2(level.half_angle_rad),
+            cosine_power: level.cosine_power,
+            gauss_k: 1.0 / (2.0 * sigma * sigma),
+        }
+    }
+
+    /// Kernel weight of a tap at squared chord `c2` from the axis (inside the cone).
+    pub fn weight(&self, c2: f64) -> f64 {
+        match self.kernel {
+            Kernel::Disc => 1.0,
+            Kernel::Cone => (1.0 - cube::chord2_to_angle(c2) / self.half_angle_rad).max(0.0),
+            // cos θ = 1 − c²/2.
+            Kernel::Cosine => (1.0 - 0.5 * c2).max(0.0),
+            Kernel::Gaussian => {
+                let theta = cube::chord2_to_angle(c2);
+                (-theta * theta * self.gauss_k).exp()
+            }
+            // cosⁿθ = exp(n·ln(1 − c²/2)); ln_1p keeps small angles exact.
+            Kernel::CosinePower => (self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
+        }
+    }
+}
+
+/// What one gather visited.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TapCounts {
+    /// Texels whose inside test ran.
+    pub visited: u64,
+    /// Texels that passed it.
+    pub inside: u64,
+}
+
+impl std::ops::AddAssign for TapCounts {
+    fn add_assign(&mut self, o: Self) {
+        self.visited += o.visited;
+        self.inside += o.inside;
+    }
+}
+
+/// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.
+pub fn gather(
+    src: &CubeLevel,
+    table: &[TexelInfo],
+    falloff: &Falloff,
+    cone: &RegionCone,
+    solid_angle_weighting: bool,
+    axis: [f64; 3],
+    walk: Walk,
+) -> ([f64; 4], TapCounts) {
+    let n = src.face_size;
+    let mut sum = [0.0f64; 3];
+    let mut weight_sum = 0.0f64;
+    let mut counts = TapCounts::default();
+    let tap = |idx: usize, counts: &mut TapCounts, sum: &mut [f64; 3], weight_sum: &mut f64| {
+        counts.visited += 1;
+        let t = &table[idx];
+        let c2 = cube::chord2(t.direction, axis);
+        if c2 <= falloff.chord2_max {
+            counts.inside += 1;
+            let omega = if solid_angle_weighting { t.solid_angle } else { 1.0 };
+            let w = falloff.weight(c2) * omega;
+            let v = src.texels[idx];
+            for ch in 0..3 {
+                sum[ch] += w * v[ch] as f64;
+            }
+            *weight_sum += w;
+        }
+    };
+    for face in 0..FACES {
+        let basis = &FACE_BASIS[face];
+        let local = [cube::dot(axis, basis.right), cube::dot(axis, basis.down), cube::dot(axis, basis.forward)];
+        let (row_first, row_last) = if walk == Walk::AllTexels || cone.whole_faces {
+            (0, n as i64 - 1)
+        } else {
+            let (v0, v1) = region::face_rows(local, cone);
+            if v0 > v1 {
+                continue;
+            }
+            region::texel_range(v0, v1, n)
+        };
+        for y in row_first..=row_last {
+            let (x_first, x_last) = if walk == Walk::AllTexels || cone.whole_faces {
+                (0, n as i64 - 1)
+            } else {
+                let b = cube::texel_center(y as u32, n);
+                let (u0, u1) = region::line_span(local[0], local[1], local[2], b, cone);
+                if u0 > u1 {
+                    continue;
+                }
+                region::texel_range(u0, u1, n)
+            };
+            let row = (face * n as usize + y as usize) * n as usize;
+            for x in x_first..=x_last {
+                tap(row + x as usize, &mut counts, &mut sum, &mut weight_sum);
+            }
+        }
+    }
+    let value = if weight_sum > 0.0 {
+        [sum[0] / weight_sum, sum[1] / weight_sum, sum[2] / weight_sum, 1.0]
+    } else {
+        // A cone narrower than the gap between texel centres holds none of them: the limit of
+        // the filter as θ → 0 is the texel the direction falls in.
+        let v = src.texels[nearest_texel(axis, n)];
+        [v[0] as f64, v[1] as f64, v[2] as f64, 1.0]
+    };
+    (value, counts)
+}
+
+/// Index of the texel whose footprint holds direction `d`. Mirrors `nearest_texel` in cube.wgsl.
+pub fn nearest_texel(d: [f64; 3], n: u32) -> usize {
+    let (face, a, b) = cube::direction_to_face(d);
+    let to_index = |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;
+    (face * n as usize + to_index(b)) * n as usize + to_index(a)
+}

@@ -1,0 +1,94 @@
+//! The CPU reference executor: the plan run in f64 with simple loops, one file per pass,
+//! mirroring `shaders/`. Tests use it as the oracle; `--backend cpu` uses it where no adapter
+//! exists.
+
+pub mod gather;
+pub mod region;
+
+use std::time::Instant;
+
+use crate::cube::{self, FACES};
+use crate::cubemap::{CubeLevel, Cubemap};
+use crate::plan::{LevelPlan, Plan, Source};
+use crate::report::LevelReport;
+
+pub use gather::{Falloff, TapCounts, Walk};
+
+/// Runs `plan` over `base` on the CPU. `progress` is told each finished level.
+pub fn bake(base: &CubeLevel, plan: &Plan, walk: Walk, progress: &mut dyn FnMut(&LevelReport)) -> (Cubemap, Vec<LevelReport>) {
+    let mut levels: Vec<CubeLevel> = Vec::with_capacity(plan.levels.len());
+    let mut reports = Vec::with_capacity(plan.levels.len());
+    let mut tables: Vec<(u32, Vec<cube::TexelInfo>)> = Vec::new();
+    for lp in &plan.levels {
+        let start = Instant::now();
+        let src = match lp.source {
+            Source::Base => base,
+            Source::Level(k) => &levels[k as usize],
+        };
+        if !tables.iter().any(|(n, _)| *n == src.face_size) {
+            tables.push((src.face_size, cube::texel_table(src.face_size)));
+        }
+        let table = &tables.iter().find(|(n, _)| *n == src.face_size).expect("table built above").1;
+        let (mut out, counts) = filter_level(src, table, lp, walk);
+        if lp.average_faces {
+            average_faces(&mut out);
+        }
+        let report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+        progress(&report);
+        reports.push(report);
+        levels.push(out);
+    }
+    (Cubemap { levels }, reports)
+}
+
+/// One level's gather over every output texel, split across the machine's cores.
+pub fn filter_level(src: &CubeLevel, table: &[cube::TexelInfo], lp: &LevelPlan, walk: Walk) -> (CubeLevel, TapCounts) {
+    let n = lp.face_size;
+    let falloff = Falloff::new(lp);
+    let cone = region::region_cone(lp.half_angle_rad, src.face_size);
+    let total = FACES * (n * n) as usize;
+    let threads = std::thread::available_parallelism().map(|t| t.get()).unwrap_or(1).min(total.max(1));
+    let chunk = total.div_ceil(threads);
+    let mut texels = vec![[0.0f32; 4]; total];
+    let mut counts = TapCounts::default();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = texels
+            .chunks_mut(chunk)
+            .enumerate()
+            .map(|(c, out)| {
+                let falloff = &falloff;
+                let cone = &cone;
+                s.spawn(move || {
+                    let mut counts = TapCounts::default();
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let idx = c * chunk + k;
+                        let face = idx / (n * n) as usize;
+                        let rem = (idx % (n * n) as usize) as u32;
+                        let axis = cube::texel_direction(face, rem % n, rem / n, n);
+                        let (v, c2) = gather::gather(src, table, falloff, cone, lp.solid_angle_weighting, axis, walk);
+                        counts += c2;
+                        *o = [v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32];
+                    }
+                    counts
+                })
+            })
+            .collect();
+        for h in handles {
+            counts += h.join().expect("reference gather thread panicked");
+        }
+    });
+    (CubeLevel { face_size: n, texels }, counts)
+}
+
+/// cmft's last level: every texel becomes the mean of the level (the six 1×1 faces).
+pub fn average_faces(level: &mut CubeLevel) {
+    let count = level.texels.len() as f64;
+    let mut mean = [0.0f64; 4];
+    for t in &level.texels {
+        for c in 0..4 {
+            mean[c] += t[c] as f64 / count;
+        }
+    }
+    let mean = mean.map(|v| v as f32);
+    level.texels.iter_mut().for_each(|t| *t = mean);
+}

@@ -1,0 +1,95 @@
+//! What a bake did, level by level: the JSON report (`--report FILE`) and the tables printed.
+
+use serde::Serialize;
+
+use crate::plan::{Kernel, LevelPlan, Source};
+use crate::reference::TapCounts;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelReport {
+    pub level: u32,
+    pub face_size: u32,
+    pub kernel: Kernel,
+    pub half_angle_rad: f64,
+    pub half_angle_deg: f64,
+    pub cosine_power: f64,
+    pub source: Source,
+    pub source_size: u32,
+    pub output_texels: u64,
+    /// Source texels whose inside test ran.
+    pub texels_visited: u64,
+    /// Source texels that were inside the cone (and so weighted into the result).
+    pub texels_inside: u64,
+    pub milliseconds: f64,
+}
+
+impl LevelReport {
+    pub fn new(lp: &LevelPlan, counts: TapCounts, milliseconds: f64) -> Self {
+        LevelReport {
+            level: lp.level,
+            face_size: lp.face_size,
+            kernel: lp.kernel,
+            half_angle_rad: lp.half_angle_rad,
+            half_angle_deg: lp.half_angle_rad.to_degrees(),
+            cosine_power: lp.cosine_power,
+            source: lp.source,
+            source_size: lp.source_size,
+            output_texels: 6 * (lp.face_size as u64).pow(2),
+            texels_visited: counts.visited,
+            texels_inside: counts.inside,
+            milliseconds,
+        }
+    }
+
+    /// Fraction of visited texels that were inside the cone.
+    pub fn efficiency(&self) -> f64 {
+        if self.texels_visited == 0 {
+            1.0
+        } else {
+            self.texels_inside as f64 / self.texels_visited as f64
+        }
+    }
+}
+
+/// Per-level table: the one the benchmark and the bake print.
+pub fn level_table(levels: &[LevelReport]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| level | size | half-angle° | output texels | visited | inside | inside/visited | ms | inside/s |"
+    );
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let (mut visited, mut inside, mut ms, mut out) = (0u64, 0u64, 0.0f64, 0u64);
+    for l in levels {
+        visited += l.texels_visited;
+        inside += l.texels_inside;
+        ms += l.milliseconds;
+        out += l.output_texels;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.3} | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+            l.level,
+            l.face_size,
+            l.half_angle_deg,
+            l.output_texels,
+            l.texels_visited as f64,
+            l.texels_inside as f64,
+            100.0 * l.efficiency(),
+            l.milliseconds,
+            l.texels_inside as f64 / (l.milliseconds.max(1e-6) * 1e-3)
+        );
+    }
+    let eff = if visited > 0 { inside as f64 / visited as f64 } else { 1.0 };
+    let _ = writeln!(
+        s,
+        "| all | | | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+        out,
+        visited as f64,
+        inside as f64,
+        100.0 * eff,
+        ms,
+        inside as f64 / (ms.max(1e-6) * 1e-3)
+    );
+    s
+}

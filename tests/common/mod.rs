@@ -1,0 +1,152 @@
+//! Shared test support: the GPU (skipped loudly, never in CI), synthetic cubes, and
+//! NaN-aware comparisons that name the worst texel and leave images behind.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use cubefilter::cube::FACE_NAMES;
+use cubefilter::gpu::Gpu;
+use cubefilter::{CubeLevel, Cubemap};
+
+/// Set (CI sets it) to turn "no adapter" from a loud skip into a failure.
+pub const REQUIRE_GPU_VAR: &str = "CUBEFILTER_REQUIRE_GPU";
+
+/// The shared device, or `None` (with a message) where none exists and CI did not ask for one.
+pub fn gpu() -> Option<&'static Gpu> {
+    static GPU: OnceLock<Result<Gpu, String>> = OnceLock::new();
+    match GPU.get_or_init(|| Gpu::new().map_err(|e| e.to_string())) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            if std::env::var_os(REQUIRE_GPU_VAR).is_some_and(|v| v != "0") {
+                panic!("{REQUIRE_GPU_VAR} is set but no GPU adapter is available: {e}");
+            }
+            eprintln!("SKIPPING GPU TEST: {e} (set {REQUIRE_GPU_VAR}=1 to make this a failure)");
+            None
+        }
+    }
+}
+
+pub fn shared_data() -> PathBuf {
+    // CI clones the repo beside a copy of shared/, as on the developers' machines.
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for candidate in [here.join("../shared/data"), here.join("shared/data")] {
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    panic!("cannot find shared/data beside {}", here.display());
+}
+
+/// Deterministic hash noise in [0, 1).
+pub fn hash01(mut x: u64) -> f64 {
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xff51afd7ed558ccd);
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xc4ceb9fe1a85ec53);
+    x ^= x >> 33;
+    (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// An HDR test cube: log-uniform values over [1e-3, 1e3], independent per channel.
+pub fn noise_cube(n: u32, seed: u64) -> CubeLevel {
+    CubeLevel::from_fn(n, |f, x, y| {
+        let k = ((seed * 7 + f as u64) * 4099 + y as u64) * 4099 + x as u64;
+        let c = |ch: u64| (10f64.powf(-3.0 + 6.0 * hash01(k * 3 + ch))) as f32;
+        [c(0), c(1), c(2), 1.0]
+    })
+}
+
+/// A smooth cube plus one bright texel: what filters see in real maps.
+pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
+    let mut level = CubeLevel::from_fn(n, |f, x, y| {
+        let d = cubefilter::cube::texel_direction(f, x, y, n);
+        [(1.0 + d[0]) as f32, (1.5 + d[1]) as f32, (2.0 + d[2] * d[0]) as f32, 1.0]
+    });
+    level.set(4, n / 3, n / 4, [500.0, 400.0, 300.0, 1.0]);
+    level
+}
+
+/// Where comparisons leave their images.
+pub fn artifacts_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/test-artifacts");
+    std::fs::create_dir_all(&dir).expect("create target/test-artifacts");
+    dir
+}
+
+/// Result of comparing two levels texel by texel (RGB).
+#[derive(Debug)]
+pub struct Comparison {
+    /// Texels over tolerance.
+    pub failures: usize,
+    pub texels: usize,
+    /// Solid-angle-free relative L1: Σ|a − b| / Σ|b|.
+    pub rel_l1: f64,
+    /// The worst texel: (face, x, y, actual, expected, error / tolerance).
+    pub worst: Option<(usize, u32, u32, [f32; 4], [f32; 4], f64)>,
+}
+
+/// NaN-aware comparison per channel with tolerance `rel·|expected| + abs·mean`, where `mean`
+/// is the expected level's mean |value| (so that a sun's rounding does not fail a dark texel
+/// next to it, while a wrong texel anywhere still does).
+pub fn compare_level(actual: &CubeLevel, expected: &CubeLevel, rel: f64, abs: f64) -> Comparison {
+    assert_eq!(actual.face_size, expected.face_size, "face sizes differ");
+    let n = actual.face_size;
+    let mean = expected.texels.iter().map(|t| (t[0].abs() + t[1].abs() + t[2].abs()) as f64).sum::<f64>()
+        / (3 * expected.texels.len()) as f64;
+    let abs = abs * mean;
+    let mut c = Comparison { failures: 0, texels: actual.texels.len(), rel_l1: 0.0, worst: None };
+    let (mut diff, mut total) = (0.0f64, 0.0f64);
+    for (i, (a, e)) in actual.texels.iter().zip(&expected.texels).enumerate() {
+        let mut ratio = 0.0f64;
+        for ch in 0..3 {
+            let (av, ev) = (a[ch] as f64, e[ch] as f64);
+            let r = if av.is_nan() || ev.is_nan() {
+                if av.is_nan() && ev.is_nan() { 0.0 } else { f64::INFINITY }
+            } else {
+                diff += (av - ev).abs();
+                total += ev.abs();
+                (av - ev).abs() / (abs + rel * ev.abs())
+            };
+            ratio = ratio.max(r);
+        }
+        if ratio > 1.0 {
+            c.failures += 1;
+        }
+        if c.worst.as_ref().is_none_or(|w| ratio > w.5) {
+            let face = i / (n * n) as usize;
+            let rem = (i % (n * n) as usize) as u32;
+            c.worst = Some((face, rem % n, rem / n, *a, *e, ratio));
+        }
+    }
+    c.rel_l1 = if total > 0.0 { diff / total } else { diff };
+    c
+}
+
+impl Comparison {
+    pub fn describe(&self, what: &str) -> String {
+        match self.worst {
+            Some((f, x, y, a, e, r)) => format!(
+                "{what}: {} of {} texels over tolerance, relative L1 {:.3e}; worst face {} ({}) x {x} y {y}: got {:?}, want {:?} ({r:.2}× tolerance)",
+                self.failures, self.texels, self.rel_l1, f, FACE_NAMES[f], a, e
+            ),
+            None => format!("{what}: empty"),
+        }
+    }
+}
+
+/// Compares every level; on failure writes both cubes as EXR crosses under target/ and panics
+/// with the worst texel. `allowed_failures` is a fraction of texels (rim texels of a disc).
+pub fn assert_cubes_close(name: &str, actual: &Cubemap, expected: &Cubemap, rel: f64, abs: f64, allowed_failures: f64, max_rel_l1: f64) {
+    assert_eq!(actual.levels.len(), expected.levels.len(), "{name}: level counts differ");
+    for (k, (a, e)) in actual.levels.iter().zip(&expected.levels).enumerate() {
+        let c = compare_level(a, e, rel, abs);
+        let ok = (c.failures as f64) <= allowed_failures * c.texels as f64 && c.rel_l1 <= max_rel_l1;
+        if !ok {
+            let dir = artifacts_dir();
+            let _ = cubefilter::io::write_exr_levels(&dir.join(format!("{name}-actual.exr")), actual);
+            let _ = cubefilter::io::write_exr_levels(&dir.join(format!("{name}-expected.exr")), expected);
+            panic!("{} (images in {})", c.describe(&format!("{name} level {k}")), dir.display());
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! The angular-extent gather: invariants, regions against brute force, GPU against the CPU
+//! reference.
+
+mod common;
+
+use cubefilter::cube;
+use cubefilter::gpu::GpuOptions;
+use cubefilter::plan::{Kernel, Plan, Schedule, Settings, LevelPlan, Source};
+use cubefilter::reference::{self, Walk};
+use cubefilter::CubeLevel;
+
+use common::*;
+
+fn cubemapgen(kernel: Kernel, base: f64, mip: f64) -> Settings {
+    let mut s = Settings::cubemapgen();
+    s.kernel = kernel;
+    s.schedule = Schedule::CubeMapGen { base_angle_deg: base, mip_angle_deg: mip, mip_scale: 2.0 };
+    s
+}
+
+fn all_settings() -> Vec<(String, Settings)> {
+    let mut v: Vec<(String, Settings)> = [Kernel::Disc, Kernel::Cone, Kernel::Cosine, Kernel::Gaussian]
+        .iter()
+        .map(|&k| (format!("cubemapgen-{k:?}"), cubemapgen(k, 8.0, 10.0)))
+        .collect();
+    v.push(("cmft".into(), Settings::cmft()));
+    v
+}
+
+#[test]
+fn constant_environment_stays_constant_cpu() {
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    for n in [1u32, 3, 8] {
+        let base = CubeLevel::filled(n, value);
+        for (name, s) in all_settings() {
+            let plan = Plan::new(n, &s).unwrap();
+            let (out, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            for (k, level) in out.levels.iter().enumerate() {
+                for t in &level.texels {
+                    for ch in 0..3 {
+                        let err = (t[ch] - value[ch]).abs() / value[ch];
+                        assert!(err < 1e-6, "{name} n={n} level {k}: {t:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn constant_environment_stays_constant_gpu() {
+    let Some(gpu) = gpu() else { return };
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    for n in [1u32, 3, 8, 32] {
+        let base = CubeLevel::filled(n, value);
+        for (name, s) in all_settings() {
+            let plan = Plan::new(n, &s).unwrap();
+            let (out, _) = gpu.bake(&base, &plan, &GpuOptions::default(), &mut |_| {}).unwrap();
+            for (k, level) in out.levels.iter().enumerate() {
+                for t in &level.texels {
+                    for ch in 0..3 {
+                        let err = (t[ch] - value[ch]).abs() / value[ch];
+                        assert!(err < 2e-5, "{name} n={n} level {k}: {t:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A one-level plan with an explicit half-angle over a source of size n.
+fn single_level(kernel: Kernel, n: u32, half_angle_rad: f64, power: f64) -> LevelPlan {
+    let mut s = Settings::cmft();
+    s.levels = Some(1);
+    let mut lp = Plan::new(n, &s).unwrap().levels.remove(0);
+    lp.kernel = kernel;
+    lp.half_angle_rad = half_angle_rad;
+    lp.requested_half_angle_rad = half_angle_rad;
+    lp.cosine_power = power;
+    lp.source = Source::Base;
+    lp.average_faces = false;
+    lp
+}
+
+#[test]
+fn regions_miss_nothing() {
+    // Half-angles from below one texel to a hemisphere, on odd, tiny and power-of-two faces:
+    // the region walk must give exactly the brute-force result (same inside texels, same order).
+    for n in [1u32, 2, 3, 7, 8, 16, 32] {
+        let src = noise_cube(n, n as u64);
+        let table = cube::texel_table(n);
+        let texel = (1.0 / n as f64).atan();
+        let angles = [0.3 * texel, texel, 2.5 * texel, 0.2, 0.7, 1.2, 1.5, 1.5707, std::f64::consts::FRAC_PI_2];
+        for &theta in &angles {
+            for kernel in [Kernel::Disc, Kernel::CosinePower] {
+                let lp = single_level(kernel, n, theta, 8.0);
+                let (regions, rc) = reference::filter_level(&src, &table, &lp, Walk::Regions);
+                let (brute, bc) = reference::filter_level(&src, &table, &lp, Walk::AllTexels);
+                assert_eq!(rc.inside, bc.inside, "n={n} θ={theta}: regions found {} inside texels, brute force {}", rc.inside, bc.inside);
+                assert_eq!(regions, brute, "n={n} θ={theta} {kernel:?}");
+                assert!(rc.visited <= bc.visited);
+            }
+        }
+    }
+}
+
+#[test]
+fn regions_are_tight() {
+    // The walk must visit little more than the cone (≥ 70 % inside) for cones a few texels wide.
+    let n = 64;
+    let src = noise_cube(n, 1);
+    let table = cube::texel_table(n);
+    for theta in [0.1, 0.3, 0.8, 1.3] {
+        let lp = single_level(Kernel::Disc, n, theta, 1.0);
+        let (_, c) = reference::filter_level(&src, &table, &lp, Walk::Regions);
+        let eff = c.inside as f64 / c.visited as f64;
+        assert!(eff > 0.9, "θ={theta}: only {:.1} % of visited texels inside", 100.0 * eff);
+    }
+}
+
+#[test]
+fn gpu_regions_miss_nothing() {
+    let Some(gpu) = gpu() else { return };
+    for n in [1u32, 2, 3, 7, 16] {
+        let base = noise_cube(n, 11 + n as u64);
+        for s in [cubemapgen(Kernel::Disc, 20.0, 40.0), Settings::cmft()] {
+            let plan = Plan::new(n, &s).unwrap();
+            let regions = GpuOptions::default();
+            let brute = GpuOptions { all_texels: true, ..GpuOptions::default() };
+            let (a, ra) = gpu.bake(&base, &plan, &regions, &mut |_| {}).unwrap();
+            let (b, rb) = gpu.bake(&base, &plan, &brute, &mut |_| {}).unwrap();
+            for (x, y) in ra.iter().zip(&rb) {
+                assert_eq!(x.texels_inside, y.texels_inside, "n={n} level {}", x.level);
+            }
+            assert_cubes_close(&format!("gpu-regions-vs-brute-{n}"), &a, &b, 1e-5, 1e-9, 0.0, 1e-5);
+        }
+    }
+}
+
+#[test]
+fn gpu_matches_cpu_reference_synthetic() {
+    let Some(gpu) = gpu() else { return };
+    for n in [5u32, 16, 32] {
+        let base = smooth_cube_with_sun(n);
+        for (name, s) in all_settings() {
+            let plan = Plan::new(n, &s).unwrap();
+            let (g, gr) = gpu.bake(&base, &plan, &GpuOptions::default(), &mut |_| {}).unwrap();
+            let (c, cr) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            // A disc's rim texel can fall either side of the boundary in f32 vs f64.
+            let (allowed, l1) = if s.kernel == Kernel::Disc { (0.02, 2e-3) } else { (0.0, 2e-5) };
+            assert_cubes_close(&format!("gpu-vs-cpu-{name}-{n}"), &g, &c, 1e-4, 1e-4, allowed, l1);
+            for (x, y) in gr.iter().zip(&cr) {
+                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs() / (y.texels_inside as f64).max(1.0);
+                assert!(d < 1e-3, "{name} n={n} level {}: inside counts {} vs {}", x.level, x.texels_inside, y.texels_inside);
+            }
+        }
+    }
+}

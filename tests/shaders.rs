@@ -1,0 +1,76 @@
+//! Every assembled WGSL module validates with naga, and Rust↔WGSL uniform layouts match.
+//! No GPU needed.
+
+use cubefilter::gpu::gather::{GatherParams, WeightParams};
+use cubefilter::gpu::shaders;
+
+#[test]
+fn every_module_validates() {
+    for (name, source) in shaders::modules() {
+        if let Err(diagnostic) = shaders::validate(name, &source) {
+            panic!("{name}.wgsl does not validate:\n{diagnostic}");
+        }
+    }
+}
+
+/// (member name, offset) pairs and the size of a WGSL struct, from naga's layouter.
+fn wgsl_layout(module_name: &str, struct_name: &str) -> (Vec<(String, u32)>, u32) {
+    let source = shaders::modules().into_iter().find(|(n, _)| *n == module_name).expect("module exists").1;
+    let (module, _) = shaders::validate(module_name, &source).expect("validates");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layouts");
+    for (handle, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(struct_name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                let m = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                assert_eq!(layouter[handle].size, *span);
+                return (m, *span);
+            }
+        }
+    }
+    panic!("struct {struct_name} not found in {module_name}");
+}
+
+macro_rules! rust_offsets {
+    ($ty:ty, $($field:ident),* $(,)?) => {
+        vec![$((stringify!($field).to_string(), std::mem::offset_of!($ty, $field) as u32)),*]
+    };
+}
+
+#[test]
+fn gather_params_layout_matches_wgsl() {
+    let (wgsl, size) = wgsl_layout("gather", "GatherParams");
+    let rust = rust_offsets!(
+        GatherParams,
+        src_size,
+        dst_size,
+        row_offset,
+        row_count,
+        flags,
+        stats_slot,
+        region_whole,
+        chunk_index,
+        chunk_rows,
+        _pad0,
+        _pad1,
+        _pad2,
+        chord2_max,
+        inv_half_angle,
+        cosine_power,
+        gauss_k,
+        region_sin2,
+        region_cos,
+        _pad3,
+        _pad4,
+    );
+    assert_eq!(wgsl, rust, "GatherParams members differ between Rust and WGSL");
+    assert_eq!(size as usize, std::mem::size_of::<GatherParams>());
+}
+
+#[test]
+fn weight_params_layout_matches_wgsl() {
+    let (wgsl, size) = wgsl_layout("weight", "WeightParams");
+    let rust = rust_offsets!(WeightParams, texel_count, solid_angle, _pad0, _pad1);
+    assert_eq!(wgsl, rust);
+    assert_eq!(size as usize, std::mem::size_of::<WeightParams>());
+}
