@@ -1,15 +1,23 @@
 // Angular-extent gather (Isidoro & Mitchell 2005). Mirrored by src/reference/gather.rs and
 // src/reference/region.rs, function for function.
 //
-// One invocation per output texel (8×8 workgroups, z = face). Each sums, over the per-face
-// regions of its cone, source texels whose centre passes the chord-length inside test,
-// weighted by the kernel fall-off; the source arrives already multiplied by each texel's solid
-// angle from the normalizer table (weight.wgsl), so one load serves a tap.
+// Every output texel sums, over the per-face regions of its cone, the source texels whose
+// centre passes the chord-length inside test, weighted by the kernel fall-off; the source
+// arrives multiplied by each texel's solid angle (weight.wgsl), so `.w` accumulates Σ w·Ω.
 //
-// Work per invocation is split into chunks of at most `chunk_rows` region rows: a submission
-// then has bounded cost (driver watchdogs), and lavapipe, whose gallivm caps every invocation
-// at 65535 loop iterations in total (silently), never truncates a sum. Partial sums pass
-// between chunks through `accum`.
+// Two schedules of the same walk (`accumulate`), 8×8 workgroups, z = face:
+// - `gather`: one invocation per output texel walks its own cone.
+// - `gather_quad`: one invocation walks one region holding the cones of a 2×2 block of output
+//   texels and weights every tap for all four, so each load (what bounds lavapipe) serves
+//   four texels. Chosen per level where the shared region stays tight (src/gpu/gather.rs).
+// - `gather_wide`: a workgroup of 64 invocations shares one output texel's walk, each taking
+//   every 64th texel of a row, and adds up the parts in workgroup memory. For wide cones over
+//   few output texels: neighbouring lanes load neighbouring texels, and all cores get work.
+//
+// Work per invocation is split into chunks of at most `chunk_taps` taps of its walk: a
+// submission then has bounded cost (driver watchdogs), and lavapipe, whose gallivm silently
+// ends the loops of a workgroup after 65535 iterations in total, never truncates a sum.
+// Partial sums pass between chunks through `accum`.
 
 // Keep in sync with GatherParams in src/gpu/gather.rs.
 struct GatherParams {
@@ -24,9 +32,9 @@ struct GatherParams {
     stats_slot: u32,
     // The inflated cone reaches 90°: walk whole faces.
     region_whole: u32,
-    // This chunk covers region rows [chunk_index·chunk_rows, (chunk_index+1)·chunk_rows).
+    // This chunk covers taps [chunk_index·chunk_taps, (chunk_index+1)·chunk_taps) of the walk.
     chunk_index: u32,
-    chunk_rows: u32,
+    chunk_taps: u32,
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
@@ -36,18 +44,19 @@ struct GatherParams {
     cosine_power: f32,
     // 1/(2σ²) of the angular Gaussian.
     gauss_k: f32,
-    // sin² and cos of the slightly inflated half-angle the regions are built from.
+    // sin, sin² and cos of the slightly inflated half-angle the regions are built from.
+    region_sin: f32,
     region_sin2: f32,
     region_cos: f32,
     _pad3: u32,
-    _pad4: u32,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 
-// 0 disc, 1 cone, 2 cosine, 3 gaussian, 4 cosine power: Kernel::shader_id in src/plan.rs.
+// 0 disc, 1 cone, 2 cosine, 3 gaussian, 4 cosine power, 5 cosine power whose cone reaches
+// past cos θ = 15/16 (so ln(1 − x) needs more than its series): Kernel::shader_id in src/plan.rs.
 override KERNEL: u32 = 0u;
 
 // Keep in sync with src/reference/region.rs.
@@ -56,12 +65,21 @@ const TINY: f32 = 1e-6;
 const UNBOUNDED: f32 = 4.0;
 
 @group(0) @binding(0) var<uniform> params: GatherParams;
+// Normalizer table of the source size: xyz = unit direction (built in f64), w = solid angle.
+@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
 // Source texels weighted by solid angle: rgb·Ω, Ω (or rgb, 1 without solid-angle weighting).
-@group(0) @binding(1) var<storage, read> src: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> dst: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
 // Partial sums between chunks: Σ w·rgb·Ω, Σ w·Ω.
-@group(0) @binding(3) var<storage, read_write> accum: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> stats: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read_write> accum: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> stats: array<atomic<u32>>;
+
+// The cone the regions are built from: sin² and cos of its half-angle, or whole faces.
+struct RegionCone {
+    sin2: f32,
+    cos: f32,
+    whole: bool,
+}
 
 // asin to f32 accuracy (the Cephes asinf polynomial). Vulkan lets asin be as loose as its
 // atan (4096 ULP), and lavapipe's is off by ~1e-4, which shows in cone and Gaussian weights.
@@ -84,12 +102,28 @@ fn angle_of_chord2(c2: f32) -> f32 {
     return 2.0 * asin_accurate(min(0.5 * sqrt(c2), 1.0));
 }
 
-// ln(1 − x) without losing small x (WGSL has no log1p).
+// ln(1 − x) for x < 1/16, to f32 accuracy (WGSL has no log1p, and lavapipe's log is only
+// good to 5e-7 absolute, which an exponent n in the thousands would turn into 1e-3).
+fn ln_one_minus_small(x: f32) -> f32 {
+    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * (1.0 / 6.0))))));
+}
+
+// ln(1 − x) on [0, 1]: the series below 1/16, the built-in log above (reached only by wide
+// lobes, whose small n keeps the log's error small). Branch-free: lanes disagree.
 fn ln_one_minus(x: f32) -> f32 {
-    if (x < 0.0625) {
-        return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * (1.0 / 6.0))))));
-    }
-    return log(1.0 - x);
+    return select(ln_one_minus_small(x), log(1.0 - x), x >= 0.0625);
+}
+
+const LOG2_E: f32 = 1.4426950408889634;
+
+// 2^u for u in [−126, 0] (a weight's exponent), without the range checks of the built-in:
+// u = k + f, 2^f by a degree-6 polynomial (relative error below 2e-7), 2^k by the exponent bits.
+fn exp2_small(u: f32) -> f32 {
+    let v = max(u, -126.0);
+    let k = floor(v);
+    let f = v - k;
+    let p = 1.0 + f * (0.69314718 + f * (0.24022652 + f * (0.05550411 + f * (0.00961813 + f * (0.00133336 + f * 0.00015404)))));
+    return p * bitcast<f32>(u32(i32(k) + 127) << 23u);
 }
 
 fn kernel_weight(c2: f32) -> f32 {
@@ -103,25 +137,32 @@ fn kernel_weight(c2: f32) -> f32 {
         let theta = angle_of_chord2(c2);
         return exp(-theta * theta * params.gauss_k);
     }
-    return exp(params.cosine_power * ln_one_minus(0.5 * c2));
+    let x = 0.5 * c2;
+    var ln: f32;
+    if (KERNEL == 4u) {
+        ln = ln_one_minus_small(x);
+    } else {
+        ln = ln_one_minus(x);
+    }
+    return exp2_small(params.cosine_power * LOG2_E * ln);
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
 // axis (ct, cw, cn); empty when x > y. See line_span in src/reference/region.rs.
-fn line_span(ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
+fn line_span(cone: RegionCone, ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
     let m = cw * w + cn;
     let q = 1.0 + w * w;
     let e = cw - cn * w;
-    let disc = params.region_sin2 * q - e * e;
+    let disc = cone.sin2 * q - e * e;
     if (disc < 0.0) {
         return vec2(1.0, -1.0);
     }
-    let a = params.region_sin2 - (cw * cw + cn * cn);
+    let a = cone.sin2 - (cw * cw + cn * cn);
     if (abs(a) <= TINY) {
         return vec2(-UNBOUNDED, UNBOUNDED);
     }
     let b = ct * m;
-    let root = params.region_cos * sqrt(disc);
+    let root = cone.cos * sqrt(disc);
     let r1 = (-b + root) / a;
     let r2 = (-b - root) / a;
     let lo = min(r1, r2);
@@ -140,13 +181,13 @@ fn line_span(ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
 
 // Range of row coordinates b the cone reaches on a face, for local axis c. See face_rows in
 // src/reference/region.rs.
-fn face_rows(c: vec3<f32>) -> vec2<f32> {
+fn face_rows(cone: RegionCone, c: vec3<f32>) -> vec2<f32> {
     var lo = UNBOUNDED;
     var hi = -UNBOUNDED;
     for (var k = 0; k < 2; k++) {
         let edge = select(-1.0, 1.0, k == 1);
         // Left and right edges: lines along b.
-        let s = line_span(c.y, c.x, c.z, edge);
+        let s = line_span(cone, c.y, c.x, c.z, edge);
         let s0 = max(s.x, -1.0);
         let s1 = min(s.y, 1.0);
         if (s0 <= s1) {
@@ -154,13 +195,13 @@ fn face_rows(c: vec3<f32>) -> vec2<f32> {
             hi = max(hi, s1);
         }
         // Top and bottom edges: lines along a.
-        let t = line_span(c.x, c.y, c.z, edge);
+        let t = line_span(cone, c.x, c.y, c.z, edge);
         if (max(t.x, -1.0) <= min(t.y, 1.0)) {
             lo = min(lo, edge);
             hi = max(hi, edge);
         }
     }
-    let s2 = params.region_sin2;
+    let s2 = cone.sin2;
     let qa = s2 - c.z * c.z;
     let qb = c.y * c.z;
     let qdisc = s2 * (c.y * c.y + c.z * c.z - s2);
@@ -194,13 +235,156 @@ fn texel_range(s: vec2<f32>, n: u32) -> vec2<i32> {
     return vec2(first, last);
 }
 
-// One tap at the texel whose unnormalised direction is p: (kernel weight, 1) inside the cone,
-// (0, 0) outside it or past the row's end.
-fn tap(p: vec3<f32>, axis: vec3<f32>, valid: bool) -> vec2<f32> {
-    let d = p * inverseSqrt(dot(p, p)) - axis;
+
+// One output texel's share of a walk: Σ w·(rgb·Ω, Ω) and how many taps were inside its cone.
+struct Taps {
+    sum: vec4<f32>,
+    inside: u32,
+}
+
+// What one walk gathered for up to four output texels.
+struct Walked {
+    t0: Taps,
+    t1: Taps,
+    t2: Taps,
+    t3: Taps,
+    visited: u32,
+}
+
+// One tap of a shared walk for one output texel.
+fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>) {
+    let d = dir - axis;
     let c2 = dot(d, d);
-    let inside = valid && c2 <= params.chord2_max;
-    return select(vec2(0.0), vec2(kernel_weight(c2), 1.0), inside);
+    if (c2 <= params.chord2_max) {
+        (*taps).sum += value * kernel_weight(c2);
+        (*taps).inside += 1u;
+    }
+}
+
+// Walks this chunk's rows of the regions of `cone` around `walk_axis`, summing the taps of
+// `count` (1, 2 or 4) output texels from the same loads. `count` is a constant at each call
+// site, so the unused texels compile away.
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32) -> Walked {
+    let n = params.src_size;
+    let chunk_first = params.chunk_index * params.chunk_taps;
+    let chunk_end = chunk_first + params.chunk_taps;
+    let zero = Taps(vec4(0.0), 0u);
+    var out = Walked(zero, zero, zero, zero, 0u);
+    let axis0 = axes[0];
+    let axis1 = axes[1];
+    let axis2 = axes[2];
+    let axis3 = axes[3];
+    // Taps of the walk before the current row, to place each row in the chunk sequence.
+    var taps_before = 0u;
+    for (var f = 0u; f < 6u && taps_before < chunk_end; f++) {
+        let c = walk_axis * face_basis(f);
+        var rows = vec2(0, i32(n) - 1);
+        if (!cone.whole) {
+            let r = face_rows(cone, c);
+            if (r.x > r.y) {
+                continue;
+            }
+            rows = texel_range(r, n);
+        }
+        for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
+            var cols = vec2(0, i32(n) - 1);
+            if (!cone.whole) {
+                let s = line_span(cone, c.x, c.y, c.z, texel_center(u32(j), n));
+                if (s.x > s.y) {
+                    continue;
+                }
+                cols = texel_range(s, n);
+            }
+            if (cols.x > cols.y) {
+                continue;
+            }
+            let len = u32(cols.y - cols.x + 1);
+            // The part of this row that falls in the chunk.
+            let skip = max(chunk_first, taps_before) - taps_before;
+            let take = min(chunk_end, taps_before + len) - taps_before;
+            taps_before += len;
+            if (skip >= take) {
+                continue;
+            }
+            // Partial sums per row keep f32 accumulation error growing with the row length
+            // plus the row count, not with the whole tap count.
+            var r0 = zero;
+            var r1 = zero;
+            var r2 = zero;
+            var r3 = zero;
+            let row_start = (f * n + u32(j)) * n + u32(cols.x);
+            for (var i = row_start + skip; i < row_start + take; i++) {
+                let dir = table[i].xyz;
+                if (count == 1u) {
+                    // Alone, loading the value only inside the cone is faster on lavapipe.
+                    let d = dir - axis0;
+                    let c2 = dot(d, d);
+                    if (c2 <= params.chord2_max) {
+                        r0.sum += src[i] * kernel_weight(c2);
+                        r0.inside += 1u;
+                    }
+                } else {
+                    let v = src[i];
+                    tap(&r0, dir, v, axis0);
+                    tap(&r1, dir, v, axis1);
+                    if (count == 4u) {
+                        tap(&r2, dir, v, axis2);
+                        tap(&r3, dir, v, axis3);
+                    }
+                }
+            }
+            out.visited += take - skip;
+            out.t0.sum += r0.sum;
+            out.t0.inside += r0.inside;
+            out.t1.sum += r1.sum;
+            out.t1.inside += r1.inside;
+            out.t2.sum += r2.sum;
+            out.t2.inside += r2.inside;
+            out.t3.sum += r3.sum;
+            out.t3.inside += r3.inside;
+        }
+    }
+    return out;
+}
+
+// Adds the chunk's taps to the texel's running sum; the last chunk normalises and writes it.
+fn finish(out_index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
+    var sum = taps.sum;
+    if ((params.flags & FLAG_FIRST_CHUNK) == 0u) {
+        sum += accum[out_index];
+    }
+    if ((params.flags & FLAG_LAST_CHUNK) == 0u) {
+        accum[out_index] = sum;
+    } else {
+        var value: vec3<f32>;
+        if (sum.w > 0.0) {
+            value = sum.xyz / sum.w;
+        } else {
+            // No texel centre inside a sub-texel cone: its limit is the texel it points into.
+            let t = src[nearest_texel(axis, params.src_size)];
+            value = t.xyz / t.w;
+        }
+        dst[out_index] = vec4(value, 1.0);
+    }
+    atomicAdd(&stats[2u * params.stats_slot], visited);
+    atomicAdd(&stats[2u * params.stats_slot + 1u], taps.inside);
+}
+
+fn level_cone() -> RegionCone {
+    let whole = (params.flags & FLAG_ALL_TEXELS) != 0u || params.region_whole != 0u;
+    return RegionCone(params.region_sin2, params.region_cos, whole);
+}
+
+// The region cone widened to hold the cones of every axis within `chord` of `centre`, built
+// without trigonometric calls (lavapipe's are only good to ~5e-4).
+fn widened_cone(chord: f32) -> RegionCone {
+    // Margin for the chord's f32 rounding (about 1e-7).
+    let ch = chord + 2e-6;
+    let cos_r = 1.0 - 0.5 * ch * ch;
+    let sin_r = ch * sqrt(max(1.0 - 0.25 * ch * ch, 0.0));
+    let s = params.region_sin * cos_r + params.region_cos * sin_r;
+    let k = params.region_cos * cos_r - params.region_sin * sin_r;
+    return RegionCone(s * s, k, level_cone().whole || k <= TINY);
 }
 
 @compute @workgroup_size(8, 8, 1)
@@ -212,48 +396,85 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
         return;
     }
-    let out_index = (face * n_dst + y) * n_dst + x;
     let axis = texel_direction(face, x, y, n_dst);
-    let n = params.src_size;
-    let inv_n2 = 2.0 / f32(n);
-    let whole = (params.flags & FLAG_ALL_TEXELS) != 0u || params.region_whole != 0u;
-    let chunk_first = params.chunk_index * params.chunk_rows;
-    let chunk_end = chunk_first + params.chunk_rows;
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u);
+    finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
+}
 
-    var sum = vec4<f32>(0.0);
-    if ((params.flags & FLAG_FIRST_CHUNK) == 0u) {
-        sum = accum[out_index];
+// A 2×2 block of output texels per invocation, walking one region that holds all four cones:
+// every load then serves four texels. Used where the shared region stays tight.
+@compute @workgroup_size(8, 8, 1)
+fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n_dst = params.dst_size;
+    let last_row = params.row_offset + params.row_count - 1u;
+    let x0 = 2u * gid.x;
+    let y0 = 2u * gid.y + params.row_offset;
+    let face = gid.z;
+    if (x0 >= n_dst || y0 > last_row) {
+        return;
     }
-    var visited = 0u;
+    let x1 = min(x0 + 1u, n_dst - 1u);
+    let y1 = min(y0 + 1u, last_row);
+    let a0 = texel_direction(face, x0, y0, n_dst);
+    let a1 = texel_direction(face, x1, y0, n_dst);
+    let a2 = texel_direction(face, x0, y1, n_dst);
+    let a3 = texel_direction(face, x1, y1, n_dst);
+    let centre = normalize(a0 + a1 + a2 + a3);
+    let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
+    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u);
+    let row0 = (face * n_dst + y0) * n_dst;
+    let row1 = (face * n_dst + y1) * n_dst;
+    finish(row0 + x0, a0, walked.t0, walked.visited);
+    if (x0 + 1u < n_dst) {
+        finish(row0 + x1, a1, walked.t1, walked.visited);
+    }
+    if (y0 + 1u <= last_row) {
+        finish(row1 + x0, a2, walked.t2, walked.visited);
+        if (x0 + 1u < n_dst) {
+            finish(row1 + x1, a3, walked.t3, walked.visited);
+        }
+    }
+}
+
+var<workgroup> wide_sum: array<vec4<f32>, 64>;
+var<workgroup> wide_inside: array<u32, 64>;
+var<workgroup> wide_visited: array<u32, 64>;
+
+// One output texel per workgroup (x, y, face from the workgroup id); lane k takes texels
+// k, k + 64, … of every row of this chunk of the walk.
+@compute @workgroup_size(64, 1, 1)
+fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let n_dst = params.dst_size;
+    let x = wid.x;
+    let y = wid.y + params.row_offset;
+    let face = wid.z;
+    // Uniform across the workgroup, so returning here keeps the barrier below uniform.
+    if (x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
+        return;
+    }
+    let axis = texel_direction(face, x, y, n_dst);
+    let cone = level_cone();
+    let n = params.src_size;
+    let chunk_first = params.chunk_index * params.chunk_taps;
+    let chunk_end = chunk_first + params.chunk_taps;
+    var sum = vec4<f32>(0.0);
     var inside = 0u;
-    // Region rows of earlier faces, to place this face's rows in the chunk sequence.
-    var rows_before = 0u;
-    for (var f = 0u; f < 6u && rows_before < chunk_end; f++) {
-        let m = face_basis(f);
-        let c = axis * m;
+    var visited = 0u;
+    var taps_before = 0u;
+    for (var f = 0u; f < 6u && taps_before < chunk_end; f++) {
+        let c = axis * face_basis(f);
         var rows = vec2(0, i32(n) - 1);
-        if (!whole) {
-            let r = face_rows(c);
+        if (!cone.whole) {
+            let r = face_rows(cone, c);
             if (r.x > r.y) {
                 continue;
             }
             rows = texel_range(r, n);
-            if (rows.x > rows.y) {
-                continue;
-            }
         }
-        let count = u32(rows.y - rows.x + 1);
-        // The part of this face's rows that falls in the chunk.
-        let skip = max(chunk_first, rows_before) - rows_before;
-        let take = min(chunk_end, rows_before + count) - rows_before;
-        rows_before += count;
-        // Walking a row steps the unnormalised direction by 2/N along the face's right axis.
-        let step = inv_n2 * m[0];
-        for (var j = rows.x + i32(skip); j < rows.x + i32(take); j++) {
-            let b = texel_center(u32(j), n);
+        for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
             var cols = vec2(0, i32(n) - 1);
-            if (!whole) {
-                let s = line_span(c.x, c.y, c.z, b);
+            if (!cone.whole) {
+                let s = line_span(cone, c.x, c.y, c.z, texel_center(u32(j), n));
                 if (s.x > s.y) {
                     continue;
                 }
@@ -262,41 +483,39 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
             if (cols.x > cols.y) {
                 continue;
             }
-            // A partial sum per row keeps f32 accumulation error growing with the row length
-            // plus the row count, not with the whole tap count.
-            var row_sum = vec4<f32>(0.0);
-            let row_base = (f * n + u32(j)) * n;
-            let last = row_base + u32(cols.y);
-            var p = m[2] + texel_center(u32(cols.x), n) * m[0] + b * m[1];
-            // Four taps per iteration: fewer loop iterations (lavapipe's budget) and loads in
-            // flight together.
-            for (var i = row_base + u32(cols.x); i <= last; i += 4u) {
-                let t0 = tap(p, axis, true);
-                let t1 = tap(p + step, axis, i + 1u <= last);
-                let t2 = tap(p + 2.0 * step, axis, i + 2u <= last);
-                let t3 = tap(p + 3.0 * step, axis, i + 3u <= last);
-                row_sum += src[i] * t0.x + src[min(i + 1u, last)] * t1.x + src[min(i + 2u, last)] * t2.x
-                    + src[min(i + 3u, last)] * t3.x;
-                inside += u32(t0.y + t1.y + t2.y + t3.y);
-                p += 4.0 * step;
+            let len = u32(cols.y - cols.x + 1);
+            let skip = max(chunk_first, taps_before) - taps_before;
+            let take = min(chunk_end, taps_before + len) - taps_before;
+            taps_before += len;
+            if (skip >= take) {
+                continue;
             }
-            visited += u32(cols.y - cols.x + 1);
-            sum += row_sum;
+            let row_start = (f * n + u32(j)) * n + u32(cols.x);
+            var row = vec4<f32>(0.0);
+            for (var i = row_start + skip + lane; i < row_start + take; i += 64u) {
+                let d = table[i].xyz - axis;
+                let c2 = dot(d, d);
+                if (c2 <= params.chord2_max) {
+                    row += src[i] * kernel_weight(c2);
+                    inside += 1u;
+                }
+                visited += 1u;
+            }
+            sum += row;
         }
     }
-    if ((params.flags & FLAG_LAST_CHUNK) == 0u) {
-        accum[out_index] = sum;
-    } else {
-        var value: vec3<f32>;
-        if (sum.w > 0.0) {
-            value = sum.xyz / sum.w;
-        } else {
-            // No texel centre inside a sub-texel cone: its limit is the texel it points into.
-            let t = src[nearest_texel(axis, n)];
-            value = t.xyz / t.w;
+    wide_sum[lane] = sum;
+    wide_inside[lane] = inside;
+    wide_visited[lane] = visited;
+    workgroupBarrier();
+    if (lane == 0u) {
+        var total = Taps(vec4(0.0), 0u);
+        var total_visited = 0u;
+        for (var k = 0u; k < 64u; k++) {
+            total.sum += wide_sum[k];
+            total.inside += wide_inside[k];
+            total_visited += wide_visited[k];
         }
-        dst[out_index] = vec4(value, 1.0);
+        finish((face * n_dst + y) * n_dst + x, axis, total, total_visited);
     }
-    atomicAdd(&stats[2u * params.stats_slot], visited);
-    atomicAdd(&stats[2u * params.stats_slot + 1u], inside);
 }

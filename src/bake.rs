@@ -26,7 +26,11 @@ pub struct InputReport {
 /// Reads an EXR environment (lat-long 2:1 or horizontal cross 4:3), sanitizes it (DESIGN.md §4:
 /// before any resampling, so a negative texel cannot spread), and turns it into a cube.
 /// `face_size` applies to lat-long input (default: height / 2); a cross is taken as it is.
-pub fn load_input(path: &Path, face_size: Option<u32>, sanitize: &SanitizeOptions) -> Result<(CubeLevel, InputReport)> {
+pub fn load_input(
+    path: &Path,
+    face_size: Option<u32>,
+    sanitize: &SanitizeOptions,
+) -> Result<(CubeLevel, InputReport)> {
     let mut image = io::read_exr(path)?;
     let layout = io::detect_layout(image.width, image.height)?;
     let stats = io::sanitize(&mut image, sanitize)?;
@@ -104,7 +108,12 @@ impl Executor {
         }
     }
 
-    pub fn bake(&self, base: &CubeLevel, plan: &Plan, progress: &mut dyn FnMut(&LevelReport)) -> Result<(Cubemap, Vec<LevelReport>)> {
+    pub fn bake(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        progress: &mut dyn FnMut(&LevelReport),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
         match self {
             Executor::Gpu(g) => g.bake(base, plan, &GpuOptions::default(), progress),
             Executor::Cpu => Ok(reference::bake(base, plan, Walk::Regions, progress)),

@@ -23,17 +23,41 @@ pub struct FaceBasis {
 /// Keep in sync with `FACE_BASIS` in shaders/cube.wgsl.
 pub const FACE_BASIS: [FaceBasis; FACES] = [
     // +X: ( 1, −b, −a)
-    FaceBasis { right: [0.0, 0.0, -1.0], down: [0.0, -1.0, 0.0], forward: [1.0, 0.0, 0.0] },
+    FaceBasis {
+        right: [0.0, 0.0, -1.0],
+        down: [0.0, -1.0, 0.0],
+        forward: [1.0, 0.0, 0.0],
+    },
     // −X: (−1, −b,  a)
-    FaceBasis { right: [0.0, 0.0, 1.0], down: [0.0, -1.0, 0.0], forward: [-1.0, 0.0, 0.0] },
+    FaceBasis {
+        right: [0.0, 0.0, 1.0],
+        down: [0.0, -1.0, 0.0],
+        forward: [-1.0, 0.0, 0.0],
+    },
     // +Y: ( a,  1,  b)
-    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, 0.0, 1.0], forward: [0.0, 1.0, 0.0] },
+    FaceBasis {
+        right: [1.0, 0.0, 0.0],
+        down: [0.0, 0.0, 1.0],
+        forward: [0.0, 1.0, 0.0],
+    },
     // −Y: ( a, −1, −b)
-    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, 0.0, -1.0], forward: [0.0, -1.0, 0.0] },
+    FaceBasis {
+        right: [1.0, 0.0, 0.0],
+        down: [0.0, 0.0, -1.0],
+        forward: [0.0, -1.0, 0.0],
+    },
     // +Z: ( a, −b,  1)
-    FaceBasis { right: [1.0, 0.0, 0.0], down: [0.0, -1.0, 0.0], forward: [0.0, 0.0, 1.0] },
+    FaceBasis {
+        right: [1.0, 0.0, 0.0],
+        down: [0.0, -1.0, 0.0],
+        forward: [0.0, 0.0, 1.0],
+    },
     // −Z: (−a, −b, −1)
-    FaceBasis { right: [-1.0, 0.0, 0.0], down: [0.0, -1.0, 0.0], forward: [0.0, 0.0, -1.0] },
+    FaceBasis {
+        right: [-1.0, 0.0, 0.0],
+        down: [0.0, -1.0, 0.0],
+        forward: [0.0, 0.0, -1.0],
+    },
 ];
 
 /// Face-plane coordinate of texel centre `i` on an N-texel axis: 2(i+½)/N − 1.
@@ -55,7 +79,11 @@ pub fn face_point(face: usize, a: f64, b: f64) -> [f64; 3] {
 
 /// Unit direction through the centre of texel (x, y) of `face` on an N×N face.
 pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] {
-    normalize(face_point(face, texel_center(x, face_size), texel_center(y, face_size)))
+    normalize(face_point(
+        face,
+        texel_center(x, face_size),
+        texel_center(y, face_size),
+    ))
 }
 
 /// The face a direction falls on, and its face-plane coordinates (a, b) in [−1, 1].
@@ -64,9 +92,17 @@ pub fn direction_to_face(d: [f64; 3]) -> (usize, f64, f64) {
     let [x, y, z] = d;
     let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
     let face = if ax >= ay && ax >= az {
-        if x >= 0.0 { 0 } else { 1 }
+        if x >= 0.0 {
+            0
+        } else {
+            1
+        }
     } else if ay >= az {
-        if y >= 0.0 { 2 } else { 3 }
+        if y >= 0.0 {
+            2
+        } else {
+            3
+        }
     } else if z >= 0.0 {
         4
     } else {
@@ -109,7 +145,9 @@ pub fn texel_table(face_size: u32) -> Vec<TexelInfo> {
     let n = face_size;
     let mut table = Vec::with_capacity(FACES * (n * n) as usize);
     // Solid angle depends only on (x, y), not the face: compute one face and reuse it.
-    let omega: Vec<f64> = (0..n * n).map(|k| texel_solid_angle(k % n, k / n, n)).collect();
+    let omega: Vec<f64> = (0..n * n)
+        .map(|k| texel_solid_angle(k % n, k / n, n))
+        .collect();
     for face in 0..FACES {
         for y in 0..n {
             for x in 0..n {
@@ -164,7 +202,10 @@ mod tests {
         for n in [1u32, 2, 3, 5, 7, 16, 255, 256, 1024] {
             let face: f64 = (0..n * n).map(|k| texel_solid_angle(k % n, k / n, n)).sum();
             let total = 6.0 * face;
-            assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "n={n}: {total}");
+            assert!(
+                (total - 4.0 * std::f64::consts::PI).abs() < 1e-9,
+                "n={n}: {total}"
+            );
         }
     }
 
@@ -189,7 +230,10 @@ mod tests {
     fn chord_angle_round_trip_at_tiny_angles() {
         for theta in [1e-7, 1e-4, 0.01, 0.5, 1.5, 3.0] {
             let back = chord2_to_angle(angle_to_chord2(theta));
-            assert!((back - theta).abs() <= 1e-12 * theta.max(1.0), "{theta} -> {back}");
+            assert!(
+                (back - theta).abs() <= 1e-12 * theta.max(1.0),
+                "{theta} -> {back}"
+            );
         }
     }
 }

@@ -13,7 +13,10 @@ impl CubeLevel {
     /// A level filled with one value.
     pub fn filled(face_size: u32, value: [f32; 4]) -> Self {
         let n = face_size as usize;
-        Self { face_size, texels: vec![value; FACES * n * n] }
+        Self {
+            face_size,
+            texels: vec![value; FACES * n * n],
+        }
     }
 
     /// A level whose texels are `f(face, x, y)`.
@@ -62,7 +65,9 @@ pub struct Cubemap {
 
 impl Cubemap {
     pub fn from_level(level: CubeLevel) -> Self {
-        Self { levels: vec![level] }
+        Self {
+            levels: vec![level],
+        }
     }
 
     /// Face size of level 0.

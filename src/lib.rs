@@ -5,8 +5,8 @@ pub mod io;
 
 pub use cubemap::{CubeLevel, Cubemap};
 pub use error::{Error, Result};
+pub mod bake;
+pub mod gpu;
 pub mod plan;
 pub mod reference;
 pub mod report;
-pub mod gpu;
-pub mod bake;

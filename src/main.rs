@@ -17,7 +17,11 @@ use cubefilter::{Error, Result};
 const DEFAULT_INPUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/default.exr");
 
 #[derive(Parser)]
-#[command(name = "cubefilter", version, about = "Bakes HDR environment maps into prefiltered, seamless cubemaps with a full mip chain (angular extent filtering, Isidoro & Mitchell 2005) on the GPU.")]
+#[command(
+    name = "cubefilter",
+    version,
+    about = "Bakes HDR environment maps into prefiltered, seamless cubemaps with a full mip chain (angular extent filtering, Isidoro & Mitchell 2005) on the GPU."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -134,12 +138,21 @@ fn settings(f: &FilterArgs) -> Settings {
         s.kernel = k;
     }
     match &mut s.schedule {
-        Schedule::CubeMapGen { base_angle_deg, mip_angle_deg, mip_scale } => {
+        Schedule::CubeMapGen {
+            base_angle_deg,
+            mip_angle_deg,
+            mip_scale,
+        } => {
             *base_angle_deg = f.base_angle.unwrap_or(*base_angle_deg);
             *mip_angle_deg = f.mip_angle.unwrap_or(*mip_angle_deg);
             *mip_scale = f.mip_scale.unwrap_or(*mip_scale);
         }
-        Schedule::Cmft { gloss_scale, gloss_bias, lighting, .. } => {
+        Schedule::Cmft {
+            gloss_scale,
+            gloss_bias,
+            lighting,
+            ..
+        } => {
             *gloss_scale = f.gloss_scale.unwrap_or(*gloss_scale);
             *gloss_bias = f.gloss_bias.unwrap_or(*gloss_bias);
             *lighting = f.lighting.unwrap_or(*lighting);
@@ -157,8 +170,12 @@ fn check_flags(f: &FilterArgs) -> Result<()> {
     let cubemapgen_only = f.base_angle.is_some() || f.mip_angle.is_some() || f.mip_scale.is_some();
     let cmft_only = f.gloss_scale.is_some() || f.gloss_bias.is_some() || f.lighting.is_some();
     match f.preset {
-        Preset::Cmft if cubemapgen_only => Err(Error::Settings("--base-angle, --mip-angle and --mip-scale belong to --preset cubemapgen".into())),
-        Preset::Cubemapgen if cmft_only => Err(Error::Settings("--gloss-scale, --gloss-bias and --lighting belong to --preset cmft".into())),
+        Preset::Cmft if cubemapgen_only => Err(Error::Settings(
+            "--base-angle, --mip-angle and --mip-scale belong to --preset cubemapgen".into(),
+        )),
+        Preset::Cubemapgen if cmft_only => Err(Error::Settings(
+            "--gloss-scale, --gloss-bias and --lighting belong to --preset cmft".into(),
+        )),
         _ => Ok(()),
     }
 }
@@ -179,36 +196,63 @@ struct BakeReport<'a> {
 fn progress_bar(levels: usize) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(levels as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} level {pos}/{len} [{bar:30}] {elapsed} {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{spinner} level {pos}/{len} [{bar:30}] {elapsed} {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar
 }
 
 fn run_bake(args: BakeArgs) -> Result<()> {
     check_flags(&args.filter)?;
-    let input = args.input.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
+    let input = args
+        .input
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
     let settings = settings(&args.filter);
     settings.validate()?;
-    let sanitize = SanitizeOptions { clamp_max: args.clamp, strict: args.strict };
+    let sanitize = SanitizeOptions {
+        clamp_max: args.clamp,
+        strict: args.strict,
+    };
     let (base, input_report) = bake::load_input(&input, args.size, &sanitize)?;
     let plan = Plan::new(base.face_size, &settings)?;
     if args.dry_run {
-        println!("input {} ({}×{} {}), cube {}²", input.display(), input_report.width, input_report.height, input_report.layout, base.face_size);
+        println!(
+            "input {} ({}×{} {}), cube {}²",
+            input.display(),
+            input_report.width,
+            input_report.height,
+            input_report.layout,
+            base.face_size
+        );
         print!("{}", plan.table());
         return Ok(());
     }
     let output = args.output.clone().unwrap_or_else(|| {
-        let stem = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "cube".into());
+        let stem = input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "cube".into());
         PathBuf::from("out").join(format!("{stem}.ktx2"))
     });
-    let ext = output.extension().and_then(|e| e.to_str()).map(str::to_lowercase);
+    let ext = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_lowercase);
     if !matches!(ext.as_deref(), Some("ktx2") | Some("exr")) {
-        return Err(Error::Settings(format!("{}: the output container follows the extension, which must be .ktx2 or .exr", output.display())));
+        return Err(Error::Settings(format!(
+            "{}: the output container follows the extension, which must be .ktx2 or .exr",
+            output.display()
+        )));
     }
     if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::Output { path: dir.to_owned(), reason: e.to_string() })?;
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+            path: dir.to_owned(),
+            reason: e.to_string(),
+        })?;
     }
     let s = &input_report.sanitize;
     if s.changed_anything() {
@@ -219,7 +263,13 @@ fn run_bake(args: BakeArgs) -> Result<()> {
     }
 
     let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
-    eprintln!("baking {} ({}² cube, {} levels) on {}", input.display(), base.face_size, plan.levels.len(), executor.name());
+    eprintln!(
+        "baking {} ({}² cube, {} levels) on {}",
+        input.display(),
+        base.face_size,
+        plan.levels.len(),
+        executor.name()
+    );
     let start = Instant::now();
     let bar = progress_bar(plan.levels.len());
     let (cube, levels) = executor.bake(&base, &plan, &mut |l| {
@@ -236,8 +286,16 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         io::write_exr_levels(&output, &cube)?;
         ("rgba32f", 0)
     } else {
-        let plan_json = serde_json::to_vec(&plan).map_err(|e| Error::Output { path: output.clone(), reason: e.to_string() })?;
-        let stats = io::write_ktx2(&output, &cube, format, &[("cubefilter.plan".to_string(), plan_json)])?;
+        let plan_json = serde_json::to_vec(&plan).map_err(|e| Error::Output {
+            path: output.clone(),
+            reason: e.to_string(),
+        })?;
+        let stats = io::write_ktx2(
+            &output,
+            &cube,
+            format,
+            &[("cubefilter.plan".to_string(), plan_json)],
+        )?;
         (format.name(), stats.clamped)
     };
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -245,9 +303,18 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         eprintln!("{clamped} values past the {format_name} ceiling were clamped");
     }
     print!("{}", report::level_table(&levels));
-    println!("wrote {} ({format_name}, {} levels) in {:.0} ms on {}", output.display(), cube.levels.len(), total_ms, executor.name());
+    println!(
+        "wrote {} ({format_name}, {} levels) in {:.0} ms on {}",
+        output.display(),
+        cube.levels.len(),
+        total_ms,
+        executor.name()
+    );
 
-    let report_path = args.report.clone().unwrap_or_else(|| report_beside(&output));
+    let report_path = args
+        .report
+        .clone()
+        .unwrap_or_else(|| report_beside(&output));
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: executor.name(),
@@ -259,7 +326,10 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         levels: &levels,
         total_milliseconds: total_ms,
     };
-    let json = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output { path: report_path.clone(), reason: e.to_string() })?;
+    let json = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output {
+        path: report_path.clone(),
+        reason: e.to_string(),
+    })?;
     io::write_atomically(&report_path, |w| {
         std::io::Write::write_all(w, &json)?;
         Ok(())
@@ -269,14 +339,20 @@ fn run_bake(args: BakeArgs) -> Result<()> {
 }
 
 fn report_beside(output: &Path) -> PathBuf {
-    let mut name = output.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    let mut name = output
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
     name.push(".report.json");
     output.with_file_name(name)
 }
 
 fn run_bench(args: BenchArgs) -> Result<()> {
     check_flags(&args.filter)?;
-    let input = args.input.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
+    let input = args
+        .input
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
     let (base, _) = bake::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
     let settings = settings(&args.filter);
     let plan = Plan::new(base.face_size, &settings)?;
@@ -289,10 +365,21 @@ fn run_bench(args: BenchArgs) -> Result<()> {
     let start = Instant::now();
     let (_, levels) = executor.bake(&base, &plan, &mut |_| {})?;
     let wall = start.elapsed().as_secs_f64();
-    println!("cubefilter bench: {} → {}² cube, {} levels, {:?} on {}", input.display(), base.face_size, plan.levels.len(), settings.schedule, executor.name());
+    println!(
+        "cubefilter bench: {} → {}² cube, {} levels, {:?} on {}",
+        input.display(),
+        base.face_size,
+        plan.levels.len(),
+        settings.schedule,
+        executor.name()
+    );
     print!("{}", report::level_table(&levels));
     let inside: u64 = levels.iter().map(|l| l.texels_inside).sum();
-    println!("wall time {:.3} s (including readback), {:.3e} inside-cone texels/s", wall, inside as f64 / wall);
+    println!(
+        "wall time {:.3} s (including readback), {:.3e} inside-cone texels/s",
+        wall,
+        inside as f64 / wall
+    );
     Ok(())
 }
 

@@ -34,8 +34,13 @@ impl Kernel {
         }
     }
 
-    pub const ALL: [Kernel; 5] =
-        [Kernel::Disc, Kernel::Cone, Kernel::Cosine, Kernel::Gaussian, Kernel::CosinePower];
+    pub const ALL: [Kernel; 5] = [
+        Kernel::Disc,
+        Kernel::Cone,
+        Kernel::Cosine,
+        Kernel::Gaussian,
+        Kernel::CosinePower,
+    ];
 }
 
 /// How cmft turns a gloss value's specular power into the lobe it filters with.
@@ -70,10 +75,19 @@ pub enum Schedule {
     /// CubeMapGen: level 0 filtered from the source with `base_angle_deg`, level 1 from level 0
     /// with `mip_angle_deg`, each later level from the previous one with the angle times
     /// `mip_scale`. Angles are CubeMapGen's full cone apex in degrees.
-    CubeMapGen { base_angle_deg: f64, mip_angle_deg: f64, mip_scale: f64 },
+    CubeMapGen {
+        base_angle_deg: f64,
+        mip_angle_deg: f64,
+        mip_scale: f64,
+    },
     /// cmft radiance: every level m of L from the base, gloss = 1 − m/(L−1),
     /// n = lighting(2^(gloss_scale·gloss + gloss_bias)), θmax = acos(ε^(1/n)).
-    Cmft { gloss_scale: f64, gloss_bias: f64, lighting: Lighting, epsilon: f64 },
+    Cmft {
+        gloss_scale: f64,
+        gloss_bias: f64,
+        lighting: Lighting,
+        epsilon: f64,
+    },
 }
 
 /// Everything that decides what a bake computes. Start from a preset, then override fields.
@@ -99,7 +113,11 @@ impl Settings {
     /// extent), initial mip angle 1°, ×2 per level, solid-angle weighting on.
     pub fn cubemapgen() -> Self {
         Settings {
-            schedule: Schedule::CubeMapGen { base_angle_deg: 0.0, mip_angle_deg: 1.0, mip_scale: 2.0 },
+            schedule: Schedule::CubeMapGen {
+                base_angle_deg: 0.0,
+                mip_angle_deg: 1.0,
+                mip_scale: 2.0,
+            },
             kernel: Kernel::Cosine,
             levels: None,
             solid_angle_weighting: true,
@@ -129,20 +147,36 @@ impl Settings {
             return bad("--levels must be at least 1".into());
         }
         match self.schedule {
-            Schedule::CubeMapGen { base_angle_deg, mip_angle_deg, mip_scale } => {
-                for (name, v) in [("--base-angle", base_angle_deg), ("--mip-angle", mip_angle_deg)] {
+            Schedule::CubeMapGen {
+                base_angle_deg,
+                mip_angle_deg,
+                mip_scale,
+            } => {
+                for (name, v) in [
+                    ("--base-angle", base_angle_deg),
+                    ("--mip-angle", mip_angle_deg),
+                ] {
                     if !(0.0..=360.0).contains(&v) {
-                        return bad(format!("{name} {v} is outside 0..=360 degrees (full cone apex)"));
+                        return bad(format!(
+                            "{name} {v} is outside 0..=360 degrees (full cone apex)"
+                        ));
                     }
                 }
                 if !(mip_scale.is_finite() && mip_scale > 0.0) {
                     return bad(format!("--mip-scale {mip_scale} must be a positive number"));
                 }
                 if self.kernel == Kernel::CosinePower {
-                    return bad("the cosine-power kernel needs a gloss schedule: use --preset cmft".into());
+                    return bad(
+                        "the cosine-power kernel needs a gloss schedule: use --preset cmft".into(),
+                    );
                 }
             }
-            Schedule::Cmft { gloss_scale, gloss_bias, epsilon, .. } => {
+            Schedule::Cmft {
+                gloss_scale,
+                gloss_bias,
+                epsilon,
+                ..
+            } => {
                 if !(gloss_scale.is_finite() && gloss_bias.is_finite()) {
                     return bad("--gloss-scale and --gloss-bias must be finite".into());
                 }
@@ -230,17 +264,34 @@ impl Plan {
         for m in 0..count {
             let face_size = level_size(base_size, m);
             let (source, requested, cosine_power) = match settings.schedule {
-                Schedule::CubeMapGen { base_angle_deg, mip_angle_deg, mip_scale } => {
+                Schedule::CubeMapGen {
+                    base_angle_deg,
+                    mip_angle_deg,
+                    mip_scale,
+                } => {
                     let apex_deg = if m == 0 {
                         base_angle_deg
                     } else {
                         mip_angle_deg * mip_scale.powi(m as i32 - 1)
                     };
-                    let source = if m == 0 { Source::Base } else { Source::Level(m - 1) };
+                    let source = if m == 0 {
+                        Source::Base
+                    } else {
+                        Source::Level(m - 1)
+                    };
                     (source, (0.5 * apex_deg).to_radians(), 0.0)
                 }
-                Schedule::Cmft { gloss_scale, gloss_bias, lighting, epsilon } => {
-                    let gloss = if count > 1 { 1.0 - m as f64 / (count - 1) as f64 } else { 1.0 };
+                Schedule::Cmft {
+                    gloss_scale,
+                    gloss_bias,
+                    lighting,
+                    epsilon,
+                } => {
+                    let gloss = if count > 1 {
+                        1.0 - m as f64 / (count - 1) as f64
+                    } else {
+                        1.0
+                    };
                     let n = lighting.apply(2f64.powf(gloss_scale * gloss + gloss_bias));
                     // Where cosⁿθ falls to ε.
                     let theta = epsilon.powf(1.0 / n).acos();
@@ -276,12 +327,19 @@ impl Plan {
                 solid_angle_weighting: settings.solid_angle_weighting,
             });
         }
-        Ok(Plan { base_size, settings: settings.clone(), levels })
+        Ok(Plan {
+            base_size,
+            settings: settings.clone(),
+            levels,
+        })
     }
 
     /// Total expected inside-the-cone taps (a work estimate, not a measurement).
     pub fn expected_taps(&self) -> f64 {
-        self.levels.iter().map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2)).sum()
+        self.levels
+            .iter()
+            .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
+            .sum()
     }
 
     /// A human-readable table of the plan (what `--dry-run` prints).
@@ -291,7 +349,15 @@ impl Plan {
         let _ = writeln!(
             s,
             "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>8} {:>9} {:>12}",
-            "level", "size", "kernel", "half-angle°", "requested°", "power", "source", "box r(tx)", "taps/texel"
+            "level",
+            "size",
+            "kernel",
+            "half-angle°",
+            "requested°",
+            "power",
+            "source",
+            "box r(tx)",
+            "taps/texel"
         );
         for l in &self.levels {
             let src = match l.source {
@@ -310,10 +376,18 @@ impl Plan {
                 src,
                 l.box_radius_texels,
                 l.expected_taps,
-                if l.average_faces { "  (then mean of six)" } else { "" }
+                if l.average_faces {
+                    "  (then mean of six)"
+                } else {
+                    ""
+                }
             );
         }
-        let _ = writeln!(s, "expected inside-cone taps in total: {:.3e}", self.expected_taps());
+        let _ = writeln!(
+            s,
+            "expected inside-cone taps in total: {:.3e}",
+            self.expected_taps()
+        );
         s
     }
 }
@@ -329,7 +403,13 @@ mod tests {
         s.levels = Some(5);
         let plan = Plan::new(16, &s).unwrap();
         let powers = [2049.0, 363.03867196751236, 65.0, 12.313708498984761, 3.0];
-        let thetas = [0.10590832189278619, 0.2505149062735771, 0.5777791958054366, 1.167341233909065, 1.5492503128796957];
+        let thetas = [
+            0.10590832189278619,
+            0.2505149062735771,
+            0.5777791958054366,
+            1.167341233909065,
+            1.5492503128796957,
+        ];
         for (l, (n, t)) in plan.levels.iter().zip(powers.iter().zip(thetas)) {
             assert!((l.cosine_power - n).abs() < 1e-9 * n, "{l:?}");
             assert!((l.half_angle_rad - t).abs() < 1e-12, "{l:?}");
@@ -342,11 +422,17 @@ mod tests {
     fn cubemapgen_schedule_halves_apex_and_clamps() {
         let mut s = Settings::cubemapgen();
         s.kernel = Kernel::Cone;
-        s.schedule = Schedule::CubeMapGen { base_angle_deg: 8.0, mip_angle_deg: 10.0, mip_scale: 2.0 };
+        s.schedule = Schedule::CubeMapGen {
+            base_angle_deg: 8.0,
+            mip_angle_deg: 10.0,
+            mip_scale: 2.0,
+        };
         let plan = Plan::new(16, &s).unwrap();
         let apex = [8.0, 10.0, 20.0, 40.0, 80.0];
         for (l, a) in plan.levels.iter().zip(apex) {
-            let want = (0.5f64 * a).to_radians().max((1.0 / l.source_size as f64).atan());
+            let want = (0.5f64 * a)
+                .to_radians()
+                .max((1.0 / l.source_size as f64).atan());
             assert!((l.half_angle_rad - want).abs() < 1e-15, "{l:?}");
         }
         assert_eq!(plan.levels[3].source, Source::Level(2));
@@ -361,7 +447,10 @@ mod tests {
         for n in [1u32, 2, 3, 5, 7, 4096] {
             let plan = Plan::new(n, &Settings::cmft()).unwrap();
             assert_eq!(plan.levels.len() as u32, full_chain_levels(n).min(9));
-            assert_eq!(plan.levels.last().unwrap().face_size, level_size(n, plan.levels.len() as u32 - 1));
+            assert_eq!(
+                plan.levels.last().unwrap().face_size,
+                level_size(n, plan.levels.len() as u32 - 1)
+            );
         }
     }
 }

@@ -80,7 +80,11 @@ pub fn level_table(levels: &[LevelReport]) -> String {
             l.texels_inside as f64 / (l.milliseconds.max(1e-6) * 1e-3)
         );
     }
-    let eff = if visited > 0 { inside as f64 / visited as f64 } else { 1.0 };
+    let eff = if visited > 0 {
+        inside as f64 / visited as f64
+    } else {
+        1.0
+    };
     let _ = writeln!(
         s,
         "| all | | | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",

@@ -5,7 +5,7 @@ mod common;
 
 use cubefilter::cube;
 use cubefilter::gpu::GpuOptions;
-use cubefilter::plan::{Kernel, Plan, Schedule, Settings, LevelPlan, Source};
+use cubefilter::plan::{Kernel, LevelPlan, Plan, Schedule, Settings, Source};
 use cubefilter::reference::{self, Walk};
 use cubefilter::CubeLevel;
 
@@ -14,15 +14,20 @@ use common::*;
 fn cubemapgen(kernel: Kernel, base: f64, mip: f64) -> Settings {
     let mut s = Settings::cubemapgen();
     s.kernel = kernel;
-    s.schedule = Schedule::CubeMapGen { base_angle_deg: base, mip_angle_deg: mip, mip_scale: 2.0 };
+    s.schedule = Schedule::CubeMapGen {
+        base_angle_deg: base,
+        mip_angle_deg: mip,
+        mip_scale: 2.0,
+    };
     s
 }
 
 fn all_settings() -> Vec<(String, Settings)> {
-    let mut v: Vec<(String, Settings)> = [Kernel::Disc, Kernel::Cone, Kernel::Cosine, Kernel::Gaussian]
-        .iter()
-        .map(|&k| (format!("cubemapgen-{k:?}"), cubemapgen(k, 8.0, 10.0)))
-        .collect();
+    let mut v: Vec<(String, Settings)> =
+        [Kernel::Disc, Kernel::Cone, Kernel::Cosine, Kernel::Gaussian]
+            .iter()
+            .map(|&k| (format!("cubemapgen-{k:?}"), cubemapgen(k, 8.0, 10.0)))
+            .collect();
     v.push(("cmft".into(), Settings::cmft()));
     v
 }
@@ -55,7 +60,9 @@ fn constant_environment_stays_constant_gpu() {
         let base = CubeLevel::filled(n, value);
         for (name, s) in all_settings() {
             let plan = Plan::new(n, &s).unwrap();
-            let (out, _) = gpu.bake(&base, &plan, &GpuOptions::default(), &mut |_| {}).unwrap();
+            let (out, _) = gpu
+                .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+                .unwrap();
             for (k, level) in out.levels.iter().enumerate() {
                 for t in &level.texels {
                     for ch in 0..3 {
@@ -90,13 +97,27 @@ fn regions_miss_nothing() {
         let src = noise_cube(n, n as u64);
         let table = cube::texel_table(n);
         let texel = (1.0 / n as f64).atan();
-        let angles = [0.3 * texel, texel, 2.5 * texel, 0.2, 0.7, 1.2, 1.5, 1.5707, std::f64::consts::FRAC_PI_2];
+        let angles = [
+            0.3 * texel,
+            texel,
+            2.5 * texel,
+            0.2,
+            0.7,
+            1.2,
+            1.5,
+            1.5707,
+            std::f64::consts::FRAC_PI_2,
+        ];
         for &theta in &angles {
             for kernel in [Kernel::Disc, Kernel::CosinePower] {
                 let lp = single_level(kernel, n, theta, 8.0);
                 let (regions, rc) = reference::filter_level(&src, &table, &lp, Walk::Regions);
                 let (brute, bc) = reference::filter_level(&src, &table, &lp, Walk::AllTexels);
-                assert_eq!(rc.inside, bc.inside, "n={n} θ={theta}: regions found {} inside texels, brute force {}", rc.inside, bc.inside);
+                assert_eq!(
+                    rc.inside, bc.inside,
+                    "n={n} θ={theta}: regions found {} inside texels, brute force {}",
+                    rc.inside, bc.inside
+                );
                 assert_eq!(regions, brute, "n={n} θ={theta} {kernel:?}");
                 assert!(rc.visited <= bc.visited);
             }
@@ -114,7 +135,11 @@ fn regions_are_tight() {
         let lp = single_level(Kernel::Disc, n, theta, 1.0);
         let (_, c) = reference::filter_level(&src, &table, &lp, Walk::Regions);
         let eff = c.inside as f64 / c.visited as f64;
-        assert!(eff > 0.9, "θ={theta}: only {:.1} % of visited texels inside", 100.0 * eff);
+        assert!(
+            eff > 0.9,
+            "θ={theta}: only {:.1} % of visited texels inside",
+            100.0 * eff
+        );
     }
 }
 
@@ -126,13 +151,24 @@ fn gpu_regions_miss_nothing() {
         for s in [cubemapgen(Kernel::Disc, 20.0, 40.0), Settings::cmft()] {
             let plan = Plan::new(n, &s).unwrap();
             let regions = GpuOptions::default();
-            let brute = GpuOptions { all_texels: true, ..GpuOptions::default() };
+            let brute = GpuOptions {
+                all_texels: true,
+                ..GpuOptions::default()
+            };
             let (a, ra) = gpu.bake(&base, &plan, &regions, &mut |_| {}).unwrap();
             let (b, rb) = gpu.bake(&base, &plan, &brute, &mut |_| {}).unwrap();
             for (x, y) in ra.iter().zip(&rb) {
                 assert_eq!(x.texels_inside, y.texels_inside, "n={n} level {}", x.level);
             }
-            assert_cubes_close(&format!("gpu-regions-vs-brute-{n}"), &a, &b, 1e-5, 1e-9, 0.0, 1e-5);
+            assert_cubes_close(
+                &format!("gpu-regions-vs-brute-{n}"),
+                &a,
+                &b,
+                1e-5,
+                1e-9,
+                0.0,
+                1e-5,
+            );
         }
     }
 }
@@ -144,15 +180,63 @@ fn gpu_matches_cpu_reference_synthetic() {
         let base = smooth_cube_with_sun(n);
         for (name, s) in all_settings() {
             let plan = Plan::new(n, &s).unwrap();
-            let (g, gr) = gpu.bake(&base, &plan, &GpuOptions::default(), &mut |_| {}).unwrap();
+            let (g, gr) = gpu
+                .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+                .unwrap();
             let (c, cr) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
             // A disc's rim texel can fall either side of the boundary in f32 vs f64.
-            let (allowed, l1) = if s.kernel == Kernel::Disc { (0.02, 2e-3) } else { (0.0, 2e-5) };
-            assert_cubes_close(&format!("gpu-vs-cpu-{name}-{n}"), &g, &c, 1e-4, 1e-4, allowed, l1);
+            let (allowed, l1) = if s.kernel == Kernel::Disc {
+                (0.02, 2e-3)
+            } else {
+                (0.0, 2e-5)
+            };
+            assert_cubes_close(
+                &format!("gpu-vs-cpu-{name}-{n}"),
+                &g,
+                &c,
+                1e-4,
+                1e-4,
+                allowed,
+                l1,
+            );
             for (x, y) in gr.iter().zip(&cr) {
-                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs() / (y.texels_inside as f64).max(1.0);
-                assert!(d < 1e-3, "{name} n={n} level {}: inside counts {} vs {}", x.level, x.texels_inside, y.texels_inside);
+                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs()
+                    / (y.texels_inside as f64).max(1.0);
+                assert!(
+                    d < 1e-3,
+                    "{name} n={n} level {}: inside counts {} vs {}",
+                    x.level,
+                    x.texels_inside,
+                    y.texels_inside
+                );
             }
         }
     }
+}
+
+#[test]
+fn gpu_tap_counts_match_cpu_on_wide_cones() {
+    // Wide cones over a 64² source: tens of thousands of taps per texel, enough to trip
+    // lavapipe's per-workgroup loop limit if a chunk were sized wrong (sums then silently
+    // lose taps). Every level must see exactly the texels the CPU reference sees.
+    let Some(gpu) = gpu() else { return };
+    let n = 64;
+    let base = noise_cube(n, 5);
+    let plan = Plan::new(n, &Settings::cmft()).unwrap();
+    let (g, gr) = gpu
+        .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+        .unwrap();
+    let (c, cr) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+    for (x, y) in gr.iter().zip(&cr) {
+        let d = (x.texels_inside as f64 - y.texels_inside as f64).abs() / y.texels_inside as f64;
+        assert!(
+            d < 1e-4,
+            "level {} ({}²): GPU saw {} inside texels, CPU {}",
+            x.level,
+            x.face_size,
+            x.texels_inside,
+            y.texels_inside
+        );
+    }
+    assert_cubes_close("gpu-vs-cpu-wide-64", &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
 }

@@ -15,14 +15,21 @@ fn every_module_validates() {
 
 /// (member name, offset) pairs and the size of a WGSL struct, from naga's layouter.
 fn wgsl_layout(module_name: &str, struct_name: &str) -> (Vec<(String, u32)>, u32) {
-    let source = shaders::modules().into_iter().find(|(n, _)| *n == module_name).expect("module exists").1;
+    let source = shaders::modules()
+        .into_iter()
+        .find(|(n, _)| *n == module_name)
+        .expect("module exists")
+        .1;
     let (module, _) = shaders::validate(module_name, &source).expect("validates");
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).expect("layouts");
     for (handle, ty) in module.types.iter() {
         if ty.name.as_deref() == Some(struct_name) {
             if let naga::TypeInner::Struct { members, span } = &ty.inner {
-                let m = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                let m = members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                    .collect();
                 assert_eq!(layouter[handle].size, *span);
                 return (m, *span);
             }
@@ -50,7 +57,7 @@ fn gather_params_layout_matches_wgsl() {
         stats_slot,
         region_whole,
         chunk_index,
-        chunk_rows,
+        chunk_taps,
         _pad0,
         _pad1,
         _pad2,
@@ -58,12 +65,15 @@ fn gather_params_layout_matches_wgsl() {
         inv_half_angle,
         cosine_power,
         gauss_k,
+        region_sin,
         region_sin2,
         region_cos,
         _pad3,
-        _pad4,
     );
-    assert_eq!(wgsl, rust, "GatherParams members differ between Rust and WGSL");
+    assert_eq!(
+        wgsl, rust,
+        "GatherParams members differ between Rust and WGSL"
+    );
     assert_eq!(size as usize, std::mem::size_of::<GatherParams>());
 }
 

@@ -21,7 +21,7 @@ pub struct GatherParams {
     pub stats_slot: u32,
     pub region_whole: u32,
     pub chunk_index: u32,
-    pub chunk_rows: u32,
+    pub chunk_taps: u32,
     pub _pad0: u32,
     pub _pad1: u32,
     pub _pad2: u32,
@@ -29,10 +29,10 @@ pub struct GatherParams {
     pub inv_half_angle: f32,
     pub cosine_power: f32,
     pub gauss_k: f32,
+    pub region_sin: f32,
     pub region_sin2: f32,
     pub region_cos: f32,
     pub _pad3: u32,
-    pub _pad4: u32,
 }
 
 pub const FLAG_ALL_TEXELS: u32 = 2;
@@ -50,28 +50,101 @@ pub struct WeightParams {
     pub _pad1: u32,
 }
 
-/// lavapipe's gallivm ends an invocation's loops after 65535 iterations in total, silently
-/// (LP_MAX_TGSI_LOOP_ITERATIONS); one chunk of the gather stays well below that.
-pub const LOOP_BUDGET: u32 = 60_000;
+/// lavapipe's gallivm ends a workgroup's loops after 65535 iterations in total, silently
+/// (LP_MAX_TGSI_LOOP_ITERATIONS: one counter shared by every loop and, as measured here, by
+/// all the SIMD batches of a workgroup). The walk's chunks are sized to stay below it.
+pub const LAVAPIPE_LOOP_LIMIT: u32 = 65_535;
 
-/// Region rows one gather chunk may walk so that its loop iterations (rows plus four-tap
-/// steps along each row, plus the face and edge loops) stay inside [`LOOP_BUDGET`].
-pub fn chunk_rows(source_size: u32) -> u32 {
-    let per_row = source_size.div_ceil(4) + 1;
-    ((LOOP_BUDGET - 100) / per_row).max(1)
+/// Loop iterations one invocation may spend per chunk on this adapter. On a CPU adapter: the
+/// workgroup's share of gallivm's limit, for 64 invocations run in SIMD batches of bits/32
+/// lanes, the width read from the adapter name ("llvmpipe (LLVM 15.0.6, 256 bits)"; 128 bits
+/// if absent), with a 10 % margin. On a real GPU no such limit exists and the visit budget
+/// per submission alone bounds the work.
+pub fn loop_budget(info: &wgpu::AdapterInfo) -> u32 {
+    if info.device_type != wgpu::DeviceType::Cpu {
+        return 1 << 22;
+    }
+    let bits = info.name.find(" bits").and_then(|end| {
+        let head = &info.name[..end];
+        let start = head
+            .rfind(|c: char| !c.is_ascii_digit())
+            .map_or(0, |i| i + 1);
+        head[start..].parse::<u32>().ok()
+    });
+    let lanes = bits.map_or(4, |b| (b / 32).clamp(1, 64));
+    LAVAPIPE_LOOP_LIMIT / 10 * 9 * lanes / 64
 }
 
-/// An upper bound on the region rows any output texel of the level walks, over all faces.
-/// A cone of half-angle θ spans at most 3Nθ + 2 rows of a face (texels shrink at most 3× in
-/// angle towards the corners).
-pub fn max_region_rows(lp: &LevelPlan, all_texels: bool) -> u32 {
-    let n = lp.source_size;
-    let cone = region::region_cone(lp.half_angle_rad, n);
-    if all_texels || cone.whole_faces {
-        return 6 * n;
+/// How one level's gather is scheduled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Schedule {
+    /// Each output texel walks its own cone (`gather`).
+    PerTexel,
+    /// A 2×2 block of output texels shares one walk and its loads (`gather_quad`).
+    Quad,
+    /// A workgroup of 64 invocations shares one output texel's walk (`gather_wide`).
+    Wide,
+}
+
+/// Invocations that share one output texel in `gather_wide`. Keep in sync with shaders/gather.wgsl.
+pub const WIDE_LANES: u32 = 64;
+
+/// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`):
+/// rows are then long enough to keep 64 lanes busy.
+pub const WIDE_MIN_TAPS: f64 = 20000.0;
+
+/// Angle from a 2×2 block's centre to its texels, at most: half a texel diagonal, and texels
+/// are largest, in angle, at a face's centre, where one spans 2/N radians.
+pub fn quad_radius_rad(dst_size: u32) -> f64 {
+    std::f64::consts::SQRT_2 / dst_size as f64
+}
+
+/// Share of a quad walk's taps that fall inside one texel's cone, estimated at a face centre.
+pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
+    let theta = lp.half_angle_rad;
+    (theta / (theta + quad_radius_rad(lp.face_size))).powi(2)
+}
+
+/// The schedule for a level: quads where their shared walk stays tight, else per texel.
+pub fn schedule(lp: &LevelPlan, all_texels: bool, min_quad_efficiency: f64) -> Schedule {
+    let whole = region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces;
+    if lp.expected_taps >= WIDE_MIN_TAPS {
+        Schedule::Wide
+    } else if !all_texels
+        && !whole
+        && lp.face_size >= 2
+        && quad_efficiency(lp) >= min_quad_efficiency
+    {
+        Schedule::Quad
+    } else {
+        Schedule::PerTexel
     }
-    let per_face = (3.0 * n as f64 * lp.half_angle_rad + 2.0).ceil().min(n as f64) as u32;
-    6 * per_face
+}
+
+/// Half-angle of the cone a level's walks cover under `schedule`.
+pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
+    match schedule {
+        Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
+        Schedule::Quad => lp.half_angle_rad + quad_radius_rad(lp.face_size),
+    }
+}
+
+/// Upper bounds on (taps, rows) of any one walk of the level. Taps: texel footprints inside
+/// the cone widened by a texel are disjoint, so their count is at most that cone's solid
+/// angle over the smallest texel's (a corner texel). Rows: a cone of half-angle θ spans at
+/// most 3Nθ + 2 rows of a face (texels shrink at most 3× in angle towards the corners).
+pub fn walk_bounds(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> (u64, u32) {
+    let n = lp.source_size;
+    let all = (6 * (n as u64).pow(2), 6 * n);
+    let theta = walk_half_angle(lp, schedule);
+    if all_texels || region::region_cone(theta, n).whole_faces {
+        return all;
+    }
+    let widened = (theta + 2.0 / n as f64).min(std::f64::consts::PI);
+    let cone = 2.0 * std::f64::consts::PI * (1.0 - widened.cos());
+    let taps = (cone / cube::texel_solid_angle(0, 0, n)).ceil() as u64;
+    let rows = 6 * ((3.0 * n as f64 * theta + 2.0).ceil().min(n as f64) as u32);
+    (taps.min(all.0), rows.min(all.1))
 }
 
 impl GatherParams {
@@ -92,9 +165,9 @@ impl GatherParams {
             inv_half_angle: (1.0 / lp.half_angle_rad) as f32,
             cosine_power: lp.cosine_power as f32,
             gauss_k: (1.0 / (2.0 * sigma * sigma)) as f32,
+            region_sin: cone.sin2.sqrt() as f32,
             region_sin2: cone.sin2 as f32,
             region_cos: cone.cos as f32,
-            chunk_rows: chunk_rows(lp.source_size),
             ..Default::default()
         }
     }
@@ -107,9 +180,22 @@ pub const PARAMS_STRIDE: u64 = 256;
 /// each pipeline's inner loop has no kernel branch), and the solid-angle weighting pass.
 pub struct GatherPipelines {
     pub layout: wgpu::BindGroupLayout,
-    pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
+    pipeline_layout: wgpu::PipelineLayout,
+    module: wgpu::ShaderModule,
+    /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
+    /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
+    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, Schedule), wgpu::ComputePipeline>>,
     pub weight_layout: wgpu::BindGroupLayout,
     pub weight: wgpu::ComputePipeline,
+}
+
+/// The shader's kernel id for a level: the kernel, with cosine power split by whether its
+/// cone stays where ln(1 − x)'s series is exact (x = 1 − cos θ < 1/16).
+pub fn shader_kernel(lp: &LevelPlan) -> u32 {
+    match lp.kernel {
+        Kernel::CosinePower if 1.0 - lp.half_angle_rad.cos() >= 0.0625 => 5,
+        k => k.shader_id(),
+    }
 }
 
 impl GatherPipelines {
@@ -133,14 +219,17 @@ impl GatherPipelines {
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: true,
-                        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
+                        min_binding_size: wgpu::BufferSize::new(
+                            std::mem::size_of::<GatherParams>() as u64,
+                        ),
                     },
                     count: None,
                 },
                 storage(1, true),
-                storage(2, false),
+                storage(2, true),
                 storage(3, false),
                 storage(4, false),
+                storage(5, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -152,24 +241,6 @@ impl GatherPipelines {
             label: Some("cubefilter.gather.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::GATHER_WGSL).into()),
         });
-        let pipelines = Kernel::ALL
-            .iter()
-            .map(|&kernel| {
-                let label = format!("cubefilter.gather.{kernel:?}").to_lowercase();
-                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(&label),
-                    layout: Some(&pipeline_layout),
-                    module: &module,
-                    entry_point: Some("gather"),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &[("KERNEL", kernel.shader_id() as f64)],
-                        zero_initialize_workgroup_memory: false,
-                    },
-                    cache: None,
-                });
-                (kernel, pipeline)
-            })
-            .collect();
         let weight_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.weight.layout"),
             entries: &[
@@ -179,7 +250,9 @@ impl GatherPipelines {
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<WeightParams>() as u64),
+                        min_binding_size: wgpu::BufferSize::new(
+                            std::mem::size_of::<WeightParams>() as u64,
+                        ),
                     },
                     count: None,
                 },
@@ -194,32 +267,71 @@ impl GatherPipelines {
         });
         let weight = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("cubefilter.weight"),
-            layout: Some(&device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cubefilter.weight.pipeline_layout"),
-                bind_group_layouts: &[Some(&weight_layout)],
-                immediate_size: 0,
-            })),
+            layout: Some(
+                &device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("cubefilter.weight.pipeline_layout"),
+                    bind_group_layouts: &[Some(&weight_layout)],
+                    immediate_size: 0,
+                }),
+            ),
             module: &weight_module,
             entry_point: Some("weight"),
             compilation_options: Default::default(),
             cache: None,
         });
-        GatherPipelines { layout, pipelines, weight_layout, weight }
+        GatherPipelines {
+            layout,
+            pipeline_layout,
+            module,
+            pipelines: Default::default(),
+            weight_layout,
+            weight,
+        }
     }
 
-    pub fn pipeline(&self, kernel: Kernel) -> &wgpu::ComputePipeline {
-        &self.pipelines.iter().find(|(k, _)| *k == kernel).expect("one pipeline per kernel").1
+    pub fn pipeline(
+        &self,
+        device: &wgpu::Device,
+        kernel: u32,
+        schedule: Schedule,
+    ) -> wgpu::ComputePipeline {
+        let mut pipelines = self.pipelines.lock().expect("pipeline cache poisoned");
+        pipelines
+            .entry((kernel, schedule))
+            .or_insert_with(|| {
+                let (entry, name) = match schedule {
+                    Schedule::PerTexel => ("gather", "texel"),
+                    Schedule::Quad => ("gather_quad", "quad"),
+                    Schedule::Wide => ("gather_wide", "wide"),
+                };
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&format!("cubefilter.gather.kernel{kernel}.{name}")),
+                    layout: Some(&self.pipeline_layout),
+                    module: &self.module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &[("KERNEL", kernel as f64)],
+                        zero_initialize_workgroup_memory: false,
+                    },
+                    cache: None,
+                })
+            })
+            .clone()
     }
 }
 
-/// Estimated texel visits of one output texel, for sizing tiles (never below a row of work).
-pub fn estimated_visits(lp: &LevelPlan, all_texels: bool) -> f64 {
+/// Estimated texel visits of one walk, for sizing tiles.
+pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> f64 {
     let n = lp.source_size as f64;
     let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
     if all_texels || cone.whole_faces {
         6.0 * n * n
     } else {
-        // Regions are tight; allow for their rim slack and per-row overhead.
-        1.3 * lp.expected_taps + 4.0 * n
+        let share = if schedule == Schedule::Quad {
+            quad_efficiency(lp)
+        } else {
+            1.0
+        };
+        (1.1 * lp.expected_taps / share).min(6.0 * n * n)
     }
 }

@@ -32,11 +32,19 @@ pub struct GpuOptions {
     pub all_texels: bool,
     /// Longest wait for one submission before the bake is abandoned with an error.
     pub timeout: Duration,
+    /// Share of a shared 2×2 walk's taps that must be inside each texel's cone for a level to
+    /// use quad scheduling (`gather_quad` in shaders/gather.wgsl); above 1 disables it.
+    pub min_quad_efficiency: f64,
 }
 
 impl Default for GpuOptions {
     fn default() -> Self {
-        GpuOptions { max_visits_per_submit: 1.5e8, all_texels: false, timeout: Duration::from_secs(120) }
+        GpuOptions {
+            max_visits_per_submit: 1.5e8,
+            all_texels: false,
+            timeout: Duration::from_secs(120),
+            min_quad_efficiency: 0.75,
+        }
     }
 }
 
@@ -49,6 +57,8 @@ pub struct Gpu {
     /// Normalizer / solid-angle tables by face size, built once per size.
     tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
     lost: Arc<Mutex<Option<String>>>,
+    /// Loop iterations one invocation may run per dispatch (see `gather::loop_budget`).
+    loop_budget: u32,
 }
 
 impl Gpu {
@@ -60,17 +70,26 @@ impl Gpu {
     }
 
     async fn new_async() -> Result<Gpu> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
         let adapters = instance.enumerate_adapters(backends).await;
-        let names: Vec<String> =
-            adapters.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)).collect();
+        let names: Vec<String> = adapters
+            .iter()
+            .map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend))
+            .collect();
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
             Ok(want) => {
                 let want = want.to_lowercase();
-                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&want)).ok_or_else(|| {
-                    Error::NoAdapter(format!("WGPU_ADAPTER_NAME={want} matches none of [{}]", names.join(", ")))
-                })?
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&want))
+                    .ok_or_else(|| {
+                        Error::NoAdapter(format!(
+                            "WGPU_ADAPTER_NAME={want} matches none of [{}]",
+                            names.join(", ")
+                        ))
+                    })?
             }
             Err(_) => {
                 let rank = |t: wgpu::DeviceType| match t {
@@ -82,9 +101,17 @@ impl Gpu {
                 };
                 adapters
                     .into_iter()
-                    .filter(|a| a.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::COMPUTE_SHADERS))
+                    .filter(|a| {
+                        a.get_downlevel_capabilities()
+                            .flags
+                            .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+                    })
                     .min_by_key(|a| rank(a.get_info().device_type))
-                    .ok_or_else(|| Error::NoAdapter(format!("backends {backends:?} offer no compute-capable adapter")))?
+                    .ok_or_else(|| {
+                        Error::NoAdapter(format!(
+                            "backends {backends:?} offer no compute-capable adapter"
+                        ))
+                    })?
             }
         };
         let (device, queue) = adapter
@@ -101,7 +128,11 @@ impl Gpu {
     }
 
     /// Adopts an existing device (an engine's), building the pipelines on it.
-    pub fn from_device(device: wgpu::Device, queue: wgpu::Queue, adapter_info: wgpu::AdapterInfo) -> Result<Gpu> {
+    pub fn from_device(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        adapter_info: wgpu::AdapterInfo,
+    ) -> Result<Gpu> {
         let lost = Arc::new(Mutex::new(None));
         let lost_cb = lost.clone();
         device.set_device_lost_callback(move |reason, message| {
@@ -114,7 +145,16 @@ impl Gpu {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("building the pipelines failed: {e}")));
         }
-        Ok(Gpu { device, queue, adapter_info, gather, tables: Mutex::new(HashMap::new()), lost })
+        let loop_budget = gather::loop_budget(&adapter_info);
+        Ok(Gpu {
+            device,
+            queue,
+            adapter_info,
+            gather,
+            tables: Mutex::new(HashMap::new()),
+            lost,
+            loop_budget,
+        })
     }
 
     /// "name (backend, type)" of the adapter that runs the bakes.
@@ -144,19 +184,29 @@ impl Gpu {
                         [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
                     })
                     .collect();
-                Arc::new(self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(&format!("cubefilter.table.{face_size}")),
-                    contents: bytemuck::cast_slice(&data),
-                    usage: wgpu::BufferUsages::STORAGE,
-                }))
+                Arc::new(
+                    self.device
+                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some(&format!("cubefilter.table.{face_size}")),
+                            contents: bytemuck::cast_slice(&data),
+                            usage: wgpu::BufferUsages::STORAGE,
+                        }),
+                )
             })
             .clone()
     }
 
-    fn level_buffer(&self, label: &str, face_size: u32, contents: Option<&[[f32; 4]]>) -> Result<wgpu::Buffer> {
+    fn level_buffer(
+        &self,
+        label: &str,
+        face_size: u32,
+        contents: Option<&[[f32; 4]]>,
+    ) -> Result<wgpu::Buffer> {
         let size = (FACES as u64) * (face_size as u64).pow(2) * 16;
         let limits = self.device.limits();
-        let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let max = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
         if size > max {
             return Err(Error::Gpu(format!(
                 "a {face_size}² RGBA32F level needs a {:.0} MiB buffer but {} allows {:.0} MiB: use a smaller --size or --backend cpu",
@@ -165,14 +215,23 @@ impl Gpu {
                 max as f64 / 1048576.0
             )));
         }
-        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let usage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
         Ok(match contents {
-            Some(texels) => self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            Some(texels) => self
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytemuck::cast_slice(texels),
+                    usage,
+                }),
+            None => self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
-                contents: bytemuck::cast_slice(texels),
+                size,
                 usage,
+                mapped_at_creation: false,
             }),
-            None => self.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false }),
         })
     }
 
@@ -190,10 +249,14 @@ impl Gpu {
         let validation = pollster::block_on(validation.pop());
         let oom = pollster::block_on(oom.pop());
         if let Some(e) = oom {
-            return Err(Error::Gpu(format!("out of GPU memory: {e}; use a smaller --size")));
+            return Err(Error::Gpu(format!(
+                "out of GPU memory: {e}; use a smaller --size"
+            )));
         }
         if let Some(e) = validation {
-            return Err(Error::Gpu(format!("validation error (a cubefilter bug, please report it): {e}")));
+            return Err(Error::Gpu(format!(
+                "validation error (a cubefilter bug, please report it): {e}"
+            )));
         }
         self.check_lost()?;
         result
@@ -206,7 +269,8 @@ impl Gpu {
         options: &GpuOptions,
         progress: &mut dyn FnMut(&LevelReport),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
-        let base_buffer = self.level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))?;
+        let base_buffer =
+            self.level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))?;
         let mut outputs: Vec<wgpu::Buffer> = Vec::with_capacity(plan.levels.len());
         // Solid-angle-weighted copies of the levels that serve as sources, made once each.
         let mut weighted: HashMap<Source, wgpu::Buffer> = HashMap::new();
@@ -227,7 +291,8 @@ impl Gpu {
             let mut level = level;
             if lp.average_faces {
                 reference::average_faces(&mut level);
-                self.queue.write_buffer(&dst, 0, bytemuck::cast_slice(&level.texels));
+                self.queue
+                    .write_buffer(&dst, 0, bytemuck::cast_slice(&level.texels));
             }
             let report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
             progress(&report);
@@ -239,28 +304,59 @@ impl Gpu {
     }
 
     /// A source level multiplied by its texels' solid angles (weight.wgsl).
-    fn weight_source(&self, raw: &wgpu::Buffer, face_size: u32, solid_angle: bool) -> Result<wgpu::Buffer> {
+    fn weight_source(
+        &self,
+        raw: &wgpu::Buffer,
+        face_size: u32,
+        solid_angle: bool,
+    ) -> Result<wgpu::Buffer> {
         let texels = FACES as u32 * face_size * face_size;
-        let out = self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
+        let out =
+            self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
         let table = self.table(face_size);
-        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cubefilter.weight.params"),
-            contents: bytemuck::bytes_of(&WeightParams { texel_count: texels, solid_angle: solid_angle as u32, ..Default::default() }),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let params = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cubefilter.weight.params"),
+                contents: bytemuck::bytes_of(&WeightParams {
+                    texel_count: texels,
+                    solid_angle: solid_angle as u32,
+                    ..Default::default()
+                }),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("cubefilter.weight"),
             layout: &self.gather.weight_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: table.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: raw.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: out.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: table.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: raw.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: out.as_entire_binding(),
+                },
             ],
         });
-        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cubefilter.weight") });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cubefilter.weight"),
+            });
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("cubefilter.weight"), timestamp_writes: None });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("cubefilter.weight"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(&self.gather.weight);
             pass.set_bind_group(0, &bind_group, &[]);
             let groups = texels.div_ceil(64);
@@ -272,18 +368,47 @@ impl Gpu {
 
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
     /// bounded by the visit budget. Returns the level, its tap counts and its buffer.
-    fn gather_level(&self, lp: &LevelPlan, src: &wgpu::Buffer, options: &GpuOptions) -> Result<(CubeLevel, TapCounts, wgpu::Buffer)> {
+    fn gather_level(
+        &self,
+        lp: &LevelPlan,
+        src: &wgpu::Buffer,
+        options: &GpuOptions,
+    ) -> Result<(CubeLevel, TapCounts, wgpu::Buffer)> {
         let n = lp.face_size;
         let texels = FACES as u64 * (n as u64).pow(2);
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let level_params = GatherParams::for_level(lp, options.all_texels);
-        let chunks = gather::max_region_rows(lp, options.all_texels).div_ceil(level_params.chunk_rows).max(1);
-        let accum = if chunks > 1 { Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?) } else { None };
+        let schedule = gather::schedule(lp, options.all_texels, options.min_quad_efficiency);
+        // Chunks of the walk: each stays inside the adapter's loop budget, counting one
+        // iteration per tap, per row (even a skipped one) and a few for the faces.
+        let (max_taps, max_rows) = gather::walk_bounds(lp, options.all_texels, schedule);
+        let mut chunk_taps = self.loop_budget.saturating_sub(max_rows + 64).max(64);
+        if schedule == gather::Schedule::Wide {
+            // Each lane runs one iteration per 64 taps of a row.
+            chunk_taps = chunk_taps.saturating_mul(gather::WIDE_LANES);
+        }
+        let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+        let level_params = GatherParams {
+            chunk_taps,
+            ..level_params
+        };
+        let accum = if chunks > 1 {
+            Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?)
+        } else {
+            None
+        };
 
         // Tiles of whole output rows (on all six faces), sized to the visit budget.
-        let per_texel = gather::estimated_visits(lp, options.all_texels);
+        let per_texel = gather::estimated_visits(lp, options.all_texels, schedule);
         let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
-        let rows_per_tile = ((options.max_visits_per_submit / per_chunk_row).floor() as u32).clamp(1, n);
+        // Tiles start on block rows.
+        let rows_per_tile =
+            ((options.max_visits_per_submit / per_chunk_row).floor() as u32).clamp(1, n);
+        let rows_per_tile = if rows_per_tile < n {
+            (rows_per_tile - rows_per_tile % 16).max(16).min(n)
+        } else {
+            n
+        };
         let tiles = n.div_ceil(rows_per_tile);
         let items = (tiles * chunks) as u64;
         let mut params_bytes = vec![0u8; (items * PARAMS_STRIDE) as usize];
@@ -305,21 +430,26 @@ impl Gpu {
                     ..level_params
                 };
                 let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
-                params_bytes[at..at + std::mem::size_of::<GatherParams>()].copy_from_slice(bytemuck::bytes_of(&p));
+                params_bytes[at..at + std::mem::size_of::<GatherParams>()]
+                    .copy_from_slice(bytemuck::bytes_of(&p));
             }
         }
         let label = |what: &str| format!("cubefilter.gather.level{}.{what}", lp.level);
-        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&label("params")),
-            contents: &params_bytes,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let params = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&label("params")),
+                contents: &params_bytes,
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let stats_size = 8 * items;
-        let stats = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&label("stats")),
-            contents: &vec![0u8; stats_size as usize],
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        });
+        let stats = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&label("stats")),
+                contents: &vec![0u8; stats_size as usize],
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            });
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&label("bind_group")),
             layout: &self.gather.layout,
@@ -332,29 +462,60 @@ impl Gpu {
                         size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
                     }),
                 },
-                wgpu::BindGroupEntry { binding: 1, resource: src.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: dst.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.table(lp.source_size).as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: src.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: dst.as_entire_binding(),
+                },
                 // A one-chunk level never touches accum; bind dst there to avoid allocating it.
-                wgpu::BindGroupEntry { binding: 3, resource: accum.as_ref().unwrap_or(&dst).as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: stats.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: accum.as_ref().unwrap_or(&dst).as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: stats.as_entire_binding(),
+                },
             ],
         });
-        let pipeline = self.gather.pipeline(lp.kernel);
+        let pipeline = self
+            .gather
+            .pipeline(&self.device, gather::shader_kernel(lp), schedule);
+        // Output texels per workgroup along x and y.
+        let group = match schedule {
+            gather::Schedule::PerTexel => 8,
+            gather::Schedule::Quad => 16,
+            gather::Schedule::Wide => 1,
+        };
         // Batch dispatches into submissions of at most the visit budget.
         let item_visits = per_chunk_row * rows_per_tile as f64;
         let per_submit = ((options.max_visits_per_submit / item_visits).floor() as u32).max(1);
         let mut item = 0u32;
         while (item as u64) < items {
             let batch_end = (item + per_submit).min(items as u32);
-            let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(&label("encoder")) });
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some(&label("encoder")),
+                });
             {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(&label("pass")), timestamp_writes: None });
-                pass.set_pipeline(pipeline);
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(&label("pass")),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&pipeline);
                 for k in item..batch_end {
                     let t = k / chunks;
                     let rows = rows_per_tile.min(n - t * rows_per_tile);
                     pass.set_bind_group(0, &bind_group, &[(k as u64 * PARAMS_STRIDE) as u32]);
-                    pass.dispatch_workgroups(n.div_ceil(8), rows.div_ceil(8), FACES as u32);
+                    pass.dispatch_workgroups(n.div_ceil(group), rows.div_ceil(group), FACES as u32);
                 }
             }
             let index = self.queue.submit([encoder.finish()]);
@@ -362,13 +523,35 @@ impl Gpu {
             self.check_lost()?;
             item = batch_end;
         }
-        let texel_data: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &dst, 16 * texels)?).to_vec();
-        let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &stats, stats_size)?).to_vec();
+        let texel_data: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(
+            &self.device,
+            &self.queue,
+            &dst,
+            16 * texels,
+        )?)
+        .to_vec();
+        let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
+            &self.device,
+            &self.queue,
+            &stats,
+            stats_size,
+        )?)
+        .to_vec();
         let counts = counters.chunks(2).fold(TapCounts::default(), |mut c, p| {
-            c += TapCounts { visited: p[0] as u64, inside: p[1] as u64 };
+            c += TapCounts {
+                visited: p[0] as u64,
+                inside: p[1] as u64,
+            };
             c
         });
-        Ok((CubeLevel { face_size: n, texels: texel_data }, counts, dst))
+        Ok((
+            CubeLevel {
+                face_size: n,
+                texels: texel_data,
+            },
+            counts,
+            dst,
+        ))
     }
 }
 

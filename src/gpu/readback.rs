@@ -5,14 +5,21 @@ use crate::{Error, Result};
 use super::wait;
 
 /// Reads `size` bytes from the start of `buffer` (which needs COPY_SRC usage).
-pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+pub fn read_buffer(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffer: &wgpu::Buffer,
+    size: u64,
+) -> Result<Vec<u8>> {
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("cubefilter.readback"),
         size,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cubefilter.readback") });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("cubefilter.readback"),
+    });
     encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
     let index = queue.submit([encoder.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();

@@ -9,7 +9,10 @@ pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
 
 /// Every assembled module, by name: what the pipelines compile and what the tests validate.
 pub fn modules() -> Vec<(&'static str, String)> {
-    vec![("gather", assemble(GATHER_WGSL)), ("weight", assemble(WEIGHT_WGSL))]
+    vec![
+        ("gather", assemble(GATHER_WGSL)),
+        ("weight", assemble(WEIGHT_WGSL)),
+    ]
 }
 
 /// A pass's full source: the shared helpers, then the pass.
@@ -19,10 +22,17 @@ pub fn assemble(pass: &str) -> String {
 
 /// Parses and validates a module with naga, returning its IR and layout info, or naga's
 /// span-annotated diagnostic.
-pub fn validate(name: &str, source: &str) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
-    let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string_with_path(source, name))?;
-    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
-        .validate(&module)
+pub fn validate(
+    name: &str,
+    source: &str,
+) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
+    let module = naga::front::wgsl::parse_str(source)
         .map_err(|e| e.emit_to_string_with_path(source, name))?;
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .map_err(|e| e.emit_to_string_with_path(source, name))?;
     Ok((module, info))
 }

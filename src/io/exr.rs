@@ -1,5 +1,5 @@
-//! OpenEXR input and output through the `exr` crate (which, unlike most readers, decodes the
-//! DWAB files in shared/data/hdri).
+//! OpenEXR input and output through the `exr` crate, which decodes the DWAB-compressed files in
+//! shared/data/hdri that some other readers cannot.
 
 use std::path::Path;
 
@@ -74,28 +74,26 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
     })
 }
 
-/// Writes every mip level of `cube` into one multi-part EXR: part k is named "level<k>" and is
+/// Writes every mip level of `cube` into one multi-part EXR: part k is named `"level<k>"` and is
 /// the horizontal cross of level k (4N_k × 3N_k, RGBA f32; unused tiles transparent black).
 /// Parts of different sizes are legal OpenEXR 2 and the `exr` crate writes them, so no
 /// side-car files are needed; note that single-part viewers show only "level0".
 pub fn write_exr_levels(path: &Path, cube: &Cubemap) -> Result<()> {
     let crosses: Vec<Image> = cube.levels.iter().map(cube_to_cross).collect();
-    let largest = crosses
-        .iter()
-        .map(|c| Vec2(c.width as usize, c.height as usize))
-        .max_by_key(|s| s.area());
-    let display = IntegerBounds::from_dimensions(largest.unwrap_or(Vec2(0, 0)));
+    let Some(level0) = crosses.first() else {
+        return Err(Error::Output {
+            path: path.to_owned(),
+            reason: "the cube map has no levels".into(),
+        });
+    };
+    // The display window is the file's canvas: level 0's, which contains every smaller part.
+    let display =
+        IntegerBounds::from_dimensions(Vec2(level0.width as usize, level0.height as usize));
     let layers: Vec<_> = crosses
         .iter()
         .enumerate()
         .map(|(k, cross)| rgba_layer(cross, LayerAttributes::named(format!("level{k}").as_str())))
         .collect();
-    if layers.is_empty() {
-        return Err(Error::Output {
-            path: path.to_owned(),
-            reason: "the cube map has no levels".into(),
-        });
-    }
     let exr = ExrImage::from_layers(ImageAttributes::new(display), layers);
     write_atomically(path, |w| {
         exr.write().to_buffered(w).map_err(|e| Error::Output {
@@ -134,20 +132,24 @@ fn set_pixel(image: &mut Image, pos: Vec2<usize>, (r, g, b, a): (f32, f32, f32, 
     image.set(pos.x() as u32, pos.y() as u32, [r, g, b, a]);
 }
 
-type RgbaDescription = (
-    ChannelDescription,
-    ChannelDescription,
-    ChannelDescription,
-    ChannelDescription,
-);
+/// An RGBA layer whose pixels come from `P`, a function of the pixel position.
+type RgbaLayer<P> = Layer<
+    SpecificChannels<
+        P,
+        (
+            ChannelDescription,
+            ChannelDescription,
+            ChannelDescription,
+            ChannelDescription,
+        ),
+    >,
+>;
 
 /// An RGBA f32 layer that reads its pixels from `image` while the file is encoded.
 fn rgba_layer(
     image: &Image,
     attributes: LayerAttributes,
-) -> Layer<
-    SpecificChannels<impl Fn(Vec2<usize>) -> (f32, f32, f32, f32) + Sync + '_, RgbaDescription>,
-> {
+) -> RgbaLayer<impl Fn(Vec2<usize>) -> (f32, f32, f32, f32) + Sync + '_> {
     let size = Vec2(image.width as usize, image.height as usize);
     let pixels = SpecificChannels::rgba(move |pos: Vec2<usize>| {
         let [r, g, b, a] = image.get(pos.x() as u32, pos.y() as u32);

@@ -91,7 +91,7 @@ pub fn write_ktx2(
 }
 
 /// Encodes `cube` as a KTX2 file in memory. `key_values` are added to the key/value data beside
-/// an automatic `KTXwriter` entry ("cubefilter <version>"; a `KTXwriter` pair given here replaces
+/// an automatic `KTXwriter` entry (`"cubefilter <version>"`; a `KTXwriter` pair given here replaces
 /// it). Values are stored as given: the KTX spec asks for a trailing NUL on string values.
 ///
 /// Fails with [`Error::Settings`] on an empty, NUL-containing or repeated key, and with

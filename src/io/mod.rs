@@ -29,8 +29,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use crate::{Error, Result};
 
 /// Writes `path` through a temporary file in the same directory that is renamed into place
-/// only after `write` succeeded and the data reached the disk. On any failure the temporary
-/// file is removed and an existing file at `path` is left untouched.
+/// only after `write` succeeded and the data reached the disk. On any failure (a panic in
+/// `write` included) the temporary file is removed and an existing file at `path` is left
+/// untouched.
 ///
 /// The writer is seekable because the EXR encoder patches its offset tables. Plain I/O errors
 /// (from `write` or from creating, syncing and renaming the file) become
@@ -46,24 +47,32 @@ pub fn write_atomically(
     let temp =
         temp_path(path).ok_or_else(|| output_error("the path does not name a file".into()))?;
     let result = (|| {
-        // create_new: never clobber a file we did not create (e.g. a concurrent writer's).
+        // create_new: never clobber (or later delete) a file this call did not create.
         let file = File::options().write(true).create_new(true).open(&temp)?;
+        let guard = RemoveOnDrop(&temp);
         let mut writer = BufWriter::new(file);
         write(&mut writer)?;
         let file = writer.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
         drop(file);
         std::fs::rename(&temp, path)?;
+        std::mem::forget(guard);
         Ok(())
     })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = std::fs::remove_file(&temp);
-    }
     result.map_err(|e| match e {
         Error::Io(io) => output_error(io.to_string()),
         other => other,
     })
+}
+
+/// Deletes the temporary file unless disarmed with `mem::forget` after the rename.
+struct RemoveOnDrop<'a>(&'a Path);
+
+impl Drop for RemoveOnDrop<'_> {
+    fn drop(&mut self) {
+        // Best effort: the error that got us here is the one worth reporting.
+        let _ = std::fs::remove_file(self.0);
+    }
 }
 
 /// `<dir>/.<name>.<pid>-<n>.tmp`: same directory (so the rename is atomic, never a copy across
@@ -146,6 +155,20 @@ mod tests {
 
         write_atomically(&path, |w| Ok(w.write_all(b"new")?)).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"new");
+    }
+
+    #[test]
+    fn panicking_writer_leaves_no_temp_file() {
+        let dir = test_support::scratch_dir("atomic-panic");
+        let path = dir.join("out.bin");
+        let caught = std::panic::catch_unwind(|| {
+            let _ = write_atomically(&path, |w| {
+                w.write_all(b"partial")?;
+                panic!("encoder bug");
+            });
+        });
+        assert!(caught.is_err());
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
     }
 
     #[test]

@@ -97,7 +97,11 @@ pub fn gather(
         let c2 = cube::chord2(t.direction, axis);
         if c2 <= falloff.chord2_max {
             counts.inside += 1;
-            let omega = if solid_angle_weighting { t.solid_angle } else { 1.0 };
+            let omega = if solid_angle_weighting {
+                t.solid_angle
+            } else {
+                1.0
+            };
             let w = falloff.weight(c2) * omega;
             let v = src.texels[idx];
             for ch in 0..3 {
@@ -108,7 +112,11 @@ pub fn gather(
     };
     for face in 0..FACES {
         let basis = &FACE_BASIS[face];
-        let local = [cube::dot(axis, basis.right), cube::dot(axis, basis.down), cube::dot(axis, basis.forward)];
+        let local = [
+            cube::dot(axis, basis.right),
+            cube::dot(axis, basis.down),
+            cube::dot(axis, basis.forward),
+        ];
         let (row_first, row_last) = if walk == Walk::AllTexels || cone.whole_faces {
             (0, n as i64 - 1)
         } else {
@@ -136,7 +144,12 @@ pub fn gather(
         }
     }
     let value = if weight_sum > 0.0 {
-        [sum[0] / weight_sum, sum[1] / weight_sum, sum[2] / weight_sum, 1.0]
+        [
+            sum[0] / weight_sum,
+            sum[1] / weight_sum,
+            sum[2] / weight_sum,
+            1.0,
+        ]
     } else {
         // A cone narrower than the gap between texel centres holds none of them: the limit of
         // the filter as θ → 0 is the texel the direction falls in.
@@ -149,6 +162,7 @@ pub fn gather(
 /// Index of the texel whose footprint holds direction `d`. Mirrors `nearest_texel` in cube.wgsl.
 pub fn nearest_texel(d: [f64; 3], n: u32) -> usize {
     let (face, a, b) = cube::direction_to_face(d);
-    let to_index = |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;
+    let to_index =
+        |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;
     (face * n as usize + to_index(b)) * n as usize + to_index(a)
 }

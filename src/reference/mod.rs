@@ -15,7 +15,12 @@ use crate::report::LevelReport;
 pub use gather::{Falloff, TapCounts, Walk};
 
 /// Runs `plan` over `base` on the CPU. `progress` is told each finished level.
-pub fn bake(base: &CubeLevel, plan: &Plan, walk: Walk, progress: &mut dyn FnMut(&LevelReport)) -> (Cubemap, Vec<LevelReport>) {
+pub fn bake(
+    base: &CubeLevel,
+    plan: &Plan,
+    walk: Walk,
+    progress: &mut dyn FnMut(&LevelReport),
+) -> (Cubemap, Vec<LevelReport>) {
     let mut levels: Vec<CubeLevel> = Vec::with_capacity(plan.levels.len());
     let mut reports = Vec::with_capacity(plan.levels.len());
     let mut tables: Vec<(u32, Vec<cube::TexelInfo>)> = Vec::new();
@@ -28,7 +33,11 @@ pub fn bake(base: &CubeLevel, plan: &Plan, walk: Walk, progress: &mut dyn FnMut(
         if !tables.iter().any(|(n, _)| *n == src.face_size) {
             tables.push((src.face_size, cube::texel_table(src.face_size)));
         }
-        let table = &tables.iter().find(|(n, _)| *n == src.face_size).expect("table built above").1;
+        let table = &tables
+            .iter()
+            .find(|(n, _)| *n == src.face_size)
+            .expect("table built above")
+            .1;
         let (mut out, counts) = filter_level(src, table, lp, walk);
         if lp.average_faces {
             average_faces(&mut out);
@@ -42,12 +51,20 @@ pub fn bake(base: &CubeLevel, plan: &Plan, walk: Walk, progress: &mut dyn FnMut(
 }
 
 /// One level's gather over every output texel, split across the machine's cores.
-pub fn filter_level(src: &CubeLevel, table: &[cube::TexelInfo], lp: &LevelPlan, walk: Walk) -> (CubeLevel, TapCounts) {
+pub fn filter_level(
+    src: &CubeLevel,
+    table: &[cube::TexelInfo],
+    lp: &LevelPlan,
+    walk: Walk,
+) -> (CubeLevel, TapCounts) {
     let n = lp.face_size;
     let falloff = Falloff::new(lp);
     let cone = region::region_cone(lp.half_angle_rad, src.face_size);
     let total = FACES * (n * n) as usize;
-    let threads = std::thread::available_parallelism().map(|t| t.get()).unwrap_or(1).min(total.max(1));
+    let threads = std::thread::available_parallelism()
+        .map(|t| t.get())
+        .unwrap_or(1)
+        .min(total.max(1));
     let chunk = total.div_ceil(threads);
     let mut texels = vec![[0.0f32; 4]; total];
     let mut counts = TapCounts::default();
@@ -65,7 +82,15 @@ pub fn filter_level(src: &CubeLevel, table: &[cube::TexelInfo], lp: &LevelPlan, 
                         let face = idx / (n * n) as usize;
                         let rem = (idx % (n * n) as usize) as u32;
                         let axis = cube::texel_direction(face, rem % n, rem / n, n);
-                        let (v, c2) = gather::gather(src, table, falloff, cone, lp.solid_angle_weighting, axis, walk);
+                        let (v, c2) = gather::gather(
+                            src,
+                            table,
+                            falloff,
+                            cone,
+                            lp.solid_angle_weighting,
+                            axis,
+                            walk,
+                        );
                         counts += c2;
                         *o = [v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32];
                     }
@@ -77,7 +102,13 @@ pub fn filter_level(src: &CubeLevel, table: &[cube::TexelInfo], lp: &LevelPlan, 
             counts += h.join().expect("reference gather thread panicked");
         }
     });
-    (CubeLevel { face_size: n, texels }, counts)
+    (
+        CubeLevel {
+            face_size: n,
+            texels,
+        },
+        counts,
+    )
 }
 
 /// cmft's last level: every texel becomes the mean of the level (the six 1×1 faces).

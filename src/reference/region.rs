@@ -133,6 +133,8 @@ pub fn texel_range(lo: f64, hi: f64, n: u32) -> (i64, i64) {
     let lo = lo.clamp(-2.0, 2.0);
     let hi = hi.clamp(-2.0, 2.0);
     let first = ((lo + 1.0) * half_n - 0.5 - INDEX_MARGIN).ceil().max(0.0) as i64;
-    let last = ((hi + 1.0) * half_n - 0.5 + INDEX_MARGIN).floor().min(n as f64 - 1.0) as i64;
+    let last = ((hi + 1.0) * half_n - 0.5 + INDEX_MARGIN)
+        .floor()
+        .min(n as f64 - 1.0) as i64;
     (first, last)
 }

@@ -61,7 +61,12 @@ pub fn noise_cube(n: u32, seed: u64) -> CubeLevel {
 pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
     let mut level = CubeLevel::from_fn(n, |f, x, y| {
         let d = cubefilter::cube::texel_direction(f, x, y, n);
-        [(1.0 + d[0]) as f32, (1.5 + d[1]) as f32, (2.0 + d[2] * d[0]) as f32, 1.0]
+        [
+            (1.0 + d[0]) as f32,
+            (1.5 + d[1]) as f32,
+            (2.0 + d[2] * d[0]) as f32,
+            1.0,
+        ]
     });
     level.set(4, n / 3, n / 4, [500.0, 400.0, 300.0, 1.0]);
     level
@@ -92,17 +97,30 @@ pub struct Comparison {
 pub fn compare_level(actual: &CubeLevel, expected: &CubeLevel, rel: f64, abs: f64) -> Comparison {
     assert_eq!(actual.face_size, expected.face_size, "face sizes differ");
     let n = actual.face_size;
-    let mean = expected.texels.iter().map(|t| (t[0].abs() + t[1].abs() + t[2].abs()) as f64).sum::<f64>()
+    let mean = expected
+        .texels
+        .iter()
+        .map(|t| (t[0].abs() + t[1].abs() + t[2].abs()) as f64)
+        .sum::<f64>()
         / (3 * expected.texels.len()) as f64;
     let abs = abs * mean;
-    let mut c = Comparison { failures: 0, texels: actual.texels.len(), rel_l1: 0.0, worst: None };
+    let mut c = Comparison {
+        failures: 0,
+        texels: actual.texels.len(),
+        rel_l1: 0.0,
+        worst: None,
+    };
     let (mut diff, mut total) = (0.0f64, 0.0f64);
     for (i, (a, e)) in actual.texels.iter().zip(&expected.texels).enumerate() {
         let mut ratio = 0.0f64;
         for ch in 0..3 {
             let (av, ev) = (a[ch] as f64, e[ch] as f64);
             let r = if av.is_nan() || ev.is_nan() {
-                if av.is_nan() && ev.is_nan() { 0.0 } else { f64::INFINITY }
+                if av.is_nan() && ev.is_nan() {
+                    0.0
+                } else {
+                    f64::INFINITY
+                }
             } else {
                 diff += (av - ev).abs();
                 total += ev.abs();
@@ -137,16 +155,37 @@ impl Comparison {
 
 /// Compares every level; on failure writes both cubes as EXR crosses under target/ and panics
 /// with the worst texel. `allowed_failures` is a fraction of texels (rim texels of a disc).
-pub fn assert_cubes_close(name: &str, actual: &Cubemap, expected: &Cubemap, rel: f64, abs: f64, allowed_failures: f64, max_rel_l1: f64) {
-    assert_eq!(actual.levels.len(), expected.levels.len(), "{name}: level counts differ");
+pub fn assert_cubes_close(
+    name: &str,
+    actual: &Cubemap,
+    expected: &Cubemap,
+    rel: f64,
+    abs: f64,
+    allowed_failures: f64,
+    max_rel_l1: f64,
+) {
+    assert_eq!(
+        actual.levels.len(),
+        expected.levels.len(),
+        "{name}: level counts differ"
+    );
     for (k, (a, e)) in actual.levels.iter().zip(&expected.levels).enumerate() {
         let c = compare_level(a, e, rel, abs);
-        let ok = (c.failures as f64) <= allowed_failures * c.texels as f64 && c.rel_l1 <= max_rel_l1;
+        let ok =
+            (c.failures as f64) <= allowed_failures * c.texels as f64 && c.rel_l1 <= max_rel_l1;
         if !ok {
             let dir = artifacts_dir();
-            let _ = cubefilter::io::write_exr_levels(&dir.join(format!("{name}-actual.exr")), actual);
-            let _ = cubefilter::io::write_exr_levels(&dir.join(format!("{name}-expected.exr")), expected);
-            panic!("{} (images in {})", c.describe(&format!("{name} level {k}")), dir.display());
+            let _ =
+                cubefilter::io::write_exr_levels(&dir.join(format!("{name}-actual.exr")), actual);
+            let _ = cubefilter::io::write_exr_levels(
+                &dir.join(format!("{name}-expected.exr")),
+                expected,
+            );
+            panic!(
+                "{} (images in {})",
+                c.describe(&format!("{name} level {k}")),
+                dir.display()
+            );
         }
     }
 }
