@@ -44,3 +44,12 @@ fn nearest_texel(d: vec3<f32>, n: u32) -> u32 {
     let y = u32(clamp(i32(floor((b + 1.0) * 0.5 * f32(n))), 0, i32(n) - 1));
     return (face * n + y) * n + x;
 }
+
+// The direction an output texel is filtered for, after the seam remapping of `mode`
+// (0 none, 1 stretch, 2 warp; FixupMode::direction_mode in src/plan.rs). Mirrors
+// cube::output_direction in src/cube.rs.
+fn output_direction(face: u32, x: u32, y: u32, n: u32, mode: u32) -> vec3<f32> {
+    // Stretch and warp arrive with the seam fixup work (issue 3); until then every mode
+    // filters for the texel centre.
+    return texel_direction(face, x, y, n);
+}

@@ -35,7 +35,8 @@ struct GatherParams {
     // This chunk covers taps [chunk_index·chunk_taps, (chunk_index+1)·chunk_taps) of the walk.
     chunk_index: u32,
     chunk_taps: u32,
-    _pad0: u32,
+    // Output direction remapping: 0 none, 1 stretch, 2 warp (output_direction in cube.wgsl).
+    direction_mode: u32,
     _pad1: u32,
     _pad2: u32,
     // Inside test: |d − c|² ≤ 4 sin²(θmax/2), computed in f64 on the CPU.
@@ -396,7 +397,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
         return;
     }
-    let axis = texel_direction(face, x, y, n_dst);
+    let axis = output_direction(face, x, y, n_dst, params.direction_mode);
     let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
@@ -415,10 +416,10 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let x1 = min(x0 + 1u, n_dst - 1u);
     let y1 = min(y0 + 1u, last_row);
-    let a0 = texel_direction(face, x0, y0, n_dst);
-    let a1 = texel_direction(face, x1, y0, n_dst);
-    let a2 = texel_direction(face, x0, y1, n_dst);
-    let a3 = texel_direction(face, x1, y1, n_dst);
+    let a0 = output_direction(face, x0, y0, n_dst, params.direction_mode);
+    let a1 = output_direction(face, x1, y0, n_dst, params.direction_mode);
+    let a2 = output_direction(face, x0, y1, n_dst, params.direction_mode);
+    let a3 = output_direction(face, x1, y1, n_dst, params.direction_mode);
     let centre = normalize(a0 + a1 + a2 + a3);
     let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
     let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u);
@@ -452,7 +453,7 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
     if (x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
         return;
     }
-    let axis = texel_direction(face, x, y, n_dst);
+    let axis = output_direction(face, x, y, n_dst, params.direction_mode);
     let cone = level_cone();
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;

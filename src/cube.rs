@@ -86,6 +86,14 @@ pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] 
     ))
 }
 
+/// The direction an output texel is filtered for, after the seam remapping `mode` (0 none,
+/// 1 stretch, 2 warp; `FixupMode::direction_mode`). Mirrored by `output_direction` in
+/// shaders/cube.wgsl.
+pub fn output_direction(face: usize, x: u32, y: u32, face_size: u32, mode: u32) -> [f64; 3] {
+    let _ = mode;
+    texel_direction(face, x, y, face_size)
+}
+
 /// The face a direction falls on, and its face-plane coordinates (a, b) in [−1, 1].
 /// Ties go to the first of X, Y, Z (the same rule as the texel table's corners never reach).
 pub fn direction_to_face(d: [f64; 3]) -> (usize, f64, f64) {

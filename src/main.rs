@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use cubefilter::bake::{self, BackendChoice, Executor, InputReport};
 use cubefilter::io::{self, OutputFormat, SanitizeOptions};
-use cubefilter::plan::{Kernel, Lighting, Plan, Schedule, Settings};
+use cubefilter::plan::{FixupMode, Kernel, Lighting, Plan, Schedule, Settings};
 use cubefilter::report::{self, LevelReport};
 use cubefilter::{Error, Result};
 
@@ -81,6 +81,13 @@ struct FilterArgs {
     /// Weight every tap equally instead of by its texel's solid angle.
     #[arg(long)]
     no_solid_angle: bool,
+    /// Seam fixup for samplers that cannot filter across faces [cubemapgen: pull-hermite;
+    /// cmft: none, right for seamless cube samplers].
+    #[arg(long, value_enum)]
+    fixup: Option<FixupMode>,
+    /// Texels the edge change is blended into, 1..=16 [default 1].
+    #[arg(long, value_name = "TEXELS")]
+    fixup_width: Option<u32>,
 }
 
 #[derive(Args)]
@@ -162,6 +169,12 @@ fn settings(f: &FilterArgs) -> Settings {
         s.levels = f.levels;
     }
     s.solid_angle_weighting = !f.no_solid_angle;
+    if let Some(mode) = f.fixup {
+        s.fixup.mode = mode;
+    }
+    if let Some(width) = f.fixup_width {
+        s.fixup.width_texels = width;
+    }
     s
 }
 

@@ -68,6 +68,58 @@ impl Lighting {
     }
 }
 
+/// How a level's cube edges are made seamless for samplers that cannot filter across faces
+/// (DESIGN.md §1.3). The edge modes run after the level's gather (and, in the CubeMapGen chain,
+/// before the level becomes the next one's source); warp and stretch instead move the output
+/// texel directions the gather filters for, so that edge texels of both faces coincide.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum FixupMode {
+    /// Leave edges as filtered: right for seamless cube samplers (Vulkan, D3D11+, Metal, WebGPU).
+    None,
+    /// Average edge pairs, pull inner texels by the edge's change, linear fall-off.
+    PullLinear,
+    /// Average edge pairs, pull inner texels by the edge's change, Hermite fall-off (CubeMapGen's default).
+    PullHermite,
+    /// Average edge pairs, blend inner texels toward the edge average, linear fall-off.
+    AverageLinear,
+    /// Average edge pairs, blend inner texels toward the edge average, Hermite fall-off.
+    AverageHermite,
+    /// Filter for warped directions (NVTT / ModifiedCubeMapGen): s' = a·s³ + s.
+    Warp,
+    /// Filter for stretched directions: edge texel centres on the edge, s = 2i/(N−1) − 1.
+    Stretch,
+}
+
+impl FixupMode {
+    /// The mode changes texels after the gather (as opposed to the directions it filters for).
+    pub fn is_edge_pass(self) -> bool {
+        matches!(self, FixupMode::PullLinear | FixupMode::PullHermite | FixupMode::AverageLinear | FixupMode::AverageHermite)
+    }
+
+    /// Id of the direction remapping in the shaders' `output_direction` (0 none, 1 stretch,
+    /// 2 warp). Keep in sync with shaders/cube.wgsl.
+    pub fn direction_mode(self) -> u32 {
+        match self {
+            FixupMode::Stretch => 1,
+            FixupMode::Warp => 2,
+            _ => 0,
+        }
+    }
+}
+
+/// Edge fixup settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Fixup {
+    pub mode: FixupMode,
+    /// Band of texels the edge change is blended into, 1..=16 (CubeMapGen's default 1).
+    pub width_texels: u32,
+}
+
+impl Fixup {
+    pub const NONE: Fixup = Fixup { mode: FixupMode::None, width_texels: 1 };
+}
+
 /// The angle or gloss schedule that decides each level's extent.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "schedule", rename_all = "kebab-case")]
@@ -100,6 +152,8 @@ pub struct Settings {
     /// Weight each tap by its texel's solid angle (CubeMapGen's default; off only to mimic
     /// tools that do not).
     pub solid_angle_weighting: bool,
+    /// Seam handling for samplers without cross-face filtering.
+    pub fixup: Fixup,
 }
 
 impl Default for Settings {
@@ -121,6 +175,7 @@ impl Settings {
             kernel: Kernel::Cosine,
             levels: None,
             solid_angle_weighting: true,
+            fixup: Fixup { mode: FixupMode::PullHermite, width_texels: 1 },
         }
     }
 
@@ -137,6 +192,7 @@ impl Settings {
             kernel: Kernel::CosinePower,
             levels: Some(9),
             solid_angle_weighting: true,
+            fixup: Fixup::NONE,
         }
     }
 
@@ -145,6 +201,9 @@ impl Settings {
         let bad = |m: String| Err(Error::Settings(m));
         if let Some(0) = self.levels {
             return bad("--levels must be at least 1".into());
+        }
+        if !(1..=16).contains(&self.fixup.width_texels) {
+            return bad(format!("--fixup-width {} is outside 1..=16 texels", self.fixup.width_texels));
         }
         match self.schedule {
             Schedule::CubeMapGen {
@@ -228,6 +287,7 @@ pub struct LevelPlan {
     /// Replace the level by the average of its six texels (cmft's 1×1 level).
     pub average_faces: bool,
     pub solid_angle_weighting: bool,
+    pub fixup: Fixup,
 }
 
 /// The whole bake, level by level.
@@ -325,6 +385,7 @@ impl Plan {
                 expected_taps: (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0),
                 average_faces: is_cmft && face_size == 1,
                 solid_angle_weighting: settings.solid_angle_weighting,
+                fixup: settings.fixup,
             });
         }
         Ok(Plan {

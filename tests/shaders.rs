@@ -58,7 +58,7 @@ fn gather_params_layout_matches_wgsl() {
         region_whole,
         chunk_index,
         chunk_taps,
-        _pad0,
+        direction_mode,
         _pad1,
         _pad2,
         chord2_max,

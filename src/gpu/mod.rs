@@ -3,6 +3,7 @@
 //! Algorithm code receives a device and never creates one: [`Gpu::new`] picks an adapter,
 //! [`Gpu::from_device`] adopts an engine's, and both share the same inner code.
 
+pub mod fixup;
 pub mod gather;
 pub mod readback;
 pub mod shaders;
@@ -54,6 +55,7 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     pub adapter_info: wgpu::AdapterInfo,
     gather: GatherPipelines,
+    fixup: fixup::FixupPipelines,
     /// Normalizer / solid-angle tables by face size, built once per size.
     tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
     lost: Arc<Mutex<Option<String>>>,
@@ -142,6 +144,7 @@ impl Gpu {
         });
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let gather = GatherPipelines::new(&device);
+        let fixup = fixup::FixupPipelines::new(&device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("building the pipelines failed: {e}")));
         }
@@ -151,6 +154,7 @@ impl Gpu {
             queue,
             adapter_info,
             gather,
+            fixup,
             tables: Mutex::new(HashMap::new()),
             lost,
             loop_budget,
@@ -287,8 +291,12 @@ impl Gpu {
                 weighted.insert(lp.source, w);
             }
             let src = &weighted[&lp.source];
-            let (level, counts, dst) = self.gather_level(lp, src, options)?;
-            let mut level = level;
+            let (dst, counts) = self.gather_level(lp, src, options)?;
+            let n = lp.face_size;
+            self.fixup.apply(&self.device, &self.queue, &dst, n, &lp.fixup)?;
+            let texels: Vec<[f32; 4]> =
+                bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &dst, 16 * FACES as u64 * (n as u64).pow(2))?).to_vec();
+            let mut level = CubeLevel { face_size: n, texels };
             if lp.average_faces {
                 reference::average_faces(&mut level);
                 self.queue
@@ -367,15 +375,14 @@ impl Gpu {
     }
 
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
-    /// bounded by the visit budget. Returns the level, its tap counts and its buffer.
+    /// bounded by the visit budget. Returns the level's buffer and its tap counts.
     fn gather_level(
         &self,
         lp: &LevelPlan,
         src: &wgpu::Buffer,
         options: &GpuOptions,
-    ) -> Result<(CubeLevel, TapCounts, wgpu::Buffer)> {
+    ) -> Result<(wgpu::Buffer, TapCounts)> {
         let n = lp.face_size;
-        let texels = FACES as u64 * (n as u64).pow(2);
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let level_params = GatherParams::for_level(lp, options.all_texels);
         let schedule = gather::schedule(lp, options.all_texels, options.min_quad_efficiency);
@@ -523,13 +530,6 @@ impl Gpu {
             self.check_lost()?;
             item = batch_end;
         }
-        let texel_data: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(
-            &self.device,
-            &self.queue,
-            &dst,
-            16 * texels,
-        )?)
-        .to_vec();
         let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
             &self.device,
             &self.queue,
@@ -544,14 +544,7 @@ impl Gpu {
             };
             c
         });
-        Ok((
-            CubeLevel {
-                face_size: n,
-                texels: texel_data,
-            },
-            counts,
-            dst,
-        ))
+        Ok((dst, counts))
     }
 }
 

@@ -81,7 +81,7 @@ pub fn filter_level(
                         let idx = c * chunk + k;
                         let face = idx / (n * n) as usize;
                         let rem = (idx % (n * n) as usize) as u32;
-                        let axis = cube::texel_direction(face, rem % n, rem / n, n);
+                        let axis = cube::output_direction(face, rem % n, rem / n, n, lp.fixup.mode.direction_mode());
                         let (v, c2) = gather::gather(
                             src,
                             table,
