@@ -45,11 +45,31 @@ fn nearest_texel(d: vec3<f32>, n: u32) -> u32 {
     return (face * n + y) * n + x;
 }
 
+// Face-plane coordinate an output texel is filtered for along one axis, after the seam
+// remapping `mode` (0 none; 1 stretch: s = 2i/(N−1) − 1, edge texel centres on the edge;
+// 2 warp: s' = a·s³ + s, a = N²/(N−1)³; a 1×1 face keeps its centre). Mirrors
+// cube::remapped_coordinate in src/cube.rs.
+fn remapped_coordinate(i: u32, n: u32, mode: u32) -> f32 {
+    if (n > 1u && mode == 1u) {
+        return 2.0 * f32(i) / f32(n - 1u) - 1.0;
+    }
+    if (n > 1u && mode == 2u) {
+        let s = texel_center(i, n);
+        let nf = f32(n);
+        let m = f32(n - 1u);
+        let a = nf * nf / (m * m * m);
+        return a * s * s * s + s;
+    }
+    if (mode == 1u || mode == 2u) {
+        return 0.0;
+    }
+    return texel_center(i, n);
+}
+
 // The direction an output texel is filtered for, after the seam remapping of `mode`
 // (0 none, 1 stretch, 2 warp; FixupMode::direction_mode in src/plan.rs). Mirrors
 // cube::output_direction in src/cube.rs.
 fn output_direction(face: u32, x: u32, y: u32, n: u32, mode: u32) -> vec3<f32> {
-    // Stretch and warp arrive with the seam fixup work (issue 3); until then every mode
-    // filters for the texel centre.
-    return texel_direction(face, x, y, n);
+    let m = face_basis(face);
+    return normalize(m[2] + remapped_coordinate(x, n, mode) * m[0] + remapped_coordinate(y, n, mode) * m[1]);
 }

@@ -56,8 +56,10 @@ const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 
-// 0 disc, 1 cone, 2 cosine, 3 gaussian, 4 cosine power, 5 cosine power whose cone reaches
-// past cos θ = 15/16 (so ln(1 − x) needs more than its series): Kernel::shader_id in src/plan.rs.
+// 0 disc, 1 cone, 2 cosine, 3 gaussian; cosine power by the reach of x = 1 − cos θ in its cone
+// (how much of ln(1 − x)'s series it needs): 4 for x < 0.02, 5 for x < 1/16, 6 for x < 1/4,
+// 7 beyond.
+// Kernel::shader_id in src/plan.rs and shader_kernel in src/gpu/gather.rs.
 override KERNEL: u32 = 0u;
 
 // Keep in sync with src/reference/region.rs.
@@ -103,16 +105,28 @@ fn angle_of_chord2(c2: f32) -> f32 {
     return 2.0 * asin_accurate(min(0.5 * sqrt(c2), 1.0));
 }
 
-// ln(1 − x) for x < 1/16, to f32 accuracy (WGSL has no log1p, and lavapipe's log is only
-// good to 5e-7 absolute, which an exponent n in the thousands would turn into 1e-3).
-fn ln_one_minus_small(x: f32) -> f32 {
+// ln(1 − x) by its series, to f32 accuracy where the truncation allows (WGSL has no log1p,
+// and lavapipe's log is only good to 5e-7 absolute, which an exponent n in the thousands
+// turns into 1e-3). Four terms: x < 0.02 (truncation below 4e-8 relative).
+fn ln_one_minus_4(x: f32) -> f32 {
+    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * 0.25)));
+}
+
+// Six terms: x < 1/16 (truncation below 1e-8 relative).
+fn ln_one_minus_6(x: f32) -> f32 {
     return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * (1.0 / 6.0))))));
 }
 
-// ln(1 − x) on [0, 1]: the series below 1/16, the built-in log above (reached only by wide
+// Ten terms: x < 0.25 (truncation below 1e-7 relative).
+fn ln_one_minus_10(x: f32) -> f32 {
+    let t = 1.0 / 6.0 + x * (1.0 / 7.0 + x * (0.125 + x * (1.0 / 9.0 + x * 0.1)));
+    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * t)))));
+}
+
+// ln(1 − x) on [0, 1]: the series below 1/4, the built-in log above (reached only by wide
 // lobes, whose small n keeps the log's error small). Branch-free: lanes disagree.
 fn ln_one_minus(x: f32) -> f32 {
-    return select(ln_one_minus_small(x), log(1.0 - x), x >= 0.0625);
+    return select(ln_one_minus_10(x), log(1.0 - x), x >= 0.25);
 }
 
 const LOG2_E: f32 = 1.4426950408889634;
@@ -141,7 +155,11 @@ fn kernel_weight(c2: f32) -> f32 {
     let x = 0.5 * c2;
     var ln: f32;
     if (KERNEL == 4u) {
-        ln = ln_one_minus_small(x);
+        ln = ln_one_minus_4(x);
+    } else if (KERNEL == 5u) {
+        ln = ln_one_minus_6(x);
+    } else if (KERNEL == 6u) {
+        ln = ln_one_minus_10(x);
     } else {
         ln = ln_one_minus(x);
     }
@@ -314,8 +332,20 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var r2 = zero;
             var r3 = zero;
             let row_start = (f * n + u32(j)) * n + u32(cols.x);
+            // Shared walks compute directions instead of loading them: one load less per
+            // tap, and the arithmetic is shared by the texels. Each from its own index (no
+            // drift along the row).
+            let m = face_basis(f);
+            let row_origin = m[2] + texel_center(u32(j), n) * m[1] - m[0];
+            let step = (2.0 / f32(n)) * m[0];
             for (var i = row_start + skip; i < row_start + take; i++) {
-                let dir = table[i].xyz;
+                var dir: vec3<f32>;
+                if (count == 1u) {
+                    dir = table[i].xyz;
+                } else {
+                    let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
+                    dir = p * inverseSqrt(dot(p, p));
+                }
                 if (count == 1u) {
                     // Alone, loading the value only inside the cone is faster on lavapipe.
                     let d = dir - axis0;

@@ -8,5 +8,7 @@ pub use error::{Error, Result};
 pub mod bake;
 pub mod gpu;
 pub mod plan;
+pub mod preview;
 pub mod reference;
 pub mod report;
+pub mod seam;

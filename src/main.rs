@@ -33,6 +33,9 @@ enum Command {
     Bake(BakeArgs),
     /// Time the cmft-compatible 9-level job on a real HDRI and print a per-level table.
     Bench(BenchArgs),
+    /// Render a PNG of low levels as per-face and seamless samplers see them, across a cube
+    /// corner: no filtering / filtered / filtered with edge fixup (the paper's figure).
+    Preview(PreviewArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -134,6 +137,43 @@ struct BenchArgs {
     backend: BackendChoice,
     #[command(flatten)]
     filter: FilterArgs,
+}
+
+#[derive(Args)]
+struct PreviewArgs {
+    /// Input EXR, as for `bake` [default: the bundled assets/default.exr].
+    input: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long, default_value = "out/preview.png")]
+    output: PathBuf,
+    /// Face size of the cube made from a lat-long input [default: input height / 2].
+    #[arg(long)]
+    size: Option<u32>,
+    /// Face sizes of the levels to show, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "4,2")]
+    level_sizes: Vec<u32>,
+    /// Where the camera looks, x,y,z [default: the +X +Y +Z cube corner].
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,1,1",
+        allow_hyphen_values = true
+    )]
+    look: Vec<f64>,
+    /// Field of view, degrees.
+    #[arg(long, default_value_t = 90.0)]
+    fov: f64,
+    /// Panel width and height in pixels.
+    #[arg(long, default_value_t = 256)]
+    panel: u32,
+    /// Exposure in stops on top of the automatic one.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f64,
+    /// The bakes' filtering; "with fixup" uses --fixup, or pull-hermite where that is none.
+    #[command(flatten)]
+    filter: FilterArgs,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendChoice,
 }
 
 fn settings(f: &FilterArgs) -> Settings {
@@ -396,11 +436,72 @@ fn run_bench(args: BenchArgs) -> Result<()> {
     Ok(())
 }
 
+fn run_preview(args: PreviewArgs) -> Result<()> {
+    check_flags(&args.filter)?;
+    let input = args
+        .input
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
+    let settings = settings(&args.filter);
+    settings.validate()?;
+    if args.panel == 0 || args.panel > 4096 {
+        return Err(Error::Settings(format!(
+            "--panel {} is outside 1..=4096 pixels",
+            args.panel
+        )));
+    }
+    if !(args.fov > 0.0 && args.fov < 180.0) {
+        return Err(Error::Settings(format!(
+            "--fov {} is outside (0, 180) degrees",
+            args.fov
+        )));
+    }
+    let look = match args.look[..] {
+        [x, y, z] => [x, y, z],
+        _ => return Err(Error::Settings("--look takes three numbers, x,y,z".into())),
+    };
+    if look.iter().all(|&c| c == 0.0) || look.iter().any(|c| !c.is_finite()) {
+        return Err(Error::Settings(
+            "--look needs a finite, non-zero direction".into(),
+        ));
+    }
+    let (base, _) = bake::load_input(&input, args.size, &SanitizeOptions::default())?;
+    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
+    let options = cubefilter::preview::PreviewOptions {
+        level_sizes: args.level_sizes.clone(),
+        panel_px: args.panel,
+        look,
+        fov_deg: args.fov,
+        exposure_ev: args.exposure,
+    };
+    eprintln!(
+        "baking {} ({}² cube) with and without fixup on {}",
+        input.display(),
+        base.face_size,
+        executor.name()
+    );
+    let (picture, levels) = cubefilter::preview::preview(&executor, &base, &settings, &options)?;
+    picture.write_png(&args.output)?;
+    println!("seam metric (largest / mean step across an edge, relative to the level mean):");
+    for (size, stats) in cubefilter::preview::seam_table(&levels) {
+        let [a, b, c] = stats.map(|s| format!("{:.4} / {:.4}", s.max_relative, s.mean_relative));
+        println!("  {size}×{size}: no filtering {a}, filtered {b}, filtered + fixup {c}");
+    }
+    println!(
+        "wrote {} ({}×{}): columns no filtering / filtered / filtered + fixup; per level, rows per-face sampler / seamless sampler",
+        args.output.display(),
+        picture.width,
+        picture.height
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake(a) => run_bake(a),
         Command::Bench(a) => run_bench(a),
+        Command::Preview(a) => run_preview(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

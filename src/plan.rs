@@ -34,6 +34,17 @@ impl Kernel {
         }
     }
 
+    /// The name the command line and reports use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Disc => "disc",
+            Kernel::Cone => "cone",
+            Kernel::Cosine => "cosine",
+            Kernel::Gaussian => "gaussian",
+            Kernel::CosinePower => "cosine-power",
+        }
+    }
+
     pub const ALL: [Kernel; 5] = [
         Kernel::Disc,
         Kernel::Cone,
@@ -94,7 +105,13 @@ pub enum FixupMode {
 impl FixupMode {
     /// The mode changes texels after the gather (as opposed to the directions it filters for).
     pub fn is_edge_pass(self) -> bool {
-        matches!(self, FixupMode::PullLinear | FixupMode::PullHermite | FixupMode::AverageLinear | FixupMode::AverageHermite)
+        matches!(
+            self,
+            FixupMode::PullLinear
+                | FixupMode::PullHermite
+                | FixupMode::AverageLinear
+                | FixupMode::AverageHermite
+        )
     }
 
     /// Id of the direction remapping in the shaders' `output_direction` (0 none, 1 stretch,
@@ -117,7 +134,10 @@ pub struct Fixup {
 }
 
 impl Fixup {
-    pub const NONE: Fixup = Fixup { mode: FixupMode::None, width_texels: 1 };
+    pub const NONE: Fixup = Fixup {
+        mode: FixupMode::None,
+        width_texels: 1,
+    };
 }
 
 /// The angle or gloss schedule that decides each level's extent.
@@ -175,7 +195,10 @@ impl Settings {
             kernel: Kernel::Cosine,
             levels: None,
             solid_angle_weighting: true,
-            fixup: Fixup { mode: FixupMode::PullHermite, width_texels: 1 },
+            fixup: Fixup {
+                mode: FixupMode::PullHermite,
+                width_texels: 1,
+            },
         }
     }
 
@@ -203,7 +226,10 @@ impl Settings {
             return bad("--levels must be at least 1".into());
         }
         if !(1..=16).contains(&self.fixup.width_texels) {
-            return bad(format!("--fixup-width {} is outside 1..=16 texels", self.fixup.width_texels));
+            return bad(format!(
+                "--fixup-width {} is outside 1..=16 texels",
+                self.fixup.width_texels
+            ));
         }
         match self.schedule {
             Schedule::CubeMapGen {
@@ -430,7 +456,7 @@ impl Plan {
                 "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>8} {:>9.2} {:>12.0}{}",
                 l.level,
                 l.face_size,
-                format!("{:?}", l.kernel).to_lowercase(),
+                l.kernel.name(),
                 l.half_angle_rad.to_degrees(),
                 l.requested_half_angle_rad.to_degrees(),
                 l.cosine_power,

@@ -4,6 +4,7 @@ use serde::Serialize;
 
 use crate::plan::{Kernel, LevelPlan, Source};
 use crate::reference::TapCounts;
+use crate::seam::SeamStats;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct LevelReport {
@@ -21,6 +22,13 @@ pub struct LevelReport {
     /// Source texels that were inside the cone (and so weighted into the result).
     pub texels_inside: u64,
     pub milliseconds: f64,
+    /// Seam metric of the level as the gather left it, where a pass changed it afterwards (an
+    /// edge fixup, or cmft's mean of six on the 1×1 level).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seam_before: Option<SeamStats>,
+    /// Seam metric of the level as written (`None` only where an executor did not measure it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seam_after: Option<SeamStats>,
 }
 
 impl LevelReport {
@@ -38,6 +46,8 @@ impl LevelReport {
             texels_visited: counts.visited,
             texels_inside: counts.inside,
             milliseconds,
+            seam_before: None,
+            seam_after: None,
         }
     }
 

@@ -240,3 +240,39 @@ fn gpu_tap_counts_match_cpu_on_wide_cones() {
     }
     assert_cubes_close("gpu-vs-cpu-wide-64", &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
 }
+
+#[test]
+fn gpu_matches_cpu_reference_on_real_hdri() {
+    // studio.exr: a 3730× light next to DWAB's negative ringing (sanitized to 0), the hardest
+    // of the bundled maps for f32 accumulation.
+    let Some(gpu) = gpu() else { return };
+    let path = shared_data().join("hdri/studio.exr");
+    let (base, input) =
+        cubefilter::bake::load_input(&path, Some(24), &cubefilter::io::SanitizeOptions::default())
+            .unwrap();
+    assert!(
+        input.sanitize.negative > 0,
+        "studio.exr should hold negative texels"
+    );
+    for (name, s) in all_settings() {
+        let plan = Plan::new(base.face_size, &s).unwrap();
+        let (g, _) = gpu
+            .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+            .unwrap();
+        let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+        let (allowed, l1) = if s.kernel == Kernel::Disc {
+            (0.02, 2e-3)
+        } else {
+            (0.0, 2e-5)
+        };
+        assert_cubes_close(
+            &format!("gpu-vs-cpu-studio-{name}"),
+            &g,
+            &c,
+            1e-4,
+            1e-4,
+            allowed,
+            l1,
+        );
+    }
+}

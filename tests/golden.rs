@@ -8,7 +8,7 @@ use std::path::Path;
 
 use cubefilter::gpu::GpuOptions;
 use cubefilter::io;
-use cubefilter::plan::{Kernel, Plan, Schedule, Settings};
+use cubefilter::plan::{Fixup, FixupMode, Kernel, Plan, Schedule, Settings};
 use cubefilter::reference::{self, Walk};
 use cubefilter::{CubeLevel, Cubemap};
 
@@ -62,6 +62,8 @@ fn cubemapgen_settings(kernel: Kernel) -> Settings {
         mip_scale: 2.0,
     };
     s.levels = Some(5);
+    // The preset's own fixup (pull-hermite, width 1) is not what the fixup-none cases ran.
+    s.fixup = Fixup::NONE;
     s
 }
 
@@ -71,8 +73,41 @@ fn cmft_settings() -> Settings {
     s
 }
 
+fn with_fixup(mut s: Settings, mode: FixupMode, width_texels: u32) -> Settings {
+    s.fixup = Fixup { mode, width_texels };
+    s
+}
+
 /// (case, settings, max relative L1 per level, max share of texels off by > 1e-3).
-fn cases() -> Vec<(&'static str, Settings, f64, f64)> {
+fn cases() -> Vec<(String, Settings, f64, f64)> {
+    let mut cases: Vec<(String, Settings, f64, f64)> = fixup_none_cases()
+        .into_iter()
+        .map(|(name, s, l1, off)| (name.to_string(), s, l1, off))
+        .collect();
+    // The same kernels with the edge fixup run on every level before it becomes the next
+    // level's source (tolerances as for the fixup-none cases of each kernel).
+    for (kernel, name, l1, off) in [
+        (Kernel::Cone, "cone", 1e-6, 0.0),
+        (Kernel::Cosine, "cosine", 1e-6, 0.0),
+        (Kernel::Disc, "disc", 1e-5, 0.01),
+        (Kernel::Gaussian, "gaussian", 1e-5, 0.01),
+    ] {
+        for (mode, mode_name, width) in [
+            (FixupMode::PullHermite, "pull-hermite", 2),
+            (FixupMode::PullLinear, "pull-linear", 3),
+        ] {
+            cases.push((
+                format!("cubemapgen_{name}_base8_mip10_scale2_fixup-{mode_name}-w{width}"),
+                with_fixup(cubemapgen_settings(kernel), mode, width),
+                l1,
+                off,
+            ));
+        }
+    }
+    cases
+}
+
+fn fixup_none_cases() -> Vec<(&'static str, Settings, f64, f64)> {
     vec![
         (
             "cmft_phong-brdf_gloss10_bias1_levels5",
@@ -116,7 +151,7 @@ fn check(backend: &str, bake: &dyn Fn(&CubeLevel, &Plan) -> Cubemap) {
     for (name, settings, max_l1, max_off) in cases() {
         let plan = Plan::new(16, &settings).unwrap();
         let ours = bake(&input, &plan);
-        let golden = read_case(name, plan.levels.len());
+        let golden = read_case(&name, plan.levels.len());
         for (k, (a, g)) in ours.levels.iter().zip(&golden.levels).enumerate() {
             let (l1, off) = level_error(a, g);
             println!(

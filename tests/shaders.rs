@@ -1,6 +1,7 @@
 //! Every assembled WGSL module validates with naga, and Rust↔WGSL uniform layouts match.
 //! No GPU needed.
 
+use cubefilter::gpu::fixup::FixupParams;
 use cubefilter::gpu::gather::{GatherParams, WeightParams};
 use cubefilter::gpu::shaders;
 
@@ -83,4 +84,15 @@ fn weight_params_layout_matches_wgsl() {
     let rust = rust_offsets!(WeightParams, texel_count, solid_angle, _pad0, _pad1);
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<WeightParams>());
+}
+
+#[test]
+fn fixup_params_layout_matches_wgsl() {
+    let (wgsl, size) = wgsl_layout("fixup", "FixupParams");
+    let rust = rust_offsets!(FixupParams, face_size, band_texels, pull, hermite);
+    assert_eq!(
+        wgsl, rust,
+        "FixupParams members differ between Rust and WGSL"
+    );
+    assert_eq!(size as usize, std::mem::size_of::<FixupParams>());
 }

@@ -1,25 +1,217 @@
-//! The edge seam fixup pass on the GPU (mirrors src/reference/fixup.rs).
+//! The edge seam fixup pass on the GPU (mirrors src/reference/fixup.rs): `fixup_border` reads
+//! the untouched level into a small buffer of border values and changes, then `fixup_faces`
+//! writes every texel once from it, in place.
 
-use crate::plan::Fixup;
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use crate::cube::{self, FACES};
+use crate::cubemap::CubeLevel;
+use crate::plan::{Fixup, FixupMode};
+use crate::reference::fixup::band_texels;
 use crate::Result;
 
+use super::{readback, shaders};
+
+/// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
+/// (checked against naga's layouter in tests/shaders.rs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct FixupParams {
+    pub face_size: u32,
+    pub band_texels: u32,
+    pub pull: u32,
+    pub hermite: u32,
+}
+
+impl FixupParams {
+    pub fn new(face_size: u32, fixup: &Fixup) -> Self {
+        FixupParams {
+            face_size,
+            band_texels: band_texels(fixup, face_size),
+            pull: matches!(fixup.mode, FixupMode::PullLinear | FixupMode::PullHermite) as u32,
+            hermite: matches!(
+                fixup.mode,
+                FixupMode::PullHermite | FixupMode::AverageHermite
+            ) as u32,
+        }
+    }
+}
+
+/// The seam groups of an N×N level as the shader reads them: per border position, the member
+/// indices (ascending, count in w) and the position's own texel. One dummy entry for N = 1.
+pub fn group_table(face_size: u32) -> Vec<[u32; 4]> {
+    if face_size < 2 {
+        return vec![[0; 4]; 2];
+    }
+    cube::seam_groups(face_size)
+        .iter()
+        .flat_map(|g| {
+            let m = g.members.map(|i| i as u32);
+            [
+                [m[0], m[1], m[2], g.count as u32],
+                [g.texel as u32, 0, 0, 0],
+            ]
+        })
+        .collect()
+}
+
 /// Pipelines and layouts of the fixup pass, built once per device.
-pub struct FixupPipelines {}
+pub struct FixupPipelines {
+    layout: wgpu::BindGroupLayout,
+    border: wgpu::ComputePipeline,
+    faces: wgpu::ComputePipeline,
+}
 
 impl FixupPipelines {
-    pub fn new(_device: &wgpu::Device) -> Self {
-        FixupPipelines {}
+    pub fn new(device: &wgpu::Device) -> Self {
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("cubefilter.fixup.layout"),
+            entries: &[
+                entry(0, wgpu::BufferBindingType::Uniform),
+                entry(1, storage(true)),
+                entry(2, storage(false)),
+                entry(3, storage(false)),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("cubefilter.fixup.pipeline_layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("cubefilter.fixup.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::FIXUP_WGSL).into()),
+        });
+        let pipeline = |entry_point: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&format!("cubefilter.fixup.{entry_point}")),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some(entry_point),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        FixupPipelines {
+            border: pipeline("fixup_border"),
+            faces: pipeline("fixup_faces"),
+            layout,
+        }
     }
 
-    /// Fixes the seams of one level in place. `level` holds 6·N² RGBA f32 texels.
+    /// Fixes the seams of one level in place. `level` holds 6·N² RGBA f32 texels. A no-op for
+    /// modes that are not an edge pass (warp and stretch act in the gather).
     pub fn apply(
         &self,
-        _device: &wgpu::Device,
-        _queue: &wgpu::Queue,
-        _level: &wgpu::Buffer,
-        _face_size: u32,
-        _fixup: &Fixup,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        level: &wgpu::Buffer,
+        face_size: u32,
+        fixup: &Fixup,
     ) -> Result<()> {
+        if !fixup.mode.is_edge_pass() {
+            return Ok(());
+        }
+        let n = face_size;
+        let label = |what: &str| format!("cubefilter.fixup.{n}.{what}");
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&label("params")),
+            contents: bytemuck::bytes_of(&FixupParams::new(n, fixup)),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let groups = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&label("groups")),
+            contents: bytemuck::cast_slice(&group_table(n)),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        // Two vec4 per border position: 24·N positions (one for N = 1).
+        let positions = if n < 2 {
+            1
+        } else {
+            4 * FACES as u64 * n as u64
+        };
+        let border = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&label("border")),
+            size: positions * 32,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label("bind_group")),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: groups.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: level.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: border.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some(&label("encoder")),
+        });
+        // Two passes: every border value is computed before any texel is written.
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(&label("border")),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.border);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups((positions as u32).div_ceil(64), 1, 1);
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(&label("faces")),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.faces);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(n.div_ceil(8), n.div_ceil(8), FACES as u32);
+        }
+        queue.submit([encoder.finish()]);
         Ok(())
     }
+}
+
+/// Reads a level buffer back as a `CubeLevel` (for the seam metric before the fixup).
+pub fn read_level(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    level: &wgpu::Buffer,
+    face_size: u32,
+) -> Result<CubeLevel> {
+    let bytes = readback::read_buffer(
+        device,
+        queue,
+        level,
+        16 * FACES as u64 * (face_size as u64).pow(2),
+    )?;
+    Ok(CubeLevel {
+        face_size,
+        texels: bytemuck::pod_collect_to_vec(&bytes),
+    })
 }

@@ -91,7 +91,7 @@ pub const WIDE_LANES: u32 = 64;
 
 /// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`):
 /// rows are then long enough to keep 64 lanes busy.
-pub const WIDE_MIN_TAPS: f64 = 20000.0;
+pub const WIDE_MIN_TAPS: f64 = 40000.0;
 
 /// Angle from a 2×2 block's centre to its texels, at most: half a texel diagonal, and texels
 /// are largest, in angle, at a face's centre, where one spans 2/N radians.
@@ -190,11 +190,15 @@ pub struct GatherPipelines {
     pub weight: wgpu::ComputePipeline,
 }
 
-/// The shader's kernel id for a level: the kernel, with cosine power split by whether its
-/// cone stays where ln(1 − x)'s series is exact (x = 1 − cos θ < 1/16).
+/// The shader's kernel id for a level: the kernel, with cosine power split by how far into
+/// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
 pub fn shader_kernel(lp: &LevelPlan) -> u32 {
+    let x_max = 1.0 - lp.half_angle_rad.cos();
     match lp.kernel {
-        Kernel::CosinePower if 1.0 - lp.half_angle_rad.cos() >= 0.0625 => 5,
+        Kernel::CosinePower if x_max < 0.02 => 4,
+        Kernel::CosinePower if x_max < 0.0625 => 5,
+        Kernel::CosinePower if x_max < 0.25 => 6,
+        Kernel::CosinePower => 7,
         k => k.shader_id(),
     }
 }

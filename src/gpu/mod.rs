@@ -19,6 +19,7 @@ use crate::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{LevelPlan, Plan, Source};
 use crate::reference::{self, TapCounts};
 use crate::report::LevelReport;
+use crate::seam;
 use crate::{Error, Result};
 
 use gather::{GatherParams, GatherPipelines, WeightParams, PARAMS_STRIDE};
@@ -293,16 +294,37 @@ impl Gpu {
             let src = &weighted[&lp.source];
             let (dst, counts) = self.gather_level(lp, src, options)?;
             let n = lp.face_size;
-            self.fixup.apply(&self.device, &self.queue, &dst, n, &lp.fixup)?;
-            let texels: Vec<[f32; 4]> =
-                bytemuck::cast_slice(&readback::read_buffer(&self.device, &self.queue, &dst, 16 * FACES as u64 * (n as u64).pow(2))?).to_vec();
-            let mut level = CubeLevel { face_size: n, texels };
+            let seam_before = if lp.fixup.mode.is_edge_pass() || lp.average_faces {
+                Some(seam::seam_stats(&fixup::read_level(
+                    &self.device,
+                    &self.queue,
+                    &dst,
+                    n,
+                )?))
+            } else {
+                None
+            };
+            self.fixup
+                .apply(&self.device, &self.queue, &dst, n, &lp.fixup)?;
+            let texels: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(
+                &self.device,
+                &self.queue,
+                &dst,
+                16 * FACES as u64 * (n as u64).pow(2),
+            )?)
+            .to_vec();
+            let mut level = CubeLevel {
+                face_size: n,
+                texels,
+            };
             if lp.average_faces {
                 reference::average_faces(&mut level);
                 self.queue
                     .write_buffer(&dst, 0, bytemuck::cast_slice(&level.texels));
             }
-            let report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+            let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+            report.seam_before = seam_before;
+            report.seam_after = Some(seam::seam_stats(&level));
             progress(&report);
             reports.push(report);
             levels.push(level);

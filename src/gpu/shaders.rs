@@ -6,12 +6,15 @@ pub const CUBE_WGSL: &str = include_str!("../../shaders/cube.wgsl");
 pub const GATHER_WGSL: &str = include_str!("../../shaders/gather.wgsl");
 /// Multiplies a source level by its texels' solid angles, once per source level.
 pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
+/// The edge seam fixup pass. Mirrors src/reference/fixup.rs.
+pub const FIXUP_WGSL: &str = include_str!("../../shaders/fixup.wgsl");
 
 /// Every assembled module, by name: what the pipelines compile and what the tests validate.
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
         ("gather", assemble(GATHER_WGSL)),
         ("weight", assemble(WEIGHT_WGSL)),
+        ("fixup", assemble(FIXUP_WGSL)),
     ]
 }
 

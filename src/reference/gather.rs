@@ -1,4 +1,7 @@
-//! The angular-extent gather in f64. Mirrors shaders/gather.wgsl.
+//! The angular-extent gather in f64. Mirrors the mathematics of shaders/gather.wgsl (regions,
+//! inside test, fall-offs, the sub-texel fallback); the shader's schedules (2×2 blocks sharing
+//! a walk, workgroups sharing one, chunks) only reorder that work, and tests hold them to
+//! this result.
 //!
 //! Every output texel is the average of all source texels whose centre lies inside the cone of
 //! half-angle θmax around the output texel's direction, weighted by the kernel's fall-off and

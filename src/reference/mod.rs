@@ -2,6 +2,7 @@
 //! mirroring `shaders/`. Tests use it as the oracle; `--backend cpu` uses it where no adapter
 //! exists.
 
+pub mod fixup;
 pub mod gather;
 pub mod region;
 
@@ -11,6 +12,7 @@ use crate::cube::{self, FACES};
 use crate::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{LevelPlan, Plan, Source};
 use crate::report::LevelReport;
+use crate::seam;
 
 pub use gather::{Falloff, TapCounts, Walk};
 
@@ -39,10 +41,15 @@ pub fn bake(
             .expect("table built above")
             .1;
         let (mut out, counts) = filter_level(src, table, lp, walk);
+        let seam_before =
+            (lp.fixup.mode.is_edge_pass() || lp.average_faces).then(|| seam::seam_stats(&out));
+        fixup::apply(&mut out, &lp.fixup);
         if lp.average_faces {
             average_faces(&mut out);
         }
-        let report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+        let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+        report.seam_before = seam_before;
+        report.seam_after = Some(seam::seam_stats(&out));
         progress(&report);
         reports.push(report);
         levels.push(out);
@@ -81,7 +88,13 @@ pub fn filter_level(
                         let idx = c * chunk + k;
                         let face = idx / (n * n) as usize;
                         let rem = (idx % (n * n) as usize) as u32;
-                        let axis = cube::output_direction(face, rem % n, rem / n, n, lp.fixup.mode.direction_mode());
+                        let axis = cube::output_direction(
+                            face,
+                            rem % n,
+                            rem / n,
+                            n,
+                            lp.fixup.mode.direction_mode(),
+                        );
                         let (v, c2) = gather::gather(
                             src,
                             table,

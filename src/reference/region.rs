@@ -35,10 +35,12 @@ pub fn region_cone(half_angle_rad: f64, source_size: u32) -> RegionCone {
 
 pub const INDEX_MARGIN: f64 = 0.01;
 const TINY: f64 = 1e-6;
+/// Stands for ±∞ at an open end of a span (the face plane ends at ±1).
+const UNBOUNDED: f64 = 4.0;
 
 /// Interval of t along the line p(t) = t·e_t + w·e_w + e_n that lies in the real nappe of the
 /// cone whose local axis is (ct, cw, cn). Returns (lo, hi); empty when lo > hi. Unbounded ends
-/// are ±∞ (the caller clips to the face).
+/// are ±UNBOUNDED (the caller clips to the face).
 pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, f64) {
     let m = cw * w + cn;
     let q = 1.0 + w * w;
@@ -52,7 +54,7 @@ pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, 
     let a = cone.sin2 - (cw * cw + cn * cn);
     if a.abs() <= TINY {
         // The line runs parallel to a generator: one end unbounded. Walk the whole line.
-        return (f64::NEG_INFINITY, f64::INFINITY);
+        return (-UNBOUNDED, UNBOUNDED);
     }
     let b = ct * m;
     let root = cone.cos * disc.sqrt();
@@ -69,9 +71,9 @@ pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, 
         }
     } else if ct > 0.0 {
         // The line's +t end points into the cone.
-        (hi, f64::INFINITY)
+        (hi, UNBOUNDED)
     } else {
-        (f64::NEG_INFINITY, lo)
+        (-UNBOUNDED, lo)
     }
 }
 
@@ -79,7 +81,7 @@ pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, 
 /// local axis c = (cx, cy, cz) (right, down, normal components). Empty when lo > hi.
 pub fn face_rows(c: [f64; 3], cone: &RegionCone) -> (f64, f64) {
     let [cx, cy, cz] = c;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut lo, mut hi) = (UNBOUNDED, -UNBOUNDED);
     let mut include = |v0: f64, v1: f64| {
         lo = lo.min(v0);
         hi = hi.max(v1);

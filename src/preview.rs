@@ -1,0 +1,626 @@
+//! `cubefilter preview`: pictures of low mip levels as two kinds of sampler see them, looking
+//! across a cube corner: the paper's figure (Isidoro & Mitchell 2005, fig. 3).
+//!
+//! Columns: no angular filtering (per-face box mips, what a 2D mip generator makes), angular
+//! extent filtering without fixup, and with the edge fixup. Rows, per level: a sampler without
+//! cross-face filtering (each face its own clamp-to-edge bilinear 2D texture, as on DX9-era
+//! and GLES2 hardware) and a seamless cube sampler (bilinear across faces; at a cube corner
+//! the missing tap is the mean of the three corner texels, as ARB_seamless_cube_map says).
+//! All rendering is plain CPU code; the bakes go through the normal executors.
+
+use std::path::Path;
+
+use crate::bake::Executor;
+use crate::cube::{self, CubeEdge, FaceSide};
+use crate::cubemap::CubeLevel;
+use crate::plan::{FixupMode, Plan, Settings};
+use crate::seam::{self, SeamStats};
+use crate::{Error, Result};
+
+/// What to draw.
+#[derive(Clone, Debug)]
+pub struct PreviewOptions {
+    /// Face sizes of the levels to show, one block of panels each (the paper's: 4 and 2).
+    pub level_sizes: Vec<u32>,
+    /// Width and height of one panel in pixels.
+    pub panel_px: u32,
+    /// Where the camera looks; the default (1, 1, 1) is the corner of +X, +Y and +Z.
+    pub look: [f64; 3],
+    /// Horizontal and vertical field of view, degrees.
+    pub fov_deg: f64,
+    /// Exposure in stops on top of the automatic one (log-average luminance of the input to
+    /// middle grey, Reinhard's key 0.18).
+    pub exposure_ev: f64,
+}
+
+impl Default for PreviewOptions {
+    fn default() -> Self {
+        PreviewOptions {
+            level_sizes: vec![4, 2],
+            panel_px: 256,
+            look: [1.0, 1.0, 1.0],
+            fov_deg: 90.0,
+            exposure_ev: 0.0,
+        }
+    }
+}
+
+/// How a level is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampler {
+    /// Each face a separate clamp-to-edge bilinear 2D texture: seams show.
+    PerFace,
+    /// Bilinear across face edges (Vulkan, D3D10+, GL with seamless cube maps).
+    Seamless,
+}
+
+/// The three versions of one level that the figure compares.
+#[derive(Clone, Debug)]
+pub struct PreviewLevel {
+    pub level: u32,
+    pub face_size: u32,
+    /// Per-face box mips of the input: no angular filtering.
+    pub unfiltered: CubeLevel,
+    /// The bake without fixup.
+    pub filtered: CubeLevel,
+    /// The bake with fixup.
+    pub fixed: CubeLevel,
+}
+
+impl PreviewLevel {
+    pub fn columns(&self) -> [&CubeLevel; 3] {
+        [&self.unfiltered, &self.filtered, &self.fixed]
+    }
+}
+
+/// One rendered view: display values in [0, 1] (tone-mapped, before sRGB quantisation) and
+/// the face each pixel's direction falls on.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    pub size: u32,
+    pub rgb: Vec<[f32; 3]>,
+    pub face: Vec<u8>,
+}
+
+/// An 8-bit sRGB picture.
+#[derive(Clone, Debug)]
+pub struct Picture {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+}
+
+/// The settings of the two bakes: `settings` without fixup, and with its edge fixup (or, when
+/// `settings` asks for none, CubeMapGen's pull-hermite at the asked width).
+pub fn fixup_pair(settings: &Settings) -> (Settings, Settings) {
+    let mut plain = settings.clone();
+    plain.fixup.mode = FixupMode::None;
+    let mut fixed = settings.clone();
+    if fixed.fixup.mode == FixupMode::None {
+        fixed.fixup.mode = FixupMode::PullHermite;
+    }
+    (plain, fixed)
+}
+
+/// Bakes `base` with and without fixup on `executor` and collects the levels of the asked
+/// face sizes (each must be in the chain).
+pub fn bake_levels(
+    executor: &Executor,
+    base: &CubeLevel,
+    settings: &Settings,
+    level_sizes: &[u32],
+) -> Result<Vec<PreviewLevel>> {
+    let (plain, fixed) = fixup_pair(settings);
+    let plan_plain = Plan::new(base.face_size, &plain)?;
+    let plan_fixed = Plan::new(base.face_size, &fixed)?;
+    // Check the asked sizes before spending time on the bakes.
+    let indices = level_sizes
+        .iter()
+        .map(|&size| {
+            plan_plain
+                .levels
+                .iter()
+                .position(|l| l.face_size == size)
+                .ok_or_else(|| {
+                    Error::Settings(format!(
+                        "no {size}² level in the chain of a {}² input with {} levels: pick sizes from [{}]",
+                        base.face_size,
+                        plan_plain.levels.len(),
+                        plan_plain
+                            .levels
+                            .iter()
+                            .map(|l| l.face_size.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                })
+        })
+        .collect::<Result<Vec<usize>>>()?;
+    let (a, _) = executor.bake(base, &plan_plain, &mut |_| {})?;
+    let (b, _) = executor.bake(base, &plan_fixed, &mut |_| {})?;
+    indices
+        .into_iter()
+        .map(|k| {
+            let size = plan_plain.levels[k].face_size;
+            Ok(PreviewLevel {
+                level: k as u32,
+                face_size: size,
+                unfiltered: box_downsample(base, size)?,
+                filtered: a.levels[k].clone(),
+                fixed: b.levels[k].clone(),
+            })
+        })
+        .collect()
+}
+
+/// Per-face box mip of `base` at `face_size` (which must divide the base size): what a 2D
+/// mip generator makes, with no look across face edges.
+pub fn box_downsample(base: &CubeLevel, face_size: u32) -> Result<CubeLevel> {
+    let n = base.face_size;
+    if face_size == 0 || n % face_size != 0 {
+        return Err(Error::Settings(format!(
+            "a {face_size}² box mip of a {n}² cube needs a size that divides {n}"
+        )));
+    }
+    let r = n / face_size;
+    let inv = 1.0 / (r * r) as f64;
+    Ok(CubeLevel::from_fn(face_size, |f, x, y| {
+        let mut sum = [0.0f64; 4];
+        for j in 0..r {
+            for i in 0..r {
+                let t = base.get(f, x * r + i, y * r + j);
+                for c in 0..4 {
+                    sum[c] += t[c] as f64;
+                }
+            }
+        }
+        sum.map(|v| (v * inv) as f32)
+    }))
+}
+
+/// Bilinear sample of `level` in direction `d` (need not be unit length).
+pub fn sample(level: &CubeLevel, d: [f64; 3], sampler: Sampler) -> [f64; 3] {
+    let n = level.face_size as i64;
+    let (face, a, b) = cube::direction_to_face(d);
+    // Continuous texel coordinates: texel i's centre at i.
+    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+    let (i0, j0) = (u.floor() as i64, v.floor() as i64);
+    let (fu, fv) = (u - i0 as f64, v - j0 as f64);
+    let mut out = [0.0f64; 3];
+    for (di, dj, w) in [
+        (0, 0, (1.0 - fu) * (1.0 - fv)),
+        (1, 0, fu * (1.0 - fv)),
+        (0, 1, (1.0 - fu) * fv),
+        (1, 1, fu * fv),
+    ] {
+        if w == 0.0 {
+            continue;
+        }
+        let t = match sampler {
+            Sampler::PerFace => {
+                let i = (i0 + di).clamp(0, n - 1) as u32;
+                let j = (j0 + dj).clamp(0, n - 1) as u32;
+                rgb(level.get(face, i, j))
+            }
+            Sampler::Seamless => seamless_tap(level, face, i0 + di, j0 + dj),
+        };
+        for c in 0..3 {
+            out[c] += w * t[c];
+        }
+    }
+    out
+}
+
+fn rgb(t: [f32; 4]) -> [f64; 3] {
+    [t[0] as f64, t[1] as f64, t[2] as f64]
+}
+
+/// Texel (i, j) of `face`, where i or j may be one step past the face: then the texel facing
+/// the border one across the cube edge, and past a face corner the mean of the three corner
+/// texels.
+fn seamless_tap(level: &CubeLevel, face: usize, i: i64, j: i64) -> [f64; 3] {
+    let n = level.face_size as i64;
+    let (ci, cj) = (i.clamp(0, n - 1) as u32, j.clamp(0, n - 1) as u32);
+    let across = |side: FaceSide, t: u32| -> [f64; 3] {
+        let (edge, first) = edge_of(face, side);
+        let pair = edge.texel_pair(
+            if first {
+                t
+            } else if edge.reversed {
+                level.face_size - 1 - t
+            } else {
+                t
+            },
+            0,
+            level.face_size,
+        );
+        rgb(level.texels[pair[if first { 1 } else { 0 }]])
+    };
+    let horizontal = if i < 0 {
+        Some(FaceSide::Left)
+    } else if i >= n {
+        Some(FaceSide::Right)
+    } else {
+        None
+    };
+    let vertical = if j < 0 {
+        Some(FaceSide::Top)
+    } else if j >= n {
+        Some(FaceSide::Bottom)
+    } else {
+        None
+    };
+    match (horizontal, vertical) {
+        (None, None) => rgb(level.get(face, ci, cj)),
+        (Some(side), None) => across(side, cj),
+        (None, Some(side)) => across(side, ci),
+        (Some(h), Some(v)) => {
+            let own = rgb(level.get(face, ci, cj));
+            let a = across(h, cj);
+            let b = across(v, ci);
+            std::array::from_fn(|c| (own[c] + a[c] + b[c]) / 3.0)
+        }
+    }
+}
+
+/// The cube edge on `side` of `face`, and whether that side is the edge's first.
+fn edge_of(face: usize, side: FaceSide) -> (CubeEdge, bool) {
+    let me = cube::FaceEdge { face, side };
+    cube::cube_edges()
+        .into_iter()
+        .find_map(|e| {
+            if e.sides[0] == me {
+                Some((e, true))
+            } else if e.sides[1] == me {
+                Some((e, false))
+            } else {
+                None
+            }
+        })
+        .expect("every face side is on a cube edge")
+}
+
+/// Exposure multiplier that maps the log-average luminance of `level` to middle grey (0.18).
+pub fn auto_exposure(level: &CubeLevel) -> f64 {
+    let table = cube::texel_table(level.face_size);
+    let (mut sum, mut weight) = (0.0f64, 0.0f64);
+    for (t, info) in level.texels.iter().zip(&table) {
+        let lum = 0.2126 * t[0] as f64 + 0.7152 * t[1] as f64 + 0.0722 * t[2] as f64;
+        sum += info.solid_angle * (1e-4 + lum.max(0.0)).ln();
+        weight += info.solid_angle;
+    }
+    0.18 / (sum / weight).exp()
+}
+
+/// Reinhard x / (1 + x) per channel after `exposure`: display values in [0, 1).
+pub fn tone_map(v: [f64; 3], exposure: f64) -> [f32; 3] {
+    v.map(|c| {
+        let x = (c * exposure).max(0.0);
+        (x / (1.0 + x)) as f32
+    })
+}
+
+/// sRGB encoding of a display value in [0, 1], to 8 bits.
+pub fn srgb8(v: f32) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let e = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (e * 255.0 + 0.5) as u8
+}
+
+/// Renders `level` through `sampler` with a pinhole camera looking at `options.look`.
+pub fn render_panel(
+    level: &CubeLevel,
+    sampler: Sampler,
+    exposure: f64,
+    options: &PreviewOptions,
+) -> Panel {
+    let size = options.panel_px;
+    let forward = cube::normalize(options.look);
+    let up_hint = if forward[1].abs() > 0.99 {
+        [0.0, 0.0, 1.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let right = cube::normalize(cross(forward, up_hint));
+    let up = cross(right, forward);
+    let half = (0.5 * options.fov_deg).to_radians().tan();
+    let mut rgb = Vec::with_capacity((size * size) as usize);
+    let mut face = Vec::with_capacity((size * size) as usize);
+    for py in 0..size {
+        for px in 0..size {
+            let sx = (2.0 * (px as f64 + 0.5) / size as f64 - 1.0) * half;
+            let sy = (1.0 - 2.0 * (py as f64 + 0.5) / size as f64) * half;
+            let d: [f64; 3] = std::array::from_fn(|c| forward[c] + sx * right[c] + sy * up[c]);
+            rgb.push(tone_map(sample(level, d, sampler), exposure));
+            face.push(cube::direction_to_face(d).0 as u8);
+        }
+    }
+    Panel { size, rgb, face }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Display-value steps at the face seams of a panel. A picture without a seam changes across
+/// a seam about as it does next to it, so each step across a seam (two neighbouring pixels on
+/// different faces) is compared with the steps just before and after it along the same row
+/// or column, inside each face: where the picture is continuous the middle step of three is
+/// no larger than the two others together (a kink, such as a clamped sampler's, included);
+/// a seam's jump adds to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SeamSteps {
+    /// Largest step across a seam (largest channel difference of the two pixels).
+    pub across_seams: f32,
+    /// Largest excess of a step across a seam over the sum of its two inside neighbours:
+    /// at most 0 where the picture is continuous, about the seam's jump where it is not.
+    pub excess: f32,
+    /// Largest step between neighbouring pixels of one face, anywhere.
+    pub within_faces: f32,
+    /// Neighbouring pixel pairs that straddle a seam.
+    pub seam_pairs: u32,
+}
+
+/// The seam steps of a panel, over every horizontally or vertically adjacent pair of pixels.
+pub fn seam_steps(panel: &Panel) -> SeamSteps {
+    let s = panel.size as usize;
+    let step = |i: usize, j: usize| {
+        (0..3)
+            .map(|c| (panel.rgb[i][c] - panel.rgb[j][c]).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let mut out = SeamSteps::default();
+    // (pixel index, stride, pixels left after it along the line) in both directions.
+    for y in 0..s {
+        for x in 0..s {
+            let i = y * s + x;
+            for (stride, pos) in [(1usize, x), (s, y)] {
+                if pos + 1 >= s {
+                    continue;
+                }
+                let j = i + stride;
+                let d = step(i, j);
+                if panel.face[i] == panel.face[j] {
+                    out.within_faces = out.within_faces.max(d);
+                    continue;
+                }
+                out.across_seams = out.across_seams.max(d);
+                out.seam_pairs += 1;
+                // Only where both neighbours lie inside their own faces (not at a corner).
+                if pos >= 1
+                    && pos + 2 < s
+                    && panel.face[i - stride] == panel.face[i]
+                    && panel.face[j + stride] == panel.face[j]
+                {
+                    let local = step(i - stride, i) + step(j, j + stride);
+                    out.excess = out.excess.max(d - local);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Seam metric of each shown column, per level: what the picture shows, in numbers.
+pub fn seam_table(levels: &[PreviewLevel]) -> Vec<(u32, [SeamStats; 3])> {
+    levels
+        .iter()
+        .map(|l| (l.face_size, l.columns().map(seam::seam_stats)))
+        .collect()
+}
+
+const MARGIN: u32 = 8;
+const GAP: u32 = 4;
+const LABEL_W: u32 = 112;
+const TITLE_H: u32 = 26;
+const BACKGROUND: [u8; 3] = [24, 24, 24];
+const INK: [u8; 3] = [225, 225, 225];
+
+/// The name the command line gives a fixup mode, for the figure's column title.
+fn mode_name(mode: FixupMode) -> &'static str {
+    match mode {
+        FixupMode::None => "none",
+        FixupMode::PullLinear => "pull-linear",
+        FixupMode::PullHermite => "pull-hermite",
+        FixupMode::AverageLinear => "average-linear",
+        FixupMode::AverageHermite => "average-hermite",
+        FixupMode::Warp => "warp",
+        FixupMode::Stretch => "stretch",
+    }
+}
+
+/// The whole figure: a title row naming the columns, then per level a header and two rows of
+/// panels (per-face sampler, seamless sampler), each row no filtering / filtered / fixed up
+/// (with `fixup`).
+pub fn compose(
+    levels: &[PreviewLevel],
+    exposure: f64,
+    fixup: FixupMode,
+    options: &PreviewOptions,
+) -> Picture {
+    let p = options.panel_px;
+    // Labels at twice the glyph size where the panels leave room.
+    let scale = if p >= 220 { 2 } else { 1 };
+    let width = 2 * MARGIN + LABEL_W + 3 * p + 2 * GAP;
+    let block_h = TITLE_H + 2 * p + GAP;
+    let height = 2 * MARGIN + TITLE_H + levels.len() as u32 * (block_h + GAP);
+    let mut pic = Picture {
+        width,
+        height,
+        rgb: BACKGROUND
+            .iter()
+            .copied()
+            .cycle()
+            .take((3 * width * height) as usize)
+            .collect(),
+    };
+    let col_x = |c: u32| MARGIN + LABEL_W + c * (p + GAP);
+    let fixed_title = format!("+ {}", mode_name(fixup));
+    for (c, title) in ["NO FILTERING", "FILTERED", fixed_title.as_str()]
+        .iter()
+        .enumerate()
+    {
+        let w = text_width(title, scale);
+        pic.text(
+            col_x(c as u32) + p.saturating_sub(w) / 2,
+            MARGIN + 4,
+            title,
+            scale,
+        );
+    }
+    let mut y = MARGIN + TITLE_H;
+    for l in levels {
+        pic.text(
+            MARGIN,
+            y + 6,
+            &format!("LEVEL {}: {}X{}", l.level, l.face_size, l.face_size),
+            scale,
+        );
+        y += TITLE_H;
+        for (r, (sampler, name)) in [
+            (Sampler::PerFace, "PER-FACE"),
+            (Sampler::Seamless, "SEAMLESS"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let row_y = y + r as u32 * (p + GAP);
+            pic.text(MARGIN, row_y + p / 2 - 7, name, scale);
+            for (c, level) in l.columns().into_iter().enumerate() {
+                let panel = render_panel(level, sampler, exposure, options);
+                pic.blit(col_x(c as u32), row_y, &panel);
+            }
+        }
+        y += 2 * p + GAP + GAP;
+    }
+    pic
+}
+
+impl Picture {
+    fn put(&mut self, x: u32, y: u32, c: [u8; 3]) {
+        if x < self.width && y < self.height {
+            let i = 3 * (y * self.width + x) as usize;
+            self.rgb[i..i + 3].copy_from_slice(&c);
+        }
+    }
+
+    fn blit(&mut self, x0: u32, y0: u32, panel: &Panel) {
+        for y in 0..panel.size {
+            for x in 0..panel.size {
+                let v = panel.rgb[(y * panel.size + x) as usize];
+                self.put(x0 + x, y0 + y, v.map(srgb8));
+            }
+        }
+    }
+
+    fn text(&mut self, x0: u32, y0: u32, s: &str, scale: u32) {
+        let mut x = x0;
+        for ch in s.chars() {
+            let rows = glyph(ch);
+            for (gy, row) in rows.iter().enumerate() {
+                for gx in 0..5u32 {
+                    if row & (0x10 >> gx) != 0 {
+                        for sy in 0..scale {
+                            for sx in 0..scale {
+                                self.put(x + gx * scale + sx, y0 + gy as u32 * scale + sy, INK);
+                            }
+                        }
+                    }
+                }
+            }
+            x += 6 * scale;
+        }
+    }
+
+    /// Writes the picture as an 8-bit sRGB PNG (through a temporary file).
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        use image::ImageEncoder;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+                path: dir.to_owned(),
+                reason: e.to_string(),
+            })?;
+        }
+        crate::io::write_atomically(path, |w| {
+            image::codecs::png::PngEncoder::new(w)
+                .write_image(
+                    &self.rgb,
+                    self.width,
+                    self.height,
+                    image::ExtendedColorType::Rgb8,
+                )
+                .map_err(|e| Error::Output {
+                    path: path.to_owned(),
+                    reason: e.to_string(),
+                })
+        })
+    }
+}
+
+fn text_width(s: &str, scale: u32) -> u32 {
+    s.chars().count() as u32 * 6 * scale
+}
+
+/// 5×7 glyphs (bit 4 is the left column) for the few characters the labels use.
+fn glyph(c: char) -> [u8; 7] {
+    match c.to_ascii_uppercase() {
+        'A' => [0x0E, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'B' => [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E],
+        'C' => [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E],
+        'D' => [0x1E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x1E],
+        'E' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F],
+        'F' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10],
+        'G' => [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F],
+        'H' => [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'I' => [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        'L' => [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F],
+        'M' => [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11],
+        'N' => [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11],
+        'O' => [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'P' => [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10],
+        'R' => [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11],
+        'S' => [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E],
+        'T' => [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04],
+        'U' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'V' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04],
+        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A],
+        'X' => [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11],
+        'Y' => [0x11, 0x11, 0x0A, 0x04, 0x04, 0x04, 0x04],
+        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
+        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
+        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
+        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
+        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
+        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
+        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
+        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
+        '+' => [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00],
+        '-' => [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00],
+        ':' => [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x0C, 0x00],
+        _ => [0; 7],
+    }
+}
+
+/// Renders the figure for `base` baked with `settings` (with and without fixup) on `executor`.
+pub fn preview(
+    executor: &Executor,
+    base: &CubeLevel,
+    settings: &Settings,
+    options: &PreviewOptions,
+) -> Result<(Picture, Vec<PreviewLevel>)> {
+    let levels = bake_levels(executor, base, settings, &options.level_sizes)?;
+    let exposure = auto_exposure(base) * 2f64.powf(options.exposure_ev);
+    let fixup = fixup_pair(settings).1.fixup.mode;
+    Ok((compose(&levels, exposure, fixup, options), levels))
+}

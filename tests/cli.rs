@@ -1,0 +1,167 @@
+//! The command line end to end: the README's main command, the report, dry runs and errors.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn cubefilter() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cubefilter"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target/tmp/cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn bake_writes_ktx2_and_report() {
+    let dir = scratch("bake");
+    let out = dir.join("sky.ktx2");
+    // CI has lavapipe; elsewhere `auto` falls back to the CPU reference with a warning.
+    let run = cubefilter()
+        .args(["bake", "--size", "16", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "bake failed: {stderr}");
+    let bytes = std::fs::read(&out).unwrap();
+    let reader = ktx2::Reader::new(&bytes[..]).expect("a valid KTX2 file");
+    assert_eq!(reader.header().face_count, 6);
+    assert_eq!(reader.header().level_count, 5);
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("sky.ktx2.report.json")).unwrap()).unwrap();
+    let levels = report["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 5);
+    for l in levels {
+        assert!(l["texels_inside"].as_u64().unwrap() > 0);
+        assert!(l["texels_visited"].as_u64().unwrap() >= l["texels_inside"].as_u64().unwrap());
+        assert!(l["half_angle_rad"].as_f64().unwrap() > 0.0);
+    }
+    assert!(
+        report["input"]["sanitize"]["negative"].as_u64().unwrap() > 0,
+        "the bundled map has negative texels"
+    );
+    assert!(!report["adapter"].as_str().unwrap().is_empty());
+}
+
+#[test]
+fn bake_writes_exr_levels() {
+    let dir = scratch("exr");
+    let out = dir.join("sky.exr");
+    let run = cubefilter()
+        .args([
+            "bake",
+            "--size",
+            "8",
+            "--preset",
+            "cubemapgen",
+            "--kernel",
+            "cone",
+            "--base-angle",
+            "8",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let levels = cubefilter::io::read_exr_levels(&out).unwrap();
+    assert_eq!(levels.len(), 4);
+    assert_eq!((levels[0].width, levels[0].height), (32, 24));
+}
+
+#[test]
+fn dry_run_prints_the_plan_and_writes_nothing() {
+    let dir = scratch("dry");
+    let out = dir.join("sky.ktx2");
+    let run = cubefilter()
+        .args(["bake", "--size", "64", "--dry-run", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        stdout.contains("cosine-power") || stdout.contains("cosinepower"),
+        "{stdout}"
+    );
+    assert_eq!(
+        stdout
+            .lines()
+            .filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+            .count(),
+        7,
+        "{stdout}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bad_input_fails_cleanly() {
+    let dir = scratch("bad");
+    let out = dir.join("sky.ktx2");
+    let garbage = dir.join("garbage.exr");
+    std::fs::write(&garbage, b"not an exr").unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "bake".to_string(),
+                dir.join("missing.exr").display().to_string(),
+            ],
+            "cannot read",
+        ),
+        (
+            vec!["bake".to_string(), garbage.display().to_string()],
+            "cannot read",
+        ),
+        (
+            vec![
+                "bake".to_string(),
+                "--size".into(),
+                "8".into(),
+                "--fixup-width".into(),
+                "40".into(),
+            ],
+            "fixup-width",
+        ),
+        (
+            vec![
+                "bake".to_string(),
+                "--size".into(),
+                "8".into(),
+                "--mip-scale".into(),
+                "2".into(),
+            ],
+            "cubemapgen",
+        ),
+    ] {
+        let run = cubefilter()
+            .args(&args)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{args:?} should fail");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(!out.exists(), "{args:?} left an output behind");
+    }
+    let run = cubefilter()
+        .args(["bake", "--size", "8", "-o"])
+        .arg(dir.join("sky.png"))
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains(".ktx2 or .exr"));
+}
