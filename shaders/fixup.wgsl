@@ -116,5 +116,10 @@ fn fixup_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
             v += w * (border[s] - v);
         }
     }
+    // A pull can undershoot next to a bright edge; radiance below zero would poison every
+    // level filtered from this one. Mirrors src/reference/fixup.rs.
+    if (params.pull != 0u) {
+        v = max(v, vec4(0.0));
+    }
     level[i] = v;
 }

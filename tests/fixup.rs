@@ -445,13 +445,14 @@ fn pull_shifts_the_band_by_the_edge_change_and_average_blends_toward_it() {
         for ch in 0..3 {
             let inner = base.texels[j0][ch] as f64;
             let want = if matches!(mode, FixupMode::PullLinear | FixupMode::PullHermite) {
-                inner + w * (mean(ch) - base.texels[i0][ch] as f64)
+                // A pull that would undershoot zero is clamped there (HDR: no negative radiance).
+                (inner + w * (mean(ch) - base.texels[i0][ch] as f64)).max(0.0)
             } else {
                 inner + w * (mean(ch) - inner)
             };
             let got = c.texels[j0][ch] as f64;
             assert!(
-                (got - want).abs() <= 1e-6 * want.abs(),
+                (got - want).abs() <= 1e-6 * want.abs() + 1e-30,
                 "{mode:?}: {got} vs {want}"
             );
         }
@@ -635,4 +636,58 @@ fn seam_metric_falls_to_zero_with_fixup_on_a_real_hdri_gpu() {
         .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
         .unwrap();
     check_seams_fall_to_zero("gpu", &reports, 1e-6);
+}
+
+#[test]
+fn pull_never_makes_radiance_negative() {
+    // Noise over six decades: pulls next to bright edge texels undershoot without the clamp.
+    let n = 16;
+    let base = noise_cube(n, 9);
+    for mode in [FixupMode::PullLinear, FixupMode::PullHermite] {
+        let mut c = base.clone();
+        fixup::apply(
+            &mut c,
+            &Fixup {
+                mode,
+                width_texels: 8,
+            },
+        );
+        assert!(
+            c.texels
+                .iter()
+                .all(|t| t[0] >= 0.0 && t[1] >= 0.0 && t[2] >= 0.0),
+            "{mode:?} on the CPU"
+        );
+        if let Some(gpu) = gpu() {
+            let buffer = gpu
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("test.level"),
+                    contents: bytemuck::cast_slice(&base.texels),
+                    usage: wgpu::BufferUsages::STORAGE
+                        | wgpu::BufferUsages::COPY_SRC
+                        | wgpu::BufferUsages::COPY_DST,
+                });
+            let fixups = FixupPipelines::new(&gpu.device);
+            fixups
+                .apply(
+                    &gpu.device,
+                    &gpu.queue,
+                    &buffer,
+                    n,
+                    &Fixup {
+                        mode,
+                        width_texels: 8,
+                    },
+                )
+                .unwrap();
+            let g = read_level(&gpu.device, &gpu.queue, &buffer, n).unwrap();
+            assert!(
+                g.texels
+                    .iter()
+                    .all(|t| t[0] >= 0.0 && t[1] >= 0.0 && t[2] >= 0.0),
+                "{mode:?} on the GPU"
+            );
+        }
+    }
 }

@@ -93,16 +93,23 @@ pub const WIDE_LANES: u32 = 64;
 /// rows are then long enough to keep 64 lanes busy.
 pub const WIDE_MIN_TAPS: f64 = 40000.0;
 
-/// Angle from a 2×2 block's centre to its texels, at most: half a texel diagonal, and texels
-/// are largest, in angle, at a face's centre, where one spans 2/N radians.
-pub fn quad_radius_rad(dst_size: u32) -> f64 {
-    std::f64::consts::SQRT_2 / dst_size as f64
+/// Angle from a 2×2 block's centre to its texels, at most: half the diagonal between texel
+/// centres, and texels are largest, in angle, at a face's centre. Centres are 2/N apart in
+/// the face plane, or up to 2/(N−1) where stretch or warp moves them out to the edges.
+pub fn quad_radius_rad(lp: &LevelPlan) -> f64 {
+    let n = lp.face_size as f64;
+    let spacing = if lp.fixup.mode.direction_mode() != 0 && lp.face_size > 1 {
+        2.0 / (n - 1.0)
+    } else {
+        2.0 / n
+    };
+    0.5 * std::f64::consts::SQRT_2 * spacing
 }
 
 /// Share of a quad walk's taps that fall inside one texel's cone, estimated at a face centre.
 pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
     let theta = lp.half_angle_rad;
-    (theta / (theta + quad_radius_rad(lp.face_size))).powi(2)
+    (theta / (theta + quad_radius_rad(lp))).powi(2)
 }
 
 /// The schedule for a level: quads where their shared walk stays tight, else per texel.
@@ -125,7 +132,7 @@ pub fn schedule(lp: &LevelPlan, all_texels: bool, min_quad_efficiency: f64) -> S
 pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
     match schedule {
         Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
-        Schedule::Quad => lp.half_angle_rad + quad_radius_rad(lp.face_size),
+        Schedule::Quad => lp.half_angle_rad + quad_radius_rad(lp),
     }
 }
 

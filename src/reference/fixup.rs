@@ -95,6 +95,11 @@ pub fn apply(level: &mut CubeLevel, fixup: &Fixup) {
                             };
                         }
                     }
+                    // A pull can undershoot next to a bright edge; radiance below zero would
+                    // poison every level filtered from this one (DESIGN.md §4).
+                    if pull {
+                        v = v.map(|c| c.max(0.0));
+                    }
                     v
                 };
                 level.texels[i] = value.map(|c| c as f32);
