@@ -12,3 +12,4 @@ pub mod preview;
 pub mod reference;
 pub mod report;
 pub mod seam;
+pub mod tradeoff;

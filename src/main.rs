@@ -7,9 +7,11 @@ use std::time::Instant;
 use clap::{Args, Parser, Subcommand};
 use serde::Serialize;
 
-use cubefilter::bake::{self, BackendChoice, Executor, InputReport};
-use cubefilter::io::{self, OutputFormat, SanitizeOptions};
-use cubefilter::plan::{FixupMode, Kernel, Lighting, Plan, Schedule, Settings};
+use cubefilter::bake::{
+    self, BackendChoice, Container, Executor, InputReport, LoadOptions, OutputOptions, OutputReport,
+};
+use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
+use cubefilter::plan::{FixupMode, Kernel, Lighting, Plan, Schedule, Settings, SourcePolicy};
 use cubefilter::report::{self, LevelReport};
 use cubefilter::{Error, Result};
 
@@ -33,6 +35,9 @@ enum Command {
     Bake(BakeArgs),
     /// Time the cmft-compatible 9-level job on a real HDRI and print a per-level table.
     Bench(BenchArgs),
+    /// Measure the speed / accuracy trade: bake a spread of source policies and compare each
+    /// with the exact result (table + PNG plot).
+    Tradeoff(TradeoffArgs),
     /// Render a PNG of low levels as per-face and seamless samplers see them, across a cube
     /// corner: no filtering / filtered / filtered with edge fixup (the paper's figure).
     Preview(PreviewArgs),
@@ -46,10 +51,29 @@ enum Preset {
     Cmft,
 }
 
+/// Texel format of KTX2 and DDS outputs (each encoding's ceiling in brackets; values past it
+/// are clamped and counted in the report).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum FormatArg {
-    Rgba32f,
+    /// RGBA 16-bit float, 8 bytes a texel [±65504].
     Rgba16f,
+    /// RGBA 32-bit float, 16 bytes a texel, exact.
+    Rgba32f,
+    /// Shared-exponent RGB9E5 (E5B9G9R9_UFLOAT_PACK32 / R9G9B9E5_SHAREDEXP), 4 bytes, no alpha [65408].
+    Rgb9e5,
+    /// Packed floats B10G11R11_UFLOAT_PACK32 / R11G11B10_FLOAT, 4 bytes, no alpha [R, G 65024; B 64512].
+    Rg11b10f,
+}
+
+impl FormatArg {
+    fn format(self) -> OutputFormat {
+        match self {
+            FormatArg::Rgba16f => OutputFormat::Rgba16Float,
+            FormatArg::Rgba32f => OutputFormat::Rgba32Float,
+            FormatArg::Rgb9e5 => OutputFormat::Rgb9e5,
+            FormatArg::Rg11b10f => OutputFormat::B10g11r11,
+        }
+    }
 }
 
 #[derive(Args, Clone)]
@@ -91,24 +115,70 @@ struct FilterArgs {
     /// Texels the edge change is blended into, 1..=16 [default 1].
     #[arg(long, value_name = "TEXELS")]
     fixup_width: Option<u32>,
+    /// Where levels gather from: exact (the full-resolution base), chain (the previous level,
+    /// CubeMapGen) or pyramid (a reduced base, bounded cost) [cmft: exact; cubemapgen: chain].
+    #[arg(long, value_enum)]
+    source: Option<SourcePolicy>,
+    /// For --source pyramid: the coarsest reduced source on which the kernel's width (its
+    /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32².
+    #[arg(long, value_name = "K", default_value_t = 1.0)]
+    min_kernel_texels: f64,
+    /// Let the plan choose, per level, the cheapest source whose predicted error
+    /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
+    #[arg(long, value_name = "E")]
+    max_error: Option<f64>,
 }
 
 #[derive(Args)]
 struct BakeArgs {
-    /// Input EXR: a 2:1 lat-long map or a 4:3 horizontal cross [default: the bundled assets/default.exr].
-    input: Option<PathBuf>,
-    /// Output file; the container follows the extension (.ktx2 or .exr: one cross per level)
-    /// [default: out/<input name>.ktx2].
-    #[arg(short, long)]
+    /// Input environment(s): OpenEXR or Radiance .hdr images laid out as a 2:1 lat-long map,
+    /// 4:3 horizontal cross, 3:4 vertical cross (−Z rotated 180°), 6:1 or 1:6 strip (faces +X −X
+    /// +Y −Y +Z −Z); six face files named by a {face} pattern (sky_{face}.exr reads sky_px.exr …
+    /// sky_nz.exr, see --face-names); or a KTX2 / DDS cube to re-filter (level 0 is read).
+    /// Several inputs need --out-dir [default: the bundled assets/default.exr].
+    #[arg(value_name = "INPUT")]
+    inputs: Vec<PathBuf>,
+    /// Output file; the container follows the extension: .ktx2, .dds, or .exr (one image per
+    /// level, see --out-layout) [default: out/<input name>.ktx2].
+    #[arg(short, long, conflicts_with = "out_dir")]
     output: Option<PathBuf>,
-    /// Face size of the cube made from a lat-long input [default: input height / 2].
+    /// Write each input's outputs to DIR/<input name>.<container> (with its report beside it);
+    /// needed for several inputs, which share one device and its pipelines.
+    #[arg(long, value_name = "DIR")]
+    out_dir: Option<PathBuf>,
+    /// Container of outputs that cubefilter names (--out-dir, or the default out/…) [default: ktx2].
+    #[arg(long, value_enum)]
+    container: Option<Container>,
+    /// Face size of the cube made from a lat-long input [default: input height / 2]; other
+    /// inputs are taken at their own face size.
     #[arg(long)]
     size: Option<u32>,
+    /// Layout of image inputs [default: detected from the shape: 2:1, 4:3, 3:4, 6:1 or 1:6].
+    #[arg(long, value_enum)]
+    layout: Option<Layout>,
+    /// Longitude origin of lat-long maps, read and written; all keep +Y up (v = 0 the top row)
+    /// and differ by the direction at the left edge u = 0.
+    #[arg(long, value_enum, default_value = "gltf")]
+    latlong_convention: LatLongConvention,
+    /// What {face} in an input becomes for +X, −X, +Y, −Y, +Z, −Z, comma-separated (e.g.
+    /// posx,negx,posy,negy,posz,negz or right,left,top,bottom,front,back).
+    #[arg(long, value_delimiter = ',', default_value = "px,nx,py,ny,pz,nz")]
+    face_names: Vec<String>,
     #[command(flatten)]
     filter: FilterArgs,
-    /// Texel format of the KTX2 output (values past f16's 65504 are clamped and counted).
-    #[arg(long, value_enum, default_value = "rgba16f")]
-    format: FormatArg,
+    /// Texel format of KTX2 and DDS outputs [default: rgba16f]; EXR outputs are always RGBA f32.
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
+    /// Layout of each level's image in EXR outputs and PNG previews (lat-long: 4N×2N in
+    /// --latlong-convention) [default: horizontal-cross].
+    #[arg(long, value_enum)]
+    out_layout: Option<Layout>,
+    /// Also write a tone-mapped 8-bit PNG of every level beside the output: <output>.level<k>.png.
+    #[arg(long)]
+    png: bool,
+    /// PNG exposure in stops on top of the automatic one (level 0's log-average → 0.18) [default: 0].
+    #[arg(long, value_name = "EV", allow_negative_numbers = true)]
+    png_exposure: Option<f64>,
     /// Executor: auto = GPU if an adapter exists, else the CPU reference with a warning.
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendChoice,
@@ -124,6 +194,29 @@ struct BakeArgs {
     /// Fail on negative input texels instead of setting them to 0.
     #[arg(long)]
     strict: bool,
+}
+
+#[derive(Args)]
+struct TradeoffArgs {
+    /// Input EXR [default: the bundled assets/default.exr].
+    input: Option<PathBuf>,
+    /// Face size of the cube.
+    #[arg(long, default_value_t = 256)]
+    size: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendChoice,
+    #[command(flatten)]
+    filter: FilterArgs,
+    /// Where to write the plot.
+    #[arg(short, long, default_value = "out/tradeoff.png")]
+    output: PathBuf,
+    /// Also write the rows (per level metrics included) as JSON here.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Calibrate the pyramid error model instead: measure every EXR in this directory with
+    /// pyramids of several K and print the constant C of error ≈ C / k².
+    #[arg(long, value_name = "DIR")]
+    calibrate: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -215,6 +308,9 @@ fn settings(f: &FilterArgs) -> Settings {
     if let Some(width) = f.fixup_width {
         s.fixup.width_texels = width;
     }
+    s.source = f.source;
+    s.min_kernel_texels = f.min_kernel_texels;
+    s.max_error = f.max_error;
     s
 }
 
@@ -241,6 +337,8 @@ struct BakeReport<'a> {
     output: String,
     format: &'static str,
     clamped_on_encode: u64,
+    /// The container, format, ceiling, clamp count and previews in full.
+    encode: &'a OutputReport,
     plan: &'a Plan,
     levels: &'a [LevelReport],
     total_milliseconds: f64,
@@ -258,67 +356,230 @@ fn progress_bar(levels: usize) -> indicatif::ProgressBar {
     bar
 }
 
-fn run_bake(args: BakeArgs) -> Result<()> {
-    check_flags(&args.filter)?;
-    let input = args
-        .input
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
-    let settings = settings(&args.filter);
-    settings.validate()?;
-    let sanitize = SanitizeOptions {
-        clamp_max: args.clamp,
-        strict: args.strict,
-    };
-    let (base, input_report) = bake::load_input(&input, args.size, &sanitize)?;
-    let plan = Plan::new(base.face_size, &settings)?;
-    if args.dry_run {
-        println!(
-            "input {} ({}×{} {}), cube {}²",
-            input.display(),
-            input_report.width,
-            input_report.height,
-            input_report.layout,
-            base.face_size
-        );
-        print!("{}", plan.table());
-        return Ok(());
+/// One input of a bake and where its outputs go.
+struct BakeJob {
+    input: PathBuf,
+    output: PathBuf,
+    report: PathBuf,
+}
+
+/// The name an input gives its outputs: its file stem, without a {face} placeholder and the
+/// separators around it ("sky_{face}.exr" → "sky").
+fn output_stem(input: &Path) -> String {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().replace(bake::FACE_PATTERN, ""))
+        .unwrap_or_default();
+    let stem = stem.trim_matches(|c: char| c == '_' || c == '-' || c == '.' || c == ' ');
+    if stem.is_empty() {
+        "cube".into()
+    } else {
+        stem.into()
     }
-    let output = args.output.clone().unwrap_or_else(|| {
-        let stem = input
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "cube".into());
-        PathBuf::from("out").join(format!("{stem}.ktx2"))
-    });
-    let ext = output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_lowercase);
-    if !matches!(ext.as_deref(), Some("ktx2") | Some("exr")) {
+}
+
+/// Checks the flags that only make sense together and decides every output path before any
+/// work, so that a mistake costs nothing and two inputs never write the same file.
+fn bake_jobs(args: &BakeArgs) -> Result<Vec<BakeJob>> {
+    let inputs: Vec<PathBuf> = if args.inputs.is_empty() {
+        vec![PathBuf::from(DEFAULT_INPUT)]
+    } else {
+        args.inputs.clone()
+    };
+    if inputs.len() > 1 && args.out_dir.is_none() {
         return Err(Error::Settings(format!(
-            "{}: the output container follows the extension, which must be .ktx2 or .exr",
-            output.display()
+            "{} inputs need --out-dir DIR (-o names a single output)",
+            inputs.len()
         )));
     }
-    if let Some(dir) = output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::Output {
-            path: dir.to_owned(),
-            reason: e.to_string(),
-        })?;
+    if inputs.len() > 1 && args.report.is_some() {
+        return Err(Error::Settings(
+            "--report names one file; with several inputs each report is written beside its output"
+                .into(),
+        ));
     }
+    if args.container.is_some() && args.output.is_some() {
+        return Err(Error::Settings(
+            "--container applies to outputs cubefilter names (--out-dir); with -o the extension decides"
+                .into(),
+        ));
+    }
+    if args.face_names.len() != 6
+        || args.face_names.iter().any(|n| n.is_empty())
+        || (1..6).any(|i| args.face_names[..i].contains(&args.face_names[i]))
+    {
+        return Err(Error::Settings(format!(
+            "--face-names needs six different, non-empty names for +X,-X,+Y,-Y,+Z,-Z; got {:?}",
+            args.face_names
+        )));
+    }
+    let container = args.container.unwrap_or(Container::Ktx2);
+    let mut jobs: Vec<BakeJob> = Vec::with_capacity(inputs.len());
+    for input in inputs {
+        let output = match (&args.output, &args.out_dir) {
+            (Some(output), _) => output.clone(),
+            (None, Some(dir)) => {
+                dir.join(format!("{}.{}", output_stem(&input), container.extension()))
+            }
+            (None, None) => PathBuf::from("out").join(format!(
+                "{}.{}",
+                output_stem(&input),
+                container.extension()
+            )),
+        };
+        let Some(output_container) = Container::of_path(&output) else {
+            return Err(Error::Settings(format!(
+                "{}: the output container follows the extension, which must be .dds, .ktx2 or .exr",
+                output.display()
+            )));
+        };
+        if args.format.is_some() && output_container == Container::Exr {
+            return Err(Error::Settings(
+                "--format applies to .ktx2 and .dds outputs; EXR outputs are always RGBA f32"
+                    .into(),
+            ));
+        }
+        if args.out_layout.is_some() && output_container != Container::Exr && !args.png {
+            return Err(Error::Settings(
+                "--out-layout applies to .exr outputs and --png previews".into(),
+            ));
+        }
+        if let Some(earlier) = jobs.iter().find(|j| j.output == output) {
+            return Err(Error::Settings(format!(
+                "{} and {} would both write {}; rename one of them or bake them separately",
+                earlier.input.display(),
+                input.display(),
+                output.display()
+            )));
+        }
+        let report = args
+            .report
+            .clone()
+            .unwrap_or_else(|| report_beside(&output));
+        jobs.push(BakeJob {
+            input,
+            output,
+            report,
+        });
+    }
+    if args.png_exposure.is_some() && !args.png {
+        return Err(Error::Settings("--png-exposure applies with --png".into()));
+    }
+    Ok(jobs)
+}
+
+/// Creates the directories the outputs go to, before any baking, so that an unwritable
+/// destination fails at once rather than after the bake.
+fn prepare_directories(jobs: &[BakeJob]) -> Result<()> {
+    for path in jobs.iter().flat_map(|j| [&j.output, &j.report]) {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+                path: dir.to_owned(),
+                reason: e.to_string(),
+            })?;
+        }
+    }
+    Ok(())
+}
+
+fn run_bake(args: BakeArgs) -> Result<()> {
+    check_flags(&args.filter)?;
+    let settings = settings(&args.filter);
+    settings.validate()?;
+    let jobs = bake_jobs(&args)?;
+    let mut face_names: [String; 6] = bake::DEFAULT_FACE_NAMES.map(String::from);
+    face_names.clone_from_slice(&args.face_names);
+    let load = LoadOptions {
+        face_size: args.size,
+        layout: args.layout,
+        latlong_convention: args.latlong_convention,
+        face_names,
+        sanitize: SanitizeOptions {
+            clamp_max: args.clamp,
+            strict: args.strict,
+        },
+    };
+    let outputs = OutputOptions {
+        format: args
+            .format
+            .map_or(OutputFormat::Rgba16Float, FormatArg::format),
+        image_layout: args.out_layout.unwrap_or(Layout::HorizontalCross),
+        latlong_convention: args.latlong_convention,
+        png: args.png,
+        png_exposure_ev: args.png_exposure.unwrap_or(0.0),
+        key_values: vec![],
+    };
+
+    if args.dry_run {
+        for job in &jobs {
+            let (base, input_report) = bake::load_input_with(&job.input, &load)?;
+            let plan = Plan::new(base.face_size, &settings)?;
+            println!(
+                "input {} ({}×{} {}), cube {}²",
+                job.input.display(),
+                input_report.width,
+                input_report.height,
+                input_report.layout,
+                base.face_size
+            );
+            print!("{}", plan.table());
+        }
+        return Ok(());
+    }
+    prepare_directories(&jobs)?;
+
+    // One executor for every input: the device and its pipelines are built once.
+    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
+    if let [job] = &jobs[..] {
+        return bake_one(job, &executor, &settings, &load, &outputs, args.clamp);
+    }
+    let mut failed = Vec::new();
+    for job in &jobs {
+        if let Err(e) = bake_one(job, &executor, &settings, &load, &outputs, args.clamp) {
+            eprintln!("error: {}: {e}", job.input.display());
+            failed.push(job.input.display().to_string());
+        }
+    }
+    println!(
+        "baked {} of {} inputs on {}",
+        jobs.len() - failed.len(),
+        jobs.len(),
+        executor.name()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::InvalidInput(format!(
+            "{} of {} inputs failed ({}); each other input's outputs were written",
+            failed.len(),
+            jobs.len(),
+            failed.join(", ")
+        )))
+    }
+}
+
+/// Loads, bakes and writes one input. Every output (cube, previews, report) is staged first
+/// and renamed into place together, so a failure anywhere leaves none of them.
+fn bake_one(
+    job: &BakeJob,
+    executor: &Executor,
+    settings: &Settings,
+    load: &LoadOptions,
+    outputs: &OutputOptions,
+    clamp: f32,
+) -> Result<()> {
+    let (base, input_report) = bake::load_input_with(&job.input, load)?;
+    let plan = Plan::new(base.face_size, settings)?;
     let s = &input_report.sanitize;
     if s.changed_anything() {
         eprintln!(
             "sanitized input: {} NaN, {} +Inf, {} -Inf, {} negative (most negative {}), {} clamped to {}",
-            s.nan, s.pos_inf, s.neg_inf, s.negative, s.most_negative, s.clamped, args.clamp
+            s.nan, s.pos_inf, s.neg_inf, s.negative, s.most_negative, s.clamped, clamp
         );
     }
-
-    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
     eprintln!(
         "baking {} ({}² cube, {} levels) on {}",
-        input.display(),
+        job.input.display(),
         base.face_size,
         plan.levels.len(),
         executor.name()
@@ -331,63 +592,55 @@ fn run_bake(args: BakeArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
 
-    let format = match args.format {
-        FormatArg::Rgba32f => OutputFormat::Rgba32Float,
-        FormatArg::Rgba16f => OutputFormat::Rgba16Float,
-    };
-    let (format_name, clamped) = if ext.as_deref() == Some("exr") {
-        io::write_exr_levels(&output, &cube)?;
-        ("rgba32f", 0)
-    } else {
-        let plan_json = serde_json::to_vec(&plan).map_err(|e| Error::Output {
-            path: output.clone(),
-            reason: e.to_string(),
-        })?;
-        let stats = io::write_ktx2(
-            &output,
-            &cube,
-            format,
-            &[("cubefilter.plan".to_string(), plan_json)],
-        )?;
-        (format.name(), stats.clamped)
-    };
+    let plan_json = serde_json::to_vec(&plan).map_err(|e| Error::Output {
+        path: job.output.clone(),
+        reason: e.to_string(),
+    })?;
+    let mut outputs = outputs.clone();
+    outputs.key_values = vec![("cubefilter.plan".to_string(), plan_json)];
+    let (mut staged, encoded) = bake::stage_outputs(&job.output, &cube, &outputs)?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
-    if clamped > 0 {
-        eprintln!("{clamped} values past the {format_name} ceiling were clamped");
+    if encoded.clamped > 0 {
+        eprintln!(
+            "{} values past the {} ceiling were clamped",
+            encoded.clamped, encoded.format
+        );
     }
-    print!("{}", report::level_table(&levels));
-    println!(
-        "wrote {} ({format_name}, {} levels) in {:.0} ms on {}",
-        output.display(),
-        cube.levels.len(),
-        total_ms,
-        executor.name()
-    );
-
-    let report_path = args
-        .report
-        .clone()
-        .unwrap_or_else(|| report_beside(&output));
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: executor.name(),
         input: &input_report,
-        output: output.display().to_string(),
-        format: format_name,
-        clamped_on_encode: clamped,
+        output: job.output.display().to_string(),
+        format: encoded.format,
+        clamped_on_encode: encoded.clamped,
+        encode: &encoded,
         plan: &plan,
         levels: &levels,
         total_milliseconds: total_ms,
     };
     let json = serde_json::to_vec_pretty(&report).map_err(|e| Error::Output {
-        path: report_path.clone(),
+        path: job.report.clone(),
         reason: e.to_string(),
     })?;
-    io::write_atomically(&report_path, |w| {
+    staged.push(io::stage_file(&job.report, |w| {
         std::io::Write::write_all(w, &json)?;
         Ok(())
-    })?;
-    println!("report: {}", report_path.display());
+    })?);
+    io::commit_all(staged)?;
+
+    print!("{}", report::level_table(&levels));
+    println!(
+        "wrote {} ({}, {} levels) in {:.0} ms on {}",
+        job.output.display(),
+        encoded.format,
+        cube.levels.len(),
+        total_ms,
+        executor.name()
+    );
+    for preview in &encoded.previews {
+        println!("preview: {preview}");
+    }
+    println!("report: {}", job.report.display());
     Ok(())
 }
 
@@ -398,6 +651,84 @@ fn report_beside(output: &Path) -> PathBuf {
         .unwrap_or_default();
     name.push(".report.json");
     output.with_file_name(name)
+}
+
+fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
+    use cubefilter::tradeoff;
+    check_flags(&args.filter)?;
+    let settings = settings(&args.filter);
+    settings.validate()?;
+    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
+    if let Some(dir) = &args.calibrate {
+        return calibrate(dir, args.size, &settings, &executor);
+    }
+    let input = args.input.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
+    let (base, _) = bake::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
+    let spread = tradeoff::spread(&settings);
+    eprintln!("measuring {} settings on {} ({}² cube) on {}", spread.len(), input.display(), base.face_size, executor.name());
+    let rows = tradeoff::run(&executor, &base, &spread, &mut |r| {
+        eprintln!("  {:<18} {:>8.0} ms  rel. L1 {:.2e}", r.name, r.milliseconds, r.overall.rel_l1)
+    })?;
+    println!("cubefilter tradeoff: {} → {}² cube, {:?}, on {}", input.display(), base.face_size, settings.schedule, executor.name());
+    print!("{}", tradeoff::table(&rows));
+    let name = input.file_stem().map(|s| s.to_string_lossy().to_uppercase()).unwrap_or_default();
+    tradeoff::plot(&rows, &args.output, &format!("{name} {}2 ON {}", base.face_size, executor.name().to_uppercase()))?;
+    println!("plot: {}", args.output.display());
+    if let Some(path) = &args.json {
+        let json = serde_json::to_vec_pretty(&rows).map_err(|e| Error::Output { path: path.clone(), reason: e.to_string() })?;
+        io::write_atomically(path, |w| {
+            std::io::Write::write_all(w, &json)?;
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
+/// Fits the pyramid error model: for every map and K, each level's measured relative L1
+/// against exact times k² (k = the kernel radius in texels of the pyramid level used).
+fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) -> Result<()> {
+    use cubefilter::plan::{SourcePolicy, Source};
+    use cubefilter::tradeoff;
+    let mut maps: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::Input { path: dir.to_owned(), reason: e.to_string() })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("exr")))
+        .collect();
+    maps.sort();
+    println!("| map | worst error·k² | at level | k | measured L1 |");
+    println!("|---|---:|---:|---:|---:|");
+    let mut worst_all = 0.0f64;
+    for map in &maps {
+        let (base, _) = bake::load_input(map, Some(size), &SanitizeOptions::default())?;
+        let mut exact_settings = settings.clone();
+        exact_settings.source = Some(SourcePolicy::Exact);
+        exact_settings.max_error = None;
+        let exact_plan = Plan::new(size, &exact_settings)?;
+        let exact = executor.bake(&base, &exact_plan, &mut |_| {})?.0;
+        let mut worst = (0.0f64, 0u32, 0.0f64, 0.0f64);
+        for k in [0.75, 1.0, 1.5, 2.0, 3.0] {
+            let mut s = exact_settings.clone();
+            s.source = Some(SourcePolicy::Pyramid);
+            s.min_kernel_texels = k;
+            let plan = Plan::new(size, &s)?;
+            let cube = executor.bake(&base, &plan, &mut |_| {})?.0;
+            for (lp, (a, e)) in plan.levels.iter().zip(cube.levels.iter().zip(&exact.levels)) {
+                if let Source::Pyramid(_) = lp.source {
+                    let x = &exact_plan.levels[lp.level as usize];
+                    let sigma = cubefilter::plan::kernel_sigma(x.kernel, x.half_angle_rad, x.cosine_power);
+                    let radius = sigma * lp.source_size as f64 / 2.0;
+                    let err = tradeoff::level_metrics(a, e).rel_l1;
+                    if err * radius * radius > worst.0 {
+                        worst = (err * radius * radius, lp.level, radius, err);
+                    }
+                }
+            }
+        }
+        worst_all = worst_all.max(worst.0);
+        println!("| {} | {:.4} | {} | {:.2} | {:.2e} |", map.file_name().unwrap_or_default().to_string_lossy(), worst.0, worst.1, worst.2, worst.3);
+    }
+    println!("C (worst over maps) = {worst_all:.4}; the model uses {}", cubefilter::plan::PYRAMID_ERROR_CONSTANT);
+    Ok(())
 }
 
 fn run_bench(args: BenchArgs) -> Result<()> {
@@ -501,6 +832,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(a) => run_bake(a),
         Command::Bench(a) => run_bench(a),
+        Command::Tradeoff(a) => run_tradeoff(a),
         Command::Preview(a) => run_preview(a),
     };
     match result {

@@ -174,7 +174,45 @@ pub struct Settings {
     pub solid_angle_weighting: bool,
     /// Seam handling for samplers without cross-face filtering.
     pub fixup: Fixup,
+    /// Where each level gathers from; `None` means the schedule's own (cmft: exact,
+    /// CubeMapGen: chain).
+    pub source: Option<SourcePolicy>,
+    /// For the pyramid policy: the pre-reduced source is the coarsest one on which the
+    /// kernel's radius still spans this many texels.
+    pub min_kernel_texels: f64,
+    /// Solid-angle-weighted relative L1 error against the exact result that the plan may
+    /// spend, per level, to choose a cheaper source (overrides `source`).
+    pub max_error: Option<f64>,
 }
+
+/// Where the levels of a plan gather from (the speed / accuracy trade).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum SourcePolicy {
+    /// Every level from the full-resolution base: the reference quality.
+    Exact,
+    /// Every level from the previous, fixed-up level (CubeMapGen).
+    Chain,
+    /// Every level from a solid-angle-weighted 2×2 reduction of the base, just fine enough
+    /// that the kernel spans `min_kernel_texels` texels: bounded cost per output texel.
+    Pyramid,
+}
+
+/// Predicted error (solid-angle-weighted relative L1 against exact) of gathering a kernel
+/// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base. The
+/// box reduction's widening is compensated to second order (see `Plan::new`); what remains
+/// falls as 1/k². The constant covers the worst level of the twelve bundled HDRIs at 128²,
+/// measured by `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (worst 0.052,
+/// warehouse.exr; README, "Speed and accuracy").
+pub fn pyramid_error_model(k: f64) -> f64 {
+    PYRAMID_ERROR_CONSTANT / (k * k)
+}
+
+/// Smallest face size a pyramid source may have.
+pub const MIN_PYRAMID_FACE: u32 = 32;
+
+/// Calibrated constant of [`pyramid_error_model`].
+pub const PYRAMID_ERROR_CONSTANT: f64 = 0.06;
 
 impl Default for Settings {
     fn default() -> Self {
@@ -199,6 +237,9 @@ impl Settings {
                 mode: FixupMode::PullHermite,
                 width_texels: 1,
             },
+            source: None,
+            min_kernel_texels: 1.0,
+            max_error: None,
         }
     }
 
@@ -216,6 +257,9 @@ impl Settings {
             levels: Some(9),
             solid_angle_weighting: true,
             fixup: Fixup::NONE,
+            source: None,
+            min_kernel_texels: 1.0,
+            max_error: None,
         }
     }
 
@@ -224,6 +268,14 @@ impl Settings {
         let bad = |m: String| Err(Error::Settings(m));
         if let Some(0) = self.levels {
             return bad("--levels must be at least 1".into());
+        }
+        if !(self.min_kernel_texels.is_finite() && self.min_kernel_texels >= 0.5) {
+            return bad(format!("--min-kernel-texels {} must be at least 0.5", self.min_kernel_texels));
+        }
+        if let Some(e) = self.max_error {
+            if !(e.is_finite() && e >= 0.0) {
+                return bad(format!("--max-error {e} must be a non-negative relative error, e.g. 0.005"));
+            }
         }
         if !(1..=16).contains(&self.fixup.width_texels) {
             return bad(format!(
@@ -288,7 +340,42 @@ pub enum Source {
     Base,
     /// An earlier output level (after its fixup), CubeMapGen's chain.
     Level(u32),
+    /// The base reduced p times by 2×2 solid-angle-weighted averaging (face size N0 >> p).
+    Pyramid(u32),
 }
+
+/// Per-axis RMS angular radius of a kernel (small-angle): the width that box-filtered pyramid
+/// texels add to, and what `--min-kernel-texels` counts texels of.
+pub fn kernel_sigma(kernel: Kernel, half_angle_rad: f64, cosine_power: f64) -> f64 {
+    match kernel {
+        // cosⁿθ ≈ exp(−nθ²/2).
+        Kernel::CosinePower => (1.0 / cosine_power.max(1e-9)).sqrt().min(half_angle_rad),
+        Kernel::Gaussian => half_angle_rad / 3.0,
+        // Uniform disc of radius R: R/2 per axis; cos θ over a cone is nearly uniform.
+        Kernel::Disc | Kernel::Cosine => half_angle_rad / 2.0,
+        // Linear fall-off: ⟨r²⟩ = 0.3 R², per axis 0.15 R².
+        Kernel::Cone => half_angle_rad * 0.15f64.sqrt(),
+    }
+}
+
+/// The kernel with its width scaled by `ratio` (≤ 1): the exponent of cosine power grows by
+/// 1/ratio² (and its cut-off angle follows from ε), other kernels shrink their half-angle.
+fn narrow_kernel(settings: &Settings, half_angle_rad: f64, cosine_power: f64, ratio: f64) -> (f64, f64) {
+    match (settings.kernel, settings.schedule) {
+        (Kernel::CosinePower, Schedule::Cmft { epsilon, .. }) => {
+            let n = cosine_power / (ratio * ratio);
+            (epsilon.powf(1.0 / n).acos().min(half_angle_rad), n)
+        }
+        _ => (half_angle_rad * ratio, cosine_power),
+    }
+}
+
+/// Deepest pyramid level of a base: halving stays exact (a parent texel's footprint is the
+/// union of its four children's) only while the face size is even.
+pub fn max_pyramid_level(base_size: u32) -> u32 {
+    base_size.max(1).trailing_zeros()
+}
+
 
 /// One output level of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -314,6 +401,9 @@ pub struct LevelPlan {
     pub average_faces: bool,
     pub solid_angle_weighting: bool,
     pub fixup: Fixup,
+    /// Predicted relative L1 error of this level's source choice against exact (0 for the
+    /// base; the chain's error is what its schedule means, not an approximation).
+    pub predicted_error: f64,
 }
 
 /// The whole bake, level by level.
@@ -384,18 +474,73 @@ impl Plan {
                     (Source::Base, theta, n)
                 }
             };
-            let source_size = match source {
-                Source::Base => base_size,
+            let natural_size = match source {
                 Source::Level(k) => level_size(base_size, k),
+                _ => base_size,
             };
             // Below one texel the cone would hold no texel centre but its own: CubeMapGen clamps
             // to atan(1/N) of the source; cmft clamps to atan(1/N) of the output level.
             let min_angle = match settings.schedule {
-                Schedule::CubeMapGen { .. } => (1.0 / source_size as f64).atan(),
+                Schedule::CubeMapGen { .. } => (1.0 / natural_size as f64).atan(),
                 Schedule::Cmft { .. } => (1.0 / face_size as f64).atan(),
             };
             let max_angle = std::f64::consts::FRAC_PI_2;
             let half_angle_rad = requested.clamp(min_angle, max_angle);
+            // Texels of pyramid level p per kernel width (its per-axis RMS radius σ over the
+            // level's texel angle at a face centre, 2/N).
+            let sigma = kernel_sigma(settings.kernel, half_angle_rad, cosine_power);
+            let texels_at = |p: u32| sigma * (base_size >> p) as f64 / 2.0;
+            // Coarse levels are cheap to gather (few output texels) and are where a coarse source
+            // would move a sun by a large fraction of the kernel: never go below 32² faces.
+            let mut deepest = max_pyramid_level(base_size);
+            while deepest > 0 && (base_size >> deepest) < MIN_PYRAMID_FACE.min(base_size) {
+                deepest -= 1;
+            }
+            let (source, predicted_error) = match (settings.max_error, settings.source) {
+                (Some(budget), _) => {
+                    // The coarsest pyramid level whose predicted error fits the budget.
+                    let mut p = 0;
+                    while p < deepest && pyramid_error_model(texels_at(p + 1)) <= budget {
+                        p += 1;
+                    }
+                    if p == 0 {
+                        (Source::Base, 0.0)
+                    } else {
+                        (Source::Pyramid(p), pyramid_error_model(texels_at(p)))
+                    }
+                }
+                (None, Some(SourcePolicy::Exact)) => (Source::Base, 0.0),
+                (None, Some(SourcePolicy::Chain)) => {
+                    (if m == 0 { Source::Base } else { Source::Level(m - 1) }, 0.0)
+                }
+                (None, Some(SourcePolicy::Pyramid)) => {
+                    let mut p = 0;
+                    while p < deepest && texels_at(p + 1) >= settings.min_kernel_texels {
+                        p += 1;
+                    }
+                    match p {
+                        0 => (Source::Base, 0.0),
+                        p => (Source::Pyramid(p), pyramid_error_model(texels_at(p))),
+                    }
+                }
+                (None, None) => (source, 0.0),
+            };
+            let source_size = match source {
+                Source::Base => base_size,
+                Source::Level(k) => level_size(base_size, k),
+                Source::Pyramid(p) => base_size >> p,
+            };
+            // A pyramid texel is the base box-filtered over its footprint, which widens the
+            // kernel by the box's variance, h²/12 per axis (h = its angle, 2/N at a face centre).
+            // Gather with a kernel narrower by that much, so the two together have the asked width.
+            let (half_angle_rad, cosine_power) = match source {
+                Source::Pyramid(_) => {
+                    let h = 2.0 / source_size as f64;
+                    let narrowed = (sigma * sigma - h * h / 12.0).max(0.25 * sigma * sigma).sqrt();
+                    narrow_kernel(settings, half_angle_rad, cosine_power, narrowed / sigma)
+                }
+                _ => (half_angle_rad, cosine_power),
+            };
             let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
             let is_cmft = matches!(settings.schedule, Schedule::Cmft { .. });
             levels.push(LevelPlan {
@@ -412,6 +557,7 @@ impl Plan {
                 average_faces: is_cmft && face_size == 1,
                 solid_angle_weighting: settings.solid_angle_weighting,
                 fixup: settings.fixup,
+                predicted_error,
             });
         }
         Ok(Plan {
@@ -435,25 +581,18 @@ impl Plan {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>8} {:>9} {:>12}",
-            "level",
-            "size",
-            "kernel",
-            "half-angle°",
-            "requested°",
-            "power",
-            "source",
-            "box r(tx)",
-            "taps/texel"
+            "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>12} {:>9} {:>10} {:>10}",
+            "level", "size", "kernel", "half-angle°", "requested°", "power", "source", "box r(tx)", "taps/texel", "pred. err"
         );
         for l in &self.levels {
             let src = match l.source {
                 Source::Base => "base".to_string(),
                 Source::Level(k) => format!("L{k}"),
+                Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
             let _ = writeln!(
                 s,
-                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>8} {:>9.2} {:>12.0}{}",
+                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
                 l.face_size,
                 l.kernel.name(),
@@ -463,18 +602,11 @@ impl Plan {
                 src,
                 l.box_radius_texels,
                 l.expected_taps,
-                if l.average_faces {
-                    "  (then mean of six)"
-                } else {
-                    ""
-                }
+                l.predicted_error,
+                if l.average_faces { "  (then mean of six)" } else { "" }
             );
         }
-        let _ = writeln!(
-            s,
-            "expected inside-cone taps in total: {:.3e}",
-            self.expected_taps()
-        );
+        let _ = writeln!(s, "expected inside-cone taps in total: {:.3e}", self.expected_taps());
         s
     }
 }

@@ -1,7 +1,8 @@
 //! End-to-end input/output: real HDRIs through sanitize and resampling into KTX2 and EXR files,
 //! read back with independent readers (the `ktx2` crate's `Reader`, `exr` via our reader).
 //!
-//! The HDRIs live in shared/data (see its README); without them these tests print SKIP and pass.
+//! The HDRIs live in shared/data (see its README); without them these tests print SKIP and pass,
+//! except where `CI` is set: there they fail.
 
 use std::path::PathBuf;
 
@@ -26,6 +27,10 @@ fn data_dir() -> Option<PathBuf> {
         .flatten()
         .find(|p| p.join("hdri").is_dir());
     if found.is_none() {
+        // CI always has shared/ beside the clone: there a missing data set is a failure.
+        if std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false") {
+            panic!("CI is set but shared/data was not found (set CUBEFILTER_DATA to the folder holding hdri/)");
+        }
         eprintln!("SKIP: shared/data not found (set CUBEFILTER_DATA to the folder holding hdri/)");
     }
     found

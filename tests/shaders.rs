@@ -2,7 +2,7 @@
 //! No GPU needed.
 
 use cubefilter::gpu::fixup::FixupParams;
-use cubefilter::gpu::gather::{GatherParams, WeightParams};
+use cubefilter::gpu::gather::{GatherParams, ReduceParams, WeightParams};
 use cubefilter::gpu::shaders;
 
 #[test]
@@ -95,4 +95,12 @@ fn fixup_params_layout_matches_wgsl() {
         "FixupParams members differ between Rust and WGSL"
     );
     assert_eq!(size as usize, std::mem::size_of::<FixupParams>());
+}
+
+#[test]
+fn reduce_params_layout_matches_wgsl() {
+    let (wgsl, size) = wgsl_layout("reduce", "ReduceParams");
+    let rust = rust_offsets!(ReduceParams, child_size, _pad0, _pad1, _pad2);
+    assert_eq!(wgsl, rust);
+    assert_eq!(size as usize, std::mem::size_of::<ReduceParams>());
 }

@@ -50,6 +50,17 @@ pub struct WeightParams {
     pub _pad1: u32,
 }
 
+/// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
+/// shaders/reduce.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ReduceParams {
+    pub child_size: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
 /// lavapipe's gallivm ends a workgroup's loops after 65535 iterations in total, silently
 /// (LP_MAX_TGSI_LOOP_ITERATIONS: one counter shared by every loop and, as measured here, by
 /// all the SIMD batches of a workgroup). The walk's chunks are sized to stay below it.
@@ -193,8 +204,10 @@ pub struct GatherPipelines {
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines: std::sync::Mutex<std::collections::HashMap<(u32, Schedule), wgpu::ComputePipeline>>,
+    /// Layout of the passes that read a normalizer table: weight.wgsl and reduce.wgsl.
     pub weight_layout: wgpu::BindGroupLayout,
     pub weight: wgpu::ComputePipeline,
+    pub reduce: wgpu::ComputePipeline,
 }
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
@@ -273,24 +286,27 @@ impl GatherPipelines {
                 storage(3, false),
             ],
         });
-        let weight_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("cubefilter.weight.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::WEIGHT_WGSL).into()),
+        let table_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("cubefilter.table_pass.pipeline_layout"),
+            bind_group_layouts: &[Some(&weight_layout)],
+            immediate_size: 0,
         });
-        let weight = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("cubefilter.weight"),
-            layout: Some(
-                &device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("cubefilter.weight.pipeline_layout"),
-                    bind_group_layouts: &[Some(&weight_layout)],
-                    immediate_size: 0,
-                }),
-            ),
-            module: &weight_module,
-            entry_point: Some("weight"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let table_pass = |name: &str, source: &str| {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(&format!("cubefilter.{name}.wgsl")),
+                source: wgpu::ShaderSource::Wgsl(shaders::assemble(source).into()),
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&format!("cubefilter.{name}")),
+                layout: Some(&table_layout),
+                module: &module,
+                entry_point: Some(name),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let weight = table_pass("weight", shaders::WEIGHT_WGSL);
+        let reduce = table_pass("reduce", shaders::REDUCE_WGSL);
         GatherPipelines {
             layout,
             pipeline_layout,
@@ -298,6 +314,7 @@ impl GatherPipelines {
             pipelines: Default::default(),
             weight_layout,
             weight,
+            reduce,
         }
     }
 

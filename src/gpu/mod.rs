@@ -22,7 +22,7 @@ use crate::report::LevelReport;
 use crate::seam;
 use crate::{Error, Result};
 
-use gather::{GatherParams, GatherPipelines, WeightParams, PARAMS_STRIDE};
+use gather::{GatherParams, GatherPipelines, ReduceParams, WeightParams, PARAMS_STRIDE};
 
 /// How the GPU executor splits and checks its work.
 #[derive(Clone, Debug)]
@@ -277,6 +277,8 @@ impl Gpu {
         let base_buffer =
             self.level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))?;
         let mut outputs: Vec<wgpu::Buffer> = Vec::with_capacity(plan.levels.len());
+        // The source pyramid, built as far as the plan needs; index 0 stands for the base.
+        let mut pyramid: Vec<wgpu::Buffer> = vec![base_buffer.clone()];
         // Solid-angle-weighted copies of the levels that serve as sources, made once each.
         let mut weighted: HashMap<Source, wgpu::Buffer> = HashMap::new();
         let mut levels = Vec::with_capacity(plan.levels.len());
@@ -284,9 +286,17 @@ impl Gpu {
         for lp in &plan.levels {
             let start = Instant::now();
             if !weighted.contains_key(&lp.source) {
+                if let Source::Pyramid(p) = lp.source {
+                    while pyramid.len() <= p as usize {
+                        let k = pyramid.len() as u32;
+                        let next = self.reduce_source(&pyramid[k as usize - 1], base.face_size >> (k - 1))?;
+                        pyramid.push(next);
+                    }
+                }
                 let raw = match lp.source {
                     Source::Base => &base_buffer,
                     Source::Level(k) => &outputs[k as usize],
+                    Source::Pyramid(p) => &pyramid[p as usize],
                 };
                 let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
                 weighted.insert(lp.source, w);
@@ -334,66 +344,78 @@ impl Gpu {
     }
 
     /// A source level multiplied by its texels' solid angles (weight.wgsl).
-    fn weight_source(
-        &self,
-        raw: &wgpu::Buffer,
-        face_size: u32,
-        solid_angle: bool,
-    ) -> Result<wgpu::Buffer> {
+    /// A source level multiplied by its texels' solid angles (weight.wgsl).
+    fn weight_source(&self, raw: &wgpu::Buffer, face_size: u32, solid_angle: bool) -> Result<wgpu::Buffer> {
         let texels = FACES as u32 * face_size * face_size;
-        let out =
-            self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
-        let table = self.table(face_size);
-        let params = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("cubefilter.weight.params"),
-                contents: bytemuck::bytes_of(&WeightParams {
-                    texel_count: texels,
-                    solid_angle: solid_angle as u32,
-                    ..Default::default()
-                }),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let out = self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
+        let params = WeightParams { texel_count: texels, solid_angle: solid_angle as u32, ..Default::default() };
+        let groups = texels.div_ceil(64);
+        self.table_pass(
+            "cubefilter.weight",
+            &self.gather.weight,
+            bytemuck::bytes_of(&params),
+            face_size,
+            raw,
+            &out,
+            [groups.min(65535), groups.div_ceil(65535), 1],
+        );
+        Ok(out)
+    }
+
+    /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
+    fn reduce_source(&self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
+        let n = child_size / 2;
+        let out = self.level_buffer(&format!("cubefilter.pyramid.{n}"), n, None)?;
+        let params = ReduceParams { child_size, ..Default::default() };
+        self.table_pass(
+            "cubefilter.reduce",
+            &self.gather.reduce,
+            bytemuck::bytes_of(&params),
+            child_size,
+            child,
+            &out,
+            [n.div_ceil(8), n.div_ceil(8), FACES as u32],
+        );
+        Ok(out)
+    }
+
+    /// Encodes and submits one pass of the (uniform, normalizer table, source, destination)
+    /// layout that weight.wgsl and reduce.wgsl share.
+    #[allow(clippy::too_many_arguments)]
+    fn table_pass(
+        &self,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        params: &[u8],
+        table_size: u32,
+        src: &wgpu::Buffer,
+        dst: &wgpu::Buffer,
+        groups: [u32; 3],
+    ) {
+        let table = self.table(table_size);
+        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: params,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cubefilter.weight"),
+            label: Some(label),
             layout: &self.gather.weight_layout,
             entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: table.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: raw.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: out.as_entire_binding(),
-                },
+                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: table.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: src.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: dst.as_entire_binding() },
             ],
         });
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cubefilter.weight"),
-            });
+        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("cubefilter.weight"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&self.gather.weight);
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
-            let groups = texels.div_ceil(64);
-            pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
+            pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
         }
         self.queue.submit([encoder.finish()]);
-        Ok(out)
     }
 
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions

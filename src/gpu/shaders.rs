@@ -6,6 +6,8 @@ pub const CUBE_WGSL: &str = include_str!("../../shaders/cube.wgsl");
 pub const GATHER_WGSL: &str = include_str!("../../shaders/gather.wgsl");
 /// Multiplies a source level by its texels' solid angles, once per source level.
 pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
+/// One level of the source pyramid. Mirrors src/reference/reduce.rs.
+pub const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 /// The edge seam fixup pass. Mirrors src/reference/fixup.rs.
 pub const FIXUP_WGSL: &str = include_str!("../../shaders/fixup.wgsl");
 
@@ -15,6 +17,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("gather", assemble(GATHER_WGSL)),
         ("weight", assemble(WEIGHT_WGSL)),
         ("fixup", assemble(FIXUP_WGSL)),
+        ("reduce", assemble(REDUCE_WGSL)),
     ]
 }
 

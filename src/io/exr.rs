@@ -9,7 +9,7 @@ use ::exr::prelude::{
     LayerAttributes, SpecificChannels, Vec2,
 };
 
-use super::{cube_to_cross, write_atomically, Image};
+use super::{cube_to_image, write_atomically, Image, LatLongConvention, Layout};
 use crate::{Cubemap, Error, Result};
 
 /// Outputs are lossless: ZIP over 16-scan-line blocks is read by every EXR reader and keeps
@@ -79,8 +79,37 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
 /// Parts of different sizes are legal OpenEXR 2 and the `exr` crate writes them, so no
 /// side-car files are needed; note that single-part viewers show only "level0".
 pub fn write_exr_levels(path: &Path, cube: &Cubemap) -> Result<()> {
-    let crosses: Vec<Image> = cube.levels.iter().map(cube_to_cross).collect();
-    let Some(level0) = crosses.first() else {
+    write_exr_levels_as(path, cube, Layout::HorizontalCross, LatLongConvention::Gltf)
+}
+
+/// [`write_exr_levels`] with each level laid out in `layout` (lat-long parts are 4N_k × 2N_k,
+/// sampled in `convention`).
+pub fn write_exr_levels_as(
+    path: &Path,
+    cube: &Cubemap,
+    layout: Layout,
+    convention: LatLongConvention,
+) -> Result<()> {
+    write_atomically(path, |w| {
+        write_exr_levels_to(w, path, cube, layout, convention)
+    })
+}
+
+/// Streams the multi-part EXR of [`write_exr_levels_as`] into `w`; `path` only names the file in
+/// errors.
+pub fn write_exr_levels_to<W: std::io::Write + std::io::Seek>(
+    w: &mut W,
+    path: &Path,
+    cube: &Cubemap,
+    layout: Layout,
+    convention: LatLongConvention,
+) -> Result<()> {
+    let images: Vec<Image> = cube
+        .levels
+        .iter()
+        .map(|level| cube_to_image(level, layout, convention))
+        .collect();
+    let Some(level0) = images.first() else {
         return Err(Error::Output {
             path: path.to_owned(),
             reason: "the cube map has no levels".into(),
@@ -89,17 +118,15 @@ pub fn write_exr_levels(path: &Path, cube: &Cubemap) -> Result<()> {
     // The display window is the file's canvas: level 0's, which contains every smaller part.
     let display =
         IntegerBounds::from_dimensions(Vec2(level0.width as usize, level0.height as usize));
-    let layers: Vec<_> = crosses
+    let layers: Vec<_> = images
         .iter()
         .enumerate()
-        .map(|(k, cross)| rgba_layer(cross, LayerAttributes::named(format!("level{k}").as_str())))
+        .map(|(k, image)| rgba_layer(image, LayerAttributes::named(format!("level{k}").as_str())))
         .collect();
     let exr = ExrImage::from_layers(ImageAttributes::new(display), layers);
-    write_atomically(path, |w| {
-        exr.write().to_buffered(w).map_err(|e| Error::Output {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })
+    exr.write().to_buffered(w).map_err(|e| Error::Output {
+        path: path.to_owned(),
+        reason: e.to_string(),
     })
 }
 
@@ -161,6 +188,7 @@ fn rgba_layer(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::cube_to_cross;
     use crate::io::test_support::{data_dir, scratch_dir};
     use crate::CubeLevel;
 

@@ -1,4 +1,5 @@
-//! KTX2 output: an uncompressed RGBA float cube map with its whole mip chain.
+//! KTX2 cube maps: written with the whole mip chain in any [`OutputFormat`], and read back
+//! (level 0) to re-filter an existing cube.
 //!
 //! The `ktx2` crate is a parser; it serialises the header, the level index and (what matters
 //! most, because it is easy to get subtly wrong) the Basic data format descriptor, and the file
@@ -16,61 +17,28 @@ use std::io::Write;
 use std::path::Path;
 
 use ::ktx2::dfd::{Basic, Block};
-use ::ktx2::{ColorModel, ColorPrimaries, Format, Header, Index, LevelIndex, TransferFunction};
-use half::f16;
-use serde::Serialize;
+use ::ktx2::{
+    ColorModel, ColorPrimaries, Format, Header, Index, LevelIndex, Reader, TransferFunction,
+};
 
-use super::write_atomically;
+use super::format::{decode_texels, encode_texels};
+use super::{write_atomically, EncodeStats, OutputFormat};
 use crate::cube::FACES;
 use crate::{CubeLevel, Cubemap, Error, Result};
 
-/// The largest finite f16; anything beyond would encode as infinity.
-const F16_MAX: f32 = 65504.0;
-
-/// The texel format of the written file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OutputFormat {
-    /// VK_FORMAT_R32G32B32A32_SFLOAT (109): exact.
-    Rgba32Float,
-    /// VK_FORMAT_R16G16B16A16_SFLOAT (97): half the size; values clamped to ±65504.
-    Rgba16Float,
-}
-
-impl OutputFormat {
-    /// The short name used on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            OutputFormat::Rgba32Float => "rgba32f",
-            OutputFormat::Rgba16Float => "rgba16f",
-        }
-    }
-
-    fn vk_format(self) -> Format {
-        match self {
-            OutputFormat::Rgba32Float => Format::R32G32B32A32_SFLOAT,
-            OutputFormat::Rgba16Float => Format::R16G16B16A16_SFLOAT,
-        }
-    }
-
-    /// Bytes per texel, which is also the texel block size of these uncompressed formats.
-    fn texel_bytes(self) -> u64 {
-        match self {
-            OutputFormat::Rgba32Float => 16,
-            OutputFormat::Rgba16Float => 8,
-        }
-    }
-
-    /// Level data alignment: lcm(texel block size, 4), which for these formats is the texel size.
-    fn level_alignment(self) -> u64 {
-        lcm(self.texel_bytes(), 4)
+/// The Vulkan format KTX2 names for `format`.
+pub fn vk_format(format: OutputFormat) -> Format {
+    match format {
+        OutputFormat::Rgba32Float => Format::R32G32B32A32_SFLOAT,
+        OutputFormat::Rgba16Float => Format::R16G16B16A16_SFLOAT,
+        OutputFormat::Rgb9e5 => Format::E5B9G9R9_UFLOAT_PACK32,
+        OutputFormat::B10g11r11 => Format::B10G11R11_UFLOAT_PACK32,
     }
 }
 
-/// What encoding changed, for the report.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct EncodeStats {
-    /// Channel values beyond the format's range (|v| > 65504 for rgba16f) that were clamped to it.
-    pub clamped: u64,
+/// Level data alignment: lcm(texel block size, 4) (KTX 2.0 §3.9.7); 16, 8, 4 and 4 bytes.
+fn level_alignment(format: OutputFormat) -> u64 {
+    lcm(format.texel_bytes() as u64, 4)
 }
 
 /// Encodes `cube` and writes it to `path` atomically (see [`write_atomically`]). The file is
@@ -90,12 +58,24 @@ pub fn write_ktx2(
     Ok(stats)
 }
 
+/// Streams the KTX2 file of `cube` into `w` (for callers that stage several outputs, see
+/// [`stage_file`](super::stage_file)). Fails before writing a byte if the chain or the keys are
+/// invalid (see [`encode_ktx2`]).
+pub fn write_ktx2_to(
+    w: &mut impl Write,
+    cube: &Cubemap,
+    format: OutputFormat,
+    key_values: &[(String, Vec<u8>)],
+) -> Result<EncodeStats> {
+    Layout::plan(cube, format, key_values)?.write(w, cube)
+}
+
 /// Encodes `cube` as a KTX2 file in memory. `key_values` are added to the key/value data beside
 /// an automatic `KTXwriter` entry (`"cubefilter <version>"`; a `KTXwriter` pair given here replaces
 /// it). Values are stored as given: the KTX spec asks for a trailing NUL on string values.
 ///
 /// Fails with [`Error::Settings`] on an empty, NUL-containing or repeated key, and with
-/// [`Error::InvalidInput`] if the levels do not form a KTX2 mip chain (each level
+/// [`Error::InvalidInput`] if the levels do not form a mip chain (each level
 /// max(1, N₀ >> k), at most log₂ N₀ + 1 levels).
 pub fn encode_ktx2(
     cube: &Cubemap,
@@ -129,14 +109,14 @@ impl Layout {
         let level_count = cube.levels.len();
 
         let (dfd, type_size) = Basic::from_format_with(
-            format.vk_format(),
+            vk_format(format),
             false, // straight alpha
             Some(TransferFunction::Linear),
             Some(ColorPrimaries::BT709),
             Some(ColorModel::RGBSDA),
         )
         .map_err(|e| {
-            Error::InvalidInput(format!("cannot describe {} for KTX2: {e}", format.name()))
+            Error::InvalidInput(format!("cannot describe {} for KTX2: {e:?}", format.name()))
         })?;
         let dfd_block = Block::Basic(dfd).to_vec();
         let dfd_length = 4 + dfd_block.len() as u32;
@@ -159,9 +139,9 @@ impl Layout {
         ];
         let mut offset = prefix_length;
         for (k, level) in cube.levels.iter().enumerate().rev() {
-            offset = offset.next_multiple_of(format.level_alignment());
+            offset = offset.next_multiple_of(level_alignment(format));
             let n = level.face_size as u64;
-            let length = FACES as u64 * n * n * format.texel_bytes();
+            let length = FACES as u64 * n * n * format.texel_bytes() as u64;
             levels[k] = LevelIndex {
                 byte_offset: offset,
                 byte_length: length,
@@ -172,7 +152,7 @@ impl Layout {
         let file_length = offset;
 
         let header = Header {
-            format: Some(format.vk_format()),
+            format: Some(vk_format(format)),
             type_size,
             pixel_width: cube.face_size(),
             pixel_height: cube.face_size(),
@@ -231,38 +211,9 @@ impl Layout {
     }
 }
 
-/// Appends `texels` in `format` (little-endian, as KTX2 requires) and returns how many channel
-/// values were clamped to the format's range.
-fn encode_texels(texels: &[[f32; 4]], format: OutputFormat, out: &mut Vec<u8>) -> u64 {
-    let mut clamped = 0;
-    match format {
-        OutputFormat::Rgba32Float => {
-            out.reserve(texels.len() * 16);
-            for value in texels.iter().flatten() {
-                out.extend_from_slice(&value.to_le_bytes());
-            }
-        }
-        OutputFormat::Rgba16Float => {
-            out.reserve(texels.len() * 8);
-            for &value in texels.iter().flatten() {
-                // Clamp before converting: f16 rounds anything ≥ 65520 to infinity. NaN passes
-                // through as NaN (sanitised inputs have none; hiding one would hide a bug).
-                let v = if value.abs() > F16_MAX {
-                    clamped += 1;
-                    value.clamp(-F16_MAX, F16_MAX)
-                } else {
-                    value
-                };
-                out.extend_from_slice(&f16::from_f32(v).to_le_bytes());
-            }
-        }
-    }
-    clamped
-}
-
-/// KTX2 requires level k to be max(1, N₀ >> k) and at most ⌊log₂ N₀⌋ + 1 levels; each level's
-/// texel count must match its face size.
-fn validate_chain(cube: &Cubemap) -> Result<()> {
+/// A mip chain each of whose level k is max(1, N₀ >> k), at most ⌊log₂ N₀⌋ + 1 levels, each
+/// level's texel count matching its face size: what KTX2 and DDS both require.
+pub(crate) fn validate_chain(cube: &Cubemap) -> Result<()> {
     let Some(first) = cube.levels.first() else {
         return Err(Error::InvalidInput(
             "the cube map has no levels to write".into(),
@@ -285,7 +236,7 @@ fn validate_chain(cube: &Cubemap) -> Result<()> {
         let expected = (n0 >> k).max(1);
         if level.face_size != expected {
             return Err(Error::InvalidInput(format!(
-                "cube map level {k} is {0}×{0}, but KTX2 needs {expected}×{expected} (each level halves the last)",
+                "cube map level {k} is {0}×{0}, but a mip chain needs {expected}×{expected} (each level halves the last)",
                 level.face_size
             )));
         }
@@ -366,11 +317,86 @@ fn lcm(a: u64, b: u64) -> u64 {
     a / gcd(a, b) * b
 }
 
+/// Reads level 0 of a KTX2 cube map (any of the [`OutputFormat`]s, uncompressed, one cube, no
+/// array) to re-filter it. Anything else is an [`Error::Input`] that says what the file is.
+pub fn read_ktx2_cube(path: &Path) -> Result<CubeLevel> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Input {
+        path: path.to_owned(),
+        reason: e.to_string(),
+    })?;
+    parse_ktx2_cube(&bytes).map_err(|reason| Error::Input {
+        path: path.to_owned(),
+        reason,
+    })
+}
+
+fn parse_ktx2_cube(bytes: &[u8]) -> std::result::Result<CubeLevel, String> {
+    let reader = Reader::new(bytes).map_err(|e| format!("not a valid KTX2 file ({e})"))?;
+    let h = reader.header();
+    if h.face_count != FACES as u32 {
+        return Err(format!(
+            "a KTX2 texture with {} face(s) is not a cube map (6 faces)",
+            h.face_count
+        ));
+    }
+    if h.layer_count > 1 {
+        return Err(format!(
+            "an array of {} cube maps; only a single cube can be re-filtered",
+            h.layer_count
+        ));
+    }
+    if h.pixel_depth > 1 {
+        return Err(format!("a 3D texture (depth {})", h.pixel_depth));
+    }
+    if h.pixel_width != h.pixel_height {
+        return Err(format!(
+            "faces are {}×{}, but cube faces must be square",
+            h.pixel_width, h.pixel_height
+        ));
+    }
+    if let Some(scheme) = h.supercompression_scheme {
+        return Err(format!(
+            "supercompressed ({scheme:?}); only uncompressed KTX2 cubes can be read"
+        ));
+    }
+    let format = match h.format {
+        Some(Format::R32G32B32A32_SFLOAT) => OutputFormat::Rgba32Float,
+        Some(Format::R16G16B16A16_SFLOAT) => OutputFormat::Rgba16Float,
+        Some(Format::E5B9G9R9_UFLOAT_PACK32) => OutputFormat::Rgb9e5,
+        Some(Format::B10G11R11_UFLOAT_PACK32) => OutputFormat::B10g11r11,
+        other => {
+            return Err(format!(
+                "texel format {} is not supported; a cube to re-filter must be RGBA16F, RGBA32F, \
+                 RGB9E5 or B10G11R11",
+                other.map_or("undefined (0)".to_string(), |f| format!("{f:?}"))
+            ))
+        }
+    };
+    let n = h.pixel_width;
+    let level0 = reader
+        .levels()
+        .next()
+        .ok_or_else(|| "the file has no levels".to_string())?;
+    let expected = FACES * n as usize * n as usize * format.texel_bytes();
+    if level0.data.len() != expected {
+        return Err(format!(
+            "level 0 holds {} bytes, but six {n}×{n} {} faces are {expected}",
+            level0.data.len(),
+            format.name()
+        ));
+    }
+    Ok(CubeLevel {
+        face_size: n,
+        texels: decode_texels(level0.data, format),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::format::F16_MAX;
     use ::ktx2::dfd::{ChannelTypeQualifiers, DataFormatFlags};
-    use ::ktx2::Reader;
+    use half::f16;
 
     /// A chain whose every value is distinct and not a small integer, so misplaced bytes show.
     fn chain(n0: u32, levels: usize) -> Cubemap {

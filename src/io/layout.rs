@@ -1,9 +1,20 @@
-//! Source layouts and their conversion to a cube: lat-long (equirectangular) and horizontal cross.
+//! Image layouts of a cube and their conversions: lat-long (equirectangular) with its longitude
+//! conventions, horizontal and vertical crosses, horizontal and vertical strips.
 //!
 //! Conventions are DESIGN.md §3 and are converted here, at the edge of the system, never
-//! pre-flipped elsewhere. Lat-long: u = ½ + atan2(z, x)/2π, v = acos(y)/π, v = 0 the top row
-//! (the glTF-IBL-Sampler / three.js convention). Horizontal cross (4N × 3N): +Y at row 0
-//! column 1; row 1 is −X, +Z, +X, −Z; −Y at row 2 column 1; no flips.
+//! pre-flipped elsewhere. Faces in storage order +X −X +Y −Y +Z −Z, each tile row 0 at the top
+//! and not flipped, except where a layout says so:
+//!
+//! - horizontal cross (4N × 3N): +Y at column 1 of row 0; row 1 is −X, +Z, +X, −Z; −Y at
+//!   column 1 of row 2;
+//! - vertical cross (3N × 4N): rows 0–2 as the horizontal cross without its last column, and
+//!   −Z below −Y at column 1 of row 3, **rotated 180°** (so that it joins −Y along the cube edge
+//!   they share);
+//! - horizontal strip (6N × N) and vertical strip (N × 6N): the faces in storage order, left to
+//!   right or top to bottom (the vertical strip is exactly [`CubeLevel`]'s memory layout);
+//! - lat-long (2:1): v = acos(y)/π with v = 0 the top row, and the longitude origin given by a
+//!   [`LatLongConvention`]; the default is glTF-IBL-Sampler's and three.js's,
+//!   u = ½ + atan2(z, x)/2π.
 
 use std::borrow::Cow;
 use std::f64::consts::PI;
@@ -12,73 +23,325 @@ use super::Image;
 use crate::cube::{face_point, FACES, FACE_BASIS};
 use crate::{CubeLevel, Error, Result};
 
-/// How the six directions of the environment are laid out in an input image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How the six directions of the environment are laid out in one image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum Layout {
-    /// Equirectangular, 2:1.
+    /// Equirectangular, 2:1 (see `--latlong-convention`).
+    #[value(name = "latlong", alias = "equirect")]
     LatLong,
-    /// Horizontal cross, 4:3, faces N = width / 4.
+    /// Horizontal cross, 4:3: +Y above +Z, row −X +Z +X −Z, −Y below +Z.
+    #[value(name = "horizontal-cross", aliases = ["cross", "hcross"])]
     HorizontalCross,
+    /// Vertical cross, 3:4: as the horizontal cross, with −Z below −Y rotated 180°.
+    #[value(name = "vertical-cross", alias = "vcross")]
+    VerticalCross,
+    /// Horizontal strip, 6:1: +X −X +Y −Y +Z −Z left to right.
+    #[value(name = "horizontal-strip", aliases = ["strip", "hstrip"])]
+    HorizontalStrip,
+    /// Vertical strip, 1:6: +X −X +Y −Y +Z −Z top to bottom.
+    #[value(name = "vertical-strip", alias = "vstrip")]
+    VerticalStrip,
 }
 
-/// Recognises the layout from the image size alone: 2:1 is lat-long, 4:3 with a width
-/// divisible by 4 is a horizontal cross.
-pub fn detect_layout(width: u32, height: u32) -> Result<Layout> {
-    let (w, h) = (width as u64, height as u64);
-    if h > 0 && w == 2 * h {
-        Ok(Layout::LatLong)
-    } else if h > 0 && 3 * w == 4 * h && w % 4 == 0 {
-        Ok(Layout::HorizontalCross)
-    } else {
+/// Where each face's tile sits in a tiled layout: (column, row, rotated by 180°).
+type Tiles = [(u32, u32, bool); FACES];
+
+const HORIZONTAL_CROSS: Tiles = [
+    (2, 1, false), // +X
+    (0, 1, false), // −X
+    (1, 0, false), // +Y
+    (1, 2, false), // −Y
+    (1, 1, false), // +Z
+    (3, 1, false), // −Z
+];
+const VERTICAL_CROSS: Tiles = [
+    (2, 1, false),
+    (0, 1, false),
+    (1, 0, false),
+    (1, 2, false),
+    (1, 1, false),
+    (1, 3, true), // −Z below −Y, upside down
+];
+const HORIZONTAL_STRIP: Tiles = [
+    (0, 0, false),
+    (1, 0, false),
+    (2, 0, false),
+    (3, 0, false),
+    (4, 0, false),
+    (5, 0, false),
+];
+const VERTICAL_STRIP: Tiles = [
+    (0, 0, false),
+    (0, 1, false),
+    (0, 2, false),
+    (0, 3, false),
+    (0, 4, false),
+    (0, 5, false),
+];
+
+impl Layout {
+    /// Every layout, in the order detection and the help list them.
+    pub const ALL: [Layout; 5] = [
+        Layout::LatLong,
+        Layout::HorizontalCross,
+        Layout::VerticalCross,
+        Layout::HorizontalStrip,
+        Layout::VerticalStrip,
+    ];
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::LatLong => "latlong",
+            Layout::HorizontalCross => "horizontal-cross",
+            Layout::VerticalCross => "vertical-cross",
+            Layout::HorizontalStrip => "horizontal-strip",
+            Layout::VerticalStrip => "vertical-strip",
+        }
+    }
+
+    /// Tiles across and down, for the tiled layouts (`None` for lat-long).
+    pub fn grid(self) -> Option<(u32, u32)> {
+        match self {
+            Layout::LatLong => None,
+            Layout::HorizontalCross => Some((4, 3)),
+            Layout::VerticalCross => Some((3, 4)),
+            Layout::HorizontalStrip => Some((6, 1)),
+            Layout::VerticalStrip => Some((1, 6)),
+        }
+    }
+
+    fn tiles(self) -> Option<&'static Tiles> {
+        match self {
+            Layout::LatLong => None,
+            Layout::HorizontalCross => Some(&HORIZONTAL_CROSS),
+            Layout::VerticalCross => Some(&VERTICAL_CROSS),
+            Layout::HorizontalStrip => Some(&HORIZONTAL_STRIP),
+            Layout::VerticalStrip => Some(&VERTICAL_STRIP),
+        }
+    }
+
+    /// "4:3 horizontal cross" and so on, for messages.
+    fn shape(self) -> &'static str {
+        match self {
+            Layout::LatLong => "2:1 lat-long map",
+            Layout::HorizontalCross => "4:3 horizontal cross",
+            Layout::VerticalCross => "3:4 vertical cross",
+            Layout::HorizontalStrip => "6:1 horizontal strip",
+            Layout::VerticalStrip => "1:6 vertical strip",
+        }
+    }
+
+    /// The image size that holds faces of size N in this layout (lat-long: 4N × 2N, so its
+    /// equator has about the resolution of the cube's).
+    pub fn image_size(self, face_size: u32) -> (u32, u32) {
+        match self.grid() {
+            Some((cols, rows)) => (cols * face_size, rows * face_size),
+            None => (4 * face_size, 2 * face_size),
+        }
+    }
+
+    /// The face size of a `width × height` image in this tiled layout, or an error that names the
+    /// size and why it does not fit (faces must be whole and square). Lat-long has no face size:
+    /// it is accepted at any non-empty size.
+    pub fn face_size_of(self, width: u32, height: u32) -> Result<Option<u32>> {
+        if width == 0 || height == 0 {
+            return Err(Error::InvalidInput(format!(
+                "input is {width}×{height}: the image is empty"
+            )));
+        }
+        let Some((cols, rows)) = self.grid() else {
+            return Ok(None);
+        };
+        if width % cols == 0 && height % rows == 0 && width / cols == height / rows {
+            return Ok(Some(width / cols));
+        }
+        let face_w = width as f64 / cols as f64;
+        let face_h = height as f64 / rows as f64;
         Err(Error::InvalidInput(format!(
-            "input is {width}×{height}: expected a 2:1 lat-long map or a 4:3 horizontal cross \
-             (width a multiple of 4)"
+            "input is {width}×{height}: a {} must be {cols}N×{rows}N, and its faces would be \
+             {}×{} (cube faces must be whole and square)",
+            self.shape(),
+            trim(face_w),
+            trim(face_h)
         )))
     }
 }
 
-/// (column, row) of each face's tile in the horizontal cross, faces in storage order.
-const CROSS_TILES: [(u32, u32); FACES] = [
-    (2, 1), // +X
-    (0, 1), // −X
-    (1, 0), // +Y
-    (1, 2), // −Y
-    (1, 1), // +Z
-    (3, 1), // −Z
-];
-
-/// Cuts a horizontal cross (4N × 3N) into a cube level of face size N; the unused tiles are ignored.
-pub fn cross_to_cube(image: &Image) -> Result<CubeLevel> {
-    let n = image.width / 4;
-    if n == 0 || image.width != 4 * n || image.height != 3 * n {
-        return Err(Error::InvalidInput(format!(
-            "input is {}×{}: a horizontal cross must be 4N×3N with N ≥ 1",
-            image.width, image.height
-        )));
+/// A number for a message: integers plainly, others with two decimals.
+fn trim(x: f64) -> String {
+    if x.fract() == 0.0 {
+        format!("{x}")
+    } else {
+        format!("{x:.2}")
     }
+}
+
+/// Recognises the layout from the image size alone: 2:1 lat-long, 4:3 horizontal cross, 3:4
+/// vertical cross, 6:1 horizontal strip, 1:6 vertical strip, each with whole square faces.
+pub fn detect_layout(width: u32, height: u32) -> Result<Layout> {
+    let (w, h) = (width as u64, height as u64);
+    if h > 0 && w == 2 * h {
+        return Ok(Layout::LatLong);
+    }
+    if let Some(layout) = Layout::ALL[1..]
+        .iter()
+        .copied()
+        .find(|l| l.face_size_of(width, height).is_ok())
+    {
+        return Ok(layout);
+    }
+    Err(Error::InvalidInput(format!(
+        "input is {width}×{height}: expected a 2:1 lat-long map, a 4:3 horizontal cross, a 3:4 \
+         vertical cross, a 6:1 horizontal strip or a 1:6 vertical strip, each with whole square \
+         faces (or six face files, or a KTX2 or DDS cube)"
+    )))
+}
+
+/// Cuts a tiled image (crosses, strips) into a cube level; unused tiles are ignored. Lat-long
+/// maps need resampling instead: see [`latlong_to_cube`].
+pub fn image_to_cube(image: &Image, layout: Layout) -> Result<CubeLevel> {
+    let tiles = layout.tiles().ok_or_else(|| {
+        Error::InvalidInput(
+            "a lat-long map is resampled (latlong_to_cube), not cut into tiles".into(),
+        )
+    })?;
+    let n = layout
+        .face_size_of(image.width, image.height)?
+        .expect("tiled layouts have a face size");
     Ok(CubeLevel::from_fn(n, |face, x, y| {
-        let (col, row) = CROSS_TILES[face];
-        image.get(col * n + x, row * n + y)
+        let (col, row, rotated) = tiles[face];
+        let (tx, ty) = if rotated {
+            (n - 1 - x, n - 1 - y)
+        } else {
+            (x, y)
+        };
+        image.get(col * n + tx, row * n + ty)
     }))
 }
 
-/// Lays a cube level out as a horizontal cross (4N × 3N); the six unused tiles are black with
-/// alpha 0, so a viewer shows them as empty rather than as a black environment.
-pub fn cube_to_cross(level: &CubeLevel) -> Image {
+/// Lays a cube level out as a tiled image; the unused tiles are black with alpha 0, so a viewer
+/// shows them as empty rather than as a black environment. For lat-long see
+/// [`cube_to_latlong`], which [`cube_to_image`] calls.
+fn cube_to_tiles(level: &CubeLevel, tiles: &Tiles, cols: u32, rows: u32) -> Image {
     let n = level.face_size;
-    let mut image = Image::new(4 * n, 3 * n);
-    for (face, &(col, row)) in CROSS_TILES.iter().enumerate() {
+    let mut image = Image::new(cols * n, rows * n);
+    for (face, &(col, row, rotated)) in tiles.iter().enumerate() {
         for y in 0..n {
             for x in 0..n {
-                image.set(col * n + x, row * n + y, level.get(face, x, y));
+                let (tx, ty) = if rotated {
+                    (n - 1 - x, n - 1 - y)
+                } else {
+                    (x, y)
+                };
+                image.set(col * n + tx, row * n + ty, level.get(face, x, y));
             }
         }
     }
     image
 }
 
-/// Unit direction of lat-long coordinates (u, v) ∈ [0, 1]²: u = ½ + atan2(z, x)/2π,
-/// v = acos(y)/π (v = 0 is +Y, the top row).
+/// Lays a cube level out in `layout`: tiles are copied exactly; a lat-long map
+/// ([`Layout::image_size`], 4N × 2N) is sampled from the cube in `convention`.
+pub fn cube_to_image(level: &CubeLevel, layout: Layout, convention: LatLongConvention) -> Image {
+    match (layout.tiles(), layout.grid()) {
+        (Some(tiles), Some((cols, rows))) => cube_to_tiles(level, tiles, cols, rows),
+        _ => {
+            let (w, h) = layout.image_size(level.face_size);
+            cube_to_latlong(level, w, h, convention)
+        }
+    }
+}
+
+/// Cuts a horizontal cross (4N × 3N) into a cube level of face size N; the unused tiles are ignored.
+pub fn cross_to_cube(image: &Image) -> Result<CubeLevel> {
+    image_to_cube(image, Layout::HorizontalCross)
+}
+
+/// Lays a cube level out as a horizontal cross (4N × 3N); the six unused tiles are black with
+/// alpha 0.
+pub fn cube_to_cross(level: &CubeLevel) -> Image {
+    cube_to_tiles(level, &HORIZONTAL_CROSS, 4, 3)
+}
+
+/// Where the longitude of a lat-long map starts, which differs between tools. All of them keep
+/// +Y up (v = acos(y)/π, v = 0 the top row) and the same sense of rotation, in which u grows
+/// from −X towards −Z, +X, +Z; they differ by the direction at the left edge (u = 0), that is
+/// by a rotation about +Y in steps of 90°.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LatLongConvention {
+    /// glTF-IBL-Sampler and three.js: u = ½ + atan2(z, x)/2π; u = 0 is −X, the centre +X,
+    /// u = ¾ is +Z.
+    #[default]
+    #[value(name = "gltf", aliases = ["threejs", "u0-neg-x"])]
+    Gltf,
+    /// u = 0 is −Z, the centre +Z, u = ¼ is +X: u = ¼ + atan2(z, x)/2π (mod 1).
+    #[value(name = "u0-neg-z")]
+    U0NegZ,
+    /// u = 0 is +X, the centre −X, u = ¼ is +Z: u = atan2(z, x)/2π (mod 1), the plain spherical
+    /// longitude.
+    #[value(name = "u0-pos-x")]
+    U0PosX,
+    /// u = 0 is +Z, the centre −Z, u = ¼ is −X: u = ¾ + atan2(z, x)/2π (mod 1).
+    #[value(name = "u0-pos-z")]
+    U0PosZ,
+}
+
+impl LatLongConvention {
+    pub const ALL: [LatLongConvention; 4] = [
+        LatLongConvention::Gltf,
+        LatLongConvention::U0NegZ,
+        LatLongConvention::U0PosX,
+        LatLongConvention::U0PosZ,
+    ];
+
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LatLongConvention::Gltf => "gltf",
+            LatLongConvention::U0NegZ => "u0-neg-z",
+            LatLongConvention::U0PosX => "u0-pos-x",
+            LatLongConvention::U0PosZ => "u0-pos-z",
+        }
+    }
+
+    /// This convention's u minus the default's, for the same direction (mod 1).
+    fn u_shift(self) -> f64 {
+        match self {
+            LatLongConvention::Gltf => 0.0,
+            LatLongConvention::U0NegZ => -0.25,
+            LatLongConvention::U0PosX => -0.5,
+            LatLongConvention::U0PosZ => -0.75,
+        }
+    }
+
+    /// Unit direction of (u, v) ∈ [0, 1]² in this convention.
+    pub fn direction(self, u: f64, v: f64) -> [f64; 3] {
+        latlong_direction(u - self.u_shift(), v)
+    }
+
+    /// (u, v) of a direction (any length > 0) in this convention; u ∈ [0, 1), v ∈ [0, 1].
+    pub fn uv(self, d: [f64; 3]) -> (f64, f64) {
+        let (u, v) = direction_to_latlong(d);
+        (wrap01(u + self.u_shift()), v)
+    }
+}
+
+/// x mod 1 in [0, 1) for x ∈ [−1, 2).
+#[inline]
+fn wrap01(x: f64) -> f64 {
+    if x < 0.0 {
+        x + 1.0
+    } else if x >= 1.0 {
+        x - 1.0
+    } else {
+        x
+    }
+}
+
+/// Unit direction of lat-long coordinates (u, v) ∈ [0, 1]² in the default convention:
+/// u = ½ + atan2(z, x)/2π, v = acos(y)/π (v = 0 is +Y, the top row).
 pub fn latlong_direction(u: f64, v: f64) -> [f64; 3] {
     let phi = 2.0 * PI * (u - 0.5);
     let theta = PI * v;
@@ -86,14 +349,36 @@ pub fn latlong_direction(u: f64, v: f64) -> [f64; 3] {
     [sin_theta * phi.cos(), cos_theta, sin_theta * phi.sin()]
 }
 
-/// Lat-long coordinates (u, v) of a direction (any length > 0); u ∈ (0, 1], v ∈ [0, 1].
-/// The polar angle comes from atan2(|xz|, y), not acos(y): acos loses half the digits near the
-/// poles, where cube texels of large faces are smallest.
+/// Lat-long coordinates (u, v) of a direction (any length > 0) in the default convention;
+/// u ∈ (0, 1], v ∈ [0, 1]. The polar angle comes from atan2(|xz|, y), not acos(y): acos loses
+/// half the digits near the poles, where cube texels of large faces are smallest.
 pub fn direction_to_latlong(d: [f64; 3]) -> (f64, f64) {
     let [x, y, z] = d;
     let u = 0.5 + z.atan2(x) / (2.0 * PI);
     let v = x.hypot(z).atan2(y) / PI;
     (u, v)
+}
+
+/// Samples a cube level into a `width × height` lat-long map in `convention`: one seamless
+/// bilinear tap per pixel centre (the map is finer than the cube it comes from at the 4N × 2N
+/// of [`Layout::image_size`], so one tap does not alias). Alpha is 1.
+pub fn cube_to_latlong(
+    level: &CubeLevel,
+    width: u32,
+    height: u32,
+    convention: LatLongConvention,
+) -> Image {
+    let mut image = Image::new(width, height);
+    for y in 0..height {
+        let v = (y as f64 + 0.5) / height as f64;
+        for x in 0..width {
+            let u = (x as f64 + 0.5) / width as f64;
+            let d = convention.direction(u, v);
+            let [r, g, b] = crate::preview::sample(level, d, crate::preview::Sampler::Seamless);
+            image.set(x, y, [r as f32, g as f32, b as f32, 1.0]);
+        }
+    }
+    image
 }
 
 /// Most taps per texel axis; beyond this the source is first halved (see [`halve_latlong`]).
@@ -121,6 +406,15 @@ const TAPS_PER_PIXEL: f64 = 4.5;
 /// Panics if `face_size` is 0 or the image is empty; [`detect_layout`] rejects empty images,
 /// and the caller validates the requested size.
 pub fn latlong_to_cube(image: &Image, face_size: u32) -> CubeLevel {
+    latlong_to_cube_with(image, face_size, LatLongConvention::Gltf)
+}
+
+/// [`latlong_to_cube`] for a map in any longitude `convention`.
+pub fn latlong_to_cube_with(
+    image: &Image,
+    face_size: u32,
+    convention: LatLongConvention,
+) -> CubeLevel {
     assert!(face_size > 0, "face size must be at least 1");
     assert!(image.width > 0 && image.height > 0, "empty lat-long map");
     let n = face_size;
@@ -135,7 +429,7 @@ pub fn latlong_to_cube(image: &Image, face_size: u32) -> CubeLevel {
     }
     let taps = (taps_for(source.height) as u32).clamp(2, MAX_TAPS_PER_AXIS);
     // Taps are farthest apart (in angle) at the face centre, where the face plane is tangent.
-    let source = TapSource::new(&source, texel / taps as f64);
+    let source = TapSource::new(&source, texel / taps as f64, convention.u_shift());
 
     let faces: Vec<FaceTaps> = (0..FACES)
         .map(|face| FaceTaps::new(face, n, taps))
@@ -263,11 +557,13 @@ struct TapSource<'a> {
     reduced: Vec<Option<Vec<[f32; 4]>>>,
     /// Polar angle of each row's interpolation knot, increasing.
     knots: Vec<f64>,
+    /// Added to the default convention's u to get this map's (see [`LatLongConvention`]).
+    u_shift: f64,
 }
 
 impl<'a> TapSource<'a> {
     /// `tap_angle`: the largest angular spacing between neighbouring taps.
-    fn new(image: &'a Image, tap_angle: f64) -> Self {
+    fn new(image: &'a Image, tap_angle: f64, u_shift: f64) -> Self {
         let (w, h) = (image.width, image.height);
         let reduced = (0..h)
             .map(|y| {
@@ -285,6 +581,7 @@ impl<'a> TapSource<'a> {
             image,
             reduced,
             knots: row_knots(h),
+            u_shift,
         }
     }
 
@@ -302,6 +599,11 @@ impl<'a> TapSource<'a> {
     /// own grid (pixel centres at u·W_row − ½, wrapping: the seam at u = 0 is continuous on the
     /// sphere), then linear in θ = πv between the rows' knots (clamped: rows stop at the poles).
     fn sample(&self, u: f64, v: f64) -> [f32; 4] {
+        let u = if self.u_shift == 0.0 {
+            u
+        } else {
+            wrap01(u + self.u_shift).clamp(0.0, 1.0)
+        };
         let theta = PI * v;
         let knots = &self.knots;
         let last = knots.len() - 1;
@@ -451,21 +753,210 @@ mod tests {
     use crate::cube::{texel_direction, texel_solid_angle};
 
     #[test]
-    fn detect_layout_accepts_2_to_1_and_4_to_3() {
+    fn detect_layout_accepts_every_documented_shape() {
         assert_eq!(detect_layout(512, 256).unwrap(), Layout::LatLong);
         assert_eq!(detect_layout(2, 1).unwrap(), Layout::LatLong);
         assert_eq!(detect_layout(64, 48).unwrap(), Layout::HorizontalCross);
         assert_eq!(detect_layout(4, 3).unwrap(), Layout::HorizontalCross);
-        for (w, h) in [(1000u32, 999u32), (0, 0), (256, 256), (48, 64), (6, 4)] {
+        assert_eq!(detect_layout(48, 64).unwrap(), Layout::VerticalCross);
+        assert_eq!(detect_layout(3, 4).unwrap(), Layout::VerticalCross);
+        assert_eq!(detect_layout(96, 16).unwrap(), Layout::HorizontalStrip);
+        assert_eq!(detect_layout(6, 1).unwrap(), Layout::HorizontalStrip);
+        assert_eq!(detect_layout(16, 96).unwrap(), Layout::VerticalStrip);
+        assert_eq!(detect_layout(1, 6).unwrap(), Layout::VerticalStrip);
+        for (w, h) in [
+            (1000u32, 999u32),
+            (0, 0),
+            (256, 256),
+            (6, 4),
+            (10, 7),
+            (0, 6),
+        ] {
             let err = detect_layout(w, h).unwrap_err();
             let msg = err.to_string();
             assert!(msg.contains(&format!("{w}×{h}")), "{msg}");
-            assert!(msg.contains("2:1") && msg.contains("4:3"), "{msg}");
+            for shape in ["2:1", "4:3", "3:4", "6:1", "1:6"] {
+                assert!(msg.contains(shape), "{msg}");
+            }
         }
+        let err = Layout::HorizontalCross.face_size_of(100, 60).unwrap_err();
         assert_eq!(
-            detect_layout(1000, 999).unwrap_err().to_string(),
-            "input is 1000×999: expected a 2:1 lat-long map or a 4:3 horizontal cross (width a multiple of 4)"
+            err.to_string(),
+            "input is 100×60: a 4:3 horizontal cross must be 4N×3N, and its faces would be 25×20 \
+             (cube faces must be whole and square)"
         );
+        assert!(Layout::VerticalStrip.face_size_of(7, 43).is_err());
+        assert_eq!(Layout::VerticalStrip.face_size_of(7, 42).unwrap(), Some(7));
+        assert_eq!(Layout::LatLong.face_size_of(300, 100).unwrap(), None);
+    }
+
+    #[test]
+    fn every_tiled_layout_round_trips_and_joins_its_tiles_on_the_sphere() {
+        for layout in Layout::ALL.into_iter().filter(|l| l.grid().is_some()) {
+            for n in [1, 2, 3, 5, 8] {
+                let cube = face_id_cube(n);
+                let image = cube_to_image(&cube, layout, LatLongConvention::Gltf);
+                assert_eq!((image.width, image.height), layout.image_size(n));
+                assert_eq!(detect_layout(image.width, image.height).unwrap(), layout);
+                assert_eq!(
+                    image_to_cube(&image, layout).unwrap(),
+                    cube,
+                    "{layout:?} n={n}"
+                );
+            }
+            // In a cross, every pair of tiles that touch in the image must touch on the cube:
+            // the texels on either side of a shared tile border point (almost) the same way.
+            // (A strip's tiles follow storage order, and +X, −X are not neighbours.)
+            if !matches!(layout, Layout::HorizontalCross | Layout::VerticalCross) {
+                continue;
+            }
+            let n = 8;
+            let directions = CubeLevel::from_fn(n, |face, x, y| {
+                let d = texel_direction(face, x, y, n);
+                [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]
+            });
+            let image = cube_to_image(&directions, layout, LatLongConvention::Gltf);
+            let used = |x: u32, y: u32| image.get(x, y)[3] == 1.0;
+            let close = |p: [f32; 4], q: [f32; 4]| {
+                let d2: f32 = (0..3).map(|c| (p[c] - q[c]).powi(2)).sum();
+                d2.sqrt() < 2.5 / n as f32
+            };
+            let mut borders = 0;
+            for y in 0..image.height {
+                for x in 0..image.width {
+                    for (nx, ny) in [(x + 1, y), (x, y + 1)] {
+                        let crosses = (nx % n == 0 && nx != x) || (ny % n == 0 && ny != y);
+                        if nx >= image.width || ny >= image.height || !crosses {
+                            continue;
+                        }
+                        if used(x, y) && used(nx, ny) {
+                            borders += 1;
+                            assert!(
+                                close(image.get(x, y), image.get(nx, ny)),
+                                "{layout:?}: ({x}, {y}) and ({nx}, {ny}) are not neighbours"
+                            );
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                borders,
+                5 * n,
+                "{layout:?}: a cross has 5 shared tile borders"
+            );
+        }
+    }
+
+    #[test]
+    fn vertical_cross_neg_z_is_rotated() {
+        let n = 3;
+        let cube = face_id_cube(n);
+        let image = cube_to_image(&cube, Layout::VerticalCross, LatLongConvention::Gltf);
+        // The −Z tile's top-left pixel is the face's bottom-right texel.
+        assert_eq!(image.get(n, 3 * n), [5.0, 2.0, 2.0, 1.0]);
+        assert_eq!(image.get(2 * n - 1, 4 * n - 1), [5.0, 0.0, 0.0, 1.0]);
+        // The rest as in the horizontal cross.
+        assert_eq!(image.get(n, 0), [2.0, 0.0, 0.0, 1.0]);
+        assert_eq!(image.get(0, n), [1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(image.get(2 * n, n), [0.0, 0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn conventions_put_the_documented_direction_at_u0_and_the_centre() {
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
+        let x = [1.0, 0.0, 0.0];
+        let z = [0.0, 0.0, 1.0];
+        let neg = |d: [f64; 3]| d.map(|c| -c);
+        // (convention, u = 0, u = ¼, u = ½)
+        let table = [
+            (LatLongConvention::Gltf, neg(x), neg(z), x),
+            (LatLongConvention::U0NegZ, neg(z), x, z),
+            (LatLongConvention::U0PosX, x, z, neg(x)),
+            (LatLongConvention::U0PosZ, z, neg(x), neg(z)),
+        ];
+        for (c, at0, at_quarter, at_half) in table {
+            assert!(close(c.direction(0.0, 0.5), at0), "{c:?}");
+            assert!(close(c.direction(0.25, 0.5), at_quarter), "{c:?}");
+            assert!(close(c.direction(0.5, 0.5), at_half), "{c:?}");
+            assert!(close(c.direction(0.7, 0.0), [0.0, 1.0, 0.0]), "{c:?}");
+            for &(u, v) in &[(0.01, 0.3), (0.5, 0.5), (0.9, 0.99), (0.26, 0.7)] {
+                let (u2, v2) = c.uv(c.direction(u, v));
+                assert!((u2 - u).abs() < 1e-12 && (v2 - v).abs() < 1e-12, "{c:?}");
+            }
+        }
+        assert_eq!(LatLongConvention::default(), LatLongConvention::Gltf);
+    }
+
+    #[test]
+    fn resampling_in_a_convention_is_a_roll_of_the_default() {
+        // A map rolled by a quarter turn, read in the matching convention, gives the same cube
+        // (up to the rows near the poles, which are averaged down on a grid that starts at
+        // u = 0 and so moves with the roll: hence smooth content and a tolerance).
+        let (w, h) = (64, 32);
+        let mut image = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let phi = 2.0 * PI * (x as f64 + 0.5) / w as f64;
+                let theta = PI * (y as f64 + 0.5) / h as f64;
+                let r = 2.0 + phi.sin() * theta.sin();
+                let g = 2.0 + (2.0 * phi).cos() * theta.sin();
+                image.set(x, y, [r as f32, g as f32, 1.0, 1.0]);
+            }
+        }
+        let reference = latlong_to_cube(&image, 8);
+        for (c, quarters) in [
+            (LatLongConvention::U0NegZ, 1),
+            (LatLongConvention::U0PosX, 2),
+            (LatLongConvention::U0PosZ, 3),
+        ] {
+            // Pixel x of the rolled map shows what the default map has at x + W·quarters/4.
+            let mut rolled = Image::new(w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    rolled.set(x, y, image.get((x + w * quarters / 4) % w, y));
+                }
+            }
+            let cube = latlong_to_cube_with(&rolled, 8, c);
+            for (a, b) in cube.texels.iter().zip(&reference.texels) {
+                for ch in 0..3 {
+                    assert!(
+                        (a[ch] - b[ch]).abs() <= 5e-3 * b[ch],
+                        "{c:?}: {a:?} vs {b:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cube_to_latlong_and_back_keeps_directions() {
+        let n = 16;
+        let directions = CubeLevel::from_fn(n, |face, x, y| {
+            let d = texel_direction(face, x, y, n);
+            [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]
+        });
+        for c in LatLongConvention::ALL {
+            let map = cube_to_image(&directions, Layout::LatLong, c);
+            assert_eq!((map.width, map.height), (64, 32));
+            // Each pixel holds (about) its own direction in this convention.
+            for y in [0, 5, 16, 31] {
+                for x in [0, 13, 32, 63] {
+                    let d = c.direction((x as f64 + 0.5) / 64.0, (y as f64 + 0.5) / 32.0);
+                    let p = map.get(x, y);
+                    let err: f64 = (0..3).map(|i| (p[i] as f64 - d[i]).powi(2)).sum::<f64>();
+                    assert!(err.sqrt() < 0.08, "{c:?} ({x}, {y}): {p:?} vs {d:?}");
+                }
+            }
+            let back = latlong_to_cube_with(&map, n, c);
+            for face in 0..FACES {
+                for (x, y) in [(0, 0), (7, 9), (15, 15)] {
+                    let d = texel_direction(face, x, y, n);
+                    let t = back.get(face, x, y);
+                    let err: f64 = (0..3).map(|i| (t[i] as f64 - d[i]).powi(2)).sum::<f64>();
+                    assert!(err.sqrt() < 0.08, "{c:?} face {face} ({x}, {y})");
+                }
+            }
+        }
     }
 
     /// A cube whose every texel encodes (face, x, y), so a misplaced or flipped tile shows.

@@ -1,32 +1,137 @@
 //! Input and output: one file per format or layout.
 //!
 //! Everything here sits at the edge of the system (DESIGN.md §2): readers turn files into an
-//! [`Image`], [`sanitize`] makes it safe for the shaders, the layout conversions turn it into a
-//! [`CubeLevel`](crate::CubeLevel), and the writers encode a [`Cubemap`](crate::Cubemap).
-//! Every writer goes through [`write_atomically`], so a failed write never leaves a
-//! half-written file where a good one is expected.
+//! [`Image`] (OpenEXR, Radiance .hdr) or straight into a [`CubeLevel`] (KTX2, DDS cubes),
+//! [`sanitize`] makes it safe for the shaders, the layout conversions turn an image into a
+//! cube level, and the writers encode a [`Cubemap`](crate::Cubemap) as KTX2, DDS, EXR or PNG.
+//! Every writer goes through [`stage_file`] (usually as [`write_atomically`]), so a failed
+//! write never leaves a half-written file where a good one is expected.
 
+mod dds;
 mod exr;
+mod format;
+mod hdr;
 mod image;
 mod ktx2;
 mod layout;
+mod packed;
+mod png;
 mod sanitize;
 
-pub use self::exr::{read_exr, read_exr_levels, write_exr, write_exr_levels};
-pub use self::image::Image;
-pub use self::ktx2::{encode_ktx2, write_ktx2, EncodeStats, OutputFormat};
-pub use self::layout::{
-    cross_to_cube, cube_to_cross, detect_layout, direction_to_latlong, latlong_direction,
-    latlong_to_cube, Layout,
+pub use self::dds::{dxgi_format, encode_dds, read_dds_cube, write_dds, write_dds_to, CUBE_CAPS2};
+pub use self::exr::{
+    read_exr, read_exr_levels, write_exr, write_exr_levels, write_exr_levels_as,
+    write_exr_levels_to,
 };
+pub use self::format::{decode_texels, EncodeStats, OutputFormat, F16_MAX};
+pub use self::hdr::{read_hdr, write_hdr};
+pub use self::image::Image;
+pub use self::ktx2::{encode_ktx2, read_ktx2_cube, vk_format, write_ktx2, write_ktx2_to};
+pub use self::layout::{
+    cross_to_cube, cube_to_cross, cube_to_image, cube_to_latlong, detect_layout,
+    direction_to_latlong, image_to_cube, latlong_direction, latlong_to_cube, latlong_to_cube_with,
+    LatLongConvention, Layout,
+};
+pub use self::packed::{
+    decode_b10g11r11, decode_rgb9e5, encode_b10g11r11, encode_rgb9e5, RGB9E5_MAX, UFLOAT10_MAX,
+    UFLOAT11_MAX,
+};
+pub use self::png::{tone_map_rgba8, write_png_to};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats};
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::{Error, Result};
+use crate::{CubeLevel, Error, Result};
+
+/// The kinds of input file, told apart by their first bytes (the extension only where the
+/// bytes say nothing, so that a truncated file still gets its decoder's message).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FileKind {
+    /// OpenEXR: an image in some [`Layout`].
+    Exr,
+    /// Radiance RGBE: an image in some [`Layout`].
+    Hdr,
+    /// A KTX2 cube map.
+    Ktx2,
+    /// A DDS cube map.
+    Dds,
+}
+
+impl FileKind {
+    /// Whether the file holds a cube (KTX2, DDS) rather than an image in a layout.
+    pub fn is_cube(self) -> bool {
+        matches!(self, FileKind::Ktx2 | FileKind::Dds)
+    }
+
+    /// Recognises `path` from its magic bytes, else from its extension. A missing or unreadable
+    /// file, and one that is neither, is an [`Error::Input`].
+    pub fn of(path: &Path) -> Result<FileKind> {
+        let input_error = |reason: String| Error::Input {
+            path: path.to_owned(),
+            reason,
+        };
+        let mut head = Vec::with_capacity(12);
+        File::open(path)
+            .and_then(|f| f.take(12).read_to_end(&mut head))
+            .map_err(|e| input_error(e.to_string()))?;
+        let by_magic = if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+            Some(FileKind::Exr)
+        } else if head.starts_with(b"#?RADIANCE") || head.starts_with(b"#?RGBE") {
+            Some(FileKind::Hdr)
+        } else if head.starts_with(&[0xab, b'K', b'T', b'X', b' ', b'2', b'0', 0xbb]) {
+            Some(FileKind::Ktx2)
+        } else if head.starts_with(b"DDS ") {
+            Some(FileKind::Dds)
+        } else {
+            None
+        };
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let by_extension = match extension.as_deref() {
+            Some("exr") => Some(FileKind::Exr),
+            Some("hdr") | Some("rgbe") | Some("pic") => Some(FileKind::Hdr),
+            Some("ktx2") => Some(FileKind::Ktx2),
+            Some("dds") => Some(FileKind::Dds),
+            _ => None,
+        };
+        by_magic.or(by_extension).ok_or_else(|| {
+            input_error(
+                "not an OpenEXR, Radiance HDR, KTX2 or DDS file (unknown signature and extension)"
+                    .into(),
+            )
+        })
+    }
+}
+
+/// Reads an OpenEXR or Radiance .hdr image (see [`FileKind::of`]).
+pub fn read_image(path: &Path) -> Result<Image> {
+    match FileKind::of(path)? {
+        FileKind::Exr => read_exr(path),
+        FileKind::Hdr => read_hdr(path),
+        kind => Err(Error::Input {
+            path: path.to_owned(),
+            reason: format!("a {kind:?} file holds a cube map, not an image"),
+        }),
+    }
+}
+
+/// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]).
+pub fn read_cube(path: &Path) -> Result<CubeLevel> {
+    match FileKind::of(path)? {
+        FileKind::Ktx2 => read_ktx2_cube(path),
+        FileKind::Dds => read_dds_cube(path),
+        kind => Err(Error::Input {
+            path: path.to_owned(),
+            reason: format!("a {kind:?} file holds an image, not a cube map"),
+        }),
+    }
+}
 
 /// Writes `path` through a temporary file in the same directory that is renamed into place
 /// only after `write` succeeded and the data reached the disk. On any failure (a panic in
@@ -40,6 +145,62 @@ pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
 ) -> Result<()> {
+    stage_file(path, write)?.commit()
+}
+
+/// A file written completely to a temporary beside its final path, waiting for
+/// [`commit`](Self::commit) to rename it into place; dropped uncommitted, it is deleted. Staging
+/// every output of a job first and committing them together means that a failure in any of
+/// them (a full disk at the report, say) leaves none of them behind.
+#[derive(Debug)]
+#[must_use = "a staged file is deleted unless committed"]
+pub struct StagedFile {
+    temp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl StagedFile {
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Renames the file into place, replacing any file there.
+    pub fn commit(mut self) -> Result<()> {
+        std::fs::rename(&self.temp, &self.path).map_err(|e| Error::Output {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        })?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            // Best effort: the error that got us here is the one worth reporting.
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
+
+/// Commits staged files in order. Renames within a directory do not fail for want of space,
+/// so in practice all land or (on an error before this point) none.
+pub fn commit_all(files: Vec<StagedFile>) -> Result<()> {
+    for file in files {
+        file.commit()?;
+    }
+    Ok(())
+}
+
+/// Writes `path`'s content to a temporary file in the same directory and syncs it, without
+/// renaming it into place yet (see [`StagedFile`]). Errors as for [`write_atomically`].
+pub fn stage_file(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
+) -> Result<StagedFile> {
     let output_error = |reason: String| Error::Output {
         path: path.to_owned(),
         reason,
@@ -49,30 +210,22 @@ pub fn write_atomically(
     let result = (|| {
         // create_new: never clobber (or later delete) a file this call did not create.
         let file = File::options().write(true).create_new(true).open(&temp)?;
-        let guard = RemoveOnDrop(&temp);
+        // From here on the staged file's drop removes the temporary, on an error or a panic.
+        let staged = StagedFile {
+            temp: temp.clone(),
+            path: path.to_owned(),
+            committed: false,
+        };
         let mut writer = BufWriter::new(file);
         write(&mut writer)?;
         let file = writer.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
-        drop(file);
-        std::fs::rename(&temp, path)?;
-        std::mem::forget(guard);
-        Ok(())
+        Ok(staged)
     })();
     result.map_err(|e| match e {
         Error::Io(io) => output_error(io.to_string()),
         other => other,
     })
-}
-
-/// Deletes the temporary file unless disarmed with `mem::forget` after the rename.
-struct RemoveOnDrop<'a>(&'a Path);
-
-impl Drop for RemoveOnDrop<'_> {
-    fn drop(&mut self) {
-        // Best effort: the error that got us here is the one worth reporting.
-        let _ = std::fs::remove_file(self.0);
-    }
 }
 
 /// `<dir>/.<name>.<pid>-<n>.tmp`: same directory (so the rename is atomic, never a copy across
@@ -99,7 +252,8 @@ pub(crate) mod test_support {
     }
 
     /// The shared HDRI folder, if this checkout can see it (`$CUBEFILTER_DATA`, then
-    /// `shared/data` in or beside the crate). Tests that need it skip loudly without it.
+    /// `shared/data` in or beside the crate). Tests that need it skip loudly without it, and
+    /// fail where `CI` is set.
     pub fn data_dir() -> Option<PathBuf> {
         let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
         let candidates = [
@@ -112,6 +266,10 @@ pub(crate) mod test_support {
             .flatten()
             .find(|p| p.join("hdri").is_dir());
         if found.is_none() {
+            // CI always has shared/ beside the clone: there, missing data is a failure.
+            if std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false") {
+                panic!("CI is set but shared/data was not found (set CUBEFILTER_DATA to the folder holding hdri/)");
+            }
             eprintln!(
                 "SKIP: shared/data not found (set CUBEFILTER_DATA to the folder holding hdri/)"
             );

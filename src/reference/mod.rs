@@ -4,6 +4,7 @@
 
 pub mod fixup;
 pub mod gather;
+pub mod reduce;
 pub mod region;
 
 use std::time::Instant;
@@ -26,11 +27,17 @@ pub fn bake(
     let mut levels: Vec<CubeLevel> = Vec::with_capacity(plan.levels.len());
     let mut reports = Vec::with_capacity(plan.levels.len());
     let mut tables: Vec<(u32, Vec<cube::TexelInfo>)> = Vec::new();
+    let depth = plan.levels.iter().filter_map(|l| match l.source {
+        Source::Pyramid(p) => Some(p),
+        _ => None,
+    });
+    let pyramid = reduce::pyramid(base, depth.max().unwrap_or(0));
     for lp in &plan.levels {
         let start = Instant::now();
         let src = match lp.source {
             Source::Base => base,
             Source::Level(k) => &levels[k as usize],
+            Source::Pyramid(p) => &pyramid[p as usize],
         };
         if !tables.iter().any(|(n, _)| *n == src.face_size) {
             tables.push((src.face_size, cube::texel_table(src.face_size)));

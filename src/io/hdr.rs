@@ -1,0 +1,107 @@
+//! Radiance RGBE (.hdr) input through the `image` crate's decoder (feature `hdr`).
+
+use std::io::BufReader;
+use std::path::Path;
+
+use image::codecs::hdr::HdrDecoder;
+use image::ImageDecoder;
+
+use super::Image;
+use crate::{Error, Result};
+
+/// Reads a Radiance .hdr file (RGBE, flat or run-length encoded, standard `-Y H +X W`
+/// orientation) as RGBA f32 with alpha 1. A truncated or corrupt file is an [`Error::Input`]
+/// with the decoder's reason.
+pub fn read_hdr(path: &Path) -> Result<Image> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
+    let decoder = HdrDecoder::new(BufReader::new(file))
+        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
+    let (width, height) = decoder.dimensions();
+    if width == 0 || height == 0 {
+        return Err(input_error(format!("the image is {width}×{height}")));
+    }
+    let mut bytes = vec![0u8; decoder.total_bytes() as usize];
+    decoder
+        .read_image(&mut bytes)
+        .map_err(|e| input_error(format!("cannot decode the pixels ({e})")))?;
+    let pixels = bytes
+        .chunks_exact(12)
+        .map(|p| {
+            let c = |i: usize| f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+            [c(0), c(4), c(8), 1.0]
+        })
+        .collect();
+    Ok(Image {
+        width,
+        height,
+        pixels,
+    })
+}
+
+/// Writes `image` as a run-length encoded Radiance .hdr (RGB; alpha is dropped). Used by tests
+/// and tools that need .hdr input; the bake's outputs are KTX2, DDS, EXR and PNG.
+pub fn write_hdr(path: &Path, image: &Image) -> Result<()> {
+    use image::codecs::hdr::HdrEncoder;
+    let pixels: Vec<image::Rgb<f32>> = image
+        .pixels
+        .iter()
+        .map(|p| image::Rgb([p[0], p[1], p[2]]))
+        .collect();
+    super::write_atomically(path, |w| {
+        HdrEncoder::new(w)
+            .encode(&pixels, image.width as usize, image.height as usize)
+            .map_err(|e| Error::Output {
+                path: path.to_owned(),
+                reason: e.to_string(),
+            })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::test_support::scratch_dir;
+
+    #[test]
+    fn round_trips_within_rgbe_precision() {
+        let dir = scratch_dir("hdr-round-trip");
+        let path = dir.join("pattern.hdr");
+        let mut image = Image::new(40, 20);
+        for y in 0..20 {
+            for x in 0..40 {
+                image.set(x, y, [x as f32 * 10.0 + 1.0, y as f32 + 0.5, 0.25, 1.0]);
+            }
+        }
+        write_hdr(&path, &image).unwrap();
+        let back = read_hdr(&path).unwrap();
+        assert_eq!((back.width, back.height), (40, 20));
+        for (a, b) in back.pixels.iter().zip(&image.pixels) {
+            for c in 0..3 {
+                // 8-bit mantissa against the largest channel: 1/256 of it.
+                let largest = b[0].max(b[1]).max(b[2]);
+                assert!((a[c] - b[c]).abs() <= largest / 128.0, "{a:?} vs {b:?}");
+            }
+            assert_eq!(a[3], 1.0);
+        }
+    }
+
+    #[test]
+    fn garbage_and_truncated_files_are_input_errors() {
+        let dir = scratch_dir("hdr-bad");
+        let good = dir.join("good.hdr");
+        write_hdr(&good, &Image::filled(64, 32, [1.0, 2.0, 3.0, 1.0])).unwrap();
+        let bytes = std::fs::read(&good).unwrap();
+        for keep in [0, 5, 30, bytes.len() / 2, bytes.len() - 1] {
+            let cut = dir.join(format!("cut{keep}.hdr"));
+            std::fs::write(&cut, &bytes[..keep]).unwrap();
+            assert!(
+                matches!(read_hdr(&cut), Err(Error::Input { .. })),
+                "truncated to {keep}"
+            );
+        }
+    }
+}
