@@ -213,6 +213,10 @@ struct TradeoffArgs {
     /// Also write the rows (per level metrics included) as JSON here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    /// Measure only these settings (names as in the table, comma-separated), e.g.
+    /// "exact,pyramid K=1".
+    #[arg(long, value_name = "NAMES")]
+    only: Option<String>,
     /// Calibrate the pyramid error model instead: measure every EXR in this directory with
     /// pyramids of several K and print the constant C of error ≈ C / k².
     #[arg(long, value_name = "DIR")]
@@ -664,7 +668,14 @@ fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
     }
     let input = args.input.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
     let (base, _) = bake::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
-    let spread = tradeoff::spread(&settings);
+    let mut spread = tradeoff::spread(&settings);
+    if let Some(only) = &args.only {
+        let names: Vec<&str> = only.split(',').map(str::trim).collect();
+        spread.retain(|(name, _)| names.contains(&name.as_str()));
+        if spread.first().is_none_or(|(name, _)| name != "exact") {
+            return Err(Error::Settings("--only must include \"exact\", the reference every error is measured against".into()));
+        }
+    }
     eprintln!("measuring {} settings on {} ({}² cube) on {}", spread.len(), input.display(), base.face_size, executor.name());
     let rows = tradeoff::run(&executor, &base, &spread, &mut |r| {
         eprintln!("  {:<18} {:>8.0} ms  rel. L1 {:.2e}", r.name, r.milliseconds, r.overall.rel_l1)

@@ -27,8 +27,10 @@ use gather::{GatherParams, GatherPipelines, ReduceParams, WeightParams, PARAMS_S
 /// How the GPU executor splits and checks its work.
 #[derive(Clone, Debug)]
 pub struct GpuOptions {
-    /// Upper bound on source-texel visits per submission, so that no dispatch runs long enough
-    /// to trip a driver watchdog (Windows TDR is 2 s) and progress can move.
+    /// Longest a submission should run, so that none trips a driver watchdog (Windows TDR is
+    /// 2 s) and progress moves: work is batched by the throughput measured so far.
+    pub max_ms_per_submit: f64,
+    /// Upper bound on source-texel visits per submission whatever the throughput.
     pub max_visits_per_submit: f64,
     /// Walk every texel of every face instead of the cone regions (the brute-force check).
     pub all_texels: bool,
@@ -42,6 +44,7 @@ pub struct GpuOptions {
 impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
+            max_ms_per_submit: 250.0,
             max_visits_per_submit: 1.5e8,
             all_texels: false,
             timeout: Duration::from_secs(120),
@@ -62,6 +65,9 @@ pub struct Gpu {
     lost: Arc<Mutex<Option<String>>>,
     /// Loop iterations one invocation may run per dispatch (see `gather::loop_budget`).
     loop_budget: u32,
+    /// Measured throughput, texel visits per millisecond (a guess by adapter type until the
+    /// first submission is timed).
+    visits_per_ms: Mutex<f64>,
 }
 
 impl Gpu {
@@ -150,6 +156,8 @@ impl Gpu {
             return Err(Error::Gpu(format!("building the pipelines failed: {e}")));
         }
         let loop_budget = gather::loop_budget(&adapter_info);
+        // Conservative starting points: lavapipe on two cores does ~3e5 visits/ms.
+        let visits_per_ms = Mutex::new(if adapter_info.device_type == wgpu::DeviceType::Cpu { 1e5 } else { 1e7 });
         Ok(Gpu {
             device,
             queue,
@@ -159,7 +167,27 @@ impl Gpu {
             tables: Mutex::new(HashMap::new()),
             lost,
             loop_budget,
+            visits_per_ms,
         })
+    }
+
+    /// Visits one submission may carry: half of what the measured throughput does in the time
+    /// budget (the estimates of a submission's visits are themselves approximate).
+    fn visit_budget(&self, options: &GpuOptions) -> f64 {
+        let rate = *self.visits_per_ms.lock().expect("throughput poisoned");
+        (0.5 * rate * options.max_ms_per_submit).clamp(1e4, options.max_visits_per_submit)
+    }
+
+    /// Folds a timed submission into the throughput estimate (submissions too short to time
+    /// well are skipped; the estimate follows slowdowns at once and speed-ups gradually).
+    fn measured(&self, visits: f64, elapsed: Duration) {
+        let ms = elapsed.as_secs_f64() * 1e3;
+        if ms < 5.0 {
+            return;
+        }
+        let rate = visits / ms;
+        let mut r = self.visits_per_ms.lock().expect("throughput poisoned");
+        *r = if rate < *r { rate } else { 0.7 * *r + 0.3 * rate };
     }
 
     /// "name (backend, type)" of the adapter that runs the bakes.
@@ -248,6 +276,10 @@ impl Gpu {
         options: &GpuOptions,
         progress: &mut dyn FnMut(&LevelReport),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        // Plan memory before allocating anything, against what this adapter allows.
+        let memory = MemoryPlan::new(plan);
+        let limits = self.device.limits();
+        memory.check(limits.max_buffer_size.min(limits.max_storage_buffer_binding_size), &self.adapter_info.name)?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let result = self.bake_inner(base, plan, options, progress);
@@ -276,7 +308,7 @@ impl Gpu {
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         let base_buffer =
             self.level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))?;
-        let mut outputs: Vec<wgpu::Buffer> = Vec::with_capacity(plan.levels.len());
+        let mut outputs: Vec<Option<wgpu::Buffer>> = Vec::with_capacity(plan.levels.len());
         // The source pyramid, built as far as the plan needs; index 0 stands for the base.
         let mut pyramid: Vec<wgpu::Buffer> = vec![base_buffer.clone()];
         // Solid-angle-weighted copies of the levels that serve as sources, made once each.
@@ -295,7 +327,7 @@ impl Gpu {
                 }
                 let raw = match lp.source {
                     Source::Base => &base_buffer,
-                    Source::Level(k) => &outputs[k as usize],
+                    Source::Level(k) => outputs[k as usize].as_ref().expect("kept for its later levels"),
                     Source::Pyramid(p) => &pyramid[p as usize],
                 };
                 let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
@@ -338,7 +370,9 @@ impl Gpu {
             progress(&report);
             reports.push(report);
             levels.push(level);
-            outputs.push(dst);
+            // Keep a level on the device only if a later level gathers from it.
+            let needed = plan.levels.iter().any(|l| l.source == Source::Level(lp.level));
+            outputs.push(needed.then_some(dst));
         }
         Ok((Cubemap { levels }, reports))
     }
@@ -452,9 +486,8 @@ impl Gpu {
         // Tiles of whole output rows (on all six faces), sized to the visit budget.
         let per_texel = gather::estimated_visits(lp, options.all_texels, schedule);
         let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
-        // Tiles start on block rows.
-        let rows_per_tile =
-            ((options.max_visits_per_submit / per_chunk_row).floor() as u32).clamp(1, n);
+        // Tiles of whole output rows that fit one submission's budget; they start on block rows.
+        let rows_per_tile = ((self.visit_budget(options) / per_chunk_row).floor() as u32).clamp(1, n);
         let rows_per_tile = if rows_per_tile < n {
             (rows_per_tile - rows_per_tile % 16).max(16).min(n)
         } else {
@@ -547,10 +580,13 @@ impl Gpu {
         };
         // Batch dispatches into submissions of at most the visit budget.
         let item_visits = per_chunk_row * rows_per_tile as f64;
-        let per_submit = ((options.max_visits_per_submit / item_visits).floor() as u32).max(1);
         let mut item = 0u32;
         while (item as u64) < items {
+            // As many items as the time budget allows at the throughput measured so far.
+            let budget = self.visit_budget(options);
+            let per_submit = ((budget / item_visits).floor() as u32).max(1);
             let batch_end = (item + per_submit).min(items as u32);
+            let submitted = Instant::now();
             let mut encoder = self
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -572,6 +608,7 @@ impl Gpu {
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
+            self.measured(item_visits * (batch_end - item) as f64, submitted.elapsed());
             item = batch_end;
         }
         let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
@@ -589,6 +626,54 @@ impl Gpu {
             c
         });
         Ok((dst, counts))
+    }
+}
+
+/// Device memory a bake needs, planned before anything is allocated (RGBA f32 texels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryPlan {
+    /// Everything alive at the peak, an upper bound: base, pyramid, solid-angle-weighted
+    /// sources, normalizer tables, kept chain levels, and the largest level's output,
+    /// partial sums and readback copy.
+    pub peak_bytes: u64,
+    /// The largest single buffer (a full-resolution level).
+    pub largest_buffer_bytes: u64,
+}
+
+impl MemoryPlan {
+    pub fn new(plan: &Plan) -> MemoryPlan {
+        let level_bytes = |n: u32| 16 * FACES as u64 * (n as u64).pow(2);
+        let base = level_bytes(plan.base_size);
+        let depth = plan.levels.iter().filter_map(|l| if let Source::Pyramid(p) = l.source { Some(p) } else { None }).max().unwrap_or(0);
+        let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
+        let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
+        sources.sort_unstable();
+        sources.dedup();
+        // A weighted copy and a normalizer table per source size.
+        let weighted_and_tables: u64 = sources.iter().map(|&n| 2 * level_bytes(n)).sum();
+        let chain: u64 = plan.levels.iter().filter(|l| plan.levels.iter().any(|m| m.source == Source::Level(l.level))).map(|l| level_bytes(l.face_size)).sum();
+        let largest_output = plan.levels.iter().map(|l| level_bytes(l.face_size)).max().unwrap_or(0);
+        MemoryPlan {
+            peak_bytes: base + pyramid + weighted_and_tables + chain + 3 * largest_output,
+            largest_buffer_bytes: base.max(largest_output),
+        }
+    }
+
+    /// Fails with an actionable message when a buffer would exceed `max_buffer_bytes`.
+    pub fn check(&self, max_buffer_bytes: u64, adapter: &str) -> Result<()> {
+        if self.largest_buffer_bytes > max_buffer_bytes {
+            let mib = |b: u64| b as f64 / 1048576.0;
+            // Face size whose level fits: 16 · 6 · N² ≤ max.
+            let fits = ((max_buffer_bytes / 96) as f64).sqrt().floor() as u64;
+            return Err(Error::Gpu(format!(
+                "this bake needs {:.0} MiB buffers ({:.0} MiB in all) but {adapter} allows {:.0} MiB per buffer: use --size {} or less, or --backend cpu",
+                mib(self.largest_buffer_bytes),
+                mib(self.peak_bytes),
+                mib(max_buffer_bytes),
+                fits
+            )));
+        }
+        Ok(())
     }
 }
 
