@@ -437,7 +437,7 @@ pub enum BackendChoice {
 
 /// A ready executor.
 pub enum Executor {
-    Gpu(Box<Gpu>),
+    Gpu(Box<Gpu>, GpuOptions),
     Cpu,
 }
 
@@ -446,9 +446,9 @@ impl Executor {
     pub fn new(choice: BackendChoice, warn: &mut dyn FnMut(&str)) -> Result<Executor> {
         match choice {
             BackendChoice::Cpu => Ok(Executor::Cpu),
-            BackendChoice::Gpu => Ok(Executor::Gpu(Box::new(Gpu::new()?))),
+            BackendChoice::Gpu => Ok(Executor::Gpu(Box::new(Gpu::new()?), GpuOptions::default())),
             BackendChoice::Auto => match Gpu::new() {
-                Ok(g) => Ok(Executor::Gpu(Box::new(g))),
+                Ok(g) => Ok(Executor::Gpu(Box::new(g), GpuOptions::default())),
                 Err(e @ Error::NoAdapter(_)) => {
                     warn(&format!("{e}; falling back to the CPU reference (slow)"));
                     Ok(Executor::Cpu)
@@ -458,10 +458,18 @@ impl Executor {
         }
     }
 
+    /// Sets the longest a GPU submission should run (ignored on the CPU).
+    pub fn with_max_ms_per_submit(mut self, ms: f64) -> Executor {
+        if let Executor::Gpu(_, options) = &mut self {
+            options.max_ms_per_submit = ms;
+        }
+        self
+    }
+
     /// "cpu reference" or the adapter's name.
     pub fn name(&self) -> String {
         match self {
-            Executor::Gpu(g) => g.adapter_name(),
+            Executor::Gpu(g, _) => g.adapter_name(),
             Executor::Cpu => "cpu reference (f64)".into(),
         }
     }
@@ -473,7 +481,7 @@ impl Executor {
         progress: &mut dyn FnMut(&LevelReport),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         match self {
-            Executor::Gpu(g) => g.bake(base, plan, &GpuOptions::default(), progress),
+            Executor::Gpu(g, options) => g.bake(base, plan, options, progress),
             Executor::Cpu => Ok(reference::bake(base, plan, Walk::Regions, progress)),
         }
     }

@@ -13,7 +13,7 @@ use cubefilter::bake::{
 use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
 use cubefilter::plan::{FixupMode, Kernel, Lighting, Plan, Schedule, Settings, SourcePolicy};
 use cubefilter::report::{self, LevelReport};
-use cubefilter::{Error, Result};
+use cubefilter::{CubeLevel, Error, Result};
 
 /// The input baked when none is given (see assets/README.md).
 const DEFAULT_INPUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/default.exr");
@@ -194,6 +194,10 @@ struct BakeArgs {
     /// Fail on negative input texels instead of setting them to 0.
     #[arg(long)]
     strict: bool,
+    /// Longest one GPU submission should run, in milliseconds (work is batched by the
+    /// throughput measured as the bake goes; well under the 2 s Windows driver watchdog).
+    #[arg(long, value_name = "MS", default_value_t = 250.0)]
+    max_ms_per_submit: f64,
 }
 
 #[derive(Args)]
@@ -487,6 +491,12 @@ fn prepare_directories(jobs: &[BakeJob]) -> Result<()> {
 }
 
 fn run_bake(args: BakeArgs) -> Result<()> {
+    if !(args.max_ms_per_submit.is_finite() && args.max_ms_per_submit > 0.0) {
+        return Err(Error::Settings(format!(
+            "--max-ms-per-submit {} must be a positive number of milliseconds",
+            args.max_ms_per_submit
+        )));
+    }
     check_flags(&args.filter)?;
     let settings = settings(&args.filter);
     settings.validate()?;
@@ -530,16 +540,23 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         }
         return Ok(());
     }
-    prepare_directories(&jobs)?;
-
-    // One executor for every input: the device and its pipelines are built once.
-    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
     if let [job] = &jobs[..] {
-        return bake_one(job, &executor, &settings, &load, &outputs, args.clamp);
+        // A bad input fails before a directory is made or a device opened.
+        let input = bake::load_input_with(&job.input, &load)?;
+        prepare_directories(&jobs)?;
+        let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?
+            .with_max_ms_per_submit(args.max_ms_per_submit);
+        return bake_one(job, input, &executor, &settings, &outputs, args.clamp);
     }
+    prepare_directories(&jobs)?;
+    // One executor for every input: the device and its pipelines are built once.
+    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?
+        .with_max_ms_per_submit(args.max_ms_per_submit);
     let mut failed = Vec::new();
     for job in &jobs {
-        if let Err(e) = bake_one(job, &executor, &settings, &load, &outputs, args.clamp) {
+        let result = bake::load_input_with(&job.input, &load)
+            .and_then(|input| bake_one(job, input, &executor, &settings, &outputs, args.clamp));
+        if let Err(e) = result {
             eprintln!("error: {}: {e}", job.input.display());
             failed.push(job.input.display().to_string());
         }
@@ -562,17 +579,16 @@ fn run_bake(args: BakeArgs) -> Result<()> {
     }
 }
 
-/// Loads, bakes and writes one input. Every output (cube, previews, report) is staged first
+/// Bakes and writes one loaded input. Every output (cube, previews, report) is staged first
 /// and renamed into place together, so a failure anywhere leaves none of them.
 fn bake_one(
     job: &BakeJob,
+    (base, input_report): (CubeLevel, InputReport),
     executor: &Executor,
     settings: &Settings,
-    load: &LoadOptions,
     outputs: &OutputOptions,
     clamp: f32,
 ) -> Result<()> {
-    let (base, input_report) = bake::load_input_with(&job.input, load)?;
     let plan = Plan::new(base.face_size, settings)?;
     let s = &input_report.sanitize;
     if s.changed_anything() {
@@ -666,27 +682,62 @@ fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
     if let Some(dir) = &args.calibrate {
         return calibrate(dir, args.size, &settings, &executor);
     }
-    let input = args.input.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
+    let input = args
+        .input
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT));
     let (base, _) = bake::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
     let mut spread = tradeoff::spread(&settings);
     if let Some(only) = &args.only {
         let names: Vec<&str> = only.split(',').map(str::trim).collect();
         spread.retain(|(name, _)| names.contains(&name.as_str()));
         if spread.first().is_none_or(|(name, _)| name != "exact") {
-            return Err(Error::Settings("--only must include \"exact\", the reference every error is measured against".into()));
+            return Err(Error::Settings(
+                "--only must include \"exact\", the reference every error is measured against"
+                    .into(),
+            ));
         }
     }
-    eprintln!("measuring {} settings on {} ({}² cube) on {}", spread.len(), input.display(), base.face_size, executor.name());
+    eprintln!(
+        "measuring {} settings on {} ({}² cube) on {}",
+        spread.len(),
+        input.display(),
+        base.face_size,
+        executor.name()
+    );
     let rows = tradeoff::run(&executor, &base, &spread, &mut |r| {
-        eprintln!("  {:<18} {:>8.0} ms  rel. L1 {:.2e}", r.name, r.milliseconds, r.overall.rel_l1)
+        eprintln!(
+            "  {:<18} {:>8.0} ms  rel. L1 {:.2e}",
+            r.name, r.milliseconds, r.overall.rel_l1
+        )
     })?;
-    println!("cubefilter tradeoff: {} → {}² cube, {:?}, on {}", input.display(), base.face_size, settings.schedule, executor.name());
+    println!(
+        "cubefilter tradeoff: {} → {}² cube, {:?}, on {}",
+        input.display(),
+        base.face_size,
+        settings.schedule,
+        executor.name()
+    );
     print!("{}", tradeoff::table(&rows));
-    let name = input.file_stem().map(|s| s.to_string_lossy().to_uppercase()).unwrap_or_default();
-    tradeoff::plot(&rows, &args.output, &format!("{name} {}2 ON {}", base.face_size, executor.name().to_uppercase()))?;
+    let name = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_uppercase())
+        .unwrap_or_default();
+    tradeoff::plot(
+        &rows,
+        &args.output,
+        &format!(
+            "{name} {0}X{0} ON {1}",
+            base.face_size,
+            executor.name().to_uppercase()
+        ),
+    )?;
     println!("plot: {}", args.output.display());
     if let Some(path) = &args.json {
-        let json = serde_json::to_vec_pretty(&rows).map_err(|e| Error::Output { path: path.clone(), reason: e.to_string() })?;
+        let json = serde_json::to_vec_pretty(&rows).map_err(|e| Error::Output {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
         io::write_atomically(path, |w| {
             std::io::Write::write_all(w, &json)?;
             Ok(())
@@ -698,10 +749,13 @@ fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
 /// Fits the pyramid error model: for every map and K, each level's measured relative L1
 /// against exact times k² (k = the kernel radius in texels of the pyramid level used).
 fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) -> Result<()> {
-    use cubefilter::plan::{SourcePolicy, Source};
+    use cubefilter::plan::{Source, SourcePolicy};
     use cubefilter::tradeoff;
     let mut maps: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::Input { path: dir.to_owned(), reason: e.to_string() })?
+        .map_err(|e| Error::Input {
+            path: dir.to_owned(),
+            reason: e.to_string(),
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("exr")))
         .collect();
@@ -723,10 +777,15 @@ fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) ->
             s.min_kernel_texels = k;
             let plan = Plan::new(size, &s)?;
             let cube = executor.bake(&base, &plan, &mut |_| {})?.0;
-            for (lp, (a, e)) in plan.levels.iter().zip(cube.levels.iter().zip(&exact.levels)) {
+            for (lp, (a, e)) in plan
+                .levels
+                .iter()
+                .zip(cube.levels.iter().zip(&exact.levels))
+            {
                 if let Source::Pyramid(_) = lp.source {
                     let x = &exact_plan.levels[lp.level as usize];
-                    let sigma = cubefilter::plan::kernel_sigma(x.kernel, x.half_angle_rad, x.cosine_power);
+                    let sigma =
+                        cubefilter::plan::kernel_sigma(x.kernel, x.half_angle_rad, x.cosine_power);
                     let radius = sigma * lp.source_size as f64 / 2.0;
                     let err = tradeoff::level_metrics(a, e).rel_l1;
                     if err * radius * radius > worst.0 {
@@ -736,9 +795,19 @@ fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) ->
             }
         }
         worst_all = worst_all.max(worst.0);
-        println!("| {} | {:.4} | {} | {:.2} | {:.2e} |", map.file_name().unwrap_or_default().to_string_lossy(), worst.0, worst.1, worst.2, worst.3);
+        println!(
+            "| {} | {:.4} | {} | {:.2} | {:.2e} |",
+            map.file_name().unwrap_or_default().to_string_lossy(),
+            worst.0,
+            worst.1,
+            worst.2,
+            worst.3
+        );
     }
-    println!("C (worst over maps) = {worst_all:.4}; the model uses {}", cubefilter::plan::PYRAMID_ERROR_CONSTANT);
+    println!(
+        "C (worst over maps) = {worst_all:.4}; the model uses {}",
+        cubefilter::plan::PYRAMID_ERROR_CONSTANT
+    );
     Ok(())
 }
 

@@ -270,11 +270,16 @@ impl Settings {
             return bad("--levels must be at least 1".into());
         }
         if !(self.min_kernel_texels.is_finite() && self.min_kernel_texels >= 0.5) {
-            return bad(format!("--min-kernel-texels {} must be at least 0.5", self.min_kernel_texels));
+            return bad(format!(
+                "--min-kernel-texels {} must be at least 0.5",
+                self.min_kernel_texels
+            ));
         }
         if let Some(e) = self.max_error {
             if !(e.is_finite() && e >= 0.0) {
-                return bad(format!("--max-error {e} must be a non-negative relative error, e.g. 0.005"));
+                return bad(format!(
+                    "--max-error {e} must be a non-negative relative error, e.g. 0.005"
+                ));
             }
         }
         if !(1..=16).contains(&self.fixup.width_texels) {
@@ -360,7 +365,12 @@ pub fn kernel_sigma(kernel: Kernel, half_angle_rad: f64, cosine_power: f64) -> f
 
 /// The kernel with its width scaled by `ratio` (≤ 1): the exponent of cosine power grows by
 /// 1/ratio² (and its cut-off angle follows from ε), other kernels shrink their half-angle.
-fn narrow_kernel(settings: &Settings, half_angle_rad: f64, cosine_power: f64, ratio: f64) -> (f64, f64) {
+fn narrow_kernel(
+    settings: &Settings,
+    half_angle_rad: f64,
+    cosine_power: f64,
+    ratio: f64,
+) -> (f64, f64) {
     match (settings.kernel, settings.schedule) {
         (Kernel::CosinePower, Schedule::Cmft { epsilon, .. }) => {
             let n = cosine_power / (ratio * ratio);
@@ -375,7 +385,6 @@ fn narrow_kernel(settings: &Settings, half_angle_rad: f64, cosine_power: f64, ra
 pub fn max_pyramid_level(base_size: u32) -> u32 {
     base_size.max(1).trailing_zeros()
 }
-
 
 /// One output level of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -510,9 +519,14 @@ impl Plan {
                     }
                 }
                 (None, Some(SourcePolicy::Exact)) => (Source::Base, 0.0),
-                (None, Some(SourcePolicy::Chain)) => {
-                    (if m == 0 { Source::Base } else { Source::Level(m - 1) }, 0.0)
-                }
+                (None, Some(SourcePolicy::Chain)) => (
+                    if m == 0 {
+                        Source::Base
+                    } else {
+                        Source::Level(m - 1)
+                    },
+                    0.0,
+                ),
                 (None, Some(SourcePolicy::Pyramid)) => {
                     let mut p = 0;
                     while p < deepest && texels_at(p + 1) >= settings.min_kernel_texels {
@@ -536,7 +550,9 @@ impl Plan {
             let (half_angle_rad, cosine_power) = match source {
                 Source::Pyramid(_) => {
                     let h = 2.0 / source_size as f64;
-                    let narrowed = (sigma * sigma - h * h / 12.0).max(0.25 * sigma * sigma).sqrt();
+                    let narrowed = (sigma * sigma - h * h / 12.0)
+                        .max(0.25 * sigma * sigma)
+                        .sqrt();
                     narrow_kernel(settings, half_angle_rad, cosine_power, narrowed / sigma)
                 }
                 _ => (half_angle_rad, cosine_power),
@@ -582,7 +598,16 @@ impl Plan {
         let _ = writeln!(
             s,
             "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>12} {:>9} {:>10} {:>10}",
-            "level", "size", "kernel", "half-angle°", "requested°", "power", "source", "box r(tx)", "taps/texel", "pred. err"
+            "level",
+            "size",
+            "kernel",
+            "half-angle°",
+            "requested°",
+            "power",
+            "source",
+            "box r(tx)",
+            "taps/texel",
+            "pred. err"
         );
         for l in &self.levels {
             let src = match l.source {
@@ -590,7 +615,8 @@ impl Plan {
                 Source::Level(k) => format!("L{k}"),
                 Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
-            let _ = writeln!(
+            let _ =
+                writeln!(
                 s,
                 "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
@@ -606,7 +632,11 @@ impl Plan {
                 if l.average_faces { "  (then mean of six)" } else { "" }
             );
         }
-        let _ = writeln!(s, "expected inside-cone taps in total: {:.3e}", self.expected_taps());
+        let _ = writeln!(
+            s,
+            "expected inside-cone taps in total: {:.3e}",
+            self.expected_taps()
+        );
         s
     }
 }

@@ -508,7 +508,11 @@ pub fn compose(
 impl Picture {
     /// A picture filled with one colour.
     pub fn new(width: u32, height: u32, background: [u8; 3]) -> Picture {
-        Picture { width, height, rgb: background.repeat((width * height) as usize) }
+        Picture {
+            width,
+            height,
+            rgb: background.repeat((width * height) as usize),
+        }
     }
 
     /// Sets one pixel; pixels outside the picture are ignored.

@@ -40,8 +40,15 @@ struct Sums {
 impl Sums {
     fn add_level(&mut self, a: &CubeLevel, e: &CubeLevel) {
         let n = e.face_size;
-        let omega: Vec<f64> = (0..n * n).map(|k| cube::texel_solid_angle(k % n, k / n, n)).collect();
-        let mean = e.texels.iter().map(|t| (t[0] + t[1] + t[2]) as f64).sum::<f64>() / (3 * e.texels.len()) as f64;
+        let omega: Vec<f64> = (0..n * n)
+            .map(|k| cube::texel_solid_angle(k % n, k / n, n))
+            .collect();
+        let mean = e
+            .texels
+            .iter()
+            .map(|t| (t[0] + t[1] + t[2]) as f64)
+            .sum::<f64>()
+            / (3 * e.texels.len()) as f64;
         let floor = 1e-3 * mean.max(1e-30);
         for (i, (x, y)) in a.texels.iter().zip(&e.texels).enumerate() {
             let w = omega[i % (n * n) as usize];
@@ -67,7 +74,11 @@ impl Sums {
             rel_l1: self.abs / self.abs_ref.max(1e-300),
             rel_rmse: (self.sq / self.sq_ref.max(1e-300)).sqrt(),
             max_rel: self.max_rel,
-            psnr_log: if mse > 0.0 { 10.0 * (self.log_peak * self.log_peak / mse).log10() } else { f64::INFINITY },
+            psnr_log: if mse > 0.0 {
+                10.0 * (self.log_peak * self.log_peak / mse).log10()
+            } else {
+                f64::INFINITY
+            },
         }
     }
 }
@@ -109,14 +120,23 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
         s
     };
     let mut v = vec![
-        ("exact".to_string(), with(&|s| s.source = Some(SourcePolicy::Exact))),
-        ("chain".to_string(), with(&|s| s.source = Some(SourcePolicy::Chain))),
+        (
+            "exact".to_string(),
+            with(&|s| s.source = Some(SourcePolicy::Exact)),
+        ),
+        (
+            "chain".to_string(),
+            with(&|s| s.source = Some(SourcePolicy::Chain)),
+        ),
     ];
     for k in [0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
-        v.push((format!("pyramid K={k}"), with(&|s| {
-            s.source = Some(SourcePolicy::Pyramid);
-            s.min_kernel_texels = k;
-        })));
+        v.push((
+            format!("pyramid K={k}"),
+            with(&|s| {
+                s.source = Some(SourcePolicy::Pyramid);
+                s.min_kernel_texels = k;
+            }),
+        ));
     }
     for e in [0.01, 0.005, 0.002] {
         v.push((format!("max-error {e}"), with(&|s| s.max_error = Some(e))));
@@ -125,7 +145,12 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
 }
 
 /// Bakes every setting on `executor` (exact first, as the reference) and measures it.
-pub fn run(executor: &Executor, base: &CubeLevel, settings: &[(String, Settings)], progress: &mut dyn FnMut(&Row)) -> Result<Vec<Row>> {
+pub fn run(
+    executor: &Executor,
+    base: &CubeLevel,
+    settings: &[(String, Settings)],
+    progress: &mut dyn FnMut(&Row),
+) -> Result<Vec<Row>> {
     // Warm up: pipelines are compiled on first use.
     for (_, s) in settings {
         let small = crate::preview::box_downsample(base, 8.min(base.face_size))?;
@@ -144,7 +169,12 @@ pub fn run(executor: &Executor, base: &CubeLevel, settings: &[(String, Settings)
             milliseconds: ms,
             texels_inside: reports.iter().map(|r| r.texels_inside).sum(),
             overall: cube_metrics(&cube, reference),
-            levels: cube.levels.iter().zip(&reference.levels).map(|(a, e)| level_metrics(a, e)).collect(),
+            levels: cube
+                .levels
+                .iter()
+                .zip(&reference.levels)
+                .map(|(a, e)| level_metrics(a, e))
+                .collect(),
             predicted: plan.levels.iter().map(|l| l.predicted_error).collect(),
         };
         progress(&row);
@@ -161,7 +191,17 @@ pub fn table(rows: &[Row]) -> String {
     let _ = writeln!(s, "| setting | ms | speed-up | inside taps | rel. L1 | rel. RMSE | max rel. | PSNR log2(1+x) dB | worst level L1 (predicted) |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
-        let (worst, k) = r.levels.iter().enumerate().fold((0.0f64, 0usize), |(w, k), (i, m)| if m.rel_l1 > w { (m.rel_l1, i) } else { (w, k) });
+        let (worst, k) = r
+            .levels
+            .iter()
+            .enumerate()
+            .fold((0.0f64, 0usize), |(w, k), (i, m)| {
+                if m.rel_l1 > w {
+                    (m.rel_l1, i)
+                } else {
+                    (w, k)
+                }
+            });
         let _ = writeln!(
             s,
             "| {} | {:.0} | {:.1}× | {:.3e} | {:.2e} | {:.2e} | {:.2e} | {:.1} | {:.2e} at L{k} ({:.1e}) |",
@@ -185,13 +225,19 @@ pub fn table(rows: &[Row]) -> String {
 pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
     let (w, h) = (900u32, 560u32);
     let (left, right, top, bottom) = (90u32, 30u32, 40u32, 60u32);
-    let mut pic = Picture::new(w, h, [250, 250, 250]);
-    let ink = [30, 30, 30];
-    let (t0, t1) = rows.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.milliseconds), b.max(r.milliseconds)));
+    // Dark like the preview figure (the built-in font draws light ink).
+    let mut pic = Picture::new(w, h, [24, 24, 24]);
+    let ink = [225, 225, 225];
+    let (t0, t1) = rows.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+        (a.min(r.milliseconds), b.max(r.milliseconds))
+    });
     let (x0, x1) = ((t0 * 0.7).log10().floor(), (t1 * 1.4).log10().ceil());
-    let (y0, y1) = (-7.0f64, -1.0f64);
+    let (y0, y1) = (-7.0f64, 0.0f64);
     let px = |t: f64| left as f64 + (t.log10() - x0) / (x1 - x0) * (w - left - right) as f64;
-    let py = |e: f64| top as f64 + (y1 - e.max(1e-7).log10().clamp(y0, y1)) / (y1 - y0) * (h - top - bottom) as f64;
+    let py = |e: f64| {
+        top as f64
+            + (y1 - e.max(1e-7).log10().clamp(y0, y1)) / (y1 - y0) * (h - top - bottom) as f64
+    };
     // Axes and decade grid.
     for x in left..w - right {
         pic.put(x, h - bottom, ink);
@@ -202,23 +248,37 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
     for d in (x0 as i32)..=(x1 as i32) {
         let x = px(10f64.powi(d)) as u32;
         for y in (top..h - bottom).step_by(4) {
-            pic.put(x, y, [200, 200, 200]);
+            pic.put(x, y, [70, 70, 70]);
         }
-        let label = if d >= 3 { format!("{}S", 10f64.powi(d - 3)) } else { format!("{}MS", 10f64.powi(d)) };
+        let label = if d >= 3 {
+            format!("{}S", 10f64.powi(d - 3))
+        } else {
+            format!("{}MS", 10f64.powi(d))
+        };
         pic.text(x.saturating_sub(12), h - bottom + 8, &label, 2);
     }
     for d in (y0 as i32)..=(y1 as i32) {
         let y = py(10f64.powi(d)) as u32;
         for x in (left..w - right).step_by(4) {
-            pic.put(x, y, [200, 200, 200]);
+            pic.put(x, y, [70, 70, 70]);
         }
         pic.text(8, y.saturating_sub(7), &format!("1E{d}"), 2);
     }
     pic.text(left, 10, title, 2);
-    pic.text(w / 2 - 120, h - 22, "TIME (LOG)  VS  REL. L1 ERROR (LOG)", 2);
+    pic.text(
+        w / 2 - 120,
+        h - 22,
+        "TIME (LOG)  VS  REL. L1 ERROR (LOG)",
+        2,
+    );
     for (i, r) in rows.iter().enumerate() {
         let (x, y) = (px(r.milliseconds) as i64, py(r.overall.rel_l1) as i64);
-        let c = [[200, 40, 40], [40, 90, 200], [30, 150, 60], [160, 90, 20]][i % 4];
+        let c = [
+            [235, 90, 80],
+            [90, 150, 245],
+            [90, 210, 120],
+            [240, 190, 60],
+        ][i % 4];
         for dy in -4i64..=4 {
             for dx in -4i64..=4 {
                 if dx * dx + dy * dy <= 16 {
@@ -226,7 +286,9 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
                 }
             }
         }
-        pic.text((x + 8) as u32, (y - 16 - 10 * (i as i64 % 2)).max(0) as u32, &r.name, 1);
+        // Alternate labels above and below the point: neighbouring settings sit close.
+        let label_y = if i % 2 == 0 { y - 14 } else { y + 7 };
+        pic.text((x + 8) as u32, label_y.max(0) as u32, &r.name, 1);
     }
     pic.write_png(path)
 }

@@ -276,3 +276,23 @@ fn gpu_matches_cpu_reference_on_real_hdri() {
         );
     }
 }
+
+#[test]
+fn tiny_submission_budget_changes_nothing_but_the_batching() {
+    // A 1 ms budget splits every level into many submissions of a few rows each; the per-texel
+    // sums do not depend on how output rows are batched, so the result is bit-identical.
+    let Some(gpu) = gpu() else { return };
+    let base = smooth_cube_with_sun(32);
+    let plan = Plan::new(32, &Settings::cmft()).unwrap();
+    let (a, _) = gpu
+        .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+        .unwrap();
+    let tight = GpuOptions {
+        max_ms_per_submit: 1.0,
+        max_visits_per_submit: 2e5,
+        ..GpuOptions::default()
+    };
+    let (b, rb) = gpu.bake(&base, &plan, &tight, &mut |_| {}).unwrap();
+    assert_eq!(a, b);
+    assert!(rb.iter().all(|r| r.texels_inside > 0));
+}

@@ -9,13 +9,29 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
     let plan = Plan::new(4096, &Settings::cmft()).unwrap();
     let memory = MemoryPlan::new(&plan);
     let level0 = 16 * 6 * 4096u64 * 4096;
-    assert_eq!(memory.largest_buffer_bytes, level0, "a 4096² RGBA32F level is 1.5 GiB");
+    assert_eq!(
+        memory.largest_buffer_bytes, level0,
+        "a 4096² RGBA32F level is 1.5 GiB"
+    );
     // Base, its weighted copy, its table, and the level-0 output, partial sums and readback.
-    assert!(memory.peak_bytes >= 6 * level0 && memory.peak_bytes < 8 * level0, "{memory:?}");
+    assert!(
+        memory.peak_bytes >= 6 * level0 && memory.peak_bytes < 8 * level0,
+        "{memory:?}"
+    );
     // WebGPU's default 256 MiB per buffer: refused, naming sizes and what to do.
-    let err = memory.check(256 << 20, "test adapter").unwrap_err().to_string();
-    assert!(err.contains("1536 MiB") && err.contains("256 MiB") && err.contains("--size 1672"), "{err}");
-    assert!(MemoryPlan::new(&Plan::new(1024, &Settings::cmft()).unwrap()).check(256 << 20, "test").is_ok());
+    let err = memory
+        .check(256 << 20, "test adapter")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("1536 MiB") && err.contains("256 MiB") && err.contains("--size 1672"),
+        "{err}"
+    );
+    assert!(
+        MemoryPlan::new(&Plan::new(1024, &Settings::cmft()).unwrap())
+            .check(256 << 20, "test")
+            .is_ok()
+    );
 }
 
 #[test]
@@ -29,7 +45,11 @@ fn pyramid_and_chain_memory_is_counted() {
     s.source = Some(SourcePolicy::Pyramid);
     let plan = Plan::new(64, &s).unwrap();
     let pyramid = MemoryPlan::new(&plan);
-    assert!(pyramid.peak_bytes > level(64) + 3 * level(64), "{pyramid:?}: {}", plan.table());
+    assert!(
+        pyramid.peak_bytes > level(64) + 3 * level(64),
+        "{pyramid:?}: {}",
+        plan.table()
+    );
     // The CubeMapGen chain keeps every level but the last for the next one.
     let chain = MemoryPlan::new(&Plan::new(64, &Settings::cubemapgen()).unwrap());
     let kept: u64 = (0..6).map(|k| level(64 >> k)).sum();

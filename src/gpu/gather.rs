@@ -165,6 +165,17 @@ pub fn walk_bounds(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> (u64
     (taps.min(all.0), rows.min(all.1))
 }
 
+/// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
+/// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
+fn f32_at_most(x: f64) -> f32 {
+    let b = x as f32;
+    if b as f64 > x && b > 0.0 {
+        f32::from_bits(b.to_bits() - 1)
+    } else {
+        b
+    }
+}
+
 impl GatherParams {
     /// The level's constants; the per-tile fields (rows, stats slot) are set by the caller.
     pub fn for_level(lp: &LevelPlan, all_texels: bool) -> Self {
@@ -180,7 +191,7 @@ impl GatherParams {
             flags,
             region_whole: cone.whole_faces as u32,
             direction_mode: lp.fixup.mode.direction_mode(),
-            chord2_max: cube::angle_to_chord2(lp.half_angle_rad) as f32,
+            chord2_max: f32_at_most(cube::angle_to_chord2(lp.half_angle_rad)),
             inv_half_angle: (1.0 / lp.half_angle_rad) as f32,
             cosine_power: lp.cosine_power as f32,
             gauss_k: (1.0 / (2.0 * sigma * sigma)) as f32,

@@ -157,7 +157,11 @@ impl Gpu {
         }
         let loop_budget = gather::loop_budget(&adapter_info);
         // Conservative starting points: lavapipe on two cores does ~3e5 visits/ms.
-        let visits_per_ms = Mutex::new(if adapter_info.device_type == wgpu::DeviceType::Cpu { 1e5 } else { 1e7 });
+        let visits_per_ms = Mutex::new(if adapter_info.device_type == wgpu::DeviceType::Cpu {
+            1e5
+        } else {
+            1e7
+        });
         Ok(Gpu {
             device,
             queue,
@@ -187,7 +191,11 @@ impl Gpu {
         }
         let rate = visits / ms;
         let mut r = self.visits_per_ms.lock().expect("throughput poisoned");
-        *r = if rate < *r { rate } else { 0.7 * *r + 0.3 * rate };
+        *r = if rate < *r {
+            rate
+        } else {
+            0.7 * *r + 0.3 * rate
+        };
     }
 
     /// "name (backend, type)" of the adapter that runs the bakes.
@@ -279,7 +287,12 @@ impl Gpu {
         // Plan memory before allocating anything, against what this adapter allows.
         let memory = MemoryPlan::new(plan);
         let limits = self.device.limits();
-        memory.check(limits.max_buffer_size.min(limits.max_storage_buffer_binding_size), &self.adapter_info.name)?;
+        memory.check(
+            limits
+                .max_buffer_size
+                .min(limits.max_storage_buffer_binding_size),
+            &self.adapter_info.name,
+        )?;
         let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let result = self.bake_inner(base, plan, options, progress);
@@ -321,13 +334,16 @@ impl Gpu {
                 if let Source::Pyramid(p) = lp.source {
                     while pyramid.len() <= p as usize {
                         let k = pyramid.len() as u32;
-                        let next = self.reduce_source(&pyramid[k as usize - 1], base.face_size >> (k - 1))?;
+                        let next = self
+                            .reduce_source(&pyramid[k as usize - 1], base.face_size >> (k - 1))?;
                         pyramid.push(next);
                     }
                 }
                 let raw = match lp.source {
                     Source::Base => &base_buffer,
-                    Source::Level(k) => outputs[k as usize].as_ref().expect("kept for its later levels"),
+                    Source::Level(k) => outputs[k as usize]
+                        .as_ref()
+                        .expect("kept for its later levels"),
                     Source::Pyramid(p) => &pyramid[p as usize],
                 };
                 let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
@@ -371,7 +387,10 @@ impl Gpu {
             reports.push(report);
             levels.push(level);
             // Keep a level on the device only if a later level gathers from it.
-            let needed = plan.levels.iter().any(|l| l.source == Source::Level(lp.level));
+            let needed = plan
+                .levels
+                .iter()
+                .any(|l| l.source == Source::Level(lp.level));
             outputs.push(needed.then_some(dst));
         }
         Ok((Cubemap { levels }, reports))
@@ -379,10 +398,20 @@ impl Gpu {
 
     /// A source level multiplied by its texels' solid angles (weight.wgsl).
     /// A source level multiplied by its texels' solid angles (weight.wgsl).
-    fn weight_source(&self, raw: &wgpu::Buffer, face_size: u32, solid_angle: bool) -> Result<wgpu::Buffer> {
+    fn weight_source(
+        &self,
+        raw: &wgpu::Buffer,
+        face_size: u32,
+        solid_angle: bool,
+    ) -> Result<wgpu::Buffer> {
         let texels = FACES as u32 * face_size * face_size;
-        let out = self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
-        let params = WeightParams { texel_count: texels, solid_angle: solid_angle as u32, ..Default::default() };
+        let out =
+            self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
+        let params = WeightParams {
+            texel_count: texels,
+            solid_angle: solid_angle as u32,
+            ..Default::default()
+        };
         let groups = texels.div_ceil(64);
         self.table_pass(
             "cubefilter.weight",
@@ -400,7 +429,10 @@ impl Gpu {
     fn reduce_source(&self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
         let n = child_size / 2;
         let out = self.level_buffer(&format!("cubefilter.pyramid.{n}"), n, None)?;
-        let params = ReduceParams { child_size, ..Default::default() };
+        let params = ReduceParams {
+            child_size,
+            ..Default::default()
+        };
         self.table_pass(
             "cubefilter.reduce",
             &self.gather.reduce,
@@ -427,24 +459,43 @@ impl Gpu {
         groups: [u32; 3],
     ) {
         let table = self.table(table_size);
-        let params = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: params,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let params = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: params,
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(label),
             layout: &self.gather.weight_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: table.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: src.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: dst.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: table.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: src.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: dst.as_entire_binding(),
+                },
             ],
         });
-        let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(label),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
             pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
@@ -487,7 +538,8 @@ impl Gpu {
         let per_texel = gather::estimated_visits(lp, options.all_texels, schedule);
         let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
         // Tiles of whole output rows that fit one submission's budget; they start on block rows.
-        let rows_per_tile = ((self.visit_budget(options) / per_chunk_row).floor() as u32).clamp(1, n);
+        let rows_per_tile =
+            ((self.visit_budget(options) / per_chunk_row).floor() as u32).clamp(1, n);
         let rows_per_tile = if rows_per_tile < n {
             (rows_per_tile - rows_per_tile % 16).max(16).min(n)
         } else {
@@ -644,15 +696,40 @@ impl MemoryPlan {
     pub fn new(plan: &Plan) -> MemoryPlan {
         let level_bytes = |n: u32| 16 * FACES as u64 * (n as u64).pow(2);
         let base = level_bytes(plan.base_size);
-        let depth = plan.levels.iter().filter_map(|l| if let Source::Pyramid(p) = l.source { Some(p) } else { None }).max().unwrap_or(0);
+        let depth = plan
+            .levels
+            .iter()
+            .filter_map(|l| {
+                if let Source::Pyramid(p) = l.source {
+                    Some(p)
+                } else {
+                    None
+                }
+            })
+            .max()
+            .unwrap_or(0);
         let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
         let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
         sources.sort_unstable();
         sources.dedup();
         // A weighted copy and a normalizer table per source size.
         let weighted_and_tables: u64 = sources.iter().map(|&n| 2 * level_bytes(n)).sum();
-        let chain: u64 = plan.levels.iter().filter(|l| plan.levels.iter().any(|m| m.source == Source::Level(l.level))).map(|l| level_bytes(l.face_size)).sum();
-        let largest_output = plan.levels.iter().map(|l| level_bytes(l.face_size)).max().unwrap_or(0);
+        let chain: u64 = plan
+            .levels
+            .iter()
+            .filter(|l| {
+                plan.levels
+                    .iter()
+                    .any(|m| m.source == Source::Level(l.level))
+            })
+            .map(|l| level_bytes(l.face_size))
+            .sum();
+        let largest_output = plan
+            .levels
+            .iter()
+            .map(|l| level_bytes(l.face_size))
+            .max()
+            .unwrap_or(0);
         MemoryPlan {
             peak_bytes: base + pyramid + weighted_and_tables + chain + 3 * largest_output,
             largest_buffer_bytes: base.max(largest_output),

@@ -121,8 +121,8 @@ pub(crate) fn encode_texels(texels: &[[f32; 4]], format: OutputFormat, out: &mut
     clamped
 }
 
-/// Decodes texels written by [`encode_texels`] (or any tightly packed little-endian data in
-/// `format`); packed formats read alpha as 1. `bytes` must hold whole texels.
+/// Decodes tightly packed little-endian texels in `format`, as KTX2 and DDS store them; the
+/// packed formats read alpha as 1. `bytes` must hold whole texels.
 pub fn decode_texels(bytes: &[u8], format: OutputFormat) -> Vec<[f32; 4]> {
     let word = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     match format {

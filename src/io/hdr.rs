@@ -1,6 +1,6 @@
 //! Radiance RGBE (.hdr) input through the `image` crate's decoder (feature `hdr`).
 
-use std::io::BufReader;
+use std::io::{BufReader, Read, Seek};
 use std::path::Path;
 
 use image::codecs::hdr::HdrDecoder;
@@ -17,8 +17,17 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         path: path.to_owned(),
         reason,
     };
-    let file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
-    let decoder = HdrDecoder::new(BufReader::new(file))
+    let mut file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
+    // Strict mode insists on the "#?RADIANCE" signature; files that other programs wrote
+    // ("#?RGBE", …) are read without it, their signature line being a comment to the parser.
+    let mut head = Vec::with_capacity(10);
+    (&mut file)
+        .take(10)
+        .read_to_end(&mut head)
+        .and_then(|_| file.rewind())
+        .map_err(|e| input_error(e.to_string()))?;
+    let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
+    let decoder = HdrDecoder::with_strictness(BufReader::new(file), strict)
         .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
     let (width, height) = decoder.dimensions();
     if width == 0 || height == 0 {
@@ -87,6 +96,20 @@ mod tests {
             }
             assert_eq!(a[3], 1.0);
         }
+    }
+
+    #[test]
+    fn reads_files_signed_by_other_programs() {
+        let dir = scratch_dir("hdr-rgbe");
+        let path = dir.join("rgbe.hdr");
+        write_hdr(&path, &Image::filled(8, 4, [2.0, 1.0, 0.5, 1.0])).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut other = b"#?RGBE".to_vec();
+        other.extend_from_slice(&bytes[b"#?RADIANCE".len()..]);
+        std::fs::write(&path, other).unwrap();
+        let image = read_hdr(&path).unwrap();
+        assert_eq!((image.width, image.height), (8, 4));
+        assert_eq!(image.pixels[0], [2.0, 1.0, 0.5, 1.0]);
     }
 
     #[test]

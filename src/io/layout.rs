@@ -153,7 +153,10 @@ impl Layout {
         let Some((cols, rows)) = self.grid() else {
             return Ok(None);
         };
-        if width % cols == 0 && height % rows == 0 && width / cols == height / rows {
+        if width.is_multiple_of(cols)
+            && height.is_multiple_of(rows)
+            && width / cols == height / rows
+        {
             return Ok(Some(width / cols));
         }
         let face_w = width as f64 / cols as f64;

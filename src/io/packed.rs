@@ -26,9 +26,7 @@ const RGB9E5_BIAS: i32 = 15;
 /// had to change (NaN, negative or above `max`; a negative zero is just zero).
 #[inline]
 fn clamp_unsigned(v: f32, max: f32) -> (f32, bool) {
-    if v.is_nan() {
-        (0.0, true)
-    } else if v < 0.0 {
+    if v.is_nan() || v < 0.0 {
         (0.0, true)
     } else if v > max {
         (max, true)

@@ -10,7 +10,9 @@ pub fn reduce(child: &CubeLevel) -> CubeLevel {
     let m = child.face_size;
     debug_assert!(m % 2 == 0, "only even faces halve exactly");
     let n = m / 2;
-    let omega: Vec<f64> = (0..m * m).map(|k| cube::texel_solid_angle(k % m, k / m, m)).collect();
+    let omega: Vec<f64> = (0..m * m)
+        .map(|k| cube::texel_solid_angle(k % m, k / m, m))
+        .collect();
     CubeLevel::from_fn(n, |face, x, y| {
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0;
@@ -23,7 +25,12 @@ pub fn reduce(child: &CubeLevel) -> CubeLevel {
             }
             weight += w;
         }
-        [(sum[0] / weight) as f32, (sum[1] / weight) as f32, (sum[2] / weight) as f32, 1.0]
+        [
+            (sum[0] / weight) as f32,
+            (sum[1] / weight) as f32,
+            (sum[2] / weight) as f32,
+            1.0,
+        ]
     })
 }
 
@@ -34,6 +41,8 @@ pub fn pyramid(base: &CubeLevel, depth: u32) -> Vec<CubeLevel> {
         let next = reduce(levels.last().expect("starts with the base"));
         levels.push(next);
     }
-    debug_assert!(levels.iter().all(|l| l.texels.len() == FACES * (l.face_size as usize).pow(2)));
+    debug_assert!(levels
+        .iter()
+        .all(|l| l.texels.len() == FACES * (l.face_size as usize).pow(2)));
     levels
 }

@@ -1,0 +1,966 @@
+//! The extremes of DESIGN.md §4 and issue 4, on the CPU reference and (where an adapter exists)
+//! the GPU: sub-texel and hemispherical cones, cosine powers from 1 to 1e6, the chord-length
+//! inside test in f32, tiny and odd faces, a plan for 4096², a sun eleven decades above its
+//! background, and NaN / ±Inf / negative input through the command line.
+
+mod common;
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::PathBuf;
+use std::process::Command;
+
+use cubefilter::cube::{self, FACES};
+use cubefilter::gpu::GpuOptions;
+use cubefilter::plan::{Fixup, Kernel, LevelPlan, Plan, Schedule, Settings, Source};
+use cubefilter::reference::{self, Walk};
+use cubefilter::{CubeLevel, Cubemap};
+
+use common::*;
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+/// A one-level plan gathering an `out_n`² level from an `src_n`² base with an explicit kernel,
+/// half-angle and power (no clamping: the extremes are the point).
+fn single_level(
+    kernel: Kernel,
+    src_n: u32,
+    out_n: u32,
+    half_angle_rad: f64,
+    power: f64,
+) -> LevelPlan {
+    let mut s = Settings::cmft();
+    s.levels = Some(1);
+    let mut lp = Plan::new(src_n, &s).unwrap().levels.remove(0);
+    lp.kernel = kernel;
+    lp.face_size = out_n;
+    lp.half_angle_rad = half_angle_rad;
+    lp.requested_half_angle_rad = half_angle_rad;
+    lp.cosine_power = power;
+    lp.source = Source::Base;
+    lp.source_size = src_n;
+    lp.average_faces = false;
+    lp.fixup = Fixup::NONE;
+    lp.box_radius_texels = half_angle_rad / (2.0 / src_n as f64);
+    let cone = 2.0 * PI * (1.0 - half_angle_rad.cos());
+    let texel = 4.0 * PI / (6.0 * (src_n as f64).powi(2));
+    lp.expected_taps = (cone / texel).max(1.0);
+    lp
+}
+
+/// A plan of one or more hand-made levels over a `base_size`² base.
+fn plan_of(base_size: u32, levels: Vec<LevelPlan>) -> Plan {
+    let mut settings = Settings::cmft();
+    settings.levels = Some(levels.len() as u32);
+    Plan {
+        base_size,
+        settings,
+        levels,
+    }
+}
+
+fn cpu_level(base: &CubeLevel, lp: &LevelPlan) -> (CubeLevel, reference::TapCounts) {
+    let table = cube::texel_table(base.face_size);
+    reference::filter_level(base, &table, lp, Walk::Regions)
+}
+
+fn gpu_cube(gpu: &cubefilter::gpu::Gpu, base: &CubeLevel, plan: &Plan) -> Cubemap {
+    gpu.bake(base, plan, &GpuOptions::default(), &mut |_| {})
+        .unwrap()
+        .0
+}
+
+/// Distance in units in the last place between two finite f32 of the same sign.
+fn ulps(a: f32, b: f32) -> u32 {
+    (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32
+}
+
+fn assert_all_finite_non_negative(what: &str, cube: &Cubemap) {
+    for (k, level) in cube.levels.iter().enumerate() {
+        for (i, t) in level.texels.iter().enumerate() {
+            assert!(
+                t[..3].iter().all(|v| v.is_finite() && *v >= 0.0),
+                "{what} level {k} texel {i}: {t:?}"
+            );
+        }
+    }
+}
+
+/// Largest relative deviation of any RGB value of `cube` from `value`.
+fn max_deviation_from_constant(cube: &Cubemap, value: [f32; 4]) -> f64 {
+    let mut worst = 0.0f64;
+    for level in &cube.levels {
+        for t in &level.texels {
+            for ch in 0..3 {
+                let e = ((t[ch] - value[ch]) as f64 / value[ch] as f64).abs();
+                worst = worst.max(if e.is_nan() { f64::INFINITY } else { e });
+            }
+        }
+    }
+    worst
+}
+
+/// Σ Ω·value per channel (f64): the map's integral over the sphere.
+fn energy(level: &CubeLevel) -> [f64; 3] {
+    let n = level.face_size;
+    let omega: Vec<f64> = (0..n * n)
+        .map(|k| cube::texel_solid_angle(k % n, k / n, n))
+        .collect();
+    let mut e = [0.0f64; 3];
+    for (i, t) in level.texels.iter().enumerate() {
+        let w = omega[i % (n * n) as usize];
+        for ch in 0..3 {
+            e[ch] += w * t[ch] as f64;
+        }
+    }
+    e
+}
+
+/// The source texels whose (closed) footprint holds direction `d`: one, or two or four where
+/// `d` lies on a texel boundary, so that a tie may go either way.
+fn footprint_candidates(d: [f64; 3], n: u32) -> Vec<usize> {
+    let (face, a, b) = cube::direction_to_face(d);
+    let axis = |t: f64| {
+        let s = (t + 1.0) * 0.5 * n as f64;
+        let clamp = |v: f64| (v.floor() as i64).clamp(0, n as i64 - 1) as usize;
+        let (lo, hi) = (clamp(s - 1e-9), clamp(s + 1e-9));
+        if lo == hi {
+            vec![lo]
+        } else {
+            vec![lo, hi]
+        }
+    };
+    let mut v = Vec::new();
+    for y in axis(b) {
+        for x in axis(a) {
+            v.push((face * n as usize + y) * n as usize + x);
+        }
+    }
+    v
+}
+
+const ALL_KERNELS: [Kernel; 5] = Kernel::ALL;
+
+// ---------------------------------------------------------------------------------------------
+// Sub-texel cones
+
+const SUB_TEXEL_SIZES: [u32; 6] = [1, 2, 3, 5, 7, 16];
+
+fn sub_texel_rad() -> f64 {
+    0.001f64.to_radians()
+}
+
+#[test]
+fn sub_texel_cone_is_the_source_texel_cpu() {
+    // 0.001° is far below a texel of any of these faces (a 16² texel spans 7°): on a same-size
+    // output the cone holds exactly the texel at its centre, on a half-size output no texel
+    // centre at all, and the gather falls back to the texel the direction points into.
+    for n in SUB_TEXEL_SIZES {
+        let base = noise_cube(n, 100 + n as u64);
+        for kernel in ALL_KERNELS {
+            let lp = single_level(kernel, n, n, sub_texel_rad(), 1e6);
+            let (out, counts) = cpu_level(&base, &lp);
+            assert_eq!(
+                counts.inside,
+                (FACES as u64) * (n as u64).pow(2),
+                "n={n} {kernel:?}: each cone must hold exactly its own texel"
+            );
+            assert_eq!(out.texels.len(), base.texels.len());
+            for (i, (o, s)) in out.texels.iter().zip(&base.texels).enumerate() {
+                assert_eq!(o[..3], s[..3], "n={n} {kernel:?} texel {i}");
+            }
+
+            let m = (n / 2).max(1);
+            let lp = single_level(kernel, n, m, sub_texel_rad(), 1e6);
+            let (out, counts) = cpu_level(&base, &lp);
+            // Halving an even face puts every output centre on a corner of four source texels;
+            // on odd faces some output centres coincide with source centres (and hold them).
+            if n % 2 == 0 {
+                assert_eq!(counts.inside, 0, "n={n}→{m} {kernel:?}: no centre inside");
+            }
+            check_nearest("cpu", &base, &out, 0);
+        }
+    }
+}
+
+#[test]
+fn sub_texel_cone_is_the_source_texel_gpu() {
+    let Some(gpu) = gpu() else { return };
+    let mut worst_same = 0u32;
+    let mut worst_half = 0u32;
+    for n in SUB_TEXEL_SIZES {
+        let base = noise_cube(n, 100 + n as u64);
+        for kernel in ALL_KERNELS {
+            let m = (n / 2).max(1);
+            let plan = plan_of(
+                n,
+                vec![
+                    single_level(kernel, n, n, sub_texel_rad(), 1e6),
+                    single_level(kernel, n, m, sub_texel_rad(), 1e6),
+                ],
+            );
+            let (out, reports) = gpu
+                .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+                .unwrap();
+            assert_eq!(
+                reports[0].texels_inside,
+                (FACES as u64) * (n as u64).pow(2),
+                "n={n} {kernel:?}: each cone must hold exactly its own texel"
+            );
+            if n % 2 == 0 {
+                assert_eq!(reports[1].texels_inside, 0, "n={n}→{m} {kernel:?}");
+            }
+            // The GPU stores rgb·Ω, multiplies by the weight and divides by Ω·weight, four
+            // roundings of f32: the texel comes back within a few ulps, not bit for bit.
+            for (i, (o, s)) in out.levels[0].texels.iter().zip(&base.texels).enumerate() {
+                for ch in 0..3 {
+                    let u = ulps(o[ch], s[ch]);
+                    worst_same = worst_same.max(u);
+                    assert!(u <= 4, "n={n} {kernel:?} texel {i}: {o:?} vs source {s:?}");
+                }
+            }
+            worst_half = worst_half.max(check_nearest("gpu", &base, &out.levels[1], 4));
+        }
+    }
+    println!("sub-texel cones on the GPU: same size within {worst_same} ulp, half size within {worst_half} ulp of the source texel");
+}
+
+/// Every texel of `out` equals (within `max_ulps`) one of the source texels whose footprint
+/// holds its direction. Returns the largest ulp distance seen.
+fn check_nearest(what: &str, base: &CubeLevel, out: &CubeLevel, max_ulps: u32) -> u32 {
+    let (n, m) = (base.face_size, out.face_size);
+    let mut worst = 0;
+    for face in 0..FACES {
+        for y in 0..m {
+            for x in 0..m {
+                let d = cube::texel_direction(face, x, y, m);
+                let got = out.get(face, x, y);
+                let candidates = footprint_candidates(d, n);
+                let best = candidates
+                    .iter()
+                    .map(|&c| {
+                        let s = base.texels[c];
+                        (0..3).map(|ch| ulps(got[ch], s[ch])).max().unwrap()
+                    })
+                    .min()
+                    .unwrap();
+                assert!(
+                    best <= max_ulps,
+                    "{what} {n}²→{m}² face {face} ({x}, {y}): got {got:?}, nearest source texels {:?}",
+                    candidates.iter().map(|&c| base.texels[c]).collect::<Vec<_>>()
+                );
+                worst = worst.max(best);
+            }
+        }
+    }
+    worst
+}
+
+// ---------------------------------------------------------------------------------------------
+// Wide cones: up to a hemisphere
+
+/// Half-angles up to 90°, for each kernel, on small cubes. Round angles below 90° are avoided:
+/// small cubes have texel pairs exactly 60° apart (a 2² cube has), and a discontinuous kernel
+/// then sees exact ties at its rim.
+fn wide_cases() -> Vec<(Kernel, u32, f64)> {
+    let mut v = Vec::new();
+    for n in [1u32, 2, 5, 8] {
+        for deg in [33.3, 61.7, 85.0, 89.9, 90.0] {
+            for kernel in ALL_KERNELS {
+                v.push((kernel, n, f64::to_radians(deg)));
+            }
+        }
+    }
+    v
+}
+
+/// CubeMapGen's cosine kernel with a 180° apex on every level (half-angle 90°).
+fn cosine_hemisphere_settings() -> Settings {
+    let mut s = Settings::cubemapgen();
+    s.kernel = Kernel::Cosine;
+    s.fixup = Fixup::NONE;
+    s.schedule = Schedule::CubeMapGen {
+        base_angle_deg: 180.0,
+        mip_angle_deg: 180.0,
+        mip_scale: 2.0,
+    };
+    s
+}
+
+#[test]
+fn wide_cones_keep_a_constant_constant_cpu() {
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    let mut worst = 0.0f64;
+    for (kernel, n, theta) in wide_cases() {
+        let base = CubeLevel::filled(n, value);
+        let (out, counts) = cpu_level(&base, &single_level(kernel, n, n, theta, 3.0));
+        assert!(counts.inside > 0);
+        let e = max_deviation_from_constant(&Cubemap::from_level(out), value);
+        assert!(
+            e < 1e-6,
+            "{kernel:?} n={n} θ={}°: {e:e}",
+            theta.to_degrees()
+        );
+        worst = worst.max(e);
+    }
+    for n in [1u32, 3, 8] {
+        let plan = Plan::new(n, &cosine_hemisphere_settings()).unwrap();
+        for l in &plan.levels {
+            assert_eq!(l.half_angle_rad, FRAC_PI_2, "180° apex is a 90° half-angle");
+        }
+        let (out, _) = reference::bake(
+            &CubeLevel::filled(n, value),
+            &plan,
+            Walk::Regions,
+            &mut |_| {},
+        );
+        worst = worst.max(max_deviation_from_constant(&out, value));
+    }
+    assert!(worst < 1e-6);
+    println!("wide cones, CPU: constant kept to {worst:.2e}");
+}
+
+#[test]
+fn wide_cones_gpu_match_cpu() {
+    let Some(gpu) = gpu() else { return };
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    let mut worst_const = 0.0f64;
+    let mut worst_l1 = [0.0f64; 5];
+    let mut ties = Vec::new();
+    for n in [1u32, 2, 5, 8] {
+        let base = noise_cube(n, 300 + n as u64);
+        let flat = CubeLevel::filled(n, value);
+        let cases: Vec<_> = wide_cases().into_iter().filter(|c| c.1 == n).collect();
+        let levels: Vec<LevelPlan> = cases
+            .iter()
+            .map(|&(k, _, t)| single_level(k, n, n, t, 3.0))
+            .collect();
+        let plan = plan_of(n, levels);
+        let g = gpu_cube(gpu, &base, &plan);
+        let gf = gpu_cube(gpu, &flat, &plan);
+        worst_const = worst_const.max(max_deviation_from_constant(&gf, value));
+        for (k, (lp, (kernel, _, theta))) in plan.levels.iter().zip(&cases).enumerate() {
+            let (c, _) = cpu_level(&base, lp);
+            let cmp = compare_level(&g.levels[k], &c, 1e-4, 1e-4);
+            // A disc (or the Gaussian's 1 % rim) is discontinuous at θmax, so a texel centre
+            // within rounding of the rim may fall either side in f32 and f64 (gather.rs allows
+            // 2 % of texels). At exactly 90° such ties are exact: centres at exactly 90° from
+            // an output direction exist on every face size here (on a 1² cube they are the
+            // four neighbouring faces), and whether they are in is decided by the last bit of
+            // 4·sin²(45°), 1.9999999999999996 in f64 but 2.0 in f32. Kernels that fall to zero
+            // at the rim are continuous there and must agree everywhere.
+            let rim_tie = matches!(kernel, Kernel::Disc | Kernel::Gaussian);
+            let exact_tie = rim_tie && *theta == 90f64.to_radians();
+            let (allowed, max_l1) = if rim_tie { (0.02, 2e-3) } else { (0.0, 2e-5) };
+            let ki = ALL_KERNELS.iter().position(|x| x == kernel).unwrap();
+            if exact_tie {
+                ties.push(format!(
+                    "{} n={n}: rel L1 {:.1e}",
+                    kernel.name(),
+                    cmp.rel_l1
+                ));
+                continue;
+            }
+            worst_l1[ki] = worst_l1[ki].max(cmp.rel_l1);
+            assert!(
+                cmp.failures as f64 <= allowed * cmp.texels as f64 && cmp.rel_l1 <= max_l1,
+                "{}",
+                cmp.describe(&format!("{kernel:?} n={n} θ={}°", theta.to_degrees()))
+            );
+        }
+    }
+    for n in [1u32, 3, 8] {
+        let plan = Plan::new(n, &cosine_hemisphere_settings()).unwrap();
+        let base = noise_cube(n, 400 + n as u64);
+        let g = gpu_cube(gpu, &base, &plan);
+        let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+        assert_cubes_close(&format!("cosine-180-{n}"), &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
+        let gf = gpu_cube(gpu, &CubeLevel::filled(n, value), &plan);
+        worst_const = worst_const.max(max_deviation_from_constant(&gf, value));
+    }
+    assert!(worst_const < 2e-5, "constant drifted by {worst_const:e}");
+    let per_kernel: Vec<String> = ALL_KERNELS
+        .iter()
+        .zip(worst_l1)
+        .map(|(k, e)| format!("{}: {e:.2e}", k.name()))
+        .collect();
+    println!(
+        "wide cones, GPU: constant kept to {worst_const:.2e}; worst rel L1 vs CPU {}; not compared (exact rim ties at 90°): {}",
+        per_kernel.join(", "),
+        ties.join(", ")
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cosine powers from 1 to 1e6
+
+const POWERS: [f64; 7] = [1.0, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6];
+
+/// cmft's cut-off: where cosⁿθ falls to 1e-5, at most 90°.
+fn power_cutoff(n: f64) -> f64 {
+    1e-5f64.powf(1.0 / n).acos().min(FRAC_PI_2)
+}
+
+/// A source fine enough that the lobe's cut-off spans at least ~1.2 texels (capped at 512²,
+/// which 1e6's 0.28° still spans), gathered into a 4² output whose centres fall between
+/// source centres.
+fn power_case(n: f64) -> (u32, LevelPlan) {
+    let theta = power_cutoff(n);
+    let mut src = 8u32;
+    while src < 512 && theta * src as f64 / 2.0 < 1.2 {
+        src *= 2;
+    }
+    (src, single_level(Kernel::CosinePower, src, 4, theta, n))
+}
+
+#[test]
+fn cosine_powers_keep_a_constant_constant_cpu() {
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    for p in POWERS {
+        let (src, lp) = power_case(p);
+        let (out, counts) = cpu_level(&CubeLevel::filled(src, value), &lp);
+        assert!(counts.inside >= 6 * 16, "power {p}: {counts:?}");
+        let e = max_deviation_from_constant(&Cubemap::from_level(out), value);
+        assert!(e < 1e-6, "power {p} over {src}²: {e:e}");
+    }
+}
+
+#[test]
+fn cosine_powers_gpu_match_cpu() {
+    let Some(gpu) = gpu() else { return };
+    let value = [0.25f32, 3.0, 1234.5, 1.0];
+    for p in POWERS {
+        let (src, lp) = power_case(p);
+        let plan = plan_of(src, vec![lp.clone()]);
+        let gf = gpu_cube(gpu, &CubeLevel::filled(src, value), &plan);
+        let e = max_deviation_from_constant(&gf, value);
+        assert!(e < 2e-5, "power {p} over {src}²: constant drifted by {e:e}");
+
+        let base = noise_cube(src, 500 + p.log10() as u64);
+        let (g, reports) = gpu
+            .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+            .unwrap();
+        let (c, counts) = cpu_level(&base, &lp);
+        assert_eq!(reports[0].texels_inside, counts.inside, "power {p}");
+        let cmp = compare_level(&g.levels[0], &c, 1e-4, 1e-4);
+        println!(
+            "power {p:>7}: θmax {:>8.4}°, {src:>3}² source, {:>6.1} taps/texel, GPU vs CPU rel L1 {:.2e}, constant within {e:.1e}",
+            lp.half_angle_rad.to_degrees(),
+            counts.inside as f64 / 96.0,
+            cmp.rel_l1
+        );
+        assert!(
+            cmp.failures == 0 && cmp.rel_l1 <= 2e-5,
+            "{}",
+            cmp.describe(&format!("power {p} over {src}²"))
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The chord-length inside test in f32
+
+#[test]
+fn chord_length_survives_f32_where_one_minus_dot_fails() {
+    // Many unit vector pairs 0.01° and 0.001° apart, in every orientation, rounded to f32.
+    let mut worst_chord = [0.0f64; 2];
+    let mut best_dot = [f64::INFINITY; 2];
+    for (k, deg) in [0.01f64, 0.001].into_iter().enumerate() {
+        let theta = deg.to_radians();
+        for i in 0..2000u64 {
+            // A random axis and a random perpendicular, in f64.
+            let r = |j: u64| 2.0 * hash01(i * 16 + j + 1000 * k as u64) - 1.0;
+            let a = cube::normalize([r(0), r(1), r(2) + 1e-3]);
+            let t = [r(3), r(4), r(5) + 1e-3];
+            let along = cube::dot(t, a);
+            let p = cube::normalize([
+                t[0] - along * a[0],
+                t[1] - along * a[1],
+                t[2] - along * a[2],
+            ]);
+            let b = [0, 1, 2].map(|c| a[c] * theta.cos() + p[c] * theta.sin());
+            let (af, bf) = (a.map(|v| v as f32), b.map(|v| v as f32));
+            // The true angle between the vectors f32 holds, in f64 (the rounding moves it by
+            // up to ~3e-3 relative at 0.001°, so compare with that, not with θ).
+            let (a64, b64) = (af.map(f64::from), bf.map(f64::from));
+            let cross = [
+                a64[1] * b64[2] - a64[2] * b64[1],
+                a64[2] * b64[0] - a64[0] * b64[2],
+                a64[0] * b64[1] - a64[1] * b64[0],
+            ];
+            let truth = cube::dot(cross, cross).sqrt().atan2(cube::dot(a64, b64));
+            assert!((truth / theta - 1.0).abs() < 1e-2);
+
+            let d = [af[0] - bf[0], af[1] - bf[1], af[2] - bf[2]];
+            let c2: f32 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let chord_angle = 2.0f32 * (0.5f32 * c2.sqrt()).min(1.0).asin();
+            let dot: f32 = af[0] * bf[0] + af[1] * bf[1] + af[2] * bf[2];
+            let acos_angle = dot.min(1.0).acos();
+            let one_minus_dot = 1.0f32 - dot;
+            let chord_err = (chord_angle as f64 / truth - 1.0).abs();
+            let acos_err = (acos_angle as f64 / truth - 1.0).abs();
+            let omd_err = (one_minus_dot as f64 / (1.0 - truth.cos()) - 1.0).abs();
+            worst_chord[k] = worst_chord[k].max(chord_err);
+            best_dot[k] = best_dot[k].min(acos_err.min(omd_err));
+            assert!(
+                chord_err < 1e-3,
+                "{deg}°: chord gives {chord_angle:e}, truth {truth:e}"
+            );
+            assert!(
+                acos_err > 0.1 && omd_err > 0.1,
+                "{deg}°: acos(dot) {acos_angle:e} / 1 − dot {one_minus_dot:e} came out usable"
+            );
+            // The inside test itself: a cone of 1.5·θ holds b by chord, and 1 − dot cannot
+            // tell (in f32 it sees 0 or one ulp of 1, a huge angle either way).
+            let bound = cube::angle_to_chord2(1.5 * truth) as f32;
+            assert!(c2 <= bound);
+            assert!((cube::angle_to_chord2(0.5 * truth) as f32) < c2);
+        }
+    }
+    println!(
+        "f32 angle from the chord: worst relative error {:.1e} at 0.01°, {:.1e} at 0.001°; from acos(dot) or 1 − dot: at best {:.2} and {:.2} relative",
+        worst_chord[0], worst_chord[1], best_dot[0], best_dot[1]
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tiny and odd faces; a plan for 4096²
+
+fn schedules() -> Vec<(&'static str, Settings)> {
+    vec![
+        ("cmft", Settings::cmft()),
+        ("cubemapgen", Settings::cubemapgen()),
+    ]
+}
+
+#[test]
+fn tiny_and_odd_faces_bake_cpu() {
+    for n in [1u32, 2, 3, 5, 7] {
+        let base = noise_cube(n, 600 + n as u64);
+        for (name, s) in schedules() {
+            let plan = Plan::new(n, &s).unwrap();
+            assert_eq!(plan.levels.len() as u32, 32 - n.leading_zeros());
+            let (out, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            for (k, (level, lp)) in out.levels.iter().zip(&plan.levels).enumerate() {
+                assert_eq!(level.face_size, (n >> k).max(1), "{name} n={n}");
+                assert_eq!(level.face_size, lp.face_size);
+            }
+            assert_all_finite_non_negative(&format!("cpu {name} n={n}"), &out);
+        }
+    }
+}
+
+#[test]
+fn tiny_and_odd_faces_gpu_match_cpu() {
+    let Some(gpu) = gpu() else { return };
+    for n in [1u32, 2, 3, 5, 7] {
+        let base = noise_cube(n, 600 + n as u64);
+        for (name, s) in schedules() {
+            let plan = Plan::new(n, &s).unwrap();
+            let g = gpu_cube(gpu, &base, &plan);
+            assert_all_finite_non_negative(&format!("gpu {name} n={n}"), &g);
+            let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            assert_cubes_close(&format!("odd-{name}-{n}"), &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
+        }
+    }
+}
+
+#[test]
+fn plan_for_4096_is_sane() {
+    let plan = Plan::new(4096, &Settings::cmft()).unwrap();
+    println!("{}", plan.table());
+    assert_eq!(plan.levels.len(), 9);
+    let mut previous_angle = 0.0;
+    for (m, l) in plan.levels.iter().enumerate() {
+        assert_eq!(l.face_size, 4096 >> m);
+        assert_eq!(l.source, Source::Base);
+        assert_eq!(l.source_size, 4096);
+        assert!(!l.average_faces, "level {m} of 4096 is not 1×1");
+        // Gloss falls linearly: n = 2^(10·(1 − m/8) + 1) + 1 (phong-brdf), θ where cosⁿ = 1e-5.
+        let n = 2f64.powf(10.0 * (1.0 - m as f64 / 8.0) + 1.0) + 1.0;
+        assert!((l.cosine_power - n).abs() < 1e-9 * n, "level {m}: {l:?}");
+        let theta = 1e-5f64.powf(1.0 / n).acos();
+        assert!((l.half_angle_rad - theta).abs() < 1e-12, "level {m}");
+        assert!(l.half_angle_rad > previous_angle && l.half_angle_rad < FRAC_PI_2);
+        previous_angle = l.half_angle_rad;
+        // Expected taps: the cone's solid angle over a mean 4096² texel.
+        let taps = 2.0 * PI * (1.0 - theta.cos()) / (4.0 * PI / (6.0 * 4096f64.powi(2)));
+        assert!(
+            (l.expected_taps - taps).abs() < 1e-6 * taps,
+            "level {m}: {}",
+            l.expected_taps
+        );
+        assert!(l.box_radius_texels > 1.0);
+    }
+    // Level 0 (n = 2049, θ ≈ 6.07°) holds ~2.8e5 taps per texel; level 8 (n = 3, θ ≈ 88.8°)
+    // about half the sphere, 4.9e7.
+    assert!((2.5e5..3.2e5).contains(&plan.levels[0].expected_taps));
+    assert!((4.5e7..5.1e7).contains(&plan.levels[8].expected_taps));
+    let total: f64 = plan
+        .levels
+        .iter()
+        .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
+        .sum();
+    assert!((plan.expected_taps() - total).abs() < 1e-9 * total);
+    println!(
+        "4096² cmft plan: {:.3e} expected taps",
+        plan.expected_taps()
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// A sun eleven decades above its background
+
+const BACKGROUND: f32 = 1e-6;
+const SUN: f32 = 1e5;
+const SUN_SIZE: u32 = 64;
+
+/// 1e-6 everywhere and 1e5 in texel `at` (face, x, y) of an n² cube.
+fn sun_map(n: u32, at: (usize, u32, u32)) -> CubeLevel {
+    let mut level = CubeLevel::filled(n, [BACKGROUND, BACKGROUND, BACKGROUND, 1.0]);
+    level.set(at.0, at.1, at.2, [SUN, SUN, SUN, 1.0]);
+    level
+}
+
+/// Where the sun goes: off-centre, at a face centre, on an edge, in a corner.
+const SUN_SPOTS: [(usize, u32, u32); 6] = [
+    (4, SUN_SIZE / 3, SUN_SIZE / 4),
+    (2, SUN_SIZE / 2, SUN_SIZE / 2 - 1),
+    (0, 5, 50),
+    (1, SUN_SIZE - 1, 20),
+    (5, 0, 0),
+    (3, 17, 45),
+];
+
+/// cmft's schedule (every level from the base) and a CubeMapGen cosine chain whose cones hold
+/// texels (base 4°, mip 8°; no fixup, which is not meant to keep energy).
+///
+/// CubeMapGen's own defaults (mip angle 1°, ×2) are not here: with the half-angle clamped to
+/// atan(1/N) of the source, a cone around a half-size output centre (on the corner of four
+/// source texels, √2/N away) holds no source centre for every level of a 64² chain, so each
+/// level is the nearest-texel fallback of the previous one, and a one-texel sun is simply
+/// dropped from level 1 on (energy −100 %, on both paths: the sub-texel fallback of DESIGN §4).
+fn sun_plans(size: u32) -> Vec<(&'static str, Plan)> {
+    let mut cosine = Settings::cubemapgen();
+    cosine.fixup = Fixup::NONE;
+    cosine.schedule = Schedule::CubeMapGen {
+        base_angle_deg: 4.0,
+        mip_angle_deg: 8.0,
+        mip_scale: 2.0,
+    };
+    vec![
+        ("cmft", Plan::new(size, &Settings::cmft()).unwrap()),
+        ("cubemapgen-cosine", Plan::new(size, &cosine).unwrap()),
+    ]
+}
+
+/// Relative energy change of every level of `out` against the input.
+fn energy_errors(base: &CubeLevel, out: &Cubemap) -> Vec<f64> {
+    let e_in = energy(base)[0];
+    out.levels
+        .iter()
+        .map(|l| energy(l)[0] / e_in - 1.0)
+        .collect()
+}
+
+/// The smooth part of `smooth_cube_with_sun`, without its sun.
+fn smooth_cube(n: u32) -> CubeLevel {
+    CubeLevel::from_fn(n, |f, x, y| {
+        let d = cube::texel_direction(f, x, y, n);
+        [
+            (1.0 + d[0]) as f32,
+            (1.5 + d[1]) as f32,
+            (2.0 + d[2] * d[0]) as f32,
+            1.0,
+        ]
+    })
+}
+
+fn percents(errors: &[f64]) -> String {
+    errors
+        .iter()
+        .map(|e| format!("{:+.3}%", 100.0 * e))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[test]
+fn sun_energy_is_conserved_cpu() {
+    // Normalised kernels on the sphere keep Σ Ω·value only approximately: each output texel
+    // is normalised by its own weight sum W(x), so a source texel s reaches the level with
+    // weight Σ_x Ω_x·w(x, s)/W(x), which is Ω_s only as far as the output texels sample the
+    // lobe finely (and W is the same everywhere). For a smooth map the two agree to ~1e-6;
+    // for white noise to ~0.1 %; for a single-texel sun not at all on coarse levels, whose
+    // kernel widths are only 0.3–0.7 output texels (σ·N/2, from `kernel_sigma`): there the
+    // level's energy depends on where the sun falls between output centres.
+    for (name, plan) in sun_plans(SUN_SIZE) {
+        let mut worst_sun = vec![0.0f64; plan.levels.len()];
+        for at in SUN_SPOTS {
+            let base = sun_map(SUN_SIZE, at);
+            let (out, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            for (w, e) in worst_sun.iter_mut().zip(energy_errors(&base, &out)) {
+                if e.abs() > w.abs() {
+                    *w = e;
+                }
+            }
+        }
+        let smooth = smooth_cube(SUN_SIZE);
+        let (out, _) = reference::bake(&smooth, &plan, Walk::Regions, &mut |_| {});
+        let smooth_errors = energy_errors(&smooth, &out);
+        let noise = noise_cube(SUN_SIZE, 9);
+        let (out, _) = reference::bake(&noise, &plan, Walk::Regions, &mut |_| {});
+        let noise_errors = energy_errors(&noise, &out);
+        let widths: Vec<String> = plan
+            .levels
+            .iter()
+            .map(|l| {
+                let sigma =
+                    cubefilter::plan::kernel_sigma(l.kernel, l.half_angle_rad, l.cosine_power);
+                format!("{:.2}", sigma * l.face_size as f64 / 2.0)
+            })
+            .collect();
+        println!("{name} {SUN_SIZE}², CPU reference, energy change per level (Σ Ω·value against the input's):");
+        println!("  kernel width in output texels: {}", widths.join(" "));
+        println!(
+            "  smooth map: {}",
+            smooth_errors
+                .iter()
+                .map(|e| format!("{e:+.1e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        println!("  noise:      {}", percents(&noise_errors));
+        println!(
+            "  one-texel sun, largest over {} positions: {}",
+            SUN_SPOTS.len(),
+            percents(&worst_sun)
+        );
+        let sun_bounds = sun_energy_bounds(name);
+        for k in 0..plan.levels.len() {
+            let size = plan.levels[k].face_size;
+            assert!(
+                smooth_errors[k].abs() < 1e-6,
+                "{name} level {k} ({size}²): smooth map energy {:e}",
+                smooth_errors[k]
+            );
+            assert!(
+                noise_errors[k].abs() < 2e-3,
+                "{name} level {k} ({size}²): noise energy {:e}",
+                noise_errors[k]
+            );
+            assert!(
+                worst_sun[k].abs() < sun_bounds[k],
+                "{name} level {k} ({size}²): sun energy off by {:.3}% (bound {:.1}%)",
+                100.0 * worst_sun[k],
+                100.0 * sun_bounds[k]
+            );
+        }
+    }
+}
+
+/// Per-level bounds on a one-texel sun's energy change, a little above the measurement of
+/// `sun_energy_is_conserved_cpu` (64², six sun positions): cmft +0.40 +1.08 +1.84 −4.97
+/// −16.1 +37.1 +33.2 %; the cosine chain −5.56 −2.96 −5.53 +5.26 +20.0 +26.8 +26.8 % (a
+/// cosine over a cone is nearly a disc: its sharp rim makes the count of output centres that
+/// see the sun jump).
+fn sun_energy_bounds(plan: &str) -> [f64; 7] {
+    match plan {
+        "cmft" => [0.006, 0.016, 0.03, 0.075, 0.25, 0.5, 0.5],
+        _ => [0.08, 0.05, 0.08, 0.08, 0.3, 0.4, 0.4],
+    }
+}
+
+#[test]
+fn sun_gpu_accumulation_error_is_bounded() {
+    // f32 sums on the GPU against the f64 reference, on the map whose values span eleven
+    // decades. Texels are told apart by the reference: "dark" where the sun adds less than
+    // half the background (the sun is outside the cone or at its faint rim), "sunlit" where it
+    // dominates. The 128² plans hold up to ~49k taps per output texel (the 1×1 level).
+    let Some(gpu) = gpu() else { return };
+    for size in [SUN_SIZE, 2 * SUN_SIZE] {
+        let base = sun_map(size, (4, size / 3, size / 4));
+        for (name, plan) in sun_plans(size) {
+            let (g, _) = gpu
+                .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+                .unwrap();
+            let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            assert_all_finite_non_negative(name, &g);
+            let energy_gpu = energy_errors(&base, &g);
+            let energy_cpu = energy_errors(&base, &c);
+            for (k, (gl, cl)) in g.levels.iter().zip(&c.levels).enumerate() {
+                let metrics = cubefilter::tradeoff::level_metrics(gl, cl);
+                let (mut max_sunlit, mut max_dark, mut dark) = (0.0f64, 0.0f64, 0usize);
+                for (a, e) in gl.texels.iter().zip(&cl.texels) {
+                    for ch in 0..3 {
+                        let (av, ev) = (a[ch] as f64, e[ch] as f64);
+                        let r = (av - ev).abs() / ev;
+                        if ev < 1.5 * BACKGROUND as f64 {
+                            max_dark = max_dark.max(r);
+                            dark += (ch == 0) as usize;
+                        } else {
+                            max_sunlit = max_sunlit.max(r);
+                        }
+                    }
+                }
+                let energy_diff = energy_gpu[k] - energy_cpu[k];
+                println!(
+                    "{name} {size}² level {k} ({}²): GPU vs f64 rel L1 {:.2e}, max rel {:.2e} over {} sunlit texels, {:.2e} over {dark} dark ones; energy {:+.4}% (GPU − CPU {:+.1e})",
+                    gl.face_size,
+                    metrics.rel_l1,
+                    max_sunlit,
+                    gl.texels.len() - dark,
+                    max_dark,
+                    100.0 * energy_gpu[k],
+                    energy_diff,
+                );
+                // Measured on lavapipe at most: rel L1 3.0e-6, sunlit 1.1e-5, dark 9.1e-7, energy
+                // 1.9e-6 (cmft; its cosine-power weights, not the sums, set the figure: the
+                // cosine chain stays below 7.2e-7).
+                assert!(
+                    metrics.rel_l1 < 5e-6,
+                    "{name} {size}² level {k}: rel L1 {:e}",
+                    metrics.rel_l1
+                );
+                assert!(
+                    max_sunlit < 2e-5,
+                    "{name} {size}² level {k}: sunlit max rel {max_sunlit:e}"
+                );
+                assert!(
+                    max_dark < 2e-6,
+                    "{name} {size}² level {k}: dark max rel {max_dark:e}"
+                );
+                assert!(
+                    energy_diff.abs() < 3e-6,
+                    "{name} {size}² level {k}: GPU energy differs by {energy_diff:e}"
+                );
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// NaN, ±Inf and negative input through the command line
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target/tmp/extremes")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A 32×16 lat-long map of 0.5 with NaN, ±Inf and negative values in known places.
+/// Returns the image and the expected counts (nan, +inf, −inf, negative), per colour value.
+fn poisoned_latlong() -> (cubefilter::io::Image, [u64; 4]) {
+    let mut image = cubefilter::io::Image::filled(32, 16, [0.5, 0.5, 0.5, 1.0]);
+    let nan = f32::NAN;
+    let inf = f32::INFINITY;
+    image.set(3, 4, [nan, 0.5, 0.5, 1.0]);
+    image.set(25, 10, [nan, nan, nan, 1.0]);
+    image.set(10, 2, [inf, inf, 0.5, 1.0]);
+    image.set(20, 8, [-inf, 0.5, 0.5, 1.0]);
+    image.set(5, 12, [-149.0, -3.0, 0.5, 1.0]);
+    image.set(30, 15, [0.5, 0.5, -1e-3, 1.0]);
+    image.set(0, 0, [-inf, nan, -2.0, 1.0]);
+    (image, [4 + 1, 2, 1 + 1, 3 + 1])
+}
+
+fn decode_ktx2_rgba16f(bytes: &[u8]) -> Vec<Vec<f32>> {
+    let reader = ktx2::Reader::new(bytes).expect("a valid KTX2 file");
+    assert_eq!(
+        reader.header().format,
+        Some(ktx2::Format::R16G16B16A16_SFLOAT)
+    );
+    assert_eq!(reader.header().face_count, 6);
+    reader
+        .levels()
+        .map(|level| {
+            level
+                .data
+                .chunks_exact(2)
+                .map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32())
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn nan_inf_and_negative_input_is_sanitized_counted_and_never_output() {
+    let dir = scratch("poisoned");
+    let input = dir.join("poisoned.exr");
+    let (image, [nan, pos_inf, neg_inf, negative]) = poisoned_latlong();
+    cubefilter::io::write_exr(&input, &image).unwrap();
+    // The file really holds them (EXR f32 keeps NaN and Inf).
+    let back = cubefilter::io::read_exr(&input).unwrap();
+    assert!(back.get(3, 4)[0].is_nan() && back.get(10, 2)[0] == f32::INFINITY);
+
+    let mut backends = vec!["cpu"];
+    if gpu().is_some() {
+        backends.push("gpu");
+    }
+    for backend in backends {
+        let out = dir.join(format!("{backend}.ktx2"));
+        let report_path = dir.join(format!("{backend}.json"));
+        let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
+            .arg("bake")
+            .arg(&input)
+            .args(["--size", "8", "--backend", backend, "-o"])
+            .arg(&out)
+            .arg("--report")
+            .arg(&report_path)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{backend}: bake failed: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let report: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&report_path).unwrap()).unwrap();
+        let s = &report["input"]["sanitize"];
+        assert_eq!(s["nan"], nan, "{backend}: {s}");
+        assert_eq!(s["pos_inf"], pos_inf, "{backend}: {s}");
+        assert_eq!(s["neg_inf"], neg_inf, "{backend}: {s}");
+        assert_eq!(s["negative"], negative, "{backend}: {s}");
+        assert_eq!(s["most_negative"], -149.0, "{backend}: {s}");
+        let levels = decode_ktx2_rgba16f(&std::fs::read(&out).unwrap());
+        assert_eq!(levels.len(), 4, "8² → 4 levels");
+        for (k, level) in levels.iter().enumerate() {
+            let n = 8usize >> k;
+            assert_eq!(level.len(), 6 * n * n * 4);
+            for (i, v) in level.iter().enumerate() {
+                assert!(
+                    v.is_finite() && *v >= 0.0,
+                    "{backend} level {k} value {i}: {v}"
+                );
+            }
+        }
+        // +Inf became the 1e8 clamp, past f16's 65504: clamped again on encode, and counted.
+        let clamped = report["clamped_on_encode"].as_u64().unwrap();
+        println!("{backend}: sanitize {s}; {clamped} values clamped on encode");
+        assert!(clamped > 0, "{backend}: {report}");
+    }
+
+    // --strict refuses the negatives with a message and writes nothing.
+    let out = dir.join("strict.ktx2");
+    let report_path = dir.join("strict.json");
+    let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
+        .arg("bake")
+        .arg(&input)
+        .args(["--size", "8", "--backend", "cpu", "--strict", "-o"])
+        .arg(&out)
+        .arg("--report")
+        .arg(&report_path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "--strict accepted negative input");
+    assert!(
+        stderr.contains("4 texels") && stderr.contains("negative") && stderr.contains("--strict"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "--strict left an output behind");
+    assert!(!report_path.exists(), "--strict left a report behind");
+    println!("--strict: {}", stderr.trim());
+}
