@@ -466,6 +466,13 @@ impl Executor {
         self
     }
 
+    /// Builds the pipelines and tables `plan` needs ahead of a timed bake (GPU only).
+    pub fn prepare(&self, plan: &Plan) {
+        if let Executor::Gpu(g, options) = self {
+            g.prepare(plan, options);
+        }
+    }
+
     /// "cpu reference" or the adapter's name.
     pub fn name(&self) -> String {
         match self {

@@ -821,10 +821,11 @@ fn run_bench(args: BenchArgs) -> Result<()> {
     let settings = settings(&args.filter);
     let plan = Plan::new(base.face_size, &settings)?;
     let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
-    // Warm up: the first dispatches of a pipeline pay for driver-side compilation.
-    let warm = Plan::new(16, &settings)?;
+    // Time the bake, not the first-use compilation of its pipelines or its tables; one small
+    // bake also warms the driver's first dispatches.
+    executor.prepare(&plan);
     let small = bake::load_input(&input, Some(16), &SanitizeOptions::default())?.0;
-    executor.bake(&small, &warm, &mut |_| {})?;
+    executor.bake(&small, &Plan::new(16, &settings)?, &mut |_| {})?;
 
     let start = Instant::now();
     let (_, levels) = executor.bake(&base, &plan, &mut |_| {})?;

@@ -151,10 +151,9 @@ pub fn run(
     settings: &[(String, Settings)],
     progress: &mut dyn FnMut(&Row),
 ) -> Result<Vec<Row>> {
-    // Warm up: pipelines are compiled on first use.
+    // Time the bakes, not the first-use compilation of their pipelines or their tables.
     for (_, s) in settings {
-        let small = crate::preview::box_downsample(base, 8.min(base.face_size))?;
-        executor.bake(&small, &Plan::new(small.face_size, s)?, &mut |_| {})?;
+        executor.prepare(&Plan::new(base.face_size, s)?);
     }
     let mut exact: Option<Cubemap> = None;
     let mut rows = Vec::new();

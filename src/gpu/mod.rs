@@ -276,6 +276,18 @@ impl Gpu {
         })
     }
 
+    /// Builds what `plan` will use and is not built yet: its gather pipelines (compiled on
+    /// first use; on lavapipe each costs tens of milliseconds) and its normalizer tables. A
+    /// bake does this itself; a benchmark calls it first so that it times only the bake.
+    pub fn prepare(&self, plan: &Plan, options: &GpuOptions) {
+        for lp in &plan.levels {
+            let schedule = gather::schedule(lp, options.all_texels, options.min_quad_efficiency);
+            self.gather
+                .pipeline(&self.device, gather::shader_kernel(lp), schedule);
+            self.table(lp.source_size);
+        }
+    }
+
     /// Runs `plan` over `base`. `progress` is told each finished level.
     pub fn bake(
         &self,
