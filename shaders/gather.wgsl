@@ -283,7 +283,10 @@ fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f
 // Walks this chunk's rows of the regions of `cone` around `walk_axis`, summing the taps of
 // `count` (1, 2 or 4) output texels from the same loads. `count` is a constant at each call
 // site, so the unused texels compile away.
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32) -> Walked {
+//
+// `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
+// 64 lanes of `gather_wide` pass (lane, 64). `visited` counts the whole walk either way.
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32) -> Walked {
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
@@ -338,7 +341,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             let m = face_basis(f);
             let row_origin = m[2] + texel_center(u32(j), n) * m[1] - m[0];
             let step = (2.0 / f32(n)) * m[0];
-            for (var i = row_start + skip; i < row_start + take; i++) {
+            for (var i = row_start + skip + first; i < row_start + take; i += stride) {
                 var dir: vec3<f32>;
                 if (count == 1u) {
                     dir = table[i].xyz;
@@ -428,7 +431,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let axis = output_direction(face, x, y, n_dst, params.direction_mode);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -452,7 +455,7 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     let a3 = output_direction(face, x1, y1, n_dst, params.direction_mode);
     let centre = normalize(a0 + a1 + a2 + a3);
     let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
-    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u);
+    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u, 0u, 1u);
     let row0 = (face * n_dst + y0) * n_dst;
     let row1 = (face * n_dst + y1) * n_dst;
     finish(row0 + x0, a0, walked.t0, walked.visited);
@@ -467,9 +470,12 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
 }
 
-var<workgroup> wide_sum: array<vec4<f32>, 64>;
-var<workgroup> wide_inside: array<u32, 64>;
-var<workgroup> wide_visited: array<u32, 64>;
+// Invocations sharing one output texel in `gather_wide`. Keep in sync with WIDE_LANES in
+// src/gpu/gather.rs.
+const WIDE_LANES: u32 = 64u;
+
+var<workgroup> wide_sum: array<vec4<f32>, WIDE_LANES>;
+var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 
 // One output texel per workgroup (x, y, face from the workgroup id); lane k takes texels
 // k, k + 64, … of every row of this chunk of the walk.
@@ -484,69 +490,17 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
         return;
     }
     let axis = output_direction(face, x, y, n_dst, params.direction_mode);
-    let cone = level_cone();
-    let n = params.src_size;
-    let chunk_first = params.chunk_index * params.chunk_taps;
-    let chunk_end = chunk_first + params.chunk_taps;
-    var sum = vec4<f32>(0.0);
-    var inside = 0u;
-    var visited = 0u;
-    var taps_before = 0u;
-    for (var f = 0u; f < 6u && taps_before < chunk_end; f++) {
-        let c = axis * face_basis(f);
-        var rows = vec2(0, i32(n) - 1);
-        if (!cone.whole) {
-            let r = face_rows(cone, c);
-            if (r.x > r.y) {
-                continue;
-            }
-            rows = texel_range(r, n);
-        }
-        for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
-            var cols = vec2(0, i32(n) - 1);
-            if (!cone.whole) {
-                let s = line_span(cone, c.x, c.y, c.z, texel_center(u32(j), n));
-                if (s.x > s.y) {
-                    continue;
-                }
-                cols = texel_range(s, n);
-            }
-            if (cols.x > cols.y) {
-                continue;
-            }
-            let len = u32(cols.y - cols.x + 1);
-            let skip = max(chunk_first, taps_before) - taps_before;
-            let take = min(chunk_end, taps_before + len) - taps_before;
-            taps_before += len;
-            if (skip >= take) {
-                continue;
-            }
-            let row_start = (f * n + u32(j)) * n + u32(cols.x);
-            var row = vec4<f32>(0.0);
-            for (var i = row_start + skip + lane; i < row_start + take; i += 64u) {
-                let d = table[i].xyz - axis;
-                let c2 = dot(d, d);
-                if (c2 <= params.chord2_max) {
-                    row += src[i] * kernel_weight(c2);
-                    inside += 1u;
-                }
-                visited += 1u;
-            }
-            sum += row;
-        }
-    }
-    wide_sum[lane] = sum;
-    wide_inside[lane] = inside;
-    wide_visited[lane] = visited;
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, lane, WIDE_LANES);
+    wide_sum[lane] = walked.t0.sum;
+    wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
     if (lane == 0u) {
         var total = Taps(vec4(0.0), 0u);
-        var total_visited = 0u;
-        for (var k = 0u; k < 64u; k++) {
+        for (var k = 0u; k < WIDE_LANES; k++) {
             total.sum += wide_sum[k];
             total.inside += wide_inside[k];
-            total_visited += wide_visited[k];
         }
-        finish((face * n_dst + y) * n_dst + x, axis, total, total_visited);
+        // Every lane walked the same rows; one lane's count is the walk's.
+        finish((face * n_dst + y) * n_dst + x, axis, total, walked.visited);
     }
 }
