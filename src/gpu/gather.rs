@@ -61,6 +61,9 @@ pub struct ReduceParams {
     pub _pad2: u32,
 }
 
+// The weight and reduce passes share one bind group layout, whose uniform has one size.
+const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::<ReduceParams>());
+
 /// lavapipe's gallivm ends a workgroup's loops after 65535 iterations in total, silently
 /// (LP_MAX_TGSI_LOOP_ITERATIONS: one counter shared by every loop and, as measured here, by
 /// all the SIMD batches of a workgroup). The walk's chunks are sized to stay below it.
@@ -246,21 +249,20 @@ impl GatherPipelines {
             },
             count: None,
         };
+        let uniform = |binding, has_dynamic_offset, size: usize| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset,
+                min_binding_size: wgpu::BufferSize::new(size as u64),
+            },
+            count: None,
+        };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.gather.layout"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: true,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<GatherParams>() as u64,
-                        ),
-                    },
-                    count: None,
-                },
+                uniform(0, true, std::mem::size_of::<GatherParams>()),
                 storage(1, true),
                 storage(2, true),
                 storage(3, false),
@@ -280,18 +282,8 @@ impl GatherPipelines {
         let weight_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.weight.layout"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<WeightParams>() as u64,
-                        ),
-                    },
-                    count: None,
-                },
+                // WeightParams and ReduceParams have the same size.
+                uniform(0, false, std::mem::size_of::<WeightParams>()),
                 storage(1, true),
                 storage(2, true),
                 storage(3, false),
