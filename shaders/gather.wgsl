@@ -10,8 +10,8 @@
 // - `gather_quad`: one invocation walks one region holding the cones of a 2×2 block of output
 //   texels and weights every tap for all four, so each load (what bounds lavapipe) serves
 //   four texels. Chosen per level where the shared region stays tight (src/gpu/gather.rs).
-// - `gather_wide`: a workgroup of 64 invocations shares one output texel's walk, each taking
-//   every 64th texel of a row, and adds up the parts in workgroup memory. For wide cones over
+// - `gather_wide`: a workgroup of WIDE_LANES invocations shares one output texel's walk, each
+//   taking every WIDE_LANES-th texel of a row, and adds up the parts in workgroup memory. For wide cones over
 //   few output texels: neighbouring lanes load neighbouring texels, and all cores get work.
 //
 // Work per invocation is split into chunks of at most `chunk_taps` taps of its walk: a
@@ -472,14 +472,14 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // Invocations sharing one output texel in `gather_wide`. Keep in sync with WIDE_LANES in
 // src/gpu/gather.rs.
-const WIDE_LANES: u32 = 64u;
+const WIDE_LANES: u32 = 8u;
 
 var<workgroup> wide_sum: array<vec4<f32>, WIDE_LANES>;
 var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 
 // One output texel per workgroup (x, y, face from the workgroup id); lane k takes texels
 // k, k + 64, … of every row of this chunk of the walk.
-@compute @workgroup_size(64, 1, 1)
+@compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let n_dst = params.dst_size;
     let x = wid.x;

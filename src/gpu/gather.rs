@@ -89,6 +89,14 @@ pub fn loop_budget(info: &wgpu::AdapterInfo) -> u32 {
     LAVAPIPE_LOOP_LIMIT / 10 * 9 * lanes / 64
 }
 
+/// Invocations per workgroup of each schedule (the loop budget is shared by a workgroup).
+pub fn invocations(schedule: Schedule) -> u32 {
+    match schedule {
+        Schedule::PerTexel | Schedule::Quad => 64,
+        Schedule::Wide => WIDE_LANES,
+    }
+}
+
 /// How one level's gather is scheduled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Schedule {
@@ -101,11 +109,11 @@ pub enum Schedule {
 }
 
 /// Invocations that share one output texel in `gather_wide`. Keep in sync with shaders/gather.wgsl.
-pub const WIDE_LANES: u32 = 64;
+pub const WIDE_LANES: u32 = 8;
 
 /// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`):
 /// rows are then long enough to keep 64 lanes busy.
-pub const WIDE_MIN_TAPS: f64 = 40000.0;
+pub const WIDE_MIN_TAPS: f64 = 20000.0;
 
 /// Angle from a 2×2 block's centre to its texels, at most: half the diagonal between texel
 /// centres, and texels are largest, in angle, at a face's centre. Centres are 2/N apart in

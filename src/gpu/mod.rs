@@ -530,11 +530,18 @@ impl Gpu {
         // Chunks of the walk: each stays inside the adapter's loop budget, counting one
         // iteration per tap, per row (even a skipped one) and a few for the faces.
         let (max_taps, max_rows) = gather::walk_bounds(lp, options.all_texels, schedule);
-        let mut chunk_taps = self.loop_budget.saturating_sub(max_rows + 64).max(64);
-        if schedule == gather::Schedule::Wide {
-            // Each lane runs one iteration per 64 taps of a row.
-            chunk_taps = chunk_taps.saturating_mul(gather::WIDE_LANES);
-        }
+        // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
+        // share gallivm's limit among fewer invocations.
+        let budget = self.loop_budget * 64 / gather::invocations(schedule);
+        let chunk_taps = if schedule == gather::Schedule::Wide {
+            // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
+            budget
+                .saturating_sub(2 * max_rows + 64)
+                .max(64)
+                .saturating_mul(gather::WIDE_LANES)
+        } else {
+            budget.saturating_sub(max_rows + 64).max(64)
+        };
         let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
         let level_params = GatherParams {
             chunk_taps,
