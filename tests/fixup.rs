@@ -12,7 +12,8 @@ use cubefilter::cube::{
     self, cube_corners, cube_edges, output_direction, remapped_coordinate, FaceEdge, FaceSide,
     DIRECTION_STRETCH, DIRECTION_WARP, FACES,
 };
-use cubefilter::gpu::fixup::{read_level, FixupPipelines};
+use cubefilter::gpu::fixup::FixupPipelines;
+use cubefilter::gpu::readback::read_level;
 use cubefilter::gpu::{Gpu, GpuOptions};
 use cubefilter::io::SanitizeOptions;
 use cubefilter::plan::{Fixup, FixupMode, Kernel, Plan, Schedule, Settings};

@@ -6,12 +6,11 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use crate::cube::{self, FACES};
-use crate::cubemap::CubeLevel;
 use crate::plan::{Fixup, FixupMode};
 use crate::reference::fixup::band_texels;
 use crate::Result;
 
-use super::{readback, shaders};
+use super::shaders;
 
 /// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -195,23 +194,4 @@ impl FixupPipelines {
         queue.submit([encoder.finish()]);
         Ok(())
     }
-}
-
-/// Reads a level buffer back as a `CubeLevel` (for the seam metric before the fixup).
-pub fn read_level(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    level: &wgpu::Buffer,
-    face_size: u32,
-) -> Result<CubeLevel> {
-    let bytes = readback::read_buffer(
-        device,
-        queue,
-        level,
-        16 * FACES as u64 * (face_size as u64).pow(2),
-    )?;
-    Ok(CubeLevel {
-        face_size,
-        texels: bytemuck::pod_collect_to_vec(&bytes),
-    })
 }

@@ -365,7 +365,7 @@ impl Gpu {
             let (dst, counts) = self.gather_level(lp, src, options)?;
             let n = lp.face_size;
             let seam_before = if lp.fixup.mode.is_edge_pass() || lp.average_faces {
-                Some(seam::seam_stats(&fixup::read_level(
+                Some(seam::seam_stats(&readback::read_level(
                     &self.device,
                     &self.queue,
                     &dst,
@@ -376,17 +376,7 @@ impl Gpu {
             };
             self.fixup
                 .apply(&self.device, &self.queue, &dst, n, &lp.fixup)?;
-            let texels: Vec<[f32; 4]> = bytemuck::cast_slice(&readback::read_buffer(
-                &self.device,
-                &self.queue,
-                &dst,
-                16 * FACES as u64 * (n as u64).pow(2),
-            )?)
-            .to_vec();
-            let mut level = CubeLevel {
-                face_size: n,
-                texels,
-            };
+            let mut level = readback::read_level(&self.device, &self.queue, &dst, n)?;
             if lp.average_faces {
                 reference::average_faces(&mut level);
                 self.queue

@@ -1,5 +1,7 @@
 //! The one place that maps buffers: copy to a staging buffer, map, wait, copy out.
 
+use crate::cube::FACES;
+use crate::cubemap::CubeLevel;
 use crate::{Error, Result};
 
 use super::wait;
@@ -36,4 +38,23 @@ pub fn read_buffer(
         .to_vec();
     staging.unmap();
     Ok(bytes)
+}
+
+/// Reads a level buffer (6·N² RGBA f32 texels) back as a `CubeLevel`.
+pub fn read_level(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    level: &wgpu::Buffer,
+    face_size: u32,
+) -> Result<CubeLevel> {
+    let bytes = read_buffer(
+        device,
+        queue,
+        level,
+        16 * FACES as u64 * (face_size as u64).pow(2),
+    )?;
+    Ok(CubeLevel {
+        face_size,
+        texels: bytemuck::pod_collect_to_vec(&bytes),
+    })
 }
