@@ -42,6 +42,7 @@ struct GatherParams {
     // Inside test: |d − c|² ≤ 4 sin²(θmax/2), computed in f64 on the CPU.
     chord2_max: f32,
     inv_half_angle: f32,
+    // Cosine power: the exponent n. GGX: k = (1 − α²)/(4α²) (see ggx_weight in src/plan.rs).
     cosine_power: f32,
     // 1/(2σ²) of the angular Gaussian.
     gauss_k: f32,
@@ -58,7 +59,7 @@ const FLAG_LAST_CHUNK: u32 = 8u;
 
 // 0 disc, 1 cone, 2 cosine, 3 gaussian; cosine power by the reach of x = 1 − cos θ in its cone
 // (how much of ln(1 − x)'s series it needs): 4 for x < 0.02, 5 for x < 1/16, 6 for x < 1/4,
-// 7 beyond.
+// 7 beyond; 8 GGX (n = v = r, times N·L; `cosine_power` carries k = (1 − α²)/(4α²)).
 // Kernel::shader_id in src/plan.rs and shader_kernel in src/gpu/gather.rs.
 override KERNEL: u32 = 0u;
 
@@ -151,6 +152,11 @@ fn kernel_weight(c2: f32) -> f32 {
     } else if (KERNEL == 3u) {
         let theta = angle_of_chord2(c2);
         return exp(-theta * theta * params.gauss_k);
+    } else if (KERNEL == 8u) {
+        // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
+        // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
+        let q = 1.0 + c2 * params.cosine_power;
+        return max(1.0 - 0.5 * c2, 0.0) / (q * q);
     }
     let x = 0.5 * c2;
     var ln: f32;

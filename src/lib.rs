@@ -36,4 +36,5 @@ pub mod preview;
 pub mod reference;
 pub mod report;
 pub mod seam;
+pub mod sh;
 pub mod tradeoff;

@@ -11,7 +11,10 @@ use cubefilter::bake::{
     self, BackendChoice, Container, Executor, InputReport, LoadOptions, OutputOptions, OutputReport,
 };
 use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
-use cubefilter::plan::{FixupMode, Kernel, Lighting, Plan, Schedule, Settings, SourcePolicy};
+use cubefilter::plan::{
+    FixupMode, Kernel, Lighting, Plan, RoughnessContract, RoughnessMapping, Schedule, Settings,
+    SourcePolicy,
+};
 use cubefilter::report::{self, LevelReport};
 use cubefilter::{CubeLevel, Error, Result};
 
@@ -49,6 +52,9 @@ enum Preset {
     Cubemapgen,
     /// cmft's radiance schedule: cosine-power lobes from gloss, every level from the base.
     Cmft,
+    /// GGX roughness per level (r = m/(M−1), α = r², as glTF-IBL-Sampler and Bevy read it),
+    /// 9 levels, level 0 the source itself, every other level from the base.
+    Ggx,
 }
 
 /// Texel format of KTX2 and DDS outputs (each encoding's ceiling in brackets; values past it
@@ -81,7 +87,7 @@ struct FilterArgs {
     /// Filtering policy to start from; the flags below override its values.
     #[arg(long, value_enum, default_value = "cmft")]
     preset: Preset,
-    /// Kernel fall-off [preset: cubemapgen → cosine, cmft → cosine-power].
+    /// Kernel fall-off [preset: cubemapgen → cosine, cmft → cosine-power, ggx → ggx].
     #[arg(long, value_enum)]
     kernel: Option<Kernel>,
     /// CubeMapGen level-0 filter angle, as CubeMapGen's full cone apex in degrees [default 0: one texel].
@@ -93,7 +99,7 @@ struct FilterArgs {
     /// CubeMapGen per-level angle scale [default 2.0].
     #[arg(long, value_name = "X")]
     mip_scale: Option<f64>,
-    /// Number of output levels [cmft: 9; cubemapgen: full chain], clamped to log2(size)+1.
+    /// Number of output levels [cmft, ggx: 9; cubemapgen: full chain], clamped to log2(size)+1.
     #[arg(long)]
     levels: Option<u32>,
     /// cmft gloss scale: n = 2^(scale·gloss + bias) [default 10].
@@ -105,6 +111,13 @@ struct FilterArgs {
     /// cmft lighting model turning n into the lobe exponent [default phong-brdf: n+1].
     #[arg(long, value_enum)]
     lighting: Option<Lighting>,
+    /// ggx: perceptual roughness of level m of M: linear r = m/(M−1) (glTF-IBL-Sampler, Bevy)
+    /// or filament r = 1 − √(1 − m/(M−1)) [default linear].
+    #[arg(long, value_enum)]
+    roughness_mapping: Option<RoughnessMapping>,
+    /// ggx: gather the lobe where its weight is at least this fraction of its peak [default 1e-5].
+    #[arg(long, value_name = "EPS")]
+    ggx_epsilon: Option<f64>,
     /// Weight every tap equally instead of by its texel's solid angle.
     #[arg(long)]
     no_solid_angle: bool,
@@ -194,6 +207,16 @@ struct BakeArgs {
     /// Fail on negative input texels instead of setting them to 0.
     #[arg(long)]
     strict: bool,
+    /// Also write diffuse irradiance from spherical harmonics: an E/π cube (multiply by albedo;
+    /// container by extension) and the coefficients as <FILE>.sh.json. One input only.
+    #[arg(long, value_name = "FILE")]
+    irradiance: Option<PathBuf>,
+    /// Face size of the --irradiance cube.
+    #[arg(long, value_name = "N", default_value_t = 32)]
+    irradiance_size: u32,
+    /// Spherical-harmonic order of --irradiance: 2 (9 coefficients) or 4 (25, as cmft).
+    #[arg(long, value_name = "ORDER", default_value_t = 2)]
+    sh_order: u32,
     /// Longest one GPU submission should run, in milliseconds (work is batched by the
     /// throughput measured as the bake goes; well under the 2 s Windows driver watchdog).
     #[arg(long, value_name = "MS", default_value_t = 250.0)]
@@ -281,6 +304,7 @@ fn settings(f: &FilterArgs) -> Settings {
     let mut s = match f.preset {
         Preset::Cubemapgen => Settings::cubemapgen(),
         Preset::Cmft => Settings::cmft(),
+        Preset::Ggx => Settings::ggx(),
     };
     if let Some(k) = f.kernel {
         s.kernel = k;
@@ -305,6 +329,10 @@ fn settings(f: &FilterArgs) -> Settings {
             *gloss_bias = f.gloss_bias.unwrap_or(*gloss_bias);
             *lighting = f.lighting.unwrap_or(*lighting);
         }
+        Schedule::Ggx { mapping, epsilon } => {
+            *mapping = f.roughness_mapping.unwrap_or(*mapping);
+            *epsilon = f.ggx_epsilon.unwrap_or(*epsilon);
+        }
     }
     if f.levels.is_some() {
         s.levels = f.levels;
@@ -326,14 +354,22 @@ fn settings(f: &FilterArgs) -> Settings {
 fn check_flags(f: &FilterArgs) -> Result<()> {
     let cubemapgen_only = f.base_angle.is_some() || f.mip_angle.is_some() || f.mip_scale.is_some();
     let cmft_only = f.gloss_scale.is_some() || f.gloss_bias.is_some() || f.lighting.is_some();
-    match f.preset {
-        Preset::Cmft if cubemapgen_only => Err(Error::Settings(
-            "--base-angle, --mip-angle and --mip-scale belong to --preset cubemapgen".into(),
-        )),
-        Preset::Cubemapgen if cmft_only => Err(Error::Settings(
-            "--gloss-scale, --gloss-bias and --lighting belong to --preset cmft".into(),
-        )),
-        _ => Ok(()),
+    let ggx_only = f.roughness_mapping.is_some() || f.ggx_epsilon.is_some();
+    let not_cubemapgen = "--base-angle, --mip-angle and --mip-scale belong to --preset cubemapgen";
+    let not_cmft = "--gloss-scale, --gloss-bias and --lighting belong to --preset cmft";
+    let not_ggx = "--roughness-mapping and --ggx-epsilon belong to --preset ggx";
+    let wrong = match f.preset {
+        Preset::Cmft if cubemapgen_only => Some(not_cubemapgen),
+        Preset::Cmft if ggx_only => Some(not_ggx),
+        Preset::Cubemapgen if cmft_only => Some(not_cmft),
+        Preset::Cubemapgen if ggx_only => Some(not_ggx),
+        Preset::Ggx if cubemapgen_only => Some(not_cubemapgen),
+        Preset::Ggx if cmft_only => Some(not_cmft),
+        _ => None,
+    };
+    match wrong {
+        Some(m) => Err(Error::Settings(m.into())),
+        None => Ok(()),
     }
 }
 
@@ -348,6 +384,8 @@ struct BakeReport<'a> {
     /// The container, format, ceiling, clamp count and previews in full.
     encode: &'a OutputReport,
     plan: &'a Plan,
+    /// The roughness→level contract (also the KTX2 key `cubefilter.roughness`).
+    roughness: &'a RoughnessContract,
     levels: &'a [LevelReport],
     total_milliseconds: f64,
 }
@@ -398,6 +436,17 @@ fn bake_jobs(args: &BakeArgs) -> Result<Vec<BakeJob>> {
         return Err(Error::Settings(format!(
             "{} inputs need --out-dir DIR (-o names a single output)",
             inputs.len()
+        )));
+    }
+    if inputs.len() > 1 && args.irradiance.is_some() {
+        return Err(Error::Settings(
+            "--irradiance names one file: bake one input with it".into(),
+        ));
+    }
+    if !(args.sh_order == 2 || args.sh_order == 4) || args.irradiance_size == 0 {
+        return Err(Error::Settings(format!(
+            "--sh-order {} / --irradiance-size {}: the order is 2 or 4, the size at least 1",
+            args.sh_order, args.irradiance_size
         )));
     }
     if inputs.len() > 1 && args.report.is_some() {
@@ -546,7 +595,20 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         prepare_directories(&jobs)?;
         let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?
             .with_max_ms_per_submit(args.max_ms_per_submit);
-        return bake_one(job, input, &executor, &settings, &outputs, args.clamp);
+        let irradiance = args.irradiance.as_ref().map(|path| Irradiance {
+            path: path.clone(),
+            size: args.irradiance_size,
+            order: args.sh_order,
+        });
+        return bake_one(
+            job,
+            input,
+            &executor,
+            &settings,
+            &outputs,
+            args.clamp,
+            irradiance.as_ref(),
+        );
     }
     prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
@@ -554,8 +616,9 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         .with_max_ms_per_submit(args.max_ms_per_submit);
     let mut failed = Vec::new();
     for job in &jobs {
-        let result = bake::load_input_with(&job.input, &load)
-            .and_then(|input| bake_one(job, input, &executor, &settings, &outputs, args.clamp));
+        let result = bake::load_input_with(&job.input, &load).and_then(|input| {
+            bake_one(job, input, &executor, &settings, &outputs, args.clamp, None)
+        });
         if let Err(e) = result {
             eprintln!("error: {}: {e}", job.input.display());
             failed.push(job.input.display().to_string());
@@ -581,6 +644,13 @@ fn run_bake(args: BakeArgs) -> Result<()> {
 
 /// Bakes and writes one loaded input. Every output (cube, previews, report) is staged first
 /// and renamed into place together, so a failure anywhere leaves none of them.
+/// Where and how to write diffuse irradiance beside a bake.
+struct Irradiance {
+    path: PathBuf,
+    size: u32,
+    order: u32,
+}
+
 fn bake_one(
     job: &BakeJob,
     (base, input_report): (CubeLevel, InputReport),
@@ -588,6 +658,7 @@ fn bake_one(
     settings: &Settings,
     outputs: &OutputOptions,
     clamp: f32,
+    irradiance: Option<&Irradiance>,
 ) -> Result<()> {
     let plan = Plan::new(base.face_size, settings)?;
     let s = &input_report.sanitize;
@@ -617,7 +688,15 @@ fn bake_one(
         reason: e.to_string(),
     })?;
     let mut outputs = outputs.clone();
-    outputs.key_values = vec![("cubefilter.plan".to_string(), plan_json)];
+    let contract = plan.roughness_contract();
+    let contract_json = serde_json::to_vec(&contract).map_err(|e| Error::Output {
+        path: job.output.clone(),
+        reason: e.to_string(),
+    })?;
+    outputs.key_values = vec![
+        ("cubefilter.plan".to_string(), plan_json),
+        ("cubefilter.roughness".to_string(), contract_json),
+    ];
     let (mut staged, encoded) = bake::stage_outputs(&job.output, &cube, &outputs)?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     if encoded.clamped > 0 {
@@ -635,6 +714,7 @@ fn bake_one(
         clamped_on_encode: encoded.clamped,
         encode: &encoded,
         plan: &plan,
+        roughness: &contract,
         levels: &levels,
         total_milliseconds: total_ms,
     };
@@ -646,6 +726,41 @@ fn bake_one(
         std::io::Write::write_all(w, &json)?;
         Ok(())
     })?);
+    if let Some(irr) = irradiance {
+        if let Some(dir) = irr.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+                path: dir.to_owned(),
+                reason: e.to_string(),
+            })?;
+        }
+        let (coefficients, cube) =
+            cubefilter::sh::irradiance(executor, &base, irr.order, irr.size)?;
+        let mut irr_outputs = outputs.clone();
+        irr_outputs.png = false;
+        irr_outputs.key_values.clear();
+        let (files, _) = bake::stage_outputs(
+            &irr.path,
+            &cubefilter::Cubemap::from_level(cube),
+            &irr_outputs,
+        )?;
+        staged.extend(files);
+        let sh_path = irr.path.with_extension("sh.json");
+        let sh_json =
+            serde_json::to_vec_pretty(&coefficients.to_json()).map_err(|e| Error::Output {
+                path: sh_path.clone(),
+                reason: e.to_string(),
+            })?;
+        staged.push(io::stage_file(&sh_path, |w| {
+            std::io::Write::write_all(w, &sh_json)?;
+            Ok(())
+        })?);
+        println!(
+            "irradiance: {} (E/π, SH order {}), {}",
+            irr.path.display(),
+            irr.order,
+            sh_path.display()
+        );
+    }
     io::commit_all(staged)?;
 
     print!("{}", report::level_table(&levels));

@@ -20,6 +20,9 @@ pub enum Kernel {
     Gaussian,
     /// Phong lobe cosⁿθ, cut off where it falls below ε (cmft's radiance filter).
     CosinePower,
+    /// GGX specular lobe with n = v = r, weighted by N·L: D_GGX(cos(θ/2))·cos θ, cut off where
+    /// it falls below ε of its peak (the `ggx` preset; α² travels in `cosine_power`).
+    Ggx,
 }
 
 impl Kernel {
@@ -31,6 +34,7 @@ impl Kernel {
             Kernel::Cosine => 2,
             Kernel::Gaussian => 3,
             Kernel::CosinePower => 4,
+            Kernel::Ggx => 8,
         }
     }
 
@@ -42,15 +46,17 @@ impl Kernel {
             Kernel::Cosine => "cosine",
             Kernel::Gaussian => "gaussian",
             Kernel::CosinePower => "cosine-power",
+            Kernel::Ggx => "ggx",
         }
     }
 
-    pub const ALL: [Kernel; 5] = [
+    pub const ALL: [Kernel; 6] = [
         Kernel::Disc,
         Kernel::Cone,
         Kernel::Cosine,
         Kernel::Gaussian,
         Kernel::CosinePower,
+        Kernel::Ggx,
     ];
 }
 
@@ -69,6 +75,15 @@ pub enum Lighting {
 }
 
 impl Lighting {
+    pub fn name(self) -> &'static str {
+        match self {
+            Lighting::Phong => "phong",
+            Lighting::PhongBrdf => "phong-brdf",
+            Lighting::Blinn => "blinn",
+            Lighting::BlinnBrdf => "blinn-brdf",
+        }
+    }
+
     pub fn apply(self, specular_power: f64) -> f64 {
         match self {
             Lighting::Phong => specular_power,
@@ -78,6 +93,88 @@ impl Lighting {
         }
     }
 }
+
+/// How the `ggx` preset spreads perceptual roughness over the levels: level m of M holds
+/// roughness r(m), and a shader reads level m(r) = the inverse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum RoughnessMapping {
+    /// r = m/(M−1); a shader reads level r·(M−1) (glTF-IBL-Sampler, Bevy, three.js-style).
+    Linear,
+    /// r = 1 − √(1 − m/(M−1)); a shader reads level (M−1)·r·(2 − r) (Filament's cmgen).
+    Filament,
+}
+
+impl RoughnessMapping {
+    /// Perceptual roughness of level `m` of `count` (0 for a single level).
+    pub fn roughness(self, m: u32, count: u32) -> f64 {
+        if count <= 1 {
+            return 0.0;
+        }
+        let t = m as f64 / (count - 1) as f64;
+        match self {
+            RoughnessMapping::Linear => t,
+            RoughnessMapping::Filament => 1.0 - (1.0 - t).sqrt(),
+        }
+    }
+
+    /// The (fractional) level a shader samples for perceptual roughness `r` on `count` levels.
+    pub fn level(self, r: f64, count: u32) -> f64 {
+        let max = count.saturating_sub(1) as f64;
+        let r = r.clamp(0.0, 1.0);
+        match self {
+            RoughnessMapping::Linear => r * max,
+            RoughnessMapping::Filament => r * (2.0 - r) * max,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RoughnessMapping::Linear => "linear",
+            RoughnessMapping::Filament => "filament",
+        }
+    }
+}
+
+/// Relative weight of the GGX kernel (n = v = r, times N·L) at squared chord `c2` from the
+/// axis, for a lobe of roughness α²: w(θ)/w(0) = cos θ / (1 + c²·k)², k = (1 − α²)/(4α²).
+/// From D(μ) = α²/(π(μ²(α² − 1) + 1)²) at μ² = cos²(θ/2) = 1 − c²/4, whose denominator is
+/// α² + (c²/4)(1 − α²): a sum of positive terms, exact for small α. 0 beyond 90°.
+pub fn ggx_weight(alpha2: f64, c2: f64) -> f64 {
+    let k = ggx_k(alpha2);
+    let q = 1.0 + c2 * k;
+    (1.0 - 0.5 * c2).max(0.0) / (q * q)
+}
+
+/// The constant k = (1 − α²)/(4α²) of [`ggx_weight`] (what the shader receives).
+pub fn ggx_k(alpha2: f64) -> f64 {
+    (1.0 - alpha2) / (4.0 * alpha2)
+}
+
+/// Half-angle where the GGX kernel of roughness α² falls to `epsilon` of its peak, by
+/// bisection in f64 (the weight falls monotonically from 1 at θ = 0 to 0 at 90°).
+pub fn ggx_cutoff(alpha2: f64, epsilon: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, std::f64::consts::FRAC_PI_2);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if ggx_weight(alpha2, crate::cube::angle_to_chord2(mid)) > epsilon {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-15 * hi {
+            break;
+        }
+    }
+    hi
+}
+
+/// Default cut-off of the `ggx` preset: the lobe is gathered where its weight is at least
+/// 1e-5 of its peak (cmft's ε). GGX falls only as θ⁻⁴, so a narrow lobe leaves about √ε ≈ 0.3 %
+/// of its energy outside the cone (a bias toward the lobe's centre, not noise); rough levels
+/// reach 90° first and lose nothing but the part below the horizon. Measured at 256² against
+/// ε = 1e-8 (README): worst level relative L1 9.3e-3 at ε = 1e-4, 2.4e-3 at 1e-5, 4.1e-4 at 1e-6.
+pub const GGX_EPSILON: f64 = 1e-5;
 
 /// How a level's cube edges are made seamless for samplers that cannot filter across faces
 /// (DESIGN.md §1.3). The edge modes run after the level's gather (and, in the CubeMapGen chain,
@@ -158,6 +255,13 @@ pub enum Schedule {
         gloss_scale: f64,
         gloss_bias: f64,
         lighting: Lighting,
+        epsilon: f64,
+    },
+    /// GGX radiance: every level m of M from the base, perceptual roughness r = mapping(m),
+    /// α = r², the GGX lobe (n = v = r, times N·L) over the cone where it exceeds `epsilon` of
+    /// its peak. Level 0 (r = 0) is a copy of the source.
+    Ggx {
+        mapping: RoughnessMapping,
         epsilon: f64,
     },
 }
@@ -263,6 +367,26 @@ impl Settings {
         }
     }
 
+    /// The GGX roughness chain engines expect (glTF-IBL-Sampler, Bevy): linear mapping
+    /// r = m/(M−1), α = r², cut-off ε = 1e-5, 9 levels like cmft (256² → 1², and on larger
+    /// bases the chain stops at N/256, where the roughest level is still well sampled), every
+    /// level from the base, no fixup.
+    pub fn ggx() -> Self {
+        Settings {
+            schedule: Schedule::Ggx {
+                mapping: RoughnessMapping::Linear,
+                epsilon: GGX_EPSILON,
+            },
+            kernel: Kernel::Ggx,
+            levels: Some(9),
+            solid_angle_weighting: true,
+            fixup: Fixup::NONE,
+            source: None,
+            min_kernel_texels: 1.0,
+            max_error: None,
+        }
+    }
+
     /// Checks ranges once, with a message that names the offending value.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Settings(m));
@@ -312,6 +436,11 @@ impl Settings {
                         "the cosine-power kernel needs a gloss schedule: use --preset cmft".into(),
                     );
                 }
+                if self.kernel == Kernel::Ggx {
+                    return bad(
+                        "the ggx kernel needs a roughness schedule: use --preset ggx".into(),
+                    );
+                }
             }
             Schedule::Cmft {
                 gloss_scale,
@@ -328,6 +457,17 @@ impl Settings {
                 if self.kernel != Kernel::CosinePower {
                     return bad(format!(
                         "the cmft schedule filters with the cosine-power kernel, not {:?}",
+                        self.kernel
+                    ));
+                }
+            }
+            Schedule::Ggx { epsilon, .. } => {
+                if !(epsilon > 0.0 && epsilon < 1.0) {
+                    return bad(format!("cut-off epsilon {epsilon} must be in (0, 1)"));
+                }
+                if self.kernel != Kernel::Ggx {
+                    return bad(format!(
+                        "the ggx schedule filters with the ggx kernel, not {:?}",
                         self.kernel
                     ));
                 }
@@ -355,12 +495,33 @@ pub fn kernel_sigma(kernel: Kernel, half_angle_rad: f64, cosine_power: f64) -> f
     match kernel {
         // cosⁿθ ≈ exp(−nθ²/2).
         Kernel::CosinePower => (1.0 / cosine_power.max(1e-9)).sqrt().min(half_angle_rad),
+        // GGX (α² in `cosine_power`): its θ⁻⁴ tail makes the RMS depend on the cut-off, so
+        // integrate the truncated lobe numerically: ⟨θ²⟩/2 per axis over the cone.
+        Kernel::Ggx => ggx_sigma(cosine_power, half_angle_rad),
         Kernel::Gaussian => half_angle_rad / 3.0,
         // Uniform disc of radius R: R/2 per axis; cos θ over a cone is nearly uniform.
         Kernel::Disc | Kernel::Cosine => half_angle_rad / 2.0,
         // Linear fall-off: ⟨r²⟩ = 0.3 R², per axis 0.15 R².
         Kernel::Cone => half_angle_rad * 0.15f64.sqrt(),
     }
+}
+
+/// Per-axis RMS angular radius of the GGX kernel of roughness α² truncated at `half_angle_rad`
+/// (midpoint rule in θ with the sin θ area element; smooth integrand, 512 steps).
+pub fn ggx_sigma(alpha2: f64, half_angle_rad: f64) -> f64 {
+    if alpha2 <= 0.0 {
+        return 0.0;
+    }
+    let steps = 512;
+    let h = half_angle_rad / steps as f64;
+    let (mut m0, mut m2) = (0.0f64, 0.0f64);
+    for i in 0..steps {
+        let t = (i as f64 + 0.5) * h;
+        let w = ggx_weight(alpha2, crate::cube::angle_to_chord2(t)) * t.sin();
+        m0 += w;
+        m2 += w * t * t;
+    }
+    (0.5 * m2 / m0).sqrt()
 }
 
 /// The kernel with its width scaled by `ratio` (≤ 1): the exponent of cosine power grows by
@@ -375,6 +536,11 @@ fn narrow_kernel(
         (Kernel::CosinePower, Schedule::Cmft { epsilon, .. }) => {
             let n = cosine_power / (ratio * ratio);
             (epsilon.powf(1.0 / n).acos().min(half_angle_rad), n)
+        }
+        // GGX's width follows α (for narrow lobes): α² scales by ratio².
+        (Kernel::Ggx, Schedule::Ggx { epsilon, .. }) => {
+            let alpha2 = cosine_power * ratio * ratio;
+            (ggx_cutoff(alpha2, epsilon).min(half_angle_rad), alpha2)
         }
         _ => (half_angle_rad * ratio, cosine_power),
     }
@@ -396,8 +562,14 @@ pub struct LevelPlan {
     pub half_angle_rad: f64,
     /// The half-angle the schedule asked for before clamping, radians.
     pub requested_half_angle_rad: f64,
-    /// Exponent n of the cosine-power lobe (0 for other kernels).
+    /// Exponent n of the cosine-power lobe; for GGX the α² the gather uses (after any pyramid
+    /// narrowing); 0 for other kernels.
     pub cosine_power: f64,
+    /// GGX: the level's perceptual roughness r (α = r²), what a shader's lookup inverts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
+    /// The level is a copy of its source texel for texel (GGX level 0, r = 0): no gather.
+    pub copy_source: bool,
     pub source: Source,
     pub source_size: u32,
     /// Cone radius measured in source texels at a face centre (θ / (2/N)): the size of the
@@ -482,7 +654,22 @@ impl Plan {
                     let theta = epsilon.powf(1.0 / n).acos();
                     (Source::Base, theta, n)
                 }
+                Schedule::Ggx { mapping, epsilon } => {
+                    let r = mapping.roughness(m, count);
+                    let alpha2 = r.powi(4);
+                    if alpha2 > 0.0 {
+                        (Source::Base, ggx_cutoff(alpha2, epsilon), alpha2)
+                    } else {
+                        (Source::Base, 0.0, 0.0)
+                    }
+                }
             };
+            let roughness = match settings.schedule {
+                Schedule::Ggx { mapping, .. } => Some(mapping.roughness(m, count)),
+                _ => None,
+            };
+            // r = 0 is the mirror: the level is the source itself, copied, not gathered.
+            let copy_source = roughness == Some(0.0) && face_size == base_size;
             let natural_size = match source {
                 Source::Level(k) => level_size(base_size, k),
                 _ => base_size,
@@ -491,7 +678,7 @@ impl Plan {
             // to atan(1/N) of the source; cmft clamps to atan(1/N) of the output level.
             let min_angle = match settings.schedule {
                 Schedule::CubeMapGen { .. } => (1.0 / natural_size as f64).atan(),
-                Schedule::Cmft { .. } => (1.0 / face_size as f64).atan(),
+                Schedule::Cmft { .. } | Schedule::Ggx { .. } => (1.0 / face_size as f64).atan(),
             };
             let max_angle = std::f64::consts::FRAC_PI_2;
             let half_angle_rad = requested.clamp(min_angle, max_angle);
@@ -506,6 +693,7 @@ impl Plan {
                 deepest -= 1;
             }
             let (source, predicted_error) = match (settings.max_error, settings.source) {
+                _ if copy_source => (Source::Base, 0.0),
                 (Some(budget), _) => {
                     // The coarsest pyramid level whose predicted error fits the budget.
                     let mut p = 0;
@@ -566,10 +754,16 @@ impl Plan {
                 half_angle_rad,
                 requested_half_angle_rad: requested,
                 cosine_power,
+                roughness,
+                copy_source,
                 source,
                 source_size,
                 box_radius_texels: half_angle_rad / (2.0 / source_size as f64),
-                expected_taps: (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0),
+                expected_taps: if copy_source {
+                    1.0
+                } else {
+                    (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0)
+                },
                 average_faces: is_cmft && face_size == 1,
                 solid_angle_weighting: settings.solid_angle_weighting,
                 fixup: settings.fixup,
@@ -603,7 +797,7 @@ impl Plan {
             "kernel",
             "half-angle°",
             "requested°",
-            "power",
+            "power/α²",
             "source",
             "box r(tx)",
             "taps/texel",
@@ -618,13 +812,18 @@ impl Plan {
             let _ =
                 writeln!(
                 s,
-                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10.3} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
+                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
                 l.face_size,
                 l.kernel.name(),
                 l.half_angle_rad.to_degrees(),
                 l.requested_half_angle_rad.to_degrees(),
-                l.cosine_power,
+                // GGX: the α² gathered with (after any pyramid narrowing), which spans decades.
+                if l.kernel == Kernel::Ggx {
+                    format!("{:.3e}", l.cosine_power)
+                } else {
+                    format!("{:.3}", l.cosine_power)
+                },
                 src,
                 l.box_radius_texels,
                 l.expected_taps,
@@ -637,8 +836,138 @@ impl Plan {
             "expected inside-cone taps in total: {:.3e}",
             self.expected_taps()
         );
+        if let Schedule::Ggx { mapping, epsilon } = self.settings.schedule {
+            let _ = writeln!(
+                s,
+                "roughness per level ({} mapping, cut-off {epsilon:e} of the peak):",
+                mapping.name()
+            );
+            let _ = writeln!(s, "{:>5} {:>22} {:>22}", "level", "roughness", "alpha");
+            for l in &self.levels {
+                let r = l.roughness.unwrap_or(0.0);
+                let _ = writeln!(s, "{:>5} {:>22} {:>22}", l.level, r, r * r);
+            }
+        }
         s
     }
+
+    /// The roughness→level contract of this bake: what a material shader needs to pick a level
+    /// (stored as the KTX2 key `cubefilter.roughness` and in the JSON report).
+    pub fn roughness_contract(&self) -> RoughnessContract {
+        let count = self.levels.len() as u32;
+        let max_level = count.saturating_sub(1);
+        let (preset, mapping, lighting_model, lookup) = match self.settings.schedule {
+            Schedule::Ggx { mapping, .. } => (
+                "ggx",
+                Some(mapping),
+                "ggx-n-dot-l".to_string(),
+                match mapping {
+                    RoughnessMapping::Linear => format!("level = roughness * {max_level}"),
+                    RoughnessMapping::Filament => {
+                        format!("level = roughness * (2 - roughness) * {max_level}")
+                    }
+                },
+            ),
+            Schedule::Cmft { lighting, .. } => (
+                "cmft",
+                None,
+                lighting.name().to_string(),
+                format!("level = (1 - gloss) * {max_level}"),
+            ),
+            Schedule::CubeMapGen { .. } => (
+                "cubemapgen",
+                None,
+                self.settings.kernel.name().to_string(),
+                "level = the level whose half_angle_deg matches the material's lobe".to_string(),
+            ),
+        };
+        let levels = self
+            .levels
+            .iter()
+            .map(|l| {
+                let (gloss, specular_power) = match self.settings.schedule {
+                    Schedule::Cmft {
+                        gloss_scale,
+                        gloss_bias,
+                        ..
+                    } => {
+                        let g = if count > 1 {
+                            1.0 - l.level as f64 / (count - 1) as f64
+                        } else {
+                            1.0
+                        };
+                        (Some(g), Some(2f64.powf(gloss_scale * g + gloss_bias)))
+                    }
+                    _ => (None, None),
+                };
+                ContractLevel {
+                    level: l.level,
+                    face_size: l.face_size,
+                    roughness: l.roughness,
+                    alpha: l.roughness.map(|r| r * r),
+                    gloss,
+                    specular_power,
+                    lobe_power: (l.kernel == Kernel::CosinePower).then_some(l.cosine_power),
+                    half_angle_deg: l.half_angle_rad.to_degrees(),
+                }
+            })
+            .collect();
+        RoughnessContract {
+            preset,
+            mapping,
+            lighting_model,
+            epsilon: match self.settings.schedule {
+                Schedule::Ggx { epsilon, .. } | Schedule::Cmft { epsilon, .. } => Some(epsilon),
+                Schedule::CubeMapGen { .. } => None,
+            },
+            level_count: count,
+            lookup,
+            levels,
+        }
+    }
+}
+
+/// The roughness→level contract a bake wrote for (see `Plan::roughness_contract`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RoughnessContract {
+    /// "ggx", "cmft" or "cubemapgen".
+    pub preset: &'static str,
+    /// GGX: how roughness maps to levels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mapping: Option<RoughnessMapping>,
+    /// "ggx-n-dot-l" (GGX with n = v = r, weighted by N·L), the cmft lighting model, or the
+    /// CubeMapGen kernel.
+    pub lighting_model: String,
+    /// Cut-off of the lobe, relative to its peak.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epsilon: Option<f64>,
+    pub level_count: u32,
+    /// The shader's level for a material, in words.
+    pub lookup: String,
+    pub levels: Vec<ContractLevel>,
+}
+
+/// One level of the contract.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContractLevel {
+    pub level: u32,
+    pub face_size: u32,
+    /// GGX perceptual roughness r.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
+    /// GGX α = r².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// cmft gloss 1 − m/(M−1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gloss: Option<f64>,
+    /// cmft specular power 2^(scale·gloss + bias), before the lighting model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub specular_power: Option<f64>,
+    /// The cosine-power exponent the level was filtered with.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lobe_power: Option<f64>,
+    pub half_angle_deg: f64,
 }
 
 #[cfg(test)]

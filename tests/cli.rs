@@ -165,3 +165,57 @@ fn bad_input_fails_cleanly() {
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains(".ktx2 or .exr"));
 }
+
+#[test]
+fn bake_writes_irradiance_cube_and_coefficients() {
+    let dir = scratch("irradiance");
+    let out = dir.join("sky.ktx2");
+    let irr = dir.join("irr/irradiance.exr");
+    let run = cubefilter()
+        .args([
+            "bake",
+            "--size",
+            "16",
+            "--sh-order",
+            "4",
+            "--irradiance-size",
+            "8",
+            "-o",
+        ])
+        .arg(&out)
+        .arg("--irradiance")
+        .arg(&irr)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let levels = cubefilter::io::read_exr_levels(&irr).unwrap();
+    assert_eq!(
+        (levels[0].width, levels[0].height),
+        (32, 24),
+        "one 8² cross"
+    );
+    let sh: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("irr/irradiance.sh.json")).unwrap())
+            .unwrap();
+    assert_eq!(sh["order"], 4);
+    assert_eq!(sh["coefficient_count"], 25);
+    // Irradiance of a non-negative map is positive; the cube stores E/π.
+    assert!(levels[0]
+        .pixels
+        .iter()
+        .filter(|p| p[3] > 0.0)
+        .all(|p| p[0] > 0.0 && p[1] > 0.0 && p[2] > 0.0));
+    let bad = cubefilter()
+        .args(["bake", "--size", "8", "--sh-order", "3", "--irradiance"])
+        .arg(dir.join("x.exr"))
+        .arg("-o")
+        .arg(dir.join("y.ktx2"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--sh-order"));
+}

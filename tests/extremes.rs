@@ -139,7 +139,7 @@ fn footprint_candidates(d: [f64; 3], n: u32) -> Vec<usize> {
     v
 }
 
-const ALL_KERNELS: [Kernel; 5] = Kernel::ALL;
+const ALL_KERNELS: [Kernel; 6] = Kernel::ALL;
 
 // ---------------------------------------------------------------------------------------------
 // Sub-texel cones
@@ -325,7 +325,7 @@ fn wide_cones_gpu_match_cpu() {
     let Some(gpu) = gpu() else { return };
     let value = [0.25f32, 3.0, 1234.5, 1.0];
     let mut worst_const = 0.0f64;
-    let mut worst_l1 = [0.0f64; 5];
+    let mut worst_l1 = [0.0f64; ALL_KERNELS.len()];
     let mut ties = Vec::new();
     for n in [1u32, 2, 5, 8] {
         let base = noise_cube(n, 300 + n as u64);

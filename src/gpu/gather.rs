@@ -115,6 +115,11 @@ pub const WIDE_LANES: u32 = 8;
 /// rows are then long enough to keep 64 lanes busy.
 pub const WIDE_MIN_TAPS: f64 = 20000.0;
 
+/// Largest output face walked by whole workgroups: with many output texels the 2×2 blocks
+/// keep every lane busy already and share their loads (GGX's level 1 at 128²: quads run at
+/// 7–9e8 taps/s, wide walks at 2.4e8).
+pub const WIDE_MAX_FACE: u32 = 32;
+
 /// Angle from a 2×2 block's centre to its texels, at most: half the diagonal between texel
 /// centres, and texels are largest, in angle, at a face's centre. Centres are 2/N apart in
 /// the face plane, or up to 2/(N−1) where stretch or warp moves them out to the edges.
@@ -137,7 +142,7 @@ pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
 /// The schedule for a level: quads where their shared walk stays tight, else per texel.
 pub fn schedule(lp: &LevelPlan, all_texels: bool, min_quad_efficiency: f64) -> Schedule {
     let whole = region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces;
-    if lp.expected_taps >= WIDE_MIN_TAPS {
+    if lp.expected_taps >= WIDE_MIN_TAPS && lp.face_size <= WIDE_MAX_FACE {
         Schedule::Wide
     } else if !all_texels
         && !whole
@@ -204,7 +209,12 @@ impl GatherParams {
             direction_mode: lp.fixup.mode.direction_mode(),
             chord2_max: f32_at_most(cube::angle_to_chord2(lp.half_angle_rad)),
             inv_half_angle: (1.0 / lp.half_angle_rad) as f32,
-            cosine_power: lp.cosine_power as f32,
+            // GGX: the lobe's k = (1 − α²)/(4α²), computed in f64 (see `plan::ggx_weight`).
+            cosine_power: if lp.kernel == Kernel::Ggx {
+                crate::plan::ggx_k(lp.cosine_power) as f32
+            } else {
+                lp.cosine_power as f32
+            },
             gauss_k: (1.0 / (2.0 * sigma * sigma)) as f32,
             region_sin: cone.sin2.sqrt() as f32,
             region_sin2: cone.sin2 as f32,

@@ -6,6 +6,7 @@
 pub mod fixup;
 pub mod gather;
 pub mod readback;
+pub mod sh;
 pub mod shaders;
 
 use std::collections::HashMap;
@@ -342,7 +343,7 @@ impl Gpu {
         let mut reports = Vec::with_capacity(plan.levels.len());
         for lp in &plan.levels {
             let start = Instant::now();
-            if !weighted.contains_key(&lp.source) {
+            if !lp.copy_source && !weighted.contains_key(&lp.source) {
                 if let Source::Pyramid(p) = lp.source {
                     while pyramid.len() <= p as usize {
                         let k = pyramid.len() as u32;
@@ -361,8 +362,14 @@ impl Gpu {
                 let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
                 weighted.insert(lp.source, w);
             }
-            let src = &weighted[&lp.source];
-            let (dst, counts) = self.gather_level(lp, src, options)?;
+            let (dst, counts) = if lp.copy_source {
+                // GGX level 0 (r = 0): the base itself, bit for bit (the plan's source is the base).
+                let label = format!("cubefilter.level{}", lp.level);
+                let dst = self.level_buffer(&label, lp.face_size, Some(&base.texels))?;
+                (dst, TapCounts::default())
+            } else {
+                self.gather_level(lp, &weighted[&lp.source], options)?
+            };
             let n = lp.face_size;
             let seam_before = if lp.fixup.mode.is_edge_pass() || lp.average_faces {
                 Some(seam::seam_stats(&readback::read_level(

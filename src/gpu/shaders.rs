@@ -10,6 +10,8 @@ pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
 pub const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 /// The edge seam fixup pass. Mirrors src/reference/fixup.rs.
 pub const FIXUP_WGSL: &str = include_str!("../../shaders/fixup.wgsl");
+/// Spherical-harmonic projection partial sums. Mirrors src/sh.rs.
+pub const SH_WGSL: &str = include_str!("../../shaders/sh.wgsl");
 
 /// Every assembled module, by name: what the pipelines compile and what the tests validate.
 pub fn modules() -> Vec<(&'static str, String)> {
@@ -18,6 +20,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("weight", assemble(WEIGHT_WGSL)),
         ("fixup", assemble(FIXUP_WGSL)),
         ("reduce", assemble(REDUCE_WGSL)),
+        ("sh", assemble(SH_WGSL)),
     ]
 }
 

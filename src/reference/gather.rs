@@ -60,6 +60,8 @@ impl Falloff {
             }
             // cosⁿθ = exp(n·ln(1 − c²/2)); ln_1p keeps small angles exact.
             Kernel::CosinePower => (self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
+            // α² travels in `cosine_power`.
+            Kernel::Ggx => crate::plan::ggx_weight(self.cosine_power, c2),
         }
     }
 }

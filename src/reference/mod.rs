@@ -47,7 +47,11 @@ pub fn bake(
             .find(|(n, _)| *n == src.face_size)
             .expect("table built above")
             .1;
-        let (mut out, counts) = filter_level(src, table, lp, walk);
+        let (mut out, counts) = if lp.copy_source {
+            (src.clone(), TapCounts::default())
+        } else {
+            filter_level(src, table, lp, walk)
+        };
         let seam_before =
             (lp.fixup.mode.is_edge_pass() || lp.average_faces).then(|| seam::seam_stats(&out));
         fixup::apply(&mut out, &lp.fixup);

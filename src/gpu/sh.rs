@@ -1,0 +1,261 @@
+//! Spherical-harmonic projection on the GPU (shaders/sh.wgsl): per-workgroup f32 partial sums
+//! of L·Y_lm·Ω over blocks of 1024 texels, added on the CPU in f64.
+//!
+//! Error: each partial is 16 sequential f32 additions per invocation and a 6-deep tree, on
+//! f32 inputs (Ω and directions rounded from f64, the basis evaluated in f32), so each
+//! coefficient is within about 30·2⁻²⁴ ≈ 2e-6 of Σ_texels |L·Y_lm·Ω| of the f64 projection;
+//! the f64 sum of the partials adds nothing measurable. tests/sh.rs checks 1e-5 of that sum.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use wgpu::util::DeviceExt;
+
+use crate::cube::{self, FACES};
+use crate::cubemap::CubeLevel;
+use crate::sh::{basis_factors, coefficient_count, MAX_ORDER};
+use crate::{Error, Result};
+
+use super::{readback, shaders, wait};
+
+/// Keep in sync with ShParams in shaders/sh.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ShParams {
+    pub texel_count: u32,
+    pub order: u32,
+    pub groups_x: u32,
+    pub _pad: u32,
+}
+
+/// Texels one workgroup sums (64 invocations × 16).
+pub const TEXELS_PER_GROUP: u32 = 64 * 16;
+/// Coefficient slots per workgroup in the partials buffer (order 4).
+const SLOTS: u64 = 25;
+
+/// The projection pipeline, built once per device, and the solid-angle tables it has uploaded.
+pub struct ShPipelines {
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+    factors: wgpu::Buffer,
+    tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
+}
+
+impl ShPipelines {
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("cubefilter.sh.layout"),
+            entries: &[
+                entry(0, wgpu::BufferBindingType::Uniform),
+                entry(1, storage(true)),
+                entry(2, storage(true)),
+                entry(3, storage(true)),
+                entry(4, storage(false)),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("cubefilter.sh.pipeline_layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("cubefilter.sh.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::SH_WGSL).into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("cubefilter.sh.project"),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some("sh_project"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let factors: Vec<f32> = basis_factors(MAX_ORDER).iter().map(|&f| f as f32).collect();
+        let factors = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.sh.factors"),
+            contents: bytemuck::cast_slice(&factors),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("building the SH pipeline failed: {e}")));
+        }
+        Ok(ShPipelines {
+            layout,
+            pipeline,
+            factors,
+            tables: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// Direction + solid-angle table of an N×N cube, built in f64 and uploaded as f32, once per size.
+    fn table(&self, device: &wgpu::Device, face_size: u32) -> Arc<wgpu::Buffer> {
+        let mut tables = self.tables.lock().expect("SH table cache poisoned");
+        tables
+            .entry(face_size)
+            .or_insert_with(|| {
+                let data: Vec<[f32; 4]> = cube::texel_table(face_size)
+                    .iter()
+                    .map(|t| {
+                        let d = t.direction;
+                        [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
+                    })
+                    .collect();
+                Arc::new(
+                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(&format!("cubefilter.sh.table.{face_size}")),
+                        contents: bytemuck::cast_slice(&data),
+                        usage: wgpu::BufferUsages::STORAGE,
+                    }),
+                )
+            })
+            .clone()
+    }
+
+    /// Projects a CPU-side level: uploads it and runs [`ShPipelines::project_buffer`].
+    pub fn project(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        level: &CubeLevel,
+        order: u32,
+    ) -> Result<Vec<[f64; 3]>> {
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.sh.level"),
+            contents: bytemuck::cast_slice(&level.texels),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        self.project_buffer(device, queue, &buffer, level.face_size, order)
+    }
+
+    /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::sh`) of
+    /// a level already on the device (RGBA f32, `(face·N + y)·N + x`).
+    pub fn project_buffer(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        level: &wgpu::Buffer,
+        face_size: u32,
+        order: u32,
+    ) -> Result<Vec<[f64; 3]>> {
+        if order > MAX_ORDER {
+            return Err(Error::Settings(format!(
+                "SH order {order} is not supported (at most {MAX_ORDER})"
+            )));
+        }
+        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let result = self.project_inner(device, queue, level, face_size, order);
+        let validation = pollster::block_on(validation.pop());
+        let oom = pollster::block_on(oom.pop());
+        if let Some(e) = oom {
+            return Err(Error::Gpu(format!(
+                "out of GPU memory in the SH projection: {e}; use a smaller --size"
+            )));
+        }
+        if let Some(e) = validation {
+            return Err(Error::Gpu(format!(
+                "validation error in the SH projection (a cubefilter bug, please report it): {e}"
+            )));
+        }
+        result
+    }
+
+    fn project_inner(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        level: &wgpu::Buffer,
+        face_size: u32,
+        order: u32,
+    ) -> Result<Vec<[f64; 3]>> {
+        let texel_count = FACES as u32 * face_size * face_size;
+        let groups = texel_count.div_ceil(TEXELS_PER_GROUP);
+        let groups_x = groups.min(65535);
+        let groups_y = groups.div_ceil(groups_x);
+        let params = ShParams {
+            texel_count,
+            order,
+            groups_x,
+            _pad: 0,
+        };
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.sh.params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        // Padding groups of the 2D grid (group ≥ groups) write zeros into their own slots.
+        let partials_size = (groups_x * groups_y) as u64 * SLOTS * 16;
+        let partials = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cubefilter.sh.partials"),
+            size: partials_size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let table = self.table(device, face_size);
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cubefilter.sh.bind_group"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: table.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.factors.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: level.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: partials.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("cubefilter.sh.encoder"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("cubefilter.sh.pass"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(groups_x, groups_y, 1);
+        }
+        let index = queue.submit([encoder.finish()]);
+        wait(device, index)?;
+        let bytes = readback::read_buffer(device, queue, &partials, partials_size)?;
+        let partials: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        let count = coefficient_count(order);
+        let mut sums = vec![[0.0f64; 3]; count];
+        for g in 0..groups as usize {
+            for (k, s) in sums.iter_mut().enumerate() {
+                let p = partials[g * SLOTS as usize + k];
+                for ch in 0..3 {
+                    s[ch] += p[ch] as f64;
+                }
+            }
+        }
+        Ok(sums)
+    }
+}
