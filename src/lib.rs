@@ -38,3 +38,4 @@ pub mod report;
 pub mod seam;
 pub mod sh;
 pub mod tradeoff;
+pub mod spheres;

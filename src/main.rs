@@ -293,6 +293,13 @@ struct PreviewArgs {
     /// Exposure in stops on top of the automatic one.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f64,
+    /// Render the selective-blur demo instead: a row of spheres of roughness 0…1 lit by the
+    /// bake, each pixel reading the level its roughness maps to (use with --preset ggx).
+    #[arg(long)]
+    spheres: bool,
+    /// Number of spheres in the --spheres row.
+    #[arg(long, default_value_t = 6)]
+    sphere_count: u32,
     /// The bakes' filtering; "with fixup" uses --fixup, or pull-hermite where that is none.
     #[command(flatten)]
     filter: FilterArgs,
@@ -994,6 +1001,26 @@ fn run_preview(args: PreviewArgs) -> Result<()> {
     }
     let (base, _) = bake::load_input(&input, args.size, &SanitizeOptions::default())?;
     let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
+    if args.spheres {
+        if args.sphere_count == 0 || args.sphere_count > 32 {
+            return Err(Error::Settings(format!("--sphere-count {} is outside 1..=32", args.sphere_count)));
+        }
+        let plan = Plan::new(base.face_size, &settings)?;
+        let (cube, _) = executor.bake(&base, &plan, &mut |_| {})?;
+        let exposure = cubefilter::preview::auto_exposure(&cube.levels[0]) * 2f64.powf(args.exposure);
+        let picture = cubefilter::spheres::render(&cube, &plan, args.sphere_count, args.panel, exposure)?;
+        picture.write_png(&args.output)?;
+        println!(
+            "wrote {} ({}×{}): spheres of roughness 0…1, {} levels of {}² on {}",
+            args.output.display(),
+            picture.width,
+            picture.height,
+            cube.levels.len(),
+            base.face_size,
+            executor.name()
+        );
+        return Ok(());
+    }
     let options = cubefilter::preview::PreviewOptions {
         level_sizes: args.level_sizes.clone(),
         panel_px: args.panel,
