@@ -37,5 +37,5 @@ pub mod reference;
 pub mod report;
 pub mod seam;
 pub mod sh;
-pub mod tradeoff;
 pub mod spheres;
+pub mod tradeoff;

@@ -136,6 +136,9 @@ struct FilterArgs {
     /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32².
     #[arg(long, value_name = "K", default_value_t = 1.0)]
     min_kernel_texels: f64,
+    /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
+    #[arg(long)]
+    exclude_base: bool,
     /// Let the plan choose, per level, the cheapest source whose predicted error
     /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
     #[arg(long, value_name = "E")]
@@ -354,6 +357,7 @@ fn settings(f: &FilterArgs) -> Settings {
     s.source = f.source;
     s.min_kernel_texels = f.min_kernel_texels;
     s.max_error = f.max_error;
+    s.exclude_base |= f.exclude_base;
     s
 }
 
@@ -1003,12 +1007,17 @@ fn run_preview(args: PreviewArgs) -> Result<()> {
     let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
     if args.spheres {
         if args.sphere_count == 0 || args.sphere_count > 32 {
-            return Err(Error::Settings(format!("--sphere-count {} is outside 1..=32", args.sphere_count)));
+            return Err(Error::Settings(format!(
+                "--sphere-count {} is outside 1..=32",
+                args.sphere_count
+            )));
         }
         let plan = Plan::new(base.face_size, &settings)?;
         let (cube, _) = executor.bake(&base, &plan, &mut |_| {})?;
-        let exposure = cubefilter::preview::auto_exposure(&cube.levels[0]) * 2f64.powf(args.exposure);
-        let picture = cubefilter::spheres::render(&cube, &plan, args.sphere_count, args.panel, exposure)?;
+        let exposure =
+            cubefilter::preview::auto_exposure(&cube.levels[0]) * 2f64.powf(args.exposure);
+        let picture =
+            cubefilter::spheres::render(&cube, &plan, args.sphere_count, args.panel, exposure)?;
         picture.write_png(&args.output)?;
         println!(
             "wrote {} ({}×{}): spheres of roughness 0…1, {} levels of {}² on {}",

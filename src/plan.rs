@@ -287,6 +287,8 @@ pub struct Settings {
     /// Solid-angle-weighted relative L1 error against the exact result that the plan may
     /// spend, per level, to choose a cheaper source (overrides `source`).
     pub max_error: Option<f64>,
+    /// Level 0 is a plain copy of the source, not filtered (cmft's "exclude base").
+    pub exclude_base: bool,
 }
 
 /// Where the levels of a plan gather from (the speed / accuracy trade).
@@ -344,6 +346,7 @@ impl Settings {
             source: None,
             min_kernel_texels: 1.0,
             max_error: None,
+            exclude_base: false,
         }
     }
 
@@ -364,6 +367,7 @@ impl Settings {
             source: None,
             min_kernel_texels: 1.0,
             max_error: None,
+            exclude_base: false,
         }
     }
 
@@ -384,6 +388,7 @@ impl Settings {
             source: None,
             min_kernel_texels: 1.0,
             max_error: None,
+            exclude_base: false,
         }
     }
 
@@ -669,7 +674,8 @@ impl Plan {
                 _ => None,
             };
             // r = 0 is the mirror: the level is the source itself, copied, not gathered.
-            let copy_source = roughness == Some(0.0) && face_size == base_size;
+            let copy_source = (roughness == Some(0.0) || (settings.exclude_base && m == 0))
+                && face_size == base_size;
             let natural_size = match source {
                 Source::Level(k) => level_size(base_size, k),
                 _ => base_size,
@@ -809,8 +815,7 @@ impl Plan {
                 Source::Level(k) => format!("L{k}"),
                 Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
-            let _ =
-                writeln!(
+            let _ = writeln!(
                 s,
                 "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
@@ -828,7 +833,13 @@ impl Plan {
                 l.box_radius_texels,
                 l.expected_taps,
                 l.predicted_error,
-                if l.average_faces { "  (then mean of six)" } else { "" }
+                if l.copy_source {
+                    "  (copy of the source)"
+                } else if l.average_faces {
+                    "  (then mean of six)"
+                } else {
+                    ""
+                }
             );
         }
         let _ = writeln!(

@@ -22,7 +22,11 @@ pub fn sample_level(cube: &Cubemap, d: [f64; 3], level: f64) -> [f64; 3] {
 /// The level of `plan` that stands for `roughness` ∈ [0, 1] (fractional: blend neighbours).
 /// GGX plans carry the roughness of each level; other plans are read as linear in level.
 pub fn roughness_level(plan: &Plan, roughness: f64) -> f64 {
-    let levels: Vec<f64> = plan.levels.iter().map(|l| l.roughness.unwrap_or(f64::NAN)).collect();
+    let levels: Vec<f64> = plan
+        .levels
+        .iter()
+        .map(|l| l.roughness.unwrap_or(f64::NAN))
+        .collect();
     let last = (levels.len() - 1) as f64;
     if levels.iter().any(|r| r.is_nan()) || levels.len() < 2 {
         return roughness.clamp(0.0, 1.0) * last;
@@ -31,7 +35,11 @@ pub fn roughness_level(plan: &Plan, roughness: f64) -> f64 {
     for m in 0..levels.len() - 1 {
         let (r0, r1) = (levels[m], levels[m + 1]);
         if roughness <= r1 || m + 2 == levels.len() {
-            let t = if r1 > r0 { ((roughness - r0) / (r1 - r0)).clamp(0.0, 1.0) } else { 0.0 };
+            let t = if r1 > r0 {
+                ((roughness - r0) / (r1 - r0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             return m as f64 + t;
         }
     }
@@ -42,14 +50,24 @@ pub fn roughness_level(plan: &Plan, roughness: f64) -> f64 {
 /// environment seen straight ahead (−Z) behind them. Each pixel takes the larger of the
 /// sampler's own level (from its reflection vector's spread over a pixel) and its roughness
 /// level, as the paper's per-pixel rule and the README's shader lookup do.
-pub fn render(cube: &Cubemap, plan: &Plan, count: u32, size: u32, exposure: f64) -> Result<Picture> {
+pub fn render(
+    cube: &Cubemap,
+    plan: &Plan,
+    count: u32,
+    size: u32,
+    exposure: f64,
+) -> Result<Picture> {
     let (w, h) = (count * size, size);
     let mut pic = Picture::new(w, h, [0, 0, 0]);
     let n0 = cube.levels[0].face_size as f64;
     for py in 0..h {
         for px in 0..w {
             let k = px / size;
-            let roughness = if count > 1 { k as f64 / (count - 1) as f64 } else { 0.0 };
+            let roughness = if count > 1 {
+                k as f64 / (count - 1) as f64
+            } else {
+                0.0
+            };
             // Sphere of radius 0.45·size centred in its cell, orthographic view along −Z.
             let x = ((px % size) as f64 + 0.5) / size as f64 * 2.0 - 1.0;
             let y = 1.0 - (py as f64 + 0.5) / size as f64 * 2.0;
@@ -62,7 +80,11 @@ pub fn render(cube: &Cubemap, plan: &Plan, count: u32, size: u32, exposure: f64)
             } else {
                 let n = [sx, sy, (1.0 - r2).sqrt()];
                 // R = reflect(−v, n) with v = +Z: R = 2(n·v)n − v.
-                let r = [2.0 * n[2] * n[0], 2.0 * n[2] * n[1], 2.0 * n[2] * n[2] - 1.0];
+                let r = [
+                    2.0 * n[2] * n[0],
+                    2.0 * n[2] * n[1],
+                    2.0 * n[2] * n[2] - 1.0,
+                ];
                 // The sampler's own level: the reflection turns by ≈ 2/(√(1 − r²)) per unit of
                 // sphere coordinate, a pixel spans 2/(0.9·size) of it, a texel 2/N0 radians.
                 let spread = 2.0 / (1.0 - r2).sqrt().max(1e-3) * 2.0 / (0.9 * size as f64);
@@ -74,7 +96,11 @@ pub fn render(cube: &Cubemap, plan: &Plan, count: u32, size: u32, exposure: f64)
         }
     }
     for k in 0..count {
-        let roughness = if count > 1 { k as f64 / (count - 1) as f64 } else { 0.0 };
+        let roughness = if count > 1 {
+            k as f64 / (count - 1) as f64
+        } else {
+            0.0
+        };
         pic.text(k * size + 4, 4, &format!("R={roughness:.2}"), 1);
     }
     Ok(pic)

@@ -296,3 +296,28 @@ fn tiny_submission_budget_changes_nothing_but_the_batching() {
     assert_eq!(a, b);
     assert!(rb.iter().all(|r| r.texels_inside > 0));
 }
+
+#[test]
+fn cmft_exclude_base_copies_level_zero() {
+    let base = smooth_cube_with_sun(16);
+    let mut s = Settings::cmft();
+    s.exclude_base = true;
+    let plan = Plan::new(16, &s).unwrap();
+    assert!(plan.levels[0].copy_source && !plan.levels[1].copy_source);
+    let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+    assert_eq!(c.levels[0].texels, base.texels);
+    // The other levels are those of the plain cmft schedule.
+    let (plain, _) = reference::bake(
+        &base,
+        &Plan::new(16, &Settings::cmft()).unwrap(),
+        Walk::Regions,
+        &mut |_| {},
+    );
+    assert_eq!(c.levels[1..], plain.levels[1..]);
+    if let Some(gpu) = gpu() {
+        let (g, _) = gpu
+            .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+            .unwrap();
+        assert_eq!(g.levels[0].texels, base.texels);
+    }
+}

@@ -12,7 +12,11 @@ fn roughness_level_inverts_the_ggx_schedule() {
     for lp in &plan.levels {
         let r = lp.roughness.expect("ggx levels carry their roughness");
         let level = spheres::roughness_level(&plan, r);
-        assert!((level - lp.level as f64).abs() < 1e-9, "r={r}: level {level}, want {}", lp.level);
+        assert!(
+            (level - lp.level as f64).abs() < 1e-9,
+            "r={r}: level {level}, want {}",
+            lp.level
+        );
     }
     // Between two levels the lookup blends them.
     let mid = 0.5 * (plan.levels[2].roughness.unwrap() + plan.levels[3].roughness.unwrap());
@@ -23,7 +27,9 @@ fn roughness_level_inverts_the_ggx_schedule() {
 #[test]
 fn rougher_spheres_are_smoother() {
     let path = common::shared_data().join("hdri/bridge.exr");
-    let (base, _) = cubefilter::bake::load_input(&path, Some(32), &cubefilter::io::SanitizeOptions::default()).unwrap();
+    let (base, _) =
+        cubefilter::bake::load_input(&path, Some(32), &cubefilter::io::SanitizeOptions::default())
+            .unwrap();
     let plan = Plan::new(32, &Settings::ggx()).unwrap();
     let (cube, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
     let count = 5;
@@ -44,7 +50,10 @@ fn rougher_spheres_are_smoother() {
             let (mut sum, mut n) = (0.0, 0usize);
             for y in 0..size {
                 for x in 0..size - 1 {
-                    let (sx, sy) = ((x as f64 + 1.0) / size as f64 * 2.0 - 1.0, (y as f64 + 0.5) / size as f64 * 2.0 - 1.0);
+                    let (sx, sy) = (
+                        (x as f64 + 1.0) / size as f64 * 2.0 - 1.0,
+                        (y as f64 + 0.5) / size as f64 * 2.0 - 1.0,
+                    );
                     if sx * sx + sy * sy < 0.5 {
                         sum += (luminance(k * size + x + 1, y) - luminance(k * size + x, y)).abs();
                         n += 1;
@@ -55,8 +64,16 @@ fn rougher_spheres_are_smoother() {
         })
         .collect();
     println!("detail per sphere, mirror to rough: {spread:?}");
-    assert!(spread[0] > 4.0 * spread[count as usize - 1], "mirror {:.2} vs rough {:.2}: {spread:?}", spread[0], spread[count as usize - 1]);
+    assert!(
+        spread[0] > 4.0 * spread[count as usize - 1],
+        "mirror {:.2} vs rough {:.2}: {spread:?}",
+        spread[0],
+        spread[count as usize - 1]
+    );
     for w in spread.windows(2) {
-        assert!(w[1] <= w[0] * 1.05, "spread should fall with roughness: {spread:?}");
+        assert!(
+            w[1] <= w[0] * 1.05,
+            "spread should fall with roughness: {spread:?}"
+        );
     }
 }
