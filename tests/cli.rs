@@ -219,3 +219,76 @@ fn bake_writes_irradiance_cube_and_coefficients() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--sh-order"));
 }
+
+/// The rows of a `--dry-run` plan table, split on whitespace.
+fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
+    let run = cubefilter()
+        .args(["bake", "--dry-run"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    String::from_utf8_lossy(&run.stdout)
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("level"))
+        .skip(1)
+        .take_while(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+        .map(|l| l.split_whitespace().map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn dry_run_prints_the_cmft_and_cubemapgen_schedules_exactly() {
+    // cmft: the powers and cut-off angles of ../shared/data/golden/cases.json.
+    let rows = dry_run_rows(&["--size", "16", "--levels", "5"]);
+    let powers = [2049.0, 363.03867196751236, 65.0, 12.313708498984761, 3.0];
+    let thetas = [
+        0.10590832189278619f64,
+        0.2505149062735771,
+        0.5777791958054366,
+        1.167341233909065,
+        1.5492503128796957,
+    ];
+    assert_eq!(rows.len(), 5);
+    for (row, (n, t)) in rows.iter().zip(powers.iter().zip(thetas)) {
+        assert_eq!(row[2], "cosine-power");
+        assert!(
+            (row[3].parse::<f64>().unwrap() - t.to_degrees()).abs() < 5e-5,
+            "{row:?}"
+        );
+        assert!((row[5].parse::<f64>().unwrap() - n).abs() < 5e-4, "{row:?}");
+        assert_eq!(row[6], "base");
+    }
+    // CubeMapGen: apex 8°, then 10° × 2^(m−1), halved, each level from the previous one.
+    let rows = dry_run_rows(&[
+        "--size",
+        "16",
+        "--levels",
+        "5",
+        "--preset",
+        "cubemapgen",
+        "--kernel",
+        "cone",
+        "--base-angle",
+        "8",
+        "--mip-angle",
+        "10",
+    ]);
+    let half = [4.0, 5.0, 10.0, 20.0, 40.0];
+    for (m, (row, h)) in rows.iter().zip(half).enumerate() {
+        assert_eq!(row[2], "cone");
+        assert_eq!(row[3], format!("{h:.4}"));
+        assert_eq!(
+            row[6],
+            if m == 0 {
+                "base".to_string()
+            } else {
+                format!("L{}", m - 1)
+            }
+        );
+    }
+}
