@@ -212,29 +212,12 @@ impl Gpu {
         }
     }
 
-    /// The normalizer / solid-angle table of an N×N cube on the device (built in f64, uploaded
-    /// as f32: the solid-angle formula cancels catastrophically in f32).
+    /// The normalizer / solid-angle table of an N×N cube on the device, cached per size.
     fn table(&self, face_size: u32) -> Arc<wgpu::Buffer> {
         let mut tables = self.tables.lock().expect("table cache poisoned");
         tables
             .entry(face_size)
-            .or_insert_with(|| {
-                let data: Vec<[f32; 4]> = cube::texel_table(face_size)
-                    .iter()
-                    .map(|t| {
-                        let d = t.direction;
-                        [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
-                    })
-                    .collect();
-                Arc::new(
-                    self.device
-                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                            label: Some(&format!("cubefilter.table.{face_size}")),
-                            contents: bytemuck::cast_slice(&data),
-                            usage: wgpu::BufferUsages::STORAGE,
-                        }),
-                )
-            })
+            .or_insert_with(|| Arc::new(table_buffer(&self.device, face_size)))
             .clone()
     }
 
@@ -695,6 +678,24 @@ impl Gpu {
         });
         Ok((dst, counts))
     }
+}
+
+/// The normalizer / solid-angle table of an N×N cube as a storage buffer of vec4 (unit
+/// direction, solid angle): built in f64 and uploaded as f32, since the solid-angle formula
+/// cancels catastrophically in f32.
+pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffer {
+    let data: Vec<[f32; 4]> = cube::texel_table(face_size)
+        .iter()
+        .map(|t| {
+            let d = t.direction;
+            [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
+        })
+        .collect();
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(&format!("cubefilter.table.{face_size}")),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE,
+    })
 }
 
 /// Device memory a bake needs, planned before anything is allocated (RGBA f32 texels).

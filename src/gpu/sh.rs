@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use wgpu::util::DeviceExt;
 
-use crate::cube::{self, FACES};
+use crate::cube::FACES;
 use crate::cubemap::CubeLevel;
 use crate::sh::{basis_factors, coefficient_count, MAX_ORDER};
 use crate::{Error, Result};
@@ -99,27 +99,12 @@ impl ShPipelines {
         })
     }
 
-    /// Direction + solid-angle table of an N×N cube, built in f64 and uploaded as f32, once per size.
+    /// The normalizer / solid-angle table of an N×N cube, cached per size.
     fn table(&self, device: &wgpu::Device, face_size: u32) -> Arc<wgpu::Buffer> {
         let mut tables = self.tables.lock().expect("SH table cache poisoned");
         tables
             .entry(face_size)
-            .or_insert_with(|| {
-                let data: Vec<[f32; 4]> = cube::texel_table(face_size)
-                    .iter()
-                    .map(|t| {
-                        let d = t.direction;
-                        [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
-                    })
-                    .collect();
-                Arc::new(
-                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(&format!("cubefilter.sh.table.{face_size}")),
-                        contents: bytemuck::cast_slice(&data),
-                        usage: wgpu::BufferUsages::STORAGE,
-                    }),
-                )
-            })
+            .or_insert_with(|| Arc::new(super::table_buffer(device, face_size)))
             .clone()
     }
 
