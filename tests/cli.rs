@@ -2,20 +2,12 @@
 
 mod common;
 
-use std::path::PathBuf;
-use std::process::Command;
+use common::cubefilter;
 
-fn cubefilter() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-}
+use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("target/tmp/cli")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch_dir("cli", name)
 }
 
 #[test]

@@ -4,8 +4,9 @@
 
 mod common;
 
+use common::cubefilter;
+
 use std::path::PathBuf;
-use std::process::Command;
 
 use cubefilter::cube::{self, FACES};
 use cubefilter::gpu::GpuOptions;
@@ -30,17 +31,8 @@ fn ggx(mapping: RoughnessMapping, levels: Option<u32>) -> Settings {
 
 const MAPPINGS: [RoughnessMapping; 2] = [RoughnessMapping::Linear, RoughnessMapping::Filament];
 
-fn cubefilter() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("target/tmp/ggx")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch_dir("ggx", name)
 }
 
 fn expected_roughness(mapping: RoughnessMapping, m: u32, count: u32) -> f64 {

@@ -189,3 +189,19 @@ pub fn assert_cubes_close(
         }
     }
 }
+
+/// The `cubefilter` binary of this build.
+pub fn cubefilter() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_cubefilter"))
+}
+
+/// An empty scratch directory `target/tmp/<group>/<name>`.
+pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target/tmp")
+        .join(group)
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create a scratch directory");
+    dir
+}
