@@ -10,7 +10,7 @@ use crate::plan::{Fixup, FixupMode};
 use crate::reference::fixup::band_texels;
 use crate::Result;
 
-use super::shaders;
+use super::{shaders, storage_entry, uniform_entry};
 
 /// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -64,24 +64,13 @@ pub struct FixupPipelines {
 
 impl FixupPipelines {
     pub fn new(device: &wgpu::Device) -> Self {
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.fixup.layout"),
             entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, storage(true)),
-                entry(2, storage(false)),
-                entry(3, storage(false)),
+                uniform_entry(0, false, std::mem::size_of::<FixupParams>()),
+                storage_entry(1, true),
+                storage_entry(2, false),
+                storage_entry(3, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

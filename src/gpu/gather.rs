@@ -6,7 +6,7 @@ use crate::cube;
 use crate::plan::{Kernel, LevelPlan};
 use crate::reference::region;
 
-use super::shaders;
+use super::{shaders, storage_entry, uniform_entry};
 
 /// Uniforms of one gather tile. Keep in sync with `GatherParams` in shaders/gather.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -257,35 +257,15 @@ pub fn shader_kernel(lp: &LevelPlan) -> u32 {
 
 impl GatherPipelines {
     pub fn new(device: &wgpu::Device) -> Self {
-        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let uniform = |binding, has_dynamic_offset, size: usize| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset,
-                min_binding_size: wgpu::BufferSize::new(size as u64),
-            },
-            count: None,
-        };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.gather.layout"),
             entries: &[
-                uniform(0, true, std::mem::size_of::<GatherParams>()),
-                storage(1, true),
-                storage(2, true),
-                storage(3, false),
-                storage(4, false),
-                storage(5, false),
+                uniform_entry(0, true, std::mem::size_of::<GatherParams>()),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, false),
+                storage_entry(4, false),
+                storage_entry(5, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -301,10 +281,10 @@ impl GatherPipelines {
             label: Some("cubefilter.weight.layout"),
             entries: &[
                 // WeightParams and ReduceParams have the same size.
-                uniform(0, false, std::mem::size_of::<WeightParams>()),
-                storage(1, true),
-                storage(2, true),
-                storage(3, false),
+                uniform_entry(0, false, std::mem::size_of::<WeightParams>()),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, false),
             ],
         });
         let table_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -289,21 +289,9 @@ impl Gpu {
                 .min(limits.max_storage_buffer_binding_size),
             &self.adapter_info.name,
         )?;
-        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let result = self.bake_inner(base, plan, options, progress);
-        let validation = pollster::block_on(validation.pop());
-        let oom = pollster::block_on(oom.pop());
-        if let Some(e) = oom {
-            return Err(Error::Gpu(format!(
-                "out of GPU memory: {e}; use a smaller --size"
-            )));
-        }
-        if let Some(e) = validation {
-            return Err(Error::Gpu(format!(
-                "validation error (a cubefilter bug, please report it): {e}"
-            )));
-        }
+        let result = checked(&self.device, "", || {
+            self.bake_inner(base, plan, options, progress)
+        });
         self.check_lost()?;
         result
     }
@@ -677,6 +665,73 @@ impl Gpu {
             c
         });
         Ok((dst, counts))
+    }
+}
+
+/// Runs `f` inside out-of-memory and validation error scopes and turns what they catch into
+/// errors a user can act on; `what` (e.g. " in the SH projection") says where.
+pub(crate) fn checked<T>(
+    device: &wgpu::Device,
+    what: &str,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let result = f();
+    let validation = pollster::block_on(validation.pop());
+    let oom = pollster::block_on(oom.pop());
+    if let Some(e) = oom {
+        return Err(Error::Gpu(format!(
+            "out of GPU memory{what}: {e}; use a smaller --size"
+        )));
+    }
+    if let Some(e) = validation {
+        return Err(Error::Gpu(format!(
+            "validation error{what} (a cubefilter bug, please report it): {e}"
+        )));
+    }
+    result
+}
+
+/// A compute-stage storage buffer entry of a bind group layout.
+pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Storage { read_only },
+        false,
+        None,
+    )
+}
+
+/// A compute-stage uniform buffer entry of a bind group layout, `size` bytes.
+pub(crate) fn uniform_entry(
+    binding: u32,
+    has_dynamic_offset: bool,
+    size: usize,
+) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset,
+        wgpu::BufferSize::new(size as u64),
+    )
+}
+
+fn buffer_entry(
+    binding: u32,
+    ty: wgpu::BufferBindingType,
+    has_dynamic_offset: bool,
+    min_binding_size: Option<wgpu::BufferSize>,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset,
+            min_binding_size,
+        },
+        count: None,
     }
 }
 

@@ -16,7 +16,7 @@ use crate::cubemap::CubeLevel;
 use crate::sh::{basis_factors, coefficient_count, MAX_ORDER};
 use crate::{Error, Result};
 
-use super::{readback, shaders, wait};
+use super::{readback, shaders, storage_entry, uniform_entry, wait};
 
 /// Keep in sync with ShParams in shaders/sh.wgsl.
 #[repr(C)]
@@ -44,25 +44,14 @@ pub struct ShPipelines {
 impl ShPipelines {
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("cubefilter.sh.layout"),
             entries: &[
-                entry(0, wgpu::BufferBindingType::Uniform),
-                entry(1, storage(true)),
-                entry(2, storage(true)),
-                entry(3, storage(true)),
-                entry(4, storage(false)),
+                uniform_entry(0, false, std::mem::size_of::<ShParams>()),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, true),
+                storage_entry(4, false),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -139,22 +128,9 @@ impl ShPipelines {
                 "SH order {order} is not supported (at most {MAX_ORDER})"
             )));
         }
-        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let result = self.project_inner(device, queue, level, face_size, order);
-        let validation = pollster::block_on(validation.pop());
-        let oom = pollster::block_on(oom.pop());
-        if let Some(e) = oom {
-            return Err(Error::Gpu(format!(
-                "out of GPU memory in the SH projection: {e}; use a smaller --size"
-            )));
-        }
-        if let Some(e) = validation {
-            return Err(Error::Gpu(format!(
-                "validation error in the SH projection (a cubefilter bug, please report it): {e}"
-            )));
-        }
-        result
+        super::checked(device, " in the SH projection", || {
+            self.project_inner(device, queue, level, face_size, order)
+        })
     }
 
     fn project_inner(
