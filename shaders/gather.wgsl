@@ -11,8 +11,12 @@
 //   texels and weights every tap for all four, so each load (what bounds lavapipe) serves
 //   four texels. Chosen per level where the shared region stays tight (src/gpu/gather.rs).
 // - `gather_wide`: a workgroup of WIDE_LANES invocations shares one output texel's walk, each
-//   taking every WIDE_LANES-th texel of a row, and adds up the parts in workgroup memory. For wide cones over
-//   few output texels: neighbouring lanes load neighbouring texels, and all cores get work.
+//   taking every WIDE_LANES-th texel of a row, and adds up the parts in workgroup memory. For
+//   wide cones over few output texels: neighbouring lanes load neighbouring texels, and all
+//   cores get work.
+// - `gather_wide_quad`: both at once, a workgroup sharing one 2×2 block's walk. The lanes of
+//   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
+//   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
 //
 // Work per invocation is split into chunks of at most `chunk_taps` taps of its walk: a
 // submission then has bounded cost (driver watchdogs), and lavapipe, whose gallivm silently
@@ -132,14 +136,19 @@ fn ln_one_minus(x: f32) -> f32 {
 
 const LOG2_E: f32 = 1.4426950408889634;
 
-// 2^u for u in [−126, 0] (a weight's exponent), without the range checks of the built-in:
-// u = k + f, 2^f by a degree-6 polynomial (relative error below 2e-7), 2^k by the exponent bits.
+// 2^u for u in [−126, 0] (a weight's exponent), without the built-in's range checks or a
+// float-to-int conversion (WGSL's saturates, which costs): adding 1.5·2^23 rounds u to the
+// integer k in the low mantissa bits, f = u − k in [−½, ½] takes a degree-5 polynomial
+// (relative error below 1e-7), and 2^k is k + 127 moved into the exponent bits.
+const ROUND_MAGIC: f32 = 12582912.0;
+const ROUND_MAGIC_BITS: u32 = 0x4B400000u;
+
 fn exp2_small(u: f32) -> f32 {
     let v = max(u, -126.0);
-    let k = floor(v);
-    let f = v - k;
-    let p = 1.0 + f * (0.69314718 + f * (0.24022652 + f * (0.05550411 + f * (0.00961813 + f * (0.00133336 + f * 0.00015404)))));
-    return p * bitcast<f32>(u32(i32(k) + 127) << 23u);
+    let k = bitcast<i32>(bitcast<u32>(v + ROUND_MAGIC) - ROUND_MAGIC_BITS);
+    let f = v - f32(k);
+    let p = 1.00000007 + f * (0.693146967 + f * (0.240221197 + f * (0.0555071328 + f * (0.00967554174 + f * 0.0013276472))));
+    return p * bitcast<f32>(u32(k + 127) << 23u);
 }
 
 fn kernel_weight(c2: f32) -> f32 {
@@ -291,7 +300,7 @@ fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f
 // site, so the unused texels compile away.
 //
 // `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
-// 64 lanes of `gather_wide` pass (lane, 64). `visited` counts the whole walk either way.
+// lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES). `visited` counts the whole walk either way.
 fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32) -> Walked {
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
@@ -484,7 +493,7 @@ var<workgroup> wide_sum: array<vec4<f32>, WIDE_LANES>;
 var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 
 // One output texel per workgroup (x, y, face from the workgroup id); lane k takes texels
-// k, k + 64, … of every row of this chunk of the walk.
+// k, k + WIDE_LANES, … of every row of this chunk of the walk.
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let n_dst = params.dst_size;
@@ -509,4 +518,56 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
         // Every lane walked the same rows; one lane's count is the walk's.
         finish((face * n_dst + y) * n_dst + x, axis, total, walked.visited);
     }
+}
+
+var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 4>;
+var<workgroup> wide_quad_inside: array<array<u32, WIDE_LANES>, 4>;
+
+// One 2×2 block of output texels per workgroup: the lanes share the block's walk as in
+// `gather_wide`, and every tap is weighted for the four texels as in `gather_quad`.
+@compute @workgroup_size(WIDE_LANES, 1, 1)
+fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let n_dst = params.dst_size;
+    let last_row = params.row_offset + params.row_count - 1u;
+    let x0 = 2u * wid.x;
+    let y0 = 2u * wid.y + params.row_offset;
+    let face = wid.z;
+    // Uniform across the workgroup, so returning here keeps the barrier below uniform.
+    if (x0 >= n_dst || y0 > last_row) {
+        return;
+    }
+    let x1 = min(x0 + 1u, n_dst - 1u);
+    let y1 = min(y0 + 1u, last_row);
+    let a0 = output_direction(face, x0, y0, n_dst, params.direction_mode);
+    let a1 = output_direction(face, x1, y0, n_dst, params.direction_mode);
+    let a2 = output_direction(face, x0, y1, n_dst, params.direction_mode);
+    let a3 = output_direction(face, x1, y1, n_dst, params.direction_mode);
+    let centre = normalize(a0 + a1 + a2 + a3);
+    let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
+    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u, lane, WIDE_LANES);
+    wide_quad_sum[0][lane] = walked.t0.sum;
+    wide_quad_sum[1][lane] = walked.t1.sum;
+    wide_quad_sum[2][lane] = walked.t2.sum;
+    wide_quad_sum[3][lane] = walked.t3.sum;
+    wide_quad_inside[0][lane] = walked.t0.inside;
+    wide_quad_inside[1][lane] = walked.t1.inside;
+    wide_quad_inside[2][lane] = walked.t2.inside;
+    wide_quad_inside[3][lane] = walked.t3.inside;
+    workgroupBarrier();
+    if (lane >= 4u) {
+        return;
+    }
+    // Lane k finishes texel k of the block.
+    var total = Taps(vec4(0.0), 0u);
+    for (var k = 0u; k < WIDE_LANES; k++) {
+        total.sum += wide_quad_sum[lane][k];
+        total.inside += wide_quad_inside[lane][k];
+    }
+    let x = select(x0, x1, (lane & 1u) != 0u);
+    let y = select(y0, y1, (lane & 2u) != 0u);
+    if ((lane & 1u) != 0u && x0 + 1u >= n_dst) || ((lane & 2u) != 0u && y0 + 1u > last_row) {
+        return;
+    }
+    let axis = array(a0, a1, a2, a3)[lane];
+    finish((face * n_dst + y) * n_dst + x, axis, total, walked.visited);
 }

@@ -466,6 +466,14 @@ impl Executor {
         self
     }
 
+    /// Runs every GPU level with `schedule` where it applies (measuring; ignored on the CPU).
+    pub fn with_schedule(mut self, schedule: Option<crate::gpu::gather::Schedule>) -> Executor {
+        if let Executor::Gpu(_, options) = &mut self {
+            options.schedule = schedule;
+        }
+        self
+    }
+
     /// Builds the pipelines and tables `plan` needs ahead of a timed bake (GPU only).
     pub fn prepare(&self, plan: &Plan) {
         if let Executor::Gpu(g, options) = self {

@@ -134,7 +134,7 @@ struct FilterArgs {
     source: Option<SourcePolicy>,
     /// For --source pyramid: the coarsest reduced source on which the kernel's width (its
     /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32².
-    #[arg(long, value_name = "K", default_value_t = 1.0)]
+    #[arg(long, value_name = "K", default_value_t = cubefilter::plan::DEFAULT_MIN_KERNEL_TEXELS)]
     min_kernel_texels: f64,
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
@@ -262,8 +262,37 @@ struct BenchArgs {
     size: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendChoice,
+    /// Walk every level with this GPU schedule where it applies, to compare schedules
+    /// [default: chosen per level]
+    #[arg(long, value_enum)]
+    schedule: Option<ScheduleChoice>,
     #[command(flatten)]
     filter: FilterArgs,
+}
+
+/// The GPU gather's schedules (`gpu::gather::Schedule`).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum ScheduleChoice {
+    /// One invocation per output texel.
+    Texel,
+    /// One invocation per 2×2 block of output texels, one walk and its loads shared.
+    Quad,
+    /// Eight invocations share one output texel's walk.
+    Wide,
+    /// Eight invocations share one 2×2 block's walk.
+    WideQuad,
+}
+
+impl From<ScheduleChoice> for cubefilter::gpu::gather::Schedule {
+    fn from(c: ScheduleChoice) -> Self {
+        use cubefilter::gpu::gather::Schedule;
+        match c {
+            ScheduleChoice::Texel => Schedule::PerTexel,
+            ScheduleChoice::Quad => Schedule::Quad,
+            ScheduleChoice::Wide => Schedule::Wide,
+            ScheduleChoice::WideQuad => Schedule::WideQuad,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -946,7 +975,8 @@ fn run_bench(args: BenchArgs) -> Result<()> {
     let (base, _) = bake::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
     let settings = settings(&args.filter);
     let plan = Plan::new(base.face_size, &settings)?;
-    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?;
+    let executor = Executor::new(args.backend, &mut |w| eprintln!("warning: {w}"))?
+        .with_schedule(args.schedule.map(Into::into));
     // Time the bake, not the first-use compilation of its pipelines or its tables; one small
     // bake also warms the driver's first dispatches.
     executor.prepare(&plan);

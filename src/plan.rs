@@ -317,6 +317,9 @@ pub fn pyramid_error_model(k: f64) -> f64 {
 /// Smallest face size a pyramid source may have.
 pub const MIN_PYRAMID_FACE: u32 = 32;
 
+/// `--min-kernel-texels` unless given.
+pub const DEFAULT_MIN_KERNEL_TEXELS: f64 = 0.7;
+
 /// Calibrated constant of [`pyramid_error_model`].
 pub const PYRAMID_ERROR_CONSTANT: f64 = 0.06;
 
@@ -344,7 +347,7 @@ impl Settings {
                 width_texels: 1,
             },
             source: None,
-            min_kernel_texels: 1.0,
+            min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
         }
@@ -365,7 +368,7 @@ impl Settings {
             solid_angle_weighting: true,
             fixup: Fixup::NONE,
             source: None,
-            min_kernel_texels: 1.0,
+            min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
         }
@@ -386,7 +389,7 @@ impl Settings {
             solid_angle_weighting: true,
             fixup: Fixup::NONE,
             source: None,
-            min_kernel_texels: 1.0,
+            min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
         }

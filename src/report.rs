@@ -22,6 +22,10 @@ pub struct LevelReport {
     /// Source texels that were inside the cone (and so weighted into the result).
     pub texels_inside: u64,
     pub milliseconds: f64,
+    /// How the GPU gather walked the level (`gpu::gather::Schedule::name`); `None` on the CPU
+    /// and for copied levels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<&'static str>,
     /// Seam metric of the level as the gather left it, where a pass changed it afterwards (an
     /// edge fixup, or cmft's mean of six on the 1×1 level).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -46,6 +50,7 @@ impl LevelReport {
             texels_visited: counts.visited,
             texels_inside: counts.inside,
             milliseconds,
+            schedule: None,
             seam_before: None,
             seam_after: None,
         }
@@ -67,9 +72,9 @@ pub fn level_table(levels: &[LevelReport]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| level | size | half-angle° | output texels | visited | inside | inside/visited | ms | inside/s |"
+        "| level | size | half-angle° | walk | output texels | visited | inside | inside/visited | ms | inside/s |"
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|");
     let (mut visited, mut inside, mut ms, mut out) = (0u64, 0u64, 0.0f64, 0u64);
     for l in levels {
         visited += l.texels_visited;
@@ -78,10 +83,11 @@ pub fn level_table(levels: &[LevelReport]) -> String {
         out += l.output_texels;
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+            "| {} | {} | {:.3} | {} | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
             l.level,
             l.face_size,
             l.half_angle_deg,
+            l.schedule.unwrap_or("-"),
             l.output_texels,
             l.texels_visited as f64,
             l.texels_inside as f64,
@@ -97,7 +103,7 @@ pub fn level_table(levels: &[LevelReport]) -> String {
     };
     let _ = writeln!(
         s,
-        "| all | | | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+        "| all | | | | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
         out,
         visited as f64,
         inside as f64,

@@ -8,7 +8,8 @@ use serde::Serialize;
 
 use crate::bake::Executor;
 use crate::cube;
-use crate::plan::{Plan, Settings, SourcePolicy};
+use crate::io::{decode_texels, encode_texels, OutputFormat};
+use crate::plan::{Plan, Settings, SourcePolicy, DEFAULT_MIN_KERNEL_TEXELS};
 use crate::preview::Picture;
 use crate::{CubeLevel, Cubemap, Result};
 
@@ -129,7 +130,7 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             with(&|s| s.source = Some(SourcePolicy::Chain)),
         ),
     ];
-    for k in [0.75, 1.0, 1.5, 2.0, 3.0, 4.0] {
+    for k in [0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 4.0] {
         v.push((
             format!("pyramid K={k}"),
             with(&|s| {
@@ -177,9 +178,53 @@ pub fn run(
             predicted: plan.levels.iter().map(|l| l.predicted_error).collect(),
         };
         progress(&row);
+        // What the file formats cost on top: the exact result and the default pyramid as
+        // written in each smaller format (encoded and decoded as the KTX2 writer does).
+        let storage_rows = name == "exact"
+            || (s.source == Some(SourcePolicy::Pyramid)
+                && s.min_kernel_texels == DEFAULT_MIN_KERNEL_TEXELS);
+        let mut extra = Vec::new();
+        if storage_rows {
+            for format in [
+                OutputFormat::Rgba16Float,
+                OutputFormat::Rgb9e5,
+                OutputFormat::B10g11r11,
+            ] {
+                let start = Instant::now();
+                let stored = stored_as(&cube, format);
+                let extra_ms = start.elapsed().as_secs_f64() * 1e3;
+                extra.push(Row {
+                    name: format!("{name} as {}", format.name()),
+                    milliseconds: row.milliseconds + extra_ms,
+                    overall: cube_metrics(&stored, reference),
+                    levels: stored
+                        .levels
+                        .iter()
+                        .zip(&reference.levels)
+                        .map(|(a, e)| level_metrics(a, e))
+                        .collect(),
+                    ..row.clone()
+                });
+            }
+        }
         rows.push(row);
+        for r in extra {
+            progress(&r);
+            rows.push(r);
+        }
     }
     Ok(rows)
+}
+
+/// `cube` as it reads back from a file in `format` (clamped to its ceilings, rounded).
+pub fn stored_as(cube: &Cubemap, format: OutputFormat) -> Cubemap {
+    let mut out = cube.clone();
+    for level in &mut out.levels {
+        let mut bytes = Vec::new();
+        encode_texels(&level.texels, format, &mut bytes);
+        level.texels = decode_texels(&bytes, format);
+    }
+    out
 }
 
 /// The trade as a Markdown table: time against error, per setting.
@@ -290,4 +335,24 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
         pic.text((x + 8) as u32, label_y.max(0) as u32, &r.name, 1);
     }
     pic.write_png(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stored_cubes_read_back_as_their_format_holds_them() {
+        let mut level = CubeLevel::filled(2, [1.0, 0.5, 0.25, 1.0]);
+        level.set(3, 1, 0, [1e5, 1.0 + 1.0 / 4096.0, 3.0, 1.0]);
+        let cube = Cubemap::from_level(level);
+        let half = stored_as(&cube, OutputFormat::Rgba16Float);
+        // Exactly representable values survive; 1e5 is clamped to f16's ceiling and 1 + 2⁻¹²
+        // rounds to 1 (f16 keeps 10 mantissa bits).
+        assert_eq!(half.levels[0].get(0, 0, 0), [1.0, 0.5, 0.25, 1.0]);
+        assert_eq!(half.levels[0].get(3, 1, 0), [65504.0, 1.0, 3.0, 1.0]);
+        assert_eq!(stored_as(&cube, OutputFormat::Rgba32Float), cube);
+        let m = cube_metrics(&half, &cube);
+        assert!(m.rel_l1 > 0.0 && m.max_rel > 0.3, "{m:?}");
+    }
 }

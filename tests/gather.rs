@@ -321,3 +321,53 @@ fn cmft_exclude_base_copies_level_zero() {
         assert_eq!(g.levels[0].texels, base.texels);
     }
 }
+
+#[test]
+fn every_schedule_matches_cpu() {
+    // The four walks of the gather (per texel, 2×2 blocks, and both shared by a workgroup)
+    // sum the same taps: each, forced on every level it can run, must match the reference.
+    use cubefilter::gpu::gather::{self, Schedule};
+    let Some(gpu) = gpu() else { return };
+    let n = 32;
+    let base = smooth_cube_with_sun(n);
+    for (name, s) in [
+        ("cmft", Settings::cmft()),
+        ("gaussian", cubemapgen(Kernel::Gaussian, 8.0, 10.0)),
+    ] {
+        let plan = Plan::new(n, &s).unwrap();
+        let (c, cr) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+        for schedule in [
+            Schedule::PerTexel,
+            Schedule::Quad,
+            Schedule::Wide,
+            Schedule::WideQuad,
+        ] {
+            let options = GpuOptions {
+                schedule: Some(schedule),
+                ..GpuOptions::default()
+            };
+            let (g, gr) = gpu.bake(&base, &plan, &options, &mut |_| {}).unwrap();
+            let what = format!("{name}-{}", schedule.name());
+            assert_cubes_close(&format!("schedule-{what}"), &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
+            for ((x, y), lp) in gr.iter().zip(&cr).zip(&plan.levels) {
+                if gather::schedule_applies(lp, false, schedule) {
+                    assert_eq!(
+                        x.schedule,
+                        Some(schedule.name()),
+                        "{what} level {}",
+                        x.level
+                    );
+                }
+                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs()
+                    / (y.texels_inside as f64).max(1.0);
+                assert!(
+                    d < 1e-3,
+                    "{what} level {}: inside counts {} vs {}",
+                    x.level,
+                    x.texels_inside,
+                    y.texels_inside
+                );
+            }
+        }
+    }
+}

@@ -93,7 +93,7 @@ pub fn loop_budget(info: &wgpu::AdapterInfo) -> u32 {
 pub fn invocations(schedule: Schedule) -> u32 {
     match schedule {
         Schedule::PerTexel | Schedule::Quad => 64,
-        Schedule::Wide => WIDE_LANES,
+        Schedule::Wide | Schedule::WideQuad => WIDE_LANES,
     }
 }
 
@@ -104,20 +104,34 @@ pub enum Schedule {
     PerTexel,
     /// A 2×2 block of output texels shares one walk and its loads (`gather_quad`).
     Quad,
-    /// A workgroup of 64 invocations shares one output texel's walk (`gather_wide`).
+    /// A workgroup of WIDE_LANES invocations shares one output texel's walk (`gather_wide`).
     Wide,
+    /// A workgroup of WIDE_LANES invocations shares one 2×2 block's walk (`gather_wide_quad`).
+    WideQuad,
+}
+
+impl Schedule {
+    /// How reports and tables name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::PerTexel => "texel",
+            Schedule::Quad => "quad",
+            Schedule::Wide => "wide",
+            Schedule::WideQuad => "wide-quad",
+        }
+    }
 }
 
 /// Invocations that share one output texel in `gather_wide`. Keep in sync with shaders/gather.wgsl.
 pub const WIDE_LANES: u32 = 8;
 
-/// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`):
-/// rows are then long enough to keep 64 lanes busy.
+/// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`,
+/// where `gather_wide_quad` does not apply): rows are then long enough to keep the lanes busy.
 pub const WIDE_MIN_TAPS: f64 = 20000.0;
 
-/// Largest output face walked by whole workgroups: with many output texels the 2×2 blocks
-/// keep every lane busy already and share their loads (GGX's level 1 at 128²: quads run at
-/// 7–9e8 taps/s, wide walks at 2.4e8).
+/// Largest output face walked by whole workgroups one texel at a time: with many output
+/// texels the 2×2 blocks keep every lane busy already and share their loads (GGX's level 1
+/// at 128²: quads ran at 7–9e8 taps/s, wide walks at 2.4e8).
 pub const WIDE_MAX_FACE: u32 = 32;
 
 /// Angle from a 2×2 block's centre to its texels, at most: half the diagonal between texel
@@ -139,16 +153,50 @@ pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
     (theta / (theta + quad_radius_rad(lp))).powi(2)
 }
 
-/// The schedule for a level: quads where their shared walk stays tight, else per texel.
-pub fn schedule(lp: &LevelPlan, all_texels: bool, min_quad_efficiency: f64) -> Schedule {
-    let whole = region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces;
-    if lp.expected_taps >= WIDE_MIN_TAPS && lp.face_size <= WIDE_MAX_FACE {
+/// Taps per output texel from which a level's 2×2 blocks are walked by whole workgroups
+/// (`gather_wide_quad`). Below it rows are too short for eight lanes, and the many output
+/// texels keep the lanes of `gather_quad` busy. Measured on lavapipe, cmft 256² job: levels
+/// of 64² to 4² (6800 to 120000 taps per texel) run 1.3–2.4× faster than as quads or wide
+/// walks; level 1 at 128² (3000 taps per texel) runs 1.2× slower.
+pub const WIDE_QUAD_MIN_TAPS: f64 = 5000.0;
+
+/// Least share of a shared 2×2 walk inside each texel's cone for `gather_wide_quad`: its
+/// lanes skip the weights together outside a cone, so the waste costs little more than the
+/// inside test (level 6 of the cmft job, at 0.59, runs 1.5× faster than a wide walk).
+pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.5;
+
+/// Whether `schedule` can run the level: shared 2×2 walks need a region (not whole faces,
+/// not the brute-force walk) and at least a 2² face.
+pub fn schedule_applies(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> bool {
+    match schedule {
+        Schedule::PerTexel | Schedule::Wide => true,
+        Schedule::Quad | Schedule::WideQuad => {
+            !all_texels
+                && lp.face_size >= 2
+                && !region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces
+        }
+    }
+}
+
+/// The schedule for a level: `forced` where it applies, else shared 2×2 walks by whole
+/// workgroups for wide cones, wide walks where those do not pay, quads where their shared
+/// walk stays tight, per texel otherwise.
+pub fn schedule(
+    lp: &LevelPlan,
+    all_texels: bool,
+    min_quad_efficiency: f64,
+    forced: Option<Schedule>,
+) -> Schedule {
+    if let Some(s) = forced.filter(|&s| schedule_applies(lp, all_texels, s)) {
+        return s;
+    }
+    let quads = schedule_applies(lp, all_texels, Schedule::Quad);
+    let efficiency = quad_efficiency(lp);
+    if quads && lp.expected_taps >= WIDE_QUAD_MIN_TAPS && efficiency >= WIDE_QUAD_MIN_EFFICIENCY {
+        Schedule::WideQuad
+    } else if lp.expected_taps >= WIDE_MIN_TAPS && lp.face_size <= WIDE_MAX_FACE {
         Schedule::Wide
-    } else if !all_texels
-        && !whole
-        && lp.face_size >= 2
-        && quad_efficiency(lp) >= min_quad_efficiency
-    {
+    } else if quads && efficiency >= min_quad_efficiency {
         Schedule::Quad
     } else {
         Schedule::PerTexel
@@ -159,7 +207,7 @@ pub fn schedule(lp: &LevelPlan, all_texels: bool, min_quad_efficiency: f64) -> S
 pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
     match schedule {
         Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
-        Schedule::Quad => lp.half_angle_rad + quad_radius_rad(lp),
+        Schedule::Quad | Schedule::WideQuad => lp.half_angle_rad + quad_radius_rad(lp),
     }
 }
 
@@ -333,6 +381,7 @@ impl GatherPipelines {
                     Schedule::PerTexel => ("gather", "texel"),
                     Schedule::Quad => ("gather_quad", "quad"),
                     Schedule::Wide => ("gather_wide", "wide"),
+                    Schedule::WideQuad => ("gather_wide_quad", "wide_quad"),
                 };
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(&format!("cubefilter.gather.kernel{kernel}.{name}")),
@@ -357,7 +406,7 @@ pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) ->
     if all_texels || cone.whole_faces {
         6.0 * n * n
     } else {
-        let share = if schedule == Schedule::Quad {
+        let share = if matches!(schedule, Schedule::Quad | Schedule::WideQuad) {
             quad_efficiency(lp)
         } else {
             1.0

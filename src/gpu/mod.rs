@@ -40,6 +40,9 @@ pub struct GpuOptions {
     /// Share of a shared 2×2 walk's taps that must be inside each texel's cone for a level to
     /// use quad scheduling (`gather_quad` in shaders/gather.wgsl); above 1 disables it.
     pub min_quad_efficiency: f64,
+    /// Run every level with this schedule where it applies (tests and experiments); `None`
+    /// lets `gather::schedule` choose per level.
+    pub schedule: Option<gather::Schedule>,
 }
 
 impl Default for GpuOptions {
@@ -50,6 +53,7 @@ impl Default for GpuOptions {
             all_texels: false,
             timeout: Duration::from_secs(120),
             min_quad_efficiency: 0.75,
+            schedule: None,
         }
     }
 }
@@ -265,7 +269,12 @@ impl Gpu {
     /// bake does this itself; a benchmark calls it first so that it times only the bake.
     pub fn prepare(&self, plan: &Plan, options: &GpuOptions) {
         for lp in &plan.levels {
-            let schedule = gather::schedule(lp, options.all_texels, options.min_quad_efficiency);
+            let schedule = gather::schedule(
+                lp,
+                options.all_texels,
+                options.min_quad_efficiency,
+                options.schedule,
+            );
             self.gather
                 .pipeline(&self.device, gather::shader_kernel(lp), schedule);
             self.table(lp.source_size);
@@ -361,6 +370,17 @@ impl Gpu {
                     .write_buffer(&dst, 0, bytemuck::cast_slice(&level.texels));
             }
             let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+            if !lp.copy_source {
+                report.schedule = Some(
+                    gather::schedule(
+                        lp,
+                        options.all_texels,
+                        options.min_quad_efficiency,
+                        options.schedule,
+                    )
+                    .name(),
+                );
+            }
             report.seam_before = seam_before;
             report.seam_after = Some(seam::seam_stats(&level));
             progress(&report);
@@ -494,14 +514,22 @@ impl Gpu {
         let n = lp.face_size;
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let level_params = GatherParams::for_level(lp, options.all_texels);
-        let schedule = gather::schedule(lp, options.all_texels, options.min_quad_efficiency);
+        let schedule = gather::schedule(
+            lp,
+            options.all_texels,
+            options.min_quad_efficiency,
+            options.schedule,
+        );
         // Chunks of the walk: each stays inside the adapter's loop budget, counting one
         // iteration per tap, per row (even a skipped one) and a few for the faces.
         let (max_taps, max_rows) = gather::walk_bounds(lp, options.all_texels, schedule);
         // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
         // share gallivm's limit among fewer invocations.
         let budget = self.loop_budget * 64 / gather::invocations(schedule);
-        let chunk_taps = if schedule == gather::Schedule::Wide {
+        let chunk_taps = if matches!(
+            schedule,
+            gather::Schedule::Wide | gather::Schedule::WideQuad
+        ) {
             // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
             budget
                 .saturating_sub(2 * max_rows + 64)
@@ -616,6 +644,7 @@ impl Gpu {
             gather::Schedule::PerTexel => 8,
             gather::Schedule::Quad => 16,
             gather::Schedule::Wide => 1,
+            gather::Schedule::WideQuad => 2,
         };
         // Batch dispatches into submissions of at most the visit budget.
         let item_visits = per_chunk_row * rows_per_tile as f64;

@@ -23,6 +23,7 @@ pub use self::exr::{
     read_exr, read_exr_levels, write_exr, write_exr_levels, write_exr_levels_as,
     write_exr_levels_to,
 };
+pub(crate) use self::format::encode_texels;
 pub use self::format::{decode_texels, EncodeStats, OutputFormat, F16_MAX};
 pub use self::hdr::{read_hdr, write_hdr};
 pub use self::image::Image;
