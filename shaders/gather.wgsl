@@ -55,6 +55,10 @@ struct GatherParams {
     region_sin2: f32,
     region_cos: f32,
     _pad3: u32,
+    // Cosine power: n·log2(1 − c²/2) = c²·(s₀ + c²·(s₁ + …)), s_k = −n·log2(e)/(2^(k+1)·(k+1))
+    // (ln(1 − x)'s series with n, log2(e) and x = c²/2 folded in, in f64 on the CPU), in
+    // `series[k / 4][k % 4]` for k < 10; `series[2].z` = n.
+    series: array<vec4<f32>, 3>,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
@@ -110,31 +114,35 @@ fn angle_of_chord2(c2: f32) -> f32 {
     return 2.0 * asin_accurate(min(0.5 * sqrt(c2), 1.0));
 }
 
-// ln(1 − x) by its series, to f32 accuracy where the truncation allows (WGSL has no log1p,
-// and lavapipe's log is only good to 5e-7 absolute, which an exponent n in the thousands
-// turns into 1e-3). Four terms: x < 0.02 (truncation below 4e-8 relative).
-fn ln_one_minus_4(x: f32) -> f32 {
-    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * 0.25)));
+// n·log2(1 − c²/2) by ln(1 − x)'s series (WGSL has no log1p, and lavapipe's log is only good to
+// 5e-7 absolute, which an exponent n in the thousands turns into 1e-3), to f32 accuracy where
+// the truncation allows: 4 terms for x = c²/2 < 0.02 (truncation below 4e-8 relative), 6 for
+// x < 1/16 (below 1e-8), 10 for x < 1/4 (below 1e-7). The coefficients come folded (`series`).
+fn power_log_4(c2: f32, k: KernelConstants) -> f32 {
+    let s = k.series[0];
+    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * s.w)));
 }
 
-// Six terms: x < 1/16 (truncation below 1e-8 relative).
-fn ln_one_minus_6(x: f32) -> f32 {
-    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * (1.0 / 6.0))))));
+fn power_log_6(c2: f32, k: KernelConstants) -> f32 {
+    let s = k.series[0];
+    let t = k.series[1];
+    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * (s.w + c2 * (t.x + c2 * t.y)))));
 }
 
-// Ten terms: x < 0.25 (truncation below 1e-7 relative).
-fn ln_one_minus_10(x: f32) -> f32 {
-    let t = 1.0 / 6.0 + x * (1.0 / 7.0 + x * (0.125 + x * (1.0 / 9.0 + x * 0.1)));
-    return -x * (1.0 + x * (0.5 + x * (1.0 / 3.0 + x * (0.25 + x * (0.2 + x * t)))));
+fn power_log_10(c2: f32, k: KernelConstants) -> f32 {
+    let s = k.series[0];
+    let t = k.series[1];
+    let v = k.series[2];
+    let tail = t.y + c2 * (t.z + c2 * (t.w + c2 * (v.x + c2 * v.y)));
+    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * (s.w + c2 * (t.x + c2 * tail)))));
 }
 
-// ln(1 − x) on [0, 1]: the series below 1/4, the built-in log above (reached only by wide
+// On all of [0, 2]: the series below x = 1/4, the built-in log above (reached only by wide
 // lobes, whose small n keeps the log's error small). Branch-free: lanes disagree.
-fn ln_one_minus(x: f32) -> f32 {
-    return select(ln_one_minus_10(x), log(1.0 - x), x >= 0.25);
+fn power_log(c2: f32, k: KernelConstants) -> f32 {
+    let x = 0.5 * c2;
+    return select(power_log_10(c2, k), k.series[2].z * log2(1.0 - x), x >= 0.25);
 }
-
-const LOG2_E: f32 = 1.4426950408889634;
 
 // 2^u for u in [−126, 0] (a weight's exponent), without the built-in's range checks or a
 // float-to-int conversion (WGSL's saturates, which costs): adding 1.5·2^23 rounds u to the
@@ -151,34 +159,47 @@ fn exp2_small(u: f32) -> f32 {
     return p * bitcast<f32>(u32(k + 127) << 23u);
 }
 
-fn kernel_weight(c2: f32) -> f32 {
+// The kernel's constants, read from the uniforms once per walk and passed down as values: the
+// tap loop then holds them in registers instead of loading them for every tap.
+struct KernelConstants {
+    series: array<vec4<f32>, 3>,
+    inv_half_angle: f32,
+    gauss_k: f32,
+    ggx_k: f32,
+    chord2_max: f32,
+}
+
+fn kernel_constants() -> KernelConstants {
+    return KernelConstants(params.series, params.inv_half_angle, params.gauss_k, params.cosine_power, params.chord2_max);
+}
+
+fn kernel_weight(c2: f32, k: KernelConstants) -> f32 {
     if (KERNEL == 0u) {
         return 1.0;
     } else if (KERNEL == 1u) {
-        return max(1.0 - angle_of_chord2(c2) * params.inv_half_angle, 0.0);
+        return max(1.0 - angle_of_chord2(c2) * k.inv_half_angle, 0.0);
     } else if (KERNEL == 2u) {
         return max(1.0 - 0.5 * c2, 0.0);
     } else if (KERNEL == 3u) {
         let theta = angle_of_chord2(c2);
-        return exp(-theta * theta * params.gauss_k);
+        return exp(-theta * theta * k.gauss_k);
     } else if (KERNEL == 8u) {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
-        let q = 1.0 + c2 * params.cosine_power;
+        let q = 1.0 + c2 * k.ggx_k;
         return max(1.0 - 0.5 * c2, 0.0) / (q * q);
     }
-    let x = 0.5 * c2;
-    var ln: f32;
+    var u: f32;
     if (KERNEL == 4u) {
-        ln = ln_one_minus_4(x);
+        u = power_log_4(c2, k);
     } else if (KERNEL == 5u) {
-        ln = ln_one_minus_6(x);
+        u = power_log_6(c2, k);
     } else if (KERNEL == 6u) {
-        ln = ln_one_minus_10(x);
+        u = power_log_10(c2, k);
     } else {
-        ln = ln_one_minus(x);
+        u = power_log(c2, k);
     }
-    return exp2_small(params.cosine_power * LOG2_E * ln);
+    return exp2_small(u);
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
@@ -286,11 +307,11 @@ struct Walked {
 }
 
 // One tap of a shared walk for one output texel.
-fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>) {
+fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants) {
     let d = dir - axis;
     let c2 = dot(d, d);
-    if (c2 <= params.chord2_max) {
-        (*taps).sum += value * kernel_weight(c2);
+    if (c2 <= k.chord2_max) {
+        (*taps).sum += value * kernel_weight(c2, k);
         (*taps).inside += 1u;
     }
 }
@@ -305,6 +326,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
+    let kc = kernel_constants();
     let zero = Taps(vec4(0.0), 0u);
     var out = Walked(zero, zero, zero, zero, 0u);
     let axis0 = axes[0];
@@ -368,17 +390,17 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     // Alone, loading the value only inside the cone is faster on lavapipe.
                     let d = dir - axis0;
                     let c2 = dot(d, d);
-                    if (c2 <= params.chord2_max) {
-                        r0.sum += src[i] * kernel_weight(c2);
+                    if (c2 <= kc.chord2_max) {
+                        r0.sum += src[i] * kernel_weight(c2, kc);
                         r0.inside += 1u;
                     }
                 } else {
                     let v = src[i];
-                    tap(&r0, dir, v, axis0);
-                    tap(&r1, dir, v, axis1);
+                    tap(&r0, dir, v, axis0, kc);
+                    tap(&r1, dir, v, axis1, kc);
                     if (count == 4u) {
-                        tap(&r2, dir, v, axis2);
-                        tap(&r3, dir, v, axis3);
+                        tap(&r2, dir, v, axis2, kc);
+                        tap(&r3, dir, v, axis3, kc);
                     }
                 }
             }

@@ -70,6 +70,7 @@ fn gather_params_layout_matches_wgsl() {
         region_sin2,
         region_cos,
         _pad3,
+        series,
     );
     assert_eq!(
         wgsl, rust,

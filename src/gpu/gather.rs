@@ -33,6 +33,7 @@ pub struct GatherParams {
     pub region_sin2: f32,
     pub region_cos: f32,
     pub _pad3: u32,
+    pub series: [[f32; 4]; 3],
 }
 
 pub const FLAG_ALL_TEXELS: u32 = 2;
@@ -267,9 +268,30 @@ impl GatherParams {
             region_sin: cone.sin2.sqrt() as f32,
             region_sin2: cone.sin2 as f32,
             region_cos: cone.cos as f32,
+            series: if lp.kernel == Kernel::CosinePower {
+                power_series(lp.cosine_power)
+            } else {
+                Default::default()
+            },
             ..Default::default()
         }
     }
+}
+
+/// `series` of the gather's uniforms for exponent n: s_k = −n·log2(e)/(2^(k+1)·(k+1)) for
+/// k < 10, so that n·log2(1 − c²/2) = c²·(s₀ + c²·(s₁ + …)), then n itself.
+pub fn power_series(n: f64) -> [[f32; 4]; 3] {
+    let scale = n * std::f64::consts::LOG2_E;
+    let mut s = [0.0f32; 12];
+    for (k, v) in s.iter_mut().enumerate().take(10) {
+        *v = (-scale / (2f64.powi(k as i32 + 1) * (k + 1) as f64)) as f32;
+    }
+    s[10] = n as f32;
+    [
+        [s[0], s[1], s[2], s[3]],
+        [s[4], s[5], s[6], s[7]],
+        [s[8], s[9], s[10], s[11]],
+    ]
 }
 
 /// Dynamic-offset stride of the per-tile uniforms (WebGPU's minimum uniform offset alignment).
