@@ -32,8 +32,7 @@ struct GatherParams {
     row_count: u32,
     // Bit 1: walk every texel (the brute-force check). Bit 2: first chunk. Bit 3: last chunk.
     flags: u32,
-    // Which pair of counters in `stats` this submission adds to.
-    stats_slot: u32,
+    _pad0: u32,
     // The inflated cone reaches 90°: walk whole faces.
     region_whole: u32,
     // This chunk covers taps [chunk_index·chunk_taps, (chunk_index+1)·chunk_taps) of the walk.
@@ -84,7 +83,10 @@ const UNBOUNDED: f32 = 4.0;
 @group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
 // Partial sums between chunks: Σ w·rgb·Ω, Σ w·Ω.
 @group(0) @binding(4) var<storage, read_write> accum: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> stats: array<atomic<u32>>;
+// Per output texel: source texels visited and inside its cone, summed over the chunks. Plain
+// stores, one slot per texel: atomics on shared counters serialise the lanes and cost lavapipe
+// more than a short walk itself.
+@group(0) @binding(5) var<storage, read_write> counts: array<vec2<u32>>;
 
 // The cone the regions are built from: sin² and cos of its half-angle, or whole faces.
 struct RegionCone {
@@ -437,8 +439,11 @@ fn finish(out_index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
         }
         dst[out_index] = vec4(value, 1.0);
     }
-    atomicAdd(&stats[2u * params.stats_slot], visited);
-    atomicAdd(&stats[2u * params.stats_slot + 1u], taps.inside);
+    var c = vec2(visited, taps.inside);
+    if ((params.flags & FLAG_FIRST_CHUNK) == 0u) {
+        c += counts[out_index];
+    }
+    counts[out_index] = c;
 }
 
 fn level_cone() -> RegionCone {

@@ -265,8 +265,13 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// A log-log plot of time (x) against relative L1 error (y), one labelled point per setting
-/// (the exact result, error 0, sits on the bottom edge).
+/// (the exact result, error 0, sits on the bottom edge). Of the rows for storage formats only
+/// the exact result's are drawn: the others would sit on their setting's point.
 pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
+    let rows: Vec<&Row> = rows
+        .iter()
+        .filter(|r| !r.name.contains(" as ") || r.name.starts_with("exact "))
+        .collect();
     let (w, h) = (900u32, 560u32);
     let (left, right, top, bottom) = (90u32, 30u32, 40u32, 60u32);
     // Dark like the preview figure (the built-in font draws light ink).

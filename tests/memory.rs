@@ -13,7 +13,8 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
         memory.largest_buffer_bytes, level0,
         "a 4096² RGBA32F level is 1.5 GiB"
     );
-    // Base, its weighted copy, its table, and the level-0 output, partial sums and readback.
+    // Base, its weighted copy, its table, and the level-0 output, partial sums, readback and
+    // tap counts.
     assert!(
         memory.peak_bytes >= 6 * level0 && memory.peak_bytes < 8 * level0,
         "{memory:?}"
@@ -37,9 +38,10 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
 #[test]
 fn pyramid_and_chain_memory_is_counted() {
     let level = |n: u64| 16 * 6 * n * n;
-    // cmft exact at 64: base, weighted base + table, and 3 × the 64² output.
+    // cmft exact at 64: base, weighted base + table, and 4 × the 64² output (output, partial
+    // sums, readback copy, and the per-texel tap counts with their readback copy).
     let exact = MemoryPlan::new(&Plan::new(64, &Settings::cmft()).unwrap());
-    assert_eq!(exact.peak_bytes, level(64) + 2 * level(64) + 3 * level(64));
+    assert_eq!(exact.peak_bytes, level(64) + 2 * level(64) + 4 * level(64));
     // The same with a pyramid: its reduced levels and their weighted copies and tables come in.
     let mut s = Settings::cmft();
     s.source = Some(SourcePolicy::Pyramid);

@@ -55,7 +55,7 @@ fn gather_params_layout_matches_wgsl() {
         row_offset,
         row_count,
         flags,
-        stats_slot,
+        _pad0,
         region_whole,
         chunk_index,
         chunk_taps,

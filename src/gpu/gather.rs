@@ -18,7 +18,7 @@ pub struct GatherParams {
     pub row_offset: u32,
     pub row_count: u32,
     pub flags: u32,
-    pub stats_slot: u32,
+    pub _pad0: u32,
     pub region_whole: u32,
     pub chunk_index: u32,
     pub chunk_taps: u32,
@@ -242,7 +242,7 @@ fn f32_at_most(x: f64) -> f32 {
 }
 
 impl GatherParams {
-    /// The level's constants; the per-tile fields (rows, stats slot) are set by the caller.
+    /// The level's constants; the per-tile fields (rows, chunk) are set by the caller.
     pub fn for_level(lp: &LevelPlan, all_texels: bool) -> Self {
         let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
         let sigma = lp.half_angle_rad / 3.0;

@@ -278,6 +278,12 @@ impl Gpu {
             self.gather
                 .pipeline(&self.device, gather::shader_kernel(lp), schedule);
             self.table(lp.source_size);
+            // The reductions down to a pyramid source read the table of every finer size.
+            if let Source::Pyramid(p) = lp.source {
+                for k in 0..p {
+                    self.table(plan.base_size >> k);
+                }
+            }
         }
     }
 
@@ -575,7 +581,6 @@ impl Gpu {
                 let p = GatherParams {
                     row_offset: t * rows_per_tile,
                     row_count: rows_per_tile.min(n - t * rows_per_tile),
-                    stats_slot: t * chunks + c,
                     chunk_index: c,
                     flags,
                     ..level_params
@@ -593,14 +598,14 @@ impl Gpu {
                 contents: &params_bytes,
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        let stats_size = 8 * items;
-        let stats = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&label("stats")),
-                contents: &vec![0u8; stats_size as usize],
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            });
+        // Visited and inside counts per output texel (shaders/gather.wgsl, `counts`).
+        let counts_size = 8 * FACES as u64 * (n as u64).pow(2);
+        let counts = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&label("counts")),
+            size: counts_size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
         let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&label("bind_group")),
             layout: &self.gather.layout,
@@ -632,7 +637,7 @@ impl Gpu {
                 },
                 wgpu::BindGroupEntry {
                     binding: 5,
-                    resource: stats.as_entire_binding(),
+                    resource: counts.as_entire_binding(),
                 },
             ],
         });
@@ -682,8 +687,8 @@ impl Gpu {
         let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
             &self.device,
             &self.queue,
-            &stats,
-            stats_size,
+            &counts,
+            counts_size,
         )?)
         .to_vec();
         let counts = counters.chunks(2).fold(TapCounts::default(), |mut c, p| {
@@ -831,8 +836,10 @@ impl MemoryPlan {
             .map(|l| level_bytes(l.face_size))
             .max()
             .unwrap_or(0);
+        // Output, partial sums and readback copy of the largest level, and its tap counts
+        // (8 bytes a texel, and their readback copy).
         MemoryPlan {
-            peak_bytes: base + pyramid + weighted_and_tables + chain + 3 * largest_output,
+            peak_bytes: base + pyramid + weighted_and_tables + chain + 4 * largest_output,
             largest_buffer_bytes: base.max(largest_output),
         }
     }
