@@ -133,9 +133,10 @@ struct FilterArgs {
     #[arg(long, value_enum)]
     source: Option<SourcePolicy>,
     /// For --source pyramid: the coarsest reduced source on which the kernel's width (its
-    /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32².
-    #[arg(long, value_name = "K", default_value_t = cubefilter::plan::DEFAULT_MIN_KERNEL_TEXELS)]
-    min_kernel_texels: f64,
+    /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32²
+    /// [default 0.7; ggx: 1].
+    #[arg(long, value_name = "K")]
+    min_kernel_texels: Option<f64>,
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
     exclude_base: bool,
@@ -384,7 +385,9 @@ fn settings(f: &FilterArgs) -> Settings {
         s.fixup.width_texels = width;
     }
     s.source = f.source;
-    s.min_kernel_texels = f.min_kernel_texels;
+    if let Some(k) = f.min_kernel_texels {
+        s.min_kernel_texels = k;
+    }
     s.max_error = f.max_error;
     s.exclude_base |= f.exclude_base;
     s
@@ -860,7 +863,11 @@ fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
         base.face_size,
         executor.name()
     );
-    let rows = tradeoff::run(&executor, &base, &spread, &mut |r| {
+    let storage_rows = [
+        "exact".to_string(),
+        tradeoff::pyramid_name(settings.min_kernel_texels),
+    ];
+    let rows = tradeoff::run(&executor, &base, &spread, &storage_rows, &mut |r| {
         eprintln!(
             "  {:<18} {:>8.0} ms  rel. L1 {:.2e}",
             r.name, r.milliseconds, r.overall.rel_l1
@@ -926,7 +933,7 @@ fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) ->
         let exact_plan = Plan::new(size, &exact_settings)?;
         let exact = executor.bake(&base, &exact_plan, &mut |_| {})?.0;
         let mut worst = (0.0f64, 0u32, 0.0f64, 0.0f64);
-        for k in [0.75, 1.0, 1.5, 2.0, 3.0] {
+        for k in [0.7, 1.0, 1.5, 2.0, 3.0] {
             let mut s = exact_settings.clone();
             s.source = Some(SourcePolicy::Pyramid);
             s.min_kernel_texels = k;

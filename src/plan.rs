@@ -317,8 +317,14 @@ pub fn pyramid_error_model(k: f64) -> f64 {
 /// Smallest face size a pyramid source may have.
 pub const MIN_PYRAMID_FACE: u32 = 32;
 
-/// `--min-kernel-texels` unless given.
+/// `--min-kernel-texels` unless given, for the cmft and CubeMapGen presets: on the 256² cmft
+/// job 10–16× faster than exact at 0.39 % relative L1 (README, "Speed and accuracy").
 pub const DEFAULT_MIN_KERNEL_TEXELS: f64 = 0.7;
+
+/// `--min-kernel-texels` unless given, for the ggx preset: GGX's θ⁻⁴ tail makes its RMS width
+/// overstate its core, so the same K leaves fewer texels across the core (K = 0.7 errs by 10 %
+/// on its sharpest level, K = 1 by 1.7 %).
+pub const GGX_MIN_KERNEL_TEXELS: f64 = 1.0;
 
 /// Calibrated constant of [`pyramid_error_model`].
 pub const PYRAMID_ERROR_CONSTANT: f64 = 0.06;
@@ -389,7 +395,7 @@ impl Settings {
             solid_angle_weighting: true,
             fixup: Fixup::NONE,
             source: None,
-            min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
+            min_kernel_texels: GGX_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
         }

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::bake::Executor;
 use crate::cube;
 use crate::io::{decode_texels, encode_texels, OutputFormat};
-use crate::plan::{Plan, Settings, SourcePolicy, DEFAULT_MIN_KERNEL_TEXELS};
+use crate::plan::{Plan, Settings, SourcePolicy};
 use crate::preview::Picture;
 use crate::{CubeLevel, Cubemap, Result};
 
@@ -130,9 +130,14 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             with(&|s| s.source = Some(SourcePolicy::Chain)),
         ),
     ];
-    for k in [0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 4.0] {
+    let mut ks = vec![0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 4.0];
+    if !ks.contains(&base.min_kernel_texels) {
+        ks.push(base.min_kernel_texels);
+        ks.sort_by(f64::total_cmp);
+    }
+    for k in ks {
         v.push((
-            format!("pyramid K={k}"),
+            pyramid_name(k),
             with(&|s| {
                 s.source = Some(SourcePolicy::Pyramid);
                 s.min_kernel_texels = k;
@@ -145,11 +150,18 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
     v
 }
 
-/// Bakes every setting on `executor` (exact first, as the reference) and measures it.
+/// The trade table's name for `--source pyramid --min-kernel-texels k`.
+pub fn pyramid_name(k: f64) -> String {
+    format!("pyramid K={k}")
+}
+
+/// Bakes every setting on `executor` (exact first, as the reference) and measures it; the
+/// settings named in `storage_rows` are measured again as each smaller file format holds them.
 pub fn run(
     executor: &Executor,
     base: &CubeLevel,
     settings: &[(String, Settings)],
+    storage_rows: &[String],
     progress: &mut dyn FnMut(&Row),
 ) -> Result<Vec<Row>> {
     // Time the bakes, not the first-use compilation of their pipelines or their tables.
@@ -180,11 +192,8 @@ pub fn run(
         progress(&row);
         // What the file formats cost on top: the exact result and the default pyramid as
         // written in each smaller format (encoded and decoded as the KTX2 writer does).
-        let storage_rows = name == "exact"
-            || (s.source == Some(SourcePolicy::Pyramid)
-                && s.min_kernel_texels == DEFAULT_MIN_KERNEL_TEXELS);
         let mut extra = Vec::new();
-        if storage_rows {
+        if storage_rows.contains(name) {
             for format in [
                 OutputFormat::Rgba16Float,
                 OutputFormat::Rgb9e5,
