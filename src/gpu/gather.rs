@@ -161,10 +161,12 @@ pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
 /// walks; level 1 at 128² (3000 taps per texel) runs 1.2× slower.
 pub const WIDE_QUAD_MIN_TAPS: f64 = 5000.0;
 
-/// Least share of a shared 2×2 walk inside each texel's cone for `gather_wide_quad`: its
-/// lanes skip the weights together outside a cone, so the waste costs little more than the
-/// inside test (level 6 of the cmft job, at 0.59, runs 1.5× faster than a wide walk).
-pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.5;
+/// Least share of a shared 2×2 walk inside each texel's cone for `gather_wide_quad`, as
+/// `quad_efficiency` estimates it (conservatively: at a face centre). Its lanes skip the
+/// weights together outside a cone, so waste costs little more than the inside test, but the
+/// walk should stay tight: on the cmft 256² job level 5 (estimate 0.69) keeps 76 % of its
+/// visits inside, level 6 (0.59) only 68 %, and runs as a wide walk (100 %) instead.
+pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.65;
 
 /// Whether `schedule` can run the level: shared 2×2 walks need a region (not whole faces,
 /// not the brute-force walk) and at least a 2² face.
