@@ -481,14 +481,36 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
 // every load then serves four texels. Used where the shared region stays tight.
 @compute @workgroup_size(8, 8, 1)
 fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let n_dst = params.dst_size;
     let last_row = params.row_offset + params.row_count - 1u;
     let x0 = 2u * gid.x;
     let y0 = 2u * gid.y + params.row_offset;
-    let face = gid.z;
-    if (x0 >= n_dst || y0 > last_row) {
+    if (x0 >= params.dst_size || y0 > last_row) {
         return;
     }
+    let b = quad_block(gid.z, x0, y0, last_row);
+    let walked = accumulate(b.centre, b.cone, b.axes, 4u, 0u, 1u);
+    let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
+    for (var k = 0u; k < 4u; k++) {
+        finish_block_texel(b, k, taps[k], walked.visited);
+    }
+}
+
+// A 2×2 block of output texels from (x0, y0) on `face`, cut at the face's last column and at
+// `last_row`: the texels' axes, and the centre and cone of the walk that holds their cones.
+struct Block {
+    face: u32,
+    x0: u32,
+    y0: u32,
+    // Whether the second column and row exist.
+    has_x1: bool,
+    has_y1: bool,
+    axes: array<vec3<f32>, 4>,
+    centre: vec3<f32>,
+    cone: RegionCone,
+}
+
+fn quad_block(face: u32, x0: u32, y0: u32, last_row: u32) -> Block {
+    let n_dst = params.dst_size;
     let x1 = min(x0 + 1u, n_dst - 1u);
     let y1 = min(y0 + 1u, last_row);
     let a0 = output_direction(face, x0, y0, n_dst, params.direction_mode);
@@ -497,19 +519,18 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     let a3 = output_direction(face, x1, y1, n_dst, params.direction_mode);
     let centre = normalize(a0 + a1 + a2 + a3);
     let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
-    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u, 0u, 1u);
-    let row0 = (face * n_dst + y0) * n_dst;
-    let row1 = (face * n_dst + y1) * n_dst;
-    finish(row0 + x0, a0, walked.t0, walked.visited);
-    if (x0 + 1u < n_dst) {
-        finish(row0 + x1, a1, walked.t1, walked.visited);
+    return Block(face, x0, y0, x0 + 1u < n_dst, y0 + 1u <= last_row, array(a0, a1, a2, a3), centre, widened_cone(chord));
+}
+
+// Finishes texel k (x + 2y order) of the block, if it exists.
+fn finish_block_texel(b: Block, k: u32, taps: Taps, visited: u32) {
+    let dx = k & 1u;
+    let dy = k >> 1u;
+    if ((dx == 1u && !b.has_x1) || (dy == 1u && !b.has_y1)) {
+        return;
     }
-    if (y0 + 1u <= last_row) {
-        finish(row1 + x0, a2, walked.t2, walked.visited);
-        if (x0 + 1u < n_dst) {
-            finish(row1 + x1, a3, walked.t3, walked.visited);
-        }
-    }
+    let n_dst = params.dst_size;
+    finish((b.face * n_dst + b.y0 + dy) * n_dst + b.x0 + dx, b.axes[k], taps, visited);
 }
 
 // Invocations sharing one output texel in `gather_wide`. Keep in sync with WIDE_LANES in
@@ -554,24 +575,15 @@ var<workgroup> wide_quad_inside: array<array<u32, WIDE_LANES>, 4>;
 // `gather_wide`, and every tap is weighted for the four texels as in `gather_quad`.
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    let n_dst = params.dst_size;
     let last_row = params.row_offset + params.row_count - 1u;
     let x0 = 2u * wid.x;
     let y0 = 2u * wid.y + params.row_offset;
-    let face = wid.z;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
-    if (x0 >= n_dst || y0 > last_row) {
+    if (x0 >= params.dst_size || y0 > last_row) {
         return;
     }
-    let x1 = min(x0 + 1u, n_dst - 1u);
-    let y1 = min(y0 + 1u, last_row);
-    let a0 = output_direction(face, x0, y0, n_dst, params.direction_mode);
-    let a1 = output_direction(face, x1, y0, n_dst, params.direction_mode);
-    let a2 = output_direction(face, x0, y1, n_dst, params.direction_mode);
-    let a3 = output_direction(face, x1, y1, n_dst, params.direction_mode);
-    let centre = normalize(a0 + a1 + a2 + a3);
-    let chord = max(max(length(a0 - centre), length(a1 - centre)), max(length(a2 - centre), length(a3 - centre)));
-    let walked = accumulate(centre, widened_cone(chord), array(a0, a1, a2, a3), 4u, lane, WIDE_LANES);
+    let b = quad_block(wid.z, x0, y0, last_row);
+    let walked = accumulate(b.centre, b.cone, b.axes, 4u, lane, WIDE_LANES);
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;
@@ -581,20 +593,13 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
     wide_quad_inside[2][lane] = walked.t2.inside;
     wide_quad_inside[3][lane] = walked.t3.inside;
     workgroupBarrier();
-    if (lane >= 4u) {
-        return;
-    }
     // Lane k finishes texel k of the block.
-    var total = Taps(vec4(0.0), 0u);
-    for (var k = 0u; k < WIDE_LANES; k++) {
-        total.sum += wide_quad_sum[lane][k];
-        total.inside += wide_quad_inside[lane][k];
+    if (lane < 4u) {
+        var total = Taps(vec4(0.0), 0u);
+        for (var k = 0u; k < WIDE_LANES; k++) {
+            total.sum += wide_quad_sum[lane][k];
+            total.inside += wide_quad_inside[lane][k];
+        }
+        finish_block_texel(b, lane, total, walked.visited);
     }
-    let x = select(x0, x1, (lane & 1u) != 0u);
-    let y = select(y0, y1, (lane & 2u) != 0u);
-    if ((lane & 1u) != 0u && x0 + 1u >= n_dst) || ((lane & 2u) != 0u && y0 + 1u > last_row) {
-        return;
-    }
-    let axis = array(a0, a1, a2, a3)[lane];
-    finish((face * n_dst + y) * n_dst + x, axis, total, walked.visited);
 }

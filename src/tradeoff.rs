@@ -100,6 +100,16 @@ pub fn cube_metrics(actual: &Cubemap, exact: &Cubemap) -> Metrics {
     s.metrics()
 }
 
+/// Metrics of each level against the exact level.
+pub fn per_level_metrics(actual: &Cubemap, exact: &Cubemap) -> Vec<Metrics> {
+    actual
+        .levels
+        .iter()
+        .zip(&exact.levels)
+        .map(|(a, e)| level_metrics(a, e))
+        .collect()
+}
+
 /// One measured setting.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
@@ -181,12 +191,7 @@ pub fn run(
             milliseconds: ms,
             texels_inside: reports.iter().map(|r| r.texels_inside).sum(),
             overall: cube_metrics(&cube, reference),
-            levels: cube
-                .levels
-                .iter()
-                .zip(&reference.levels)
-                .map(|(a, e)| level_metrics(a, e))
-                .collect(),
+            levels: per_level_metrics(&cube, reference),
             predicted: plan.levels.iter().map(|l| l.predicted_error).collect(),
         };
         progress(&row);
@@ -206,12 +211,7 @@ pub fn run(
                     name: format!("{name} as {}", format.name()),
                     milliseconds: row.milliseconds + extra_ms,
                     overall: cube_metrics(&stored, reference),
-                    levels: stored
-                        .levels
-                        .iter()
-                        .zip(&reference.levels)
-                        .map(|(a, e)| level_metrics(a, e))
-                        .collect(),
+                    levels: per_level_metrics(&stored, reference),
                     ..row.clone()
                 });
             }

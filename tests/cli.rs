@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::cubefilter;
+use common::{cubefilter, dry_run_rows};
 
 use std::path::PathBuf;
 
@@ -210,27 +210,6 @@ fn bake_writes_irradiance_cube_and_coefficients() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--sh-order"));
-}
-
-/// The rows of a `--dry-run` plan table, split on whitespace.
-fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
-    let run = cubefilter()
-        .args(["bake", "--dry-run"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    String::from_utf8_lossy(&run.stdout)
-        .lines()
-        .skip_while(|l| !l.trim_start().starts_with("level"))
-        .skip(1)
-        .take_while(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
-        .map(|l| l.split_whitespace().map(str::to_string).collect())
-        .collect()
 }
 
 #[test]

@@ -7,6 +7,7 @@ use cubefilter::cube;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Kernel, LevelPlan, Plan, Schedule, Settings, Source};
 use cubefilter::reference::{self, Walk};
+use cubefilter::report::LevelReport;
 use cubefilter::CubeLevel;
 
 use common::*;
@@ -173,6 +174,20 @@ fn gpu_regions_miss_nothing() {
     }
 }
 
+/// GPU and CPU see the same inside taps but for the few rim texels f32 and f64 put on
+/// different sides of the boundary (1e-3 of the count).
+fn assert_inside_close(what: &str, gpu: &LevelReport, cpu: &LevelReport) {
+    let d = (gpu.texels_inside as f64 - cpu.texels_inside as f64).abs()
+        / (cpu.texels_inside as f64).max(1.0);
+    assert!(
+        d < 1e-3,
+        "{what} level {}: inside counts {} vs {}",
+        gpu.level,
+        gpu.texels_inside,
+        cpu.texels_inside
+    );
+}
+
 #[test]
 fn gpu_matches_cpu_reference_synthetic() {
     let Some(gpu) = gpu() else { return };
@@ -200,15 +215,7 @@ fn gpu_matches_cpu_reference_synthetic() {
                 l1,
             );
             for (x, y) in gr.iter().zip(&cr) {
-                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs()
-                    / (y.texels_inside as f64).max(1.0);
-                assert!(
-                    d < 1e-3,
-                    "{name} n={n} level {}: inside counts {} vs {}",
-                    x.level,
-                    x.texels_inside,
-                    y.texels_inside
-                );
+                assert_inside_close(&format!("{name} n={n}"), x, y);
             }
         }
     }
@@ -358,15 +365,7 @@ fn every_schedule_matches_cpu() {
                         x.level
                     );
                 }
-                let d = (x.texels_inside as f64 - y.texels_inside as f64).abs()
-                    / (y.texels_inside as f64).max(1.0);
-                assert!(
-                    d < 1e-3,
-                    "{what} level {}: inside counts {} vs {}",
-                    x.level,
-                    x.texels_inside,
-                    y.texels_inside
-                );
+                assert_inside_close(&what, x, y);
             }
         }
     }

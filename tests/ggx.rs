@@ -385,23 +385,9 @@ fn pyramid_default_k_follows_the_preset_and_the_flag_overrides_it() {
     // Level 1's source in the dry-run table: the ggx preset's K (1) keeps a 64² pyramid level
     // at 256², the cmft preset's (0.7) and an explicit K beat it either way.
     let source_of_level_1 = |args: &[&str]| {
-        let run = cubefilter()
-            .args(["bake", "--size", "256", "--source", "pyramid", "--dry-run"])
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let stdout = String::from_utf8_lossy(&run.stdout).to_string();
-        let row = stdout
-            .lines()
-            .find(|l| l.split_whitespace().next() == Some("1"))
-            .unwrap_or_else(|| panic!("{stdout}"))
-            .to_string();
-        row.split_whitespace().nth(7).unwrap().to_string()
+        let mut all = vec!["--size", "256", "--source", "pyramid"];
+        all.extend_from_slice(args);
+        dry_run_rows(&all)[1][7].clone()
     };
     assert_eq!(
         cubefilter::plan::Settings::ggx().min_kernel_texels,

@@ -195,6 +195,27 @@ pub fn cubefilter() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_cubefilter"))
 }
 
+/// The rows of a `--dry-run` plan table, split on whitespace.
+pub fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
+    let run = cubefilter()
+        .args(["bake", "--dry-run"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    String::from_utf8_lossy(&run.stdout)
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("level"))
+        .skip(1)
+        .take_while(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+        .map(|l| l.split_whitespace().map(str::to_string).collect())
+        .collect()
+}
+
 /// An empty scratch directory `target/tmp/<group>/<name>`.
 pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
