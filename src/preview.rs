@@ -157,7 +157,7 @@ pub fn bake_levels(
 /// mip generator makes, with no look across face edges.
 pub fn box_downsample(base: &CubeLevel, face_size: u32) -> Result<CubeLevel> {
     let n = base.face_size;
-    if face_size == 0 || n % face_size != 0 {
+    if face_size == 0 || !n.is_multiple_of(face_size) {
         return Err(Error::Settings(format!(
             "a {face_size}² box mip of a {n}² cube needs a size that divides {n}"
         )));

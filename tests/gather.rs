@@ -106,7 +106,7 @@ fn regions_miss_nothing() {
             0.7,
             1.2,
             1.5,
-            1.5707,
+            std::f64::consts::FRAC_PI_2 - 1e-4, // just inside a hemisphere
             std::f64::consts::FRAC_PI_2,
         ];
         for &theta in &angles {

@@ -8,7 +8,7 @@ use crate::cubemap::CubeLevel;
 /// (Σ Ω·value) is unchanged.
 pub fn reduce(child: &CubeLevel) -> CubeLevel {
     let m = child.face_size;
-    debug_assert!(m % 2 == 0, "only even faces halve exactly");
+    debug_assert!(m.is_multiple_of(2), "only even faces halve exactly");
     let n = m / 2;
     let omega: Vec<f64> = (0..m * m)
         .map(|k| cube::texel_solid_angle(k % m, k / m, m))
