@@ -53,7 +53,8 @@ struct GatherParams {
     region_sin: f32,
     region_sin2: f32,
     region_cos: f32,
-    _pad3: u32,
+    // ∫ cosⁿθ dΩ over the cone, computed in f64: what a moments level divides its sums by.
+    lobe_integral: f32,
     // Cosine power: n·log2(1 − c²/2) = c²·(s₀ + c²·(s₁ + …)), s_k = −n·log2(e)/(2^(k+1)·(k+1))
     // (ln(1 − x)'s series with n, log2(e) and x = c²/2 folded in, in f64 on the CPU), in
     // `series[k / 4][k % 4]` for k < 10; `series[2].z` = n.
@@ -69,6 +70,10 @@ const FLAG_LAST_CHUNK: u32 = 8u;
 // 7 beyond; 8 GGX (n = v = r, times N·L; `cosine_power` carries k = (1 − α²)/(4α²)).
 // Kernel::shader_id in src/plan.rs and shader_kernel in src/gpu/gather.rs.
 override KERNEL: u32 = 0u;
+
+// A moments level (LevelPlan::moments in src/plan.rs): each source texel's energy sits at its
+// energy centroid, read from `moments`, and the lobe widens by the energy's spread there.
+override MOMENTS: bool = false;
 
 // Keep in sync with src/reference/region.rs.
 const INDEX_MARGIN: f32 = 0.01;
@@ -87,6 +92,9 @@ const UNBOUNDED: f32 = 4.0;
 // stores, one slot per texel: atomics on shared counters serialise the lanes and cost lavapipe
 // more than a short walk itself.
 @group(0) @binding(5) var<storage, read_write> counts: array<vec2<u32>>;
+// Moments levels: per source texel xyz = Σ L·Ω·d and w = Σ L·Ω over the base texels it holds
+// (reduce.wgsl); other levels bind something else here and never read it.
+@group(0) @binding(6) var<storage, read> moments: array<vec4<f32>>;
 
 // The cone the regions are built from: sin² and cos of its half-angle, or whole faces.
 struct RegionCone {
@@ -167,7 +175,8 @@ struct KernelConstants {
     series: array<vec4<f32>, 3>,
     inv_half_angle: f32,
     gauss_k: f32,
-    ggx_k: f32,
+    // The cosine power n, or GGX's k.
+    power: f32,
     chord2_max: f32,
 }
 
@@ -175,7 +184,9 @@ fn kernel_constants() -> KernelConstants {
     return KernelConstants(params.series, params.inv_half_angle, params.gauss_k, params.cosine_power, params.chord2_max);
 }
 
-fn kernel_weight(c2: f32, k: KernelConstants) -> f32 {
+// `scale` = n'/n of a moments tap (cosine power only; 1 elsewhere): the lobe cosⁿ' widened to
+// n' = scale·n, times scale so that its integral stays that of cosⁿ.
+fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
     if (KERNEL == 0u) {
         return 1.0;
     } else if (KERNEL == 1u) {
@@ -188,7 +199,7 @@ fn kernel_weight(c2: f32, k: KernelConstants) -> f32 {
     } else if (KERNEL == 8u) {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
-        let q = 1.0 + c2 * k.ggx_k;
+        let q = 1.0 + c2 * k.power;
         return max(1.0 - 0.5 * c2, 0.0) / (q * q);
     }
     var u: f32;
@@ -201,7 +212,20 @@ fn kernel_weight(c2: f32, k: KernelConstants) -> f32 {
     } else {
         u = power_log(c2, k);
     }
-    return exp2_small(u);
+    return scale * exp2_small(scale * u);
+}
+
+// Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of
+// source texel i (`fallback`, its centre, where the texel is black), w = 1/(1 + n·v) with
+// v = 1 − |Σ L·Ω·d|/Σ L·Ω the energy's per-axis angular variance about the centroid.
+// Mirrors moment_tap in src/reference/gather.rs.
+fn moment_tap(i: u32, fallback: vec3<f32>, n: f32) -> vec4<f32> {
+    let m = moments[i];
+    let len2 = dot(m.xyz, m.xyz);
+    let inv = inverseSqrt(max(len2, 1e-37));
+    let v = max(1.0 - len2 * inv / max(m.w, 1e-37), 0.0);
+    let lit = m.w > 0.0 && len2 > 0.0;
+    return select(vec4(fallback, 1.0), vec4(m.xyz * inv, 1.0 / (1.0 + n * v)), lit);
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
@@ -309,11 +333,11 @@ struct Walked {
 }
 
 // One tap of a shared walk for one output texel.
-fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants) {
+fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) {
     let d = dir - axis;
     let c2 = dot(d, d);
     if (c2 <= k.chord2_max) {
-        (*taps).sum += value * kernel_weight(c2, k);
+        (*taps).sum += value * kernel_weight(c2, k, scale);
         (*taps).inside += 1u;
     }
 }
@@ -388,21 +412,27 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
                     dir = p * inverseSqrt(dot(p, p));
                 }
+                var scale = 1.0;
+                if (MOMENTS) {
+                    let mt = moment_tap(i, dir, kc.power);
+                    dir = mt.xyz;
+                    scale = mt.w;
+                }
                 if (count == 1u) {
                     // Alone, loading the value only inside the cone is faster on lavapipe.
                     let d = dir - axis0;
                     let c2 = dot(d, d);
                     if (c2 <= kc.chord2_max) {
-                        r0.sum += src[i] * kernel_weight(c2, kc);
+                        r0.sum += src[i] * kernel_weight(c2, kc, scale);
                         r0.inside += 1u;
                     }
                 } else {
                     let v = src[i];
-                    tap(&r0, dir, v, axis0, kc);
-                    tap(&r1, dir, v, axis1, kc);
+                    tap(&r0, dir, v, axis0, kc, scale);
+                    tap(&r1, dir, v, axis1, kc, scale);
                     if (count == 4u) {
-                        tap(&r2, dir, v, axis2, kc);
-                        tap(&r3, dir, v, axis3, kc);
+                        tap(&r2, dir, v, axis2, kc, scale);
+                        tap(&r3, dir, v, axis3, kc, scale);
                     }
                 }
             }
@@ -431,7 +461,9 @@ fn finish(out_index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
     } else {
         var value: vec3<f32>;
         if (sum.w > 0.0) {
-            value = sum.xyz / sum.w;
+            // A moments level's weights are the lobe's own (its integral is known), not
+            // normalised by the taps' solid angles.
+            value = sum.xyz / select(sum.w, params.lobe_integral, MOMENTS);
         } else {
             // No texel centre inside a sub-texel cone: its limit is the texel it points into.
             let t = src[nearest_texel(axis, params.src_size)];

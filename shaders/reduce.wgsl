@@ -34,3 +34,33 @@ fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     parent[(gid.z * n + gid.y) * n + gid.x] = vec4(sum / omega, 1.0);
 }
+
+// Energy moments of the base's texels (reference::reduce::level_moments): xyz = L·Ω·d and
+// w = L·Ω, L the mean of r, g and b; `child` is the base and `child_size` its face size.
+@compute @workgroup_size(8, 8, 1)
+fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = params.child_size;
+    if (gid.x >= n || gid.y >= n) {
+        return;
+    }
+    let i = (gid.z * n + gid.y) * n + gid.x;
+    let t = table[i];
+    let v = child[i];
+    let e = (v.x + v.y + v.z) / 3.0 * t.w;
+    parent[i] = vec4(e * t.xyz, e);
+}
+
+// A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::moments_pyramid).
+@compute @workgroup_size(8, 8, 1)
+fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = params.child_size / 2u;
+    if (gid.x >= n || gid.y >= n) {
+        return;
+    }
+    let m = params.child_size;
+    var sum = vec4<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        sum += child[(gid.z * m + 2u * gid.y + k / 2u) * m + 2u * gid.x + k % 2u];
+    }
+    parent[(gid.z * n + gid.y) * n + gid.x] = sum;
+}

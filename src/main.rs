@@ -140,6 +140,10 @@ struct FilterArgs {
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
     exclude_base: bool,
+    /// For --source pyramid: gather pyramid texels as box averages at their centres (the kernel
+    /// narrowed by the box) instead of by their energy moments (cosine-power kernels)
+    #[arg(long)]
+    no_moments: bool,
     /// Let the plan choose, per level, the cheapest source whose predicted error
     /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
     #[arg(long, value_name = "E")]
@@ -390,6 +394,7 @@ fn settings(f: &FilterArgs) -> Settings {
     }
     s.max_error = f.max_error;
     s.exclude_base |= f.exclude_base;
+    s.pyramid_moments &= !f.no_moments;
     s
 }
 
@@ -968,7 +973,9 @@ fn calibrate(dir: &Path, size: u32, settings: &Settings, executor: &Executor) ->
     }
     println!(
         "C (worst over maps) = {worst_all:.4}; the model uses {}",
-        cubefilter::plan::PYRAMID_ERROR_CONSTANT
+        cubefilter::plan::pyramid_error_constant(
+            settings.pyramid_moments && settings.kernel == cubefilter::plan::Kernel::CosinePower
+        )
     );
     Ok(())
 }

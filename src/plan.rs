@@ -289,6 +289,9 @@ pub struct Settings {
     pub max_error: Option<f64>,
     /// Level 0 is a plain copy of the source, not filtered (cmft's "exclude base").
     pub exclude_base: bool,
+    /// Cosine-power levels gather a pyramid source by its energy moments (`LevelPlan::moments`);
+    /// off, as box averages at the texel centres with the kernel narrowed by the box.
+    pub pyramid_moments: bool,
 }
 
 /// Where the levels of a plan gather from (the speed / accuracy trade).
@@ -305,13 +308,23 @@ pub enum SourcePolicy {
 }
 
 /// Predicted error (solid-angle-weighted relative L1 against exact) of gathering a kernel
-/// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base. The
-/// box reduction's widening is compensated to second order (see `Plan::new`); what remains
-/// falls as 1/k². The constant covers the worst level of the twelve bundled HDRIs at 128²,
-/// measured by `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (worst 0.052,
-/// warehouse.exr; README, "Speed and accuracy").
-pub fn pyramid_error_model(k: f64) -> f64 {
-    PYRAMID_ERROR_CONSTANT / (k * k)
+/// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
+/// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
+/// The constants cover the worst level of the twelve bundled HDRIs at 128², measured by
+/// `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (`--no-moments` for the
+/// box): moments worst 0.0145 (dawn.exr), box 0.052 (warehouse.exr); README, "Speed and
+/// accuracy".
+pub fn pyramid_error_model(k: f64, moments: bool) -> f64 {
+    pyramid_error_constant(moments) / (k * k)
+}
+
+/// The calibrated constant of [`pyramid_error_model`].
+pub fn pyramid_error_constant(moments: bool) -> f64 {
+    if moments {
+        PYRAMID_MOMENTS_ERROR_CONSTANT
+    } else {
+        PYRAMID_ERROR_CONSTANT
+    }
 }
 
 /// Smallest face size a pyramid source may have.
@@ -326,8 +339,11 @@ pub const DEFAULT_MIN_KERNEL_TEXELS: f64 = 0.7;
 /// on its sharpest level, K = 1 by 1.7 %).
 pub const GGX_MIN_KERNEL_TEXELS: f64 = 1.0;
 
-/// Calibrated constant of [`pyramid_error_model`].
+/// Calibrated constant of [`pyramid_error_model`] for box averages.
 pub const PYRAMID_ERROR_CONSTANT: f64 = 0.06;
+
+/// Calibrated constant of [`pyramid_error_model`] for moments.
+pub const PYRAMID_MOMENTS_ERROR_CONSTANT: f64 = 0.015;
 
 impl Default for Settings {
     fn default() -> Self {
@@ -356,6 +372,7 @@ impl Settings {
             min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
+            pyramid_moments: true,
         }
     }
 
@@ -377,6 +394,7 @@ impl Settings {
             min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
+            pyramid_moments: true,
         }
     }
 
@@ -398,6 +416,7 @@ impl Settings {
             min_kernel_texels: GGX_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
+            pyramid_moments: true,
         }
     }
 
@@ -560,6 +579,28 @@ fn narrow_kernel(
     }
 }
 
+/// How far past a moments level's cone its walk must reach: a texel's energy centroid lies
+/// anywhere in its footprint, whose half-diagonal is at most atan(√2/N) (at a face centre).
+pub fn moment_reach(source_size: u32) -> f64 {
+    (std::f64::consts::SQRT_2 / source_size as f64).atan()
+}
+
+/// Half-angle of the cone a level's regions are built from: its cone, widened by
+/// `moment_reach` for a moments level.
+pub fn region_half_angle(lp: &LevelPlan) -> f64 {
+    lp.half_angle_rad
+        + if lp.moments {
+            moment_reach(lp.source_size)
+        } else {
+            0.0
+        }
+}
+
+/// ∫ cosⁿθ dΩ over the cone of half-angle θmax: 2π(1 − cosⁿ⁺¹θmax)/(n + 1).
+pub fn cosine_power_integral(n: f64, half_angle_rad: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos().powf(n + 1.0)) / (n + 1.0)
+}
+
 /// Deepest pyramid level of a base: halving stays exact (a parent texel's footprint is the
 /// union of its four children's) only while the face size is even.
 pub fn max_pyramid_level(base_size: u32) -> u32 {
@@ -599,6 +640,14 @@ pub struct LevelPlan {
     /// Predicted relative L1 error of this level's source choice against exact (0 for the
     /// base; the chain's error is what its schedule means, not an approximation).
     pub predicted_error: f64,
+    /// Gather from the pyramid by its moments: every pyramid texel's energy placed at its
+    /// energy centroid, the lobe cosⁿ widened by the energy's spread v about it (n' = n/(1 + nv),
+    /// scaled by n'/n to keep its integral), the sum divided by the lobe's integral. To second
+    /// order this is what the base's texels inside the pyramid texel would give, a bright small
+    /// light included, which the box average moves to the texel centre.
+    pub moments: bool,
+    /// ∫ cosⁿθ dΩ over the cone: 2π(1 − cosⁿ⁺¹θmax)/(n + 1) (the normaliser of a moments gather).
+    pub lobe_integral: f64,
 }
 
 /// The whole bake, level by level.
@@ -707,18 +756,23 @@ impl Plan {
             while deepest > 0 && (base_size >> deepest) < MIN_PYRAMID_FACE.min(base_size) {
                 deepest -= 1;
             }
+            // Whether a pyramid source would be gathered by moments (see below).
+            let by_moments = settings.pyramid_moments
+                && settings.kernel == Kernel::CosinePower
+                && settings.solid_angle_weighting;
+            let model = |k: f64| pyramid_error_model(k, by_moments);
             let (source, predicted_error) = match (settings.max_error, settings.source) {
                 _ if copy_source => (Source::Base, 0.0),
                 (Some(budget), _) => {
                     // The coarsest pyramid level whose predicted error fits the budget.
                     let mut p = 0;
-                    while p < deepest && pyramid_error_model(texels_at(p + 1)) <= budget {
+                    while p < deepest && model(texels_at(p + 1)) <= budget {
                         p += 1;
                     }
                     if p == 0 {
                         (Source::Base, 0.0)
                     } else {
-                        (Source::Pyramid(p), pyramid_error_model(texels_at(p)))
+                        (Source::Pyramid(p), model(texels_at(p)))
                     }
                 }
                 (None, Some(SourcePolicy::Exact)) => (Source::Base, 0.0),
@@ -737,7 +791,7 @@ impl Plan {
                     }
                     match p {
                         0 => (Source::Base, 0.0),
-                        p => (Source::Pyramid(p), pyramid_error_model(texels_at(p))),
+                        p => (Source::Pyramid(p), model(texels_at(p))),
                     }
                 }
                 (None, None) => (source, 0.0),
@@ -750,7 +804,12 @@ impl Plan {
             // A pyramid texel is the base box-filtered over its footprint, which widens the
             // kernel by the box's variance, h²/12 per axis (h = its angle, 2/N at a face centre).
             // Gather with a kernel narrower by that much, so the two together have the asked width.
+            // Cosine-power lobes over a pyramid with solid-angle weighting gather by moments
+            // instead: each pyramid texel's energy at its centroid, the lobe widened by its
+            // spread (see `LevelPlan::moments`), so the kernel keeps its asked width.
+            let moments = matches!(source, Source::Pyramid(_)) && by_moments;
             let (half_angle_rad, cosine_power) = match source {
+                Source::Pyramid(_) if moments => (half_angle_rad, cosine_power),
                 Source::Pyramid(_) => {
                     let h = 2.0 / source_size as f64;
                     let narrowed = (sigma * sigma - h * h / 12.0)
@@ -783,6 +842,8 @@ impl Plan {
                 solid_angle_weighting: settings.solid_angle_weighting,
                 fixup: settings.fixup,
                 predicted_error,
+                moments,
+                lobe_integral: cosine_power_integral(cosine_power, half_angle_rad),
             });
         }
         Ok(Plan {

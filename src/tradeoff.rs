@@ -154,6 +154,14 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             }),
         ));
     }
+    // The preset's pyramid without moments: what they buy (cosine-power kernels).
+    v.push((
+        format!("{} box", pyramid_name(base.min_kernel_texels)),
+        with(&|s| {
+            s.source = Some(SourcePolicy::Pyramid);
+            s.pyramid_moments = false;
+        }),
+    ));
     for e in [0.01, 0.005, 0.002] {
         v.push((format!("max-error {e}"), with(&|s| s.max_error = Some(e))));
     }

@@ -203,7 +203,7 @@ fn gpu_pyramid_bakes_match_cpu() {
         ("bridge-64", load("bridge.exr", 64)),
     ];
     for (name, base) in cases {
-        for k in [1.0, 2.0] {
+        for k in [0.7, 1.0, 2.0] {
             let plan = Plan::new(base.face_size, &pyramid_settings(k)).unwrap();
             assert!(pyramid_levels(&plan) > 0, "{name} K={k}: no pyramid level");
             let (g, reports) = gpu
@@ -233,14 +233,18 @@ fn gpu_pyramid_bakes_match_cpu() {
                 pyramid_levels(&plan),
                 plan.levels.len()
             );
+            // Pyramid levels gather by moments, whose spread v = 1 − |Σ L·Ω·d|/Σ L·Ω cancels in
+            // f32 to ~1e-7 absolute; the lobe exponent n·v magnifies that near the rim (n up
+            // to 2049): per texel within 1e-3 relative, L1 within 1e-4 (the pyramid's own error
+            // against exact is 10–100× larger).
             assert_cubes_close(
                 &format!("gpu-pyramid-{name}-K{k}"),
                 &g,
                 &c,
-                1e-4,
+                1e-3,
                 1e-4,
                 0.0,
-                2e-5,
+                1e-4,
             );
         }
     }
@@ -372,4 +376,37 @@ fn max_error_budget_is_met() {
             assert!(e <= budget, "level {m} on the GPU: {e:e} over the budget");
         }
     }
+}
+
+#[test]
+fn moments_keep_small_lights_in_place() {
+    // warehouse.exr, lit by small bright lamps, the bundled map the box pyramid handles worst:
+    // a lamp inside a pyramid texel moves to the texel's centre in a box average, and stays
+    // where it is in the texel's energy centroid. Measured at 128², K = 0.7 (relative L1 over
+    // all levels): box 1.2e-2, moments 1.6e-3.
+    let base = load("warehouse.exr", 128);
+    let exact = cpu_bake(&base, &Plan::new(128, &exact_settings()).unwrap());
+    let mut errors = Vec::new();
+    for moments in [false, true] {
+        let mut s = pyramid_settings(0.7);
+        s.pyramid_moments = moments;
+        let plan = Plan::new(128, &s).unwrap();
+        assert!(plan
+            .levels
+            .iter()
+            .all(|l| l.moments == (moments && matches!(l.source, Source::Pyramid(_)))));
+        let cube = cpu_bake(&base, &plan);
+        errors.push(cubefilter::tradeoff::cube_metrics(&cube, &exact).rel_l1);
+    }
+    println!(
+        "warehouse 128² K=0.7 rel L1: box {:.2e}, moments {:.2e}",
+        errors[0], errors[1]
+    );
+    assert!(errors[1] < 3e-3, "moments: {:.2e}", errors[1]);
+    assert!(
+        errors[1] * 4.0 < errors[0],
+        "box {:.2e} vs moments {:.2e}",
+        errors[0],
+        errors[1]
+    );
 }

@@ -69,7 +69,7 @@ fn gather_params_layout_matches_wgsl() {
         region_sin,
         region_sin2,
         region_cos,
-        _pad3,
+        lobe_integral,
         series,
     );
     assert_eq!(

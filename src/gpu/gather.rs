@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::cube;
-use crate::plan::{Kernel, LevelPlan};
+use crate::plan::{region_half_angle, Kernel, LevelPlan};
 use crate::reference::region;
 
 use super::{shaders, storage_entry, uniform_entry};
@@ -32,7 +32,7 @@ pub struct GatherParams {
     pub region_sin: f32,
     pub region_sin2: f32,
     pub region_cos: f32,
-    pub _pad3: u32,
+    pub lobe_integral: f32,
     pub series: [[f32; 4]; 3],
 }
 
@@ -176,7 +176,7 @@ pub fn schedule_applies(lp: &LevelPlan, all_texels: bool, schedule: Schedule) ->
         Schedule::Quad | Schedule::WideQuad => {
             !all_texels
                 && lp.face_size >= 2
-                && !region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces
+                && !region::region_cone(region_half_angle(lp), lp.source_size).whole_faces
         }
     }
 }
@@ -209,8 +209,8 @@ pub fn schedule(
 /// Half-angle of the cone a level's walks cover under `schedule`.
 pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
     match schedule {
-        Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
-        Schedule::Quad | Schedule::WideQuad => lp.half_angle_rad + quad_radius_rad(lp),
+        Schedule::PerTexel | Schedule::Wide => region_half_angle(lp),
+        Schedule::Quad | Schedule::WideQuad => region_half_angle(lp) + quad_radius_rad(lp),
     }
 }
 
@@ -246,7 +246,7 @@ fn f32_at_most(x: f64) -> f32 {
 impl GatherParams {
     /// The level's constants; the per-tile fields (rows, chunk) are set by the caller.
     pub fn for_level(lp: &LevelPlan, all_texels: bool) -> Self {
-        let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
+        let cone = region::region_cone(region_half_angle(lp), lp.source_size);
         let sigma = lp.half_angle_rad / 3.0;
         let mut flags = 0;
         if all_texels {
@@ -270,6 +270,7 @@ impl GatherParams {
             region_sin: cone.sin2.sqrt() as f32,
             region_sin2: cone.sin2 as f32,
             region_cos: cone.cos as f32,
+            lobe_integral: lp.lobe_integral as f32,
             series: if lp.kernel == Kernel::CosinePower {
                 power_series(lp.cosine_power)
             } else {
@@ -307,11 +308,15 @@ pub struct GatherPipelines {
     module: wgpu::ShaderModule,
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
-    pipelines: std::sync::Mutex<std::collections::HashMap<(u32, Schedule), wgpu::ComputePipeline>>,
+    pipelines:
+        std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
     /// Layout of the passes that read a normalizer table: weight.wgsl and reduce.wgsl.
     pub weight_layout: wgpu::BindGroupLayout,
     pub weight: wgpu::ComputePipeline,
     pub reduce: wgpu::ComputePipeline,
+    /// The base's energy moments and their 2×2 sums (reduce.wgsl), for moments levels.
+    pub moments_base: wgpu::ComputePipeline,
+    pub moments_reduce: wgpu::ComputePipeline,
 }
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
@@ -338,6 +343,7 @@ impl GatherPipelines {
                 storage_entry(3, false),
                 storage_entry(4, false),
                 storage_entry(5, false),
+                storage_entry(6, true),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -380,6 +386,8 @@ impl GatherPipelines {
         };
         let weight = table_pass("weight", shaders::WEIGHT_WGSL);
         let reduce = table_pass("reduce", shaders::REDUCE_WGSL);
+        let moments_base = table_pass("moments_base", shaders::REDUCE_WGSL);
+        let moments_reduce = table_pass("moments_reduce", shaders::REDUCE_WGSL);
         GatherPipelines {
             layout,
             pipeline_layout,
@@ -388,6 +396,8 @@ impl GatherPipelines {
             weight_layout,
             weight,
             reduce,
+            moments_base,
+            moments_reduce,
         }
     }
 
@@ -396,10 +406,11 @@ impl GatherPipelines {
         device: &wgpu::Device,
         kernel: u32,
         schedule: Schedule,
+        moments: bool,
     ) -> wgpu::ComputePipeline {
         let mut pipelines = self.pipelines.lock().expect("pipeline cache poisoned");
         pipelines
-            .entry((kernel, schedule))
+            .entry((kernel, schedule, moments))
             .or_insert_with(|| {
                 let (entry, name) = match schedule {
                     Schedule::PerTexel => ("gather", "texel"),
@@ -408,12 +419,18 @@ impl GatherPipelines {
                     Schedule::WideQuad => ("gather_wide_quad", "wide_quad"),
                 };
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(&format!("cubefilter.gather.kernel{kernel}.{name}")),
+                    label: Some(&format!(
+                        "cubefilter.gather.kernel{kernel}.{name}{}",
+                        if moments { ".moments" } else { "" }
+                    )),
                     layout: Some(&self.pipeline_layout),
                     module: &self.module,
                     entry_point: Some(entry),
                     compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &[("KERNEL", kernel as f64)],
+                        constants: &[
+                            ("KERNEL", kernel as f64),
+                            ("MOMENTS", moments as u32 as f64),
+                        ],
                         zero_initialize_workgroup_memory: false,
                     },
                     cache: None,
@@ -426,7 +443,7 @@ impl GatherPipelines {
 /// Estimated texel visits of one walk, for sizing tiles.
 pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> f64 {
     let n = lp.source_size as f64;
-    let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
+    let cone = region::region_cone(region_half_angle(lp), lp.source_size);
     if all_texels || cone.whole_faces {
         6.0 * n * n
     } else {

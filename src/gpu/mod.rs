@@ -275,8 +275,12 @@ impl Gpu {
                 options.min_quad_efficiency,
                 options.schedule,
             );
-            self.gather
-                .pipeline(&self.device, gather::shader_kernel(lp), schedule);
+            self.gather.pipeline(
+                &self.device,
+                gather::shader_kernel(lp),
+                schedule,
+                lp.moments,
+            );
             self.table(lp.source_size);
             // The reductions down to a pyramid source read the table of every finer size.
             if let Source::Pyramid(p) = lp.source {
@@ -325,6 +329,8 @@ impl Gpu {
         let mut pyramid: Vec<wgpu::Buffer> = vec![base_buffer.clone()];
         // Solid-angle-weighted copies of the levels that serve as sources, made once each.
         let mut weighted: HashMap<Source, wgpu::Buffer> = HashMap::new();
+        // Energy moments of the pyramid levels moments levels read; index 0 the base's.
+        let mut moments: Vec<wgpu::Buffer> = Vec::new();
         let mut levels = Vec::with_capacity(plan.levels.len());
         let mut reports = Vec::with_capacity(plan.levels.len());
         for lp in &plan.levels {
@@ -348,13 +354,31 @@ impl Gpu {
                 let w = self.weight_source(raw, lp.source_size, lp.solid_angle_weighting)?;
                 weighted.insert(lp.source, w);
             }
+            let level_moments = match lp.source {
+                Source::Pyramid(p) if lp.moments && !lp.copy_source => {
+                    if moments.is_empty() {
+                        moments.push(self.moments_pass(&base_buffer, base.face_size, true)?);
+                    }
+                    while moments.len() <= p as usize {
+                        let k = moments.len() as u32;
+                        let next = self.moments_pass(
+                            &moments[k as usize - 1],
+                            base.face_size >> (k - 1),
+                            false,
+                        )?;
+                        moments.push(next);
+                    }
+                    Some(&moments[p as usize])
+                }
+                _ => None,
+            };
             let (dst, counts) = if lp.copy_source {
                 // GGX level 0 (r = 0): the base itself, bit for bit (the plan's source is the base).
                 let label = format!("cubefilter.level{}", lp.level);
                 let dst = self.level_buffer(&label, lp.face_size, Some(&base.texels))?;
                 (dst, TapCounts::default())
             } else {
-                self.gather_level(lp, &weighted[&lp.source], options)?
+                self.gather_level(lp, &weighted[&lp.source], level_moments, options)?
             };
             let n = lp.face_size;
             let seam_before = if lp.fixup.mode.is_edge_pass() || lp.average_faces {
@@ -451,6 +475,33 @@ impl Gpu {
         Ok(out)
     }
 
+    /// Energy moments (reduce.wgsl): of the base texels themselves (`of_base`, `src` the raw
+    /// base of face size `size`), or of a pyramid level from its children's (`src` the moments
+    /// of face size `size`).
+    fn moments_pass(&self, src: &wgpu::Buffer, size: u32, of_base: bool) -> Result<wgpu::Buffer> {
+        let n = if of_base { size } else { size / 2 };
+        let out = self.level_buffer(&format!("cubefilter.moments.{n}"), n, None)?;
+        let params = ReduceParams {
+            child_size: size,
+            ..Default::default()
+        };
+        let pipeline = if of_base {
+            &self.gather.moments_base
+        } else {
+            &self.gather.moments_reduce
+        };
+        self.table_pass(
+            "cubefilter.moments",
+            pipeline,
+            bytemuck::bytes_of(&params),
+            size,
+            src,
+            &out,
+            [n.div_ceil(8), n.div_ceil(8), FACES as u32],
+        );
+        Ok(out)
+    }
+
     /// Encodes and submits one pass of the (uniform, normalizer table, source, destination)
     /// layout that weight.wgsl and reduce.wgsl share.
     #[allow(clippy::too_many_arguments)]
@@ -515,6 +566,7 @@ impl Gpu {
         &self,
         lp: &LevelPlan,
         src: &wgpu::Buffer,
+        moments: Option<&wgpu::Buffer>,
         options: &GpuOptions,
     ) -> Result<(wgpu::Buffer, TapCounts)> {
         let n = lp.face_size;
@@ -639,11 +691,19 @@ impl Gpu {
                     binding: 5,
                     resource: counts.as_entire_binding(),
                 },
+                // Read by moments levels only; others bind their source there.
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: moments.unwrap_or(src).as_entire_binding(),
+                },
             ],
         });
-        let pipeline = self
-            .gather
-            .pipeline(&self.device, gather::shader_kernel(lp), schedule);
+        let pipeline = self.gather.pipeline(
+            &self.device,
+            gather::shader_kernel(lp),
+            schedule,
+            moments.is_some(),
+        );
         // Output texels per workgroup along x and y.
         let group = match schedule {
             gather::Schedule::PerTexel => 8,
@@ -790,8 +850,8 @@ pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffe
 /// Device memory a bake needs, planned before anything is allocated (RGBA f32 texels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryPlan {
-    /// Everything alive at the peak, an upper bound: base, pyramid, solid-angle-weighted
-    /// sources, normalizer tables, kept chain levels, and the largest level's output,
+    /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
+    /// solid-angle-weighted sources, normalizer tables, kept chain levels, and the largest level's output,
     /// partial sums and readback copy.
     pub peak_bytes: u64,
     /// The largest single buffer (a full-resolution level).
@@ -815,6 +875,12 @@ impl MemoryPlan {
             .max()
             .unwrap_or(0);
         let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
+        // Energy moments, of the base and of every pyramid level, where a level uses them.
+        let moments = if plan.levels.iter().any(|l| l.moments) {
+            base + pyramid
+        } else {
+            0
+        };
         let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
         sources.sort_unstable();
         sources.dedup();
@@ -839,7 +905,7 @@ impl MemoryPlan {
         // Output, partial sums and readback copy of the largest level, and its tap counts
         // (8 bytes a texel, and their readback copy).
         MemoryPlan {
-            peak_bytes: base + pyramid + weighted_and_tables + chain + 4 * largest_output,
+            peak_bytes: base + pyramid + moments + weighted_and_tables + chain + 4 * largest_output,
             largest_buffer_bytes: base.max(largest_output),
         }
     }

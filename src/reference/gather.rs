@@ -66,6 +66,27 @@ impl Falloff {
     }
 }
 
+/// A pyramid level's energy moments (`reduce::moments_pyramid`) and the lobe's integral: what
+/// a moments gather (`LevelPlan::moments`) reads besides the level itself.
+#[derive(Clone, Copy, Debug)]
+pub struct Moments<'a> {
+    pub texels: &'a [[f64; 4]],
+    pub lobe_integral: f64,
+}
+
+/// Where a pyramid texel's energy sits and how the lobe widens for it: the energy centroid
+/// (the table direction where the texel is black) and 1/(1 + n·v), v = 1 − |Σ L·Ω·d|/Σ L·Ω
+/// the energy's per-axis angular variance about the centroid.
+pub fn moment_tap(m: [f64; 4], direction: [f64; 3], n: f64) -> ([f64; 3], f64) {
+    let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
+    if m[3] > 0.0 && len > 0.0 {
+        let v = (1.0 - len / m[3]).max(0.0);
+        ([m[0] / len, m[1] / len, m[2] / len], 1.0 / (1.0 + n * v))
+    } else {
+        (direction, 1.0)
+    }
+}
+
 /// What one gather visited.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TapCounts {
@@ -89,6 +110,7 @@ pub fn gather(
     falloff: &Falloff,
     cone: &RegionCone,
     solid_angle_weighting: bool,
+    moments: Option<Moments>,
     axis: [f64; 3],
     walk: Walk,
 ) -> ([f64; 4], TapCounts) {
@@ -99,7 +121,11 @@ pub fn gather(
     let tap = |idx: usize, counts: &mut TapCounts, sum: &mut [f64; 3], weight_sum: &mut f64| {
         counts.visited += 1;
         let t = &table[idx];
-        let c2 = cube::chord2(t.direction, axis);
+        let (direction, scale) = match moments {
+            Some(m) => moment_tap(m.texels[idx], t.direction, falloff.cosine_power),
+            None => (t.direction, 1.0),
+        };
+        let c2 = cube::chord2(direction, axis);
         if c2 <= falloff.chord2_max {
             counts.inside += 1;
             let omega = if solid_angle_weighting {
@@ -107,7 +133,12 @@ pub fn gather(
             } else {
                 1.0
             };
-            let w = falloff.weight(c2) * omega;
+            let w = if moments.is_some() {
+                // cosⁿ' with n' = scale·n, times scale to keep the lobe's integral.
+                scale * (scale * falloff.cosine_power * (-0.5 * c2).ln_1p()).exp() * omega
+            } else {
+                falloff.weight(c2) * omega
+            };
             let v = src.texels[idx];
             for ch in 0..3 {
                 sum[ch] += w * v[ch] as f64;
@@ -148,11 +179,15 @@ pub fn gather(
             }
         }
     }
+    let normaliser = match moments {
+        Some(m) => m.lobe_integral,
+        None => weight_sum,
+    };
     let value = if weight_sum > 0.0 {
         [
-            sum[0] / weight_sum,
-            sum[1] / weight_sum,
-            sum[2] / weight_sum,
+            sum[0] / normaliser,
+            sum[1] / normaliser,
+            sum[2] / normaliser,
             1.0,
         ]
     } else {

@@ -15,7 +15,7 @@ use crate::plan::{LevelPlan, Plan, Source};
 use crate::report::LevelReport;
 use crate::seam;
 
-pub use gather::{Falloff, TapCounts, Walk};
+pub use gather::{Falloff, Moments, TapCounts, Walk};
 
 /// Runs `plan` over `base` on the CPU. `progress` is told each finished level.
 pub fn bake(
@@ -31,7 +31,13 @@ pub fn bake(
         Source::Pyramid(p) => Some(p),
         _ => None,
     });
-    let pyramid = reduce::pyramid(base, depth.max().unwrap_or(0));
+    let depth = depth.max().unwrap_or(0);
+    let pyramid = reduce::pyramid(base, depth);
+    let moments = if plan.levels.iter().any(|l| l.moments) {
+        reduce::moments_pyramid(base, depth)
+    } else {
+        Vec::new()
+    };
     for lp in &plan.levels {
         let start = Instant::now();
         let src = match lp.source {
@@ -50,7 +56,11 @@ pub fn bake(
         let (mut out, counts) = if lp.copy_source {
             (src.clone(), TapCounts::default())
         } else {
-            filter_level(src, table, lp, walk)
+            let m = match lp.source {
+                Source::Pyramid(p) if lp.moments => Some(moments[p as usize].as_slice()),
+                _ => None,
+            };
+            filter_level_with(src, table, m, lp, walk)
         };
         let seam_before =
             (lp.fixup.mode.is_edge_pass() || lp.average_faces).then(|| seam::seam_stats(&out));
@@ -68,16 +78,36 @@ pub fn bake(
     (Cubemap { levels }, reports)
 }
 
-/// One level's gather over every output texel, split across the machine's cores.
+/// One level's gather over every output texel, split across the machine's cores. A moments
+/// level (`LevelPlan::moments`) takes `src`'s texels as points at their centres.
 pub fn filter_level(
     src: &CubeLevel,
     table: &[cube::TexelInfo],
     lp: &LevelPlan,
     walk: Walk,
 ) -> (CubeLevel, TapCounts) {
+    let own = lp.moments.then(|| reduce::level_moments(src, table));
+    filter_level_with(src, table, own.as_deref(), lp, walk)
+}
+
+/// `filter_level` with the energy moments of `src` (a pyramid level) for a moments level.
+pub fn filter_level_with(
+    src: &CubeLevel,
+    table: &[cube::TexelInfo],
+    moments: Option<&[[f64; 4]]>,
+    lp: &LevelPlan,
+    walk: Walk,
+) -> (CubeLevel, TapCounts) {
     let n = lp.face_size;
     let falloff = Falloff::new(lp);
-    let cone = region::region_cone(lp.half_angle_rad, src.face_size);
+    let moments = moments.filter(|_| lp.moments).map(|texels| Moments {
+        texels,
+        lobe_integral: lp.lobe_integral,
+    });
+    let cone = region::region_cone(
+        crate::plan::region_half_angle(lp).min(std::f64::consts::PI),
+        src.face_size,
+    );
     let total = FACES * (n * n) as usize;
     let threads = std::thread::available_parallelism()
         .map(|t| t.get())
@@ -112,6 +142,7 @@ pub fn filter_level(
                             falloff,
                             cone,
                             lp.solid_angle_weighting,
+                            moments,
                             axis,
                             walk,
                         );

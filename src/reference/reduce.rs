@@ -46,3 +46,56 @@ pub fn pyramid(base: &CubeLevel, depth: u32) -> Vec<CubeLevel> {
         .all(|l| l.texels.len() == FACES * (l.face_size as usize).pow(2)));
     levels
 }
+
+/// Luminance of a texel for the energy moments: the mean of its three channels.
+pub fn moment_luminance(v: [f32; 4]) -> f64 {
+    (v[0] as f64 + v[1] as f64 + v[2] as f64) / 3.0
+}
+
+/// Energy moments of `level`'s texels, each a point at its centre: xyz = L·Ω·d, w = L·Ω.
+pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 4]> {
+    level
+        .texels
+        .iter()
+        .zip(table)
+        .map(|(v, t)| {
+            let e = moment_luminance(*v) * t.solid_angle;
+            [
+                e * t.direction[0],
+                e * t.direction[1],
+                e * t.direction[2],
+                e,
+            ]
+        })
+        .collect()
+}
+
+/// The energy moments of every pyramid level down to `depth` (index p for base >> p): each
+/// texel's Σ L·Ω·d and Σ L·Ω over the base texels it holds. Mirrors `moments_reduce` in
+/// shaders/reduce.wgsl.
+pub fn moments_pyramid(base: &CubeLevel, depth: u32) -> Vec<Vec<[f64; 4]>> {
+    let mut levels = vec![level_moments(base, &cube::texel_table(base.face_size))];
+    for _ in 0..depth {
+        let child = levels.last().expect("level 0 is there");
+        let m = base.face_size >> (levels.len() - 1);
+        let n = m / 2;
+        let mut parent = vec![[0.0f64; 4]; FACES * (n * n) as usize];
+        for face in 0..FACES {
+            for y in 0..n {
+                for x in 0..n {
+                    let out =
+                        &mut parent[(face * n as usize + y as usize) * n as usize + x as usize];
+                    for k in 0..4u32 {
+                        let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
+                        let c = child[(face * m as usize + cy as usize) * m as usize + cx as usize];
+                        for i in 0..4 {
+                            out[i] += c[i];
+                        }
+                    }
+                }
+            }
+        }
+        levels.push(parent);
+    }
+    levels
+}
