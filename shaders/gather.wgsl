@@ -427,12 +427,25 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                         r0.inside += 1u;
                     }
                 } else {
-                    let v = src[i];
-                    tap(&r0, dir, v, axis0, kc, scale);
-                    tap(&r1, dir, v, axis1, kc, scale);
-                    if (count == 4u) {
-                        tap(&r2, dir, v, axis2, kc, scale);
-                        tap(&r3, dir, v, axis3, kc, scale);
+                    // A moments walk reaches past the cones (`moment_reach`): load the value only
+                    // where a centroid is inside one of them.
+                    var any_inside = true;
+                    if (MOMENTS) {
+                        let d0 = dir - axis0;
+                        let d1 = dir - axis1;
+                        let d2 = dir - axis2;
+                        let d3 = dir - axis3;
+                        let c2 = min(min(dot(d0, d0), dot(d1, d1)), min(dot(d2, d2), dot(d3, d3)));
+                        any_inside = c2 <= kc.chord2_max;
+                    }
+                    if (any_inside) {
+                        let v = src[i];
+                        tap(&r0, dir, v, axis0, kc, scale);
+                        tap(&r1, dir, v, axis1, kc, scale);
+                        if (count == 4u) {
+                            tap(&r2, dir, v, axis2, kc, scale);
+                            tap(&r3, dir, v, axis3, kc, scale);
+                        }
                     }
                 }
             }

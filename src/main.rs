@@ -140,10 +140,11 @@ struct FilterArgs {
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
     exclude_base: bool,
-    /// For --source pyramid: gather pyramid texels as box averages at their centres (the kernel
-    /// narrowed by the box) instead of by their energy moments (cosine-power kernels)
+    /// For --source pyramid and --max-error, cosine-power kernels: gather each pyramid texel by
+    /// its energy moments (its energy at its energy centroid, the lobe widened by its spread)
+    /// instead of as a box average at its centre: 2–6× lower error, about 1.5× the time
     #[arg(long)]
-    no_moments: bool,
+    moments: bool,
     /// Let the plan choose, per level, the cheapest source whose predicted error
     /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
     #[arg(long, value_name = "E")]
@@ -394,7 +395,7 @@ fn settings(f: &FilterArgs) -> Settings {
     }
     s.max_error = f.max_error;
     s.exclude_base |= f.exclude_base;
-    s.pyramid_moments &= !f.no_moments;
+    s.pyramid_moments |= f.moments;
     s
 }
 

@@ -289,8 +289,8 @@ pub struct Settings {
     pub max_error: Option<f64>,
     /// Level 0 is a plain copy of the source, not filtered (cmft's "exclude base").
     pub exclude_base: bool,
-    /// Cosine-power levels gather a pyramid source by its energy moments (`LevelPlan::moments`);
-    /// off, as box averages at the texel centres with the kernel narrowed by the box.
+    /// Cosine-power levels gather a pyramid source by its energy moments (`LevelPlan::moments`)
+    /// instead of as box averages at the texel centres with the kernel narrowed by the box.
     pub pyramid_moments: bool,
 }
 
@@ -311,9 +311,8 @@ pub enum SourcePolicy {
 /// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
 /// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
 /// The constants cover the worst level of the twelve bundled HDRIs at 128², measured by
-/// `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (`--no-moments` for the
-/// box): moments worst 0.0145 (dawn.exr), box 0.052 (warehouse.exr); README, "Speed and
-/// accuracy".
+/// `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (`--moments` for moments):
+/// box worst 0.052 (warehouse.exr), moments 0.0145 (dawn.exr); README, "Speed and accuracy".
 pub fn pyramid_error_model(k: f64, moments: bool) -> f64 {
     pyramid_error_constant(moments) / (k * k)
 }
@@ -372,7 +371,7 @@ impl Settings {
             min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
-            pyramid_moments: true,
+            pyramid_moments: false,
         }
     }
 
@@ -394,7 +393,7 @@ impl Settings {
             min_kernel_texels: DEFAULT_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
-            pyramid_moments: true,
+            pyramid_moments: false,
         }
     }
 
@@ -416,7 +415,7 @@ impl Settings {
             min_kernel_texels: GGX_MIN_KERNEL_TEXELS,
             max_error: None,
             exclude_base: false,
-            pyramid_moments: true,
+            pyramid_moments: false,
         }
     }
 

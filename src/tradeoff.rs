@@ -154,12 +154,22 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             }),
         ));
     }
-    // The preset's pyramid without moments: what they buy (cosine-power kernels).
+    // The preset's pyramid by moments: what they buy (cosine-power kernels).
+    for k in [base.min_kernel_texels, 1.0] {
+        v.push((
+            format!("{} moments", pyramid_name(k)),
+            with(&|s| {
+                s.source = Some(SourcePolicy::Pyramid);
+                s.min_kernel_texels = k;
+                s.pyramid_moments = true;
+            }),
+        ));
+    }
     v.push((
-        format!("{} box", pyramid_name(base.min_kernel_texels)),
+        "max-error 0.005 moments".to_string(),
         with(&|s| {
-            s.source = Some(SourcePolicy::Pyramid);
-            s.pyramid_moments = false;
+            s.max_error = Some(0.005);
+            s.pyramid_moments = true;
         }),
     ));
     for e in [0.01, 0.005, 0.002] {

@@ -203,8 +203,18 @@ fn gpu_pyramid_bakes_match_cpu() {
         ("bridge-64", load("bridge.exr", 64)),
     ];
     for (name, base) in cases {
-        for k in [0.7, 1.0, 2.0] {
-            let plan = Plan::new(base.face_size, &pyramid_settings(k)).unwrap();
+        for (k, moments) in [
+            (0.7, false),
+            (1.0, false),
+            (2.0, false),
+            (0.7, true),
+            (1.0, true),
+            (2.0, true),
+        ] {
+            let mut s = pyramid_settings(k);
+            s.pyramid_moments = moments;
+            let plan = Plan::new(base.face_size, &s).unwrap();
+            let name = format!("{name}{}", if moments { "-moments" } else { "" });
             assert!(pyramid_levels(&plan) > 0, "{name} K={k}: no pyramid level");
             let (g, reports) = gpu
                 .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
@@ -233,18 +243,19 @@ fn gpu_pyramid_bakes_match_cpu() {
                 pyramid_levels(&plan),
                 plan.levels.len()
             );
-            // Pyramid levels gather by moments, whose spread v = 1 − |Σ L·Ω·d|/Σ L·Ω cancels in
-            // f32 to ~1e-7 absolute; the lobe exponent n·v magnifies that near the rim (n up
-            // to 2049): per texel within 1e-3 relative, L1 within 1e-4 (the pyramid's own error
-            // against exact is 10–100× larger).
+            // By moments, the spread v = 1 − |Σ L·Ω·d|/Σ L·Ω cancels in f32 to ~1e-7 absolute
+            // and the lobe exponent n·v magnifies that near the rim (n up to 2049): per texel
+            // within 1e-3 relative, L1 within 1e-4 (the pyramid's own error against exact is
+            // 10–100× larger). Box averages: as every other gather.
+            let (rel, l1) = if moments { (1e-3, 1e-4) } else { (1e-4, 2e-5) };
             assert_cubes_close(
                 &format!("gpu-pyramid-{name}-K{k}"),
                 &g,
                 &c,
-                1e-3,
+                rel,
                 1e-4,
                 0.0,
-                1e-4,
+                l1,
             );
         }
     }

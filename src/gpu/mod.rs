@@ -851,8 +851,8 @@ pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffe
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryPlan {
     /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
-    /// solid-angle-weighted sources, normalizer tables, kept chain levels, and the largest level's output,
-    /// partial sums and readback copy.
+    /// solid-angle-weighted sources, normalizer tables, kept chain levels, and the largest
+    /// level's output, partial sums, readback copy and tap counts.
     pub peak_bytes: u64,
     /// The largest single buffer (a full-resolution level).
     pub largest_buffer_bytes: u64,
