@@ -427,8 +427,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                         r0.inside += 1u;
                     }
                 } else {
-                    // A moments walk reaches past the cones (`moment_reach`): load the value only
-                    // where a centroid is inside one of them.
+                    // A moments tap's centroid may leave every cone of the block: load the value
+                    // only where one holds it.
                     var any_inside = true;
                     if (MOMENTS) {
                         let d0 = dir - axis0;

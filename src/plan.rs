@@ -578,23 +578,6 @@ fn narrow_kernel(
     }
 }
 
-/// How far past a moments level's cone its walk must reach: a texel's energy centroid lies
-/// anywhere in its footprint, whose half-diagonal is at most atan(√2/N) (at a face centre).
-pub fn moment_reach(source_size: u32) -> f64 {
-    (std::f64::consts::SQRT_2 / source_size as f64).atan()
-}
-
-/// Half-angle of the cone a level's regions are built from: its cone, widened by
-/// `moment_reach` for a moments level.
-pub fn region_half_angle(lp: &LevelPlan) -> f64 {
-    lp.half_angle_rad
-        + if lp.moments {
-            moment_reach(lp.source_size)
-        } else {
-            0.0
-        }
-}
-
 /// ∫ cosⁿθ dΩ over the cone of half-angle θmax: 2π(1 − cosⁿ⁺¹θmax)/(n + 1).
 pub fn cosine_power_integral(n: f64, half_angle_rad: f64) -> f64 {
     2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos().powf(n + 1.0)) / (n + 1.0)

@@ -3,7 +3,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::cube;
-use crate::plan::{region_half_angle, Kernel, LevelPlan};
+use crate::plan::{Kernel, LevelPlan};
 use crate::reference::region;
 
 use super::{shaders, storage_entry, uniform_entry};
@@ -176,7 +176,7 @@ pub fn schedule_applies(lp: &LevelPlan, all_texels: bool, schedule: Schedule) ->
         Schedule::Quad | Schedule::WideQuad => {
             !all_texels
                 && lp.face_size >= 2
-                && !region::region_cone(region_half_angle(lp), lp.source_size).whole_faces
+                && !region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces
         }
     }
 }
@@ -209,8 +209,8 @@ pub fn schedule(
 /// Half-angle of the cone a level's walks cover under `schedule`.
 pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
     match schedule {
-        Schedule::PerTexel | Schedule::Wide => region_half_angle(lp),
-        Schedule::Quad | Schedule::WideQuad => region_half_angle(lp) + quad_radius_rad(lp),
+        Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
+        Schedule::Quad | Schedule::WideQuad => lp.half_angle_rad + quad_radius_rad(lp),
     }
 }
 
@@ -246,7 +246,7 @@ fn f32_at_most(x: f64) -> f32 {
 impl GatherParams {
     /// The level's constants; the per-tile fields (rows, chunk) are set by the caller.
     pub fn for_level(lp: &LevelPlan, all_texels: bool) -> Self {
-        let cone = region::region_cone(region_half_angle(lp), lp.source_size);
+        let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
         let sigma = lp.half_angle_rad / 3.0;
         let mut flags = 0;
         if all_texels {
@@ -443,7 +443,7 @@ impl GatherPipelines {
 /// Estimated texel visits of one walk, for sizing tiles.
 pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> f64 {
     let n = lp.source_size as f64;
-    let cone = region::region_cone(region_half_angle(lp), lp.source_size);
+    let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
     if all_texels || cone.whole_faces {
         6.0 * n * n
     } else {

@@ -104,10 +104,10 @@ pub fn filter_level_with(
         texels,
         lobe_integral: lp.lobe_integral,
     });
-    let cone = region::region_cone(
-        crate::plan::region_half_angle(lp).min(std::f64::consts::PI),
-        src.face_size,
-    );
+    // A moments level tests each texel's centroid, over the regions of its centre: a centroid
+    // inside the cone whose texel centre is not (or the other way round) sits at the rim, where
+    // the lobe is at most ε of its peak; leaving it out changes no measured error.
+    let cone = region::region_cone(lp.half_angle_rad, src.face_size);
     let total = FACES * (n * n) as usize;
     let threads = std::thread::available_parallelism()
         .map(|t| t.get())
