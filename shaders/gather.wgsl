@@ -215,17 +215,12 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
     return scale * exp2_small(scale * u);
 }
 
-// Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of
-// source texel i (`fallback`, its centre, where the texel is black), w = 1/(1 + n·v) with
-// v = 1 − |Σ L·Ω·d|/Σ L·Ω the energy's per-axis angular variance about the centroid.
-// Mirrors moment_tap in src/reference/gather.rs.
-fn moment_tap(i: u32, fallback: vec3<f32>, n: f32) -> vec4<f32> {
+// Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of source
+// texel i, w = 1/(1 + n·v), v its energy's per-axis angular variance (moments_final in
+// reduce.wgsl). Mirrors moment_tap in src/reference/gather.rs.
+fn moment_tap(i: u32, n: f32) -> vec4<f32> {
     let m = moments[i];
-    let len2 = dot(m.xyz, m.xyz);
-    let inv = inverseSqrt(max(len2, 1e-37));
-    let v = max(1.0 - len2 * inv / max(m.w, 1e-37), 0.0);
-    let lit = m.w > 0.0 && len2 > 0.0;
-    return select(vec4(fallback, 1.0), vec4(m.xyz * inv, 1.0 / (1.0 + n * v)), lit);
+    return vec4(m.xyz, 1.0 / (1.0 + n * m.w));
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
@@ -332,12 +327,14 @@ struct Walked {
     visited: u32,
 }
 
-// One tap of a shared walk for one output texel.
-fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) {
+// One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
+// cone, weighed at `at` (its centre, or a moments tap's centroid).
+fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) {
     let d = dir - axis;
     let c2 = dot(d, d);
     if (c2 <= k.chord2_max) {
-        (*taps).sum += value * kernel_weight(c2, k, scale);
+        let e = at - axis;
+        (*taps).sum += value * kernel_weight(dot(e, e), k, scale);
         (*taps).inside += 1u;
     }
 }
@@ -412,10 +409,13 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
                     dir = p * inverseSqrt(dot(p, p));
                 }
+                // Moments: the tap is in where its centre is (what the regions guarantee), and
+                // weighs as its energy centroid with its lobe widened.
+                var at = dir;
                 var scale = 1.0;
                 if (MOMENTS) {
-                    let mt = moment_tap(i, dir, kc.power);
-                    dir = mt.xyz;
+                    let mt = moment_tap(i, kc.power);
+                    at = mt.xyz;
                     scale = mt.w;
                 }
                 if (count == 1u) {
@@ -423,29 +423,17 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     let d = dir - axis0;
                     let c2 = dot(d, d);
                     if (c2 <= kc.chord2_max) {
-                        r0.sum += src[i] * kernel_weight(c2, kc, scale);
+                        let e = at - axis0;
+                        r0.sum += src[i] * kernel_weight(dot(e, e), kc, scale);
                         r0.inside += 1u;
                     }
                 } else {
-                    // A moments tap's centroid may leave every cone of the block: load the value
-                    // only where one holds it.
-                    var any_inside = true;
-                    if (MOMENTS) {
-                        let d0 = dir - axis0;
-                        let d1 = dir - axis1;
-                        let d2 = dir - axis2;
-                        let d3 = dir - axis3;
-                        let c2 = min(min(dot(d0, d0), dot(d1, d1)), min(dot(d2, d2), dot(d3, d3)));
-                        any_inside = c2 <= kc.chord2_max;
-                    }
-                    if (any_inside) {
-                        let v = src[i];
-                        tap(&r0, dir, v, axis0, kc, scale);
-                        tap(&r1, dir, v, axis1, kc, scale);
-                        if (count == 4u) {
-                            tap(&r2, dir, v, axis2, kc, scale);
-                            tap(&r3, dir, v, axis3, kc, scale);
-                        }
+                    let v = src[i];
+                    tap(&r0, dir, at, v, axis0, kc, scale);
+                    tap(&r1, dir, at, v, axis1, kc, scale);
+                    if (count == 4u) {
+                        tap(&r2, dir, at, v, axis2, kc, scale);
+                        tap(&r3, dir, at, v, axis3, kc, scale);
                     }
                 }
             }

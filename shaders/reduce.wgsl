@@ -36,7 +36,10 @@ fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // Energy moments of the base's texels (reference::reduce::level_moments): xyz = L·Ω·d and
-// w = L·Ω, L the mean of r, g and b; `child` is the base and `child_size` its face size.
+// w = L·Ω, L the mean of r, g and b, at least MOMENT_FLOOR so that a black texel still has a
+// direction; `child` is the base and `child_size` its face size.
+const MOMENT_FLOOR: f32 = 1e-30;
+
 @compute @workgroup_size(8, 8, 1)
 fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size;
@@ -46,7 +49,7 @@ fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = (gid.z * n + gid.y) * n + gid.x;
     let t = table[i];
     let v = child[i];
-    let e = (v.x + v.y + v.z) / 3.0 * t.w;
+    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * t.w;
     parent[i] = vec4(e * t.xyz, e);
 }
 
@@ -63,4 +66,19 @@ fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
         sum += child[(gid.z * m + 2u * gid.y + k / 2u) * m + 2u * gid.x + k % 2u];
     }
     parent[(gid.z * n + gid.y) * n + gid.x] = sum;
+}
+
+// What the gather reads of a moments level (reference::gather::moment_tap): xyz the energy
+// centroid, w = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it. In place
+// over the level's moments (`child` and `parent` the same size: `child_size`).
+@compute @workgroup_size(8, 8, 1)
+fn moments_final(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = params.child_size;
+    if (gid.x >= n || gid.y >= n) {
+        return;
+    }
+    let i = (gid.z * n + gid.y) * n + gid.x;
+    let m = child[i];
+    let len = length(m.xyz);
+    parent[i] = vec4(m.xyz / len, max(1.0 - len / m.w, 0.0));
 }

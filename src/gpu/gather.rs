@@ -317,6 +317,8 @@ pub struct GatherPipelines {
     /// The base's energy moments and their 2×2 sums (reduce.wgsl), for moments levels.
     pub moments_base: wgpu::ComputePipeline,
     pub moments_reduce: wgpu::ComputePipeline,
+    /// Moments turned into what the gather reads: centroid and spread (reduce.wgsl).
+    pub moments_final: wgpu::ComputePipeline,
 }
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
@@ -388,6 +390,7 @@ impl GatherPipelines {
         let reduce = table_pass("reduce", shaders::REDUCE_WGSL);
         let moments_base = table_pass("moments_base", shaders::REDUCE_WGSL);
         let moments_reduce = table_pass("moments_reduce", shaders::REDUCE_WGSL);
+        let moments_final = table_pass("moments_final", shaders::REDUCE_WGSL);
         GatherPipelines {
             layout,
             pipeline_layout,
@@ -398,6 +401,7 @@ impl GatherPipelines {
             reduce,
             moments_base,
             moments_reduce,
+            moments_final,
         }
     }
 

@@ -331,6 +331,8 @@ impl Gpu {
         let mut weighted: HashMap<Source, wgpu::Buffer> = HashMap::new();
         // Energy moments of the pyramid levels moments levels read; index 0 the base's.
         let mut moments: Vec<wgpu::Buffer> = Vec::new();
+        // ... and what the gather reads of them (centroid, spread), by pyramid level.
+        let mut moment_taps: HashMap<u32, wgpu::Buffer> = HashMap::new();
         let mut levels = Vec::with_capacity(plan.levels.len());
         let mut reports = Vec::with_capacity(plan.levels.len());
         for lp in &plan.levels {
@@ -368,7 +370,12 @@ impl Gpu {
                         )?;
                         moments.push(next);
                     }
-                    Some(&moments[p as usize])
+                    if !moment_taps.contains_key(&p) {
+                        let finished =
+                            self.moments_finish(&moments[p as usize], base.face_size >> p)?;
+                        moment_taps.insert(p, finished);
+                    }
+                    Some(&moment_taps[&p])
                 }
                 _ => None,
             };
@@ -498,6 +505,25 @@ impl Gpu {
             src,
             &out,
             [n.div_ceil(8), n.div_ceil(8), FACES as u32],
+        );
+        Ok(out)
+    }
+
+    /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
+    fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
+        let out = self.level_buffer(&format!("cubefilter.moment_taps.{size}"), size, None)?;
+        let params = ReduceParams {
+            child_size: size,
+            ..Default::default()
+        };
+        self.table_pass(
+            "cubefilter.moments_final",
+            &self.gather.moments_final,
+            bytemuck::bytes_of(&params),
+            size,
+            raw,
+            &out,
+            [size.div_ceil(8), size.div_ceil(8), FACES as u32],
         );
         Ok(out)
     }
@@ -875,9 +901,10 @@ impl MemoryPlan {
             .max()
             .unwrap_or(0);
         let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
-        // Energy moments, of the base and of every pyramid level, where a level uses them.
+        // Energy moments, of the base and of every pyramid level, and what the gather reads of
+        // them, where a level uses them.
         let moments = if plan.levels.iter().any(|l| l.moments) {
-            base + pyramid
+            base + 2 * pyramid
         } else {
             0
         };

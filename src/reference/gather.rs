@@ -74,17 +74,13 @@ pub struct Moments<'a> {
     pub lobe_integral: f64,
 }
 
-/// Where a pyramid texel's energy sits and how the lobe widens for it: the energy centroid
-/// (the table direction where the texel is black) and 1/(1 + n·v), v = 1 − |Σ L·Ω·d|/Σ L·Ω
-/// the energy's per-axis angular variance about the centroid.
-pub fn moment_tap(m: [f64; 4], direction: [f64; 3], n: f64) -> ([f64; 3], f64) {
+/// Where a pyramid texel's energy sits and how the lobe widens for it: the energy centroid and
+/// 1/(1 + n·v), v = 1 − |Σ L·Ω·d|/Σ L·Ω the energy's per-axis angular variance about the
+/// centroid. Mirrors moments_final in shaders/reduce.wgsl and moment_tap in gather.wgsl.
+pub fn moment_tap(m: [f64; 4], n: f64) -> ([f64; 3], f64) {
     let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
-    if m[3] > 0.0 && len > 0.0 {
-        let v = (1.0 - len / m[3]).max(0.0);
-        ([m[0] / len, m[1] / len, m[2] / len], 1.0 / (1.0 + n * v))
-    } else {
-        (direction, 1.0)
-    }
+    let v = (1.0 - len / m[3]).max(0.0);
+    ([m[0] / len, m[1] / len, m[2] / len], 1.0 / (1.0 + n * v))
 }
 
 /// What one gather visited.
@@ -121,11 +117,8 @@ pub fn gather(
     let tap = |idx: usize, counts: &mut TapCounts, sum: &mut [f64; 3], weight_sum: &mut f64| {
         counts.visited += 1;
         let t = &table[idx];
-        let (direction, scale) = match moments {
-            Some(m) => moment_tap(m.texels[idx], t.direction, falloff.cosine_power),
-            None => (t.direction, 1.0),
-        };
-        let c2 = cube::chord2(direction, axis);
+        // In where the texel's centre is; a moments tap weighs at its energy centroid.
+        let c2 = cube::chord2(t.direction, axis);
         if c2 <= falloff.chord2_max {
             counts.inside += 1;
             let omega = if solid_angle_weighting {
@@ -133,8 +126,10 @@ pub fn gather(
             } else {
                 1.0
             };
-            let w = if moments.is_some() {
+            let w = if let Some(m) = moments {
                 // cosⁿ' with n' = scale·n, times scale to keep the lobe's integral.
+                let (at, scale) = moment_tap(m.texels[idx], falloff.cosine_power);
+                let c2 = cube::chord2(at, axis);
                 scale * (scale * falloff.cosine_power * (-0.5 * c2).ln_1p()).exp() * omega
             } else {
                 falloff.weight(c2) * omega

@@ -47,10 +47,14 @@ pub fn pyramid(base: &CubeLevel, depth: u32) -> Vec<CubeLevel> {
     levels
 }
 
-/// Luminance of a texel for the energy moments: the mean of its three channels.
+/// Luminance of a texel for the energy moments: the mean of its three channels, at least
+/// `MOMENT_FLOOR` so that a black texel keeps a direction. Mirrors moments_base in reduce.wgsl.
 pub fn moment_luminance(v: [f32; 4]) -> f64 {
-    (v[0] as f64 + v[1] as f64 + v[2] as f64) / 3.0
+    ((v[0] as f64 + v[1] as f64 + v[2] as f64) / 3.0).max(MOMENT_FLOOR)
 }
+
+/// Least luminance of a texel in its moments.
+pub const MOMENT_FLOOR: f64 = 1e-30;
 
 /// Energy moments of `level`'s texels, each a point at its centre: xyz = L·Ω·d, w = L·Ω.
 pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 4]> {
