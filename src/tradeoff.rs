@@ -347,6 +347,8 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
         "TIME (LOG)  VS  REL. L1 ERROR (LOG)",
         2,
     );
+    // Label boxes placed so far, to keep labels of nearby points from overlapping.
+    let mut placed: Vec<(i64, i64, i64, i64)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         let (x, y) = (px(r.milliseconds) as i64, py(r.overall.rel_l1) as i64);
         let c = [
@@ -362,9 +364,26 @@ pub fn plot(rows: &[Row], path: &Path, title: &str) -> Result<()> {
                 }
             }
         }
-        // Alternate labels above and below the point: neighbouring settings sit close.
-        let label_y = if i % 2 == 0 { y - 14 } else { y + 7 };
-        pic.text((x + 8) as u32, label_y.max(0) as u32, &r.name, 1);
+        // The first of a few spots beside the point whose box (6 px a glyph, 7 high) is free.
+        let width = 6 * r.name.chars().count() as i64;
+        let spots = [
+            (x + 8, y - 14),
+            (x + 8, y + 7),
+            (x - 8 - width, y - 14),
+            (x - 8 - width, y + 7),
+            (x + 8, y - 24),
+            (x + 8, y + 17),
+            (x - 8 - width, y - 24),
+            (x - 8 - width, y + 17),
+        ];
+        let free = |&(lx, ly): &(i64, i64)| {
+            placed
+                .iter()
+                .all(|&(ax, ay, bx, by)| lx + width < ax || lx > bx || ly + 7 < ay || ly > by)
+        };
+        let (lx, ly) = spots.iter().copied().find(free).unwrap_or(spots[i % 2]);
+        placed.push((lx, ly, lx + width, ly + 7));
+        pic.text(lx.max(0) as u32, ly.max(0) as u32, &r.name, 1);
     }
     pic.write_png(path)
 }
