@@ -464,66 +464,54 @@ impl Gpu {
 
     /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
     fn reduce_source(&self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
-        let n = child_size / 2;
-        let out = self.level_buffer(&format!("cubefilter.pyramid.{n}"), n, None)?;
-        let params = ReduceParams {
-            child_size,
-            ..Default::default()
-        };
-        self.table_pass(
-            "cubefilter.reduce",
+        self.face_pass(
+            "pyramid",
             &self.gather.reduce,
-            bytemuck::bytes_of(&params),
-            child_size,
             child,
-            &out,
-            [n.div_ceil(8), n.div_ceil(8), FACES as u32],
-        );
-        Ok(out)
+            child_size,
+            child_size / 2,
+        )
     }
 
     /// Energy moments (reduce.wgsl): of the base texels themselves (`of_base`, `src` the raw
     /// base of face size `size`), or of a pyramid level from its children's (`src` the moments
     /// of face size `size`).
     fn moments_pass(&self, src: &wgpu::Buffer, size: u32, of_base: bool) -> Result<wgpu::Buffer> {
-        let n = if of_base { size } else { size / 2 };
-        let out = self.level_buffer(&format!("cubefilter.moments.{n}"), n, None)?;
-        let params = ReduceParams {
-            child_size: size,
-            ..Default::default()
-        };
-        let pipeline = if of_base {
-            &self.gather.moments_base
+        if of_base {
+            self.face_pass("moments", &self.gather.moments_base, src, size, size)
         } else {
-            &self.gather.moments_reduce
-        };
-        self.table_pass(
-            "cubefilter.moments",
-            pipeline,
-            bytemuck::bytes_of(&params),
-            size,
-            src,
-            &out,
-            [n.div_ceil(8), n.div_ceil(8), FACES as u32],
-        );
-        Ok(out)
+            self.face_pass("moments", &self.gather.moments_reduce, src, size, size / 2)
+        }
     }
 
     /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
     fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        let out = self.level_buffer(&format!("cubefilter.moment_taps.{size}"), size, None)?;
+        self.face_pass("moment_taps", &self.gather.moments_final, raw, size, size)
+    }
+
+    /// A reduce.wgsl pass over `src` (face size `child_size`, the `ReduceParams` and the table
+    /// it reads) into a new level of face size `n`, one invocation per output texel.
+    fn face_pass(
+        &self,
+        name: &str,
+        pipeline: &wgpu::ComputePipeline,
+        src: &wgpu::Buffer,
+        child_size: u32,
+        n: u32,
+    ) -> Result<wgpu::Buffer> {
+        let out = self.level_buffer(&format!("cubefilter.{name}.{n}"), n, None)?;
         let params = ReduceParams {
-            child_size: size,
+            child_size,
             ..Default::default()
         };
         self.table_pass(
-            "cubefilter.moments_final",
-            &self.gather.moments_final,
+            &format!("cubefilter.{name}"),
+            pipeline,
             bytemuck::bytes_of(&params),
-            size,
-            raw,
+            child_size,
+            src,
             &out,
-            [size.div_ceil(8), size.div_ceil(8), FACES as u32],
+            [n.div_ceil(8), n.div_ceil(8), FACES as u32],
         );
         Ok(out)
     }
