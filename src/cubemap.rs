@@ -51,6 +51,23 @@ impl CubeLevel {
     }
 
     /// The texels of one face, row-major.
+    /// Σ Ω·value per channel in f64, with exact texel solid angles: the map's integral over
+    /// the sphere, which resampling and the pyramid's reduction keep.
+    pub fn energy(&self) -> [f64; 3] {
+        let n = self.face_size;
+        let omega: Vec<f64> = (0..n * n)
+            .map(|k| crate::cube::texel_solid_angle(k % n, k / n, n))
+            .collect();
+        let mut e = [0.0f64; 3];
+        for (i, t) in self.texels.iter().enumerate() {
+            let w = omega[i % (n * n) as usize];
+            for ch in 0..3 {
+                e[ch] += w * t[ch] as f64;
+            }
+        }
+        e
+    }
+
     pub fn face(&self, face: usize) -> &[[f32; 4]] {
         let n2 = (self.face_size * self.face_size) as usize;
         &self.texels[face * n2..(face + 1) * n2]
@@ -77,5 +94,21 @@ impl Cubemap {
 
     pub fn level_count(&self) -> usize {
         self.levels.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn energy_of_a_constant_cube_is_its_value_times_four_pi() {
+        for n in [1u32, 3, 16] {
+            let e = CubeLevel::filled(n, [1.0, 2.0, 0.5, 1.0]).energy();
+            let four_pi = 4.0 * std::f64::consts::PI;
+            for (got, want) in e.iter().zip([1.0, 2.0, 0.5]) {
+                assert!((got / four_pi - want).abs() < 1e-12, "n {n}: {e:?}");
+            }
+        }
     }
 }

@@ -269,11 +269,10 @@ pub fn irradiance(
         )));
     }
     let coeffs = match executor {
-        Executor::Gpu(g, _) => {
-            let pipelines = crate::gpu::sh::ShPipelines::new(&g.device)?;
-            let radiance = pipelines.project(&g.device, &g.queue, base, order)?;
-            ShCoefficients { order, radiance }
-        }
+        Executor::Gpu(g, _) => ShCoefficients {
+            order,
+            radiance: g.project_sh(base, order)?,
+        },
         Executor::Cpu => project(base, order),
     };
     let cube = coeffs.irradiance_cube(size.max(1));

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{cubefilter, dry_run_rows};
+use common::{cubefilter, dry_run_rows, run_ok};
 
 use std::path::PathBuf;
 
@@ -46,26 +46,21 @@ fn bake_writes_ktx2_and_report() {
 fn bake_writes_exr_levels() {
     let dir = scratch("exr");
     let out = dir.join("sky.exr");
-    let run = cubefilter()
-        .args([
-            "bake",
-            "--size",
-            "8",
-            "--preset",
-            "cubemapgen",
-            "--kernel",
-            "cone",
-            "--base-angle",
-            "8",
-            "-o",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    run_ok(
+        cubefilter()
+            .args([
+                "bake",
+                "--size",
+                "8",
+                "--preset",
+                "cubemapgen",
+                "--kernel",
+                "cone",
+                "--base-angle",
+                "8",
+                "-o",
+            ])
+            .arg(&out),
     );
     let levels = cubefilter::io::read_exr_levels(&out).unwrap();
     assert_eq!(levels.len(), 4);
@@ -163,26 +158,21 @@ fn bake_writes_irradiance_cube_and_coefficients() {
     let dir = scratch("irradiance");
     let out = dir.join("sky.ktx2");
     let irr = dir.join("irr/irradiance.exr");
-    let run = cubefilter()
-        .args([
-            "bake",
-            "--size",
-            "16",
-            "--sh-order",
-            "4",
-            "--irradiance-size",
-            "8",
-            "-o",
-        ])
-        .arg(&out)
-        .arg("--irradiance")
-        .arg(&irr)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    run_ok(
+        cubefilter()
+            .args([
+                "bake",
+                "--size",
+                "16",
+                "--sh-order",
+                "4",
+                "--irradiance-size",
+                "8",
+                "-o",
+            ])
+            .arg(&out)
+            .arg("--irradiance")
+            .arg(&irr),
     );
     let levels = cubefilter::io::read_exr_levels(&irr).unwrap();
     assert_eq!(

@@ -100,22 +100,6 @@ fn max_deviation_from_constant(cube: &Cubemap, value: [f32; 4]) -> f64 {
     worst
 }
 
-/// Σ Ω·value per channel (f64): the map's integral over the sphere.
-fn energy(level: &CubeLevel) -> [f64; 3] {
-    let n = level.face_size;
-    let omega: Vec<f64> = (0..n * n)
-        .map(|k| cube::texel_solid_angle(k % n, k / n, n))
-        .collect();
-    let mut e = [0.0f64; 3];
-    for (i, t) in level.texels.iter().enumerate() {
-        let w = omega[i % (n * n) as usize];
-        for ch in 0..3 {
-            e[ch] += w * t[ch] as f64;
-        }
-    }
-    e
-}
-
 /// The source texels whose (closed) footprint holds direction `d`: one, or two or four where
 /// `d` lies on a texel boundary, so that a tie may go either way.
 fn footprint_candidates(d: [f64; 3], n: u32) -> Vec<usize> {
@@ -656,10 +640,10 @@ fn sun_plans(size: u32) -> Vec<(&'static str, Plan)> {
 
 /// Relative energy change of every level of `out` against the input.
 fn energy_errors(base: &CubeLevel, out: &Cubemap) -> Vec<f64> {
-    let e_in = energy(base)[0];
+    let e_in = base.energy()[0];
     out.levels
         .iter()
-        .map(|l| energy(l)[0] / e_in - 1.0)
+        .map(|l| l.energy()[0] / e_in - 1.0)
         .collect()
 }
 

@@ -8,7 +8,7 @@ use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Kernel, LevelPlan, Plan, Schedule, Settings, Source};
 use cubefilter::reference::{self, Walk};
 use cubefilter::report::LevelReport;
-use cubefilter::CubeLevel;
+use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;
 
@@ -174,6 +174,18 @@ fn gpu_regions_miss_nothing() {
     }
 }
 
+/// The GPU's bake within 1e-4 relative + 1e-4 of the level mean of the CPU reference's, per
+/// texel, and 2e-5 relative L1; a disc's rim texels can fall either side of the boundary in
+/// f32 against f64, so for it 2 % of texels may miss and L1 is held to 2e-3.
+fn assert_gpu_matches_cpu(name: &str, kernel: Kernel, gpu: &Cubemap, cpu: &Cubemap) {
+    let (allowed, l1) = if kernel == Kernel::Disc {
+        (0.02, 2e-3)
+    } else {
+        (0.0, 2e-5)
+    };
+    assert_cubes_close(name, gpu, cpu, 1e-4, 1e-4, allowed, l1);
+}
+
 /// GPU and CPU see the same inside taps but for the few rim texels f32 and f64 put on
 /// different sides of the boundary (1e-3 of the count).
 fn assert_inside_close(what: &str, gpu: &LevelReport, cpu: &LevelReport) {
@@ -199,21 +211,7 @@ fn gpu_matches_cpu_reference_synthetic() {
                 .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
                 .unwrap();
             let (c, cr) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
-            // A disc's rim texel can fall either side of the boundary in f32 vs f64.
-            let (allowed, l1) = if s.kernel == Kernel::Disc {
-                (0.02, 2e-3)
-            } else {
-                (0.0, 2e-5)
-            };
-            assert_cubes_close(
-                &format!("gpu-vs-cpu-{name}-{n}"),
-                &g,
-                &c,
-                1e-4,
-                1e-4,
-                allowed,
-                l1,
-            );
+            assert_gpu_matches_cpu(&format!("gpu-vs-cpu-{name}-{n}"), s.kernel, &g, &c);
             for (x, y) in gr.iter().zip(&cr) {
                 assert_inside_close(&format!("{name} n={n}"), x, y);
             }
@@ -245,7 +243,7 @@ fn gpu_tap_counts_match_cpu_on_wide_cones() {
             y.texels_inside
         );
     }
-    assert_cubes_close("gpu-vs-cpu-wide-64", &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
+    assert_gpu_matches_cpu("gpu-vs-cpu-wide-64", Kernel::CosinePower, &g, &c);
 }
 
 #[test]
@@ -267,20 +265,7 @@ fn gpu_matches_cpu_reference_on_real_hdri() {
             .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
             .unwrap();
         let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
-        let (allowed, l1) = if s.kernel == Kernel::Disc {
-            (0.02, 2e-3)
-        } else {
-            (0.0, 2e-5)
-        };
-        assert_cubes_close(
-            &format!("gpu-vs-cpu-studio-{name}"),
-            &g,
-            &c,
-            1e-4,
-            1e-4,
-            allowed,
-            l1,
-        );
+        assert_gpu_matches_cpu(&format!("gpu-vs-cpu-studio-{name}"), s.kernel, &g, &c);
     }
 }
 
@@ -355,7 +340,7 @@ fn every_schedule_matches_cpu() {
             };
             let (g, gr) = gpu.bake(&base, &plan, &options, &mut |_| {}).unwrap();
             let what = format!("{name}-{}", schedule.name());
-            assert_cubes_close(&format!("schedule-{what}"), &g, &c, 1e-4, 1e-4, 0.0, 2e-5);
+            assert_gpu_matches_cpu(&format!("schedule-{what}"), s.kernel, &g, &c);
             for ((x, y), lp) in gr.iter().zip(&cr).zip(&plan.levels) {
                 if gather::schedule_applies(lp, false, schedule) {
                     assert_eq!(

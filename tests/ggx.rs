@@ -49,17 +49,12 @@ fn preset_schedule_matches_dry_run() {
         ("linear", RoughnessMapping::Linear),
         ("filament", RoughnessMapping::Filament),
     ] {
-        let run = cubefilter()
-            .args(["bake", "--preset", "ggx", "--size", "256", "--dry-run"])
-            .args(["--roughness-mapping", flag])
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&run.stdout);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
+        let run = run_ok(
+            cubefilter()
+                .args(["bake", "--preset", "ggx", "--size", "256", "--dry-run"])
+                .args(["--roughness-mapping", flag]),
         );
+        let stdout = String::from_utf8_lossy(&run.stdout);
         // The plan table: 9 levels of the GGX kernel, all from the base.
         let plan_rows: Vec<Vec<&str>> = stdout
             .lines()
@@ -323,16 +318,11 @@ fn ktx2_and_report_carry_the_roughness_contract() {
     ] {
         let dir = scratch(flag);
         let out = dir.join("sky.ktx2");
-        let run = cubefilter()
-            .args(["bake", "--preset", "ggx", "--size", "16"])
-            .args(["--roughness-mapping", flag, "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
+        run_ok(
+            cubefilter()
+                .args(["bake", "--preset", "ggx", "--size", "16"])
+                .args(["--roughness-mapping", flag, "-o"])
+                .arg(&out),
         );
         let bytes = std::fs::read(&out).unwrap();
         let reader = ktx2::Reader::new(&bytes[..]).expect("a valid KTX2 file");

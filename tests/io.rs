@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use cubefilter::cube::{face_point, texel_solid_angle, FACES};
+use cubefilter::cube::{face_point, FACES};
 use cubefilter::io::{
     cross_to_cube, cube_to_cross, detect_layout, direction_to_latlong, encode_ktx2,
     latlong_to_cube, read_exr, read_exr_levels, sanitize, write_exr, write_exr_levels, write_ktx2,
@@ -63,23 +63,6 @@ fn latlong_energy(image: &Image) -> [f64; 3] {
     energy
 }
 
-fn cube_energy(level: &CubeLevel) -> [f64; 3] {
-    let n = level.face_size;
-    let mut energy = [0.0; 3];
-    for face in 0..FACES {
-        for y in 0..n {
-            for x in 0..n {
-                let omega = texel_solid_angle(x, y, n);
-                let p = level.get(face, x, y);
-                for c in 0..3 {
-                    energy[c] += omega * p[c] as f64;
-                }
-            }
-        }
-    }
-    energy
-}
-
 /// A stand-in mip chain for the writers (each level the 2×2 mean of the last); filtering proper
 /// belongs to the bake, these tests only need levels of the right sizes with real content.
 fn box_chain(level0: CubeLevel) -> Cubemap {
@@ -129,7 +112,7 @@ fn real_hdri_to_ktx2_and_exr_levels_and_back() {
     // N = H/2: the cube keeps the map's energy to 0.5 % per channel.
     let n = image.height / 2;
     let level0 = latlong_to_cube(&image, n);
-    let (before, after) = (latlong_energy(&image), cube_energy(&level0));
+    let (before, after) = (latlong_energy(&image), level0.energy());
     for c in 0..3 {
         let rel = (after[c] - before[c]) / before[c];
         assert!(
@@ -260,7 +243,7 @@ fn every_hdri_sanitizes_as_documented_and_keeps_its_energy() {
         );
 
         let cube = latlong_to_cube(&image, image.height / 2);
-        let (before, after) = (latlong_energy(&image), cube_energy(&cube));
+        let (before, after) = (latlong_energy(&image), cube.energy());
         for c in 0..3 {
             let rel = (after[c] - before[c]) / before[c];
             assert!(

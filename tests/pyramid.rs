@@ -14,21 +14,6 @@ use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;
 
-/// Σ Ω·value per channel (f64).
-fn energy(level: &CubeLevel) -> [f64; 3] {
-    let n = level.face_size;
-    let omega: Vec<f64> = (0..n * n)
-        .map(|k| cube::texel_solid_angle(k % n, k / n, n))
-        .collect();
-    let mut e = [0.0f64; 3];
-    for (i, t) in level.texels.iter().enumerate() {
-        for ch in 0..3 {
-            e[ch] += omega[i % (n * n) as usize] * t[ch] as f64;
-        }
-    }
-    e
-}
-
 /// Σ Ω·|value|·2⁻²⁴ per channel: how far rounding every texel of `level` to f32 can move its
 /// energy.
 fn f32_rounding_bound(level: &CubeLevel) -> [f64; 3] {
@@ -112,7 +97,7 @@ fn reduce_preserves_energy() {
         [c(0), c(1), c(2), 1.0]
     });
     let parent = reduce(&blocky);
-    let (e0, e1) = (energy(&blocky), energy(&parent));
+    let (e0, e1) = (blocky.energy(), parent.energy());
     let mut worst_blocky = 0.0f64;
     for ch in 0..3 {
         let rel = (e1[ch] / e0[ch] - 1.0).abs();
@@ -140,7 +125,7 @@ fn reduce_preserves_energy() {
         for pair in levels.windows(2) {
             let (c, p) = (&pair[0], &pair[1]);
             let m = c.face_size;
-            let (e0, e1, bound) = (energy(c), energy(p), f32_rounding_bound(p));
+            let (e0, e1, bound) = (c.energy(), p.energy(), f32_rounding_bound(p));
             for ch in 0..3 {
                 let d = (e1[ch] - e0[ch]).abs();
                 assert!(

@@ -9,7 +9,6 @@ use std::f64::consts::PI;
 
 use cubefilter::bake::Executor;
 use cubefilter::cube;
-use cubefilter::gpu::sh::ShPipelines;
 use cubefilter::io::SanitizeOptions;
 use cubefilter::plan::{Fixup, Kernel, Plan, Settings, Source};
 use cubefilter::reference::{self, Walk};
@@ -410,7 +409,6 @@ fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
 #[test]
 fn gpu_projection_equals_cpu_projection() {
     let Some(gpu) = gpu() else { return };
-    let pipelines = ShPipelines::new(&gpu.device).unwrap();
     let path = shared_data().join("hdri/studio.exr");
     let (real, _) =
         cubefilter::bake::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
@@ -423,9 +421,7 @@ fn gpu_projection_equals_cpu_projection() {
     for (name, level) in &cases {
         for order in [2u32, 4] {
             let cpu = sh::project(level, order);
-            let got = pipelines
-                .project(&gpu.device, &gpu.queue, level, order)
-                .unwrap();
+            let got = gpu.project_sh(level, order).unwrap();
             assert_eq!(got.len(), coefficient_count(order));
             // Per-coefficient scale Σ |L·Y_lm·Ω| (the f32 error bound of gpu/sh.rs is ~2e-6 of it).
             let table = cube::texel_table(level.face_size);

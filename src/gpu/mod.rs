@@ -65,7 +65,10 @@ pub struct Gpu {
     pub adapter_info: wgpu::AdapterInfo,
     gather: GatherPipelines,
     fixup: fixup::FixupPipelines,
-    /// Normalizer / solid-angle tables by face size, built once per size.
+    /// The SH projection, built on first use (only `--irradiance` needs it).
+    sh: std::sync::OnceLock<sh::ShPipelines>,
+    /// Normalizer / solid-angle tables by face size, built once per size (the gather, the
+    /// pyramid and the SH projection all read them).
     tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
     lost: Arc<Mutex<Option<String>>>,
     /// Loop iterations one invocation may run per dispatch (see `gather::loop_budget`).
@@ -173,6 +176,7 @@ impl Gpu {
             adapter_info,
             gather,
             fixup,
+            sh: std::sync::OnceLock::new(),
             tables: Mutex::new(HashMap::new()),
             lost,
             loop_budget,
@@ -223,6 +227,20 @@ impl Gpu {
             .entry(face_size)
             .or_insert_with(|| Arc::new(table_buffer(&self.device, face_size)))
             .clone()
+    }
+
+    /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m, the
+    /// convention of `crate::sh`): f32 partial sums on the device, added in f64.
+    pub fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
+        let pipelines = match self.sh.get() {
+            Some(p) => p,
+            None => {
+                let built = sh::ShPipelines::new(&self.device)?;
+                self.sh.get_or_init(|| built)
+            }
+        };
+        let table = self.table(level.face_size);
+        pipelines.project(&self.device, &self.queue, level, &table, order)
     }
 
     fn level_buffer(
@@ -370,10 +388,8 @@ impl Gpu {
                         )?;
                         moments.push(next);
                     }
-                    if !moment_taps.contains_key(&p) {
-                        let finished =
-                            self.moments_finish(&moments[p as usize], base.face_size >> p)?;
-                        moment_taps.insert(p, finished);
+                    if let std::collections::hash_map::Entry::Vacant(e) = moment_taps.entry(p) {
+                        e.insert(self.moments_finish(&moments[p as usize], base.face_size >> p)?);
                     }
                     Some(&moment_taps[&p])
                 }
@@ -537,28 +553,12 @@ impl Gpu {
                 contents: params,
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(label),
-            layout: &self.gather.weight_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: table.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: src.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: dst.as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group = bind_buffers(
+            &self.device,
+            label,
+            &self.gather.weight_layout,
+            &[&params, &table, src, dst],
+        );
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
@@ -799,6 +799,28 @@ pub(crate) fn checked<T>(
         )));
     }
     result
+}
+
+/// A bind group binding each of `buffers`, whole, at bindings 0, 1, … in order.
+pub(crate) fn bind_buffers(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
 }
 
 /// A compute-stage storage buffer entry of a bind group layout.

@@ -6,9 +6,6 @@
 //! coefficient is within about 30·2⁻²⁴ ≈ 2e-6 of Σ_texels |L·Y_lm·Ω| of the f64 projection;
 //! the f64 sum of the partials adds nothing measurable. tests/sh.rs checks 1e-5 of that sum.
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
-
 use wgpu::util::DeviceExt;
 
 use crate::cube::FACES;
@@ -33,12 +30,11 @@ pub const TEXELS_PER_GROUP: u32 = 64 * 16;
 /// Coefficient slots per workgroup in the partials buffer (order 4).
 const SLOTS: u64 = 25;
 
-/// The projection pipeline, built once per device, and the solid-angle tables it has uploaded.
+/// The projection pipeline, built once per device (`Gpu::project_sh`, on first use).
 pub struct ShPipelines {
     layout: wgpu::BindGroupLayout,
     pipeline: wgpu::ComputePipeline,
     factors: wgpu::Buffer,
-    tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
 }
 
 impl ShPipelines {
@@ -84,43 +80,17 @@ impl ShPipelines {
             layout,
             pipeline,
             factors,
-            tables: Mutex::new(HashMap::new()),
         })
     }
 
-    /// The normalizer / solid-angle table of an N×N cube, cached per size.
-    fn table(&self, device: &wgpu::Device, face_size: u32) -> Arc<wgpu::Buffer> {
-        let mut tables = self.tables.lock().expect("SH table cache poisoned");
-        tables
-            .entry(face_size)
-            .or_insert_with(|| Arc::new(super::table_buffer(device, face_size)))
-            .clone()
-    }
-
-    /// Projects a CPU-side level: uploads it and runs [`ShPipelines::project_buffer`].
-    pub fn project(
+    /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::sh`) of
+    /// `level`, with `table` the device's normalizer table of its size.
+    pub(crate) fn project(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         level: &CubeLevel,
-        order: u32,
-    ) -> Result<Vec<[f64; 3]>> {
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cubefilter.sh.level"),
-            contents: bytemuck::cast_slice(&level.texels),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        self.project_buffer(device, queue, &buffer, level.face_size, order)
-    }
-
-    /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::sh`) of
-    /// a level already on the device (RGBA f32, `(face·N + y)·N + x`).
-    pub fn project_buffer(
-        &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        level: &wgpu::Buffer,
-        face_size: u32,
+        table: &wgpu::Buffer,
         order: u32,
     ) -> Result<Vec<[f64; 3]>> {
         if order > MAX_ORDER {
@@ -129,7 +99,12 @@ impl ShPipelines {
             )));
         }
         super::checked(device, " in the SH projection", || {
-            self.project_inner(device, queue, level, face_size, order)
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cubefilter.sh.level"),
+                contents: bytemuck::cast_slice(&level.texels),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            self.project_inner(device, queue, &buffer, table, level.face_size, order)
         })
     }
 
@@ -138,6 +113,7 @@ impl ShPipelines {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         level: &wgpu::Buffer,
+        table: &wgpu::Buffer,
         face_size: u32,
         order: u32,
     ) -> Result<Vec<[f64; 3]>> {
@@ -164,33 +140,12 @@ impl ShPipelines {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let table = self.table(device, face_size);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cubefilter.sh.bind_group"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: table.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: self.factors.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: level.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: partials.as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group = super::bind_buffers(
+            device,
+            "cubefilter.sh.bind_group",
+            &self.layout,
+            &[&params, table, &self.factors, level, &partials],
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("cubefilter.sh.encoder"),
         });

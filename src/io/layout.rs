@@ -753,7 +753,7 @@ fn halve_latlong(image: &Image) -> Image {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cube::{texel_direction, texel_solid_angle};
+    use crate::cube::texel_direction;
 
     #[test]
     fn detect_layout_accepts_every_documented_shape() {
@@ -1064,23 +1064,6 @@ mod tests {
         e
     }
 
-    fn cube_energy(level: &CubeLevel) -> [f64; 3] {
-        let n = level.face_size;
-        let mut e = [0.0; 3];
-        for face in 0..FACES {
-            for y in 0..n {
-                for x in 0..n {
-                    let omega = texel_solid_angle(x, y, n);
-                    let p = level.get(face, x, y);
-                    for c in 0..3 {
-                        e[c] += omega * p[c] as f64;
-                    }
-                }
-            }
-        }
-        e
-    }
-
     #[test]
     fn latlong_pixel_solid_angles_sum_to_4pi() {
         let total: f64 = (0..256)
@@ -1159,7 +1142,7 @@ mod tests {
             let expected = latlong_energy(&image);
             // From one texel per face (the map is halved first) to finer than the map.
             for n in [1, 3, 8, 16, 32, 50, 64, 150] {
-                let got = cube_energy(&latlong_to_cube(&image, n));
+                let got = latlong_to_cube(&image, n).energy();
                 for c in 0..3 {
                     let rel = (got[c] - expected[c]) / expected[c];
                     if rel.abs() > worst.0 {

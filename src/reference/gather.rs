@@ -100,6 +100,7 @@ impl std::ops::AddAssign for TapCounts {
 }
 
 /// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.
+#[allow(clippy::too_many_arguments)]
 pub fn gather(
     src: &CubeLevel,
     table: &[TexelInfo],

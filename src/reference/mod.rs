@@ -34,7 +34,10 @@ pub fn bake(
     let depth = depth.max().unwrap_or(0);
     let pyramid = reduce::pyramid(base, depth);
     let moments = if plan.levels.iter().any(|l| l.moments) {
-        reduce::moments_pyramid(base, depth)
+        let table = cube::texel_table(base.face_size);
+        let m = reduce::moments_pyramid(base, &table, depth);
+        tables.push((base.face_size, table));
+        m
     } else {
         Vec::new()
     };

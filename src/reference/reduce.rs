@@ -75,10 +75,14 @@ pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 
 }
 
 /// The energy moments of every pyramid level down to `depth` (index p for base >> p): each
-/// texel's Σ L·Ω·d and Σ L·Ω over the base texels it holds. Mirrors `moments_reduce` in
+/// texel's Σ L·Ω·d and Σ L·Ω over the base texels it holds (`table`: the base's). Mirrors `moments_reduce` in
 /// shaders/reduce.wgsl.
-pub fn moments_pyramid(base: &CubeLevel, depth: u32) -> Vec<Vec<[f64; 4]>> {
-    let mut levels = vec![level_moments(base, &cube::texel_table(base.face_size))];
+pub fn moments_pyramid(
+    base: &CubeLevel,
+    table: &[cube::TexelInfo],
+    depth: u32,
+) -> Vec<Vec<[f64; 4]>> {
+    let mut levels = vec![level_moments(base, table)];
     for _ in 0..depth {
         let child = levels.last().expect("level 0 is there");
         let m = base.face_size >> (levels.len() - 1);

@@ -195,18 +195,20 @@ pub fn cubefilter() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_cubefilter"))
 }
 
-/// The rows of a `--dry-run` plan table, split on whitespace.
-pub fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
-    let run = cubefilter()
-        .args(["bake", "--dry-run"])
-        .args(args)
-        .output()
-        .unwrap();
+/// Runs `command`, asserting it succeeds (its stderr in the message), and returns its output.
+pub fn run_ok(command: &mut std::process::Command) -> std::process::Output {
+    let run = command.output().unwrap();
     assert!(
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    run
+}
+
+/// The rows of a `--dry-run` plan table, split on whitespace.
+pub fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
+    let run = run_ok(cubefilter().args(["bake", "--dry-run"]).args(args));
     String::from_utf8_lossy(&run.stdout)
         .lines()
         .skip_while(|l| !l.trim_start().starts_with("level"))
