@@ -65,17 +65,30 @@ const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 
-// 0 disc, 1 cone, 2 cosine, 3 gaussian; cosine power by the reach of x = 1 − cos θ in its cone
-// (how much of ln(1 − x)'s series it needs): 4 for x < 0.02, 5 for x < 1/16, 6 for x < 1/4,
-// 7 beyond; 8 GGX (n = v = r, times N·L; `cosine_power` carries k = (1 − α²)/(4α²)).
-// Kernel::shader_id in src/plan.rs and shader_kernel in src/gpu/gather.rs.
+// Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
+// x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
+// times N·L; `cosine_power` carries k = (1 − α²)/(4α²)). Keep in sync with `KERNEL_IDS` in
+// src/gpu/gather.rs (checked by tests/shaders.rs).
+const KERNEL_DISC: u32 = 0u;
+const KERNEL_CONE: u32 = 1u;
+const KERNEL_COSINE: u32 = 2u;
+const KERNEL_GAUSSIAN: u32 = 3u;
+// x < 0.02
+const KERNEL_POWER_4: u32 = 4u;
+// x < 1/16
+const KERNEL_POWER_6: u32 = 5u;
+// x < 1/4
+const KERNEL_POWER_10: u32 = 6u;
+// beyond
+const KERNEL_POWER: u32 = 7u;
+const KERNEL_GGX: u32 = 8u;
 override KERNEL: u32 = 0u;
 
 // A moments level (LevelPlan::moments in src/plan.rs): each source texel's energy sits at its
 // energy centroid, read from `moments`, and the lobe widens by the energy's spread there.
 override MOMENTS: bool = false;
 
-// Keep in sync with src/reference/region.rs.
+// Keep in sync with src/geometry/region.rs.
 const INDEX_MARGIN: f32 = 0.01;
 const TINY: f32 = 1e-6;
 const UNBOUNDED: f32 = 4.0;
@@ -187,27 +200,27 @@ fn kernel_constants() -> KernelConstants {
 // `scale` = n'/n of a moments tap (cosine power only; 1 elsewhere): the lobe cosⁿ' widened to
 // n' = scale·n, times scale so that its integral stays that of cosⁿ.
 fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
-    if (KERNEL == 0u) {
+    if (KERNEL == KERNEL_DISC) {
         return 1.0;
-    } else if (KERNEL == 1u) {
+    } else if (KERNEL == KERNEL_CONE) {
         return max(1.0 - angle_of_chord2(c2) * k.inv_half_angle, 0.0);
-    } else if (KERNEL == 2u) {
+    } else if (KERNEL == KERNEL_COSINE) {
         return max(1.0 - 0.5 * c2, 0.0);
-    } else if (KERNEL == 3u) {
+    } else if (KERNEL == KERNEL_GAUSSIAN) {
         let theta = angle_of_chord2(c2);
         return exp(-theta * theta * k.gauss_k);
-    } else if (KERNEL == 8u) {
+    } else if (KERNEL == KERNEL_GGX) {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
         let q = 1.0 + c2 * k.power;
         return max(1.0 - 0.5 * c2, 0.0) / (q * q);
     }
     var u: f32;
-    if (KERNEL == 4u) {
+    if (KERNEL == KERNEL_POWER_4) {
         u = power_log_4(c2, k);
-    } else if (KERNEL == 5u) {
+    } else if (KERNEL == KERNEL_POWER_6) {
         u = power_log_6(c2, k);
-    } else if (KERNEL == 6u) {
+    } else if (KERNEL == KERNEL_POWER_10) {
         u = power_log_10(c2, k);
     } else {
         u = power_log(c2, k);

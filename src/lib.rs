@@ -10,32 +10,41 @@
 //! (exact row spans of the cone's conic on each face) keep the walk to the texels that matter,
 //! each visited once; the inside test is a squared chord length, exact at any angle.
 //!
+//! The house, top to bottom (an import only ever points down): [`job`] (each command as
+//! library calls) · [`pictures`] · the executors [`gpu`] and [`reference`], siblings behind
+//! [`exec::Executor`] · [`report`] · [`plan`] (policy as data) · [`measure`] · [`io`] ·
+//! [`geometry`] (conventions, directions, solid angles, regions, sampling).
+//!
 //! ```no_run
-//! use cubefilter::{bake, gpu::{Gpu, GpuOptions}, io::SanitizeOptions, plan::{Plan, Settings}};
+//! use cubefilter::job::{self, Backend, LoadOptions, OutputOptions};
+//! use cubefilter::plan::Settings;
 //!
 //! # fn main() -> cubefilter::Result<()> {
-//! let (cube, _input) = bake::load_input("sky.exr".as_ref(), Some(256), &SanitizeOptions::default())?;
-//! let plan = Plan::new(cube.face_size, &Settings::cmft())?;
-//! let gpu = Gpu::new()?; // or Gpu::from_device(device, queue, adapter_info) inside an engine
-//! let (mips, report) = gpu.bake(&cube, &plan, &GpuOptions::default(), &mut |_| {})?;
-//! cubefilter::io::write_ktx2("sky.ktx2".as_ref(), &mips, cubefilter::io::OutputFormat::Rgba16Float, &[])?;
-//! # let _ = report; Ok(()) }
+//! let executor = job::executor(Backend::Auto, Default::default(), &mut |w| eprintln!("{w}"))?;
+//! let load = LoadOptions { face_size: Some(256), ..LoadOptions::default() };
+//! let outcome = job::bake_file(
+//!     executor.as_ref(),
+//!     "sky.exr".as_ref(),
+//!     "sky.ktx2".as_ref(),
+//!     &load,
+//!     &Settings::cmft(),
+//!     &OutputOptions::default(),
+//! )?;
+//! println!("{} levels in {:.0} ms", outcome.report.levels.len(), outcome.report.total_milliseconds);
+//! # Ok(()) }
 //! ```
 
-pub mod cube;
-pub mod cubemap;
 pub mod error;
-pub mod io;
-
-pub use cubemap::{CubeLevel, Cubemap};
-pub use error::{Error, Result};
-pub mod bake;
+pub mod exec;
+pub mod geometry;
 pub mod gpu;
+pub mod io;
+pub mod job;
+pub mod measure;
+pub mod pictures;
 pub mod plan;
-pub mod preview;
 pub mod reference;
 pub mod report;
-pub mod seam;
-pub mod sh;
-pub mod spheres;
-pub mod tradeoff;
+
+pub use error::{Error, Result};
+pub use geometry::cubemap::{CubeLevel, Cubemap};

@@ -1,10 +1,26 @@
-//! What a bake did, level by level: the JSON report (`--report FILE`) and the tables printed.
+//! What a bake did, level by level: the per-level report both executors fill in, and the table
+//! the benchmark and the bake print. Sits above the plan and below the executors.
 
 use serde::Serialize;
 
+use crate::measure::seam::SeamStats;
 use crate::plan::{Kernel, LevelPlan, Source};
-use crate::reference::TapCounts;
-use crate::seam::SeamStats;
+
+/// What one gather visited.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TapCounts {
+    /// Texels whose inside test ran.
+    pub visited: u64,
+    /// Texels that passed it.
+    pub inside: u64,
+}
+
+impl std::ops::AddAssign for TapCounts {
+    fn add_assign(&mut self, o: Self) {
+        self.visited += o.visited;
+        self.inside += o.inside;
+    }
+}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct LevelReport {
@@ -22,7 +38,7 @@ pub struct LevelReport {
     /// Source texels that were inside the cone (and so weighted into the result).
     pub texels_inside: u64,
     pub milliseconds: f64,
-    /// How the GPU gather walked the level (`gpu::gather::Schedule::name`); `None` on the CPU
+    /// How the GPU gather walked the level (the name of `gpu::gather::Schedule`); `None` on the CPU
     /// and for copied levels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub schedule: Option<&'static str>,

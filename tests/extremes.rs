@@ -9,7 +9,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::PathBuf;
 use std::process::Command;
 
-use cubefilter::cube::{self, FACES};
+use cubefilter::geometry::cube::{self, FACES};
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Fixup, Kernel, LevelPlan, Plan, Schedule, Settings, Source};
 use cubefilter::reference::{self, Walk};
@@ -59,7 +59,7 @@ fn plan_of(base_size: u32, levels: Vec<LevelPlan>) -> Plan {
     }
 }
 
-fn cpu_level(base: &CubeLevel, lp: &LevelPlan) -> (CubeLevel, reference::TapCounts) {
+fn cpu_level(base: &CubeLevel, lp: &LevelPlan) -> (CubeLevel, cubefilter::report::TapCounts) {
     let table = cube::texel_table(base.face_size);
     reference::filter_level(base, &table, lp, Walk::Regions)
 }
@@ -772,7 +772,7 @@ fn sun_gpu_accumulation_error_is_bounded() {
             let energy_gpu = energy_errors(&base, &g);
             let energy_cpu = energy_errors(&base, &c);
             for (k, (gl, cl)) in g.levels.iter().zip(&c.levels).enumerate() {
-                let metrics = cubefilter::tradeoff::level_metrics(gl, cl);
+                let metrics = cubefilter::measure::metrics::level_metrics(gl, cl);
                 let (mut max_sunlit, mut max_dark, mut dark) = (0.0f64, 0.0f64, 0usize);
                 for (a, e) in gl.texels.iter().zip(&cl.texels) {
                     for ch in 0..3 {

@@ -8,17 +8,18 @@ use std::path::PathBuf;
 
 use wgpu::util::DeviceExt;
 
-use cubefilter::cube::{
-    self, cube_corners, cube_edges, output_direction, remapped_coordinate, FaceEdge, FaceSide,
-    DIRECTION_STRETCH, DIRECTION_WARP, FACES,
+use cubefilter::geometry::cube::{
+    self, output_direction, remapped_coordinate, DIRECTION_STRETCH, DIRECTION_WARP, FACES,
 };
+use cubefilter::geometry::cubemap::average_faces;
+use cubefilter::geometry::edges::{cube_corners, cube_edges, CubeEdge, FaceEdge, FaceSide};
 use cubefilter::gpu::fixup::FixupPipelines;
 use cubefilter::gpu::readback::read_level;
 use cubefilter::gpu::{Gpu, GpuOptions};
 use cubefilter::io::SanitizeOptions;
 use cubefilter::plan::{Fixup, FixupMode, Kernel, Plan, Schedule, Settings};
 use cubefilter::reference::{self, fixup, Walk};
-use cubefilter::seam;
+use cubefilter::measure::seam;
 use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;
@@ -170,7 +171,7 @@ fn adjacency_is_derived_and_matches_direction_to_face() {
 }
 
 /// Position on the second side of `e` facing position `t` of the first.
-fn pos(e: &cube::CubeEdge, t: u32, n: u32) -> u32 {
+fn pos(e: &CubeEdge, t: u32, n: u32) -> u32 {
     if e.reversed {
         n - 1 - t
     } else {
@@ -213,7 +214,7 @@ fn fixup_of_a_1x1_level_is_the_mean_of_six() {
         },
     );
     let mut averaged = base.clone();
-    reference::average_faces(&mut averaged);
+    average_faces(&mut averaged);
     assert_eq!(fixed, averaged);
 }
 
@@ -585,7 +586,7 @@ fn direction_of(index: usize, n: u32, mode: u32) -> [f64; 3] {
 /// copies a corner texel of the fixed-up 4×4 level: that level has no seam before its fixup.)
 fn real_hdri_plan() -> (CubeLevel, Plan) {
     let (base, _) =
-        cubefilter::bake::load_input(&default_input(), None, &SanitizeOptions::default()).unwrap();
+        cubefilter::job::load_input(&default_input(), None, &SanitizeOptions::default()).unwrap();
     let plan = Plan::new(base.face_size, &Settings::cubemapgen()).unwrap();
     (base, plan)
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use cubefilter::cube;
+use cubefilter::geometry::cube;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Kernel, LevelPlan, Plan, Schedule, Settings, Source};
 use cubefilter::reference::{self, Walk};
@@ -253,7 +253,7 @@ fn gpu_matches_cpu_reference_on_real_hdri() {
     let Some(gpu) = gpu() else { return };
     let path = shared_data().join("hdri/studio.exr");
     let (base, input) =
-        cubefilter::bake::load_input(&path, Some(24), &cubefilter::io::SanitizeOptions::default())
+        cubefilter::job::load_input(&path, Some(24), &cubefilter::io::SanitizeOptions::default())
             .unwrap();
     assert!(
         input.sanitize.negative > 0,
@@ -318,7 +318,7 @@ fn cmft_exclude_base_copies_level_zero() {
 fn every_schedule_matches_cpu() {
     // The four walks of the gather (per texel, 2×2 blocks, and both shared by a workgroup)
     // sum the same taps: each, forced on every level it can run, must match the reference.
-    use cubefilter::gpu::gather::{self, Schedule};
+    use cubefilter::gpu::schedule::{self as gather, Schedule};
     let Some(gpu) = gpu() else { return };
     let n = 32;
     let base = smooth_cube_with_sun(n);

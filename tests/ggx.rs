@@ -8,7 +8,7 @@ use common::cubefilter;
 
 use std::path::PathBuf;
 
-use cubefilter::cube::{self, FACES};
+use cubefilter::geometry::cube::{self, FACES};
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{
     ggx_cutoff, ggx_weight, Kernel, Plan, RoughnessMapping, Schedule, Settings, Source,

@@ -35,7 +35,7 @@ fn read_case(name: &str, levels: usize) -> Cubemap {
 /// texels off by more than 1e-3 relative.
 fn level_error(a: &CubeLevel, g: &CubeLevel) -> (f64, f64) {
     let n = a.face_size;
-    let table = cubefilter::cube::texel_table(n);
+    let table = cubefilter::geometry::cube::texel_table(n);
     let (mut diff, mut total, mut off) = (0.0, 0.0, 0usize);
     for (i, (x, y)) in a.texels.iter().zip(&g.texels).enumerate() {
         let w = table[i].solid_angle;

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use cubefilter::cube::{face_point, FACES};
+use cubefilter::geometry::cube::{face_point, FACES};
 use cubefilter::io::{
     cross_to_cube, cube_to_cross, detect_layout, direction_to_latlong, encode_ktx2,
     latlong_to_cube, read_exr, read_exr_levels, sanitize, write_exr, write_exr_levels, write_ktx2,

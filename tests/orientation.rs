@@ -8,8 +8,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use cubefilter::bake::{self, LoadOptions, OutputOptions};
-use cubefilter::cube::{direction_to_face, normalize, texel_direction, FACES};
+use cubefilter::job::{self, LoadOptions, OutputOptions};
+use cubefilter::geometry::cube::{direction_to_face, normalize, texel_direction, FACES};
 use cubefilter::io::{
     self, cube_to_image, decode_texels, encode_dds, encode_ktx2, image_to_cube,
     latlong_to_cube_with, read_exr_levels, write_exr, write_hdr, Image, LatLongConvention, Layout,
@@ -58,7 +58,7 @@ fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 fn load(path: &Path, opts: &LoadOptions) -> CubeLevel {
-    bake::load_input_with(path, opts)
+    job::load_input_with(path, opts)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .0
 }
@@ -123,7 +123,7 @@ fn latlong_maps_in_every_convention_give_the_same_cube() {
             latlong_convention: convention,
             ..LoadOptions::default()
         };
-        let (cube, report) = bake::load_input_with(&dir_path, &opts).unwrap();
+        let (cube, report) = job::load_input_with(&dir_path, &opts).unwrap();
         assert_eq!(report.layout, "latlong");
         assert_eq!(report.latlong_convention, Some(convention.name()));
         let mut worst = 0.0f64;
@@ -174,7 +174,7 @@ fn six_face_files_round_trip() {
     let dir = scratch("faces");
     let n = 5;
     for (names, ext) in [
-        (bake::DEFAULT_FACE_NAMES.map(String::from), "exr"),
+        (job::input::DEFAULT_FACE_NAMES.map(String::from), "exr"),
         (
             ["right", "left", "top", "bottom", "front", "back"].map(String::from),
             "hdr",
@@ -199,7 +199,7 @@ fn six_face_files_round_trip() {
             face_names: names.clone(),
             ..LoadOptions::default()
         };
-        let (back, report) = bake::load_input_with(&pattern, &opts).unwrap();
+        let (back, report) = job::load_input_with(&pattern, &opts).unwrap();
         assert_eq!(back, cube, "{names:?}");
         assert_eq!(report.layout, "faces");
         assert_eq!(report.face_files.len(), 6);
@@ -220,7 +220,7 @@ fn ktx2_and_dds_cubes_round_trip_as_inputs() {
                 std::fs::write(&dds, encode_dds(&chain, format).unwrap().0).unwrap();
                 for path in [&ktx, &dds] {
                     let (back, report) =
-                        bake::load_input_with(path, &LoadOptions::default()).unwrap();
+                        job::load_input_with(path, &LoadOptions::default()).unwrap();
                     assert_eq!(report.layout, "cube");
                     if format == OutputFormat::Rgba32Float || name == "id" {
                         assert_eq!(back, cube, "{}", path.display());
@@ -259,7 +259,7 @@ fn ktx2_and_dds_outputs_store_faces_in_order_rows_from_the_top() {
             format,
             ..OutputOptions::default()
         };
-        let (staged, report) = bake::stage_outputs(&path, &cube, &opts).unwrap();
+        let (staged, report) = job::output::stage_outputs(&path, &cube, &opts).unwrap();
         io::commit_all(staged).unwrap();
         assert_eq!(report.format, format.name());
         let bytes = std::fs::read(&path).unwrap();
@@ -312,7 +312,7 @@ fn exr_outputs_round_trip_in_every_layout() {
             image_layout: layout,
             ..OutputOptions::default()
         };
-        let (staged, report) = bake::stage_outputs(&path, &cube, &opts).unwrap();
+        let (staged, report) = job::output::stage_outputs(&path, &cube, &opts).unwrap();
         io::commit_all(staged).unwrap();
         assert_eq!(report.layout, Some(layout.name()));
         let images = read_exr_levels(&path).unwrap();
@@ -340,7 +340,7 @@ fn exr_outputs_round_trip_in_every_layout() {
             latlong_convention: convention,
             ..OutputOptions::default()
         };
-        let (staged, _) = bake::stage_outputs(&path, &directions, &opts).unwrap();
+        let (staged, _) = job::output::stage_outputs(&path, &directions, &opts).unwrap();
         io::commit_all(staged).unwrap();
         let map = &read_exr_levels(&path).unwrap()[0];
         assert_eq!((map.width, map.height), (4 * n, 2 * n));
@@ -386,10 +386,10 @@ fn png_previews_show_each_face_in_its_tile() {
             png: true,
             ..OutputOptions::default()
         };
-        let (staged, report) = bake::stage_outputs(&path, &cube, &opts).unwrap();
+        let (staged, report) = job::output::stage_outputs(&path, &cube, &opts).unwrap();
         io::commit_all(staged).unwrap();
         assert_eq!(report.previews.len(), 1);
-        let png = image::open(bake::preview_path(&path, 0))
+        let png = image::open(job::output::preview_path(&path, 0))
             .unwrap()
             .to_rgba8();
         let (cols, rows) = layout.grid().unwrap();
@@ -645,7 +645,7 @@ fn gpu_cube_sampling_finds_the_direction_it_asked_for() {
         face_size: Some(n),
         ..LoadOptions::default()
     };
-    let (from_latlong, _) = bake::load_input_with(&map_path, &opts).unwrap();
+    let (from_latlong, _) = job::load_input_with(&map_path, &opts).unwrap();
 
     for (name, level) in [("from-latlong", from_latlong), ("face-id", face_id_cube(n))] {
         for ext in ["ktx2", "dds"] {
@@ -655,7 +655,7 @@ fn gpu_cube_sampling_finds_the_direction_it_asked_for() {
                 ..OutputOptions::default()
             };
             let (staged, _) =
-                bake::stage_outputs(&path, &Cubemap::from_level(level.clone()), &out).unwrap();
+                job::output::stage_outputs(&path, &Cubemap::from_level(level.clone()), &out).unwrap();
             io::commit_all(staged).unwrap();
             let bytes = std::fs::read(&path).unwrap();
             // Level 0's six faces, as a loader would upload them.

@@ -4,10 +4,13 @@
 
 use std::path::PathBuf;
 
-use cubefilter::bake::{self, Executor};
+use cubefilter::geometry::sample::Sampler;
+use cubefilter::job as bake;
+use cubefilter::pictures::tone;
+use cubefilter::reference::Reference;
 use cubefilter::io::SanitizeOptions;
 use cubefilter::plan::Settings;
-use cubefilter::preview::{self, PreviewOptions, Sampler};
+use cubefilter::pictures::preview::{self, PreviewOptions};
 
 fn default_input() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
@@ -27,8 +30,8 @@ fn fixed_up_levels_show_no_step_at_the_seams() {
     };
     for settings in [Settings::cubemapgen(), Settings::cmft()] {
         let levels =
-            preview::bake_levels(&Executor::Cpu, &base, &settings, &options.level_sizes).unwrap();
-        let exposure = preview::auto_exposure(&base);
+            preview::bake_levels(&Reference::default(), &base, &settings, &options.level_sizes).unwrap();
+        let exposure = tone::auto_exposure(&base);
         for l in &levels {
             let steps = |level| {
                 preview::seam_steps(&preview::render_panel(
@@ -62,7 +65,7 @@ fn preview_writes_a_png_of_the_figure() {
         ..PreviewOptions::default()
     };
     let (picture, levels) =
-        preview::preview(&Executor::Cpu, &base, &Settings::cubemapgen(), &options).unwrap();
+        preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &options).unwrap();
     assert_eq!(levels.len(), 2);
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/test-artifacts");
     std::fs::create_dir_all(&dir).unwrap();
@@ -78,6 +81,6 @@ fn preview_writes_a_png_of_the_figure() {
         level_sizes: vec![3],
         ..options
     };
-    let err = preview::preview(&Executor::Cpu, &base, &Settings::cubemapgen(), &bad).unwrap_err();
+    let err = preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &bad).unwrap_err();
     assert!(err.to_string().contains("32, 16, 8, 4, 2, 1"), "{err}");
 }

@@ -4,12 +4,12 @@
 
 mod common;
 
-use cubefilter::cube;
+use cubefilter::geometry::cube;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Plan, Settings, Source, SourcePolicy, MIN_PYRAMID_FACE};
 use cubefilter::reference::reduce::{pyramid, reduce};
 use cubefilter::reference::{self, Walk};
-use cubefilter::tradeoff::level_metrics;
+use cubefilter::measure::metrics::level_metrics;
 use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;
@@ -44,7 +44,7 @@ fn exact_settings() -> Settings {
 
 fn load(name: &str, size: u32) -> CubeLevel {
     let path = shared_data().join("hdri").join(name);
-    cubefilter::bake::load_input(
+    cubefilter::job::load_input(
         &path,
         Some(size),
         &cubefilter::io::SanitizeOptions::default(),
@@ -392,7 +392,7 @@ fn moments_keep_small_lights_in_place() {
             .iter()
             .all(|l| l.moments == (moments && matches!(l.source, Source::Pyramid(_)))));
         let cube = cpu_bake(&base, &plan);
-        errors.push(cubefilter::tradeoff::cube_metrics(&cube, &exact).rel_l1);
+        errors.push(cubefilter::measure::metrics::cube_metrics(&cube, &exact).rel_l1);
     }
     println!(
         "warehouse 128² K=0.7 rel L1: box {:.2e}, moments {:.2e}",

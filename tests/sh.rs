@@ -7,12 +7,14 @@ mod common;
 
 use std::f64::consts::PI;
 
-use cubefilter::bake::Executor;
-use cubefilter::cube;
+use cubefilter::job::irradiance::irradiance;
+use cubefilter::reference::Reference;
+use cubefilter::geometry::cube;
 use cubefilter::io::SanitizeOptions;
 use cubefilter::plan::{Fixup, Kernel, Plan, Settings, Source};
 use cubefilter::reference::{self, Walk};
-use cubefilter::sh::{self, coefficient_count, index, ShCoefficients};
+use cubefilter::geometry::sh::{self, coefficient_count, index, ShCoefficients};
+use cubefilter::reference::sh::project;
 use cubefilter::CubeLevel;
 
 use common::*;
@@ -174,7 +176,7 @@ fn constant_environment_irradiance_is_pi_times_radiance() {
     for n in [1u32, 3, 16] {
         let level = CubeLevel::filled(n, value);
         for order in [2u32, 4] {
-            let c = sh::project(&level, order);
+            let c = project(&level, order);
             for ch in 0..3 {
                 let l = value[ch] as f64;
                 let l00 = c.radiance[0][ch];
@@ -252,7 +254,7 @@ fn single_bright_direction_gives_the_truncated_clamped_cosine() {
     );
     assert!(bounds[1] < bounds[0], "order 4 is closer: {bounds:?}");
     for (order, bound) in [(2u32, bounds[0]), (4, bounds[1])] {
-        let c = sh::project(&level, order);
+        let c = project(&level, order);
         let mut y = vec![0.0; 25];
         sh::basis(order, d, &mut y);
         for k in 0..coefficient_count(order) {
@@ -287,7 +289,7 @@ fn linear_gradient_is_exact_at_order_one() {
         [v, 2.0 * v, 0.5 * v, 1.0]
     });
     for order in [1u32, 2, 4] {
-        let c = sh::project(&level, order);
+        let c = project(&level, order);
         assert!((c.radiance[0][0] - 2.0 * PI.sqrt() * a).abs() < 1e-6);
         assert!((c.radiance[index(1, 0)][0] - (4.0 * PI / 3.0).sqrt() * b).abs() < 1e-3 * b);
         for dir in directions() {
@@ -367,7 +369,7 @@ fn flux_over_pi(c: &ShCoefficients) -> f64 {
 fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
     let path = shared_data().join("hdri/studio.exr");
     let (base, _) =
-        cubefilter::bake::load_input(&path, Some(24), &SanitizeOptions::default()).unwrap();
+        cubefilter::job::load_input(&path, Some(24), &SanitizeOptions::default()).unwrap();
     let exact = exact_gather(&base);
     // The gather is the exact cosine integral: against Σ L·max(0, d·n)·Ω / π directly.
     let table = cube::texel_table(base.face_size);
@@ -383,7 +385,7 @@ fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
     eprintln!("gather vs direct cosine integral: worst relative {worst:.2e}");
     let mut results = Vec::new();
     for order in [2u32, 4] {
-        let c = sh::project(&base, order);
+        let c = project(&base, order);
         let cube = c.irradiance_cube(base.face_size);
         let d = compare(&cube, &exact, flux_over_pi(&c));
         eprintln!("studio 24²: order {order}: {d:?}");
@@ -411,7 +413,7 @@ fn gpu_projection_equals_cpu_projection() {
     let Some(gpu) = gpu() else { return };
     let path = shared_data().join("hdri/studio.exr");
     let (real, _) =
-        cubefilter::bake::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
+        cubefilter::job::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
     let cases = [
         ("studio 64²", real),
         ("noise 7²", noise_cube(7, 3)),
@@ -420,7 +422,7 @@ fn gpu_projection_equals_cpu_projection() {
     ];
     for (name, level) in &cases {
         for order in [2u32, 4] {
-            let cpu = sh::project(level, order);
+            let cpu = project(level, order);
             let got = gpu.project_sh(level, order).unwrap();
             assert_eq!(got.len(), coefficient_count(order));
             // Per-coefficient scale Σ |L·Y_lm·Ω| (the f32 error bound of gpu/sh.rs is ~2e-6 of it).
@@ -459,7 +461,7 @@ fn gpu_projection_equals_cpu_projection() {
 #[test]
 fn irradiance_runs_on_both_executors_and_writes_json() {
     let base = smooth_cube_with_sun(16);
-    let (c, cube) = sh::irradiance(&Executor::Cpu, &base, 2, 8).unwrap();
+    let (c, cube) = irradiance(&Reference::default(), &base, 2, 8).unwrap();
     assert_eq!(cube.face_size, 8);
     assert_eq!(c.radiance.len(), 9);
     let json = serde_json::to_value(c.to_json()).unwrap();
@@ -471,21 +473,19 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
         .contains("Condon-Shortley"));
     let e00 = json["irradiance"][0][0].as_f64().unwrap();
     assert!((e00 - PI * c.radiance[0][0]).abs() < 1e-12 * e00);
-    assert!(sh::irradiance(&Executor::Cpu, &base, 5, 8).is_err());
+    assert!(irradiance(&Reference::default(), &base, 5, 8).is_err());
     if let Some(gpu) = gpu() {
-        let g = Executor::Gpu(
-            Box::new(
-                cubefilter::gpu::Gpu::from_device(
-                    gpu.device.clone(),
-                    gpu.queue.clone(),
-                    gpu.adapter_info.clone(),
-                )
-                .unwrap(),
-            ),
-            Default::default(),
-        );
-        let (cg, cube_g) = sh::irradiance(&g, &base, 4, 8).unwrap();
-        let cc = sh::project(&base, 4);
+        let g = cubefilter::gpu::GpuExecutor {
+            gpu: cubefilter::gpu::Gpu::from_device(
+                gpu.device.clone(),
+                gpu.queue.clone(),
+                gpu.adapter_info.clone(),
+            )
+            .unwrap(),
+            options: Default::default(),
+        };
+        let (cg, cube_g) = irradiance(&g, &base, 4, 8).unwrap();
+        let cc = project(&base, 4);
         assert!((cg.radiance[0][1] - cc.radiance[0][1]).abs() < 1e-5 * cc.radiance[0][1]);
         assert_eq!(cube_g.face_size, 8);
     }
@@ -507,12 +507,12 @@ fn measure_sh_against_exact_gather_on_bundled_hdris() {
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for path in names {
         let (base, _) =
-            cubefilter::bake::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
+            cubefilter::job::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
         let exact = exact_gather(&base);
         let mut row = format!("| {} ", path.file_stem().unwrap().to_string_lossy());
         let mut abs = String::new();
         for order in [2u32, 4] {
-            let c = sh::project(&base, order);
+            let c = project(&base, order);
             let d = compare(&c.irradiance_cube(64), &exact, flux_over_pi(&c));
             row += &format!(
                 "| {:.1} % | {:.2} % | {:.2} % ",

@@ -2,7 +2,10 @@
 //! No GPU needed.
 
 use cubefilter::gpu::fixup::FixupParams;
-use cubefilter::gpu::gather::{GatherParams, ReduceParams, WeightParams};
+use cubefilter::gpu::gather::{GatherParams, KERNEL_IDS};
+use cubefilter::gpu::reduce::ReduceParams;
+use cubefilter::gpu::sh::ShParams;
+use cubefilter::gpu::weight::WeightParams;
 use cubefilter::gpu::shaders;
 
 #[test]
@@ -104,4 +107,60 @@ fn reduce_params_layout_matches_wgsl() {
     let rust = rust_offsets!(ReduceParams, child_size, _pad0, _pad1, _pad2);
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<ReduceParams>());
+}
+
+#[test]
+fn sh_params_layout_matches_wgsl() {
+    let (wgsl, size) = wgsl_layout("sh", "ShParams");
+    let rust = rust_offsets!(ShParams, texel_count, order, groups_x, _pad);
+    assert_eq!(wgsl, rust);
+    assert_eq!(size as usize, std::mem::size_of::<ShParams>());
+}
+
+/// The module `name`, parsed and validated.
+fn module(name: &str) -> naga::Module {
+    let source = shaders::modules()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .expect("module exists")
+        .1;
+    shaders::validate(name, &source).expect("validates").0
+}
+
+#[test]
+fn workgroup_sizes_match_wgsl() {
+    let registry = shaders::entry_points();
+    for (name, _) in shaders::modules() {
+        let m = module(name);
+        // Every entry point of the module is one the Rust side knows, with its size.
+        for ep in &m.entry_points {
+            let known = registry
+                .iter()
+                .find(|(module, entry, _)| *module == name && *entry == ep.name)
+                .unwrap_or_else(|| panic!("{name}.wgsl: entry point {} is not in gpu::shaders::entry_points()", ep.name));
+            assert_eq!(ep.workgroup_size, known.2, "{name}.wgsl {}: @workgroup_size", ep.name);
+        }
+    }
+    for (module_name, entry, _) in &registry {
+        assert!(
+            module(module_name).entry_points.iter().any(|e| e.name == *entry),
+            "{module_name}.wgsl has no entry point {entry}"
+        );
+    }
+}
+
+#[test]
+fn kernel_ids_match_wgsl() {
+    let m = module("gather");
+    for (name, id) in KERNEL_IDS {
+        let (_, c) = m
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("gather.wgsl has no constant {name}"));
+        match m.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => assert_eq!(v, id, "{name}"),
+            ref e => panic!("{name} is not a u32 literal: {e:?}"),
+        }
+    }
 }

@@ -2,7 +2,7 @@
 
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::reference::{self, Walk};
-use cubefilter::spheres;
+use cubefilter::pictures::spheres;
 
 mod common;
 
@@ -28,13 +28,13 @@ fn roughness_level_inverts_the_ggx_schedule() {
 fn rougher_spheres_are_smoother() {
     let path = common::shared_data().join("hdri/bridge.exr");
     let (base, _) =
-        cubefilter::bake::load_input(&path, Some(32), &cubefilter::io::SanitizeOptions::default())
+        cubefilter::job::load_input(&path, Some(32), &cubefilter::io::SanitizeOptions::default())
             .unwrap();
     let plan = Plan::new(32, &Settings::ggx()).unwrap();
     let (cube, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
     let count = 5;
     let size = 64;
-    let exposure = cubefilter::preview::auto_exposure(&cube.levels[0]);
+    let exposure = cubefilter::pictures::tone::auto_exposure(&cube.levels[0]);
     let picture = spheres::render(&cube, &plan, count, size, exposure).unwrap();
     assert_eq!((picture.width, picture.height), (count * size, size));
     // Detail over each sphere's inner disc (away from the label and the rim): the mean step

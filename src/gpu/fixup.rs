@@ -5,15 +5,20 @@
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use crate::cube::{self, FACES};
+use crate::geometry::cube::FACES;
+use crate::geometry::edges;
 use crate::plan::{Fixup, FixupMode};
-use crate::reference::fixup::band_texels;
 use crate::Result;
 
-use super::{shaders, storage_entry, uniform_entry};
+use super::device::{storage_entry, uniform_entry};
+use super::shaders;
 
 /// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
+/// Invocations per workgroup of fixup.wgsl's entry points: one per border position, then
+/// 8×8 texels of every face.
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 2] = [("fixup_border", [64, 1, 1]), ("fixup_faces", [8, 8, 1])];
+
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct FixupParams {
@@ -27,7 +32,7 @@ impl FixupParams {
     pub fn new(face_size: u32, fixup: &Fixup) -> Self {
         FixupParams {
             face_size,
-            band_texels: band_texels(fixup, face_size),
+            band_texels: fixup.band_texels(face_size),
             pull: matches!(fixup.mode, FixupMode::PullLinear | FixupMode::PullHermite) as u32,
             hermite: matches!(
                 fixup.mode,
@@ -43,7 +48,7 @@ pub fn group_table(face_size: u32) -> Vec<[u32; 4]> {
     if face_size < 2 {
         return vec![[0; 4]; 2];
     }
-    cube::seam_groups(face_size)
+    edges::seam_groups(face_size)
         .iter()
         .flat_map(|g| {
             let m = g.members.map(|i| i as u32);
@@ -136,7 +141,7 @@ impl FixupPipelines {
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
         });
-        let bind_group = super::bind_buffers(
+        let bind_group = super::device::bind_buffers(
             device,
             &label("bind_group"),
             &self.layout,
@@ -153,7 +158,7 @@ impl FixupPipelines {
             });
             pass.set_pipeline(&self.border);
             pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups((positions as u32).div_ceil(64), 1, 1);
+            pass.dispatch_workgroups((positions as u32).div_ceil(ENTRY_POINTS[0].1[0]), 1, 1);
         }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -162,7 +167,8 @@ impl FixupPipelines {
             });
             pass.set_pipeline(&self.faces);
             pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(n.div_ceil(8), n.div_ceil(8), FACES as u32);
+            let [x, y, _] = ENTRY_POINTS[1].1;
+            pass.dispatch_workgroups(n.div_ceil(x), n.div_ceil(y), FACES as u32);
         }
         queue.submit([encoder.finish()]);
         Ok(())

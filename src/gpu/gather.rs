@@ -1,12 +1,20 @@
-//! The gather pass: its uniform struct, pipelines (one per kernel, built once), and encoding.
+//! The gather pass (shaders/gather.wgsl; CPU mirror src/reference/gather.rs): its uniform
+//! struct, pipelines (one per kernel, built once), and encoding in bounded submissions.
+
+use std::time::Instant;
 
 use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
 
-use crate::cube;
-use crate::plan::{Kernel, LevelPlan};
-use crate::reference::region;
+use crate::geometry::cube::FACES;
+use crate::geometry::region;
+use crate::plan::{ggx_k, Kernel, LevelPlan};
+use crate::report::TapCounts;
+use crate::Result;
 
-use super::{shaders, storage_entry, uniform_entry};
+use super::device::{storage_entry, uniform_entry, wait_for};
+use super::schedule::{self, Schedule};
+use super::{readback, shaders, Gpu, GpuOptions};
 
 /// Uniforms of one gather tile. Keep in sync with `GatherParams` in shaders/gather.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -40,198 +48,6 @@ pub const FLAG_ALL_TEXELS: u32 = 2;
 pub const FLAG_FIRST_CHUNK: u32 = 4;
 pub const FLAG_LAST_CHUNK: u32 = 8;
 
-/// Uniforms of the solid-angle weighting pass. Keep in sync with `WeightParams` in
-/// shaders/weight.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct WeightParams {
-    pub texel_count: u32,
-    pub solid_angle: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-}
-
-/// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
-/// shaders/reduce.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct ReduceParams {
-    pub child_size: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
-}
-
-// The weight and reduce passes share one bind group layout, whose uniform has one size.
-const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::<ReduceParams>());
-
-/// lavapipe's gallivm ends a workgroup's loops after 65535 iterations in total, silently
-/// (LP_MAX_TGSI_LOOP_ITERATIONS: one counter shared by every loop and, as measured here, by
-/// all the SIMD batches of a workgroup). The walk's chunks are sized to stay below it.
-pub const LAVAPIPE_LOOP_LIMIT: u32 = 65_535;
-
-/// Loop iterations one invocation may spend per chunk on this adapter. On a CPU adapter: the
-/// workgroup's share of gallivm's limit, for 64 invocations run in SIMD batches of bits/32
-/// lanes, the width read from the adapter name ("llvmpipe (LLVM 15.0.6, 256 bits)"; 128 bits
-/// if absent), with a 10 % margin. On a real GPU no such limit exists and the visit budget
-/// per submission alone bounds the work.
-pub fn loop_budget(info: &wgpu::AdapterInfo) -> u32 {
-    if info.device_type != wgpu::DeviceType::Cpu {
-        return 1 << 22;
-    }
-    let bits = info.name.find(" bits").and_then(|end| {
-        let head = &info.name[..end];
-        let start = head
-            .rfind(|c: char| !c.is_ascii_digit())
-            .map_or(0, |i| i + 1);
-        head[start..].parse::<u32>().ok()
-    });
-    let lanes = bits.map_or(4, |b| (b / 32).clamp(1, 64));
-    LAVAPIPE_LOOP_LIMIT / 10 * 9 * lanes / 64
-}
-
-/// Invocations per workgroup of each schedule (the loop budget is shared by a workgroup).
-pub fn invocations(schedule: Schedule) -> u32 {
-    match schedule {
-        Schedule::PerTexel | Schedule::Quad => 64,
-        Schedule::Wide | Schedule::WideQuad => WIDE_LANES,
-    }
-}
-
-/// How one level's gather is scheduled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Schedule {
-    /// Each output texel walks its own cone (`gather`).
-    PerTexel,
-    /// A 2×2 block of output texels shares one walk and its loads (`gather_quad`).
-    Quad,
-    /// A workgroup of WIDE_LANES invocations shares one output texel's walk (`gather_wide`).
-    Wide,
-    /// A workgroup of WIDE_LANES invocations shares one 2×2 block's walk (`gather_wide_quad`).
-    WideQuad,
-}
-
-impl Schedule {
-    /// How reports and tables name it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Schedule::PerTexel => "texel",
-            Schedule::Quad => "quad",
-            Schedule::Wide => "wide",
-            Schedule::WideQuad => "wide-quad",
-        }
-    }
-}
-
-/// Invocations that share one output texel in `gather_wide`. Keep in sync with shaders/gather.wgsl.
-pub const WIDE_LANES: u32 = 8;
-
-/// Taps per output texel from which a level is walked by whole workgroups (`gather_wide`,
-/// where `gather_wide_quad` does not apply): rows are then long enough to keep the lanes busy.
-pub const WIDE_MIN_TAPS: f64 = 20000.0;
-
-/// Largest output face walked by whole workgroups one texel at a time: with many output
-/// texels the 2×2 blocks keep every lane busy already and share their loads (GGX's level 1
-/// at 128²: quads ran at 7–9e8 taps/s, wide walks at 2.4e8).
-pub const WIDE_MAX_FACE: u32 = 32;
-
-/// Angle from a 2×2 block's centre to its texels, at most: half the diagonal between texel
-/// centres, and texels are largest, in angle, at a face's centre. Centres are 2/N apart in
-/// the face plane, or up to 2/(N−1) where stretch or warp moves them out to the edges.
-pub fn quad_radius_rad(lp: &LevelPlan) -> f64 {
-    let n = lp.face_size as f64;
-    let spacing = if lp.fixup.mode.direction_mode() != 0 && lp.face_size > 1 {
-        2.0 / (n - 1.0)
-    } else {
-        2.0 / n
-    };
-    0.5 * std::f64::consts::SQRT_2 * spacing
-}
-
-/// Share of a quad walk's taps that fall inside one texel's cone, estimated at a face centre.
-pub fn quad_efficiency(lp: &LevelPlan) -> f64 {
-    let theta = lp.half_angle_rad;
-    (theta / (theta + quad_radius_rad(lp))).powi(2)
-}
-
-/// Taps per output texel from which a level's 2×2 blocks are walked by whole workgroups
-/// (`gather_wide_quad`). Below it rows are too short for eight lanes, and the many output
-/// texels keep the lanes of `gather_quad` busy. Measured on lavapipe, cmft 256² job: levels
-/// of 64² to 4² (6800 to 120000 taps per texel) run 1.3–2.4× faster than as quads or wide
-/// walks; level 1 at 128² (3000 taps per texel) runs 1.2× slower.
-pub const WIDE_QUAD_MIN_TAPS: f64 = 5000.0;
-
-/// Least share of a shared 2×2 walk inside each texel's cone for `gather_wide_quad`, as
-/// `quad_efficiency` estimates it (conservatively: at a face centre). Its lanes skip the
-/// weights together outside a cone, so waste costs little more than the inside test, but the
-/// walk should stay tight: on the cmft 256² job level 5 (estimate 0.69) keeps 76 % of its
-/// visits inside, level 6 (0.59) only 68 %, and runs as a wide walk (100 %) instead.
-pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.65;
-
-/// Whether `schedule` can run the level: shared 2×2 walks need a region (not whole faces,
-/// not the brute-force walk) and at least a 2² face.
-pub fn schedule_applies(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> bool {
-    match schedule {
-        Schedule::PerTexel | Schedule::Wide => true,
-        Schedule::Quad | Schedule::WideQuad => {
-            !all_texels
-                && lp.face_size >= 2
-                && !region::region_cone(lp.half_angle_rad, lp.source_size).whole_faces
-        }
-    }
-}
-
-/// The schedule for a level: `forced` where it applies, else shared 2×2 walks by whole
-/// workgroups for wide cones, wide walks where those do not pay, quads where their shared
-/// walk stays tight, per texel otherwise.
-pub fn schedule(
-    lp: &LevelPlan,
-    all_texels: bool,
-    min_quad_efficiency: f64,
-    forced: Option<Schedule>,
-) -> Schedule {
-    if let Some(s) = forced.filter(|&s| schedule_applies(lp, all_texels, s)) {
-        return s;
-    }
-    let quads = schedule_applies(lp, all_texels, Schedule::Quad);
-    let efficiency = quad_efficiency(lp);
-    if quads && lp.expected_taps >= WIDE_QUAD_MIN_TAPS && efficiency >= WIDE_QUAD_MIN_EFFICIENCY {
-        Schedule::WideQuad
-    } else if lp.expected_taps >= WIDE_MIN_TAPS && lp.face_size <= WIDE_MAX_FACE {
-        Schedule::Wide
-    } else if quads && efficiency >= min_quad_efficiency {
-        Schedule::Quad
-    } else {
-        Schedule::PerTexel
-    }
-}
-
-/// Half-angle of the cone a level's walks cover under `schedule`.
-pub fn walk_half_angle(lp: &LevelPlan, schedule: Schedule) -> f64 {
-    match schedule {
-        Schedule::PerTexel | Schedule::Wide => lp.half_angle_rad,
-        Schedule::Quad | Schedule::WideQuad => lp.half_angle_rad + quad_radius_rad(lp),
-    }
-}
-
-/// Upper bounds on (taps, rows) of any one walk of the level. Taps: texel footprints inside
-/// the cone widened by a texel are disjoint, so their count is at most that cone's solid
-/// angle over the smallest texel's (a corner texel). Rows: a cone of half-angle θ spans at
-/// most 3Nθ + 2 rows of a face (texels shrink at most 3× in angle towards the corners).
-pub fn walk_bounds(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> (u64, u32) {
-    let n = lp.source_size;
-    let all = (6 * (n as u64).pow(2), 6 * n);
-    let theta = walk_half_angle(lp, schedule);
-    if all_texels || region::region_cone(theta, n).whole_faces {
-        return all;
-    }
-    let widened = (theta + 2.0 / n as f64).min(std::f64::consts::PI);
-    let cone = 2.0 * std::f64::consts::PI * (1.0 - widened.cos());
-    let taps = (cone / cube::texel_solid_angle(0, 0, n)).ceil() as u64;
-    let rows = 6 * ((3.0 * n as f64 * theta + 2.0).ceil().min(n as f64) as u32);
-    (taps.min(all.0), rows.min(all.1))
-}
-
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
 fn f32_at_most(x: f64) -> f32 {
@@ -247,7 +63,6 @@ impl GatherParams {
     /// The level's constants; the per-tile fields (rows, chunk) are set by the caller.
     pub fn for_level(lp: &LevelPlan, all_texels: bool) -> Self {
         let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
-        let sigma = lp.half_angle_rad / 3.0;
         let mut flags = 0;
         if all_texels {
             flags |= FLAG_ALL_TEXELS;
@@ -258,15 +73,15 @@ impl GatherParams {
             flags,
             region_whole: cone.whole_faces as u32,
             direction_mode: lp.fixup.mode.direction_mode(),
-            chord2_max: f32_at_most(cube::angle_to_chord2(lp.half_angle_rad)),
+            chord2_max: f32_at_most(lp.chord2_max()),
             inv_half_angle: (1.0 / lp.half_angle_rad) as f32,
             // GGX: the lobe's k = (1 − α²)/(4α²), computed in f64 (see `plan::ggx_weight`).
             cosine_power: if lp.kernel == Kernel::Ggx {
-                crate::plan::ggx_k(lp.cosine_power) as f32
+                ggx_k(lp.cosine_power) as f32
             } else {
                 lp.cosine_power as f32
             },
-            gauss_k: (1.0 / (2.0 * sigma * sigma)) as f32,
+            gauss_k: lp.gaussian_k() as f32,
             region_sin: cone.sin2.sqrt() as f32,
             region_sin2: cone.sin2 as f32,
             region_cos: cone.cos as f32,
@@ -301,7 +116,7 @@ pub fn power_series(n: f64) -> [[f32; 4]; 3] {
 pub const PARAMS_STRIDE: u64 = 256;
 
 /// The gather's layout and one pipeline per kernel (the kernel is an override constant, so
-/// each pipeline's inner loop has no kernel branch), and the solid-angle weighting pass.
+/// each pipeline's inner loop has no kernel branch).
 pub struct GatherPipelines {
     pub layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
@@ -310,28 +125,69 @@ pub struct GatherPipelines {
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines:
         std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
-    /// Layout of the passes that read a normalizer table: weight.wgsl and reduce.wgsl.
-    pub weight_layout: wgpu::BindGroupLayout,
-    pub weight: wgpu::ComputePipeline,
-    pub reduce: wgpu::ComputePipeline,
-    /// The base's energy moments and their 2×2 sums (reduce.wgsl), for moments levels.
-    pub moments_base: wgpu::ComputePipeline,
-    pub moments_reduce: wgpu::ComputePipeline,
-    /// Moments turned into what the gather reads: centroid and spread (reduce.wgsl).
-    pub moments_final: wgpu::ComputePipeline,
 }
+
+/// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
+/// (tests/shaders.rs checks them against the WGSL).
+pub const KERNEL_IDS: [(&str, u32); 9] = [
+    ("KERNEL_DISC", KERNEL_DISC),
+    ("KERNEL_CONE", KERNEL_CONE),
+    ("KERNEL_COSINE", KERNEL_COSINE),
+    ("KERNEL_GAUSSIAN", KERNEL_GAUSSIAN),
+    ("KERNEL_POWER_4", KERNEL_POWER_4),
+    ("KERNEL_POWER_6", KERNEL_POWER_6),
+    ("KERNEL_POWER_10", KERNEL_POWER_10),
+    ("KERNEL_POWER", KERNEL_POWER),
+    ("KERNEL_GGX", KERNEL_GGX),
+];
+pub const KERNEL_DISC: u32 = 0;
+pub const KERNEL_CONE: u32 = 1;
+pub const KERNEL_COSINE: u32 = 2;
+pub const KERNEL_GAUSSIAN: u32 = 3;
+/// Cosine power whose cone keeps x = 1 − cos θ below 0.02 (4 terms of ln(1 − x)'s series).
+pub const KERNEL_POWER_4: u32 = 4;
+/// … below 1/16 (6 terms).
+pub const KERNEL_POWER_6: u32 = 5;
+/// … below 1/4 (10 terms).
+pub const KERNEL_POWER_10: u32 = 6;
+/// … beyond (the full logarithm).
+pub const KERNEL_POWER: u32 = 7;
+pub const KERNEL_GGX: u32 = 8;
+
+/// Invocations per workgroup of each gather.wgsl entry point, and output texels per workgroup
+/// along x and y: `gather` one texel per invocation, `gather_quad` a 2×2 block each,
+/// `gather_wide` one texel per workgroup, `gather_wide_quad` one block per workgroup.
+pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
+    ("gather", Schedule::PerTexel, [8, 8, 1], 8),
+    ("gather_quad", Schedule::Quad, [8, 8, 1], 16),
+    ("gather_wide", Schedule::Wide, [schedule::WIDE_LANES, 1, 1], 1),
+    ("gather_wide_quad", Schedule::WideQuad, [schedule::WIDE_LANES, 1, 1], 2),
+];
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
 /// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
 pub fn shader_kernel(lp: &LevelPlan) -> u32 {
     let x_max = 1.0 - lp.half_angle_rad.cos();
     match lp.kernel {
-        Kernel::CosinePower if x_max < 0.02 => 4,
-        Kernel::CosinePower if x_max < 0.0625 => 5,
-        Kernel::CosinePower if x_max < 0.25 => 6,
-        Kernel::CosinePower => 7,
-        k => k.shader_id(),
+        Kernel::Disc => KERNEL_DISC,
+        Kernel::Cone => KERNEL_CONE,
+        Kernel::Cosine => KERNEL_COSINE,
+        Kernel::Gaussian => KERNEL_GAUSSIAN,
+        Kernel::CosinePower if x_max < 0.02 => KERNEL_POWER_4,
+        Kernel::CosinePower if x_max < 0.0625 => KERNEL_POWER_6,
+        Kernel::CosinePower if x_max < 0.25 => KERNEL_POWER_10,
+        Kernel::CosinePower => KERNEL_POWER,
+        Kernel::Ggx => KERNEL_GGX,
     }
+}
+
+/// The entry point of a schedule and its output texels per workgroup along x and y.
+fn entry_point(schedule: Schedule) -> (&'static str, u32) {
+    let e = ENTRY_POINTS
+        .iter()
+        .find(|e| e.1 == schedule)
+        .expect("every schedule has an entry point");
+    (e.0, e.3)
 }
 
 impl GatherPipelines {
@@ -357,51 +213,11 @@ impl GatherPipelines {
             label: Some("cubefilter.gather.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::GATHER_WGSL).into()),
         });
-        let weight_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("cubefilter.weight.layout"),
-            entries: &[
-                // WeightParams and ReduceParams have the same size.
-                uniform_entry(0, false, std::mem::size_of::<WeightParams>()),
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, false),
-            ],
-        });
-        let table_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("cubefilter.table_pass.pipeline_layout"),
-            bind_group_layouts: &[Some(&weight_layout)],
-            immediate_size: 0,
-        });
-        let table_pass = |name: &str, source: &str| {
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&format!("cubefilter.{name}.wgsl")),
-                source: wgpu::ShaderSource::Wgsl(shaders::assemble(source).into()),
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(&format!("cubefilter.{name}")),
-                layout: Some(&table_layout),
-                module: &module,
-                entry_point: Some(name),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
-        let weight = table_pass("weight", shaders::WEIGHT_WGSL);
-        let reduce = table_pass("reduce", shaders::REDUCE_WGSL);
-        let moments_base = table_pass("moments_base", shaders::REDUCE_WGSL);
-        let moments_reduce = table_pass("moments_reduce", shaders::REDUCE_WGSL);
-        let moments_final = table_pass("moments_final", shaders::REDUCE_WGSL);
         GatherPipelines {
             layout,
             pipeline_layout,
             module,
             pipelines: Default::default(),
-            weight_layout,
-            weight,
-            reduce,
-            moments_base,
-            moments_reduce,
-            moments_final,
         }
     }
 
@@ -416,12 +232,8 @@ impl GatherPipelines {
         pipelines
             .entry((kernel, schedule, moments))
             .or_insert_with(|| {
-                let (entry, name) = match schedule {
-                    Schedule::PerTexel => ("gather", "texel"),
-                    Schedule::Quad => ("gather_quad", "quad"),
-                    Schedule::Wide => ("gather_wide", "wide"),
-                    Schedule::WideQuad => ("gather_wide_quad", "wide_quad"),
-                };
+                let (entry, _) = entry_point(schedule);
+                let name = schedule.name();
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(&format!(
                         "cubefilter.gather.kernel{kernel}.{name}{}",
@@ -444,18 +256,271 @@ impl GatherPipelines {
     }
 }
 
-/// Estimated texel visits of one walk, for sizing tiles.
-pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) -> f64 {
-    let n = lp.source_size as f64;
-    let cone = region::region_cone(lp.half_angle_rad, lp.source_size);
-    if all_texels || cone.whole_faces {
-        6.0 * n * n
-    } else {
-        let share = if matches!(schedule, Schedule::Quad | Schedule::WideQuad) {
-            quad_efficiency(lp)
+
+/// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
+/// budget), output rows into tiles (each inside the submission's visit budget).
+struct GatherWork {
+    schedule: Schedule,
+    /// The level's uniforms with `chunk_taps` set; per-tile fields are filled per item.
+    level_params: GatherParams,
+    chunks: u32,
+    rows_per_tile: u32,
+    tiles: u32,
+    /// Estimated visits of one item (one tile's chunk).
+    item_visits: f64,
+}
+
+impl GatherWork {
+    fn new(gpu: &Gpu, lp: &LevelPlan, options: &GpuOptions) -> Self {
+        let n = lp.face_size;
+        let level_params = GatherParams::for_level(lp, options.all_texels);
+        let schedule = schedule::schedule(
+            lp,
+            options.all_texels,
+            options.min_quad_efficiency,
+            options.schedule,
+        );
+        // Chunks of the walk: each stays inside the adapter's loop budget, counting one
+        // iteration per tap, per row (even a skipped one) and a few for the faces.
+        let (max_taps, max_rows) = schedule::walk_bounds(lp, options.all_texels, schedule);
+        // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
+        // share gallivm's limit among fewer invocations.
+        let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
+        let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
+            // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
+            budget
+                .saturating_sub(2 * max_rows + 64)
+                .max(64)
+                .saturating_mul(schedule::WIDE_LANES)
         } else {
-            1.0
+            budget.saturating_sub(max_rows + 64).max(64)
         };
-        (1.1 * lp.expected_taps / share).min(6.0 * n * n)
+        let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+        // Tiles of whole output rows (on all six faces), sized to the visit budget.
+        let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
+        let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
+        // Tiles of whole output rows that fit one submission's budget; they start on block rows.
+        let rows_per_tile =
+            ((gpu.visit_budget(options) / per_chunk_row).floor() as u32).clamp(1, n);
+        let rows_per_tile = if rows_per_tile < n {
+            (rows_per_tile - rows_per_tile % 16).max(16).min(n)
+        } else {
+            n
+        };
+        GatherWork {
+            schedule,
+            level_params: GatherParams {
+                chunk_taps,
+                ..level_params
+            },
+            chunks,
+            rows_per_tile,
+            tiles: n.div_ceil(rows_per_tile),
+            item_visits: per_chunk_row * rows_per_tile as f64,
+        }
+    }
+
+    fn items(&self) -> u32 {
+        self.tiles * self.chunks
+    }
+
+    /// Output rows of tile `t`.
+    fn rows(&self, t: u32) -> u32 {
+        self.rows_per_tile
+            .min(self.level_params.dst_size - t * self.rows_per_tile)
+    }
+
+    /// Every item's uniforms, PARAMS_STRIDE apart (read through a dynamic offset).
+    fn params_bytes(&self) -> Vec<u8> {
+        let mut bytes = vec![0u8; (self.items() as u64 * PARAMS_STRIDE) as usize];
+        for t in 0..self.tiles {
+            for c in 0..self.chunks {
+                let mut flags = self.level_params.flags;
+                if c == 0 {
+                    flags |= FLAG_FIRST_CHUNK;
+                }
+                if c + 1 == self.chunks {
+                    flags |= FLAG_LAST_CHUNK;
+                }
+                let p = GatherParams {
+                    row_offset: t * self.rows_per_tile,
+                    row_count: self.rows(t),
+                    chunk_index: c,
+                    flags,
+                    ..self.level_params
+                };
+                let at = ((t * self.chunks + c) as u64 * PARAMS_STRIDE) as usize;
+                bytes[at..at + std::mem::size_of::<GatherParams>()]
+                    .copy_from_slice(bytemuck::bytes_of(&p));
+            }
+        }
+        bytes
+    }
+
+    /// Output texels per workgroup along x and y.
+    fn group(&self) -> u32 {
+        entry_point(self.schedule).1
+    }
+}
+
+fn whole(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: buffer.as_entire_binding(),
+    }
+}
+
+/// The buffers one level's gather binds besides its uniforms.
+struct GatherBindings<'a> {
+    params: &'a wgpu::Buffer,
+    src: &'a wgpu::Buffer,
+    dst: &'a wgpu::Buffer,
+    accum: Option<&'a wgpu::Buffer>,
+    counts: &'a wgpu::Buffer,
+    moments: Option<&'a wgpu::Buffer>,
+}
+
+impl Gpu {
+    /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
+    /// bounded by the visit budget. Returns the level's buffer and its tap counts.
+    pub(super) fn gather_level(
+        &self,
+        lp: &LevelPlan,
+        src: &wgpu::Buffer,
+        moments: Option<&wgpu::Buffer>,
+        options: &GpuOptions,
+    ) -> Result<(wgpu::Buffer, TapCounts)> {
+        let n = lp.face_size;
+        let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
+        let work = GatherWork::new(self, lp, options);
+        let accum = if work.chunks > 1 {
+            Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?)
+        } else {
+            None
+        };
+        let label = |what: &str| format!("cubefilter.gather.level{}.{what}", lp.level);
+        let params = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&label("params")),
+                contents: &work.params_bytes(),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        // Visited and inside counts per output texel (shaders/gather.wgsl, `counts`).
+        let counts_size = 8 * FACES as u64 * (n as u64).pow(2);
+        let counts = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&label("counts")),
+            size: counts_size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let bindings = GatherBindings {
+            params: &params,
+            src,
+            dst: &dst,
+            accum: accum.as_ref(),
+            counts: &counts,
+            moments,
+        };
+        let bind_group = self.gather_bind_group(lp, &bindings, &label("bind_group"));
+        let pipeline = self.gather.pipeline(
+            &self.device,
+            shader_kernel(lp),
+            work.schedule,
+            moments.is_some(),
+        );
+        self.dispatch_gather(&work, &pipeline, &bind_group, options, &label)?;
+        let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
+            &self.device,
+            &self.queue,
+            &counts,
+            counts_size,
+        )?)
+        .to_vec();
+        let counts = counters.chunks(2).fold(TapCounts::default(), |mut c, p| {
+            c += TapCounts {
+                visited: p[0] as u64,
+                inside: p[1] as u64,
+            };
+            c
+        });
+        Ok((dst, counts))
+    }
+
+    fn gather_bind_group(
+        &self,
+        lp: &LevelPlan,
+        b: &GatherBindings,
+        label: &str,
+    ) -> wgpu::BindGroup {
+        let table = self.table(lp.source_size);
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &self.gather.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: b.params,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
+                    }),
+                },
+                whole(1, &table),
+                whole(2, b.src),
+                whole(3, b.dst),
+                // A one-chunk level never touches accum; bind dst there to avoid allocating it.
+                whole(4, b.accum.unwrap_or(b.dst)),
+                whole(5, b.counts),
+                // Read by moments levels only; others bind their source there.
+                whole(6, b.moments.unwrap_or(b.src)),
+            ],
+        })
+    }
+
+    /// Batches the level's items into submissions of at most the visit budget, each waited
+    /// for (its time feeds the throughput estimate that sizes the next).
+    fn dispatch_gather(
+        &self,
+        work: &GatherWork,
+        pipeline: &wgpu::ComputePipeline,
+        bind_group: &wgpu::BindGroup,
+        options: &GpuOptions,
+        label: &dyn Fn(&str) -> String,
+    ) -> Result<()> {
+        let n = work.level_params.dst_size;
+        let group = work.group();
+        let items = work.items();
+        let mut item = 0u32;
+        while item < items {
+            // As many items as the time budget allows at the throughput measured so far.
+            let budget = self.visit_budget(options);
+            let per_submit = ((budget / work.item_visits).floor() as u32).max(1);
+            let batch_end = (item + per_submit).min(items);
+            let submitted = Instant::now();
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some(&label("encoder")),
+                });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(&label("pass")),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(pipeline);
+                for k in item..batch_end {
+                    let rows = work.rows(k / work.chunks);
+                    pass.set_bind_group(0, bind_group, &[(k as u64 * PARAMS_STRIDE) as u32]);
+                    pass.dispatch_workgroups(n.div_ceil(group), rows.div_ceil(group), FACES as u32);
+                }
+            }
+            let index = self.queue.submit([encoder.finish()]);
+            wait_for(&self.device, index, options.timeout)?;
+            self.check_lost()?;
+            self.measured(work.item_visits * (batch_end - item) as f64, submitted.elapsed());
+            item = batch_end;
+        }
+        Ok(())
     }
 }

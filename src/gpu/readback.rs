@@ -1,10 +1,10 @@
 //! The one place that maps buffers: copy to a staging buffer, map, wait, copy out.
 
-use crate::cube::FACES;
-use crate::cubemap::CubeLevel;
+use crate::geometry::cube::FACES;
+use crate::geometry::cubemap::CubeLevel;
 use crate::{Error, Result};
 
-use super::wait;
+use super::device::wait;
 
 /// Reads `size` bytes from the start of `buffer` (which needs COPY_SRC usage).
 pub fn read_buffer(

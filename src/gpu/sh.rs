@@ -8,12 +8,13 @@
 
 use wgpu::util::DeviceExt;
 
-use crate::cube::FACES;
-use crate::cubemap::CubeLevel;
-use crate::sh::{basis_factors, coefficient_count, MAX_ORDER};
+use crate::geometry::cube::FACES;
+use crate::geometry::cubemap::CubeLevel;
+use crate::geometry::sh::{basis_factors, coefficient_count, MAX_ORDER};
 use crate::{Error, Result};
 
-use super::{readback, shaders, storage_entry, uniform_entry, wait};
+use super::device::{storage_entry, uniform_entry, wait};
+use super::{readback, shaders};
 
 /// Keep in sync with ShParams in shaders/sh.wgsl.
 #[repr(C)]
@@ -25,8 +26,11 @@ pub struct ShParams {
     pub _pad: u32,
 }
 
+/// Invocations per workgroup of sh.wgsl's entry point.
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 1] = [("sh_project", [64, 1, 1])];
+
 /// Texels one workgroup sums (64 invocations × 16).
-pub const TEXELS_PER_GROUP: u32 = 64 * 16;
+pub const TEXELS_PER_GROUP: u32 = ENTRY_POINTS[0].1[0] * 16;
 /// Coefficient slots per workgroup in the partials buffer (order 4).
 const SLOTS: u64 = 25;
 
@@ -83,7 +87,7 @@ impl ShPipelines {
         })
     }
 
-    /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::sh`) of
+    /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::geometry::sh`) of
     /// `level`, with `table` the device's normalizer table of its size.
     pub(crate) fn project(
         &self,
@@ -98,7 +102,7 @@ impl ShPipelines {
                 "SH order {order} is not supported (at most {MAX_ORDER})"
             )));
         }
-        super::checked(device, " in the SH projection", || {
+        super::device::checked(device, " in the SH projection", || {
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("cubefilter.sh.level"),
                 contents: bytemuck::cast_slice(&level.texels),
@@ -140,7 +144,7 @@ impl ShPipelines {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let bind_group = super::bind_buffers(
+        let bind_group = super::device::bind_buffers(
             device,
             "cubefilter.sh.bind_group",
             &self.layout,

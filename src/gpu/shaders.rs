@@ -24,6 +24,18 @@ pub fn modules() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// Every entry point the Rust side dispatches, by module, with the workgroup size it assumes
+/// (tests/shaders.rs checks each against the WGSL's `@workgroup_size`).
+pub fn entry_points() -> Vec<(&'static str, &'static str, [u32; 3])> {
+    let mut all = Vec::new();
+    all.extend(super::gather::ENTRY_POINTS.iter().map(|e| ("gather", e.0, e.2)));
+    all.extend(super::weight::ENTRY_POINTS.iter().map(|e| ("weight", e.0, e.1)));
+    all.extend(super::fixup::ENTRY_POINTS.iter().map(|e| ("fixup", e.0, e.1)));
+    all.extend(super::reduce::ENTRY_POINTS.iter().map(|e| ("reduce", e.0, e.1)));
+    all.extend(super::sh::ENTRY_POINTS.iter().map(|e| ("sh", e.0, e.1)));
+    all
+}
+
 /// A pass's full source: the shared helpers, then the pass.
 pub fn assemble(pass: &str) -> String {
     format!("{CUBE_WGSL}\n{pass}")

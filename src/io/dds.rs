@@ -18,7 +18,7 @@ use ddsfile::{
 use super::format::{decode_texels, encode_texels};
 use super::ktx2::validate_chain;
 use super::{write_atomically, EncodeStats, OutputFormat};
-use crate::cube::FACES;
+use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Cubemap, Error, Result};
 
 const MAGIC: &[u8; 4] = b"DDS ";

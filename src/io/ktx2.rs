@@ -23,7 +23,7 @@ use ::ktx2::{
 
 use super::format::{decode_texels, encode_texels};
 use super::{write_atomically, EncodeStats, OutputFormat};
-use crate::cube::FACES;
+use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Cubemap, Error, Result};
 
 /// The Vulkan format KTX2 names for `format`.

@@ -13,6 +13,7 @@ mod format;
 mod hdr;
 mod image;
 mod ktx2;
+mod latlong;
 mod layout;
 mod packed;
 mod png;
@@ -28,16 +29,18 @@ pub use self::format::{decode_texels, EncodeStats, OutputFormat, F16_MAX};
 pub use self::hdr::{read_hdr, write_hdr};
 pub use self::image::Image;
 pub use self::ktx2::{encode_ktx2, read_ktx2_cube, vk_format, write_ktx2, write_ktx2_to};
+pub use self::latlong::{
+    cube_to_latlong, direction_to_latlong, latlong_direction, latlong_to_cube,
+    latlong_to_cube_with, LatLongConvention,
+};
 pub use self::layout::{
-    cross_to_cube, cube_to_cross, cube_to_image, cube_to_latlong, detect_layout,
-    direction_to_latlong, image_to_cube, latlong_direction, latlong_to_cube, latlong_to_cube_with,
-    LatLongConvention, Layout,
+    cross_to_cube, cube_to_cross, cube_to_image, detect_layout, image_to_cube, Layout,
 };
 pub use self::packed::{
     decode_b10g11r11, decode_rgb9e5, encode_b10g11r11, encode_rgb9e5, RGB9E5_MAX, UFLOAT10_MAX,
     UFLOAT11_MAX,
 };
-pub use self::png::{tone_map_rgba8, write_png_to};
+pub use self::png::{write_png8_to, PngColor};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats};
 
 use std::fs::File;

@@ -3,26 +3,11 @@
 //! original level (corners: mean of three; edge texels 1..N−2: mean of the pair), then every
 //! texel of every face from those values, so that no texel is read after it was written.
 
-use crate::cube::{self, FaceSide, FACES};
-use crate::cubemap::CubeLevel;
+use crate::geometry::band::{band_texels, band_weight};
+use crate::geometry::cube::FACES;
+use crate::geometry::cubemap::{average_faces, CubeLevel};
+use crate::geometry::edges::{self, FaceSide};
 use crate::plan::{Fixup, FixupMode};
-
-/// Band weight of the texel `k` texels inward (1 ≤ k < d) from the edge, for a band of `d`
-/// texels: f = (d − k)/d, linear f or Hermite 3f² − 2f³. Mirrored by `band_weight` in
-/// shaders/fixup.wgsl.
-pub fn band_weight(mode: FixupMode, k: u32, d: u32) -> f64 {
-    let f = (d - k) as f64 / d as f64;
-    match mode {
-        FixupMode::PullHermite | FixupMode::AverageHermite => f * f * (3.0 - 2.0 * f),
-        _ => f,
-    }
-}
-
-/// Texels inward from the edge that the change is blended into: d = min(width, N/2)
-/// (CubeMapGen's `fixupDist`; texels 1..d−1 change, so width 1 touches only the border).
-pub fn band_texels(fixup: &Fixup, face_size: u32) -> u32 {
-    fixup.width_texels.min(face_size / 2)
-}
 
 /// Fixes the seams of one level in place; a no-op for modes that are not an edge pass.
 pub fn apply(level: &mut CubeLevel, fixup: &Fixup) {
@@ -32,11 +17,11 @@ pub fn apply(level: &mut CubeLevel, fixup: &Fixup) {
     let n = level.face_size;
     if n == 1 {
         // One texel spans 90°: the only seamless 1×1 cube is a constant one.
-        super::average_faces(level);
+        average_faces(level);
         return;
     }
     let old = level.texels.clone();
-    let groups = cube::seam_groups(n);
+    let groups = edges::seam_groups(n);
     // (new value, change) of every border texel, indexed (face * 4 + side) * N + t.
     let border: Vec<([f64; 4], [f64; 4])> = groups
         .iter()
@@ -52,7 +37,7 @@ pub fn apply(level: &mut CubeLevel, fixup: &Fixup) {
             (mean, change)
         })
         .collect();
-    let d = band_texels(fixup, n);
+    let d = band_texels(fixup.width_texels, n);
     let pull = matches!(fixup.mode, FixupMode::PullLinear | FixupMode::PullHermite);
     let last = n - 1;
     let nu = n as usize;
@@ -83,7 +68,7 @@ pub fn apply(level: &mut CubeLevel, fixup: &Fixup) {
                         if k >= d {
                             continue;
                         }
-                        let w = band_weight(fixup.mode, k, d);
+                        let w = band_weight(fixup.mode.is_hermite(), k, d);
                         let (edge_value, change) = border[slot(side, t)];
                         for c in 0..4 {
                             v[c] = if pull {

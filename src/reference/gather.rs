@@ -8,11 +8,13 @@
 //! by the texel's solid angle. The cone's per-face regions (see `region`) keep the walk to the
 //! texels that matter, each visited once.
 
-use crate::cube::{self, TexelInfo, FACES, FACE_BASIS};
-use crate::cubemap::CubeLevel;
-use crate::plan::{Kernel, LevelPlan};
+use crate::geometry::cube::{self, TexelInfo, FACES, FACE_BASIS};
+use crate::geometry::cubemap::CubeLevel;
+use crate::geometry::region::{self, RegionCone};
+use crate::plan::{ggx_weight, Kernel, LevelPlan};
+use crate::report::TapCounts;
 
-use super::region::{self, RegionCone};
+use super::weight::texel_weight;
 
 /// Which source texels a gather visits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,13 +39,12 @@ pub struct Falloff {
 
 impl Falloff {
     pub fn new(level: &LevelPlan) -> Self {
-        let sigma = level.half_angle_rad / 3.0;
         Falloff {
             kernel: level.kernel,
             half_angle_rad: level.half_angle_rad,
-            chord2_max: cube::angle_to_chord2(level.half_angle_rad),
+            chord2_max: level.chord2_max(),
             cosine_power: level.cosine_power,
-            gauss_k: 1.0 / (2.0 * sigma * sigma),
+            gauss_k: level.gaussian_k(),
         }
     }
 
@@ -61,7 +62,7 @@ impl Falloff {
             // cosⁿθ = exp(n·ln(1 − c²/2)); ln_1p keeps small angles exact.
             Kernel::CosinePower => (self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
             // α² travels in `cosine_power`.
-            Kernel::Ggx => crate::plan::ggx_weight(self.cosine_power, c2),
+            Kernel::Ggx => ggx_weight(self.cosine_power, c2),
         }
     }
 }
@@ -81,22 +82,6 @@ pub fn moment_tap(m: [f64; 4], n: f64) -> ([f64; 3], f64) {
     let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
     let v = (1.0 - len / m[3]).max(0.0);
     ([m[0] / len, m[1] / len, m[2] / len], 1.0 / (1.0 + n * v))
-}
-
-/// What one gather visited.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct TapCounts {
-    /// Texels whose inside test ran.
-    pub visited: u64,
-    /// Texels that passed it.
-    pub inside: u64,
-}
-
-impl std::ops::AddAssign for TapCounts {
-    fn add_assign(&mut self, o: Self) {
-        self.visited += o.visited;
-        self.inside += o.inside;
-    }
 }
 
 /// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.
@@ -122,11 +107,7 @@ pub fn gather(
         let c2 = cube::chord2(t.direction, axis);
         if c2 <= falloff.chord2_max {
             counts.inside += 1;
-            let omega = if solid_angle_weighting {
-                t.solid_angle
-            } else {
-                1.0
-            };
+            let omega = texel_weight(t, solid_angle_weighting);
             let w = if let Some(m) = moments {
                 // cosⁿ' with n' = scale·n, times scale to keep the lobe's integral.
                 let (at, scale) = moment_tap(m.texels[idx], falloff.cosine_power);

@@ -5,17 +5,57 @@
 pub mod fixup;
 pub mod gather;
 pub mod reduce;
-pub mod region;
+pub mod sh;
+pub mod weight;
 
 use std::time::Instant;
 
-use crate::cube::{self, FACES};
-use crate::cubemap::{CubeLevel, Cubemap};
+use crate::exec::Executor;
+use crate::geometry::cube::{self, FACES};
+use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::region;
+use crate::measure::seam;
 use crate::plan::{LevelPlan, Plan, Source};
-use crate::report::LevelReport;
-use crate::seam;
+use crate::report::{LevelReport, TapCounts};
+use crate::Result;
 
-pub use gather::{Falloff, Moments, TapCounts, Walk};
+pub use gather::{Falloff, Moments, Walk};
+
+/// The f64 CPU executor (`--backend cpu`): slow, exact, and the oracle of every GPU test.
+#[derive(Clone, Copy, Debug)]
+pub struct Reference {
+    /// Which texels each gather visits: the cone regions (the product) or every texel.
+    pub walk: Walk,
+}
+
+impl Default for Reference {
+    fn default() -> Self {
+        Reference {
+            walk: Walk::Regions,
+        }
+    }
+}
+
+impl Executor for Reference {
+    fn name(&self) -> String {
+        "cpu reference (f64)".into()
+    }
+
+    fn bake(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        progress: &mut dyn FnMut(&LevelReport),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        crate::exec::check_base(base, plan)?;
+        Ok(bake(base, plan, self.walk, progress))
+    }
+
+    fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
+        crate::exec::check_sh_order(order)?;
+        Ok(sh::project(level, order).radiance)
+    }
+}
 
 /// Runs `plan` over `base` on the CPU. `progress` is told each finished level.
 pub fn bake(
@@ -69,7 +109,7 @@ pub fn bake(
             (lp.fixup.mode.is_edge_pass() || lp.average_faces).then(|| seam::seam_stats(&out));
         fixup::apply(&mut out, &lp.fixup);
         if lp.average_faces {
-            average_faces(&mut out);
+            crate::geometry::cubemap::average_faces(&mut out);
         }
         let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
         report.seam_before = seam_before;
@@ -169,15 +209,3 @@ pub fn filter_level_with(
     )
 }
 
-/// cmft's last level: every texel becomes the mean of the level (the six 1×1 faces).
-pub fn average_faces(level: &mut CubeLevel) {
-    let count = level.texels.len() as f64;
-    let mut mean = [0.0f64; 4];
-    for t in &level.texels {
-        for c in 0..4 {
-            mean[c] += t[c] as f64 / count;
-        }
-    }
-    let mean = mean.map(|v| v as f32);
-    level.texels.iter_mut().for_each(|t| *t = mean);
-}

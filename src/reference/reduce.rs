@@ -1,7 +1,7 @@
 //! One level of the source pyramid in f64. Mirrors shaders/reduce.wgsl.
 
-use crate::cube::{self, FACES};
-use crate::cubemap::CubeLevel;
+use crate::geometry::cube::{self, FACES};
+use crate::geometry::cubemap::CubeLevel;
 
 /// Each parent texel of `child` (even face size) becomes the solid-angle-weighted mean of its
 /// 2×2 children. A parent's footprint is the union of its children's, so the map's energy

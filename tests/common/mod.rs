@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use cubefilter::cube::FACE_NAMES;
+use cubefilter::geometry::cube::FACE_NAMES;
 use cubefilter::gpu::Gpu;
 use cubefilter::{CubeLevel, Cubemap};
 
@@ -60,7 +60,7 @@ pub fn noise_cube(n: u32, seed: u64) -> CubeLevel {
 /// A smooth cube plus one bright texel: what filters see in real maps.
 pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
     let mut level = CubeLevel::from_fn(n, |f, x, y| {
-        let d = cubefilter::cube::texel_direction(f, x, y, n);
+        let d = cubefilter::geometry::cube::texel_direction(f, x, y, n);
         [
             (1.0 + d[0]) as f32,
             (1.5 + d[1]) as f32,

@@ -8,13 +8,14 @@
 //! the missing tap is the mean of the three corner texels, as ARB_seamless_cube_map says).
 //! All rendering is plain CPU code; the bakes go through the normal executors.
 
-use std::path::Path;
-
-use crate::bake::Executor;
-use crate::cube::{self, CubeEdge, FaceSide};
-use crate::cubemap::CubeLevel;
+use super::picture::{text_width, Picture};
+use super::tone::{auto_exposure, srgb8, tone_map};
+use crate::exec::Executor;
+use crate::geometry::cube;
+use crate::geometry::cubemap::CubeLevel;
+use crate::geometry::sample::{sample, Sampler};
+use crate::measure::seam::{self, SeamStats};
 use crate::plan::{FixupMode, Plan, Settings};
-use crate::seam::{self, SeamStats};
 use crate::{Error, Result};
 
 /// What to draw.
@@ -45,15 +46,6 @@ impl Default for PreviewOptions {
     }
 }
 
-/// How a level is sampled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Sampler {
-    /// Each face a separate clamp-to-edge bilinear 2D texture: seams show.
-    PerFace,
-    /// Bilinear across face edges (Vulkan, D3D10+, GL with seamless cube maps).
-    Seamless,
-}
-
 /// The three versions of one level that the figure compares.
 #[derive(Clone, Debug)]
 pub struct PreviewLevel {
@@ -82,13 +74,6 @@ pub struct Panel {
     pub face: Vec<u8>,
 }
 
-/// An 8-bit sRGB picture.
-#[derive(Clone, Debug)]
-pub struct Picture {
-    pub width: u32,
-    pub height: u32,
-    pub rgb: Vec<u8>,
-}
 
 /// The settings of the two bakes: `settings` without fixup, and with its edge fixup (or, when
 /// `settings` asks for none, CubeMapGen's pull-hermite at the asked width).
@@ -105,7 +90,7 @@ pub fn fixup_pair(settings: &Settings) -> (Settings, Settings) {
 /// Bakes `base` with and without fixup on `executor` and collects the levels of the asked
 /// face sizes (each must be in the chain).
 pub fn bake_levels(
-    executor: &Executor,
+    executor: &dyn Executor,
     base: &CubeLevel,
     settings: &Settings,
     level_sizes: &[u32],
@@ -176,140 +161,6 @@ pub fn box_downsample(base: &CubeLevel, face_size: u32) -> Result<CubeLevel> {
         }
         sum.map(|v| (v * inv) as f32)
     }))
-}
-
-/// Bilinear sample of `level` in direction `d` (need not be unit length).
-pub fn sample(level: &CubeLevel, d: [f64; 3], sampler: Sampler) -> [f64; 3] {
-    let n = level.face_size as i64;
-    let (face, a, b) = cube::direction_to_face(d);
-    // Continuous texel coordinates: texel i's centre at i.
-    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
-    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
-    let (i0, j0) = (u.floor() as i64, v.floor() as i64);
-    let (fu, fv) = (u - i0 as f64, v - j0 as f64);
-    let mut out = [0.0f64; 3];
-    for (di, dj, w) in [
-        (0, 0, (1.0 - fu) * (1.0 - fv)),
-        (1, 0, fu * (1.0 - fv)),
-        (0, 1, (1.0 - fu) * fv),
-        (1, 1, fu * fv),
-    ] {
-        if w == 0.0 {
-            continue;
-        }
-        let t = match sampler {
-            Sampler::PerFace => {
-                let i = (i0 + di).clamp(0, n - 1) as u32;
-                let j = (j0 + dj).clamp(0, n - 1) as u32;
-                rgb(level.get(face, i, j))
-            }
-            Sampler::Seamless => seamless_tap(level, face, i0 + di, j0 + dj),
-        };
-        for c in 0..3 {
-            out[c] += w * t[c];
-        }
-    }
-    out
-}
-
-fn rgb(t: [f32; 4]) -> [f64; 3] {
-    [t[0] as f64, t[1] as f64, t[2] as f64]
-}
-
-/// Texel (i, j) of `face`, where i or j may be one step past the face: then the texel facing
-/// the border one across the cube edge, and past a face corner the mean of the three corner
-/// texels.
-fn seamless_tap(level: &CubeLevel, face: usize, i: i64, j: i64) -> [f64; 3] {
-    let n = level.face_size as i64;
-    let (ci, cj) = (i.clamp(0, n - 1) as u32, j.clamp(0, n - 1) as u32);
-    let across = |side: FaceSide, t: u32| -> [f64; 3] {
-        let (edge, first) = edge_of(face, side);
-        let pair = edge.texel_pair(
-            if first {
-                t
-            } else if edge.reversed {
-                level.face_size - 1 - t
-            } else {
-                t
-            },
-            0,
-            level.face_size,
-        );
-        rgb(level.texels[pair[if first { 1 } else { 0 }]])
-    };
-    let horizontal = if i < 0 {
-        Some(FaceSide::Left)
-    } else if i >= n {
-        Some(FaceSide::Right)
-    } else {
-        None
-    };
-    let vertical = if j < 0 {
-        Some(FaceSide::Top)
-    } else if j >= n {
-        Some(FaceSide::Bottom)
-    } else {
-        None
-    };
-    match (horizontal, vertical) {
-        (None, None) => rgb(level.get(face, ci, cj)),
-        (Some(side), None) => across(side, cj),
-        (None, Some(side)) => across(side, ci),
-        (Some(h), Some(v)) => {
-            let own = rgb(level.get(face, ci, cj));
-            let a = across(h, cj);
-            let b = across(v, ci);
-            std::array::from_fn(|c| (own[c] + a[c] + b[c]) / 3.0)
-        }
-    }
-}
-
-/// The cube edge on `side` of `face`, and whether that side is the edge's first.
-fn edge_of(face: usize, side: FaceSide) -> (CubeEdge, bool) {
-    let me = cube::FaceEdge { face, side };
-    cube::cube_edges()
-        .into_iter()
-        .find_map(|e| {
-            if e.sides[0] == me {
-                Some((e, true))
-            } else if e.sides[1] == me {
-                Some((e, false))
-            } else {
-                None
-            }
-        })
-        .expect("every face side is on a cube edge")
-}
-
-/// Exposure multiplier that maps the log-average luminance of `level` to middle grey (0.18).
-pub fn auto_exposure(level: &CubeLevel) -> f64 {
-    let table = cube::texel_table(level.face_size);
-    let (mut sum, mut weight) = (0.0f64, 0.0f64);
-    for (t, info) in level.texels.iter().zip(&table) {
-        let lum = 0.2126 * t[0] as f64 + 0.7152 * t[1] as f64 + 0.0722 * t[2] as f64;
-        sum += info.solid_angle * (1e-4 + lum.max(0.0)).ln();
-        weight += info.solid_angle;
-    }
-    0.18 / (sum / weight).exp()
-}
-
-/// Reinhard x / (1 + x) per channel after `exposure`: display values in [0, 1).
-pub fn tone_map(v: [f64; 3], exposure: f64) -> [f32; 3] {
-    v.map(|c| {
-        let x = (c * exposure).max(0.0);
-        (x / (1.0 + x)) as f32
-    })
-}
-
-/// sRGB encoding of a display value in [0, 1], to 8 bits.
-pub fn srgb8(v: f32) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let e = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
-    (e * 255.0 + 0.5) as u8
 }
 
 /// Renders `level` through `sampler` with a pinhole camera looking at `options.look`.
@@ -423,7 +274,6 @@ const GAP: u32 = 4;
 const LABEL_W: u32 = 112;
 const TITLE_H: u32 = 26;
 const BACKGROUND: [u8; 3] = [24, 24, 24];
-const INK: [u8; 3] = [225, 225, 225];
 
 /// The name the command line gives a fixup mode, for the figure's column title.
 fn mode_name(mode: FixupMode) -> &'static str {
@@ -497,7 +347,7 @@ pub fn compose(
             pic.text(MARGIN, row_y + p / 2 - 7, name, scale);
             for (c, level) in l.columns().into_iter().enumerate() {
                 let panel = render_panel(level, sampler, exposure, options);
-                pic.blit(col_x(c as u32), row_y, &panel);
+                blit(&mut pic, col_x(c as u32), row_y, &panel);
             }
         }
         y += 2 * p + GAP + GAP;
@@ -505,137 +355,9 @@ pub fn compose(
     pic
 }
 
-impl Picture {
-    /// A picture filled with one colour.
-    pub fn new(width: u32, height: u32, background: [u8; 3]) -> Picture {
-        Picture {
-            width,
-            height,
-            rgb: background.repeat((width * height) as usize),
-        }
-    }
-
-    /// Sets one pixel; pixels outside the picture are ignored.
-    pub fn put(&mut self, x: u32, y: u32, c: [u8; 3]) {
-        if x < self.width && y < self.height {
-            let i = 3 * (y * self.width + x) as usize;
-            self.rgb[i..i + 3].copy_from_slice(&c);
-        }
-    }
-
-    fn blit(&mut self, x0: u32, y0: u32, panel: &Panel) {
-        for y in 0..panel.size {
-            for x in 0..panel.size {
-                let v = panel.rgb[(y * panel.size + x) as usize];
-                self.put(x0 + x, y0 + y, v.map(srgb8));
-            }
-        }
-    }
-
-    /// Draws `s` in the built-in 5×7 font, `scale` pixels per font pixel.
-    pub fn text(&mut self, x0: u32, y0: u32, s: &str, scale: u32) {
-        let mut x = x0;
-        for ch in s.chars() {
-            let rows = glyph(ch);
-            for (gy, row) in rows.iter().enumerate() {
-                for gx in 0..5u32 {
-                    if row & (0x10 >> gx) != 0 {
-                        for sy in 0..scale {
-                            for sx in 0..scale {
-                                self.put(x + gx * scale + sx, y0 + gy as u32 * scale + sy, INK);
-                            }
-                        }
-                    }
-                }
-            }
-            x += 6 * scale;
-        }
-    }
-
-    /// Writes the picture as an 8-bit sRGB PNG (through a temporary file).
-    pub fn write_png(&self, path: &Path) -> Result<()> {
-        use image::ImageEncoder;
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| Error::Output {
-                path: dir.to_owned(),
-                reason: e.to_string(),
-            })?;
-        }
-        crate::io::write_atomically(path, |w| {
-            image::codecs::png::PngEncoder::new(w)
-                .write_image(
-                    &self.rgb,
-                    self.width,
-                    self.height,
-                    image::ExtendedColorType::Rgb8,
-                )
-                .map_err(|e| Error::Output {
-                    path: path.to_owned(),
-                    reason: e.to_string(),
-                })
-        })
-    }
-}
-
-fn text_width(s: &str, scale: u32) -> u32 {
-    s.chars().count() as u32 * 6 * scale
-}
-
-/// 5×7 glyphs (bit 4 is the left column) for the few characters the labels use.
-fn glyph(c: char) -> [u8; 7] {
-    match c.to_ascii_uppercase() {
-        'A' => [0x0E, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
-        'B' => [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E],
-        'C' => [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E],
-        'D' => [0x1E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x1E],
-        'E' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F],
-        'F' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10],
-        'G' => [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F],
-        'H' => [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
-        'I' => [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
-        'L' => [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F],
-        'M' => [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11],
-        'N' => [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11],
-        'O' => [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
-        'P' => [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10],
-        'R' => [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11],
-        'S' => [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E],
-        'T' => [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04],
-        'U' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
-        'V' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04],
-        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A],
-        'X' => [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11],
-        'Y' => [0x11, 0x11, 0x0A, 0x04, 0x04, 0x04, 0x04],
-        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
-        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
-        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
-        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
-        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
-        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
-        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
-        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
-        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
-        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
-        'J' => [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0C],
-        'K' => [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11],
-        'Q' => [0x0E, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0D],
-        'Z' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F],
-        '.' => [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C],
-        '=' => [0x00, 0x00, 0x1F, 0x00, 0x1F, 0x00, 0x00],
-        '/' => [0x01, 0x01, 0x02, 0x04, 0x08, 0x10, 0x10],
-        '%' => [0x18, 0x19, 0x02, 0x04, 0x08, 0x13, 0x03],
-        '(' => [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02],
-        ')' => [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08],
-        '+' => [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00],
-        '-' => [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00],
-        ':' => [0x00, 0x0C, 0x0C, 0x00, 0x0C, 0x0C, 0x00],
-        _ => [0; 7],
-    }
-}
-
 /// Renders the figure for `base` baked with `settings` (with and without fixup) on `executor`.
 pub fn preview(
-    executor: &Executor,
+    executor: &dyn Executor,
     base: &CubeLevel,
     settings: &Settings,
     options: &PreviewOptions,
@@ -644,4 +366,14 @@ pub fn preview(
     let exposure = auto_exposure(base) * 2f64.powf(options.exposure_ev);
     let fixup = fixup_pair(settings).1.fixup.mode;
     Ok((compose(&levels, exposure, fixup, options), levels))
+}
+
+/// Draws `panel` into `pic` with its top left at (x0, y0).
+fn blit(pic: &mut Picture, x0: u32, y0: u32, panel: &Panel) {
+    for y in 0..panel.size {
+        for x in 0..panel.size {
+            let v = panel.rgb[(y * panel.size + x) as usize];
+            pic.put(x0 + x, y0 + y, v.map(|c| srgb8(c as f64)));
+        }
+    }
 }

@@ -3,7 +3,9 @@
 //! (Isidoro & Mitchell's per-pixel selective blurring), against the background itself.
 
 use crate::plan::Plan;
-use crate::preview::{sample, srgb8, tone_map, Picture, Sampler};
+use super::picture::Picture;
+use super::tone::tone_map8;
+use crate::geometry::sample::{sample, Sampler};
 use crate::{Cubemap, Result};
 
 /// Seamless trilinear lookup: bilinear across faces on the two levels around `level`, blended.
@@ -92,7 +94,7 @@ pub fn render(
                 let level = own.max(roughness_level(plan, roughness));
                 sample_level(cube, normalize(r), level)
             };
-            pic.put(px, py, tone_map(colour, exposure).map(srgb8));
+            pic.put(px, py, tone_map8(colour, exposure));
         }
     }
     for k in 0..count {

@@ -9,7 +9,7 @@
 //! Y_2,−1 = 1.092548·yz, Y_2,0 = 0.315392·(3z² − 1), Y_2,1 = 1.092548·xz,
 //! Y_2,2 = 0.546274·(x² − y²) (the table of Ramamoorthi & Hanrahan). Conventions that include
 //! the (−1)^m phase (Sloan's "Stupid SH Tricks", cmft) differ by the sign of every coefficient
-//! with odd |m|. Directions are the cube's (DESIGN.md §3): +Y up, the face table of `cube.rs`.
+//! with odd |m|. Directions are the cube's (DESIGN.md §3): +Y up, the face table of `geometry::cube`.
 //! General Y_lm: K_lm·P_l^|m|(z) times √2·cos(mφ) (m > 0), √2·sin(|m|φ) (m < 0) or 1 (m = 0),
 //! K_lm = √((2l+1)/4π · (l−|m|)!/(l+|m|)!), evaluated in Cartesian form (no atan2).
 //!
@@ -23,10 +23,8 @@
 
 use serde::Serialize;
 
-use crate::bake::Executor;
-use crate::cube::{self, FACES};
-use crate::cubemap::CubeLevel;
-use crate::Result;
+use super::cube;
+use super::cubemap::CubeLevel;
 
 /// Highest order supported (25 coefficients).
 pub const MAX_ORDER: u32 = 4;
@@ -224,57 +222,4 @@ fn eval(coeffs: &[[f64; 3]], order: u32, d: [f64; 3]) -> [f64; 3] {
         }
     }
     v
-}
-
-/// Projects a cube level onto the SH basis up to `order` in f64:
-/// L_lm = Σ_texels L·Y_lm(d)·Ω with the exact texel solid angles.
-pub fn project(level: &CubeLevel, order: u32) -> ShCoefficients {
-    assert!(order <= MAX_ORDER, "SH order {order} > {MAX_ORDER}");
-    let table = cube::texel_table(level.face_size);
-    let count = coefficient_count(order);
-    let mut sums = vec![[0.0f64; 3]; count];
-    let mut y = vec![0.0; count];
-    for (t, info) in level.texels.iter().zip(&table) {
-        basis(order, info.direction, &mut y);
-        for k in 0..count {
-            let w = y[k] * info.solid_angle;
-            for ch in 0..3 {
-                sums[k][ch] += t[ch] as f64 * w;
-            }
-        }
-    }
-    debug_assert_eq!(
-        level.texels.len(),
-        FACES * (level.face_size as usize).pow(2)
-    );
-    ShCoefficients {
-        order,
-        radiance: sums,
-    }
-}
-
-/// Irradiance of `base` by SH: the projection (on the GPU when `executor` is one, else the
-/// f64 CPU projection) and a `size`² cube of E/π rendered from the coefficients.
-/// This is what `bake --irradiance FILE` writes (the cube, and the coefficients as
-/// [`ShCoefficients::to_json`]).
-pub fn irradiance(
-    executor: &Executor,
-    base: &CubeLevel,
-    order: u32,
-    size: u32,
-) -> Result<(ShCoefficients, CubeLevel)> {
-    if order > MAX_ORDER {
-        return Err(crate::Error::Settings(format!(
-            "SH order {order} is not supported (at most {MAX_ORDER}: 25 coefficients)"
-        )));
-    }
-    let coeffs = match executor {
-        Executor::Gpu(g, _) => ShCoefficients {
-            order,
-            radiance: g.project_sh(base, order)?,
-        },
-        Executor::Cpu => project(base, order),
-    };
-    let cube = coeffs.irradiance_cube(size.max(1));
-    Ok((coeffs, cube))
 }

@@ -7,8 +7,9 @@
 
 use serde::Serialize;
 
-use crate::cube::{self, FACES};
-use crate::cubemap::CubeLevel;
+use crate::geometry::cube::FACES;
+use crate::geometry::cubemap::CubeLevel;
+use crate::geometry::edges;
 
 /// Seam steps of one level, relative to the level's mean value.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -36,7 +37,7 @@ pub fn seam_stats(level: &CubeLevel) -> SeamStats {
     let mean = sum / (3 * t.len()).max(1) as f64;
     let scale = if mean > 0.0 { mean } else { 1.0 };
     let (mut max, mut total, mut pairs) = (0.0f64, 0.0f64, 0u32);
-    for edge in cube::cube_edges() {
+    for edge in edges::cube_edges() {
         for i in 0..n {
             let [a, b] = edge.texel_pair(i, 0, n);
             let d = (0..3)

@@ -1,6 +1,6 @@
 //! The `Cubemap` data type: six square faces of RGBA f32 per mip level.
 
-use crate::cube::FACES;
+use super::cube::FACES;
 
 /// One mip level: six N×N faces of RGBA f32, texel (face, x, y) at `(face * N + y) * N + x`.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,7 +56,7 @@ impl CubeLevel {
     pub fn energy(&self) -> [f64; 3] {
         let n = self.face_size;
         let omega: Vec<f64> = (0..n * n)
-            .map(|k| crate::cube::texel_solid_angle(k % n, k / n, n))
+            .map(|k| super::cube::texel_solid_angle(k % n, k / n, n))
             .collect();
         let mut e = [0.0f64; 3];
         for (i, t) in self.texels.iter().enumerate() {
@@ -95,6 +95,19 @@ impl Cubemap {
     pub fn level_count(&self) -> usize {
         self.levels.len()
     }
+}
+
+/// cmft's last level: every texel becomes the mean of the level (the six 1×1 faces).
+pub fn average_faces(level: &mut CubeLevel) {
+    let count = level.texels.len() as f64;
+    let mut mean = [0.0f64; 4];
+    for t in &level.texels {
+        for c in 0..4 {
+            mean[c] += t[c] as f64 / count;
+        }
+    }
+    let mean = mean.map(|v| v as f32);
+    level.texels.iter_mut().for_each(|t| *t = mean);
 }
 
 #[cfg(test)]

@@ -1,0 +1,367 @@
+//! The command line's flags (clap derive lives here, on the binary side) and their mapping
+//! to library settings.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use cubefilter::plan::{Schedule, Settings};
+use cubefilter::{Error, Result};
+
+use super::values::{
+    BackendArg, ContainerArg, FixupArg, FormatArg, KernelArg, LatLongArg, LayoutArg, LightingArg,
+    RoughnessMappingArg, ScheduleArg, SourceArg,
+};
+
+#[derive(Parser)]
+#[command(
+    name = "cubefilter",
+    version,
+    about = "Bakes HDR environment maps into prefiltered, seamless cubemaps with a full mip chain (angular extent filtering, Isidoro & Mitchell 2005) on the GPU."
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Filter an environment map into a cubemap mip chain.
+    Bake(BakeArgs),
+    /// Time the cmft-compatible 9-level job on a real HDRI and print a per-level table.
+    Bench(BenchArgs),
+    /// Measure the speed / accuracy trade: bake a spread of source policies and compare each
+    /// with the exact result (table + PNG plot).
+    Tradeoff(TradeoffArgs),
+    /// Render a PNG of low levels as per-face and seamless samplers see them, across a cube
+    /// corner: no filtering / filtered / filtered with edge fixup (the paper's figure).
+    Preview(PreviewArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Preset {
+    /// CubeMapGen's chain: each level filtered from the previous one with a growing angle.
+    Cubemapgen,
+    /// cmft's radiance schedule: cosine-power lobes from gloss, every level from the base.
+    Cmft,
+    /// GGX roughness per level (r = m/(M−1), α = r², as glTF-IBL-Sampler and Bevy read it),
+    /// 9 levels, level 0 the source itself, every other level from the base.
+    Ggx,
+}
+
+#[derive(Args, Clone)]
+pub(crate) struct FilterArgs {
+    /// Filtering policy to start from; the flags below override its values.
+    #[arg(long, value_enum, default_value = "cmft")]
+    pub(crate) preset: Preset,
+    /// Kernel fall-off [preset: cubemapgen → cosine, cmft → cosine-power, ggx → ggx].
+    #[arg(long, value_enum)]
+    pub(crate) kernel: Option<KernelArg>,
+    /// CubeMapGen level-0 filter angle, as CubeMapGen's full cone apex in degrees [default 0: one texel].
+    #[arg(long, value_name = "DEG")]
+    pub(crate) base_angle: Option<f64>,
+    /// CubeMapGen level-1 filter angle, full cone apex in degrees [default 1.0].
+    #[arg(long, value_name = "DEG")]
+    pub(crate) mip_angle: Option<f64>,
+    /// CubeMapGen per-level angle scale [default 2.0].
+    #[arg(long, value_name = "X")]
+    pub(crate) mip_scale: Option<f64>,
+    /// Number of output levels [cmft, ggx: 9; cubemapgen: full chain], clamped to log2(size)+1.
+    #[arg(long)]
+    pub(crate) levels: Option<u32>,
+    /// cmft gloss scale: n = 2^(scale·gloss + bias) [default 10].
+    #[arg(long, value_name = "S")]
+    pub(crate) gloss_scale: Option<f64>,
+    /// cmft gloss bias [default 1].
+    #[arg(long, value_name = "B")]
+    pub(crate) gloss_bias: Option<f64>,
+    /// cmft lighting model turning n into the lobe exponent [default phong-brdf: n+1].
+    #[arg(long, value_enum)]
+    pub(crate) lighting: Option<LightingArg>,
+    /// ggx: perceptual roughness of level m of M: linear r = m/(M−1) (glTF-IBL-Sampler, Bevy)
+    /// or filament r = 1 − √(1 − m/(M−1)) [default linear].
+    #[arg(long, value_enum)]
+    pub(crate) roughness_mapping: Option<RoughnessMappingArg>,
+    /// ggx: gather the lobe where its weight is at least this fraction of its peak [default 1e-5].
+    #[arg(long, value_name = "EPS")]
+    pub(crate) ggx_epsilon: Option<f64>,
+    /// Weight every tap equally instead of by its texel's solid angle.
+    #[arg(long)]
+    pub(crate) no_solid_angle: bool,
+    /// Seam fixup for samplers that cannot filter across faces [cubemapgen: pull-hermite;
+    /// cmft: none, right for seamless cube samplers].
+    #[arg(long, value_enum)]
+    pub(crate) fixup: Option<FixupArg>,
+    /// Texels the edge change is blended into, 1..=16 [default 1].
+    #[arg(long, value_name = "TEXELS")]
+    pub(crate) fixup_width: Option<u32>,
+    /// Where levels gather from: exact (the full-resolution base), chain (the previous level,
+    /// CubeMapGen) or pyramid (a reduced base, bounded cost) [cmft: exact; cubemapgen: chain].
+    #[arg(long, value_enum)]
+    pub(crate) source: Option<SourceArg>,
+    /// For --source pyramid: the coarsest reduced source on which the kernel's width (its
+    /// per-axis RMS radius; for cosⁿ, 1/√n) still spans this many texels, never below 32²
+    /// [default 0.7; ggx: 1].
+    #[arg(long, value_name = "K")]
+    pub(crate) min_kernel_texels: Option<f64>,
+    /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
+    #[arg(long)]
+    pub(crate) exclude_base: bool,
+    /// For --source pyramid and --max-error, cosine-power kernels: gather each pyramid texel by
+    /// its energy moments (its energy at its energy centroid, the lobe widened by its spread)
+    /// instead of as a box average at its centre: 2–6× lower error, about 1.5× the time
+    #[arg(long)]
+    pub(crate) moments: bool,
+    /// Let the plan choose, per level, the cheapest source whose predicted error
+    /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
+    #[arg(long, value_name = "E")]
+    pub(crate) max_error: Option<f64>,
+}
+
+#[derive(Args)]
+pub(crate) struct BakeArgs {
+    /// Input environment(s): OpenEXR or Radiance .hdr images laid out as a 2:1 lat-long map,
+    /// 4:3 horizontal cross, 3:4 vertical cross (−Z rotated 180°), 6:1 or 1:6 strip (faces +X −X
+    /// +Y −Y +Z −Z); six face files named by a {face} pattern (sky_{face}.exr reads sky_px.exr …
+    /// sky_nz.exr, see --face-names); or a KTX2 / DDS cube to re-filter (level 0 is read).
+    /// Several inputs need --out-dir [default: the bundled assets/default.exr].
+    #[arg(value_name = "INPUT")]
+    pub(crate) inputs: Vec<PathBuf>,
+    /// Output file; the container follows the extension: .ktx2, .dds, or .exr (one image per
+    /// level, see --out-layout) [default: out/<input name>.ktx2].
+    #[arg(short, long, conflicts_with = "out_dir")]
+    pub(crate) output: Option<PathBuf>,
+    /// Write each input's outputs to DIR/<input name>.<container> (with its report beside it);
+    /// needed for several inputs, which share one device and its pipelines.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) out_dir: Option<PathBuf>,
+    /// Container of outputs that cubefilter names (--out-dir, or the default out/…) [default: ktx2].
+    #[arg(long, value_enum)]
+    pub(crate) container: Option<ContainerArg>,
+    /// Face size of the cube made from a lat-long input [default: input height / 2]; other
+    /// inputs are taken at their own face size.
+    #[arg(long)]
+    pub(crate) size: Option<u32>,
+    /// Layout of image inputs [default: detected from the shape: 2:1, 4:3, 3:4, 6:1 or 1:6].
+    #[arg(long, value_enum)]
+    pub(crate) layout: Option<LayoutArg>,
+    /// Longitude origin of lat-long maps, read and written; all keep +Y up (v = 0 the top row)
+    /// and differ by the direction at the left edge u = 0.
+    #[arg(long, value_enum, default_value = "gltf")]
+    pub(crate) latlong_convention: LatLongArg,
+    /// What {face} in an input becomes for +X, −X, +Y, −Y, +Z, −Z, comma-separated (e.g.
+    /// posx,negx,posy,negy,posz,negz or right,left,top,bottom,front,back).
+    #[arg(long, value_delimiter = ',', default_value = "px,nx,py,ny,pz,nz")]
+    pub(crate) face_names: Vec<String>,
+    #[command(flatten)]
+    pub(crate) filter: FilterArgs,
+    /// Texel format of KTX2 and DDS outputs [default: rgba16f]; EXR outputs are always RGBA f32.
+    #[arg(long, value_enum)]
+    pub(crate) format: Option<FormatArg>,
+    /// Layout of each level's image in EXR outputs and PNG previews (lat-long: 4N×2N in
+    /// --latlong-convention) [default: horizontal-cross].
+    #[arg(long, value_enum)]
+    pub(crate) out_layout: Option<LayoutArg>,
+    /// Also write a tone-mapped 8-bit PNG of every level beside the output: <output>.level<k>.png.
+    #[arg(long)]
+    pub(crate) png: bool,
+    /// PNG exposure in stops on top of the automatic one (level 0's log-average → 0.18) [default: 0].
+    #[arg(long, value_name = "EV", allow_negative_numbers = true)]
+    pub(crate) png_exposure: Option<f64>,
+    /// Executor: auto = GPU if an adapter exists, else the CPU reference with a warning.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) backend: BackendArg,
+    /// Where to write the JSON report [default: beside the output, <output>.report.json].
+    #[arg(long, value_name = "FILE")]
+    pub(crate) report: Option<PathBuf>,
+    /// Print the plan and exit without baking.
+    #[arg(long)]
+    pub(crate) dry_run: bool,
+    /// Largest value kept from the input; +Inf and anything above become this.
+    #[arg(long, default_value_t = 1e8)]
+    pub(crate) clamp: f32,
+    /// Fail on negative input texels instead of setting them to 0.
+    #[arg(long)]
+    pub(crate) strict: bool,
+    /// Also write diffuse irradiance from spherical harmonics: an E/π cube (multiply by albedo;
+    /// container by extension) and the coefficients as <FILE>.sh.json. One input only.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) irradiance: Option<PathBuf>,
+    /// Face size of the --irradiance cube.
+    #[arg(long, value_name = "N", default_value_t = 32)]
+    pub(crate) irradiance_size: u32,
+    /// Spherical-harmonic order of --irradiance: 2 (9 coefficients) or 4 (25, as cmft).
+    #[arg(long, value_name = "ORDER", default_value_t = 2)]
+    pub(crate) sh_order: u32,
+    /// Longest one GPU submission should run, in milliseconds (work is batched by the
+    /// throughput measured as the bake goes; well under the 2 s Windows driver watchdog).
+    #[arg(long, value_name = "MS", default_value_t = 250.0)]
+    pub(crate) max_ms_per_submit: f64,
+}
+
+#[derive(Args)]
+pub(crate) struct TradeoffArgs {
+    /// Input EXR [default: the bundled assets/default.exr].
+    pub(crate) input: Option<PathBuf>,
+    /// Face size of the cube.
+    #[arg(long, default_value_t = 256)]
+    pub(crate) size: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) backend: BackendArg,
+    #[command(flatten)]
+    pub(crate) filter: FilterArgs,
+    /// Where to write the plot.
+    #[arg(short, long, default_value = "out/tradeoff.png")]
+    pub(crate) output: PathBuf,
+    /// Also write the rows (per level metrics included) as JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) json: Option<PathBuf>,
+    /// Measure only these settings (names as in the table, comma-separated), e.g.
+    /// "exact,pyramid K=1".
+    #[arg(long, value_name = "NAMES")]
+    pub(crate) only: Option<String>,
+    /// Calibrate the pyramid error model instead: measure every EXR in this directory with
+    /// pyramids of several K and print the constant C of error ≈ C / k².
+    #[arg(long, value_name = "DIR")]
+    pub(crate) calibrate: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct BenchArgs {
+    /// Input EXR [default: the bundled assets/default.exr].
+    pub(crate) input: Option<PathBuf>,
+    /// Face size of the benchmark cube.
+    #[arg(long, default_value_t = 256)]
+    pub(crate) size: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) backend: BackendArg,
+    /// Walk every level with this GPU schedule where it applies, to compare schedules
+    /// [default: chosen per level]
+    #[arg(long, value_enum)]
+    pub(crate) schedule: Option<ScheduleArg>,
+    #[command(flatten)]
+    pub(crate) filter: FilterArgs,
+}
+
+#[derive(Args)]
+pub(crate) struct PreviewArgs {
+    /// Input EXR, as for `bake` [default: the bundled assets/default.exr].
+    pub(crate) input: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long, default_value = "out/preview.png")]
+    pub(crate) output: PathBuf,
+    /// Face size of the cube made from a lat-long input [default: input height / 2].
+    #[arg(long)]
+    pub(crate) size: Option<u32>,
+    /// Face sizes of the levels to show, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "4,2")]
+    pub(crate) level_sizes: Vec<u32>,
+    /// Where the camera looks, x,y,z [default: the +X +Y +Z cube corner].
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,1,1",
+        allow_hyphen_values = true
+    )]
+    pub(crate) look: Vec<f64>,
+    /// Field of view, degrees.
+    #[arg(long, default_value_t = 90.0)]
+    pub(crate) fov: f64,
+    /// Panel width and height in pixels.
+    #[arg(long, default_value_t = 256)]
+    pub(crate) panel: u32,
+    /// Exposure in stops on top of the automatic one.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub(crate) exposure: f64,
+    /// Render the selective-blur demo instead: a row of spheres of roughness 0…1 lit by the
+    /// bake, each pixel reading the level its roughness maps to (use with --preset ggx).
+    #[arg(long)]
+    pub(crate) spheres: bool,
+    /// Number of spheres in the --spheres row.
+    #[arg(long, default_value_t = 6)]
+    pub(crate) sphere_count: u32,
+    /// The bakes' filtering; "with fixup" uses --fixup, or pull-hermite where that is none.
+    #[command(flatten)]
+    pub(crate) filter: FilterArgs,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) backend: BackendArg,
+}
+
+/// The library settings the filter flags ask for.
+pub(crate) fn settings(f: &FilterArgs) -> Settings {
+    let mut s = match f.preset {
+        Preset::Cubemapgen => Settings::cubemapgen(),
+        Preset::Cmft => Settings::cmft(),
+        Preset::Ggx => Settings::ggx(),
+    };
+    if let Some(k) = f.kernel {
+        s.kernel = k.into();
+    }
+    match &mut s.schedule {
+        Schedule::CubeMapGen {
+            base_angle_deg,
+            mip_angle_deg,
+            mip_scale,
+        } => {
+            *base_angle_deg = f.base_angle.unwrap_or(*base_angle_deg);
+            *mip_angle_deg = f.mip_angle.unwrap_or(*mip_angle_deg);
+            *mip_scale = f.mip_scale.unwrap_or(*mip_scale);
+        }
+        Schedule::Cmft {
+            gloss_scale,
+            gloss_bias,
+            lighting,
+            ..
+        } => {
+            *gloss_scale = f.gloss_scale.unwrap_or(*gloss_scale);
+            *gloss_bias = f.gloss_bias.unwrap_or(*gloss_bias);
+            *lighting = f.lighting.map_or(*lighting, Into::into);
+        }
+        Schedule::Ggx { mapping, epsilon } => {
+            *mapping = f.roughness_mapping.map_or(*mapping, Into::into);
+            *epsilon = f.ggx_epsilon.unwrap_or(*epsilon);
+        }
+    }
+    if f.levels.is_some() {
+        s.levels = f.levels;
+    }
+    s.solid_angle_weighting = !f.no_solid_angle;
+    if let Some(mode) = f.fixup {
+        s.fixup.mode = mode.into();
+    }
+    if let Some(width) = f.fixup_width {
+        s.fixup.width_texels = width;
+    }
+    s.source = f.source.map(Into::into);
+    if let Some(k) = f.min_kernel_texels {
+        s.min_kernel_texels = k;
+    }
+    s.max_error = f.max_error;
+    s.exclude_base |= f.exclude_base;
+    s.pyramid_moments |= f.moments;
+    s
+}
+
+/// Flags given for the other preset's schedule would be silently ignored: say so instead.
+pub(crate) fn check_flags(f: &FilterArgs) -> Result<()> {
+    let cubemapgen_only = f.base_angle.is_some() || f.mip_angle.is_some() || f.mip_scale.is_some();
+    let cmft_only = f.gloss_scale.is_some() || f.gloss_bias.is_some() || f.lighting.is_some();
+    let ggx_only = f.roughness_mapping.is_some() || f.ggx_epsilon.is_some();
+    let not_cubemapgen = "--base-angle, --mip-angle and --mip-scale belong to --preset cubemapgen";
+    let not_cmft = "--gloss-scale, --gloss-bias and --lighting belong to --preset cmft";
+    let not_ggx = "--roughness-mapping and --ggx-epsilon belong to --preset ggx";
+    let wrong = match f.preset {
+        Preset::Cmft if cubemapgen_only => Some(not_cubemapgen),
+        Preset::Cmft if ggx_only => Some(not_ggx),
+        Preset::Cubemapgen if cmft_only => Some(not_cmft),
+        Preset::Cubemapgen if ggx_only => Some(not_ggx),
+        Preset::Ggx if cubemapgen_only => Some(not_cubemapgen),
+        Preset::Ggx if cmft_only => Some(not_cmft),
+        _ => None,
+    };
+    match wrong {
+        Some(m) => Err(Error::Settings(m.into())),
+        None => Ok(()),
+    }
+}
+

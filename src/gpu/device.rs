@@ -1,0 +1,193 @@
+//! Device set-up and the plumbing every pass shares: adapter choice, error scopes, waiting,
+//! bind-group helpers and the normalizer / solid-angle table upload.
+
+use std::time::Duration;
+
+use wgpu::util::DeviceExt;
+
+use crate::geometry::cube;
+use crate::{Error, Result};
+
+/// Picks an adapter and opens a device on it, with the adapter's own limits.
+pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let adapters = instance.enumerate_adapters(backends).await;
+    let names: Vec<String> = adapters
+        .iter()
+        .map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend))
+        .collect();
+    let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+        Ok(want) => {
+            let want = want.to_lowercase();
+            adapters
+                .into_iter()
+                .find(|a| a.get_info().name.to_lowercase().contains(&want))
+                .ok_or_else(|| {
+                    Error::NoAdapter(format!(
+                        "WGPU_ADAPTER_NAME={want} matches none of [{}]",
+                        names.join(", ")
+                    ))
+                })?
+        }
+        Err(_) => {
+            let rank = |t: wgpu::DeviceType| match t {
+                wgpu::DeviceType::DiscreteGpu => 0,
+                wgpu::DeviceType::IntegratedGpu => 1,
+                wgpu::DeviceType::VirtualGpu => 2,
+                wgpu::DeviceType::Cpu => 3,
+                wgpu::DeviceType::Other => 4,
+            };
+            adapters
+                .into_iter()
+                .filter(|a| {
+                    a.get_downlevel_capabilities()
+                        .flags
+                        .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+                })
+                .min_by_key(|a| rank(a.get_info().device_type))
+                .ok_or_else(|| {
+                    Error::NoAdapter(format!(
+                        "backends {backends:?} offer no compute-capable adapter"
+                    ))
+                })?
+        }
+    };
+    let (device, queue) = adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("cubefilter.device"),
+            required_features: wgpu::Features::empty(),
+            // The adapter's own limits: large cubes need big storage buffers.
+            required_limits: adapter.limits(),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| Error::Gpu(format!("the adapter refused a device: {e}")))?;
+    Ok((device, queue, adapter.get_info()))
+}
+
+/// Runs `f` inside out-of-memory and validation error scopes and turns what they catch into
+/// errors a user can act on; `what` (e.g. " in the SH projection") says where.
+pub(crate) fn checked<T>(
+    device: &wgpu::Device,
+    what: &str,
+    f: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let result = f();
+    let validation = pollster::block_on(validation.pop());
+    let oom = pollster::block_on(oom.pop());
+    if let Some(e) = oom {
+        return Err(Error::Gpu(format!(
+            "out of GPU memory{what}: {e}; use a smaller --size"
+        )));
+    }
+    if let Some(e) = validation {
+        return Err(Error::Gpu(format!(
+            "validation error{what} (a cubefilter bug, please report it): {e}"
+        )));
+    }
+    result
+}
+
+/// A bind group binding each of `buffers`, whole, at bindings 0, 1, … in order.
+pub(crate) fn bind_buffers(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
+/// A compute-stage storage buffer entry of a bind group layout.
+pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Storage { read_only },
+        false,
+        None,
+    )
+}
+
+/// A compute-stage uniform buffer entry of a bind group layout, `size` bytes.
+pub(crate) fn uniform_entry(
+    binding: u32,
+    has_dynamic_offset: bool,
+    size: usize,
+) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset,
+        wgpu::BufferSize::new(size as u64),
+    )
+}
+
+fn buffer_entry(
+    binding: u32,
+    ty: wgpu::BufferBindingType,
+    has_dynamic_offset: bool,
+    min_binding_size: Option<wgpu::BufferSize>,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset,
+            min_binding_size,
+        },
+        count: None,
+    }
+}
+
+/// The normalizer / solid-angle table of an N×N cube as a storage buffer of vec4 (unit
+/// direction, solid angle): built in f64 and uploaded as f32, since the solid-angle formula
+/// cancels catastrophically in f32.
+pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffer {
+    let data: Vec<[f32; 4]> = cube::texel_table(face_size)
+        .iter()
+        .map(|t| {
+            let d = t.direction;
+            [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
+        })
+        .collect();
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(&format!("cubefilter.table.{face_size}")),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
+/// Blocks until submission `index` is done.
+pub(crate) fn wait(device: &wgpu::Device, index: wgpu::SubmissionIndex) -> Result<()> {
+    wait_for(device, index, Duration::from_secs(120))
+}
+
+pub(crate) fn wait_for(device: &wgpu::Device, index: wgpu::SubmissionIndex, timeout: Duration) -> Result<()> {
+    device
+        .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: Some(timeout) })
+        .map(|_| ())
+        .map_err(|e| match e {
+            wgpu::PollError::Timeout => Error::Gpu(format!(
+                "a submission did not finish within {} s; lower the work per submission or use a smaller --size",
+                timeout.as_secs()
+            )),
+            other => Error::Gpu(format!("waiting for the GPU failed: {other}")),
+        })
+}

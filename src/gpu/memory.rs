@@ -1,0 +1,88 @@
+//! Device memory a bake needs, planned from the plan alone before anything is allocated.
+
+use crate::geometry::cube::FACES;
+use crate::plan::{Plan, Source};
+use crate::{Error, Result};
+
+/// Device memory a bake needs, planned before anything is allocated (RGBA f32 texels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryPlan {
+    /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
+    /// solid-angle-weighted sources, normalizer tables, kept chain levels, and the largest
+    /// level's output, partial sums, readback copy and tap counts.
+    pub peak_bytes: u64,
+    /// The largest single buffer (a full-resolution level).
+    pub largest_buffer_bytes: u64,
+}
+
+impl MemoryPlan {
+    pub fn new(plan: &Plan) -> MemoryPlan {
+        let level_bytes = |n: u32| 16 * FACES as u64 * (n as u64).pow(2);
+        let base = level_bytes(plan.base_size);
+        let depth = plan
+            .levels
+            .iter()
+            .filter_map(|l| {
+                if let Source::Pyramid(p) = l.source {
+                    Some(p)
+                } else {
+                    None
+                }
+            })
+            .max()
+            .unwrap_or(0);
+        let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
+        // Energy moments, of the base and of every pyramid level, and what the gather reads of
+        // them, where a level uses them.
+        let moments = if plan.levels.iter().any(|l| l.moments) {
+            base + 2 * pyramid
+        } else {
+            0
+        };
+        let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
+        sources.sort_unstable();
+        sources.dedup();
+        // A weighted copy and a normalizer table per source size.
+        let weighted_and_tables: u64 = sources.iter().map(|&n| 2 * level_bytes(n)).sum();
+        let chain: u64 = plan
+            .levels
+            .iter()
+            .filter(|l| {
+                plan.levels
+                    .iter()
+                    .any(|m| m.source == Source::Level(l.level))
+            })
+            .map(|l| level_bytes(l.face_size))
+            .sum();
+        let largest_output = plan
+            .levels
+            .iter()
+            .map(|l| level_bytes(l.face_size))
+            .max()
+            .unwrap_or(0);
+        // Output, partial sums and readback copy of the largest level, and its tap counts
+        // (8 bytes a texel, and their readback copy).
+        MemoryPlan {
+            peak_bytes: base + pyramid + moments + weighted_and_tables + chain + 4 * largest_output,
+            largest_buffer_bytes: base.max(largest_output),
+        }
+    }
+
+    /// Fails with an actionable message when a buffer would exceed `max_buffer_bytes`.
+    pub fn check(&self, max_buffer_bytes: u64, adapter: &str) -> Result<()> {
+        if self.largest_buffer_bytes > max_buffer_bytes {
+            let mib = |b: u64| b as f64 / 1048576.0;
+            // Face size whose level fits: 16 · 6 · N² ≤ max.
+            let fits = ((max_buffer_bytes / 96) as f64).sqrt().floor() as u64;
+            return Err(Error::Gpu(format!(
+                "this bake needs {:.0} MiB buffers ({:.0} MiB in all) but {adapter} allows {:.0} MiB per buffer: use --size {} or less, or --backend cpu",
+                mib(self.largest_buffer_bytes),
+                mib(self.peak_bytes),
+                mib(max_buffer_bytes),
+                fits
+            )));
+        }
+        Ok(())
+    }
+}
+

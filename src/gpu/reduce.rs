@@ -1,0 +1,108 @@
+//! The pyramid and its energy moments (shaders/reduce.wgsl; CPU mirror src/reference/reduce.rs):
+//! 2×2 solid-angle-weighted reductions of the base, one invocation per output texel.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::geometry::cube::FACES;
+use crate::Result;
+
+use super::table_pass::TablePassLayout;
+use super::{shaders, Gpu};
+
+/// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
+/// shaders/reduce.wgsl (checked against naga's layouter in tests/shaders.rs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct ReduceParams {
+    pub child_size: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
+}
+
+/// Invocations per workgroup of reduce.wgsl's entry points: 8×8 output texels of every face.
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 4] = [
+    ("reduce", GROUP),
+    ("moments_base", GROUP),
+    ("moments_reduce", GROUP),
+    ("moments_final", GROUP),
+];
+const GROUP: [u32; 3] = [8, 8, 1];
+
+/// The reduce.wgsl pipelines.
+pub struct ReducePipelines {
+    pub reduce: wgpu::ComputePipeline,
+    /// The base's energy moments and their 2×2 sums, for moments levels.
+    pub moments_base: wgpu::ComputePipeline,
+    pub moments_reduce: wgpu::ComputePipeline,
+    /// Moments turned into what the gather reads: centroid and spread.
+    pub moments_final: wgpu::ComputePipeline,
+}
+
+impl ReducePipelines {
+    pub fn new(device: &wgpu::Device, layout: &TablePassLayout) -> Self {
+        let pipeline = |k: usize| layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL);
+        ReducePipelines {
+            reduce: pipeline(0),
+            moments_base: pipeline(1),
+            moments_reduce: pipeline(2),
+            moments_final: pipeline(3),
+        }
+    }
+}
+
+impl Gpu {
+    /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
+    pub(super) fn reduce_source(&self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
+        self.face_pass(
+            "pyramid",
+            &self.reduce.reduce,
+            child,
+            child_size,
+            child_size / 2,
+        )
+    }
+
+    /// Energy moments (reduce.wgsl): of the base texels themselves (`of_base`, `src` the raw
+    /// base of face size `size`), or of a pyramid level from its children's (`src` the moments
+    /// of face size `size`).
+    pub(super) fn moments_pass(&self, src: &wgpu::Buffer, size: u32, of_base: bool) -> Result<wgpu::Buffer> {
+        if of_base {
+            self.face_pass("moments", &self.reduce.moments_base, src, size, size)
+        } else {
+            self.face_pass("moments", &self.reduce.moments_reduce, src, size, size / 2)
+        }
+    }
+
+    /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
+    pub(super) fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
+        self.face_pass("moment_taps", &self.reduce.moments_final, raw, size, size)
+    }
+
+    /// A reduce.wgsl pass over `src` (face size `child_size`, the `ReduceParams` and the table
+    /// it reads) into a new level of face size `n`, one invocation per output texel.
+    fn face_pass(
+        &self,
+        name: &str,
+        pipeline: &wgpu::ComputePipeline,
+        src: &wgpu::Buffer,
+        child_size: u32,
+        n: u32,
+    ) -> Result<wgpu::Buffer> {
+        let out = self.level_buffer(&format!("cubefilter.{name}.{n}"), n, None)?;
+        let params = ReduceParams {
+            child_size,
+            ..Default::default()
+        };
+        self.table_pass(
+            &format!("cubefilter.{name}"),
+            pipeline,
+            bytemuck::bytes_of(&params),
+            child_size,
+            src,
+            &out,
+            [n.div_ceil(GROUP[0]), n.div_ceil(GROUP[1]), FACES as u32],
+        );
+        Ok(out)
+    }
+}

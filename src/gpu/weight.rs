@@ -1,0 +1,53 @@
+//! The solid-angle weighting pass (shaders/weight.wgsl; CPU mirror src/reference/weight.rs):
+//! each source texel becomes (rgb·Ω, Ω), once per source level, so that a gather tap is one load.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::geometry::cube::FACES;
+use crate::Result;
+
+use super::Gpu;
+
+/// Uniforms of the solid-angle weighting pass. Keep in sync with `WeightParams` in
+/// shaders/weight.wgsl (checked against naga's layouter in tests/shaders.rs).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct WeightParams {
+    pub texel_count: u32,
+    pub solid_angle: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// Invocations per workgroup of weight.wgsl's entry point.
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 1] = [("weight", [64, 1, 1])];
+
+impl Gpu {
+    /// A source level multiplied by its texels' solid angles (weight.wgsl).
+    pub(super) fn weight_source(
+        &self,
+        raw: &wgpu::Buffer,
+        face_size: u32,
+        solid_angle: bool,
+    ) -> Result<wgpu::Buffer> {
+        let texels = FACES as u32 * face_size * face_size;
+        let out =
+            self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
+        let params = WeightParams {
+            texel_count: texels,
+            solid_angle: solid_angle as u32,
+            ..Default::default()
+        };
+        let groups = texels.div_ceil(ENTRY_POINTS[0].1[0]);
+        self.table_pass(
+            "cubefilter.weight",
+            &self.weight,
+            bytemuck::bytes_of(&params),
+            face_size,
+            raw,
+            &out,
+            [groups.min(65535), groups.div_ceil(65535), 1],
+        );
+        Ok(out)
+    }
+}

@@ -1,0 +1,260 @@
+//! `bake` as library calls: which outputs each input gets (checked before any work), and one
+//! input baked, encoded, reported and committed with every file staged first.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::input::{InputReport, FACE_PATTERN};
+use super::irradiance::{irradiance, IrradianceOptions};
+use super::output::{
+    plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs, Container,
+    OutputOptions, OutputReport,
+};
+use crate::exec::Executor;
+use crate::io;
+use crate::plan::{Plan, RoughnessContract, Settings};
+use crate::report::LevelReport;
+use crate::{CubeLevel, Cubemap, Error, Result};
+
+/// Where a bake's outputs go, as the `bake` command's flags say it. `None` is a flag not given.
+#[derive(Clone, Debug, Default)]
+pub struct Destinations {
+    /// The inputs; empty means the bundled default.
+    pub inputs: Vec<PathBuf>,
+    /// `-o`: the one output file.
+    pub output: Option<PathBuf>,
+    /// `--out-dir`: outputs named after their inputs.
+    pub out_dir: Option<PathBuf>,
+    /// `--container` of named outputs.
+    pub container: Option<Container>,
+    /// `--report`: the one report file.
+    pub report: Option<PathBuf>,
+    /// `--irradiance` is given.
+    pub irradiance: bool,
+    /// `--format` is given.
+    pub format: bool,
+    /// `--out-layout` is given.
+    pub out_layout: bool,
+    /// `--png` is given.
+    pub png: bool,
+    /// `--png-exposure` is given.
+    pub png_exposure: bool,
+}
+
+/// One input of a bake and where its outputs go.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BakeJob {
+    pub input: PathBuf,
+    pub output: PathBuf,
+    pub report: PathBuf,
+}
+
+/// The name an input gives its outputs: its file stem, without a {face} placeholder and the
+/// separators around it ("sky_{face}.exr" → "sky").
+pub fn output_stem(input: &Path) -> String {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().replace(FACE_PATTERN, ""))
+        .unwrap_or_default();
+    let stem = stem.trim_matches(|c: char| c == '_' || c == '-' || c == '.' || c == ' ');
+    if stem.is_empty() {
+        "cube".into()
+    } else {
+        stem.into()
+    }
+}
+
+/// Checks the flags that only make sense together and decides every output path before any
+/// work, so that a mistake costs nothing and two inputs never write the same file.
+pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>> {
+    let inputs: Vec<PathBuf> = if d.inputs.is_empty() {
+        vec![default_input.to_owned()]
+    } else {
+        d.inputs.clone()
+    };
+    let bad = |m: &str| Err(Error::Settings(m.into()));
+    if inputs.len() > 1 && d.out_dir.is_none() {
+        return Err(Error::Settings(format!(
+            "{} inputs need --out-dir DIR (-o names a single output)",
+            inputs.len()
+        )));
+    }
+    if inputs.len() > 1 && d.irradiance {
+        return bad("--irradiance names one file: bake one input with it");
+    }
+    if inputs.len() > 1 && d.report.is_some() {
+        return bad("--report names one file; with several inputs each report is written beside its output");
+    }
+    if d.container.is_some() && d.output.is_some() {
+        return bad("--container applies to outputs cubefilter names (--out-dir); with -o the extension decides");
+    }
+    let container = d.container.unwrap_or(Container::Ktx2);
+    let mut jobs: Vec<BakeJob> = Vec::with_capacity(inputs.len());
+    for input in inputs {
+        let named = || format!("{}.{}", output_stem(&input), container.extension());
+        let output = match (&d.output, &d.out_dir) {
+            (Some(output), _) => output.clone(),
+            (None, Some(dir)) => dir.join(named()),
+            (None, None) => PathBuf::from("out").join(named()),
+        };
+        let Some(output_container) = Container::of_path(&output) else {
+            return Err(Error::Settings(format!(
+                "{}: the output container follows the extension, which must be .dds, .ktx2 or .exr",
+                output.display()
+            )));
+        };
+        if d.format && output_container == Container::Exr {
+            return bad("--format applies to .ktx2 and .dds outputs; EXR outputs are always RGBA f32");
+        }
+        if d.out_layout && output_container != Container::Exr && !d.png {
+            return bad("--out-layout applies to .exr outputs and --png previews");
+        }
+        if let Some(earlier) = jobs.iter().find(|j| j.output == output) {
+            return Err(Error::Settings(format!(
+                "{} and {} would both write {}; rename one of them or bake them separately",
+                earlier.input.display(),
+                input.display(),
+                output.display()
+            )));
+        }
+        let report = d.report.clone().unwrap_or_else(|| report_beside(&output));
+        jobs.push(BakeJob {
+            input,
+            output,
+            report,
+        });
+    }
+    if d.png_exposure && !d.png {
+        return bad("--png-exposure applies with --png");
+    }
+    Ok(jobs)
+}
+
+/// Creates the directories the outputs go to, before any baking, so that an unwritable
+/// destination fails at once rather than after the bake.
+pub fn prepare_directories(jobs: &[BakeJob]) -> Result<()> {
+    for path in jobs.iter().flat_map(|j| [&j.output, &j.report]) {
+        create_parent(path)?;
+    }
+    Ok(())
+}
+
+fn create_parent(path: &Path) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::Output {
+            path: dir.to_owned(),
+            reason: e.to_string(),
+        })?;
+    }
+    Ok(())
+}
+
+/// The JSON report of one bake (`<output>.report.json` unless `--report` says otherwise).
+#[derive(Clone, Debug, Serialize)]
+pub struct BakeReport {
+    pub tool: String,
+    pub adapter: String,
+    pub input: InputReport,
+    pub output: String,
+    pub format: &'static str,
+    pub clamped_on_encode: u64,
+    /// The container, format, ceiling, clamp count and previews in full.
+    pub encode: OutputReport,
+    pub plan: Plan,
+    /// The roughness→level contract (also the KTX2 key `cubefilter.roughness`).
+    pub roughness: RoughnessContract,
+    pub levels: Vec<LevelReport>,
+    pub total_milliseconds: f64,
+}
+
+/// What [`bake_one`] tells its caller as it goes.
+pub enum BakeEvent<'a> {
+    /// The plan is made; the bake starts on `executor`.
+    Start { plan: &'a Plan, executor: &'a str },
+    /// A level is done.
+    Level(&'a LevelReport),
+}
+
+/// What [`bake_one`] wrote.
+#[derive(Clone, Debug)]
+pub struct BakeOutcome {
+    pub report: BakeReport,
+    /// The irradiance cube and its `.sh.json`, where asked for.
+    pub irradiance: Option<(PathBuf, PathBuf)>,
+}
+
+/// Bakes and writes one loaded input. Every output (cube, previews, report, irradiance) is
+/// staged first and renamed into place together, so a failure anywhere leaves none of them.
+pub fn bake_one(
+    job: &BakeJob,
+    (base, input_report): (CubeLevel, InputReport),
+    executor: &dyn Executor,
+    settings: &Settings,
+    outputs: &OutputOptions,
+    irradiance_options: Option<&IrradianceOptions>,
+    events: &mut dyn FnMut(BakeEvent),
+) -> Result<BakeOutcome> {
+    let plan = Plan::new(base.face_size, settings)?;
+    let name = executor.name();
+    events(BakeEvent::Start {
+        plan: &plan,
+        executor: &name,
+    });
+    let start = Instant::now();
+    let (cube, levels) = executor.bake(&base, &plan, &mut |l| events(BakeEvent::Level(l)))?;
+    let mut outputs = outputs.clone();
+    outputs.key_values = plan_key_values(&plan, &job.output)?;
+    let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;
+    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    let report = BakeReport {
+        tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
+        adapter: name,
+        input: input_report,
+        output: job.output.display().to_string(),
+        format: encoded.format,
+        clamped_on_encode: encoded.clamped,
+        encode: encoded,
+        roughness: plan.roughness_contract(),
+        plan,
+        levels,
+        total_milliseconds: total_ms,
+    };
+    staged.push(stage_bytes(&job.report, &pretty_json(&report, &job.report)?)?);
+    let irradiance_paths = match irradiance_options {
+        Some(irr) => {
+            create_parent(&irr.path)?;
+            let (files, sh_path) = stage_irradiance(executor, &base, irr, &outputs)?;
+            staged.extend(files);
+            Some((irr.path.clone(), sh_path))
+        }
+        None => None,
+    };
+    io::commit_all(staged)?;
+    Ok(BakeOutcome {
+        report,
+        irradiance: irradiance_paths,
+    })
+}
+
+/// The irradiance cube (in `outputs`' format, no previews, no metadata) and its coefficients
+/// as `<FILE>.sh.json`, staged.
+fn stage_irradiance(
+    executor: &dyn Executor,
+    base: &CubeLevel,
+    irr: &IrradianceOptions,
+    outputs: &OutputOptions,
+) -> Result<(Vec<io::StagedFile>, PathBuf)> {
+    let (coefficients, cube) = irradiance(executor, base, irr.order, irr.size)?;
+    let mut irr_outputs = outputs.clone();
+    irr_outputs.png = false;
+    irr_outputs.key_values.clear();
+    let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(cube), &irr_outputs)?;
+    let sh_path = irr.path.with_extension("sh.json");
+    files.push(stage_bytes(
+        &sh_path,
+        &pretty_json(&coefficients.to_json(), &sh_path)?,
+    )?);
+    Ok((files, sh_path))
+}

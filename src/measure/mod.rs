@@ -1,0 +1,5 @@
+//! Measuring results: seam visibility across cube edges, and error metrics against the exact
+//! result. Reads cube levels only (geometry); every layer above may use it.
+
+pub mod metrics;
+pub mod seam;

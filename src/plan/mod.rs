@@ -1,0 +1,404 @@
+//! The plan: every output level's size, kernel, extent and source, computed on the CPU before
+//! any GPU work. All filtering policy lives here as plain data; the GPU and CPU executors run
+//! the same plan, so they can be compared texel for texel, and `--dry-run` prints it.
+
+mod contract;
+mod kernel;
+mod settings;
+mod source;
+
+pub use contract::{ContractLevel, RoughnessContract};
+pub use kernel::*;
+pub use settings::*;
+pub use source::*;
+
+use serde::Serialize;
+
+use crate::geometry::cube::angle_to_chord2;
+use crate::{Error, Result};
+
+/// Where a level's gather reads from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// The full-resolution input cube.
+    Base,
+    /// An earlier output level (after its fixup), CubeMapGen's chain.
+    Level(u32),
+    /// The base reduced p times by 2×2 solid-angle-weighted averaging (face size N0 >> p).
+    Pyramid(u32),
+}
+
+
+/// The kernel with its width scaled by `ratio` (≤ 1): the exponent of cosine power grows by
+/// 1/ratio² (and its cut-off angle follows from ε), other kernels shrink their half-angle.
+fn narrow_kernel(
+    settings: &Settings,
+    half_angle_rad: f64,
+    cosine_power: f64,
+    ratio: f64,
+) -> (f64, f64) {
+    match (settings.kernel, settings.schedule) {
+        (Kernel::CosinePower, Schedule::Cmft { epsilon, .. }) => {
+            let n = cosine_power / (ratio * ratio);
+            (epsilon.powf(1.0 / n).acos().min(half_angle_rad), n)
+        }
+        // GGX's width follows α (for narrow lobes): α² scales by ratio².
+        (Kernel::Ggx, Schedule::Ggx { epsilon, .. }) => {
+            let alpha2 = cosine_power * ratio * ratio;
+            (ggx_cutoff(alpha2, epsilon).min(half_angle_rad), alpha2)
+        }
+        _ => (half_angle_rad * ratio, cosine_power),
+    }
+}
+
+
+/// One output level of the plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LevelPlan {
+    pub level: u32,
+    pub face_size: u32,
+    pub kernel: Kernel,
+    /// Half-angle of the cone the gather visits (after clamping), radians.
+    pub half_angle_rad: f64,
+    /// The half-angle the schedule asked for before clamping, radians.
+    pub requested_half_angle_rad: f64,
+    /// Exponent n of the cosine-power lobe; for GGX the α² the gather uses (after any pyramid
+    /// narrowing); 0 for other kernels.
+    pub cosine_power: f64,
+    /// GGX: the level's perceptual roughness r (α = r²), what a shader's lookup inverts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
+    /// The level is a copy of its source texel for texel (GGX level 0, r = 0): no gather.
+    pub copy_source: bool,
+    pub source: Source,
+    pub source_size: u32,
+    /// Cone radius measured in source texels at a face centre (θ / (2/N)): the size of the
+    /// per-face bounding region the gather walks.
+    pub box_radius_texels: f64,
+    /// Expected source texels inside one output texel's cone (cone solid angle / mean texel
+    /// solid angle), used to bound the work per submission.
+    pub expected_taps: f64,
+    /// Replace the level by the average of its six texels (cmft's 1×1 level).
+    pub average_faces: bool,
+    pub solid_angle_weighting: bool,
+    pub fixup: Fixup,
+    /// Predicted relative L1 error of this level's source choice against exact (0 for the
+    /// base; the chain's error is what its schedule means, not an approximation).
+    pub predicted_error: f64,
+    /// Gather from the pyramid by its moments: every pyramid texel's energy placed at its
+    /// energy centroid, the lobe cosⁿ widened by the energy's spread v about it (n' = n/(1 + nv),
+    /// scaled by n'/n to keep its integral), the sum divided by the lobe's integral. To second
+    /// order this is what the base's texels inside the pyramid texel would give, a bright small
+    /// light included, which the box average moves to the texel centre.
+    pub moments: bool,
+    /// ∫ cosⁿθ dΩ over the cone: 2π(1 − cosⁿ⁺¹θmax)/(n + 1) (the normaliser of a moments gather).
+    pub lobe_integral: f64,
+}
+
+impl LevelPlan {
+    /// Inside-test bound of the cone: the squared chord 4·sin²(θmax/2) (DESIGN.md §4), in f64.
+    pub fn chord2_max(&self) -> f64 {
+        angle_to_chord2(self.half_angle_rad)
+    }
+
+    /// 1/(2σ²) of the angular Gaussian of this level's cone ([`gaussian_k`]).
+    pub fn gaussian_k(&self) -> f64 {
+        gaussian_k(self.half_angle_rad)
+    }
+}
+
+/// The whole bake, level by level.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    pub base_size: u32,
+    pub settings: Settings,
+    pub levels: Vec<LevelPlan>,
+}
+
+/// Largest level count for a face size: down to 1×1.
+pub fn full_chain_levels(face_size: u32) -> u32 {
+    32 - face_size.max(1).leading_zeros()
+}
+
+/// Face size of mip `level` of a base of `face_size` (never below 1).
+pub fn level_size(face_size: u32, level: u32) -> u32 {
+    (face_size >> level).max(1)
+}
+
+fn cone_solid_angle(half_angle_rad: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos())
+}
+
+impl Plan {
+    pub fn new(base_size: u32, settings: &Settings) -> Result<Plan> {
+        settings.validate()?;
+        if base_size == 0 {
+            return Err(Error::InvalidInput("the input cube has face size 0".into()));
+        }
+        let max_levels = full_chain_levels(base_size);
+        let count = settings.levels.unwrap_or(max_levels).min(max_levels);
+        let levels = (0..count)
+            .map(|m| level_plan(base_size, settings, m, count))
+            .collect();
+        Ok(Plan {
+            base_size,
+            settings: settings.clone(),
+            levels,
+        })
+    }
+
+    /// Total expected inside-the-cone taps (a work estimate, not a measurement).
+    pub fn expected_taps(&self) -> f64 {
+        self.levels
+            .iter()
+            .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
+            .sum()
+    }
+
+}
+
+/// What the schedule asks of level `m` of `count`: the source it is defined on, the half-angle
+/// it requests (radians, before clamping) and its lobe's cosine power (GGX: α²; else 0).
+fn scheduled(settings: &Settings, m: u32, count: u32) -> (Source, f64, f64) {
+    match settings.schedule {
+        Schedule::CubeMapGen {
+            base_angle_deg,
+            mip_angle_deg,
+            mip_scale,
+        } => {
+            let apex_deg = if m == 0 {
+                base_angle_deg
+            } else {
+                mip_angle_deg * mip_scale.powi(m as i32 - 1)
+            };
+            let source = if m == 0 {
+                Source::Base
+            } else {
+                Source::Level(m - 1)
+            };
+            (source, (0.5 * apex_deg).to_radians(), 0.0)
+        }
+        Schedule::Cmft {
+            gloss_scale,
+            gloss_bias,
+            lighting,
+            epsilon,
+        } => {
+            let gloss = if count > 1 {
+                1.0 - m as f64 / (count - 1) as f64
+            } else {
+                1.0
+            };
+            let n = lighting.apply(2f64.powf(gloss_scale * gloss + gloss_bias));
+            // Where cosⁿθ falls to ε.
+            let theta = epsilon.powf(1.0 / n).acos();
+            (Source::Base, theta, n)
+        }
+        Schedule::Ggx { mapping, epsilon } => {
+            let r = mapping.roughness(m, count);
+            let alpha2 = r.powi(4);
+            if alpha2 > 0.0 {
+                (Source::Base, ggx_cutoff(alpha2, epsilon), alpha2)
+            } else {
+                (Source::Base, 0.0, 0.0)
+            }
+        }
+    }
+}
+
+/// Face size of a source of a plan over a `base_size`² base.
+fn source_size(base_size: u32, source: Source) -> u32 {
+    match source {
+        Source::Base => base_size,
+        Source::Level(k) => level_size(base_size, k),
+        Source::Pyramid(p) => base_size >> p,
+    }
+}
+
+/// The source policy's choice for one level and its predicted error. `natural` is the
+/// schedule's own source, `sigma` the kernel's width (radians).
+fn choose_source(
+    base_size: u32,
+    settings: &Settings,
+    m: u32,
+    natural: Source,
+    sigma: f64,
+    by_moments: bool,
+) -> (Source, f64) {
+    // Texels of pyramid level p per kernel width (its per-axis RMS radius σ over the
+    // level's texel angle at a face centre, 2/N).
+    let texels_at = |p: u32| sigma * (base_size >> p) as f64 / 2.0;
+    // Coarse levels are cheap to gather (few output texels) and are where a coarse source
+    // would move a sun by a large fraction of the kernel: never go below 32² faces.
+    let mut deepest = max_pyramid_level(base_size);
+    while deepest > 0 && (base_size >> deepest) < MIN_PYRAMID_FACE.min(base_size) {
+        deepest -= 1;
+    }
+    let model = |k: f64| pyramid_error_model(k, by_moments);
+    // The coarsest pyramid level that `fits`, or the base where none does.
+    let coarsest = |fits: &dyn Fn(u32) -> bool| {
+        let mut p = 0;
+        while p < deepest && fits(p + 1) {
+            p += 1;
+        }
+        match p {
+            0 => (Source::Base, 0.0),
+            p => (Source::Pyramid(p), model(texels_at(p))),
+        }
+    };
+    match (settings.max_error, settings.source) {
+        (Some(budget), _) => coarsest(&|p| model(texels_at(p)) <= budget),
+        (None, Some(SourcePolicy::Exact)) => (Source::Base, 0.0),
+        (None, Some(SourcePolicy::Chain)) => (
+            if m == 0 {
+                Source::Base
+            } else {
+                Source::Level(m - 1)
+            },
+            0.0,
+        ),
+        (None, Some(SourcePolicy::Pyramid)) => {
+            coarsest(&|p| texels_at(p) >= settings.min_kernel_texels)
+        }
+        (None, None) => (natural, 0.0),
+    }
+}
+
+/// One level of the plan: the schedule's extent, clamped; the policy's source; the kernel
+/// narrowed for a box-filtered pyramid source; the work estimate.
+fn level_plan(base_size: u32, settings: &Settings, m: u32, count: u32) -> LevelPlan {
+    let face_size = level_size(base_size, m);
+    let (natural, requested, cosine_power) = scheduled(settings, m, count);
+    let roughness = match settings.schedule {
+        Schedule::Ggx { mapping, .. } => Some(mapping.roughness(m, count)),
+        _ => None,
+    };
+    // r = 0 is the mirror: the level is the source itself, copied, not gathered.
+    let copy_source =
+        (roughness == Some(0.0) || (settings.exclude_base && m == 0)) && face_size == base_size;
+    // Below one texel the cone would hold no texel centre but its own: CubeMapGen clamps
+    // to atan(1/N) of the source; cmft clamps to atan(1/N) of the output level.
+    let min_angle = match settings.schedule {
+        Schedule::CubeMapGen { .. } => (1.0 / source_size(base_size, natural) as f64).atan(),
+        Schedule::Cmft { .. } | Schedule::Ggx { .. } => (1.0 / face_size as f64).atan(),
+    };
+    let half_angle_rad = requested.clamp(min_angle, std::f64::consts::FRAC_PI_2);
+    let sigma = kernel_sigma(settings.kernel, half_angle_rad, cosine_power);
+    // Whether a pyramid source would be gathered by moments (see `LevelPlan::moments`).
+    let by_moments = settings.pyramid_moments
+        && settings.kernel == Kernel::CosinePower
+        && settings.solid_angle_weighting;
+    let (source, predicted_error) = if copy_source {
+        (Source::Base, 0.0)
+    } else {
+        choose_source(base_size, settings, m, natural, sigma, by_moments)
+    };
+    let source_size = source_size(base_size, source);
+    // A pyramid texel is the base box-filtered over its footprint, which widens the
+    // kernel by the box's variance, h²/12 per axis (h = its angle, 2/N at a face centre).
+    // Gather with a kernel narrower by that much, so the two together have the asked width.
+    // Cosine-power lobes over a pyramid with solid-angle weighting gather by moments
+    // instead: each pyramid texel's energy at its centroid, the lobe widened by its
+    // spread (see `LevelPlan::moments`), so the kernel keeps its asked width.
+    let moments = matches!(source, Source::Pyramid(_)) && by_moments;
+    let (half_angle_rad, cosine_power) = match source {
+        Source::Pyramid(_) if !moments => {
+            let h = 2.0 / source_size as f64;
+            let narrowed = (sigma * sigma - h * h / 12.0)
+                .max(0.25 * sigma * sigma)
+                .sqrt();
+            narrow_kernel(settings, half_angle_rad, cosine_power, narrowed / sigma)
+        }
+        _ => (half_angle_rad, cosine_power),
+    };
+    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
+    LevelPlan {
+        level: m,
+        face_size,
+        kernel: settings.kernel,
+        half_angle_rad,
+        requested_half_angle_rad: requested,
+        cosine_power,
+        roughness,
+        copy_source,
+        source,
+        source_size,
+        box_radius_texels: half_angle_rad / (2.0 / source_size as f64),
+        expected_taps: if copy_source {
+            1.0
+        } else {
+            (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0)
+        },
+        average_faces: matches!(settings.schedule, Schedule::Cmft { .. }) && face_size == 1,
+        solid_angle_weighting: settings.solid_angle_weighting,
+        fixup: settings.fixup,
+        predicted_error,
+        moments,
+        lobe_integral: cosine_power_integral(cosine_power, half_angle_rad),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cmft_schedule_matches_golden_parameters() {
+        // ../shared/data/golden/cases.json, cmft_phong-brdf_gloss10_bias1_levels5.
+        let mut s = Settings::cmft();
+        s.levels = Some(5);
+        let plan = Plan::new(16, &s).unwrap();
+        let powers = [2049.0, 363.03867196751236, 65.0, 12.313708498984761, 3.0];
+        let thetas = [
+            0.10590832189278619,
+            0.2505149062735771,
+            0.5777791958054366,
+            1.167341233909065,
+            1.5492503128796957,
+        ];
+        for (l, (n, t)) in plan.levels.iter().zip(powers.iter().zip(thetas)) {
+            assert!((l.cosine_power - n).abs() < 1e-9 * n, "{l:?}");
+            assert!((l.half_angle_rad - t).abs() < 1e-12, "{l:?}");
+            assert_eq!(l.source, Source::Base);
+        }
+        assert!(plan.levels[4].average_faces);
+    }
+
+    #[test]
+    fn cubemapgen_schedule_halves_apex_and_clamps() {
+        let mut s = Settings::cubemapgen();
+        s.kernel = Kernel::Cone;
+        s.schedule = Schedule::CubeMapGen {
+            base_angle_deg: 8.0,
+            mip_angle_deg: 10.0,
+            mip_scale: 2.0,
+        };
+        let plan = Plan::new(16, &s).unwrap();
+        let apex = [8.0, 10.0, 20.0, 40.0, 80.0];
+        for (l, a) in plan.levels.iter().zip(apex) {
+            let want = (0.5f64 * a)
+                .to_radians()
+                .max((1.0 / l.source_size as f64).atan());
+            assert!((l.half_angle_rad - want).abs() < 1e-15, "{l:?}");
+        }
+        assert_eq!(plan.levels[3].source, Source::Level(2));
+        // Base angle 0 clamps to one source texel.
+        let plan = Plan::new(64, &Settings::cubemapgen()).unwrap();
+        assert!((plan.levels[0].half_angle_rad - (1.0f64 / 64.0).atan()).abs() < 1e-15);
+        assert_eq!(plan.levels.len(), 7);
+    }
+
+    #[test]
+    fn odd_and_tiny_sizes_plan() {
+        for n in [1u32, 2, 3, 5, 7, 4096] {
+            let plan = Plan::new(n, &Settings::cmft()).unwrap();
+            assert_eq!(plan.levels.len() as u32, full_chain_levels(n).min(9));
+            assert_eq!(
+                plan.levels.last().unwrap().face_size,
+                level_size(n, plan.levels.len() as u32 - 1)
+            );
+        }
+    }
+}
+

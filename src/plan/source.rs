@@ -1,0 +1,44 @@
+//! Where levels gather from: the pyramid's limits and the error model that picks its level.
+
+/// Predicted error (solid-angle-weighted relative L1 against exact) of gathering a kernel
+/// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
+/// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
+/// The constants cover the worst level of the twelve bundled HDRIs at 128², measured by
+/// `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (`--moments` for moments):
+/// box worst 0.052 (warehouse.exr), moments 0.0145 (dawn.exr); README, "Speed and accuracy".
+pub fn pyramid_error_model(k: f64, moments: bool) -> f64 {
+    pyramid_error_constant(moments) / (k * k)
+}
+
+/// The calibrated constant of [`pyramid_error_model`].
+pub fn pyramid_error_constant(moments: bool) -> f64 {
+    if moments {
+        PYRAMID_MOMENTS_ERROR_CONSTANT
+    } else {
+        PYRAMID_ERROR_CONSTANT
+    }
+}
+
+/// Smallest face size a pyramid source may have.
+pub const MIN_PYRAMID_FACE: u32 = 32;
+
+/// `--min-kernel-texels` unless given, for the cmft and CubeMapGen presets: on the 256² cmft
+/// job 10–16× faster than exact at 0.39 % relative L1 (README, "Speed and accuracy").
+pub const DEFAULT_MIN_KERNEL_TEXELS: f64 = 0.7;
+
+/// `--min-kernel-texels` unless given, for the ggx preset: GGX's θ⁻⁴ tail makes its RMS width
+/// overstate its core, so the same K leaves fewer texels across the core (K = 0.7 errs by 10 %
+/// on its sharpest level, K = 1 by 1.7 %).
+pub const GGX_MIN_KERNEL_TEXELS: f64 = 1.0;
+
+/// Calibrated constant of [`pyramid_error_model`] for box averages.
+pub const PYRAMID_ERROR_CONSTANT: f64 = 0.06;
+
+/// Calibrated constant of [`pyramid_error_model`] for moments.
+pub const PYRAMID_MOMENTS_ERROR_CONSTANT: f64 = 0.015;
+
+/// Deepest pyramid level of a base: halving stays exact (a parent texel's footprint is the
+/// union of its four children's) only while the face size is even.
+pub fn max_pyramid_level(base_size: u32) -> u32 {
+    base_size.max(1).trailing_zeros()
+}
