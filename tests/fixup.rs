@@ -17,9 +17,9 @@ use cubefilter::gpu::fixup::FixupPipelines;
 use cubefilter::gpu::readback::read_level;
 use cubefilter::gpu::{Gpu, GpuOptions};
 use cubefilter::io::SanitizeOptions;
+use cubefilter::measure::seam;
 use cubefilter::plan::{Fixup, FixupMode, Kernel, Plan, Schedule, Settings};
 use cubefilter::reference::{self, fixup, Walk};
-use cubefilter::measure::seam;
 use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;

@@ -8,13 +8,13 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use cubefilter::job::{self, LoadOptions, OutputOptions};
 use cubefilter::geometry::cube::{direction_to_face, normalize, texel_direction, FACES};
 use cubefilter::io::{
     self, cube_to_image, decode_texels, encode_dds, encode_ktx2, image_to_cube,
     latlong_to_cube_with, read_exr_levels, write_exr, write_hdr, Image, LatLongConvention, Layout,
     OutputFormat,
 };
+use cubefilter::job::{self, LoadOptions, OutputOptions};
 use cubefilter::{CubeLevel, Cubemap};
 
 fn scratch(name: &str) -> PathBuf {
@@ -655,7 +655,8 @@ fn gpu_cube_sampling_finds_the_direction_it_asked_for() {
                 ..OutputOptions::default()
             };
             let (staged, _) =
-                job::output::stage_outputs(&path, &Cubemap::from_level(level.clone()), &out).unwrap();
+                job::output::stage_outputs(&path, &Cubemap::from_level(level.clone()), &out)
+                    .unwrap();
             io::commit_all(staged).unwrap();
             let bytes = std::fs::read(&path).unwrap();
             // Level 0's six faces, as a loader would upload them.

@@ -5,12 +5,12 @@
 use std::path::PathBuf;
 
 use cubefilter::geometry::sample::Sampler;
-use cubefilter::job as bake;
-use cubefilter::pictures::tone;
-use cubefilter::reference::Reference;
 use cubefilter::io::SanitizeOptions;
-use cubefilter::plan::Settings;
+use cubefilter::job as bake;
 use cubefilter::pictures::preview::{self, PreviewOptions};
+use cubefilter::pictures::tone;
+use cubefilter::plan::Settings;
+use cubefilter::reference::Reference;
 
 fn default_input() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
@@ -29,8 +29,13 @@ fn fixed_up_levels_show_no_step_at_the_seams() {
         ..PreviewOptions::default()
     };
     for settings in [Settings::cubemapgen(), Settings::cmft()] {
-        let levels =
-            preview::bake_levels(&Reference::default(), &base, &settings, &options.level_sizes).unwrap();
+        let levels = preview::bake_levels(
+            &Reference::default(),
+            &base,
+            &settings,
+            &options.level_sizes,
+        )
+        .unwrap();
         let exposure = tone::auto_exposure(&base);
         for l in &levels {
             let steps = |level| {
@@ -64,8 +69,13 @@ fn preview_writes_a_png_of_the_figure() {
         panel_px: 48,
         ..PreviewOptions::default()
     };
-    let (picture, levels) =
-        preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &options).unwrap();
+    let (picture, levels) = preview::preview(
+        &Reference::default(),
+        &base,
+        &Settings::cubemapgen(),
+        &options,
+    )
+    .unwrap();
     assert_eq!(levels.len(), 2);
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/test-artifacts");
     std::fs::create_dir_all(&dir).unwrap();
@@ -81,6 +91,7 @@ fn preview_writes_a_png_of_the_figure() {
         level_sizes: vec![3],
         ..options
     };
-    let err = preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &bad).unwrap_err();
+    let err =
+        preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &bad).unwrap_err();
     assert!(err.to_string().contains("32, 16, 8, 4, 2, 1"), "{err}");
 }

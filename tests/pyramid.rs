@@ -6,10 +6,10 @@ mod common;
 
 use cubefilter::geometry::cube;
 use cubefilter::gpu::GpuOptions;
+use cubefilter::measure::metrics::level_metrics;
 use cubefilter::plan::{Plan, Settings, Source, SourcePolicy, MIN_PYRAMID_FACE};
 use cubefilter::reference::reduce::{pyramid, reduce};
 use cubefilter::reference::{self, Walk};
-use cubefilter::measure::metrics::level_metrics;
 use cubefilter::{CubeLevel, Cubemap};
 
 use common::*;

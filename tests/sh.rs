@@ -7,14 +7,14 @@ mod common;
 
 use std::f64::consts::PI;
 
-use cubefilter::job::irradiance::irradiance;
-use cubefilter::reference::Reference;
 use cubefilter::geometry::cube;
-use cubefilter::io::SanitizeOptions;
-use cubefilter::plan::{Fixup, Kernel, Plan, Settings, Source};
-use cubefilter::reference::{self, Walk};
 use cubefilter::geometry::sh::{self, coefficient_count, index, ShCoefficients};
+use cubefilter::io::SanitizeOptions;
+use cubefilter::job::irradiance::irradiance;
+use cubefilter::plan::{Fixup, Kernel, Plan, Settings, Source};
 use cubefilter::reference::sh::project;
+use cubefilter::reference::Reference;
+use cubefilter::reference::{self, Walk};
 use cubefilter::CubeLevel;
 
 use common::*;

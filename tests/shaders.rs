@@ -5,8 +5,8 @@ use cubefilter::gpu::fixup::FixupParams;
 use cubefilter::gpu::gather::{GatherParams, KERNEL_IDS};
 use cubefilter::gpu::reduce::ReduceParams;
 use cubefilter::gpu::sh::ShParams;
-use cubefilter::gpu::weight::WeightParams;
 use cubefilter::gpu::shaders;
+use cubefilter::gpu::weight::WeightParams;
 
 #[test]
 fn every_module_validates() {
@@ -137,13 +137,25 @@ fn workgroup_sizes_match_wgsl() {
             let known = registry
                 .iter()
                 .find(|(module, entry, _)| *module == name && *entry == ep.name)
-                .unwrap_or_else(|| panic!("{name}.wgsl: entry point {} is not in gpu::shaders::entry_points()", ep.name));
-            assert_eq!(ep.workgroup_size, known.2, "{name}.wgsl {}: @workgroup_size", ep.name);
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{name}.wgsl: entry point {} is not in gpu::shaders::entry_points()",
+                        ep.name
+                    )
+                });
+            assert_eq!(
+                ep.workgroup_size, known.2,
+                "{name}.wgsl {}: @workgroup_size",
+                ep.name
+            );
         }
     }
     for (module_name, entry, _) in &registry {
         assert!(
-            module(module_name).entry_points.iter().any(|e| e.name == *entry),
+            module(module_name)
+                .entry_points
+                .iter()
+                .any(|e| e.name == *entry),
             "{module_name}.wgsl has no entry point {entry}"
         );
     }

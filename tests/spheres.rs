@@ -1,8 +1,8 @@
 //! The selective-blur demo: roughness picks the level, and rougher spheres are smoother.
 
+use cubefilter::pictures::spheres;
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::reference::{self, Walk};
-use cubefilter::pictures::spheres;
 
 mod common;
 

@@ -364,4 +364,3 @@ pub(crate) fn check_flags(f: &FilterArgs) -> Result<()> {
         None => Ok(()),
     }
 }
-

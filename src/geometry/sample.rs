@@ -118,4 +118,3 @@ fn edge_of(face: usize, side: FaceSide) -> (CubeEdge, bool) {
         })
         .expect("every face side is on a cube edge")
 }
-

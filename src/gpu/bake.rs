@@ -120,7 +120,8 @@ impl Gpu {
         if let Source::Pyramid(p) = lp.source {
             while s.pyramid.len() <= p as usize {
                 let k = s.pyramid.len() as u32;
-                let next = self.reduce_source(&s.pyramid[k as usize - 1], s.base_size >> (k - 1))?;
+                let next =
+                    self.reduce_source(&s.pyramid[k as usize - 1], s.base_size >> (k - 1))?;
                 s.pyramid.push(next);
             }
         }
@@ -149,7 +150,8 @@ impl Gpu {
         }
         while s.moments.len() <= p as usize {
             let k = s.moments.len() as u32;
-            let next = self.moments_pass(&s.moments[k as usize - 1], s.base_size >> (k - 1), false)?;
+            let next =
+                self.moments_pass(&s.moments[k as usize - 1], s.base_size >> (k - 1), false)?;
             s.moments.push(next);
         }
         if !s.moment_taps.contains_key(&p) {
@@ -178,7 +180,8 @@ impl Gpu {
         } else {
             None
         };
-        self.fixup.apply(&self.device, &self.queue, dst, n, &lp.fixup)?;
+        self.fixup
+            .apply(&self.device, &self.queue, dst, n, &lp.fixup)?;
         let mut level = readback::read_level(&self.device, &self.queue, dst, n)?;
         if lp.average_faces {
             crate::geometry::cubemap::average_faces(&mut level);

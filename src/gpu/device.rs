@@ -179,7 +179,11 @@ pub(crate) fn wait(device: &wgpu::Device, index: wgpu::SubmissionIndex) -> Resul
     wait_for(device, index, Duration::from_secs(120))
 }
 
-pub(crate) fn wait_for(device: &wgpu::Device, index: wgpu::SubmissionIndex, timeout: Duration) -> Result<()> {
+pub(crate) fn wait_for(
+    device: &wgpu::Device,
+    index: wgpu::SubmissionIndex,
+    timeout: Duration,
+) -> Result<()> {
     device
         .poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: Some(timeout) })
         .map(|_| ())

@@ -17,7 +17,8 @@ use super::shaders;
 /// (checked against naga's layouter in tests/shaders.rs).
 /// Invocations per workgroup of fixup.wgsl's entry points: one per border position, then
 /// 8×8 texels of every face.
-pub const ENTRY_POINTS: [(&str, [u32; 3]); 2] = [("fixup_border", [64, 1, 1]), ("fixup_faces", [8, 8, 1])];
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 2] =
+    [("fixup_border", [64, 1, 1]), ("fixup_faces", [8, 8, 1])];
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]

@@ -160,8 +160,18 @@ pub const KERNEL_GGX: u32 = 8;
 pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
     ("gather", Schedule::PerTexel, [8, 8, 1], 8),
     ("gather_quad", Schedule::Quad, [8, 8, 1], 16),
-    ("gather_wide", Schedule::Wide, [schedule::WIDE_LANES, 1, 1], 1),
-    ("gather_wide_quad", Schedule::WideQuad, [schedule::WIDE_LANES, 1, 1], 2),
+    (
+        "gather_wide",
+        Schedule::Wide,
+        [schedule::WIDE_LANES, 1, 1],
+        1,
+    ),
+    (
+        "gather_wide_quad",
+        Schedule::WideQuad,
+        [schedule::WIDE_LANES, 1, 1],
+        2,
+    ),
 ];
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
@@ -255,7 +265,6 @@ impl GatherPipelines {
             .clone()
     }
 }
-
 
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
 /// budget), output rows into tiles (each inside the submission's visit budget).
@@ -518,7 +527,10 @@ impl Gpu {
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
-            self.measured(work.item_visits * (batch_end - item) as f64, submitted.elapsed());
+            self.measured(
+                work.item_visits * (batch_end - item) as f64,
+                submitted.elapsed(),
+            );
             item = batch_end;
         }
         Ok(())

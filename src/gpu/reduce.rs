@@ -53,7 +53,11 @@ impl ReducePipelines {
 
 impl Gpu {
     /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
-    pub(super) fn reduce_source(&self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
+    pub(super) fn reduce_source(
+        &self,
+        child: &wgpu::Buffer,
+        child_size: u32,
+    ) -> Result<wgpu::Buffer> {
         self.face_pass(
             "pyramid",
             &self.reduce.reduce,
@@ -66,7 +70,12 @@ impl Gpu {
     /// Energy moments (reduce.wgsl): of the base texels themselves (`of_base`, `src` the raw
     /// base of face size `size`), or of a pyramid level from its children's (`src` the moments
     /// of face size `size`).
-    pub(super) fn moments_pass(&self, src: &wgpu::Buffer, size: u32, of_base: bool) -> Result<wgpu::Buffer> {
+    pub(super) fn moments_pass(
+        &self,
+        src: &wgpu::Buffer,
+        size: u32,
+        of_base: bool,
+    ) -> Result<wgpu::Buffer> {
         if of_base {
             self.face_pass("moments", &self.reduce.moments_base, src, size, size)
         } else {

@@ -28,10 +28,26 @@ pub fn modules() -> Vec<(&'static str, String)> {
 /// (tests/shaders.rs checks each against the WGSL's `@workgroup_size`).
 pub fn entry_points() -> Vec<(&'static str, &'static str, [u32; 3])> {
     let mut all = Vec::new();
-    all.extend(super::gather::ENTRY_POINTS.iter().map(|e| ("gather", e.0, e.2)));
-    all.extend(super::weight::ENTRY_POINTS.iter().map(|e| ("weight", e.0, e.1)));
-    all.extend(super::fixup::ENTRY_POINTS.iter().map(|e| ("fixup", e.0, e.1)));
-    all.extend(super::reduce::ENTRY_POINTS.iter().map(|e| ("reduce", e.0, e.1)));
+    all.extend(
+        super::gather::ENTRY_POINTS
+            .iter()
+            .map(|e| ("gather", e.0, e.2)),
+    );
+    all.extend(
+        super::weight::ENTRY_POINTS
+            .iter()
+            .map(|e| ("weight", e.0, e.1)),
+    );
+    all.extend(
+        super::fixup::ENTRY_POINTS
+            .iter()
+            .map(|e| ("fixup", e.0, e.1)),
+    );
+    all.extend(
+        super::reduce::ENTRY_POINTS
+            .iter()
+            .map(|e| ("reduce", e.0, e.1)),
+    );
     all.extend(super::sh::ENTRY_POINTS.iter().map(|e| ("sh", e.0, e.1)));
     all
 }

@@ -41,7 +41,12 @@ impl TablePassLayout {
     }
 
     /// The pipeline of entry point `name` of the pass `source` (WGSL, before assembly).
-    pub fn pipeline(&self, device: &wgpu::Device, name: &str, source: &str) -> wgpu::ComputePipeline {
+    pub fn pipeline(
+        &self,
+        device: &wgpu::Device,
+        name: &str,
+        source: &str,
+    ) -> wgpu::ComputePipeline {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(&format!("cubefilter.{name}.wgsl")),
             source: wgpu::ShaderSource::Wgsl(shaders::assemble(source).into()),
@@ -99,5 +104,4 @@ impl Gpu {
         }
         self.queue.submit([encoder.finish()]);
     }
-
 }

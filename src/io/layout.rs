@@ -16,7 +16,6 @@
 //!   [`LatLongConvention`]; the default is glTF-IBL-Sampler's and three.js's,
 //!   u = ½ + atan2(z, x)/2π.
 
-
 use super::latlong::{cube_to_latlong, LatLongConvention};
 use super::Image;
 use crate::geometry::cube::FACES;
@@ -442,5 +441,4 @@ mod tests {
             assert!(close(cross.get(n + k, 2 * n - 1), cross.get(n + k, 2 * n)));
         }
     }
-
 }

@@ -17,6 +17,7 @@ mod latlong;
 mod layout;
 mod packed;
 mod png;
+mod resample;
 mod sanitize;
 
 pub use self::dds::{dxgi_format, encode_dds, read_dds_cube, write_dds, write_dds_to, CUBE_CAPS2};
@@ -30,8 +31,7 @@ pub use self::hdr::{read_hdr, write_hdr};
 pub use self::image::Image;
 pub use self::ktx2::{encode_ktx2, read_ktx2_cube, vk_format, write_ktx2, write_ktx2_to};
 pub use self::latlong::{
-    cube_to_latlong, direction_to_latlong, latlong_direction, latlong_to_cube,
-    latlong_to_cube_with, LatLongConvention,
+    cube_to_latlong, direction_to_latlong, latlong_direction, LatLongConvention,
 };
 pub use self::layout::{
     cross_to_cube, cube_to_cross, cube_to_image, detect_layout, image_to_cube, Layout,
@@ -41,6 +41,7 @@ pub use self::packed::{
     UFLOAT11_MAX,
 };
 pub use self::png::{write_png8_to, PngColor};
+pub use self::resample::{latlong_to_cube, latlong_to_cube_with};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats};
 
 use std::fs::File;

@@ -22,7 +22,12 @@ pub fn executor(
     options: GpuOptions,
     warn: &mut dyn FnMut(&str),
 ) -> Result<Box<dyn Executor>> {
-    let gpu = |g: Gpu| -> Box<dyn Executor> { Box::new(GpuExecutor { gpu: g, options: options.clone() }) };
+    let gpu = |g: Gpu| -> Box<dyn Executor> {
+        Box::new(GpuExecutor {
+            gpu: g,
+            options: options.clone(),
+        })
+    };
     match choice {
         Backend::Cpu => Ok(Box::new(Reference::default())),
         Backend::Gpu => Ok(gpu(Gpu::new()?)),

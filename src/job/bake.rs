@@ -85,7 +85,9 @@ pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>>
         return bad("--irradiance names one file: bake one input with it");
     }
     if inputs.len() > 1 && d.report.is_some() {
-        return bad("--report names one file; with several inputs each report is written beside its output");
+        return bad(
+            "--report names one file; with several inputs each report is written beside its output",
+        );
     }
     if d.container.is_some() && d.output.is_some() {
         return bad("--container applies to outputs cubefilter names (--out-dir); with -o the extension decides");
@@ -106,7 +108,9 @@ pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>>
             )));
         };
         if d.format && output_container == Container::Exr {
-            return bad("--format applies to .ktx2 and .dds outputs; EXR outputs are always RGBA f32");
+            return bad(
+                "--format applies to .ktx2 and .dds outputs; EXR outputs are always RGBA f32",
+            );
         }
         if d.out_layout && output_container != Container::Exr && !d.png {
             return bad("--out-layout applies to .exr outputs and --png previews");
@@ -221,7 +225,10 @@ pub fn bake_one(
         levels,
         total_milliseconds: total_ms,
     };
-    staged.push(stage_bytes(&job.report, &pretty_json(&report, &job.report)?)?);
+    staged.push(stage_bytes(
+        &job.report,
+        &pretty_json(&report, &job.report)?,
+    )?);
     let irradiance_paths = match irradiance_options {
         Some(irr) => {
             create_parent(&irr.path)?;

@@ -82,5 +82,13 @@ pub fn bake_faces(
         report: output::report_beside(output),
     };
     bake::prepare_directories(std::slice::from_ref(&job))?;
-    bake_one(&job, (faces, report), executor, settings, outputs, None, &mut |_| {})
+    bake_one(
+        &job,
+        (faces, report),
+        executor,
+        settings,
+        outputs,
+        None,
+        &mut |_| {},
+    )
 }

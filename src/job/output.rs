@@ -149,7 +149,14 @@ pub fn stage_outputs(
             let image = io::cube_to_image(level, opts.image_layout, opts.latlong_convention);
             let rgba = tone::tone_map_rgba8(&image, exposure);
             staged.push(io::stage_file(&png, |w| {
-                io::write_png8_to(w, &png, image.width, image.height, io::PngColor::Rgba, &rgba)
+                io::write_png8_to(
+                    w,
+                    &png,
+                    image.width,
+                    image.height,
+                    io::PngColor::Rgba,
+                    &rgba,
+                )
             })?);
             previews.push(png.display().to_string());
         }
@@ -184,7 +191,10 @@ pub fn plan_key_values(plan: &Plan, output: &Path) -> Result<Vec<(String, Vec<u8
         reason: e.to_string(),
     };
     Ok(vec![
-        ("cubefilter.plan".to_string(), serde_json::to_vec(plan).map_err(failed)?),
+        (
+            "cubefilter.plan".to_string(),
+            serde_json::to_vec(plan).map_err(failed)?,
+        ),
         (
             "cubefilter.roughness".to_string(),
             serde_json::to_vec(&plan.roughness_contract()).map_err(failed)?,

@@ -102,4 +102,3 @@ pub fn per_level_metrics(actual: &Cubemap, exact: &Cubemap) -> Vec<Metrics> {
         .map(|(a, e)| level_metrics(a, e))
         .collect()
 }
-

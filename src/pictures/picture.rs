@@ -64,7 +64,14 @@ impl Picture {
             })?;
         }
         io::write_atomically(path, |w| {
-            io::write_png8_to(w, path, self.width, self.height, io::PngColor::Rgb, &self.rgb)
+            io::write_png8_to(
+                w,
+                path,
+                self.width,
+                self.height,
+                io::PngColor::Rgb,
+                &self.rgb,
+            )
         })
     }
 }
@@ -124,4 +131,3 @@ fn glyph(c: char) -> [u8; 7] {
         _ => [0; 7],
     }
 }
-

@@ -74,7 +74,6 @@ pub struct Panel {
     pub face: Vec<u8>,
 }
 
-
 /// The settings of the two bakes: `settings` without fixup, and with its edge fixup (or, when
 /// `settings` asks for none, CubeMapGen's pull-hermite at the asked width).
 pub fn fixup_pair(settings: &Settings) -> (Settings, Settings) {

@@ -2,10 +2,10 @@
 //! roughness 0…1 lit by a baked cube, each pixel reading the level its roughness maps to
 //! (Isidoro & Mitchell's per-pixel selective blurring), against the background itself.
 
-use crate::plan::Plan;
 use super::picture::Picture;
 use super::tone::tone_map8;
 use crate::geometry::sample::{sample, Sampler};
+use crate::plan::Plan;
 use crate::{Cubemap, Result};
 
 /// Seamless trilinear lookup: bilinear across faces on the two levels around `level`, blended.

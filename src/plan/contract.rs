@@ -153,7 +153,6 @@ impl Plan {
     }
 }
 
-
 /// The roughness→level contract a bake wrote for (see `Plan::roughness_contract`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RoughnessContract {
@@ -196,4 +195,3 @@ pub struct ContractLevel {
     pub lobe_power: Option<f64>,
     pub half_angle_deg: f64,
 }
-

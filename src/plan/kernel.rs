@@ -47,7 +47,6 @@ impl Kernel {
     ];
 }
 
-
 /// Relative weight of the GGX kernel (n = v = r, times N·L) at squared chord `c2` from the
 /// axis, for a lobe of roughness α²: w(θ)/w(0) = cos θ / (1 + c²·k)², k = (1 − α²)/(4α²).
 /// From D(μ) = α²/(π(μ²(α² − 1) + 1)²) at μ² = cos²(θ/2) = 1 − c²/4, whose denominator is

@@ -29,7 +29,6 @@ pub enum Source {
     Pyramid(u32),
 }
 
-
 /// The kernel with its width scaled by `ratio` (≤ 1): the exponent of cosine power grows by
 /// 1/ratio² (and its cut-off angle follows from ε), other kernels shrink their half-angle.
 fn narrow_kernel(
@@ -51,7 +50,6 @@ fn narrow_kernel(
         _ => (half_angle_rad * ratio, cosine_power),
     }
 }
-
 
 /// One output level of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -155,7 +153,6 @@ impl Plan {
             .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
             .sum()
     }
-
 }
 
 /// What the schedule asks of level `m` of `count`: the source it is defined on, the half-angle
@@ -401,4 +398,3 @@ mod tests {
         }
     }
 }
-

@@ -82,7 +82,6 @@ impl RoughnessMapping {
     }
 }
 
-
 /// How a level's cube edges are made seamless for samplers that cannot filter across faces
 /// (DESIGN.md §1.3). The edge modes run after the level's gather (and, in the CubeMapGen chain,
 /// before the level becomes the next one's source); warp and stretch instead move the output
@@ -223,7 +222,6 @@ pub enum SourcePolicy {
     /// that the kernel spans `min_kernel_texels` texels: bounded cost per output texel.
     Pyramid,
 }
-
 
 impl Default for Settings {
     fn default() -> Self {
@@ -389,4 +387,3 @@ impl Settings {
         Ok(())
     }
 }
-

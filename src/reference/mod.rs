@@ -208,4 +208,3 @@ pub fn filter_level_with(
         counts,
     )
 }
-

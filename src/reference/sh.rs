@@ -31,4 +31,3 @@ pub fn project(level: &CubeLevel, order: u32) -> ShCoefficients {
         radiance: sums,
     }
 }
-

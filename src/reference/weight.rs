@@ -17,7 +17,11 @@ pub fn texel_weight(texel: &TexelInfo, solid_angle_weighting: bool) -> f64 {
 }
 
 /// `level` weighted as weight.wgsl weights it: (r·Ω, g·Ω, b·Ω, Ω) per texel, in f64.
-pub fn weight(level: &CubeLevel, table: &[TexelInfo], solid_angle_weighting: bool) -> Vec<[f64; 4]> {
+pub fn weight(
+    level: &CubeLevel,
+    table: &[TexelInfo],
+    solid_angle_weighting: bool,
+) -> Vec<[f64; 4]> {
     level
         .texels
         .iter()
