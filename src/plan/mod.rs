@@ -94,7 +94,51 @@ pub struct LevelPlan {
     pub lobe_integral: f64,
 }
 
+/// One step of a level's work (`LevelPlan::passes`), in order. Both executors walk these
+/// (`exec::walk`); steps that make a shared intermediate (a pyramid level, moments, a weighted
+/// source) run once per bake however many levels ask for them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pass {
+    /// Reduce the base down to pyramid level `p` (reduce.wgsl).
+    Reduce(u32),
+    /// Energy moments of pyramid level `p` and what a moments gather reads of them (reduce.wgsl).
+    Moments(u32),
+    /// The level's source weighted by its texels' solid angles (weight.wgsl).
+    Weight,
+    /// The angular-extent gather (gather.wgsl).
+    Gather,
+    /// The source itself, texel for texel (GGX level 0, cmft's exclude-base).
+    Copy,
+    /// The edge fixup (fixup.wgsl).
+    Fixup,
+    /// cmft's 1×1 level: every texel the mean of the six.
+    AverageFaces,
+}
+
 impl LevelPlan {
+    /// The passes that make this level, in order.
+    pub fn passes(&self) -> Vec<Pass> {
+        let mut passes = Vec::new();
+        if self.copy_source {
+            passes.push(Pass::Copy);
+        } else {
+            if let Source::Pyramid(p) = self.source {
+                passes.push(Pass::Reduce(p));
+                if self.moments {
+                    passes.push(Pass::Moments(p));
+                }
+            }
+            passes.extend([Pass::Weight, Pass::Gather]);
+        }
+        if self.fixup.mode.is_edge_pass() {
+            passes.push(Pass::Fixup);
+        }
+        if self.average_faces {
+            passes.push(Pass::AverageFaces);
+        }
+        passes
+    }
+
     /// Inside-test bound of the cone: the squared chord 4·sin²(θmax/2) (DESIGN.md §4), in f64.
     pub fn chord2_max(&self) -> f64 {
         angle_to_chord2(self.half_angle_rad)

@@ -67,7 +67,7 @@ impl Falloff {
     }
 }
 
-/// A pyramid level's energy moments (`reduce::moments_pyramid`) and the lobe's integral: what
+/// A pyramid level's energy moments (`reduce::level_moments`, `reduce::reduce_moments`) and the lobe's integral: what
 /// a moments gather (`LevelPlan::moments`) reads besides the level itself.
 #[derive(Clone, Copy, Debug)]
 pub struct Moments<'a> {

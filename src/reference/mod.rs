@@ -8,14 +8,14 @@ pub mod reduce;
 pub mod sh;
 pub mod weight;
 
-use std::time::Instant;
+use std::convert::Infallible;
 
+use crate::exec::walk::Passes;
 use crate::exec::Executor;
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::region;
-use crate::measure::seam;
-use crate::plan::{LevelPlan, Plan, Source};
+use crate::plan::{LevelPlan, Plan};
 use crate::report::{LevelReport, TapCounts};
 use crate::Result;
 
@@ -64,61 +64,116 @@ pub fn bake(
     walk: Walk,
     progress: &mut dyn FnMut(&LevelReport),
 ) -> (Cubemap, Vec<LevelReport>) {
-    let mut levels: Vec<CubeLevel> = Vec::with_capacity(plan.levels.len());
-    let mut reports = Vec::with_capacity(plan.levels.len());
-    let mut tables: Vec<(u32, Vec<cube::TexelInfo>)> = Vec::new();
-    let depth = plan.levels.iter().filter_map(|l| match l.source {
-        Source::Pyramid(p) => Some(p),
-        _ => None,
-    });
-    let depth = depth.max().unwrap_or(0);
-    let pyramid = reduce::pyramid(base, depth);
-    let moments = if plan.levels.iter().any(|l| l.moments) {
-        let table = cube::texel_table(base.face_size);
-        let m = reduce::moments_pyramid(base, &table, depth);
-        tables.push((base.face_size, table));
-        m
-    } else {
-        Vec::new()
+    let mut passes = CpuPasses {
+        walk,
+        tables: Vec::new(),
     };
-    for lp in &plan.levels {
-        let start = Instant::now();
-        let src = match lp.source {
-            Source::Base => base,
-            Source::Level(k) => &levels[k as usize],
-            Source::Pyramid(p) => &pyramid[p as usize],
+    let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, progress);
+    result
+}
+
+/// The f64 passes, with the normalizer tables they read, built once per face size.
+struct CpuPasses {
+    walk: Walk,
+    tables: Vec<(u32, Vec<cube::TexelInfo>)>,
+}
+
+impl CpuPasses {
+    fn table(&mut self, face_size: u32) -> &[cube::TexelInfo] {
+        let at = match self.tables.iter().position(|(n, _)| *n == face_size) {
+            Some(at) => at,
+            None => {
+                self.tables.push((face_size, cube::texel_table(face_size)));
+                self.tables.len() - 1
+            }
         };
-        if !tables.iter().any(|(n, _)| *n == src.face_size) {
-            tables.push((src.face_size, cube::texel_table(src.face_size)));
-        }
-        let table = &tables
-            .iter()
-            .find(|(n, _)| *n == src.face_size)
-            .expect("table built above")
-            .1;
-        let (mut out, counts) = if lp.copy_source {
-            (src.clone(), TapCounts::default())
-        } else {
-            let m = match lp.source {
-                Source::Pyramid(p) if lp.moments => Some(moments[p as usize].as_slice()),
-                _ => None,
-            };
-            filter_level_with(src, table, m, lp, walk)
-        };
-        let seam_before =
-            (lp.fixup.mode.is_edge_pass() || lp.average_faces).then(|| seam::seam_stats(&out));
-        fixup::apply(&mut out, &lp.fixup);
-        if lp.average_faces {
-            crate::geometry::cubemap::average_faces(&mut out);
-        }
-        let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
-        report.seam_before = seam_before;
-        report.seam_after = Some(seam::seam_stats(&out));
-        progress(&report);
-        reports.push(report);
-        levels.push(out);
+        &self.tables[at].1
     }
-    (Cubemap { levels }, reports)
+}
+
+impl Passes for CpuPasses {
+    type Level = CubeLevel;
+    type Moments = Vec<[f64; 4]>;
+    type Error = Infallible;
+
+    fn upload(&mut self, base: &CubeLevel) -> Result<CubeLevel, Infallible> {
+        Ok(base.clone())
+    }
+
+    fn copy(&mut self, base: &CubeLevel, _lp: &LevelPlan) -> Result<CubeLevel, Infallible> {
+        Ok(base.clone())
+    }
+
+    fn reduce(&mut self, child: &CubeLevel, _child_size: u32) -> Result<CubeLevel, Infallible> {
+        Ok(reduce::reduce(child))
+    }
+
+    fn moments_of_base(
+        &mut self,
+        base: &CubeLevel,
+        size: u32,
+    ) -> Result<Vec<[f64; 4]>, Infallible> {
+        Ok(reduce::level_moments(base, self.table(size)))
+    }
+
+    fn reduce_moments(
+        &mut self,
+        child: &Vec<[f64; 4]>,
+        child_size: u32,
+    ) -> Result<Vec<[f64; 4]>, Infallible> {
+        Ok(reduce::reduce_moments(child, child_size))
+    }
+
+    /// The f64 gather computes each tap's centroid and spread from the moments themselves.
+    fn finish_moments(
+        &mut self,
+        moments: &Vec<[f64; 4]>,
+        _size: u32,
+    ) -> Result<Vec<[f64; 4]>, Infallible> {
+        Ok(moments.clone())
+    }
+
+    /// The f64 gather weighs each tap by its solid angle itself (`weight::texel_weight`), so the
+    /// source is read as it is.
+    fn weight(
+        &mut self,
+        raw: &CubeLevel,
+        _size: u32,
+        _solid_angle: bool,
+    ) -> Result<CubeLevel, Infallible> {
+        Ok(raw.clone())
+    }
+
+    fn gather(
+        &mut self,
+        lp: &LevelPlan,
+        weighted: &CubeLevel,
+        moments: Option<&Vec<[f64; 4]>>,
+    ) -> Result<(CubeLevel, TapCounts), Infallible> {
+        let walk = self.walk;
+        let table = self.table(weighted.face_size);
+        Ok(filter_level_with(
+            weighted,
+            table,
+            moments.map(|m| m.as_slice()),
+            lp,
+            walk,
+        ))
+    }
+
+    fn fixup(&mut self, level: &mut CubeLevel, lp: &LevelPlan) -> Result<(), Infallible> {
+        fixup::apply(level, &lp.fixup);
+        Ok(())
+    }
+
+    fn read(&mut self, level: &CubeLevel, _size: u32) -> Result<CubeLevel, Infallible> {
+        Ok(level.clone())
+    }
+
+    fn write(&mut self, level: &mut CubeLevel, texels: &CubeLevel) -> Result<(), Infallible> {
+        level.clone_from(texels);
+        Ok(())
+    }
 }
 
 /// One level's gather over every output texel, split across the machine's cores. A moments

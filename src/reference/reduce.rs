@@ -41,9 +41,6 @@ pub fn pyramid(base: &CubeLevel, depth: u32) -> Vec<CubeLevel> {
         let next = reduce(levels.last().expect("starts with the base"));
         levels.push(next);
     }
-    debug_assert!(levels
-        .iter()
-        .all(|l| l.texels.len() == FACES * (l.face_size as usize).pow(2)));
     levels
 }
 
@@ -74,36 +71,25 @@ pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 
         .collect()
 }
 
-/// The energy moments of every pyramid level down to `depth` (index p for base >> p): each
-/// texel's Σ L·Ω·d and Σ L·Ω over the base texels it holds (`table`: the base's). Mirrors `moments_reduce` in
+/// The energy moments of the next pyramid level: each parent texel's Σ L·Ω·d and Σ L·Ω over
+/// its 2×2 children (`child` of face size `m`, even). Mirrors `moments_reduce` in
 /// shaders/reduce.wgsl.
-pub fn moments_pyramid(
-    base: &CubeLevel,
-    table: &[cube::TexelInfo],
-    depth: u32,
-) -> Vec<Vec<[f64; 4]>> {
-    let mut levels = vec![level_moments(base, table)];
-    for _ in 0..depth {
-        let child = levels.last().expect("level 0 is there");
-        let m = base.face_size >> (levels.len() - 1);
-        let n = m / 2;
-        let mut parent = vec![[0.0f64; 4]; FACES * (n * n) as usize];
-        for face in 0..FACES {
-            for y in 0..n {
-                for x in 0..n {
-                    let out =
-                        &mut parent[(face * n as usize + y as usize) * n as usize + x as usize];
-                    for k in 0..4u32 {
-                        let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
-                        let c = child[(face * m as usize + cy as usize) * m as usize + cx as usize];
-                        for i in 0..4 {
-                            out[i] += c[i];
-                        }
+pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
+    let n = m / 2;
+    let mut parent = vec![[0.0f64; 4]; FACES * (n * n) as usize];
+    for face in 0..FACES {
+        for y in 0..n {
+            for x in 0..n {
+                let out = &mut parent[(face * n as usize + y as usize) * n as usize + x as usize];
+                for k in 0..4u32 {
+                    let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
+                    let c = child[(face * m as usize + cy as usize) * m as usize + cx as usize];
+                    for i in 0..4 {
+                        out[i] += c[i];
                     }
                 }
             }
         }
-        levels.push(parent);
     }
-    levels
+    parent
 }

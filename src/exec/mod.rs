@@ -3,6 +3,8 @@
 //! layer, the pictures and an engine drive either executor alike, and neither executor knows
 //! the other: `gpu::GpuExecutor` (wgpu, f32) and `reference::Reference` (f64 loops, the oracle).
 
+pub mod walk;
+
 use crate::plan::Plan;
 use crate::report::LevelReport;
 use crate::{CubeLevel, Cubemap, Error, Result};

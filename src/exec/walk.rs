@@ -1,0 +1,240 @@
+//! The one walk over a plan that both executors share: per level, its passes in order
+//! (`LevelPlan::passes`), the intermediates they make kept and made once (pyramid levels,
+//! moments, weighted sources, chain levels a later level reads), the seam metric before and
+//! after the passes that change seams, and the level's report. An executor supplies the
+//! passes themselves ([`Passes`]) on its own representation of a level.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
+use crate::measure::seam::seam_stats;
+use crate::plan::{LevelPlan, Pass, Plan, Source};
+use crate::report::{LevelReport, TapCounts};
+
+/// The passes of one executor. Each method is one WGSL pass (or its f64 mirror); sizes are
+/// face sizes.
+pub trait Passes {
+    /// A cube level as the executor holds it (a device buffer, texels in memory).
+    type Level;
+    /// Energy moments of a level (Σ L·Ω·d, Σ L·Ω per texel), or what a gather reads of them.
+    type Moments;
+    type Error;
+
+    /// The base, as the executor holds levels.
+    fn upload(&mut self, base: &CubeLevel) -> Result<Self::Level, Self::Error>;
+    /// Level `lp` as a copy of the base.
+    fn copy(&mut self, base: &CubeLevel, lp: &LevelPlan) -> Result<Self::Level, Self::Error>;
+    /// One pyramid step: `child` (even face size `child_size`) halved.
+    fn reduce(&mut self, child: &Self::Level, child_size: u32) -> Result<Self::Level, Self::Error>;
+    /// Energy moments of the base texels themselves.
+    fn moments_of_base(
+        &mut self,
+        base: &Self::Level,
+        size: u32,
+    ) -> Result<Self::Moments, Self::Error>;
+    /// Moments of the next pyramid level from its children's.
+    fn reduce_moments(
+        &mut self,
+        child: &Self::Moments,
+        child_size: u32,
+    ) -> Result<Self::Moments, Self::Error>;
+    /// What a moments gather reads of a pyramid level's moments.
+    fn finish_moments(
+        &mut self,
+        moments: &Self::Moments,
+        size: u32,
+    ) -> Result<Self::Moments, Self::Error>;
+    /// A source as the gather reads it (weight.wgsl: weighted by its texels' solid angles).
+    fn weight(
+        &mut self,
+        raw: &Self::Level,
+        size: u32,
+        solid_angle: bool,
+    ) -> Result<Self::Level, Self::Error>;
+    /// The gather of level `lp` over its weighted source.
+    fn gather(
+        &mut self,
+        lp: &LevelPlan,
+        weighted: &Self::Level,
+        moments: Option<&Self::Moments>,
+    ) -> Result<(Self::Level, TapCounts), Self::Error>;
+    /// The edge fixup of level `lp`, in place.
+    fn fixup(&mut self, level: &mut Self::Level, lp: &LevelPlan) -> Result<(), Self::Error>;
+    /// The level's texels.
+    fn read(&mut self, level: &Self::Level, size: u32) -> Result<CubeLevel, Self::Error>;
+    /// Replaces the level's texels.
+    fn write(&mut self, level: &mut Self::Level, texels: &CubeLevel) -> Result<(), Self::Error>;
+    /// How the gather of `lp` was scheduled, for the report (`None` where there is no choice).
+    fn schedule_name(&self, _lp: &LevelPlan) -> Option<&'static str> {
+        None
+    }
+}
+
+/// The intermediates a walk keeps.
+struct Kept<P: Passes> {
+    base: P::Level,
+    base_size: u32,
+    /// Pyramid levels 1, 2, … as far as made (level 0 is the base).
+    pyramid: Vec<P::Level>,
+    /// Moments of pyramid levels 0, 1, … as far as made.
+    moments: Vec<P::Moments>,
+    /// What moments gathers read, by pyramid level.
+    moment_taps: HashMap<u32, P::Moments>,
+    /// Weighted sources, made once each.
+    weighted: HashMap<Source, P::Level>,
+    /// Output levels a later level gathers from (CubeMapGen's chain), by level.
+    outputs: HashMap<u32, P::Level>,
+}
+
+impl<P: Passes> Kept<P> {
+    fn pyramid_level(&self, p: u32) -> &P::Level {
+        if p == 0 {
+            &self.base
+        } else {
+            &self.pyramid[p as usize - 1]
+        }
+    }
+
+    fn reduce_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
+        while (self.pyramid.len() as u32) < p {
+            let k = self.pyramid.len() as u32;
+            let next = passes.reduce(self.pyramid_level(k), self.base_size >> k)?;
+            self.pyramid.push(next);
+        }
+        Ok(())
+    }
+
+    fn moments_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
+        if self.moments.is_empty() {
+            let m = passes.moments_of_base(&self.base, self.base_size)?;
+            self.moments.push(m);
+        }
+        while self.moments.len() as u32 <= p {
+            let k = self.moments.len() as u32;
+            let next =
+                passes.reduce_moments(&self.moments[k as usize - 1], self.base_size >> (k - 1))?;
+            self.moments.push(next);
+        }
+        if !self.moment_taps.contains_key(&p) {
+            let taps = passes.finish_moments(&self.moments[p as usize], self.base_size >> p)?;
+            self.moment_taps.insert(p, taps);
+        }
+        Ok(())
+    }
+
+    fn weight(&mut self, passes: &mut P, lp: &LevelPlan) -> Result<(), P::Error> {
+        if self.weighted.contains_key(&lp.source) {
+            return Ok(());
+        }
+        let raw = match lp.source {
+            Source::Base => &self.base,
+            Source::Level(k) => &self.outputs[&k],
+            Source::Pyramid(p) => self.pyramid_level(p),
+        };
+        let w = passes.weight(raw, lp.source_size, lp.solid_angle_weighting)?;
+        self.weighted.insert(lp.source, w);
+        Ok(())
+    }
+}
+
+/// Runs `plan` over `base` with `passes`; `progress` hears each finished level.
+pub fn walk<P: Passes>(
+    passes: &mut P,
+    base: &CubeLevel,
+    plan: &Plan,
+    progress: &mut dyn FnMut(&LevelReport),
+) -> Result<(Cubemap, Vec<LevelReport>), P::Error> {
+    let mut kept = Kept::<P> {
+        base: passes.upload(base)?,
+        base_size: base.face_size,
+        pyramid: Vec::new(),
+        moments: Vec::new(),
+        moment_taps: HashMap::new(),
+        weighted: HashMap::new(),
+        outputs: HashMap::new(),
+    };
+    let mut levels = Vec::with_capacity(plan.levels.len());
+    let mut reports = Vec::with_capacity(plan.levels.len());
+    for lp in &plan.levels {
+        let start = Instant::now();
+        let (texels, level, counts, seam_before) = run_level(passes, &mut kept, base, lp)?;
+        let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+        if !lp.copy_source {
+            report.schedule = passes.schedule_name(lp);
+        }
+        report.seam_before = seam_before;
+        report.seam_after = Some(seam_stats(&texels));
+        progress(&report);
+        reports.push(report);
+        levels.push(texels);
+        // Keep a level only if a later level gathers from it.
+        if plan
+            .levels
+            .iter()
+            .any(|l| l.source == Source::Level(lp.level))
+        {
+            kept.outputs.insert(lp.level, level);
+        }
+    }
+    Ok((Cubemap { levels }, reports))
+}
+
+/// What one level's passes made: its texels, the level as the executor holds it, the gather's
+/// tap counts, and the seam metric before the first pass that changed the seams.
+type LevelResult<P> = (
+    CubeLevel,
+    <P as Passes>::Level,
+    TapCounts,
+    Option<crate::measure::seam::SeamStats>,
+);
+
+fn run_level<P: Passes>(
+    passes: &mut P,
+    kept: &mut Kept<P>,
+    base: &CubeLevel,
+    lp: &LevelPlan,
+) -> Result<LevelResult<P>, P::Error> {
+    let n = lp.face_size;
+    let mut level: Option<P::Level> = None;
+    let mut texels: Option<CubeLevel> = None;
+    let mut counts = TapCounts::default();
+    let mut seam_before = None;
+    for pass in lp.passes() {
+        match pass {
+            Pass::Reduce(p) => kept.reduce_to(passes, p)?,
+            Pass::Moments(p) => kept.moments_to(passes, p)?,
+            Pass::Weight => kept.weight(passes, lp)?,
+            Pass::Copy => level = Some(passes.copy(base, lp)?),
+            Pass::Gather => {
+                let moments = match lp.source {
+                    Source::Pyramid(p) if lp.moments => kept.moment_taps.get(&p),
+                    _ => None,
+                };
+                let (l, c) = passes.gather(lp, &kept.weighted[&lp.source], moments)?;
+                level = Some(l);
+                counts = c;
+            }
+            Pass::Fixup | Pass::AverageFaces => {
+                let l = level.as_mut().expect("a level is made before its fixup");
+                if seam_before.is_none() {
+                    seam_before = Some(seam_stats(&passes.read(l, n)?));
+                }
+                if pass == Pass::Fixup {
+                    passes.fixup(l, lp)?;
+                } else {
+                    let mut t = passes.read(l, n)?;
+                    average_faces(&mut t);
+                    passes.write(l, &t)?;
+                    texels = Some(t);
+                }
+            }
+        }
+    }
+    let level = level.expect("every level is gathered or copied");
+    let texels = match texels {
+        Some(t) => t,
+        None => passes.read(&level, n)?,
+    };
+    Ok((texels, level, counts, seam_before))
+}
