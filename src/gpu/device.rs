@@ -92,6 +92,59 @@ pub(crate) fn checked<T>(
     result
 }
 
+/// A pass's bind-group layout and pipeline layout, built once: what every pass file would
+/// otherwise set up the same way.
+pub struct PassLayout {
+    pub bind_group: wgpu::BindGroupLayout,
+    pipeline: wgpu::PipelineLayout,
+}
+
+impl PassLayout {
+    /// `name` labels the layouts (`cubefilter.<name>.layout`).
+    pub fn new(device: &wgpu::Device, name: &str, entries: &[wgpu::BindGroupLayoutEntry]) -> Self {
+        let bind_group = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(&format!("cubefilter.{name}.layout")),
+            entries,
+        });
+        let pipeline = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(&format!("cubefilter.{name}.pipeline_layout")),
+            bind_group_layouts: &[Some(&bind_group)],
+            immediate_size: 0,
+        });
+        PassLayout {
+            bind_group,
+            pipeline,
+        }
+    }
+
+    /// The compute pipeline of `entry` in `module` on this layout.
+    pub fn pipeline(
+        &self,
+        device: &wgpu::Device,
+        label: &str,
+        module: &wgpu::ShaderModule,
+        entry: &str,
+        options: wgpu::PipelineCompilationOptions,
+    ) -> wgpu::ComputePipeline {
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(label),
+            layout: Some(&self.pipeline),
+            module,
+            entry_point: Some(entry),
+            compilation_options: options,
+            cache: None,
+        })
+    }
+}
+
+/// A pass's WGSL (`shaders/<name>.wgsl`) assembled with the shared helpers, as a module.
+pub fn shader_module(device: &wgpu::Device, name: &str, source: &str) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(&format!("cubefilter.{name}.wgsl")),
+        source: wgpu::ShaderSource::Wgsl(super::shaders::assemble(source).into()),
+    })
+}
+
 /// A bind group binding each of `buffers`, whole, at bindings 0, 1, … in order.
 pub(crate) fn bind_buffers(
     device: &wgpu::Device,

@@ -10,7 +10,7 @@ use crate::geometry::edges;
 use crate::plan::{Fixup, FixupMode};
 use crate::Result;
 
-use super::device::{storage_entry, uniform_entry};
+use super::device::{shader_module, storage_entry, uniform_entry, PassLayout};
 use super::shaders;
 
 /// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
@@ -70,38 +70,25 @@ pub struct FixupPipelines {
 
 impl FixupPipelines {
     pub fn new(device: &wgpu::Device) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("cubefilter.fixup.layout"),
-            entries: &[
+        let layout = PassLayout::new(
+            device,
+            "fixup",
+            &[
                 uniform_entry(0, false, std::mem::size_of::<FixupParams>()),
                 storage_entry(1, true),
                 storage_entry(2, false),
                 storage_entry(3, false),
             ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("cubefilter.fixup.pipeline_layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("cubefilter.fixup.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::FIXUP_WGSL).into()),
-        });
-        let pipeline = |entry_point: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(&format!("cubefilter.fixup.{entry_point}")),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(entry_point),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+        );
+        let module = shader_module(device, "fixup", shaders::FIXUP_WGSL);
+        let pipeline = |(entry, _): (&str, [u32; 3])| {
+            let label = format!("cubefilter.fixup.{entry}");
+            layout.pipeline(device, &label, &module, entry, Default::default())
         };
         FixupPipelines {
-            border: pipeline("fixup_border"),
-            faces: pipeline("fixup_faces"),
-            layout,
+            border: pipeline(ENTRY_POINTS[0]),
+            faces: pipeline(ENTRY_POINTS[1]),
+            layout: layout.bind_group,
         }
     }
 

@@ -12,7 +12,7 @@ use crate::plan::{ggx_k, Kernel, LevelPlan};
 use crate::report::TapCounts;
 use crate::Result;
 
-use super::device::{storage_entry, uniform_entry, wait_for};
+use super::device::{shader_module, storage_entry, uniform_entry, wait_for, PassLayout};
 use super::schedule::{self, Schedule};
 use super::{readback, shaders, Gpu, GpuOptions};
 
@@ -118,8 +118,7 @@ pub const PARAMS_STRIDE: u64 = 256;
 /// The gather's layout and one pipeline per kernel (the kernel is an override constant, so
 /// each pipeline's inner loop has no kernel branch).
 pub struct GatherPipelines {
-    pub layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
+    layout: PassLayout,
     module: wgpu::ShaderModule,
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
@@ -202,9 +201,10 @@ fn entry_point(schedule: Schedule) -> (&'static str, u32) {
 
 impl GatherPipelines {
     pub fn new(device: &wgpu::Device) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("cubefilter.gather.layout"),
-            entries: &[
+        let layout = PassLayout::new(
+            device,
+            "gather",
+            &[
                 uniform_entry(0, true, std::mem::size_of::<GatherParams>()),
                 storage_entry(1, true),
                 storage_entry(2, true),
@@ -213,20 +213,10 @@ impl GatherPipelines {
                 storage_entry(5, false),
                 storage_entry(6, true),
             ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("cubefilter.gather.pipeline_layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("cubefilter.gather.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::GATHER_WGSL).into()),
-        });
+        );
         GatherPipelines {
+            module: shader_module(device, "gather", shaders::GATHER_WGSL),
             layout,
-            pipeline_layout,
-            module,
             pipelines: Default::default(),
         }
     }
@@ -243,24 +233,20 @@ impl GatherPipelines {
             .entry((kernel, schedule, moments))
             .or_insert_with(|| {
                 let (entry, _) = entry_point(schedule);
-                let name = schedule.name();
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(&format!(
-                        "cubefilter.gather.kernel{kernel}.{name}{}",
-                        if moments { ".moments" } else { "" }
-                    )),
-                    layout: Some(&self.pipeline_layout),
-                    module: &self.module,
-                    entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &[
-                            ("KERNEL", kernel as f64),
-                            ("MOMENTS", moments as u32 as f64),
-                        ],
-                        zero_initialize_workgroup_memory: false,
-                    },
-                    cache: None,
-                })
+                let label = format!(
+                    "cubefilter.gather.kernel{kernel}.{}{}",
+                    schedule.name(),
+                    if moments { ".moments" } else { "" }
+                );
+                let options = wgpu::PipelineCompilationOptions {
+                    constants: &[
+                        ("KERNEL", kernel as f64),
+                        ("MOMENTS", moments as u32 as f64),
+                    ],
+                    zero_initialize_workgroup_memory: false,
+                };
+                self.layout
+                    .pipeline(device, &label, &self.module, entry, options)
             })
             .clone()
     }
@@ -465,7 +451,7 @@ impl Gpu {
         let table = self.table(lp.source_size);
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(label),
-            layout: &self.gather.layout,
+            layout: &self.gather.layout.bind_group,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,

@@ -13,7 +13,7 @@ use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::sh::{basis_factors, coefficient_count, MAX_ORDER};
 use crate::{Error, Result};
 
-use super::device::{storage_entry, uniform_entry, wait};
+use super::device::{shader_module, storage_entry, uniform_entry, wait, PassLayout};
 use super::{readback, shaders};
 
 /// Keep in sync with ShParams in shaders/sh.wgsl.
@@ -44,33 +44,25 @@ pub struct ShPipelines {
 impl ShPipelines {
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("cubefilter.sh.layout"),
-            entries: &[
+        let layout = PassLayout::new(
+            device,
+            "sh",
+            &[
                 uniform_entry(0, false, std::mem::size_of::<ShParams>()),
                 storage_entry(1, true),
                 storage_entry(2, true),
                 storage_entry(3, true),
                 storage_entry(4, false),
             ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("cubefilter.sh.pipeline_layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("cubefilter.sh.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shaders::assemble(shaders::SH_WGSL).into()),
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("cubefilter.sh.project"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("sh_project"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        );
+        let module = shader_module(device, "sh", shaders::SH_WGSL);
+        let pipeline = layout.pipeline(
+            device,
+            "cubefilter.sh.project",
+            &module,
+            ENTRY_POINTS[0].0,
+            Default::default(),
+        );
         let factors: Vec<f32> = basis_factors(MAX_ORDER).iter().map(|&f| f as f32).collect();
         let factors = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cubefilter.sh.factors"),
@@ -81,7 +73,7 @@ impl ShPipelines {
             return Err(Error::Gpu(format!("building the SH pipeline failed: {e}")));
         }
         Ok(ShPipelines {
-            layout,
+            layout: layout.bind_group,
             pipeline,
             factors,
         })

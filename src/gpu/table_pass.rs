@@ -3,40 +3,33 @@
 
 use wgpu::util::DeviceExt;
 
-use super::device::{bind_buffers, storage_entry, uniform_entry};
+use super::device::{bind_buffers, shader_module, storage_entry, uniform_entry, PassLayout};
 use super::reduce::ReduceParams;
 use super::weight::WeightParams;
-use super::{shaders, Gpu};
+use super::Gpu;
 
 // The weight and reduce passes share one bind group layout, whose uniform has one size.
 const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::<ReduceParams>());
 
 /// The shared layout of the table passes.
 pub struct TablePassLayout {
-    pub layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
+    layout: PassLayout,
 }
 
 impl TablePassLayout {
     pub fn new(device: &wgpu::Device) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("cubefilter.weight.layout"),
-            entries: &[
-                // WeightParams and ReduceParams have the same size.
-                uniform_entry(0, false, std::mem::size_of::<WeightParams>()),
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, false),
-            ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("cubefilter.table_pass.pipeline_layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
         TablePassLayout {
-            layout,
-            pipeline_layout,
+            layout: PassLayout::new(
+                device,
+                "table_pass",
+                &[
+                    // WeightParams and ReduceParams have the same size.
+                    uniform_entry(0, false, std::mem::size_of::<WeightParams>()),
+                    storage_entry(1, true),
+                    storage_entry(2, true),
+                    storage_entry(3, false),
+                ],
+            ),
         }
     }
 
@@ -47,18 +40,10 @@ impl TablePassLayout {
         name: &str,
         source: &str,
     ) -> wgpu::ComputePipeline {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(&format!("cubefilter.{name}.wgsl")),
-            source: wgpu::ShaderSource::Wgsl(shaders::assemble(source).into()),
-        });
-        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(&format!("cubefilter.{name}")),
-            layout: Some(&self.pipeline_layout),
-            module: &module,
-            entry_point: Some(name),
-            compilation_options: Default::default(),
-            cache: None,
-        })
+        let module = shader_module(device, name, source);
+        let label = format!("cubefilter.{name}");
+        self.layout
+            .pipeline(device, &label, &module, name, Default::default())
     }
 }
 
@@ -87,7 +72,7 @@ impl Gpu {
         let bind_group = bind_buffers(
             &self.device,
             label,
-            &self.table_passes.layout,
+            &self.table_passes.layout.bind_group,
             &[&params, &table, src, dst],
         );
         let mut encoder = self
