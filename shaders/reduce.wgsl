@@ -2,7 +2,7 @@
 // its 2×2 children, so Σ Ω·value (the map's energy) is kept exactly (a parent's footprint is
 // the union of its children's). Mirrors src/reference/reduce.rs.
 
-// Keep in sync with ReduceParams in src/gpu/gather.rs.
+// Keep in sync with ReduceParams in src/gpu/reduce.rs.
 struct ReduceParams {
     // Face size of the children (even).
     child_size: u32,
@@ -53,7 +53,7 @@ fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
     parent[i] = vec4(e * t.xyz, e);
 }
 
-// A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::moments_pyramid).
+// A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::reduce_moments).
 @compute @workgroup_size(8, 8, 1)
 fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size / 2u;
@@ -68,7 +68,7 @@ fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     parent[(gid.z * n + gid.y) * n + gid.x] = sum;
 }
 
-// What the gather reads of a moments level (reference::gather::moment_tap): xyz the energy
+// What the gather reads of a moments level (reference::reduce::moments_final): xyz the energy
 // centroid, w = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it. In place
 // over the level's moments (`child` and `parent` the same size: `child_size`).
 @compute @workgroup_size(8, 8, 1)

@@ -1,8 +1,8 @@
 // Multiplies a source level by its texels' solid angles from the normalizer / solid-angle
 // table, once per source level, so that each gather tap is a single load (rgb·Ω, Ω).
-// Mirrored by the solid-angle weighting in src/reference/gather.rs.
+// Mirrored by src/reference/weight.rs.
 
-// Keep in sync with WeightParams in src/gpu/gather.rs.
+// Keep in sync with WeightParams in src/gpu/weight.rs.
 struct WeightParams {
     texel_count: u32,
     // 1: weight by solid angle; 0: every texel weighs 1.

@@ -4,10 +4,11 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::geometry::cube::FACES;
-use crate::Result;
+use crate::{CubeLevel, Error, Result};
 
+use super::device::checked;
 use super::table_pass::TablePassLayout;
-use super::{shaders, Gpu};
+use super::{readback, shaders, Gpu};
 
 /// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
 /// shaders/reduce.wgsl (checked against naga's layouter in tests/shaders.rs).
@@ -113,5 +114,45 @@ impl Gpu {
             [n.div_ceil(GROUP[0]), n.div_ceil(GROUP[1]), FACES as u32],
         );
         Ok(out)
+    }
+}
+
+/// What [`Gpu::reduce_passes`] computes for one level: the pass outputs, read back.
+#[derive(Clone, Debug)]
+pub struct ReduceOutputs {
+    /// The level halved (reduce), face size N/2.
+    pub parent: CubeLevel,
+    /// Energy moments of the level's texels (moments_base), face size N.
+    pub moments: CubeLevel,
+    /// Those moments summed 2×2 (moments_reduce), face size N/2.
+    pub parent_moments: CubeLevel,
+    /// Centroid and spread of the level's moments (moments_final), face size N.
+    pub taps: CubeLevel,
+}
+
+impl Gpu {
+    /// Every reduce.wgsl pass once over an in-memory level of even face size. For tests
+    /// against `reference::reduce`, and for engines that compose passes.
+    pub fn reduce_passes(&self, level: &CubeLevel) -> Result<ReduceOutputs> {
+        let n = level.face_size;
+        if n < 2 || n % 2 != 0 {
+            return Err(Error::InvalidInput(format!(
+                "a {n}² level cannot be halved: the pyramid needs an even face size"
+            )));
+        }
+        checked(&self.device, " in the reduce passes", || {
+            let read =
+                |b: &wgpu::Buffer, size| readback::read_level(&self.device, &self.queue, b, size);
+            let src = self.level_buffer("cubefilter.reduce.src", n, Some(&level.texels))?;
+            let moments = self.moments_pass(&src, n, true)?;
+            let parent_moments = self.moments_pass(&moments, n, false)?;
+            let taps = self.moments_finish(&moments, n)?;
+            Ok(ReduceOutputs {
+                parent: read(&self.reduce_source(&src, n)?, n / 2)?,
+                moments: read(&moments, n)?,
+                parent_moments: read(&parent_moments, n / 2)?,
+                taps: read(&taps, n)?,
+            })
+        })
     }
 }

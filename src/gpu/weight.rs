@@ -4,9 +4,10 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::geometry::cube::FACES;
-use crate::Result;
+use crate::{CubeLevel, Result};
 
-use super::Gpu;
+use super::device::checked;
+use super::{readback, Gpu};
 
 /// Uniforms of the solid-angle weighting pass. Keep in sync with `WeightParams` in
 /// shaders/weight.wgsl (checked against naga's layouter in tests/shaders.rs).
@@ -49,5 +50,19 @@ impl Gpu {
             [groups.min(65535), groups.div_ceil(65535), 1],
         );
         Ok(out)
+    }
+}
+
+impl Gpu {
+    /// The weight pass alone over an in-memory level: (r·Ω, g·Ω, b·Ω, Ω) per texel, Ω the
+    /// texel's solid angle (1 without `solid_angle`). For tests against
+    /// `reference::weight::weight`, and for engines that compose passes.
+    pub fn weight_level(&self, level: &CubeLevel, solid_angle: bool) -> Result<CubeLevel> {
+        let n = level.face_size;
+        checked(&self.device, " in the weight pass", || {
+            let src = self.level_buffer("cubefilter.weight.src", n, Some(&level.texels))?;
+            let out = self.weight_source(&src, n, solid_angle)?;
+            readback::read_level(&self.device, &self.queue, &out, n)
+        })
     }
 }

@@ -76,12 +76,11 @@ pub struct Moments<'a> {
 }
 
 /// Where a pyramid texel's energy sits and how the lobe widens for it: the energy centroid and
-/// 1/(1 + n·v), v = 1 − |Σ L·Ω·d|/Σ L·Ω the energy's per-axis angular variance about the
-/// centroid. Mirrors moments_final in shaders/reduce.wgsl and moment_tap in gather.wgsl.
+/// 1/(1 + n·v), v the energy's per-axis angular variance about the centroid
+/// ([`reduce::moments_final`](super::reduce::moments_final)). Mirrors moment_tap in gather.wgsl.
 pub fn moment_tap(m: [f64; 4], n: f64) -> ([f64; 3], f64) {
-    let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
-    let v = (1.0 - len / m[3]).max(0.0);
-    ([m[0] / len, m[1] / len, m[2] / len], 1.0 / (1.0 + n * v))
+    let [x, y, z, v] = super::reduce::moments_final(m);
+    ([x, y, z], 1.0 / (1.0 + n * v))
 }
 
 /// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.

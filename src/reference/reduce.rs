@@ -93,3 +93,12 @@ pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
     }
     parent
 }
+
+/// What a moments gather reads of one texel's moments `m` (Σ L·Ω·d, Σ L·Ω): the energy
+/// centroid and v = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it.
+/// Mirrors `moments_final` in shaders/reduce.wgsl.
+pub fn moments_final(m: [f64; 4]) -> [f64; 4] {
+    let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
+    let v = (1.0 - len / m[3]).max(0.0);
+    [m[0] / len, m[1] / len, m[2] / len, v]
+}
