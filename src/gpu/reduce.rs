@@ -135,7 +135,7 @@ impl Gpu {
     /// against `reference::reduce`, and for engines that compose passes.
     pub fn reduce_passes(&self, level: &CubeLevel) -> Result<ReduceOutputs> {
         let n = level.face_size;
-        if n < 2 || n % 2 != 0 {
+        if n < 2 || !n.is_multiple_of(2) {
             return Err(Error::InvalidInput(format!(
                 "a {n}² level cannot be halved: the pyramid needs an even face size"
             )));

@@ -7,6 +7,9 @@ use super::Image;
 use crate::geometry::sample::{sample, Sampler};
 use crate::CubeLevel;
 
+/// Where the longitude of a lat-long map starts, which differs between tools. All of them keep
+/// +Y up (v = acos(y)/π, v = 0 the top row) and the same sense of rotation, in which u grows
+/// from −X towards −Z, +X, +Z; they differ by the direction at the left edge (u = 0), that is
 /// by a rotation about +Y in steps of 90°.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]

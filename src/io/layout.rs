@@ -260,10 +260,6 @@ pub fn cube_to_cross(level: &CubeLevel) -> Image {
     cube_to_tiles(level, &HORIZONTAL_CROSS, 4, 3)
 }
 
-/// Where the longitude of a lat-long map starts, which differs between tools. All of them keep
-/// +Y up (v = acos(y)/π, v = 0 the top row) and the same sense of rotation, in which u grows
-/// from −X towards −Z, +X, +Z; they differ by the direction at the left edge (u = 0), that is
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,7 +8,7 @@
 //! by the texel's solid angle. The cone's per-face regions (see `region`) keep the walk to the
 //! texels that matter, each visited once.
 
-use crate::geometry::cube::{self, TexelInfo, FACES, FACE_BASIS};
+use crate::geometry::cube::{self, TexelInfo, FACE_BASIS};
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::region::{self, RegionCone};
 use crate::plan::{ggx_weight, Kernel, LevelPlan};
@@ -122,8 +122,7 @@ pub fn gather(
             *weight_sum += w;
         }
     };
-    for face in 0..FACES {
-        let basis = &FACE_BASIS[face];
+    for (face, basis) in FACE_BASIS.iter().enumerate() {
         let local = [
             cube::dot(axis, basis.right),
             cube::dot(axis, basis.down),
