@@ -1,36 +1,20 @@
 //! Batch baking: `cubefilter bake a.exr b.hdr … --out-dir DIR` bakes every input on one
 //! executor and writes exactly what single bakes of the same inputs write.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+use common::{cubefilter, run_ok, scratch};
 use cubefilter::io::{
     cube_to_image, encode_dds, write_exr, write_hdr, Image, LatLongConvention, Layout, OutputFormat,
 };
 use cubefilter::{CubeLevel, Cubemap};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("batch")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
+/// `cubefilter bake ARGS… EXTRA…`, which must succeed.
 fn bake(args: &[&Path], extra: &[&str]) -> Output {
-    let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-        .arg("bake")
-        .args(args)
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{args:?} {extra:?}: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    run
+    run_ok(cubefilter().arg("bake").args(args).args(extra))
 }
 
 /// One input of each kind: lat-long EXR, vertical-cross HDR, six face files, a DDS cube.

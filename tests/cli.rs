@@ -2,26 +2,14 @@
 
 mod common;
 
-use common::{cubefilter, dry_run_rows, run_ok};
-
-use std::path::PathBuf;
-
-fn scratch(name: &str) -> PathBuf {
-    common::scratch_dir("cli", name)
-}
+use common::{cubefilter, dry_run_rows, run_fails, run_ok, scratch};
 
 #[test]
 fn bake_writes_ktx2_and_report() {
     let dir = scratch("bake");
     let out = dir.join("sky.ktx2");
     // CI has lavapipe; elsewhere `auto` falls back to the CPU reference with a warning.
-    let run = cubefilter()
-        .args(["bake", "--size", "16", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "bake failed: {stderr}");
+    run_ok(cubefilter().args(["bake", "--size", "16", "-o"]).arg(&out));
     let bytes = std::fs::read(&out).unwrap();
     let reader = ktx2::Reader::new(&bytes[..]).expect("a valid KTX2 file");
     assert_eq!(reader.header().face_count, 6);
@@ -71,12 +59,11 @@ fn bake_writes_exr_levels() {
 fn dry_run_prints_the_plan_and_writes_nothing() {
     let dir = scratch("dry");
     let out = dir.join("sky.ktx2");
-    let run = cubefilter()
-        .args(["bake", "--size", "64", "--dry-run", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success());
+    let run = run_ok(
+        cubefilter()
+            .args(["bake", "--size", "64", "--dry-run", "-o"])
+            .arg(&out),
+    );
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
         stdout.contains("cosine-power") || stdout.contains("cosinepower"),
@@ -132,25 +119,18 @@ fn bad_input_fails_cleanly() {
             "cubemapgen",
         ),
     ] {
-        let run = cubefilter()
-            .args(&args)
-            .arg("-o")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(!run.status.success(), "{args:?} should fail");
-        assert!(stderr.contains(needle), "{args:?}: {stderr}");
-        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
-        assert!(!out.exists(), "{args:?} left an output behind");
+        let what = format!("{args:?}");
+        let stderr = run_fails(&what, cubefilter().args(&args).arg("-o").arg(&out)).stderr;
+        assert!(stderr.contains(needle), "{what}: {stderr}");
+        assert!(!out.exists(), "{what} left an output behind");
     }
-    let run = cubefilter()
-        .args(["bake", "--size", "8", "-o"])
-        .arg(dir.join("sky.png"))
-        .output()
-        .unwrap();
-    assert!(!run.status.success());
-    assert!(String::from_utf8_lossy(&run.stderr).contains(".ktx2 or .exr"));
+    let png = run_fails(
+        "a .png output",
+        cubefilter()
+            .args(["bake", "--size", "8", "-o"])
+            .arg(dir.join("sky.png")),
+    );
+    assert!(png.stderr.contains(".ktx2 or .exr"), "{}", png.stderr);
 }
 
 #[test]
@@ -191,20 +171,20 @@ fn bake_writes_irradiance_cube_and_coefficients() {
         .iter()
         .filter(|p| p[3] > 0.0)
         .all(|p| p[0] > 0.0 && p[1] > 0.0 && p[2] > 0.0));
-    let bad = cubefilter()
-        .args(["bake", "--size", "8", "--sh-order", "3", "--irradiance"])
-        .arg(dir.join("x.exr"))
-        .arg("-o")
-        .arg(dir.join("y.ktx2"))
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("--sh-order"));
+    let bad = run_fails(
+        "--irradiance with --sh-order 3",
+        cubefilter()
+            .args(["bake", "--size", "8", "--sh-order", "3", "--irradiance"])
+            .arg(dir.join("x.exr"))
+            .arg("-o")
+            .arg(dir.join("y.ktx2")),
+    );
+    assert!(bad.stderr.contains("--sh-order"), "{}", bad.stderr);
 }
 
 #[test]
 fn dry_run_prints_the_cmft_and_cubemapgen_schedules_exactly() {
-    // cmft: the powers and cut-off angles of ../shared/data/golden/cases.json.
+    // cmft: the powers and cut-off angles of tests/data/golden/cases.json.
     let rows = dry_run_rows(&["--size", "16", "--levels", "5"]);
     let powers = [2049.0, 363.03867196751236, 65.0, 12.313708498984761, 3.0];
     let thetas = [

@@ -4,8 +4,6 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use wgpu::util::DeviceExt;
 
 use cubefilter::geometry::cube::{
@@ -16,7 +14,6 @@ use cubefilter::geometry::edges::{cube_corners, cube_edges, CubeEdge, FaceEdge, 
 use cubefilter::gpu::fixup::FixupPipelines;
 use cubefilter::gpu::readback::read_level;
 use cubefilter::gpu::{Gpu, GpuOptions};
-use cubefilter::io::SanitizeOptions;
 use cubefilter::measure::seam;
 use cubefilter::plan::{Fixup, FixupMode, Kernel, Plan, Schedule, Settings};
 use cubefilter::reference::{self, fixup, Walk};
@@ -32,10 +29,6 @@ const EDGE_MODES: [FixupMode; 4] = [
     FixupMode::AverageHermite,
 ];
 const WIDTHS: [u32; 4] = [1, 2, 3, 16];
-
-fn default_input() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
-}
 
 /// The largest relative difference between texels that must be equal after a fixup: every
 /// pair facing each other across an edge, every corner triple, and all six texels of a 1×1.
@@ -585,8 +578,7 @@ fn direction_of(index: usize, n: u32, mode: u32) -> [f64; 3] {
 /// (pull-hermite, width 1). (At 64² the chain's 2×2 cones are so narrow that each 2×2 texel
 /// copies a corner texel of the fixed-up 4×4 level: that level has no seam before its fixup.)
 fn real_hdri_plan() -> (CubeLevel, Plan) {
-    let (base, _) =
-        cubefilter::job::load_input(&default_input(), None, &SanitizeOptions::default()).unwrap();
+    let (base, _) = load_cube(&default_input(), None);
     let plan = Plan::new(base.face_size, &Settings::cubemapgen()).unwrap();
     (base, plan)
 }

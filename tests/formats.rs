@@ -2,24 +2,15 @@
 //! (ceilings and tiny values included), the KTX2 structure as Khronos `ktx validate` checks
 //! it, DDS as `ddsfile` and the raw header bytes see it, and clamping counted into the report.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
+use common::{cubefilter, run_ok, scratch};
 use cubefilter::io::{
     decode_b10g11r11, decode_rgb9e5, decode_texels, encode_b10g11r11, encode_dds, encode_ktx2,
     encode_rgb9e5, read_dds_cube, read_ktx2_cube, vk_format, write_exr, Image, OutputFormat,
     RGB9E5_MAX, UFLOAT10_MAX, UFLOAT11_MAX,
 };
 use cubefilter::{CubeLevel, Cubemap};
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("formats")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// RGB9E5 texel from its fields: R bits 0–8, G 9–17, B 18–26, exponent 27–31.
 fn rgb9e5(r: u32, g: u32, b: u32, e: u32) -> u32 {
@@ -236,143 +227,169 @@ fn ktx2_structure_is_what_ktx_validate_checks() {
             let (bytes, stats) = encode_ktx2(&cube, format, &keys).unwrap();
             assert_eq!(stats.clamped, 0, "{format:?}");
             let what = format!("{format:?} {n0}²");
-            let levels = cube.levels.len();
-
-            // Identifier and header.
-            assert_eq!(&bytes[..12], b"\xabKTX 20\xbb\r\n\x1a\n", "{what}");
-            let vk = vk_format(format);
-            assert_eq!(u32_at(&bytes, 12), vk.value(), "{what}: vkFormat");
-            let (derived_dfd, type_size) = ktx2::dfd::Basic::from_format(vk).unwrap();
-            assert_eq!(u32_at(&bytes, 16), type_size, "{what}: typeSize");
-            let expected_type_size = if format == OutputFormat::Rgba16Float {
-                2
-            } else {
-                4
-            };
-            assert_eq!(type_size, expected_type_size);
-            assert_eq!(
-                (u32_at(&bytes, 20), u32_at(&bytes, 24), u32_at(&bytes, 28)),
-                (n0, n0, 0),
-                "{what}: pixel width, height, depth"
-            );
-            assert_eq!(u32_at(&bytes, 32), 0, "{what}: layerCount");
-            assert_eq!(u32_at(&bytes, 36), 6, "{what}: faceCount");
-            assert_eq!(u32_at(&bytes, 40) as usize, levels, "{what}: levelCount");
-            assert!(levels <= (32 - n0.leading_zeros()) as usize);
-            assert_eq!(u32_at(&bytes, 44), 0, "{what}: supercompressionScheme");
-
-            // Index: DFD right after the level index, KVD right after the DFD, no SGD.
-            let (dfd_offset, dfd_length) =
-                (u32_at(&bytes, 48) as usize, u32_at(&bytes, 52) as usize);
-            let (kvd_offset, kvd_length) =
-                (u32_at(&bytes, 56) as usize, u32_at(&bytes, 60) as usize);
-            assert_eq!(
-                (u64_at(&bytes, 64), u64_at(&bytes, 72)),
-                (0, 0),
-                "{what}: SGD"
-            );
-            assert_eq!(dfd_offset, 80 + 24 * levels, "{what}");
-            assert_eq!(dfd_offset % 4, 0);
-            assert_eq!(
-                u32_at(&bytes, dfd_offset) as usize,
-                dfd_length,
-                "{what}: dfdTotalSize"
-            );
-            // The DFD is exactly the one the ktx2 crate derives from the format.
-            let derived = ktx2::dfd::Block::Basic(derived_dfd).to_vec();
-            assert_eq!(
-                &bytes[dfd_offset + 4..dfd_offset + dfd_length],
-                &derived[..],
-                "{what}: DFD"
-            );
-            assert_eq!(kvd_offset, dfd_offset + dfd_length, "{what}");
-            assert_eq!((kvd_offset % 4, kvd_length % 4), (0, 0));
-
-            // Key/value data: each entry length-prefixed, NUL after the key, padded to 4,
-            // sorted by key bytes, no key twice, KTXwriter present.
-            let mut at = kvd_offset;
-            let mut keys_seen: Vec<Vec<u8>> = Vec::new();
-            while at < kvd_offset + kvd_length {
-                let length = u32_at(&bytes, at) as usize;
-                let entry = &bytes[at + 4..at + 4 + length];
-                let nul = entry
-                    .iter()
-                    .position(|&b| b == 0)
-                    .expect("NUL after the key");
-                keys_seen.push(entry[..nul].to_vec());
-                let padded = (4 + length).next_multiple_of(4);
-                assert!(bytes[at + 4 + length..at + padded].iter().all(|&b| b == 0));
-                at += padded;
-            }
-            assert_eq!(at, kvd_offset + kvd_length, "{what}: KVD length");
-            let mut sorted = keys_seen.clone();
-            sorted.sort();
-            sorted.dedup();
-            assert_eq!(keys_seen, sorted, "{what}: keys sorted and unique");
-            assert_eq!(
-                keys_seen,
-                [&b"KTXwriter"[..], b"a-key", b"cubefilter.plan"],
-                "{what}"
-            );
-
-            // Level index: level 0 first in the index, data smallest level first, each level
-            // aligned to lcm(texel size, 4), only zero padding between, the file ends at level 0.
-            let texel = format.texel_bytes();
-            let alignment = texel.max(4); // lcm(texel, 4): texel sizes are 4, 8, 16
-            let mut expected_offset = (kvd_offset + kvd_length).next_multiple_of(alignment);
-            let mut previous_end = kvd_offset + kvd_length;
-            for k in (0..levels).rev() {
-                let entry = 80 + 24 * k;
-                let (offset, length, uncompressed) = (
-                    u64_at(&bytes, entry) as usize,
-                    u64_at(&bytes, entry + 8) as usize,
-                    u64_at(&bytes, entry + 16) as usize,
-                );
-                let n = cube.levels[k].face_size as usize;
-                assert_eq!(length, 6 * n * n * texel, "{what} level {k}: byteLength");
-                assert_eq!(uncompressed, length, "{what} level {k}");
-                assert_eq!(offset % alignment, 0, "{what} level {k}: alignment");
-                assert_eq!(offset, expected_offset, "{what} level {k}: offset");
-                assert!(bytes[previous_end..offset].iter().all(|&b| b == 0));
-                previous_end = offset + length;
-                expected_offset = previous_end.next_multiple_of(alignment);
-            }
-            assert_eq!(
-                previous_end,
-                bytes.len(),
-                "{what}: the file ends with level 0"
-            );
-
-            // An independent reader sees the same, and the texels decode to what each encoder
-            // gives on its own.
-            let reader = ktx2::Reader::new(&bytes[..]).unwrap();
-            assert_eq!(reader.header().format, Some(vk));
-            assert!(reader.writer().unwrap().starts_with("cubefilter "));
-            for (k, level) in reader.levels().enumerate() {
-                let expected: Vec<[f32; 4]> = cube.levels[k]
-                    .texels
-                    .iter()
-                    .map(|t| match format {
-                        OutputFormat::Rgba32Float => *t,
-                        OutputFormat::Rgba16Float => t.map(|v| half::f16::from_f32(v).to_f32()),
-                        OutputFormat::Rgb9e5 => {
-                            let [r, g, b] = decode_rgb9e5(encode_rgb9e5([t[0], t[1], t[2]]).0);
-                            [r, g, b, 1.0]
-                        }
-                        OutputFormat::B10g11r11 => {
-                            let [r, g, b] =
-                                decode_b10g11r11(encode_b10g11r11([t[0], t[1], t[2]]).0);
-                            [r, g, b, 1.0]
-                        }
-                    })
-                    .collect();
-                assert_eq!(
-                    decode_texels(level.data, format),
-                    expected,
-                    "{what} level {k}"
-                );
-            }
+            check_ktx2_header(&bytes, format, n0, cube.levels.len(), &what);
+            let kvd = check_ktx2_index(&bytes, format, cube.levels.len(), &what);
+            check_ktx2_key_values(&bytes, kvd.clone(), &what);
+            check_ktx2_levels(&bytes, &cube, format, kvd.end, &what);
+            check_ktx2_reader(&bytes, &cube, format, &what);
         }
+    }
+}
+
+/// Identifier and header of a KTX2 cube of `levels` levels over `n0`² faces.
+fn check_ktx2_header(bytes: &[u8], format: OutputFormat, n0: u32, levels: usize, what: &str) {
+    assert_eq!(&bytes[..12], b"\xabKTX 20\xbb\r\n\x1a\n", "{what}");
+    let vk = vk_format(format);
+    assert_eq!(u32_at(bytes, 12), vk.value(), "{what}: vkFormat");
+    let (_, type_size) = ktx2::dfd::Basic::from_format(vk).unwrap();
+    assert_eq!(u32_at(bytes, 16), type_size, "{what}: typeSize");
+    let expected_type_size = if format == OutputFormat::Rgba16Float {
+        2
+    } else {
+        4
+    };
+    assert_eq!(type_size, expected_type_size);
+    assert_eq!(
+        (u32_at(bytes, 20), u32_at(bytes, 24), u32_at(bytes, 28)),
+        (n0, n0, 0),
+        "{what}: pixel width, height, depth"
+    );
+    assert_eq!(u32_at(bytes, 32), 0, "{what}: layerCount");
+    assert_eq!(u32_at(bytes, 36), 6, "{what}: faceCount");
+    assert_eq!(u32_at(bytes, 40) as usize, levels, "{what}: levelCount");
+    assert!(levels <= (32 - n0.leading_zeros()) as usize);
+    assert_eq!(u32_at(bytes, 44), 0, "{what}: supercompressionScheme");
+}
+
+/// Index: DFD right after the level index, KVD right after the DFD, no SGD. Returns where the
+/// key/value data lies.
+fn check_ktx2_index(
+    bytes: &[u8],
+    format: OutputFormat,
+    levels: usize,
+    what: &str,
+) -> std::ops::Range<usize> {
+    let (dfd_offset, dfd_length) = (u32_at(bytes, 48) as usize, u32_at(bytes, 52) as usize);
+    let (kvd_offset, kvd_length) = (u32_at(bytes, 56) as usize, u32_at(bytes, 60) as usize);
+    assert_eq!(
+        (u64_at(bytes, 64), u64_at(bytes, 72)),
+        (0, 0),
+        "{what}: SGD"
+    );
+    assert_eq!(dfd_offset, 80 + 24 * levels, "{what}");
+    assert_eq!(dfd_offset % 4, 0);
+    assert_eq!(
+        u32_at(bytes, dfd_offset) as usize,
+        dfd_length,
+        "{what}: dfdTotalSize"
+    );
+    // The DFD is exactly the one the ktx2 crate derives from the format.
+    let (derived_dfd, _) = ktx2::dfd::Basic::from_format(vk_format(format)).unwrap();
+    let derived = ktx2::dfd::Block::Basic(derived_dfd).to_vec();
+    assert_eq!(
+        &bytes[dfd_offset + 4..dfd_offset + dfd_length],
+        &derived[..],
+        "{what}: DFD"
+    );
+    assert_eq!(kvd_offset, dfd_offset + dfd_length, "{what}");
+    assert_eq!((kvd_offset % 4, kvd_length % 4), (0, 0));
+    kvd_offset..kvd_offset + kvd_length
+}
+
+/// Key/value data: each entry length-prefixed, NUL after the key, padded to 4, sorted by key
+/// bytes, no key twice, KTXwriter present.
+fn check_ktx2_key_values(bytes: &[u8], kvd: std::ops::Range<usize>, what: &str) {
+    let mut at = kvd.start;
+    let mut keys_seen: Vec<Vec<u8>> = Vec::new();
+    while at < kvd.end {
+        let length = u32_at(bytes, at) as usize;
+        let entry = &bytes[at + 4..at + 4 + length];
+        let nul = entry
+            .iter()
+            .position(|&b| b == 0)
+            .expect("NUL after the key");
+        keys_seen.push(entry[..nul].to_vec());
+        let padded = (4 + length).next_multiple_of(4);
+        assert!(bytes[at + 4 + length..at + padded].iter().all(|&b| b == 0));
+        at += padded;
+    }
+    assert_eq!(at, kvd.end, "{what}: KVD length");
+    let mut sorted = keys_seen.clone();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(keys_seen, sorted, "{what}: keys sorted and unique");
+    assert_eq!(
+        keys_seen,
+        [&b"KTXwriter"[..], b"a-key", b"cubefilter.plan"],
+        "{what}"
+    );
+}
+
+/// Level index: level 0 first in the index, data smallest level first, each level aligned to
+/// lcm(texel size, 4), only zero padding between (from the end of the key/value data,
+/// `kvd_end`), the file ends at level 0.
+fn check_ktx2_levels(
+    bytes: &[u8],
+    cube: &Cubemap,
+    format: OutputFormat,
+    kvd_end: usize,
+    what: &str,
+) {
+    let texel = format.texel_bytes();
+    let alignment = texel.max(4); // lcm(texel, 4): texel sizes are 4, 8, 16
+    let mut expected_offset = kvd_end.next_multiple_of(alignment);
+    let mut previous_end = kvd_end;
+    for k in (0..cube.levels.len()).rev() {
+        let entry = 80 + 24 * k;
+        let (offset, length, uncompressed) = (
+            u64_at(bytes, entry) as usize,
+            u64_at(bytes, entry + 8) as usize,
+            u64_at(bytes, entry + 16) as usize,
+        );
+        let n = cube.levels[k].face_size as usize;
+        assert_eq!(length, 6 * n * n * texel, "{what} level {k}: byteLength");
+        assert_eq!(uncompressed, length, "{what} level {k}");
+        assert_eq!(offset % alignment, 0, "{what} level {k}: alignment");
+        assert_eq!(offset, expected_offset, "{what} level {k}: offset");
+        assert!(bytes[previous_end..offset].iter().all(|&b| b == 0));
+        previous_end = offset + length;
+        expected_offset = previous_end.next_multiple_of(alignment);
+    }
+    assert_eq!(
+        previous_end,
+        bytes.len(),
+        "{what}: the file ends with level 0"
+    );
+}
+
+/// An independent reader sees the same, and the texels decode to what each encoder gives on
+/// its own.
+fn check_ktx2_reader(bytes: &[u8], cube: &Cubemap, format: OutputFormat, what: &str) {
+    let reader = ktx2::Reader::new(bytes).unwrap();
+    assert_eq!(reader.header().format, Some(vk_format(format)));
+    assert!(reader.writer().unwrap().starts_with("cubefilter "));
+    for (k, level) in reader.levels().enumerate() {
+        let expected: Vec<[f32; 4]> = cube.levels[k]
+            .texels
+            .iter()
+            .map(|t| match format {
+                OutputFormat::Rgba32Float => *t,
+                OutputFormat::Rgba16Float => t.map(|v| half::f16::from_f32(v).to_f32()),
+                OutputFormat::Rgb9e5 => {
+                    let [r, g, b] = decode_rgb9e5(encode_rgb9e5([t[0], t[1], t[2]]).0);
+                    [r, g, b, 1.0]
+                }
+                OutputFormat::B10g11r11 => {
+                    let [r, g, b] = decode_b10g11r11(encode_b10g11r11([t[0], t[1], t[2]]).0);
+                    [r, g, b, 1.0]
+                }
+            })
+            .collect();
+        assert_eq!(
+            decode_texels(level.data, format),
+            expected,
+            "{what} level {k}"
+        );
     }
 }
 
@@ -511,7 +528,9 @@ fn every_encoder_clamps_at_its_ceiling_and_counts() {
     let cube = Cubemap {
         levels: vec![level, CubeLevel::filled(1, [7e4, 0.0, 0.0, 1.0])],
     };
-    // Per format: channels past its ceiling (65504 | 65408 | 65024, 65024, 64512).
+    // Per format: channels past its ceiling (65504 | 65408 | 65024, 65024, 64512), summed over
+    // the three texels set above in order (a 0 included) and the six R values of the 1² level.
+    #[allow(clippy::identity_op)]
     for (format, clamped) in [
         (OutputFormat::Rgba32Float, 0),
         (OutputFormat::Rgba16Float, 2 + 0 + 2 + 6),
@@ -538,14 +557,13 @@ fn clamped_values_are_reported_in_the_json_report() {
         ("rgba16f", "ktx2", 65504.0),
     ] {
         let out = dir.join(format!("{name}.{ext}"));
-        let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-            .args(["bake", "--format", name, "-o"])
-            .arg(&out)
-            .arg(&input)
-            .output()
-            .unwrap();
+        let run = run_ok(
+            cubefilter()
+                .args(["bake", "--format", name, "-o"])
+                .arg(&out)
+                .arg(&input),
+        );
         let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(run.status.success(), "{name}: {stderr}");
         assert!(stderr.contains("ceiling were clamped"), "{name}: {stderr}");
         let report: serde_json::Value = serde_json::from_slice(
             &std::fs::read(dir.join(format!("{name}.{ext}.report.json"))).unwrap(),

@@ -251,10 +251,7 @@ fn gpu_matches_cpu_reference_on_real_hdri() {
     // studio.exr: a 3730× light next to DWAB's negative ringing (sanitized to 0), the hardest
     // of the bundled maps for f32 accumulation.
     let Some(gpu) = gpu() else { return };
-    let path = shared_data().join("hdri/studio.exr");
-    let (base, input) =
-        cubefilter::job::load_input(&path, Some(24), &cubefilter::io::SanitizeOptions::default())
-            .unwrap();
+    let (base, input) = load_cube(&hdri("studio.exr"), Some(24));
     assert!(
         input.sanitize.negative > 0,
         "studio.exr should hold negative texels"

@@ -4,10 +4,6 @@
 
 mod common;
 
-use common::cubefilter;
-
-use std::path::PathBuf;
-
 use cubefilter::geometry::cube::{self, FACES};
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{
@@ -30,10 +26,6 @@ fn ggx(mapping: RoughnessMapping, levels: Option<u32>) -> Settings {
 }
 
 const MAPPINGS: [RoughnessMapping; 2] = [RoughnessMapping::Linear, RoughnessMapping::Filament];
-
-fn scratch(name: &str) -> PathBuf {
-    common::scratch_dir("ggx", name)
-}
 
 fn expected_roughness(mapping: RoughnessMapping, m: u32, count: u32) -> f64 {
     let t = m as f64 / (count - 1) as f64;

@@ -1,5 +1,5 @@
 //! The second oracle: results of an independent brute-force implementation (numpy, f64, all
-//! texels, itself checked against cmft) in ../shared/data/golden. If the GPU path and the CPU
+//! texels, itself checked against cmft) in tests/data/golden. If the GPU path and the CPU
 //! reference shared a misunderstanding, these would catch it.
 
 mod common;
@@ -15,7 +15,7 @@ use cubefilter::{CubeLevel, Cubemap};
 use common::*;
 
 fn golden_dir() -> std::path::PathBuf {
-    shared_data().join("golden")
+    test_data().join("golden")
 }
 
 fn read_cross(path: &Path) -> CubeLevel {

@@ -1,10 +1,9 @@
 //! End-to-end input/output: real HDRIs through sanitize and resampling into KTX2 and EXR files,
 //! read back with independent readers (the `ktx2` crate's `Reader`, `exr` via our reader).
 //!
-//! The HDRIs live in shared/data (see its README); without them these tests print SKIP and pass,
-//! except where `CI` is set: there they fail.
+//! The HDRIs are those of tests/data/hdri (see its README), always present.
 
-use std::path::PathBuf;
+mod common;
 
 use cubefilter::geometry::cube::{face_point, FACES};
 use cubefilter::io::{
@@ -14,37 +13,9 @@ use cubefilter::io::{
 };
 use cubefilter::{CubeLevel, Cubemap, Error};
 
-/// `$CUBEFILTER_DATA`, else `shared/data` in or beside the crate; `None` (with a loud SKIP) if absent.
-fn data_dir() -> Option<PathBuf> {
-    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let candidates = [
-        std::env::var_os("CUBEFILTER_DATA").map(PathBuf::from),
-        Some(manifest.join("shared/data")),
-        Some(manifest.join("../shared/data")),
-    ];
-    let found = candidates
-        .into_iter()
-        .flatten()
-        .find(|p| p.join("hdri").is_dir());
-    if found.is_none() {
-        // CI always has shared/ beside the clone: there a missing data set is a failure.
-        if std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false") {
-            panic!("CI is set but shared/data was not found (set CUBEFILTER_DATA to the folder holding hdri/)");
-        }
-        eprintln!("SKIP: shared/data not found (set CUBEFILTER_DATA to the folder holding hdri/)");
-    }
-    found
-}
+use std::path::Path;
 
-/// A fresh scratch directory under target/ (Cargo's per-package temp dir for integration tests).
-fn scratch_dir(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("io")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{files_in, scratch, test_data};
 
 fn latlong_energy(image: &Image) -> [f64; 3] {
     let (w, h) = (image.width, image.height);
@@ -61,6 +32,20 @@ fn latlong_energy(image: &Image) -> [f64; 3] {
         }
     }
     energy
+}
+
+/// `cube`, resampled from the lat-long `image`, keeps its energy to 0.5 % per channel.
+fn assert_keeps_energy(what: &str, image: &Image, cube: &CubeLevel) {
+    let (before, after) = (latlong_energy(image), cube.energy());
+    for c in 0..3 {
+        let rel = (after[c] - before[c]) / before[c];
+        assert!(
+            rel.abs() < 0.005,
+            "{what} channel {c}: energy {} -> {} ({rel:+.5})",
+            before[c],
+            after[c]
+        );
+    }
 }
 
 /// A stand-in mip chain for the writers (each level the 2×2 mean of the last); filtering proper
@@ -86,10 +71,23 @@ fn box_chain(level0: CubeLevel) -> Cubemap {
 
 #[test]
 fn real_hdri_to_ktx2_and_exr_levels_and_back() {
-    let Some(data) = data_dir() else { return };
-    let dir = scratch_dir("end-to-end");
+    let dir = scratch("end-to-end");
+    let image = sanitized_city();
+    let cube = city_cube(&image);
+    let n = image.height / 2;
+    write_and_check_ktx2_f32(&dir, &cube, n);
+    write_and_check_ktx2_f16(&dir, &cube);
+    write_and_check_exr_levels(&dir, &cube);
+    // Only the three outputs, no temporary files left behind.
+    assert_eq!(
+        files_in(&dir),
+        ["city.ktx2", "city16.ktx2", "city_levels.exr"]
+    );
+}
 
-    let mut image = read_exr(&data.join("hdri/city.exr")).unwrap();
+/// city.exr, read as a lat-long map and sanitized: DWAB ringing below zero, nothing else.
+fn sanitized_city() -> Image {
+    let mut image = read_exr(&test_data().join("hdri/city.exr")).unwrap();
     assert_eq!(
         detect_layout(image.width, image.height).unwrap(),
         Layout::LatLong
@@ -108,27 +106,23 @@ fn real_hdri_to_ktx2_and_exr_levels_and_back() {
         .pixels
         .iter()
         .all(|p| p.iter().all(|v| v.is_finite() && *v >= 0.0)));
+    image
+}
 
-    // N = H/2: the cube keeps the map's energy to 0.5 % per channel.
-    let n = image.height / 2;
-    let level0 = latlong_to_cube(&image, n);
-    let (before, after) = (latlong_energy(&image), level0.energy());
-    for c in 0..3 {
-        let rel = (after[c] - before[c]) / before[c];
-        assert!(
-            rel.abs() < 0.005,
-            "channel {c}: energy {} -> {} ({rel:+.4})",
-            before[c],
-            after[c]
-        );
-    }
+/// The map resampled to N = H/2, which keeps its energy to 0.5 % per channel, under a box chain.
+fn city_cube(image: &Image) -> Cubemap {
+    let level0 = latlong_to_cube(image, image.height / 2);
+    assert_keeps_energy("city.exr", image, &level0);
     let cube = box_chain(level0);
     assert_eq!(cube.level_count(), 8); // 128 … 1
+    cube
+}
 
-    // KTX2, f32: exact.
+/// KTX2, f32: exact, with the header and key/value data the `ktx2` reader sees.
+fn write_and_check_ktx2_f32(dir: &Path, cube: &Cubemap, n: u32) {
     let ktx_path = dir.join("city.ktx2");
     let keys = vec![("cubefilter.source".to_string(), b"city.exr\0".to_vec())];
-    let stats32 = write_ktx2(&ktx_path, &cube, OutputFormat::Rgba32Float, &keys).unwrap();
+    let stats32 = write_ktx2(&ktx_path, cube, OutputFormat::Rgba32Float, &keys).unwrap();
     assert_eq!(stats32.clamped, 0);
     let bytes = std::fs::read(&ktx_path).unwrap();
     let reader = ktx2::Reader::new(&bytes[..]).unwrap();
@@ -155,17 +149,17 @@ fn real_hdri_to_ktx2_and_exr_levels_and_back() {
             .collect();
         assert_eq!(level.data, &expected[..], "level {k}");
     }
+}
 
-    // KTX2, f16: what half rounding gives, and the same bytes as the in-memory encoder.
+/// KTX2, f16: what half rounding gives, and the same bytes as the in-memory encoder.
+fn write_and_check_ktx2_f16(dir: &Path, cube: &Cubemap) {
     let ktx16_path = dir.join("city16.ktx2");
-    let stats16 = write_ktx2(&ktx16_path, &cube, OutputFormat::Rgba16Float, &[]).unwrap();
+    let stats16 = write_ktx2(&ktx16_path, cube, OutputFormat::Rgba16Float, &[]).unwrap();
     assert_eq!(stats16.clamped, 0, "city peaks at 11, far below 65504");
     let bytes16 = std::fs::read(&ktx16_path).unwrap();
     assert_eq!(
         bytes16,
-        encode_ktx2(&cube, OutputFormat::Rgba16Float, &[])
-            .unwrap()
-            .0
+        encode_ktx2(cube, OutputFormat::Rgba16Float, &[]).unwrap().0
     );
     let reader16 = ktx2::Reader::new(&bytes16[..]).unwrap();
     let level0_16: Vec<f32> = reader16
@@ -183,30 +177,25 @@ fn real_hdri_to_ktx2_and_exr_levels_and_back() {
             "{f} encoded as {h}"
         );
     }
+}
 
-    // EXR: one part per level, each a horizontal cross, f32 exact.
+/// EXR: one part per level, each a horizontal cross, f32 exact.
+fn write_and_check_exr_levels(dir: &Path, cube: &Cubemap) {
     let exr_path = dir.join("city_levels.exr");
-    write_exr_levels(&exr_path, &cube).unwrap();
+    write_exr_levels(&exr_path, cube).unwrap();
     let crosses = read_exr_levels(&exr_path).unwrap();
     assert_eq!(crosses.len(), 8);
     for (k, cross) in crosses.iter().enumerate() {
         assert_eq!(cross_to_cube(cross).unwrap(), cube.levels[k], "level {k}");
     }
-    // Only the three outputs, no temporary files left behind.
-    let mut names: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    assert_eq!(names, ["city.ktx2", "city16.ktx2", "city_levels.exr"]);
 }
 
-/// Every shared HDRI: sanitize reports the peak and most negative values that the data README
-/// lists, and resampling to N = H/2 keeps the map's energy to 0.5 % per channel.
+/// Every HDRI of tests/data: sanitize reports the peak and most negative values that its
+/// README lists, and resampling to N = H/2 keeps the map's energy to 0.5 % per channel.
 #[test]
 fn every_hdri_sanitizes_as_documented_and_keeps_its_energy() {
-    let Some(data) = data_dir() else { return };
-    // (file, peak, most negative) from shared/data/hdri/README.md, rounded as printed there.
+    let data = test_data();
+    // (file, peak, most negative) from tests/data/hdri/README.md, rounded as printed there.
     let table = [
         ("apartment.exr", 20.9, -0.57),
         ("bridge.exr", 104.9, -2.24),
@@ -243,22 +232,13 @@ fn every_hdri_sanitizes_as_documented_and_keeps_its_energy() {
         );
 
         let cube = latlong_to_cube(&image, image.height / 2);
-        let (before, after) = (latlong_energy(&image), cube.energy());
-        for c in 0..3 {
-            let rel = (after[c] - before[c]) / before[c];
-            assert!(
-                rel.abs() < 0.005,
-                "{name} channel {c}: energy {} -> {} ({rel:+.5})",
-                before[c],
-                after[c]
-            );
-        }
+        assert_keeps_energy(name, &image, &cube);
     }
 }
 
 #[test]
 fn studio_reports_its_negative_texels() {
-    let Some(data) = data_dir() else { return };
+    let data = test_data();
     let original = read_exr(&data.join("hdri/studio.exr")).unwrap();
 
     let mut image = original.clone();
@@ -301,7 +281,7 @@ fn studio_reports_its_negative_texels() {
 /// the face basis and the cross layout all at once.
 #[test]
 fn golden_cross_reads_as_a_cube_and_matches_our_resampling() {
-    let Some(data) = data_dir() else { return };
+    let data = test_data();
     let cross = read_exr(&data.join("golden/input_city_16.exr")).unwrap();
     assert_eq!((cross.width, cross.height), (64, 48));
     assert_eq!(
@@ -366,7 +346,7 @@ fn bilinear(image: &Image, u: f64, v: f64) -> [f64; 4] {
 /// Any disagreement in longitude origin, face basis, v direction or cross layout would not.
 #[test]
 fn golden_cross_is_reproduced_by_its_recipe_under_our_conventions() {
-    let Some(data) = data_dir() else { return };
+    let data = test_data();
     let golden = cross_to_cube(&read_exr(&data.join("golden/input_city_16.exr")).unwrap()).unwrap();
     let mut image = read_exr(&data.join("hdri/city.exr")).unwrap();
     sanitize(&mut image, &SanitizeOptions::default()).unwrap();
@@ -401,7 +381,7 @@ fn golden_cross_is_reproduced_by_its_recipe_under_our_conventions() {
 
 #[test]
 fn bad_inputs_are_errors_not_panics() {
-    let dir = scratch_dir("bad-inputs");
+    let dir = scratch("bad-inputs");
     let err = detect_layout(1000, 999).unwrap_err();
     assert!(matches!(err, Error::InvalidInput(_)));
     assert!(err.to_string().contains("1000×999"), "{err}");

@@ -2,19 +2,15 @@
 //! sampler (checked numerically on the rendered panels), the unfixed ones do, and the figure
 //! is written as a PNG.
 
-use std::path::PathBuf;
+mod common;
 
 use cubefilter::geometry::sample::Sampler;
-use cubefilter::io::SanitizeOptions;
-use cubefilter::job as bake;
 use cubefilter::pictures::preview::{self, PreviewOptions};
 use cubefilter::pictures::tone;
 use cubefilter::plan::Settings;
 use cubefilter::reference::Reference;
 
-fn default_input() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
-}
+use common::{artifacts_dir, default_input, load_cube};
 
 /// One 8-bit sRGB step near mid grey is about 0.4 % in display value: "no visible step" is a
 /// step across the seam no larger than the largest step between neighbours inside a face,
@@ -23,7 +19,7 @@ const INVISIBLE: f32 = 0.1 / 255.0;
 
 #[test]
 fn fixed_up_levels_show_no_step_at_the_seams() {
-    let (base, _) = bake::load_input(&default_input(), None, &SanitizeOptions::default()).unwrap();
+    let (base, _) = load_cube(&default_input(), None);
     let options = PreviewOptions {
         panel_px: 160,
         ..PreviewOptions::default()
@@ -63,8 +59,7 @@ fn fixed_up_levels_show_no_step_at_the_seams() {
 
 #[test]
 fn preview_writes_a_png_of_the_figure() {
-    let (base, _) =
-        bake::load_input(&default_input(), Some(32), &SanitizeOptions::default()).unwrap();
+    let (base, _) = load_cube(&default_input(), Some(32));
     let options = PreviewOptions {
         panel_px: 48,
         ..PreviewOptions::default()
@@ -77,9 +72,7 @@ fn preview_writes_a_png_of_the_figure() {
     )
     .unwrap();
     assert_eq!(levels.len(), 2);
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/test-artifacts");
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("preview.png");
+    let path = artifacts_dir().join("preview.png");
     picture.write_png(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");

@@ -42,15 +42,9 @@ fn exact_settings() -> Settings {
     s
 }
 
+/// An HDRI of tests/data at `size`².
 fn load(name: &str, size: u32) -> CubeLevel {
-    let path = shared_data().join("hdri").join(name);
-    cubefilter::job::load_input(
-        &path,
-        Some(size),
-        &cubefilter::io::SanitizeOptions::default(),
-    )
-    .unwrap()
-    .0
+    load_cube(&hdri(name), Some(size)).0
 }
 
 fn cpu_bake(base: &CubeLevel, plan: &Plan) -> Cubemap {

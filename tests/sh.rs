@@ -9,7 +9,6 @@ use std::f64::consts::PI;
 
 use cubefilter::geometry::cube;
 use cubefilter::geometry::sh::{self, coefficient_count, index, ShCoefficients};
-use cubefilter::io::SanitizeOptions;
 use cubefilter::job::irradiance::irradiance;
 use cubefilter::plan::{Fixup, Kernel, Plan, Settings, Source};
 use cubefilter::reference::sh::project;
@@ -367,9 +366,7 @@ fn flux_over_pi(c: &ShCoefficients) -> f64 {
 
 #[test]
 fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
-    let path = shared_data().join("hdri/studio.exr");
-    let (base, _) =
-        cubefilter::job::load_input(&path, Some(24), &SanitizeOptions::default()).unwrap();
+    let (base, _) = load_cube(&hdri("studio.exr"), Some(24));
     let exact = exact_gather(&base);
     // The gather is the exact cosine integral: against Σ L·max(0, d·n)·Ω / π directly.
     let table = cube::texel_table(base.face_size);
@@ -411,9 +408,7 @@ fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
 #[test]
 fn gpu_projection_equals_cpu_projection() {
     let Some(gpu) = gpu() else { return };
-    let path = shared_data().join("hdri/studio.exr");
-    let (real, _) =
-        cubefilter::job::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
+    let (real, _) = load_cube(&hdri("studio.exr"), Some(64));
     let cases = [
         ("studio 64²", real),
         ("noise 7²", noise_cube(7, 3)),
@@ -496,7 +491,7 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
 #[test]
 #[ignore]
 fn measure_sh_against_exact_gather_on_bundled_hdris() {
-    let dir = shared_data().join("hdri");
+    let dir = test_data().join("hdri");
     let mut names: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -506,8 +501,7 @@ fn measure_sh_against_exact_gather_on_bundled_hdris() {
     println!("| map | order 2 max | order 2 mean | order 2 mean abs / mean E | order 4 max | order 4 mean | order 4 mean abs / mean E | order 2 max abs / (Φ/π) | order 4 max abs / (Φ/π) |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for path in names {
-        let (base, _) =
-            cubefilter::job::load_input(&path, Some(64), &SanitizeOptions::default()).unwrap();
+        let (base, _) = load_cube(&path, Some(64));
         let exact = exact_gather(&base);
         let mut row = format!("| {} ", path.file_stem().unwrap().to_string_lossy());
         let mut abs = String::new();

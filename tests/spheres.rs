@@ -26,10 +26,7 @@ fn roughness_level_inverts_the_ggx_schedule() {
 
 #[test]
 fn rougher_spheres_are_smoother() {
-    let path = common::shared_data().join("hdri/bridge.exr");
-    let (base, _) =
-        cubefilter::job::load_input(&path, Some(32), &cubefilter::io::SanitizeOptions::default())
-            .unwrap();
+    let (base, _) = common::load_cube(&common::hdri("bridge.exr"), Some(32));
     let plan = Plan::new(32, &Settings::ggx()).unwrap();
     let (cube, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
     let count = 5;

@@ -1,5 +1,5 @@
 //! OpenEXR input and output through the `exr` crate, which decodes the DWAB-compressed files in
-//! shared/data/hdri that some other readers cannot.
+//! tests/data/hdri that some other readers cannot.
 
 use std::path::Path;
 
@@ -291,7 +291,7 @@ mod tests {
 
     #[test]
     fn reads_the_dwab_hdris() {
-        let Some(data) = data_dir() else { return };
+        let data = data_dir();
         for name in ["city.exr", "studio.exr"] {
             let image = read_exr(&data.join("hdri").join(name)).unwrap();
             assert_eq!((image.width, image.height), (512, 256), "{name}");

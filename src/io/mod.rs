@@ -256,30 +256,12 @@ pub(crate) mod test_support {
         dir
     }
 
-    /// The shared HDRI folder, if this checkout can see it (`$CUBEFILTER_DATA`, then
-    /// `shared/data` in or beside the crate). Tests that need it skip loudly without it, and
-    /// fail where `CI` is set.
-    pub fn data_dir() -> Option<PathBuf> {
-        let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let candidates = [
-            std::env::var_os("CUBEFILTER_DATA").map(PathBuf::from),
-            Some(manifest.join("shared/data")),
-            Some(manifest.join("../shared/data")),
-        ];
-        let found = candidates
-            .into_iter()
-            .flatten()
-            .find(|p| p.join("hdri").is_dir());
-        if found.is_none() {
-            // CI always has shared/ beside the clone: there, missing data is a failure.
-            if std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "0" && v != "false") {
-                panic!("CI is set but shared/data was not found (set CUBEFILTER_DATA to the folder holding hdri/)");
-            }
-            eprintln!(
-                "SKIP: shared/data not found (set CUBEFILTER_DATA to the folder holding hdri/)"
-            );
-        }
-        found
+    /// The test data in the repository, `tests/data` (the HDRIs in `hdri/`; see its README),
+    /// the folder of the integration tests' `common::test_data()`. Always present.
+    pub fn data_dir() -> PathBuf {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        assert!(dir.is_dir(), "{} is missing", dir.display());
+        dir
     }
 }
 

@@ -342,7 +342,7 @@ mod tests {
 
     #[test]
     fn cmft_schedule_matches_golden_parameters() {
-        // ../shared/data/golden/cases.json, cmft_phong-brdf_gloss10_bias1_levels5.
+        // tests/data/golden/cases.json, cmft_phong-brdf_gloss10_bias1_levels5.
         let mut s = Settings::cmft();
         s.levels = Some(5);
         let plan = Plan::new(16, &s).unwrap();

@@ -4,7 +4,7 @@
 /// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
 /// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
 /// The constants cover the worst level of the twelve bundled HDRIs at 128², measured by
-/// `cubefilter tradeoff --calibrate ../shared/data/hdri --size 128` (`--moments` for moments):
+/// `cubefilter tradeoff --calibrate tests/data/hdri --size 128` (`--moments` for moments):
 /// box worst 0.052 (warehouse.exr), moments 0.0145 (dawn.exr); README, "Speed and accuracy".
 pub fn pyramid_error_model(k: f64, moments: bool) -> f64 {
     pyramid_error_constant(moments) / (k * k)

@@ -1,12 +1,16 @@
-//! Shared test support: the GPU (skipped loudly, never in CI), synthetic cubes, and
-//! NaN-aware comparisons that name the worst texel and leave images behind.
+//! Shared test support: the GPU (skipped loudly, never in CI), the test data in `tests/data`,
+//! synthetic cubes, NaN-aware comparisons that name the worst texel and leave images behind,
+//! running the `cubefilter` binary, and scratch directories.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use cubefilter::geometry::cube::FACE_NAMES;
 use cubefilter::gpu::Gpu;
+use cubefilter::io::SanitizeOptions;
+use cubefilter::job::InputReport;
 use cubefilter::{CubeLevel, Cubemap};
 
 /// Set (CI sets it) to turn "no adapter" from a loud skip into a failure.
@@ -27,15 +31,29 @@ pub fn gpu() -> Option<&'static Gpu> {
     }
 }
 
-pub fn shared_data() -> PathBuf {
-    // CI clones the repo beside a copy of shared/, as on the developers' machines.
-    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for candidate in [here.join("../shared/data"), here.join("shared/data")] {
-        if candidate.exists() {
-            return candidate;
-        }
-    }
-    panic!("cannot find shared/data beside {}", here.display());
+/// The test data in the repository, `tests/data` (see its README): the HDRIs in `hdri/`, the
+/// independent golden results in `golden/`. Always present, so no test skips for want of it.
+pub fn test_data() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    assert!(dir.is_dir(), "{} is missing", dir.display());
+    dir
+}
+
+/// An HDRI of `tests/data/hdri`, by file name.
+pub fn hdri(name: &str) -> PathBuf {
+    test_data().join("hdri").join(name)
+}
+
+/// The command line's bundled default input, `assets/default.exr`.
+pub fn default_input() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
+}
+
+/// `path` through the library's input path with default sanitizing, resampled to
+/// `face_size`² where given; panics naming the path.
+pub fn load_cube(path: &Path, face_size: Option<u32>) -> (CubeLevel, InputReport) {
+    cubefilter::job::load_input(path, face_size, &SanitizeOptions::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// Deterministic hash noise in [0, 1).
@@ -57,9 +75,9 @@ pub fn noise_cube(n: u32, seed: u64) -> CubeLevel {
     })
 }
 
-/// A smooth cube plus one bright texel: what filters see in real maps.
-pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
-    let mut level = CubeLevel::from_fn(n, |f, x, y| {
+/// A smooth cube, every channel positive and varying over the whole sphere.
+pub fn smooth_cube(n: u32) -> CubeLevel {
+    CubeLevel::from_fn(n, |f, x, y| {
         let d = cubefilter::geometry::cube::texel_direction(f, x, y, n);
         [
             (1.0 + d[0]) as f32,
@@ -67,9 +85,57 @@ pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
             (2.0 + d[2] * d[0]) as f32,
             1.0,
         ]
-    });
+    })
+}
+
+/// A smooth cube plus one bright texel: what filters see in real maps.
+pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
+    let mut level = smooth_cube(n);
     level.set(4, n / 3, n / 4, [500.0, 400.0, 300.0, 1.0]);
     level
+}
+
+/// Panics, naming `what`, the level and the texel, unless every RGB value of `cube` is finite
+/// and non-negative.
+pub fn assert_all_finite_non_negative(what: &str, cube: &Cubemap) {
+    for (k, level) in cube.levels.iter().enumerate() {
+        for (i, t) in level.texels.iter().enumerate() {
+            assert!(
+                t[..3].iter().all(|v| v.is_finite() && *v >= 0.0),
+                "{what} level {k} texel {i}: {t:?}"
+            );
+        }
+    }
+}
+
+// Orientation probes: cubes whose texels say where they are.
+
+/// 1 + the unit direction `d`: positive, so that sanitizing (negatives → 0) leaves it be.
+pub fn encode_direction(d: [f64; 3]) -> [f32; 4] {
+    [
+        (1.0 + d[0]) as f32,
+        (1.0 + d[1]) as f32,
+        (1.0 + d[2]) as f32,
+        1.0,
+    ]
+}
+
+/// The direction `encode_direction` stored in a texel.
+pub fn decode_direction(t: [f32; 4]) -> [f64; 3] {
+    [t[0] as f64 - 1.0, t[1] as f64 - 1.0, t[2] as f64 - 1.0]
+}
+
+/// Face id, x and y of every texel: a misplaced, flipped or rotated tile shows at once.
+pub fn face_id_cube(n: u32) -> CubeLevel {
+    CubeLevel::from_fn(n, |face, x, y| [face as f32, x as f32, y as f32, 1.0])
+}
+
+/// The angle between two directions (not necessarily unit), in radians, from the chord.
+pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
+    use cubefilter::geometry::cube::normalize;
+    let (a, b) = (normalize(a), normalize(b));
+    let c2: f64 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
+    2.0 * (c2.sqrt() / 2.0).asin()
 }
 
 /// Where comparisons leave their images.
@@ -87,8 +153,20 @@ pub struct Comparison {
     pub texels: usize,
     /// Solid-angle-free relative L1: Σ|a − b| / Σ|b|.
     pub rel_l1: f64,
-    /// The worst texel: (face, x, y, actual, expected, error / tolerance).
-    pub worst: Option<(usize, u32, u32, [f32; 4], [f32; 4], f64)>,
+    /// The texel furthest over (or least under) tolerance.
+    pub worst: Option<Worst>,
+}
+
+/// One texel of a `Comparison`, with both values and its error over the tolerance.
+#[derive(Debug)]
+pub struct Worst {
+    pub face: usize,
+    pub x: u32,
+    pub y: u32,
+    pub actual: [f32; 4],
+    pub expected: [f32; 4],
+    /// error / tolerance.
+    pub ratio: f64,
 }
 
 /// NaN-aware comparison per channel with tolerance `rel·|expected| + abs·mean`, where `mean`
@@ -131,10 +209,16 @@ pub fn compare_level(actual: &CubeLevel, expected: &CubeLevel, rel: f64, abs: f6
         if ratio > 1.0 {
             c.failures += 1;
         }
-        if c.worst.as_ref().is_none_or(|w| ratio > w.5) {
-            let face = i / (n * n) as usize;
+        if c.worst.as_ref().is_none_or(|w| ratio > w.ratio) {
             let rem = (i % (n * n) as usize) as u32;
-            c.worst = Some((face, rem % n, rem / n, *a, *e, ratio));
+            c.worst = Some(Worst {
+                face: i / (n * n) as usize,
+                x: rem % n,
+                y: rem / n,
+                actual: *a,
+                expected: *e,
+                ratio,
+            });
         }
     }
     c.rel_l1 = if total > 0.0 { diff / total } else { diff };
@@ -144,7 +228,14 @@ pub fn compare_level(actual: &CubeLevel, expected: &CubeLevel, rel: f64, abs: f6
 impl Comparison {
     pub fn describe(&self, what: &str) -> String {
         match self.worst {
-            Some((f, x, y, a, e, r)) => format!(
+            Some(Worst {
+                face: f,
+                x,
+                y,
+                actual: a,
+                expected: e,
+                ratio: r,
+            }) => format!(
                 "{what}: {} of {} texels over tolerance, relative L1 {:.3e}; worst face {} ({}) x {x} y {y}: got {:?}, want {:?} ({r:.2}× tolerance)",
                 self.failures, self.texels, self.rel_l1, f, FACE_NAMES[f], a, e
             ),
@@ -191,19 +282,47 @@ pub fn assert_cubes_close(
 }
 
 /// The `cubefilter` binary of this build.
-pub fn cubefilter() -> std::process::Command {
-    std::process::Command::new(env!("CARGO_BIN_EXE_cubefilter"))
+pub fn cubefilter() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cubefilter"))
 }
 
-/// Runs `command`, asserting it succeeds (its stderr in the message), and returns its output.
-pub fn run_ok(command: &mut std::process::Command) -> std::process::Output {
-    let run = command.output().unwrap();
+/// Runs `command`, asserting it succeeds (the command and its stderr in the message), and
+/// returns its output.
+pub fn run_ok(command: &mut Command) -> Output {
+    let run = command.output().expect("run the command");
     assert!(
         run.status.success(),
-        "{}",
+        "{command:?} failed: {}",
         String::from_utf8_lossy(&run.stderr)
     );
     run
+}
+
+/// What a failed run left: its exit code and its output as text.
+pub struct Failure {
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Runs `command`, asserting it fails without a panic (`what`, the command and its stderr in
+/// the message), and returns what it printed.
+pub fn run_fails(what: &str, command: &mut Command) -> Failure {
+    let run = command.output().expect("run the command");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(
+        !run.status.success(),
+        "{what}: {command:?} should fail: {stderr}"
+    );
+    assert!(
+        !stderr.contains("panicked"),
+        "{what}: {command:?}: {stderr}"
+    );
+    Failure {
+        code: run.status.code(),
+        stdout: String::from_utf8_lossy(&run.stdout).into_owned(),
+        stderr,
+    }
 }
 
 /// The rows of a `--dry-run` plan table, split on whitespace.
@@ -218,13 +337,26 @@ pub fn dry_run_rows(args: &[&str]) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// An empty scratch directory `target/tmp/<group>/<name>`.
-pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("target/tmp")
-        .join(group)
+/// An empty scratch directory `<Cargo's tmp dir for tests>/<test file>/<name>`: each test
+/// file (its crate name) has its own folder, each caller a fresh `name` below it.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(env!("CARGO_CRATE_NAME"))
         .join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("create a scratch directory");
     dir
+}
+
+/// The names in `dir`, sorted; none where it does not exist.
+pub fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
 }
