@@ -2,60 +2,75 @@
 //! unsupported channel sets and formats, non-square faces, unwritable paths, bad flag
 //! combinations. Each must give a clear message naming the problem, exit with status 1,
 //! never panic, and leave no output (nor a temporary file) behind.
+//!
+//! The bad input files are tables of `Case`s, each run in a folder of its own by `run_cases`.
+
+mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+use common::{cubefilter, files_in, run_fails, scratch};
 use cubefilter::io::{encode_dds, encode_ktx2, write_exr, write_hdr, Image, OutputFormat};
 use cubefilter::{CubeLevel, Cubemap};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("bad-input")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// One bad input to `cubefilter bake INPUT FLAGS… -o OUT/sky.ktx2`, which must fail cleanly
+/// (`assert_fails`).
+struct Case {
+    /// Names the case in a failure.
+    name: &'static str,
+    /// Writes the input into the empty folder given; returns the path to bake.
+    input: fn(&Path) -> PathBuf,
+    /// Flags between the input and `-o`.
+    flags: &'static [&'static str],
+    /// What stderr must say.
+    needles: &'static [&'static str],
 }
 
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
-    names
+/// Runs each case in a fresh folder `<group>/<index>` (its input under `in/`, its output
+/// named under `out/`), checking it with `assert_fails`; a failure names the group and case.
+fn run_cases(group: &str, cases: &[Case]) {
+    for (i, case) in cases.iter().enumerate() {
+        let dir = scratch(&format!("{group}/{i}"));
+        let (inputs, out) = (dir.join("in"), dir.join("out"));
+        std::fs::create_dir_all(&inputs).unwrap();
+        let input = (case.input)(&inputs);
+        let output = out.join("sky.ktx2");
+        let mut args = vec![s(&input)];
+        args.extend(case.flags);
+        args.extend(["-o", s(&output)]);
+        let what = format!("{group} case {:?}", case.name);
+        assert_fails(&what, &args, case.needles, &out);
+    }
 }
 
 /// Runs `cubefilter bake ARGS…` and checks it failed cleanly: exit status 1, every needle in
-/// stderr, no panic, and nothing at all written under `out_dir`.
-fn assert_fails(args: &[&str], needles: &[&str], out_dir: &Path) {
-    let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-        .arg("bake")
-        .args(args)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(1), "{args:?} should fail: {stderr}");
+/// stderr, no panic, and nothing at all written: `out_dir` not even created. Every message
+/// starts with `what`.
+fn assert_fails(what: &str, args: &[&str], needles: &[&str], out_dir: &Path) {
+    let failure = run_fails(what, cubefilter().arg("bake").args(args));
+    let stderr = &failure.stderr;
+    assert_eq!(
+        failure.code,
+        Some(1),
+        "{what}: {args:?} should fail: {stderr}"
+    );
     for needle in needles {
         assert!(
             stderr.contains(needle),
-            "{args:?}: {needle:?} not in {stderr}"
+            "{what}: {args:?}: {needle:?} not in {stderr}"
         );
     }
-    assert!(stderr.contains("error: "), "{args:?}: {stderr}");
-    assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    assert!(stderr.contains("error: "), "{what}: {args:?}: {stderr}");
     assert_eq!(
         files_in(out_dir),
         Vec::<String>::new(),
-        "{args:?} left files behind"
+        "{what}: {args:?} left files behind"
     );
-    if !args.contains(&"--out-dir") {
-        assert!(!out_dir.exists(), "{args:?} created {}", out_dir.display());
-    }
+    assert!(
+        !out_dir.exists(),
+        "{what}: {args:?} created {}",
+        out_dir.display()
+    );
 }
 
 fn s(path: &Path) -> &str {
@@ -88,187 +103,66 @@ fn patched(bytes: &[u8], at: usize, value: u32) -> Vec<u8> {
     bytes
 }
 
-#[test]
-fn truncated_and_corrupt_files() {
-    let dir = scratch("truncated");
-    let (inputs, out) = (dir.join("in"), dir.join("out"));
-    std::fs::create_dir_all(&inputs).unwrap();
-    let output = out.join("sky.ktx2");
-
-    let exr = inputs.join("whole.exr");
-    write_exr(&exr, &small_map()).unwrap();
-    let exr_bytes = std::fs::read(&exr).unwrap();
-    let hdr = inputs.join("whole.hdr");
-    write_hdr(&hdr, &small_map()).unwrap();
-    let hdr_bytes = std::fs::read(&hdr).unwrap();
-    let ktx = encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
-        .unwrap()
-        .0;
-    let dds = encode_dds(&chain4(), OutputFormat::Rgba16Float).unwrap().0;
-
-    let mut corrupt_exr = exr_bytes[..8].to_vec(); // the magic, then noise
-    corrupt_exr.extend((0..400u32).map(|i| (i * 37 % 251) as u8));
-    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
-        (
-            "half.exr",
-            exr_bytes[..exr_bytes.len() / 2].to_vec(),
-            vec!["cannot read", "half.exr"],
-        ),
-        (
-            "header.exr",
-            exr_bytes[..40].to_vec(),
-            vec!["cannot read", "header.exr"],
-        ),
-        (
-            "corrupt.exr",
-            corrupt_exr,
-            vec!["cannot read", "corrupt.exr"],
-        ),
-        ("empty.exr", vec![], vec!["cannot read", "empty.exr"]),
-        (
-            "half.hdr",
-            hdr_bytes[..hdr_bytes.len() / 2].to_vec(),
-            vec!["cannot read", "half.hdr"],
-        ),
-        (
-            "header.hdr",
-            hdr_bytes[..20].to_vec(),
-            vec!["cannot read", "Radiance"],
-        ),
-        (
-            "half.ktx2",
-            ktx[..ktx.len() / 2].to_vec(),
-            vec!["cannot read", "not a valid KTX2 file"],
-        ),
-        (
-            "short.dds",
-            dds[..dds.len() - 8].to_vec(),
-            vec!["cannot read", "truncated"],
-        ),
-        (
-            "header.dds",
-            dds[..60].to_vec(),
-            vec!["cannot read", "not a valid DDS file"],
-        ),
-        (
-            "noise.bin",
-            b"neither fish nor fowl".to_vec(),
-            vec!["not an OpenEXR, Radiance HDR, KTX2 or DDS file"],
-        ),
-    ];
-    for (name, bytes, needles) in cases {
-        let path = inputs.join(name);
-        std::fs::write(&path, bytes).unwrap();
-        assert_fails(&[s(&path), "-o", s(&output)], &needles, &out);
-    }
-    let missing = inputs.join("missing.exr");
-    assert_fails(
-        &[s(&missing), "-o", s(&output)],
-        &["cannot read", "missing.exr"],
-        &out,
-    );
+/// Writes `bytes` as `dir/name`; returns its path.
+fn put(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
 }
 
-#[test]
-fn zero_and_mismatched_sizes() {
-    let dir = scratch("sizes");
-    let (inputs, out) = (dir.join("in"), dir.join("out"));
-    std::fs::create_dir_all(&inputs).unwrap();
-    let output = out.join("sky.ktx2");
-
-    // A Radiance file that declares a 0×0 image.
-    let zero = inputs.join("zero.hdr");
-    std::fs::write(&zero, b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 0 +X 0\n").unwrap();
-    assert_fails(
-        &[s(&zero), "-o", s(&output)],
-        &["cannot read", "zero.hdr"],
-        &out,
-    );
-
-    // A KTX2 cube of zero width.
-    let ktx = encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
-        .unwrap()
-        .0;
-    let zero_ktx = inputs.join("zero.ktx2");
-    std::fs::write(&zero_ktx, patched(&ktx, 20, 0)).unwrap();
-    assert_fails(
-        &[s(&zero_ktx), "-o", s(&output)],
-        &["cannot read", "zero pixel width"],
-        &out,
-    );
-
-    // A KTX2 whose header says 5×5 faces over the data of 4×4 ones.
-    let lying = inputs.join("lying.ktx2");
-    std::fs::write(&lying, patched(&patched(&ktx, 20, 5), 24, 5)).unwrap();
-    assert_fails(
-        &[s(&lying), "-o", s(&output)],
-        &["level 0 holds 768 bytes, but six 5×5 rgba16f faces are 1200"],
-        &out,
-    );
-
-    // --size 0.
-    let map = inputs.join("map.exr");
-    write_exr(&map, &small_map()).unwrap();
-    assert_fails(
-        &[s(&map), "--size", "0", "-o", s(&output)],
-        &["--size must be at least 1"],
-        &out,
-    );
-
-    // Six face files, one of another size.
-    for (face, size) in ["px", "nx", "py", "ny", "pz", "nz"]
-        .iter()
-        .zip([5, 5, 5, 5, 5, 4])
-    {
-        write_exr(
-            &inputs.join(format!("box_{face}.exr")),
-            &Image::filled(size, size, [1.0; 4]),
-        )
-        .unwrap();
-    }
-    let pattern = inputs.join("box_{face}.exr");
-    assert_fails(
-        &[s(&pattern), "-o", s(&output)],
-        &[
-            "face -Z",
-            "box_nz.exr",
-            "is 4×4",
-            "5×5",
-            "all six faces must be one size",
-        ],
-        &out,
-    );
-    // …and one missing.
-    std::fs::remove_file(inputs.join("box_py.exr")).unwrap();
-    assert_fails(
-        &[s(&pattern), "-o", s(&output)],
-        &["cannot read", "box_py.exr"],
-        &out,
-    );
-
-    // --size on an input that is already a cube.
-    let cross = inputs.join("cross.exr");
-    write_exr(&cross, &Image::filled(16, 12, [1.0; 4])).unwrap();
-    assert_fails(
-        &[s(&cross), "--size", "8", "-o", s(&output)],
-        &[
-            "--size 8 asks for resampling",
-            "horizontal-cross of 4² faces",
-        ],
-        &out,
-    );
+/// Writes `image` as the OpenEXR file `dir/name`; returns its path.
+fn exr(dir: &Path, name: &str, image: &Image) -> PathBuf {
+    let path = dir.join(name);
+    write_exr(&path, image).unwrap();
+    path
 }
 
-#[test]
-fn unsupported_channels_and_formats() {
-    let dir = scratch("channels");
-    let (inputs, out) = (dir.join("in"), dir.join("out"));
-    std::fs::create_dir_all(&inputs).unwrap();
-    let output = out.join("sky.ktx2");
+/// `small_map()` as a whole OpenEXR file (left in `dir` as whole.exr).
+fn exr_bytes(dir: &Path) -> Vec<u8> {
+    std::fs::read(exr(dir, "whole.exr", &small_map())).unwrap()
+}
 
-    // An EXR with luminance only.
+/// `small_map()` as a whole Radiance HDR file (left in `dir` as whole.hdr).
+fn hdr_bytes(dir: &Path) -> Vec<u8> {
+    let path = dir.join("whole.hdr");
+    write_hdr(&path, &small_map()).unwrap();
+    std::fs::read(path).unwrap()
+}
+
+/// `chain4()` as a KTX2 cube of RGBA16F.
+fn ktx_bytes() -> Vec<u8> {
+    encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
+        .unwrap()
+        .0
+}
+
+/// `chain4()` as a DDS cube of RGBA16F.
+fn dds_bytes() -> Vec<u8> {
+    encode_dds(&chain4(), OutputFormat::Rgba16Float).unwrap().0
+}
+
+/// Six face files `dir/<stem>_<face>.exr` of constant 1, face f `sizes[f]` (width, height);
+/// returns their `{face}` pattern.
+fn face_files(dir: &Path, stem: &str, sizes: [(u32, u32); 6]) -> PathBuf {
+    for (face, (w, h)) in ["px", "nx", "py", "ny", "pz", "nz"].iter().zip(sizes) {
+        exr(
+            dir,
+            &format!("{stem}_{face}.exr"),
+            &Image::filled(w, h, [1.0; 4]),
+        );
+    }
+    dir.join(format!("{stem}_{{face}}.exr"))
+}
+
+/// Five 5² faces and a 4² −Z, `box_{face}.exr`.
+fn box_faces(dir: &Path) -> PathBuf {
+    face_files(dir, "box", [(5, 5), (5, 5), (5, 5), (5, 5), (5, 5), (4, 4)])
+}
+
+/// A 32×16 OpenEXR with luminance only.
+fn luma_exr(dir: &Path) -> PathBuf {
     use exr::prelude::*;
-    let luma = inputs.join("luma.exr");
+    let path = dir.join("luma.exr");
     let layer = Layer::new(
         Vec2(32, 16),
         LayerAttributes::default(),
@@ -279,119 +173,278 @@ fn unsupported_channels_and_formats() {
     );
     exr::prelude::Image::from_layer(layer)
         .write()
-        .to_file(&luma)
+        .to_file(&path)
         .unwrap();
-    assert_fails(
-        &[s(&luma), "-o", s(&output)],
-        &[
-            "cannot read",
-            "no layer has R, G and B channels",
-            "channels present: Y",
-        ],
-        &out,
-    );
+    path
+}
 
-    // A KTX2 of 8-bit RGBA (vkFormat 37), a DDS of BC7 (DXGI 98), a legacy DDS of A8R8G8B8.
-    let ktx = encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
-        .unwrap()
-        .0;
-    let rgba8 = inputs.join("rgba8.ktx2");
-    std::fs::write(&rgba8, patched(&ktx, 12, 37)).unwrap();
-    assert_fails(
-        &[s(&rgba8), "-o", s(&output)],
+#[test]
+fn truncated_and_corrupt_files() {
+    run_cases(
+        "truncated",
         &[
-            "texel format R8G8B8A8_UNORM is not supported",
-            "RGBA16F, RGBA32F",
+            Case {
+                name: "an EXR cut in half",
+                input: |dir| {
+                    let b = exr_bytes(dir);
+                    put(dir, "half.exr", &b[..b.len() / 2])
+                },
+                flags: &[],
+                needles: &["cannot read", "half.exr"],
+            },
+            Case {
+                name: "an EXR header cut short",
+                input: |dir| put(dir, "header.exr", &exr_bytes(dir)[..40]),
+                flags: &[],
+                needles: &["cannot read", "header.exr"],
+            },
+            Case {
+                name: "an EXR magic, then noise",
+                input: |dir| {
+                    let mut b = exr_bytes(dir)[..8].to_vec();
+                    b.extend((0..400u32).map(|i| (i * 37 % 251) as u8));
+                    put(dir, "corrupt.exr", &b)
+                },
+                flags: &[],
+                needles: &["cannot read", "corrupt.exr"],
+            },
+            Case {
+                name: "an empty EXR",
+                input: |dir| put(dir, "empty.exr", &[]),
+                flags: &[],
+                needles: &["cannot read", "empty.exr"],
+            },
+            Case {
+                name: "a Radiance file cut in half",
+                input: |dir| {
+                    let b = hdr_bytes(dir);
+                    put(dir, "half.hdr", &b[..b.len() / 2])
+                },
+                flags: &[],
+                needles: &["cannot read", "half.hdr"],
+            },
+            Case {
+                name: "a Radiance header cut short",
+                input: |dir| put(dir, "header.hdr", &hdr_bytes(dir)[..20]),
+                flags: &[],
+                needles: &["cannot read", "Radiance"],
+            },
+            Case {
+                name: "a KTX2 cut in half",
+                input: |dir| {
+                    let b = ktx_bytes();
+                    put(dir, "half.ktx2", &b[..b.len() / 2])
+                },
+                flags: &[],
+                needles: &["cannot read", "not a valid KTX2 file"],
+            },
+            Case {
+                name: "a DDS 8 bytes short",
+                input: |dir| {
+                    let b = dds_bytes();
+                    put(dir, "short.dds", &b[..b.len() - 8])
+                },
+                flags: &[],
+                needles: &["cannot read", "truncated"],
+            },
+            Case {
+                name: "a DDS header cut short",
+                input: |dir| put(dir, "header.dds", &dds_bytes()[..60]),
+                flags: &[],
+                needles: &["cannot read", "not a valid DDS file"],
+            },
+            Case {
+                name: "no known format",
+                input: |dir| put(dir, "noise.bin", b"neither fish nor fowl"),
+                flags: &[],
+                needles: &["not an OpenEXR, Radiance HDR, KTX2 or DDS file"],
+            },
+            Case {
+                name: "a missing file",
+                input: |dir| dir.join("missing.exr"),
+                flags: &[],
+                needles: &["cannot read", "missing.exr"],
+            },
         ],
-        &out,
     );
-    let dds = encode_dds(&chain4(), OutputFormat::Rgba16Float).unwrap().0;
-    let bc7 = inputs.join("bc7.dds");
-    std::fs::write(&bc7, patched(&dds, 128, 98)).unwrap();
-    assert_fails(
-        &[s(&bc7), "-o", s(&output)],
-        &["is not supported", "BC7"],
-        &out,
+}
+
+#[test]
+fn zero_and_mismatched_sizes() {
+    run_cases(
+        "sizes",
+        &[
+            Case {
+                name: "a Radiance file that declares a 0×0 image",
+                input: |dir| {
+                    let header = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 0 +X 0\n";
+                    put(dir, "zero.hdr", header)
+                },
+                flags: &[],
+                needles: &["cannot read", "zero.hdr"],
+            },
+            Case {
+                name: "a KTX2 cube of zero width",
+                input: |dir| put(dir, "zero.ktx2", &patched(&ktx_bytes(), 20, 0)),
+                flags: &[],
+                needles: &["cannot read", "zero pixel width"],
+            },
+            Case {
+                name: "a KTX2 whose header says 5×5 faces over the data of 4×4 ones",
+                input: |dir| {
+                    put(
+                        dir,
+                        "lying.ktx2",
+                        &patched(&patched(&ktx_bytes(), 20, 5), 24, 5),
+                    )
+                },
+                flags: &[],
+                needles: &["level 0 holds 768 bytes, but six 5×5 rgba16f faces are 1200"],
+            },
+            Case {
+                name: "--size 0",
+                input: |dir| exr(dir, "map.exr", &small_map()),
+                flags: &["--size", "0"],
+                needles: &["--size must be at least 1"],
+            },
+            Case {
+                name: "six face files, one of another size",
+                input: box_faces,
+                flags: &[],
+                needles: &[
+                    "face -Z",
+                    "box_nz.exr",
+                    "is 4×4",
+                    "5×5",
+                    "all six faces must be one size",
+                ],
+            },
+            Case {
+                name: "six face files, one missing",
+                input: |dir| {
+                    let pattern = box_faces(dir);
+                    std::fs::remove_file(dir.join("box_py.exr")).unwrap();
+                    pattern
+                },
+                flags: &[],
+                needles: &["cannot read", "box_py.exr"],
+            },
+            Case {
+                name: "--size on an input that is already a cube",
+                input: |dir| exr(dir, "cross.exr", &Image::filled(16, 12, [1.0; 4])),
+                flags: &["--size", "8"],
+                needles: &[
+                    "--size 8 asks for resampling",
+                    "horizontal-cross of 4² faces",
+                ],
+            },
+        ],
+    );
+}
+
+#[test]
+fn unsupported_channels_and_formats() {
+    run_cases(
+        "channels",
+        &[
+            Case {
+                name: "an EXR with luminance only",
+                input: luma_exr,
+                flags: &[],
+                needles: &[
+                    "cannot read",
+                    "no layer has R, G and B channels",
+                    "channels present: Y",
+                ],
+            },
+            Case {
+                name: "a KTX2 of 8-bit RGBA (vkFormat 37)",
+                input: |dir| put(dir, "rgba8.ktx2", &patched(&ktx_bytes(), 12, 37)),
+                flags: &[],
+                needles: &[
+                    "texel format R8G8B8A8_UNORM is not supported",
+                    "RGBA16F, RGBA32F",
+                ],
+            },
+            Case {
+                name: "a DDS of BC7 (DXGI 98)",
+                input: |dir| put(dir, "bc7.dds", &patched(&dds_bytes(), 128, 98)),
+                flags: &[],
+                needles: &["is not supported", "BC7"],
+            },
+        ],
     );
 }
 
 #[test]
 fn non_square_faces_and_unknown_shapes() {
-    let dir = scratch("non-square");
-    let (inputs, out) = (dir.join("in"), dir.join("out"));
-    std::fs::create_dir_all(&inputs).unwrap();
-    let output = out.join("sky.ktx2");
-
-    let odd = inputs.join("odd.exr");
-    write_exr(&odd, &Image::filled(10, 7, [1.0; 4])).unwrap();
-    assert_fails(
-        &[s(&odd), "-o", s(&output)],
+    run_cases(
+        "non-square",
         &[
-            "input is 10×7",
-            "2:1 lat-long",
-            "4:3 horizontal cross",
-            "3:4 vertical cross",
-            "6:1",
-            "1:6",
+            Case {
+                name: "a 10×7 image",
+                input: |dir| exr(dir, "odd.exr", &Image::filled(10, 7, [1.0; 4])),
+                flags: &[],
+                needles: &[
+                    "input is 10×7",
+                    "2:1 lat-long",
+                    "4:3 horizontal cross",
+                    "3:4 vertical cross",
+                    "6:1",
+                    "1:6",
+                ],
+            },
+            Case {
+                name: "a 100×60 image as a horizontal cross",
+                input: |dir| exr(dir, "wide.exr", &Image::filled(100, 60, [1.0; 4])),
+                flags: &["--layout", "horizontal-cross"],
+                needles: &["input is 100×60", "faces would be 25×20", "square"],
+            },
+            Case {
+                name: "a 100×60 image as a vertical strip",
+                input: |dir| exr(dir, "wide.exr", &Image::filled(100, 60, [1.0; 4])),
+                flags: &["--layout", "vertical-strip"],
+                needles: &[
+                    "input is 100×60",
+                    "1:6 vertical strip",
+                    "faces would be 100×10",
+                ],
+            },
+            Case {
+                name: "six 5×4 face files",
+                input: |dir| face_files(dir, "flat", [(5, 4); 6]),
+                flags: &[],
+                needles: &["face +X", "flat_px.exr", "is 5×4", "must be square"],
+            },
+            Case {
+                name: "a KTX2 of 4×2 faces",
+                input: |dir| put(dir, "tall.ktx2", &patched(&ktx_bytes(), 24, 2)),
+                flags: &[],
+                needles: &["faces are 4×2", "must be square"],
+            },
+            Case {
+                name: "a KTX2 of one face",
+                input: |dir| put(dir, "flat.ktx2", &patched(&ktx_bytes(), 36, 1)),
+                flags: &[],
+                needles: &["not a cube map"],
+            },
+            Case {
+                name: "a DDS of 4×2 faces",
+                input: |dir| put(dir, "tall.dds", &patched(&dds_bytes(), 12, 2)),
+                flags: &[],
+                needles: &["faces are 4×2", "must be square"],
+            },
+            Case {
+                name: "a DDS without the cube flags",
+                input: |dir| {
+                    let bytes = patched(&patched(&dds_bytes(), 136, 0), 112, 0);
+                    put(dir, "flat.dds", &bytes)
+                },
+                flags: &[],
+                needles: &["not a cube map"],
+            },
         ],
-        &out,
     );
-    let wide = inputs.join("wide.exr");
-    write_exr(&wide, &Image::filled(100, 60, [1.0; 4])).unwrap();
-    assert_fails(
-        &[s(&wide), "--layout", "horizontal-cross", "-o", s(&output)],
-        &["input is 100×60", "faces would be 25×20", "square"],
-        &out,
-    );
-    assert_fails(
-        &[s(&wide), "--layout", "vertical-strip", "-o", s(&output)],
-        &[
-            "input is 100×60",
-            "1:6 vertical strip",
-            "faces would be 100×10",
-        ],
-        &out,
-    );
-
-    for face in ["px", "nx", "py", "ny", "pz", "nz"] {
-        write_exr(
-            &inputs.join(format!("flat_{face}.exr")),
-            &Image::filled(5, 4, [1.0; 4]),
-        )
-        .unwrap();
-    }
-    let pattern = inputs.join("flat_{face}.exr");
-    assert_fails(
-        &[s(&pattern), "-o", s(&output)],
-        &["face +X", "flat_px.exr", "is 5×4", "must be square"],
-        &out,
-    );
-
-    let ktx = encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
-        .unwrap()
-        .0;
-    let tall = inputs.join("tall.ktx2");
-    std::fs::write(&tall, patched(&ktx, 24, 2)).unwrap();
-    assert_fails(
-        &[s(&tall), "-o", s(&output)],
-        &["faces are 4×2", "must be square"],
-        &out,
-    );
-    let flat = inputs.join("flat.ktx2");
-    std::fs::write(&flat, patched(&ktx, 36, 1)).unwrap();
-    assert_fails(&[s(&flat), "-o", s(&output)], &["not a cube map"], &out);
-
-    let dds = encode_dds(&chain4(), OutputFormat::Rgba16Float).unwrap().0;
-    let tall_dds = inputs.join("tall.dds");
-    std::fs::write(&tall_dds, patched(&dds, 12, 2)).unwrap();
-    assert_fails(
-        &[s(&tall_dds), "-o", s(&output)],
-        &["faces are 4×2", "must be square"],
-        &out,
-    );
-    let flat_dds = inputs.join("flat.dds");
-    std::fs::write(&flat_dds, patched(&patched(&dds, 136, 0), 112, 0)).unwrap();
-    assert_fails(&[s(&flat_dds), "-o", s(&output)], &["not a cube map"], &out);
 }
 
 #[test]
@@ -419,18 +472,14 @@ fn unwritable_paths() {
             s(&blocker.join("r.json")),
         ],
     ] {
-        let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-            .arg("bake")
-            .args(&args)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert_eq!(run.status.code(), Some(1), "{args:?}: {stderr}");
+        let what = format!("{args:?}");
+        let failure = run_fails(&what, cubefilter().arg("bake").args(&args));
+        let stderr = &failure.stderr;
+        assert_eq!(failure.code, Some(1), "{what}: {stderr}");
         assert!(
             stderr.contains("cannot write") && stderr.contains("a-file"),
-            "{args:?}: {stderr}"
+            "{what}: {stderr}"
         );
-        assert!(!stderr.contains("panicked"), "{stderr}");
         only_blocker(&out);
     }
 
@@ -438,12 +487,12 @@ fn unwritable_paths() {
     // neither the staged cube nor the staged report is left behind.
     let taken = out.join("taken.ktx2");
     std::fs::create_dir_all(&taken).unwrap();
-    let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-        .args(["bake", s(&map), "--backend", "cpu", "-o", s(&taken)])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    let failure = run_fails(
+        "an output path that is a directory",
+        cubefilter().args(["bake", s(&map), "--backend", "cpu", "-o", s(&taken)]),
+    );
+    let stderr = &failure.stderr;
+    assert_eq!(failure.code, Some(1), "{stderr}");
     assert!(
         stderr.contains("cannot write") && stderr.contains("taken.ktx2"),
         "{stderr}"
@@ -464,13 +513,7 @@ fn bad_flag_combinations() {
     write_exr(&b, &small_map()).unwrap();
     write_hdr(&a_again, &small_map()).unwrap();
     let ktx = inputs.join("cube.ktx2");
-    std::fs::write(
-        &ktx,
-        encode_ktx2(&chain4(), OutputFormat::Rgba16Float, &[])
-            .unwrap()
-            .0,
-    )
-    .unwrap();
+    std::fs::write(&ktx, ktx_bytes()).unwrap();
     let exr_out = out.join("sky.exr");
     let ktx_out = out.join("sky.ktx2");
     let png_out = out.join("sky.png");
@@ -515,25 +558,21 @@ fn bad_flag_combinations() {
         (vec![s(&a), "-o", s(&png_out)], vec![".dds, .ktx2 or .exr"]),
     ];
     for (args, needles) in cases {
-        let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-            .arg("bake")
-            .args(&args)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
+        let what = format!("{args:?}");
+        let failure = run_fails(&what, cubefilter().arg("bake").args(&args));
+        let stderr = &failure.stderr;
         // clap's own usage errors exit with 2, ours with 1.
         assert!(
-            matches!(run.status.code(), Some(1) | Some(2)),
-            "{args:?}: {stderr}"
+            matches!(failure.code, Some(1) | Some(2)),
+            "{what}: {stderr}"
         );
         for needle in needles {
             assert!(
                 stderr.contains(needle),
-                "{args:?}: {needle:?} not in {stderr}"
+                "{what}: {needle:?} not in {stderr}"
             );
         }
-        assert!(!stderr.contains("panicked"), "{stderr}");
-        assert_eq!(files_in(&out), Vec::<String>::new(), "{args:?}");
+        assert_eq!(files_in(&out), Vec::<String>::new(), "{what}");
     }
 }
 
@@ -550,8 +589,9 @@ fn batch_with_a_bad_input_writes_the_good_ones_only() {
     write_exr(&good, &small_map()).unwrap();
     write_hdr(&also_good, &small_map()).unwrap();
     std::fs::write(&bad, b"\x76\x2f\x31\x01 and then nothing useful").unwrap();
-    let run = Command::new(env!("CARGO_BIN_EXE_cubefilter"))
-        .args([
+    let failure = run_fails(
+        "a batch with one bad input",
+        cubefilter().args([
             "bake",
             s(&good),
             s(&bad),
@@ -560,19 +600,16 @@ fn batch_with_a_bad_input_writes_the_good_ones_only() {
             s(&out),
             "--format",
             "rgb9e5",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert_eq!(run.status.code(), Some(1), "{stderr}");
+        ]),
+    );
+    let (stderr, stdout) = (&failure.stderr, &failure.stdout);
+    assert_eq!(failure.code, Some(1), "{stderr}");
     assert!(
         stderr.contains("bad.exr") && stderr.contains("cannot read"),
         "{stderr}"
     );
     assert!(stderr.contains("1 of 3 inputs failed"), "{stderr}");
     assert!(stdout.contains("baked 2 of 3 inputs"), "{stdout}");
-    assert!(!stderr.contains("panicked"));
     assert_eq!(
         files_in(&out),
         [
