@@ -5,8 +5,6 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use cubefilter::exec::Executor;
 use cubefilter::io::SanitizeOptions;
 use cubefilter::job::{self, LoadOptions, OutputOptions};
@@ -15,17 +13,13 @@ use cubefilter::reference::Reference;
 
 use common::*;
 
-fn default_input() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/default.exr")
-}
-
 fn ktx2_key(bytes: &[u8], key: &str) -> bool {
     bytes.windows(key.len()).any(|w| w == key.as_bytes())
 }
 
 #[test]
 fn bake_file_writes_what_the_cli_writes() {
-    let dir = scratch_dir("embedding", "file");
+    let dir = scratch("file");
     let cli_out = dir.join("cli.ktx2");
     run_ok(
         cubefilter()
@@ -69,7 +63,7 @@ fn bake_file_writes_what_the_cli_writes() {
 
 #[test]
 fn bake_faces_writes_what_the_cli_writes_for_the_same_cube() {
-    let dir = scratch_dir("embedding", "faces");
+    let dir = scratch("faces");
     // The CLI reads a cube from KTX2 as it is; the library gets the same faces in memory.
     let faces = smooth_cube_with_sun(8);
     let input = dir.join("faces.ktx2");
@@ -106,7 +100,7 @@ fn bake_faces_writes_what_the_cli_writes_for_the_same_cube() {
 
 #[test]
 fn bake_faces_sanitizes_and_refuses_what_does_not_fit() {
-    let dir = scratch_dir("embedding", "refuse");
+    let dir = scratch("refuse");
     let mut faces = smooth_cube_with_sun(4);
     faces.set(1, 0, 0, [f32::NAN, -5.0, f32::INFINITY, 1.0]);
     let outcome = job::bake_faces(

@@ -90,7 +90,7 @@ fn max_deviation_from_constant(cube: &Cubemap, value: [f32; 4]) -> f64 {
 
 /// The source texels whose (closed) footprint holds direction `d`: one, or two or four where
 /// `d` lies on a texel boundary, so that a tie may go either way.
-fn footprint_candidates(d: [f64; 3], n: u32) -> Vec<usize> {
+fn footprint_candidates(d: glam::DVec3, n: u32) -> Vec<usize> {
     let (face, a, b) = cube::direction_to_face(d);
     let axis = |t: f64| {
         let s = (t + 1.0) * 0.5 * n as f64;

@@ -10,6 +10,7 @@ use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Fixup, Plan, Schedule, Settings};
 use cubefilter::reference::{self, Walk};
 use cubefilter::{CubeLevel, Cubemap};
+use glam::DVec3;
 
 use common::*;
 
@@ -26,25 +27,15 @@ fn chord_length_survives_f32_where_one_minus_dot_fails() {
         for i in 0..2000u64 {
             // A random axis and a random perpendicular, in f64.
             let r = |j: u64| 2.0 * hash01(i * 16 + j + 1000 * k as u64) - 1.0;
-            let a = cube::normalize([r(0), r(1), r(2) + 1e-3]);
-            let t = [r(3), r(4), r(5) + 1e-3];
-            let along = cube::dot(t, a);
-            let p = cube::normalize([
-                t[0] - along * a[0],
-                t[1] - along * a[1],
-                t[2] - along * a[2],
-            ]);
-            let b = [0, 1, 2].map(|c| a[c] * theta.cos() + p[c] * theta.sin());
-            let (af, bf) = (a.map(|v| v as f32), b.map(|v| v as f32));
+            let a = cube::unit([r(0), r(1), r(2) + 1e-3]);
+            let t = DVec3::new(r(3), r(4), r(5) + 1e-3);
+            let p = cube::unit(t - t.dot(a) * a);
+            let b = a * theta.cos() + p * theta.sin();
+            let (af, bf) = (a.as_vec3().to_array(), b.as_vec3().to_array());
             // The true angle between the vectors f32 holds, in f64 (the rounding moves it by
             // up to ~3e-3 relative at 0.001°, so compare with that, not with θ).
-            let (a64, b64) = (af.map(f64::from), bf.map(f64::from));
-            let cross = [
-                a64[1] * b64[2] - a64[2] * b64[1],
-                a64[2] * b64[0] - a64[0] * b64[2],
-                a64[0] * b64[1] - a64[1] * b64[0],
-            ];
-            let truth = cube::dot(cross, cross).sqrt().atan2(cube::dot(a64, b64));
+            let (a64, b64) = (a.as_vec3().as_dvec3(), b.as_vec3().as_dvec3());
+            let truth = a64.cross(b64).length().atan2(a64.dot(b64));
             assert!((truth / theta - 1.0).abs() < 1e-2);
 
             let d = [af[0] - bf[0], af[1] - bf[1], af[2] - bf[2]];

@@ -4,6 +4,7 @@
 
 mod common;
 
+use glam::DVec3;
 use wgpu::util::DeviceExt;
 
 use cubefilter::geometry::cube::{
@@ -149,8 +150,8 @@ fn adjacency_is_derived_and_matches_direction_to_face() {
                 let n2 = (n * n) as usize;
                 cube::texel_direction(i / n2, (i % n2) as u32 % n, (i % n2) as u32 / n, n)
             });
-            let corner = cube::normalize(std::array::from_fn(|k| dirs.iter().map(|d| d[k]).sum()));
-            let angles = dirs.map(|d| cube::dot(d, corner));
+            let corner = cube::unit(dirs.iter().copied().sum::<DVec3>());
+            let angles = dirs.map(|d| d.dot(corner));
             assert!(
                 (angles[0] - angles[1]).abs() < 1e-12 && (angles[0] - angles[2]).abs() < 1e-12,
                 "{c:?}: {angles:?}"
@@ -530,7 +531,7 @@ fn run_time_lookups_fetch_the_texel_filtered_for_the_direction() {
     for (mode, lookup) in [
         (
             DIRECTION_STRETCH,
-            seam::stretch_lookup as fn([f64; 3], u32) -> [f64; 3],
+            seam::stretch_lookup as fn(DVec3, u32) -> DVec3,
         ),
         (DIRECTION_WARP, seam::warp_lookup),
     ] {
@@ -568,7 +569,7 @@ fn run_time_lookups_fetch_the_texel_filtered_for_the_direction() {
     assert_eq!(seam::stretch_scale(128 >> 5), 1.0 - 32.0 / 128.0);
 }
 
-fn direction_of(index: usize, n: u32, mode: u32) -> [f64; 3] {
+fn direction_of(index: usize, n: u32, mode: u32) -> DVec3 {
     let n2 = (n * n) as usize;
     let (face, rem) = (index / n2, (index % n2) as u32);
     output_direction(face, rem % n, rem / n, n, mode)

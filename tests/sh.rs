@@ -52,14 +52,14 @@ fn kernel_bound(order: u32) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn directions() -> Vec<[f64; 3]> {
+fn directions() -> Vec<glam::DVec3> {
     (0..200)
         .map(|i| {
             // Fibonacci sphere.
             let z = 1.0 - 2.0 * (i as f64 + 0.5) / 200.0;
             let r = (1.0 - z * z).sqrt();
             let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
-            [r * phi.cos(), r * phi.sin(), z]
+            glam::DVec3::new(r * phi.cos(), r * phi.sin(), z)
         })
         .collect()
 }
@@ -68,7 +68,7 @@ fn directions() -> Vec<[f64; 3]> {
 fn basis_matches_the_ramamoorthi_hanrahan_table() {
     let mut y = vec![0.0; 25];
     for d in directions() {
-        let [x, yy, z] = d;
+        let [x, yy, z] = d.to_array();
         sh::basis(4, d, &mut y);
         let want = [
             0.282095,
@@ -114,7 +114,7 @@ fn basis_obeys_the_addition_theorem() {
             let s: f64 = (-(l as i32)..=l as i32)
                 .map(|m| ya[index(l, m)] * yb[index(l, m)])
                 .sum();
-            let want = (2 * l + 1) as f64 / (4.0 * PI) * legendre(l, cube::dot(a, b));
+            let want = (2 * l + 1) as f64 / (4.0 * PI) * legendre(l, a.dot(b));
             assert!((s - want).abs() < 1e-12, "l={l}: {s} vs {want}");
         }
     }
@@ -265,7 +265,7 @@ fn single_bright_direction_gives_the_truncated_clamped_cosine() {
         let mut worst = 0.0f64;
         for nrm in directions() {
             let e = c.irradiance_at(nrm)[1];
-            let t = cube::dot(d, nrm);
+            let t = d.dot(nrm);
             let want = energy * truncated_cosine(order, t);
             assert!(
                 (e - want).abs() < 1e-9 * energy,
@@ -374,7 +374,7 @@ fn sh_irradiance_is_within_the_known_error_of_the_exact_cosine_gather() {
     for (i, out) in table.iter().enumerate().step_by(37) {
         let mut e = 0.0f64;
         for (t, src) in base.texels.iter().zip(&table) {
-            e += t[1] as f64 * cube::dot(out.direction, src.direction).max(0.0) * src.solid_angle;
+            e += t[1] as f64 * out.direction.dot(src.direction).max(0.0) * src.solid_angle;
         }
         let e = e / PI;
         worst = worst.max((exact.texels[i][1] as f64 - e).abs() / e);

@@ -5,6 +5,8 @@
 //! coordinates a = 2(i+½)/N − 1 (right) and b = 2(j+½)/N − 1 (down); its direction is
 //! `forward + a·right + b·down`, normalised.
 
+use glam::DVec3;
+
 /// Number of cube faces.
 pub const FACES: usize = 6;
 
@@ -14,9 +16,9 @@ pub const FACE_NAMES: [&str; FACES] = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"];
 /// Orthonormal basis of one face: the texel grid's right (a) and down (b) axes and the face normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaceBasis {
-    pub right: [f64; 3],
-    pub down: [f64; 3],
-    pub forward: [f64; 3],
+    pub right: DVec3,
+    pub down: DVec3,
+    pub forward: DVec3,
 }
 
 /// The face basis table (Vulkan face selection inverted; checked on lavapipe by sampling a cube).
@@ -24,39 +26,39 @@ pub struct FaceBasis {
 pub const FACE_BASIS: [FaceBasis; FACES] = [
     // +X: ( 1, −b, −a)
     FaceBasis {
-        right: [0.0, 0.0, -1.0],
-        down: [0.0, -1.0, 0.0],
-        forward: [1.0, 0.0, 0.0],
+        right: DVec3::new(0.0, 0.0, -1.0),
+        down: DVec3::new(0.0, -1.0, 0.0),
+        forward: DVec3::new(1.0, 0.0, 0.0),
     },
     // −X: (−1, −b,  a)
     FaceBasis {
-        right: [0.0, 0.0, 1.0],
-        down: [0.0, -1.0, 0.0],
-        forward: [-1.0, 0.0, 0.0],
+        right: DVec3::new(0.0, 0.0, 1.0),
+        down: DVec3::new(0.0, -1.0, 0.0),
+        forward: DVec3::new(-1.0, 0.0, 0.0),
     },
     // +Y: ( a,  1,  b)
     FaceBasis {
-        right: [1.0, 0.0, 0.0],
-        down: [0.0, 0.0, 1.0],
-        forward: [0.0, 1.0, 0.0],
+        right: DVec3::new(1.0, 0.0, 0.0),
+        down: DVec3::new(0.0, 0.0, 1.0),
+        forward: DVec3::new(0.0, 1.0, 0.0),
     },
     // −Y: ( a, −1, −b)
     FaceBasis {
-        right: [1.0, 0.0, 0.0],
-        down: [0.0, 0.0, -1.0],
-        forward: [0.0, -1.0, 0.0],
+        right: DVec3::new(1.0, 0.0, 0.0),
+        down: DVec3::new(0.0, 0.0, -1.0),
+        forward: DVec3::new(0.0, -1.0, 0.0),
     },
     // +Z: ( a, −b,  1)
     FaceBasis {
-        right: [1.0, 0.0, 0.0],
-        down: [0.0, -1.0, 0.0],
-        forward: [0.0, 0.0, 1.0],
+        right: DVec3::new(1.0, 0.0, 0.0),
+        down: DVec3::new(0.0, -1.0, 0.0),
+        forward: DVec3::new(0.0, 0.0, 1.0),
     },
     // −Z: (−a, −b, −1)
     FaceBasis {
-        right: [-1.0, 0.0, 0.0],
-        down: [0.0, -1.0, 0.0],
-        forward: [0.0, 0.0, -1.0],
+        right: DVec3::new(-1.0, 0.0, 0.0),
+        down: DVec3::new(0.0, -1.0, 0.0),
+        forward: DVec3::new(0.0, 0.0, -1.0),
     },
 ];
 
@@ -68,18 +70,14 @@ pub fn texel_center(i: u32, face_size: u32) -> f64 {
 
 /// Unnormalised direction of face-plane point (a, b) on `face`.
 #[inline]
-pub fn face_point(face: usize, a: f64, b: f64) -> [f64; 3] {
+pub fn face_point(face: usize, a: f64, b: f64) -> DVec3 {
     let f = &FACE_BASIS[face];
-    [
-        f.forward[0] + a * f.right[0] + b * f.down[0],
-        f.forward[1] + a * f.right[1] + b * f.down[1],
-        f.forward[2] + a * f.right[2] + b * f.down[2],
-    ]
+    f.forward + a * f.right + b * f.down
 }
 
 /// Unit direction through the centre of texel (x, y) of `face` on an N×N face.
-pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] {
-    normalize(face_point(
+pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> DVec3 {
+    unit(face_point(
         face,
         texel_center(x, face_size),
         texel_center(y, face_size),
@@ -89,8 +87,8 @@ pub fn texel_direction(face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] 
 /// The direction an output texel is filtered for, after the seam remapping `mode` (0 none,
 /// 1 stretch, 2 warp; `FixupMode::direction_mode`). Mirrored by `output_direction` in
 /// shaders/cube.wgsl.
-pub fn output_direction(face: usize, x: u32, y: u32, face_size: u32, mode: u32) -> [f64; 3] {
-    normalize(face_point(
+pub fn output_direction(face: usize, x: u32, y: u32, face_size: u32, mode: u32) -> DVec3 {
+    unit(face_point(
         face,
         remapped_coordinate(x, face_size, mode),
         remapped_coordinate(y, face_size, mode),
@@ -130,8 +128,9 @@ pub fn remapped_coordinate(i: u32, face_size: u32, mode: u32) -> f64 {
 
 /// The face a direction falls on, and its face-plane coordinates (a, b) in [−1, 1].
 /// Ties go to the first of X, Y, Z (the same rule as the texel table's corners never reach).
-pub fn direction_to_face(d: [f64; 3]) -> (usize, f64, f64) {
-    let [x, y, z] = d;
+pub fn direction_to_face(d: impl Into<DVec3>) -> (usize, f64, f64) {
+    let d: DVec3 = d.into();
+    let DVec3 { x, y, z } = d;
     let (ax, ay, az) = (x.abs(), y.abs(), z.abs());
     let face = if ax >= ay && ax >= az {
         if x >= 0.0 {
@@ -151,8 +150,8 @@ pub fn direction_to_face(d: [f64; 3]) -> (usize, f64, f64) {
         5
     };
     let f = &FACE_BASIS[face];
-    let major = dot(d, f.forward);
-    (face, dot(d, f.right) / major, dot(d, f.down) / major)
+    let major = d.dot(f.forward);
+    (face, d.dot(f.right) / major, d.dot(f.down) / major)
 }
 
 /// Solid angle of the face-plane rectangle [0, x] × [0, y] (signed), the area-element integral
@@ -177,7 +176,7 @@ pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
 /// texel's solid angle (CubeMapGen's normalizer cube).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TexelInfo {
-    pub direction: [f64; 3],
+    pub direction: DVec3,
     pub solid_angle: f64,
 }
 
@@ -203,23 +202,20 @@ pub fn texel_table(face_size: u32) -> Vec<TexelInfo> {
     table
 }
 
+/// `v` over its length. Not glam's `normalize`, which multiplies by the reciprocal: dividing
+/// rounds once per component, and every table, golden result and texel count of this project
+/// was made with it.
 #[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-pub fn normalize(v: [f64; 3]) -> [f64; 3] {
-    let len = dot(v, v).sqrt();
-    [v[0] / len, v[1] / len, v[2] / len]
+pub fn unit(v: impl Into<DVec3>) -> DVec3 {
+    let v = v.into();
+    v / v.length()
 }
 
 /// Squared chord length |a − b|² between two unit vectors: the angle-accurate inside test
 /// (1 − dot loses everything below ~0.014° in f32).
 #[inline]
-pub fn chord2(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    dot(d, d)
+pub fn chord2(a: impl Into<DVec3>, b: impl Into<DVec3>) -> f64 {
+    (a.into() - b.into()).length_squared()
 }
 
 /// Angle between unit vectors from their chord: θ = 2·asin(|a − b| / 2).
@@ -254,9 +250,9 @@ mod tests {
     #[test]
     fn basis_is_right_handed_orthonormal_and_matches_table() {
         for (face, f) in FACE_BASIS.iter().enumerate() {
-            assert_eq!(dot(f.right, f.down), 0.0);
-            assert_eq!(dot(f.right, f.forward), 0.0);
-            assert_eq!(dot(f.down, f.forward), 0.0);
+            assert_eq!(f.right.dot(f.down), 0.0);
+            assert_eq!(f.right.dot(f.forward), 0.0);
+            assert_eq!(f.down.dot(f.forward), 0.0);
             // Each face's texel centres must select that face (the Vulkan face-selection rule).
             for (x, y) in [(0, 0), (3, 0), (0, 3), (3, 3), (1, 2)] {
                 let d = texel_direction(face, x, y, 4);

@@ -2,6 +2,8 @@
 //! same cube edge when their end points coincide on the cube, and the walking order follows
 //! from which end meets which. tests/fixup.rs checks the result against `direction_to_face`.
 
+use glam::DVec3;
+
 use super::cube::{face_point, FACES};
 
 /// One of a face's four borders: Top is row y = 0, Bottom y = N−1, Left column x = 0,
@@ -60,7 +62,7 @@ pub struct FaceEdge {
 
 impl FaceEdge {
     /// The side's two end points on the cube (exact: the basis holds only 0 and ±1).
-    fn ends(self) -> [[f64; 3]; 2] {
+    fn ends(self) -> [DVec3; 2] {
         self.side.ends().map(|(a, b)| face_point(self.face, a, b))
     }
 }
@@ -139,7 +141,7 @@ impl CornerTexel {
         (self.face * n + y) * n + x
     }
 
-    fn point(&self) -> [f64; 3] {
+    fn point(&self) -> DVec3 {
         let s = |b: bool| if b { 1.0 } else { -1.0 };
         face_point(self.face, s(self.right), s(self.down))
     }
@@ -148,7 +150,7 @@ impl CornerTexel {
 /// The 8 cube corners, each as the three face corner texels that meet there (ascending face),
 /// derived from the face basis by grouping face corners that are the same point of the cube.
 pub fn cube_corners() -> Vec<[CornerTexel; 3]> {
-    let mut groups: Vec<([f64; 3], Vec<CornerTexel>)> = Vec::with_capacity(8);
+    let mut groups: Vec<(DVec3, Vec<CornerTexel>)> = Vec::with_capacity(8);
     for face in 0..FACES {
         for (right, down) in [(false, false), (true, false), (false, true), (true, true)] {
             let c = CornerTexel { face, right, down };

@@ -9,6 +9,8 @@
 //! inside texel is then visited exactly once, and the visited set is the inside set up to a
 //! sliver of margin.
 
+use glam::DVec3;
+
 /// The cone as the region logic sees it: slightly inflated so that f32 rounding in the shader
 /// can never push an inside texel out of its region.
 #[derive(Clone, Copy, Debug)]
@@ -79,8 +81,12 @@ pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, 
 
 /// Range of face-plane row coordinates b in [−1, 1] that the cone reaches on one face, for the
 /// local axis c = (cx, cy, cz) (right, down, normal components). Empty when lo > hi.
-pub fn face_rows(c: [f64; 3], cone: &RegionCone) -> (f64, f64) {
-    let [cx, cy, cz] = c;
+pub fn face_rows(c: DVec3, cone: &RegionCone) -> (f64, f64) {
+    let DVec3 {
+        x: cx,
+        y: cy,
+        z: cz,
+    } = c;
     let (mut lo, mut hi) = (UNBOUNDED, -UNBOUNDED);
     let mut include = |v0: f64, v1: f64| {
         lo = lo.min(v0);

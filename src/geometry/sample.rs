@@ -3,6 +3,8 @@
 //! corner the mean of the three corner texels, as ARB_seamless_cube_map says) sees it. Used by
 //! the lat-long writer, the previews and the spheres demo.
 
+use glam::DVec3;
+
 use super::cube;
 use super::cubemap::CubeLevel;
 use super::edges::{self, CubeEdge, FaceSide};
@@ -17,7 +19,7 @@ pub enum Sampler {
 }
 
 /// Bilinear sample of `level` in direction `d` (need not be unit length).
-pub fn sample(level: &CubeLevel, d: [f64; 3], sampler: Sampler) -> [f64; 3] {
+pub fn sample(level: &CubeLevel, d: impl Into<DVec3>, sampler: Sampler) -> [f64; 3] {
     let n = level.face_size as i64;
     let (face, a, b) = cube::direction_to_face(d);
     // Continuous texel coordinates: texel i's centre at i.

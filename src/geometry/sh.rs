@@ -23,6 +23,8 @@
 
 use serde::Serialize;
 
+use glam::DVec3;
+
 use super::cube;
 use super::cubemap::CubeLevel;
 
@@ -69,8 +71,8 @@ pub fn basis_factors(order: u32) -> Vec<f64> {
 
 /// All real SH basis functions up to `order` at unit direction `d`, written to `out`
 /// (length at least (order+1)²). Mirrored by `sh_basis` in shaders/sh.wgsl.
-pub fn basis(order: u32, d: [f64; 3], out: &mut [f64]) {
-    let [x, y, z] = d;
+pub fn basis(order: u32, d: impl Into<DVec3>, out: &mut [f64]) {
+    let DVec3 { x, y, z } = d.into();
     let factors = basis_factors(order);
     // (x + iy)^m = sin^m θ · e^{imφ}; Q_l^m = P_l^m(z) / sin^m θ, a polynomial in z.
     let (mut re, mut im) = (1.0f64, 0.0f64);
@@ -142,13 +144,13 @@ impl ShCoefficients {
     }
 
     /// Irradiance E(n) at unit direction `n` (RGB).
-    pub fn irradiance_at(&self, n: [f64; 3]) -> [f64; 3] {
-        eval(&self.irradiance(), self.order, n)
+    pub fn irradiance_at(&self, n: impl Into<DVec3>) -> [f64; 3] {
+        eval(&self.irradiance(), self.order, n.into())
     }
 
     /// Radiance reconstructed from the truncated expansion at `d` (RGB).
-    pub fn radiance_at(&self, d: [f64; 3]) -> [f64; 3] {
-        eval(&self.radiance, self.order, d)
+    pub fn radiance_at(&self, d: impl Into<DVec3>) -> [f64; 3] {
+        eval(&self.radiance, self.order, d.into())
     }
 
     /// A small cube of E/π (cosine-weighted average radiance; multiply by albedo), alpha 1.
@@ -212,7 +214,7 @@ pub struct ShJson {
     pub irradiance_over_pi: Vec<[f64; 3]>,
 }
 
-fn eval(coeffs: &[[f64; 3]], order: u32, d: [f64; 3]) -> [f64; 3] {
+fn eval(coeffs: &[[f64; 3]], order: u32, d: DVec3) -> [f64; 3] {
     let mut y = vec![0.0; coefficient_count(order)];
     basis(order, d, &mut y);
     let mut v = [0.0f64; 3];

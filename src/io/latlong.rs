@@ -3,6 +3,8 @@
 
 use std::f64::consts::PI;
 
+use glam::DVec3;
+
 use super::Image;
 use crate::geometry::sample::{sample, Sampler};
 use crate::CubeLevel;
@@ -56,12 +58,12 @@ impl LatLongConvention {
     }
 
     /// Unit direction of (u, v) ∈ [0, 1]² in this convention.
-    pub fn direction(self, u: f64, v: f64) -> [f64; 3] {
+    pub fn direction(self, u: f64, v: f64) -> DVec3 {
         latlong_direction(u - self.u_shift(), v)
     }
 
     /// (u, v) of a direction (any length > 0) in this convention; u ∈ [0, 1), v ∈ [0, 1].
-    pub fn uv(self, d: [f64; 3]) -> (f64, f64) {
+    pub fn uv(self, d: impl Into<DVec3>) -> (f64, f64) {
         let (u, v) = direction_to_latlong(d);
         (wrap01(u + self.u_shift()), v)
     }
@@ -81,18 +83,18 @@ pub(crate) fn wrap01(x: f64) -> f64 {
 
 /// Unit direction of lat-long coordinates (u, v) ∈ [0, 1]² in the default convention:
 /// u = ½ + atan2(z, x)/2π, v = acos(y)/π (v = 0 is +Y, the top row).
-pub fn latlong_direction(u: f64, v: f64) -> [f64; 3] {
+pub fn latlong_direction(u: f64, v: f64) -> DVec3 {
     let phi = 2.0 * PI * (u - 0.5);
     let theta = PI * v;
     let (sin_theta, cos_theta) = theta.sin_cos();
-    [sin_theta * phi.cos(), cos_theta, sin_theta * phi.sin()]
+    DVec3::new(sin_theta * phi.cos(), cos_theta, sin_theta * phi.sin())
 }
 
 /// Lat-long coordinates (u, v) of a direction (any length > 0) in the default convention;
 /// u ∈ (0, 1], v ∈ [0, 1]. The polar angle comes from atan2(|xz|, y), not acos(y): acos loses
 /// half the digits near the poles, where cube texels of large faces are smallest.
-pub fn direction_to_latlong(d: [f64; 3]) -> (f64, f64) {
-    let [x, y, z] = d;
+pub fn direction_to_latlong(d: impl Into<DVec3>) -> (f64, f64) {
+    let DVec3 { x, y, z } = d.into();
     let u = 0.5 + z.atan2(x) / (2.0 * PI);
     let v = x.hypot(z).atan2(y) / PI;
     (u, v)
@@ -128,10 +130,9 @@ mod tests {
 
     #[test]
     fn conventions_put_the_documented_direction_at_u0_and_the_centre() {
-        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
-        let x = [1.0, 0.0, 0.0];
-        let z = [0.0, 0.0, 1.0];
-        let neg = |d: [f64; 3]| d.map(|c| -c);
+        let close = |a: DVec3, b: DVec3| (a - b).abs().max_element() < 1e-12;
+        let (x, z) = (DVec3::X, DVec3::Z);
+        let neg = |d: DVec3| -d;
         // (convention, u = 0, u = ¼, u = ½)
         let table = [
             (LatLongConvention::Gltf, neg(x), neg(z), x),
@@ -143,7 +144,7 @@ mod tests {
             assert!(close(c.direction(0.0, 0.5), at0), "{c:?}");
             assert!(close(c.direction(0.25, 0.5), at_quarter), "{c:?}");
             assert!(close(c.direction(0.5, 0.5), at_half), "{c:?}");
-            assert!(close(c.direction(0.7, 0.0), [0.0, 1.0, 0.0]), "{c:?}");
+            assert!(close(c.direction(0.7, 0.0), DVec3::Y), "{c:?}");
             for &(u, v) in &[(0.01, 0.3), (0.5, 0.5), (0.9, 0.99), (0.26, 0.7)] {
                 let (u2, v2) = c.uv(c.direction(u, v));
                 assert!((u2 - u).abs() < 1e-12 && (v2 - v).abs() < 1e-12, "{c:?}");
@@ -189,7 +190,7 @@ mod tests {
         for &u in &[0.01, 0.25, 0.5, 0.75, 0.999, 1.0] {
             for &v in &[1e-9, 0.01, 0.3, 0.5, 0.9, 1.0 - 1e-9] {
                 let d = latlong_direction(u, v);
-                assert!((crate::geometry::cube::dot(d, d) - 1.0).abs() < 1e-14);
+                assert!((d.length_squared() - 1.0).abs() < 1e-14);
                 let (u2, v2) = direction_to_latlong(d);
                 assert!(
                     (u2 - u).abs() < 1e-12 && (v2 - v).abs() < 1e-12,
@@ -198,7 +199,7 @@ mod tests {
             }
         }
         // The convention itself: centre of the map looks down +X, u = ¾ is +Z, top row is +Y.
-        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-12);
+        let close = |a: DVec3, b: [f64; 3]| (a - DVec3::from_array(b)).abs().max_element() < 1e-12;
         assert!(close(latlong_direction(0.5, 0.5), [1.0, 0.0, 0.0]));
         assert!(close(latlong_direction(0.75, 0.5), [0.0, 0.0, 1.0]));
         assert!(close(latlong_direction(0.0, 0.5), [-1.0, 0.0, 0.0]));

@@ -5,6 +5,8 @@
 use std::borrow::Cow;
 use std::f64::consts::PI;
 
+use glam::DVec3;
+
 use super::latlong::{direction_to_latlong, wrap01, LatLongConvention};
 use super::Image;
 use crate::geometry::cube::{face_point, FACES, FACE_BASIS};
@@ -119,10 +121,10 @@ impl FaceTaps {
             step,
             columns: None,
         };
-        if FACE_BASIS[face].down == [0.0, -1.0, 0.0] {
+        if FACE_BASIS[face].down == DVec3::NEG_Y {
             let columns = (0..n * taps)
                 .map(|i| {
-                    let [x, _, z] = face_point(face, this.coord(i), 0.0);
+                    let DVec3 { x, z, .. } = face_point(face, this.coord(i), 0.0);
                     let (u, _) = direction_to_latlong([x, 0.0, z]);
                     (u, (x * x + z * z).sqrt())
                 })

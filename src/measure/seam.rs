@@ -5,6 +5,7 @@
 //! 12 edges × N texels, face corners included): a sampler that cannot filter across faces
 //! shows each face's border texel up to the edge, so their difference is the step it draws.
 
+use glam::DVec3;
 use serde::Serialize;
 
 use crate::geometry::cube::FACES;
@@ -67,8 +68,8 @@ pub fn stretch_scale(face_size: u32) -> f64 {
 
 /// The direction to give a plain cube sampler for lookup direction `d` on an N×N level baked
 /// with `--fixup stretch` (Castaño's `fix_cube_lookup`).
-pub fn stretch_lookup(d: [f64; 3], face_size: u32) -> [f64; 3] {
-    scale_minor(d, |s| s * stretch_scale(face_size))
+pub fn stretch_lookup(d: impl Into<DVec3>, face_size: u32) -> DVec3 {
+    scale_minor(d.into(), |s| s * stretch_scale(face_size))
 }
 
 /// Inverse of the warp s' = a·s³ + s, a = N²/(N−1)³, by the real root of the cubic:
@@ -86,18 +87,24 @@ pub fn unwarp(s_warped: f64, face_size: u32) -> f64 {
 
 /// The direction to give a plain cube sampler for lookup direction `d` on an N×N level baked
 /// with `--fixup warp`: each non-major face coordinate unwarped (see [`unwarp`]).
-pub fn warp_lookup(d: [f64; 3], face_size: u32) -> [f64; 3] {
-    scale_minor(d, |s| unwarp(s, face_size))
+pub fn warp_lookup(d: impl Into<DVec3>, face_size: u32) -> DVec3 {
+    scale_minor(d.into(), |s| unwarp(s, face_size))
 }
 
 /// Applies `f` to the face-plane coordinates (minor / |major|) of `d`, keeping the major axis.
-fn scale_minor(d: [f64; 3], f: impl Fn(f64) -> f64) -> [f64; 3] {
-    let m = d[0].abs().max(d[1].abs()).max(d[2].abs());
+fn scale_minor(d: DVec3, f: impl Fn(f64) -> f64) -> DVec3 {
+    let m = d.abs().max_element();
     if m == 0.0 {
         return d;
     }
     // The first of x, y, z with the largest magnitude is the major axis (direction_to_face's
     // tie rule).
     let major = (0..3).find(|&i| d[i].abs() == m).unwrap_or(0);
-    std::array::from_fn(|i| if i == major { d[i] } else { f(d[i] / m) * m })
+    DVec3::from_array(std::array::from_fn(|i| {
+        if i == major {
+            d[i]
+        } else {
+            f(d[i] / m) * m
+        }
+    }))
 }

@@ -10,6 +10,8 @@
 
 use super::picture::{text_width, Picture};
 use super::tone::{auto_exposure, srgb8, tone_map};
+use glam::DVec3;
+
 use crate::exec::Executor;
 use crate::geometry::cube;
 use crate::geometry::cubemap::CubeLevel;
@@ -170,14 +172,14 @@ pub fn render_panel(
     options: &PreviewOptions,
 ) -> Panel {
     let size = options.panel_px;
-    let forward = cube::normalize(options.look);
-    let up_hint = if forward[1].abs() > 0.99 {
-        [0.0, 0.0, 1.0]
+    let forward = cube::unit(options.look);
+    let up_hint = if forward.y.abs() > 0.99 {
+        DVec3::Z
     } else {
-        [0.0, 1.0, 0.0]
+        DVec3::Y
     };
-    let right = cube::normalize(cross(forward, up_hint));
-    let up = cross(right, forward);
+    let right = cube::unit(forward.cross(up_hint));
+    let up = right.cross(forward);
     let half = (0.5 * options.fov_deg).to_radians().tan();
     let mut rgb = Vec::with_capacity((size * size) as usize);
     let mut face = Vec::with_capacity((size * size) as usize);
@@ -185,20 +187,12 @@ pub fn render_panel(
         for px in 0..size {
             let sx = (2.0 * (px as f64 + 0.5) / size as f64 - 1.0) * half;
             let sy = (1.0 - 2.0 * (py as f64 + 0.5) / size as f64) * half;
-            let d: [f64; 3] = std::array::from_fn(|c| forward[c] + sx * right[c] + sy * up[c]);
+            let d = forward + sx * right + sy * up;
             rgb.push(tone_map(sample(level, d, sampler), exposure));
             face.push(cube::direction_to_face(d).0 as u8);
         }
     }
     Panel { size, rgb, face }
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 /// Display-value steps at the face seams of a panel. A picture without a seam changes across

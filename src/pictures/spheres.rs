@@ -2,14 +2,18 @@
 //! roughness 0…1 lit by a baked cube, each pixel reading the level its roughness maps to
 //! (Isidoro & Mitchell's per-pixel selective blurring), against the background itself.
 
+use glam::DVec3;
+
 use super::picture::Picture;
 use super::tone::tone_map8;
+use crate::geometry::cube::unit;
 use crate::geometry::sample::{sample, Sampler};
 use crate::plan::Plan;
 use crate::{Cubemap, Result};
 
 /// Seamless trilinear lookup: bilinear across faces on the two levels around `level`, blended.
-pub fn sample_level(cube: &Cubemap, d: [f64; 3], level: f64) -> [f64; 3] {
+pub fn sample_level(cube: &Cubemap, d: impl Into<DVec3>, level: f64) -> [f64; 3] {
+    let d = d.into();
     let last = (cube.levels.len() - 1) as f64;
     let l = level.clamp(0.0, last);
     let (l0, t) = (l.floor() as usize, l - l.floor());
@@ -77,7 +81,7 @@ pub fn render(
             let r2 = sx * sx + sy * sy;
             let colour = if r2 >= 1.0 {
                 // Background: the environment straight behind, at level 0.
-                let d = normalize([x * 0.5, y * 0.5, -1.0]);
+                let d = unit([x * 0.5, y * 0.5, -1.0]);
                 sample_level(cube, d, 0.0)
             } else {
                 let n = [sx, sy, (1.0 - r2).sqrt()];
@@ -92,7 +96,7 @@ pub fn render(
                 let spread = 2.0 / (1.0 - r2).sqrt().max(1e-3) * 2.0 / (0.9 * size as f64);
                 let own = (spread * n0 / 2.0).log2().max(0.0);
                 let level = own.max(roughness_level(plan, roughness));
-                sample_level(cube, normalize(r), level)
+                sample_level(cube, unit(r), level)
             };
             pic.put(px, py, tone_map8(colour, exposure));
         }
@@ -106,9 +110,4 @@ pub fn render(
         pic.text(k * size + 4, 4, &format!("R={roughness:.2}"), 1);
     }
     Ok(pic)
-}
-
-fn normalize(v: [f64; 3]) -> [f64; 3] {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / l, v[1] / l, v[2] / l]
 }

@@ -8,6 +8,8 @@
 //! by the texel's solid angle. The cone's per-face regions (see `region`) keep the walk to the
 //! texels that matter, each visited once.
 
+use glam::DVec3;
+
 use crate::geometry::cube::{self, TexelInfo, FACE_BASIS};
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::region::{self, RegionCone};
@@ -78,9 +80,9 @@ pub struct Moments<'a> {
 /// Where a pyramid texel's energy sits and how the lobe widens for it: the energy centroid and
 /// 1/(1 + n·v), v the energy's per-axis angular variance about the centroid
 /// ([`reduce::moments_final`](super::reduce::moments_final)). Mirrors moment_tap in gather.wgsl.
-pub fn moment_tap(m: [f64; 4], n: f64) -> ([f64; 3], f64) {
+pub fn moment_tap(m: [f64; 4], n: f64) -> (DVec3, f64) {
     let [x, y, z, v] = super::reduce::moments_final(m);
-    ([x, y, z], 1.0 / (1.0 + n * v))
+    (DVec3::new(x, y, z), 1.0 / (1.0 + n * v))
 }
 
 /// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.
@@ -92,7 +94,7 @@ pub fn gather(
     cone: &RegionCone,
     solid_angle_weighting: bool,
     moments: Option<Moments>,
-    axis: [f64; 3],
+    axis: DVec3,
     walk: Walk,
 ) -> ([f64; 4], TapCounts) {
     let n = src.face_size;
@@ -123,11 +125,11 @@ pub fn gather(
         }
     };
     for (face, basis) in FACE_BASIS.iter().enumerate() {
-        let local = [
-            cube::dot(axis, basis.right),
-            cube::dot(axis, basis.down),
-            cube::dot(axis, basis.forward),
-        ];
+        let local = DVec3::new(
+            axis.dot(basis.right),
+            axis.dot(basis.down),
+            axis.dot(basis.forward),
+        );
         let (row_first, row_last) = if walk == Walk::AllTexels || cone.whole_faces {
             (0, n as i64 - 1)
         } else {
@@ -175,7 +177,7 @@ pub fn gather(
 }
 
 /// Index of the texel whose footprint holds direction `d`. Mirrors `nearest_texel` in cube.wgsl.
-pub fn nearest_texel(d: [f64; 3], n: u32) -> usize {
+pub fn nearest_texel(d: DVec3, n: u32) -> usize {
     let (face, a, b) = cube::direction_to_face(d);
     let to_index =
         |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;

@@ -1,5 +1,7 @@
 //! One level of the source pyramid in f64. Mirrors shaders/reduce.wgsl.
 
+use glam::DVec3;
+
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::CubeLevel;
 
@@ -98,7 +100,7 @@ pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
 /// centroid and v = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it.
 /// Mirrors `moments_final` in shaders/reduce.wgsl.
 pub fn moments_final(m: [f64; 4]) -> [f64; 4] {
-    let len = cube::dot([m[0], m[1], m[2]], [m[0], m[1], m[2]]).sqrt();
+    let len = DVec3::new(m[0], m[1], m[2]).length();
     let v = (1.0 - len / m[3]).max(0.0);
     [m[0] / len, m[1] / len, m[2] / len, v]
 }

@@ -12,6 +12,7 @@ use cubefilter::gpu::Gpu;
 use cubefilter::io::SanitizeOptions;
 use cubefilter::job::InputReport;
 use cubefilter::{CubeLevel, Cubemap};
+use glam::DVec3;
 
 /// Set (CI sets it) to turn "no adapter" from a loud skip into a failure.
 pub const REQUIRE_GPU_VAR: &str = "CUBEFILTER_REQUIRE_GPU";
@@ -111,7 +112,8 @@ pub fn assert_all_finite_non_negative(what: &str, cube: &Cubemap) {
 // Orientation probes: cubes whose texels say where they are.
 
 /// 1 + the unit direction `d`: positive, so that sanitizing (negatives → 0) leaves it be.
-pub fn encode_direction(d: [f64; 3]) -> [f32; 4] {
+pub fn encode_direction(d: impl Into<DVec3>) -> [f32; 4] {
+    let d = d.into();
     [
         (1.0 + d[0]) as f32,
         (1.0 + d[1]) as f32,
@@ -121,8 +123,8 @@ pub fn encode_direction(d: [f64; 3]) -> [f32; 4] {
 }
 
 /// The direction `encode_direction` stored in a texel.
-pub fn decode_direction(t: [f32; 4]) -> [f64; 3] {
-    [t[0] as f64 - 1.0, t[1] as f64 - 1.0, t[2] as f64 - 1.0]
+pub fn decode_direction(t: [f32; 4]) -> DVec3 {
+    DVec3::new(t[0] as f64 - 1.0, t[1] as f64 - 1.0, t[2] as f64 - 1.0)
 }
 
 /// Face id, x and y of every texel: a misplaced, flipped or rotated tile shows at once.
@@ -131,11 +133,9 @@ pub fn face_id_cube(n: u32) -> CubeLevel {
 }
 
 /// The angle between two directions (not necessarily unit), in radians, from the chord.
-pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
-    use cubefilter::geometry::cube::normalize;
-    let (a, b) = (normalize(a), normalize(b));
-    let c2: f64 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
-    2.0 * (c2.sqrt() / 2.0).asin()
+pub fn angle_between(a: impl Into<DVec3>, b: impl Into<DVec3>) -> f64 {
+    use cubefilter::geometry::cube::{chord2, unit};
+    2.0 * (chord2(unit(a), unit(b)).sqrt() / 2.0).asin()
 }
 
 /// Where comparisons leave their images.
