@@ -10,6 +10,7 @@ use clap::Parser;
 use cli::args::{Cli, Command};
 
 fn main() -> ExitCode {
+    quiet_device_select();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake(a) => cli::bake::run_bake(a),
@@ -23,5 +24,15 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Turns off Mesa's device-select Vulkan layer unless the user set `NODEVICE_SELECT`: cubefilter
+/// picks its adapter itself (`WGPU_ADAPTER_NAME`, else discrete first), and the layer only asks
+/// the display server which device to put first — printing "error: XDG_RUNTIME_DIR is invalid
+/// or not set" twice on every run where there is none (CI, ssh). Set here, before any thread.
+fn quiet_device_select() {
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
     }
 }

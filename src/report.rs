@@ -6,6 +6,16 @@ use serde::Serialize;
 use crate::measure::seam::SeamStats;
 use crate::plan::{Kernel, LevelPlan, Source};
 
+/// What a running bake tells its caller.
+#[derive(Clone, Copy, Debug)]
+pub enum Progress<'a> {
+    /// `fraction` (0..=1) of level `level`'s gather is done: the GPU executor says so after
+    /// every submission, so that a long level shows movement.
+    Work { level: u32, fraction: f64 },
+    /// A level is finished.
+    Level(&'a LevelReport),
+}
+
 /// What one gather visited.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TapCounts {

@@ -19,13 +19,14 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
         memory.peak_bytes >= 6 * level0 && memory.peak_bytes < 8 * level0,
         "{memory:?}"
     );
-    // WebGPU's default 256 MiB per buffer: refused, naming sizes and what to do.
+    // WebGPU's default 256 MiB per buffer: refused, naming sizes and the largest power-of-two
+    // --size that fits (1672² would, but sizes are powers of two everywhere else).
     let err = memory
         .check(256 << 20, "test adapter")
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("1536 MiB") && err.contains("256 MiB") && err.contains("--size 1672"),
+        err.contains("1536 MiB") && err.contains("256 MiB") && err.contains("--size 1024 or less"),
         "{err}"
     );
     assert!(

@@ -1,29 +1,78 @@
 //! `cubefilter bake`: flags to job options, a progress bar, the printed result.
+use std::io::IsTerminal;
 use std::path::Path;
 
 use cubefilter::exec::Executor;
-use cubefilter::gpu::GpuOptions;
+use cubefilter::gpu::{GpuOptions, MemoryPlan};
 use cubefilter::io::{Layout, OutputFormat, SanitizeOptions};
 use cubefilter::job::{
     self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, OutputOptions,
 };
 use cubefilter::plan::{Plan, Settings};
-use cubefilter::report::level_table;
+use cubefilter::report::{level_table, LevelReport};
 use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BakeArgs};
 use super::{executor, DEFAULT_INPUT};
 
-fn progress_bar(levels: usize) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(levels as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} level {pos}/{len} [{bar:30}] {elapsed} {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    bar
+/// Steps of the progress bar per level.
+const STEPS: u64 = 1000;
+
+/// How a bake shows its progress: a bar that moves with every GPU submission on a terminal,
+/// one line per finished level where stderr is not one (CI logs).
+struct Feedback {
+    bar: Option<indicatif::ProgressBar>,
+    levels: u32,
+}
+
+impl Feedback {
+    fn start(levels: usize) -> Feedback {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(levels as u64 * STEPS);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} [{bar:30}] {elapsed} {msg}")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            bar
+        });
+        Feedback {
+            bar,
+            levels: levels as u32,
+        }
+    }
+
+    fn work(&self, level: u32, fraction: f64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(
+                level as u64 * STEPS + (fraction.clamp(0.0, 1.0) * STEPS as f64) as u64,
+            );
+            bar.set_message(format!("level {}/{}", level + 1, self.levels));
+        }
+    }
+
+    fn level(&self, l: &LevelReport) {
+        let line = format!(
+            "level {}/{}: {}² done in {:.0} ms",
+            l.level + 1,
+            self.levels,
+            l.face_size,
+            l.milliseconds
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position((l.level as u64 + 1) * STEPS);
+                bar.set_message(line);
+            }
+            None => eprintln!("{line}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
@@ -57,17 +106,19 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
     let jobs = job::plan_jobs(&destinations, Path::new(DEFAULT_INPUT))?;
     let (load, outputs) = load_and_output_options(&args)?;
     if args.dry_run {
+        // From the headers alone: no pixel is decoded or resampled, at any --size.
         for job in &jobs {
-            let (base, input) = job::load_input_with(&job.input, &load)?;
-            let plan = Plan::new(base.face_size, &settings)?;
+            let input = job::input::probe_input(&job.input, &load)?;
+            let plan = Plan::new(input.face_size, &settings)?;
             println!(
                 "input {} ({}×{} {}), cube {}²",
                 job.input.display(),
                 input.width,
                 input.height,
                 input.layout,
-                base.face_size
+                input.face_size
             );
+            println!("{}", MemoryPlan::new(&plan));
             print!("{}", plan.table());
         }
         return Ok(());
@@ -82,10 +133,13 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         clamp: args.clamp,
     };
     if let [job] = &jobs[..] {
-        // A bad input fails before a directory is made or a device opened.
+        // A bad header fails before a device is opened, and the plan's memory is checked
+        // against the device before any pixel is decoded or resampled.
+        let shape = job::input::probe_input(&job.input, &load)?;
+        let executor = executor(args.backend, gpu_options)?;
+        executor.check_plan(&Plan::new(shape.face_size, &settings)?)?;
         let input = job::load_input_with(&job.input, &load)?;
         job::bake::prepare_directories(&jobs)?;
-        let executor = executor(args.backend, gpu_options)?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
             size: args.irradiance_size,
@@ -96,10 +150,20 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
     job::bake::prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
     let executor = executor(args.backend, gpu_options)?;
+    bake_all(&jobs, &load, executor.as_ref(), &ctx)
+}
+
+/// Bakes every job on one executor, each input's failure reported and the others still baked.
+fn bake_all(
+    jobs: &[BakeJob],
+    load: &LoadOptions,
+    executor: &dyn Executor,
+    ctx: &BakeContext,
+) -> Result<()> {
     let mut failed = Vec::new();
-    for job in &jobs {
-        let result = job::load_input_with(&job.input, &load)
-            .and_then(|input| bake_and_print(job, input, executor.as_ref(), &ctx, None));
+    for job in jobs {
+        let result = job::load_input_with(&job.input, load)
+            .and_then(|input| bake_and_print(job, input, executor, ctx, None));
         if let Err(e) = result {
             eprintln!("error: {}: {e}", job.input.display());
             failed.push(job.input.display().to_string());
@@ -174,7 +238,7 @@ fn bake_and_print(
 ) -> Result<()> {
     let s = input.1.sanitize;
     let face_size = input.0.face_size;
-    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut feedback: Option<Feedback> = None;
     let outcome = job::bake_one(
         job,
         input,
@@ -195,19 +259,15 @@ fn bake_and_print(
                     job.input.display(),
                     plan.levels.len(),
                 );
-                bar = Some(progress_bar(plan.levels.len()));
+                feedback = Some(Feedback::start(plan.levels.len()));
             }
-            BakeEvent::Level(l) => {
-                if let Some(bar) = &bar {
-                    bar.set_message(format!("{}² done in {:.0} ms", l.face_size, l.milliseconds));
-                    bar.inc(1);
-                }
+            BakeEvent::Work { level, fraction } => {
+                feedback.iter().for_each(|f| f.work(level, fraction))
             }
+            BakeEvent::Level(l) => feedback.iter().for_each(|f| f.level(l)),
         },
     );
-    if let Some(bar) = bar {
-        bar.finish_and_clear();
-    }
+    feedback.iter().for_each(Feedback::finish);
     let outcome = outcome?;
     let report = &outcome.report;
     if report.encode.clamped > 0 {

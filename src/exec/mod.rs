@@ -5,8 +5,9 @@
 
 pub mod walk;
 
+use crate::io;
 use crate::plan::Plan;
-use crate::report::LevelReport;
+use crate::report::{LevelReport, Progress};
 use crate::{CubeLevel, Cubemap, Error, Result};
 
 /// Runs plans. Implementations check what they are given ([`check_base`]) before any work.
@@ -20,12 +21,32 @@ pub trait Executor {
         Ok(())
     }
 
+    /// Fails, before any pixel work, where `plan` cannot run here (the memory it needs against
+    /// the device's limits). A bake checks this itself.
+    fn check_plan(&self, _plan: &Plan) -> Result<()> {
+        Ok(())
+    }
+
     /// Runs `plan` over `base`; `progress` hears each finished level.
     fn bake(
         &self,
         base: &CubeLevel,
         plan: &Plan,
         progress: &mut dyn FnMut(&LevelReport),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        self.bake_with_progress(base, plan, &mut |p| {
+            if let Progress::Level(l) = p {
+                progress(l)
+            }
+        })
+    }
+
+    /// [`bake`](Self::bake), hearing also how far each level's gather is ([`Progress::Work`]).
+    fn bake_with_progress(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)>;
 
     /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m; the
@@ -33,23 +54,68 @@ pub trait Executor {
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>>;
 }
 
-/// Checks that `base` is what `plan` was made for: a whole cube of the plan's face size.
+/// Checks that `base` is what `plan` was made for: a whole cube of the plan's face size, every
+/// RGB value finite, non-negative and at most [`io::MAX_VALUE`] (what `io::sanitize` makes of
+/// any input; the shaders assume it, and one NaN or negative texel would spread into every
+/// level).
 pub fn check_base(base: &CubeLevel, plan: &Plan) -> Result<()> {
-    let want = crate::geometry::cube::FACES * (base.face_size as usize).pow(2);
-    if base.texels.len() != want {
-        return Err(Error::InvalidInput(format!(
-            "a {0}² cube holds {want} texels (6·{0}²), but this one has {1}",
-            base.face_size,
-            base.texels.len()
-        )));
-    }
+    check_size(base)?;
     if base.face_size != plan.base_size {
         return Err(Error::InvalidInput(format!(
             "the plan was made for {}² faces but the cube has {}² faces: make the plan with Plan::new(cube.face_size, …)",
             plan.base_size, base.face_size
         )));
     }
+    check_values(base)
+}
+
+/// Checks that `level` is a whole cube (6·N² texels, N ≥ 1) whose RGB values are finite,
+/// non-negative and at most [`io::MAX_VALUE`].
+pub fn check_level(level: &CubeLevel) -> Result<()> {
+    check_size(level)?;
+    check_values(level)
+}
+
+fn check_size(level: &CubeLevel) -> Result<()> {
+    let want = crate::geometry::cube::FACES * (level.face_size as usize).pow(2);
+    if level.face_size == 0 || level.texels.len() != want {
+        return Err(Error::InvalidInput(format!(
+            "a {0}² cube holds {want} texels (6·{0}²), but this one has {1}",
+            level.face_size,
+            level.texels.len()
+        )));
+    }
     Ok(())
+}
+
+/// Fails on the first texel whose RGB is not finite, negative or above [`io::MAX_VALUE`],
+/// naming it and counting the others.
+fn check_values(level: &CubeLevel) -> Result<()> {
+    let bad = |v: f32| !(0.0..=io::MAX_VALUE).contains(&v);
+    let mut count = 0usize;
+    let mut first = None;
+    for (i, t) in level.texels.iter().enumerate() {
+        if t[..3].iter().any(|&v| bad(v)) {
+            count += 1;
+            first.get_or_insert((i, *t));
+        }
+    }
+    match first {
+        None => Ok(()),
+        Some((i, t)) => {
+            let n2 = (level.face_size as usize).pow(2);
+            let (face, rem) = (i / n2, i % n2);
+            let n = level.face_size as usize;
+            Err(Error::InvalidInput(format!(
+                "{count} texels hold NaN, infinite, negative or values above {:e} (first: face {} x {} y {} = {:?}): sanitize the cube first (cubefilter::io::sanitize, or job::bake_faces, which does)",
+                io::MAX_VALUE,
+                crate::geometry::cube::FACE_NAMES[face],
+                rem % n,
+                rem / n,
+                &t[..3]
+            )))
+        }
+    }
 }
 
 /// Checks an SH order before any work: at most `geometry::sh::MAX_ORDER`.

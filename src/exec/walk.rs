@@ -10,7 +10,7 @@ use std::time::Instant;
 use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
 use crate::measure::seam::seam_stats;
 use crate::plan::{LevelPlan, Pass, Plan, Source};
-use crate::report::{LevelReport, TapCounts};
+use crate::report::{LevelReport, Progress, TapCounts};
 
 /// The passes of one executor. Each method is one WGSL pass (or its f64 mirror); sizes are
 /// face sizes.
@@ -52,12 +52,13 @@ pub trait Passes {
         size: u32,
         solid_angle: bool,
     ) -> Result<Self::Level, Self::Error>;
-    /// The gather of level `lp` over its weighted source.
+    /// The gather of level `lp` over its weighted source; `work` hears the fraction done.
     fn gather(
         &mut self,
         lp: &LevelPlan,
         weighted: &Self::Level,
         moments: Option<&Self::Moments>,
+        work: &mut dyn FnMut(f64),
     ) -> Result<(Self::Level, TapCounts), Self::Error>;
     /// The edge fixup of level `lp`, in place.
     fn fixup(&mut self, level: &mut Self::Level, lp: &LevelPlan) -> Result<(), Self::Error>;
@@ -138,12 +139,12 @@ impl<P: Passes> Kept<P> {
     }
 }
 
-/// Runs `plan` over `base` with `passes`; `progress` hears each finished level.
+/// Runs `plan` over `base` with `passes`; `progress` hears each level's work and its end.
 pub fn walk<P: Passes>(
     passes: &mut P,
     base: &CubeLevel,
     plan: &Plan,
-    progress: &mut dyn FnMut(&LevelReport),
+    progress: &mut dyn FnMut(Progress),
 ) -> Result<(Cubemap, Vec<LevelReport>), P::Error> {
     let mut kept = Kept::<P> {
         base: passes.upload(base)?,
@@ -158,14 +159,21 @@ pub fn walk<P: Passes>(
     let mut reports = Vec::with_capacity(plan.levels.len());
     for lp in &plan.levels {
         let start = Instant::now();
-        let (texels, level, counts, seam_before) = run_level(passes, &mut kept, base, lp)?;
+        let mut work = |fraction| {
+            progress(Progress::Work {
+                level: lp.level,
+                fraction,
+            })
+        };
+        let (texels, level, counts, seam_before) =
+            run_level(passes, &mut kept, base, lp, &mut work)?;
         let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
         if !lp.copy_source {
             report.schedule = passes.schedule_name(lp);
         }
         report.seam_before = seam_before;
         report.seam_after = Some(seam_stats(&texels));
-        progress(&report);
+        progress(Progress::Level(&report));
         reports.push(report);
         levels.push(texels);
         // Keep a level only if a later level gathers from it.
@@ -194,6 +202,7 @@ fn run_level<P: Passes>(
     kept: &mut Kept<P>,
     base: &CubeLevel,
     lp: &LevelPlan,
+    work: &mut dyn FnMut(f64),
 ) -> Result<LevelResult<P>, P::Error> {
     let n = lp.face_size;
     let mut level: Option<P::Level> = None;
@@ -211,7 +220,7 @@ fn run_level<P: Passes>(
                     Source::Pyramid(p) if lp.moments => kept.moment_taps.get(&p),
                     _ => None,
                 };
-                let (l, c) = passes.gather(lp, &kept.weighted[&lp.source], moments)?;
+                let (l, c) = passes.gather(lp, &kept.weighted[&lp.source], moments, work)?;
                 level = Some(l);
                 counts = c;
             }

@@ -4,7 +4,7 @@
 use crate::exec::walk::{walk, Passes};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{LevelPlan, Plan};
-use crate::report::{LevelReport, TapCounts};
+use crate::report::{LevelReport, Progress, TapCounts};
 use crate::{Error, Result};
 
 use super::device::checked;
@@ -20,20 +20,41 @@ impl Gpu {
         options: &GpuOptions,
         progress: &mut dyn FnMut(&LevelReport),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        self.bake_with_progress(base, plan, options, &mut |p| {
+            if let Progress::Level(l) = p {
+                progress(l)
+            }
+        })
+    }
+
+    /// [`bake`](Self::bake), hearing also each submission's share of a level's gather.
+    pub fn bake_with_progress(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        options: &GpuOptions,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
         crate::exec::check_base(base, plan)?;
-        // Plan memory before allocating anything, against what this adapter allows.
-        let memory = MemoryPlan::new(plan);
-        let limits = self.device.limits();
-        memory.check(
-            limits
-                .max_buffer_size
-                .min(limits.max_storage_buffer_binding_size),
-            &self.adapter_info.name,
-        )?;
+        self.check_memory(plan)?;
         let mut passes = GpuPasses { gpu: self, options };
         let result = checked(&self.device, "", || walk(&mut passes, base, plan, progress));
         self.check_lost()?;
         result
+    }
+}
+
+impl Gpu {
+    /// Plans the memory `plan` needs before anything is allocated, against what this adapter
+    /// allows.
+    pub fn check_memory(&self, plan: &Plan) -> Result<()> {
+        let limits = self.device.limits();
+        MemoryPlan::new(plan).check(
+            limits
+                .max_buffer_size
+                .min(limits.max_storage_buffer_binding_size),
+            &self.adapter_info.name,
+        )
     }
 }
 
@@ -85,8 +106,10 @@ impl Passes for GpuPasses<'_> {
         lp: &LevelPlan,
         weighted: &wgpu::Buffer,
         moments: Option<&wgpu::Buffer>,
+        work: &mut dyn FnMut(f64),
     ) -> Result<(wgpu::Buffer, TapCounts)> {
-        self.gpu.gather_level(lp, weighted, moments, self.options)
+        self.gpu
+            .gather_level(lp, weighted, moments, self.options, work)
     }
 
     fn fixup(&mut self, level: &mut wgpu::Buffer, lp: &LevelPlan) -> Result<()> {

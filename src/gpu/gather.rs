@@ -384,11 +384,12 @@ impl Gpu {
         src: &wgpu::Buffer,
         moments: Option<&wgpu::Buffer>,
         options: &GpuOptions,
+        work: &mut dyn FnMut(f64),
     ) -> Result<(wgpu::Buffer, TapCounts)> {
         let n = lp.face_size;
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
-        let work = GatherWork::new(self, lp, options);
-        let accum = if work.chunks > 1 {
+        let cut = GatherWork::new(self, lp, options);
+        let accum = if cut.chunks > 1 {
             Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?)
         } else {
             None
@@ -398,7 +399,7 @@ impl Gpu {
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(&label("params")),
-                contents: &work.params_bytes(),
+                contents: &cut.params_bytes(),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
         // Visited and inside counts per output texel (shaders/gather.wgsl, `counts`).
@@ -421,10 +422,10 @@ impl Gpu {
         let pipeline = self.gather.pipeline(
             &self.device,
             shader_kernel(lp),
-            work.schedule,
+            cut.schedule,
             moments.is_some(),
         );
-        self.dispatch_gather(&work, &pipeline, &bind_group, options, &label)?;
+        self.dispatch_gather(&cut, &pipeline, &bind_group, options, &label, work)?;
         let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
             &self.device,
             &self.queue,
@@ -482,6 +483,7 @@ impl Gpu {
         bind_group: &wgpu::BindGroup,
         options: &GpuOptions,
         label: &dyn Fn(&str) -> String,
+        progress: &mut dyn FnMut(f64),
     ) -> Result<()> {
         let n = work.level_params.dst_size;
         let group = work.group();
@@ -518,6 +520,7 @@ impl Gpu {
                 submitted.elapsed(),
             );
             item = batch_end;
+            progress(item as f64 / items as f64);
         }
         Ok(())
     }

@@ -72,8 +72,9 @@ impl MemoryPlan {
     pub fn check(&self, max_buffer_bytes: u64, adapter: &str) -> Result<()> {
         if self.largest_buffer_bytes > max_buffer_bytes {
             let mib = |b: u64| b as f64 / 1048576.0;
-            // Face size whose level fits: 16 · 6 · N² ≤ max.
+            // The largest power-of-two face size whose level fits: 16 · 6 · N² ≤ max.
             let fits = ((max_buffer_bytes / 96) as f64).sqrt().floor() as u64;
+            let fits = if fits == 0 { 0 } else { 1u64 << fits.ilog2() };
             return Err(Error::Gpu(format!(
                 "this bake needs {:.0} MiB buffers ({:.0} MiB in all) but {adapter} allows {:.0} MiB per buffer: use --size {} or less, or --backend cpu",
                 mib(self.largest_buffer_bytes),
@@ -83,5 +84,17 @@ impl MemoryPlan {
             )));
         }
         Ok(())
+    }
+}
+
+impl std::fmt::Display for MemoryPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mib = |b: u64| b as f64 / 1048576.0;
+        write!(
+            f,
+            "device memory: {:.0} MiB at the peak, largest buffer {:.0} MiB",
+            mib(self.peak_bytes),
+            mib(self.largest_buffer_bytes)
+        )
     }
 }

@@ -26,7 +26,7 @@ use crate::exec::Executor;
 use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{Plan, Source};
-use crate::report::LevelReport;
+use crate::report::{LevelReport, Progress};
 use crate::{Error, Result};
 
 pub use memory::MemoryPlan;
@@ -110,13 +110,18 @@ impl Executor for GpuExecutor {
         Ok(())
     }
 
-    fn bake(
+    fn check_plan(&self, plan: &Plan) -> Result<()> {
+        self.gpu.check_memory(plan)
+    }
+
+    fn bake_with_progress(
         &self,
         base: &CubeLevel,
         plan: &Plan,
-        progress: &mut dyn FnMut(&LevelReport),
+        progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
-        self.gpu.bake(base, plan, &self.options, progress)
+        self.gpu
+            .bake_with_progress(base, plan, &self.options, progress)
     }
 
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
@@ -227,6 +232,8 @@ impl Gpu {
     /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m, the
     /// convention of `crate::geometry::sh`): f32 partial sums on the device, added in f64.
     pub fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
+        crate::exec::check_sh_order(order)?;
+        crate::exec::check_level(level)?;
         let pipelines = match self.sh.get() {
             Some(p) => p,
             None => {

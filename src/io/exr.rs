@@ -22,36 +22,58 @@ const OUTPUT_ENCODING: Encoding = Encoding::SMALL_LOSSLESS;
 /// A file whose layers have no R, G, B is an [`Error::Input`] listing the channels it does
 /// have (often "Y" for luminance-only files, or "diffuse.R" style names); a truncated or
 /// corrupt file is an [`Error::Input`] with the decoder's reason.
+/// The header of the file's first layer with R, G and B channels, or why there is none.
+fn rgb_header(path: &Path) -> Result<::exr::meta::header::Header> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let meta = ::exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| input_error(e.to_string()))?;
+    let has = |header: &::exr::meta::header::Header, name: &str| {
+        header.channels.list.iter().any(|c| c.name.eq(name))
+    };
+    if let Some(h) = meta
+        .headers
+        .iter()
+        .find(|h| has(h, "R") && has(h, "G") && has(h, "B"))
+    {
+        return Ok(h.clone());
+    }
+    let channels: Vec<String> = meta
+        .headers
+        .iter()
+        .flat_map(|h| h.channels.list.iter().map(|c| c.name.to_string()))
+        .collect();
+    Err(input_error(format!(
+        "no layer has R, G and B channels (channels present: {})",
+        if channels.is_empty() {
+            "none".to_string()
+        } else {
+            channels.join(", ")
+        }
+    )))
+}
+
+/// Width and height of the first layer with R, G and B channels, from the header alone.
+pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
+    let size = rgb_header(path)?.layer_size;
+    let dim = |v: usize| {
+        u32::try_from(v).map_err(|_| Error::Input {
+            path: path.to_owned(),
+            reason: format!("a layer {v} pixels wide"),
+        })
+    };
+    Ok((dim(size.0)?, dim(size.1)?))
+}
+
 pub fn read_exr(path: &Path) -> Result<Image> {
     let input_error = |reason: String| Error::Input {
         path: path.to_owned(),
         reason,
     };
     // The header first: it is cheap, and without it we could not name the channels present.
-    let meta = ::exr::meta::MetaData::read_from_file(path, false)
-        .map_err(|e| input_error(e.to_string()))?;
-    let has = |header: &::exr::meta::header::Header, name: &str| {
-        header.channels.list.iter().any(|c| c.name.eq(name))
-    };
-    if !meta
-        .headers
-        .iter()
-        .any(|h| has(h, "R") && has(h, "G") && has(h, "B"))
-    {
-        let channels: Vec<String> = meta
-            .headers
-            .iter()
-            .flat_map(|h| h.channels.list.iter().map(|c| c.name.to_string()))
-            .collect();
-        return Err(input_error(format!(
-            "no layer has R, G and B channels (channels present: {})",
-            if channels.is_empty() {
-                "none".to_string()
-            } else {
-                channels.join(", ")
-            }
-        )));
-    }
+    rgb_header(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()

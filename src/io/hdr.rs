@@ -9,10 +9,8 @@ use image::ImageDecoder;
 use super::Image;
 use crate::{Error, Result};
 
-/// Reads a Radiance .hdr file (RGBE, flat or run-length encoded, standard `-Y H +X W`
-/// orientation) as RGBA f32 with alpha 1. A truncated or corrupt file is an [`Error::Input`]
-/// with the decoder's reason.
-pub fn read_hdr(path: &Path) -> Result<Image> {
+/// The decoder of a Radiance file, its header read.
+fn open(path: &Path) -> Result<HdrDecoder<BufReader<std::fs::File>>> {
     let input_error = |reason: String| Error::Input {
         path: path.to_owned(),
         reason,
@@ -27,8 +25,31 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         .and_then(|_| file.rewind())
         .map_err(|e| input_error(e.to_string()))?;
     let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
-    let decoder = HdrDecoder::with_strictness(BufReader::new(file), strict)
-        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
+    HdrDecoder::with_strictness(BufReader::new(file), strict)
+        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))
+}
+
+/// Width and height from the header alone.
+pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
+    let (width, height) = open(path)?.dimensions();
+    if width == 0 || height == 0 {
+        return Err(Error::Input {
+            path: path.to_owned(),
+            reason: format!("the image is {width}×{height}"),
+        });
+    }
+    Ok((width, height))
+}
+
+/// Reads a Radiance .hdr file (RGBE, flat or run-length encoded, standard `-Y H +X W`
+/// orientation) as RGBA f32 with alpha 1. A truncated or corrupt file is an [`Error::Input`]
+/// with the decoder's reason.
+pub fn read_hdr(path: &Path) -> Result<Image> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let decoder = open(path)?;
     let (width, height) = decoder.dimensions();
     if width == 0 || height == 0 {
         return Err(input_error(format!("the image is {width}×{height}")));

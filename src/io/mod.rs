@@ -42,7 +42,7 @@ pub use self::packed::{
 };
 pub use self::png::{write_png8_to, PngColor};
 pub use self::resample::{latlong_to_cube, latlong_to_cube_with};
-pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats};
+pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats, MAX_VALUE};
 
 use std::fs::File;
 use std::io::{BufWriter, Read};
@@ -124,6 +124,58 @@ pub fn read_image(path: &Path) -> Result<Image> {
             reason: format!("a {kind:?} file holds a cube map, not an image"),
         }),
     }
+}
+
+/// What a file's header says, before any pixel is decoded: its kind and its size (an image's
+/// width and height; a cube's face size as both).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Probe {
+    pub kind: FileKind,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Reads only the header of an EXR, HDR, KTX2 or DDS file: what a plan and its memory check
+/// need before any pixel work (`--dry-run` at any `--size`). The full read still validates
+/// everything; this only has to be right where the file is.
+pub fn probe(path: &Path) -> Result<Probe> {
+    let kind = FileKind::of(path)?;
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let (width, height) = match kind {
+        FileKind::Exr => self::exr::image_size(path)?,
+        FileKind::Hdr => self::hdr::image_size(path)?,
+        FileKind::Ktx2 | FileKind::Dds => {
+            // KTX2: pixelWidth and pixelHeight at bytes 20 and 24; DDS: "DDS ", dwSize,
+            // dwFlags, then dwHeight at 12 and dwWidth at 16.
+            let mut head = [0u8; 28];
+            File::open(path)
+                .and_then(|mut f| f.read_exact(&mut head))
+                .map_err(|e| input_error(format!("cannot read its header: {e}")))?;
+            let u32_at =
+                |at: usize| u32::from_le_bytes(head[at..at + 4].try_into().expect("4 bytes"));
+            match kind {
+                FileKind::Ktx2 => (u32_at(20), u32_at(24)),
+                _ => (u32_at(16), u32_at(12)),
+            }
+        }
+    };
+    if kind.is_cube() && (width == 0 || width != height) {
+        // A header this odd is the full reader's to explain, in its words.
+        let n = read_cube(path)?.face_size;
+        return Ok(Probe {
+            kind,
+            width: n,
+            height: n,
+        });
+    }
+    Ok(Probe {
+        kind,
+        width,
+        height,
+    })
 }
 
 /// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]).

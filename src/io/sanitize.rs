@@ -20,6 +20,11 @@ pub struct SanitizeOptions {
     pub strict: bool,
 }
 
+/// The largest value a bake accepts and the largest `clamp_max`: the GPU sums values times
+/// solid angles times weights in f32, at most 4π times the largest value over the sphere, so
+/// 1e30 keeps every sum 1e7 below f32's 3.4e38 (real radiance, a sun included, is below 1e6).
+pub const MAX_VALUE: f32 = 1e30;
+
 impl Default for SanitizeOptions {
     fn default() -> Self {
         Self {
@@ -61,9 +66,9 @@ impl SanitizeStats {
 /// values above `clamp_max` → `clamp_max`; −Inf and negatives → 0, or with `strict` an
 /// [`Error::InvalidInput`] and the image untouched.
 pub fn sanitize(image: &mut Image, opts: &SanitizeOptions) -> Result<SanitizeStats> {
-    if !(opts.clamp_max.is_finite() && opts.clamp_max > 0.0) {
+    if !(opts.clamp_max.is_finite() && opts.clamp_max > 0.0 && opts.clamp_max <= MAX_VALUE) {
         return Err(Error::Settings(format!(
-            "clamp maximum must be finite and positive, got {}",
+            "clamp maximum {} must be positive and at most {MAX_VALUE:e} (f32 sums of larger values can overflow)",
             opts.clamp_max
         )));
     }

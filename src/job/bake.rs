@@ -15,7 +15,7 @@ use super::output::{
 use crate::exec::Executor;
 use crate::io;
 use crate::plan::{Plan, RoughnessContract, Settings};
-use crate::report::LevelReport;
+use crate::report::{LevelReport, Progress};
 use crate::{CubeLevel, Cubemap, Error, Result};
 
 /// Where a bake's outputs go, as the `bake` command's flags say it. `None` is a flag not given.
@@ -177,6 +177,8 @@ pub struct BakeReport {
 pub enum BakeEvent<'a> {
     /// The plan is made; the bake starts on `executor`.
     Start { plan: &'a Plan, executor: &'a str },
+    /// `fraction` of level `level`'s gather is done (see [`Progress::Work`]).
+    Work { level: u32, fraction: f64 },
     /// A level is done.
     Level(&'a LevelReport),
 }
@@ -207,7 +209,10 @@ pub fn bake_one(
         executor: &name,
     });
     let start = Instant::now();
-    let (cube, levels) = executor.bake(&base, &plan, &mut |l| events(BakeEvent::Level(l)))?;
+    let (cube, levels) = executor.bake_with_progress(&base, &plan, &mut |p| match p {
+        Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
+        Progress::Level(l) => events(BakeEvent::Level(l)),
+    })?;
     let mut outputs = outputs.clone();
     outputs.key_values = plan_key_values(&plan, &job.output)?;
     let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;

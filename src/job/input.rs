@@ -177,6 +177,87 @@ fn kind_name(kind: FileKind) -> &'static str {
     }
 }
 
+/// What an input will be, from file headers alone: what the plan, its memory check and
+/// `--dry-run` need, before any pixel is decoded or resampled.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InputShape {
+    /// "exr", "hdr", "ktx2", "dds", or "faces" for six face files.
+    pub kind: &'static str,
+    /// Size of the image (of each face file; of the cube's faces for KTX2 and DDS).
+    pub width: u32,
+    pub height: u32,
+    /// A [`Layout`] name, "faces" or "cube".
+    pub layout: &'static str,
+    /// Face size of the cube the input becomes.
+    pub face_size: u32,
+}
+
+/// [`load_input_with`]'s checks and face size, from the headers alone (see [`InputShape`]).
+pub fn probe_input(path: &Path, opts: &LoadOptions) -> Result<InputShape> {
+    if opts.face_size == Some(0) {
+        return Err(Error::Settings("--size must be at least 1".into()));
+    }
+    if is_face_pattern(path) {
+        if let Some(layout) = opts.layout {
+            return Err(Error::Settings(format!(
+                "--layout {} applies to single images; {} names six face files",
+                layout.name(),
+                path.display()
+            )));
+        }
+        let first = &face_files(path, &opts.face_names)[0];
+        let p = io::probe(first)?;
+        check_size_is_native(opts.face_size, p.width, path, "set of face files")?;
+        return Ok(InputShape {
+            kind: "faces",
+            width: p.width,
+            height: p.height,
+            layout: "faces",
+            face_size: p.width,
+        });
+    }
+    let p = io::probe(path)?;
+    if p.kind.is_cube() {
+        if let Some(layout) = opts.layout {
+            return Err(Error::Settings(format!(
+                "--layout {} applies to images; {} is a {:?} cube map",
+                layout.name(),
+                path.display(),
+                p.kind
+            )));
+        }
+        check_size_is_native(opts.face_size, p.width, path, "cube map")?;
+        return Ok(InputShape {
+            kind: kind_name(p.kind),
+            width: p.width,
+            height: p.height,
+            layout: "cube",
+            face_size: p.width,
+        });
+    }
+    let layout = match opts.layout {
+        Some(layout) => {
+            layout.face_size_of(p.width, p.height)?;
+            layout
+        }
+        None => io::detect_layout(p.width, p.height)?,
+    };
+    let face_size = match layout.face_size_of(p.width, p.height)? {
+        Some(native) => {
+            check_size_is_native(opts.face_size, native, path, layout.name())?;
+            native
+        }
+        None => opts.face_size.unwrap_or((p.height / 2).max(1)),
+    };
+    Ok(InputShape {
+        kind: kind_name(p.kind),
+        width: p.width,
+        height: p.height,
+        layout: layout.name(),
+        face_size,
+    })
+}
+
 /// Six face files: each an N×N image (EXR or HDR), +X −X +Y −Y +Z −Z, as DESIGN.md §3 orients
 /// the faces (row 0 at the top, no flips), all of one size.
 fn load_faces(pattern: &Path, opts: &LoadOptions) -> Result<(CubeLevel, InputReport)> {

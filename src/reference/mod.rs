@@ -16,7 +16,7 @@ use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::region;
 use crate::plan::{LevelPlan, Plan};
-use crate::report::{LevelReport, TapCounts};
+use crate::report::{LevelReport, Progress, TapCounts};
 use crate::Result;
 
 pub use gather::{Falloff, Moments, Walk};
@@ -41,18 +41,24 @@ impl Executor for Reference {
         "cpu reference (f64)".into()
     }
 
-    fn bake(
+    fn bake_with_progress(
         &self,
         base: &CubeLevel,
         plan: &Plan,
-        progress: &mut dyn FnMut(&LevelReport),
+        progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         crate::exec::check_base(base, plan)?;
-        Ok(bake(base, plan, self.walk, progress))
+        let mut passes = CpuPasses {
+            walk: self.walk,
+            tables: Vec::new(),
+        };
+        let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, progress);
+        Ok(result)
     }
 
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
         crate::exec::check_sh_order(order)?;
+        crate::exec::check_level(level)?;
         Ok(sh::project(level, order).radiance)
     }
 }
@@ -68,7 +74,11 @@ pub fn bake(
         walk,
         tables: Vec::new(),
     };
-    let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, progress);
+    let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, &mut |p| {
+        if let Progress::Level(l) = p {
+            progress(l)
+        }
+    });
     result
 }
 
@@ -149,6 +159,7 @@ impl Passes for CpuPasses {
         lp: &LevelPlan,
         weighted: &CubeLevel,
         moments: Option<&Vec<[f64; 4]>>,
+        _work: &mut dyn FnMut(f64),
     ) -> Result<(CubeLevel, TapCounts), Infallible> {
         let walk = self.walk;
         let table = self.table(weighted.face_size);

@@ -14,21 +14,28 @@ use cubefilter::job::InputReport;
 use cubefilter::{CubeLevel, Cubemap};
 use glam::DVec3;
 
-/// Set (CI sets it) to turn "no adapter" from a loud skip into a failure.
+/// Set to skip the GPU tests where no adapter exists; without it "no adapter" is a failure, so
+/// a run without a GPU driver never looks green (the README's setup installs lavapipe).
+pub const ALLOW_NO_GPU_VAR: &str = "CUBEFILTER_ALLOW_NO_GPU";
+
+/// Set (CI sets it) to make "no adapter" a failure even where `ALLOW_NO_GPU_VAR` is set.
 pub const REQUIRE_GPU_VAR: &str = "CUBEFILTER_REQUIRE_GPU";
 
-/// The shared device, or `None` (with a message) where none exists and CI did not ask for one.
+/// The shared device. Where none exists this fails the test, unless `CUBEFILTER_ALLOW_NO_GPU=1`
+/// (and not `CUBEFILTER_REQUIRE_GPU=1`) asks to skip it, which it then says.
 pub fn gpu() -> Option<&'static Gpu> {
     static GPU: OnceLock<Result<Gpu, String>> = OnceLock::new();
+    let set = |var: &str| std::env::var_os(var).is_some_and(|v| !v.is_empty() && v != "0");
     match GPU.get_or_init(|| Gpu::new().map_err(|e| e.to_string())) {
         Ok(g) => Some(g),
-        Err(e) => {
-            if std::env::var_os(REQUIRE_GPU_VAR).is_some_and(|v| v != "0") {
-                panic!("{REQUIRE_GPU_VAR} is set but no GPU adapter is available: {e}");
-            }
-            eprintln!("SKIPPING GPU TEST: {e} (set {REQUIRE_GPU_VAR}=1 to make this a failure)");
+        Err(e) if set(ALLOW_NO_GPU_VAR) && !set(REQUIRE_GPU_VAR) => {
+            eprintln!("SKIPPING GPU TEST ({ALLOW_NO_GPU_VAR} is set): {e}");
             None
         }
+        Err(e) => panic!(
+            "no GPU adapter: {e}. Install a Vulkan driver (apt-get install mesa-vulkan-drivers \
+             gives lavapipe, a software one), or set {ALLOW_NO_GPU_VAR}=1 to skip the GPU tests"
+        ),
     }
 }
 
