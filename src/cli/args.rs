@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use cubefilter::plan::{Schedule, Settings};
+use cubefilter::plan::{FixupMode, Schedule, Settings, SourcePolicy};
 use cubefilter::{Error, Result};
 
 use super::values::{
@@ -145,14 +145,16 @@ pub(crate) struct BakeArgs {
     /// Layout of image inputs [default: detected from the shape: 2:1, 4:3, 3:4, 6:1 or 1:6].
     #[arg(long, value_enum)]
     pub(crate) layout: Option<LayoutArg>,
-    /// Longitude origin of lat-long maps, read and written; all keep +Y up (v = 0 the top row)
-    /// and differ by the direction at the left edge u = 0.
-    #[arg(long, value_enum, default_value = "gltf")]
-    pub(crate) latlong_convention: LatLongArg,
+    /// Longitude origin of lat-long maps, read and written (lat-long inputs, --out-layout
+    /// latlong); all keep +Y up (v = 0 the top row) and differ by the direction at the left
+    /// edge u = 0 [default: gltf].
+    #[arg(long, value_enum)]
+    pub(crate) latlong_convention: Option<LatLongArg>,
     /// What {face} in an input becomes for +X, −X, +Y, −Y, +Z, −Z, comma-separated (e.g.
-    /// posx,negx,posy,negy,posz,negz or right,left,top,bottom,front,back).
-    #[arg(long, value_delimiter = ',', default_value = "px,nx,py,ny,pz,nz")]
-    pub(crate) face_names: Vec<String>,
+    /// posx,negx,posy,negy,posz,negz or right,left,top,bottom,front,back) [default:
+    /// px,nx,py,ny,pz,nz].
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) face_names: Option<Vec<String>>,
     #[command(flatten)]
     pub(crate) filter: FilterArgs,
     /// Texel format of KTX2 and DDS outputs [default: rgba16f]; EXR outputs are always RGBA f32.
@@ -187,56 +189,61 @@ pub(crate) struct BakeArgs {
     /// container by extension) and the coefficients as <FILE>.sh.json. One input only.
     #[arg(long, value_name = "FILE")]
     pub(crate) irradiance: Option<PathBuf>,
-    /// Face size of the --irradiance cube.
-    #[arg(long, value_name = "N", default_value_t = 32)]
-    pub(crate) irradiance_size: u32,
-    /// Spherical-harmonic order of --irradiance: 2 (9 coefficients) or 4 (25, as cmft).
-    #[arg(long, value_name = "ORDER", default_value_t = 2)]
-    pub(crate) sh_order: u32,
+    /// Face size of the --irradiance cube [default: 32].
+    #[arg(long, value_name = "N")]
+    pub(crate) irradiance_size: Option<u32>,
+    /// Spherical-harmonic order of --irradiance: 2 (9 coefficients) or 4 (25, as cmft)
+    /// [default: 2].
+    #[arg(long, value_name = "ORDER")]
+    pub(crate) sh_order: Option<u32>,
     /// Longest one GPU submission should run, in milliseconds (work is batched by the
-    /// throughput measured as the bake goes; well under the 2 s Windows driver watchdog).
-    #[arg(long, value_name = "MS", default_value_t = 250.0)]
-    pub(crate) max_ms_per_submit: f64,
+    /// throughput measured as the bake goes; well under the 2 s Windows driver watchdog)
+    /// [default: 250]. GPU only: with --backend auto it asks for the GPU.
+    #[arg(long, value_name = "MS")]
+    pub(crate) max_ms_per_submit: Option<f64>,
 }
 
 #[derive(Args)]
 pub(crate) struct TradeoffArgs {
-    /// Input EXR [default: the bundled assets/default.exr].
+    /// Input, as for `bake` [default: the bundled assets/default.exr].
     pub(crate) input: Option<PathBuf>,
-    /// Face size of the cube.
-    #[arg(long, default_value_t = 256)]
-    pub(crate) size: u32,
+    /// Face size of the cube made from a lat-long input (and of each --calibrate map)
+    /// [default: 256]; other inputs are taken at their own face size.
+    #[arg(long)]
+    pub(crate) size: Option<u32>,
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) backend: BackendArg,
     #[command(flatten)]
     pub(crate) filter: FilterArgs,
-    /// Where to write the plot.
-    #[arg(short, long, default_value = "out/tradeoff.png")]
-    pub(crate) output: PathBuf,
+    /// Where to write the plot [default: out/tradeoff.png].
+    #[arg(short, long)]
+    pub(crate) output: Option<PathBuf>,
     /// Also write the rows (per level metrics included) as JSON here.
     #[arg(long, value_name = "FILE")]
     pub(crate) json: Option<PathBuf>,
-    /// Measure only these settings (names as in the table, comma-separated), e.g.
-    /// "exact,pyramid K=1".
+    /// Measure only these settings (names as in the table, comma-separated; "exact" among
+    /// them), e.g. "exact,pyramid K=1".
     #[arg(long, value_name = "NAMES")]
     pub(crate) only: Option<String>,
     /// Calibrate the pyramid error model instead: measure every EXR in this directory with
-    /// pyramids of several K and print the constant C of error ≈ C / k².
+    /// pyramids of several K and print the constant C of error ≈ C / k² (no INPUT, -o,
+    /// --json or --only).
     #[arg(long, value_name = "DIR")]
     pub(crate) calibrate: Option<PathBuf>,
 }
 
 #[derive(Args)]
 pub(crate) struct BenchArgs {
-    /// Input EXR [default: the bundled assets/default.exr].
+    /// Input, as for `bake` [default: the bundled assets/default.exr].
     pub(crate) input: Option<PathBuf>,
-    /// Face size of the benchmark cube.
-    #[arg(long, default_value_t = 256)]
-    pub(crate) size: u32,
+    /// Face size of the cube made from a lat-long input [default: 256]; other inputs (crosses,
+    /// strips, face files, KTX2 and DDS cubes) are taken at their own face size.
+    #[arg(long)]
+    pub(crate) size: Option<u32>,
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) backend: BackendArg,
     /// Walk every level with this GPU schedule where it applies, to compare schedules
-    /// [default: chosen per level]
+    /// [default: chosen per level]. GPU only: with --backend auto it asks for the GPU.
     #[arg(long, value_enum)]
     pub(crate) schedule: Option<ScheduleArg>,
     #[command(flatten)]
@@ -253,20 +260,16 @@ pub(crate) struct PreviewArgs {
     /// Face size of the cube made from a lat-long input [default: input height / 2].
     #[arg(long)]
     pub(crate) size: Option<u32>,
-    /// Face sizes of the levels to show, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "4,2")]
-    pub(crate) level_sizes: Vec<u32>,
-    /// Where the camera looks, x,y,z [default: the +X +Y +Z cube corner].
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "1,1,1",
-        allow_hyphen_values = true
-    )]
-    pub(crate) look: Vec<f64>,
-    /// Field of view, degrees.
-    #[arg(long, default_value_t = 90.0)]
-    pub(crate) fov: f64,
+    /// Face sizes of the levels to show, comma-separated [default: 4,2]; not with --spheres.
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) level_sizes: Option<Vec<u32>>,
+    /// Where the camera looks, x,y,z [default: 1,1,1, the +X +Y +Z cube corner]; not with
+    /// --spheres.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub(crate) look: Option<Vec<f64>>,
+    /// Field of view, degrees [default: 90]; not with --spheres.
+    #[arg(long)]
+    pub(crate) fov: Option<f64>,
     /// Panel width and height in pixels.
     #[arg(long, default_value_t = 256)]
     pub(crate) panel: u32,
@@ -277,10 +280,11 @@ pub(crate) struct PreviewArgs {
     /// bake, each pixel reading the level its roughness maps to (use with --preset ggx).
     #[arg(long)]
     pub(crate) spheres: bool,
-    /// Number of spheres in the --spheres row.
-    #[arg(long, default_value_t = 6)]
-    pub(crate) sphere_count: u32,
-    /// The bakes' filtering; "with fixup" uses --fixup, or pull-hermite where that is none.
+    /// Number of spheres in the --spheres row [default: 6].
+    #[arg(long)]
+    pub(crate) sphere_count: Option<u32>,
+    /// The bakes' filtering; "with fixup" uses --fixup, or pull-hermite where the preset has
+    /// none.
     #[command(flatten)]
     pub(crate) filter: FilterArgs,
     #[arg(long, value_enum, default_value = "auto")]
@@ -342,8 +346,79 @@ pub(crate) fn settings(f: &FilterArgs) -> Settings {
     s
 }
 
+/// What a command does with its filter flags, where that decides which of them take effect.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FilterUse {
+    /// One bake as the flags say (`bake`, `bench`, `preview --spheres`).
+    Bake,
+    /// The seam preview: a bake without fixup beside one with (`--fixup`, else pull-hermite).
+    SeamPreview,
+    /// The trade table: every source policy, each row its own (`tradeoff`).
+    Tradeoff,
+}
+
+/// A flag that would change nothing in this combination is refused, naming it and what to do
+/// instead, rather than silently ignored. Checks on the settings themselves are
+/// `Settings::validate`'s (an embedder gets those too); these need to know what was given.
+pub(crate) fn check_flags(f: &FilterArgs, usage: FilterUse) -> Result<()> {
+    check_preset_flags(f)?;
+    let s = settings(f);
+    let bad = |m: String| Err(Error::Settings(m));
+    if usage == FilterUse::SeamPreview && f.fixup == Some(FixupArg::None) {
+        return bad("preview compares a bake without fixup with one with it, so --fixup none \
+             would show the same bake twice: leave --fixup out (pull-hermite) or name the fixup to show"
+            .into());
+    }
+    let mut fixup = s.fixup.mode;
+    if usage == FilterUse::SeamPreview && fixup == FixupMode::None {
+        fixup = FixupMode::PullHermite;
+    }
+    if f.fixup_width.is_some() && !fixup.is_edge_pass() {
+        return bad(format!(
+            "--fixup-width sets the band of the edge fixups (--fixup pull-linear, pull-hermite, \
+             average-linear or average-hermite); with --fixup {} it would change nothing",
+            fixup.name()
+        ));
+    }
+    if usage == FilterUse::Tradeoff {
+        if let Some(flag) = [
+            f.source.map(|_| "--source"),
+            f.max_error.map(|_| "--max-error"),
+        ]
+        .into_iter()
+        .flatten()
+        .next()
+        {
+            return bad(format!(
+                "tradeoff measures every source policy itself, one row each, so {flag} would \
+                 change nothing: choose rows with --only (e.g. --only \"exact,max-error 0.005\")"
+            ));
+        }
+    } else if f.min_kernel_texels.is_some() && s.source != Some(SourcePolicy::Pyramid) {
+        let instead = match (s.max_error, s.source) {
+            (Some(_), _) => {
+                return bad(
+                    "--min-kernel-texels chooses the level of --source pyramid, and \
+                     --max-error picks each level's source by its budget instead: give one of them"
+                        .into(),
+                )
+            }
+            (None, Some(source)) => format!("--source {}", source.name()),
+            (None, None) => match s.schedule {
+                Schedule::CubeMapGen { .. } => "the previous level (the preset's source)".into(),
+                _ => "the base (the preset's source)".into(),
+            },
+        };
+        return bad(format!(
+            "--min-kernel-texels chooses the level of --source pyramid, but the levels gather \
+             from {instead}: add --source pyramid or leave --min-kernel-texels out"
+        ));
+    }
+    Ok(())
+}
+
 /// Flags given for the other preset's schedule would be silently ignored: say so instead.
-pub(crate) fn check_flags(f: &FilterArgs) -> Result<()> {
+fn check_preset_flags(f: &FilterArgs) -> Result<()> {
     let cubemapgen_only = f.base_angle.is_some() || f.mip_angle.is_some() || f.mip_scale.is_some();
     let cmft_only = f.gloss_scale.is_some() || f.gloss_bias.is_some() || f.lighting.is_some();
     let ggx_only = f.roughness_mapping.is_some() || f.ggx_epsilon.is_some();

@@ -3,7 +3,7 @@ use std::path::Path;
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::GpuOptions;
-use cubefilter::io::{Layout, OutputFormat, SanitizeOptions};
+use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
 use cubefilter::job::{
     self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, OutputOptions,
 };
@@ -11,8 +11,9 @@ use cubefilter::plan::{Plan, Settings};
 use cubefilter::report::level_table;
 use cubefilter::{Error, Result};
 
-use super::args::{check_flags, settings, BakeArgs};
-use super::{executor, DEFAULT_INPUT};
+use super::args::{check_flags, settings, BakeArgs, FilterUse};
+use super::values::{value_name, LayoutArg};
+use super::{check_gpu_flag, executor, DEFAULT_INPUT};
 
 fn progress_bar(levels: usize) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(levels as u64);
@@ -27,35 +28,25 @@ fn progress_bar(levels: usize) -> indicatif::ProgressBar {
 }
 
 pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
-    if !(args.max_ms_per_submit.is_finite() && args.max_ms_per_submit > 0.0) {
-        return Err(Error::Settings(format!(
-            "--max-ms-per-submit {} must be a positive number of milliseconds",
-            args.max_ms_per_submit
-        )));
-    }
-    check_flags(&args.filter)?;
+    check_flags(&args.filter, FilterUse::Bake)?;
     let settings = settings(&args.filter);
     settings.validate()?;
-    if !(args.sh_order == 2 || args.sh_order == 4) || args.irradiance_size == 0 {
-        return Err(Error::Settings(format!(
-            "--sh-order {} / --irradiance-size {}: the order is 2 or 4, the size at least 1",
-            args.sh_order, args.irradiance_size
-        )));
-    }
+    let max_ms_per_submit = check_bake_flags(&args)?;
     let destinations = Destinations {
         inputs: args.inputs.clone(),
         output: args.output.clone(),
         out_dir: args.out_dir.clone(),
         container: args.container.map(Into::into),
         report: args.report.clone(),
-        irradiance: args.irradiance.is_some(),
+        irradiance: args.irradiance.clone(),
         format: args.format.is_some(),
         out_layout: args.out_layout.is_some(),
         png: args.png,
         png_exposure: args.png_exposure.is_some(),
     };
     let jobs = job::plan_jobs(&destinations, Path::new(DEFAULT_INPUT))?;
-    let (load, outputs) = load_and_output_options(&args)?;
+    let (load, outputs) = load_and_output_options(&args);
+    check_latlong_convention(&args, &jobs)?;
     if args.dry_run {
         for job in &jobs {
             let (base, input) = job::load_input_with(&job.input, &load)?;
@@ -73,9 +64,10 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         return Ok(());
     }
     let gpu_options = GpuOptions {
-        max_ms_per_submit: args.max_ms_per_submit,
+        max_ms_per_submit: max_ms_per_submit.unwrap_or(GpuOptions::default().max_ms_per_submit),
         ..GpuOptions::default()
     };
+    let gpu_flag = max_ms_per_submit.map(|ms| format!("--max-ms-per-submit {ms}"));
     let ctx = BakeContext {
         settings: &settings,
         outputs: &outputs,
@@ -85,17 +77,17 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         // A bad input fails before a directory is made or a device opened.
         let input = job::load_input_with(&job.input, &load)?;
         job::bake::prepare_directories(&jobs)?;
-        let executor = executor(args.backend, gpu_options)?;
+        let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
-            size: args.irradiance_size,
-            order: args.sh_order,
+            size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
+            order: args.sh_order.unwrap_or(DEFAULT_SH_ORDER),
         });
         return bake_and_print(job, input, executor.as_ref(), &ctx, irradiance.as_ref());
     }
     job::bake::prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
-    let executor = executor(args.backend, gpu_options)?;
+    let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
     let mut failed = Vec::new();
     for job in &jobs {
         let result = job::load_input_with(&job.input, &load)
@@ -123,23 +115,106 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
     }
 }
 
-/// How `bake` reads its inputs and writes its outputs, from its flags.
-fn load_and_output_options(args: &BakeArgs) -> Result<(LoadOptions, OutputOptions)> {
-    if args.face_names.len() != 6
-        || args.face_names.iter().any(|n| n.is_empty())
-        || (1..6).any(|i| args.face_names[..i].contains(&args.face_names[i]))
-    {
-        return Err(Error::Settings(format!(
-            "--face-names needs six different, non-empty names for +X,-X,+Y,-Y,+Z,-Z; got {:?}",
-            args.face_names
-        )));
+/// `--irradiance-size` unless given.
+const DEFAULT_IRRADIANCE_SIZE: u32 = 32;
+/// `--sh-order` unless given.
+const DEFAULT_SH_ORDER: u32 = 2;
+
+/// The bake-only flags' ranges, and the ones that would change nothing in this combination
+/// (the filter flags are `check_flags`'s, the outputs `job::plan_jobs`'s); returns
+/// `--max-ms-per-submit` where given.
+fn check_bake_flags(args: &BakeArgs) -> Result<Option<f64>> {
+    let bad = |m: String| Err(Error::Settings(m));
+    if let Some(ms) = args.max_ms_per_submit {
+        if !(ms.is_finite() && ms > 0.0) {
+            return bad(format!(
+                "--max-ms-per-submit {ms} must be a positive number of milliseconds"
+            ));
+        }
+        check_gpu_flag(args.backend, &format!("--max-ms-per-submit {ms}"))?;
     }
+    if let Some(order) = args.sh_order.filter(|o| !(*o == 2 || *o == 4)) {
+        return bad(format!("--sh-order {order} must be 2 or 4"));
+    }
+    if args.irradiance_size == Some(0) {
+        return bad("--irradiance-size must be at least 1".into());
+    }
+    if args.irradiance.is_none() {
+        let given = [
+            args.sh_order.map(|_| "--sh-order"),
+            args.irradiance_size.map(|_| "--irradiance-size"),
+        ];
+        if let Some(flag) = given.into_iter().flatten().next() {
+            return bad(format!(
+                "{flag} shapes the --irradiance output: add --irradiance FILE or leave {flag} out"
+            ));
+        }
+    }
+    if let Some(names) = &args.face_names {
+        if names.len() != 6
+            || names.iter().any(|n| n.is_empty())
+            || (1..6).any(|i| names[..i].contains(&names[i]))
+        {
+            return bad(format!(
+                "--face-names needs six different, non-empty names for +X,-X,+Y,-Y,+Z,-Z; got {}",
+                names.join(",")
+            ));
+        }
+    }
+    if args.face_names.is_some() && !args.inputs.iter().any(|i| job::input::is_face_pattern(i)) {
+        return bad(format!(
+            "--face-names says what {} in an input becomes, and no input has one: name the six \
+             face files as sky_{}.exr or leave --face-names out",
+            job::input::FACE_PATTERN,
+            job::input::FACE_PATTERN
+        ));
+    }
+    Ok(args.max_ms_per_submit)
+}
+
+/// `--latlong-convention` reads lat-long inputs and writes `--out-layout latlong`: where no
+/// input is one (as the files' headers say) and no output is written so, it would change
+/// nothing. Inputs that cannot be probed are left to the load to report.
+fn check_latlong_convention(args: &BakeArgs, jobs: &[BakeJob]) -> Result<()> {
+    let Some(convention) = args.latlong_convention else {
+        return Ok(());
+    };
+    if args.out_layout == Some(LayoutArg::LatLong) {
+        return Ok(());
+    }
+    let maybe_latlong = |input: &Path| match args.layout {
+        Some(layout) => layout == LayoutArg::LatLong,
+        None if job::input::is_face_pattern(input) => false,
+        None => match io::probe_layout(input) {
+            Ok(layout) => layout == Some(Layout::LatLong),
+            // The load reports it, in its own words.
+            Err(_) => true,
+        },
+    };
+    if jobs.iter().any(|j| maybe_latlong(&j.input)) {
+        return Ok(());
+    }
+    Err(Error::Settings(format!(
+        "--latlong-convention {} applies to lat-long maps, and no input is one (nor is \
+         --out-layout latlong): leave --latlong-convention out",
+        value_name(convention)
+    )))
+}
+
+/// How `bake` reads its inputs and writes its outputs, from its flags.
+fn load_and_output_options(args: &BakeArgs) -> (LoadOptions, OutputOptions) {
     let mut face_names: [String; 6] = job::input::DEFAULT_FACE_NAMES.map(String::from);
-    face_names.clone_from_slice(&args.face_names);
+    if let Some(names) = &args.face_names {
+        // Six of them: `check_bake_flags`.
+        face_names.clone_from_slice(names);
+    }
+    let latlong_convention = args
+        .latlong_convention
+        .map_or(LatLongConvention::default(), Into::into);
     let load = LoadOptions {
         face_size: args.size,
         layout: args.layout.map(Into::into),
-        latlong_convention: args.latlong_convention.into(),
+        latlong_convention,
         face_names,
         sanitize: SanitizeOptions {
             clamp_max: args.clamp,
@@ -149,12 +224,12 @@ fn load_and_output_options(args: &BakeArgs) -> Result<(LoadOptions, OutputOption
     let outputs = OutputOptions {
         format: args.format.map_or(OutputFormat::Rgba16Float, Into::into),
         image_layout: args.out_layout.map_or(Layout::HorizontalCross, Into::into),
-        latlong_convention: args.latlong_convention.into(),
+        latlong_convention,
         png: args.png,
         png_exposure_ev: args.png_exposure.unwrap_or(0.0),
         key_values: vec![],
     };
-    Ok((load, outputs))
+    (load, outputs)
 }
 
 /// What every input of one `bake` shares.

@@ -1,38 +1,38 @@
 //! `cubefilter tradeoff` (and `--calibrate`) and `cubefilter bench`: measurements, printed.
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::GpuOptions;
-use cubefilter::io::{self, SanitizeOptions};
+use cubefilter::io;
 use cubefilter::job::{self, bench, calibrate, tradeoff};
 use cubefilter::plan::{pyramid_error_constant, Kernel, Settings};
 use cubefilter::report::level_table;
 use cubefilter::{Error, Result};
 
-use super::args::{check_flags, settings, BenchArgs, TradeoffArgs};
-use super::{executor, input_or_default};
+use super::args::{check_flags, settings, BenchArgs, FilterUse, TradeoffArgs};
+use super::values::value_name;
+use super::{check_gpu_flag, executor, input_or_default};
 
 pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
-    check_flags(&args.filter)?;
+    check_flags(&args.filter, FilterUse::Tradeoff)?;
     let settings = settings(&args.filter);
-    settings.validate()?;
-    let executor = executor(args.backend, GpuOptions::default())?;
+    let mut spread = tradeoff::spread(&settings);
+    // The rows are what is baked (each sets its own source), so they are what must be valid.
+    for (_, s) in &spread {
+        s.validate()?;
+    }
     if let Some(dir) = &args.calibrate {
-        return run_calibrate(dir, args.size, &settings, executor.as_ref());
+        check_calibrate_flags(&args)?;
+        let executor = executor(args.backend, GpuOptions::default(), None)?;
+        let size = args.size.unwrap_or(bench::DEFAULT_MEASURE_SIZE);
+        return run_calibrate(dir, size, &settings, executor.as_ref());
+    }
+    if let Some(only) = &args.only {
+        select_rows(&mut spread, only)?;
     }
     let input = input_or_default(&args.input);
-    let (base, _) = job::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
-    let mut spread = tradeoff::spread(&settings);
-    if let Some(only) = &args.only {
-        let names: Vec<&str> = only.split(',').map(str::trim).collect();
-        spread.retain(|(name, _)| names.contains(&name.as_str()));
-        if spread.first().is_none_or(|(name, _)| name != "exact") {
-            return Err(Error::Settings(
-                "--only must include \"exact\", the reference every error is measured against"
-                    .into(),
-            ));
-        }
-    }
+    let (base, _) = bench::load_measure_input(&input, args.size)?;
+    let executor = executor(args.backend, GpuOptions::default(), None)?;
     eprintln!(
         "measuring {} settings on {} ({}² cube) on {}",
         spread.len(),
@@ -51,10 +51,10 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
         )
     })?;
     println!(
-        "cubefilter tradeoff: {} → {}² cube, {:?}, on {}",
+        "cubefilter tradeoff: {} → {}² cube, {}, on {}",
         input.display(),
         base.face_size,
-        settings.schedule,
+        settings.schedule.describe(),
         executor.name()
     );
     print!("{}", tradeoff::table(&rows));
@@ -67,8 +67,12 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
         base.face_size,
         executor.name().to_uppercase()
     );
-    cubefilter::pictures::plot::plot(&tradeoff::plot_points(&rows), &args.output, &title)?;
-    println!("plot: {}", args.output.display());
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/tradeoff.png"));
+    cubefilter::pictures::plot::plot(&tradeoff::plot_points(&rows), &output, &title)?;
+    println!("plot: {}", output.display());
     if let Some(path) = &args.json {
         let json = job::output::pretty_json(&rows, path)?;
         io::write_atomically(path, |w| {
@@ -77,6 +81,51 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// Keeps the rows `only` names (comma-separated); an unknown name, or a list without "exact"
+/// (the reference every error is measured against), is an error listing the names.
+fn select_rows(spread: &mut Vec<(String, Settings)>, only: &str) -> Result<()> {
+    let names: Vec<&str> = only.split(',').map(str::trim).collect();
+    let valid: Vec<&str> = spread.iter().map(|(name, _)| name.as_str()).collect();
+    let listed = || {
+        valid
+            .iter()
+            .map(|n| format!("\"{n}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let Some(unknown) = names.iter().find(|n| !valid.contains(n)) {
+        return Err(Error::Settings(format!(
+            "--only \"{unknown}\" is not a row of this trade table; its rows are {}",
+            listed()
+        )));
+    }
+    if !names.contains(&"exact") {
+        return Err(Error::Settings(
+            "--only must include \"exact\", the reference every error is measured against".into(),
+        ));
+    }
+    spread.retain(|(name, _)| names.contains(&name.as_str()));
+    Ok(())
+}
+
+/// `--calibrate` measures the maps of its directory and prints its own table: the trade
+/// table's input and outputs would change nothing.
+fn check_calibrate_flags(args: &TradeoffArgs) -> Result<()> {
+    let given = [
+        args.input.as_ref().map(|_| "INPUT"),
+        args.output.as_ref().map(|_| "-o"),
+        args.json.as_ref().map(|_| "--json"),
+        args.only.as_ref().map(|_| "--only"),
+    ];
+    match given.into_iter().flatten().next() {
+        Some(flag) => Err(Error::Settings(format!(
+            "--calibrate measures every EXR of its directory and prints one table; {flag} \
+             belongs to the trade table: leave it out or drop --calibrate"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Prints the pyramid error model's fit over the maps of `dir` (see `job::calibrate`).
@@ -106,22 +155,29 @@ fn run_calibrate(
 }
 
 pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
-    check_flags(&args.filter)?;
-    let input = input_or_default(&args.input);
-    let (base, _) = job::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
+    check_flags(&args.filter, FilterUse::Bake)?;
     let settings = settings(&args.filter);
+    settings.validate()?;
+    let schedule_flag = args
+        .schedule
+        .map(|s| format!("--schedule {}", value_name(s)));
+    if let Some(flag) = &schedule_flag {
+        check_gpu_flag(args.backend, flag)?;
+    }
+    let input = input_or_default(&args.input);
+    let (base, _) = bench::load_measure_input(&input, args.size)?;
     let options = GpuOptions {
         schedule: args.schedule.map(Into::into),
         ..GpuOptions::default()
     };
-    let executor = executor(args.backend, options)?;
-    let result = bench::bench(executor.as_ref(), &input, &base, &settings)?;
+    let executor = executor(args.backend, options, schedule_flag.as_deref())?;
+    let result = bench::bench(executor.as_ref(), &base, &settings)?;
     println!(
-        "cubefilter bench: {} → {}² cube, {} levels, {:?} on {}",
+        "cubefilter bench: {} → {}² cube, {} levels, {} on {}",
         input.display(),
         base.face_size,
         result.plan.levels.len(),
-        settings.schedule,
+        settings.schedule.describe(),
         executor.name()
     );
     print!("{}", level_table(&result.levels));

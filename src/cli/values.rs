@@ -5,6 +5,13 @@ use cubefilter::io::{LatLongConvention, Layout, OutputFormat};
 use cubefilter::job::{Backend, Container};
 use cubefilter::plan::{FixupMode, Kernel, Lighting, RoughnessMapping, SourcePolicy};
 
+/// The name the command line accepts for `value` (what `--help` lists), for messages.
+pub fn value_name<T: clap::ValueEnum>(value: T) -> String {
+    value
+        .to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_string())
+}
+
 /// A clap enum for a library enum with the same variants, and its conversion.
 macro_rules! mirror {
     ($(#[$meta:meta])* $name:ident => $lib:ident { $($(#[$vmeta:meta])* $variant:ident),* $(,)? }) => {

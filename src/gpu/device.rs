@@ -16,7 +16,7 @@ pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::Ad
     let adapters = instance.enumerate_adapters(backends).await;
     let names: Vec<String> = adapters
         .iter()
-        .map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend))
+        .map(|a| format!("{} ({})", a.get_info().name, a.get_info().backend.to_str()))
         .collect();
     let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
         Ok(want) => {
@@ -49,7 +49,8 @@ pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::Ad
                 .min_by_key(|a| rank(a.get_info().device_type))
                 .ok_or_else(|| {
                     Error::NoAdapter(format!(
-                        "backends {backends:?} offer no compute-capable adapter"
+                        "no compute-capable adapter on {}",
+                        backend_names(backends)
                     ))
                 })?
         }
@@ -65,6 +66,20 @@ pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::Ad
         .await
         .map_err(|e| Error::Gpu(format!("the adapter refused a device: {e}")))?;
     Ok((device, queue, adapter.get_info()))
+}
+
+/// The backends searched, in the words that chose them: "WGPU_BACKEND=vulkan" as the user set
+/// it, else "the backends vulkan, metal, dx12, gl, webgpu".
+fn backend_names(backends: wgpu::Backends) -> String {
+    if let Ok(chosen) = std::env::var("WGPU_BACKEND") {
+        return format!("WGPU_BACKEND={chosen}");
+    }
+    let names: Vec<&str> = wgpu::Backend::ALL
+        .into_iter()
+        .filter(|&b| b != wgpu::Backend::Noop && backends.contains(b.into()))
+        .map(wgpu::Backend::to_str)
+        .collect();
+    format!("the backends {}", names.join(", "))
 }
 
 /// Runs `f` inside out-of-memory and validation error scopes and turns what they catch into

@@ -28,16 +28,35 @@ pub fn read_exr(path: &Path) -> Result<Image> {
         reason,
     };
     // The header first: it is cheap, and without it we could not name the channels present.
+    rgb_header_size(path)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(new_image, set_pixel)
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| input_error(e.to_string()))?;
+    Ok(image.layer_data.channel_data.pixels)
+}
+
+/// Width and height of the layer [`read_exr`] reads (the first with R, G and B channels), from
+/// the header alone; a file without such a layer is the same [`Error::Input`].
+pub(crate) fn rgb_header_size(path: &Path) -> Result<(u32, u32)> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
     let meta = ::exr::meta::MetaData::read_from_file(path, false)
         .map_err(|e| input_error(e.to_string()))?;
     let has = |header: &::exr::meta::header::Header, name: &str| {
         header.channels.list.iter().any(|c| c.name.eq(name))
     };
-    if !meta
+    let Some(rgb) = meta
         .headers
         .iter()
-        .any(|h| has(h, "R") && has(h, "G") && has(h, "B"))
-    {
+        .find(|h| has(h, "R") && has(h, "G") && has(h, "B"))
+    else {
         let channels: Vec<String> = meta
             .headers
             .iter()
@@ -51,16 +70,9 @@ pub fn read_exr(path: &Path) -> Result<Image> {
                 channels.join(", ")
             }
         )));
-    }
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .rgba_channels(new_image, set_pixel)
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| input_error(e.to_string()))?;
-    Ok(image.layer_data.channel_data.pixels)
+    };
+    let size = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+    Ok((size(rgb.layer_size.0), size(rgb.layer_size.1)))
 }
 
 /// Writes one RGBA f32 layer, losslessly.

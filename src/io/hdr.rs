@@ -17,22 +17,8 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         path: path.to_owned(),
         reason,
     };
-    let mut file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
-    // Strict mode insists on the "#?RADIANCE" signature; files that other programs wrote
-    // ("#?RGBE", …) are read without it, their signature line being a comment to the parser.
-    let mut head = Vec::with_capacity(10);
-    (&mut file)
-        .take(10)
-        .read_to_end(&mut head)
-        .and_then(|_| file.rewind())
-        .map_err(|e| input_error(e.to_string()))?;
-    let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
-    let decoder = HdrDecoder::with_strictness(BufReader::new(file), strict)
-        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
+    let decoder = open_hdr(path)?;
     let (width, height) = decoder.dimensions();
-    if width == 0 || height == 0 {
-        return Err(input_error(format!("the image is {width}×{height}")));
-    }
     let mut bytes = vec![0u8; decoder.total_bytes() as usize];
     decoder
         .read_image(&mut bytes)
@@ -49,6 +35,36 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         height,
         pixels,
     })
+}
+
+/// Width and height of a Radiance .hdr file, from its header alone.
+pub(crate) fn hdr_size(path: &Path) -> Result<(u32, u32)> {
+    Ok(open_hdr(path)?.dimensions())
+}
+
+/// The decoder of `path` with its header read (a non-empty image).
+fn open_hdr(path: &Path) -> Result<HdrDecoder<BufReader<std::fs::File>>> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let mut file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
+    // Strict mode insists on the "#?RADIANCE" signature; files that other programs wrote
+    // ("#?RGBE", …) are read without it, their signature line being a comment to the parser.
+    let mut head = Vec::with_capacity(10);
+    (&mut file)
+        .take(10)
+        .read_to_end(&mut head)
+        .and_then(|_| file.rewind())
+        .map_err(|e| input_error(e.to_string()))?;
+    let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
+    let decoder = HdrDecoder::with_strictness(BufReader::new(file), strict)
+        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
+    let (width, height) = decoder.dimensions();
+    if width == 0 || height == 0 {
+        return Err(input_error(format!("the image is {width}×{height}")));
+    }
+    Ok(decoder)
 }
 
 /// Writes `image` as a run-length encoded Radiance .hdr (RGB; alpha is dropped). Used by tests

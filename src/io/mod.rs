@@ -67,6 +67,16 @@ pub enum FileKind {
 }
 
 impl FileKind {
+    /// The kind's name, as reports write it: "exr", "hdr", "ktx2" or "dds".
+    pub fn name(self) -> &'static str {
+        match self {
+            FileKind::Exr => "exr",
+            FileKind::Hdr => "hdr",
+            FileKind::Ktx2 => "ktx2",
+            FileKind::Dds => "dds",
+        }
+    }
+
     /// Whether the file holds a cube (KTX2, DDS) rather than an image in a layout.
     pub fn is_cube(self) -> bool {
         matches!(self, FileKind::Ktx2 | FileKind::Dds)
@@ -121,9 +131,21 @@ pub fn read_image(path: &Path) -> Result<Image> {
         FileKind::Hdr => read_hdr(path),
         kind => Err(Error::Input {
             path: path.to_owned(),
-            reason: format!("a {kind:?} file holds a cube map, not an image"),
+            reason: format!("a {} file holds a cube map, not an image", kind.name()),
         }),
     }
+}
+
+/// The layout an image file would be read in, detected from its header's size alone (no
+/// pixels decoded); `None` for a KTX2 or DDS cube. An unreadable file, or a shape that no
+/// layout has, is the error reading it would give.
+pub fn probe_layout(path: &Path) -> Result<Option<Layout>> {
+    let (width, height) = match FileKind::of(path)? {
+        FileKind::Exr => exr::rgb_header_size(path)?,
+        FileKind::Hdr => hdr::hdr_size(path)?,
+        FileKind::Ktx2 | FileKind::Dds => return Ok(None),
+    };
+    detect_layout(width, height).map(Some)
 }
 
 /// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]).
@@ -133,7 +155,7 @@ pub fn read_cube(path: &Path) -> Result<CubeLevel> {
         FileKind::Dds => read_dds_cube(path),
         kind => Err(Error::Input {
             path: path.to_owned(),
-            reason: format!("a {kind:?} file holds an image, not a cube map"),
+            reason: format!("a {} file holds an image, not a cube map", kind.name()),
         }),
     }
 }

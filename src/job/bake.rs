@@ -31,8 +31,8 @@ pub struct Destinations {
     pub container: Option<Container>,
     /// `--report`: the one report file.
     pub report: Option<PathBuf>,
-    /// `--irradiance` is given.
-    pub irradiance: bool,
+    /// `--irradiance`: the irradiance cube's file.
+    pub irradiance: Option<PathBuf>,
     /// `--format` is given.
     pub format: bool,
     /// `--out-layout` is given.
@@ -81,8 +81,16 @@ pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>>
             inputs.len()
         )));
     }
-    if inputs.len() > 1 && d.irradiance {
+    if inputs.len() > 1 && d.irradiance.is_some() {
         return bad("--irradiance names one file: bake one input with it");
+    }
+    if let Some(irradiance) = &d.irradiance {
+        if Container::of_path(irradiance).is_none() {
+            return Err(Error::Settings(format!(
+                "--irradiance {}: its container follows the extension, which must be .dds, .ktx2 or .exr",
+                irradiance.display()
+            )));
+        }
     }
     if inputs.len() > 1 && d.report.is_some() {
         return bad(
@@ -120,6 +128,12 @@ pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>>
                 "{} and {} would both write {}; rename one of them or bake them separately",
                 earlier.input.display(),
                 input.display(),
+                output.display()
+            )));
+        }
+        if d.irradiance.as_ref() == Some(&output) {
+            return Err(Error::Settings(format!(
+                "--irradiance and the output would both write {}: name another file",
                 output.display()
             )));
         }

@@ -49,11 +49,14 @@ pub fn calibrate_map(
     let mut exact_settings = settings.clone();
     exact_settings.source = Some(SourcePolicy::Exact);
     exact_settings.max_error = None;
+    // Moments change pyramid sources only (`Settings::validate`).
+    exact_settings.pyramid_moments = false;
     let exact_plan = Plan::new(size, &exact_settings)?;
     let exact = executor.bake(&base, &exact_plan, &mut |_| {})?.0;
     let mut worst = (0.0f64, 0u32, 0.0f64, 0.0f64);
     for k in [0.7, 1.0, 1.5, 2.0, 3.0] {
         let mut s = exact_settings.clone();
+        s.pyramid_moments = settings.pyramid_moments;
         s.source = Some(SourcePolicy::Pyramid);
         s.min_kernel_texels = k;
         let plan = Plan::new(size, &s)?;

@@ -107,9 +107,10 @@ pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, In
     if kind.is_cube() {
         if let Some(layout) = opts.layout {
             return Err(Error::Settings(format!(
-                "--layout {} applies to images; {} is a {kind:?} cube map",
+                "--layout {} applies to images; {} is a {} cube map",
                 layout.name(),
-                path.display()
+                path.display(),
+                kind_name(kind)
             )));
         }
         let mut cube = io::read_cube(path)?;

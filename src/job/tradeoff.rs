@@ -9,7 +9,7 @@ use crate::exec::Executor;
 use crate::io::{decode_texels, encode_texels, OutputFormat};
 use crate::measure::metrics::{cube_metrics, per_level_metrics, Metrics};
 use crate::pictures::plot::PlotPoint;
-use crate::plan::{Plan, Settings, SourcePolicy};
+use crate::plan::{Kernel, Plan, Settings, SourcePolicy};
 use crate::{CubeLevel, Cubemap, Result};
 
 /// One measured setting.
@@ -26,21 +26,22 @@ pub struct Row {
 
 /// The settings a trade table measures, derived from `base` (whose schedule they keep).
 pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
+    // Each row sets its own source; moments only change pyramid sources (`Settings::validate`).
     let with = |f: &dyn Fn(&mut Settings)| {
         let mut s = base.clone();
         s.max_error = None;
         f(&mut s);
         s
     };
+    let unpyramided = |policy: SourcePolicy| {
+        with(&|s: &mut Settings| {
+            s.source = Some(policy);
+            s.pyramid_moments = false;
+        })
+    };
     let mut v = vec![
-        (
-            "exact".to_string(),
-            with(&|s| s.source = Some(SourcePolicy::Exact)),
-        ),
-        (
-            "chain".to_string(),
-            with(&|s| s.source = Some(SourcePolicy::Chain)),
-        ),
+        ("exact".to_string(), unpyramided(SourcePolicy::Exact)),
+        ("chain".to_string(), unpyramided(SourcePolicy::Chain)),
     ];
     let mut ks = vec![0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 4.0];
     if !ks.contains(&base.min_kernel_texels) {
@@ -56,26 +57,35 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             }),
         ));
     }
-    // The preset's pyramid by moments: what they buy (cosine-power kernels).
-    for k in [base.min_kernel_texels, 1.0] {
+    // The preset's pyramid by moments: what they buy (cosine-power kernels only).
+    if base.kernel == Kernel::CosinePower && base.solid_angle_weighting {
+        for k in [base.min_kernel_texels, 1.0] {
+            v.push((
+                format!("{} moments", pyramid_name(k)),
+                with(&|s| {
+                    s.source = Some(SourcePolicy::Pyramid);
+                    s.min_kernel_texels = k;
+                    s.pyramid_moments = true;
+                }),
+            ));
+        }
         v.push((
-            format!("{} moments", pyramid_name(k)),
+            "max-error 0.005 moments".to_string(),
             with(&|s| {
-                s.source = Some(SourcePolicy::Pyramid);
-                s.min_kernel_texels = k;
+                s.source = None;
+                s.max_error = Some(0.005);
                 s.pyramid_moments = true;
             }),
         ));
     }
-    v.push((
-        "max-error 0.005 moments".to_string(),
-        with(&|s| {
-            s.max_error = Some(0.005);
-            s.pyramid_moments = true;
-        }),
-    ));
     for e in [0.01, 0.005, 0.002] {
-        v.push((format!("max-error {e}"), with(&|s| s.max_error = Some(e))));
+        v.push((
+            format!("max-error {e}"),
+            with(&|s| {
+                s.source = None;
+                s.max_error = Some(e);
+            }),
+        ));
     }
     v
 }

@@ -106,6 +106,19 @@ pub enum FixupMode {
 }
 
 impl FixupMode {
+    /// The name the command line (`--fixup`) and reports use.
+    pub fn name(self) -> &'static str {
+        match self {
+            FixupMode::None => "none",
+            FixupMode::PullLinear => "pull-linear",
+            FixupMode::PullHermite => "pull-hermite",
+            FixupMode::AverageLinear => "average-linear",
+            FixupMode::AverageHermite => "average-hermite",
+            FixupMode::Warp => "warp",
+            FixupMode::Stretch => "stretch",
+        }
+    }
+
     /// The mode changes texels after the gather (as opposed to the directions it filters for).
     pub fn is_edge_pass(self) -> bool {
         matches!(
@@ -182,6 +195,45 @@ pub enum Schedule {
     },
 }
 
+impl Schedule {
+    /// The preset whose schedule this is (`--preset`).
+    pub fn preset_name(&self) -> &'static str {
+        match self {
+            Schedule::CubeMapGen { .. } => "cubemapgen",
+            Schedule::Cmft { .. } => "cmft",
+            Schedule::Ggx { .. } => "ggx",
+        }
+    }
+
+    /// The schedule in the command line's words, e.g. "--preset cmft --gloss-scale 10
+    /// --gloss-bias 1 --lighting phong-brdf" (cmft's ε, which has no flag, is left out).
+    pub fn describe(&self) -> String {
+        let preset = self.preset_name();
+        match *self {
+            Schedule::CubeMapGen {
+                base_angle_deg,
+                mip_angle_deg,
+                mip_scale,
+            } => format!(
+                "--preset {preset} --base-angle {base_angle_deg} --mip-angle {mip_angle_deg} --mip-scale {mip_scale}"
+            ),
+            Schedule::Cmft {
+                gloss_scale,
+                gloss_bias,
+                lighting,
+                ..
+            } => format!(
+                "--preset {preset} --gloss-scale {gloss_scale} --gloss-bias {gloss_bias} --lighting {}",
+                lighting.name()
+            ),
+            Schedule::Ggx { mapping, epsilon } => format!(
+                "--preset {preset} --roughness-mapping {} --ggx-epsilon {epsilon}",
+                mapping.name()
+            ),
+        }
+    }
+}
+
 /// Everything that decides what a bake computes. Start from a preset, then override fields.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Settings {
@@ -221,6 +273,17 @@ pub enum SourcePolicy {
     /// Every level from a solid-angle-weighted 2×2 reduction of the base, just fine enough
     /// that the kernel spans `min_kernel_texels` texels: bounded cost per output texel.
     Pyramid,
+}
+
+impl SourcePolicy {
+    /// The name the command line (`--source`) and reports use.
+    pub fn name(self) -> &'static str {
+        match self {
+            SourcePolicy::Exact => "exact",
+            SourcePolicy::Chain => "chain",
+            SourcePolicy::Pyramid => "pyramid",
+        }
+    }
 }
 
 impl Default for Settings {
@@ -323,6 +386,13 @@ impl Settings {
                 self.fixup.width_texels
             ));
         }
+        self.validate_schedule()?;
+        self.validate_effects()
+    }
+
+    /// The schedule's own ranges, and the kernel it filters with.
+    fn validate_schedule(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Settings(m));
         match self.schedule {
             Schedule::CubeMapGen {
                 base_angle_deg,
@@ -367,8 +437,8 @@ impl Settings {
                 }
                 if self.kernel != Kernel::CosinePower {
                     return bad(format!(
-                        "the cmft schedule filters with the cosine-power kernel, not {:?}",
-                        self.kernel
+                        "--preset cmft filters with --kernel cosine-power, not --kernel {}",
+                        self.kernel.name()
                     ));
                 }
             }
@@ -378,10 +448,58 @@ impl Settings {
                 }
                 if self.kernel != Kernel::Ggx {
                     return bad(format!(
-                        "the ggx schedule filters with the ggx kernel, not {:?}",
-                        self.kernel
+                        "--preset ggx filters with --kernel ggx, not --kernel {}",
+                        self.kernel.name()
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Settings that would have no effect in this combination are refused rather than
+    /// silently ignored, each with what to do instead.
+    fn validate_effects(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Settings(m));
+        if let (Some(source), Some(_)) = (self.source, self.max_error) {
+            return bad(format!(
+                "--source {} and --max-error both choose where levels gather from: give one \
+                 (--max-error picks a source per level within its budget)",
+                source.name()
+            ));
+        }
+        if self.exclude_base && matches!(self.schedule, Schedule::Ggx { .. }) {
+            return bad(
+                "--exclude-base changes nothing with --preset ggx: its level 0 (roughness 0) \
+                 already is a copy of the source; leave --exclude-base out"
+                    .into(),
+            );
+        }
+        if self.pyramid_moments {
+            if self.kernel != Kernel::CosinePower {
+                return bad(format!(
+                    "--moments gathers cosine-power lobes (--preset cmft); --kernel {} gathers \
+                     pyramid texels as box averages: leave --moments out",
+                    self.kernel.name()
+                ));
+            }
+            if !self.solid_angle_weighting {
+                return bad(
+                    "--moments needs solid-angle weighting, which --no-solid-angle turns off: \
+                     leave out one of them"
+                        .into(),
+                );
+            }
+            if self.max_error.is_none() && self.source != Some(SourcePolicy::Pyramid) {
+                let source = self
+                    .source
+                    .map_or("the base (the preset's source)".to_string(), |s| {
+                        format!("--source {}", s.name())
+                    });
+                return bad(format!(
+                    "--moments applies to pyramid sources, but the levels gather from {source}: \
+                     add --source pyramid or --max-error E, or leave --moments out"
+                ));
             }
         }
         Ok(())
