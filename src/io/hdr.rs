@@ -9,38 +9,6 @@ use image::ImageDecoder;
 use super::Image;
 use crate::{Error, Result};
 
-/// The decoder of a Radiance file, its header read.
-fn open(path: &Path) -> Result<HdrDecoder<BufReader<std::fs::File>>> {
-    let input_error = |reason: String| Error::Input {
-        path: path.to_owned(),
-        reason,
-    };
-    let mut file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
-    // Strict mode insists on the "#?RADIANCE" signature; files that other programs wrote
-    // ("#?RGBE", …) are read without it, their signature line being a comment to the parser.
-    let mut head = Vec::with_capacity(10);
-    (&mut file)
-        .take(10)
-        .read_to_end(&mut head)
-        .and_then(|_| file.rewind())
-        .map_err(|e| input_error(e.to_string()))?;
-    let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
-    HdrDecoder::with_strictness(BufReader::new(file), strict)
-        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))
-}
-
-/// Width and height from the header alone.
-pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
-    let (width, height) = open(path)?.dimensions();
-    if width == 0 || height == 0 {
-        return Err(Error::Input {
-            path: path.to_owned(),
-            reason: format!("the image is {width}×{height}"),
-        });
-    }
-    Ok((width, height))
-}
-
 /// Reads a Radiance .hdr file (RGBE, flat or run-length encoded, standard `-Y H +X W`
 /// orientation) as RGBA f32 with alpha 1. A truncated or corrupt file is an [`Error::Input`]
 /// with the decoder's reason.
@@ -49,11 +17,8 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         path: path.to_owned(),
         reason,
     };
-    let decoder = open(path)?;
+    let decoder = open_hdr(path)?;
     let (width, height) = decoder.dimensions();
-    if width == 0 || height == 0 {
-        return Err(input_error(format!("the image is {width}×{height}")));
-    }
     let mut bytes = vec![0u8; decoder.total_bytes() as usize];
     decoder
         .read_image(&mut bytes)
@@ -70,6 +35,36 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         height,
         pixels,
     })
+}
+
+/// Width and height of a Radiance .hdr file, from its header alone.
+pub(crate) fn hdr_size(path: &Path) -> Result<(u32, u32)> {
+    Ok(open_hdr(path)?.dimensions())
+}
+
+/// The decoder of `path` with its header read (a non-empty image).
+fn open_hdr(path: &Path) -> Result<HdrDecoder<BufReader<std::fs::File>>> {
+    let input_error = |reason: String| Error::Input {
+        path: path.to_owned(),
+        reason,
+    };
+    let mut file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
+    // Strict mode insists on the "#?RADIANCE" signature; files that other programs wrote
+    // ("#?RGBE", …) are read without it, their signature line being a comment to the parser.
+    let mut head = Vec::with_capacity(10);
+    (&mut file)
+        .take(10)
+        .read_to_end(&mut head)
+        .and_then(|_| file.rewind())
+        .map_err(|e| input_error(e.to_string()))?;
+    let strict = !head.starts_with(b"#?") || head.starts_with(b"#?RADIANCE");
+    let decoder = HdrDecoder::with_strictness(BufReader::new(file), strict)
+        .map_err(|e| input_error(format!("not a valid Radiance HDR file ({e})")))?;
+    let (width, height) = decoder.dimensions();
+    if width == 0 || height == 0 {
+        return Err(input_error(format!("the image is {width}×{height}")));
+    }
+    Ok(decoder)
 }
 
 /// Writes `image` as a run-length encoded Radiance .hdr (RGB; alpha is dropped). Used by tests
