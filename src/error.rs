@@ -7,7 +7,12 @@ use std::path::PathBuf;
 pub enum Error {
     /// The input file could not be read or decoded.
     #[error("cannot read {path}: {reason}")]
-    Input { path: PathBuf, reason: String },
+    Input {
+        /// The file that was being read.
+        path: PathBuf,
+        /// What failed, as the decoder or the file system said it.
+        reason: String,
+    },
 
     /// The input decoded but its shape or content is not something we can bake.
     #[error("{0}")]
@@ -19,7 +24,12 @@ pub enum Error {
 
     /// The output could not be written.
     #[error("cannot write {path}: {reason}")]
-    Output { path: PathBuf, reason: String },
+    Output {
+        /// The file that was being written.
+        path: PathBuf,
+        /// What failed, as the encoder or the file system said it.
+        reason: String,
+    },
 
     /// No GPU adapter (not even a software one such as lavapipe) was found.
     #[error("no GPU adapter found ({0}); install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --backend cpu")]
@@ -29,8 +39,10 @@ pub enum Error {
     #[error("GPU error: {0}")]
     Gpu(String),
 
+    /// A file-system error outside reading the input or writing an output.
     #[error(transparent)]
     Io(#[from] std::io::Error),
 }
 
+/// The library's result, [`Error`] unless said otherwise.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -11,7 +11,7 @@
 //! each visited once; the inside test is a squared chord length, exact at any angle.
 //!
 //! The house, top to bottom (an import only ever points down): [`job`] (each command as
-//! library calls) · [`pictures`] · the executors [`gpu`] and [`reference`], siblings behind
+//! library calls) · [`pictures`] · the executors [`gpu`] and [`reference`](mod@reference), siblings behind
 //! [`exec::Executor`] · [`report`] · [`plan`] (policy as data) · [`measure`] · [`io`] ·
 //! [`geometry`] (conventions, directions, solid angles, regions, sampling).
 //!
@@ -33,6 +33,8 @@
 //! println!("{} levels in {:.0} ms", outcome.report.levels.len(), outcome.report.total_milliseconds);
 //! # Ok(()) }
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod error;
 pub mod exec;

@@ -22,23 +22,34 @@ impl std::ops::AddAssign for TapCounts {
     }
 }
 
+/// What one level of a bake did: its plan in brief, its tap counts, its time and its seams.
 #[derive(Clone, Debug, Serialize)]
 pub struct LevelReport {
+    /// The mip level, 0 the largest.
     pub level: u32,
+    /// Its face size.
     pub face_size: u32,
+    /// The fall-off it was filtered with.
     pub kernel: Kernel,
+    /// Half-angle of the gathered cone, radians.
     pub half_angle_rad: f64,
+    /// The same half-angle in degrees.
     pub half_angle_deg: f64,
+    /// As [`LevelPlan::cosine_power`]: the exponent n, GGX's α², or 0.
     pub cosine_power: f64,
+    /// What the level gathered from.
     pub source: Source,
+    /// Face size of that source.
     pub source_size: u32,
+    /// Texels of the level, 6·N².
     pub output_texels: u64,
     /// Source texels whose inside test ran.
     pub texels_visited: u64,
     /// Source texels that were inside the cone (and so weighted into the result).
     pub texels_inside: u64,
+    /// Wall time of the level's passes and its readback, milliseconds.
     pub milliseconds: f64,
-    /// How the GPU gather walked the level (the name of `gpu::gather::Schedule`); `None` on the CPU
+    /// How the GPU gather walked the level (the name of `gpu::schedule::Schedule`); `None` on the CPU
     /// and for copied levels.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub schedule: Option<&'static str>,
@@ -52,6 +63,8 @@ pub struct LevelReport {
 }
 
 impl LevelReport {
+    /// The report of level `lp` from its tap counts and time; schedule and seams are filled in
+    /// by the walk.
     pub fn new(lp: &LevelPlan, counts: TapCounts, milliseconds: f64) -> Self {
         LevelReport {
             level: lp.level,

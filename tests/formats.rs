@@ -530,6 +530,7 @@ fn every_encoder_clamps_at_its_ceiling_and_counts() {
     };
     // Per format: channels past its ceiling (65504 | 65408 | 65024, 65024, 64512), summed over
     // the three texels set above in order (a 0 included) and the six R values of the 1² level.
+    // The counts are spelled per texel, zeros included, to be read against the texels above.
     #[allow(clippy::identity_op)]
     for (format, clamped) in [
         (OutputFormat::Rgba32Float, 0),

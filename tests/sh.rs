@@ -1,6 +1,8 @@
 //! Spherical-harmonic irradiance: the basis, analytic environments against closed forms, SH
 //! against the exact 180° cosine gather, and the GPU projection against the f64 CPU one.
 
+// Coefficients are indexed l² + l + m and channels 0..3 across several arrays at once, as the
+// formulas write them; iterator chains would hide which index is which.
 #![allow(clippy::needless_range_loop)]
 
 mod common;

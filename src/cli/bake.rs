@@ -1,5 +1,4 @@
 //! `cubefilter bake`: flags to job options, a progress bar, the printed result.
-use std::path::Path;
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::GpuOptions;
@@ -12,7 +11,7 @@ use cubefilter::report::level_table;
 use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BakeArgs};
-use super::{executor, DEFAULT_INPUT};
+use super::{default_input_for, executor};
 
 fn progress_bar(levels: usize) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(levels as u64);
@@ -54,7 +53,7 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         png: args.png,
         png_exposure: args.png_exposure.is_some(),
     };
-    let jobs = job::plan_jobs(&destinations, Path::new(DEFAULT_INPUT))?;
+    let jobs = job::plan_jobs(&destinations, &default_input_for(&args.inputs)?)?;
     let (load, outputs) = load_and_output_options(&args)?;
     if args.dry_run {
         for job in &jobs {

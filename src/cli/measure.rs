@@ -20,7 +20,7 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
     if let Some(dir) = &args.calibrate {
         return run_calibrate(dir, args.size, &settings, executor.as_ref());
     }
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let (base, _) = job::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
     let mut spread = tradeoff::spread(&settings);
     if let Some(only) = &args.only {
@@ -107,7 +107,7 @@ fn run_calibrate(
 
 pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
     check_flags(&args.filter)?;
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let (base, _) = job::load_input(&input, Some(args.size), &SanitizeOptions::default())?;
     let settings = settings(&args.filter);
     let options = GpuOptions {

@@ -7,15 +7,64 @@ pub mod measure;
 pub mod preview;
 pub mod values;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::job;
-use cubefilter::Result;
+use cubefilter::{Error, Result};
 
-/// The input baked when none is given (see assets/README.md).
-pub(crate) const DEFAULT_INPUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/default.exr");
+/// The bundled map baked when no input is given (see assets/README.md), where the source tree
+/// the binary was built from keeps it.
+const BUILT_DEFAULT_INPUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/default.exr");
+
+/// Where a binary copied out of its source tree looks for the bundled map, relative to its own
+/// folder, in order: shipped beside it, or an installed layout (`bin/` and `share/cubefilter/`).
+const BESIDE_EXECUTABLE: [&str; 2] = ["assets/default.exr", "../share/cubefilter/default.exr"];
+
+/// The input baked when none is given: the first of `built_in` and the [`BESIDE_EXECUTABLE`]
+/// paths under `exe_dir` that exists, else an error asking for an INPUT.
+fn find_default_input(built_in: &Path, exe_dir: Option<&Path>) -> Result<PathBuf> {
+    let beside: Vec<PathBuf> = exe_dir
+        .into_iter()
+        .flat_map(|dir| BESIDE_EXECUTABLE.map(|p| dir.join(p)))
+        .collect();
+    let mut candidates = std::iter::once(built_in.to_owned()).chain(beside.iter().cloned());
+    if let Some(found) = candidates.find(|p| p.is_file()) {
+        return Ok(found);
+    }
+    let beside: Vec<String> = beside.iter().map(|p| p.display().to_string()).collect();
+    let nor_beside = if beside.is_empty() {
+        String::new()
+    } else {
+        format!(", nor beside the executable at {}", beside.join(" or "))
+    };
+    Err(Error::Input {
+        path: built_in.to_owned(),
+        reason: format!(
+            "no INPUT given, and the bundled default map is not there{nor_beside}; pass an INPUT file"
+        ),
+    })
+}
+
+/// The bundled map, looked up beside the running executable when the source tree is gone.
+pub(crate) fn default_input() -> Result<PathBuf> {
+    let exe = std::env::current_exe().ok();
+    find_default_input(
+        Path::new(BUILT_DEFAULT_INPUT),
+        exe.as_deref().and_then(Path::parent),
+    )
+}
+
+/// The default input of a bake with `inputs`: the bundled map, looked up only where there are
+/// none (otherwise it goes unused, and a missing one is no error).
+pub(crate) fn default_input_for(inputs: &[PathBuf]) -> Result<PathBuf> {
+    if inputs.is_empty() {
+        default_input()
+    } else {
+        Ok(PathBuf::new())
+    }
+}
 
 /// The executor for `backend`, warnings to stderr.
 pub(crate) fn executor(
@@ -25,8 +74,48 @@ pub(crate) fn executor(
     job::executor(backend.into(), options, &mut |w| eprintln!("warning: {w}"))
 }
 
-pub(crate) fn input_or_default(input: &Option<PathBuf>) -> PathBuf {
-    input
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_INPUT))
+/// `input`, or the bundled map when none is given.
+pub(crate) fn input_or_default(input: &Option<PathBuf>) -> Result<PathBuf> {
+    match input {
+        Some(path) => Ok(path.clone()),
+        None => default_input(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lookup order, with a scratch folder standing in for the executable's.
+    #[test]
+    fn default_input_is_found_in_order() {
+        let root = std::env::temp_dir().join(format!("cubefilter-default-{}", std::process::id()));
+        let bin = root.join("bin");
+        let beside = bin.join("assets/default.exr");
+        let installed = root.join("share/cubefilter/default.exr");
+        for file in [&beside, &installed] {
+            std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+            std::fs::write(file, b"").unwrap();
+        }
+        let gone = root.join("gone/default.exr");
+        let found = |built_in: &Path, exe_dir| find_default_input(built_in, exe_dir).ok();
+
+        assert_eq!(found(&installed, Some(&bin)), Some(installed.clone()));
+        assert_eq!(found(&gone, Some(&bin)), Some(beside.clone()));
+        std::fs::remove_file(&beside).unwrap();
+        assert_eq!(
+            found(&gone, Some(&bin)),
+            Some(bin.join("../share/cubefilter/default.exr"))
+        );
+        std::fs::remove_file(&installed).unwrap();
+        let message = find_default_input(&gone, Some(&bin))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("pass an INPUT") && message.contains("share"),
+            "{message}"
+        );
+        assert!(found(&gone, None).is_none());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }

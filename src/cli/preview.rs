@@ -11,7 +11,7 @@ use super::{executor, input_or_default};
 
 pub(crate) fn run_preview(args: PreviewArgs) -> Result<()> {
     check_flags(&args.filter)?;
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let settings = settings(&args.filter);
     settings.validate()?;
     let options = preview_options(&args)?;

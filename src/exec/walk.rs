@@ -19,6 +19,7 @@ pub trait Passes {
     type Level;
     /// Energy moments of a level (Σ L·Ω·d, Σ L·Ω per texel), or what a gather reads of them.
     type Moments;
+    /// What a pass can fail with ([`crate::Error`] on the GPU, none on the CPU).
     type Error;
 
     /// The base, as the executor holds levels.

@@ -16,8 +16,11 @@ pub const FACE_NAMES: [&str; FACES] = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"];
 /// Orthonormal basis of one face: the texel grid's right (a) and down (b) axes and the face normal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaceBasis {
+    /// The direction of increasing texel x (coordinate a).
     pub right: DVec3,
+    /// The direction of increasing texel y (coordinate b).
     pub down: DVec3,
+    /// The face normal, the direction of the face's centre.
     pub forward: DVec3,
 }
 
@@ -176,7 +179,9 @@ pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
 /// texel's solid angle (CubeMapGen's normalizer cube).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TexelInfo {
+    /// Unit direction of the texel centre.
     pub direction: DVec3,
+    /// The texel's solid angle in steradians.
     pub solid_angle: f64,
 }
 

@@ -5,7 +5,9 @@ use super::cube::FACES;
 /// One mip level: six N×N faces of RGBA f32, texel (face, x, y) at `(face * N + y) * N + x`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CubeLevel {
+    /// N, the width and height of each face in texels.
     pub face_size: u32,
+    /// 6·N² RGBA texels, face by face, each face row-major.
     pub texels: Vec<[f32; 4]>,
 }
 
@@ -33,24 +35,26 @@ impl CubeLevel {
         Self { face_size, texels }
     }
 
+    /// The position of texel (face, x, y) in `texels`.
     #[inline]
     pub fn index(&self, face: usize, x: u32, y: u32) -> usize {
         let n = self.face_size as usize;
         (face * n + y as usize) * n + x as usize
     }
 
+    /// Texel (face, x, y).
     #[inline]
     pub fn get(&self, face: usize, x: u32, y: u32) -> [f32; 4] {
         self.texels[self.index(face, x, y)]
     }
 
+    /// Sets texel (face, x, y) to `value`.
     #[inline]
     pub fn set(&mut self, face: usize, x: u32, y: u32, value: [f32; 4]) {
         let i = self.index(face, x, y);
         self.texels[i] = value;
     }
 
-    /// The texels of one face, row-major.
     /// Σ Ω·value per channel in f64, with exact texel solid angles: the map's integral over
     /// the sphere, which resampling and the pyramid's reduction keep.
     pub fn energy(&self) -> [f64; 3] {
@@ -68,6 +72,7 @@ impl CubeLevel {
         e
     }
 
+    /// The texels of one face, row-major.
     pub fn face(&self, face: usize) -> &[[f32; 4]] {
         let n2 = (self.face_size * self.face_size) as usize;
         &self.texels[face * n2..(face + 1) * n2]
@@ -77,10 +82,12 @@ impl CubeLevel {
 /// A cube map with a mip chain; `levels[0]` is the largest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cubemap {
+    /// The mip levels, level 0 (the largest) first.
     pub levels: Vec<CubeLevel>,
 }
 
 impl Cubemap {
+    /// A cube map of one level, no mips.
     pub fn from_level(level: CubeLevel) -> Self {
         Self {
             levels: vec![level],
@@ -92,6 +99,7 @@ impl Cubemap {
         self.levels[0].face_size
     }
 
+    /// The number of mip levels.
     pub fn level_count(&self) -> usize {
         self.levels.len()
     }

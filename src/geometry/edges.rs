@@ -10,9 +10,13 @@ use super::cube::{face_point, FACES};
 /// Right x = N−1. Positions along a side run with increasing x (Top, Bottom) or y (Left, Right).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum FaceSide {
+    /// Row y = 0.
     Top,
+    /// Row y = N−1.
     Bottom,
+    /// Column x = 0.
     Left,
+    /// Column x = N−1.
     Right,
 }
 
@@ -56,7 +60,9 @@ impl FaceSide {
 /// A side of one face.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct FaceEdge {
+    /// The face, 0..6 in storage order.
     pub face: usize,
+    /// Which of its borders.
     pub side: FaceSide,
 }
 
@@ -71,7 +77,9 @@ impl FaceEdge {
 /// first side faces position N−1−t on the second (`reversed`) or position t.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CubeEdge {
+    /// The two face sides that meet at this edge.
     pub sides: [FaceEdge; 2],
+    /// Whether position t on `sides[0]` faces position N−1−t on `sides[1]` (else position t).
     pub reversed: bool,
 }
 
@@ -128,12 +136,16 @@ pub fn cube_edges() -> Vec<CubeEdge> {
 /// A corner texel of a face: x = N−1 if `right` else 0, y = N−1 if `down` else 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct CornerTexel {
+    /// The face, 0..6 in storage order.
     pub face: usize,
+    /// The last column (x = N−1) rather than the first.
     pub right: bool,
+    /// The last row (y = N−1) rather than the first.
     pub down: bool,
 }
 
 impl CornerTexel {
+    /// The texel's index `(face * N + y) * N + x` in an N×N level.
     pub fn index(&self, face_size: u32) -> usize {
         let n = face_size as usize;
         let x = if self.right { n - 1 } else { 0 };
@@ -172,8 +184,11 @@ pub fn cube_corners() -> Vec<[CornerTexel; 3]> {
 /// that every member of a group sums them in the same order and gets the same average.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SeamGroup {
+    /// The border texel's index `(face * N + y) * N + x`.
     pub texel: usize,
+    /// The group's texel indices, ascending; only the first `count` are used.
     pub members: [usize; 3],
+    /// How many of `members` there are: 2 along an edge, 3 at a cube corner.
     pub count: usize,
 }
 

@@ -35,6 +35,8 @@ pub fn region_cone(half_angle_rad: f64, source_size: u32) -> RegionCone {
     }
 }
 
+/// Texels by which a span's first and last texel indices are widened before rounding, so that
+/// a centre on the span's end is never lost to rounding. Keep in sync with shaders/gather.wgsl.
 pub const INDEX_MARGIN: f64 = 0.01;
 const TINY: f64 = 1e-6;
 /// Stands for ±∞ at an open end of a span (the face plane ends at ±1).

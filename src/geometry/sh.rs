@@ -123,6 +123,7 @@ pub fn cosine_lobe(l: u32) -> f64 {
 /// RGB coefficients of an order-`order` expansion.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShCoefficients {
+    /// The highest band l (at most 4), so (order + 1)² coefficients.
     pub order: u32,
     /// Radiance coefficients L_lm per channel (RGB), indexed l² + l + m.
     pub radiance: Vec<[f64; 3]>,
@@ -200,9 +201,13 @@ pub const CONVENTION: &str = "real orthonormal spherical harmonics without the C
 /// The coefficients as written to JSON.
 #[derive(Clone, Debug, Serialize)]
 pub struct ShJson {
+    /// [`CONVENTION`]: the basis, sign and index convention and what each array holds.
     pub convention: String,
+    /// The highest band l.
     pub order: u32,
+    /// (order + 1)², the length of each coefficient array.
     pub coefficient_count: usize,
+    /// How (l, m) maps to an array index: "l*l + l + m".
     pub index: String,
     /// Â_l for l = 0..=order.
     pub cosine_lobe: Vec<f64>,

@@ -95,6 +95,7 @@ pub(crate) fn checked<T>(
 /// A pass's bind-group layout and pipeline layout, built once: what every pass file would
 /// otherwise set up the same way.
 pub struct PassLayout {
+    /// The layout of the pass's one bind group, which its bind groups are made with.
     pub bind_group: wgpu::BindGroupLayout,
     pipeline: wgpu::PipelineLayout,
 }

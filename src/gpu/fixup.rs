@@ -13,23 +13,28 @@ use crate::Result;
 use super::device::{shader_module, storage_entry, uniform_entry, PassLayout};
 use super::shaders;
 
-/// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
-/// (checked against naga's layouter in tests/shaders.rs).
 /// Invocations per workgroup of fixup.wgsl's entry points: one per border position, then
 /// 8×8 texels of every face.
 pub const ENTRY_POINTS: [(&str, [u32; 3]); 2] =
     [("fixup_border", [64, 1, 1]), ("fixup_faces", [8, 8, 1])];
 
+/// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
+/// (checked against naga's layouter in tests/shaders.rs).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
 pub struct FixupParams {
+    /// N, the level's face size.
     pub face_size: u32,
+    /// d = min(width, N/2): texels 1..d−1 inward follow their edge texel.
     pub band_texels: u32,
+    /// 1: pull (shift by the edge texel's change); 0: average (blend toward the edge value).
     pub pull: u32,
+    /// 1: Hermite fall-off 3f² − 2f³; 0: linear f.
     pub hermite: u32,
 }
 
 impl FixupParams {
+    /// The uniforms that apply `fixup` to an N×N level.
     pub fn new(face_size: u32, fixup: &Fixup) -> Self {
         FixupParams {
             face_size,
@@ -69,6 +74,7 @@ pub struct FixupPipelines {
 }
 
 impl FixupPipelines {
+    /// Compiles fixup.wgsl's two entry points on `device`.
     pub fn new(device: &wgpu::Device) -> Self {
         let layout = PassLayout::new(
             device,

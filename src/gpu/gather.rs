@@ -21,31 +21,55 @@ use super::{readback, shaders, Gpu, GpuOptions};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GatherParams {
+    /// Face size of the (weighted) source level.
     pub src_size: u32,
+    /// Face size of the output level.
     pub dst_size: u32,
+    /// First output row of this tile.
     pub row_offset: u32,
+    /// Output rows this tile covers.
     pub row_count: u32,
+    /// [`FLAG_ALL_TEXELS`], [`FLAG_FIRST_CHUNK`], [`FLAG_LAST_CHUNK`].
     pub flags: u32,
+    /// Padding to WGSL's layout.
     pub _pad0: u32,
+    /// 1 where the inflated cone reaches 90°: walk whole faces.
     pub region_whole: u32,
+    /// This chunk covers taps [chunk_index·chunk_taps, (chunk_index + 1)·chunk_taps) of a walk.
     pub chunk_index: u32,
+    /// Taps per chunk (inside the adapter's loop budget).
     pub chunk_taps: u32,
+    /// Output direction remapping: 0 none, 1 stretch, 2 warp (`output_direction` in cube.wgsl).
     pub direction_mode: u32,
+    /// Padding to WGSL's layout.
     pub _pad1: u32,
+    /// Padding to WGSL's layout.
     pub _pad2: u32,
+    /// The inside test's bound |d − c|² ≤ 4 sin²(θmax/2), computed in f64, rounded down.
     pub chord2_max: f32,
+    /// 1/θmax in 1/rad, for the cone kernel.
     pub inv_half_angle: f32,
+    /// Cosine power: the exponent n. GGX: k = (1 − α²)/(4α²) (see `plan::ggx_weight`).
     pub cosine_power: f32,
+    /// 1/(2σ²) of the angular Gaussian, in 1/rad².
     pub gauss_k: f32,
+    /// sin of the slightly inflated half-angle the regions are built from.
     pub region_sin: f32,
+    /// sin² of the region half-angle.
     pub region_sin2: f32,
+    /// cos of the region half-angle.
     pub region_cos: f32,
+    /// ∫ cosⁿθ dΩ over the cone, computed in f64: what a moments level divides its sums by.
     pub lobe_integral: f32,
+    /// Cosine power: [`power_series`] of n, ln(1 − x)'s series with n and log2(e) folded in.
     pub series: [[f32; 4]; 3],
 }
 
+/// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
 pub const FLAG_ALL_TEXELS: u32 = 2;
+/// `flags` bit: the first chunk of a walk, which starts the texel's sums rather than adding.
 pub const FLAG_FIRST_CHUNK: u32 = 4;
+/// `flags` bit: the last chunk of a walk, which normalises the sums and writes the texel.
 pub const FLAG_LAST_CHUNK: u32 = 8;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
@@ -139,9 +163,13 @@ pub const KERNEL_IDS: [(&str, u32); 9] = [
     ("KERNEL_POWER", KERNEL_POWER),
     ("KERNEL_GGX", KERNEL_GGX),
 ];
+/// Shader kernel id of [`Kernel::Disc`].
 pub const KERNEL_DISC: u32 = 0;
+/// Shader kernel id of [`Kernel::Cone`].
 pub const KERNEL_CONE: u32 = 1;
+/// Shader kernel id of [`Kernel::Cosine`].
 pub const KERNEL_COSINE: u32 = 2;
+/// Shader kernel id of [`Kernel::Gaussian`].
 pub const KERNEL_GAUSSIAN: u32 = 3;
 /// Cosine power whose cone keeps x = 1 − cos θ below 0.02 (4 terms of ln(1 − x)'s series).
 pub const KERNEL_POWER_4: u32 = 4;
@@ -151,6 +179,7 @@ pub const KERNEL_POWER_6: u32 = 5;
 pub const KERNEL_POWER_10: u32 = 6;
 /// … beyond (the full logarithm).
 pub const KERNEL_POWER: u32 = 7;
+/// Shader kernel id of [`Kernel::Ggx`].
 pub const KERNEL_GGX: u32 = 8;
 
 /// Invocations per workgroup of each gather.wgsl entry point, and output texels per workgroup
@@ -200,6 +229,7 @@ fn entry_point(schedule: Schedule) -> (&'static str, u32) {
 }
 
 impl GatherPipelines {
+    /// The layout and shader module on `device`; pipelines are compiled as levels need them.
     pub fn new(device: &wgpu::Device) -> Self {
         let layout = PassLayout::new(
             device,
@@ -221,6 +251,8 @@ impl GatherPipelines {
         }
     }
 
+    /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
+    /// reading energy moments if `moments`: compiled on first use, then cached.
     pub fn pipeline(
         &self,
         device: &wgpu::Device,

@@ -16,6 +16,7 @@ pub struct MemoryPlan {
 }
 
 impl MemoryPlan {
+    /// The memory `plan` needs on the device.
     pub fn new(plan: &Plan) -> MemoryPlan {
         let level_bytes = |n: u32| 16 * FACES as u64 * (n as u64).pow(2);
         let base = level_bytes(plan.base_size);

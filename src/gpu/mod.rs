@@ -72,8 +72,11 @@ impl Default for GpuOptions {
 
 /// A device with the pipelines built for it, reusable across levels and files.
 pub struct Gpu {
+    /// The device every buffer and pipeline is made on (the caller's, or one `Gpu::new` chose).
     pub device: wgpu::Device,
+    /// The device's queue, which every pass is submitted to.
     pub queue: wgpu::Queue,
+    /// The adapter's name, backend and type, for the report and the schedule's guesses.
     pub adapter_info: wgpu::AdapterInfo,
     gather: GatherPipelines,
     /// The layout weight.wgsl and reduce.wgsl share, and their pipelines.
@@ -96,7 +99,9 @@ pub struct Gpu {
 
 /// A [`Gpu`] with the options it bakes with: the GPU side of [`Executor`].
 pub struct GpuExecutor {
+    /// The device and its pipelines.
     pub gpu: Gpu,
+    /// How bakes are scheduled and bounded on it.
     pub options: GpuOptions,
 }
 

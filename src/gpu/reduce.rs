@@ -15,9 +15,13 @@ use super::{readback, shaders, Gpu};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct ReduceParams {
+    /// Face size of the level being halved (even).
     pub child_size: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad0: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad1: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad2: u32,
 }
 
@@ -32,15 +36,18 @@ const GROUP: [u32; 3] = [8, 8, 1];
 
 /// The reduce.wgsl pipelines.
 pub struct ReducePipelines {
+    /// One pyramid step: a level's 2×2 solid-angle-weighted reduction.
     pub reduce: wgpu::ComputePipeline,
     /// The base's energy moments and their 2×2 sums, for moments levels.
     pub moments_base: wgpu::ComputePipeline,
+    /// The next pyramid level's moments, the sums of its children's.
     pub moments_reduce: wgpu::ComputePipeline,
     /// Moments turned into what the gather reads: centroid and spread.
     pub moments_final: wgpu::ComputePipeline,
 }
 
 impl ReducePipelines {
+    /// Compiles reduce.wgsl's four entry points with the shared table-pass `layout`.
     pub fn new(device: &wgpu::Device, layout: &TablePassLayout) -> Self {
         let pipeline = |k: usize| layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL);
         ReducePipelines {

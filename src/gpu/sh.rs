@@ -16,13 +16,17 @@ use crate::{Error, Result};
 use super::device::{shader_module, storage_entry, uniform_entry, wait, PassLayout};
 use super::{readback, shaders};
 
-/// Keep in sync with ShParams in shaders/sh.wgsl.
+/// Uniforms of the SH projection. Keep in sync with ShParams in shaders/sh.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct ShParams {
+    /// Texels of the cube projected, 6·N².
     pub texel_count: u32,
+    /// SH order L (0..=4): (L + 1)² coefficients.
     pub order: u32,
+    /// Workgroups along x of the 2D dispatch (more than 65535 blocks on big cubes).
     pub groups_x: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad: u32,
 }
 
@@ -42,6 +46,8 @@ pub struct ShPipelines {
 }
 
 impl ShPipelines {
+    /// Compiles sh.wgsl on `device` and uploads the basis factors; a validation error becomes
+    /// [`Error::Gpu`].
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let layout = PassLayout::new(

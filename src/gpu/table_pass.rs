@@ -17,6 +17,7 @@ pub struct TablePassLayout {
 }
 
 impl TablePassLayout {
+    /// The layout on `device`.
     pub fn new(device: &wgpu::Device) -> Self {
         TablePassLayout {
             layout: PassLayout::new(
@@ -50,6 +51,7 @@ impl TablePassLayout {
 impl Gpu {
     /// Encodes and submits one pass of the (uniform, normalizer table, source, destination)
     /// layout that weight.wgsl and reduce.wgsl share.
+    // One argument per binding of the shared layout, plus the label and the dispatch size.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn table_pass(
         &self,

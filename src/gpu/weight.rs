@@ -14,9 +14,13 @@ use super::{readback, Gpu};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct WeightParams {
+    /// Texels of the level, 6·N².
     pub texel_count: u32,
+    /// 1: weight by solid angle; 0: every texel weighs 1.
     pub solid_angle: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad0: u32,
+    /// Padding to a 16-byte uniform.
     pub _pad1: u32,
 }
 

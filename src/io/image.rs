@@ -3,8 +3,11 @@
 /// Row-major RGBA f32 pixels, row 0 at the top, pixel (x, y) at `y * width + x`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// `width × height` pixels, row by row from the top.
     pub pixels: Vec<[f32; 4]>,
 }
 
@@ -23,6 +26,7 @@ impl Image {
         }
     }
 
+    /// The position of pixel (x, y) in `pixels`.
     #[inline]
     pub fn index(&self, x: u32, y: u32) -> usize {
         debug_assert!(
@@ -34,11 +38,13 @@ impl Image {
         y as usize * self.width as usize + x as usize
     }
 
+    /// Pixel (x, y).
     #[inline]
     pub fn get(&self, x: u32, y: u32) -> [f32; 4] {
         self.pixels[self.index(x, y)]
     }
 
+    /// Sets pixel (x, y) to `value`.
     #[inline]
     pub fn set(&mut self, x: u32, y: u32, value: [f32; 4]) {
         let i = self.index(x, y);

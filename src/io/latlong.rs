@@ -30,6 +30,7 @@ pub enum LatLongConvention {
 }
 
 impl LatLongConvention {
+    /// Every convention, the default first.
     pub const ALL: [LatLongConvention; 4] = [
         LatLongConvention::Gltf,
         LatLongConvention::U0NegZ,
@@ -102,7 +103,7 @@ pub fn direction_to_latlong(d: impl Into<DVec3>) -> (f64, f64) {
 
 /// Samples a cube level into a `width × height` lat-long map in `convention`: one seamless
 /// bilinear tap per pixel centre (the map is finer than the cube it comes from at the 4N × 2N
-/// of [`Layout::image_size`], so one tap does not alias). Alpha is 1.
+/// of [`Layout::image_size`](super::Layout::image_size), so one tap does not alias). Alpha is 1.
 pub fn cube_to_latlong(
     level: &CubeLevel,
     width: u32,

@@ -195,7 +195,7 @@ pub fn detect_layout(width: u32, height: u32) -> Result<Layout> {
 }
 
 /// Cuts a tiled image (crosses, strips) into a cube level; unused tiles are ignored. Lat-long
-/// maps need resampling instead: see [`latlong_to_cube`].
+/// maps need resampling instead: see [`latlong_to_cube`](super::latlong_to_cube).
 pub fn image_to_cube(image: &Image, layout: Layout) -> Result<CubeLevel> {
     let tiles = layout.tiles().ok_or_else(|| {
         Error::InvalidInput(

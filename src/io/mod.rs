@@ -2,7 +2,7 @@
 //!
 //! Everything here sits at the edge of the system (DESIGN.md §2): readers turn files into an
 //! [`Image`] (OpenEXR, Radiance .hdr) or straight into a [`CubeLevel`] (KTX2, DDS cubes),
-//! [`sanitize`] makes it safe for the shaders, the layout conversions turn an image into a
+//! [`sanitize()`] makes it safe for the shaders, the layout conversions turn an image into a
 //! cube level, and the writers encode a [`Cubemap`](crate::Cubemap) as KTX2, DDS, EXR or PNG.
 //! Every writer goes through [`stage_file`] (usually as [`write_atomically`]), so a failed
 //! write never leaves a half-written file where a good one is expected.

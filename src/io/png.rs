@@ -11,7 +11,9 @@ use crate::{Error, Result};
 /// Channels of an 8-bit PNG.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PngColor {
+    /// Three bytes a pixel, opaque.
     Rgb,
+    /// Four bytes a pixel, with alpha.
     Rgba,
 }
 

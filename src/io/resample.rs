@@ -34,7 +34,7 @@ const TAPS_PER_PIXEL: f64 = 4.5;
 /// (see `TapSource`). Without either, a bright pixel can fall between taps and vanish.
 /// Rows of texels are resampled in parallel on all cores.
 ///
-/// Panics if `face_size` is 0 or the image is empty; [`detect_layout`] rejects empty images,
+/// Panics if `face_size` is 0 or the image is empty; [`detect_layout`](super::detect_layout) rejects empty images,
 /// and the caller validates the requested size.
 pub fn latlong_to_cube(image: &Image, face_size: u32) -> CubeLevel {
     latlong_to_cube_with(image, face_size, LatLongConvention::Gltf)

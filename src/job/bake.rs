@@ -46,8 +46,11 @@ pub struct Destinations {
 /// One input of a bake and where its outputs go.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BakeJob {
+    /// The map to bake (a `{face}` pattern for six face files).
     pub input: PathBuf,
+    /// The cube file to write; its extension picks the container.
     pub output: PathBuf,
+    /// The JSON report to write.
     pub report: PathBuf,
 }
 
@@ -158,25 +161,39 @@ fn create_parent(path: &Path) -> Result<()> {
 /// The JSON report of one bake (`<output>.report.json` unless `--report` says otherwise).
 #[derive(Clone, Debug, Serialize)]
 pub struct BakeReport {
+    /// "cubefilter" and its version.
     pub tool: String,
+    /// The executor's name: the GPU adapter, or the CPU reference.
     pub adapter: String,
+    /// What was read, and what sanitizing changed.
     pub input: InputReport,
+    /// The output path.
     pub output: String,
+    /// Texel format name ("rgba16f", …), as in `encode`.
     pub format: &'static str,
+    /// Channel values clamped on encoding, as in `encode`.
     pub clamped_on_encode: u64,
     /// The container, format, ceiling, clamp count and previews in full.
     pub encode: OutputReport,
+    /// The plan that was baked (also the KTX2 key `cubefilter.plan`).
     pub plan: Plan,
     /// The roughness→level contract (also the KTX2 key `cubefilter.roughness`).
     pub roughness: RoughnessContract,
+    /// Per level: its plan, tap counts, time and seam metrics.
     pub levels: Vec<LevelReport>,
+    /// Wall time of the bake and the encoding of its outputs, milliseconds.
     pub total_milliseconds: f64,
 }
 
 /// What [`bake_one`] tells its caller as it goes.
 pub enum BakeEvent<'a> {
     /// The plan is made; the bake starts on `executor`.
-    Start { plan: &'a Plan, executor: &'a str },
+    Start {
+        /// The plan about to be baked.
+        plan: &'a Plan,
+        /// The executor's name.
+        executor: &'a str,
+    },
     /// A level is done.
     Level(&'a LevelReport),
 }
@@ -184,6 +201,7 @@ pub enum BakeEvent<'a> {
 /// What [`bake_one`] wrote.
 #[derive(Clone, Debug)]
 pub struct BakeOutcome {
+    /// The report, as written beside the output.
     pub report: BakeReport,
     /// The irradiance cube and its `.sh.json`, where asked for.
     pub irradiance: Option<(PathBuf, PathBuf)>,

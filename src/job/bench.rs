@@ -14,7 +14,9 @@ use crate::{CubeLevel, Result};
 /// A timed bake.
 #[derive(Clone, Debug)]
 pub struct BenchResult {
+    /// The plan that was timed.
     pub plan: Plan,
+    /// Per level: tap counts and time.
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake, readback included, seconds.
     pub wall_s: f64,

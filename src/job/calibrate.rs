@@ -14,9 +14,11 @@ use crate::{Error, Result};
 /// The worst level of one map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibrationRow {
+    /// The map's file name.
     pub map: String,
     /// Measured error · k², the candidate constant.
     pub error_k2: f64,
+    /// The level with the largest `error_k2`.
     pub level: u32,
     /// Kernel radius in texels of the pyramid level used.
     pub k: f64,

@@ -26,6 +26,7 @@ pub struct LoadOptions {
     pub latlong_convention: LatLongConvention,
     /// What [`FACE_PATTERN`] becomes per face.
     pub face_names: [String; 6],
+    /// What happens to NaN, ±Inf, negative and huge texels right after loading.
     pub sanitize: SanitizeOptions,
 }
 
@@ -44,11 +45,13 @@ impl Default for LoadOptions {
 /// What the input was and what sanitizing it changed.
 #[derive(Clone, Debug, Serialize)]
 pub struct InputReport {
+    /// The input path as given (a face pattern for six face files).
     pub path: String,
     /// "exr", "hdr", "ktx2", "dds", or "faces" for six face files.
     pub kind: String,
     /// Size of the image read (of each face file; of the cube's faces for KTX2 and DDS).
     pub width: u32,
+    /// Height of the image read, as `width`.
     pub height: u32,
     /// A [`Layout`] name, "faces" or "cube".
     pub layout: String,
@@ -58,7 +61,9 @@ pub struct InputReport {
     /// The six files of a face pattern, in face order.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub face_files: Vec<String>,
+    /// Face size of the cube baked from it.
     pub face_size: u32,
+    /// What sanitizing changed, counted by kind.
     pub sanitize: SanitizeStats,
 }
 

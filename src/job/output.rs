@@ -34,6 +34,7 @@ impl Container {
         }
     }
 
+    /// The file extension of the container, without the dot.
     pub fn extension(self) -> &'static str {
         match self {
             Container::Ktx2 => "ktx2",
@@ -76,7 +77,9 @@ impl Default for OutputOptions {
 /// What was written, for the report.
 #[derive(Clone, Debug, Serialize)]
 pub struct OutputReport {
+    /// The cube file written.
     pub path: String,
+    /// Its container.
     pub container: Container,
     /// Texel format name ("rgba16f", …); "rgba32f" for EXR.
     pub format: &'static str,

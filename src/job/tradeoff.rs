@@ -15,10 +15,15 @@ use crate::{CubeLevel, Cubemap, Result};
 /// One measured setting.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
+    /// The setting's name in the table ("exact", "pyramid K=0.7", "… as rgb9e5").
     pub name: String,
+    /// Wall time of its bake (and, for "… as FMT", the encoding), milliseconds.
     pub milliseconds: f64,
+    /// Taps inside the cones, over every level.
     pub texels_inside: u64,
+    /// The error against the exact result, every level weighing as one sphere.
     pub overall: Metrics,
+    /// The error against the exact result, per level.
     pub levels: Vec<Metrics>,
     /// The plan's predicted relative L1 per level (0 where it predicts none).
     pub predicted: Vec<f64>,

@@ -12,8 +12,11 @@ pub const INK: [u8; 3] = [225, 225, 225];
 /// An 8-bit sRGB picture.
 #[derive(Clone, Debug)]
 pub struct Picture {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Three bytes (R, G, B) a pixel, row by row from the top.
     pub rgb: Vec<u8>,
 }
 
@@ -76,6 +79,7 @@ impl Picture {
     }
 }
 
+/// Width in pixels of `s` in the built-in font at `scale` (6 pixels a character at scale 1).
 pub fn text_width(s: &str, scale: u32) -> u32 {
     s.chars().count() as u32 * 6 * scale
 }

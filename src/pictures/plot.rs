@@ -8,7 +8,9 @@ use crate::Result;
 /// One labelled point of the plot.
 #[derive(Clone, Debug)]
 pub struct PlotPoint {
+    /// The setting's name, the point's label.
     pub name: String,
+    /// Its bake time in milliseconds (the x axis).
     pub milliseconds: f64,
     /// Relative L1 error against the exact result (0 for the exact result itself).
     pub rel_l1: f64,

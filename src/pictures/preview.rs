@@ -51,7 +51,9 @@ impl Default for PreviewOptions {
 /// The three versions of one level that the figure compares.
 #[derive(Clone, Debug)]
 pub struct PreviewLevel {
+    /// The mip level shown.
     pub level: u32,
+    /// Its face size.
     pub face_size: u32,
     /// Per-face box mips of the input: no angular filtering.
     pub unfiltered: CubeLevel,
@@ -62,6 +64,7 @@ pub struct PreviewLevel {
 }
 
 impl PreviewLevel {
+    /// The figure's three columns, left to right: unfiltered, filtered, filtered + fixup.
     pub fn columns(&self) -> [&CubeLevel; 3] {
         [&self.unfiltered, &self.filtered, &self.fixed]
     }
@@ -71,8 +74,11 @@ impl PreviewLevel {
 /// the face each pixel's direction falls on.
 #[derive(Clone, Debug)]
 pub struct Panel {
+    /// Width and height in pixels.
     pub size: u32,
+    /// `size²` display values, row by row from the top.
     pub rgb: Vec<[f32; 3]>,
+    /// Per pixel, the cube face (0..6) its direction falls on: where the seams are drawn.
     pub face: Vec<u8>,
 }
 

@@ -167,16 +167,20 @@ pub struct RoughnessContract {
     /// Cut-off of the lobe, relative to its peak.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub epsilon: Option<f64>,
+    /// Levels in the chain, M.
     pub level_count: u32,
     /// The shader's level for a material, in words.
     pub lookup: String,
+    /// What each level holds, level 0 first.
     pub levels: Vec<ContractLevel>,
 }
 
 /// One level of the contract.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ContractLevel {
+    /// The mip level m.
     pub level: u32,
+    /// Its face size.
     pub face_size: u32,
     /// GGX perceptual roughness r.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -193,5 +197,6 @@ pub struct ContractLevel {
     /// The cosine-power exponent the level was filtered with.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lobe_power: Option<f64>,
+    /// The half-angle of the cone the level gathers, in degrees.
     pub half_angle_deg: f64,
 }

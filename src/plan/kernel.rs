@@ -37,6 +37,7 @@ impl Kernel {
         }
     }
 
+    /// Every kernel.
     pub const ALL: [Kernel; 6] = [
         Kernel::Disc,
         Kernel::Cone,

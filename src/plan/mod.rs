@@ -54,8 +54,11 @@ fn narrow_kernel(
 /// One output level of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LevelPlan {
+    /// The mip level m, 0 the largest.
     pub level: u32,
+    /// Its face size, N0 / 2^m (at least 1).
     pub face_size: u32,
+    /// The fall-off it is filtered with.
     pub kernel: Kernel,
     /// Half-angle of the cone the gather visits (after clamping), radians.
     pub half_angle_rad: f64,
@@ -69,7 +72,9 @@ pub struct LevelPlan {
     pub roughness: Option<f64>,
     /// The level is a copy of its source texel for texel (GGX level 0, r = 0): no gather.
     pub copy_source: bool,
+    /// What the level gathers from: the base, an earlier level, or a pyramid level.
     pub source: Source,
+    /// Face size of that source.
     pub source_size: u32,
     /// Cone radius measured in source texels at a face centre (θ / (2/N)): the size of the
     /// per-face bounding region the gather walks.
@@ -79,7 +84,9 @@ pub struct LevelPlan {
     pub expected_taps: f64,
     /// Replace the level by the average of its six texels (cmft's 1×1 level).
     pub average_faces: bool,
+    /// Weigh each source texel by its solid angle (off: every texel weighs 1, `--no-solid-angle`).
     pub solid_angle_weighting: bool,
+    /// The seam fixup applied to the level after its gather.
     pub fixup: Fixup,
     /// Predicted relative L1 error of this level's source choice against exact (0 for the
     /// base; the chain's error is what its schedule means, not an approximation).
@@ -153,8 +160,11 @@ impl LevelPlan {
 /// The whole bake, level by level.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Plan {
+    /// Face size of the base (the input cube), N0.
     pub base_size: u32,
+    /// The settings it was made from.
     pub settings: Settings,
+    /// Every output level, level 0 first.
     pub levels: Vec<LevelPlan>,
 }
 
@@ -173,6 +183,8 @@ fn cone_solid_angle(half_angle_rad: f64) -> f64 {
 }
 
 impl Plan {
+    /// The plan of `settings` for a base of face size `base_size`: validates the settings, then
+    /// derives every level's constants.
     pub fn new(base_size: u32, settings: &Settings) -> Result<Plan> {
         settings.validate()?;
         if base_size == 0 {

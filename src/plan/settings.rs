@@ -21,6 +21,7 @@ pub enum Lighting {
 }
 
 impl Lighting {
+    /// The name the command line and reports use.
     pub fn name(self) -> &'static str {
         match self {
             Lighting::Phong => "phong",
@@ -30,6 +31,7 @@ impl Lighting {
         }
     }
 
+    /// The cosine-power exponent this lighting model filters a specular power n with.
     pub fn apply(self, specular_power: f64) -> f64 {
         match self {
             Lighting::Phong => specular_power,
@@ -74,6 +76,7 @@ impl RoughnessMapping {
         }
     }
 
+    /// The name the command line and reports use.
     pub fn name(self) -> &'static str {
         match self {
             RoughnessMapping::Linear => "linear",
@@ -136,6 +139,7 @@ impl FixupMode {
 /// Edge fixup settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct Fixup {
+    /// What is done at the edges.
     pub mode: FixupMode,
     /// Band of texels the edge change is blended into, 1..=16 (CubeMapGen's default 1).
     pub width_texels: u32,
@@ -147,6 +151,7 @@ impl Fixup {
         crate::geometry::band::band_texels(self.width_texels, face_size)
     }
 
+    /// No fixup (the width is then unused).
     pub const NONE: Fixup = Fixup {
         mode: FixupMode::None,
         width_texels: 1,
@@ -161,23 +166,32 @@ pub enum Schedule {
     /// with `mip_angle_deg`, each later level from the previous one with the angle times
     /// `mip_scale`. Angles are CubeMapGen's full cone apex in degrees.
     CubeMapGen {
+        /// Full cone apex of level 0's filter, degrees (`--base-angle`).
         base_angle_deg: f64,
+        /// Full cone apex of level 1's filter, degrees (`--mip-angle`).
         mip_angle_deg: f64,
+        /// Factor on the angle per further level (`--mip-scale`).
         mip_scale: f64,
     },
     /// cmft radiance: every level m of L from the base, gloss = 1 − m/(L−1),
     /// n = lighting(2^(gloss_scale·gloss + gloss_bias)), θmax = acos(ε^(1/n)).
     Cmft {
+        /// Specular power exponent per unit gloss (`--gloss-scale`).
         gloss_scale: f64,
+        /// Specular power exponent at gloss 0 (`--gloss-bias`).
         gloss_bias: f64,
+        /// How the specular power becomes the lobe's exponent (`--lighting`).
         lighting: Lighting,
+        /// Lobe cut-off, relative to its peak: the cone ends where cosⁿθ = ε.
         epsilon: f64,
     },
     /// GGX radiance: every level m of M from the base, perceptual roughness r = mapping(m),
     /// α = r², the GGX lobe (n = v = r, times N·L) over the cone where it exceeds `epsilon` of
     /// its peak. Level 0 (r = 0) is a copy of the source.
     Ggx {
+        /// How roughness is spread over the levels (`--roughness-mapping`).
         mapping: RoughnessMapping,
+        /// Lobe cut-off, relative to its peak (`--ggx-epsilon`).
         epsilon: f64,
     },
 }
@@ -185,7 +199,9 @@ pub enum Schedule {
 /// Everything that decides what a bake computes. Start from a preset, then override fields.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Settings {
+    /// The angle or gloss schedule that decides each level's extent.
     pub schedule: Schedule,
+    /// The fall-off (with the GGX schedule, [`Kernel::Ggx`]).
     pub kernel: Kernel,
     /// Number of output levels; `None` means the full chain down to 1×1.
     pub levels: Option<u32>,

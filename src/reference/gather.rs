@@ -30,16 +30,20 @@ pub enum Walk {
 /// Per-level constants of the fall-off, derived once from the plan.
 #[derive(Clone, Copy, Debug)]
 pub struct Falloff {
+    /// The fall-off shape.
     pub kernel: Kernel,
+    /// θmax, the cone's half-angle in radians.
     pub half_angle_rad: f64,
     /// Inside test bound: 4·sin²(θmax/2).
     pub chord2_max: f64,
+    /// Cosine power: the exponent n; GGX: α² (as in [`LevelPlan::cosine_power`]).
     pub cosine_power: f64,
     /// 1/(2σ²) of the angular Gaussian, σ = θmax/3.
     pub gauss_k: f64,
 }
 
 impl Falloff {
+    /// The fall-off of `level`.
     pub fn new(level: &LevelPlan) -> Self {
         Falloff {
             kernel: level.kernel,
@@ -73,7 +77,9 @@ impl Falloff {
 /// a moments gather (`LevelPlan::moments`) reads besides the level itself.
 #[derive(Clone, Copy, Debug)]
 pub struct Moments<'a> {
+    /// Per pyramid texel, (Σ L·Ω·d, Σ L·Ω) over the base texels it holds.
     pub texels: &'a [[f64; 4]],
+    /// ∫ cosⁿθ dΩ over the cone, what a moments gather divides its sum by.
     pub lobe_integral: f64,
 }
 
@@ -86,6 +92,8 @@ pub fn moment_tap(m: [f64; 4], n: f64) -> (DVec3, f64) {
 }
 
 /// The filtered value of direction `axis` (unit) over `src`, whose table is `table`.
+// Each argument is a separate binding, uniform or flag of gather.wgsl's walk, so the two read
+// side by side; a struct of them would only move the list.
 #[allow(clippy::too_many_arguments)]
 pub fn gather(
     src: &CubeLevel,

@@ -1,6 +1,7 @@
 //! Shared test support: the GPU (skipped loudly, never in CI), the test data in `tests/data`,
 //! synthetic cubes, NaN-aware comparisons that name the worst texel and leave images behind,
 //! running the `cubefilter` binary, and scratch directories.
+// Each test binary compiles its own copy and uses only some of the helpers.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
