@@ -14,7 +14,7 @@ use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BakeArgs, FilterUse};
 use super::values::{value_name, LayoutArg};
-use super::{check_gpu_flag, executor, DEFAULT_INPUT};
+use super::{check_gpu_flag, default_input_for, executor};
 
 /// Steps of the progress bar per level.
 const STEPS: u64 = 1000;
@@ -93,7 +93,7 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         png: args.png,
         png_exposure: args.png_exposure.is_some(),
     };
-    let jobs = job::plan_jobs(&destinations, Path::new(DEFAULT_INPUT))?;
+    let jobs = job::plan_jobs(&destinations, &default_input_for(&args.inputs)?)?;
     let (load, outputs) = load_and_output_options(&args);
     check_latlong_convention(&args, &jobs)?;
     if args.dry_run {

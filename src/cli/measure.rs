@@ -30,7 +30,7 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
     if let Some(only) = &args.only {
         select_rows(&mut spread, only)?;
     }
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let (base, _) = bench::load_measure_input(&input, args.size)?;
     let executor = executor(args.backend, GpuOptions::default(), None)?;
     eprintln!(
@@ -164,7 +164,7 @@ pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
     if let Some(flag) = &schedule_flag {
         check_gpu_flag(args.backend, flag)?;
     }
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let (base, _) = bench::load_measure_input(&input, args.size)?;
     let options = GpuOptions {
         schedule: args.schedule.map(Into::into),

@@ -16,7 +16,7 @@ pub(crate) fn run_preview(args: PreviewArgs) -> Result<()> {
         FilterUse::SeamPreview
     };
     check_flags(&args.filter, usage)?;
-    let input = input_or_default(&args.input);
+    let input = input_or_default(&args.input)?;
     let settings = settings(&args.filter);
     settings.validate()?;
     let options = preview_options(&args)?;

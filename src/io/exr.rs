@@ -16,12 +16,6 @@ use crate::{Cubemap, Error, Result};
 /// f32 bit-exact (DWA would reintroduce the ringing that sanitising removed).
 const OUTPUT_ENCODING: Encoding = Encoding::SMALL_LOSSLESS;
 
-/// Reads the first layer (part) that has R, G and B channels, as RGBA f32; f16, f32 and u32
-/// samples are converted, and a missing A channel reads as 1.
-///
-/// A file whose layers have no R, G, B is an [`Error::Input`] listing the channels it does
-/// have (often "Y" for luminance-only files, or "diffuse.R" style names); a truncated or
-/// corrupt file is an [`Error::Input`] with the decoder's reason.
 /// The header of the file's first layer with R, G and B channels, or why there is none.
 fn rgb_header(path: &Path) -> Result<::exr::meta::header::Header> {
     let input_error = |reason: String| Error::Input {
@@ -67,6 +61,12 @@ pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
     Ok((dim(size.0)?, dim(size.1)?))
 }
 
+/// Reads the first layer (part) that has R, G and B channels, as RGBA f32; f16, f32 and u32
+/// samples are converted, and a missing A channel reads as 1.
+///
+/// A file whose layers have no R, G, B is an [`Error::Input`] listing the channels it does
+/// have (often "Y" for luminance-only files, or "diffuse.R" style names); a truncated or
+/// corrupt file is an [`Error::Input`] with the decoder's reason.
 pub fn read_exr(path: &Path) -> Result<Image> {
     let input_error = |reason: String| Error::Input {
         path: path.to_owned(),

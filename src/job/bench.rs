@@ -17,7 +17,9 @@ pub const DEFAULT_MEASURE_SIZE: u32 = 256;
 /// A timed bake.
 #[derive(Clone, Debug)]
 pub struct BenchResult {
+    /// The plan that was timed.
     pub plan: Plan,
+    /// Per level: tap counts and time.
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake, readback included, seconds.
     pub wall_s: f64,
