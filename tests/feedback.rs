@@ -169,3 +169,27 @@ fn executors_refuse_cubes_that_are_not_sanitized() {
     };
     assert!(cubefilter::io::sanitize(&mut image, &opts).is_err());
 }
+
+#[test]
+fn a_bake_that_cannot_fit_in_host_memory_is_refused_before_any_work() {
+    let dir = scratch("host-memory");
+    let out = dir.join("out/sky.ktx2");
+    // Under a 3 GB address-space limit a 4096² bake on the f64 reference (about 12 GB) must be
+    // refused at once, with the power-of-two --size that fits, and write nothing.
+    let run = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 3000000; exec '{}' bake --size 4096 --backend cpu -o '{}'",
+            env!("CARGO_BIN_EXE_cubefilter"),
+            out.display()
+        ))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("GiB of host memory") && stderr.contains("use --size 1024 or less"),
+        "{stderr}"
+    );
+    assert!(!out.exists() && !dir.join("out").exists(), "{stderr}");
+}

@@ -13,7 +13,7 @@ use cubefilter::report::{level_table, LevelReport};
 use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BakeArgs, FilterUse};
-use super::values::{value_name, LayoutArg};
+use super::values::{value_name, BackendArg, LayoutArg};
 use super::{check_gpu_flag, default_input_for, executor};
 
 /// Steps of the progress bar per level.
@@ -110,6 +110,8 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
                 input.face_size
             );
             println!("{}", MemoryPlan::new(&plan));
+            let cpu = matches!(args.backend, BackendArg::Cpu);
+            println!("{}", job::memory::HostMemory::new(&input, &plan, cpu));
             print!("{}", plan.table());
         }
         return Ok(());
@@ -129,7 +131,12 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         // against the device before any pixel is decoded or resampled.
         let shape = job::input::probe_input(&job.input, &load)?;
         let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
-        executor.check_plan(&Plan::new(shape.face_size, &settings)?)?;
+        let plan = Plan::new(shape.face_size, &settings)?;
+        executor.check_plan(&plan)?;
+        if let Some(available) = job::memory::available_bytes() {
+            let cpu = executor.runs_on_cpu();
+            job::memory::check_host_memory(&shape, &plan, &settings, cpu, available)?;
+        }
         let input = job::load_input_with(&job.input, &load)?;
         job::bake::prepare_directories(&jobs)?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {

@@ -21,6 +21,12 @@ pub trait Executor {
         Ok(())
     }
 
+    /// Whether the bake runs on the host's own memory and cores (the f64 reference), which the
+    /// job layer's host-memory plan counts.
+    fn runs_on_cpu(&self) -> bool {
+        false
+    }
+
     /// Fails, before any pixel work, where `plan` cannot run here (the memory it needs against
     /// the device's limits). A bake checks this itself.
     fn check_plan(&self, _plan: &Plan) -> Result<()> {

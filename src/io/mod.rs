@@ -17,6 +17,7 @@ mod latlong;
 mod layout;
 mod packed;
 mod png;
+mod probe;
 mod resample;
 mod sanitize;
 
@@ -41,6 +42,7 @@ pub use self::packed::{
     UFLOAT11_MAX,
 };
 pub use self::png::{write_png8_to, PngColor};
+pub use self::probe::{probe, probe_layout, Probe, MAX_FACE_SIZE, MAX_IMAGE_PIXELS};
 pub use self::resample::{latlong_to_cube, latlong_to_cube_with};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats, MAX_VALUE};
 
@@ -124,87 +126,37 @@ impl FileKind {
     }
 }
 
-/// Reads an OpenEXR or Radiance .hdr image (see [`FileKind::of`]).
+/// Reads an OpenEXR or Radiance .hdr image (see [`FileKind::of`]). Its header is checked
+/// first against [`MAX_IMAGE_PIXELS`] and the file's length, so that a hostile header cannot
+/// make it allocate what no machine has; a panic inside a decoder becomes an error.
 pub fn read_image(path: &Path) -> Result<Image> {
-    match FileKind::of(path)? {
-        FileKind::Exr => read_exr(path),
-        FileKind::Hdr => read_hdr(path),
-        kind => Err(Error::Input {
-            path: path.to_owned(),
-            reason: format!("a {} file holds a cube map, not an image", kind.name()),
-        }),
-    }
-}
-
-/// What a file's header says, before any pixel is decoded: its kind and its size (an image's
-/// width and height; a cube's face size as both).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Probe {
-    /// What the file is.
-    pub kind: FileKind,
-    /// Image width in pixels; a cube's face size.
-    pub width: u32,
-    /// Image height in pixels; a cube's face size.
-    pub height: u32,
-}
-
-/// Reads only the header of an EXR, HDR, KTX2 or DDS file: what a plan and its memory check
-/// need before any pixel work (`--dry-run` at any `--size`). The full read still validates
-/// everything; this only has to be right where the file is.
-pub fn probe(path: &Path) -> Result<Probe> {
-    let kind = FileKind::of(path)?;
-    let input_error = |reason: String| Error::Input {
-        path: path.to_owned(),
-        reason,
-    };
-    let (width, height) = match kind {
-        FileKind::Exr => self::exr::image_size(path)?,
-        FileKind::Hdr => self::hdr::hdr_size(path)?,
-        FileKind::Ktx2 | FileKind::Dds => {
-            // KTX2: pixelWidth and pixelHeight at bytes 20 and 24; DDS: "DDS ", dwSize,
-            // dwFlags, then dwHeight at 12 and dwWidth at 16.
-            let mut head = [0u8; 28];
-            File::open(path)
-                .and_then(|mut f| f.read_exact(&mut head))
-                .map_err(|e| input_error(format!("cannot read its header: {e}")))?;
-            let u32_at =
-                |at: usize| u32::from_le_bytes(head[at..at + 4].try_into().expect("4 bytes"));
-            match kind {
-                FileKind::Ktx2 => (u32_at(20), u32_at(24)),
-                _ => (u32_at(16), u32_at(12)),
-            }
+    probe::guarded(path, || {
+        let p = probe::header(path)?;
+        probe::check_limits(path, &p)?;
+        match p.kind {
+            FileKind::Exr => read_exr(path),
+            FileKind::Hdr => read_hdr(path),
+            kind => Err(Error::Input {
+                path: path.to_owned(),
+                reason: format!("a {} file holds a cube map, not an image", kind.name()),
+            }),
         }
-    };
-    if kind.is_cube() && (width == 0 || width != height) {
-        // A header this odd is the full reader's to explain, in its words.
-        let n = read_cube(path)?.face_size;
-        return Ok(Probe {
-            kind,
-            width: n,
-            height: n,
-        });
-    }
-    Ok(Probe {
-        kind,
-        width,
-        height,
     })
 }
 
-/// The layout an image file would be read in, detected from its header's size alone (no
-/// pixels decoded); `None` for a KTX2 or DDS cube. An unreadable file, or a shape that no
-/// layout has, is the error reading it would give.
-pub fn probe_layout(path: &Path) -> Result<Option<Layout>> {
-    let p = probe(path)?;
-    if p.kind.is_cube() {
-        return Ok(None);
-    }
-    detect_layout(p.width, p.height).map(Some)
+/// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]), its
+/// face size first checked against [`MAX_FACE_SIZE`]; a panic inside a decoder becomes an
+/// error.
+pub fn read_cube(path: &Path) -> Result<CubeLevel> {
+    probe::guarded(path, || {
+        let p = probe::header(path)?;
+        probe::check_limits(path, &p)?;
+        read_cube_unchecked(path, p.kind)
+    })
 }
 
-/// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]).
-pub fn read_cube(path: &Path) -> Result<CubeLevel> {
-    match FileKind::of(path)? {
+fn read_cube_unchecked(path: &Path, kind: FileKind) -> Result<CubeLevel> {
+    match kind {
         FileKind::Ktx2 => read_ktx2_cube(path),
         FileKind::Dds => read_dds_cube(path),
         kind => Err(Error::Input {

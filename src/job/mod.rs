@@ -8,6 +8,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod input;
 pub mod irradiance;
+pub mod memory;
 pub mod output;
 pub mod tradeoff;
 

@@ -41,6 +41,10 @@ impl Executor for Reference {
         "cpu reference (f64)".into()
     }
 
+    fn runs_on_cpu(&self) -> bool {
+        true
+    }
+
     fn bake_with_progress(
         &self,
         base: &CubeLevel,

@@ -1,0 +1,123 @@
+//! Host memory a bake needs, planned from the input's header and the plan before anything is
+//! read, and checked against what this process may use: a bake that cannot fit is refused at
+//! once with the `--size` that fits, instead of being killed after minutes of work.
+
+use super::input::InputShape;
+use crate::geometry::cube::FACES;
+use crate::plan::{Plan, Settings};
+use crate::{Error, Result};
+
+/// Host memory of a bake, bytes, an upper bound of what is alive at the peak.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HostMemory {
+    /// The decoded input image (RGBA f32), with the halved copies resampling may make.
+    pub input_bytes: u64,
+    /// The cube, its output levels and their encoded copy.
+    pub cube_bytes: u64,
+    /// What the f64 reference adds (its normalizer tables and working copies); 0 on the GPU.
+    pub reference_bytes: u64,
+}
+
+fn cube_bytes(n: u32) -> u64 {
+    16 * FACES as u64 * (n as u64).pow(2)
+}
+
+impl HostMemory {
+    /// The memory of baking `input` with `plan` on the GPU or (`reference`) the CPU executor.
+    pub fn new(input: &InputShape, plan: &Plan, reference: bool) -> HostMemory {
+        let image = 16 * input.width as u64 * input.height as u64;
+        let base = cube_bytes(plan.base_size);
+        let levels: u64 = plan.levels.iter().map(|l| cube_bytes(l.face_size)).sum();
+        HostMemory {
+            // A lat-long map is halved for small cubes: at most a third more.
+            input_bytes: if input.layout == "latlong" {
+                image * 4 / 3
+            } else {
+                image
+            },
+            // The base, the levels, and their encoded bytes (at most as large).
+            cube_bytes: base + 2 * levels,
+            // Tables (32 bytes a texel, twice a level's 16), the base's upload and weighted
+            // copies.
+            reference_bytes: if reference { 4 * base } else { 0 },
+        }
+    }
+
+    /// Everything together.
+    pub fn total(&self) -> u64 {
+        self.input_bytes + self.cube_bytes + self.reference_bytes
+    }
+}
+
+impl std::fmt::Display for HostMemory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        write!(
+            f,
+            "host memory: {:.2} GiB at the peak (input {:.2}, cube and levels {:.2}, reference {:.2})",
+            gib(self.total()),
+            gib(self.input_bytes),
+            gib(self.cube_bytes),
+            gib(self.reference_bytes)
+        )
+    }
+}
+
+/// What this process may allocate: the smaller of the memory available (`MemAvailable` in
+/// /proc/meminfo) and its address-space limit (`ulimit -v`); `None` where neither is known.
+pub fn available_bytes() -> Option<u64> {
+    let field = |text: &str, key: &str| -> Option<u64> {
+        text.lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().find_map(|w| w.parse::<u64>().ok()))
+    };
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok();
+    let available = meminfo
+        .as_deref()
+        .and_then(|m| field(m, "MemAvailable:"))
+        .map(|kib| kib * 1024);
+    let limits = std::fs::read_to_string("/proc/self/limits").ok();
+    let address_space = limits
+        .as_deref()
+        .and_then(|l| field(l, "Max address space"));
+    match (available, address_space) {
+        (Some(a), Some(l)) => Some(a.min(l)),
+        (a, l) => a.or(l),
+    }
+}
+
+/// Refuses a bake whose [`HostMemory`] exceeds `available` bytes, naming the largest
+/// power-of-two `--size` that fits where a smaller size would.
+pub fn check_host_memory(
+    input: &InputShape,
+    plan: &Plan,
+    settings: &Settings,
+    reference: bool,
+    available: u64,
+) -> Result<()> {
+    let need = HostMemory::new(input, plan, reference);
+    if need.total() <= available {
+        return Ok(());
+    }
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    let fits = (0..plan.base_size.max(1).ilog2() + 1)
+        .map(|k| 1u32 << k)
+        .rev()
+        .find(|&n| {
+            let shrunk = InputShape {
+                face_size: n,
+                ..input.clone()
+            };
+            Plan::new(n, settings)
+                .is_ok_and(|p| HostMemory::new(&shrunk, &p, reference).total() <= available)
+        });
+    let hint = match (input.layout, fits) {
+        ("latlong", Some(n)) => format!("use --size {n} or less"),
+        _ => "free memory or use a smaller input".into(),
+    };
+    Err(Error::Settings(format!(
+        "this bake needs about {:.1} GiB of host memory ({need}) but {:.1} GiB is available: {hint}",
+        gib(need.total()),
+        gib(available)
+    )))
+}
