@@ -72,13 +72,27 @@ impl LevelReport {
         }
     }
 
-    /// Fraction of visited texels that were inside the cone.
-    pub fn efficiency(&self) -> f64 {
-        if self.texels_visited == 0 {
-            1.0
-        } else {
-            self.texels_inside as f64 / self.texels_visited as f64
-        }
+    /// Fraction of visited texels that were inside the cone; `None` where the level visited
+    /// none (a copied level has no cone).
+    pub fn efficiency(&self) -> Option<f64> {
+        ratio(self.texels_inside, self.texels_visited)
+    }
+}
+
+fn ratio(inside: u64, visited: u64) -> Option<f64> {
+    (visited > 0).then(|| inside as f64 / visited as f64)
+}
+
+/// A fraction as the table's percentage, "-" where there is none.
+fn percent(fraction: Option<f64>) -> String {
+    fraction.map_or("-".to_string(), |f| format!("{:.1} %", 100.0 * f))
+}
+
+/// Inside-texels per second, "-" where nothing was gathered.
+fn rate(inside: u64, visited: u64, milliseconds: f64) -> String {
+    match visited {
+        0 => "-".to_string(),
+        _ => format!("{:.3e}", inside as f64 / (milliseconds.max(1e-6) * 1e-3)),
     }
 }
 
@@ -99,7 +113,7 @@ pub fn level_table(levels: &[LevelReport]) -> String {
         out += l.output_texels;
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {} | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+            "| {} | {} | {:.3} | {} | {} | {:.3e} | {:.3e} | {} | {:.1} | {} |",
             l.level,
             l.face_size,
             l.half_angle_deg,
@@ -107,25 +121,65 @@ pub fn level_table(levels: &[LevelReport]) -> String {
             l.output_texels,
             l.texels_visited as f64,
             l.texels_inside as f64,
-            100.0 * l.efficiency(),
+            percent(l.efficiency()),
             l.milliseconds,
-            l.texels_inside as f64 / (l.milliseconds.max(1e-6) * 1e-3)
+            rate(l.texels_inside, l.texels_visited, l.milliseconds)
         );
     }
-    let eff = if visited > 0 {
-        inside as f64 / visited as f64
-    } else {
-        1.0
-    };
+    // Over the levels that gathered: a copied level adds nothing to either count.
     let _ = writeln!(
         s,
-        "| all | | | | {} | {:.3e} | {:.3e} | {:.1} % | {:.1} | {:.3e} |",
+        "| all | | | | {} | {:.3e} | {:.3e} | {} | {:.1} | {} |",
         out,
         visited as f64,
         inside as f64,
-        100.0 * eff,
+        percent(ratio(inside, visited)),
         ms,
-        inside as f64 / (ms.max(1e-6) * 1e-3)
+        rate(inside, visited, ms)
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Plan, Settings};
+
+    fn row<'a>(table: &'a str, first: &str) -> Vec<&'a str> {
+        let line = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| {first} |")))
+            .unwrap_or_else(|| panic!("no row {first} in\n{table}"));
+        line.split('|').map(str::trim).collect()
+    }
+
+    #[test]
+    fn a_copied_level_shows_no_ratio_and_the_total_counts_only_gathers() {
+        let plan = Plan::new(8, &Settings::ggx()).unwrap();
+        assert!(
+            plan.levels[0].copy_source,
+            "GGX level 0 is the source, copied"
+        );
+        let copied = LevelReport::new(&plan.levels[0], TapCounts::default(), 0.5);
+        let gathered = LevelReport::new(
+            &plan.levels[1],
+            TapCounts {
+                visited: 1000,
+                inside: 750,
+            },
+            2.0,
+        );
+        assert_eq!(copied.efficiency(), None);
+        assert_eq!(gathered.efficiency(), Some(0.75));
+        let table = level_table(&[copied, gathered]);
+        // Columns: "", level, size, half-angle, walk, output, visited, inside, ratio, ms, rate.
+        let (l0, l1, all) = (row(&table, "0"), row(&table, "1"), row(&table, "all"));
+        assert_eq!((l0[8], l0[10]), ("-", "-"), "{table}");
+        assert_eq!(l1[8], "75.0 %", "{table}");
+        assert_eq!(all[8], "75.0 %", "{table}");
+        assert_eq!(all[6], "1.000e3", "{table}");
+        let only_copied =
+            level_table(&[LevelReport::new(&plan.levels[0], TapCounts::default(), 0.5)]);
+        assert_eq!(row(&only_copied, "all")[8], "-", "{only_copied}");
+    }
 }

@@ -362,7 +362,10 @@ fn png_previews_show_each_face_in_its_tile() {
             .unwrap()
             .to_rgba8();
         let (cols, rows) = layout.grid().unwrap();
-        assert_eq!(png.dimensions(), (cols * n, rows * n));
+        // Enlarged by a whole factor, above a caption strip (tests/preview.rs checks it).
+        let s = cubefilter::pictures::level::enlargement(cols * n, rows * n);
+        assert_eq!(png.width(), cols * n * s);
+        assert!(png.height() > rows * n * s);
         // Where each face's texel (x, 0) lands, through the documented tile table.
         let tile_of = |face: usize| -> (u32, u32, bool) {
             let (col, row) = match layout {
@@ -375,7 +378,7 @@ fn png_previews_show_each_face_in_its_tile() {
         let grey = |face: usize, x: u32| {
             let (col, row, rotated) = tile_of(face);
             let (px, py) = if rotated { (n - 1 - x, n - 1) } else { (x, 0) };
-            png.get_pixel(col * n + px, row * n + py).0
+            png.get_pixel((col * n + px) * s, (row * n + py) * s).0
         };
         let mut previous = 0u8;
         for face in 0..FACES {

@@ -1,16 +1,18 @@
 //! `cubefilter preview`: the fixed-up low levels show no step at the seams through a per-face
 //! sampler (checked numerically on the rendered panels), the unfixed ones do, and the figure
-//! is written as a PNG.
+//! is written as a PNG. `bake --png`: every level's preview enlarged and captioned.
 
 mod common;
 
 use cubefilter::geometry::sample::Sampler;
+use cubefilter::job::{self, LoadOptions, OutputOptions};
+use cubefilter::pictures::level::{caption_height, enlargement, MIN_PREVIEW_PX};
 use cubefilter::pictures::preview::{self, PreviewOptions};
 use cubefilter::pictures::tone;
 use cubefilter::plan::Settings;
 use cubefilter::reference::Reference;
 
-use common::{artifacts_dir, default_input, load_cube};
+use common::{artifacts_dir, default_input, load_cube, scratch};
 
 /// One 8-bit sRGB step near mid grey is about 0.4 % in display value: "no visible step" is a
 /// step across the seam no larger than the largest step between neighbours inside a face,
@@ -87,4 +89,74 @@ fn preview_writes_a_png_of_the_figure() {
     let err =
         preview::preview(&Reference::default(), &base, &Settings::cubemapgen(), &bad).unwrap_err();
     assert!(err.to_string().contains("32, 16, 8, 4, 2, 1"), "{err}");
+}
+
+#[test]
+fn png_previews_of_a_tiny_bake_are_enlarged_and_captioned() {
+    let dir = scratch("png-previews");
+    let out = dir.join("tiny.ktx2");
+    let load = LoadOptions {
+        face_size: Some(4),
+        ..LoadOptions::default()
+    };
+    let outputs = OutputOptions {
+        png: true,
+        ..OutputOptions::default()
+    };
+    let settings = Settings::ggx();
+    let outcome = job::bake_file(
+        &Reference::default(),
+        &default_input(),
+        &out,
+        &load,
+        &settings,
+        &outputs,
+    )
+    .unwrap();
+    let plan = &outcome.report.plan;
+    let captions = job::output::level_captions(plan);
+    assert_eq!(captions.len(), 3);
+    assert_eq!(
+        captions[0],
+        ["level 0 · 4×4", "the source, copied (roughness 0)"]
+    );
+    assert_eq!(captions[1][0], "level 1 · 2×2");
+    assert!(
+        captions[1][1].starts_with("roughness 0.5 · half-angle "),
+        "{:?}",
+        captions[1]
+    );
+    for (k, lp) in plan.levels.iter().enumerate() {
+        let path = job::output::preview_path(&out, k);
+        let png = image::open(&path).unwrap().to_rgba8();
+        // A horizontal cross, 4N × 3N texels, each a square of s × s pixels.
+        let (w, h) = (4 * lp.face_size, 3 * lp.face_size);
+        let s = enlargement(w, h);
+        assert!(
+            w * s >= MIN_PREVIEW_PX && w * (s - 1) < MIN_PREVIEW_PX,
+            "level {k}"
+        );
+        assert_eq!(png.width(), w * s, "level {k}");
+        assert_eq!(png.height(), h * s + caption_height(2), "level {k}");
+        // Texel (face +Z, 0, 0) sits in tile (1, 1): one colour over its whole square.
+        let texel = png.get_pixel(lp.face_size * s, lp.face_size * s).0;
+        for (dx, dy) in [(0, 0), (s - 1, 0), (0, s - 1), (s - 1, s - 1)] {
+            let p = png
+                .get_pixel(lp.face_size * s + dx, lp.face_size * s + dy)
+                .0;
+            assert_eq!(p, texel, "level {k}");
+        }
+        // The caption strip below the image: opaque, with light text on it.
+        let strip: Vec<[u8; 4]> = (h * s..png.height())
+            .flat_map(|y| (0..png.width()).map(move |x| (x, y)))
+            .map(|(x, y)| png.get_pixel(x, y).0)
+            .collect();
+        assert!(strip.iter().all(|p| p[3] == 255), "level {k}");
+        assert!(
+            strip.iter().filter(|p| p[0] > 180).count() > 100,
+            "level {k}"
+        );
+        // An unused tile of the cross stays transparent.
+        assert_eq!(png.get_pixel(0, 0).0[3], 0, "level {k}");
+    }
 }

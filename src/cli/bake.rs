@@ -152,6 +152,7 @@ fn load_and_output_options(args: &BakeArgs) -> Result<(LoadOptions, OutputOption
         latlong_convention: args.latlong_convention.into(),
         png: args.png,
         png_exposure_ev: args.png_exposure.unwrap_or(0.0),
+        level_captions: vec![],
         key_values: vec![],
     };
     Ok((load, outputs))

@@ -33,17 +33,14 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
             ));
         }
     }
+    let storage_rows = tradeoff::storage_rows(&settings);
     eprintln!(
-        "measuring {} settings on {} ({}² cube) on {}",
-        spread.len(),
+        "measuring {} on {} ({}² cube) on {}",
+        tradeoff::measuring(&spread, &storage_rows),
         input.display(),
         base.face_size,
         executor.name()
     );
-    let storage_rows = [
-        "exact".to_string(),
-        tradeoff::pyramid_name(settings.min_kernel_texels),
-    ];
     let rows = tradeoff::run(executor.as_ref(), &base, &spread, &storage_rows, &mut |r| {
         eprintln!(
             "  {:<18} {:>8.0} ms  rel. L1 {:.2e}",
@@ -59,14 +56,10 @@ pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
     );
     print!("{}", tradeoff::table(&rows));
     let name = input
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_uppercase())
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let title = format!(
-        "{name} {0}X{0} ON {1}",
-        base.face_size,
-        executor.name().to_uppercase()
-    );
+    let title = format!("{name}, {}² cube, on {}", base.face_size, executor.name());
     cubefilter::pictures::plot::plot(&tradeoff::plot_points(&rows), &args.output, &title)?;
     println!("plot: {}", args.output.display());
     if let Some(path) = &args.json {

@@ -9,8 +9,8 @@ use serde::Serialize;
 use super::input::{InputReport, FACE_PATTERN};
 use super::irradiance::{irradiance, IrradianceOptions};
 use super::output::{
-    plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs, Container,
-    OutputOptions, OutputReport,
+    level_captions, plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs,
+    Container, OutputOptions, OutputReport,
 };
 use crate::exec::Executor;
 use crate::io;
@@ -210,6 +210,7 @@ pub fn bake_one(
     let (cube, levels) = executor.bake(&base, &plan, &mut |l| events(BakeEvent::Level(l)))?;
     let mut outputs = outputs.clone();
     outputs.key_values = plan_key_values(&plan, &job.output)?;
+    outputs.level_captions = level_captions(&plan);
     let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     let report = BakeReport {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::io::{self, LatLongConvention, Layout, OutputFormat, StagedFile};
-use crate::pictures::tone;
+use crate::pictures::{level, tone};
 use crate::plan::Plan;
 use crate::{Cubemap, Error, Result};
 
@@ -56,6 +56,9 @@ pub struct OutputOptions {
     pub png: bool,
     /// PNG exposure in stops on top of the automatic one (level 0's log-average → 0.18).
     pub png_exposure_ev: f64,
+    /// Caption lines of each level's PNG ([`level_captions`] of the plan); a level without
+    /// one is captioned with its index and face size.
+    pub level_captions: Vec<Vec<String>>,
     /// Extra KTX2 key/value entries.
     pub key_values: Vec<(String, Vec<u8>)>,
 }
@@ -68,6 +71,7 @@ impl Default for OutputOptions {
             latlong_convention: LatLongConvention::default(),
             png: false,
             png_exposure_ev: 0.0,
+            level_captions: vec![],
             key_values: vec![],
         }
     }
@@ -92,7 +96,13 @@ pub struct OutputReport {
     pub previews: Vec<String>,
 }
 
-/// `<output file name>.level<k>.png`, beside the output.
+/// The PNG captions of every level of `plan` (see [`level::caption`]).
+pub fn level_captions(plan: &Plan) -> Vec<Vec<String>> {
+    plan.levels.iter().map(level::caption).collect()
+}
+
+/// `<output file name>.level<k>.png`, beside the output: the level tone-mapped, enlarged to
+/// at least 256 px by a whole factor, above its caption ([`level::level_preview`]).
 pub fn preview_path(output: &Path, level: usize) -> PathBuf {
     let mut name = output
         .file_name()
@@ -147,15 +157,20 @@ pub fn stage_outputs(
         for (k, level) in cube.levels.iter().enumerate() {
             let png = preview_path(path, k);
             let image = io::cube_to_image(level, opts.image_layout, opts.latlong_convention);
-            let rgba = tone::tone_map_rgba8(&image, exposure);
+            let caption = opts
+                .level_captions
+                .get(k)
+                .cloned()
+                .unwrap_or_else(|| vec![format!("level {k} · {0}×{0}", level.face_size)]);
+            let preview = level::level_preview(&image, exposure, &caption);
             staged.push(io::stage_file(&png, |w| {
                 io::write_png8_to(
                     w,
                     &png,
-                    image.width,
-                    image.height,
+                    preview.width,
+                    preview.height,
                     io::PngColor::Rgba,
-                    &rgba,
+                    &preview.rgba,
                 )
             })?);
             previews.push(png.display().to_string());

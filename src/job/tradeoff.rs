@@ -80,6 +80,44 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
     v
 }
 
+/// The settings whose results are measured again as each smaller file format holds them
+/// ([`STORAGE_FORMATS`]): the exact result and the preset's default pyramid.
+pub fn storage_rows(base: &Settings) -> Vec<String> {
+    vec!["exact".to_string(), pyramid_name(base.min_kernel_texels)]
+}
+
+/// The smaller file formats of the "… as FMT" rows.
+pub const STORAGE_FORMATS: [OutputFormat; 3] = [
+    OutputFormat::Rgba16Float,
+    OutputFormat::Rgb9e5,
+    OutputFormat::B10g11r11,
+];
+
+/// How many rows [`run`] gives for `settings`: one per setting, and one per storage format for
+/// each setting named in `storage_rows`.
+pub fn row_count(settings: &[(String, Settings)], storage_rows: &[String]) -> usize {
+    let stored = settings
+        .iter()
+        .filter(|(name, _)| storage_rows.contains(name))
+        .count();
+    settings.len() + stored * STORAGE_FORMATS.len()
+}
+
+/// What a trade run will measure, in words: "15 settings (21 rows with the storage formats)".
+pub fn measuring(settings: &[(String, Settings)], storage_rows: &[String]) -> String {
+    let rows = row_count(settings, storage_rows);
+    let noun = |n: usize, one: &str| format!("{n} {one}{}", if n == 1 { "" } else { "s" });
+    if rows == settings.len() {
+        noun(settings.len(), "setting")
+    } else {
+        format!(
+            "{} ({} with the storage formats)",
+            noun(settings.len(), "setting"),
+            noun(rows, "row")
+        )
+    }
+}
+
 /// The trade table's name for `--source pyramid --min-kernel-texels k`.
 pub fn pyramid_name(k: f64) -> String {
     format!("pyramid K={k}")
@@ -119,11 +157,7 @@ pub fn run(
         // written in each smaller format (encoded and decoded as the KTX2 writer does).
         let mut extra = Vec::new();
         if storage_rows.contains(name) {
-            for format in [
-                OutputFormat::Rgba16Float,
-                OutputFormat::Rgb9e5,
-                OutputFormat::B10g11r11,
-            ] {
+            for format in STORAGE_FORMATS {
                 let start = Instant::now();
                 let stored = stored_as(&cube, format);
                 let extra_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -209,6 +243,29 @@ pub fn plot_points(rows: &[Row]) -> Vec<PlotPoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_count_names_the_storage_rows_it_adds() {
+        let base = Settings::cmft();
+        let spread = spread(&base);
+        let stored = storage_rows(&base);
+        assert_eq!(spread.len(), 15);
+        assert_eq!(row_count(&spread, &stored), 21);
+        assert_eq!(
+            measuring(&spread, &stored),
+            "15 settings (21 rows with the storage formats)"
+        );
+        let only: Vec<_> = spread
+            .iter()
+            .filter(|(n, _)| n == "exact" || n == "chain")
+            .cloned()
+            .collect();
+        assert_eq!(
+            measuring(&only, &stored),
+            "2 settings (5 rows with the storage formats)"
+        );
+        assert_eq!(measuring(&only[1..], &stored), "1 setting");
+    }
 
     #[test]
     fn stored_cubes_read_back_as_their_format_holds_them() {

@@ -1,7 +1,10 @@
 //! Pictures for people: the seam preview (the paper's figure), the spheres demo of per-pixel
-//! selective blurring, the trade plot, and the one tone-mapping path they and `--png` share.
-//! Above geometry and io; nothing below imports it.
+//! selective blurring, the trade plot, the `--png` level previews, and the one tone-mapping
+//! path and the one font they share. Above geometry, io and plan; nothing below imports it.
 
+pub mod backend;
+pub mod font;
+pub mod level;
 pub mod picture;
 pub mod plot;
 pub mod preview;

@@ -291,8 +291,8 @@ pub fn compose(
     options: &PreviewOptions,
 ) -> Picture {
     let p = options.panel_px;
-    // Labels at twice the glyph size where the panels leave room.
-    let scale = if p >= 220 { 2 } else { 1 };
+    // Larger labels where the panels leave room.
+    let text_px = if p >= 220 { 20.0 } else { 13.0 };
     let width = 2 * MARGIN + LABEL_W + 3 * p + 2 * GAP;
     let block_h = TITLE_H + 2 * p + GAP;
     let height = 2 * MARGIN + TITLE_H + levels.len() as u32 * (block_h + GAP);
@@ -308,36 +308,41 @@ pub fn compose(
     };
     let col_x = |c: u32| MARGIN + LABEL_W + c * (p + GAP);
     let fixed_title = format!("+ {}", mode_name(fixup));
-    for (c, title) in ["NO FILTERING", "FILTERED", fixed_title.as_str()]
+    for (c, title) in ["no filtering", "filtered", fixed_title.as_str()]
         .iter()
         .enumerate()
     {
-        let w = text_width(title, scale);
+        let w = text_width(title, text_px);
         pic.text(
             col_x(c as u32) + p.saturating_sub(w) / 2,
-            MARGIN + 4,
+            MARGIN + 2,
             title,
-            scale,
+            text_px,
         );
     }
     let mut y = MARGIN + TITLE_H;
     for l in levels {
         pic.text(
             MARGIN,
-            y + 6,
-            &format!("LEVEL {}: {}X{}", l.level, l.face_size, l.face_size),
-            scale,
+            y + 3,
+            &format!("level {}: {}×{}", l.level, l.face_size, l.face_size),
+            text_px,
         );
         y += TITLE_H;
         for (r, (sampler, name)) in [
-            (Sampler::PerFace, "PER-FACE"),
-            (Sampler::Seamless, "SEAMLESS"),
+            (Sampler::PerFace, "per-face"),
+            (Sampler::Seamless, "seamless"),
         ]
         .into_iter()
         .enumerate()
         {
             let row_y = y + r as u32 * (p + GAP);
-            pic.text(MARGIN, row_y + p / 2 - 7, name, scale);
+            pic.text(
+                MARGIN,
+                row_y + p.saturating_sub(text_px as u32) / 2,
+                name,
+                text_px,
+            );
             for (c, level) in l.columns().into_iter().enumerate() {
                 let panel = render_panel(level, sampler, exposure, options);
                 blit(&mut pic, col_x(c as u32), row_y, &panel);

@@ -107,7 +107,7 @@ pub fn render(
         } else {
             0.0
         };
-        pic.text(k * size + 4, 4, &format!("R={roughness:.2}"), 1);
+        pic.text(k * size + 4, 2, &format!("r = {roughness:.2}"), 13.0);
     }
     Ok(pic)
 }
