@@ -298,6 +298,7 @@ fn load_and_output_options(args: &BakeArgs) -> (LoadOptions, OutputOptions) {
         latlong_convention,
         png: args.png,
         png_exposure_ev: args.png_exposure.unwrap_or(0.0),
+        level_captions: vec![],
         key_values: vec![],
     };
     (load, outputs)
