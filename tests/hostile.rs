@@ -82,3 +82,56 @@ fn huge_headers_are_refused_before_allocating() {
         assert!(!dir.join("out.ktx2").exists(), "{what}");
     }
 }
+
+#[test]
+fn near_max_inputs_never_give_non_finite_outputs() {
+    // 3.4e38 is finite in f32, but sums of a few such values overflow: the clamp is capped at
+    // 1e30 and the output, on the GPU as on the CPU, stays finite (issue 13, item 4).
+    let dir = scratch("near-max");
+    let input = dir.join("bright.exr");
+    let mut image = Image::filled(16, 8, [1.0, 1.0, 1.0, 1.0]);
+    for (i, p) in image.pixels.iter_mut().enumerate() {
+        if i % 3 == 0 {
+            *p = [3.4e38, 3.4e38, 3.4e38, 1.0];
+        }
+    }
+    write_exr(&input, &image).unwrap();
+    let refused = run_fails(
+        "--clamp 1e38",
+        cubefilter()
+            .args(["bake", "--clamp", "1e38", "--dry-run"])
+            .arg(&input),
+    );
+    assert!(
+        refused.stderr.contains("at most 1e30"),
+        "{}",
+        refused.stderr
+    );
+    for backend in ["gpu", "cpu"] {
+        for preset in ["cmft", "ggx", "cubemapgen"] {
+            let out = dir.join(format!("{backend}-{preset}.exr"));
+            run_ok(
+                cubefilter()
+                    .args([
+                        "bake",
+                        "--clamp",
+                        "1e30",
+                        "--backend",
+                        backend,
+                        "--preset",
+                        preset,
+                    ])
+                    .arg(&input)
+                    .arg("-o")
+                    .arg(&out),
+            );
+            let levels = cubefilter::io::read_exr_levels(&out).unwrap();
+            for (k, level) in levels.iter().enumerate() {
+                assert!(
+                    level.pixels.iter().all(|t| t.iter().all(|v| v.is_finite())),
+                    "{backend} {preset}: a non-finite texel in level {k}"
+                );
+            }
+        }
+    }
+}

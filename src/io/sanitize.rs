@@ -34,6 +34,19 @@ impl Default for SanitizeOptions {
     }
 }
 
+impl SanitizeOptions {
+    /// Checks the ceiling: positive and at most [`MAX_VALUE`].
+    pub fn validate(&self) -> Result<()> {
+        if !(self.clamp_max.is_finite() && self.clamp_max > 0.0 && self.clamp_max <= MAX_VALUE) {
+            return Err(Error::Settings(format!(
+                "clamp maximum {} must be positive and at most {MAX_VALUE:e} (f32 sums of larger values can overflow)",
+                self.clamp_max
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// What [`sanitize`] found, counted per colour value (a pixel with three negative channels
 /// counts three). Each value is counted once, in the first category it matches.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -66,12 +79,7 @@ impl SanitizeStats {
 /// values above `clamp_max` → `clamp_max`; −Inf and negatives → 0, or with `strict` an
 /// [`Error::InvalidInput`] and the image untouched.
 pub fn sanitize(image: &mut Image, opts: &SanitizeOptions) -> Result<SanitizeStats> {
-    if !(opts.clamp_max.is_finite() && opts.clamp_max > 0.0 && opts.clamp_max <= MAX_VALUE) {
-        return Err(Error::Settings(format!(
-            "clamp maximum {} must be positive and at most {MAX_VALUE:e} (f32 sums of larger values can overflow)",
-            opts.clamp_max
-        )));
-    }
+    opts.validate()?;
     if opts.strict {
         check_no_negatives(image)?;
     }

@@ -201,6 +201,7 @@ pub struct InputShape {
 
 /// [`load_input_with`]'s checks and face size, from the headers alone (see [`InputShape`]).
 pub fn probe_input(path: &Path, opts: &LoadOptions) -> Result<InputShape> {
+    opts.sanitize.validate()?;
     if opts.face_size == Some(0) {
         return Err(Error::Settings("--size must be at least 1".into()));
     }
