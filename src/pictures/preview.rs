@@ -274,19 +274,6 @@ const LABEL_W: u32 = 112;
 const TITLE_H: u32 = 26;
 const BACKGROUND: [u8; 3] = [24, 24, 24];
 
-/// The name the command line gives a fixup mode, for the figure's column title.
-fn mode_name(mode: FixupMode) -> &'static str {
-    match mode {
-        FixupMode::None => "none",
-        FixupMode::PullLinear => "pull-linear",
-        FixupMode::PullHermite => "pull-hermite",
-        FixupMode::AverageLinear => "average-linear",
-        FixupMode::AverageHermite => "average-hermite",
-        FixupMode::Warp => "warp",
-        FixupMode::Stretch => "stretch",
-    }
-}
-
 /// The whole figure: a title row naming the columns, then per level a header and two rows of
 /// panels (per-face sampler, seamless sampler), each row no filtering / filtered / fixed up
 /// (with `fixup`).
@@ -313,7 +300,7 @@ pub fn compose(
             .collect(),
     };
     let col_x = |c: u32| MARGIN + LABEL_W + c * (p + GAP);
-    let fixed_title = format!("+ {}", mode_name(fixup));
+    let fixed_title = format!("+ {}", fixup.name());
     for (c, title) in ["no filtering", "filtered", fixed_title.as_str()]
         .iter()
         .enumerate()
