@@ -1,9 +1,9 @@
 // Cube conventions shared by every pass; prepended to each pass by src/gpu/shaders.rs.
-// Keep in sync with src/cube.rs (DESIGN.md §3): faces +X −X +Y −Y +Z −Z; texel (i, j) of an
+// Keep in sync with src/geometry/cube.rs (DESIGN.md §3): faces +X −X +Y −Y +Z −Z; texel (i, j) of an
 // N×N face has centre a = 2(i+½)/N − 1 (right), b = 2(j+½)/N − 1 (down), and direction
 // normalize(forward + a·right + b·down).
 
-// Columns: right, down, forward. Keep in sync with FACE_BASIS in src/cube.rs.
+// Columns: right, down, forward. Keep in sync with FACE_BASIS in src/geometry/cube.rs.
 fn face_basis(face: u32) -> mat3x3<f32> {
     switch face {
         case 0u: { return mat3x3<f32>(vec3(0.0, 0.0, -1.0), vec3(0.0, -1.0, 0.0), vec3(1.0, 0.0, 0.0)); }
@@ -25,7 +25,7 @@ fn texel_direction(face: u32, x: u32, y: u32, n: u32) -> vec3<f32> {
 }
 
 // Index of the texel whose footprint holds direction d (faces tie-break X, Y, Z like
-// direction_to_face in src/cube.rs).
+// direction_to_face in src/geometry/cube.rs).
 fn nearest_texel(d: vec3<f32>, n: u32) -> u32 {
     let ad = abs(d);
     var face: u32;
@@ -48,7 +48,7 @@ fn nearest_texel(d: vec3<f32>, n: u32) -> u32 {
 // Face-plane coordinate an output texel is filtered for along one axis, after the seam
 // remapping `mode` (0 none; 1 stretch: s = 2i/(N−1) − 1, edge texel centres on the edge;
 // 2 warp: s' = a·s³ + s, a = N²/(N−1)³; a 1×1 face keeps its centre). Mirrors
-// cube::remapped_coordinate in src/cube.rs.
+// cube::remapped_coordinate in src/geometry/cube.rs.
 fn remapped_coordinate(i: u32, n: u32, mode: u32) -> f32 {
     if (n > 1u && mode == 1u) {
         return 2.0 * f32(i) / f32(n - 1u) - 1.0;
@@ -67,8 +67,8 @@ fn remapped_coordinate(i: u32, n: u32, mode: u32) -> f32 {
 }
 
 // The direction an output texel is filtered for, after the seam remapping of `mode`
-// (0 none, 1 stretch, 2 warp; FixupMode::direction_mode in src/plan.rs). Mirrors
-// cube::output_direction in src/cube.rs.
+// (0 none, 1 stretch, 2 warp; FixupMode::direction_mode in src/plan/settings.rs). Mirrors
+// cube::output_direction in src/geometry/cube.rs.
 fn output_direction(face: u32, x: u32, y: u32, n: u32, mode: u32) -> vec3<f32> {
     let m = face_basis(face);
     return normalize(m[2] + remapped_coordinate(x, n, mode) * m[0] + remapped_coordinate(y, n, mode) * m[1]);

@@ -1,5 +1,5 @@
 // Angular-extent gather (Isidoro & Mitchell 2005). Mirrored by src/reference/gather.rs and
-// src/reference/region.rs, function for function.
+// src/geometry/region.rs, function for function.
 //
 // Every output texel sums, over the per-face regions of its cone, the source texels whose
 // centre passes the chord-length inside test, weighted by the kernel fall-off; the source
@@ -45,7 +45,7 @@ struct GatherParams {
     // Inside test: |d − c|² ≤ 4 sin²(θmax/2), computed in f64 on the CPU.
     chord2_max: f32,
     inv_half_angle: f32,
-    // Cosine power: the exponent n. GGX: k = (1 − α²)/(4α²) (see ggx_weight in src/plan.rs).
+    // Cosine power: the exponent n. GGX: k = (1 − α²)/(4α²) (see ggx_weight in src/plan/kernel.rs).
     cosine_power: f32,
     // 1/(2σ²) of the angular Gaussian.
     gauss_k: f32,
@@ -84,7 +84,7 @@ const KERNEL_POWER: u32 = 7u;
 const KERNEL_GGX: u32 = 8u;
 override KERNEL: u32 = 0u;
 
-// A moments level (LevelPlan::moments in src/plan.rs): each source texel's energy sits at its
+// A moments level (LevelPlan::moments in src/plan/mod.rs): each source texel's energy sits at its
 // energy centroid, read from `moments`, and the lobe widens by the energy's spread there.
 override MOMENTS: bool = false;
 
@@ -237,7 +237,7 @@ fn moment_tap(i: u32, n: f32) -> vec4<f32> {
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
-// axis (ct, cw, cn); empty when x > y. See line_span in src/reference/region.rs.
+// axis (ct, cw, cn); empty when x > y. See line_span in src/geometry/region.rs.
 fn line_span(cone: RegionCone, ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
     let m = cw * w + cn;
     let q = 1.0 + w * w;
@@ -269,7 +269,7 @@ fn line_span(cone: RegionCone, ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
 }
 
 // Range of row coordinates b the cone reaches on a face, for local axis c. See face_rows in
-// src/reference/region.rs.
+// src/geometry/region.rs.
 fn face_rows(cone: RegionCone, c: vec3<f32>) -> vec2<f32> {
     var lo = UNBOUNDED;
     var hi = -UNBOUNDED;

@@ -1,5 +1,6 @@
 // Spherical-harmonic projection of a cube level: partial sums of L·Y_lm(d)·Ω per workgroup.
-// Mirrors sh::project in src/sh.rs (the basis is sh::basis; the convention is stated there).
+// Mirrors project in src/reference/sh.rs (the basis is geometry::sh::basis; the convention is
+// stated in src/geometry/sh.rs).
 // Each workgroup of 64 invocations covers a block of 64·16 texels: every invocation sums 16
 // texels in f32, the workgroup adds its 64 sums by a tree in shared memory, and invocation 0
 // writes one vec4 (rgb, 0) per coefficient; the CPU adds the partials in f64.

@@ -1,6 +1,6 @@
 //! WGSL sources: one file per pass in `shaders/`, each prepended with the shared `cube.wgsl`.
 
-/// Shared helpers (face basis, texel ↔ direction). Mirrors src/cube.rs.
+/// Shared helpers (face basis, texel ↔ direction). Mirrors src/geometry/cube.rs.
 pub const CUBE_WGSL: &str = include_str!("../../shaders/cube.wgsl");
 /// The angular-extent gather pass. Mirrors src/reference/gather.rs.
 pub const GATHER_WGSL: &str = include_str!("../../shaders/gather.wgsl");
@@ -10,7 +10,7 @@ pub const WEIGHT_WGSL: &str = include_str!("../../shaders/weight.wgsl");
 pub const REDUCE_WGSL: &str = include_str!("../../shaders/reduce.wgsl");
 /// The edge seam fixup pass. Mirrors src/reference/fixup.rs.
 pub const FIXUP_WGSL: &str = include_str!("../../shaders/fixup.wgsl");
-/// Spherical-harmonic projection partial sums. Mirrors src/sh.rs.
+/// Spherical-harmonic projection partial sums. Mirrors src/reference/sh.rs.
 pub const SH_WGSL: &str = include_str!("../../shaders/sh.wgsl");
 
 /// Every assembled module, by name: what the pipelines compile and what the tests validate.
