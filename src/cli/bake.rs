@@ -92,9 +92,14 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         out_layout: args.out_layout.is_some(),
         png: args.png,
         png_exposure: args.png_exposure.is_some(),
+        face_names: None,
+    };
+    let (load, outputs) = load_and_output_options(&args);
+    let destinations = Destinations {
+        face_names: Some(load.face_names.clone()),
+        ..destinations
     };
     let jobs = job::plan_jobs(&destinations, &default_input_for(&args.inputs)?)?;
-    let (load, outputs) = load_and_output_options(&args);
     check_latlong_convention(&args, &jobs)?;
     if args.dry_run {
         // From the headers alone: no pixel is decoded or resampled, at any --size.
@@ -138,18 +143,26 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
             job::memory::check_host_memory(&shape, &plan, &settings, cpu, available)?;
         }
         let input = job::load_input_with(&job.input, &load)?;
-        job::bake::prepare_directories(&jobs)?;
+        let created = job::bake::prepare_directories(&jobs)?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
             size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
             order: args.sh_order.unwrap_or(DEFAULT_SH_ORDER),
         });
-        return bake_and_print(job, input, executor.as_ref(), &ctx, irradiance.as_ref());
+        let result = bake_and_print(job, input, executor.as_ref(), &ctx, irradiance.as_ref());
+        if result.is_err() {
+            created.remove_empty();
+        }
+        return result;
     }
-    job::bake::prepare_directories(&jobs)?;
+    let created = job::bake::prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
-    let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
-    bake_all(&jobs, &load, executor.as_ref(), &ctx)
+    let result = executor(args.backend, gpu_options, gpu_flag.as_deref())
+        .and_then(|executor| bake_all(&jobs, &load, executor.as_ref(), &ctx));
+    if result.is_err() {
+        created.remove_empty();
+    }
+    result
 }
 
 /// Bakes every job on one executor, each input's failure reported and the others still baked.

@@ -20,6 +20,7 @@ mod png;
 mod probe;
 mod resample;
 mod sanitize;
+mod staging;
 
 pub use self::dds::{dxgi_format, encode_dds, read_dds_cube, write_dds, write_dds_to, CUBE_CAPS2};
 pub use self::exr::{
@@ -45,11 +46,13 @@ pub use self::png::{write_png8_to, PngColor};
 pub use self::probe::{probe, probe_layout, Probe, MAX_FACE_SIZE, MAX_IMAGE_PIXELS};
 pub use self::resample::{latlong_to_cube, latlong_to_cube_with};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats, MAX_VALUE};
+pub use self::staging::{
+    commit_all, output_kind_problem, resolve_path, stage_file, sweep_stale_temp_files, StagedFile,
+};
 
 use std::fs::File;
 use std::io::{BufWriter, Read};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 use crate::{CubeLevel, Error, Result};
 
@@ -179,95 +182,6 @@ pub fn write_atomically(
     write: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
 ) -> Result<()> {
     stage_file(path, write)?.commit()
-}
-
-/// A file written completely to a temporary beside its final path, waiting for
-/// [`commit`](Self::commit) to rename it into place; dropped uncommitted, it is deleted. Staging
-/// every output of a job first and committing them together means that a failure in any of
-/// them (a full disk at the report, say) leaves none of them behind.
-#[derive(Debug)]
-#[must_use = "a staged file is deleted unless committed"]
-pub struct StagedFile {
-    temp: PathBuf,
-    path: PathBuf,
-    committed: bool,
-}
-
-impl StagedFile {
-    /// The final path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Renames the file into place, replacing any file there.
-    pub fn commit(mut self) -> Result<()> {
-        std::fs::rename(&self.temp, &self.path).map_err(|e| Error::Output {
-            path: self.path.clone(),
-            reason: e.to_string(),
-        })?;
-        self.committed = true;
-        Ok(())
-    }
-}
-
-impl Drop for StagedFile {
-    fn drop(&mut self) {
-        if !self.committed {
-            // Best effort: the error that got us here is the one worth reporting.
-            let _ = std::fs::remove_file(&self.temp);
-        }
-    }
-}
-
-/// Commits staged files in order. Renames within a directory do not fail for want of space,
-/// so in practice all land or (on an error before this point) none.
-pub fn commit_all(files: Vec<StagedFile>) -> Result<()> {
-    for file in files {
-        file.commit()?;
-    }
-    Ok(())
-}
-
-/// Writes `path`'s content to a temporary file in the same directory and syncs it, without
-/// renaming it into place yet (see [`StagedFile`]). Errors as for [`write_atomically`].
-pub fn stage_file(
-    path: &Path,
-    write: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
-) -> Result<StagedFile> {
-    let output_error = |reason: String| Error::Output {
-        path: path.to_owned(),
-        reason,
-    };
-    let temp =
-        temp_path(path).ok_or_else(|| output_error("the path does not name a file".into()))?;
-    let result = (|| {
-        // create_new: never clobber (or later delete) a file this call did not create.
-        let file = File::options().write(true).create_new(true).open(&temp)?;
-        // From here on the staged file's drop removes the temporary, on an error or a panic.
-        let staged = StagedFile {
-            temp: temp.clone(),
-            path: path.to_owned(),
-            committed: false,
-        };
-        let mut writer = BufWriter::new(file);
-        write(&mut writer)?;
-        let file = writer.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        Ok(staged)
-    })();
-    result.map_err(|e| match e {
-        Error::Io(io) => output_error(io.to_string()),
-        other => other,
-    })
-}
-
-/// `<dir>/.<name>.<pid>-<n>.tmp`: same directory (so the rename is atomic, never a copy across
-/// file systems), hidden, and unique per process and call.
-fn temp_path(path: &Path) -> Option<PathBuf> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name()?.to_string_lossy();
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Some(path.with_file_name(format!(".{name}.{}-{n}.tmp", std::process::id())))
 }
 
 #[cfg(test)]

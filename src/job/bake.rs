@@ -12,6 +12,7 @@ use super::output::{
     level_captions, plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs,
     Container, OutputOptions, OutputReport,
 };
+use super::paths::{check_output_paths, sh_json_path};
 use crate::exec::Executor;
 use crate::io;
 use crate::plan::{Plan, RoughnessContract, Settings};
@@ -41,6 +42,9 @@ pub struct Destinations {
     pub png: bool,
     /// `--png-exposure` is given.
     pub png_exposure: bool,
+    /// `--face-names`: what `{face}` becomes in face-pattern inputs (the default names unless
+    /// given), for telling whether an output would overwrite a face file.
+    pub face_names: Option<[String; 6]>,
 }
 
 /// One input of a bake and where its outputs go.
@@ -150,26 +154,63 @@ pub fn plan_jobs(d: &Destinations, default_input: &Path) -> Result<Vec<BakeJob>>
     if d.png_exposure && !d.png {
         return bad("--png-exposure applies with --png");
     }
+    check_output_paths(&jobs, d.irradiance.as_deref(), d.png, d.face_names.as_ref())?;
     Ok(jobs)
 }
 
 /// Creates the directories the outputs go to, before any baking, so that an unwritable
-/// destination fails at once rather than after the bake.
-pub fn prepare_directories(jobs: &[BakeJob]) -> Result<()> {
+/// destination fails at once rather than after the bake. Returns the directories it created:
+/// should the job fail, [`CreatedDirs::remove_empty`] takes the empty ones away again.
+pub fn prepare_directories(jobs: &[BakeJob]) -> Result<CreatedDirs> {
+    let mut created = CreatedDirs::default();
     for path in jobs.iter().flat_map(|j| [&j.output, &j.report]) {
-        create_parent(path)?;
+        if let Err(e) = created.create_parent(path) {
+            created.remove_empty();
+            return Err(e);
+        }
     }
-    Ok(())
+    Ok(created)
 }
 
-fn create_parent(path: &Path) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+/// Directories a bake created for its outputs, outermost first.
+#[derive(Debug, Default)]
+#[must_use = "remove_empty() takes the created directories away again after a failure"]
+pub struct CreatedDirs {
+    dirs: Vec<PathBuf>,
+}
+
+impl CreatedDirs {
+    /// Creates `path`'s directory and those above it that are missing, remembering each.
+    pub fn create_parent(&mut self, path: &Path) -> Result<()> {
+        let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) else {
+            return Ok(());
+        };
+        let missing: Vec<&Path> = dir
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .collect();
         std::fs::create_dir_all(dir).map_err(|e| Error::Output {
             path: dir.to_owned(),
             reason: e.to_string(),
         })?;
+        self.dirs
+            .extend(missing.into_iter().rev().map(Path::to_owned));
+        Ok(())
     }
-    Ok(())
+
+    /// The directories created, outermost first.
+    pub fn dirs(&self) -> &[PathBuf] {
+        &self.dirs
+    }
+
+    /// Removes the created directories that are empty, innermost first (a failed job's); a
+    /// directory holding anything stays.
+    pub fn remove_empty(self) {
+        for dir in self.dirs.iter().rev() {
+            // remove_dir removes only an empty directory.
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
 }
 
 /// The JSON report of one bake (`<output>.report.json` unless `--report` says otherwise).
@@ -239,6 +280,13 @@ pub fn bake_one(
     irradiance_options: Option<&IrradianceOptions>,
     events: &mut dyn FnMut(BakeEvent),
 ) -> Result<BakeOutcome> {
+    let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
+    check_output_paths(
+        std::slice::from_ref(job),
+        irradiance_path,
+        outputs.png,
+        None,
+    )?;
     let plan = Plan::new(base.face_size, settings)?;
     let name = executor.name();
     events(BakeEvent::Start {
@@ -274,14 +322,28 @@ pub fn bake_one(
     )?);
     let irradiance_paths = match irradiance_options {
         Some(irr) => {
-            create_parent(&irr.path)?;
-            let (files, sh_path) = stage_irradiance(executor, &base, irr, &outputs)?;
-            staged.extend(files);
-            Some((irr.path.clone(), sh_path))
+            let mut created = CreatedDirs::default();
+            created.create_parent(&irr.path)?;
+            match stage_irradiance(executor, &base, irr, &outputs) {
+                Ok((files, sh_path)) => {
+                    staged.extend(files);
+                    Some((irr.path.clone(), sh_path, created))
+                }
+                Err(e) => {
+                    created.remove_empty();
+                    return Err(e);
+                }
+            }
         }
         None => None,
     };
-    io::commit_all(staged)?;
+    if let Err(e) = io::commit_all(staged) {
+        if let Some((_, _, created)) = irradiance_paths {
+            created.remove_empty();
+        }
+        return Err(e);
+    }
+    let irradiance_paths = irradiance_paths.map(|(cube, sh, _)| (cube, sh));
     Ok(BakeOutcome {
         report,
         irradiance: irradiance_paths,
@@ -301,7 +363,7 @@ fn stage_irradiance(
     irr_outputs.png = false;
     irr_outputs.key_values.clear();
     let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(cube), &irr_outputs)?;
-    let sh_path = irr.path.with_extension("sh.json");
+    let sh_path = sh_json_path(&irr.path);
     files.push(stage_bytes(
         &sh_path,
         &pretty_json(&coefficients.to_json(), &sh_path)?,

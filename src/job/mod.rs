@@ -10,6 +10,7 @@ pub mod input;
 pub mod irradiance;
 pub mod memory;
 pub mod output;
+pub mod paths;
 pub mod tradeoff;
 
 use std::path::Path;
@@ -42,8 +43,12 @@ pub fn bake_file(
         report: output::report_beside(output),
     };
     let loaded = load_input_with(input, load)?;
-    bake::prepare_directories(std::slice::from_ref(&job))?;
-    bake_one(&job, loaded, executor, settings, outputs, None, &mut |_| {})
+    let created = bake::prepare_directories(std::slice::from_ref(&job))?;
+    let result = bake_one(&job, loaded, executor, settings, outputs, None, &mut |_| {});
+    if result.is_err() {
+        created.remove_empty();
+    }
+    result
 }
 
 /// Bakes an engine's own cube (six N×N faces of linear RGBA f32, +X −X +Y −Y +Z −Z, oriented as
@@ -82,8 +87,8 @@ pub fn bake_faces(
         output: output.to_owned(),
         report: output::report_beside(output),
     };
-    bake::prepare_directories(std::slice::from_ref(&job))?;
-    bake_one(
+    let created = bake::prepare_directories(std::slice::from_ref(&job))?;
+    let result = bake_one(
         &job,
         (faces, report),
         executor,
@@ -91,5 +96,9 @@ pub fn bake_faces(
         outputs,
         None,
         &mut |_| {},
-    )
+    );
+    if result.is_err() {
+        created.remove_empty();
+    }
+    result
 }
