@@ -12,7 +12,7 @@ use super::output::{
     level_captions, plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs,
     Container, OutputOptions, OutputReport,
 };
-use super::paths::{check_output_paths, sh_json_path};
+use super::paths::{check_output_paths, check_paths, sh_json_path};
 use crate::exec::Executor;
 use crate::io;
 use crate::plan::{Plan, RoughnessContract, Settings};
@@ -281,11 +281,15 @@ pub fn bake_one(
     events: &mut dyn FnMut(BakeEvent),
 ) -> Result<BakeOutcome> {
     let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
-    check_output_paths(
+    // Again, for embedders that did not plan the job, with the face files actually read.
+    check_paths(
         std::slice::from_ref(job),
         irradiance_path,
         outputs.png,
-        None,
+        |job| match &input_report.face_files[..] {
+            [] => vec![job.input.clone()],
+            files => files.iter().map(PathBuf::from).collect(),
+        },
     )?;
     let plan = Plan::new(base.face_size, settings)?;
     let name = executor.name();

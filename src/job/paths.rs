@@ -43,17 +43,33 @@ pub fn check_output_paths(
 ) -> Result<()> {
     let default_names = DEFAULT_FACE_NAMES.map(String::from);
     let face_names = face_names.unwrap_or(&default_names);
+    check_paths(jobs, irradiance, png, |job| {
+        if is_face_pattern(&job.input) {
+            face_files(&job.input, face_names)
+        } else {
+            vec![job.input.clone()]
+        }
+    })
+}
+
+/// [`check_output_paths`] with the files each job reads given by `input_files`.
+pub(crate) fn check_paths(
+    jobs: &[BakeJob],
+    irradiance: Option<&Path>,
+    png: bool,
+    input_files: impl Fn(&BakeJob) -> Vec<PathBuf>,
+) -> Result<()> {
     let mut outputs = Vec::new();
     let mut inputs = Vec::new();
     for job in jobs {
         outputs.push(Named::new("the output", &job.output));
         outputs.push(Named::new("the report", &job.report));
-        if is_face_pattern(&job.input) {
-            let files = face_files(&job.input, face_names);
-            inputs.extend(files.iter().map(|f| Named::new("the face file", f)));
+        let role = if is_face_pattern(&job.input) {
+            "the face file"
         } else {
-            inputs.push(Named::new("the input", &job.input));
-        }
+            "the input"
+        };
+        inputs.extend(input_files(job).iter().map(|f| Named::new(role, f)));
     }
     if let Some(irradiance) = irradiance {
         outputs.push(Named::new("the irradiance cube", irradiance));
