@@ -220,3 +220,45 @@ fn a_failed_bake_removes_the_directories_it_created() {
     );
     assert_eq!(names(&dir), ["a.exr", "b.exr"], "created directories left");
 }
+
+#[test]
+fn previews_and_coefficients_are_outputs_too() {
+    let dir = scratch("previews-and-sh");
+    let o = dir.join("o.ktx2");
+    let preview = dir.join("o.ktx2.level0.png");
+    let failure = run_fails(
+        "--report where a --png preview goes",
+        &mut bake(
+            &hdri("dawn.exr"),
+            &["-o", s(&o), "--png", "--report", s(&preview)],
+        ),
+    );
+    assert!(
+        failure.stderr.contains("preview") && failure.stderr.contains("o.ktx2.level0.png"),
+        "{}",
+        failure.stderr
+    );
+    let irradiance = dir.join("irr.ktx2");
+    let sh = dir.join("irr.sh.json");
+    let failure = run_fails(
+        "--report where the irradiance coefficients go",
+        &mut bake(
+            &hdri("dawn.exr"),
+            &[
+                "-o",
+                s(&o),
+                "--irradiance",
+                s(&irradiance),
+                "--report",
+                s(&sh),
+            ],
+        ),
+    );
+    assert!(
+        failure.stderr.contains("the irradiance coefficients")
+            && failure.stderr.contains("irr.sh.json"),
+        "{}",
+        failure.stderr
+    );
+    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+}
