@@ -620,3 +620,77 @@ fn batch_with_a_bad_input_writes_the_good_ones_only() {
         ]
     );
 }
+
+/// `hdr_bytes` with its first scanline's run-length marker claiming 33 pixels, not 32.
+fn hdr_wrong_run_width(dir: &Path) -> Vec<u8> {
+    let mut b = hdr_bytes(dir);
+    let at = b.windows(4).position(|w| w == [2, 2, 0, 32]).unwrap();
+    b[at + 3] = 33;
+    b
+}
+
+/// Issue 13 item 7: headers that contradict the data, each once baked or slow to refuse.
+/// DDS bytes: dwHeight 12, dwWidth 16, dwMipMapCount 28, dwCaps2 112 (cube: 0xFE00), DX10
+/// dimension 132.
+#[test]
+fn headers_that_contradict_the_data() {
+    run_cases(
+        "contradictions",
+        &[
+            Case {
+                name: "a KTX2 whose level 0 offset points into its header",
+                input: |dir| put(dir, "inside.ktx2", &patched(&ktx_bytes(), 80, 8)),
+                flags: &[],
+                needles: &["cannot read", "level 0's data starts at byte 8"],
+            },
+            Case {
+                // The DFD follows the 3-level index at 152: total size, block header, 4 bytes.
+                name: "a KTX2 whose DFD says texel blocks of 256 (a panic in ktx2 0.5)",
+                input: |dir| put(dir, "dfd.ktx2", &patched(&ktx_bytes(), 168, 0xFF)),
+                flags: &[],
+                needles: &["cannot read", "corrupt data format descriptor"],
+            },
+            Case {
+                name: "a DDS whose header says 1×1 over 4² faces",
+                input: |dir| {
+                    let b = [(12, 1), (16, 1), (28, 1)]
+                        .iter()
+                        .fold(dds_bytes(), |b, &(at, v)| patched(&b, at, v));
+                    put(dir, "small.dds", &b)
+                },
+                flags: &[],
+                needles: &["cannot read", "trailing data", "six 1×1 faces"],
+            },
+            Case {
+                name: "a DDS marked as a volume texture (DDSCAPS2_VOLUME)",
+                input: |dir| {
+                    put(
+                        dir,
+                        "vol.dds",
+                        &patched(&dds_bytes(), 112, 0x20_0000 | 0xFE00),
+                    )
+                },
+                flags: &[],
+                needles: &["cannot read", "a volume texture"],
+            },
+            Case {
+                name: "a DDS whose DX10 header says 3D",
+                input: |dir| put(dir, "dim.dds", &patched(&dds_bytes(), 132, 4)),
+                flags: &[],
+                needles: &["cannot read", "a volume texture"],
+            },
+            Case {
+                name: "a DDS of 0xFFFFFFFF mip levels",
+                input: |dir| put(dir, "mips.dds", &patched(&dds_bytes(), 28, u32::MAX)),
+                flags: &[],
+                needles: &["4294967295 mip levels", "at most 3"],
+            },
+            Case {
+                name: "a Radiance file whose run-length width disagrees with its header",
+                input: |dir| put(dir, "rle.hdr", &hdr_wrong_run_width(dir)),
+                flags: &[],
+                needles: &["cannot read", "33 pixels wide", "header says 32"],
+            },
+        ],
+    );
+}

@@ -233,3 +233,65 @@ fn dry_run_prints_the_cmft_and_cubemapgen_schedules_exactly() {
         );
     }
 }
+
+/// The README's exit codes: 2 for a usage error caught by the argument parser, 1 for a job
+/// that fails (here an input that does not exist), 0 for success.
+#[test]
+fn exit_codes_are_2_for_usage_and_1_for_failure() {
+    let dir = scratch("exit-codes");
+    let usage = run_fails(
+        "unknown flag",
+        cubefilter().args(["bake", "--no-such-flag"]),
+    );
+    assert_eq!(usage.code, Some(2), "{}", usage.stderr);
+    let missing = dir.join("missing.exr");
+    let failed = run_fails(
+        "missing input",
+        cubefilter()
+            .arg("bake")
+            .arg(&missing)
+            .arg("-o")
+            .arg(dir.join("sky.ktx2")),
+    );
+    assert_eq!(failed.code, Some(1), "{}", failed.stderr);
+}
+
+/// `--gloss-scale` and `--gloss-bias` are bounded to ±64, so 2^(scale·gloss + bias) stays
+/// finite and non-zero; ±1e30 is refused with the range.
+#[test]
+fn gloss_scale_and_bias_are_bounded() {
+    for flag in [
+        "--gloss-scale=1e30",
+        "--gloss-bias=-1e30",
+        "--gloss-scale=64.5",
+    ] {
+        let failure = run_fails(
+            flag,
+            cubefilter().args([
+                "bake",
+                "--dry-run",
+                "--size",
+                "16",
+                "--preset",
+                "cmft",
+                flag,
+            ]),
+        );
+        assert_eq!(failure.code, Some(1), "{flag}: {}", failure.stderr);
+        let name = flag.split('=').next().unwrap();
+        assert!(
+            failure.stderr.contains(name) && failure.stderr.contains("outside -64..=64"),
+            "{flag}: {}",
+            failure.stderr
+        );
+    }
+    let rows = dry_run_rows(&[
+        "--size",
+        "16",
+        "--preset",
+        "cmft",
+        "--gloss-scale=64",
+        "--gloss-bias=-64",
+    ]);
+    assert!(!rows.is_empty());
+}

@@ -151,24 +151,46 @@ fn parse_dds_cube(bytes: &[u8]) -> std::result::Result<CubeLevel, String> {
     if w == 0 {
         return Err("faces are 0×0".into());
     }
-    if dds.get_depth() > 1 {
-        return Err(format!("a volume texture (depth {})", dds.get_depth()));
+    let volume = dds.header.caps2.contains(Caps2::VOLUME)
+        || dds
+            .header10
+            .as_ref()
+            .is_some_and(|h| h.resource_dimension == D3D10ResourceDimension::Texture3D);
+    if volume || dds.get_depth() > 1 {
+        return Err(format!(
+            "a volume texture (depth {}); only a cube map can be re-filtered",
+            dds.get_depth()
+        ));
+    }
+    // A w×w face has at most log2(w) + 1 levels; a larger count is refused before any loop.
+    let levels = dds.get_num_mipmap_levels().max(1);
+    let most = u32::BITS - w.leading_zeros();
+    if levels > most {
+        return Err(format!(
+            "its header declares {levels} mip levels, but a {w}×{w} face has at most {most}"
+        ));
     }
     // Each face's chain, in u64: ddsfile's own stride is u32 and overflows past 2 GiB.
     let texel = format.texel_bytes() as u64;
-    let levels = dds.get_num_mipmap_levels().max(1);
     let face_stride: u64 = (0..levels)
         .map(|k| {
             let m = (w as u64 >> k.min(63)).max(1);
-            m * m * texel
+            m.saturating_mul(m).saturating_mul(texel)
         })
-        .sum();
-    let needed = FACES as u64 * face_stride;
-    if (dds.data.len() as u64) < needed {
+        .fold(0u64, u64::saturating_add);
+    // Exactly: more data than the header implies means the header is wrong (a 1×1 header
+    // over 16² faces, say), and what its texels are cannot be known.
+    let needed = face_stride.saturating_mul(FACES as u64);
+    let held = dds.data.len() as u64;
+    if held != needed {
         return Err(format!(
-            "truncated: the data holds {} bytes, but six {w}×{w} faces with {levels} level(s) of \
-             {} need {needed}",
-            dds.data.len(),
+            "{}: the data holds {held} bytes, but six {w}×{w} faces with {levels} level(s) of \
+             {} are {needed}",
+            if held < needed {
+                "truncated"
+            } else {
+                "corrupt header or trailing data"
+            },
             format.name()
         ));
     }

@@ -19,6 +19,8 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
     };
     let decoder = open_hdr(path)?;
     let (width, height) = decoder.dimensions();
+    let file = std::fs::File::open(path).map_err(|e| input_error(e.to_string()))?;
+    check_scanline_widths(&mut BufReader::new(file), width, height).map_err(input_error)?;
     let mut bytes = vec![0u8; decoder.total_bytes() as usize];
     decoder
         .read_image(&mut bytes)
@@ -35,6 +37,69 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
         height,
         pixels,
     })
+}
+
+/// Walks the run-length encoded scanlines of a Radiance file and refuses one whose marker
+/// (2, 2, width high, width low) names another width than the header: the `image` decoder
+/// ignores those bytes, so a file whose runs disagree with its header would be read as
+/// whatever its runs happen to spell. Stops, leaving the rest to the decoder, at a flat or
+/// old-style scanline, at a run that does not fit, or at the end of the file.
+fn check_scanline_widths(
+    r: &mut impl Read,
+    width: u32,
+    height: u32,
+) -> std::result::Result<(), String> {
+    let byte = |r: &mut dyn Read| {
+        let mut b = [0u8];
+        r.read_exact(&mut b).ok().map(|_| b[0])
+    };
+    // The header: lines up to an empty one, then the dimension line.
+    let mut previous = 0u8;
+    let mut blank_seen = false;
+    loop {
+        let Some(b) = byte(r) else { return Ok(()) };
+        if b == b'\n' {
+            if blank_seen {
+                break;
+            }
+            blank_seen = previous == b'\n';
+        }
+        previous = b;
+    }
+    let mut marker = [0u8; 4];
+    for line in 0..height {
+        if r.read_exact(&mut marker).is_err()
+            || marker[0] != 2
+            || marker[1] != 2
+            || marker[2] >= 128
+        {
+            return Ok(());
+        }
+        let said = u32::from(marker[2]) << 8 | u32::from(marker[3]);
+        if said != width {
+            return Err(format!(
+                "corrupt: scanline {line} is run-length encoded {said} pixels wide, but the \
+                 header says {width}"
+            ));
+        }
+        for _ in 0..4 {
+            let mut pos = 0u32;
+            while pos < width {
+                let Some(count) = byte(r) else { return Ok(()) };
+                let (run, skip) = match count {
+                    0 => return Ok(()),
+                    c if c > 128 => (u32::from(c - 128), 1),
+                    c => (u32::from(c), u64::from(c)),
+                };
+                pos += run;
+                let skipped = std::io::copy(&mut r.by_ref().take(skip), &mut std::io::sink());
+                if pos > width || skipped.ok() != Some(skip) {
+                    return Ok(());
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Width and height of a Radiance .hdr file, from its header alone.

@@ -26,6 +26,8 @@ use super::{write_atomically, EncodeStats, OutputFormat};
 use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Cubemap, Error, Result};
 
+mod checks;
+
 /// The Vulkan format KTX2 names for `format`.
 pub fn vk_format(format: OutputFormat) -> Format {
     match format {
@@ -331,8 +333,10 @@ pub fn read_ktx2_cube(path: &Path) -> Result<CubeLevel> {
 }
 
 fn parse_ktx2_cube(bytes: &[u8]) -> std::result::Result<CubeLevel, String> {
+    checks::check_dfd(bytes)?;
     let reader = Reader::new(bytes).map_err(|e| format!("not a valid KTX2 file ({e})"))?;
     let h = reader.header();
+    checks::check_level_offsets(bytes, &h)?;
     if h.face_count != FACES as u32 {
         return Err(format!(
             "a KTX2 texture with {} face(s) is not a cube map (6 faces)",

@@ -445,8 +445,13 @@ impl Settings {
                 epsilon,
                 ..
             } => {
-                if !(gloss_scale.is_finite() && gloss_bias.is_finite()) {
-                    return bad("--gloss-scale and --gloss-bias must be finite".into());
+                // The power is 2^(scale·gloss + bias), gloss in 0..=1: within ±64 each, the
+                // exponent stays within ±128, a power f64 holds with room to spare (cmft's
+                // own range is scale ≤ 30, bias ≤ 5); ±1e30 would make it 0 or infinite.
+                for (name, v) in [("--gloss-scale", gloss_scale), ("--gloss-bias", gloss_bias)] {
+                    if !(-64.0..=64.0).contains(&v) {
+                        return bad(format!("{name} {v} is outside -64..=64"));
+                    }
                 }
                 if !(epsilon > 0.0 && epsilon < 1.0) {
                     return bad(format!("cut-off epsilon {epsilon} must be in (0, 1)"));
