@@ -282,25 +282,24 @@ fn mutated_inputs_fail_cleanly_or_bake_finite_maps() {
     let start = Instant::now();
     std::thread::scope(|scope| {
         for _ in 0..THREADS {
-            scope.spawn(|| loop {
-                let Some(&(b, seed)) = cases.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                    break;
-                };
-                let base = &bases[b];
-                let mut bytes = base.bytes.clone();
-                let mutations = mutate(&mut bytes, &mut Rng::new(seed));
-                let dir: PathBuf = root.join(format!("{seed}"));
-                std::fs::create_dir_all(&dir).unwrap();
-                match check_case(&dir, base, &bytes) {
-                    Ok(what) => {
-                        *tally.lock().unwrap().entry(what).or_default() += 1;
-                        let _ = std::fs::remove_dir_all(&dir);
+            scope.spawn(|| {
+                while let Some(&(b, seed)) = cases.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let base = &bases[b];
+                    let mut bytes = base.bytes.clone();
+                    let mutations = mutate(&mut bytes, &mut Rng::new(seed));
+                    let dir: PathBuf = root.join(format!("{seed}"));
+                    std::fs::create_dir_all(&dir).unwrap();
+                    match check_case(&dir, base, &bytes) {
+                        Ok(what) => {
+                            *tally.lock().unwrap().entry(what).or_default() += 1;
+                            let _ = std::fs::remove_dir_all(&dir);
+                        }
+                        Err(e) => problems.lock().unwrap().push(format!(
+                            "seed {seed} ({}; {mutations:?}, kept in {}): {e}",
+                            base.name,
+                            dir.display()
+                        )),
                     }
-                    Err(e) => problems.lock().unwrap().push(format!(
-                        "seed {seed} ({}; {mutations:?}, kept in {}): {e}",
-                        base.name,
-                        dir.display()
-                    )),
                 }
             });
         }
