@@ -330,3 +330,21 @@ fn the_bases_bake() {
         );
     }
 }
+
+/// A DDS mip count of 0xFFFFFFFF is refused from the header, at once (it once took 3.7 s of
+/// summing level sizes before the truncation check refused it).
+#[test]
+fn a_huge_dds_mip_count_is_refused_at_once() {
+    let dir = scratch("mips");
+    let mut bytes = encode_dds(&cube4(), OutputFormat::Rgba16Float).unwrap().0;
+    bytes[28..32].copy_from_slice(&u32::MAX.to_le_bytes());
+    let base = Base {
+        name: "mips.dds",
+        bytes,
+        latlong: false,
+    };
+    let start = Instant::now();
+    assert_eq!(check_case(&dir, &base, &base.bytes), Ok("refused"));
+    let took = start.elapsed();
+    assert!(took < Duration::from_secs(1), "took {took:?}");
+}
