@@ -135,3 +135,43 @@ fn near_max_inputs_never_give_non_finite_outputs() {
         }
     }
 }
+
+#[test]
+fn an_irradiance_cube_too_large_is_refused_before_any_work() {
+    // 70000² faces would need 470 GB: refused up front, nothing written, no temp file left.
+    let dir = scratch("irradiance-size");
+    let out = dir.join("out");
+    let failure = run_fails(
+        "--irradiance-size 70000",
+        cubefilter()
+            .args([
+                "bake",
+                "--size",
+                "8",
+                "--backend",
+                "cpu",
+                "--irradiance-size",
+                "70000",
+            ])
+            .arg("--irradiance")
+            .arg(out.join("irr.ktx2"))
+            .arg("-o")
+            .arg(out.join("sky.ktx2")),
+    );
+    assert_eq!(failure.code, Some(1), "{}", failure.stderr);
+    assert!(
+        failure
+            .stderr
+            .contains("--irradiance-size 70000 must be 1..=4096"),
+        "{}",
+        failure.stderr
+    );
+    assert!(!out.exists(), "{}", failure.stderr);
+    // The library refuses it too.
+    let irr = cubefilter::job::IrradianceOptions {
+        path: out.join("irr.ktx2"),
+        size: 70000,
+        order: 2,
+    };
+    assert!(irr.validate().is_err());
+}

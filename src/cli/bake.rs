@@ -220,8 +220,13 @@ fn check_bake_flags(args: &BakeArgs) -> Result<Option<f64>> {
     if let Some(order) = args.sh_order.filter(|o| !(*o == 2 || *o == 4)) {
         return bad(format!("--sh-order {order} must be 2 or 4"));
     }
-    if args.irradiance_size == Some(0) {
-        return bad("--irradiance-size must be at least 1".into());
+    if let Some(size) = args.irradiance_size {
+        let max = job::irradiance::MAX_IRRADIANCE_SIZE;
+        if !(1..=max).contains(&size) {
+            return bad(format!(
+                "--irradiance-size {size} must be 1..={max} (irradiance is smooth: 32 is the default)"
+            ));
+        }
     }
     if args.irradiance.is_none() {
         let given = [

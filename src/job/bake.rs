@@ -280,6 +280,9 @@ pub fn bake_one(
     irradiance_options: Option<&IrradianceOptions>,
     events: &mut dyn FnMut(BakeEvent),
 ) -> Result<BakeOutcome> {
+    if let Some(irr) = irradiance_options {
+        irr.validate()?;
+    }
     let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
     // Again, for embedders that did not plan the job, with the face files actually read.
     check_paths(
