@@ -132,16 +132,11 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         clamp: args.clamp,
     };
     if let [job] = &jobs[..] {
-        // A bad header fails before a device is opened, and the plan's memory is checked
-        // against the device before any pixel is decoded or resampled.
-        let shape = job::input::probe_input(&job.input, &load)?;
+        // A bad header fails before a device is opened; the plan's device and host memory are
+        // checked before any pixel is decoded or resampled.
+        job::input::probe_input(&job.input, &load)?;
         let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
-        let plan = Plan::new(shape.face_size, &settings)?;
-        executor.check_plan(&plan)?;
-        if let Some(available) = job::memory::available_bytes() {
-            let cpu = executor.runs_on_cpu();
-            job::memory::check_host_memory(&shape, &plan, &settings, cpu, available)?;
-        }
+        job::memory::preflight(&job.input, &load, &settings, executor.as_ref())?;
         let input = job::load_input_with(&job.input, &load)?;
         let created = job::bake::prepare_directories(&jobs)?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
@@ -174,7 +169,8 @@ fn bake_all(
 ) -> Result<()> {
     let mut failed = Vec::new();
     for job in jobs {
-        let result = job::load_input_with(&job.input, load)
+        let result = job::memory::preflight(&job.input, load, ctx.settings, executor)
+            .and_then(|_| job::load_input_with(&job.input, load))
             .and_then(|input| bake_and_print(job, input, executor, ctx, None));
         if let Err(e) = result {
             eprintln!("error: {}: {e}", job.input.display());

@@ -102,25 +102,16 @@ pub fn load_input(
 
 /// [`load_input`] with every option.
 pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, InputReport)> {
-    if opts.face_size == Some(0) {
-        return Err(Error::Settings("--size must be at least 1".into()));
-    }
+    // What the headers can refuse (sizes, layouts, the options that do not apply) is refused
+    // there, by the same checks a dry run makes.
+    probe_input(path, opts)?;
     if is_face_pattern(path) {
         return load_faces(path, opts);
     }
     let kind = FileKind::of(path)?;
     if kind.is_cube() {
-        if let Some(layout) = opts.layout {
-            return Err(Error::Settings(format!(
-                "--layout {} applies to images; {} is a {} cube map",
-                layout.name(),
-                path.display(),
-                kind_name(kind)
-            )));
-        }
         let mut cube = io::read_cube(path)?;
         let n = cube.face_size;
-        check_size_is_native(opts.face_size, n, path, "cube map")?;
         let stats = sanitize_cube(&mut cube, &opts.sanitize)?;
         let report = InputReport {
             path: path.display().to_string(),
@@ -155,7 +146,6 @@ pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, In
             // Cut first, then sanitize: unused tiles are not part of the environment, and their
             // contents should not be counted in the report.
             let mut cube = io::image_to_cube(&image, tiled)?;
-            check_size_is_native(opts.face_size, cube.face_size, path, tiled.name())?;
             let stats = sanitize_cube(&mut cube, &opts.sanitize)?;
             (cube, stats)
         }
@@ -269,13 +259,6 @@ pub fn probe_input(path: &Path, opts: &LoadOptions) -> Result<InputShape> {
 /// Six face files: each an N×N image (EXR or HDR), +X −X +Y −Y +Z −Z, as DESIGN.md §3 orients
 /// the faces (row 0 at the top, no flips), all of one size.
 fn load_faces(pattern: &Path, opts: &LoadOptions) -> Result<(CubeLevel, InputReport)> {
-    if let Some(layout) = opts.layout {
-        return Err(Error::Settings(format!(
-            "--layout {} applies to single images; {} names six face files",
-            layout.name(),
-            pattern.display()
-        )));
-    }
     let files = face_files(pattern, &opts.face_names);
     let mut faces: Vec<Image> = Vec::with_capacity(6);
     for (face, file) in files.iter().enumerate() {
@@ -306,7 +289,6 @@ fn load_faces(pattern: &Path, opts: &LoadOptions) -> Result<(CubeLevel, InputRep
         faces.push(image);
     }
     let n = faces[0].width;
-    check_size_is_native(opts.face_size, n, pattern, "set of face files")?;
     let mut cube = CubeLevel {
         face_size: n,
         texels: faces.into_iter().flat_map(|f| f.pixels).collect(),

@@ -121,3 +121,22 @@ pub fn check_host_memory(
         gib(available)
     )))
 }
+
+/// Everything a bake of `input` can be refused for before a pixel is read: its header (and
+/// the load options), the plan, the plan's device memory on `executor`, and the host memory
+/// of the whole job. Returns what the header says. Every way into a file bake calls this
+/// before loading (the CLI for each input, [`bake_file`](super::bake_file)).
+pub fn preflight(
+    input: &std::path::Path,
+    load: &super::LoadOptions,
+    settings: &Settings,
+    executor: &dyn crate::exec::Executor,
+) -> Result<InputShape> {
+    let shape = super::input::probe_input(input, load)?;
+    let plan = Plan::new(shape.face_size, settings)?;
+    executor.check_plan(&plan)?;
+    if let Some(available) = available_bytes() {
+        check_host_memory(&shape, &plan, settings, executor.runs_on_cpu(), available)?;
+    }
+    Ok(shape)
+}

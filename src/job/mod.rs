@@ -42,6 +42,7 @@ pub fn bake_file(
         output: output.to_owned(),
         report: output::report_beside(output),
     };
+    memory::preflight(input, load, settings, executor)?;
     let loaded = load_input_with(input, load)?;
     let created = bake::prepare_directories(std::slice::from_ref(&job))?;
     let result = bake_one(&job, loaded, executor, settings, outputs, None, &mut |_| {});
