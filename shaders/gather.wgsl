@@ -14,6 +14,7 @@
 //   taking every WIDE_LANES-th texel of a row, and adds up the parts in workgroup memory. For
 //   wide cones over few output texels: neighbouring lanes load neighbouring texels, and all
 //   cores get work.
+// - `gather_probe`: `gather_wide` over a list of output texels (the accuracy check's exact values).
 // - `gather_wide_quad`: both at once, a workgroup sharing one 2×2 block's walk. The lanes of
 //   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
 //   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
@@ -586,8 +587,26 @@ const WIDE_LANES: u32 = 8u;
 var<workgroup> wide_sum: array<vec4<f32>, WIDE_LANES>;
 var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 
-// One output texel per workgroup (x, y, face from the workgroup id); lane k takes texels
-// k, k + WIDE_LANES, … of every row of this chunk of the walk.
+// The sum of one output texel's walk shared by the WIDE_LANES lanes of a workgroup: lane k takes
+// texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
+// memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
+fn wide_walk(axis: vec3<f32>, lane: u32) -> Walked {
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, lane, WIDE_LANES);
+    wide_sum[lane] = walked.t0.sum;
+    wide_inside[lane] = walked.t0.inside;
+    workgroupBarrier();
+    var total = walked;
+    total.t0 = Taps(vec4(0.0), 0u);
+    for (var k = 0u; k < WIDE_LANES; k++) {
+        total.t0.sum += wide_sum[k];
+        total.t0.inside += wide_inside[k];
+    }
+    // Every lane walked the same rows; one lane's count is the walk's.
+    return total;
+}
+
+// One output texel per workgroup (x, y, face from the workgroup id), its walk shared by the
+// lanes (`wide_walk`).
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let n_dst = params.dst_size;
@@ -599,18 +618,33 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
         return;
     }
     let axis = output_direction(face, x, y, n_dst, params.direction_mode);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, lane, WIDE_LANES);
-    wide_sum[lane] = walked.t0.sum;
-    wide_inside[lane] = walked.t0.inside;
-    workgroupBarrier();
+    let walked = wide_walk(axis, lane);
     if (lane == 0u) {
-        var total = Taps(vec4(0.0), 0u);
-        for (var k = 0u; k < WIDE_LANES; k++) {
-            total.sum += wide_sum[k];
-            total.inside += wide_inside[k];
-        }
-        // Every lane walked the same rows; one lane's count is the walk's.
-        finish((face * n_dst + y) * n_dst + x, axis, total, walked.visited);
+        finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
+    }
+}
+
+// The listed output texels of the accuracy check (src/gpu/probe.rs): entry k is the index
+// face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
+@group(0) @binding(7) var<storage, read> probe_texels: array<u32>;
+
+// One listed texel per workgroup, texels [row_offset, row_offset + row_count) of the list, each
+// walked as in `gather_wide`.
+@compute @workgroup_size(WIDE_LANES, 1, 1)
+fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    // Uniform across the workgroup, so returning here keeps the barrier below uniform.
+    if (wid.x >= params.row_count) {
+        return;
+    }
+    let k = wid.x + params.row_offset;
+    let n_dst = params.dst_size;
+    let texel = probe_texels[k];
+    let face = texel / (n_dst * n_dst);
+    let rem = texel % (n_dst * n_dst);
+    let axis = output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+    let walked = wide_walk(axis, lane);
+    if (lane == 0u) {
+        finish(k, axis, walked.t0, walked.visited);
     }
 }
 

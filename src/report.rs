@@ -75,6 +75,38 @@ pub struct LevelReport {
     /// Seam metric of the level as written (`None` only where an executor did not measure it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seam_after: Option<SeamStats>,
+    /// The level's error against the exact gather, measured on this scene (`job::accuracy`);
+    /// `None` for levels gathered from the base, copied, or chained, and where no check ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measured_error: Option<MeasuredError>,
+    /// Solid-angle mean of the level over that of the base (RGB summed): a normalised filter
+    /// keeps 1; `None` where it was not computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy: Option<f64>,
+    /// Share of the sphere (by solid angle) that no output texel's cone reaches; reported where
+    /// it is above 1e-3 (the CubeMapGen chain's narrow cones on small levels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unsampled: Option<f64>,
+}
+
+/// A level's error against the exact gather, estimated from exact gathers at a sample of its
+/// texels (`job::accuracy`): solid-angle-weighted relative L1, as `measure::metrics` defines it.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasuredError {
+    /// The estimate.
+    pub estimate: f64,
+    /// The estimate plus two standard errors (the estimate itself where every texel was
+    /// gathered): what `--max-error` holds the level to.
+    pub bound: f64,
+    /// Texels gathered exactly.
+    pub samples: u32,
+    /// Every texel of the level was gathered exactly: the estimate is the error.
+    pub all_texels: bool,
+    /// Expected taps of those exact gathers.
+    pub exact_taps: f64,
+    /// Sources the level was baked from before this one, whose measured bound missed the
+    /// target (empty where the first choice held).
+    pub refined_from: Vec<Source>,
 }
 
 impl LevelReport {
@@ -97,6 +129,9 @@ impl LevelReport {
             schedule: None,
             seam_before: None,
             seam_after: None,
+            measured_error: None,
+            energy: None,
+            unsampled: None,
         }
     }
 

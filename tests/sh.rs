@@ -458,8 +458,9 @@ fn gpu_projection_equals_cpu_projection() {
 #[test]
 fn irradiance_runs_on_both_executors_and_writes_json() {
     let base = smooth_cube_with_sun(16);
-    let (c, cube) = irradiance(&Reference::default(), &base, 2, 8).unwrap();
-    assert_eq!(cube.face_size, 8);
+    let made = irradiance(&Reference::default(), &base, 2, 8, 0.01).unwrap();
+    let c = &made.coefficients;
+    assert_eq!(made.cube.face_size, 8);
     assert_eq!(c.radiance.len(), 9);
     let json = serde_json::to_value(c.to_json()).unwrap();
     assert_eq!(json["coefficient_count"], 9);
@@ -470,7 +471,7 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
         .contains("Condon-Shortley"));
     let e00 = json["irradiance"][0][0].as_f64().unwrap();
     assert!((e00 - PI * c.radiance[0][0]).abs() < 1e-12 * e00);
-    assert!(irradiance(&Reference::default(), &base, 5, 8).is_err());
+    assert!(irradiance(&Reference::default(), &base, 5, 8, 0.01).is_err());
     if let Some(gpu) = gpu() {
         let g = cubefilter::gpu::GpuExecutor {
             gpu: cubefilter::gpu::Gpu::from_device(
@@ -481,11 +482,48 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
             .unwrap(),
             options: Default::default(),
         };
-        let (cg, cube_g) = irradiance(&g, &base, 4, 8).unwrap();
+        let made_g = irradiance(&g, &base, 4, 8, 0.01).unwrap();
         let cc = project(&base, 4);
+        let cg = &made_g.coefficients;
         assert!((cg.radiance[0][1] - cc.radiance[0][1]).abs() < 1e-5 * cc.radiance[0][1]);
-        assert_eq!(cube_g.face_size, 8);
+        assert_eq!(made_g.cube.face_size, 8);
     }
+}
+
+/// By default the irradiance cube is within 1 % of the exact cosine convolution: on a map with
+/// a sun the SH cube misses that, so the cube written is the convolution, and the error the
+/// bake measured agrees with the true one (every texel gathered exactly here).
+#[test]
+fn irradiance_is_the_convolution_where_sh_misses_the_target() {
+    let mut base = smooth_cube(64);
+    let sun = glam::DVec3::new(0.3, 0.8, -0.5);
+    cubefilter::measure::scenes::add_sun(&mut base, sun, 1.0, [3e4; 3]);
+    let made = irradiance(&Reference::default(), &base, 2, 16, 0.01).unwrap();
+    let m = &made.measured;
+    assert!(m.sh_error.estimate > 0.01, "{m:?}");
+    assert_eq!(m.cube, "convolution", "{m:?}");
+    // From the 32² pyramid level, not the base.
+    assert_eq!(m.convolution_source, Some(Source::Pyramid(1)), "{m:?}");
+    let lp = cubefilter::plan::irradiance_plan(64, 16, Source::Base)
+        .unwrap()
+        .levels
+        .remove(0);
+    let exact = reference::filter_level(&base, &cube::texel_table(64), &lp, Walk::Regions).0;
+    let truth = cubefilter::measure::metrics::level_metrics(&made.cube, &exact).rel_l1;
+    assert!(truth < 0.01, "true error {truth}, {m:?}");
+    let measured = m.convolution_error.as_ref().unwrap().estimate;
+    assert!(
+        (measured - truth).abs() < 0.2 * truth + 1e-5,
+        "{measured} vs {truth}"
+    );
+    let sh_truth =
+        cubefilter::measure::metrics::level_metrics(&made.coefficients.irradiance_cube(16), &exact)
+            .rel_l1;
+    assert!(
+        (m.sh_error.estimate / sh_truth - 1.0).abs() < 0.2,
+        "SH: measured {} true {sh_truth}",
+        m.sh_error.estimate
+    );
 }
 
 /// The README table: SH order 2 and 4 against the exact cosine gather on every bundled HDRI

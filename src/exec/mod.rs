@@ -55,9 +55,42 @@ pub trait Executor {
         progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)>;
 
+    /// The exact values of listed texels: per [`Probe`], its level gathered from `base` at its
+    /// texels (RGB, in the order listed). What the accuracy check compares a baked level with;
+    /// each probe's level must gather from the base.
+    fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>>;
+
     /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m; the
     /// convention of `geometry::sh`).
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>>;
+}
+
+/// Texels of one level to gather exactly ([`Executor::probe`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Probe<'a> {
+    /// The level, as gathered from the base (`Source::Base`).
+    pub level: &'a crate::plan::LevelPlan,
+    /// Its texels, as indices face·N² + y·N + x.
+    pub texels: &'a [u32],
+}
+
+/// Checks a probe before any work: the level gathers from the base, and every texel exists.
+pub fn check_probe(base: &CubeLevel, probe: &Probe) -> Result<()> {
+    let lp = probe.level;
+    if lp.source != crate::plan::Source::Base || lp.source_size != base.face_size || lp.moments {
+        return Err(Error::InvalidInput(format!(
+            "level {} probes the base ({}²) but gathers from {:?} ({}²)",
+            lp.level, base.face_size, lp.source, lp.source_size
+        )));
+    }
+    let count = (crate::geometry::cube::FACES as u64) * (lp.face_size as u64).pow(2);
+    if let Some(t) = probe.texels.iter().find(|&&t| t as u64 >= count) {
+        return Err(Error::InvalidInput(format!(
+            "texel {t} is outside level {} ({count} texels)",
+            lp.level
+        )));
+    }
+    Ok(())
 }
 
 /// Checks that `base` is what `plan` was made for: a whole cube of the plan's face size, every

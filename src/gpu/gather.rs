@@ -148,6 +148,8 @@ pub struct GatherPipelines {
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines:
         std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
+    /// `gather_probe` by shader kernel id (the accuracy check, src/gpu/probe.rs).
+    probes: std::sync::Mutex<std::collections::HashMap<u32, wgpu::ComputePipeline>>,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -202,6 +204,10 @@ pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
     ),
 ];
 
+/// `gather_probe`, the accuracy check's walk over listed texels: one texel per workgroup of
+/// WIDE_LANES invocations, as `gather_wide`.
+pub const PROBE_ENTRY_POINT: (&str, [u32; 3]) = ("gather_probe", [schedule::WIDE_LANES, 1, 1]);
+
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
 /// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
 pub fn shader_kernel(lp: &LevelPlan) -> u32 {
@@ -242,13 +248,32 @@ impl GatherPipelines {
                 storage_entry(4, false),
                 storage_entry(5, false),
                 storage_entry(6, true),
+                storage_entry(7, true),
             ],
         );
         GatherPipelines {
             module: shader_module(device, "gather", shaders::GATHER_WGSL),
             layout,
             pipelines: Default::default(),
+            probes: Default::default(),
         }
+    }
+
+    /// `gather_probe` for shader kernel id `kernel`: compiled on first use, then cached.
+    pub fn probe_pipeline(&self, device: &wgpu::Device, kernel: u32) -> wgpu::ComputePipeline {
+        let mut probes = self.probes.lock().expect("pipeline cache poisoned");
+        probes
+            .entry(kernel)
+            .or_insert_with(|| {
+                let options = wgpu::PipelineCompilationOptions {
+                    constants: &[("KERNEL", kernel as f64), ("MOMENTS", 0.0)],
+                    zero_initialize_workgroup_memory: false,
+                };
+                let label = format!("cubefilter.gather.kernel{kernel}.probe");
+                self.layout
+                    .pipeline(device, &label, &self.module, PROBE_ENTRY_POINT.0, options)
+            })
+            .clone()
     }
 
     /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
@@ -284,6 +309,32 @@ impl GatherPipelines {
     }
 }
 
+/// Taps per chunk of a walk of `lp` under `schedule`, and the chunks of its longest walk: each
+/// chunk stays inside the adapter's loop budget, counting one iteration per tap, per row (even
+/// a skipped one) and a few for the faces.
+pub(super) fn walk_chunks(
+    gpu: &Gpu,
+    lp: &LevelPlan,
+    all_texels: bool,
+    schedule: Schedule,
+) -> (u32, u32) {
+    let (max_taps, max_rows) = schedule::walk_bounds(lp, all_texels, schedule);
+    // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
+    // share gallivm's limit among fewer invocations.
+    let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
+    let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
+        // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
+        budget
+            .saturating_sub(2 * max_rows + 64)
+            .max(64)
+            .saturating_mul(schedule::WIDE_LANES)
+    } else {
+        budget.saturating_sub(max_rows + 64).max(64)
+    };
+    let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+    (chunk_taps, chunks)
+}
+
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
 /// budget), output rows into tiles (each inside the submission's visit budget).
 struct GatherWork {
@@ -307,22 +358,7 @@ impl GatherWork {
             options.min_quad_efficiency,
             options.schedule,
         );
-        // Chunks of the walk: each stays inside the adapter's loop budget, counting one
-        // iteration per tap, per row (even a skipped one) and a few for the faces.
-        let (max_taps, max_rows) = schedule::walk_bounds(lp, options.all_texels, schedule);
-        // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
-        // share gallivm's limit among fewer invocations.
-        let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
-        let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
-            // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
-            budget
-                .saturating_sub(2 * max_rows + 64)
-                .max(64)
-                .saturating_mul(schedule::WIDE_LANES)
-        } else {
-            budget.saturating_sub(max_rows + 64).max(64)
-        };
-        let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+        let (chunk_taps, chunks) = walk_chunks(gpu, lp, options.all_texels, schedule);
         // Tiles of whole output rows (on all six faces), sized to the visit budget.
         let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
         let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
@@ -398,13 +434,15 @@ fn whole(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
 }
 
 /// The buffers one level's gather binds besides its uniforms.
-struct GatherBindings<'a> {
-    params: &'a wgpu::Buffer,
-    src: &'a wgpu::Buffer,
-    dst: &'a wgpu::Buffer,
-    accum: Option<&'a wgpu::Buffer>,
-    counts: &'a wgpu::Buffer,
-    moments: Option<&'a wgpu::Buffer>,
+pub(super) struct GatherBindings<'a> {
+    pub params: &'a wgpu::Buffer,
+    pub src: &'a wgpu::Buffer,
+    pub dst: &'a wgpu::Buffer,
+    pub accum: Option<&'a wgpu::Buffer>,
+    pub counts: &'a wgpu::Buffer,
+    pub moments: Option<&'a wgpu::Buffer>,
+    /// `gather_probe`'s texel list (other entry points bind the table there and never read it).
+    pub probe_texels: Option<&'a wgpu::Buffer>,
 }
 
 impl Gpu {
@@ -449,6 +487,7 @@ impl Gpu {
             accum: accum.as_ref(),
             counts: &counts,
             moments,
+            probe_texels: None,
         };
         let bind_group = self.gather_bind_group(lp, &bindings, &label("bind_group"));
         let pipeline = self.gather.pipeline(
@@ -475,7 +514,7 @@ impl Gpu {
         Ok((dst, counts))
     }
 
-    fn gather_bind_group(
+    pub(super) fn gather_bind_group(
         &self,
         lp: &LevelPlan,
         b: &GatherBindings,
@@ -502,6 +541,7 @@ impl Gpu {
                 whole(5, b.counts),
                 // Read by moments levels only; others bind their source there.
                 whole(6, b.moments.unwrap_or(b.src)),
+                whole(7, b.probe_texels.unwrap_or(&table)),
             ],
         })
     }

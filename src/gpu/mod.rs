@@ -8,6 +8,7 @@ pub mod device;
 pub mod fixup;
 pub mod gather;
 pub mod memory;
+mod probe;
 pub mod readback;
 pub mod reduce;
 pub mod schedule;
@@ -22,7 +23,7 @@ use std::time::Duration;
 
 use wgpu::util::DeviceExt;
 
-use crate::exec::Executor;
+use crate::exec::{Executor, Probe};
 use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{Plan, Source};
@@ -127,6 +128,10 @@ impl Executor for GpuExecutor {
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         self.gpu
             .bake_with_progress(base, plan, &self.options, progress)
+    }
+
+    fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>> {
+        self.gpu.probe(base, probes, &self.options)
     }
 
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {

@@ -13,16 +13,36 @@ pub fn read_buffer(
     buffer: &wgpu::Buffer,
     size: u64,
 ) -> Result<Vec<u8>> {
+    let mut all = read_buffers(device, queue, &[buffer], &[size])?;
+    Ok(all.pop().unwrap_or_default())
+}
+
+/// Reads the first `sizes[k]` bytes of each of `buffers` (COPY_SRC usage, sizes multiples of
+/// 4) through one staging buffer and one wait.
+pub fn read_buffers(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffers: &[&wgpu::Buffer],
+    sizes: &[u64],
+) -> Result<Vec<Vec<u8>>> {
+    let total: u64 = sizes.iter().sum();
+    if total == 0 {
+        return Ok(sizes.iter().map(|_| Vec::new()).collect());
+    }
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("cubefilter.readback"),
-        size,
+        size: total,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("cubefilter.readback"),
     });
-    encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+    let mut at = 0;
+    for (b, &size) in buffers.iter().zip(sizes) {
+        encoder.copy_buffer_to_buffer(b, 0, &staging, at, size);
+        at += size;
+    }
     let index = queue.submit([encoder.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
     staging.map_async(wgpu::MapMode::Read, .., move |r| {
@@ -37,7 +57,13 @@ pub fn read_buffer(
         .map_err(|e| Error::Gpu(format!("reading the mapped buffer failed: {e}")))?
         .to_vec();
     staging.unmap();
-    Ok(bytes)
+    let mut out = Vec::with_capacity(sizes.len());
+    let mut at = 0usize;
+    for &size in sizes {
+        out.push(bytes[at..at + size as usize].to_vec());
+        at += size as usize;
+    }
+    Ok(out)
 }
 
 /// Reads a level buffer (6·N² RGBA f32 texels) back as a `CubeLevel`.

@@ -6,8 +6,11 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::accuracy::{bake_measured, Measured};
 use super::input::{InputReport, FACE_PATTERN};
-use super::irradiance::{irradiance, IrradianceOptions};
+use super::irradiance::{
+    irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
+};
 use super::output::{
     level_captions, plan_key_values, pretty_json, report_beside, stage_bytes, stage_outputs,
     Container, OutputOptions, OutputReport,
@@ -238,6 +241,9 @@ pub struct BakeReport {
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake and the encoding of its outputs, milliseconds.
     pub total_milliseconds: f64,
+    /// `--irradiance`: which cube was written and its error measured on this scene.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub irradiance: Option<IrradianceMeasured>,
 }
 
 /// What [`bake_one`] tells its caller as it goes.
@@ -294,14 +300,18 @@ pub fn bake_one(
             files => files.iter().map(PathBuf::from).collect(),
         },
     )?;
-    let plan = Plan::new(base.face_size, settings)?;
+    let first = Plan::first_choice(base.face_size, settings)?;
     let name = executor.name();
     events(BakeEvent::Start {
-        plan: &plan,
+        plan: &first,
         executor: &name,
     });
     let start = Instant::now();
-    let (cube, levels) = executor.bake_with_progress(&base, &plan, &mut |p| match p {
+    let Measured {
+        plan,
+        cube,
+        reports: levels,
+    } = bake_measured(executor, &base, settings, &mut |p| match p {
         Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
         Progress::Level(l) => events(BakeEvent::Level(l)),
     })?;
@@ -309,6 +319,26 @@ pub fn bake_one(
     outputs.key_values = plan_key_values(&plan, &job.output)?;
     outputs.level_captions = level_captions(&plan);
     let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;
+    let mut irradiance_measured = None;
+    let irradiance_paths = match irradiance_options {
+        Some(irr) => {
+            let mut created = CreatedDirs::default();
+            created.create_parent(&irr.path)?;
+            let target = settings.max_error.unwrap_or(DEFAULT_IRRADIANCE_ERROR);
+            match stage_irradiance(executor, &base, irr, &outputs, target) {
+                Ok((files, sh_path, measured)) => {
+                    staged.extend(files);
+                    irradiance_measured = Some(measured);
+                    Some((irr.path.clone(), sh_path, created))
+                }
+                Err(e) => {
+                    created.remove_empty();
+                    return Err(e);
+                }
+            }
+        }
+        None => None,
+    };
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
@@ -322,28 +352,12 @@ pub fn bake_one(
         plan,
         levels,
         total_milliseconds: total_ms,
+        irradiance: irradiance_measured,
     };
     staged.push(stage_bytes(
         &job.report,
         &pretty_json(&report, &job.report)?,
     )?);
-    let irradiance_paths = match irradiance_options {
-        Some(irr) => {
-            let mut created = CreatedDirs::default();
-            created.create_parent(&irr.path)?;
-            match stage_irradiance(executor, &base, irr, &outputs) {
-                Ok((files, sh_path)) => {
-                    staged.extend(files);
-                    Some((irr.path.clone(), sh_path, created))
-                }
-                Err(e) => {
-                    created.remove_empty();
-                    return Err(e);
-                }
-            }
-        }
-        None => None,
-    };
     if let Err(e) = io::commit_all(staged) {
         if let Some((_, _, created)) = irradiance_paths {
             created.remove_empty();
@@ -358,22 +372,31 @@ pub fn bake_one(
 }
 
 /// The irradiance cube (in `outputs`' format, no previews, no metadata) and its coefficients
-/// as `<FILE>.sh.json`, staged.
+/// as `<FILE>.sh.json` with what the cube is and its measured error, staged.
 fn stage_irradiance(
     executor: &dyn Executor,
     base: &CubeLevel,
     irr: &IrradianceOptions,
     outputs: &OutputOptions,
-) -> Result<(Vec<io::StagedFile>, PathBuf)> {
-    let (coefficients, cube) = irradiance(executor, base, irr.order, irr.size)?;
+    target: f64,
+) -> Result<(Vec<io::StagedFile>, PathBuf, IrradianceMeasured)> {
+    let made = irradiance(executor, base, irr.order, irr.size, target)?;
     let mut irr_outputs = outputs.clone();
     irr_outputs.png = false;
     irr_outputs.key_values.clear();
-    let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(cube), &irr_outputs)?;
+    let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(made.cube), &irr_outputs)?;
     let sh_path = sh_json_path(&irr.path);
-    files.push(stage_bytes(
-        &sh_path,
-        &pretty_json(&coefficients.to_json(), &sh_path)?,
-    )?);
-    Ok((files, sh_path))
+    /// The `.sh.json` document: the coefficients, and what the cube is.
+    #[derive(Serialize)]
+    struct ShFile<'a> {
+        #[serde(flatten)]
+        coefficients: crate::geometry::sh::ShJson,
+        measured: &'a IrradianceMeasured,
+    }
+    let file = ShFile {
+        coefficients: made.coefficients.to_json(),
+        measured: &made.measured,
+    };
+    files.push(stage_bytes(&sh_path, &pretty_json(&file, &sh_path)?)?);
+    Ok((files, sh_path, made.measured))
 }

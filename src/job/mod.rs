@@ -2,6 +2,7 @@
 //! to committed output files, with the naming, staging, KTX2 metadata and report the CLI
 //! writes. An engine bakes a file with [`bake_file`] or its own faces with [`bake_faces`].
 
+pub mod accuracy;
 pub mod backend;
 pub mod bake;
 pub mod bench;

@@ -5,11 +5,13 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use super::accuracy::{bake_measured, Measured};
 use crate::exec::Executor;
 use crate::io::{decode_texels, encode_texels, OutputFormat};
 use crate::measure::metrics::{cube_metrics, per_level_metrics, Metrics};
 use crate::pictures::plot::PlotPoint;
 use crate::plan::{Kernel, Plan, Settings, SourcePolicy};
+use crate::report::MeasuredError;
 use crate::{CubeLevel, Cubemap, Result};
 
 /// One measured setting.
@@ -27,6 +29,28 @@ pub struct Row {
     pub levels: Vec<Metrics>,
     /// The plan's predicted relative L1 per level (0 where it predicts none).
     pub predicted: Vec<f64>,
+    /// Per level, the error the bake measured on this scene (`job::accuracy`): `None` for
+    /// levels that are exact by construction (from the base, copied, chained).
+    pub measured: Vec<Option<MeasuredError>>,
+}
+
+impl Row {
+    /// Smallest and largest measured estimate over true error of the levels measured with a
+    /// true error above 1e-4 (below, both are f32 rounding): how well the estimator knows
+    /// this scene. `None` where no level qualifies.
+    pub fn estimate_ratio(&self) -> Option<(f64, f64)> {
+        let ratios: Vec<f64> = self
+            .levels
+            .iter()
+            .zip(&self.measured)
+            .filter_map(|(t, m)| m.as_ref().filter(|m| m.samples > 0).map(|m| (t.rel_l1, m)))
+            .filter(|(t, _)| *t > 1e-4)
+            .map(|(t, m)| m.estimate / t)
+            .collect();
+        let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = ratios.iter().copied().fold(0.0f64, f64::max);
+        (!ratios.is_empty()).then_some((lo, hi))
+    }
 }
 
 /// The settings a trade table measures, derived from `base` (whose schedule they keep).
@@ -154,9 +178,12 @@ pub fn run(
     let mut exact: Option<Cubemap> = None;
     let mut rows = Vec::new();
     for (name, s) in settings {
-        let plan = Plan::new(base.face_size, s)?;
         let start = Instant::now();
-        let (cube, reports) = executor.bake(base, &plan, &mut |_| {})?;
+        let Measured {
+            plan,
+            cube,
+            reports,
+        } = bake_measured(executor, base, s, &mut |_| {})?;
         let ms = start.elapsed().as_secs_f64() * 1e3;
         let reference = exact.get_or_insert_with(|| cube.clone());
         let row = Row {
@@ -166,6 +193,7 @@ pub fn run(
             overall: cube_metrics(&cube, reference),
             levels: per_level_metrics(&cube, reference),
             predicted: plan.levels.iter().map(|l| l.predicted_error).collect(),
+            measured: reports.iter().map(|r| r.measured_error.clone()).collect(),
         };
         progress(&row);
         // What the file formats cost on top: the exact result and the default pyramid as
@@ -181,6 +209,8 @@ pub fn run(
                     milliseconds: row.milliseconds + extra_ms,
                     overall: cube_metrics(&stored, reference),
                     levels: per_level_metrics(&stored, reference),
+                    // What the bake measured is the bake's error, not the format's.
+                    measured: Vec::new(),
                     ..row.clone()
                 });
             }
@@ -210,8 +240,8 @@ pub fn table(rows: &[Row]) -> String {
     use std::fmt::Write;
     let exact_ms = rows.first().map_or(1.0, |r| r.milliseconds);
     let mut s = String::new();
-    let _ = writeln!(s, "| setting | ms | speed-up | inside taps | rel. L1 | rel. RMSE | max rel. | PSNR log2(1+x) dB | worst level L1 (predicted) |");
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "| setting | ms | speed-up | inside taps | rel. L1 | rel. RMSE | max rel. | PSNR log2(1+x) dB | worst level L1 (predicted) | measured there (bound) | measured / true |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let (worst, k) = r
             .levels
@@ -224,9 +254,17 @@ pub fn table(rows: &[Row]) -> String {
                     (w, k)
                 }
             });
+        let measured = match r.measured.get(k).cloned().flatten() {
+            Some(m) => format!("{:.2e} ({:.2e})", m.estimate, m.bound),
+            None => "-".into(),
+        };
+        let ratio = match r.estimate_ratio() {
+            Some((lo, hi)) => format!("{lo:.2}–{hi:.2}"),
+            None => "-".into(),
+        };
         let _ = writeln!(
             s,
-            "| {} | {:.0} | {:.1}× | {:.3e} | {:.2e} | {:.2e} | {:.2e} | {:.1} | {:.2e} at L{k} ({:.1e}) |",
+            "| {} | {:.0} | {:.1}× | {:.3e} | {:.2e} | {:.2e} | {:.2e} | {:.1} | {:.2e} at L{k} ({:.1e}) | {measured} | {ratio} |",
             r.name,
             r.milliseconds,
             exact_ms / r.milliseconds,

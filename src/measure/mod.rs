@@ -2,4 +2,5 @@
 //! result. Reads cube levels only (geometry); every layer above may use it.
 
 pub mod metrics;
+pub mod scenes;
 pub mod seam;

@@ -193,13 +193,43 @@ impl Plan {
         let max_levels = full_chain_levels(base_size);
         let count = settings.levels.unwrap_or(max_levels).min(max_levels);
         let levels = (0..count)
-            .map(|m| level_plan(base_size, settings, m, count))
+            .map(|m| level_plan(base_size, settings, m, count, None, 1.0))
             .collect();
         Ok(Plan {
             base_size,
             settings: settings.clone(),
             levels,
         })
+    }
+
+    /// The plan a measured bake starts from (`job::accuracy`): as [`Plan::new`], but with
+    /// `--max-error` each level's first source is chosen by the error model divided by
+    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one), since the
+    /// measurement on the scene moves any level that misses the target to a finer source.
+    pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
+        let mut plan = Plan::new(base_size, settings)?;
+        if settings.max_error.is_some() {
+            let count = plan.levels.len() as u32;
+            plan.levels = (0..count)
+                .map(|m| level_plan(base_size, settings, m, count, None, FIRST_CHOICE_OPTIMISM))
+                .collect();
+        }
+        Ok(plan)
+    }
+
+    /// Level `m` of this plan gathered from `source` instead (the accuracy check's refinement
+    /// and its exact reference): the kernel narrowed for a pyramid source as [`Plan::new`]
+    /// does, the prediction left at 0 (a measurement replaces it).
+    pub fn level_from(&self, m: u32, source: Source) -> LevelPlan {
+        let count = self.levels.len() as u32;
+        let mut lp = level_plan(self.base_size, &self.settings, m, count, Some(source), 1.0);
+        lp.predicted_error = 0.0;
+        lp
+    }
+
+    /// Level `m` as the exact gather makes it: from the base, at the kernel the schedule asks.
+    pub fn exact_level(&self, m: u32) -> LevelPlan {
+        self.level_from(m, Source::Base)
     }
 
     /// Total expected inside-the-cone taps (a work estimate, not a measurement).
@@ -209,6 +239,35 @@ impl Plan {
             .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
             .sum()
     }
+}
+
+/// Diffuse irradiance as a gather (`bake --irradiance`): a `face_size`² cube of E/π, the
+/// cosine lobe over the hemisphere, normalised by its integral π, gathered from `source` of a
+/// `base_size`² base. The box of a pyramid source widens this lobe (σ ≈ 0.8 rad) by under
+/// 0.1 % of its variance at 32² and is left as it is.
+pub fn irradiance_plan(base_size: u32, face_size: u32, source: Source) -> Result<Plan> {
+    let settings = Settings {
+        schedule: Schedule::CubeMapGen {
+            base_angle_deg: 180.0,
+            mip_angle_deg: 180.0,
+            mip_scale: 1.0,
+        },
+        kernel: Kernel::Cosine,
+        levels: Some(1),
+        fixup: Fixup::NONE,
+        source: Some(SourcePolicy::Exact),
+        ..Settings::cubemapgen()
+    };
+    let mut plan = Plan::new(base_size, &settings)?;
+    let lp = &mut plan.levels[0];
+    let source_size = source_size(base_size, source);
+    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
+    lp.face_size = face_size.max(1);
+    lp.source = source;
+    lp.source_size = source_size;
+    lp.box_radius_texels = lp.half_angle_rad / (2.0 / source_size as f64);
+    lp.expected_taps = cone_solid_angle(lp.half_angle_rad) / texel_omega;
+    Ok(plan)
 }
 
 /// What the schedule asks of level `m` of `count`: the source it is defined on, the half-angle
@@ -278,6 +337,7 @@ fn choose_source(
     natural: Source,
     sigma: f64,
     by_moments: bool,
+    optimism: f64,
 ) -> (Source, f64) {
     // Texels of pyramid level p per kernel width (its per-axis RMS radius σ over the
     // level's texel angle at a face centre, 2/N).
@@ -288,7 +348,7 @@ fn choose_source(
     while deepest > 0 && (base_size >> deepest) < MIN_PYRAMID_FACE.min(base_size) {
         deepest -= 1;
     }
-    let model = |k: f64| pyramid_error_model(k, by_moments);
+    let model = |k: f64| pyramid_error_model(k, by_moments) / optimism;
     // The coarsest pyramid level that `fits`, or the base where none does.
     let coarsest = |fits: &dyn Fn(u32) -> bool| {
         let mut p = 0;
@@ -320,7 +380,14 @@ fn choose_source(
 
 /// One level of the plan: the schedule's extent, clamped; the policy's source; the kernel
 /// narrowed for a box-filtered pyramid source; the work estimate.
-fn level_plan(base_size: u32, settings: &Settings, m: u32, count: u32) -> LevelPlan {
+fn level_plan(
+    base_size: u32,
+    settings: &Settings,
+    m: u32,
+    count: u32,
+    forced: Option<Source>,
+    optimism: f64,
+) -> LevelPlan {
     let face_size = level_size(base_size, m);
     let (natural, requested, cosine_power) = scheduled(settings, m, count);
     let roughness = match settings.schedule {
@@ -342,10 +409,10 @@ fn level_plan(base_size: u32, settings: &Settings, m: u32, count: u32) -> LevelP
     let by_moments = settings.pyramid_moments
         && settings.kernel == Kernel::CosinePower
         && settings.solid_angle_weighting;
-    let (source, predicted_error) = if copy_source {
-        (Source::Base, 0.0)
-    } else {
-        choose_source(base_size, settings, m, natural, sigma, by_moments)
+    let (source, predicted_error) = match forced {
+        _ if copy_source => (Source::Base, 0.0),
+        Some(source) => (source, 0.0),
+        None => choose_source(base_size, settings, m, natural, sigma, by_moments, optimism),
     };
     let source_size = source_size(base_size, source);
     // A pyramid texel is the base box-filtered over its footprint, which widens the

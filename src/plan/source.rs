@@ -42,3 +42,8 @@ pub const PYRAMID_MOMENTS_ERROR_CONSTANT: f64 = 0.015;
 pub fn max_pyramid_level(base_size: u32) -> u32 {
     base_size.max(1).trailing_zeros()
 }
+
+/// How much lower than the worst bundled scene's error a measured bake first expects
+/// (`Plan::first_choice`): one pyramid level coarser (the model falls as 1/k², k halving per
+/// level). Scenes that need finer sources are moved there by their measured error.
+pub const FIRST_CHOICE_OPTIMISM: f64 = 16.0;

@@ -11,7 +11,7 @@ pub mod weight;
 use std::convert::Infallible;
 
 use crate::exec::walk::Passes;
-use crate::exec::Executor;
+use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::region;
@@ -60,11 +60,63 @@ impl Executor for Reference {
         Ok(result)
     }
 
+    fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>> {
+        crate::exec::check_level(base)?;
+        for p in probes {
+            crate::exec::check_probe(base, p)?;
+        }
+        let table = cube::texel_table(base.face_size);
+        Ok(probes
+            .iter()
+            .map(|p| probe_level(base, &table, p, self.walk))
+            .collect())
+    }
+
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
         crate::exec::check_sh_order(order)?;
         crate::exec::check_level(level)?;
         Ok(sh::project(level, order).radiance)
     }
+}
+
+/// One probe's texels gathered from `base` (whose table is `table`), split across the cores.
+fn probe_level(
+    base: &CubeLevel,
+    table: &[cube::TexelInfo],
+    p: &Probe,
+    walk: Walk,
+) -> Vec<[f32; 3]> {
+    let lp = p.level;
+    let n = lp.face_size;
+    let falloff = Falloff::new(lp);
+    let cone = region::region_cone(lp.half_angle_rad, base.face_size);
+    let mut out = vec![[0.0f32; 3]; p.texels.len()];
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let chunk = p.texels.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        for (texels, values) in p.texels.chunks(chunk).zip(out.chunks_mut(chunk)) {
+            let (falloff, cone) = (&falloff, &cone);
+            s.spawn(move || {
+                for (&t, v) in texels.iter().zip(values) {
+                    let (face, rem) = ((t / (n * n)) as usize, t % (n * n));
+                    let mode = lp.fixup.mode.direction_mode();
+                    let axis = cube::output_direction(face, rem % n, rem / n, n, mode);
+                    let (g, _) = gather::gather(
+                        base,
+                        table,
+                        falloff,
+                        cone,
+                        lp.solid_angle_weighting,
+                        None,
+                        axis,
+                        walk,
+                    );
+                    *v = [g[0] as f32, g[1] as f32, g[2] as f32];
+                }
+            });
+        }
+    });
+    out
 }
 
 /// Runs `plan` over `base` on the CPU. `progress` is told each finished level.

@@ -1,0 +1,228 @@
+//! The accuracy check's exact values on the device: a level gathered from the base at a list of
+//! its texels (gather.wgsl's `gather_probe`, one texel per workgroup as `gather_wide`), so that
+//! a level baked from a coarser source can be compared with what the exact gather gives there.
+
+use std::time::Instant;
+
+use wgpu::util::DeviceExt;
+
+use crate::exec::{check_probe, Probe};
+use crate::geometry::cubemap::CubeLevel;
+use crate::plan::LevelPlan;
+use crate::Result;
+
+use super::device::{checked, wait_for};
+use super::gather::{
+    shader_kernel, walk_chunks, GatherBindings, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK,
+    KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE,
+};
+use super::schedule::{self, Schedule};
+use super::{readback, Gpu, GpuOptions};
+
+/// The shader kernel a probe of `lp` runs: cosine power always by the full `power_log` (its
+/// series below x = 1/4, the logarithm beyond; as accurate as the split variants everywhere),
+/// so that one pipeline serves every level of a check.
+fn probe_kernel(lp: &LevelPlan) -> u32 {
+    match shader_kernel(lp) {
+        KERNEL_POWER_4 | KERNEL_POWER_6 | KERNEL_POWER_10 => KERNEL_POWER,
+        k => k,
+    }
+}
+
+/// Most workgroups one dispatch may have along x (WebGPU's limit).
+const MAX_GROUPS: u32 = 65535;
+
+/// One probe's work on the device: its bind group and pipeline, and per item (a tile of its
+/// texels, one chunk of their walks) the uniforms' offset and workgroup count.
+struct ProbeWork {
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+    items: Vec<(u32, u32)>,
+    item_visits: f64,
+    values: wgpu::Buffer,
+    count: u32,
+    /// Kept alive until the work is submitted.
+    _buffers: Vec<wgpu::Buffer>,
+}
+
+impl Gpu {
+    /// Per probe, its level gathered from `base` at its texels (RGB). Every probe's work shares
+    /// submissions (each inside the visit budget) and one readback.
+    pub fn probe(
+        &self,
+        base: &CubeLevel,
+        probes: &[Probe],
+        options: &GpuOptions,
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
+        crate::exec::check_level(base)?;
+        for p in probes {
+            check_probe(base, p)?;
+        }
+        let n = base.face_size;
+        let result = checked(&self.device, " in the accuracy check", || {
+            let raw = self.level_buffer("cubefilter.probe.base", n, Some(&base.texels))?;
+            let mut weighted: [Option<wgpu::Buffer>; 2] = [None, None];
+            let mut work = Vec::with_capacity(probes.len());
+            for p in probes.iter().filter(|p| !p.texels.is_empty()) {
+                let w = p.level.solid_angle_weighting;
+                if weighted[w as usize].is_none() {
+                    weighted[w as usize] = Some(self.weight_source(&raw, n, w)?);
+                }
+                let src = weighted[w as usize].as_ref().expect("weighted above");
+                work.push(self.probe_work(p.level, src, p.texels, options));
+            }
+            self.run_probes(&work, options)?;
+            let sizes: Vec<u64> = work.iter().map(|w| 16 * w.count as u64).collect();
+            let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.values).collect();
+            let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
+            let mut values = bytes.into_iter().map(|b| {
+                let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
+                v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>()
+            });
+            Ok(probes
+                .iter()
+                .map(|p| match p.texels.is_empty() {
+                    true => Vec::new(),
+                    false => values.next().expect("one result per probe with texels"),
+                })
+                .collect())
+        });
+        self.check_lost()?;
+        result
+    }
+
+    /// Level `lp` gathered over the weighted base `src` at `texels`, cut into items: tiles of
+    /// texels inside the visit budget, chunks of walks inside the loop budget.
+    fn probe_work(
+        &self,
+        lp: &LevelPlan,
+        src: &wgpu::Buffer,
+        texels: &[u32],
+        options: &GpuOptions,
+    ) -> ProbeWork {
+        let count = texels.len() as u32;
+        let (chunk_taps, chunks) = walk_chunks(self, lp, false, Schedule::Wide);
+        let per_texel = schedule::estimated_visits(lp, false, Schedule::Wide) / chunks as f64;
+        let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
+            .clamp(1, count.min(MAX_GROUPS));
+        let tiles = count.div_ceil(per_tile);
+        let level = GatherParams {
+            chunk_taps,
+            ..GatherParams::for_level(lp, false)
+        };
+        let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
+        let mut items = Vec::with_capacity((tiles * chunks) as usize);
+        for t in 0..tiles {
+            for c in 0..chunks {
+                let mut flags = level.flags;
+                if c == 0 {
+                    flags |= FLAG_FIRST_CHUNK;
+                }
+                if c + 1 == chunks {
+                    flags |= FLAG_LAST_CHUNK;
+                }
+                let p = GatherParams {
+                    row_offset: t * per_tile,
+                    row_count: per_tile.min(count - t * per_tile),
+                    chunk_index: c,
+                    flags,
+                    ..level
+                };
+                let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
+                bytes[at..at + std::mem::size_of::<GatherParams>()]
+                    .copy_from_slice(bytemuck::bytes_of(&p));
+                items.push((at as u32, p.row_count));
+            }
+        }
+        let storage = |label: &str, size: u64| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let init = |label: &str, contents: &[u8], usage| {
+            self.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage,
+                })
+        };
+        let params = init(
+            "cubefilter.probe.params",
+            &bytes,
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let list = init(
+            "cubefilter.probe.texels",
+            bytemuck::cast_slice(texels),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let values = storage("cubefilter.probe.values", 16 * count as u64);
+        let accum = (chunks > 1).then(|| storage("cubefilter.probe.accum", 16 * count as u64));
+        let counts = storage("cubefilter.probe.counts", 8 * count as u64);
+        let bindings = GatherBindings {
+            params: &params,
+            src,
+            dst: &values,
+            accum: accum.as_ref(),
+            counts: &counts,
+            moments: None,
+            probe_texels: Some(&list),
+        };
+        let bind_group = self.gather_bind_group(lp, &bindings, "cubefilter.probe.bind_group");
+        let mut buffers = vec![params, list, counts];
+        buffers.extend(accum);
+        ProbeWork {
+            pipeline: self.gather.probe_pipeline(&self.device, probe_kernel(lp)),
+            bind_group,
+            items,
+            item_visits: per_texel * per_tile as f64,
+            values,
+            count,
+            _buffers: buffers,
+        }
+    }
+
+    /// Every probe's items in order, in submissions of at most the visit budget.
+    fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<()> {
+        let all: Vec<(&ProbeWork, (u32, u32))> = work
+            .iter()
+            .flat_map(|w| w.items.iter().map(move |&i| (w, i)))
+            .collect();
+        let mut next = 0;
+        while next < all.len() {
+            let budget = self.visit_budget(options);
+            let (mut end, mut visits) = (next, 0.0);
+            while end < all.len() && (end == next || visits + all[end].0.item_visits <= budget) {
+                visits += all[end].0.item_visits;
+                end += 1;
+            }
+            let submitted = Instant::now();
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("cubefilter.probe"),
+                });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("cubefilter.probe"),
+                    timestamp_writes: None,
+                });
+                for (w, (offset, groups)) in &all[next..end] {
+                    pass.set_pipeline(&w.pipeline);
+                    pass.set_bind_group(0, &w.bind_group, &[*offset]);
+                    pass.dispatch_workgroups(*groups, 1, 1);
+                }
+            }
+            let index = self.queue.submit([encoder.finish()]);
+            wait_for(&self.device, index, options.timeout)?;
+            self.check_lost()?;
+            self.measured(visits, submitted.elapsed());
+            next = end;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,417 @@
+//! Accuracy measured on the scene being baked. Every level gathered from a coarser source than
+//! the base (a pyramid level) is compared with the exact gather at a sample of its texels,
+//! stratified over the sphere and weighted toward where its energy is, and its error (the
+//! solid-angle-weighted relative L1 of `measure::metrics`) is estimated with a bound. With
+//! `--max-error E` a level whose bound is above E is baked again from a finer source until it
+//! holds (the base, where nothing coarser does): no level is left above E.
+
+use std::collections::HashMap;
+
+use crate::exec::{Executor, Probe};
+use crate::geometry::cube::{self, FACES};
+use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
+use crate::plan::{LevelPlan, Plan, Settings, Source};
+use crate::report::{LevelReport, MeasuredError, Progress};
+use crate::Result;
+
+/// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
+pub const MIN_SAMPLES: usize = 48;
+/// Most texels one level is checked at.
+pub const MAX_SAMPLES: usize = 4096;
+/// Exact taps the check may spend: this share of the bake's expected taps…
+pub const CHECK_SHARE: f64 = 0.1;
+/// …or this many, whichever is more (a few tens of milliseconds on lavapipe).
+pub const CHECK_FLOOR_TAPS: f64 = 2e7;
+/// Share of the sampling density spread by solid angle alone; the rest follows the level's
+/// energy (so that a sun's neighbourhood is always sampled).
+const UNIFORM_SHARE: f64 = 0.3;
+/// Standard errors added to the estimate for its bound.
+const BOUND_SIGMAS: f64 = 2.0;
+/// Rounds of refinement before the levels still above the target go to the base.
+const MAX_ROUNDS: usize = 4;
+
+/// A baked cube with what the bake did: the plan as finally baked, per-level reports with
+/// their measured errors.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The plan as baked, refined levels included.
+    pub plan: Plan,
+    /// The cube.
+    pub cube: Cubemap,
+    /// Per level: the executor's report, with `measured_error`, `energy` and `unsampled`.
+    pub reports: Vec<LevelReport>,
+}
+
+/// Whether a level is an approximation the check measures: gathered, from a pyramid level.
+pub fn is_approximate(lp: &LevelPlan) -> bool {
+    !lp.copy_source && matches!(lp.source, Source::Pyramid(_))
+}
+
+/// Bakes `settings` over `base`, measures every approximate level on this scene and, with
+/// `--max-error`, refines the levels that miss it; `progress` hears every level baked.
+pub fn bake_measured(
+    executor: &dyn Executor,
+    base: &CubeLevel,
+    settings: &Settings,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Measured> {
+    let mut plan = Plan::first_choice(base.face_size, settings)?;
+    let (mut cube, mut reports) = executor.bake_with_progress(base, &plan, progress)?;
+    let budget = CHECK_SHARE * plan.expected_taps();
+    let mut history: HashMap<u32, Vec<Source>> = HashMap::new();
+    let mut check: Vec<u32> = plan
+        .levels
+        .iter()
+        .filter(|l| is_approximate(l))
+        .map(|l| l.level)
+        .collect();
+    for round in 0..=MAX_ROUNDS {
+        let measured = measure_levels(executor, base, &plan, &cube, &check, budget, round)?;
+        let mut failing = Vec::new();
+        for (m, error) in check.iter().zip(measured) {
+            let refined_from = history.get(m).cloned().unwrap_or_default();
+            if settings.max_error.is_some_and(|e| error.bound > e) {
+                failing.push((*m, error.bound));
+            }
+            reports[*m as usize].measured_error = Some(MeasuredError {
+                refined_from,
+                ..error
+            });
+        }
+        let Some(target) = settings.max_error else {
+            break;
+        };
+        if failing.is_empty() {
+            break;
+        }
+        let mut refined = Vec::with_capacity(failing.len());
+        for (m, bound) in failing {
+            let lp = &plan.levels[m as usize];
+            let source = if round == MAX_ROUNDS {
+                Source::Base
+            } else {
+                finer_source(lp.source, bound, target)
+            };
+            history.entry(m).or_default().push(lp.source);
+            refined.push(plan.level_from(m, source));
+        }
+        let sub = Plan {
+            levels: refined.clone(),
+            ..plan.clone()
+        };
+        let (again, again_reports) = executor.bake_with_progress(base, &sub, progress)?;
+        for ((lp, level), report) in refined.iter().zip(again.levels).zip(again_reports) {
+            cube.levels[lp.level as usize] = level;
+            reports[lp.level as usize] = report;
+            plan.levels[lp.level as usize] = lp.clone();
+        }
+        check = refined
+            .iter()
+            .filter(|l| is_approximate(l))
+            .map(|l| l.level)
+            .collect();
+        // Refined levels that reached the base are exact: their history stays in the report.
+        for lp in refined.iter().filter(|l| !is_approximate(l)) {
+            reports[lp.level as usize].measured_error = Some(MeasuredError {
+                estimate: 0.0,
+                bound: 0.0,
+                samples: 0,
+                all_texels: false,
+                exact_taps: 0.0,
+                refined_from: history[&lp.level].clone(),
+            });
+        }
+    }
+    let base_mean = solid_angle_mean(base);
+    for (report, level) in reports.iter_mut().zip(&cube.levels) {
+        report.energy = (base_mean > 0.0).then(|| solid_angle_mean(level) / base_mean);
+    }
+    for (report, lp) in reports.iter_mut().zip(&plan.levels) {
+        report.unsampled = unsampled_share(lp).filter(|&u| u > 1e-3);
+    }
+    Ok(Measured {
+        plan,
+        cube,
+        reports,
+    })
+}
+
+/// The next source for a level whose bound `bound` missed `target`: the pyramid level that the
+/// error's 1/k² fall (a quarter per level finer) brings under the target with a margin, or
+/// the base.
+pub fn finer_source(source: Source, bound: f64, target: f64) -> Source {
+    let Source::Pyramid(p) = source else {
+        return Source::Base;
+    };
+    let ratio = 1.25 * bound / target.max(1e-12);
+    let steps = (ratio.log(4.0).ceil() as u32).max(1);
+    match p.saturating_sub(steps) {
+        0 => Source::Base,
+        q => Source::Pyramid(q),
+    }
+}
+
+/// The measured errors of `levels` of `plan` (baked as `cube`), sharing `budget` exact taps.
+pub fn measure_levels(
+    executor: &dyn Executor,
+    base: &CubeLevel,
+    plan: &Plan,
+    cube: &Cubemap,
+    levels: &[u32],
+    budget: f64,
+    round: usize,
+) -> Result<Vec<MeasuredError>> {
+    if levels.is_empty() {
+        return Ok(Vec::new());
+    }
+    let per_level = budget.max(CHECK_FLOOR_TAPS) / levels.len() as f64;
+    let exact: Vec<LevelPlan> = levels.iter().map(|&m| plan.exact_level(m)).collect();
+    let samples: Vec<Sample> = levels
+        .iter()
+        .zip(&exact)
+        .map(|(&m, lp)| {
+            let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15 ^ round as u64;
+            Sample::draw(&cube.levels[m as usize], lp, per_level, seed)
+        })
+        .collect();
+    let probes: Vec<Probe> = exact
+        .iter()
+        .zip(&samples)
+        .map(|(lp, s)| Probe {
+            level: lp,
+            texels: &s.texels,
+        })
+        .collect();
+    let values = executor.probe(base, &probes)?;
+    Ok(levels
+        .iter()
+        .zip(&exact)
+        .zip(samples.iter().zip(values))
+        .map(|((&m, lp), (s, v))| s.estimate(&cube.levels[m as usize], lp, &v))
+        .collect())
+}
+
+/// Texels drawn from a level for the check, and what each draw weighs.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// The distinct texels to gather exactly (indices face·N² + y·N + x).
+    pub texels: Vec<u32>,
+    /// Per draw: its index into `texels` and Ω/(S·q), its weight in the estimate.
+    draws: Vec<(usize, f64)>,
+    /// Every texel of the level is in `texels`.
+    all: bool,
+    /// Expected exact taps of the texels.
+    taps: f64,
+}
+
+impl Sample {
+    /// Draws texels of `level` (baked) to compare with its exact gather `lp`, as many as
+    /// `budget` exact taps allow within [`MIN_SAMPLES`]..=[`MAX_SAMPLES`]: every texel where
+    /// they are fewer or cheap enough, else a systematic sample from the density
+    /// q ∝ (1 − u)·Ω·E + u·Ω (E the level's RGB sum, its largest over each 3×3 block, u =
+    /// UNIFORM_SHARE). Edge-fixup levels are sampled off the fixup band, which the gather
+    /// alone does not make.
+    pub fn draw(level: &CubeLevel, lp: &LevelPlan, budget: f64, seed: u64) -> Sample {
+        let n = level.face_size;
+        let total = FACES * (n * n) as usize;
+        let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
+        if total <= want.max(MIN_SAMPLES) {
+            return Sample {
+                texels: (0..total as u32).collect(),
+                draws: (0..total)
+                    .map(|i| {
+                        (
+                            i,
+                            cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n),
+                        )
+                    })
+                    .collect(),
+                all: true,
+                taps: total as f64 * lp.expected_taps,
+            };
+        }
+        let count = want.clamp(MIN_SAMPLES, MAX_SAMPLES);
+        let band = if lp.fixup.mode.is_edge_pass() && n > 2 * lp.fixup.width_texels {
+            lp.fixup.width_texels
+        } else {
+            0
+        };
+        let q = density(level, band);
+        let mut texels = Vec::with_capacity(count);
+        let mut index_of: HashMap<u32, usize> = HashMap::new();
+        let mut draws = Vec::with_capacity(count);
+        let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
+        let mut cumulative = 0.0;
+        let mut i = 0usize;
+        for _ in 0..count {
+            // The next draw is where the cumulative density passes u (systematic sampling).
+            while i + 1 < total && cumulative + q[i] <= u {
+                cumulative += q[i];
+                i += 1;
+            }
+            let t = i as u32;
+            let at = *index_of.entry(t).or_insert_with(|| {
+                texels.push(t);
+                texels.len() - 1
+            });
+            let omega = cube::texel_solid_angle(t % n, t / n % n, n);
+            draws.push((at, omega / (count as f64 * q[i])));
+            u += 1.0 / count as f64;
+        }
+        Sample {
+            taps: texels.len() as f64 * lp.expected_taps,
+            texels,
+            draws,
+            all: false,
+        }
+    }
+
+    /// The measured error of `level` (baked) given the exact values of the sample's texels.
+    pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
+        let n = level.face_size;
+        let l1 = |t: &[f32; 4]| (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
+        let diff = |t: &[f32; 4], e: &[f32; 3]| {
+            (0..3)
+                .map(|c| (t[c] as f64 - e[c] as f64).abs())
+                .sum::<f64>()
+        };
+        let (estimate, sigma) = if self.all {
+            // Every texel: finish the exact level as the bake finished this one.
+            let mut e = CubeLevel {
+                face_size: n,
+                texels: exact.iter().map(|v| [v[0], v[1], v[2], 1.0]).collect(),
+            };
+            if lp.fixup.mode.is_edge_pass() {
+                crate::reference::fixup::apply(&mut e, &lp.fixup);
+            }
+            if lp.average_faces {
+                average_faces(&mut e);
+            }
+            let (mut num, mut den) = (0.0, 0.0);
+            for (i, (b, x)) in level.texels.iter().zip(&e.texels).enumerate() {
+                let w = cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n);
+                num += w * diff(b, &[x[0], x[1], x[2]]);
+                den += w * l1(x);
+            }
+            (num / den.max(f64::MIN_POSITIVE), 0.0)
+        } else {
+            let den: f64 = level
+                .texels
+                .iter()
+                .enumerate()
+                .map(|(i, t)| cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n) * l1(t))
+                .sum();
+            let ys: Vec<f64> = self
+                .draws
+                .iter()
+                .map(|&(at, w)| {
+                    let t = &level.texels[self.texels[at] as usize];
+                    w * self.draws.len() as f64 * diff(t, &exact[at])
+                })
+                .collect();
+            let s = ys.len() as f64;
+            let mean = ys.iter().sum::<f64>() / s;
+            let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (s - 1.0).max(1.0);
+            let den = den.max(f64::MIN_POSITIVE);
+            (mean / den, (var / s).sqrt() / den)
+        };
+        MeasuredError {
+            estimate,
+            bound: estimate + BOUND_SIGMAS * sigma,
+            samples: self.texels.len() as u32,
+            all_texels: self.all,
+            exact_taps: self.taps,
+            refined_from: Vec::new(),
+        }
+    }
+}
+
+/// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band).
+fn density(level: &CubeLevel, band: u32) -> Vec<f64> {
+    let n = level.face_size;
+    let nn = (n * n) as usize;
+    let inside = |x: u32, y: u32| x >= band && y >= band && x < n - band && y < n - band;
+    let energy = |i: usize| {
+        let t = level.texels[i];
+        (t[0].abs() + t[1].abs() + t[2].abs()) as f64
+    };
+    let mut spread = vec![0.0; level.texels.len()];
+    let mut dense = vec![0.0; level.texels.len()];
+    for face in 0..FACES {
+        for y in 0..n {
+            for x in 0..n {
+                if !inside(x, y) {
+                    continue;
+                }
+                let mut e = 0.0f64;
+                for yy in y.saturating_sub(1)..(y + 2).min(n) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(n) {
+                        e = e.max(energy(face * nn + (yy * n + xx) as usize));
+                    }
+                }
+                let i = face * nn + (y * n + x) as usize;
+                let omega = cube::texel_solid_angle(x, y, n);
+                spread[i] = omega;
+                dense[i] = omega * e;
+            }
+        }
+    }
+    let (s, d) = (spread.iter().sum::<f64>(), dense.iter().sum::<f64>());
+    spread
+        .iter()
+        .zip(&dense)
+        .map(|(a, b)| {
+            if d > 0.0 {
+                UNIFORM_SHARE * a / s + (1.0 - UNIFORM_SHARE) * b / d
+            } else {
+                a / s
+            }
+        })
+        .collect()
+}
+
+/// SplitMix64: a seeded, reproducible offset for the systematic sample.
+fn splitmix(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Solid-angle mean of a level's RGB sum.
+pub fn solid_angle_mean(level: &CubeLevel) -> f64 {
+    level.energy().iter().sum::<f64>() / (4.0 * std::f64::consts::PI)
+}
+
+/// Share of the sphere, by solid angle, that no output texel's cone of `lp` reaches, measured
+/// at the centres of a 4× finer grid; `None` for levels too large to check this way (above
+/// 16², where cones hold many texels).
+pub fn unsampled_share(lp: &LevelPlan) -> Option<f64> {
+    let n = lp.face_size;
+    if n > 16 || lp.copy_source {
+        return None;
+    }
+    let mode = lp.fixup.mode.direction_mode();
+    let centres: Vec<glam::DVec3> = (0..FACES * (n * n) as usize)
+        .map(|i| {
+            let (face, rem) = (i / (n * n) as usize, i as u32 % (n * n));
+            cube::output_direction(face, rem % n, rem / n, n, mode)
+        })
+        .collect();
+    let fine = 4 * n;
+    let bound = lp.chord2_max();
+    let (mut out, mut all) = (0.0, 0.0);
+    for face in 0..FACES {
+        for y in 0..fine {
+            for x in 0..fine {
+                let d = cube::texel_direction(face, x, y, fine);
+                let w = cube::texel_solid_angle(x, y, fine);
+                all += w;
+                if !centres.iter().any(|c| cube::chord2(*c, d) <= bound) {
+                    out += w;
+                }
+            }
+        }
+    }
+    Some(out / all)
+}

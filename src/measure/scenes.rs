@@ -1,0 +1,82 @@
+//! Scenes made for measuring: a sun composited onto a map. The bundled HDRIs have no outdoor
+//! sun, and a sun (a disc of half a degree to a degree at 1e4–1e5 × the scene's mean) is
+//! where an approximate source errs most; the accuracy tests and `examples/sun_map.rs` make
+//! such scenes from the bundled maps.
+
+use glam::DVec3;
+
+use crate::geometry::cube::{self, FACES};
+use crate::CubeLevel;
+
+/// Adds a sun to `level`: a disc of angular diameter `diameter_deg` around `direction` with
+/// radiance `radiance` (RGB), each texel receiving the share of its footprint the disc covers
+/// (measured at enough points per texel that the disc spans at least 16 of them), so the sun's
+/// energy does not depend on the face size.
+pub fn add_sun(level: &mut CubeLevel, direction: DVec3, diameter_deg: f64, radiance: [f32; 3]) {
+    let n = level.face_size;
+    let per_texel = 16.0 * (2.0 / n as f64) / diameter_deg.to_radians().max(1e-6);
+    let sub = (per_texel.ceil() as u32).clamp(8, 256);
+    let axis = cube::unit(direction);
+    let cos_r = (0.5 * diameter_deg).to_radians().cos();
+    // Texels whose centre is within the disc's radius plus a texel's diagonal can be touched.
+    let reach = (0.5 * diameter_deg).to_radians() + 3.0 / n as f64;
+    for face in 0..FACES {
+        for y in 0..n {
+            for x in 0..n {
+                if cube::texel_direction(face, x, y, n).dot(axis) < reach.cos() {
+                    continue;
+                }
+                let mut covered = 0u32;
+                for sy in 0..sub {
+                    for sx in 0..sub {
+                        let a = 2.0 * (x as f64 + (sx as f64 + 0.5) / sub as f64) / n as f64 - 1.0;
+                        let b = 2.0 * (y as f64 + (sy as f64 + 0.5) / sub as f64) / n as f64 - 1.0;
+                        if cube::unit(cube::face_point(face, a, b)).dot(axis) >= cos_r {
+                            covered += 1;
+                        }
+                    }
+                }
+                if covered > 0 {
+                    let share = covered as f32 / (sub * sub) as f32;
+                    let i = level.index(face, x, y);
+                    for c in 0..3 {
+                        level.texels[i][c] += share * radiance[c];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Scales the brightest texels of `level` (those at or above the `quantile` of the RGB sum,
+/// e.g. 0.999) by `factor`: a map's own lamps or sun made brighter.
+pub fn scale_brightest(level: &mut CubeLevel, quantile: f64, factor: f32) {
+    let mut sums: Vec<f32> = level.texels.iter().map(|t| t[0] + t[1] + t[2]).collect();
+    sums.sort_by(f32::total_cmp);
+    let at = ((sums.len() as f64 * quantile.clamp(0.0, 1.0)) as usize).min(sums.len() - 1);
+    let threshold = sums[at];
+    for t in &mut level.texels {
+        if t[0] + t[1] + t[2] >= threshold {
+            for c in &mut t[..3] {
+                *c *= factor;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sun_adds_its_disc_energy_at_any_face_size() {
+        // Energy of a disc of 1° at radiance 3e4: 3e4 · 2π(1 − cos 0.5°).
+        let want = 3e4 * 2.0 * std::f64::consts::PI * (1.0 - 0.5f64.to_radians().cos());
+        for n in [32u32, 64, 128] {
+            let mut level = CubeLevel::filled(n, [0.0, 0.0, 0.0, 1.0]);
+            add_sun(&mut level, DVec3::new(0.3, 0.8, -0.5), 1.0, [3e4; 3]);
+            let e = level.energy();
+            assert!((e[0] / want - 1.0).abs() < 0.05, "{n}: {} vs {want}", e[0]);
+        }
+    }
+}
