@@ -203,6 +203,73 @@ pub fn level_table(levels: &[LevelReport]) -> String {
     s
 }
 
+/// Per level, the error model's prediction beside the error measured on the scene, the
+/// sources a level was refined from, and its energy (`bake` prints it after the level table);
+/// `None` where no level was measured.
+pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Option<String> {
+    use std::fmt::Write;
+    if levels.iter().all(|l| l.measured_error.is_none()) {
+        return None;
+    }
+    let name = |s: Source| match s {
+        Source::Base => "base".to_string(),
+        Source::Level(k) => format!("L{k}"),
+        Source::Pyramid(p) => format!("P{p}"),
+    };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| level | source | predicted | measured | bound | exact texels | refined from | energy |"
+    );
+    let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---|---:|");
+    for (l, lp) in levels.iter().zip(&plan.levels) {
+        let m = l.measured_error.as_ref();
+        let num = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2e}"));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            l.level,
+            name(l.source),
+            num((lp.predicted_error > 0.0).then_some(lp.predicted_error)),
+            num(m.filter(|m| m.samples > 0).map(|m| m.estimate)),
+            num(m.filter(|m| m.samples > 0).map(|m| m.bound)),
+            m.filter(|m| m.samples > 0)
+                .map_or("-".to_string(), |m| match m.all_texels {
+                    true => format!("all {}", m.samples),
+                    false => m.samples.to_string(),
+                }),
+            m.map_or(String::new(), |m| {
+                m.refined_from
+                    .iter()
+                    .map(|s| name(*s))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }),
+            l.energy.map_or("-".to_string(), |e| format!("{e:.3}"))
+        );
+    }
+    Some(s)
+}
+
+/// Warnings about levels a shader should not trust as they are: cones that leave part of the
+/// sphere unsampled, and so a mean that drifts from the base's.
+pub fn level_warnings(levels: &[LevelReport]) -> Vec<String> {
+    levels
+        .iter()
+        .filter_map(|l| {
+            let u = l.unsampled?;
+            Some(format!(
+                "level {} ({}²): its cones (half-angle {:.2}°) leave {:.1} % of the sphere unsampled; its mean is {:.3}× the base's",
+                l.level,
+                l.face_size,
+                l.half_angle_deg,
+                100.0 * u,
+                l.energy.unwrap_or(f64::NAN)
+            ))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

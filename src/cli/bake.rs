@@ -9,7 +9,7 @@ use cubefilter::job::{
     self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, OutputOptions,
 };
 use cubefilter::plan::{Plan, Settings};
-use cubefilter::report::{level_table, LevelReport};
+use cubefilter::report::{accuracy_table, level_table, level_warnings, LevelReport};
 use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BakeArgs, FilterUse};
@@ -373,15 +373,32 @@ fn bake_and_print(
             report.encode.clamped, report.encode.format
         );
     }
-    if let (Some((cube, sh)), Some(irr)) = (&outcome.irradiance, irradiance) {
+    if let (Some((cube, sh)), Some(irr), Some(m)) =
+        (&outcome.irradiance, irradiance, &report.irradiance)
+    {
+        let error = match &m.convolution_error {
+            Some(c) => format!(
+                "the cosine convolution: measured error {:.2e} (SH order {}: {:.2e}, above the target {})",
+                c.estimate, irr.order, m.sh_error.estimate, m.target
+            ),
+            None => format!(
+                "SH order {}: measured error {:.2e} against the exact convolution (target {})",
+                irr.order, m.sh_error.estimate, m.target
+            ),
+        };
         println!(
-            "irradiance: {} (E/π, SH order {}), {}",
+            "irradiance: {} (E/π, {error}), {}",
             cube.display(),
-            irr.order,
             sh.display()
         );
     }
     print!("{}", level_table(&report.levels));
+    if let Some(table) = accuracy_table(&report.plan, &report.levels) {
+        print!("{table}");
+    }
+    for w in level_warnings(&report.levels) {
+        eprintln!("warning: {w}");
+    }
     println!(
         "wrote {} ({}, {} levels) in {:.0} ms on {}",
         job.output.display(),

@@ -218,13 +218,11 @@ impl Plan {
     }
 
     /// Level `m` of this plan gathered from `source` instead (the accuracy check's refinement
-    /// and its exact reference): the kernel narrowed for a pyramid source as [`Plan::new`]
-    /// does, the prediction left at 0 (a measurement replaces it).
+    /// and its exact reference): the kernel narrowed for a pyramid source, and the error
+    /// model's prediction, as [`Plan::new`] makes them.
     pub fn level_from(&self, m: u32, source: Source) -> LevelPlan {
         let count = self.levels.len() as u32;
-        let mut lp = level_plan(self.base_size, &self.settings, m, count, Some(source), 1.0);
-        lp.predicted_error = 0.0;
-        lp
+        level_plan(self.base_size, &self.settings, m, count, Some(source), 1.0)
     }
 
     /// Level `m` as the exact gather makes it: from the base, at the kernel the schedule asks.
@@ -348,7 +346,8 @@ fn choose_source(
     while deepest > 0 && (base_size >> deepest) < MIN_PYRAMID_FACE.min(base_size) {
         deepest -= 1;
     }
-    let model = |k: f64| pyramid_error_model(k, by_moments) / optimism;
+    // The choice divides the model by `optimism`; the prediction reported is the model's.
+    let model = |k: f64| pyramid_error_model(k, by_moments);
     // The coarsest pyramid level that `fits`, or the base where none does.
     let coarsest = |fits: &dyn Fn(u32) -> bool| {
         let mut p = 0;
@@ -361,7 +360,7 @@ fn choose_source(
         }
     };
     match (settings.max_error, settings.source) {
-        (Some(budget), _) => coarsest(&|p| model(texels_at(p)) <= budget),
+        (Some(budget), _) => coarsest(&|p| model(texels_at(p)) / optimism <= budget),
         (None, Some(SourcePolicy::Exact)) => (Source::Base, 0.0),
         (None, Some(SourcePolicy::Chain)) => (
             if m == 0 {
@@ -411,6 +410,10 @@ fn level_plan(
         && settings.solid_angle_weighting;
     let (source, predicted_error) = match forced {
         _ if copy_source => (Source::Base, 0.0),
+        Some(Source::Pyramid(p)) => (
+            Source::Pyramid(p),
+            pyramid_error_model(sigma * (base_size >> p) as f64 / 2.0, by_moments),
+        ),
         Some(source) => (source, 0.0),
         None => choose_source(base_size, settings, m, natural, sigma, by_moments, optimism),
     };

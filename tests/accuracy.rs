@@ -1,0 +1,266 @@
+//! Accuracy measured on the scene being baked (`job::accuracy`): the measured error against
+//! the true one, `--max-error` holding on scenes with a sun (which the bundled maps lack), the
+//! refinement, and the per-level energy and coverage report.
+
+mod common;
+
+use cubefilter::exec::Executor;
+use cubefilter::gpu::{Gpu, GpuExecutor};
+use cubefilter::job::accuracy::{bake_measured, finer_source, is_approximate, Measured, Sample};
+use cubefilter::measure::metrics::level_metrics;
+use cubefilter::measure::scenes::add_sun;
+use cubefilter::plan::{Plan, Settings, Source, SourcePolicy};
+use cubefilter::reference::Reference;
+use cubefilter::report::level_warnings;
+use cubefilter::{CubeLevel, Cubemap};
+use glam::DVec3;
+
+use common::*;
+
+/// A GPU executor on the shared device, or `None` where the GPU tests are skipped.
+fn gpu_executor() -> Option<GpuExecutor> {
+    let g = gpu()?;
+    Some(GpuExecutor {
+        gpu: Gpu::from_device(g.device.clone(), g.queue.clone(), g.adapter_info.clone()).unwrap(),
+        options: Default::default(),
+    })
+}
+
+/// A bundled map at `n`² with a 1° sun of 3e4 composited on (1e4–1e5 × the map's mean).
+fn sun_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
+    let (mut cube, _) = load_cube(&hdri(name), Some(n));
+    add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
+    cube
+}
+
+fn exact_bake(executor: &dyn Executor, base: &CubeLevel, settings: &Settings) -> Cubemap {
+    let mut s = settings.clone();
+    s.max_error = None;
+    s.pyramid_moments = false;
+    s.source = Some(SourcePolicy::Exact);
+    let plan = Plan::new(base.face_size, &s).unwrap();
+    executor.bake(base, &plan, &mut |_| {}).unwrap().0
+}
+
+/// Checks a measured bake against the exact one, level by level: every measured level's
+/// estimate within a factor 1.5 of its true error (where that is above f32 noise), and with a
+/// target, both the bound and the true error within it. Returns the worst true error.
+fn check(name: &str, measured: &Measured, exact: &Cubemap, target: Option<f64>) -> f64 {
+    let mut worst = 0.0f64;
+    for (m, (lp, report)) in measured
+        .plan
+        .levels
+        .iter()
+        .zip(&measured.reports)
+        .enumerate()
+    {
+        let truth = level_metrics(&measured.cube.levels[m], &exact.levels[m]).rel_l1;
+        worst = worst.max(truth);
+        let e = report.measured_error.as_ref();
+        println!(
+            "{name} level {m} {:?}: true {truth:.3e}, measured {}",
+            lp.source,
+            e.map_or("-".into(), |e| format!(
+                "{:.3e} (bound {:.3e}, {} texels)",
+                e.estimate, e.bound, e.samples
+            ))
+        );
+        if is_approximate(lp) {
+            let e = e.unwrap_or_else(|| panic!("{name} level {m} was not measured"));
+            if truth > 1e-4 {
+                let ratio = e.estimate / truth;
+                assert!(
+                    (1.0 / 1.5..=1.5).contains(&ratio),
+                    "{name} level {m}: measured {} vs true {truth}",
+                    e.estimate
+                );
+            }
+            if let Some(t) = target {
+                assert!(e.bound <= t, "{name} level {m}: bound {} over {t}", e.bound);
+            }
+        }
+        if let Some(t) = target {
+            assert!(truth <= t, "{name} level {m}: true error {truth} over {t}");
+        }
+    }
+    worst
+}
+
+#[test]
+fn max_error_holds_on_sun_maps_and_the_worst_bundled_map() {
+    let Some(gpu) = gpu_executor() else { return };
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    let cases = [
+        (
+            "city + sun",
+            sun_map("city.exr", 128, DVec3::new(0.3, 0.8, -0.5)),
+        ),
+        (
+            "forest + low sun",
+            sun_map("forest.exr", 128, DVec3::new(-0.9, 0.15, 0.4)),
+        ),
+        ("warehouse", load_cube(&hdri("warehouse.exr"), Some(128)).0),
+    ];
+    let mut bought = 0;
+    for (name, base) in &cases {
+        let measured = bake_measured(&gpu, base, &settings, &mut |_| {}).unwrap();
+        let exact = exact_bake(&gpu, base, &settings);
+        check(name, &measured, &exact, settings.max_error);
+        // A low sun may need the base for most levels; the others keep pyramid levels.
+        bought += measured
+            .plan
+            .levels
+            .iter()
+            .filter(|l| is_approximate(l))
+            .count();
+    }
+    assert!(bought >= 6, "the target bought nothing");
+    // By moments the pyramid keeps a sun where its energy is: the low sun keeps most levels
+    // on the pyramid, and the target still holds.
+    settings.pyramid_moments = true;
+    let (name, base) = &cases[1];
+    let measured = bake_measured(&gpu, base, &settings, &mut |_| {}).unwrap();
+    let exact = exact_bake(&gpu, base, &settings);
+    check(name, &measured, &exact, settings.max_error);
+    let kept = measured
+        .plan
+        .levels
+        .iter()
+        .filter(|l| is_approximate(l))
+        .count();
+    assert!(kept >= 4, "{name} by moments: {kept} pyramid levels");
+}
+
+#[test]
+fn the_estimate_knows_the_error_of_a_plain_pyramid_bake() {
+    // No target: the default pyramid errs by several per cent next to a sun; the bake
+    // reports it, within a factor 1.5.
+    let Some(gpu) = gpu_executor() else { return };
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Pyramid);
+    let base = sun_map("lobby.exr", 128, DVec3::new(0.2, 0.6, 0.77));
+    let measured = bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
+    let exact = exact_bake(&gpu, &base, &settings);
+    let worst = check("lobby + sun, pyramid", &measured, &exact, None);
+    assert!(
+        worst > 0.01,
+        "the sun should make the default pyramid err: {worst}"
+    );
+}
+
+#[test]
+fn ggx_max_error_holds_on_a_sun_map() {
+    let Some(gpu) = gpu_executor() else { return };
+    let mut settings = Settings::ggx();
+    settings.max_error = Some(0.01);
+    let base = sun_map("venice.exr", 128, DVec3::new(-0.4, 0.7, -0.6));
+    let measured = bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
+    let exact = exact_bake(&gpu, &base, &settings);
+    check("venice + sun, ggx", &measured, &exact, settings.max_error);
+}
+
+#[test]
+fn the_reference_measures_as_the_gpu_does() {
+    // The f64 executor's probes are the same exact gathers: on a small sun map both measure
+    // the same errors.
+    let base = sun_map("dawn.exr", 32, DVec3::new(0.5, 0.5, 0.7));
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Pyramid);
+    settings.levels = Some(5);
+    let cpu = bake_measured(&Reference::default(), &base, &settings, &mut |_| {}).unwrap();
+    let exact = exact_bake(&Reference::default(), &base, &settings);
+    check("dawn + sun 32², cpu", &cpu, &exact, None);
+    if let Some(gpu) = gpu_executor() {
+        let g = bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
+        for (a, b) in cpu.reports.iter().zip(&g.reports) {
+            if let (Some(a), Some(b)) = (&a.measured_error, &b.measured_error) {
+                assert!(
+                    (a.estimate - b.estimate).abs() <= 1e-3 * a.estimate + 1e-6,
+                    "cpu {a:?} gpu {b:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn an_exact_level_measures_zero_and_every_texel_when_small() {
+    let base = smooth_cube(16);
+    let plan = Plan::new(16, &Settings::cmft()).unwrap();
+    let lp = &plan.levels[3];
+    let (cube, _) = Reference::default()
+        .bake(&base, &plan, &mut |_| {})
+        .unwrap();
+    let level = &cube.levels[3];
+    let sample = Sample::draw(level, lp, 1e9, 1);
+    assert_eq!(sample.texels.len(), 6 * 4);
+    let exact: Vec<[f32; 3]> = sample
+        .texels
+        .iter()
+        .map(|&t| {
+            let v = level.texels[t as usize];
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    let e = sample.estimate(level, lp, &exact);
+    assert!(e.all_texels && e.estimate == 0.0 && e.bound == 0.0, "{e:?}");
+}
+
+#[test]
+fn a_sample_finds_a_sun_in_a_dark_level() {
+    // One bright texel in a dark 64² level: the sample must hold it, and the error of a level
+    // that misses it entirely is estimated near its true value (nearly all of it).
+    let mut level = CubeLevel::filled(64, [1e-3, 1e-3, 1e-3, 1.0]);
+    let sun = level.index(2, 40, 13);
+    level.texels[sun] = [1e4, 1e4, 1e4, 1.0];
+    let plan = Plan::new(64, &Settings::cmft()).unwrap();
+    let sample = Sample::draw(&level, &plan.levels[0], 1e5, 7);
+    assert!(sample.texels.contains(&(sun as u32)));
+    // The "exact" values: as the level, but the sun missing.
+    let exact = vec![[1e-3f32; 3]; sample.texels.len()];
+    let mut truth_level = level.clone();
+    truth_level.texels[sun] = [1e-3, 1e-3, 1e-3, 1.0];
+    let truth = level_metrics(&level, &truth_level).rel_l1;
+    let e = sample.estimate(&level, &plan.levels[0], &exact);
+    // Relative to the level as baked (which holds the sun): the estimate's denominator.
+    assert!(truth > 1e-3 && e.estimate > 0.5, "{e:?} vs {truth}");
+}
+
+#[test]
+fn refinement_steps_by_the_error_ratio() {
+    // The error falls about 4× per pyramid level: with a 1.25 margin, a bound 3× over needs
+    // one level, 10× two, and a level one step above the base goes to the base.
+    assert_eq!(
+        finer_source(Source::Pyramid(3), 0.015, 0.005),
+        Source::Pyramid(2)
+    );
+    assert_eq!(
+        finer_source(Source::Pyramid(3), 0.05, 0.005),
+        Source::Pyramid(1)
+    );
+    assert_eq!(finer_source(Source::Pyramid(1), 0.006, 0.005), Source::Base);
+    assert_eq!(finer_source(Source::Pyramid(3), 1.0, 0.005), Source::Base);
+}
+
+#[test]
+fn cubemapgen_small_levels_report_their_unsampled_sphere() {
+    let base = smooth_cube_with_sun(32);
+    let measured = bake_measured(
+        &Reference::default(),
+        &base,
+        &Settings::cubemapgen(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let warnings = level_warnings(&measured.reports);
+    assert!(!warnings.is_empty(), "no warning");
+    for r in &measured.reports {
+        assert!(r.energy.is_some(), "level {} has no energy", r.level);
+    }
+    // The cmft schedule's cones cover the sphere at every level.
+    let mut cmft = Settings::cmft();
+    cmft.levels = Some(6);
+    let measured = bake_measured(&Reference::default(), &base, &cmft, &mut |_| {}).unwrap();
+    assert!(level_warnings(&measured.reports).is_empty());
+}
