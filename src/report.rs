@@ -105,8 +105,8 @@ pub struct MeasuredError {
     /// Expected taps of those exact gathers.
     pub exact_taps: f64,
     /// Sources the level was baked from before this one, whose measured bound missed the
-    /// target (empty where the first choice held).
-    pub refined_from: Vec<Source>,
+    /// target (`source_label`: "P2", "P2 moments"; empty where the first choice held).
+    pub refined_from: Vec<String>,
 }
 
 impl LevelReport {
@@ -203,6 +203,17 @@ pub fn level_table(levels: &[LevelReport]) -> String {
     s
 }
 
+/// A level's source in brief: "base", "L3" (an earlier level), "P2" (pyramid level 2),
+/// "P2 moments".
+pub fn source_label(source: Source, moments: bool) -> String {
+    match source {
+        Source::Base => "base".to_string(),
+        Source::Level(k) => format!("L{k}"),
+        Source::Pyramid(p) if moments => format!("P{p} moments"),
+        Source::Pyramid(p) => format!("P{p}"),
+    }
+}
+
 /// Per level, the error model's prediction beside the error measured on the scene, the
 /// sources a level was refined from, and its energy (`bake` prints it after the level table);
 /// `None` where no level was measured.
@@ -211,11 +222,6 @@ pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Optio
     if levels.iter().all(|l| l.measured_error.is_none()) {
         return None;
     }
-    let name = |s: Source| match s {
-        Source::Base => "base".to_string(),
-        Source::Level(k) => format!("L{k}"),
-        Source::Pyramid(p) => format!("P{p}"),
-    };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -229,7 +235,7 @@ pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Optio
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
             l.level,
-            name(l.source),
+            source_label(lp.source, lp.moments),
             num((lp.predicted_error > 0.0).then_some(lp.predicted_error)),
             num(m.filter(|m| m.samples > 0).map(|m| m.estimate)),
             num(m.filter(|m| m.samples > 0).map(|m| m.bound)),
@@ -238,13 +244,7 @@ pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Optio
                     true => format!("all {}", m.samples),
                     false => m.samples.to_string(),
                 }),
-            m.map_or(String::new(), |m| {
-                m.refined_from
-                    .iter()
-                    .map(|s| name(*s))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            }),
+            m.map_or(String::new(), |m| m.refined_from.join(", ")),
             l.energy.map_or("-".to_string(), |e| format!("{e:.3}"))
         );
     }

@@ -229,18 +229,25 @@ fn a_sample_finds_a_sun_in_a_dark_level() {
 
 #[test]
 fn refinement_steps_by_the_error_ratio() {
-    // The error falls about 4× per pyramid level: with a 1.25 margin, a bound 3× over needs
-    // one level, 10× two, and a level one step above the base goes to the base.
+    // Each step is about 4× lower in error: box → moments at the same pyramid level where
+    // the kernel allows them, then the pyramid level below; after level 1 the base. A bound 3×
+    // over takes one step, 10× two.
+    let p = Source::Pyramid;
+    assert_eq!(finer_source(p(3), false, true, 0.015, 0.005), (p(3), true));
+    assert_eq!(finer_source(p(3), false, true, 0.05, 0.005), (p(2), true));
+    assert_eq!(finer_source(p(3), false, false, 0.05, 0.005), (p(1), false));
     assert_eq!(
-        finer_source(Source::Pyramid(3), 0.015, 0.005),
-        Source::Pyramid(2)
+        finer_source(p(1), true, true, 0.006, 0.005),
+        (Source::Base, false)
     );
     assert_eq!(
-        finer_source(Source::Pyramid(3), 0.05, 0.005),
-        Source::Pyramid(1)
+        finer_source(p(1), false, false, 0.006, 0.005),
+        (Source::Base, false)
     );
-    assert_eq!(finer_source(Source::Pyramid(1), 0.006, 0.005), Source::Base);
-    assert_eq!(finer_source(Source::Pyramid(3), 1.0, 0.005), Source::Base);
+    assert_eq!(
+        finer_source(p(3), false, true, 1.0, 0.005),
+        (Source::Base, false)
+    );
 }
 
 #[test]

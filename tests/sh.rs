@@ -559,3 +559,25 @@ fn measure_sh_against_exact_gather_on_bundled_hdris() {
         println!("{row}{abs}|");
     }
 }
+
+/// `bake --irradiance` by default: within 1 % relative L1 of the exact cosine convolution on
+/// the lamp-lit maps where SH order 2 is 11–27 % off (the cube is then the convolution), and
+/// on an open map where SH may hold. Truth is the f64 convolution at every texel.
+#[test]
+fn default_irradiance_is_within_one_percent_of_the_convolution() {
+    for name in ["lab.exr", "studio.exr", "venice.exr"] {
+        let (base, _) = load_cube(&hdri(name), Some(64));
+        let made = irradiance(&Reference::default(), &base, 2, 32, 0.01).unwrap();
+        let lp = cubefilter::plan::irradiance_plan(64, 32, Source::Base)
+            .unwrap()
+            .levels
+            .remove(0);
+        let exact = reference::filter_level(&base, &cube::texel_table(64), &lp, Walk::Regions).0;
+        let truth = cubefilter::measure::metrics::level_metrics(&made.cube, &exact).rel_l1;
+        println!(
+            "{name}: {} cube, true error {truth:.2e}, measured {:?}",
+            made.measured.cube, made.measured
+        );
+        assert!(truth < 0.01, "{name}: {truth}");
+    }
+}

@@ -11,7 +11,7 @@ use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
 use crate::plan::{LevelPlan, Plan, Settings, Source};
-use crate::report::{LevelReport, MeasuredError, Progress};
+use crate::report::{source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
@@ -58,7 +58,7 @@ pub fn bake_measured(
     let mut plan = Plan::first_choice(base.face_size, settings)?;
     let (mut cube, mut reports) = executor.bake_with_progress(base, &plan, progress)?;
     let budget = CHECK_SHARE * plan.expected_taps();
-    let mut history: HashMap<u32, Vec<Source>> = HashMap::new();
+    let mut history: HashMap<u32, Vec<String>> = HashMap::new();
     let mut check: Vec<u32> = plan
         .levels
         .iter()
@@ -87,13 +87,22 @@ pub fn bake_measured(
         let mut refined = Vec::with_capacity(failing.len());
         for (m, bound) in failing {
             let lp = &plan.levels[m as usize];
-            let source = if round == MAX_ROUNDS {
-                Source::Base
+            let (source, moments) = if round == MAX_ROUNDS {
+                (Source::Base, false)
             } else {
-                finer_source(lp.source, bound, target)
+                finer_source(
+                    lp.source,
+                    lp.moments,
+                    settings.moments_apply(),
+                    bound,
+                    target,
+                )
             };
-            history.entry(m).or_default().push(lp.source);
-            refined.push(plan.level_from(m, source));
+            history
+                .entry(m)
+                .or_default()
+                .push(source_label(lp.source, lp.moments));
+            refined.push(plan.level_with_moments(m, source, moments));
         }
         let sub = Plan {
             levels: refined.clone(),
@@ -136,19 +145,34 @@ pub fn bake_measured(
     })
 }
 
-/// The next source for a level whose bound `bound` missed `target`: the pyramid level that the
-/// error's 1/k² fall (a quarter per level finer) brings under the target with a margin, or
-/// the base.
-pub fn finer_source(source: Source, bound: f64, target: f64) -> Source {
-    let Source::Pyramid(p) = source else {
-        return Source::Base;
-    };
-    let ratio = 1.25 * bound / target.max(1e-12);
-    let steps = (ratio.log(4.0).ceil() as u32).max(1);
-    match p.saturating_sub(steps) {
-        0 => Source::Base,
-        q => Source::Pyramid(q),
+/// One step finer on the ladder of sources, each about 4× lower in error than the last: a box
+/// pyramid level to its moments where the kernel allows them (`--moments`' error constant is
+/// a quarter of the box's, for about 1.5× the time), else to the pyramid level below (4× the
+/// taps), the base after pyramid level 1.
+pub fn finer_step(source: Source, moments: bool, moments_apply: bool) -> (Source, bool) {
+    match source {
+        Source::Pyramid(p) if moments_apply && !moments => (Source::Pyramid(p), true),
+        Source::Pyramid(p) if p > 1 => (Source::Pyramid(p - 1), moments),
+        _ => (Source::Base, false),
     }
+}
+
+/// The source for a level whose bound `bound` missed `target`: as many [`finer_step`]s as the
+/// error's fall of about 4× per step needs to bring it under the target. Where the error
+/// falls slower (a sun near the coarse end falls nearer 1/k), the next round's measurement
+/// takes another step.
+pub fn finer_source(
+    source: Source,
+    moments: bool,
+    moments_apply: bool,
+    bound: f64,
+    target: f64,
+) -> (Source, bool) {
+    let ratio = bound / target.max(1e-12);
+    let steps = (ratio.log(4.0).ceil() as u32).max(1);
+    (0..steps).fold((source, moments), |(s, m), _| {
+        finer_step(s, m, moments_apply)
+    })
 }
 
 /// The measured errors of `levels` of `plan` (baked as `cube`), sharing `budget` exact taps.

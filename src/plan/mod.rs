@@ -221,8 +221,21 @@ impl Plan {
     /// and its exact reference): the kernel narrowed for a pyramid source, and the error
     /// model's prediction, as [`Plan::new`] makes them.
     pub fn level_from(&self, m: u32, source: Source) -> LevelPlan {
+        self.level_with_moments(m, source, self.settings.pyramid_moments)
+    }
+
+    /// [`Plan::level_from`], gathering a pyramid source by its moments where `moments` (and
+    /// the kernel allows them: [`Settings::moments_apply`]).
+    pub fn level_with_moments(&self, m: u32, source: Source, moments: bool) -> LevelPlan {
         let count = self.levels.len() as u32;
-        level_plan(self.base_size, &self.settings, m, count, Some(source), 1.0)
+        level_plan(
+            self.base_size,
+            &self.settings,
+            m,
+            count,
+            Some((source, moments)),
+            1.0,
+        )
     }
 
     /// Level `m` as the exact gather makes it: from the base, at the kernel the schedule asks.
@@ -384,7 +397,7 @@ fn level_plan(
     settings: &Settings,
     m: u32,
     count: u32,
-    forced: Option<Source>,
+    forced: Option<(Source, bool)>,
     optimism: f64,
 ) -> LevelPlan {
     let face_size = level_size(base_size, m);
@@ -405,10 +418,8 @@ fn level_plan(
     let half_angle_rad = requested.clamp(min_angle, std::f64::consts::FRAC_PI_2);
     let sigma = kernel_sigma(settings.kernel, half_angle_rad, cosine_power);
     // Whether a pyramid source would be gathered by moments (see `LevelPlan::moments`).
-    let by_moments = settings.pyramid_moments
-        && settings.kernel == Kernel::CosinePower
-        && settings.solid_angle_weighting;
-    let (source, predicted_error) = match forced {
+    let by_moments = settings.moments_apply() && forced.map_or(settings.pyramid_moments, |f| f.1);
+    let (source, predicted_error) = match forced.map(|f| f.0) {
         _ if copy_source => (Source::Base, 0.0),
         Some(Source::Pyramid(p)) => (
             Source::Pyramid(p),

@@ -377,6 +377,12 @@ impl Settings {
         }
     }
 
+    /// Whether a pyramid source can be gathered by its moments under these settings: cosine-
+    /// power lobes weighted by solid angle (`LevelPlan::moments`).
+    pub fn moments_apply(&self) -> bool {
+        self.kernel == Kernel::CosinePower && self.solid_angle_weighting
+    }
+
     /// Checks ranges once, with a message that names the offending value.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Settings(m));

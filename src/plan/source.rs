@@ -44,6 +44,7 @@ pub fn max_pyramid_level(base_size: u32) -> u32 {
 }
 
 /// How much lower than the worst bundled scene's error a measured bake first expects
-/// (`Plan::first_choice`): one pyramid level coarser (the model falls as 1/k², k halving per
-/// level). Scenes that need finer sources are moved there by their measured error.
-pub const FIRST_CHOICE_OPTIMISM: f64 = 16.0;
+/// (`Plan::first_choice`): two to three pyramid levels coarser than the worst-case model (it
+/// falls as 1/k², k halving per level). A level that misses costs a quarter of its finer
+/// bake or less; scenes that need finer sources are moved there by their measured error.
+pub const FIRST_CHOICE_OPTIMISM: f64 = 32.0;
