@@ -14,7 +14,8 @@
 //   taking every WIDE_LANES-th texel of a row, and adds up the parts in workgroup memory. For
 //   wide cones over few output texels: neighbouring lanes load neighbouring texels, and all
 //   cores get work.
-// - `gather_probe`: `gather_wide` over a list of output texels (the accuracy check's exact values).
+// - `gather_probe`, `gather_probe_texel`: `gather_wide` and `gather` over a list of output texels
+//   (the accuracy check's exact values).
 // - `gather_wide_quad`: both at once, a workgroup sharing one 2×2 block's walk. The lanes of
 //   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
 //   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
@@ -628,8 +629,25 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
 // face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
 @group(0) @binding(7) var<storage, read> probe_texels: array<u32>;
 
+// One listed texel per invocation, texels [row_offset, row_offset + row_count) of the list, each
+// walking its own cone as in `gather` (narrow cones, whose rows are short).
+@compute @workgroup_size(64, 1, 1)
+fn gather_probe_texel(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= params.row_count) {
+        return;
+    }
+    let k = gid.x + params.row_offset;
+    let n_dst = params.dst_size;
+    let texel = probe_texels[k];
+    let face = texel / (n_dst * n_dst);
+    let rem = texel % (n_dst * n_dst);
+    let axis = output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
+    finish(k, axis, walked.t0, walked.visited);
+}
+
 // One listed texel per workgroup, texels [row_offset, row_offset + row_count) of the list, each
-// walked as in `gather_wide`.
+// walked as in `gather_wide` (wide cones, whose long rows the lanes share).
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.

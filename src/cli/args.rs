@@ -112,8 +112,11 @@ pub(crate) struct FilterArgs {
     /// instead of as a box average at its centre: 2–6× lower error, about 1.5× the time
     #[arg(long)]
     pub(crate) moments: bool,
-    /// Let the plan choose, per level, the cheapest source whose predicted error
-    /// (solid-angle-weighted relative L1 against exact) is at most E, e.g. 0.005.
+    /// Hold every level's error (solid-angle-weighted relative L1 against the exact gather) to
+    /// at most E, e.g. 0.005, measured on this scene: each level starts on a coarse pyramid
+    /// source, its error is measured by exact gathers at a sample of its texels, and a level
+    /// whose bound misses E is baked again from a finer source (moments, a finer pyramid level,
+    /// the base) until it holds. Also the --irradiance target [default 0.01].
     #[arg(long, value_name = "E")]
     pub(crate) max_error: Option<f64>,
 }
@@ -185,8 +188,11 @@ pub(crate) struct BakeArgs {
     /// Fail on negative input texels instead of setting them to 0.
     #[arg(long)]
     pub(crate) strict: bool,
-    /// Also write diffuse irradiance from spherical harmonics: an E/π cube (multiply by albedo;
-    /// container by extension) and the coefficients as <FILE>.sh.json. One input only.
+    /// Also write diffuse irradiance: an E/π cube (multiply by albedo; container by extension)
+    /// and the spherical-harmonic coefficients as <FILE>.sh.json. The cube is the SH one where
+    /// it is measured within 1 % (or --max-error) of the exact cosine convolution on this
+    /// scene, else the convolution itself; the .sh.json and the report say which, with the
+    /// measured errors. One input only.
     #[arg(long, value_name = "FILE")]
     pub(crate) irradiance: Option<PathBuf>,
     /// Face size of the --irradiance cube [default: 32].

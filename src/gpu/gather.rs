@@ -148,8 +148,9 @@ pub struct GatherPipelines {
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines:
         std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
-    /// `gather_probe` by shader kernel id (the accuracy check, src/gpu/probe.rs).
-    probes: std::sync::Mutex<std::collections::HashMap<u32, wgpu::ComputePipeline>>,
+    /// `gather_probe` (wide) and `gather_probe_texel` by shader kernel id (the accuracy check,
+    /// src/gpu/probe.rs).
+    probes: std::sync::Mutex<std::collections::HashMap<(u32, bool), wgpu::ComputePipeline>>,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -204,9 +205,13 @@ pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
     ),
 ];
 
-/// `gather_probe`, the accuracy check's walk over listed texels: one texel per workgroup of
-/// WIDE_LANES invocations, as `gather_wide`.
-pub const PROBE_ENTRY_POINT: (&str, [u32; 3]) = ("gather_probe", [schedule::WIDE_LANES, 1, 1]);
+/// The accuracy check's walks over listed texels: `gather_probe`, one texel per workgroup of
+/// WIDE_LANES invocations as `gather_wide`; `gather_probe_texel`, one per invocation as
+/// `gather`.
+pub const PROBE_ENTRY_POINTS: [(&str, [u32; 3]); 2] = [
+    ("gather_probe", [schedule::WIDE_LANES, 1, 1]),
+    ("gather_probe_texel", [64, 1, 1]),
+];
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
 /// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
@@ -259,19 +264,26 @@ impl GatherPipelines {
         }
     }
 
-    /// `gather_probe` for shader kernel id `kernel`: compiled on first use, then cached.
-    pub fn probe_pipeline(&self, device: &wgpu::Device, kernel: u32) -> wgpu::ComputePipeline {
+    /// `gather_probe` (`wide`) or `gather_probe_texel` for shader kernel id `kernel`: compiled
+    /// on first use, then cached.
+    pub fn probe_pipeline(
+        &self,
+        device: &wgpu::Device,
+        kernel: u32,
+        wide: bool,
+    ) -> wgpu::ComputePipeline {
         let mut probes = self.probes.lock().expect("pipeline cache poisoned");
         probes
-            .entry(kernel)
+            .entry((kernel, wide))
             .or_insert_with(|| {
+                let entry = PROBE_ENTRY_POINTS[!wide as usize];
                 let options = wgpu::PipelineCompilationOptions {
                     constants: &[("KERNEL", kernel as f64), ("MOMENTS", 0.0)],
                     zero_initialize_workgroup_memory: false,
                 };
-                let label = format!("cubefilter.gather.kernel{kernel}.probe");
+                let label = format!("cubefilter.gather.kernel{kernel}.{}", entry.0);
                 self.layout
-                    .pipeline(device, &label, &self.module, PROBE_ENTRY_POINT.0, options)
+                    .pipeline(device, &label, &self.module, entry.0, options)
             })
             .clone()
     }

@@ -15,6 +15,7 @@ use super::device::{checked, wait_for};
 use super::gather::{
     shader_kernel, walk_chunks, GatherBindings, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK,
     KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE,
+    PROBE_ENTRY_POINTS,
 };
 use super::schedule::{self, Schedule};
 use super::{readback, Gpu, GpuOptions};
@@ -28,6 +29,10 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
         k => k,
     }
 }
+
+/// Cone radius, in source texels at a face centre, from which a probe's lanes share each
+/// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
+const WIDE_RADIUS_TEXELS: f64 = 32.0;
 
 /// Most workgroups one dispatch may have along x (WebGPU's limit).
 const MAX_GROUPS: u32 = 65535;
@@ -101,10 +106,20 @@ impl Gpu {
         options: &GpuOptions,
     ) -> ProbeWork {
         let count = texels.len() as u32;
-        let (chunk_taps, chunks) = walk_chunks(self, lp, false, Schedule::Wide);
-        let per_texel = schedule::estimated_visits(lp, false, Schedule::Wide) / chunks as f64;
+        // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
+        // long rows among a workgroup's lanes.
+        let wide = lp.box_radius_texels >= WIDE_RADIUS_TEXELS;
+        let schedule = if wide {
+            Schedule::Wide
+        } else {
+            Schedule::PerTexel
+        };
+        let (chunk_taps, chunks) = walk_chunks(self, lp, false, schedule);
+        let per_texel = schedule::estimated_visits(lp, false, schedule) / chunks as f64;
+        // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
+        let group = if wide { 1 } else { PROBE_ENTRY_POINTS[1].1[0] };
         let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
-            .clamp(1, count.min(MAX_GROUPS));
+            .clamp(1, count.min(MAX_GROUPS * group));
         let tiles = count.div_ceil(per_tile);
         let level = GatherParams {
             chunk_taps,
@@ -131,7 +146,7 @@ impl Gpu {
                 let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
                 bytes[at..at + std::mem::size_of::<GatherParams>()]
                     .copy_from_slice(bytemuck::bytes_of(&p));
-                items.push((at as u32, p.row_count));
+                items.push((at as u32, p.row_count.div_ceil(group)));
             }
         }
         let storage = |label: &str, size: u64| {
@@ -176,7 +191,9 @@ impl Gpu {
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
-            pipeline: self.gather.probe_pipeline(&self.device, probe_kernel(lp)),
+            pipeline: self
+                .gather
+                .probe_pipeline(&self.device, probe_kernel(lp), wide),
             bind_group,
             items,
             item_visits: per_texel * per_tile as f64,

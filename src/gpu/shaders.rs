@@ -33,11 +33,11 @@ pub fn entry_points() -> Vec<(&'static str, &'static str, [u32; 3])> {
             .iter()
             .map(|e| ("gather", e.0, e.2)),
     );
-    all.push((
-        "gather",
-        super::gather::PROBE_ENTRY_POINT.0,
-        super::gather::PROBE_ENTRY_POINT.1,
-    ));
+    all.extend(
+        super::gather::PROBE_ENTRY_POINTS
+            .iter()
+            .map(|e| ("gather", e.0, e.1)),
+    );
     all.extend(
         super::weight::ENTRY_POINTS
             .iter()

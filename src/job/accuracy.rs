@@ -6,6 +6,9 @@
 //! holds (the base, where nothing coarser does): no level is left above E.
 
 use std::collections::HashMap;
+use std::time::Instant;
+
+use serde::Serialize;
 
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
@@ -15,16 +18,18 @@ use crate::report::{source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
-pub const MIN_SAMPLES: usize = 48;
+pub const MIN_SAMPLES: usize = 32;
 /// Most texels one level is checked at.
 pub const MAX_SAMPLES: usize = 4096;
 /// Exact taps the check may spend: this share of the bake's expected taps…
 pub const CHECK_SHARE: f64 = 0.1;
 /// …or this many, whichever is more (a few tens of milliseconds on lavapipe).
-pub const CHECK_FLOOR_TAPS: f64 = 2e7;
-/// Share of the sampling density spread by solid angle alone; the rest follows the level's
-/// energy (so that a sun's neighbourhood is always sampled).
-const UNIFORM_SHARE: f64 = 0.3;
+pub const CHECK_FLOOR_TAPS: f64 = 6e6;
+/// Shares of the sampling density that follow the level's energy (its largest over each 3×3
+/// block: a sun's neighbourhood is always sampled) and its steepness (the energy's range over
+/// each 3×3 block: where a source that misplaces a sun errs most); the rest is spread by solid
+/// angle alone.
+const ENERGY_SHARE: f64 = 0.35;
 /// Standard errors added to the estimate for its bound.
 const BOUND_SIGMAS: f64 = 2.0;
 /// Rounds of refinement before the levels still above the target go to the base.
@@ -40,6 +45,23 @@ pub struct Measured {
     pub cube: Cubemap,
     /// Per level: the executor's report, with `measured_error`, `energy` and `unsampled`.
     pub reports: Vec<LevelReport>,
+    /// What the check cost.
+    pub cost: CheckCost,
+}
+
+/// What measuring and refining a bake cost, beside the bake itself.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct CheckCost {
+    /// Wall time of the first bake, milliseconds.
+    pub bake_milliseconds: f64,
+    /// Wall time of the checks (exact gathers at the samples, and the estimates).
+    pub check_milliseconds: f64,
+    /// Wall time of the levels baked again from finer sources.
+    pub refine_milliseconds: f64,
+    /// Rounds of refinement (0 where the first choice held).
+    pub rounds: u32,
+    /// Expected exact taps of the checks.
+    pub check_taps: f64,
 }
 
 /// Whether a level is an approximation the check measures: gathered, from a pyramid level.
@@ -56,7 +78,10 @@ pub fn bake_measured(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Measured> {
     let mut plan = Plan::first_choice(base.face_size, settings)?;
+    let mut cost = CheckCost::default();
+    let started = Instant::now();
     let (mut cube, mut reports) = executor.bake_with_progress(base, &plan, progress)?;
+    cost.bake_milliseconds = ms_since(started);
     let budget = CHECK_SHARE * plan.expected_taps();
     let mut history: HashMap<u32, Vec<String>> = HashMap::new();
     let mut check: Vec<u32> = plan
@@ -66,7 +91,10 @@ pub fn bake_measured(
         .map(|l| l.level)
         .collect();
     for round in 0..=MAX_ROUNDS {
+        let started = Instant::now();
         let measured = measure_levels(executor, base, &plan, &cube, &check, budget, round)?;
+        cost.check_milliseconds += ms_since(started);
+        cost.check_taps += measured.iter().map(|m| m.exact_taps).sum::<f64>();
         let mut failing = Vec::new();
         for (m, error) in check.iter().zip(measured) {
             let refined_from = history.get(m).cloned().unwrap_or_default();
@@ -108,7 +136,10 @@ pub fn bake_measured(
             levels: refined.clone(),
             ..plan.clone()
         };
+        let started = Instant::now();
         let (again, again_reports) = executor.bake_with_progress(base, &sub, progress)?;
+        cost.refine_milliseconds += ms_since(started);
+        cost.rounds += 1;
         for ((lp, level), report) in refined.iter().zip(again.levels).zip(again_reports) {
             cube.levels[lp.level as usize] = level;
             reports[lp.level as usize] = report;
@@ -142,7 +173,12 @@ pub fn bake_measured(
         plan,
         cube,
         reports,
+        cost,
     })
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// One step finer on the ladder of sources, each about 4× lower in error than the last: a box
@@ -231,25 +267,19 @@ pub struct Sample {
 impl Sample {
     /// Draws texels of `level` (baked) to compare with its exact gather `lp`, as many as
     /// `budget` exact taps allow within [`MIN_SAMPLES`]..=[`MAX_SAMPLES`]: every texel where
-    /// they are fewer or cheap enough, else a systematic sample from the density
-    /// q ∝ (1 − u)·Ω·E + u·Ω (E the level's RGB sum, its largest over each 3×3 block, u =
-    /// UNIFORM_SHARE). Edge-fixup levels are sampled off the fixup band, which the gather
-    /// alone does not make.
+    /// they are fewer or cheap enough, else a systematic sample from a density mixing the
+    /// texels' solid angles, their energy and its steepness (`density`). Edge-fixup levels are
+    /// sampled off the fixup band, which the gather alone does not make.
     pub fn draw(level: &CubeLevel, lp: &LevelPlan, budget: f64, seed: u64) -> Sample {
         let n = level.face_size;
+        let omega = face_solid_angles(n);
+        let nn = (n * n) as usize;
         let total = FACES * (n * n) as usize;
         let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
         if total <= want.max(MIN_SAMPLES) {
             return Sample {
                 texels: (0..total as u32).collect(),
-                draws: (0..total)
-                    .map(|i| {
-                        (
-                            i,
-                            cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n),
-                        )
-                    })
-                    .collect(),
+                draws: (0..total).map(|i| (i, omega[i % nn])).collect(),
                 all: true,
                 taps: total as f64 * lp.expected_taps,
             };
@@ -260,7 +290,7 @@ impl Sample {
         } else {
             0
         };
-        let q = density(level, band);
+        let q = density(level, band, &omega);
         let mut texels = Vec::with_capacity(count);
         let mut index_of: HashMap<u32, usize> = HashMap::new();
         let mut draws = Vec::with_capacity(count);
@@ -278,7 +308,7 @@ impl Sample {
                 texels.push(t);
                 texels.len() - 1
             });
-            let omega = cube::texel_solid_angle(t % n, t / n % n, n);
+            let omega = omega[t as usize % nn];
             draws.push((at, omega / (count as f64 * q[i])));
             u += 1.0 / count as f64;
         }
@@ -293,6 +323,8 @@ impl Sample {
     /// The measured error of `level` (baked) given the exact values of the sample's texels.
     pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
         let n = level.face_size;
+        let omega = face_solid_angles(n);
+        let nn = (n * n) as usize;
         let l1 = |t: &[f32; 4]| (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
         let diff = |t: &[f32; 4], e: &[f32; 3]| {
             (0..3)
@@ -313,7 +345,7 @@ impl Sample {
             }
             let (mut num, mut den) = (0.0, 0.0);
             for (i, (b, x)) in level.texels.iter().zip(&e.texels).enumerate() {
-                let w = cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n);
+                let w = omega[i % nn];
                 num += w * diff(b, &[x[0], x[1], x[2]]);
                 den += w * l1(x);
             }
@@ -323,7 +355,7 @@ impl Sample {
                 .texels
                 .iter()
                 .enumerate()
-                .map(|(i, t)| cube::texel_solid_angle(i as u32 % n, i as u32 / n % n, n) * l1(t))
+                .map(|(i, t)| omega[i % nn] * l1(t))
                 .sum();
             let ys: Vec<f64> = self
                 .draws
@@ -351,7 +383,7 @@ impl Sample {
 }
 
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band).
-fn density(level: &CubeLevel, band: u32) -> Vec<f64> {
+fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     let n = level.face_size;
     let nn = (n * n) as usize;
     let inside = |x: u32, y: u32| x >= band && y >= band && x < n - band && y < n - band;
@@ -361,35 +393,45 @@ fn density(level: &CubeLevel, band: u32) -> Vec<f64> {
     };
     let mut spread = vec![0.0; level.texels.len()];
     let mut dense = vec![0.0; level.texels.len()];
+    let mut steep = vec![0.0; level.texels.len()];
     for face in 0..FACES {
         for y in 0..n {
             for x in 0..n {
                 if !inside(x, y) {
                     continue;
                 }
-                let mut e = 0.0f64;
+                let (mut hi, mut lo) = (0.0f64, f64::INFINITY);
                 for yy in y.saturating_sub(1)..(y + 2).min(n) {
                     for xx in x.saturating_sub(1)..(x + 2).min(n) {
-                        e = e.max(energy(face * nn + (yy * n + xx) as usize));
+                        let e = energy(face * nn + (yy * n + xx) as usize);
+                        hi = hi.max(e);
+                        lo = lo.min(e);
                     }
                 }
                 let i = face * nn + (y * n + x) as usize;
-                let omega = cube::texel_solid_angle(x, y, n);
-                spread[i] = omega;
-                dense[i] = omega * e;
+                let w = omega[(y * n + x) as usize];
+                spread[i] = w;
+                dense[i] = w * hi;
+                steep[i] = w * (hi - lo);
             }
         }
     }
-    let (s, d) = (spread.iter().sum::<f64>(), dense.iter().sum::<f64>());
-    spread
-        .iter()
-        .zip(&dense)
-        .map(|(a, b)| {
+    let total = |v: &[f64]| v.iter().sum::<f64>();
+    let (s, d, g) = (total(&spread), total(&dense), total(&steep));
+    // Shares of the three densities, those with nothing to follow given to the solid angle.
+    let share_d = if d > 0.0 { ENERGY_SHARE } else { 0.0 };
+    let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
+    let share_s = 1.0 - share_d - share_g;
+    (0..spread.len())
+        .map(|i| {
+            let mut q = share_s * spread[i] / s;
             if d > 0.0 {
-                UNIFORM_SHARE * a / s + (1.0 - UNIFORM_SHARE) * b / d
-            } else {
-                a / s
+                q += share_d * dense[i] / d;
             }
+            if g > 0.0 {
+                q += share_g * steep[i] / g;
+            }
+            q
         })
         .collect()
 }
@@ -400,6 +442,13 @@ fn splitmix(seed: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// Solid angles of one face's texels, row-major (the same on every face).
+fn face_solid_angles(n: u32) -> Vec<f64> {
+    (0..n * n)
+        .map(|k| cube::texel_solid_angle(k % n, k / n, n))
+        .collect()
 }
 
 /// Solid-angle mean of a level's RGB sum.

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::accuracy::{bake_measured, Measured};
+use super::accuracy::{bake_measured, CheckCost, Measured};
 use super::input::{InputReport, FACE_PATTERN};
 use super::irradiance::{
     irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
@@ -241,6 +241,8 @@ pub struct BakeReport {
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake and the encoding of its outputs, milliseconds.
     pub total_milliseconds: f64,
+    /// The accuracy check: the first bake, the checks and the refinement, timed.
+    pub check: CheckCost,
     /// `--irradiance`: which cube was written and its error measured on this scene.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub irradiance: Option<IrradianceMeasured>,
@@ -311,6 +313,7 @@ pub fn bake_one(
         plan,
         cube,
         reports: levels,
+        cost: check,
     } = bake_measured(executor, &base, settings, &mut |p| match p {
         Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
         Progress::Level(l) => events(BakeEvent::Level(l)),
@@ -352,6 +355,7 @@ pub fn bake_one(
         plan,
         levels,
         total_milliseconds: total_ms,
+        check,
         irradiance: irradiance_measured,
     };
     staged.push(stage_bytes(

@@ -183,6 +183,7 @@ pub fn run(
             plan,
             cube,
             reports,
+            ..
         } = bake_measured(executor, base, s, &mut |_| {})?;
         let ms = start.elapsed().as_secs_f64() * 1e3;
         let reference = exact.get_or_insert_with(|| cube.clone());
