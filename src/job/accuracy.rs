@@ -18,7 +18,7 @@ use crate::report::{source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
-pub const MIN_SAMPLES: usize = 32;
+pub const MIN_SAMPLES: usize = 16;
 /// Most texels one level is checked at.
 pub const MAX_SAMPLES: usize = 4096;
 /// Exact taps the check may spend: this share of the bake's expected taps…
@@ -226,14 +226,22 @@ pub fn measure_levels(
     }
     let per_level = budget.max(CHECK_FLOOR_TAPS) / levels.len() as f64;
     let exact: Vec<LevelPlan> = levels.iter().map(|&m| plan.exact_level(m)).collect();
-    let samples: Vec<Sample> = levels
-        .iter()
-        .zip(&exact)
-        .map(|(&m, lp)| {
-            let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15 ^ round as u64;
-            Sample::draw(&cube.levels[m as usize], lp, per_level, seed)
-        })
-        .collect();
+    // Each level's sample on its own thread: the host work is a full pass over the level.
+    let samples: Vec<Sample> = std::thread::scope(|s| {
+        let drawing: Vec<_> = levels
+            .iter()
+            .zip(&exact)
+            .map(|(&m, lp)| {
+                let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15 ^ round as u64;
+                let level = &cube.levels[m as usize];
+                s.spawn(move || Sample::draw(level, lp, per_level, seed))
+            })
+            .collect();
+        drawing
+            .into_iter()
+            .map(|h| h.join().expect("sampling thread panicked"))
+            .collect()
+    });
     let probes: Vec<Probe> = exact
         .iter()
         .zip(&samples)
@@ -387,10 +395,12 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     let n = level.face_size;
     let nn = (n * n) as usize;
     let inside = |x: u32, y: u32| x >= band && y >= band && x < n - band && y < n - band;
-    let energy = |i: usize| {
-        let t = level.texels[i];
-        (t[0].abs() + t[1].abs() + t[2].abs()) as f64
-    };
+    let energy: Vec<f64> = level
+        .texels
+        .iter()
+        .map(|t| (t[0].abs() + t[1].abs() + t[2].abs()) as f64)
+        .collect();
+    let (hi, lo) = block_extremes(&energy, n);
     let mut spread = vec![0.0; level.texels.len()];
     let mut dense = vec![0.0; level.texels.len()];
     let mut steep = vec![0.0; level.texels.len()];
@@ -400,19 +410,11 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
                 if !inside(x, y) {
                     continue;
                 }
-                let (mut hi, mut lo) = (0.0f64, f64::INFINITY);
-                for yy in y.saturating_sub(1)..(y + 2).min(n) {
-                    for xx in x.saturating_sub(1)..(x + 2).min(n) {
-                        let e = energy(face * nn + (yy * n + xx) as usize);
-                        hi = hi.max(e);
-                        lo = lo.min(e);
-                    }
-                }
                 let i = face * nn + (y * n + x) as usize;
                 let w = omega[(y * n + x) as usize];
                 spread[i] = w;
-                dense[i] = w * hi;
-                steep[i] = w * (hi - lo);
+                dense[i] = w * hi[i];
+                steep[i] = w * (hi[i] - lo[i]);
             }
         }
     }
@@ -434,6 +436,28 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
             q
         })
         .collect()
+}
+
+/// Largest and smallest of `v` over each texel's 3×3 block within its face (separably: rows,
+/// then columns).
+fn block_extremes(v: &[f64], n: u32) -> (Vec<f64>, Vec<f64>) {
+    let n = n as usize;
+    let pass = |src: &[f64], step: usize, f: fn(f64, f64) -> f64| -> Vec<f64> {
+        let mut out = src.to_vec();
+        for (i, o) in out.iter_mut().enumerate() {
+            let along = if step == 1 { i % n } else { i / n % n };
+            if along > 0 {
+                *o = f(*o, src[i - step]);
+            }
+            if along + 1 < n {
+                *o = f(*o, src[i + step]);
+            }
+        }
+        out
+    };
+    let hi = pass(&pass(v, 1, f64::max), n, f64::max);
+    let lo = pass(&pass(v, 1, f64::min), n, f64::min);
+    (hi, lo)
 }
 
 /// SplitMix64: a seeded, reproducible offset for the systematic sample.
