@@ -10,10 +10,11 @@ use clap::Parser;
 use cli::args::{Cli, Command};
 
 fn main() -> ExitCode {
+    let origin = std::time::Instant::now();
     quiet_device_select();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bake(a) => cli::bake::run_bake(a),
+        Command::Bake(a) => cli::bake::run_bake(a, origin),
         Command::Bench(a) => cli::measure::run_bench(a),
         Command::Tradeoff(a) => cli::measure::run_tradeoff(a),
         Command::Preview(a) => cli::preview::run_preview(a),

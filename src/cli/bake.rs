@@ -1,12 +1,14 @@
 //! `cubefilter bake`: flags to job options, a progress bar, the printed result.
 use std::io::IsTerminal;
 use std::path::Path;
+use std::time::Instant;
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{GpuOptions, MemoryPlan};
 use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
 use cubefilter::job::{
-    self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, OutputOptions,
+    self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, Loaded, OutputOptions,
+    Timings,
 };
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::report::{level_table, LevelReport};
@@ -76,7 +78,8 @@ impl Feedback {
     }
 }
 
-pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
+/// `origin`: when the process started, where its whole-process timings start.
+pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     check_flags(&args.filter, FilterUse::Bake)?;
     let settings = settings(&args.filter);
     settings.validate()?;
@@ -134,11 +137,22 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
     if let [job] = &jobs[..] {
         // A bad header fails before a device is opened; the plan's device and host memory are
         // checked before any pixel is decoded or resampled.
-        job::input::probe_input(&job.input, &load)?;
-        let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
-        job::memory::preflight(&job.input, &load, &settings, executor.as_ref())?;
-        let input = job::load_input_with(&job.input, &load)?;
-        let created = job::bake::prepare_directories(&jobs)?;
+        let mut timings = Timings::since(origin);
+        timings.record("start", origin.elapsed().as_secs_f64() * 1e3);
+        timings.time("probe", || job::input::probe_input(&job.input, &load))?;
+        let executor = timings.time("device", || {
+            executor(args.backend, gpu_options, gpu_flag.as_deref())
+        })?;
+        timings.time("preflight", || {
+            job::memory::preflight(&job.input, &load, &settings, executor.as_ref())
+        })?;
+        let (base, report) = job::load_input_timed(&job.input, &load, &mut timings)?;
+        let created = timings.time("directories", || job::bake::prepare_directories(&jobs))?;
+        let input = Loaded {
+            base,
+            report,
+            timings,
+        };
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
             size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
@@ -169,9 +183,20 @@ fn bake_all(
 ) -> Result<()> {
     let mut failed = Vec::new();
     for job in jobs {
-        let result = job::memory::preflight(&job.input, load, ctx.settings, executor)
-            .and_then(|_| job::load_input_with(&job.input, load))
-            .and_then(|input| bake_and_print(job, input, executor, ctx, None));
+        let mut timings = Timings::default();
+        let result = timings
+            .time("preflight", || {
+                job::memory::preflight(&job.input, load, ctx.settings, executor)
+            })
+            .and_then(|_| job::load_input_timed(&job.input, load, &mut timings))
+            .and_then(|(base, report)| {
+                let input = Loaded {
+                    base,
+                    report,
+                    timings,
+                };
+                bake_and_print(job, input, executor, ctx, None)
+            });
         if let Err(e) = result {
             eprintln!("error: {}: {e}", job.input.display());
             failed.push(job.input.display().to_string());
@@ -328,13 +353,13 @@ struct BakeContext<'a> {
 /// Bakes one loaded input through the job layer, with a progress bar, and prints the result.
 fn bake_and_print(
     job: &BakeJob,
-    input: (cubefilter::CubeLevel, job::InputReport),
+    input: Loaded,
     executor: &dyn Executor,
     ctx: &BakeContext,
     irradiance: Option<&IrradianceOptions>,
 ) -> Result<()> {
-    let s = input.1.sanitize;
-    let face_size = input.0.face_size;
+    let s = input.report.sanitize;
+    let face_size = input.base.face_size;
     let mut feedback: Option<Feedback> = None;
     let outcome = job::bake_one(
         job,
@@ -382,6 +407,7 @@ fn bake_and_print(
         );
     }
     print!("{}", level_table(&report.levels));
+    println!("{}", report.timings.summary());
     println!(
         "wrote {} ({}, {} levels) in {:.0} ms on {}",
         job.output.display(),

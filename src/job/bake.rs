@@ -13,6 +13,7 @@ use super::output::{
     Container, OutputOptions, OutputReport,
 };
 use super::paths::{check_output_paths, check_paths, sh_json_path};
+use super::timing::Timings;
 use crate::exec::Executor;
 use crate::io;
 use crate::plan::{Plan, RoughnessContract, Settings};
@@ -238,6 +239,9 @@ pub struct BakeReport {
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake and the encoding of its outputs, milliseconds.
     pub total_milliseconds: f64,
+    /// Where the whole run's time went, stage by stage (see [`Timings`]); its total runs from
+    /// the start the caller gave (the process's, for the CLI) to the report.
+    pub timings: Timings,
 }
 
 /// What [`bake_one`] tells its caller as it goes.
@@ -269,47 +273,87 @@ pub struct BakeOutcome {
     pub irradiance: Option<(PathBuf, PathBuf)>,
 }
 
+/// A loaded input with the timings of its run so far (the stages before the bake: probe,
+/// device, decode, resample, …). A `(CubeLevel, InputReport)` is one whose run starts now.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The base cube.
+    pub base: CubeLevel,
+    /// What was read, and what sanitizing changed.
+    pub report: InputReport,
+    /// The stages so far; the bake adds its own and the total.
+    pub timings: Timings,
+}
+
+impl From<(CubeLevel, InputReport)> for Loaded {
+    fn from((base, report): (CubeLevel, InputReport)) -> Loaded {
+        Loaded {
+            base,
+            report,
+            timings: Timings::default(),
+        }
+    }
+}
+
 /// Bakes and writes one loaded input. Every output (cube, previews, report, irradiance) is
 /// staged first and renamed into place together, so a failure anywhere leaves none of them.
 pub fn bake_one(
     job: &BakeJob,
-    (base, input_report): (CubeLevel, InputReport),
+    input: impl Into<Loaded>,
     executor: &dyn Executor,
     settings: &Settings,
     outputs: &OutputOptions,
     irradiance_options: Option<&IrradianceOptions>,
     events: &mut dyn FnMut(BakeEvent),
 ) -> Result<BakeOutcome> {
+    let Loaded {
+        base,
+        report: input_report,
+        mut timings,
+    } = input.into();
     if let Some(irr) = irradiance_options {
         irr.validate()?;
     }
     let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
     // Again, for embedders that did not plan the job, with the face files actually read.
-    check_paths(
-        std::slice::from_ref(job),
-        irradiance_path,
-        outputs.png,
-        |job| match &input_report.face_files[..] {
-            [] => vec![job.input.clone()],
-            files => files.iter().map(PathBuf::from).collect(),
-        },
-    )?;
-    let plan = Plan::new(base.face_size, settings)?;
+    let plan = timings.time("plan", || {
+        check_paths(
+            std::slice::from_ref(job),
+            irradiance_path,
+            outputs.png,
+            |job| match &input_report.face_files[..] {
+                [] => vec![job.input.clone()],
+                files => files.iter().map(PathBuf::from).collect(),
+            },
+        )?;
+        Plan::new(base.face_size, settings)
+    })?;
     let name = executor.name();
     events(BakeEvent::Start {
         plan: &plan,
         executor: &name,
     });
     let start = Instant::now();
-    let (cube, levels) = executor.bake_with_progress(&base, &plan, &mut |p| match p {
-        Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
-        Progress::Level(l) => events(BakeEvent::Level(l)),
+    let (cube, levels) = timings.time("bake", || {
+        executor.bake_with_progress(&base, &plan, &mut |p| match p {
+            Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
+            Progress::Level(l) => events(BakeEvent::Level(l)),
+        })
     })?;
     let mut outputs = outputs.clone();
     outputs.key_values = plan_key_values(&plan, &job.output)?;
     outputs.level_captions = level_captions(&plan);
-    let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;
+    let (mut staged, encoded) =
+        timings.time("encode", || stage_outputs(&job.output, &cube, &outputs))?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    // Staged before the report, so that the report's timings include it.
+    let irradiance_staged = match irradiance_options {
+        Some(irr) => Some(timings.time("irradiance", || {
+            staged_irradiance(executor, &base, irr, &outputs)
+        })?),
+        None => None,
+    };
+    timings.finish();
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: name,
@@ -322,35 +366,56 @@ pub fn bake_one(
         plan,
         levels,
         total_milliseconds: total_ms,
+        timings,
     };
     staged.push(stage_bytes(
         &job.report,
         &pretty_json(&report, &job.report)?,
     )?);
-    let irradiance_paths = match irradiance_options {
-        Some(irr) => {
-            let mut created = CreatedDirs::default();
-            created.create_parent(&irr.path)?;
-            match stage_irradiance(executor, &base, irr, &outputs) {
-                Ok((files, sh_path)) => {
-                    staged.extend(files);
-                    Some((irr.path.clone(), sh_path, created))
-                }
-                Err(e) => {
-                    created.remove_empty();
-                    return Err(e);
-                }
-            }
+    commit(staged, irradiance_staged, report)
+}
+
+/// The irradiance outputs staged, with the directory made for them.
+type IrradianceStaged = (Vec<io::StagedFile>, PathBuf, PathBuf, CreatedDirs);
+
+/// [`stage_irradiance`] in the irradiance file's directory, created where missing (and taken
+/// away again if staging fails).
+fn staged_irradiance(
+    executor: &dyn Executor,
+    base: &CubeLevel,
+    irr: &IrradianceOptions,
+    outputs: &OutputOptions,
+) -> Result<IrradianceStaged> {
+    let mut created = CreatedDirs::default();
+    created.create_parent(&irr.path)?;
+    match stage_irradiance(executor, base, irr, outputs) {
+        Ok((files, sh_path)) => Ok((files, irr.path.clone(), sh_path, created)),
+        Err(e) => {
+            created.remove_empty();
+            Err(e)
         }
-        None => None,
-    };
+    }
+}
+
+/// Renames every staged file into place together.
+fn commit(
+    mut staged: Vec<io::StagedFile>,
+    irradiance: Option<IrradianceStaged>,
+    report: BakeReport,
+) -> Result<BakeOutcome> {
+    let mut created_dirs = None;
+    let mut irradiance_paths = None;
+    if let Some((files, cube, sh, created)) = irradiance {
+        staged.extend(files);
+        created_dirs = Some(created);
+        irradiance_paths = Some((cube, sh));
+    }
     if let Err(e) = io::commit_all(staged) {
-        if let Some((_, _, created)) = irradiance_paths {
+        if let Some(created) = created_dirs {
             created.remove_empty();
         }
         return Err(e);
     }
-    let irradiance_paths = irradiance_paths.map(|(cube, sh, _)| (cube, sh));
     Ok(BakeOutcome {
         report,
         irradiance: irradiance_paths,

@@ -8,6 +8,8 @@ use serde::Serialize;
 use crate::io::{self, FileKind, Image, LatLongConvention, Layout, SanitizeOptions, SanitizeStats};
 use crate::{CubeLevel, Error, Result};
 
+use super::timing::Timings;
+
 /// The placeholder that makes an input path name six face files, one per face.
 pub const FACE_PATTERN: &str = "{face}";
 
@@ -102,17 +104,27 @@ pub fn load_input(
 
 /// [`load_input`] with every option.
 pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, InputReport)> {
+    load_input_timed(path, opts, &mut Timings::default())
+}
+
+/// [`load_input_with`], timing its stages into `timings`: "decode" (reading the file),
+/// "sanitize", and "resample" (a lat-long map to a cube, or tiles cut out of an image).
+pub fn load_input_timed(
+    path: &Path,
+    opts: &LoadOptions,
+    timings: &mut Timings,
+) -> Result<(CubeLevel, InputReport)> {
     // What the headers can refuse (sizes, layouts, the options that do not apply) is refused
     // there, by the same checks a dry run makes.
     probe_input(path, opts)?;
     if is_face_pattern(path) {
-        return load_faces(path, opts);
+        return timings.time("decode", || load_faces(path, opts));
     }
     let kind = FileKind::of(path)?;
     if kind.is_cube() {
-        let mut cube = io::read_cube(path)?;
+        let mut cube = timings.time("decode", || io::read_cube(path))?;
         let n = cube.face_size;
-        let stats = sanitize_cube(&mut cube, &opts.sanitize)?;
+        let stats = timings.time("sanitize", || sanitize_cube(&mut cube, &opts.sanitize))?;
         let report = InputReport {
             path: path.display().to_string(),
             kind: kind_name(kind).into(),
@@ -127,7 +139,7 @@ pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, In
         return Ok((cube, report));
     }
 
-    let mut image = io::read_image(path)?;
+    let mut image = timings.time("decode", || io::read_image(path))?;
     let layout = match opts.layout {
         Some(layout) => {
             layout.face_size_of(image.width, image.height)?;
@@ -137,16 +149,18 @@ pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, In
     };
     let (cube, stats) = match layout {
         Layout::LatLong => {
-            let stats = io::sanitize(&mut image, &opts.sanitize)?;
+            let stats = timings.time("sanitize", || io::sanitize(&mut image, &opts.sanitize))?;
             let n = opts.face_size.unwrap_or((image.height / 2).max(1));
-            let cube = io::latlong_to_cube_with(&image, n, opts.latlong_convention);
+            let cube = timings.time("resample", || {
+                io::latlong_to_cube_with(&image, n, opts.latlong_convention)
+            });
             (cube, stats)
         }
         tiled => {
             // Cut first, then sanitize: unused tiles are not part of the environment, and their
             // contents should not be counted in the report.
-            let mut cube = io::image_to_cube(&image, tiled)?;
-            let stats = sanitize_cube(&mut cube, &opts.sanitize)?;
+            let mut cube = timings.time("resample", || io::image_to_cube(&image, tiled))?;
+            let stats = timings.time("sanitize", || sanitize_cube(&mut cube, &opts.sanitize))?;
             (cube, stats)
         }
     };

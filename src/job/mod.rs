@@ -11,15 +11,19 @@ pub mod irradiance;
 pub mod memory;
 pub mod output;
 pub mod paths;
+pub mod timing;
 pub mod tradeoff;
 
 use std::path::Path;
 
 pub use backend::{executor, Backend};
-pub use bake::{bake_one, plan_jobs, BakeEvent, BakeJob, BakeOutcome, BakeReport, Destinations};
-pub use input::{load_input, load_input_with, InputReport, LoadOptions};
+pub use bake::{
+    bake_one, plan_jobs, BakeEvent, BakeJob, BakeOutcome, BakeReport, Destinations, Loaded,
+};
+pub use input::{load_input, load_input_timed, load_input_with, InputReport, LoadOptions};
 pub use irradiance::IrradianceOptions;
 pub use output::{Container, OutputOptions};
+pub use timing::Timings;
 
 use crate::exec::Executor;
 use crate::io::SanitizeOptions;
