@@ -135,24 +135,18 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         clamp: args.clamp,
     };
     if let [job] = &jobs[..] {
-        // A bad header fails before a device is opened; the plan's device and host memory are
-        // checked before any pixel is decoded or resampled.
+        // A bad header fails before a device is opened, and the host memory is checked before
+        // any pixel is decoded; the device opens and builds the plan's pipelines on another
+        // thread while the input loads and resamples.
         let mut timings = Timings::since(origin);
         timings.record("start", origin.elapsed().as_secs_f64() * 1e3);
-        timings.time("probe", || job::input::probe_input(&job.input, &load))?;
-        let executor = timings.time("device", || {
-            executor(args.backend, gpu_options, gpu_flag.as_deref())
-        })?;
-        timings.time("preflight", || {
-            job::memory::preflight(&job.input, &load, &settings, executor.as_ref())
-        })?;
-        let (base, report) = job::load_input_timed(&job.input, &load, &mut timings)?;
-        let created = timings.time("directories", || job::bake::prepare_directories(&jobs))?;
-        let input = Loaded {
-            base,
-            report,
-            timings,
-        };
+        let open = || executor(args.backend, gpu_options, gpu_flag.as_deref());
+        let cpu = args.backend == BackendArg::Cpu;
+        let (executor, mut input) =
+            job::open_while_loading(open, &job.input, &load, &settings, cpu, timings)?;
+        let created = input
+            .timings
+            .time("directories", || job::bake::prepare_directories(&jobs))?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
             size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
@@ -188,6 +182,9 @@ fn bake_all(
             .time("preflight", || {
                 job::memory::preflight(&job.input, load, ctx.settings, executor)
             })
+            .and_then(|shape| Plan::new(shape.face_size, ctx.settings))
+            // Builds only what an earlier input's plan did not.
+            .and_then(|plan| timings.time("pipelines", || executor.prepare(&plan)))
             .and_then(|_| job::load_input_timed(&job.input, load, &mut timings))
             .and_then(|(base, report)| {
                 let input = Loaded {

@@ -73,7 +73,7 @@ pub(crate) fn executor(
     backend: values::BackendArg,
     options: GpuOptions,
     gpu_flag: Option<&str>,
-) -> Result<Box<dyn Executor>> {
+) -> Result<Box<dyn Executor + Send>> {
     let backend = match (backend, gpu_flag) {
         (values::BackendArg::Auto, Some(_)) => Backend::Gpu,
         (b, _) => b.into(),

@@ -114,7 +114,7 @@ impl Passes for GpuPasses<'_> {
 
     fn fixup(&mut self, level: &mut wgpu::Buffer, lp: &LevelPlan) -> Result<()> {
         let g = self.gpu;
-        g.fixup
+        g.fixup_pipelines()
             .apply(&g.device, &g.queue, level, lp.face_size, &lp.fixup)
     }
 

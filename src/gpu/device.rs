@@ -55,10 +55,16 @@ pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::Ad
                 })?
         }
     };
+    // Pipeline caches where the adapter has them and the disk cache is on (see pipeline_cache).
+    let features = if super::pipeline_cache::directory().is_some() {
+        adapter.features() & wgpu::Features::PIPELINE_CACHE
+    } else {
+        wgpu::Features::empty()
+    };
     let (device, queue) = adapter
         .request_device(&wgpu::DeviceDescriptor {
             label: Some("cubefilter.device"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             // The adapter's own limits: large cubes need big storage buffers.
             required_limits: adapter.limits(),
             ..Default::default()
@@ -148,7 +154,7 @@ impl PassLayout {
             module,
             entry_point: Some(entry),
             compilation_options: options,
-            cache: None,
+            cache: super::pipeline_cache::of(device).as_ref(),
         })
     }
 }

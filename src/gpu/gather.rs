@@ -142,7 +142,7 @@ pub const PARAMS_STRIDE: u64 = 256;
 /// The gather's layout and one pipeline per kernel (the kernel is an override constant, so
 /// each pipeline's inner loop has no kernel branch).
 pub struct GatherPipelines {
-    layout: PassLayout,
+    pub(super) layout: PassLayout,
     module: wgpu::ShaderModule,
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
@@ -260,27 +260,34 @@ impl GatherPipelines {
         schedule: Schedule,
         moments: bool,
     ) -> wgpu::ComputePipeline {
+        let key = (kernel, schedule, moments);
+        if let Some(p) = self
+            .pipelines
+            .lock()
+            .expect("pipeline cache poisoned")
+            .get(&key)
+        {
+            return p.clone();
+        }
+        // Compiled outside the lock, so that `Gpu::prepare` builds variants side by side.
+        let (entry, _) = entry_point(schedule);
+        let label = format!(
+            "cubefilter.gather.kernel{kernel}.{}{}",
+            schedule.name(),
+            if moments { ".moments" } else { "" }
+        );
+        let options = wgpu::PipelineCompilationOptions {
+            constants: &[
+                ("KERNEL", kernel as f64),
+                ("MOMENTS", moments as u32 as f64),
+            ],
+            zero_initialize_workgroup_memory: false,
+        };
+        let built = self
+            .layout
+            .pipeline(device, &label, &self.module, entry, options);
         let mut pipelines = self.pipelines.lock().expect("pipeline cache poisoned");
-        pipelines
-            .entry((kernel, schedule, moments))
-            .or_insert_with(|| {
-                let (entry, _) = entry_point(schedule);
-                let label = format!(
-                    "cubefilter.gather.kernel{kernel}.{}{}",
-                    schedule.name(),
-                    if moments { ".moments" } else { "" }
-                );
-                let options = wgpu::PipelineCompilationOptions {
-                    constants: &[
-                        ("KERNEL", kernel as f64),
-                        ("MOMENTS", moments as u32 as f64),
-                    ],
-                    zero_initialize_workgroup_memory: false,
-                };
-                self.layout
-                    .pipeline(device, &label, &self.module, entry, options)
-            })
-            .clone()
+        pipelines.entry(key).or_insert(built).clone()
     }
 }
 

@@ -8,6 +8,8 @@ pub mod device;
 pub mod fixup;
 pub mod gather;
 pub mod memory;
+pub mod pipeline_cache;
+mod prepare;
 pub mod readback;
 pub mod reduce;
 pub mod schedule;
@@ -25,7 +27,7 @@ use wgpu::util::DeviceExt;
 use crate::exec::Executor;
 use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
-use crate::plan::{Plan, Source};
+use crate::plan::Plan;
 use crate::report::{LevelReport, Progress};
 use crate::{Error, Result};
 
@@ -81,9 +83,13 @@ pub struct Gpu {
     gather: GatherPipelines,
     /// The layout weight.wgsl and reduce.wgsl share, and their pipelines.
     table_passes: TablePassLayout,
-    weight: wgpu::ComputePipeline,
+    /// The pipelines of weight.wgsl, reduce.wgsl and fixup.wgsl, each built on first use or by
+    /// [`Gpu::prepare`] where a plan needs it.
+    weight: std::sync::OnceLock<wgpu::ComputePipeline>,
     reduce: ReducePipelines,
-    fixup: fixup::FixupPipelines,
+    fixup: std::sync::OnceLock<fixup::FixupPipelines>,
+    /// The pipeline cache kept on disk, where [`Gpu::new`] opened one.
+    disk_cache: Option<pipeline_cache::DiskCache>,
     /// The SH projection, built on first use (only `--irradiance` needs it).
     sh: std::sync::OnceLock<sh::ShPipelines>,
     /// Normalizer / solid-angle tables by face size, built once per size (the gather, the
@@ -111,8 +117,7 @@ impl Executor for GpuExecutor {
     }
 
     fn prepare(&self, plan: &Plan) -> Result<()> {
-        self.gpu.prepare(plan, &self.options);
-        Ok(())
+        self.gpu.prepare(plan, &self.options)
     }
 
     fn check_plan(&self, plan: &Plan) -> Result<()> {
@@ -138,12 +143,31 @@ impl Gpu {
     /// Picks an adapter: `WGPU_ADAPTER_NAME` (substring, case-insensitive) and `WGPU_BACKEND`
     /// are honoured; otherwise a discrete GPU, then integrated, then virtual, then a CPU
     /// adapter such as lavapipe.
+    ///
+    /// Its pipelines go through wgpu's pipeline cache where the adapter has one, kept on disk
+    /// between runs ([`pipeline_cache`]: `CUBEFILTER_PIPELINE_CACHE=off` turns it off).
     pub fn new() -> Result<Gpu> {
         let (device, queue, info) = pollster::block_on(device::open_device())?;
-        Self::from_device(device, queue, info)
+        let disk_cache = pipeline_cache::directory()
+            .and_then(|dir| pipeline_cache::DiskCache::open(&device, &info, &dir));
+        if let Some(c) = &disk_cache {
+            pipeline_cache::register(&device, c.cache.clone());
+        }
+        match Self::from_device(device.clone(), queue, info) {
+            Ok(mut gpu) => {
+                gpu.disk_cache = disk_cache;
+                Ok(gpu)
+            }
+            Err(e) => {
+                pipeline_cache::unregister(&device);
+                Err(e)
+            }
+        }
     }
 
-    /// Adopts an existing device (an engine's), building the pipelines on it.
+    /// Adopts an existing device (an engine's). Only the layouts and the gather's shader module
+    /// are built here; each pipeline is built when a bake first needs it, or by
+    /// [`prepare`](Self::prepare) for a plan.
     pub fn from_device(
         device: wgpu::Device,
         queue: wgpu::Queue,
@@ -159,9 +183,6 @@ impl Gpu {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let gather = GatherPipelines::new(&device);
         let table_passes = TablePassLayout::new(&device);
-        let weight = table_passes.pipeline(&device, "weight", shaders::WEIGHT_WGSL);
-        let reduce = ReducePipelines::new(&device, &table_passes);
-        let fixup = fixup::FixupPipelines::new(&device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("building the pipelines failed: {e}")));
         }
@@ -178,9 +199,10 @@ impl Gpu {
             adapter_info,
             gather,
             table_passes,
-            weight,
-            reduce,
-            fixup,
+            weight: Default::default(),
+            reduce: Default::default(),
+            fixup: Default::default(),
+            disk_cache: None,
             sh: std::sync::OnceLock::new(),
             tables: Mutex::new(HashMap::new()),
             lost,
@@ -288,31 +310,14 @@ impl Gpu {
             }),
         })
     }
+}
 
-    /// Builds what `plan` will use and is not built yet: its gather pipelines (compiled on
-    /// first use; on lavapipe each costs tens of milliseconds) and its normalizer tables. A
-    /// bake does this itself; a benchmark calls it first so that it times only the bake.
-    pub fn prepare(&self, plan: &Plan, options: &GpuOptions) {
-        for lp in &plan.levels {
-            let schedule = schedule::schedule(
-                lp,
-                options.all_texels,
-                options.min_quad_efficiency,
-                options.schedule,
-            );
-            self.gather.pipeline(
-                &self.device,
-                gather::shader_kernel(lp),
-                schedule,
-                lp.moments,
-            );
-            self.table(lp.source_size);
-            // The reductions down to a pyramid source read the table of every finer size.
-            if let Source::Pyramid(p) = lp.source {
-                for k in 0..p {
-                    self.table(plan.base_size >> k);
-                }
-            }
+impl Drop for Gpu {
+    fn drop(&mut self) {
+        // What the bakes built since the last save (a pipeline first used late, e.g. SH).
+        if let Some(c) = &self.disk_cache {
+            c.save();
         }
+        pipeline_cache::unregister(&self.device);
     }
 }

@@ -34,32 +34,41 @@ pub const ENTRY_POINTS: [(&str, [u32; 3]); 4] = [
 ];
 const GROUP: [u32; 3] = [8, 8, 1];
 
-/// The reduce.wgsl pipelines.
+/// The reduce.wgsl pipelines, one per entry point of [`ENTRY_POINTS`], each built on first use
+/// (a pyramid without moments needs only `reduce`).
+#[derive(Default)]
 pub struct ReducePipelines {
-    /// One pyramid step: a level's 2×2 solid-angle-weighted reduction.
-    pub reduce: wgpu::ComputePipeline,
-    /// The base's energy moments and their 2×2 sums, for moments levels.
-    pub moments_base: wgpu::ComputePipeline,
-    /// The next pyramid level's moments, the sums of its children's.
-    pub moments_reduce: wgpu::ComputePipeline,
-    /// Moments turned into what the gather reads: centroid and spread.
-    pub moments_final: wgpu::ComputePipeline,
+    built: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
 }
 
+/// Index in [`ENTRY_POINTS`] of one pyramid step: a level's 2×2 solid-angle-weighted reduction.
+pub const REDUCE: usize = 0;
+/// … of the base's energy moments and their 2×2 sums, for moments levels.
+pub const MOMENTS_BASE: usize = 1;
+/// … of the next pyramid level's moments, the sums of its children's.
+pub const MOMENTS_REDUCE: usize = 2;
+/// … of moments turned into what the gather reads: centroid and spread.
+pub const MOMENTS_FINAL: usize = 3;
+
 impl ReducePipelines {
-    /// Compiles reduce.wgsl's four entry points with the shared table-pass `layout`.
-    pub fn new(device: &wgpu::Device, layout: &TablePassLayout) -> Self {
-        let pipeline = |k: usize| layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL);
-        ReducePipelines {
-            reduce: pipeline(0),
-            moments_base: pipeline(1),
-            moments_reduce: pipeline(2),
-            moments_final: pipeline(3),
-        }
+    /// The pipeline of entry point `k` with the shared table-pass `layout`, built on first use.
+    pub fn get(
+        &self,
+        device: &wgpu::Device,
+        layout: &TablePassLayout,
+        k: usize,
+    ) -> &wgpu::ComputePipeline {
+        self.built[k]
+            .get_or_init(|| layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL))
     }
 }
 
 impl Gpu {
+    /// Entry point `k` of reduce.wgsl, built on first use.
+    pub(super) fn reduce_pipeline(&self, k: usize) -> &wgpu::ComputePipeline {
+        self.reduce.get(&self.device, &self.table_passes, k)
+    }
+
     /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
     pub(super) fn reduce_source(
         &self,
@@ -68,7 +77,7 @@ impl Gpu {
     ) -> Result<wgpu::Buffer> {
         self.face_pass(
             "pyramid",
-            &self.reduce.reduce,
+            self.reduce_pipeline(REDUCE),
             child,
             child_size,
             child_size / 2,
@@ -85,15 +94,33 @@ impl Gpu {
         of_base: bool,
     ) -> Result<wgpu::Buffer> {
         if of_base {
-            self.face_pass("moments", &self.reduce.moments_base, src, size, size)
+            self.face_pass(
+                "moments",
+                self.reduce_pipeline(MOMENTS_BASE),
+                src,
+                size,
+                size,
+            )
         } else {
-            self.face_pass("moments", &self.reduce.moments_reduce, src, size, size / 2)
+            self.face_pass(
+                "moments",
+                self.reduce_pipeline(MOMENTS_REDUCE),
+                src,
+                size,
+                size / 2,
+            )
         }
     }
 
     /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
     pub(super) fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.face_pass("moment_taps", &self.reduce.moments_final, raw, size, size)
+        self.face_pass(
+            "moment_taps",
+            self.reduce_pipeline(MOMENTS_FINAL),
+            raw,
+            size,
+            size,
+        )
     }
 
     /// A reduce.wgsl pass over `src` (face size `child_size`, the `ReduceParams` and the table

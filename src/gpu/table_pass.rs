@@ -13,7 +13,7 @@ const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::
 
 /// The shared layout of the table passes.
 pub struct TablePassLayout {
-    layout: PassLayout,
+    pub(super) layout: PassLayout,
 }
 
 impl TablePassLayout {

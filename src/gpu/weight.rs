@@ -46,7 +46,7 @@ impl Gpu {
         let groups = texels.div_ceil(ENTRY_POINTS[0].1[0]);
         self.table_pass(
             "cubefilter.weight",
-            &self.weight,
+            self.weight_pipeline(),
             bytemuck::bytes_of(&params),
             face_size,
             raw,

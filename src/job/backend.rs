@@ -1,7 +1,15 @@
 //! Choosing the executor a job runs on.
 
+use std::path::Path;
+use std::time::Instant;
+
+use super::bake::Loaded;
+use super::input::{load_input_timed, probe_input, LoadOptions};
+use super::memory;
+use super::timing::Timings;
 use crate::exec::Executor;
 use crate::gpu::{Gpu, GpuExecutor, GpuOptions};
+use crate::plan::{Plan, Settings};
 use crate::reference::Reference;
 use crate::{Error, Result};
 
@@ -21,8 +29,8 @@ pub fn executor(
     choice: Backend,
     options: GpuOptions,
     warn: &mut dyn FnMut(&str),
-) -> Result<Box<dyn Executor>> {
-    let gpu = |g: Gpu| -> Box<dyn Executor> {
+) -> Result<Box<dyn Executor + Send>> {
+    let gpu = |g: Gpu| -> Box<dyn Executor + Send> {
         Box::new(GpuExecutor {
             gpu: g,
             options: options.clone(),
@@ -40,4 +48,69 @@ pub fn executor(
             Err(e) => Err(e),
         },
     }
+}
+
+/// An executor opened, and made ready for the input's plan, on another thread while the input
+/// is read and resampled on this one (`timings`, the run's so far, gets both), which is where most of a short bake's fixed cost goes.
+///
+/// The order of the checks (and so of the errors) is that of opening first and loading after:
+/// the header (`probe`), then `open`'s error, then [`preflight`](super::memory::preflight),
+/// then the load's. The host memory is checked before a pixel is read, as the executor will
+/// probably need it (`cpu`: it runs on the CPU); where that fails, nothing is loaded until
+/// the executor is open and the full preflight has said why.
+pub fn open_while_loading(
+    open: impl FnOnce() -> Result<Box<dyn Executor + Send>> + Send,
+    input: &Path,
+    load: &LoadOptions,
+    settings: &Settings,
+    cpu: bool,
+    mut timings: Timings,
+) -> Result<(Box<dyn Executor + Send>, Loaded)> {
+    let shape = timings.time("probe", || probe_input(input, load))?;
+    let plan = Plan::new(shape.face_size, settings)?;
+    let host_fits = memory::available_bytes().is_none_or(|available| {
+        memory::check_host_memory(&shape, &plan, settings, cpu, available).is_ok()
+    });
+    let mut loading = Timings::default();
+    let (opened, loaded) = std::thread::scope(|s| {
+        let opening = s.spawn(|| {
+            let start = Instant::now();
+            let executor = open()?;
+            let device_ms = ms(start);
+            let start = Instant::now();
+            if executor.check_plan(&plan).is_ok() {
+                executor.prepare(&plan)?;
+            }
+            Ok::<_, Error>((executor, device_ms, ms(start)))
+        });
+        let loaded = host_fits.then(|| load_input_timed(input, load, &mut loading));
+        let start = Instant::now();
+        let opened = opening.join();
+        loading.record("wait for the device", ms(start));
+        (opened, loaded)
+    });
+    let (executor, device_ms, pipelines_ms) =
+        opened.map_err(|_| Error::Gpu("the thread opening the device panicked".into()))??;
+    timings.stages.extend(loading.stages);
+    timings.record_overlapped("device", device_ms);
+    timings.record_overlapped("pipelines", pipelines_ms);
+    timings.time("preflight", || {
+        memory::preflight(input, load, settings, executor.as_ref())
+    })?;
+    let (base, report) = match loaded {
+        Some(loaded) => loaded?,
+        None => load_input_timed(input, load, &mut timings)?,
+    };
+    Ok((
+        executor,
+        Loaded {
+            base,
+            report,
+            timings,
+        },
+    ))
+}
+
+fn ms(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
 }

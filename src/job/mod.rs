@@ -16,7 +16,7 @@ pub mod tradeoff;
 
 use std::path::Path;
 
-pub use backend::{executor, Backend};
+pub use backend::{executor, open_while_loading, Backend};
 pub use bake::{
     bake_one, plan_jobs, BakeEvent, BakeJob, BakeOutcome, BakeReport, Destinations, Loaded,
 };

@@ -1,0 +1,232 @@
+//! What a plan needs built before its bake (pipelines, normalizer tables), and nothing else,
+//! built side by side on the machine's cores: a driver such as lavapipe compiles every pipeline
+//! to machine code, tens of milliseconds each.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use crate::plan::{Pass, Plan, Source};
+use crate::{Error, Result};
+
+use super::reduce::{MOMENTS_BASE, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
+use super::schedule::{self, Schedule};
+use super::{fixup, gather, shaders, Gpu, GpuOptions};
+
+/// One thing to build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Build {
+    /// A gather pipeline: shader kernel id, schedule, moments.
+    Gather(u32, Schedule, bool),
+    Weight,
+    /// Entry point of reduce.wgsl.
+    Reduce(usize),
+    Fixup,
+    /// The normalizer table of a face size.
+    Table(u32),
+}
+
+/// What `plan`'s passes use, each once, the gathers (the slowest to compile) first.
+fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
+    let mut out: Vec<Build> = Vec::new();
+    let mut add = |b: Build| {
+        if !out.contains(&b) {
+            out.push(b);
+        }
+    };
+    for lp in &plan.levels {
+        for pass in lp.passes() {
+            match pass {
+                Pass::Gather => {
+                    let s = schedule::schedule(
+                        lp,
+                        options.all_texels,
+                        options.min_quad_efficiency,
+                        options.schedule,
+                    );
+                    add(Build::Gather(gather::shader_kernel(lp), s, lp.moments));
+                    add(Build::Table(lp.source_size));
+                }
+                Pass::Weight => add(Build::Weight),
+                Pass::Reduce(p) => {
+                    if p > 0 {
+                        add(Build::Reduce(REDUCE));
+                    }
+                    // The reductions down to a pyramid source read the table of every finer size.
+                    for k in 0..p {
+                        add(Build::Table(plan.base_size >> k));
+                    }
+                }
+                Pass::Moments(p) => {
+                    add(Build::Reduce(MOMENTS_BASE));
+                    if p > 0 {
+                        add(Build::Reduce(MOMENTS_REDUCE));
+                    }
+                    add(Build::Reduce(MOMENTS_FINAL));
+                    for k in 0..=p {
+                        add(Build::Table(plan.base_size >> k));
+                    }
+                }
+                Pass::Fixup => add(Build::Fixup),
+                Pass::Copy | Pass::AverageFaces => {}
+            }
+        }
+        if let Source::Level(_) = lp.source {
+            add(Build::Table(lp.source_size));
+        }
+    }
+    out.sort_by_key(|b| !matches!(b, Build::Gather(..)));
+    out
+}
+
+impl Gpu {
+    /// Builds what `plan` will use and is not built yet: the pipelines of its passes (only
+    /// those) and its normalizer tables, on up to as many threads as there are cores. A bake
+    /// builds what it lacks itself, on first use; calling this first (the CLI does, while the
+    /// input loads) takes that time out of the bake, and a benchmark times only the bake.
+    pub fn prepare(&self, plan: &Plan, options: &GpuOptions) -> Result<()> {
+        let builds = builds(plan, options);
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(builds.len());
+        let next = AtomicUsize::new(0);
+        let built = Mutex::new(Vec::new());
+        let work = || {
+            while let Some(b) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
+                if let Some(p) = self.build(*b) {
+                    built.lock().expect("build list poisoned").push(p);
+                }
+            }
+        };
+        std::thread::scope(|s| {
+            for _ in 1..threads {
+                s.spawn(work);
+            }
+            work();
+        });
+        let pipelines = built.into_inner().expect("build list poisoned");
+        // Error scopes are per thread: this one catches what the builds and the warm-up raise
+        // here, which the bake's own scopes (perhaps on another thread) would not see.
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.warm(&pipelines)?;
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "building the pipelines failed (a cubefilter bug, please report it): {e}"
+            )));
+        }
+        if let Some(c) = &self.disk_cache {
+            c.save();
+        }
+        Ok(())
+    }
+
+    /// Builds `b`; a pipeline comes back with whether it has the gather's layout (else the
+    /// table passes').
+    fn build(&self, b: Build) -> Option<(wgpu::ComputePipeline, bool)> {
+        match b {
+            Build::Gather(kernel, schedule, moments) => Some((
+                self.gather
+                    .pipeline(&self.device, kernel, schedule, moments),
+                true,
+            )),
+            Build::Weight => Some((self.weight_pipeline().clone(), false)),
+            Build::Reduce(k) => Some((self.reduce_pipeline(k).clone(), false)),
+            Build::Fixup => {
+                self.fixup_pipelines();
+                None
+            }
+            Build::Table(n) => {
+                self.table(n);
+                None
+            }
+        }
+    }
+
+    /// Dispatches each of `pipelines` once over nothing (all-zero uniforms, for which every
+    /// entry point returns at once), and waits: lavapipe compiles a pipeline to machine code
+    /// at its first dispatch, not when it is created, and this moves that out of the bake.
+    fn warm(&self, pipelines: &[(wgpu::ComputePipeline, bool)]) -> Result<()> {
+        if pipelines.is_empty() {
+            return Ok(());
+        }
+        let d = &self.device;
+        let buffer = |usage| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cubefilter.warm"),
+                size: 256,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        // Zero-initialised by wgpu. One buffer per binding: a buffer may not be bound both
+        // read-only and read-write in one dispatch.
+        let uniform = buffer(wgpu::BufferUsages::UNIFORM);
+        let storage: Vec<wgpu::Buffer> = (0..6)
+            .map(|_| buffer(wgpu::BufferUsages::STORAGE))
+            .collect();
+        let group = |layout: &wgpu::BindGroupLayout, uniform_size: usize, storages: usize| {
+            let mut entries = vec![wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &uniform,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(uniform_size as u64),
+                }),
+            }];
+            entries.extend(storage[..storages].iter().enumerate().map(|(i, b)| {
+                wgpu::BindGroupEntry {
+                    binding: i as u32 + 1,
+                    resource: b.as_entire_binding(),
+                }
+            }));
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cubefilter.warm"),
+                layout,
+                entries: &entries,
+            })
+        };
+        let gather_group = group(
+            &self.gather.layout.bind_group,
+            std::mem::size_of::<gather::GatherParams>(),
+            6,
+        );
+        let table_group = group(
+            &self.table_passes.layout.bind_group,
+            std::mem::size_of::<super::weight::WeightParams>(),
+            3,
+        );
+        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("cubefilter.warm"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("cubefilter.warm"),
+                timestamp_writes: None,
+            });
+            for (pipeline, is_gather) in pipelines {
+                pass.set_pipeline(pipeline);
+                if *is_gather {
+                    pass.set_bind_group(0, &gather_group, &[0]);
+                } else {
+                    pass.set_bind_group(0, &table_group, &[]);
+                }
+                pass.dispatch_workgroups(1, 1, 1);
+            }
+        }
+        let index = self.queue.submit([encoder.finish()]);
+        super::device::wait(d, index)
+    }
+
+    /// weight.wgsl's pipeline, built on first use.
+    pub(super) fn weight_pipeline(&self) -> &wgpu::ComputePipeline {
+        self.weight.get_or_init(|| {
+            self.table_passes
+                .pipeline(&self.device, "weight", shaders::WEIGHT_WGSL)
+        })
+    }
+
+    /// fixup.wgsl's pipelines, built on first use.
+    pub(super) fn fixup_pipelines(&self) -> &fixup::FixupPipelines {
+        self.fixup
+            .get_or_init(|| fixup::FixupPipelines::new(&self.device))
+    }
+}
