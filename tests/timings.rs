@@ -1,0 +1,130 @@
+//! Where a run's time goes: the report's `timings` stages add up to the whole run, and the
+//! pipeline cache on disk is used when sound and ignored (then replaced) when it is not.
+
+mod common;
+
+use std::path::Path;
+use std::time::Instant;
+
+use common::{cubefilter, hdri, run_ok, scratch};
+
+/// The report of a bake of `input` at 32² into `dir`, and the bake's wall time seen from
+/// outside the process, milliseconds.
+fn bake_report(input: &Path, dir: &Path, cache: &str) -> (serde_json::Value, f64) {
+    let out = dir.join("out.ktx2");
+    let start = Instant::now();
+    run_ok(
+        cubefilter()
+            .env("CUBEFILTER_PIPELINE_CACHE", cache)
+            .arg("bake")
+            .arg(input)
+            .args(["--size", "32", "--source", "pyramid", "-o"])
+            .arg(&out),
+    );
+    let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    let report = std::fs::read_to_string(dir.join("out.ktx2.report.json")).unwrap();
+    (serde_json::from_str(&report).unwrap(), wall_ms)
+}
+
+fn stage_ms(timings: &serde_json::Value, name: &str) -> Option<f64> {
+    timings["stages"]
+        .as_array()?
+        .iter()
+        .find(|s| s["stage"] == name)
+        .and_then(|s| s["milliseconds"].as_f64())
+}
+
+/// The stages of one bake are timed each on its own, the total from the process's start: what
+/// no stage accounts for is the gap between them, and it must stay under 5 % of the total.
+fn check_stages_add_up(timings: &serde_json::Value, what: &str) {
+    let total = timings["total_milliseconds"].as_f64().unwrap();
+    let stages = timings["stages"].as_array().unwrap();
+    let sum: f64 = stages
+        .iter()
+        .map(|s| s["milliseconds"].as_f64().unwrap())
+        .sum();
+    assert!(total > 0.0, "{what}: {timings}");
+    assert!(
+        (sum - total).abs() <= 0.05 * total,
+        "{what}: the stages add up to {sum:.1} ms of {total:.1} ms: {timings}"
+    );
+}
+
+#[test]
+fn stages_add_up_to_the_whole_run() {
+    let dir = scratch("stages");
+    let (report, wall_ms) = bake_report(&hdri("city.exr"), &dir, "off");
+    let timings = &report["timings"];
+    check_stages_add_up(timings, "single bake");
+    let total = timings["total_milliseconds"].as_f64().unwrap();
+    // Measured from inside the process, so never more than its life seen from outside.
+    assert!(total <= wall_ms, "{total} ms reported, {wall_ms} ms seen");
+    for stage in ["probe", "decode", "resample", "bake", "encode"] {
+        assert!(stage_ms(timings, stage).is_some(), "no {stage}: {timings}");
+    }
+    // The levels are timed inside the bake stage.
+    let levels: f64 = report["levels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["milliseconds"].as_f64().unwrap())
+        .sum();
+    let bake = stage_ms(timings, "bake").unwrap();
+    assert!(levels <= bake, "levels {levels} ms in a {bake} ms bake");
+
+    // A batch: each input's stages add up to its own run.
+    let batch = dir.join("batch");
+    run_ok(
+        cubefilter()
+            .env("CUBEFILTER_PIPELINE_CACHE", "off")
+            .arg("bake")
+            .args([hdri("city.exr"), hdri("night.exr")])
+            .args(["--size", "32", "--out-dir"])
+            .arg(&batch),
+    );
+    for name in ["city", "night"] {
+        let text = std::fs::read_to_string(batch.join(format!("{name}.ktx2.report.json"))).unwrap();
+        let report: serde_json::Value = serde_json::from_str(&text).unwrap();
+        check_stages_add_up(&report["timings"], name);
+    }
+}
+
+#[test]
+fn a_damaged_pipeline_cache_is_ignored_and_replaced() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = scratch("cache");
+    let cache = dir.join("cache");
+    let cache_arg = cache.to_str().unwrap();
+    let input = hdri("studio.exr");
+    let (first, _) = bake_report(&input, &dir, cache_arg);
+    let cube = std::fs::read(dir.join("out.ktx2")).unwrap();
+    let files: Vec<_> = match std::fs::read_dir(&cache) {
+        Ok(entries) => entries.map(|e| e.unwrap().path()).collect(),
+        Err(_) => vec![],
+    };
+    if files.is_empty() {
+        eprintln!(
+            "skipping the damaged-cache check: {} keeps no pipeline cache",
+            first["adapter"]
+        );
+        return;
+    }
+    let good = std::fs::read(&files[0]).unwrap();
+    let mut flipped = good.clone();
+    *flipped.last_mut().unwrap() ^= 0x55;
+    for damage in [
+        b"garbage".to_vec(),
+        good[..good.len() / 2].to_vec(),
+        flipped,
+    ] {
+        for f in &files {
+            std::fs::write(f, &damage).unwrap();
+        }
+        bake_report(&input, &dir, cache_arg);
+        assert_eq!(std::fs::read(dir.join("out.ktx2")).unwrap(), cube);
+        // Replaced by a sound one.
+        assert_eq!(std::fs::read(&files[0]).unwrap()[..8], good[..8]);
+    }
+}
