@@ -224,6 +224,16 @@ const OTHERS_REFUSED: &[Refused] = &[
         &["--schedule wide", "--backend cpu"],
     ),
     (
+        "bench --whole with --schedule",
+        &["bench", "--size", "8", "--whole", "--schedule", "wide"],
+        &["--whole", "--schedule wide"],
+    ),
+    (
+        "bench --whole 0",
+        &["bench", "--size", "8", "--whole", "0"],
+        &["--whole 0"],
+    ),
+    (
         "bench --moments with the preset's source",
         &["bench", "--size", "8", "--moments"],
         &["--moments", "--source pyramid"],

@@ -128,3 +128,30 @@ fn a_damaged_pipeline_cache_is_ignored_and_replaced() {
         assert_eq!(std::fs::read(&files[0]).unwrap()[..8], good[..8]);
     }
 }
+
+#[test]
+fn bench_whole_times_the_whole_bake_beside_the_gather() {
+    let run = run_ok(
+        cubefilter()
+            .env("CUBEFILTER_PIPELINE_CACHE", "off")
+            .arg("bench")
+            .arg(hdri("night.exr"))
+            .args(["--size", "16", "--source", "pyramid", "--whole", "2"]),
+    );
+    let out = String::from_utf8_lossy(&run.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("whole bake"))
+        .unwrap_or_else(|| panic!("no whole-bake line: {out}"));
+    assert!(
+        line.contains("2 runs") && line.contains("bake alone"),
+        "{line}"
+    );
+    let median = out
+        .lines()
+        .find(|l| l.starts_with("median run time:"))
+        .unwrap_or_else(|| panic!("no median run: {out}"));
+    for stage in ["decode", "resample", "bake", "encode"] {
+        assert!(median.contains(stage), "{median}");
+    }
+}

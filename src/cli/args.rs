@@ -246,6 +246,11 @@ pub(crate) struct BenchArgs {
     /// [default: chosen per level]. GPU only: with --backend auto it asks for the GPU.
     #[arg(long, value_enum)]
     pub(crate) schedule: Option<ScheduleArg>,
+    /// Also time the whole of `cubefilter bake INPUT -o FILE` with these flags, RUNS times
+    /// (default 3) from a fresh device each: device, pipelines, load, resample, bake, encode
+    /// and write, stage by stage, beside the gather-only table. Not with --schedule.
+    #[arg(long, value_name = "RUNS", num_args = 0..=1, default_missing_value = "3")]
+    pub(crate) whole: Option<u32>,
     #[command(flatten)]
     pub(crate) filter: FilterArgs,
 }

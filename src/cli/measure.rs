@@ -10,7 +10,7 @@ use cubefilter::report::level_table;
 use cubefilter::{Error, Result};
 
 use super::args::{check_flags, settings, BenchArgs, FilterUse, TradeoffArgs};
-use super::values::value_name;
+use super::values::{value_name, BackendArg};
 use super::{check_gpu_flag, executor, input_or_default};
 
 pub(crate) fn run_tradeoff(args: TradeoffArgs) -> Result<()> {
@@ -154,6 +154,18 @@ pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
     let schedule_flag = args
         .schedule
         .map(|s| format!("--schedule {}", value_name(s)));
+    if let Some(runs) = args.whole {
+        if runs == 0 {
+            return Err(Error::Settings(
+                "--whole 0 would time nothing: give 1 or more runs".into(),
+            ));
+        }
+        if let Some(flag) = &schedule_flag {
+            return Err(Error::Settings(format!(
+                "--whole times what `bake` does, which has no {flag}: leave one out"
+            )));
+        }
+    }
     if let Some(flag) = &schedule_flag {
         check_gpu_flag(args.backend, flag)?;
     }
@@ -180,5 +192,40 @@ pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
         result.wall_s,
         inside as f64 / result.wall_s
     );
+    if let Some(runs) = args.whole {
+        // Each whole run opens its own device, as a fresh `bake` would.
+        drop(executor);
+        print_whole(&args, &input, &settings, runs, result.wall_s)?;
+    }
+    Ok(())
+}
+
+/// `bench --whole`: the median of `runs` whole bakes, stage by stage, beside the gather-only
+/// wall time of the table above.
+fn print_whole(
+    args: &BenchArgs,
+    input: &std::path::Path,
+    settings: &cubefilter::plan::Settings,
+    runs: u32,
+    gather_s: f64,
+) -> Result<()> {
+    let load = bench::measure_load_options(input, args.size);
+    let open = || executor(args.backend, GpuOptions::default(), None);
+    let cpu = args.backend == BackendArg::Cpu;
+    let mut all = bench::bench_whole(&open, input, &load, settings, cpu, runs)?;
+    all.sort_by(|a, b| a.total_milliseconds.total_cmp(&b.total_milliseconds));
+    let median = &all[all.len() / 2];
+    let totals: Vec<String> = all
+        .iter()
+        .map(|t| format!("{:.0}", t.total_milliseconds))
+        .collect();
+    println!(
+        "whole bake (device, pipelines, load, resample, bake, encode, write), {runs} runs from a \
+         fresh device: median {:.3} s (runs {} ms) against {:.3} s for the bake alone above",
+        median.total_milliseconds / 1e3,
+        totals.join(", "),
+        gather_s
+    );
+    println!("median run {}", median.summary());
     Ok(())
 }

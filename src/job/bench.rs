@@ -4,7 +4,11 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::input::{is_face_pattern, load_input, InputReport};
+use super::backend::open_while_loading;
+use super::bake::{bake_one, BakeJob};
+use super::input::{is_face_pattern, load_input, InputReport, LoadOptions};
+use super::output::{report_beside, OutputOptions};
+use super::timing::Timings;
 use crate::exec::Executor;
 use crate::io::{self, Layout, SanitizeOptions};
 use crate::plan::{Plan, Settings};
@@ -61,4 +65,64 @@ pub fn bench(
         levels,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// How [`load_measure_input`] reads `path`, as [`LoadOptions`] for a whole bake.
+pub fn measure_load_options(path: &Path, face_size: Option<u32>) -> LoadOptions {
+    let face_size = match face_size {
+        Some(n) => Some(n),
+        None if is_face_pattern(path) => None,
+        None => match io::probe_layout(path) {
+            Ok(Some(Layout::LatLong)) => Some(DEFAULT_MEASURE_SIZE),
+            _ => None,
+        },
+    };
+    LoadOptions {
+        face_size,
+        ..LoadOptions::default()
+    }
+}
+
+/// Times what `cubefilter bake INPUT -o FILE` does with `settings`, `runs` times, each from a
+/// fresh executor (`open`): device and pipelines (on another thread while the input loads and
+/// resamples), the bake, the encoding and the write (into a temporary directory, removed
+/// after). Only the process's own start is left out. Returns each run's timings.
+pub fn bench_whole(
+    open: &(dyn Fn() -> Result<Box<dyn Executor + Send>> + Sync),
+    input: &Path,
+    load: &LoadOptions,
+    settings: &Settings,
+    cpu: bool,
+    runs: u32,
+) -> Result<Vec<Timings>> {
+    let dir = std::env::temp_dir().join(format!("cubefilter-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| crate::Error::Output {
+        path: dir.clone(),
+        reason: e.to_string(),
+    })?;
+    let output = dir.join("bench.ktx2");
+    let job = BakeJob {
+        input: input.to_owned(),
+        report: report_beside(&output),
+        output,
+    };
+    let mut all = Vec::new();
+    let result = (0..runs).try_for_each(|_| {
+        let timings = Timings::default();
+        let (executor, loaded) = open_while_loading(open, input, load, settings, cpu, timings)?;
+        let outputs = OutputOptions::default();
+        let outcome = bake_one(
+            &job,
+            loaded,
+            executor.as_ref(),
+            settings,
+            &outputs,
+            None,
+            &mut |_| {},
+        )?;
+        all.push(outcome.report.timings);
+        Ok(())
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    result.map(|_| all)
 }
