@@ -156,26 +156,32 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         if result.is_err() {
             created.remove_empty();
         }
-        return result;
+        return result.map(|_| ());
     }
     let created = job::bake::prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
-    let result = executor(args.backend, gpu_options, gpu_flag.as_deref())
-        .and_then(|executor| bake_all(&jobs, &load, executor.as_ref(), &ctx));
+    let opened = Instant::now();
+    let result = executor(args.backend, gpu_options, gpu_flag.as_deref()).and_then(|executor| {
+        let device_ms = opened.elapsed().as_secs_f64() * 1e3;
+        bake_all(&jobs, &load, executor.as_ref(), &ctx, (origin, device_ms))
+    });
     if result.is_err() {
         created.remove_empty();
     }
     result
 }
 
-/// Bakes every job on one executor, each input's failure reported and the others still baked.
+/// Bakes every job on one executor, each input's failure reported and the others still baked;
+/// `(origin, device_ms)`: when the process started and how long the executor took to open.
 fn bake_all(
     jobs: &[BakeJob],
     load: &LoadOptions,
     executor: &dyn Executor,
     ctx: &BakeContext,
+    (origin, device_ms): (Instant, f64),
 ) -> Result<()> {
     let mut failed = Vec::new();
+    let mut per_map = Vec::new();
     for job in jobs {
         let mut timings = Timings::default();
         let result = timings
@@ -194,9 +200,12 @@ fn bake_all(
                 };
                 bake_and_print(job, input, executor, ctx, None)
             });
-        if let Err(e) = result {
-            eprintln!("error: {}: {e}", job.input.display());
-            failed.push(job.input.display().to_string());
+        match result {
+            Ok(timings) => per_map.push(timings.total_milliseconds),
+            Err(e) => {
+                eprintln!("error: {}: {e}", job.input.display());
+                failed.push(job.input.display().to_string());
+            }
         }
     }
     println!(
@@ -205,6 +214,7 @@ fn bake_all(
         jobs.len(),
         executor.name()
     );
+    println!("{}", batch_summary(&per_map, origin, device_ms));
     if failed.is_empty() {
         Ok(())
     } else {
@@ -215,6 +225,26 @@ fn bake_all(
             failed.join(", ")
         )))
     }
+}
+
+/// "12 maps in 39.1 s: device opened once in 54 ms; per map 3.26 s on average (median 3.20 s,
+/// first 3.51 s, which built the pipelines)".
+fn batch_summary(per_map_ms: &[f64], origin: Instant, device_ms: f64) -> String {
+    let whole_s = origin.elapsed().as_secs_f64();
+    let Some(first) = per_map_ms.first() else {
+        return format!("no map baked in {whole_s:.2} s");
+    };
+    let mut sorted = per_map_ms.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    format!(
+        "{} maps in {whole_s:.2} s: device opened once in {device_ms:.0} ms; per map {:.3} s on \
+         average of the whole run (median {:.3} s, first {:.3} s, which built the pipelines)",
+        per_map_ms.len(),
+        whole_s / per_map_ms.len() as f64,
+        median / 1e3,
+        first / 1e3
+    )
 }
 
 /// `--irradiance-size` unless given.
@@ -354,7 +384,7 @@ fn bake_and_print(
     executor: &dyn Executor,
     ctx: &BakeContext,
     irradiance: Option<&IrradianceOptions>,
-) -> Result<()> {
+) -> Result<Timings> {
     let s = input.report.sanitize;
     let face_size = input.base.face_size;
     let mut feedback: Option<Feedback> = None;
@@ -417,5 +447,5 @@ fn bake_and_print(
         println!("preview: {preview}");
     }
     println!("report: {}", job.report.display());
-    Ok(())
+    Ok(outcome.report.timings)
 }
