@@ -90,29 +90,35 @@ impl Gpu {
             .min(builds.len());
         let next = AtomicUsize::new(0);
         let built = Mutex::new(Vec::new());
+        // Error scopes are per thread: each worker catches what its own builds raise (an
+        // uncaught one would go to wgpu's default handler, which panics).
         let work = || {
+            let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             while let Some(b) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
                 if let Some(p) = self.build(*b) {
                     built.lock().expect("build list poisoned").push(p);
                 }
             }
+            pollster::block_on(scope.pop())
         };
-        std::thread::scope(|s| {
-            for _ in 1..threads {
-                s.spawn(work);
+        let mut errors: Vec<wgpu::Error> = std::thread::scope(|s| {
+            let workers: Vec<_> = (1..threads).map(|_| s.spawn(work)).collect();
+            let mut errors: Vec<_> = work().into_iter().collect();
+            for w in workers {
+                errors.extend(w.join().expect("a pipeline builder panicked"));
             }
-            work();
+            errors
         });
         let pipelines = built.into_inner().expect("build list poisoned");
-        // Error scopes are per thread: this one catches what the builds and the warm-up raise
-        // here, which the bake's own scopes (perhaps on another thread) would not see.
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        self.warm(&pipelines)?;
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        let warmed = self.warm(&pipelines);
+        errors.extend(pollster::block_on(scope.pop()));
+        if let Some(e) = errors.first() {
             return Err(Error::Gpu(format!(
                 "building the pipelines failed (a cubefilter bug, please report it): {e}"
             )));
         }
+        warmed?;
         if let Some(c) = &self.disk_cache {
             c.save();
         }
