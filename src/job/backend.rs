@@ -51,13 +51,14 @@ pub fn executor(
 }
 
 /// An executor opened, and made ready for the input's plan, on another thread while the input
-/// is read and resampled on this one (`timings`, the run's so far, gets both), which is where most of a short bake's fixed cost goes.
+/// is read and resampled on this one: most of a short bake's fixed cost. `timings` (the run's
+/// so far) gets the stages of both; the executor's own appear under `overlapped`.
 ///
-/// The order of the checks (and so of the errors) is that of opening first and loading after:
-/// the header (`probe`), then `open`'s error, then [`preflight`](super::memory::preflight),
-/// then the load's. The host memory is checked before a pixel is read, as the executor will
-/// probably need it (`cpu`: it runs on the CPU); where that fails, nothing is loaded until
-/// the executor is open and the full preflight has said why.
+/// The order of the checks, and so of the errors, is that of opening first and loading after:
+/// the header and its plan, then `open`'s error, then
+/// [`preflight`](super::memory::preflight), then the load's. The host memory is checked before
+/// a pixel is read, for the executor the caller expects (`cpu`: the CPU reference); where that
+/// fails, nothing is loaded until the executor is open and the full preflight has said why.
 pub fn open_while_loading(
     open: impl FnOnce() -> Result<Box<dyn Executor + Send>> + Send,
     input: &Path,
