@@ -155,3 +155,29 @@ fn bench_whole_times_the_whole_bake_beside_the_gather() {
         assert!(median.contains(stage), "{median}");
     }
 }
+
+/// A library bake (`job::bake_file`, as an engine calls it) reports its stages from the call.
+#[test]
+fn a_library_bake_reports_its_stages() {
+    use cubefilter::job::{bake_file, LoadOptions, OutputOptions};
+    use cubefilter::plan::Settings;
+    let dir = scratch("library");
+    let load = LoadOptions {
+        face_size: Some(16),
+        ..LoadOptions::default()
+    };
+    let outcome = bake_file(
+        &cubefilter::reference::Reference::default(),
+        &hdri("night.exr"),
+        &dir.join("night.ktx2"),
+        &load,
+        &Settings::default(),
+        &OutputOptions::default(),
+    )
+    .unwrap();
+    let timings = serde_json::to_value(&outcome.report.timings).unwrap();
+    check_stages_add_up(&timings, "bake_file");
+    for stage in ["preflight", "decode", "resample", "bake", "encode"] {
+        assert!(stage_ms(&timings, stage).is_some(), "no {stage}: {timings}");
+    }
+}

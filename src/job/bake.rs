@@ -341,10 +341,11 @@ pub fn bake_one(
         })
     })?;
     let mut outputs = outputs.clone();
-    outputs.key_values = plan_key_values(&plan, &job.output)?;
-    outputs.level_captions = level_captions(&plan);
-    let (mut staged, encoded) =
-        timings.time("encode", || stage_outputs(&job.output, &cube, &outputs))?;
+    let (mut staged, encoded) = timings.time("encode", || {
+        outputs.key_values = plan_key_values(&plan, &job.output)?;
+        outputs.level_captions = level_captions(&plan);
+        stage_outputs(&job.output, &cube, &outputs)
+    })?;
     let total_ms = start.elapsed().as_secs_f64() * 1e3;
     // Staged before the report, so that the report's timings include it.
     let irradiance_staged = match irradiance_options {

@@ -46,9 +46,20 @@ pub fn bake_file(
         output: output.to_owned(),
         report: output::report_beside(output),
     };
-    memory::preflight(input, load, settings, executor)?;
-    let loaded = load_input_with(input, load)?;
-    let created = bake::prepare_directories(std::slice::from_ref(&job))?;
+    // The report's timings run from this call: the checks and the load are stages too.
+    let mut timings = Timings::default();
+    timings.time("preflight", || {
+        memory::preflight(input, load, settings, executor)
+    })?;
+    let (base, report) = load_input_timed(input, load, &mut timings)?;
+    let created = timings.time("directories", || {
+        bake::prepare_directories(std::slice::from_ref(&job))
+    })?;
+    let loaded = Loaded {
+        base,
+        report,
+        timings,
+    };
     let result = bake_one(&job, loaded, executor, settings, outputs, None, &mut |_| {});
     if result.is_err() {
         created.remove_empty();
