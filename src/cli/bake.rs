@@ -1,12 +1,14 @@
 //! `cubefilter bake`: flags to job options, a progress bar, the printed result.
 use std::io::IsTerminal;
 use std::path::Path;
+use std::time::Instant;
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{GpuOptions, MemoryPlan};
 use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
 use cubefilter::job::{
-    self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, OutputOptions,
+    self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, Loaded, OutputOptions,
+    Timings,
 };
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::report::{accuracy_table, level_table, level_warnings, LevelReport};
@@ -76,7 +78,8 @@ impl Feedback {
     }
 }
 
-pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
+/// `origin`: when the process started, where its whole-process timings start.
+pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     check_flags(&args.filter, FilterUse::Bake)?;
     let settings = settings(&args.filter);
     settings.validate()?;
@@ -132,13 +135,18 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         clamp: args.clamp,
     };
     if let [job] = &jobs[..] {
-        // A bad header fails before a device is opened; the plan's device and host memory are
-        // checked before any pixel is decoded or resampled.
-        job::input::probe_input(&job.input, &load)?;
-        let executor = executor(args.backend, gpu_options, gpu_flag.as_deref())?;
-        job::memory::preflight(&job.input, &load, &settings, executor.as_ref())?;
-        let input = job::load_input_with(&job.input, &load)?;
-        let created = job::bake::prepare_directories(&jobs)?;
+        // A bad header fails before a device is opened, and the host memory is checked before
+        // any pixel is decoded; the device opens and builds the plan's pipelines on another
+        // thread while the input loads and resamples.
+        let mut timings = Timings::since(origin);
+        timings.record("start", origin.elapsed().as_secs_f64() * 1e3);
+        let open = || executor(args.backend, gpu_options, gpu_flag.as_deref());
+        let cpu = args.backend == BackendArg::Cpu;
+        let (executor, mut input) =
+            job::open_while_loading(open, &job.input, &load, &settings, cpu, timings)?;
+        let created = input
+            .timings
+            .time("directories", || job::bake::prepare_directories(&jobs))?;
         let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
             path: path.clone(),
             size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
@@ -148,33 +156,56 @@ pub(crate) fn run_bake(args: BakeArgs) -> Result<()> {
         if result.is_err() {
             created.remove_empty();
         }
-        return result;
+        return result.map(|_| ());
     }
     let created = job::bake::prepare_directories(&jobs)?;
     // One executor for every input: the device and its pipelines are built once.
-    let result = executor(args.backend, gpu_options, gpu_flag.as_deref())
-        .and_then(|executor| bake_all(&jobs, &load, executor.as_ref(), &ctx));
+    let opened = Instant::now();
+    let result = executor(args.backend, gpu_options, gpu_flag.as_deref()).and_then(|executor| {
+        let device_ms = opened.elapsed().as_secs_f64() * 1e3;
+        bake_all(&jobs, &load, executor.as_ref(), &ctx, (origin, device_ms))
+    });
     if result.is_err() {
         created.remove_empty();
     }
     result
 }
 
-/// Bakes every job on one executor, each input's failure reported and the others still baked.
+/// Bakes every job on one executor, each input's failure reported and the others still baked;
+/// `(origin, device_ms)`: when the process started and how long the executor took to open.
 fn bake_all(
     jobs: &[BakeJob],
     load: &LoadOptions,
     executor: &dyn Executor,
     ctx: &BakeContext,
+    (origin, device_ms): (Instant, f64),
 ) -> Result<()> {
     let mut failed = Vec::new();
+    let mut per_map = Vec::new();
     for job in jobs {
-        let result = job::memory::preflight(&job.input, load, ctx.settings, executor)
-            .and_then(|_| job::load_input_with(&job.input, load))
-            .and_then(|input| bake_and_print(job, input, executor, ctx, None));
-        if let Err(e) = result {
-            eprintln!("error: {}: {e}", job.input.display());
-            failed.push(job.input.display().to_string());
+        let mut timings = Timings::default();
+        let result = timings
+            .time("preflight", || {
+                job::memory::preflight(&job.input, load, ctx.settings, executor)
+            })
+            .and_then(|shape| Plan::new(shape.face_size, ctx.settings))
+            // Builds only what an earlier input's plan did not.
+            .and_then(|plan| timings.time("pipelines", || executor.prepare(&plan)))
+            .and_then(|_| job::load_input_timed(&job.input, load, &mut timings))
+            .and_then(|(base, report)| {
+                let input = Loaded {
+                    base,
+                    report,
+                    timings,
+                };
+                bake_and_print(job, input, executor, ctx, None)
+            });
+        match result {
+            Ok(timings) => per_map.push(timings.total_milliseconds),
+            Err(e) => {
+                eprintln!("error: {}: {e}", job.input.display());
+                failed.push(job.input.display().to_string());
+            }
         }
     }
     println!(
@@ -183,6 +214,7 @@ fn bake_all(
         jobs.len(),
         executor.name()
     );
+    println!("{}", batch_summary(&per_map, origin, device_ms));
     if failed.is_empty() {
         Ok(())
     } else {
@@ -193,6 +225,26 @@ fn bake_all(
             failed.join(", ")
         )))
     }
+}
+
+/// "12 maps in 39.1 s: device opened once in 54 ms; per map 3.26 s on average (median 3.20 s,
+/// first 3.51 s, which built the pipelines)".
+fn batch_summary(per_map_ms: &[f64], origin: Instant, device_ms: f64) -> String {
+    let whole_s = origin.elapsed().as_secs_f64();
+    let Some(first) = per_map_ms.first() else {
+        return format!("no map baked in {whole_s:.2} s");
+    };
+    let mut sorted = per_map_ms.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    format!(
+        "{} maps in {whole_s:.2} s: device opened once in {device_ms:.0} ms; per map {:.3} s on \
+         average of the whole run (median {:.3} s, first {:.3} s, which built the pipelines)",
+        per_map_ms.len(),
+        whole_s / per_map_ms.len() as f64,
+        median / 1e3,
+        first / 1e3
+    )
 }
 
 /// `--irradiance-size` unless given.
@@ -328,13 +380,13 @@ struct BakeContext<'a> {
 /// Bakes one loaded input through the job layer, with a progress bar, and prints the result.
 fn bake_and_print(
     job: &BakeJob,
-    input: (cubefilter::CubeLevel, job::InputReport),
+    input: Loaded,
     executor: &dyn Executor,
     ctx: &BakeContext,
     irradiance: Option<&IrradianceOptions>,
-) -> Result<()> {
-    let s = input.1.sanitize;
-    let face_size = input.0.face_size;
+) -> Result<Timings> {
+    let s = input.report.sanitize;
+    let face_size = input.base.face_size;
     let mut feedback: Option<Feedback> = None;
     let outcome = job::bake_one(
         job,
@@ -399,6 +451,7 @@ fn bake_and_print(
     for w in level_warnings(&report.levels) {
         eprintln!("warning: {w}");
     }
+    println!("{}", report.timings.summary());
     println!(
         "wrote {} ({}, {} levels) in {:.0} ms on {}",
         job.output.display(),
@@ -411,5 +464,5 @@ fn bake_and_print(
         println!("preview: {preview}");
     }
     println!("report: {}", job.report.display());
-    Ok(())
+    Ok(outcome.report.timings)
 }

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::accuracy::{bake_measured, CheckCost, Measured};
 use super::input::{InputReport, FACE_PATTERN};
+use super::accuracy::{bake_measured, CheckCost, Measured};
 use super::irradiance::{
     irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
 };
@@ -16,6 +16,7 @@ use super::output::{
     Container, OutputOptions, OutputReport,
 };
 use super::paths::{check_output_paths, check_paths, sh_json_path};
+use super::timing::Timings;
 use crate::exec::Executor;
 use crate::io;
 use crate::plan::{Plan, RoughnessContract, Settings};
@@ -241,7 +242,11 @@ pub struct BakeReport {
     pub levels: Vec<LevelReport>,
     /// Wall time of the bake and the encoding of its outputs, milliseconds.
     pub total_milliseconds: f64,
-    /// The accuracy check: the first bake, the checks and the refinement, timed.
+    /// Where the whole run's time went, stage by stage (see [`Timings`]); its total runs from
+    /// the start the caller gave (the process's, for the CLI) to the report.
+    pub timings: Timings,
+    /// The accuracy check inside the bake stage: the first bake, the checks and the
+    /// refinement, timed.
     pub check: CheckCost,
     /// `--irradiance`: which cube was written and its error measured on this scene.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -277,38 +282,69 @@ pub struct BakeOutcome {
     pub irradiance: Option<(PathBuf, PathBuf)>,
 }
 
+/// A loaded input with the timings of its run so far (the stages before the bake: probe,
+/// device, decode, resample, …). A `(CubeLevel, InputReport)` is one whose run starts now.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The base cube.
+    pub base: CubeLevel,
+    /// What was read, and what sanitizing changed.
+    pub report: InputReport,
+    /// The stages so far; the bake adds its own and the total.
+    pub timings: Timings,
+}
+
+impl From<(CubeLevel, InputReport)> for Loaded {
+    fn from((base, report): (CubeLevel, InputReport)) -> Loaded {
+        Loaded {
+            base,
+            report,
+            timings: Timings::default(),
+        }
+    }
+}
+
 /// Bakes and writes one loaded input. Every output (cube, previews, report, irradiance) is
 /// staged first and renamed into place together, so a failure anywhere leaves none of them.
 pub fn bake_one(
     job: &BakeJob,
-    (base, input_report): (CubeLevel, InputReport),
+    input: impl Into<Loaded>,
     executor: &dyn Executor,
     settings: &Settings,
     outputs: &OutputOptions,
     irradiance_options: Option<&IrradianceOptions>,
     events: &mut dyn FnMut(BakeEvent),
 ) -> Result<BakeOutcome> {
+    let Loaded {
+        base,
+        report: input_report,
+        mut timings,
+    } = input.into();
     if let Some(irr) = irradiance_options {
         irr.validate()?;
     }
     let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
     // Again, for embedders that did not plan the job, with the face files actually read.
-    check_paths(
-        std::slice::from_ref(job),
-        irradiance_path,
-        outputs.png,
-        |job| match &input_report.face_files[..] {
-            [] => vec![job.input.clone()],
-            files => files.iter().map(PathBuf::from).collect(),
-        },
-    )?;
-    let first = Plan::first_choice(base.face_size, settings)?;
+    let plan = timings.time("plan", || {
+        check_paths(
+            std::slice::from_ref(job),
+            irradiance_path,
+            outputs.png,
+            |job| match &input_report.face_files[..] {
+                [] => vec![job.input.clone()],
+                files => files.iter().map(PathBuf::from).collect(),
+            },
+        )?;
+        Plan::first_choice(base.face_size, settings)
+    })?;
     let name = executor.name();
     events(BakeEvent::Start {
-        plan: &first,
+        plan: &plan,
         executor: &name,
     });
     let start = Instant::now();
+    // The bake with its accuracy check: the plan as finally baked replaces the first choice.
+    let baking = Instant::now();
     let Measured {
         plan,
         cube,
@@ -318,31 +354,35 @@ pub fn bake_one(
         Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
         Progress::Level(l) => events(BakeEvent::Level(l)),
     })?;
+    // Stages "bake" (the first bake and the per-level report), "check" and "refine".
+    let baked_ms = baking.elapsed().as_secs_f64() * 1e3;
+    timings.record(
+        "bake",
+        baked_ms - check.check_milliseconds - check.refine_milliseconds,
+    );
+    if check.check_milliseconds > 0.0 {
+        timings.record("check", check.check_milliseconds);
+    }
+    if check.rounds > 0 {
+        timings.record("refine", check.refine_milliseconds);
+    }
     let mut outputs = outputs.clone();
-    outputs.key_values = plan_key_values(&plan, &job.output)?;
-    outputs.level_captions = level_captions(&plan);
-    let (mut staged, encoded) = stage_outputs(&job.output, &cube, &outputs)?;
-    let mut irradiance_measured = None;
-    let irradiance_paths = match irradiance_options {
-        Some(irr) => {
-            let mut created = CreatedDirs::default();
-            created.create_parent(&irr.path)?;
-            let target = settings.max_error.unwrap_or(DEFAULT_IRRADIANCE_ERROR);
-            match stage_irradiance(executor, &base, irr, &outputs, target) {
-                Ok((files, sh_path, measured)) => {
-                    staged.extend(files);
-                    irradiance_measured = Some(measured);
-                    Some((irr.path.clone(), sh_path, created))
-                }
-                Err(e) => {
-                    created.remove_empty();
-                    return Err(e);
-                }
-            }
-        }
+    let (mut staged, encoded) = timings.time("encode", || {
+        outputs.key_values = plan_key_values(&plan, &job.output)?;
+        outputs.level_captions = level_captions(&plan);
+        stage_outputs(&job.output, &cube, &outputs)
+    })?;
+    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    // Staged before the report, so that the report's timings include it.
+    let target = settings.max_error.unwrap_or(DEFAULT_IRRADIANCE_ERROR);
+    let irradiance_staged = match irradiance_options {
+        Some(irr) => Some(timings.time("irradiance", || {
+            staged_irradiance(executor, &base, irr, &outputs, target)
+        })?),
         None => None,
     };
-    let total_ms = start.elapsed().as_secs_f64() * 1e3;
+    let irradiance_measured = irradiance_staged.as_ref().map(|s| s.4.clone());
+    timings.finish();
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: name,
@@ -355,6 +395,7 @@ pub fn bake_one(
         plan,
         levels,
         total_milliseconds: total_ms,
+        timings,
         check,
         irradiance: irradiance_measured,
     };
@@ -362,13 +403,57 @@ pub fn bake_one(
         &job.report,
         &pretty_json(&report, &job.report)?,
     )?);
+    commit(staged, irradiance_staged, report)
+}
+
+/// The irradiance outputs staged, with the directory made for them and what the cube is.
+type IrradianceStaged = (
+    Vec<io::StagedFile>,
+    PathBuf,
+    PathBuf,
+    CreatedDirs,
+    IrradianceMeasured,
+);
+
+/// [`stage_irradiance`] in the irradiance file's directory, created where missing (and taken
+/// away again if staging fails).
+fn staged_irradiance(
+    executor: &dyn Executor,
+    base: &CubeLevel,
+    irr: &IrradianceOptions,
+    outputs: &OutputOptions,
+    target: f64,
+) -> Result<IrradianceStaged> {
+    let mut created = CreatedDirs::default();
+    created.create_parent(&irr.path)?;
+    match stage_irradiance(executor, base, irr, outputs, target) {
+        Ok((files, sh_path, measured)) => Ok((files, irr.path.clone(), sh_path, created, measured)),
+        Err(e) => {
+            created.remove_empty();
+            Err(e)
+        }
+    }
+}
+
+/// Renames every staged file into place together.
+fn commit(
+    mut staged: Vec<io::StagedFile>,
+    irradiance: Option<IrradianceStaged>,
+    report: BakeReport,
+) -> Result<BakeOutcome> {
+    let mut created_dirs = None;
+    let mut irradiance_paths = None;
+    if let Some((files, cube, sh, created, _)) = irradiance {
+        staged.extend(files);
+        created_dirs = Some(created);
+        irradiance_paths = Some((cube, sh));
+    }
     if let Err(e) = io::commit_all(staged) {
-        if let Some((_, _, created)) = irradiance_paths {
+        if let Some(created) = created_dirs {
             created.remove_empty();
         }
         return Err(e);
     }
-    let irradiance_paths = irradiance_paths.map(|(cube, sh, _)| (cube, sh));
     Ok(BakeOutcome {
         report,
         irradiance: irradiance_paths,
@@ -388,7 +473,8 @@ fn stage_irradiance(
     let mut irr_outputs = outputs.clone();
     irr_outputs.png = false;
     irr_outputs.key_values.clear();
-    let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(made.cube), &irr_outputs)?;
+    let (mut files, _) =
+        stage_outputs(&irr.path, &Cubemap::from_level(made.cube), &irr_outputs)?;
     let sh_path = sh_json_path(&irr.path);
     /// The `.sh.json` document: the coefficients, and what the cube is.
     #[derive(Serialize)]

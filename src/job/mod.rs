@@ -12,15 +12,19 @@ pub mod irradiance;
 pub mod memory;
 pub mod output;
 pub mod paths;
+pub mod timing;
 pub mod tradeoff;
 
 use std::path::Path;
 
-pub use backend::{executor, Backend};
-pub use bake::{bake_one, plan_jobs, BakeEvent, BakeJob, BakeOutcome, BakeReport, Destinations};
-pub use input::{load_input, load_input_with, InputReport, LoadOptions};
+pub use backend::{executor, open_while_loading, Backend};
+pub use bake::{
+    bake_one, plan_jobs, BakeEvent, BakeJob, BakeOutcome, BakeReport, Destinations, Loaded,
+};
+pub use input::{load_input, load_input_timed, load_input_with, InputReport, LoadOptions};
 pub use irradiance::IrradianceOptions;
 pub use output::{Container, OutputOptions};
+pub use timing::Timings;
 
 use crate::exec::Executor;
 use crate::io::SanitizeOptions;
@@ -43,9 +47,20 @@ pub fn bake_file(
         output: output.to_owned(),
         report: output::report_beside(output),
     };
-    memory::preflight(input, load, settings, executor)?;
-    let loaded = load_input_with(input, load)?;
-    let created = bake::prepare_directories(std::slice::from_ref(&job))?;
+    // The report's timings run from this call: the checks and the load are stages too.
+    let mut timings = Timings::default();
+    timings.time("preflight", || {
+        memory::preflight(input, load, settings, executor)
+    })?;
+    let (base, report) = load_input_timed(input, load, &mut timings)?;
+    let created = timings.time("directories", || {
+        bake::prepare_directories(std::slice::from_ref(&job))
+    })?;
+    let loaded = Loaded {
+        base,
+        report,
+        timings,
+    };
     let result = bake_one(&job, loaded, executor, settings, outputs, None, &mut |_| {});
     if result.is_err() {
         created.remove_empty();
