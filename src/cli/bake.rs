@@ -108,7 +108,7 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         // From the headers alone: no pixel is decoded or resampled, at any --size.
         for job in &jobs {
             let input = job::input::probe_input(&job.input, &load)?;
-            let plan = Plan::new(input.face_size, &settings)?;
+            let plan = Plan::first_choice(input.face_size, &settings)?;
             println!(
                 "input {} ({}×{} {}), cube {}²",
                 job.input.display(),
@@ -121,6 +121,9 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
             let cpu = matches!(args.backend, BackendArg::Cpu);
             println!("{}", job::memory::HostMemory::new(&input, &plan, cpu));
             print!("{}", plan.table());
+            if plan.levels.iter().any(job::accuracy::is_approximate) {
+                println!("{}", MEASURED_NOTE);
+            }
         }
         return Ok(());
     }
@@ -188,7 +191,7 @@ fn bake_all(
             .time("preflight", || {
                 job::memory::preflight(&job.input, load, ctx.settings, executor)
             })
-            .and_then(|shape| Plan::new(shape.face_size, ctx.settings))
+            .and_then(|shape| Plan::first_choice(shape.face_size, ctx.settings))
             // Builds only what an earlier input's plan did not.
             .and_then(|plan| timings.time("pipelines", || executor.prepare(&plan)))
             .and_then(|_| job::load_input_timed(&job.input, load, &mut timings))
@@ -246,6 +249,10 @@ fn batch_summary(per_map_ms: &[f64], origin: Instant, device_ms: f64) -> String 
         first / 1e3
     )
 }
+
+/// What `--dry-run` adds under a plan with pyramid levels: the prediction is the model's, the
+/// bake measures.
+const MEASURED_NOTE: &str = "pred. err is the error model's (the worst of the bundled maps); the bake measures each pyramid level's error on the scene by exact gathers at a sample of its texels, reports it, and with --max-error bakes a level that misses again from a finer source";
 
 /// `--irradiance-size` unless given.
 const DEFAULT_IRRADIANCE_SIZE: u32 = 32;

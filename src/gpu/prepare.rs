@@ -23,6 +23,8 @@ enum Build {
     Fixup,
     /// The normalizer table of a face size.
     Table(u32),
+    /// An accuracy-check pipeline: shader kernel id, wide.
+    Probe(u32, bool),
 }
 
 /// What `plan`'s passes use, each once, the gathers (the slowest to compile) first.
@@ -73,8 +75,15 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
         if let Source::Level(_) = lp.source {
             add(Build::Table(lp.source_size));
         }
+        // A pyramid level is checked by exact gathers over the weighted base (job::accuracy).
+        if !lp.copy_source && matches!(lp.source, Source::Pyramid(_)) {
+            let (kernel, wide) = super::probe::variant(&plan.exact_level(lp.level));
+            add(Build::Probe(kernel, wide));
+            add(Build::Weight);
+            add(Build::Table(plan.base_size));
+        }
     }
-    out.sort_by_key(|b| !matches!(b, Build::Gather(..)));
+    out.sort_by_key(|b| !matches!(b, Build::Gather(..) | Build::Probe(..)));
     out
 }
 
@@ -134,6 +143,9 @@ impl Gpu {
                     .pipeline(&self.device, kernel, schedule, moments),
                 true,
             )),
+            Build::Probe(kernel, wide) => {
+                Some((self.gather.probe_pipeline(&self.device, kernel, wide), true))
+            }
             Build::Weight => Some((self.weight_pipeline().clone(), false)),
             Build::Reduce(k) => Some((self.reduce_pipeline(k).clone(), false)),
             Build::Fixup => {
@@ -166,7 +178,7 @@ impl Gpu {
         // Zero-initialised by wgpu. One buffer per binding: a buffer may not be bound both
         // read-only and read-write in one dispatch.
         let uniform = buffer(wgpu::BufferUsages::UNIFORM);
-        let storage: Vec<wgpu::Buffer> = (0..6)
+        let storage: Vec<wgpu::Buffer> = (0..7)
             .map(|_| buffer(wgpu::BufferUsages::STORAGE))
             .collect();
         let group = |layout: &wgpu::BindGroupLayout, uniform_size: usize, storages: usize| {
@@ -193,7 +205,7 @@ impl Gpu {
         let gather_group = group(
             &self.gather.layout.bind_group,
             std::mem::size_of::<gather::GatherParams>(),
-            6,
+            7,
         );
         let table_group = group(
             &self.table_passes.layout.bind_group,

@@ -30,6 +30,12 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
     }
 }
 
+/// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and whether the
+/// lanes of a workgroup share each texel's walk (wide cones, long rows) or each walk their own.
+pub(super) fn variant(lp: &LevelPlan) -> (u32, bool) {
+    (probe_kernel(lp), lp.box_radius_texels >= WIDE_RADIUS_TEXELS)
+}
+
 /// Cone radius, in source texels at a face centre, from which a probe's lanes share each
 /// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
 const WIDE_RADIUS_TEXELS: f64 = 32.0;
@@ -108,7 +114,7 @@ impl Gpu {
         let count = texels.len() as u32;
         // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
         // long rows among a workgroup's lanes.
-        let wide = lp.box_radius_texels >= WIDE_RADIUS_TEXELS;
+        let (kernel, wide) = variant(lp);
         let schedule = if wide {
             Schedule::Wide
         } else {
@@ -191,9 +197,7 @@ impl Gpu {
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
-            pipeline: self
-                .gather
-                .probe_pipeline(&self.device, probe_kernel(lp), wide),
+            pipeline: self.gather.probe_pipeline(&self.device, kernel, wide),
             bind_group,
             items,
             item_visits: per_texel * per_tile as f64,

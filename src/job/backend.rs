@@ -68,7 +68,7 @@ pub fn open_while_loading(
     mut timings: Timings,
 ) -> Result<(Box<dyn Executor + Send>, Loaded)> {
     let shape = timings.time("probe", || probe_input(input, load))?;
-    let plan = Plan::new(shape.face_size, settings)?;
+    let plan = Plan::first_choice(shape.face_size, settings)?;
     let host_fits = memory::available_bytes().is_none_or(|available| {
         memory::check_host_memory(&shape, &plan, settings, cpu, available).is_ok()
     });

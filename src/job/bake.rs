@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::input::{InputReport, FACE_PATTERN};
 use super::accuracy::{bake_measured, CheckCost, Measured};
+use super::input::{InputReport, FACE_PATTERN};
 use super::irradiance::{
     irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
 };
@@ -473,8 +473,7 @@ fn stage_irradiance(
     let mut irr_outputs = outputs.clone();
     irr_outputs.png = false;
     irr_outputs.key_values.clear();
-    let (mut files, _) =
-        stage_outputs(&irr.path, &Cubemap::from_level(made.cube), &irr_outputs)?;
+    let (mut files, _) = stage_outputs(&irr.path, &Cubemap::from_level(made.cube), &irr_outputs)?;
     let sh_path = sh_json_path(&irr.path);
     /// The `.sh.json` document: the coefficients, and what the cube is.
     #[derive(Serialize)]

@@ -173,7 +173,7 @@ pub fn run(
 ) -> Result<Vec<Row>> {
     // Time the bakes, not the first-use compilation of their pipelines or their tables.
     for (_, s) in settings {
-        executor.prepare(&Plan::new(base.face_size, s)?)?;
+        executor.prepare(&Plan::first_choice(base.face_size, s)?)?;
     }
     let mut exact: Option<Cubemap> = None;
     let mut rows = Vec::new();
