@@ -30,6 +30,43 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
     }
 }
 
+/// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups): `tiles` of
+/// `per_tile` listed texels, each walk in `chunks`, `group` texels per workgroup.
+fn probe_items(
+    level: &GatherParams,
+    count: u32,
+    per_tile: u32,
+    chunks: u32,
+    group: u32,
+) -> (Vec<u8>, Vec<(u32, u32)>) {
+    let tiles = count.div_ceil(per_tile);
+    let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
+    let mut items = Vec::with_capacity((tiles * chunks) as usize);
+    for t in 0..tiles {
+        for c in 0..chunks {
+            let mut flags = level.flags;
+            if c == 0 {
+                flags |= FLAG_FIRST_CHUNK;
+            }
+            if c + 1 == chunks {
+                flags |= FLAG_LAST_CHUNK;
+            }
+            let p = GatherParams {
+                row_offset: t * per_tile,
+                row_count: per_tile.min(count - t * per_tile),
+                chunk_index: c,
+                flags,
+                ..*level
+            };
+            let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
+            bytes[at..at + std::mem::size_of::<GatherParams>()]
+                .copy_from_slice(bytemuck::bytes_of(&p));
+            items.push((at as u32, p.row_count.div_ceil(group)));
+        }
+    }
+    (bytes, items)
+}
+
 /// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and whether the
 /// lanes of a workgroup share each texel's walk (wide cones, long rows) or each walk their own.
 pub(super) fn variant(lp: &LevelPlan) -> (u32, bool) {
@@ -126,35 +163,11 @@ impl Gpu {
         let group = if wide { 1 } else { PROBE_ENTRY_POINTS[1].1[0] };
         let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
             .clamp(1, count.min(MAX_GROUPS * group));
-        let tiles = count.div_ceil(per_tile);
         let level = GatherParams {
             chunk_taps,
             ..GatherParams::for_level(lp, false)
         };
-        let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
-        let mut items = Vec::with_capacity((tiles * chunks) as usize);
-        for t in 0..tiles {
-            for c in 0..chunks {
-                let mut flags = level.flags;
-                if c == 0 {
-                    flags |= FLAG_FIRST_CHUNK;
-                }
-                if c + 1 == chunks {
-                    flags |= FLAG_LAST_CHUNK;
-                }
-                let p = GatherParams {
-                    row_offset: t * per_tile,
-                    row_count: per_tile.min(count - t * per_tile),
-                    chunk_index: c,
-                    flags,
-                    ..level
-                };
-                let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
-                bytes[at..at + std::mem::size_of::<GatherParams>()]
-                    .copy_from_slice(bytemuck::bytes_of(&p));
-                items.push((at as u32, p.row_count.div_ceil(group)));
-            }
-        }
+        let (bytes, items) = probe_items(&level, count, per_tile, chunks, group);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),

@@ -112,26 +112,7 @@ pub fn bake_measured(
         if failing.is_empty() {
             break;
         }
-        let mut refined = Vec::with_capacity(failing.len());
-        for (m, bound) in failing {
-            let lp = &plan.levels[m as usize];
-            let (source, moments) = if round == MAX_ROUNDS {
-                (Source::Base, false)
-            } else {
-                finer_source(
-                    lp.source,
-                    lp.moments,
-                    settings.moments_apply(),
-                    bound,
-                    target,
-                )
-            };
-            history
-                .entry(m)
-                .or_default()
-                .push(source_label(lp.source, lp.moments));
-            refined.push(plan.level_with_moments(m, source, moments));
-        }
+        let refined = refined_levels(&plan, &failing, round, target, &mut history);
         let sub = Plan {
             levels: refined.clone(),
             ..plan.clone()
@@ -162,6 +143,45 @@ pub fn bake_measured(
             });
         }
     }
+    describe_levels(base, &plan, &cube, &mut reports);
+    Ok(Measured {
+        plan,
+        cube,
+        reports,
+        cost,
+    })
+}
+
+/// The failing levels' next plans (the base in the last round), their sources so far recorded
+/// in `history`.
+fn refined_levels(
+    plan: &Plan,
+    failing: &[(u32, f64)],
+    round: usize,
+    target: f64,
+    history: &mut HashMap<u32, Vec<String>>,
+) -> Vec<LevelPlan> {
+    failing
+        .iter()
+        .map(|&(m, bound)| {
+            let lp = &plan.levels[m as usize];
+            let (source, moments) = if round == MAX_ROUNDS {
+                (Source::Base, false)
+            } else {
+                let apply = plan.settings.moments_apply();
+                finer_source(lp.source, lp.moments, apply, bound, target)
+            };
+            history
+                .entry(m)
+                .or_default()
+                .push(source_label(lp.source, lp.moments));
+            plan.level_with_moments(m, source, moments)
+        })
+        .collect()
+}
+
+/// Each level's energy against the base's, and the share of the sphere its cones leave out.
+fn describe_levels(base: &CubeLevel, plan: &Plan, cube: &Cubemap, reports: &mut [LevelReport]) {
     let base_mean = solid_angle_mean(base);
     for (report, level) in reports.iter_mut().zip(&cube.levels) {
         report.energy = (base_mean > 0.0).then(|| solid_angle_mean(level) / base_mean);
@@ -169,12 +189,6 @@ pub fn bake_measured(
     for (report, lp) in reports.iter_mut().zip(&plan.levels) {
         report.unsampled = unsampled_share(lp).filter(|&u| u > 1e-3);
     }
-    Ok(Measured {
-        plan,
-        cube,
-        reports,
-        cost,
-    })
 }
 
 fn ms_since(t: Instant) -> f64 {
@@ -232,7 +246,7 @@ pub fn measure_levels(
             .iter()
             .zip(&exact)
             .map(|(&m, lp)| {
-                let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15 ^ round as u64;
+                let seed = ((m as u64 + 1) * 0x9E37_79B9_7F4A_7C15) ^ round as u64;
                 let level = &cube.levels[m as usize];
                 s.spawn(move || Sample::draw(level, lp, per_level, seed))
             })

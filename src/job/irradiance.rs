@@ -134,7 +134,7 @@ pub fn irradiance(
     // The coarsest pyramid level of at least 32² (the base where it is smaller), finer while
     // the measured error misses the target.
     let mut p = 0;
-    while n >> (p + 1) >= CONVOLUTION_SOURCE_SIZE.max(size.min(n)) && (n >> p) % 2 == 0 {
+    while n >> (p + 1) >= CONVOLUTION_SOURCE_SIZE.max(size.min(n)) && (n >> p).is_multiple_of(2) {
         p += 1;
     }
     loop {

@@ -39,8 +39,8 @@ pub fn add_sun(level: &mut CubeLevel, direction: DVec3, diameter_deg: f64, radia
                 if covered > 0 {
                     let share = covered as f32 / (sub * sub) as f32;
                     let i = level.index(face, x, y);
-                    for c in 0..3 {
-                        level.texels[i][c] += share * radiance[c];
+                    for (t, r) in level.texels[i].iter_mut().zip(radiance) {
+                        *t += share * r;
                     }
                 }
             }
