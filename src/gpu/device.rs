@@ -119,6 +119,9 @@ pub struct PassLayout {
     /// The layout of the pass's one bind group, which its bind groups are made with.
     pub bind_group: wgpu::BindGroupLayout,
     pipeline: wgpu::PipelineLayout,
+    /// Its storage-buffer bindings (after the uniform at binding 0), for `Gpu::prepare`'s
+    /// warm-up, which binds a dummy buffer to each.
+    pub(crate) storage_bindings: usize,
 }
 
 impl PassLayout {
@@ -133,9 +136,22 @@ impl PassLayout {
             bind_group_layouts: &[Some(&bind_group)],
             immediate_size: 0,
         });
+        let storage_bindings = entries
+            .iter()
+            .filter(|e| {
+                matches!(
+                    e.ty,
+                    wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { .. },
+                        ..
+                    }
+                )
+            })
+            .count();
         PassLayout {
             bind_group,
             pipeline,
+            storage_bindings,
         }
     }
 

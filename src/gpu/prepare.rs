@@ -178,7 +178,13 @@ impl Gpu {
         // Zero-initialised by wgpu. One buffer per binding: a buffer may not be bound both
         // read-only and read-write in one dispatch.
         let uniform = buffer(wgpu::BufferUsages::UNIFORM);
-        let storage: Vec<wgpu::Buffer> = (0..7)
+        // As many as the layouts have, so that a binding added to a pass needs nothing here.
+        let gather_layout = &self.gather.layout;
+        let table_layout = &self.table_passes.layout;
+        let storages = gather_layout
+            .storage_bindings
+            .max(table_layout.storage_bindings);
+        let storage: Vec<wgpu::Buffer> = (0..storages)
             .map(|_| buffer(wgpu::BufferUsages::STORAGE))
             .collect();
         let group = |layout: &wgpu::BindGroupLayout, uniform_size: usize, storages: usize| {
@@ -203,14 +209,14 @@ impl Gpu {
             })
         };
         let gather_group = group(
-            &self.gather.layout.bind_group,
+            &gather_layout.bind_group,
             std::mem::size_of::<gather::GatherParams>(),
-            7,
+            gather_layout.storage_bindings,
         );
         let table_group = group(
-            &self.table_passes.layout.bind_group,
+            &table_layout.bind_group,
             std::mem::size_of::<super::weight::WeightParams>(),
-            3,
+            table_layout.storage_bindings,
         );
         let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("cubefilter.warm"),
