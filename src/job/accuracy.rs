@@ -18,13 +18,13 @@ use crate::report::{source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
-pub const MIN_SAMPLES: usize = 16;
+pub const MIN_SAMPLES: usize = 48;
 /// Most texels one level is checked at.
 pub const MAX_SAMPLES: usize = 4096;
 /// Exact taps the check may spend: this share of the bake's expected taps…
 pub const CHECK_SHARE: f64 = 0.1;
 /// …or this many, whichever is more (a few tens of milliseconds on lavapipe).
-pub const CHECK_FLOOR_TAPS: f64 = 6e6;
+pub const CHECK_FLOOR_TAPS: f64 = 1e7;
 /// Shares of the sampling density that follow the level's energy (its largest over each 3×3
 /// block: a sun's neighbourhood is always sampled) and its steepness (the energy's range over
 /// each 3×3 block: where a source that misplaces a sun errs most); the rest is spread by solid
