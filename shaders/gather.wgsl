@@ -629,6 +629,15 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
 // face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
 @group(0) @binding(7) var<storage, read> probe_texels: array<u32>;
 
+// The direction listed texel k is filtered for.
+fn probe_axis(k: u32) -> vec3<f32> {
+    let n_dst = params.dst_size;
+    let texel = probe_texels[k];
+    let face = texel / (n_dst * n_dst);
+    let rem = texel % (n_dst * n_dst);
+    return output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+}
+
 // One listed texel per invocation, texels [row_offset, row_offset + row_count) of the list, each
 // walking its own cone as in `gather` (narrow cones, whose rows are short).
 @compute @workgroup_size(64, 1, 1)
@@ -637,11 +646,7 @@ fn gather_probe_texel(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let k = gid.x + params.row_offset;
-    let n_dst = params.dst_size;
-    let texel = probe_texels[k];
-    let face = texel / (n_dst * n_dst);
-    let rem = texel % (n_dst * n_dst);
-    let axis = output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+    let axis = probe_axis(k);
     let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
     finish(k, axis, walked.t0, walked.visited);
 }
@@ -655,11 +660,7 @@ fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
         return;
     }
     let k = wid.x + params.row_offset;
-    let n_dst = params.dst_size;
-    let texel = probe_texels[k];
-    let face = texel / (n_dst * n_dst);
-    let rem = texel % (n_dst * n_dst);
-    let axis = output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+    let axis = probe_axis(k);
     let walked = wide_walk(axis, lane);
     if (lane == 0u) {
         finish(k, axis, walked.t0, walked.visited);
