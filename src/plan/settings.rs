@@ -268,8 +268,10 @@ pub struct Settings {
     /// For the pyramid policy: the pre-reduced source is the coarsest one on which the
     /// kernel's radius still spans this many texels.
     pub min_kernel_texels: f64,
-    /// Solid-angle-weighted relative L1 error against the exact result that the plan may
-    /// spend, per level, to choose a cheaper source (overrides `source`).
+    /// Solid-angle-weighted relative L1 error against the exact result that each level may
+    /// have (overrides `source`). `Plan::new` picks sources by the worst-case error model;
+    /// `job::accuracy::bake_measured` (what `bake_file`, `bake_faces` and the CLI run) starts
+    /// from `Plan::first_choice` and holds every level to it as measured on the scene.
     pub max_error: Option<f64>,
     /// Level 0 is a plain copy of the source, not filtered (cmft's "exclude base").
     pub exclude_base: bool,
