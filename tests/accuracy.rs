@@ -271,3 +271,49 @@ fn cubemapgen_small_levels_report_their_unsampled_sphere() {
     let measured = bake_measured(&Reference::default(), &base, &cmft, &mut |_| {}).unwrap();
     assert!(level_warnings(&measured.reports).is_empty());
 }
+
+#[test]
+fn refinements_are_announced_and_recorded() {
+    // A sun at 64² makes the first choice miss on some levels: each is announced with the
+    // source it leaves and the one it goes to, and the report's history says the same.
+    use cubefilter::job::accuracy::MeasuredProgress;
+    use cubefilter::report::source_label;
+    let base = sun_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    settings.levels = Some(5);
+    let mut rounds = Vec::new();
+    let mut moves: Vec<(u32, String, String)> = Vec::new();
+    let measured = bake_measured(&Reference::default(), &base, &settings, &mut |p| match p {
+        MeasuredProgress::Check { round, .. } => rounds.push(round),
+        MeasuredProgress::Refine {
+            level,
+            bound,
+            target,
+            from,
+            to,
+        } => {
+            assert!(bound > target);
+            moves.push((level, from.to_string(), to.to_string()));
+        }
+        MeasuredProgress::Bake(_) => {}
+    })
+    .unwrap();
+    assert!(!moves.is_empty(), "the sun made no level miss");
+    assert_eq!(rounds[0], 0);
+    for (m, report) in measured.reports.iter().enumerate() {
+        let history = report
+            .measured_error
+            .as_ref()
+            .map(|e| e.refined_from.clone())
+            .unwrap_or_default();
+        let announced: Vec<&(u32, String, String)> =
+            moves.iter().filter(|(l, ..)| *l == m as u32).collect();
+        let froms: Vec<String> = announced.iter().map(|(_, f, _)| f.clone()).collect();
+        assert_eq!(froms, history, "level {m}");
+        if let Some((_, _, to)) = announced.last() {
+            let lp = &measured.plan.levels[m];
+            assert_eq!(*to, source_label(lp.source, lp.moments), "level {m}");
+        }
+    }
+}

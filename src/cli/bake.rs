@@ -71,6 +71,14 @@ impl Feedback {
         }
     }
 
+    /// A line about the bake beside the levels (checks, refinements).
+    fn note(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.set_message(line.to_string()),
+            None => eprintln!("{line}"),
+        }
+    }
+
     fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
@@ -402,7 +410,8 @@ fn bake_and_print(
         ctx.settings,
         ctx.outputs,
         irradiance,
-        &mut |e| match e {
+        &mut |e| {
+            match e {
             BakeEvent::Start { plan, executor } => {
                 if s.changed_anything() {
                     eprintln!(
@@ -421,6 +430,25 @@ fn bake_and_print(
                 feedback.iter().for_each(|f| f.work(level, fraction))
             }
             BakeEvent::Level(l) => feedback.iter().for_each(|f| f.level(l)),
+            BakeEvent::Check { round, levels } => feedback.iter().for_each(|f| {
+                f.note(&format!(
+                    "checking {levels} pyramid level{} against exact gathers{}",
+                    if levels == 1 { "" } else { "s" },
+                    if round > 0 { " again" } else { "" }
+                ))
+            }),
+            BakeEvent::Refine {
+                level,
+                bound,
+                target,
+                from,
+                to,
+            } => feedback.iter().for_each(|f| {
+                f.note(&format!(
+                    "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking it again from {to}"
+                ))
+            }),
+        }
         },
     );
     feedback.iter().for_each(Feedback::finish);

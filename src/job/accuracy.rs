@@ -64,23 +64,54 @@ pub struct CheckCost {
     pub check_taps: f64,
 }
 
+/// What a measured bake tells its caller as it goes.
+#[derive(Clone, Copy, Debug)]
+pub enum MeasuredProgress<'a> {
+    /// The executor's progress through a bake (the first, or a refinement's).
+    Bake(Progress<'a>),
+    /// The levels about to be checked against exact gathers, in round `round` (0 the first).
+    Check {
+        /// The round.
+        round: usize,
+        /// How many levels.
+        levels: usize,
+    },
+    /// A level missed the target and is baked again from a finer source.
+    Refine {
+        /// The level.
+        level: u32,
+        /// Its measured bound.
+        bound: f64,
+        /// The target it missed.
+        target: f64,
+        /// The source it was baked from (`report::source_label`).
+        from: &'a str,
+        /// The source it is baked from now.
+        to: &'a str,
+    },
+}
+
 /// Whether a level is an approximation the check measures: gathered, from a pyramid level.
 pub fn is_approximate(lp: &LevelPlan) -> bool {
     !lp.copy_source && matches!(lp.source, Source::Pyramid(_))
 }
 
 /// Bakes `settings` over `base`, measures every approximate level on this scene and, with
-/// `--max-error`, refines the levels that miss it; `progress` hears every level baked.
+/// `--max-error`, refines the levels that miss it; `progress` hears every level baked, each
+/// round of checks and each refinement.
 pub fn bake_measured(
     executor: &dyn Executor,
     base: &CubeLevel,
     settings: &Settings,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut dyn FnMut(MeasuredProgress),
 ) -> Result<Measured> {
     let mut plan = Plan::first_choice(base.face_size, settings)?;
     let mut cost = CheckCost::default();
     let started = Instant::now();
-    let (mut cube, mut reports) = executor.bake_with_progress(base, &plan, progress)?;
+    let (mut cube, mut reports) =
+        executor.bake_with_progress(base, &plan, &mut |p: Progress| {
+            progress(MeasuredProgress::Bake(p))
+        })?;
     cost.bake_milliseconds = ms_since(started);
     let budget = CHECK_SHARE * plan.expected_taps();
     let mut history: HashMap<u32, Vec<String>> = HashMap::new();
@@ -91,6 +122,10 @@ pub fn bake_measured(
         .map(|l| l.level)
         .collect();
     for round in 0..=MAX_ROUNDS {
+        progress(MeasuredProgress::Check {
+            round,
+            levels: check.len(),
+        });
         let started = Instant::now();
         let measured = measure_levels(executor, base, &plan, &cube, &check, budget, round)?;
         cost.check_milliseconds += ms_since(started);
@@ -113,12 +148,25 @@ pub fn bake_measured(
             break;
         }
         let refined = refined_levels(&plan, &failing, round, target, &mut history);
+        for (lp, &(m, bound)) in refined.iter().zip(&failing) {
+            let from = history[&m].last().cloned().unwrap_or_default();
+            progress(MeasuredProgress::Refine {
+                level: m,
+                bound,
+                target,
+                from: &from,
+                to: &source_label(lp.source, lp.moments),
+            });
+        }
         let sub = Plan {
             levels: refined.clone(),
             ..plan.clone()
         };
         let started = Instant::now();
-        let (again, again_reports) = executor.bake_with_progress(base, &sub, progress)?;
+        let (again, again_reports) =
+            executor.bake_with_progress(base, &sub, &mut |p: Progress| {
+                progress(MeasuredProgress::Bake(p))
+            })?;
         cost.refine_milliseconds += ms_since(started);
         cost.rounds += 1;
         for ((lp, level), report) in refined.iter().zip(again.levels).zip(again_reports) {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::accuracy::{bake_measured, CheckCost, Measured};
+use super::accuracy::{bake_measured, CheckCost, Measured, MeasuredProgress};
 use super::input::{InputReport, FACE_PATTERN};
 use super::irradiance::{
     irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
@@ -271,6 +271,27 @@ pub enum BakeEvent<'a> {
     },
     /// A level is done.
     Level(&'a LevelReport),
+    /// `levels` levels are checked against exact gathers (round 0 after the first bake, then
+    /// after each refinement).
+    Check {
+        /// The round.
+        round: usize,
+        /// How many levels.
+        levels: usize,
+    },
+    /// Level `level`'s measured bound missed the target: it is baked again from `to`.
+    Refine {
+        /// The level.
+        level: u32,
+        /// Its measured bound.
+        bound: f64,
+        /// The target.
+        target: f64,
+        /// The source it was baked from.
+        from: &'a str,
+        /// The finer source it is baked from now.
+        to: &'a str,
+    },
 }
 
 /// What [`bake_one`] wrote.
@@ -351,8 +372,24 @@ pub fn bake_one(
         reports: levels,
         cost: check,
     } = bake_measured(executor, &base, settings, &mut |p| match p {
-        Progress::Work { level, fraction } => events(BakeEvent::Work { level, fraction }),
-        Progress::Level(l) => events(BakeEvent::Level(l)),
+        MeasuredProgress::Bake(Progress::Work { level, fraction }) => {
+            events(BakeEvent::Work { level, fraction })
+        }
+        MeasuredProgress::Bake(Progress::Level(l)) => events(BakeEvent::Level(l)),
+        MeasuredProgress::Check { round, levels } => events(BakeEvent::Check { round, levels }),
+        MeasuredProgress::Refine {
+            level,
+            bound,
+            target,
+            from,
+            to,
+        } => events(BakeEvent::Refine {
+            level,
+            bound,
+            target,
+            from,
+            to,
+        }),
     })?;
     // Stages "bake" (the first bake and the per-level report), "check" and "refine".
     let baked_ms = baking.elapsed().as_secs_f64() * 1e3;
