@@ -229,12 +229,15 @@ fn a_sample_finds_a_sun_in_a_dark_level() {
 
 #[test]
 fn refinement_steps_by_the_error_ratio() {
-    // Each step is about 4× lower in error: box → moments at the same pyramid level where
-    // the kernel allows them, then the pyramid level below; after level 1 the base. A bound 3×
-    // over takes one step, 10× two.
+    // Box → moments at the same pyramid level is expected to cut the error 6×, each pyramid
+    // level finer 4×; after level 1 the base.
     let p = Source::Pyramid;
-    assert_eq!(finer_source(p(3), false, true, 0.015, 0.005), (p(3), true));
+    assert_eq!(finer_source(p(3), false, true, 0.02, 0.005), (p(3), true));
     assert_eq!(finer_source(p(3), false, true, 0.05, 0.005), (p(2), true));
+    assert_eq!(
+        finer_source(p(3), false, false, 0.015, 0.005),
+        (p(2), false)
+    );
     assert_eq!(finer_source(p(3), false, false, 0.05, 0.005), (p(1), false));
     assert_eq!(
         finer_source(p(1), true, true, 0.006, 0.005),

@@ -255,10 +255,17 @@ pub fn finer_step(source: Source, moments: bool, moments_apply: bool) -> (Source
     }
 }
 
+/// Expected fall of the error from box averages to moments at the same pyramid level: 6–8× on
+/// the lamp-lit bundled maps and about 18× next to a sun (README, "Speed and accuracy"); a
+/// finer pyramid level brings 4× (the error's 1/k²).
+const MOMENTS_GAIN: f64 = 6.0;
+/// Expected fall of the error per pyramid level finer.
+const LEVEL_GAIN: f64 = 4.0;
+
 /// The source for a level whose bound `bound` missed `target`: as many [`finer_step`]s as the
-/// error's fall of about 4× per step needs to bring it under the target. Where the error
-/// falls slower (a sun near the coarse end falls nearer 1/k), the next round's measurement
-/// takes another step.
+/// expected fall of the error ([`MOMENTS_GAIN`] for the moments rung, [`LEVEL_GAIN`] per level)
+/// needs to bring it under the target. Where the error falls slower (a sun near the coarse
+/// end falls nearer 1/k), the next round's measurement takes another step.
 pub fn finer_source(
     source: Source,
     moments: bool,
@@ -266,11 +273,20 @@ pub fn finer_source(
     bound: f64,
     target: f64,
 ) -> (Source, bool) {
-    let ratio = bound / target.max(1e-12);
-    let steps = (ratio.log(4.0).ceil() as u32).max(1);
-    (0..steps).fold((source, moments), |(s, m), _| {
-        finer_step(s, m, moments_apply)
-    })
+    let mut at = (source, moments);
+    let mut expected = bound;
+    loop {
+        let next = finer_step(at.0, at.1, moments_apply);
+        expected /= if next.1 && !at.1 {
+            MOMENTS_GAIN
+        } else {
+            LEVEL_GAIN
+        };
+        at = next;
+        if expected <= target || at.0 == Source::Base {
+            return at;
+        }
+    }
 }
 
 /// The measured errors of `levels` of `plan` (baked as `cube`), sharing `budget` exact taps.
