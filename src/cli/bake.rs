@@ -258,6 +258,27 @@ fn batch_summary(per_map_ms: &[f64], origin: Instant, device_ms: f64) -> String 
     )
 }
 
+/// The line a check or a refinement prints.
+fn check_line(e: &BakeEvent) -> String {
+    match *e {
+        BakeEvent::Check { round, levels } => format!(
+            "checking {levels} pyramid level{} against exact gathers{}",
+            if levels == 1 { "" } else { "s" },
+            if round > 0 { " again" } else { "" }
+        ),
+        BakeEvent::Refine {
+            level,
+            bound,
+            target,
+            from,
+            to,
+        } => format!(
+            "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking it again from {to}"
+        ),
+        _ => String::new(),
+    }
+}
+
 /// What `--dry-run` adds under a plan with pyramid levels: the prediction is the model's, the
 /// bake measures.
 const MEASURED_NOTE: &str = "pred. err is the error model's (the worst of the bundled maps); the bake measures each pyramid level's error on the scene by exact gathers at a sample of its texels, reports it, and with --max-error bakes a level that misses again from a finer source";
@@ -410,8 +431,7 @@ fn bake_and_print(
         ctx.settings,
         ctx.outputs,
         irradiance,
-        &mut |e| {
-            match e {
+        &mut |e| match e {
             BakeEvent::Start { plan, executor } => {
                 if s.changed_anything() {
                     eprintln!(
@@ -430,25 +450,9 @@ fn bake_and_print(
                 feedback.iter().for_each(|f| f.work(level, fraction))
             }
             BakeEvent::Level(l) => feedback.iter().for_each(|f| f.level(l)),
-            BakeEvent::Check { round, levels } => feedback.iter().for_each(|f| {
-                f.note(&format!(
-                    "checking {levels} pyramid level{} against exact gathers{}",
-                    if levels == 1 { "" } else { "s" },
-                    if round > 0 { " again" } else { "" }
-                ))
-            }),
-            BakeEvent::Refine {
-                level,
-                bound,
-                target,
-                from,
-                to,
-            } => feedback.iter().for_each(|f| {
-                f.note(&format!(
-                    "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking it again from {to}"
-                ))
-            }),
-        }
+            e @ (BakeEvent::Check { .. } | BakeEvent::Refine { .. }) => {
+                feedback.iter().for_each(|f| f.note(&check_line(&e)))
+            }
         },
     );
     feedback.iter().for_each(Feedback::finish);

@@ -294,6 +294,31 @@ pub enum BakeEvent<'a> {
     },
 }
 
+impl<'a> From<MeasuredProgress<'a>> for BakeEvent<'a> {
+    fn from(p: MeasuredProgress<'a>) -> Self {
+        match p {
+            MeasuredProgress::Bake(Progress::Work { level, fraction }) => {
+                BakeEvent::Work { level, fraction }
+            }
+            MeasuredProgress::Bake(Progress::Level(l)) => BakeEvent::Level(l),
+            MeasuredProgress::Check { round, levels } => BakeEvent::Check { round, levels },
+            MeasuredProgress::Refine {
+                level,
+                bound,
+                target,
+                from,
+                to,
+            } => BakeEvent::Refine {
+                level,
+                bound,
+                target,
+                from,
+                to,
+            },
+        }
+    }
+}
+
 /// What [`bake_one`] wrote.
 #[derive(Clone, Debug)]
 pub struct BakeOutcome {
@@ -371,25 +396,8 @@ pub fn bake_one(
         cube,
         reports: levels,
         cost: check,
-    } = bake_measured(executor, &base, settings, &mut |p| match p {
-        MeasuredProgress::Bake(Progress::Work { level, fraction }) => {
-            events(BakeEvent::Work { level, fraction })
-        }
-        MeasuredProgress::Bake(Progress::Level(l)) => events(BakeEvent::Level(l)),
-        MeasuredProgress::Check { round, levels } => events(BakeEvent::Check { round, levels }),
-        MeasuredProgress::Refine {
-            level,
-            bound,
-            target,
-            from,
-            to,
-        } => events(BakeEvent::Refine {
-            level,
-            bound,
-            target,
-            from,
-            to,
-        }),
+    } = bake_measured(executor, &base, settings, &mut |p| {
+        events(BakeEvent::from(p))
     })?;
     // Stages "bake" (the first bake and the per-level report), "check" and "refine".
     let baked_ms = baking.elapsed().as_secs_f64() * 1e3;
