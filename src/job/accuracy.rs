@@ -258,9 +258,9 @@ pub fn finer_step(source: Source, moments: bool, moments_apply: bool) -> (Source
 /// Expected fall of the error from box averages to moments at the same pyramid level: 6–8× on
 /// the lamp-lit bundled maps and about 18× next to a sun (README, "Speed and accuracy"); a
 /// finer pyramid level brings 4× (the error's 1/k²).
-const MOMENTS_GAIN: f64 = 6.0;
+pub const MOMENTS_GAIN: f64 = 6.0;
 /// Expected fall of the error per pyramid level finer.
-const LEVEL_GAIN: f64 = 4.0;
+pub const LEVEL_GAIN: f64 = 4.0;
 
 /// The source for a level whose bound `bound` missed `target`: as many [`finer_step`]s as the
 /// expected fall of the error ([`MOMENTS_GAIN`] for the moments rung, [`LEVEL_GAIN`] per level)
