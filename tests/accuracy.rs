@@ -320,3 +320,23 @@ fn refinements_are_announced_and_recorded() {
         }
     }
 }
+
+#[test]
+fn a_pyramid_bake_without_the_check_measures_nothing_and_bakes_the_same() {
+    let base = sun_map("city.exr", 64, DVec3::new(0.3, 0.8, -0.5));
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Pyramid);
+    settings.levels = Some(4);
+    let checked = bake_measured(&Reference::default(), &base, &settings, &mut |_| {}).unwrap();
+    settings.check_accuracy = false;
+    let unchecked = bake_measured(&Reference::default(), &base, &settings, &mut |_| {}).unwrap();
+    assert!(checked.reports.iter().any(|r| r.measured_error.is_some()));
+    assert!(unchecked.reports.iter().all(|r| r.measured_error.is_none()));
+    assert_eq!(unchecked.cost.check_taps, 0.0);
+    assert_eq!(checked.cube, unchecked.cube);
+    // Without a pyramid source, or with a target to hold, turning the check off is refused.
+    settings.source = None;
+    assert!(settings.validate().is_err());
+    settings.max_error = Some(0.01);
+    assert!(settings.validate().is_err());
+}

@@ -206,6 +206,16 @@ const BAKE_REFUSED: &[Refused] = &[
         &["--png-exposure", "1"],
         &["--png-exposure", "--png"],
     ),
+    (
+        "--no-check with --max-error",
+        &["--no-check", "--max-error", "0.01"],
+        &["--no-check", "--max-error"],
+    ),
+    (
+        "--no-check without a pyramid source",
+        &["--no-check"],
+        &["--no-check", "--source pyramid"],
+    ),
 ];
 
 /// `bench`'s, `tradeoff`'s and `preview`'s refused combinations.
@@ -435,6 +445,7 @@ fn flags_where_they_apply_still_run() {
         vec!["--fixup-width", "3", "--fixup", "pull-linear"],
         vec!["--preset", "cubemapgen", "--fixup-width", "2"],
         vec!["--source", "pyramid", "--moments"],
+        vec!["--source", "pyramid", "--no-check"],
         vec!["--max-error", "0.01", "--moments"],
         vec!["--source", "pyramid", "--min-kernel-texels", "2"],
         vec!["--exclude-base"],

@@ -188,6 +188,11 @@ pub(crate) struct BakeArgs {
     /// Fail on negative input texels instead of setting them to 0.
     #[arg(long)]
     pub(crate) strict: bool,
+    /// With --source pyramid: skip measuring each level's error on the scene (exact gathers at a
+    /// sample of its texels, about a quarter of a 256² bake on a software adapter); the report
+    /// then has no measured errors.
+    #[arg(long)]
+    pub(crate) no_check: bool,
     /// Also write diffuse irradiance: an E/π cube (multiply by albedo; container by extension)
     /// and the spherical-harmonic coefficients as <FILE>.sh.json. The cube is the SH one where
     /// it is measured within 1 % (or --max-error) of the exact cosine convolution on this

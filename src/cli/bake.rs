@@ -89,7 +89,8 @@ impl Feedback {
 /// `origin`: when the process started, where its whole-process timings start.
 pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     check_flags(&args.filter, FilterUse::Bake)?;
-    let settings = settings(&args.filter);
+    let mut settings = settings(&args.filter);
+    settings.check_accuracy = !args.no_check;
     settings.validate()?;
     let max_ms_per_submit = check_bake_flags(&args)?;
     let destinations = Destinations {

@@ -118,10 +118,13 @@ pub fn bake_measured(
     let mut check: Vec<u32> = plan
         .levels
         .iter()
-        .filter(|l| is_approximate(l))
+        .filter(|l| settings.check_accuracy && is_approximate(l))
         .map(|l| l.level)
         .collect();
     for round in 0..=MAX_ROUNDS {
+        if check.is_empty() {
+            break;
+        }
         progress(MeasuredProgress::Check {
             round,
             levels: check.len(),

@@ -278,6 +278,9 @@ pub struct Settings {
     /// Cosine-power levels gather a pyramid source by its energy moments (`LevelPlan::moments`)
     /// instead of as box averages at the texel centres with the kernel narrowed by the box.
     pub pyramid_moments: bool,
+    /// Measure each pyramid-sourced level's error on the scene (`job::accuracy`); off only
+    /// with `--source pyramid` (`bake --no-check`), for the fastest bake with no error figures.
+    pub check_accuracy: bool,
 }
 
 /// Where the levels of a plan gather from (the speed / accuracy trade).
@@ -332,6 +335,7 @@ impl Settings {
             max_error: None,
             exclude_base: false,
             pyramid_moments: false,
+            check_accuracy: true,
         }
     }
 
@@ -354,6 +358,7 @@ impl Settings {
             max_error: None,
             exclude_base: false,
             pyramid_moments: false,
+            check_accuracy: true,
         }
     }
 
@@ -376,6 +381,7 @@ impl Settings {
             max_error: None,
             exclude_base: false,
             pyramid_moments: false,
+            check_accuracy: true,
         }
     }
 
@@ -501,6 +507,18 @@ impl Settings {
             return bad(
                 "--exclude-base changes nothing with --preset ggx: its level 0 (roughness 0) \
                  already is a copy of the source; leave --exclude-base out"
+                    .into(),
+            );
+        }
+        if !self.check_accuracy && self.max_error.is_some() {
+            return bad("--max-error is held by measuring each level on the scene, which --no-check turns off: \
+                 leave out one of them"
+                .into());
+        }
+        if !self.check_accuracy && self.source != Some(SourcePolicy::Pyramid) {
+            return bad(
+                "--no-check skips measuring pyramid levels, and without --source pyramid no level \
+                 gathers from one: it would change nothing"
                     .into(),
             );
         }
