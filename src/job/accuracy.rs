@@ -182,17 +182,7 @@ pub fn bake_measured(
             .filter(|l| is_approximate(l))
             .map(|l| l.level)
             .collect();
-        // Refined levels that reached the base are exact: their history stays in the report.
-        for lp in refined.iter().filter(|l| !is_approximate(l)) {
-            reports[lp.level as usize].measured_error = Some(MeasuredError {
-                estimate: 0.0,
-                bound: 0.0,
-                samples: 0,
-                all_texels: false,
-                exact_taps: 0.0,
-                refined_from: history[&lp.level].clone(),
-            });
-        }
+        mark_exact(&mut reports, &refined, &history);
     }
     describe_levels(base, &plan, &cube, &mut reports);
     Ok(Measured {
@@ -229,6 +219,24 @@ fn refined_levels(
             plan.level_with_moments(m, source, moments)
         })
         .collect()
+}
+
+/// Refined levels that reached the base are exact: their history stays in the report.
+fn mark_exact(
+    reports: &mut [LevelReport],
+    refined: &[LevelPlan],
+    history: &HashMap<u32, Vec<String>>,
+) {
+    for lp in refined.iter().filter(|l| !is_approximate(l)) {
+        reports[lp.level as usize].measured_error = Some(MeasuredError {
+            estimate: 0.0,
+            bound: 0.0,
+            samples: 0,
+            all_texels: false,
+            exact_taps: 0.0,
+            refined_from: history[&lp.level].clone(),
+        });
+    }
 }
 
 /// Each level's energy against the base's, and the share of the sphere its cones leave out.
