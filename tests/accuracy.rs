@@ -279,7 +279,7 @@ fn cubemapgen_small_levels_report_their_unsampled_sphere() {
 fn refinements_are_announced_and_recorded() {
     // A sun at 64² makes the first choice miss on some levels: each is announced with the
     // source it leaves and the one it goes to, and the report's history says the same.
-    use cubefilter::job::accuracy::MeasuredProgress;
+    use cubefilter::job::accuracy::{CheckEvent, MeasuredProgress};
     use cubefilter::report::source_label;
     let base = sun_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
     let mut settings = Settings::cmft();
@@ -288,14 +288,14 @@ fn refinements_are_announced_and_recorded() {
     let mut rounds = Vec::new();
     let mut moves: Vec<(u32, String, String)> = Vec::new();
     let measured = bake_measured(&Reference::default(), &base, &settings, &mut |p| match p {
-        MeasuredProgress::Check { round, .. } => rounds.push(round),
-        MeasuredProgress::Refine {
+        MeasuredProgress::Check(CheckEvent::Round { round, .. }) => rounds.push(round),
+        MeasuredProgress::Check(CheckEvent::Refine {
             level,
             bound,
             target,
             from,
             to,
-        } => {
+        }) => {
             assert!(bound > target);
             moves.push((level, from.to_string(), to.to_string()));
         }

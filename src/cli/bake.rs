@@ -6,6 +6,7 @@ use std::time::Instant;
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{GpuOptions, MemoryPlan};
 use cubefilter::io::{self, LatLongConvention, Layout, OutputFormat, SanitizeOptions};
+use cubefilter::job::accuracy::CheckEvent;
 use cubefilter::job::{
     self, BakeEvent, BakeJob, Destinations, IrradianceOptions, LoadOptions, Loaded, OutputOptions,
     Timings,
@@ -260,14 +261,14 @@ fn batch_summary(per_map_ms: &[f64], origin: Instant, device_ms: f64) -> String 
 }
 
 /// The line a check or a refinement prints.
-fn check_line(e: &BakeEvent) -> String {
-    match *e {
-        BakeEvent::Check { round, levels } => format!(
+fn check_line(c: &CheckEvent) -> String {
+    match *c {
+        CheckEvent::Round { round, levels } => format!(
             "checking {levels} pyramid level{} against exact gathers{}",
             if levels == 1 { "" } else { "s" },
             if round > 0 { " again" } else { "" }
         ),
-        BakeEvent::Refine {
+        CheckEvent::Refine {
             level,
             bound,
             target,
@@ -276,7 +277,6 @@ fn check_line(e: &BakeEvent) -> String {
         } => format!(
             "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking it again from {to}"
         ),
-        _ => String::new(),
     }
 }
 
@@ -451,9 +451,7 @@ fn bake_and_print(
                 feedback.iter().for_each(|f| f.work(level, fraction))
             }
             BakeEvent::Level(l) => feedback.iter().for_each(|f| f.level(l)),
-            e @ (BakeEvent::Check { .. } | BakeEvent::Refine { .. }) => {
-                feedback.iter().for_each(|f| f.note(&check_line(&e)))
-            }
+            BakeEvent::Check(c) => feedback.iter().for_each(|f| f.note(&check_line(&c))),
         },
     );
     feedback.iter().for_each(Feedback::finish);

@@ -69,8 +69,15 @@ pub struct CheckCost {
 pub enum MeasuredProgress<'a> {
     /// The executor's progress through a bake (the first, or a refinement's).
     Bake(Progress<'a>),
+    /// A round of checks, or a refinement.
+    Check(CheckEvent<'a>),
+}
+
+/// What the accuracy check does, as it does it.
+#[derive(Clone, Copy, Debug)]
+pub enum CheckEvent<'a> {
     /// The levels about to be checked against exact gathers, in round `round` (0 the first).
-    Check {
+    Round {
         /// The round.
         round: usize,
         /// How many levels.
@@ -125,10 +132,10 @@ pub fn bake_measured(
         if check.is_empty() {
             break;
         }
-        progress(MeasuredProgress::Check {
+        progress(MeasuredProgress::Check(CheckEvent::Round {
             round,
             levels: check.len(),
-        });
+        }));
         let started = Instant::now();
         let measured = measure_levels(executor, base, &plan, &cube, &check, budget, round)?;
         cost.check_milliseconds += ms_since(started);
@@ -153,13 +160,13 @@ pub fn bake_measured(
         let refined = refined_levels(&plan, &failing, round, target, &mut history);
         for (lp, &(m, bound)) in refined.iter().zip(&failing) {
             let from = history[&m].last().cloned().unwrap_or_default();
-            progress(MeasuredProgress::Refine {
+            progress(MeasuredProgress::Check(CheckEvent::Refine {
                 level: m,
                 bound,
                 target,
                 from: &from,
                 to: &source_label(lp.source, lp.moments),
-            });
+            }));
         }
         let sub = Plan {
             levels: refined.clone(),

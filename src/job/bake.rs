@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::accuracy::{bake_measured, CheckCost, Measured, MeasuredProgress};
+use super::accuracy::{bake_measured, CheckCost, CheckEvent, Measured, MeasuredProgress};
 use super::input::{InputReport, FACE_PATTERN};
 use super::irradiance::{
     irradiance, IrradianceMeasured, IrradianceOptions, DEFAULT_IRRADIANCE_ERROR,
@@ -271,27 +271,8 @@ pub enum BakeEvent<'a> {
     },
     /// A level is done.
     Level(&'a LevelReport),
-    /// `levels` levels are checked against exact gathers (round 0 after the first bake, then
-    /// after each refinement).
-    Check {
-        /// The round.
-        round: usize,
-        /// How many levels.
-        levels: usize,
-    },
-    /// Level `level`'s measured bound missed the target: it is baked again from `to`.
-    Refine {
-        /// The level.
-        level: u32,
-        /// Its measured bound.
-        bound: f64,
-        /// The target.
-        target: f64,
-        /// The source it was baked from.
-        from: &'a str,
-        /// The finer source it is baked from now.
-        to: &'a str,
-    },
+    /// A round of the accuracy check, or a level baked again from a finer source.
+    Check(CheckEvent<'a>),
 }
 
 impl<'a> From<MeasuredProgress<'a>> for BakeEvent<'a> {
@@ -301,20 +282,7 @@ impl<'a> From<MeasuredProgress<'a>> for BakeEvent<'a> {
                 BakeEvent::Work { level, fraction }
             }
             MeasuredProgress::Bake(Progress::Level(l)) => BakeEvent::Level(l),
-            MeasuredProgress::Check { round, levels } => BakeEvent::Check { round, levels },
-            MeasuredProgress::Refine {
-                level,
-                bound,
-                target,
-                from,
-                to,
-            } => BakeEvent::Refine {
-                level,
-                bound,
-                target,
-                from,
-                to,
-            },
+            MeasuredProgress::Check(c) => BakeEvent::Check(c),
         }
     }
 }
