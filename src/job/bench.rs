@@ -33,7 +33,17 @@ pub struct BenchResult {
 /// lat-long map at [`DEFAULT_MEASURE_SIZE`]², and anything that already is a cube (a cross or
 /// strip image, six face files, a KTX2 or DDS cube) at its own size.
 pub fn load_measure_input(path: &Path, face_size: Option<u32>) -> Result<(CubeLevel, InputReport)> {
-    let face_size = match face_size {
+    load_input(
+        path,
+        measure_face_size(path, face_size),
+        &SanitizeOptions::default(),
+    )
+}
+
+/// The face size a measurement takes `path` at: `face_size` where given, else
+/// [`DEFAULT_MEASURE_SIZE`] for a lat-long map and the input's own for a cube.
+fn measure_face_size(path: &Path, face_size: Option<u32>) -> Option<u32> {
+    match face_size {
         Some(n) => Some(n),
         None if is_face_pattern(path) => None,
         None => match io::probe_layout(path) {
@@ -42,8 +52,7 @@ pub fn load_measure_input(path: &Path, face_size: Option<u32>) -> Result<(CubeLe
             // its error from the load itself.
             _ => None,
         },
-    };
-    load_input(path, face_size, &SanitizeOptions::default())
+    }
 }
 
 /// Times `settings` over `base` on `executor`, after a warm-up bake of a 16² cube.
@@ -69,16 +78,8 @@ pub fn bench(
 
 /// How [`load_measure_input`] reads `path`, as [`LoadOptions`] for a whole bake.
 pub fn measure_load_options(path: &Path, face_size: Option<u32>) -> LoadOptions {
-    let face_size = match face_size {
-        Some(n) => Some(n),
-        None if is_face_pattern(path) => None,
-        None => match io::probe_layout(path) {
-            Ok(Some(Layout::LatLong)) => Some(DEFAULT_MEASURE_SIZE),
-            _ => None,
-        },
-    };
     LoadOptions {
-        face_size,
+        face_size: measure_face_size(path, face_size),
         ..LoadOptions::default()
     }
 }
