@@ -5,6 +5,7 @@
 mod common;
 
 use cubefilter::exec::Executor;
+use cubefilter::geometry::cube;
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, finer_source, is_approximate, Measured, Sample};
 use cubefilter::measure::metrics::level_metrics;
@@ -210,21 +211,25 @@ fn an_exact_level_measures_zero_and_every_texel_when_small() {
 #[test]
 fn a_sample_finds_a_sun_in_a_dark_level() {
     // One bright texel in a dark 64² level: the sample must hold it, and the error of a level
-    // that misses it entirely is estimated near its true value (nearly all of it).
+    // that misses it entirely is estimated at its true value.
     let mut level = CubeLevel::filled(64, [1e-3, 1e-3, 1e-3, 1.0]);
     let sun = level.index(2, 40, 13);
     level.texels[sun] = [1e4, 1e4, 1e4, 1.0];
     let plan = Plan::new(64, &Settings::cmft()).unwrap();
     let sample = Sample::draw(&level, &plan.levels[0], 1e5, 7);
     assert!(sample.texels.contains(&(sun as u32)));
-    // The "exact" values: as the level, but the sun missing.
+    // The "exact" values: as the level, but the sun missing. The only error is the sun's, so
+    // the estimate must be its share of the level's Σ Ω·|value| (what the estimate is relative
+    // to), up to one draw of the sun among the draws that fall on it.
     let exact = vec![[1e-3f32; 3]; sample.texels.len()];
-    let mut truth_level = level.clone();
-    truth_level.texels[sun] = [1e-3, 1e-3, 1e-3, 1.0];
-    let truth = level_metrics(&level, &truth_level).rel_l1;
+    let omega = |i: usize| cube::texel_solid_angle((i % 64) as u32, (i / 64 % 64) as u32, 64);
+    let den: f64 = (0..level.texels.len())
+        .map(|i| omega(i) * level.texels[i][..3].iter().map(|&v| v as f64).sum::<f64>())
+        .sum();
+    let want = omega(sun) * 3.0 * (1e4 - 1e-3) / den;
     let e = sample.estimate(&level, &plan.levels[0], &exact);
-    // Relative to the level as baked (which holds the sun): the estimate's denominator.
-    assert!(truth > 1e-3 && e.estimate > 0.5, "{e:?} vs {truth}");
+    assert!((e.estimate / want - 1.0).abs() < 0.01, "{e:?} vs {want}");
+    assert!(e.bound >= e.estimate, "{e:?}");
 }
 
 #[test]
@@ -263,8 +268,14 @@ fn cubemapgen_small_levels_report_their_unsampled_sphere() {
         &mut |_| {},
     )
     .unwrap();
+    // CubeMapGen's 1° × 2^m cones on 16² … 1² faces reach about a third of the sphere (the
+    // cone of one texel's width, clamped, around each texel centre): each such level says so.
+    for r in measured.reports.iter().filter(|r| r.face_size <= 16) {
+        let u = r.unsampled.unwrap_or(0.0);
+        assert!((0.5..0.8).contains(&u), "level {}: unsampled {u}", r.level);
+    }
     let warnings = level_warnings(&measured.reports);
-    assert!(!warnings.is_empty(), "no warning");
+    assert_eq!(warnings.len(), 5, "{warnings:?}");
     for r in &measured.reports {
         assert!(r.energy.is_some(), "level {} has no energy", r.level);
     }

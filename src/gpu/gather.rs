@@ -272,20 +272,48 @@ impl GatherPipelines {
         kernel: u32,
         wide: bool,
     ) -> wgpu::ComputePipeline {
-        let mut probes = self.probes.lock().expect("pipeline cache poisoned");
-        probes
-            .entry((kernel, wide))
-            .or_insert_with(|| {
-                let entry = PROBE_ENTRY_POINTS[!wide as usize];
-                let options = wgpu::PipelineCompilationOptions {
-                    constants: &[("KERNEL", kernel as f64), ("MOMENTS", 0.0)],
-                    zero_initialize_workgroup_memory: false,
-                };
-                let label = format!("cubefilter.gather.kernel{kernel}.{}", entry.0);
-                self.layout
-                    .pipeline(device, &label, &self.module, entry.0, options)
-            })
-            .clone()
+        let entry = PROBE_ENTRY_POINTS[!wide as usize].0;
+        let label = format!("cubefilter.gather.kernel{kernel}.{entry}");
+        self.cached(
+            &self.probes,
+            (kernel, wide),
+            device,
+            &label,
+            entry,
+            kernel,
+            false,
+        )
+    }
+
+    /// The pipeline under `key` in `cache`, else compiled (outside the lock, so that
+    /// `Gpu::prepare` builds variants side by side) from `entry` with the `KERNEL` and
+    /// `MOMENTS` overrides, and kept.
+    #[allow(clippy::too_many_arguments)]
+    fn cached<K: std::hash::Hash + Eq>(
+        &self,
+        cache: &std::sync::Mutex<std::collections::HashMap<K, wgpu::ComputePipeline>>,
+        key: K,
+        device: &wgpu::Device,
+        label: &str,
+        entry: &str,
+        kernel: u32,
+        moments: bool,
+    ) -> wgpu::ComputePipeline {
+        if let Some(p) = cache.lock().expect("pipeline cache poisoned").get(&key) {
+            return p.clone();
+        }
+        let options = wgpu::PipelineCompilationOptions {
+            constants: &[
+                ("KERNEL", kernel as f64),
+                ("MOMENTS", moments as u32 as f64),
+            ],
+            zero_initialize_workgroup_memory: false,
+        };
+        let built = self
+            .layout
+            .pipeline(device, label, &self.module, entry, options);
+        let mut pipelines = cache.lock().expect("pipeline cache poisoned");
+        pipelines.entry(key).or_insert(built).clone()
     }
 
     /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
@@ -297,34 +325,14 @@ impl GatherPipelines {
         schedule: Schedule,
         moments: bool,
     ) -> wgpu::ComputePipeline {
-        let key = (kernel, schedule, moments);
-        if let Some(p) = self
-            .pipelines
-            .lock()
-            .expect("pipeline cache poisoned")
-            .get(&key)
-        {
-            return p.clone();
-        }
-        // Compiled outside the lock, so that `Gpu::prepare` builds variants side by side.
         let (entry, _) = entry_point(schedule);
         let label = format!(
             "cubefilter.gather.kernel{kernel}.{}{}",
             schedule.name(),
             if moments { ".moments" } else { "" }
         );
-        let options = wgpu::PipelineCompilationOptions {
-            constants: &[
-                ("KERNEL", kernel as f64),
-                ("MOMENTS", moments as u32 as f64),
-            ],
-            zero_initialize_workgroup_memory: false,
-        };
-        let built = self
-            .layout
-            .pipeline(device, &label, &self.module, entry, options);
-        let mut pipelines = self.pipelines.lock().expect("pipeline cache poisoned");
-        pipelines.entry(key).or_insert(built).clone()
+        let key = (kernel, schedule, moments);
+        self.cached(&self.pipelines, key, device, &label, entry, kernel, moments)
     }
 }
 
@@ -352,6 +360,43 @@ pub(super) fn walk_chunks(
     };
     let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
     (chunk_taps, chunks)
+}
+
+/// Every item's uniforms, PARAMS_STRIDE apart, item (tile t, chunk c) at t·chunks + c: `level`
+/// with tile t's (offset, count) of rows (or listed texels) from `tile`, chunk c of `chunks`
+/// and its first/last-chunk flags. Also each item's uniforms, for the caller's dispatches.
+pub(super) fn item_params(
+    level: &GatherParams,
+    tiles: u32,
+    chunks: u32,
+    tile: &dyn Fn(u32) -> (u32, u32),
+) -> (Vec<u8>, Vec<GatherParams>) {
+    let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
+    let mut items = Vec::with_capacity((tiles * chunks) as usize);
+    for t in 0..tiles {
+        let (row_offset, row_count) = tile(t);
+        for c in 0..chunks {
+            let mut flags = level.flags;
+            if c == 0 {
+                flags |= FLAG_FIRST_CHUNK;
+            }
+            if c + 1 == chunks {
+                flags |= FLAG_LAST_CHUNK;
+            }
+            let p = GatherParams {
+                row_offset,
+                row_count,
+                chunk_index: c,
+                flags,
+                ..*level
+            };
+            let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
+            bytes[at..at + std::mem::size_of::<GatherParams>()]
+                .copy_from_slice(bytemuck::bytes_of(&p));
+            items.push(p);
+        }
+    }
+    (bytes, items)
 }
 
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
@@ -414,29 +459,10 @@ impl GatherWork {
 
     /// Every item's uniforms, PARAMS_STRIDE apart (read through a dynamic offset).
     fn params_bytes(&self) -> Vec<u8> {
-        let mut bytes = vec![0u8; (self.items() as u64 * PARAMS_STRIDE) as usize];
-        for t in 0..self.tiles {
-            for c in 0..self.chunks {
-                let mut flags = self.level_params.flags;
-                if c == 0 {
-                    flags |= FLAG_FIRST_CHUNK;
-                }
-                if c + 1 == self.chunks {
-                    flags |= FLAG_LAST_CHUNK;
-                }
-                let p = GatherParams {
-                    row_offset: t * self.rows_per_tile,
-                    row_count: self.rows(t),
-                    chunk_index: c,
-                    flags,
-                    ..self.level_params
-                };
-                let at = ((t * self.chunks + c) as u64 * PARAMS_STRIDE) as usize;
-                bytes[at..at + std::mem::size_of::<GatherParams>()]
-                    .copy_from_slice(bytemuck::bytes_of(&p));
-            }
-        }
-        bytes
+        item_params(&self.level_params, self.tiles, self.chunks, &|t| {
+            (t * self.rows_per_tile, self.rows(t))
+        })
+        .0
     }
 
     /// Output texels per workgroup along x and y.

@@ -13,9 +13,8 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    shader_kernel, walk_chunks, GatherBindings, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK,
-    KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE,
-    PROBE_ENTRY_POINTS,
+    item_params, shader_kernel, walk_chunks, GatherBindings, GatherParams, KERNEL_POWER,
+    KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
 use super::schedule::{self, Schedule};
 use super::{readback, Gpu, GpuOptions};
@@ -40,30 +39,17 @@ fn probe_items(
     group: u32,
 ) -> (Vec<u8>, Vec<(u32, u32)>) {
     let tiles = count.div_ceil(per_tile);
-    let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
-    let mut items = Vec::with_capacity((tiles * chunks) as usize);
-    for t in 0..tiles {
-        for c in 0..chunks {
-            let mut flags = level.flags;
-            if c == 0 {
-                flags |= FLAG_FIRST_CHUNK;
-            }
-            if c + 1 == chunks {
-                flags |= FLAG_LAST_CHUNK;
-            }
-            let p = GatherParams {
-                row_offset: t * per_tile,
-                row_count: per_tile.min(count - t * per_tile),
-                chunk_index: c,
-                flags,
-                ..*level
-            };
-            let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
-            bytes[at..at + std::mem::size_of::<GatherParams>()]
-                .copy_from_slice(bytemuck::bytes_of(&p));
-            items.push((at as u32, p.row_count.div_ceil(group)));
-        }
-    }
+    let (bytes, params) = item_params(level, tiles, chunks, &|t| {
+        (t * per_tile, per_tile.min(count - t * per_tile))
+    });
+    let items = params
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let offset = (k as u64 * PARAMS_STRIDE) as u32;
+            (offset, p.row_count.div_ceil(group))
+        })
+        .collect();
     (bytes, items)
 }
 

@@ -366,6 +366,8 @@ pub struct Sample {
     all: bool,
     /// Expected exact taps of the texels.
     taps: f64,
+    /// Solid angles of one face's texels (`face_solid_angles`), for the estimate.
+    omega: Vec<f64>,
 }
 
 impl Sample {
@@ -378,7 +380,7 @@ impl Sample {
         let n = level.face_size;
         let omega = face_solid_angles(n);
         let nn = (n * n) as usize;
-        let total = FACES * (n * n) as usize;
+        let total = FACES * nn;
         let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
         if total <= want.max(MIN_SAMPLES) {
             return Sample {
@@ -386,6 +388,7 @@ impl Sample {
                 draws: (0..total).map(|i| (i, omega[i % nn])).collect(),
                 all: true,
                 taps: total as f64 * lp.expected_taps,
+                omega,
             };
         }
         let count = want.clamp(MIN_SAMPLES, MAX_SAMPLES);
@@ -396,7 +399,6 @@ impl Sample {
         };
         let q = density(level, band, &omega);
         let mut texels = Vec::with_capacity(count);
-        let mut index_of: HashMap<u32, usize> = HashMap::new();
         let mut draws = Vec::with_capacity(count);
         let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
         let mut cumulative = 0.0;
@@ -407,11 +409,12 @@ impl Sample {
                 cumulative += q[i];
                 i += 1;
             }
+            // Draws come in texel order, so a texel drawn again is the last one listed.
             let t = i as u32;
-            let at = *index_of.entry(t).or_insert_with(|| {
+            if texels.last() != Some(&t) {
                 texels.push(t);
-                texels.len() - 1
-            });
+            }
+            let at = texels.len() - 1;
             let omega = omega[t as usize % nn];
             draws.push((at, omega / (count as f64 * q[i])));
             u += 1.0 / count as f64;
@@ -421,14 +424,21 @@ impl Sample {
             texels,
             draws,
             all: false,
+            omega,
         }
     }
 
-    /// The measured error of `level` (baked) given the exact values of the sample's texels.
+    /// The measured error of `level` (baked; the level drawn from, or another of its size)
+    /// given the exact values of the sample's texels.
     pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
         let n = level.face_size;
-        let omega = face_solid_angles(n);
         let nn = (n * n) as usize;
+        assert_eq!(
+            self.omega.len(),
+            nn,
+            "a sample estimates a level of its own size"
+        );
+        let omega = &self.omega;
         let l1 = |t: &[f32; 4]| (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
         let diff = |t: &[f32; 4], e: &[f32; 3]| {
             (0..3)
