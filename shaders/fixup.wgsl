@@ -1,7 +1,13 @@
 // The edge seam fixup (Isidoro & Mitchell 2005 §3, CubeMapGen's FixupCubeEdges), in place on
-// one level. Mirrors src/reference/fixup.rs. Two dispatches, so that no texel is read after
-// another invocation wrote it: `fixup_border` computes every border texel's new value and
-// change from the untouched level into `border`; `fixup_faces` then writes every texel once.
+// one level. Mirrors src/reference/fixup.rs. Separate dispatches, so that no texel is read after
+// another invocation wrote it: `fixup_border` adds up every border position's seam group from
+// the untouched level into `border`, `fixup_border_finish` turns the sums into each position's
+// new value and change, and `fixup_faces` then writes every texel once.
+//
+// The level is bound one window of global rows at a time (src/gpu/window.rs): `fixup_border` and
+// `fixup_faces` run once per window, the first reading only the members inside it. The members
+// are added in ascending order, windows in ascending order, so the sums are the same in f32
+// whatever the windows.
 
 // Keep in sync with FixupParams in src/gpu/fixup.rs (checked by tests/shaders.rs).
 struct FixupParams {
@@ -12,6 +18,12 @@ struct FixupParams {
     pull: u32,
     // 1: Hermite fall-off 3f² − 2f³; 0: linear f.
     hermite: u32,
+    // The bound window: global rows [row_first, row_end) (row g is row g mod N of face g / N),
+    // bound from the level's texel `base` on.
+    row_first: u32,
+    row_end: u32,
+    base: u32,
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: FixupParams;
@@ -20,21 +32,31 @@ struct FixupParams {
 // and the position's own texel index (x). Built from the derived cube adjacency on the CPU.
 @group(0) @binding(1) var<storage, read> groups: array<vec4<u32>>;
 @group(0) @binding(2) var<storage, read_write> level: array<vec4<f32>>;
-// Per border position, two entries: the new value and its change (new − old).
+// Per border position, two entries: after `fixup_border`, the sum of its group and its own
+// texel's value; after `fixup_border_finish`, the new value and its change (new − old). Zeroed
+// at creation.
 @group(0) @binding(3) var<storage, read_write> border: array<vec4<f32>>;
 
+// Whether level texel `i` lies in the bound window.
+fn in_window(i: u32) -> bool {
+    let n = params.face_size;
+    return i >= params.row_first * n && i < params.row_end * n;
+}
+
+// Adds the members of every position's group that lie in the window, in ascending order, to
+// its sum, and notes its own texel's value where that lies in the window.
 @compute @workgroup_size(64, 1, 1)
 fn fixup_border(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.face_size;
     let k = gid.x;
     if (n == 1u) {
-        // One texel spans 90°: the only seamless 1×1 cube is a constant one.
+        // One texel spans 90°: the only seamless 1×1 cube is a constant one (always one window).
         if (k == 0u) {
             var sum = vec4<f32>(0.0);
             for (var f = 0u; f < 6u; f++) {
                 sum += level[f];
             }
-            border[0] = sum / 6.0;
+            border[0] = sum;
             border[1] = vec4<f32>(0.0);
         }
         return;
@@ -45,13 +67,37 @@ fn fixup_border(@builtin(global_invocation_id) gid: vec3<u32>) {
     let g = groups[2u * k];
     let own = groups[2u * k + 1u].x;
     // The same members in the same order for every member: identical averages.
-    var sum = level[g.x] + level[g.y];
-    if (g.w == 3u) {
-        sum += level[g.z];
+    var sum = border[2u * k];
+    var members = array<u32, 3>(g.x, g.y, g.z);
+    for (var m = 0u; m < g.w; m++) {
+        if (in_window(members[m])) {
+            sum += level[members[m] - params.base];
+        }
     }
-    let mean = sum / f32(g.w);
+    border[2u * k] = sum;
+    if (in_window(own)) {
+        border[2u * k + 1u] = level[own - params.base];
+    }
+}
+
+// Every position's mean and change from its sum and own value.
+@compute @workgroup_size(64, 1, 1)
+fn fixup_border_finish(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let n = params.face_size;
+    let k = gid.x;
+    if (n == 1u) {
+        if (k == 0u) {
+            border[0] = border[0] / 6.0;
+        }
+        return;
+    }
+    if (k >= 24u * n) {
+        return;
+    }
+    let count = groups[2u * k].w;
+    let mean = border[2u * k] / f32(count);
+    border[2u * k + 1u] = mean - border[2u * k + 1u];
     border[2u * k] = mean;
-    border[2u * k + 1u] = mean - level[own];
 }
 
 fn band_weight(k: u32, d: u32) -> f32 {
@@ -70,13 +116,14 @@ fn slot(face: u32, side: u32, t: u32) -> u32 {
 @compute @workgroup_size(8, 8, 1)
 fn fixup_faces(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.face_size;
+    let row = params.row_first + gid.y;
     let x = gid.x;
-    let y = gid.y;
-    let face = gid.z;
-    if (x >= n || y >= n) {
+    if (x >= n || row >= params.row_end) {
         return;
     }
-    let i = (face * n + y) * n + x;
+    let face = row / n;
+    let y = row % n;
+    let i = (face * n + y) * n + x - params.base;
     if (n == 1u) {
         level[i] = border[0];
         return;

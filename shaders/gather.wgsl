@@ -33,8 +33,10 @@ struct GatherParams {
     row_offset: u32,
     row_count: u32,
     // Bit 1: walk every texel (the brute-force check). Bit 2: first chunk. Bit 3: last chunk.
+    // Bit 4: the source is bound in windows, and this item's may not hold every tap.
     flags: u32,
-    _pad0: u32,
+    // Face of the tile's first output texels: the dispatch's z counts from it.
+    face_first: u32,
     // The inflated cone reaches 90°: walk whole faces.
     region_whole: u32,
     // This chunk covers taps [chunk_index·chunk_taps, (chunk_index+1)·chunk_taps) of the walk.
@@ -42,8 +44,10 @@ struct GatherParams {
     chunk_taps: u32,
     // Output direction remapping: 0 none, 1 stretch, 2 warp (output_direction in cube.wgsl).
     direction_mode: u32,
-    _pad1: u32,
-    _pad2: u32,
+    // Output texel index where the dst, accum and counts bindings start (their window).
+    dst_base: u32,
+    // Source texel index where the src, table and moments bindings start.
+    src_base: u32,
     // Inside test: |d − c|² ≤ 4 sin²(θmax/2), computed in f64 on the CPU.
     chord2_max: f32,
     inv_half_angle: f32,
@@ -61,11 +65,18 @@ struct GatherParams {
     // (ln(1 − x)'s series with n, log2(e) and x = c²/2 folded in, in f64 on the CPU), in
     // `series[k / 4][k % 4]` for k < 10; `series[2].z` = n.
     series: array<vec4<f32>, 3>,
+    // The source window: global rows [src_row_first, src_row_end) of the source (row g is row
+    // g mod N of face g / N; src/gpu/window.rs). Taps outside it are another item's.
+    src_row_first: u32,
+    src_row_end: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
+const FLAG_WINDOWED: u32 = 16u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
 // x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
@@ -373,7 +384,9 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     let axis3 = axes[3];
     // Taps of the walk before the current row, to place each row in the chunk sequence.
     var taps_before = 0u;
-    for (var f = 0u; f < 6u && taps_before < chunk_end; f++) {
+    // The faces and rows of the source window (all of them where the source fits one binding).
+    let face_end = min(6u, params.src_row_end / n + select(0u, 1u, params.src_row_end % n != 0u));
+    for (var f = params.src_row_first / n; f < face_end && taps_before < chunk_end; f++) {
         let c = walk_axis * face_basis(f);
         var rows = vec2(0, i32(n) - 1);
         if (!cone.whole) {
@@ -383,6 +396,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             }
             rows = texel_range(r, n);
         }
+        rows = vec2(max(rows.x, i32(params.src_row_first) - i32(f * n)), min(rows.y, i32(params.src_row_end) - 1 - i32(f * n)));
         for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
             var cols = vec2(0, i32(n) - 1);
             if (!cone.whole) {
@@ -409,7 +423,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var r1 = zero;
             var r2 = zero;
             var r3 = zero;
-            let row_start = (f * n + u32(j)) * n + u32(cols.x);
+            // Indices into the window's bindings.
+            let row_start = (f * n + u32(j)) * n + u32(cols.x) - params.src_base;
             // Shared walks compute directions instead of loading them: one load less per
             // tap, and the arithmetic is shared by the texels. Each from its own index (no
             // drift along the row).
@@ -466,9 +481,35 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     return out;
 }
 
+// The nearest source texel to `axis` (the limit of a cone holding no texel centre), where the
+// source window holds it.
+fn window_nearest(axis: vec3<f32>) -> vec4<f32> {
+    let n = params.src_size;
+    let t = nearest_texel(axis, n);
+    if (t < params.src_row_first * n || t >= params.src_row_end * n) {
+        return vec4(0.0);
+    }
+    let v = src[t - params.src_base];
+    return vec4(v.xyz / v.w, 1.0);
+}
+
 // Adds the chunk's taps to the texel's running sum; the last chunk normalises and writes it.
-fn finish(out_index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
+// `index` is the output texel's (or listed texel's) index, counted from the dst window's start.
+//
+// Where the source is windowed, the nearest texel a cone without taps falls back to may lie in
+// another item's window: each item that holds it leaves it in dst (w = 1), which the last item
+// reads if no window had a tap.
+fn finish(index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
+    let out_index = index - params.dst_base;
     var sum = taps.sum;
+    let windowed = (params.flags & FLAG_WINDOWED) != 0u;
+    var nearest = vec4(0.0);
+    if (windowed) {
+        nearest = window_nearest(axis);
+        if (nearest.w != 0.0 && (params.flags & FLAG_LAST_CHUNK) == 0u) {
+            dst[out_index] = nearest;
+        }
+    }
     if ((params.flags & FLAG_FIRST_CHUNK) == 0u) {
         sum += accum[out_index];
     }
@@ -480,10 +521,15 @@ fn finish(out_index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
             // A moments level's weights are the lobe's own (its integral is known), not
             // normalised by the taps' solid angles.
             value = sum.xyz / select(sum.w, params.lobe_integral, MOMENTS);
-        } else {
+        } else if (!windowed) {
             // No texel centre inside a sub-texel cone: its limit is the texel it points into.
             let t = src[nearest_texel(axis, params.src_size)];
             value = t.xyz / t.w;
+        } else if (nearest.w != 0.0) {
+            value = nearest.xyz;
+        } else {
+            // Left by the item whose window holds it.
+            value = dst[out_index].xyz;
         }
         dst[out_index] = vec4(value, 1.0);
     }
@@ -516,7 +562,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n_dst = params.dst_size;
     let x = gid.x;
     let y = gid.y + params.row_offset;
-    let face = gid.z;
+    let face = gid.z + params.face_first;
     if (x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
         return;
     }
@@ -535,7 +581,7 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (x0 >= params.dst_size || y0 > last_row) {
         return;
     }
-    let b = quad_block(gid.z, x0, y0, last_row);
+    let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
     let walked = accumulate(b.centre, b.cone, b.axes, 4u, 0u, 1u);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
     for (var k = 0u; k < 4u; k++) {
@@ -613,7 +659,7 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
     let n_dst = params.dst_size;
     let x = wid.x;
     let y = wid.y + params.row_offset;
-    let face = wid.z;
+    let face = wid.z + params.face_first;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
     if (x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
         return;
@@ -681,7 +727,7 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
     if (x0 >= params.dst_size || y0 > last_row) {
         return;
     }
-    let b = quad_block(wid.z, x0, y0, last_row);
+    let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
     let walked = accumulate(b.centre, b.cone, b.axes, 4u, lane, WIDE_LANES);
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;

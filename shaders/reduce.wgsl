@@ -3,12 +3,41 @@
 // the union of its children's). Mirrors src/reference/reduce.rs.
 
 // Keep in sync with ReduceParams in src/gpu/reduce.rs.
+//
+// Each dispatch covers global rows [row_first, row_end) of the parent (row g is row g mod N of
+// face g / N; src/gpu/window.rs), one invocation per texel; `child` and the table are bound from
+// the level's texel `child_base` on, `parent` from `parent_base`.
 struct ReduceParams {
-    // Face size of the children (even).
+    // Face size of the children (even for the halving passes).
     child_size: u32,
+    row_first: u32,
+    row_end: u32,
+    child_base: u32,
+    parent_base: u32,
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
+}
+
+// Face, row and column of this invocation's parent texel in a level of face size `n`, or
+// face 6 where the invocation lies outside the dispatch's rows.
+fn parent_texel(gid: vec3<u32>, n: u32) -> vec3<u32> {
+    let g = params.row_first + gid.y;
+    if (gid.x >= n || g >= params.row_end) {
+        return vec3(6u, 0u, 0u);
+    }
+    return vec3(g / n, g % n, gid.x);
+}
+
+// Index in `child` (and the table) of child k (x + 2y order) of parent texel `t`.
+fn child_index(t: vec3<u32>, k: u32) -> u32 {
+    let m = params.child_size;
+    return (t.x * m + 2u * t.y + k / 2u) * m + 2u * t.z + k % 2u - params.child_base;
+}
+
+// Index of texel `t` of a level of face size `n` bound from `base` on.
+fn own_index(t: vec3<u32>, n: u32, base: u32) -> u32 {
+    return (t.x * n + t.y) * n + t.z - base;
 }
 
 @group(0) @binding(0) var<uniform> params: ReduceParams;
@@ -20,19 +49,19 @@ struct ReduceParams {
 @compute @workgroup_size(8, 8, 1)
 fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size / 2u;
-    if (gid.x >= n || gid.y >= n) {
+    let t = parent_texel(gid, n);
+    if (t.x == 6u) {
         return;
     }
-    let m = params.child_size;
     var sum = vec3<f32>(0.0);
     var omega = 0.0;
     for (var k = 0u; k < 4u; k++) {
-        let i = (gid.z * m + 2u * gid.y + k / 2u) * m + 2u * gid.x + k % 2u;
+        let i = child_index(t, k);
         let w = table[i].w;
         sum += w * child[i].xyz;
         omega += w;
     }
-    parent[(gid.z * n + gid.y) * n + gid.x] = vec4(sum / omega, 1.0);
+    parent[own_index(t, n, params.parent_base)] = vec4(sum / omega, 1.0);
 }
 
 // Energy moments of the base's texels (reference::reduce::level_moments): xyz = L·Ω·d and
@@ -43,29 +72,30 @@ const MOMENT_FLOOR: f32 = 1e-30;
 @compute @workgroup_size(8, 8, 1)
 fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size;
-    if (gid.x >= n || gid.y >= n) {
+    let p = parent_texel(gid, n);
+    if (p.x == 6u) {
         return;
     }
-    let i = (gid.z * n + gid.y) * n + gid.x;
+    let i = own_index(p, n, params.child_base);
     let t = table[i];
     let v = child[i];
     let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * t.w;
-    parent[i] = vec4(e * t.xyz, e);
+    parent[own_index(p, n, params.parent_base)] = vec4(e * t.xyz, e);
 }
 
 // A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::reduce_moments).
 @compute @workgroup_size(8, 8, 1)
 fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size / 2u;
-    if (gid.x >= n || gid.y >= n) {
+    let t = parent_texel(gid, n);
+    if (t.x == 6u) {
         return;
     }
-    let m = params.child_size;
     var sum = vec4<f32>(0.0);
     for (var k = 0u; k < 4u; k++) {
-        sum += child[(gid.z * m + 2u * gid.y + k / 2u) * m + 2u * gid.x + k % 2u];
+        sum += child[child_index(t, k)];
     }
-    parent[(gid.z * n + gid.y) * n + gid.x] = sum;
+    parent[own_index(t, n, params.parent_base)] = sum;
 }
 
 // What the gather reads of a moments level (reference::reduce::moments_final): xyz the energy
@@ -74,11 +104,11 @@ fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(8, 8, 1)
 fn moments_final(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size;
-    if (gid.x >= n || gid.y >= n) {
+    let t = parent_texel(gid, n);
+    if (t.x == 6u) {
         return;
     }
-    let i = (gid.z * n + gid.y) * n + gid.x;
-    let m = child[i];
+    let m = child[own_index(t, n, params.child_base)];
     let len = length(m.xyz);
-    parent[i] = vec4(m.xyz / len, max(1.0 - len / m.w, 0.0));
+    parent[own_index(t, n, params.parent_base)] = vec4(m.xyz / len, max(1.0 - len / m.w, 0.0));
 }

@@ -12,7 +12,8 @@ struct ShParams {
     order: u32,
     // Workgroups along x of the 2D dispatch (more than 65535 blocks on big cubes).
     groups_x: u32,
-    _pad: u32,
+    // The first texel projected; texels [first, texel_count) of the bound window are.
+    first: u32,
 }
 
 const SH_MAX: u32 = 25u;
@@ -41,7 +42,7 @@ fn sh_project(
     for (var k = 0u; k < SH_MAX; k++) {
         acc[k] = vec3(0.0);
     }
-    let base = group * SH_THREADS * SH_TEXELS_PER_THREAD;
+    let base = params.first + group * SH_THREADS * SH_TEXELS_PER_THREAD;
     for (var t = 0u; t < SH_TEXELS_PER_THREAD; t++) {
         let i = base + t * SH_THREADS + lid;
         if (i < params.texel_count) {

@@ -3,16 +3,22 @@
 // Mirrored by src/reference/weight.rs.
 
 // Keep in sync with WeightParams in src/gpu/weight.rs.
+// Texels [first, end) of the bound window (src/gpu/window.rs), in its own indices.
 struct WeightParams {
-    texel_count: u32,
+    first: u32,
+    end: u32,
     // 1: weight by solid angle; 0: every texel weighs 1.
     solid_angle: u32,
     _pad0: u32,
     _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
+    _pad4: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: WeightParams;
 // xyz = unit direction, w = solid angle (built in f64 on the CPU).
+// The table, src and dst are bound over the same window of the level.
 @group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
@@ -20,8 +26,8 @@ struct WeightParams {
 @compute @workgroup_size(64, 1, 1)
 fn weight(@builtin(global_invocation_id) gid: vec3<u32>) {
     // 2D dispatch: more than 65535 workgroups' worth of texels on big cubes.
-    let i = gid.y * 65535u * 64u + gid.x;
-    if (i >= params.texel_count) {
+    let i = params.first + gid.y * 65535u * 64u + gid.x;
+    if (i >= params.end) {
         return;
     }
     let omega = select(1.0, table[i].w, params.solid_angle != 0u);

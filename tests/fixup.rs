@@ -79,7 +79,13 @@ fn gpu_fixup(gpu: &Gpu, pipelines: &FixupPipelines, level: &CubeLevel, f: &Fixup
                 | wgpu::BufferUsages::COPY_DST,
         });
     pipelines
-        .apply(&gpu.device, &gpu.queue, &buffer, level.face_size, f)
+        .apply(
+            &gpu.device,
+            &gpu.queue,
+            &buffer,
+            &gpu.binding_limits().windows(level.face_size, 1),
+            f,
+        )
         .unwrap();
     read_level(&gpu.device, &gpu.queue, &buffer, level.face_size).unwrap()
 }
@@ -669,7 +675,7 @@ fn pull_never_makes_radiance_negative() {
                     &gpu.device,
                     &gpu.queue,
                     &buffer,
-                    n,
+                    &gpu.binding_limits().windows(n, 1),
                     &Fixup {
                         mode,
                         width_texels: 8,

@@ -58,13 +58,13 @@ fn gather_params_layout_matches_wgsl() {
         row_offset,
         row_count,
         flags,
-        _pad0,
+        face_first,
         region_whole,
         chunk_index,
         chunk_taps,
         direction_mode,
-        _pad1,
-        _pad2,
+        dst_base,
+        src_base,
         chord2_max,
         inv_half_angle,
         cosine_power,
@@ -74,6 +74,10 @@ fn gather_params_layout_matches_wgsl() {
         region_cos,
         lobe_integral,
         series,
+        src_row_first,
+        src_row_end,
+        _pad0,
+        _pad1,
     );
     assert_eq!(
         wgsl, rust,
@@ -85,7 +89,17 @@ fn gather_params_layout_matches_wgsl() {
 #[test]
 fn weight_params_layout_matches_wgsl() {
     let (wgsl, size) = wgsl_layout("weight", "WeightParams");
-    let rust = rust_offsets!(WeightParams, texel_count, solid_angle, _pad0, _pad1);
+    let rust = rust_offsets!(
+        WeightParams,
+        first,
+        end,
+        solid_angle,
+        _pad0,
+        _pad1,
+        _pad2,
+        _pad3,
+        _pad4
+    );
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<WeightParams>());
 }
@@ -93,7 +107,17 @@ fn weight_params_layout_matches_wgsl() {
 #[test]
 fn fixup_params_layout_matches_wgsl() {
     let (wgsl, size) = wgsl_layout("fixup", "FixupParams");
-    let rust = rust_offsets!(FixupParams, face_size, band_texels, pull, hermite);
+    let rust = rust_offsets!(
+        FixupParams,
+        face_size,
+        band_texels,
+        pull,
+        hermite,
+        row_first,
+        row_end,
+        base,
+        _pad
+    );
     assert_eq!(
         wgsl, rust,
         "FixupParams members differ between Rust and WGSL"
@@ -104,7 +128,17 @@ fn fixup_params_layout_matches_wgsl() {
 #[test]
 fn reduce_params_layout_matches_wgsl() {
     let (wgsl, size) = wgsl_layout("reduce", "ReduceParams");
-    let rust = rust_offsets!(ReduceParams, child_size, _pad0, _pad1, _pad2);
+    let rust = rust_offsets!(
+        ReduceParams,
+        child_size,
+        row_first,
+        row_end,
+        child_base,
+        parent_base,
+        _pad0,
+        _pad1,
+        _pad2
+    );
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<ReduceParams>());
 }
@@ -112,7 +146,7 @@ fn reduce_params_layout_matches_wgsl() {
 #[test]
 fn sh_params_layout_matches_wgsl() {
     let (wgsl, size) = wgsl_layout("sh", "ShParams");
-    let rust = rust_offsets!(ShParams, texel_count, order, groups_x, _pad);
+    let rust = rust_offsets!(ShParams, texel_count, order, groups_x, first);
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<ShParams>());
 }

@@ -49,12 +49,7 @@ impl Gpu {
     /// allows.
     pub fn check_memory(&self, plan: &Plan) -> Result<()> {
         let limits = self.device.limits();
-        MemoryPlan::new(plan).check(
-            limits
-                .max_buffer_size
-                .min(limits.max_storage_buffer_binding_size),
-            &self.adapter_info.name,
-        )
+        MemoryPlan::new(plan).check(limits.max_buffer_size, &self.adapter_info.name)
     }
 }
 
@@ -114,8 +109,9 @@ impl Passes for GpuPasses<'_> {
 
     fn fixup(&mut self, level: &mut wgpu::Buffer, lp: &LevelPlan) -> Result<()> {
         let g = self.gpu;
+        let windows = g.binding_limits().windows(lp.face_size, 1);
         g.fixup_pipelines()
-            .apply(&g.device, &g.queue, level, lp.face_size, &lp.fixup)
+            .apply(&g.device, &g.queue, level, &windows, &lp.fixup)
     }
 
     fn read(&mut self, level: &wgpu::Buffer, size: u32) -> Result<CubeLevel> {

@@ -183,19 +183,20 @@ pub fn shader_module(device: &wgpu::Device, name: &str, source: &str) -> wgpu::S
     })
 }
 
-/// A bind group binding each of `buffers`, whole, at bindings 0, 1, … in order.
-pub(crate) fn bind_buffers(
+/// A bind group of `resources`, binding i holding the i-th (whole buffers, or windows of
+/// them: src/gpu/window.rs).
+pub(crate) fn bind_resources(
     device: &wgpu::Device,
     label: &str,
     layout: &wgpu::BindGroupLayout,
-    buffers: &[&wgpu::Buffer],
+    resources: Vec<wgpu::BindingResource>,
 ) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = buffers
-        .iter()
+    let entries: Vec<wgpu::BindGroupEntry> = resources
+        .into_iter()
         .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
+        .map(|(i, resource)| wgpu::BindGroupEntry {
             binding: i as u32,
-            resource: b.as_entire_binding(),
+            resource,
         })
         .collect();
     device.create_bind_group(&wgpu::BindGroupDescriptor {

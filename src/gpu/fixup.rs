@@ -12,11 +12,15 @@ use crate::Result;
 
 use super::device::{shader_module, storage_entry, uniform_entry, PassLayout};
 use super::shaders;
+use super::window::RowWindow;
 
-/// Invocations per workgroup of fixup.wgsl's entry points: one per border position, then
-/// 8×8 texels of every face.
-pub const ENTRY_POINTS: [(&str, [u32; 3]); 2] =
-    [("fixup_border", [64, 1, 1]), ("fixup_faces", [8, 8, 1])];
+/// Invocations per workgroup of fixup.wgsl's entry points: one per border position (twice),
+/// then 8×8 texels of a window's rows.
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 3] = [
+    ("fixup_border", [64, 1, 1]),
+    ("fixup_border_finish", [64, 1, 1]),
+    ("fixup_faces", [8, 8, 1]),
+];
 
 /// Uniforms of the fixup pass. Keep in sync with `FixupParams` in shaders/fixup.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -31,6 +35,14 @@ pub struct FixupParams {
     pub pull: u32,
     /// 1: Hermite fall-off 3f² − 2f³; 0: linear f.
     pub hermite: u32,
+    /// First global row (face · N + row) of the bound window.
+    pub row_first: u32,
+    /// One past its last.
+    pub row_end: u32,
+    /// The level's texel index where the window's binding starts.
+    pub base: u32,
+    /// Padding to a 16-byte multiple.
+    pub _pad: u32,
 }
 
 impl FixupParams {
@@ -44,6 +56,7 @@ impl FixupParams {
                 fixup.mode,
                 FixupMode::PullHermite | FixupMode::AverageHermite
             ) as u32,
+            ..Default::default()
         }
     }
 }
@@ -70,6 +83,7 @@ pub fn group_table(face_size: u32) -> Vec<[u32; 4]> {
 pub struct FixupPipelines {
     layout: wgpu::BindGroupLayout,
     border: wgpu::ComputePipeline,
+    border_finish: wgpu::ComputePipeline,
     faces: wgpu::ComputePipeline,
 }
 
@@ -93,31 +107,31 @@ impl FixupPipelines {
         };
         FixupPipelines {
             border: pipeline(ENTRY_POINTS[0]),
-            faces: pipeline(ENTRY_POINTS[1]),
+            border_finish: pipeline(ENTRY_POINTS[1]),
+            faces: pipeline(ENTRY_POINTS[2]),
             layout: layout.bind_group,
         }
     }
 
-    /// Fixes the seams of one level in place. `level` holds 6·N² RGBA f32 texels. A no-op for
-    /// modes that are not an edge pass (warp and stretch act in the gather).
+    /// Fixes the seams of one level in place. `level` holds 6·N² RGBA f32 texels, bound
+    /// through `windows` (src/gpu/window.rs). A no-op for modes that are not an edge pass (warp
+    /// and stretch act in the gather).
     pub fn apply(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         level: &wgpu::Buffer,
-        face_size: u32,
+        windows: &[RowWindow],
         fixup: &Fixup,
     ) -> Result<()> {
+        let Some(first) = windows.first() else {
+            return Ok(());
+        };
         if !fixup.mode.is_edge_pass() {
             return Ok(());
         }
-        let n = face_size;
+        let n = first.face_size;
         let label = |what: &str| format!("cubefilter.fixup.{n}.{what}");
-        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(&label("params")),
-            contents: bytemuck::bytes_of(&FixupParams::new(n, fixup)),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
         let groups = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&label("groups")),
             contents: bytemuck::cast_slice(&group_table(n)),
@@ -135,24 +149,51 @@ impl FixupPipelines {
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
         });
-        let bind_group = super::device::bind_buffers(
-            device,
-            &label("bind_group"),
-            &self.layout,
-            &[&params, &groups, level, &border],
-        );
+        let bind_groups: Vec<wgpu::BindGroup> = windows
+            .iter()
+            .map(|w| {
+                let params = FixupParams {
+                    row_first: w.first_row,
+                    row_end: w.end_row,
+                    base: w.base,
+                    ..FixupParams::new(n, fixup)
+                };
+                let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&label("params")),
+                    contents: bytemuck::bytes_of(&params),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                let resources = [
+                    params.as_entire_binding(),
+                    groups.as_entire_binding(),
+                    w.binding(level, 16),
+                    border.as_entire_binding(),
+                ];
+                super::device::bind_resources(
+                    device,
+                    &label("bind_group"),
+                    &self.layout,
+                    resources.into(),
+                )
+            })
+            .collect();
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some(&label("encoder")),
         });
-        // Two passes: every border value is computed before any texel is written.
+        let border_groups = (positions as u32).div_ceil(ENTRY_POINTS[0].1[0]);
+        // Every border value is computed before any texel is written.
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some(&label("border")),
                 timestamp_writes: None,
             });
             pass.set_pipeline(&self.border);
-            pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups((positions as u32).div_ceil(ENTRY_POINTS[0].1[0]), 1, 1);
+            for bind_group in &bind_groups {
+                pass.set_bind_group(0, bind_group, &[]);
+                pass.dispatch_workgroups(border_groups, 1, 1);
+            }
+            pass.set_pipeline(&self.border_finish);
+            pass.dispatch_workgroups(border_groups, 1, 1);
         }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -160,9 +201,11 @@ impl FixupPipelines {
                 timestamp_writes: None,
             });
             pass.set_pipeline(&self.faces);
-            pass.set_bind_group(0, &bind_group, &[]);
-            let [x, y, _] = ENTRY_POINTS[1].1;
-            pass.dispatch_workgroups(n.div_ceil(x), n.div_ceil(y), FACES as u32);
+            let [x, y, _] = ENTRY_POINTS[2].1;
+            for (w, bind_group) in windows.iter().zip(&bind_groups) {
+                pass.set_bind_group(0, bind_group, &[]);
+                pass.dispatch_workgroups(n.div_ceil(x), w.rows().div_ceil(y), 1);
+            }
         }
         queue.submit([encoder.finish()]);
         Ok(())

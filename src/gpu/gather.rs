@@ -13,7 +13,9 @@ use crate::report::TapCounts;
 use crate::Result;
 
 use super::device::{shader_module, storage_entry, uniform_entry, wait_for, PassLayout};
+use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
+use super::window::RowWindow;
 use super::{readback, shaders, Gpu, GpuOptions};
 
 /// Uniforms of one gather tile. Keep in sync with `GatherParams` in shaders/gather.wgsl
@@ -29,10 +31,10 @@ pub struct GatherParams {
     pub row_offset: u32,
     /// Output rows this tile covers.
     pub row_count: u32,
-    /// [`FLAG_ALL_TEXELS`], [`FLAG_FIRST_CHUNK`], [`FLAG_LAST_CHUNK`].
+    /// [`FLAG_ALL_TEXELS`], [`FLAG_FIRST_CHUNK`], [`FLAG_LAST_CHUNK`], [`FLAG_WINDOWED`].
     pub flags: u32,
-    /// Padding to WGSL's layout.
-    pub _pad0: u32,
+    /// Face of the tile's first output texels (the dispatch's z counts from it).
+    pub face_first: u32,
     /// 1 where the inflated cone reaches 90°: walk whole faces.
     pub region_whole: u32,
     /// This chunk covers taps [chunk_index·chunk_taps, (chunk_index + 1)·chunk_taps) of a walk.
@@ -41,10 +43,10 @@ pub struct GatherParams {
     pub chunk_taps: u32,
     /// Output direction remapping: 0 none, 1 stretch, 2 warp (`output_direction` in cube.wgsl).
     pub direction_mode: u32,
-    /// Padding to WGSL's layout.
-    pub _pad1: u32,
-    /// Padding to WGSL's layout.
-    pub _pad2: u32,
+    /// Output texel index where the dst, accum and counts windows start.
+    pub dst_base: u32,
+    /// Source texel index where the src, table and moments windows start.
+    pub src_base: u32,
     /// The inside test's bound |d − c|² ≤ 4 sin²(θmax/2), computed in f64, rounded down.
     pub chord2_max: f32,
     /// 1/θmax in 1/rad, for the cone kernel.
@@ -63,6 +65,14 @@ pub struct GatherParams {
     pub lobe_integral: f32,
     /// Cosine power: [`power_series`] of n, ln(1 − x)'s series with n and log2(e) folded in.
     pub series: [[f32; 4]; 3],
+    /// First global row (face · N + row) of the source window.
+    pub src_row_first: u32,
+    /// One past its last (6·N where the source is bound whole).
+    pub src_row_end: u32,
+    /// Padding to WGSL's layout.
+    pub _pad0: u32,
+    /// Padding to WGSL's layout.
+    pub _pad1: u32,
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -71,6 +81,8 @@ pub const FLAG_ALL_TEXELS: u32 = 2;
 pub const FLAG_FIRST_CHUNK: u32 = 4;
 /// `flags` bit: the last chunk of a walk, which normalises the sums and writes the texel.
 pub const FLAG_LAST_CHUNK: u32 = 8;
+/// `flags` bit: the source is bound in windows, so one item may not hold every tap of a walk.
+pub const FLAG_WINDOWED: u32 = 16;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
@@ -115,6 +127,7 @@ impl GatherParams {
             } else {
                 Default::default()
             },
+            src_row_end: FACES as u32 * lp.source_size,
             ..Default::default()
         }
     }
@@ -231,7 +244,7 @@ pub fn shader_kernel(lp: &LevelPlan) -> u32 {
 }
 
 /// The entry point of a schedule and its output texels per workgroup along x and y.
-fn entry_point(schedule: Schedule) -> (&'static str, u32) {
+pub(super) fn entry_point(schedule: Schedule) -> (&'static str, u32) {
     let e = ENTRY_POINTS
         .iter()
         .find(|e| e.1 == schedule)
@@ -336,148 +349,6 @@ impl GatherPipelines {
     }
 }
 
-/// Taps per chunk of a walk of `lp` under `schedule`, and the chunks of its longest walk: each
-/// chunk stays inside the adapter's loop budget, counting one iteration per tap, per row (even
-/// a skipped one) and a few for the faces.
-pub(super) fn walk_chunks(
-    gpu: &Gpu,
-    lp: &LevelPlan,
-    all_texels: bool,
-    schedule: Schedule,
-) -> (u32, u32) {
-    let (max_taps, max_rows) = schedule::walk_bounds(lp, all_texels, schedule);
-    // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
-    // share gallivm's limit among fewer invocations.
-    let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
-    let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
-        // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
-        budget
-            .saturating_sub(2 * max_rows + 64)
-            .max(64)
-            .saturating_mul(schedule::WIDE_LANES)
-    } else {
-        budget.saturating_sub(max_rows + 64).max(64)
-    };
-    let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
-    (chunk_taps, chunks)
-}
-
-/// Every item's uniforms, PARAMS_STRIDE apart, item (tile t, chunk c) at t·chunks + c: `level`
-/// with tile t's (offset, count) of rows (or listed texels) from `tile`, chunk c of `chunks`
-/// and its first/last-chunk flags. Also each item's uniforms, for the caller's dispatches.
-pub(super) fn item_params(
-    level: &GatherParams,
-    tiles: u32,
-    chunks: u32,
-    tile: &dyn Fn(u32) -> (u32, u32),
-) -> (Vec<u8>, Vec<GatherParams>) {
-    let mut bytes = vec![0u8; (tiles * chunks) as usize * PARAMS_STRIDE as usize];
-    let mut items = Vec::with_capacity((tiles * chunks) as usize);
-    for t in 0..tiles {
-        let (row_offset, row_count) = tile(t);
-        for c in 0..chunks {
-            let mut flags = level.flags;
-            if c == 0 {
-                flags |= FLAG_FIRST_CHUNK;
-            }
-            if c + 1 == chunks {
-                flags |= FLAG_LAST_CHUNK;
-            }
-            let p = GatherParams {
-                row_offset,
-                row_count,
-                chunk_index: c,
-                flags,
-                ..*level
-            };
-            let at = ((t * chunks + c) as u64 * PARAMS_STRIDE) as usize;
-            bytes[at..at + std::mem::size_of::<GatherParams>()]
-                .copy_from_slice(bytemuck::bytes_of(&p));
-            items.push(p);
-        }
-    }
-    (bytes, items)
-}
-
-/// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
-/// budget), output rows into tiles (each inside the submission's visit budget).
-struct GatherWork {
-    schedule: Schedule,
-    /// The level's uniforms with `chunk_taps` set; per-tile fields are filled per item.
-    level_params: GatherParams,
-    chunks: u32,
-    rows_per_tile: u32,
-    tiles: u32,
-    /// Estimated visits of one item (one tile's chunk).
-    item_visits: f64,
-}
-
-impl GatherWork {
-    fn new(gpu: &Gpu, lp: &LevelPlan, options: &GpuOptions) -> Self {
-        let n = lp.face_size;
-        let level_params = GatherParams::for_level(lp, options.all_texels);
-        let schedule = schedule::schedule(
-            lp,
-            options.all_texels,
-            options.min_quad_efficiency,
-            options.schedule,
-        );
-        let (chunk_taps, chunks) = walk_chunks(gpu, lp, options.all_texels, schedule);
-        // Tiles of whole output rows (on all six faces), sized to the visit budget.
-        let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
-        let per_chunk_row = (per_texel / chunks as f64).max(1.0) * 6.0 * n as f64;
-        // Tiles of whole output rows that fit one submission's budget; they start on block rows.
-        let rows_per_tile =
-            ((gpu.visit_budget(options) / per_chunk_row).floor() as u32).clamp(1, n);
-        let rows_per_tile = if rows_per_tile < n {
-            (rows_per_tile - rows_per_tile % 16).max(16).min(n)
-        } else {
-            n
-        };
-        GatherWork {
-            schedule,
-            level_params: GatherParams {
-                chunk_taps,
-                ..level_params
-            },
-            chunks,
-            rows_per_tile,
-            tiles: n.div_ceil(rows_per_tile),
-            item_visits: per_chunk_row * rows_per_tile as f64,
-        }
-    }
-
-    fn items(&self) -> u32 {
-        self.tiles * self.chunks
-    }
-
-    /// Output rows of tile `t`.
-    fn rows(&self, t: u32) -> u32 {
-        self.rows_per_tile
-            .min(self.level_params.dst_size - t * self.rows_per_tile)
-    }
-
-    /// Every item's uniforms, PARAMS_STRIDE apart (read through a dynamic offset).
-    fn params_bytes(&self) -> Vec<u8> {
-        item_params(&self.level_params, self.tiles, self.chunks, &|t| {
-            (t * self.rows_per_tile, self.rows(t))
-        })
-        .0
-    }
-
-    /// Output texels per workgroup along x and y.
-    fn group(&self) -> u32 {
-        entry_point(self.schedule).1
-    }
-}
-
-fn whole(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
-    wgpu::BindGroupEntry {
-        binding,
-        resource: buffer.as_entire_binding(),
-    }
-}
-
 /// The buffers one level's gather binds besides its uniforms.
 pub(super) struct GatherBindings<'a> {
     pub params: &'a wgpu::Buffer,
@@ -488,6 +359,10 @@ pub(super) struct GatherBindings<'a> {
     pub moments: Option<&'a wgpu::Buffer>,
     /// `gather_probe`'s texel list (other entry points bind the table there and never read it).
     pub probe_texels: Option<&'a wgpu::Buffer>,
+    /// Where dst, accum and counts are bound (`None`: whole, as a probe's values are).
+    pub dst_window: Option<RowWindow>,
+    /// Where src, the table and moments are bound.
+    pub src_window: RowWindow,
 }
 
 impl Gpu {
@@ -504,7 +379,8 @@ impl Gpu {
         let n = lp.face_size;
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let cut = GatherWork::new(self, lp, options);
-        let accum = if cut.chunks > 1 {
+        // A walk in one item never touches accum (dst is bound there instead).
+        let accum = if cut.chunks > 1 || cut.src_windows.len() > 1 {
             Some(self.level_buffer(&format!("cubefilter.accum{}", lp.level), n, None)?)
         } else {
             None
@@ -525,31 +401,45 @@ impl Gpu {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let bindings = GatherBindings {
-            params: &params,
-            src,
-            dst: &dst,
-            accum: accum.as_ref(),
-            counts: &counts,
-            moments,
-            probe_texels: None,
-        };
-        let bind_group = self.gather_bind_group(lp, &bindings, &label("bind_group"));
+        // One bind group per (output window, source window).
+        let bind_groups: Vec<Vec<wgpu::BindGroup>> = cut
+            .dst_windows
+            .iter()
+            .map(|&d| {
+                cut.src_windows
+                    .iter()
+                    .map(|&src_window| {
+                        let bindings = GatherBindings {
+                            params: &params,
+                            src,
+                            dst: &dst,
+                            accum: accum.as_ref(),
+                            counts: &counts,
+                            moments,
+                            probe_texels: None,
+                            dst_window: Some(d),
+                            src_window,
+                        };
+                        self.gather_bind_group(lp, &bindings, &label("bind_group"))
+                    })
+                    .collect()
+            })
+            .collect();
         let pipeline = self.gather.pipeline(
             &self.device,
             shader_kernel(lp),
             cut.schedule,
             moments.is_some(),
         );
-        self.dispatch_gather(&cut, &pipeline, &bind_group, options, &label, work)?;
-        let counters: Vec<u32> = bytemuck::cast_slice(&readback::read_buffer(
+        self.dispatch_gather(&cut, &pipeline, &bind_groups, options, &label, work)?;
+        let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
+        readback::read_into(
             &self.device,
             &self.queue,
             &counts,
-            counts_size,
-        )?)
-        .to_vec();
-        let counts = counters.chunks(2).fold(TapCounts::default(), |mut c, p| {
+            bytemuck::cast_slice_mut(&mut counters),
+        )?;
+        let counts = counters.iter().fold(TapCounts::default(), |mut c, p| {
             c += TapCounts {
                 visited: p[0] as u64,
                 inside: p[1] as u64,
@@ -559,36 +449,43 @@ impl Gpu {
         Ok((dst, counts))
     }
 
-    pub(super) fn gather_bind_group(
+    pub(super) fn gather_bind_group<'a>(
         &self,
         lp: &LevelPlan,
-        b: &GatherBindings,
+        b: &GatherBindings<'a>,
         label: &str,
     ) -> wgpu::BindGroup {
         let table = self.table(lp.source_size);
-        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(label),
-            layout: &self.gather.layout.bind_group,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: b.params,
-                        offset: 0,
-                        size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
-                    }),
-                },
-                whole(1, &table),
-                whole(2, b.src),
-                whole(3, b.dst),
-                // A one-chunk level never touches accum; bind dst there to avoid allocating it.
-                whole(4, b.accum.unwrap_or(b.dst)),
-                whole(5, b.counts),
-                // Read by moments levels only; others bind their source there.
-                whole(6, b.moments.unwrap_or(b.src)),
-                whole(7, b.probe_texels.unwrap_or(&table)),
-            ],
-        })
+        let src = |buffer| b.src_window.binding(buffer, 16);
+        let dst = |buffer: &'a wgpu::Buffer, texel_bytes| match b.dst_window {
+            Some(w) => w.binding(buffer, texel_bytes),
+            None => buffer.as_entire_binding(),
+        };
+        let resources = [
+            wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: b.params,
+                offset: 0,
+                size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
+            }),
+            src(&table),
+            src(b.src),
+            dst(b.dst, 16),
+            // A one-chunk level never touches accum; bind dst there to avoid allocating it.
+            dst(b.accum.unwrap_or(b.dst), 16),
+            dst(b.counts, 8),
+            // Read by moments levels only; others bind their source there.
+            src(b.moments.unwrap_or(b.src)),
+            match b.probe_texels {
+                Some(list) => list.as_entire_binding(),
+                None => src(&table),
+            },
+        ];
+        super::device::bind_resources(
+            &self.device,
+            label,
+            &self.gather.layout.bind_group,
+            resources.into(),
+        )
     }
 
     /// Batches the level's items into submissions of at most the visit budget, each waited
@@ -597,7 +494,7 @@ impl Gpu {
         &self,
         work: &GatherWork,
         pipeline: &wgpu::ComputePipeline,
-        bind_group: &wgpu::BindGroup,
+        bind_groups: &[Vec<wgpu::BindGroup>],
         options: &GpuOptions,
         label: &dyn Fn(&str) -> String,
         progress: &mut dyn FnMut(f64),
@@ -609,7 +506,8 @@ impl Gpu {
         while item < items {
             // As many items as the time budget allows at the throughput measured so far.
             let budget = self.visit_budget(options);
-            let per_submit = ((budget / work.item_visits).floor() as u32).max(1);
+            let item_visits = work.row_visits * work.tiles[0].row_count as f64;
+            let per_submit = ((budget / item_visits).floor() as u32).max(1);
             let batch_end = (item + per_submit).min(items);
             let submitted = Instant::now();
             let mut encoder = self
@@ -624,18 +522,20 @@ impl Gpu {
                 });
                 pass.set_pipeline(pipeline);
                 for k in item..batch_end {
-                    let rows = work.rows(k / work.chunks);
+                    let (tile, w) = work.item(k);
+                    let bind_group = &bind_groups[tile.window][w];
                     pass.set_bind_group(0, bind_group, &[(k as u64 * PARAMS_STRIDE) as u32]);
-                    pass.dispatch_workgroups(n.div_ceil(group), rows.div_ceil(group), FACES as u32);
+                    pass.dispatch_workgroups(
+                        n.div_ceil(group),
+                        tile.row_count.div_ceil(group),
+                        tile.faces,
+                    );
                 }
             }
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
-            self.measured(
-                work.item_visits * (batch_end - item) as f64,
-                submitted.elapsed(),
-            );
+            self.measured(item_visits * (batch_end - item) as f64, submitted.elapsed());
             item = batch_end;
             progress(item as f64 / items as f64);
         }

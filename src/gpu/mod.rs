@@ -7,6 +7,7 @@ mod bake;
 pub mod device;
 pub mod fixup;
 pub mod gather;
+mod gather_items;
 pub mod memory;
 pub mod pipeline_cache;
 mod prepare;
@@ -18,6 +19,7 @@ pub mod sh;
 pub mod shaders;
 pub mod table_pass;
 pub mod weight;
+pub mod window;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -102,6 +104,9 @@ pub struct Gpu {
     /// Measured throughput, texel visits per millisecond (a guess by adapter type until the
     /// first submission is timed).
     visits_per_ms: Mutex<f64>,
+    /// Most bytes one binding holds: the adapter's limit, or less where
+    /// [`limit_bindings`](Gpu::limit_bindings) asked for it.
+    binding_bytes: std::sync::atomic::AtomicU64,
 }
 
 /// A [`Gpu`] with the options it bakes with: the GPU side of [`Executor`].
@@ -213,6 +218,7 @@ impl Gpu {
             lost,
             loop_budget,
             visits_per_ms,
+            binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
         })
     }
 
@@ -237,6 +243,25 @@ impl Gpu {
         } else {
             0.7 * *r + 0.3 * rate
         };
+    }
+
+    /// What one binding may hold here: the adapter's limits, within any smaller limit set by
+    /// [`limit_bindings`](Self::limit_bindings).
+    pub fn binding_limits(&self) -> window::BindingLimits {
+        let mut l = window::BindingLimits::of(&self.device);
+        let asked = self
+            .binding_bytes
+            .load(std::sync::atomic::Ordering::Relaxed);
+        l.max_bytes = l.max_bytes.min(asked);
+        l
+    }
+
+    /// Binds at most `max_bytes` of a buffer at once, as an adapter with that limit would:
+    /// levels larger than that are reached through windows (src/gpu/window.rs). For tests and
+    /// for checking a bake against a smaller adapter's limit; at least 4 KiB.
+    pub fn limit_bindings(&self, max_bytes: u64) {
+        self.binding_bytes
+            .store(max_bytes.max(4096), std::sync::atomic::Ordering::Relaxed);
     }
 
     /// "name (backend, type)" of the adapter that runs the bakes.
@@ -274,7 +299,14 @@ impl Gpu {
             }
         };
         let table = self.table(level.face_size);
-        pipelines.project(&self.device, &self.queue, level, &table, order)
+        pipelines.project(
+            &self.device,
+            &self.queue,
+            level,
+            &table,
+            &self.binding_limits(),
+            order,
+        )
     }
 
     fn level_buffer(
@@ -284,10 +316,9 @@ impl Gpu {
         contents: Option<&[[f32; 4]]>,
     ) -> Result<wgpu::Buffer> {
         let size = (FACES as u64) * (face_size as u64).pow(2) * 16;
-        let limits = self.device.limits();
-        let max = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
+        // Passes bind windows of it (src/gpu/window.rs); the buffer itself is bounded by the
+        // adapter's buffer limit only.
+        let max = self.device.limits().max_buffer_size;
         if size > max {
             return Err(Error::Gpu(format!(
                 "a {face_size}² RGBA32F level needs a {:.0} MiB buffer but {} allows {:.0} MiB: use a smaller --size or --backend cpu",

@@ -13,10 +13,12 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    item_params, shader_kernel, walk_chunks, GatherBindings, GatherParams, KERNEL_POWER,
-    KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
+    shader_kernel, GatherBindings, GatherParams, KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4,
+    KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
+use super::gather_items::{item_params, walk_chunks, Tile};
 use super::schedule::{self, Schedule};
+use super::window::RowWindow;
 use super::{readback, Gpu, GpuOptions};
 
 /// The shader kernel a probe of `lp` runs: cosine power always by the full `power_log` (its
@@ -29,28 +31,46 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
     }
 }
 
-/// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups): `tiles` of
-/// `per_tile` listed texels, each walk in `chunks`, `group` texels per workgroup.
+/// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups, source window):
+/// tiles of `per_tile` listed texels, each walk over every source window in `chunks`, `group`
+/// texels per workgroup.
 fn probe_items(
     level: &GatherParams,
     count: u32,
     per_tile: u32,
+    src_windows: &[RowWindow],
     chunks: u32,
     group: u32,
-) -> (Vec<u8>, Vec<(u32, u32)>) {
-    let tiles = count.div_ceil(per_tile);
-    let (bytes, params) = item_params(level, tiles, chunks, &|t| {
-        (t * per_tile, per_tile.min(count - t * per_tile))
-    });
+) -> (Vec<u8>, Vec<ProbeItem>) {
+    let tiles: Vec<Tile> = (0..count.div_ceil(per_tile))
+        .map(|t| Tile {
+            row_offset: t * per_tile,
+            row_count: per_tile.min(count - t * per_tile),
+            face_first: 0,
+            faces: 1,
+            window: 0,
+        })
+        .collect();
+    let (bytes, params) = item_params(level, &tiles, &[], src_windows, chunks);
+    let per_window = chunks as usize;
     let items = params
         .iter()
         .enumerate()
-        .map(|(k, p)| {
-            let offset = (k as u64 * PARAMS_STRIDE) as u32;
-            (offset, p.row_count.div_ceil(group))
+        .map(|(k, p)| ProbeItem {
+            offset: (k as u64 * PARAMS_STRIDE) as u32,
+            groups: p.row_count.div_ceil(group),
+            window: (k / per_window) % src_windows.len(),
         })
         .collect();
     (bytes, items)
+}
+
+/// One dispatch of a probe: its uniforms' offset, workgroups, and source window.
+#[derive(Clone, Copy, Debug)]
+struct ProbeItem {
+    offset: u32,
+    groups: u32,
+    window: usize,
 }
 
 /// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and whether the
@@ -70,8 +90,9 @@ const MAX_GROUPS: u32 = 65535;
 /// texels, one chunk of their walks) the uniforms' offset and workgroup count.
 struct ProbeWork {
     pipeline: wgpu::ComputePipeline,
-    bind_group: wgpu::BindGroup,
-    items: Vec<(u32, u32)>,
+    /// One per source window.
+    bind_groups: Vec<wgpu::BindGroup>,
+    items: Vec<ProbeItem>,
     item_visits: f64,
     values: wgpu::Buffer,
     count: u32,
@@ -153,7 +174,8 @@ impl Gpu {
             chunk_taps,
             ..GatherParams::for_level(lp, false)
         };
-        let (bytes, items) = probe_items(&level, count, per_tile, chunks, group);
+        let src_windows = self.binding_limits().windows(lp.source_size, 1);
+        let (bytes, items) = probe_items(&level, count, per_tile, &src_windows, chunks, group);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -181,23 +203,31 @@ impl Gpu {
             wgpu::BufferUsages::STORAGE,
         );
         let values = storage("cubefilter.probe.values", 16 * count as u64);
-        let accum = (chunks > 1).then(|| storage("cubefilter.probe.accum", 16 * count as u64));
+        let accum = (chunks > 1 || src_windows.len() > 1)
+            .then(|| storage("cubefilter.probe.accum", 16 * count as u64));
         let counts = storage("cubefilter.probe.counts", 8 * count as u64);
-        let bindings = GatherBindings {
-            params: &params,
-            src,
-            dst: &values,
-            accum: accum.as_ref(),
-            counts: &counts,
-            moments: None,
-            probe_texels: Some(&list),
-        };
-        let bind_group = self.gather_bind_group(lp, &bindings, "cubefilter.probe.bind_group");
+        let bind_groups = src_windows
+            .iter()
+            .map(|&src_window| {
+                let bindings = GatherBindings {
+                    params: &params,
+                    src,
+                    dst: &values,
+                    accum: accum.as_ref(),
+                    counts: &counts,
+                    moments: None,
+                    probe_texels: Some(&list),
+                    dst_window: None,
+                    src_window,
+                };
+                self.gather_bind_group(lp, &bindings, "cubefilter.probe.bind_group")
+            })
+            .collect();
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
             pipeline: self.gather.probe_pipeline(&self.device, kernel, wide),
-            bind_group,
+            bind_groups,
             items,
             item_visits: per_texel * per_tile as f64,
             values,
@@ -208,7 +238,7 @@ impl Gpu {
 
     /// Every probe's items in order, in submissions of at most the visit budget.
     fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<()> {
-        let all: Vec<(&ProbeWork, (u32, u32))> = work
+        let all: Vec<(&ProbeWork, ProbeItem)> = work
             .iter()
             .flat_map(|w| w.items.iter().map(move |&i| (w, i)))
             .collect();
@@ -231,10 +261,10 @@ impl Gpu {
                     label: Some("cubefilter.probe"),
                     timestamp_writes: None,
                 });
-                for (w, (offset, groups)) in &all[next..end] {
+                for (w, item) in &all[next..end] {
                     pass.set_pipeline(&w.pipeline);
-                    pass.set_bind_group(0, &w.bind_group, &[*offset]);
-                    pass.dispatch_workgroups(*groups, 1, 1);
+                    pass.set_bind_group(0, &w.bind_groups[item.window], &[item.offset]);
+                    pass.dispatch_workgroups(item.groups, 1, 1);
                 }
             }
             let index = self.queue.submit([encoder.finish()]);

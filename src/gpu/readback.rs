@@ -6,6 +6,11 @@ use crate::{Error, Result};
 
 use super::device::wait;
 
+/// Bytes one staging copy of [`read_into`] holds: large levels come back in pieces of this
+/// size, so that the host holds one copy of them (and the device one staging buffer) rather
+/// than a staging copy, a mapped copy and the result.
+const STAGING_BYTES: u64 = 64 << 20;
+
 /// Reads `size` bytes from the start of `buffer` (which needs COPY_SRC usage).
 pub fn read_buffer(
     device: &wgpu::Device,
@@ -13,8 +18,53 @@ pub fn read_buffer(
     buffer: &wgpu::Buffer,
     size: u64,
 ) -> Result<Vec<u8>> {
-    let mut all = read_buffers(device, queue, &[buffer], &[size])?;
-    Ok(all.pop().unwrap_or_default())
+    let mut out = vec![0u8; size as usize];
+    read_into(device, queue, buffer, &mut out)?;
+    Ok(out)
+}
+
+/// Fills `out` (a multiple of 4 bytes) from the start of `buffer` (COPY_SRC usage), through
+/// one staging buffer of at most [`STAGING_BYTES`], piece by piece.
+pub fn read_into(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffer: &wgpu::Buffer,
+    out: &mut [u8],
+) -> Result<()> {
+    let total = out.len() as u64;
+    if total == 0 {
+        return Ok(());
+    }
+    let piece = STAGING_BYTES.min(total);
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cubefilter.readback"),
+        size: piece,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    for (k, chunk) in out.chunks_mut(piece as usize).enumerate() {
+        let len = chunk.len() as u64;
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("cubefilter.readback"),
+        });
+        encoder.copy_buffer_to_buffer(buffer, k as u64 * piece, &staging, 0, len);
+        let index = queue.submit([encoder.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, ..len, move |r| {
+            let _ = tx.send(r);
+        });
+        wait(device, index)?;
+        rx.recv()
+            .map_err(|_| Error::Gpu("buffer map callback never ran".into()))?
+            .map_err(|e| Error::Gpu(format!("mapping the readback buffer failed: {e}")))?;
+        chunk.copy_from_slice(
+            &staging
+                .get_mapped_range(..len)
+                .map_err(|e| Error::Gpu(format!("reading the mapped buffer failed: {e}")))?,
+        );
+        staging.unmap();
+    }
+    Ok(())
 }
 
 /// Reads the first `sizes[k]` bytes of each of `buffers` (COPY_SRC usage, sizes multiples of
@@ -73,14 +123,7 @@ pub fn read_level(
     level: &wgpu::Buffer,
     face_size: u32,
 ) -> Result<CubeLevel> {
-    let bytes = read_buffer(
-        device,
-        queue,
-        level,
-        16 * FACES as u64 * (face_size as u64).pow(2),
-    )?;
-    Ok(CubeLevel {
-        face_size,
-        texels: bytemuck::pod_collect_to_vec(&bytes),
-    })
+    let mut texels = vec![[0.0f32; 4]; FACES * (face_size as usize).pow(2)];
+    read_into(device, queue, level, bytemuck::cast_slice_mut(&mut texels))?;
+    Ok(CubeLevel { face_size, texels })
 }

@@ -7,7 +7,7 @@ use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Error, Result};
 
 use super::device::checked;
-use super::table_pass::TablePassLayout;
+use super::table_pass::{TableItem, TablePassLayout};
 use super::{readback, shaders, Gpu};
 
 /// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
@@ -15,13 +15,21 @@ use super::{readback, shaders, Gpu};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct ReduceParams {
-    /// Face size of the level being halved (even).
+    /// Face size of the level being read (even for the halving passes).
     pub child_size: u32,
-    /// Padding to a 16-byte uniform.
+    /// First global row (face · N + row) of the output this dispatch writes.
+    pub row_first: u32,
+    /// One past its last.
+    pub row_end: u32,
+    /// Level texel index where the child (and its table) binding starts.
+    pub child_base: u32,
+    /// Level texel index where the output binding starts.
+    pub parent_base: u32,
+    /// Padding to a 16-byte multiple.
     pub _pad0: u32,
-    /// Padding to a 16-byte uniform.
+    /// Padding.
     pub _pad1: u32,
-    /// Padding to a 16-byte uniform.
+    /// Padding.
     pub _pad2: u32,
 }
 
@@ -134,19 +142,38 @@ impl Gpu {
         n: u32,
     ) -> Result<wgpu::Buffer> {
         let out = self.level_buffer(&format!("cubefilter.{name}.{n}"), n, None)?;
-        let params = ReduceParams {
-            child_size,
-            ..Default::default()
-        };
-        self.table_pass(
-            &format!("cubefilter.{name}"),
-            pipeline,
-            bytemuck::bytes_of(&params),
-            child_size,
-            src,
-            &out,
-            [n.div_ceil(GROUP[0]), n.div_ceil(GROUP[1]), FACES as u32],
-        );
+        let limits = self.binding_limits();
+        // Output windows whose children fit a window too: a halving pass reads global rows
+        // [2·first, 2·end) of the child (child row 2g + k of parent row g), others the same rows.
+        let ratio = child_size / n;
+        let step = GROUP[1];
+        let per = limits
+            .rows_per_window(n, step)
+            .min(limits.rows_per_window(child_size, step * ratio) / ratio)
+            .max(1);
+        let rows = FACES as u32 * n;
+        let items: Vec<TableItem> = (0..rows.div_ceil(per))
+            .map(|k| {
+                let (first, end) = (k * per, ((k + 1) * per).min(rows));
+                let dst = limits.window(n, first, end);
+                let child = limits.window(child_size, first * ratio, end * ratio);
+                let params = ReduceParams {
+                    child_size,
+                    row_first: first,
+                    row_end: end,
+                    child_base: child.base,
+                    parent_base: dst.base,
+                    ..Default::default()
+                };
+                TableItem {
+                    params: bytemuck::bytes_of(&params).to_vec(),
+                    src: child,
+                    dst,
+                    groups: [n.div_ceil(GROUP[0]), (end - first).div_ceil(GROUP[1]), 1],
+                }
+            })
+            .collect();
+        self.table_pass(&format!("cubefilter.{name}"), pipeline, src, &out, &items);
         Ok(out)
     }
 }

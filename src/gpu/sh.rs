@@ -8,26 +8,26 @@
 
 use wgpu::util::DeviceExt;
 
-use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::sh::{basis_factors, coefficient_count, MAX_ORDER};
 use crate::{Error, Result};
 
 use super::device::{shader_module, storage_entry, uniform_entry, wait, PassLayout};
+use super::window::{BindingLimits, RowWindow};
 use super::{readback, shaders};
 
 /// Uniforms of the SH projection. Keep in sync with ShParams in shaders/sh.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct ShParams {
-    /// Texels of the cube projected, 6·N².
+    /// One past the last texel projected, counted from the bound window's start.
     pub texel_count: u32,
     /// SH order L (0..=4): (L + 1)² coefficients.
     pub order: u32,
     /// Workgroups along x of the 2D dispatch (more than 65535 blocks on big cubes).
     pub groups_x: u32,
-    /// Padding to a 16-byte uniform.
-    pub _pad: u32,
+    /// The first texel projected, counted from the bound window's start.
+    pub first: u32,
 }
 
 /// Invocations per workgroup of sh.wgsl's entry point.
@@ -93,6 +93,7 @@ impl ShPipelines {
         queue: &wgpu::Queue,
         level: &CubeLevel,
         table: &wgpu::Buffer,
+        limits: &BindingLimits,
         order: u32,
     ) -> Result<Vec<[f64; 3]>> {
         if order > MAX_ORDER {
@@ -106,7 +107,8 @@ impl ShPipelines {
                 contents: bytemuck::cast_slice(&level.texels),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            self.project_inner(device, queue, &buffer, table, level.face_size, order)
+            let windows = limits.windows(level.face_size, 1);
+            self.project_inner(device, queue, &buffer, table, &windows, order)
         })
     }
 
@@ -116,61 +118,77 @@ impl ShPipelines {
         queue: &wgpu::Queue,
         level: &wgpu::Buffer,
         table: &wgpu::Buffer,
-        face_size: u32,
+        windows: &[RowWindow],
         order: u32,
     ) -> Result<Vec<[f64; 3]>> {
-        let texel_count = FACES as u32 * face_size * face_size;
-        let groups = texel_count.div_ceil(TEXELS_PER_GROUP);
-        let groups_x = groups.min(65535);
-        let groups_y = groups.div_ceil(groups_x);
-        let params = ShParams {
-            texel_count,
-            order,
-            groups_x,
-            _pad: 0,
-        };
-        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cubefilter.sh.params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        // Padding groups of the 2D grid (group ≥ groups) write zeros into their own slots.
-        let partials_size = (groups_x * groups_y) as u64 * SLOTS * 16;
-        let partials = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("cubefilter.sh.partials"),
-            size: partials_size,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let bind_group = super::device::bind_buffers(
-            device,
-            "cubefilter.sh.bind_group",
-            &self.layout,
-            &[&params, table, &self.factors, level, &partials],
-        );
+        let count = coefficient_count(order);
+        let mut sums = vec![[0.0f64; 3]; count];
+        // One dispatch, and one buffer of partial sums, per window of the level.
+        let mut partials = Vec::with_capacity(windows.len());
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("cubefilter.sh.encoder"),
         });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("cubefilter.sh.pass"),
-                timestamp_writes: None,
+        for w in windows {
+            let (first, end) = w.texels();
+            let groups = (end - first).div_ceil(TEXELS_PER_GROUP);
+            let groups_x = groups.min(65535);
+            let groups_y = groups.div_ceil(groups_x);
+            let params = ShParams {
+                texel_count: end - w.base,
+                order,
+                groups_x,
+                first: first - w.base,
+            };
+            let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cubefilter.sh.params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
             });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(groups_x, groups_y, 1);
+            // Padding groups of the 2D grid (group ≥ groups) write zeros into their own slots.
+            let size = (groups_x * groups_y) as u64 * SLOTS * 16;
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cubefilter.sh.partials"),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            });
+            let resources = [
+                params.as_entire_binding(),
+                w.binding(table, 16),
+                self.factors.as_entire_binding(),
+                w.binding(level, 16),
+                buffer.as_entire_binding(),
+            ];
+            let bind_group = super::device::bind_resources(
+                device,
+                "cubefilter.sh.bind_group",
+                &self.layout,
+                resources.into(),
+            );
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("cubefilter.sh.pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.dispatch_workgroups(groups_x, groups_y, 1);
+            }
+            partials.push((buffer, size, groups));
         }
         let index = queue.submit([encoder.finish()]);
         wait(device, index)?;
-        let bytes = readback::read_buffer(device, queue, &partials, partials_size)?;
-        let partials: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
-        let count = coefficient_count(order);
-        let mut sums = vec![[0.0f64; 3]; count];
-        for g in 0..groups as usize {
-            for (k, s) in sums.iter_mut().enumerate() {
-                let p = partials[g * SLOTS as usize + k];
-                for ch in 0..3 {
-                    s[ch] += p[ch] as f64;
+        let buffers: Vec<&wgpu::Buffer> = partials.iter().map(|p| &p.0).collect();
+        let sizes: Vec<u64> = partials.iter().map(|p| p.1).collect();
+        let bytes = readback::read_buffers(device, queue, &buffers, &sizes)?;
+        for (bytes, (_, _, groups)) in bytes.iter().zip(&partials) {
+            let partials: &[[f32; 4]] = bytemuck::cast_slice(bytes);
+            for g in 0..*groups as usize {
+                for (k, s) in sums.iter_mut().enumerate() {
+                    let p = partials[g * SLOTS as usize + k];
+                    for ch in 0..3 {
+                        s[ch] += p[ch] as f64;
+                    }
                 }
             }
         }

@@ -3,9 +3,10 @@
 
 use wgpu::util::DeviceExt;
 
-use super::device::{bind_buffers, shader_module, storage_entry, uniform_entry, PassLayout};
+use super::device::{shader_module, storage_entry, uniform_entry, PassLayout};
 use super::reduce::ReduceParams;
 use super::weight::WeightParams;
+use super::window::RowWindow;
 use super::Gpu;
 
 // The weight and reduce passes share one bind group layout, whose uniform has one size.
@@ -48,35 +49,59 @@ impl TablePassLayout {
     }
 }
 
+/// One dispatch of a table pass: its uniforms, the window its table and source are bound
+/// over, the window of its destination, and its workgroups.
+pub(super) struct TableItem {
+    /// The pass's uniforms (`WeightParams` or `ReduceParams`).
+    pub params: Vec<u8>,
+    /// Where the table and the source are bound (the table has the source's face size).
+    pub src: RowWindow,
+    /// Where the destination is bound.
+    pub dst: RowWindow,
+    /// Workgroups of the dispatch.
+    pub groups: [u32; 3],
+}
+
 impl Gpu {
     /// Encodes and submits one pass of the (uniform, normalizer table, source, destination)
-    /// layout that weight.wgsl and reduce.wgsl share.
-    // One argument per binding of the shared layout, plus the label and the dispatch size.
-    #[allow(clippy::too_many_arguments)]
+    /// layout that weight.wgsl and reduce.wgsl share: a dispatch per item, each through its
+    /// windows, in one submission.
     pub(super) fn table_pass(
         &self,
         label: &str,
         pipeline: &wgpu::ComputePipeline,
-        params: &[u8],
-        table_size: u32,
         src: &wgpu::Buffer,
         dst: &wgpu::Buffer,
-        groups: [u32; 3],
+        items: &[TableItem],
     ) {
-        let table = self.table(table_size);
-        let params = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: params,
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-        let bind_group = bind_buffers(
-            &self.device,
-            label,
-            &self.table_passes.layout.bind_group,
-            &[&params, &table, src, dst],
-        );
+        let Some(first) = items.first() else {
+            return;
+        };
+        let table = self.table(first.src.face_size);
+        let bind_groups: Vec<wgpu::BindGroup> = items
+            .iter()
+            .map(|item| {
+                let params = self
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: &item.params,
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                let entries = [
+                    (params.as_entire_binding()),
+                    item.src.binding(&table, 16),
+                    item.src.binding(src, 16),
+                    item.dst.binding(dst, 16),
+                ];
+                super::device::bind_resources(
+                    &self.device,
+                    label,
+                    &self.table_passes.layout.bind_group,
+                    entries.into(),
+                )
+            })
+            .collect();
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
@@ -86,8 +111,11 @@ impl Gpu {
                 timestamp_writes: None,
             });
             pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
+            for (item, bind_group) in items.iter().zip(&bind_groups) {
+                pass.set_bind_group(0, bind_group, &[]);
+                let [x, y, z] = item.groups;
+                pass.dispatch_workgroups(x, y, z);
+            }
         }
         self.queue.submit([encoder.finish()]);
     }

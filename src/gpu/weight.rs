@@ -3,10 +3,10 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Result};
 
 use super::device::checked;
+use super::table_pass::TableItem;
 use super::{readback, Gpu};
 
 /// Uniforms of the solid-angle weighting pass. Keep in sync with `WeightParams` in
@@ -14,14 +14,22 @@ use super::{readback, Gpu};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct WeightParams {
-    /// Texels of the level, 6·N².
-    pub texel_count: u32,
+    /// First texel of the dispatch, counted from the bound window's start.
+    pub first: u32,
+    /// One past its last texel, counted the same way.
+    pub end: u32,
     /// 1: weight by solid angle; 0: every texel weighs 1.
     pub solid_angle: u32,
-    /// Padding to a 16-byte uniform.
+    /// Padding to `ReduceParams`' size (the two share a layout).
     pub _pad0: u32,
-    /// Padding to a 16-byte uniform.
+    /// Padding.
     pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+    /// Padding.
+    pub _pad3: u32,
+    /// Padding.
+    pub _pad4: u32,
 }
 
 /// Invocations per workgroup of weight.wgsl's entry point.
@@ -35,23 +43,36 @@ impl Gpu {
         face_size: u32,
         solid_angle: bool,
     ) -> Result<wgpu::Buffer> {
-        let texels = FACES as u32 * face_size * face_size;
         let out =
             self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
-        let params = WeightParams {
-            texel_count: texels,
-            solid_angle: solid_angle as u32,
-            ..Default::default()
-        };
-        let groups = texels.div_ceil(ENTRY_POINTS[0].1[0]);
+        // Source, table and output share each window.
+        let items: Vec<TableItem> = self
+            .binding_limits()
+            .windows(face_size, 1)
+            .into_iter()
+            .map(|w| {
+                let (first, end) = w.texels();
+                let params = WeightParams {
+                    first: first - w.base,
+                    end: end - w.base,
+                    solid_angle: solid_angle as u32,
+                    ..Default::default()
+                };
+                let groups = (end - first).div_ceil(ENTRY_POINTS[0].1[0]);
+                TableItem {
+                    params: bytemuck::bytes_of(&params).to_vec(),
+                    src: w,
+                    dst: w,
+                    groups: [groups.min(65535), groups.div_ceil(65535), 1],
+                }
+            })
+            .collect();
         self.table_pass(
             "cubefilter.weight",
             self.weight_pipeline(),
-            bytemuck::bytes_of(&params),
-            face_size,
             raw,
             &out,
-            [groups.min(65535), groups.div_ceil(65535), 1],
+            &items,
         );
         Ok(out)
     }

@@ -1,0 +1,240 @@
+//! How a gather is cut into items (shaders/gather.wgsl reads one item's uniforms through a
+//! dynamic offset): walks into chunks inside the adapter's loop budget, output rows into tiles
+//! inside a submission's visit budget and one output window, the source into windows
+//! (src/gpu/window.rs).
+
+use crate::geometry::cube::FACES;
+use crate::plan::LevelPlan;
+
+use super::gather::{
+    entry_point, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, FLAG_WINDOWED, PARAMS_STRIDE,
+};
+use super::schedule::{self, Schedule};
+use super::window::{BindingLimits, RowWindow};
+use super::{Gpu, GpuOptions};
+
+/// Taps per chunk of a walk of `lp` under `schedule`, and the chunks of its longest walk: each
+/// chunk stays inside the adapter's loop budget, counting one iteration per tap, per row (even
+/// a skipped one) and a few for the faces.
+pub(super) fn walk_chunks(
+    gpu: &Gpu,
+    lp: &LevelPlan,
+    all_texels: bool,
+    schedule: Schedule,
+) -> (u32, u32) {
+    let (max_taps, max_rows) = schedule::walk_bounds(lp, all_texels, schedule);
+    // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
+    // share gallivm's limit among fewer invocations.
+    let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
+    let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
+        // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
+        budget
+            .saturating_sub(2 * max_rows + 64)
+            .max(64)
+            .saturating_mul(schedule::WIDE_LANES)
+    } else {
+        budget.saturating_sub(max_rows + 64).max(64)
+    };
+    let chunks = max_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+    (chunk_taps, chunks)
+}
+
+/// One tile of a gather's output: `row_count` rows (or listed texels) from `row_offset`, of
+/// faces `face_first` on (all six where `faces` is 6, one where the level is windowed), inside
+/// output window `window`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Tile {
+    pub row_offset: u32,
+    pub row_count: u32,
+    pub face_first: u32,
+    pub faces: u32,
+    pub window: usize,
+}
+
+/// Every item's uniforms, PARAMS_STRIDE apart, item (tile t, source window w, chunk c) at
+/// (t·W + w)·chunks + c: `level` with the tile's rows and dst window base, the source window's
+/// rows and base, chunk c of `chunks`, and the walk's first/last-chunk flags (the first chunk
+/// of the first window starts the sums, the last of the last writes the texel). Also each
+/// item's uniforms, for the caller's dispatches.
+pub(super) fn item_params(
+    level: &GatherParams,
+    tiles: &[Tile],
+    dst_windows: &[RowWindow],
+    src_windows: &[RowWindow],
+    chunks: u32,
+) -> (Vec<u8>, Vec<GatherParams>) {
+    let count = tiles.len() * src_windows.len() * chunks as usize;
+    let mut bytes = vec![0u8; count * PARAMS_STRIDE as usize];
+    let mut items = Vec::with_capacity(count);
+    let windowed = src_windows.len() > 1;
+    for tile in tiles {
+        for (w, src) in src_windows.iter().enumerate() {
+            for c in 0..chunks {
+                let mut flags = level.flags;
+                if c == 0 && w == 0 {
+                    flags |= FLAG_FIRST_CHUNK;
+                }
+                if c + 1 == chunks && w + 1 == src_windows.len() {
+                    flags |= FLAG_LAST_CHUNK;
+                }
+                if windowed {
+                    flags |= FLAG_WINDOWED;
+                }
+                let p = GatherParams {
+                    row_offset: tile.row_offset,
+                    row_count: tile.row_count,
+                    face_first: tile.face_first,
+                    dst_base: dst_windows.get(tile.window).map_or(0, |d| d.base),
+                    src_base: src.base,
+                    src_row_first: src.first_row,
+                    src_row_end: src.end_row,
+                    chunk_index: c,
+                    flags,
+                    ..*level
+                };
+                let at = items.len() * PARAMS_STRIDE as usize;
+                bytes[at..at + std::mem::size_of::<GatherParams>()]
+                    .copy_from_slice(bytemuck::bytes_of(&p));
+                items.push(p);
+            }
+        }
+    }
+    (bytes, items)
+}
+
+/// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
+/// budget), output rows into tiles (each inside the submission's visit budget and one output
+/// window), the source into windows (src/gpu/window.rs).
+pub(super) struct GatherWork {
+    pub schedule: Schedule,
+    /// The level's uniforms with `chunk_taps` set; per-item fields are filled per item.
+    pub level_params: GatherParams,
+    pub chunks: u32,
+    pub tiles: Vec<Tile>,
+    /// Windows of the output level (one, the whole level, where it fits a binding).
+    pub dst_windows: Vec<RowWindow>,
+    /// Windows of the source.
+    pub src_windows: Vec<RowWindow>,
+    /// Estimated visits of one item (one tile's chunk in one source window), per tile row.
+    pub row_visits: f64,
+}
+
+impl GatherWork {
+    pub fn new(gpu: &Gpu, lp: &LevelPlan, options: &GpuOptions) -> Self {
+        let n = lp.face_size;
+        let level_params = GatherParams::for_level(lp, options.all_texels);
+        let schedule = schedule::schedule(
+            lp,
+            options.all_texels,
+            options.min_quad_efficiency,
+            options.schedule,
+        );
+        let (chunk_taps, chunks) = walk_chunks(gpu, lp, options.all_texels, schedule);
+        let limits = gpu.binding_limits();
+        let src_windows = limits.windows(lp.source_size, 1);
+        // Visits of one output row of one face, one chunk, one source window (an upper bound:
+        // a window holds only part of each walk).
+        let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
+        let row_visits = (per_texel / chunks as f64).max(1.0) * n as f64;
+        let faces = if limits.fits_whole(n) {
+            FACES as u32
+        } else {
+            1
+        };
+        // Tiles of whole output rows that fit one submission's budget; they start on block rows.
+        let rows_per_tile =
+            ((gpu.visit_budget(options) / (row_visits * faces as f64)).floor() as u32).clamp(1, n);
+        let rows_per_tile = if rows_per_tile < n {
+            (rows_per_tile - rows_per_tile % 16).max(16).min(n)
+        } else {
+            n
+        };
+        let (dst_windows, tiles) = if faces == FACES as u32 {
+            let tiles = (0..n.div_ceil(rows_per_tile))
+                .map(|t| Tile {
+                    row_offset: t * rows_per_tile,
+                    row_count: rows_per_tile.min(n - t * rows_per_tile),
+                    face_first: 0,
+                    faces,
+                    window: 0,
+                })
+                .collect();
+            (vec![RowWindow::whole(n)], tiles)
+        } else {
+            Self::face_tiles(&limits, n, rows_per_tile)
+        };
+        GatherWork {
+            schedule,
+            level_params: GatherParams {
+                chunk_taps,
+                ..level_params
+            },
+            chunks,
+            tiles,
+            dst_windows,
+            src_windows,
+            row_visits: row_visits * faces as f64,
+        }
+    }
+
+    /// Output windows of a level too large for one binding, each inside one face and starting
+    /// on a block row, and tiles of at most `rows_per_tile` rows inside them.
+    fn face_tiles(
+        limits: &BindingLimits,
+        n: u32,
+        rows_per_tile: u32,
+    ) -> (Vec<RowWindow>, Vec<Tile>) {
+        let mut windows = Vec::new();
+        let mut tiles = Vec::new();
+        for face in 0..FACES as u32 {
+            for w in limits.face_windows(n, face, 2) {
+                let first = w.first_row - face * n;
+                let end = w.end_row - face * n;
+                let mut row = first;
+                while row < end {
+                    let count = rows_per_tile.min(end - row);
+                    tiles.push(Tile {
+                        row_offset: row,
+                        row_count: count,
+                        face_first: face,
+                        faces: 1,
+                        window: windows.len(),
+                    });
+                    row += count;
+                }
+                windows.push(w);
+            }
+        }
+        (windows, tiles)
+    }
+
+    pub fn items(&self) -> u32 {
+        (self.tiles.len() * self.src_windows.len()) as u32 * self.chunks
+    }
+
+    /// Every item's uniforms, PARAMS_STRIDE apart (read through a dynamic offset).
+    pub fn params_bytes(&self) -> Vec<u8> {
+        item_params(
+            &self.level_params,
+            &self.tiles,
+            &self.dst_windows,
+            &self.src_windows,
+            self.chunks,
+        )
+        .0
+    }
+
+    /// The tile and source window of item `k`.
+    pub fn item(&self, k: u32) -> (&Tile, usize) {
+        let per_tile = self.src_windows.len() as u32 * self.chunks;
+        (
+            &self.tiles[(k / per_tile) as usize],
+            ((k % per_tile) / self.chunks) as usize,
+        )
+    }
+
+    /// Output texels per workgroup along x and y.
+    pub fn group(&self) -> u32 {
+        entry_point(self.schedule).1
+    }
+}
