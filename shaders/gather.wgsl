@@ -688,13 +688,44 @@ fn probe_axis(k: u32) -> vec3<f32> {
 // walking its own cone as in `gather` (narrow cones, whose rows are short).
 @compute @workgroup_size(64, 1, 1)
 fn gather_probe_texel(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if (gid.x >= params.row_count) {
+    probe_own_walk(gid.x);
+}
+
+// Listed texel row_offset + i, walking its own cone.
+fn probe_own_walk(i: u32) {
+    if (i >= params.row_count) {
         return;
     }
-    let k = gid.x + params.row_offset;
+    let k = i + params.row_offset;
     let axis = probe_axis(k);
     let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
     finish(k, axis, walked.t0, walked.visited);
+}
+
+// Listed texels of wide cones (a quarter of the sphere or more) walk every row of every face in
+// the same order: each invocation takes four of them and weighs every load for all four (as
+// `gather_quad` does for a block), WIDE_LANES invocations to a workgroup (one SIMD batch on lavapipe, whose
+// lanes then load the same texel at once, and whose share of gallivm's loop limit is a batch's).
+@compute @workgroup_size(WIDE_LANES, 1, 1)
+fn gather_probe_lockstep(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let first = 4u * gid.x;
+    if (first >= params.row_count) {
+        return;
+    }
+    var axes: array<vec3<f32>, 4>;
+    for (var j = 0u; j < 4u; j++) {
+        axes[j] = probe_axis(params.row_offset + min(first + j, params.row_count - 1u));
+    }
+    // Every texel of every face: the four cones lie anywhere.
+    var cone = level_cone();
+    cone.whole = true;
+    let walked = accumulate(axes[0], cone, axes, 4u, 0u, 1u);
+    let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
+    for (var j = 0u; j < 4u; j++) {
+        if (first + j < params.row_count) {
+            finish(params.row_offset + first + j, axes[j], taps[j], walked.visited);
+        }
+    }
 }
 
 // One listed texel per workgroup, texels [row_offset, row_offset + row_count) of the list, each

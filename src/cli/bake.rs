@@ -490,6 +490,7 @@ fn bake_and_print(
         eprintln!("warning: {w}");
     }
     println!("{}", report.timings.summary());
+    println!("{}", report.memory);
     println!(
         "wrote {} ({}, {} levels) in {:.0} ms on {}",
         job.output.display(),

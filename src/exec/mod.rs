@@ -27,6 +27,12 @@ pub trait Executor {
         false
     }
 
+    /// The most device memory this executor's allocations have held so far, bytes, where the
+    /// device reports it (sampled at each pass's allocations).
+    fn device_memory_peak(&self) -> Option<u64> {
+        None
+    }
+
     /// Fails, before any pixel work, where `plan` cannot run here (the memory it needs against
     /// the device's limits). A bake checks this itself.
     fn check_plan(&self, _plan: &Plan) -> Result<()> {

@@ -161,9 +161,8 @@ pub struct GatherPipelines {
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines:
         std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
-    /// `gather_probe` (wide) and `gather_probe_texel` by shader kernel id (the accuracy check,
-    /// src/gpu/probe.rs).
-    probes: std::sync::Mutex<std::collections::HashMap<(u32, bool), wgpu::ComputePipeline>>,
+    /// The probe entry points by shader kernel id and walk (the accuracy check, src/gpu/probe.rs).
+    probes: std::sync::Mutex<std::collections::HashMap<(u32, ProbeWalk), wgpu::ComputePipeline>>,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -218,13 +217,30 @@ pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
     ),
 ];
 
-/// The accuracy check's walks over listed texels: `gather_probe`, one texel per workgroup of
-/// WIDE_LANES invocations as `gather_wide`; `gather_probe_texel`, one per invocation as
-/// `gather`.
-pub const PROBE_ENTRY_POINTS: [(&str, [u32; 3]); 2] = [
+/// The accuracy check's walks over listed texels, by [`ProbeWalk`]: `gather_probe`, one texel
+/// per workgroup of WIDE_LANES invocations as `gather_wide`; `gather_probe_texel`, one per
+/// invocation as `gather`; `gather_probe_lockstep`, four per invocation sharing every load,
+/// WIDE_LANES invocations to a workgroup.
+pub const PROBE_ENTRY_POINTS: [(&str, [u32; 3]); 3] = [
     ("gather_probe", [schedule::WIDE_LANES, 1, 1]),
     ("gather_probe_texel", [64, 1, 1]),
+    ("gather_probe_lockstep", [schedule::WIDE_LANES, 1, 1]),
 ];
+
+/// How a probe walks its listed texels' cones (the index of its entry point in
+/// [`PROBE_ENTRY_POINTS`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ProbeWalk {
+    /// A workgroup's lanes share one texel's walk: wide cones, whose long rows differ by texel.
+    Wide = 0,
+    /// One texel per invocation: narrow cones, whose short walks differ by texel.
+    Texel = 1,
+    /// Four texels per invocation, one SIMD batch to a workgroup, every one walking every texel
+    /// of the source: cones of a quarter of the sphere or more, where a whole walk visits at
+    /// most four times the cone's taps, every load serves four texels, and the lanes of a
+    /// batch load the same texel at once.
+    Lockstep = 2,
+}
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
 /// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
@@ -277,19 +293,19 @@ impl GatherPipelines {
         }
     }
 
-    /// `gather_probe` (`wide`) or `gather_probe_texel` for shader kernel id `kernel`: compiled
-    /// on first use, then cached.
+    /// The probe entry point of `walk` for shader kernel id `kernel`: compiled on first use,
+    /// then cached.
     pub fn probe_pipeline(
         &self,
         device: &wgpu::Device,
         kernel: u32,
-        wide: bool,
+        walk: ProbeWalk,
     ) -> wgpu::ComputePipeline {
-        let entry = PROBE_ENTRY_POINTS[!wide as usize].0;
+        let entry = PROBE_ENTRY_POINTS[walk as usize].0;
         let label = format!("cubefilter.gather.kernel{kernel}.{entry}");
         self.cached(
             &self.probes,
-            (kernel, wide),
+            (kernel, walk),
             device,
             &label,
             entry,
@@ -431,6 +447,7 @@ impl Gpu {
             cut.schedule,
             moments.is_some(),
         );
+        self.note_device_memory();
         self.dispatch_gather(&cut, &pipeline, &bind_groups, options, &label, work)?;
         let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
         readback::read_into(

@@ -22,11 +22,32 @@ pub(super) fn walk_chunks(
     all_texels: bool,
     schedule: Schedule,
 ) -> (u32, u32) {
+    let strided = matches!(schedule, Schedule::Wide | Schedule::WideQuad);
+    walk_chunks_in(
+        gpu,
+        lp,
+        all_texels,
+        schedule,
+        schedule::invocations(schedule),
+        strided,
+    )
+}
+
+/// [`walk_chunks`] for walks of `schedule`'s bounds in workgroups of `invocations`, each lane
+/// taking every WIDE_LANES-th tap of a row where `strided`, every tap otherwise.
+pub(super) fn walk_chunks_in(
+    gpu: &Gpu,
+    lp: &LevelPlan,
+    all_texels: bool,
+    schedule: Schedule,
+    invocations: u32,
+    strided: bool,
+) -> (u32, u32) {
     let (max_taps, max_rows) = schedule::walk_bounds(lp, all_texels, schedule);
     // `loop_budget` is per invocation of a 64-invocation workgroup; smaller workgroups
     // share gallivm's limit among fewer invocations.
-    let budget = gpu.loop_budget * 64 / schedule::invocations(schedule);
-    let chunk_taps = if matches!(schedule, Schedule::Wide | Schedule::WideQuad) {
+    let budget = gpu.loop_budget * 64 / invocations;
+    let chunk_taps = if strided {
         // Each lane runs one iteration per WIDE_LANES taps of a row, and up to two per row.
         budget
             .saturating_sub(2 * max_rows + 64)

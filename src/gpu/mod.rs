@@ -107,6 +107,9 @@ pub struct Gpu {
     /// Most bytes one binding holds: the adapter's limit, or less where
     /// [`limit_bindings`](Gpu::limit_bindings) asked for it.
     binding_bytes: std::sync::atomic::AtomicU64,
+    /// The most device memory the allocator has reserved at any sample so far, bytes (0: none
+    /// reported).
+    device_peak: std::sync::atomic::AtomicU64,
 }
 
 /// A [`Gpu`] with the options it bakes with: the GPU side of [`Executor`].
@@ -146,6 +149,10 @@ impl Executor for GpuExecutor {
 
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
         self.gpu.project_sh(level, order)
+    }
+
+    fn device_memory_peak(&self) -> Option<u64> {
+        self.gpu.device_memory_peak()
     }
 }
 
@@ -219,6 +226,7 @@ impl Gpu {
             loop_budget,
             visits_per_ms,
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
+            device_peak: Default::default(),
         })
     }
 
@@ -262,6 +270,24 @@ impl Gpu {
     pub fn limit_bindings(&self, max_bytes: u64) {
         self.binding_bytes
             .store(max_bytes.max(4096), std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Samples the device memory the allocator holds now into the peak (where the backend
+    /// reports it: Vulkan and DX12 do). Called where a pass has made its buffers.
+    pub(crate) fn note_device_memory(&self) {
+        if let Some(r) = self.device.generate_allocator_report() {
+            self.device_peak
+                .fetch_max(r.total_reserved_bytes, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+
+    /// The most device memory held at any sample since the device was opened, bytes; `None`
+    /// where the backend reports none.
+    pub fn device_memory_peak(&self) -> Option<u64> {
+        match self.device_peak.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => None,
+            b => Some(b),
+        }
     }
 
     /// "name (backend, type)" of the adapter that runs the bakes.

@@ -24,7 +24,7 @@ enum Build {
     /// The normalizer table of a face size.
     Table(u32),
     /// An accuracy-check pipeline: shader kernel id, wide.
-    Probe(u32, bool),
+    Probe(u32, super::gather::ProbeWalk),
 }
 
 /// What `plan`'s passes use, each once, the gathers (the slowest to compile) first.
@@ -77,8 +77,8 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
         }
         // A pyramid level is checked by exact gathers over the weighted base (job::accuracy).
         if !lp.copy_source && matches!(lp.source, Source::Pyramid(_)) {
-            let (kernel, wide) = super::probe::variant(&plan.exact_level(lp.level));
-            add(Build::Probe(kernel, wide));
+            let (kernel, walk) = super::probe::variant(&plan.exact_level(lp.level));
+            add(Build::Probe(kernel, walk));
             add(Build::Weight);
             add(Build::Table(plan.base_size));
         }
@@ -143,8 +143,8 @@ impl Gpu {
                     .pipeline(&self.device, kernel, schedule, moments),
                 true,
             )),
-            Build::Probe(kernel, wide) => {
-                Some((self.gather.probe_pipeline(&self.device, kernel, wide), true))
+            Build::Probe(kernel, walk) => {
+                Some((self.gather.probe_pipeline(&self.device, kernel, walk), true))
             }
             Build::Weight => Some((self.weight_pipeline().clone(), false)),
             Build::Reduce(k) => Some((self.reduce_pipeline(k).clone(), false)),

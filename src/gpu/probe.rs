@@ -13,10 +13,10 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    shader_kernel, GatherBindings, GatherParams, KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4,
-    KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
+    shader_kernel, GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10,
+    KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
-use super::gather_items::{item_params, walk_chunks, Tile};
+use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
 use super::window::RowWindow;
 use super::{readback, Gpu, GpuOptions};
@@ -73,11 +73,23 @@ struct ProbeItem {
     window: usize,
 }
 
-/// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and whether the
-/// lanes of a workgroup share each texel's walk (wide cones, long rows) or each walk their own.
-pub(super) fn variant(lp: &LevelPlan) -> (u32, bool) {
-    (probe_kernel(lp), lp.box_radius_texels >= WIDE_RADIUS_TEXELS)
+/// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and how its
+/// texels' walks are spread over a workgroup's lanes.
+pub(super) fn variant(lp: &LevelPlan) -> (u32, ProbeWalk) {
+    let walk = if lp.half_angle_rad >= LOCKSTEP_HALF_ANGLE {
+        ProbeWalk::Lockstep
+    } else if lp.box_radius_texels >= WIDE_RADIUS_TEXELS {
+        ProbeWalk::Wide
+    } else {
+        ProbeWalk::Texel
+    };
+    (probe_kernel(lp), walk)
 }
+
+/// Half-angle from which a probe's texels walk the whole source four at a time
+/// ([`ProbeWalk::Lockstep`]): a cone of 60° holds a quarter of the sphere, so a whole walk
+/// shared by four texels costs each what its own cone would.
+const LOCKSTEP_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
 
 /// Cone radius, in source texels at a face centre, from which a probe's lanes share each
 /// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
@@ -126,6 +138,7 @@ impl Gpu {
                 let src = weighted[w as usize].as_ref().expect("weighted above");
                 work.push(self.probe_work(p.level, src, p.texels, options));
             }
+            self.note_device_memory();
             self.run_probes(&work, options)?;
             let sizes: Vec<u64> = work.iter().map(|w| 16 * w.count as u64).collect();
             let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.values).collect();
@@ -158,16 +171,28 @@ impl Gpu {
         let count = texels.len() as u32;
         // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
         // long rows among a workgroup's lanes.
-        let (kernel, wide) = variant(lp);
-        let schedule = if wide {
-            Schedule::Wide
-        } else {
-            Schedule::PerTexel
+        let (kernel, walk) = variant(lp);
+        let schedule = match walk {
+            ProbeWalk::Wide => Schedule::Wide,
+            ProbeWalk::Texel | ProbeWalk::Lockstep => Schedule::PerTexel,
         };
-        let (chunk_taps, chunks) = walk_chunks(self, lp, false, schedule);
-        let per_texel = schedule::estimated_visits(lp, false, schedule) / chunks as f64;
-        // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
-        let group = if wide { 1 } else { PROBE_ENTRY_POINTS[1].1[0] };
+        let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
+        let strided = walk == ProbeWalk::Wide;
+        // Lockstep walks visit every texel.
+        let whole = walk == ProbeWalk::Lockstep;
+        let (chunk_taps, chunks) = walk_chunks_in(self, lp, whole, schedule, invocations, strided);
+        let mut per_texel = schedule::estimated_visits(lp, whole, schedule) / chunks as f64;
+        if whole {
+            // Shared by four texels.
+            per_texel /= 4.0;
+        }
+        // Listed texels per workgroup: one for the wide walk, four per invocation in lockstep,
+        // one per invocation otherwise.
+        let group = match walk {
+            ProbeWalk::Wide => 1,
+            ProbeWalk::Texel => invocations,
+            ProbeWalk::Lockstep => 4 * invocations,
+        };
         let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
             .clamp(1, count.min(MAX_GROUPS * group));
         let level = GatherParams {
@@ -226,7 +251,7 @@ impl Gpu {
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
-            pipeline: self.gather.probe_pipeline(&self.device, kernel, wide),
+            pipeline: self.gather.probe_pipeline(&self.device, kernel, walk),
             bind_groups,
             items,
             item_visits: per_texel * per_tile as f64,

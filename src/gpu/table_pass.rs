@@ -102,6 +102,7 @@ impl Gpu {
                 )
             })
             .collect();
+        self.note_device_memory();
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });

@@ -251,6 +251,8 @@ pub struct BakeReport {
     /// `--irradiance`: which cube was written and its error measured on this scene.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub irradiance: Option<IrradianceMeasured>,
+    /// Peak host and device memory.
+    pub memory: super::memory::MemoryReport,
 }
 
 /// What [`bake_one`] tells its caller as it goes.
@@ -396,6 +398,7 @@ pub fn bake_one(
     };
     let irradiance_measured = irradiance_staged.as_ref().map(|s| s.4.clone());
     timings.finish();
+    let memory = super::memory::MemoryReport::measure(executor, &plan);
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: name,
@@ -411,6 +414,7 @@ pub fn bake_one(
         timings,
         check,
         irradiance: irradiance_measured,
+        memory,
     };
     staged.push(stage_bytes(
         &job.report,

@@ -86,6 +86,56 @@ pub fn available_bytes() -> Option<u64> {
     }
 }
 
+/// The peak resident memory of this process so far (`VmHWM` in /proc/self/status), bytes;
+/// `None` where the system does not say (not Linux).
+pub fn peak_host_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// The memory a bake took, as its report gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryReport {
+    /// The process's peak resident memory when the report was written (`VmHWM`; on lavapipe
+    /// it includes the device's buffers, which live in host memory).
+    pub host_peak_bytes: Option<u64>,
+    /// The most device memory the allocator held at any pass (where the backend reports it).
+    pub device_peak_bytes: Option<u64>,
+    /// The device memory planned for the bake before it ran (`gpu::MemoryPlan`, an upper
+    /// bound); `None` on the CPU.
+    pub device_planned_bytes: Option<u64>,
+}
+
+impl MemoryReport {
+    /// What `executor` reports after baking `plan`.
+    pub fn measure(executor: &dyn crate::exec::Executor, plan: &Plan) -> MemoryReport {
+        MemoryReport {
+            host_peak_bytes: peak_host_bytes(),
+            device_peak_bytes: executor.device_memory_peak(),
+            device_planned_bytes: (!executor.runs_on_cpu())
+                .then(|| crate::gpu::MemoryPlan::new(plan).peak_bytes),
+        }
+    }
+}
+
+impl std::fmt::Display for MemoryReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let gib = |b: Option<u64>| match b {
+            Some(b) => format!("{:.2} GiB", b as f64 / (1u64 << 30) as f64),
+            None => "not reported".into(),
+        };
+        write!(
+            f,
+            "memory: host peak {}, device peak {} (planned at most {})",
+            gib(self.host_peak_bytes),
+            gib(self.device_peak_bytes),
+            gib(self.device_planned_bytes)
+        )
+    }
+}
+
 /// Refuses a bake whose [`HostMemory`] exceeds `available` bytes, naming the largest
 /// power-of-two `--size` that fits where a smaller size would.
 pub fn check_host_memory(
