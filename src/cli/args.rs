@@ -262,6 +262,17 @@ pub(crate) struct BenchArgs {
     /// and write, stage by stage, beside the gather-only table. Not with --schedule.
     #[arg(long, value_name = "RUNS", num_args = 0..=1, default_missing_value = "3")]
     pub(crate) whole: Option<u32>,
+    /// Instead, time one whole bake (as --whole) at each of these face sizes, comma-separated
+    /// [default: 64,128,…,4096], and print a row per size: whole-process and gather time, the
+    /// accuracy check's, taps, and peak host and device memory. Not with --size or --schedule.
+    #[arg(
+        long,
+        value_name = "SIZES",
+        value_delimiter = ',',
+        num_args = 0..=1,
+        default_missing_value = "64,128,256,512,1024,2048,4096"
+    )]
+    pub(crate) sweep: Option<Vec<u32>>,
     #[command(flatten)]
     pub(crate) filter: FilterArgs,
 }

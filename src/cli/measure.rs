@@ -170,6 +170,14 @@ pub(crate) fn run_bench(args: BenchArgs) -> Result<()> {
         check_gpu_flag(args.backend, flag)?;
     }
     let input = input_or_default(&args.input)?;
+    if let Some(sizes) = &args.sweep {
+        if args.size.is_some() || args.schedule.is_some() || args.whole.is_some() {
+            return Err(Error::Settings(
+                "--sweep bakes at its own sizes, as `bake` does: leave out --size, --schedule and --whole".into(),
+            ));
+        }
+        return print_sweep(&args, &input, &settings, sizes);
+    }
     let (base, _) = bench::load_measure_input(&input, args.size)?;
     let options = GpuOptions {
         schedule: args.schedule.map(Into::into),
@@ -212,7 +220,10 @@ fn print_whole(
     let load = bench::measure_load_options(input, args.size);
     let open = || executor(args.backend, GpuOptions::default(), None);
     let cpu = args.backend == BackendArg::Cpu;
-    let mut all = bench::bench_whole(&open, input, &load, settings, cpu, runs)?;
+    let mut all: Vec<_> = bench::bench_whole(&open, input, &load, settings, cpu, runs)?
+        .into_iter()
+        .map(|r| r.timings)
+        .collect();
     all.sort_by(|a, b| a.total_milliseconds.total_cmp(&b.total_milliseconds));
     let median = &all[all.len() / 2];
     let totals: Vec<String> = all
@@ -227,5 +238,48 @@ fn print_whole(
         gather_s
     );
     println!("median run {}", median.summary());
+    Ok(())
+}
+
+/// `bench --sweep`: one whole bake per face size, a row each as it finishes.
+fn print_sweep(
+    args: &BenchArgs,
+    input: &std::path::Path,
+    settings: &cubefilter::plan::Settings,
+    sizes: &[u32],
+) -> Result<()> {
+    let open = || executor(args.backend, GpuOptions::default(), None);
+    let cpu = args.backend == BackendArg::Cpu;
+    println!(
+        "cubefilter bench --sweep: {} at each size, {}: one whole bake each from a fresh device",
+        input.display(),
+        settings.schedule.describe()
+    );
+    println!("| size | whole s | gather s | check s | taps visited | taps inside | host peak GiB | device peak GiB |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let gib = |b: Option<u64>| {
+        b.map_or("-".into(), |b| {
+            format!("{:.2}", b as f64 / (1u64 << 30) as f64)
+        })
+    };
+    for &n in sizes {
+        let load = bench::measure_load_options(input, Some(n));
+        let report = bench::bench_whole(&open, input, &load, settings, cpu, 1)?
+            .pop()
+            .expect("one run");
+        let gather_ms: f64 = report.levels.iter().map(|l| l.milliseconds).sum();
+        let visited: u64 = report.levels.iter().map(|l| l.texels_visited).sum();
+        let inside: u64 = report.levels.iter().map(|l| l.texels_inside).sum();
+        println!(
+            "| {n} | {:.2} | {:.2} | {:.2} | {:.3e} | {:.3e} | {} | {} |",
+            report.timings.total_milliseconds / 1e3,
+            gather_ms / 1e3,
+            (report.check.check_milliseconds + report.check.refine_milliseconds) / 1e3,
+            visited as f64,
+            inside as f64,
+            gib(report.memory.host_peak_bytes),
+            gib(report.memory.device_peak_bytes)
+        );
+    }
     Ok(())
 }

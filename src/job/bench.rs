@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use super::backend::open_while_loading;
-use super::bake::{bake_one, BakeJob};
+use super::bake::{bake_one, BakeJob, BakeReport};
 use super::input::{is_face_pattern, load_input, InputReport, LoadOptions};
 use super::output::{report_beside, OutputOptions};
 use super::timing::Timings;
@@ -87,7 +87,9 @@ pub fn measure_load_options(path: &Path, face_size: Option<u32>) -> LoadOptions 
 /// Times what `cubefilter bake INPUT -o FILE` does with `settings`, `runs` times, each from a
 /// fresh executor (`open`): device and pipelines (on another thread while the input loads and
 /// resamples), the bake, the encoding and the write (into a temporary directory, removed
-/// after). Only the process's own start is left out. Returns each run's timings.
+/// after). Only the process's own start is left out. Returns each run's report: its timings,
+/// tap counts and memory (the host peak counted from the run's start where the system lets
+/// it be reset, see [`reset_peak_host`](super::memory::reset_peak_host)).
 pub fn bench_whole(
     open: &(dyn Fn() -> Result<Box<dyn Executor + Send>> + Sync),
     input: &Path,
@@ -95,7 +97,7 @@ pub fn bench_whole(
     settings: &Settings,
     cpu: bool,
     runs: u32,
-) -> Result<Vec<Timings>> {
+) -> Result<Vec<BakeReport>> {
     let dir = std::env::temp_dir().join(format!("cubefilter-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| crate::Error::Output {
         path: dir.clone(),
@@ -109,6 +111,7 @@ pub fn bench_whole(
     };
     let mut all = Vec::new();
     let result = (0..runs).try_for_each(|_| {
+        super::memory::reset_peak_host();
         let timings = Timings::default();
         let (executor, loaded) = open_while_loading(open, input, load, settings, cpu, timings)?;
         let outputs = OutputOptions::default();
@@ -121,7 +124,7 @@ pub fn bench_whole(
             None,
             &mut |_| {},
         )?;
-        all.push(outcome.report.timings);
+        all.push(outcome.report);
         Ok(())
     });
     let _ = std::fs::remove_dir_all(&dir);

@@ -95,6 +95,13 @@ pub fn peak_host_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// Starts [`peak_host_bytes`] again from the process's present resident memory (writes 5 to
+/// /proc/self/clear_refs, Linux 4.0 on), so that a measurement of several bakes in one process
+/// gives each its own peak. Whether it could.
+pub fn reset_peak_host() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 /// The memory a bake took, as its report gives it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryReport {
