@@ -166,8 +166,13 @@ pub fn walk<P: Passes>(
                 fraction,
             })
         };
+        // Whether a later level gathers from this one (CubeMapGen's chain).
+        let kept_for_later = plan
+            .levels
+            .iter()
+            .any(|l| l.source == Source::Level(lp.level));
         let (texels, level, counts, seam_before) =
-            run_level(passes, &mut kept, base, lp, &mut work)?;
+            run_level(passes, &mut kept, base, lp, kept_for_later, &mut work)?;
         let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
         if !lp.copy_source {
             report.schedule = passes.schedule_name(lp);
@@ -178,22 +183,19 @@ pub fn walk<P: Passes>(
         reports.push(report);
         levels.push(texels);
         // Keep a level only if a later level gathers from it.
-        if plan
-            .levels
-            .iter()
-            .any(|l| l.source == Source::Level(lp.level))
-        {
+        if let (true, Some(level)) = (kept_for_later, level) {
             kept.outputs.insert(lp.level, level);
         }
     }
     Ok((Cubemap { levels }, reports))
 }
 
-/// What one level's passes made: its texels, the level as the executor holds it, the gather's
-/// tap counts, and the seam metric before the first pass that changed the seams.
+/// What one level's passes made: its texels, the level as the executor holds it (none for a
+/// copy of the base that nothing changes or reads again), the gather's tap counts, and the seam
+/// metric before the first pass that changed the seams.
 type LevelResult<P> = (
     CubeLevel,
-    <P as Passes>::Level,
+    Option<<P as Passes>::Level>,
     TapCounts,
     Option<crate::measure::seam::SeamStats>,
 );
@@ -203,6 +205,7 @@ fn run_level<P: Passes>(
     kept: &mut Kept<P>,
     base: &CubeLevel,
     lp: &LevelPlan,
+    kept_for_later: bool,
     work: &mut dyn FnMut(f64),
 ) -> Result<LevelResult<P>, P::Error> {
     let n = lp.face_size;
@@ -215,6 +218,9 @@ fn run_level<P: Passes>(
             Pass::Reduce(p) => kept.reduce_to(passes, p)?,
             Pass::Moments(p) => kept.moments_to(passes, p)?,
             Pass::Weight => kept.weight(passes, lp)?,
+            // A copy that no later pass changes and no later level reads is the base itself:
+            // no upload, no readback (a 4096² level 0 is 1.5 GiB each way).
+            Pass::Copy if !kept_for_later && lp.passes().len() == 1 => texels = Some(base.clone()),
             Pass::Copy => level = Some(passes.copy(base, lp)?),
             Pass::Gather => {
                 let moments = match lp.source {
@@ -241,10 +247,12 @@ fn run_level<P: Passes>(
             }
         }
     }
-    let level = level.expect("every level is gathered or copied");
     let texels = match texels {
         Some(t) => t,
-        None => passes.read(&level, n)?,
+        None => passes.read(
+            level.as_ref().expect("every level is gathered or copied"),
+            n,
+        )?,
     };
     Ok((texels, level, counts, seam_before))
 }

@@ -19,6 +19,12 @@ use crate::Result;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
 pub const MIN_SAMPLES: usize = 48;
+/// Fewest texels where one exact texel costs more than [`LARGE_WALK_TAPS`] (a cone of 60° or
+/// wider over a base above 1400²): so many exact gathers would cost several times the bake,
+/// and the bound widens only as 1/√n.
+pub const MIN_SAMPLES_LARGE: usize = 16;
+/// Exact taps of one texel from which a level takes [`MIN_SAMPLES_LARGE`].
+pub const LARGE_WALK_TAPS: f64 = 4e6;
 /// Most texels one level is checked at.
 pub const MAX_SAMPLES: usize = 4096;
 /// Exact taps the check may spend: this share of the bake's expected taps…
@@ -372,7 +378,8 @@ pub struct Sample {
 
 impl Sample {
     /// Draws texels of `level` (baked) to compare with its exact gather `lp`, as many as
-    /// `budget` exact taps allow within [`MIN_SAMPLES`]..=[`MAX_SAMPLES`]: every texel where
+    /// `budget` exact taps allow within [`MIN_SAMPLES`] (or [`MIN_SAMPLES_LARGE`] where one
+    /// costs more than [`LARGE_WALK_TAPS`])..=[`MAX_SAMPLES`]: every texel where
     /// they are fewer or cheap enough, else a systematic sample from a density mixing the
     /// texels' solid angles, their energy and its steepness (`density`). Edge-fixup levels are
     /// sampled off the fixup band, which the gather alone does not make.
@@ -382,7 +389,12 @@ impl Sample {
         let nn = (n * n) as usize;
         let total = FACES * nn;
         let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
-        if total <= want.max(MIN_SAMPLES) {
+        let min = if lp.expected_taps > LARGE_WALK_TAPS {
+            MIN_SAMPLES_LARGE
+        } else {
+            MIN_SAMPLES
+        };
+        if total <= want.max(min) {
             return Sample {
                 texels: (0..total as u32).collect(),
                 draws: (0..total).map(|i| (i, omega[i % nn])).collect(),
@@ -391,7 +403,7 @@ impl Sample {
                 omega,
             };
         }
-        let count = want.clamp(MIN_SAMPLES, MAX_SAMPLES);
+        let count = want.clamp(min, MAX_SAMPLES);
         let band = if lp.fixup.mode.is_edge_pass() && n > 2 * lp.fixup.width_texels {
             lp.fixup.width_texels
         } else {
