@@ -69,14 +69,18 @@ struct GatherParams {
     // g mod N of face g / N; src/gpu/window.rs). Taps outside it are another item's.
     src_row_first: u32,
     src_row_end: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // `gather_probe_lockstep` with FLAG_PARTIAL: global source rows per split (workgroup y),
+    // and the slots of one split's texels (the list's length).
+    split_rows: u32,
+    split_stride: u32,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 const FLAG_WINDOWED: u32 = 16u;
+// The last chunk writes the raw sums (Σ w·rgb·Ω, Σ w·Ω), which the host adds up over splits.
+const FLAG_PARTIAL: u32 = 32u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
 // x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
@@ -372,6 +376,11 @@ fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32
 // `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
 // lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES). `visited` counts the whole walk either way.
 fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32) -> Walked {
+    return accumulate_rows(walk_axis, cone, axes, count, first, stride, vec2(params.src_row_first, params.src_row_end));
+}
+
+// `accumulate` over global source rows [rows.x, rows.y) only (inside the source window).
+fn accumulate_rows(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32, rows_in: vec2<u32>) -> Walked {
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
@@ -385,8 +394,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     // Taps of the walk before the current row, to place each row in the chunk sequence.
     var taps_before = 0u;
     // The faces and rows of the source window (all of them where the source fits one binding).
-    let face_end = min(6u, params.src_row_end / n + select(0u, 1u, params.src_row_end % n != 0u));
-    for (var f = params.src_row_first / n; f < face_end && taps_before < chunk_end; f++) {
+    let face_end = min(6u, rows_in.y / n + select(0u, 1u, rows_in.y % n != 0u));
+    for (var f = rows_in.x / n; f < face_end && taps_before < chunk_end; f++) {
         let c = walk_axis * face_basis(f);
         var rows = vec2(0, i32(n) - 1);
         if (!cone.whole) {
@@ -396,7 +405,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             }
             rows = texel_range(r, n);
         }
-        rows = vec2(max(rows.x, i32(params.src_row_first) - i32(f * n)), min(rows.y, i32(params.src_row_end) - 1 - i32(f * n)));
+        rows = vec2(max(rows.x, i32(rows_in.x) - i32(f * n)), min(rows.y, i32(rows_in.y) - 1 - i32(f * n)));
         for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
             var cols = vec2(0, i32(n) - 1);
             if (!cone.whole) {
@@ -515,6 +524,8 @@ fn finish(index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
     }
     if ((params.flags & FLAG_LAST_CHUNK) == 0u) {
         accum[out_index] = sum;
+    } else if ((params.flags & FLAG_PARTIAL) != 0u) {
+        dst[out_index] = sum;
     } else {
         var value: vec3<f32>;
         if (sum.w > 0.0) {
@@ -707,8 +718,8 @@ fn probe_own_walk(i: u32) {
 // `gather_quad` does for a block), WIDE_LANES invocations to a workgroup (one SIMD batch on lavapipe, whose
 // lanes then load the same texel at once, and whose share of gallivm's loop limit is a batch's).
 @compute @workgroup_size(WIDE_LANES, 1, 1)
-fn gather_probe_lockstep(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let first = 4u * gid.x;
+fn gather_probe_lockstep(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let first = 4u * (wid.x * WIDE_LANES + lane);
     if (first >= params.row_count) {
         return;
     }
@@ -716,14 +727,16 @@ fn gather_probe_lockstep(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var j = 0u; j < 4u; j++) {
         axes[j] = probe_axis(params.row_offset + min(first + j, params.row_count - 1u));
     }
-    // Every texel of every face: the four cones lie anywhere.
+    // Every texel of every face, this split's rows of them: the four cones lie anywhere.
     var cone = level_cone();
     cone.whole = true;
-    let walked = accumulate(axes[0], cone, axes, 4u, 0u, 1u);
+    let split = wid.y * params.split_rows;
+    let rows = vec2(max(params.src_row_first, split), min(params.src_row_end, split + params.split_rows));
+    let walked = accumulate_rows(axes[0], cone, axes, 4u, 0u, 1u, rows);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
     for (var j = 0u; j < 4u; j++) {
         if (first + j < params.row_count) {
-            finish(params.row_offset + first + j, axes[j], taps[j], walked.visited);
+            finish(wid.y * params.split_stride + params.row_offset + first + j, axes[j], taps[j], walked.visited);
         }
     }
 }

@@ -69,10 +69,10 @@ pub struct GatherParams {
     pub src_row_first: u32,
     /// One past its last (6·N where the source is bound whole).
     pub src_row_end: u32,
-    /// Padding to WGSL's layout.
-    pub _pad0: u32,
-    /// Padding to WGSL's layout.
-    pub _pad1: u32,
+    /// A split lockstep probe ([`FLAG_PARTIAL`]): global source rows per split.
+    pub split_rows: u32,
+    /// … and the slots of one split's texels (the list's length).
+    pub split_stride: u32,
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -83,6 +83,9 @@ pub const FLAG_FIRST_CHUNK: u32 = 4;
 pub const FLAG_LAST_CHUNK: u32 = 8;
 /// `flags` bit: the source is bound in windows, so one item may not hold every tap of a walk.
 pub const FLAG_WINDOWED: u32 = 16;
+/// `flags` bit: the last chunk writes the raw sums (Σ w·rgb·Ω, Σ w·Ω) into the texel's slot of
+/// its split, which the host adds up (`gather_probe_lockstep`).
+pub const FLAG_PARTIAL: u32 = 32;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).

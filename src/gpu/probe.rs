@@ -13,8 +13,8 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    shader_kernel, GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10,
-    KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
+    shader_kernel, GatherBindings, GatherParams, ProbeWalk, FLAG_PARTIAL, KERNEL_POWER,
+    KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
@@ -33,14 +33,14 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
 
 /// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups, source window):
 /// tiles of `per_tile` listed texels, each walk over every source window in `chunks`, `group`
-/// texels per workgroup.
+/// texels per workgroup along x and `splits` of the walk along y.
 fn probe_items(
     level: &GatherParams,
     count: u32,
     per_tile: u32,
     src_windows: &[RowWindow],
     chunks: u32,
-    group: u32,
+    [group, splits]: [u32; 2],
 ) -> (Vec<u8>, Vec<ProbeItem>) {
     let tiles: Vec<Tile> = (0..count.div_ceil(per_tile))
         .map(|t| Tile {
@@ -59,6 +59,7 @@ fn probe_items(
         .map(|(k, p)| ProbeItem {
             offset: (k as u64 * PARAMS_STRIDE) as u32,
             groups: p.row_count.div_ceil(group),
+            splits,
             window: (k / per_window) % src_windows.len(),
         })
         .collect();
@@ -70,6 +71,8 @@ fn probe_items(
 struct ProbeItem {
     offset: u32,
     groups: u32,
+    /// Workgroups along y: the splits of a lockstep walk.
+    splits: u32,
     window: usize,
 }
 
@@ -95,6 +98,32 @@ const LOCKSTEP_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
 /// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
 const WIDE_RADIUS_TEXELS: f64 = 32.0;
 
+/// Workgroups a lockstep probe aims for, splitting its walk where its texels fill fewer: every
+/// core of a CPU adapter then has work.
+const LOCKSTEP_WORKGROUPS: u32 = 16;
+
+/// Per texel, the RGB of its raw sums (Σ w·rgb·Ω, Σ w·Ω) added over the splits of a lockstep
+/// walk (`slots` holds split s's texel k at s·count + k), in f64.
+fn add_splits(slots: &[[f32; 4]], count: usize) -> Vec<[f32; 3]> {
+    (0..count)
+        .map(|k| {
+            let mut sum = [0.0f64; 4];
+            for slot in slots.iter().skip(k).step_by(count) {
+                for c in 0..4 {
+                    sum[c] += slot[c] as f64;
+                }
+            }
+            // A cone of 60° or more always holds texel centres.
+            let w = sum[3].max(f64::MIN_POSITIVE);
+            [
+                (sum[0] / w) as f32,
+                (sum[1] / w) as f32,
+                (sum[2] / w) as f32,
+            ]
+        })
+        .collect()
+}
+
 /// Most workgroups one dispatch may have along x (WebGPU's limit).
 const MAX_GROUPS: u32 = 65535;
 
@@ -108,6 +137,9 @@ struct ProbeWork {
     item_visits: f64,
     values: wgpu::Buffer,
     count: u32,
+    /// Splits of a lockstep walk over the source's rows, each workgroup row of the dispatch
+    /// writing its texels' raw sums to its own slots (0: one walk per texel, values written).
+    splits: u32,
     /// Kept alive until the work is submitted.
     _buffers: Vec<wgpu::Buffer>,
 }
@@ -140,12 +172,18 @@ impl Gpu {
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
-            let sizes: Vec<u64> = work.iter().map(|w| 16 * w.count as u64).collect();
+            let sizes: Vec<u64> = work
+                .iter()
+                .map(|w| 16 * w.count as u64 * w.splits.max(1) as u64)
+                .collect();
             let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.values).collect();
             let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
-            let mut values = bytes.into_iter().map(|b| {
+            let mut values = bytes.into_iter().zip(&work).map(|(b, w)| {
                 let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
-                v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>()
+                if w.splits == 0 {
+                    return v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>();
+                }
+                add_splits(&v, w.count as usize)
             });
             Ok(probes
                 .iter()
@@ -180,11 +218,19 @@ impl Gpu {
         let strided = walk == ProbeWalk::Wide;
         // Lockstep walks visit every texel.
         let whole = walk == ProbeWalk::Lockstep;
-        let (chunk_taps, chunks) = walk_chunks_in(self, lp, whole, schedule, invocations, strided);
+        let (chunk_taps, mut chunks) =
+            walk_chunks_in(self, lp, whole, schedule, invocations, strided);
         let mut per_texel = schedule::estimated_visits(lp, whole, schedule) / chunks as f64;
+        let rows = 6 * lp.source_size;
+        let mut splits = 0;
         if whole {
-            // Shared by four texels.
-            per_texel /= 4.0;
+            // Enough workgroups for every core: the source's rows split among workgroup rows,
+            // each split's walk in its own chunks; a load serves four texels.
+            let groups = count.div_ceil(4 * invocations);
+            splits = LOCKSTEP_WORKGROUPS.div_ceil(groups).clamp(1, rows);
+            let split_taps = rows.div_ceil(splits) as u64 * lp.source_size as u64;
+            chunks = split_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+            per_texel = splits as f64 * split_taps as f64 / chunks as f64 / 4.0;
         }
         // Listed texels per workgroup: one for the wide walk, four per invocation in lockstep,
         // one per invocation otherwise.
@@ -195,12 +241,24 @@ impl Gpu {
         };
         let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
             .clamp(1, count.min(MAX_GROUPS * group));
-        let level = GatherParams {
+        let mut level = GatherParams {
             chunk_taps,
             ..GatherParams::for_level(lp, false)
         };
+        if splits > 0 {
+            level.flags |= FLAG_PARTIAL;
+            level.split_rows = rows.div_ceil(splits);
+            level.split_stride = count;
+        }
         let src_windows = self.binding_limits().windows(lp.source_size, 1);
-        let (bytes, items) = probe_items(&level, count, per_tile, &src_windows, chunks, group);
+        let (bytes, items) = probe_items(
+            &level,
+            count,
+            per_tile,
+            &src_windows,
+            chunks,
+            [group, splits.max(1)],
+        );
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -227,10 +285,11 @@ impl Gpu {
             bytemuck::cast_slice(texels),
             wgpu::BufferUsages::STORAGE,
         );
-        let values = storage("cubefilter.probe.values", 16 * count as u64);
+        let slots = count as u64 * splits.max(1) as u64;
+        let values = storage("cubefilter.probe.values", 16 * slots);
         let accum = (chunks > 1 || src_windows.len() > 1)
-            .then(|| storage("cubefilter.probe.accum", 16 * count as u64));
-        let counts = storage("cubefilter.probe.counts", 8 * count as u64);
+            .then(|| storage("cubefilter.probe.accum", 16 * slots));
+        let counts = storage("cubefilter.probe.counts", 8 * slots);
         let bind_groups = src_windows
             .iter()
             .map(|&src_window| {
@@ -257,6 +316,7 @@ impl Gpu {
             item_visits: per_texel * per_tile as f64,
             values,
             count,
+            splits,
             _buffers: buffers,
         }
     }
@@ -289,7 +349,7 @@ impl Gpu {
                 for (w, item) in &all[next..end] {
                     pass.set_pipeline(&w.pipeline);
                     pass.set_bind_group(0, &w.bind_groups[item.window], &[item.offset]);
-                    pass.dispatch_workgroups(item.groups, 1, 1);
+                    pass.dispatch_workgroups(item.groups, item.splits, 1);
                 }
             }
             let index = self.queue.submit([encoder.finish()]);
