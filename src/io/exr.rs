@@ -9,7 +9,11 @@ use ::exr::prelude::{
     LayerAttributes, SpecificChannels, Vec2,
 };
 
-use super::{cube_to_image, write_atomically, Image, LatLongConvention, Layout};
+use super::latlong_source::LatLongReducer;
+use super::{
+    cube_to_image, write_atomically, Image, LatLongConvention, Layout, SanitizeOptions,
+    SanitizeStats,
+};
 use crate::{Cubemap, Error, Result};
 
 /// Outputs are lossless: ZIP over 16-scan-line blocks is read by every EXR reader and keeps
@@ -68,21 +72,49 @@ pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
 /// have (often "Y" for luminance-only files, or "diffuse.R" style names); a truncated or
 /// corrupt file is an [`Error::Input`] with the decoder's reason.
 pub fn read_exr(path: &Path) -> Result<Image> {
-    let input_error = |reason: String| Error::Input {
-        path: path.to_owned(),
-        reason,
-    };
+    read_first_rgb_layer(path, |size| new_image(size, &()), set_pixel)
+}
+
+/// The pixels of the first layer with R, G and B channels, into the storage `create` makes
+/// for the layer's size, each set by `set` as it is decoded.
+fn read_first_rgb_layer<S: 'static>(
+    path: &Path,
+    create: impl Fn(Vec2<usize>) -> S + 'static,
+    set: impl Fn(&mut S, Vec2<usize>, (f32, f32, f32, f32)) + 'static,
+) -> Result<S> {
     // The header first: it is cheap, and without it we could not name the channels present.
     rgb_header(path)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
-        .rgba_channels(new_image, set_pixel)
+        .rgba_channels(move |size, _: &_| create(size), set)
         .first_valid_layer()
         .all_attributes()
         .from_file(path)
-        .map_err(|e| input_error(e.to_string()))?;
+        .map_err(|e| Error::Input {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })?;
     Ok(image.layer_data.channel_data.pixels)
+}
+
+/// [`read_exr`] of a lat-long map, sanitized and halved `halvings` times while it is decoded
+/// (see [`LatLongReducer`]), so that the full-size image is never held.
+pub(super) fn read_exr_reduced(
+    path: &Path,
+    halvings: u32,
+    sanitize: &SanitizeOptions,
+) -> Result<(Image, SanitizeStats)> {
+    let opts = *sanitize;
+    let new_reducer = move |size: Vec2<usize>| {
+        LatLongReducer::new(size.width() as u32, size.height() as u32, halvings, &opts)
+    };
+    let add = |reducer: &mut Result<LatLongReducer>, pos: Vec2<usize>, (r, g, b, a)| {
+        if let Ok(reducer) = reducer {
+            reducer.add(pos.x() as u32, pos.y() as u32, [r, g, b, a]);
+        }
+    };
+    read_first_rgb_layer(path, new_reducer, add)??.finish()
 }
 
 /// Writes one RGBA f32 layer, losslessly.

@@ -6,13 +6,43 @@ use std::path::Path;
 use image::codecs::hdr::HdrDecoder;
 use image::ImageDecoder;
 
-use super::Image;
+use super::latlong_source::LatLongReducer;
+use super::{Image, SanitizeOptions, SanitizeStats};
 use crate::{Error, Result};
 
 /// Reads a Radiance .hdr file (RGBE, flat or run-length encoded, standard `-Y H +X W`
 /// orientation) as RGBA f32 with alpha 1. A truncated or corrupt file is an [`Error::Input`]
 /// with the decoder's reason.
 pub fn read_hdr(path: &Path) -> Result<Image> {
+    let (width, height, bytes) = decode_hdr(path)?;
+    let pixels = bytes.chunks_exact(12).map(rgb_pixel).collect();
+    Ok(Image {
+        width,
+        height,
+        pixels,
+    })
+}
+
+/// [`read_hdr`] of a lat-long map, sanitized and halved `halvings` times as its decoded rows
+/// are converted (see [`LatLongReducer`]): the decoder's RGB bytes are held, never the RGBA
+/// image.
+pub(super) fn read_hdr_reduced(
+    path: &Path,
+    halvings: u32,
+    sanitize: &SanitizeOptions,
+) -> Result<(Image, SanitizeStats)> {
+    let (width, height, bytes) = decode_hdr(path)?;
+    let mut reducer = LatLongReducer::new(width, height, halvings, sanitize)?;
+    for (y, row) in bytes.chunks_exact(12 * width as usize).enumerate() {
+        for (x, p) in row.chunks_exact(12).enumerate() {
+            reducer.add(x as u32, y as u32, rgb_pixel(p));
+        }
+    }
+    reducer.finish()
+}
+
+/// Width, height and the decoded RGB f32 bytes of a Radiance file.
+fn decode_hdr(path: &Path) -> Result<(u32, u32, Vec<u8>)> {
     let input_error = |reason: String| Error::Input {
         path: path.to_owned(),
         reason,
@@ -25,18 +55,13 @@ pub fn read_hdr(path: &Path) -> Result<Image> {
     decoder
         .read_image(&mut bytes)
         .map_err(|e| input_error(format!("cannot decode the pixels ({e})")))?;
-    let pixels = bytes
-        .chunks_exact(12)
-        .map(|p| {
-            let c = |i: usize| f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
-            [c(0), c(4), c(8), 1.0]
-        })
-        .collect();
-    Ok(Image {
-        width,
-        height,
-        pixels,
-    })
+    Ok((width, height, bytes))
+}
+
+/// One decoded pixel (three little-endian f32) as RGBA with alpha 1.
+fn rgb_pixel(p: &[u8]) -> [f32; 4] {
+    let c = |i: usize| f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    [c(0), c(4), c(8), 1.0]
 }
 
 /// Walks the run-length encoded scanlines of a Radiance file and refuses one whose marker

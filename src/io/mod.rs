@@ -14,6 +14,7 @@ mod hdr;
 mod image;
 mod ktx2;
 mod latlong;
+mod latlong_source;
 mod layout;
 mod packed;
 mod png;
@@ -35,6 +36,7 @@ pub use self::ktx2::{encode_ktx2, read_ktx2_cube, vk_format, write_ktx2, write_k
 pub use self::latlong::{
     cube_to_latlong, direction_to_latlong, latlong_direction, LatLongConvention,
 };
+pub use self::latlong_source::latlong_halvings;
 pub use self::layout::{
     cross_to_cube, cube_to_cross, cube_to_image, detect_layout, image_to_cube, Layout,
 };
@@ -44,7 +46,7 @@ pub use self::packed::{
 };
 pub use self::png::{write_png8_to, PngColor};
 pub use self::probe::{probe, probe_layout, Probe, MAX_FACE_SIZE, MAX_IMAGE_PIXELS};
-pub use self::resample::{latlong_to_cube, latlong_to_cube_with};
+pub use self::resample::{latlong_into_cube, latlong_to_cube, latlong_to_cube_with};
 pub use self::sanitize::{sanitize, SanitizeOptions, SanitizeStats, MAX_VALUE};
 pub use self::staging::{
     commit_all, output_kind_problem, resolve_path, stage_file, sweep_stale_temp_files, StagedFile,
@@ -133,16 +135,41 @@ impl FileKind {
 /// first against [`MAX_IMAGE_PIXELS`] and the file's length, so that a hostile header cannot
 /// make it allocate what no machine has; a panic inside a decoder becomes an error.
 pub fn read_image(path: &Path) -> Result<Image> {
+    read_checked(path, |p| match p.kind {
+        FileKind::Exr => read_exr(path),
+        _ => read_hdr(path),
+    })
+}
+
+/// `read` of an image file (EXR or HDR) given its header, once the header passed
+/// [`probe::check_limits`]; a panic inside a decoder becomes an error.
+fn read_checked<T>(path: &Path, read: impl FnOnce(&Probe) -> Result<T>) -> Result<T> {
     probe::guarded(path, || {
         let p = probe::header(path)?;
         probe::check_limits(path, &p)?;
-        match p.kind {
-            FileKind::Exr => read_exr(path),
-            FileKind::Hdr => read_hdr(path),
-            kind => Err(Error::Input {
+        if p.kind.is_cube() {
+            return Err(Error::Input {
                 path: path.to_owned(),
-                reason: format!("a {} file holds a cube map, not an image", kind.name()),
-            }),
+                reason: format!("a {} file holds a cube map, not an image", p.kind.name()),
+            });
+        }
+        read(&p)
+    })
+}
+
+/// [`read_image`] of a lat-long map that becomes a cube of `face_size`, sanitized and halved
+/// [`latlong_halvings`] times as it is decoded (the same halvings [`latlong_into_cube`] would
+/// make, so it then makes none): what is held is the halved map, not the file's full size.
+pub fn read_latlong(
+    path: &Path,
+    face_size: u32,
+    sanitize: &SanitizeOptions,
+) -> Result<(Image, SanitizeStats)> {
+    read_checked(path, |p| {
+        let halvings = latlong_halvings(p.width, p.height, face_size);
+        match p.kind {
+            FileKind::Exr => exr::read_exr_reduced(path, halvings, sanitize),
+            _ => hdr::read_hdr_reduced(path, halvings, sanitize),
         }
     })
 }

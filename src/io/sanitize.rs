@@ -79,20 +79,70 @@ impl SanitizeStats {
 /// values above `clamp_max` → `clamp_max`; −Inf and negatives → 0, or with `strict` an
 /// [`Error::InvalidInput`] and the image untouched.
 pub fn sanitize(image: &mut Image, opts: &SanitizeOptions) -> Result<SanitizeStats> {
-    opts.validate()?;
+    let mut sanitizer = Sanitizer::new(opts)?;
     if opts.strict {
-        check_no_negatives(image)?;
+        // A pre-pass, so that a refused image is left as it was.
+        let mut check = Sanitizer::new(opts)?;
+        image.pixels.iter().for_each(|p| check.count_negatives(p));
+        check.finish()?;
     }
-    let mut stats = SanitizeStats {
-        nan: 0,
-        pos_inf: 0,
-        neg_inf: 0,
-        negative: 0,
-        clamped: 0,
-        most_negative: 0.0,
-        max_value: f32::NEG_INFINITY,
-    };
     for pixel in &mut image.pixels {
+        *pixel = sanitizer.pixel(*pixel);
+    }
+    sanitizer.finish()
+}
+
+/// [`sanitize`] one pixel at a time, for readers that never hold the whole image: the stats
+/// come out of [`Sanitizer::finish`], and so does the `strict` error (after the fact: the
+/// pixels seen were already cleaned).
+pub(crate) struct Sanitizer {
+    opts: SanitizeOptions,
+    stats: SanitizeStats,
+    /// For `strict`: texels with a negative value (−Inf included), and the most negative.
+    negative_texels: u64,
+    most_negative: f32,
+}
+
+impl Sanitizer {
+    /// A sanitizer with checked `opts`.
+    pub(crate) fn new(opts: &SanitizeOptions) -> Result<Self> {
+        opts.validate()?;
+        Ok(Self {
+            opts: *opts,
+            stats: SanitizeStats {
+                nan: 0,
+                pos_inf: 0,
+                neg_inf: 0,
+                negative: 0,
+                clamped: 0,
+                most_negative: 0.0,
+                max_value: f32::NEG_INFINITY,
+            },
+            negative_texels: 0,
+            most_negative: 0.0,
+        })
+    }
+
+    /// Counts `pixel` for the `strict` error if it has a negative value.
+    #[inline]
+    fn count_negatives(&mut self, pixel: &[f32; 4]) {
+        // `v < 0.0` is false for NaN and true for −Inf, which is as negative as it gets.
+        let mut any = false;
+        for &v in pixel[..3].iter().filter(|&&v| v < 0.0) {
+            any = true;
+            self.most_negative = self.most_negative.min(v);
+        }
+        self.negative_texels += any as u64;
+    }
+
+    /// `pixel` made safe, and counted.
+    #[inline]
+    pub(crate) fn pixel(&mut self, mut pixel: [f32; 4]) -> [f32; 4] {
+        if self.opts.strict {
+            self.count_negatives(&pixel);
+        }
+        let opts = &self.opts;
+        let stats = &mut self.stats;
         for value in &mut pixel[..3] {
             let v = *value;
             if v.is_finite() {
@@ -119,36 +169,26 @@ pub fn sanitize(image: &mut Image, opts: &SanitizeOptions) -> Result<SanitizeSta
             };
         }
         pixel[3] = 1.0;
+        pixel
     }
-    if stats.max_value == f32::NEG_INFINITY {
-        stats.max_value = 0.0;
-    }
-    Ok(stats)
-}
 
-/// The `strict` pre-pass: fails before anything is modified.
-fn check_no_negatives(image: &Image) -> Result<()> {
-    let mut texels = 0u64;
-    let mut most_negative = 0.0f32;
-    for pixel in &image.pixels {
-        // `v < 0.0` is false for NaN and true for −Inf, which is as negative as it gets.
-        let negatives = pixel[..3].iter().filter(|&&v| v < 0.0);
-        let mut any = false;
-        for &v in negatives {
-            any = true;
-            most_negative = most_negative.min(v);
+    /// What was found; with `strict`, an error if any texel was negative.
+    pub(crate) fn finish(mut self) -> Result<SanitizeStats> {
+        if self.opts.strict && self.negative_texels > 0 {
+            let texels = self.negative_texels;
+            return Err(Error::InvalidInput(format!(
+                "{texels} texel{} of the input {} negative (most negative value {}); \
+                 drop --strict to set negative values to zero",
+                if texels == 1 { "" } else { "s" },
+                if texels == 1 { "is" } else { "are" },
+                self.most_negative,
+            )));
         }
-        texels += any as u64;
+        if self.stats.max_value == f32::NEG_INFINITY {
+            self.stats.max_value = 0.0;
+        }
+        Ok(self.stats)
     }
-    if texels == 0 {
-        return Ok(());
-    }
-    Err(Error::InvalidInput(format!(
-        "{texels} texel{} of the input {} negative (most negative value {most_negative}); \
-         drop --strict to set negative values to zero",
-        if texels == 1 { "" } else { "s" },
-        if texels == 1 { "is" } else { "are" },
-    )))
 }
 
 #[cfg(test)]

@@ -107,8 +107,9 @@ pub fn load_input_with(path: &Path, opts: &LoadOptions) -> Result<(CubeLevel, In
     load_input_timed(path, opts, &mut Timings::default())
 }
 
-/// [`load_input_with`], timing its stages into `timings`: "decode" (reading the file),
-/// "sanitize", and "resample" (a lat-long map to a cube, or tiles cut out of an image).
+/// [`load_input_with`], timing its stages into `timings`: "decode" (reading the file; a
+/// lat-long map is sanitized and halved as it is read), "sanitize" (of other inputs), and
+/// "resample" (a lat-long map to a cube, or tiles cut out of an image).
 pub fn load_input_timed(
     path: &Path,
     opts: &LoadOptions,
@@ -116,66 +117,53 @@ pub fn load_input_timed(
 ) -> Result<(CubeLevel, InputReport)> {
     // What the headers can refuse (sizes, layouts, the options that do not apply) is refused
     // there, by the same checks a dry run makes.
-    probe_input(path, opts)?;
+    let shape = probe_input(path, opts)?;
     if is_face_pattern(path) {
         return timings.time("decode", || load_faces(path, opts));
     }
     let kind = FileKind::of(path)?;
+    let report = |(width, height), layout: &str, face_size, sanitize| InputReport {
+        path: path.display().to_string(),
+        kind: kind_name(kind).into(),
+        width,
+        height,
+        layout: layout.into(),
+        latlong_convention: (layout == Layout::LatLong.name())
+            .then(|| opts.latlong_convention.name()),
+        face_files: vec![],
+        face_size,
+        sanitize,
+    };
     if kind.is_cube() {
         let mut cube = timings.time("decode", || io::read_cube(path))?;
         let n = cube.face_size;
         let stats = timings.time("sanitize", || sanitize_cube(&mut cube, &opts.sanitize))?;
-        let report = InputReport {
-            path: path.display().to_string(),
-            kind: kind_name(kind).into(),
-            width: n,
-            height: n,
-            layout: "cube".into(),
-            latlong_convention: None,
-            face_files: vec![],
-            face_size: n,
-            sanitize: stats,
-        };
-        return Ok((cube, report));
+        return Ok((cube, report((n, n), "cube", n, stats)));
     }
-
-    let mut image = timings.time("decode", || io::read_image(path))?;
-    let layout = match opts.layout {
-        Some(layout) => {
-            layout.face_size_of(image.width, image.height)?;
-            layout
-        }
+    let size = (shape.width, shape.height);
+    if shape.layout == Layout::LatLong.name() {
+        // Sanitized and halved as it is decoded, then consumed by the resampling: the
+        // full-size map of a halved input is never held, and the map is dropped with the
+        // resampling that consumes it.
+        let n = shape.face_size;
+        let (image, stats) =
+            timings.time("decode", || io::read_latlong(path, n, &opts.sanitize))?;
+        let cube = timings.time("resample", || {
+            io::latlong_into_cube(image, n, opts.latlong_convention)
+        });
+        return Ok((cube, report(size, shape.layout, n, stats)));
+    }
+    let image = timings.time("decode", || io::read_image(path))?;
+    let tiled = match opts.layout {
+        Some(layout) => layout,
         None => io::detect_layout(image.width, image.height)?,
     };
-    let (cube, stats) = match layout {
-        Layout::LatLong => {
-            let stats = timings.time("sanitize", || io::sanitize(&mut image, &opts.sanitize))?;
-            let n = opts.face_size.unwrap_or((image.height / 2).max(1));
-            let cube = timings.time("resample", || {
-                io::latlong_to_cube_with(&image, n, opts.latlong_convention)
-            });
-            (cube, stats)
-        }
-        tiled => {
-            // Cut first, then sanitize: unused tiles are not part of the environment, and their
-            // contents should not be counted in the report.
-            let mut cube = timings.time("resample", || io::image_to_cube(&image, tiled))?;
-            let stats = timings.time("sanitize", || sanitize_cube(&mut cube, &opts.sanitize))?;
-            (cube, stats)
-        }
-    };
-    let report = InputReport {
-        path: path.display().to_string(),
-        kind: kind_name(kind).into(),
-        width: image.width,
-        height: image.height,
-        layout: layout.name().into(),
-        latlong_convention: (layout == Layout::LatLong).then(|| opts.latlong_convention.name()),
-        face_files: vec![],
-        face_size: cube.face_size,
-        sanitize: stats,
-    };
-    Ok((cube, report))
+    // Cut first, then sanitize: unused tiles are not part of the environment, and their
+    // contents should not be counted in the report.
+    let mut cube = timings.time("resample", || io::image_to_cube(&image, tiled))?;
+    let stats = timings.time("sanitize", || sanitize_cube(&mut cube, &opts.sanitize))?;
+    let n = cube.face_size;
+    Ok((cube, report(size, tiled.name(), n, stats)))
 }
 
 fn kind_name(kind: FileKind) -> &'static str {

@@ -10,7 +10,9 @@ use crate::{Error, Result};
 /// Host memory of a bake, bytes, an upper bound of what is alive at the peak.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct HostMemory {
-    /// The decoded input image (RGBA f32), with the halved copies resampling may make.
+    /// What loading the input holds at its peak: the decoded image (RGBA f32; a lat-long map
+    /// at the resolution it is halved to as it is read, plus the decoder's own RGB copy for
+    /// Radiance files). It is gone before the levels exist.
     pub input_bytes: u64,
     /// The cube, its output levels and their encoded copy.
     pub cube_bytes: u64,
@@ -25,16 +27,19 @@ fn cube_bytes(n: u32) -> u64 {
 impl HostMemory {
     /// The memory of baking `input` with `plan` on the GPU or (`reference`) the CPU executor.
     pub fn new(input: &InputShape, plan: &Plan, reference: bool) -> HostMemory {
-        let image = 16 * input.width as u64 * input.height as u64;
+        let pixels = input.width as u64 * input.height as u64;
         let base = cube_bytes(plan.base_size);
         let levels: u64 = plan.levels.iter().map(|l| cube_bytes(l.face_size)).sum();
+        let input_bytes = if input.layout == "latlong" {
+            // io::read_latlong halves as it decodes; the resampling then works in place.
+            let halvings = crate::io::latlong_halvings(input.width, input.height, input.face_size);
+            let decoder = if input.kind == "hdr" { 12 * pixels } else { 0 };
+            decoder + 16 * (pixels >> (2 * halvings))
+        } else {
+            16 * pixels
+        };
         HostMemory {
-            // A lat-long map is halved for small cubes: at most a third more.
-            input_bytes: if input.layout == "latlong" {
-                image * 4 / 3
-            } else {
-                image
-            },
+            input_bytes,
             // The base, the levels, and their encoded bytes (at most as large).
             cube_bytes: base + 2 * levels,
             // Tables (32 bytes a texel, twice a level's 16), the base's upload and weighted
@@ -43,7 +48,8 @@ impl HostMemory {
         }
     }
 
-    /// Everything together.
+    /// Everything together: an upper bound, since the input is dropped once the base level is
+    /// made, before the other levels exist.
     pub fn total(&self) -> u64 {
         self.input_bytes + self.cube_bytes + self.reference_bytes
     }
@@ -84,6 +90,15 @@ pub fn available_bytes() -> Option<u64> {
         (Some(a), Some(l)) => Some(a.min(l)),
         (a, l) => a.or(l),
     }
+}
+
+/// The peak resident memory of this process so far (`VmHWM` in /proc/self/status), bytes;
+/// `None` where the system does not say (not Linux).
+pub fn peak_host_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// Refuses a bake whose [`HostMemory`] exceeds `available` bytes, naming the largest
@@ -139,4 +154,46 @@ pub fn preflight(
         check_host_memory(&shape, &plan, settings, executor.runs_on_cpu(), available)?;
     }
     Ok(shape)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_host_bytes_covers_what_was_touched() {
+        let Some(before) = peak_host_bytes() else {
+            eprintln!("no /proc/self/status here: nothing to check");
+            return;
+        };
+        let touched = vec![1u8; 64 << 20];
+        let after = peak_host_bytes().expect("read once, read again");
+        assert!(
+            after >= before && after >= touched.len() as u64,
+            "{before} → {after}"
+        );
+        assert_eq!(touched.iter().map(|&b| b as u64).sum::<u64>(), 64 << 20);
+    }
+
+    #[test]
+    fn a_large_latlong_input_counts_only_its_halved_copy() {
+        let shape = |face_size, kind| InputShape {
+            kind,
+            width: 16384,
+            height: 8192,
+            layout: "latlong",
+            face_size,
+        };
+        let settings = Settings::default();
+        let input = |n, kind| {
+            let plan = Plan::new(n, &settings).unwrap();
+            HostMemory::new(&shape(n, kind), &plan, false).input_bytes
+        };
+        let full = 16 * 16384 * 8192u64;
+        assert_eq!(input(4096, "exr"), full);
+        assert_eq!(input(2048, "exr"), full);
+        assert_eq!(input(1024, "exr"), full / 4);
+        assert_eq!(input(256, "exr"), full / 64);
+        assert_eq!(input(1024, "hdr"), full / 4 + 12 * 16384 * 8192);
+    }
 }

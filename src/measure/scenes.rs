@@ -14,34 +14,75 @@ use crate::CubeLevel;
 /// energy does not depend on the face size.
 pub fn add_sun(level: &mut CubeLevel, direction: DVec3, diameter_deg: f64, radiance: [f32; 3]) {
     let n = level.face_size;
-    let per_texel = 16.0 * (2.0 / n as f64) / diameter_deg.to_radians().max(1e-6);
-    let sub = (per_texel.ceil() as u32).clamp(8, 256);
-    let axis = cube::unit(direction);
-    let cos_r = (0.5 * diameter_deg).to_radians().cos();
-    // Texels whose centre is within the disc's radius plus a texel's diagonal can be touched.
-    let reach = (0.5 * diameter_deg).to_radians() + 3.0 / n as f64;
-    for face in 0..FACES {
-        for y in 0..n {
-            for x in 0..n {
-                if cube::texel_direction(face, x, y, n).dot(axis) < reach.cos() {
-                    continue;
-                }
-                let mut covered = 0u32;
-                for sy in 0..sub {
-                    for sx in 0..sub {
-                        let a = 2.0 * (x as f64 + (sx as f64 + 0.5) / sub as f64) / n as f64 - 1.0;
-                        let b = 2.0 * (y as f64 + (sy as f64 + 0.5) / sub as f64) / n as f64 - 1.0;
-                        if cube::unit(cube::face_point(face, a, b)).dot(axis) >= cos_r {
-                            covered += 1;
-                        }
+    let face_len = (n * n) as usize;
+    let disc = Disc::new(direction, diameter_deg, 2.0 / n as f64);
+    for (face, texels) in level.texels.chunks_mut(face_len).enumerate().take(FACES) {
+        let point = |x: u32, y: u32, fx: f64, fy: f64| {
+            let a = 2.0 * (x as f64 + fx) / n as f64 - 1.0;
+            let b = 2.0 * (y as f64 + fy) / n as f64 - 1.0;
+            cube::face_point(face, a, b)
+        };
+        disc.add_to(texels, n, point, radiance);
+    }
+}
+
+/// A sun disc ready to be composited onto any grid of texels (a cube face, a lat-long map).
+pub struct Disc {
+    axis: DVec3,
+    cos_radius: f64,
+    /// Cosine of the largest angle from the axis at which a texel centre can be touched.
+    cos_reach: f64,
+    /// Points per texel axis at which coverage is measured.
+    sub: u32,
+}
+
+impl Disc {
+    /// A disc of angular diameter `diameter_deg` around `direction`, for texels no larger than
+    /// `texel_angle_rad` along either axis.
+    pub fn new(direction: DVec3, diameter_deg: f64, texel_angle_rad: f64) -> Disc {
+        let per_texel = 16.0 * texel_angle_rad / diameter_deg.to_radians().max(1e-6);
+        let radius = (0.5 * diameter_deg).to_radians();
+        Disc {
+            axis: cube::unit(direction),
+            cos_radius: radius.cos(),
+            // Texels whose centre is within the disc's radius plus a texel's diagonal.
+            cos_reach: (radius + 1.5 * texel_angle_rad).cos(),
+            sub: (per_texel.ceil() as u32).clamp(8, 256),
+        }
+    }
+
+    /// Adds `radiance` × the covered share of each texel of the row-major grid `texels`
+    /// (`width` wide); `point(x, y, fx, fy)` is the direction (any length) of the point at
+    /// fractions (fx, fy) ∈ [0, 1)² across texel (x, y).
+    pub fn add_to(
+        &self,
+        texels: &mut [[f32; 4]],
+        width: u32,
+        point: impl Fn(u32, u32, f64, f64) -> DVec3,
+        radiance: [f32; 3],
+    ) {
+        let sub = self.sub;
+        for (i, texel) in texels.iter_mut().enumerate() {
+            let (x, y) = ((i % width as usize) as u32, (i / width as usize) as u32);
+            if cube::unit(point(x, y, 0.5, 0.5)).dot(self.axis) < self.cos_reach {
+                continue;
+            }
+            let mut covered = 0u32;
+            for sy in 0..sub {
+                for sx in 0..sub {
+                    let (fx, fy) = (
+                        (sx as f64 + 0.5) / sub as f64,
+                        (sy as f64 + 0.5) / sub as f64,
+                    );
+                    if cube::unit(point(x, y, fx, fy)).dot(self.axis) >= self.cos_radius {
+                        covered += 1;
                     }
                 }
-                if covered > 0 {
-                    let share = covered as f32 / (sub * sub) as f32;
-                    let i = level.index(face, x, y);
-                    for (t, r) in level.texels[i].iter_mut().zip(radiance) {
-                        *t += share * r;
-                    }
+            }
+            if covered > 0 {
+                let share = covered as f32 / (sub * sub) as f32;
+                for (t, r) in texel.iter_mut().zip(radiance) {
+                    *t += share * r;
                 }
             }
         }
