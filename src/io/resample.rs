@@ -448,7 +448,6 @@ mod tests {
     #[test]
     fn sun_smaller_than_a_texel_keeps_its_energy() {
         let (w, h) = (256, 128);
-        let mut worst = (0.0f64, 0, 0, 0);
         // A fixed pseudo-random set of positions, plus rows at and next to the poles.
         let mut state = 12345u64;
         let mut next = |m: u32| {
@@ -467,32 +466,34 @@ mod tests {
             (128, 64),
             (32, 64),
         ]);
-        for &(sx, sy) in &positions {
-            let mut image = Image::new(w, h);
+        // From one texel per face (the map is halved first) to finer than the map.
+        assert_sun_energy_kept(w, h, &positions, &[1, 3, 8, 16, 32, 50, 64, 150]);
+    }
+
+    /// A one-pixel sun at each of `positions` in a `w × h` map, into cubes of each of `sizes`:
+    /// the worst energy error over them all must be about 1 %.
+    fn assert_sun_energy_kept(w: u32, h: u32, positions: &[(u32, u32)], sizes: &[u32]) {
+        let mut worst = (0.0f64, 0, 0, 0);
+        let mut image = Image::new(w, h);
+        for &(sx, sy) in positions {
+            image.pixels.fill([0.0; 4]);
             image.set(sx, sy, [1.0e4, 2.0e4, 5.0e3, 1.0]);
             let expected = latlong_energy(&image);
-            // From one texel per face (the map is halved first) to finer than the map.
-            for n in [1, 3, 8, 16, 32, 50, 64, 150] {
+            for &n in sizes {
                 let got = latlong_to_cube(&image, n).energy();
                 for c in 0..3 {
-                    let rel = (got[c] - expected[c]) / expected[c];
-                    if rel.abs() > worst.0 {
-                        worst = (rel.abs(), sx, sy, n);
+                    let rel = ((got[c] - expected[c]) / expected[c]).abs();
+                    if rel > worst.0 {
+                        worst = (rel, sx, sy, n);
                     }
                 }
             }
         }
-        eprintln!(
-            "worst sun energy error {:.4} at ({}, {}) n={}",
-            worst.0, worst.1, worst.2, worst.3
-        );
+        let (error, x, y, n) = worst;
+        eprintln!("worst sun energy error {error:.4} at ({x}, {y}) n={n}");
         assert!(
-            worst.0 < 0.012,
-            "sun energy off by {:.4} at ({}, {}) n={}",
-            worst.0,
-            worst.1,
-            worst.2,
-            worst.3
+            error < 0.012,
+            "sun energy off by {error:.4} at ({x}, {y}) n={n}"
         );
     }
 
@@ -515,10 +516,7 @@ mod tests {
     /// to 80 source pixels per texel axis, still lands once, to about 1 %.
     #[test]
     fn sun_in_a_large_map_keeps_its_energy() {
-        let (w, h) = (2048, 1024);
-        let mut worst = (0.0f64, 0, 0, 0);
-        let mut image = Image::new(w, h);
-        for &(sx, sy) in &[
+        let positions = [
             (0, 0),
             (700, 3),
             (1111, 200),
@@ -526,28 +524,8 @@ mod tests {
             (333, 512),
             (90, 1020),
             (1024, 777),
-        ] {
-            image.pixels.fill([0.0; 4]);
-            image.set(sx, sy, [3.0e4, 6.0e4, 1.5e4, 1.0]);
-            let expected = latlong_energy(&image);
-            for n in [8, 16, 24, 64] {
-                let got = latlong_into_cube(image.clone(), n, LatLongConvention::Gltf).energy();
-                for c in 0..3 {
-                    let rel = ((got[c] - expected[c]) / expected[c]).abs();
-                    if rel > worst.0 {
-                        worst = (rel, sx, sy, n);
-                    }
-                }
-            }
-        }
-        assert!(
-            worst.0 < 0.012,
-            "sun energy off by {:.4} at ({}, {}) n={}",
-            worst.0,
-            worst.1,
-            worst.2,
-            worst.3
-        );
+        ];
+        assert_sun_energy_kept(2048, 1024, &positions, &[8, 16, 24, 64]);
     }
 
     #[test]
