@@ -207,49 +207,16 @@ impl Gpu {
         options: &GpuOptions,
     ) -> ProbeWork {
         let count = texels.len() as u32;
-        // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
-        // long rows among a workgroup's lanes.
-        let (kernel, walk) = variant(lp);
-        let schedule = match walk {
-            ProbeWalk::Wide => Schedule::Wide,
-            ProbeWalk::Texel | ProbeWalk::Lockstep => Schedule::PerTexel,
-        };
-        let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
-        let strided = walk == ProbeWalk::Wide;
-        // Lockstep walks visit every texel.
-        let whole = walk == ProbeWalk::Lockstep;
-        let (chunk_taps, mut chunks) =
-            walk_chunks_in(self, lp, whole, schedule, invocations, strided);
-        let mut per_texel = schedule::estimated_visits(lp, whole, schedule) / chunks as f64;
-        let rows = 6 * lp.source_size;
-        let mut splits = 0;
-        if whole {
-            // Enough workgroups for every core: the source's rows split among workgroup rows,
-            // each split's walk in its own chunks; a load serves four texels.
-            let groups = count.div_ceil(4 * invocations);
-            splits = LOCKSTEP_WORKGROUPS.div_ceil(groups).clamp(1, rows);
-            let split_taps = rows.div_ceil(splits) as u64 * lp.source_size as u64;
-            chunks = split_taps.div_ceil(chunk_taps as u64).max(1) as u32;
-            per_texel = splits as f64 * split_taps as f64 / chunks as f64 / 4.0;
-        }
-        // Listed texels per workgroup: one for the wide walk, four per invocation in lockstep,
-        // one per invocation otherwise.
-        let group = match walk {
-            ProbeWalk::Wide => 1,
-            ProbeWalk::Texel => invocations,
-            ProbeWalk::Lockstep => 4 * invocations,
-        };
-        let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
-            .clamp(1, count.min(MAX_GROUPS * group));
-        let mut level = GatherParams {
-            chunk_taps,
-            ..GatherParams::for_level(lp, false)
-        };
-        if splits > 0 {
-            level.flags |= FLAG_PARTIAL;
-            level.split_rows = rows.div_ceil(splits);
-            level.split_stride = count;
-        }
+        let ProbeCut {
+            kernel,
+            walk,
+            level,
+            chunks,
+            splits,
+            per_texel,
+            group,
+            per_tile,
+        } = self.probe_cut(lp, count, options);
         let src_windows = self.binding_limits().windows(lp.source_size, 1);
         let (bytes, items) = probe_items(
             &level,
@@ -359,5 +326,80 @@ impl Gpu {
             next = end;
         }
         Ok(())
+    }
+}
+
+/// How a probe of `count` texels is cut up ([`Gpu::probe_cut`]).
+struct ProbeCut {
+    kernel: u32,
+    walk: ProbeWalk,
+    /// The level's uniforms, chunk size and split fields set.
+    level: GatherParams,
+    chunks: u32,
+    splits: u32,
+    /// Estimated visits of one texel's item.
+    per_texel: f64,
+    /// Listed texels per workgroup.
+    group: u32,
+    /// Listed texels per tile (per item).
+    per_tile: u32,
+}
+
+impl Gpu {
+    /// The walk, chunks, splits and tiles of a probe of `count` texels of `lp`.
+    fn probe_cut(&self, lp: &LevelPlan, count: u32, options: &GpuOptions) -> ProbeCut {
+        // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
+        // long rows among a workgroup's lanes.
+        let (kernel, walk) = variant(lp);
+        let schedule = match walk {
+            ProbeWalk::Wide => Schedule::Wide,
+            ProbeWalk::Texel | ProbeWalk::Lockstep => Schedule::PerTexel,
+        };
+        let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
+        let strided = walk == ProbeWalk::Wide;
+        // Lockstep walks visit every texel.
+        let whole = walk == ProbeWalk::Lockstep;
+        let (chunk_taps, mut chunks) =
+            walk_chunks_in(self, lp, whole, schedule, invocations, strided);
+        let mut per_texel = schedule::estimated_visits(lp, whole, schedule) / chunks as f64;
+        let rows = 6 * lp.source_size;
+        let mut splits = 0;
+        if whole {
+            // Enough workgroups for every core: the source's rows split among workgroup rows,
+            // each split's walk in its own chunks; a load serves four texels.
+            let groups = count.div_ceil(4 * invocations);
+            splits = LOCKSTEP_WORKGROUPS.div_ceil(groups).clamp(1, rows);
+            let split_taps = rows.div_ceil(splits) as u64 * lp.source_size as u64;
+            chunks = split_taps.div_ceil(chunk_taps as u64).max(1) as u32;
+            per_texel = splits as f64 * split_taps as f64 / chunks as f64 / 4.0;
+        }
+        // Listed texels per workgroup: one for the wide walk, four per invocation in lockstep,
+        // one per invocation otherwise.
+        let group = match walk {
+            ProbeWalk::Wide => 1,
+            ProbeWalk::Texel => invocations,
+            ProbeWalk::Lockstep => 4 * invocations,
+        };
+        let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
+            .clamp(1, count.min(MAX_GROUPS * group));
+        let mut level = GatherParams {
+            chunk_taps,
+            ..GatherParams::for_level(lp, false)
+        };
+        if splits > 0 {
+            level.flags |= FLAG_PARTIAL;
+            level.split_rows = rows.div_ceil(splits);
+            level.split_stride = count;
+        }
+        ProbeCut {
+            kernel,
+            walk,
+            level,
+            chunks,
+            splits,
+            per_texel,
+            group,
+            per_tile,
+        }
     }
 }
