@@ -33,13 +33,11 @@ fn main() -> cubefilter::Result<()> {
     let height = (width / 2).max(1);
     let diameter = number(3, 0.5);
     let over_mean = number(4, 3e4);
-    let dir: Vec<f64> = args
-        .get(5)
-        .map_or("0.3,0.8,-0.5", String::as_str)
-        .split(',')
-        .map(|v| v.parse().expect("X,Y,Z"))
-        .collect();
-    let direction = glam::DVec3::new(dir[0], dir[1], dir[2]);
+    let sun = cubefilter::measure::scenes::direction_arg(
+        args.get(5).map(String::as_str),
+        glam::DVec3::new(0.3, 0.8, -0.5),
+    );
+    let direction = sun;
 
     let mut small = io::read_image(&PathBuf::from(&args[0]))?;
     io::sanitize(&mut small, &io::SanitizeOptions::default())?;

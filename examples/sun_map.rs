@@ -24,20 +24,13 @@ fn main() -> cubefilter::Result<()> {
     let size = number(2, 256.0) as u32;
     let diameter = number(3, 1.0);
     let radiance = number(4, 3e4) as f32;
-    let dir: Vec<f64> = args
-        .get(5)
-        .map_or("0.3,0.8,-0.5", String::as_str)
-        .split(',')
-        .map(|v| v.parse().expect("X,Y,Z"))
-        .collect();
+    let sun = cubefilter::measure::scenes::direction_arg(
+        args.get(5).map(String::as_str),
+        glam::DVec3::new(0.3, 0.8, -0.5),
+    );
     let defaults = LoadOptions::default();
     let (mut cube, _) = load_input(&PathBuf::from(&args[0]), Some(size), &defaults.sanitize)?;
-    add_sun(
-        &mut cube,
-        glam::DVec3::new(dir[0], dir[1], dir[2]),
-        diameter,
-        [radiance; 3],
-    );
+    add_sun(&mut cube, sun, diameter, [radiance; 3]);
     let image = io::cube_to_image(&cube, Layout::HorizontalStrip, LatLongConvention::default());
     io::write_exr(&PathBuf::from(&args[1]), &image)?;
     println!(

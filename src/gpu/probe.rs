@@ -207,24 +207,16 @@ impl Gpu {
         options: &GpuOptions,
     ) -> ProbeWork {
         let count = texels.len() as u32;
-        let ProbeCut {
-            kernel,
-            walk,
-            level,
-            chunks,
-            splits,
-            per_texel,
-            group,
-            per_tile,
-        } = self.probe_cut(lp, count, options);
+        let cut = self.probe_cut(lp, count, options);
+        let (level, chunks, splits) = (&cut.level, cut.chunks, cut.splits);
         let src_windows = self.binding_limits().windows(lp.source_size, 1);
         let (bytes, items) = probe_items(
-            &level,
+            level,
             count,
-            per_tile,
+            cut.per_tile,
             &src_windows,
             chunks,
-            [group, splits.max(1)],
+            [cut.group, splits.max(1)],
         );
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -277,10 +269,12 @@ impl Gpu {
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
-            pipeline: self.gather.probe_pipeline(&self.device, kernel, walk),
+            pipeline: self
+                .gather
+                .probe_pipeline(&self.device, cut.kernel, cut.walk),
             bind_groups,
             items,
-            item_visits: per_texel * per_tile as f64,
+            item_visits: cut.per_texel * cut.per_tile as f64,
             values,
             count,
             splits,
