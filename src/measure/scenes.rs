@@ -105,6 +105,18 @@ pub fn scale_brightest(level: &mut CubeLevel, quantile: f64, factor: f32) {
     }
 }
 
+/// A direction written "x,y,z" (the examples' sun argument), or `default` where `arg` is
+/// `None`. Panics naming the argument where it is not three numbers.
+pub fn direction_arg(arg: Option<&str>, default: DVec3) -> DVec3 {
+    let Some(arg) = arg else { return default };
+    let v: Vec<f64> = arg
+        .split(',')
+        .map(|v| v.parse().unwrap_or_else(|_| panic!("{arg}: not X,Y,Z")))
+        .collect();
+    assert_eq!(v.len(), 3, "{arg}: not X,Y,Z");
+    DVec3::new(v[0], v[1], v[2])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,16 +132,4 @@ mod tests {
             assert!((e[0] / want - 1.0).abs() < 0.05, "{n}: {} vs {want}", e[0]);
         }
     }
-}
-
-/// A direction written "x,y,z" (the examples' sun argument), or `default` where `arg` is
-/// `None`. Panics naming the argument where it is not three numbers.
-pub fn direction_arg(arg: Option<&str>, default: DVec3) -> DVec3 {
-    let Some(arg) = arg else { return default };
-    let v: Vec<f64> = arg
-        .split(',')
-        .map(|v| v.parse().unwrap_or_else(|_| panic!("{arg}: not X,Y,Z")))
-        .collect();
-    assert_eq!(v.len(), 3, "{arg}: not X,Y,Z");
-    DVec3::new(v[0], v[1], v[2])
 }
