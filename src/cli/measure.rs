@@ -250,8 +250,11 @@ fn print_sweep(
 ) -> Result<()> {
     let open = || executor(args.backend, GpuOptions::default(), None);
     let cpu = args.backend == BackendArg::Cpu;
+    let target = settings
+        .max_error
+        .map_or(String::new(), |e| format!(" --max-error {e}"));
     println!(
-        "cubefilter bench --sweep: {} at each size, {}: one whole bake each from a fresh device",
+        "cubefilter bench --sweep: {} at each size, {}{target}: one whole bake each from a fresh device",
         input.display(),
         settings.schedule.describe()
     );
