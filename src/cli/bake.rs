@@ -128,8 +128,13 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
                 input.face_size
             );
             println!("{}", MemoryPlan::new(&plan));
-            let cpu = matches!(args.backend, BackendArg::Cpu);
-            println!("{}", job::memory::HostMemory::new(&input, &plan, cpu));
+            // No device is opened for a dry run: its buffers are not counted in host memory
+            // even on a CPU adapter.
+            let runs = job::memory::Runs {
+                reference: matches!(args.backend, BackendArg::Cpu),
+                device_in_host: false,
+            };
+            println!("{}", job::memory::HostMemory::new(&input, &plan, runs));
             print!("{}", plan.table());
             if plan.levels.iter().any(job::accuracy::is_approximate) {
                 println!("{}", MEASURED_NOTE);

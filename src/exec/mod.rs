@@ -33,6 +33,12 @@ pub trait Executor {
         None
     }
 
+    /// Whether the device's buffers live in host memory (a CPU adapter such as lavapipe), so
+    /// that the host-memory plan counts them too.
+    fn device_memory_is_host(&self) -> bool {
+        false
+    }
+
     /// Fails, before any pixel work, where `plan` cannot run here (the memory it needs against
     /// the device's limits). A bake checks this itself.
     fn check_plan(&self, _plan: &Plan) -> Result<()> {

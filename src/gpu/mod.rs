@@ -154,6 +154,10 @@ impl Executor for GpuExecutor {
     fn device_memory_peak(&self) -> Option<u64> {
         self.gpu.device_memory_peak()
     }
+
+    fn device_memory_is_host(&self) -> bool {
+        self.gpu.adapter_info.device_type == wgpu::DeviceType::Cpu
+    }
 }
 
 impl Gpu {

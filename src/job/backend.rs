@@ -70,7 +70,12 @@ pub fn open_while_loading(
     let shape = timings.time("probe", || probe_input(input, load))?;
     let plan = Plan::first_choice(shape.face_size, settings)?;
     let host_fits = memory::available_bytes().is_none_or(|available| {
-        memory::check_host_memory(&shape, &plan, settings, cpu, available).is_ok()
+        // The device is not open yet: its buffers are counted by the preflight that follows.
+        let runs = memory::Runs {
+            reference: cpu,
+            device_in_host: false,
+        };
+        memory::check_host_memory(&shape, &plan, settings, runs, available).is_ok()
     });
     let mut loading = Timings::default();
     let (opened, loaded) = std::thread::scope(|s| {

@@ -7,6 +7,25 @@ use crate::geometry::cube::FACES;
 use crate::plan::{Plan, Settings};
 use crate::{Error, Result};
 
+/// Where a bake runs, as far as its host memory goes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Runs {
+    /// On the f64 reference, in host memory.
+    pub reference: bool,
+    /// On a device whose buffers are host memory (a CPU adapter such as lavapipe).
+    pub device_in_host: bool,
+}
+
+impl Runs {
+    /// Where `executor` runs.
+    pub fn on(executor: &dyn crate::exec::Executor) -> Runs {
+        Runs {
+            reference: executor.runs_on_cpu(),
+            device_in_host: executor.device_memory_is_host(),
+        }
+    }
+}
+
 /// Host memory of a bake, bytes, an upper bound of what is alive at the peak.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct HostMemory {
@@ -18,6 +37,9 @@ pub struct HostMemory {
     pub cube_bytes: u64,
     /// What the f64 reference adds (its normalizer tables and working copies); 0 on the GPU.
     pub reference_bytes: u64,
+    /// The device's buffers (`gpu::MemoryPlan`) where they live in host memory, as on a CPU
+    /// adapter such as lavapipe; 0 elsewhere.
+    pub device_bytes: u64,
 }
 
 fn cube_bytes(n: u32) -> u64 {
@@ -25,8 +47,12 @@ fn cube_bytes(n: u32) -> u64 {
 }
 
 impl HostMemory {
-    /// The memory of baking `input` with `plan` on the GPU or (`reference`) the CPU executor.
-    pub fn new(input: &InputShape, plan: &Plan, reference: bool) -> HostMemory {
+    /// The memory of baking `input` with `plan` where `runs` says.
+    pub fn new(input: &InputShape, plan: &Plan, runs: Runs) -> HostMemory {
+        let Runs {
+            reference,
+            device_in_host,
+        } = runs;
         let pixels = input.width as u64 * input.height as u64;
         let base = cube_bytes(plan.base_size);
         let levels: u64 = plan.levels.iter().map(|l| cube_bytes(l.face_size)).sum();
@@ -45,13 +71,18 @@ impl HostMemory {
             // Tables (32 bytes a texel, twice a level's 16), the base's upload and weighted
             // copies.
             reference_bytes: if reference { 4 * base } else { 0 },
+            device_bytes: if device_in_host && !reference {
+                crate::gpu::MemoryPlan::new(plan).peak_bytes
+            } else {
+                0
+            },
         }
     }
 
     /// Everything together: an upper bound, since the input is dropped once the base level is
     /// made, before the other levels exist.
     pub fn total(&self) -> u64 {
-        self.input_bytes + self.cube_bytes + self.reference_bytes
+        self.input_bytes + self.cube_bytes + self.reference_bytes + self.device_bytes
     }
 }
 
@@ -60,11 +91,12 @@ impl std::fmt::Display for HostMemory {
         let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         write!(
             f,
-            "host memory: {:.2} GiB at the peak (input {:.2}, cube and levels {:.2}, reference {:.2})",
+            "host memory: {:.2} GiB at the peak (input {:.2}, cube and levels {:.2}, reference {:.2}, device buffers {:.2})",
             gib(self.total()),
             gib(self.input_bytes),
             gib(self.cube_bytes),
-            gib(self.reference_bytes)
+            gib(self.reference_bytes),
+            gib(self.device_bytes)
         )
     }
 }
@@ -155,10 +187,10 @@ pub fn check_host_memory(
     input: &InputShape,
     plan: &Plan,
     settings: &Settings,
-    reference: bool,
+    runs: Runs,
     available: u64,
 ) -> Result<()> {
-    let need = HostMemory::new(input, plan, reference);
+    let need = HostMemory::new(input, plan, runs);
     if need.total() <= available {
         return Ok(());
     }
@@ -172,7 +204,7 @@ pub fn check_host_memory(
                 ..input.clone()
             };
             Plan::new(n, settings)
-                .is_ok_and(|p| HostMemory::new(&shrunk, &p, reference).total() <= available)
+                .is_ok_and(|p| HostMemory::new(&shrunk, &p, runs).total() <= available)
         });
     let hint = match (input.layout, fits) {
         ("latlong", Some(n)) => format!("use --size {n} or less"),
@@ -199,7 +231,7 @@ pub fn preflight(
     let plan = Plan::new(shape.face_size, settings)?;
     executor.check_plan(&plan)?;
     if let Some(available) = available_bytes() {
-        check_host_memory(&shape, &plan, settings, executor.runs_on_cpu(), available)?;
+        check_host_memory(&shape, &plan, settings, Runs::on(executor), available)?;
     }
     Ok(shape)
 }
@@ -235,7 +267,7 @@ mod tests {
         let settings = Settings::default();
         let input = |n, kind| {
             let plan = Plan::new(n, &settings).unwrap();
-            HostMemory::new(&shape(n, kind), &plan, false).input_bytes
+            HostMemory::new(&shape(n, kind), &plan, Runs::default()).input_bytes
         };
         let full = 16 * 16384 * 8192u64;
         assert_eq!(input(4096, "exr"), full);
@@ -243,5 +275,38 @@ mod tests {
         assert_eq!(input(1024, "exr"), full / 4);
         assert_eq!(input(256, "exr"), full / 64);
         assert_eq!(input(1024, "hdr"), full / 4 + 12 * 16384 * 8192);
+    }
+
+    #[test]
+    fn a_cpu_adapters_buffers_count_as_host_memory() {
+        let input = InputShape {
+            kind: "exr",
+            width: 8192,
+            height: 4096,
+            layout: "latlong",
+            face_size: 2048,
+        };
+        let settings = Settings::ggx();
+        let plan = Plan::new(2048, &settings).unwrap();
+        let gpu = HostMemory::new(&input, &plan, Runs::default());
+        let lavapipe = Runs {
+            reference: false,
+            device_in_host: true,
+        };
+        let cpu_adapter = HostMemory::new(&input, &plan, lavapipe);
+        let device = crate::gpu::MemoryPlan::new(&plan).peak_bytes;
+        assert_eq!(gpu.device_bytes, 0);
+        assert_eq!(cpu_adapter.total(), gpu.total() + device);
+        // Memory enough for the bake on a discrete GPU is not enough on lavapipe, and the
+        // message names a size that fits there.
+        let available = gpu.total() + device / 2;
+        assert!(check_host_memory(&input, &plan, &settings, Runs::default(), available).is_ok());
+        let err = check_host_memory(&input, &plan, &settings, lavapipe, available)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("use --size 1024 or less") && err.contains("device buffers"),
+            "{err}"
+        );
     }
 }
