@@ -24,7 +24,7 @@ pub fn read_buffer(
 }
 
 /// Fills `out` (a multiple of 4 bytes) from the start of `buffer` (COPY_SRC usage), through
-/// one staging buffer of at most [`STAGING_BYTES`], piece by piece.
+/// one staging buffer of at most 64 MiB, piece by piece.
 pub fn read_into(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
