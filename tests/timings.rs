@@ -156,6 +156,42 @@ fn bench_whole_times_the_whole_bake_beside_the_gather() {
     }
 }
 
+#[test]
+fn bench_sweep_prints_a_row_per_size_with_its_memory() {
+    let run = run_ok(
+        cubefilter()
+            .env("CUBEFILTER_PIPELINE_CACHE", "off")
+            .arg("bench")
+            .arg(hdri("night.exr"))
+            .args(["--sweep", "8,16", "--preset", "ggx", "--max-error", "0.01"]),
+    );
+    let out = String::from_utf8_lossy(&run.stdout);
+    assert!(out.contains("--max-error 0.01"), "{out}");
+    for n in [8, 16] {
+        let row = out
+            .lines()
+            .find(|l| l.starts_with(&format!("| {n} |")))
+            .unwrap_or_else(|| panic!("no {n}² row: {out}"));
+        let cells: Vec<&str> = row.trim_matches('|').split('|').map(str::trim).collect();
+        assert_eq!(cells.len(), 8, "{row}");
+        // Whole-process time at least the gather's; a measured host peak on Linux.
+        let whole: f64 = cells[1].parse().unwrap();
+        let gather: f64 = cells[2].parse().unwrap();
+        assert!(whole >= gather && gather >= 0.0, "{row}");
+        let host: f64 = cells[6]
+            .parse()
+            .unwrap_or_else(|_| panic!("host peak: {row}"));
+        assert!(host > 0.0, "{row}");
+    }
+    // Not with a size of its own.
+    let refused = cubefilter()
+        .args(["bench", "--sweep", "8", "--size", "16"])
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--sweep"));
+}
+
 /// A library bake (`job::bake_file`, as an engine calls it) reports its stages from the call.
 #[test]
 fn a_library_bake_reports_its_stages() {
