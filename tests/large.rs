@@ -152,12 +152,14 @@ fn every_ggx_level_at_4096_matches_f64_on_sampled_texels() {
     every_level_matches_f64(g, 4096, &Settings::ggx(), 4);
 }
 
-/// Not within [`TOLERANCE`]: CubeMapGen's one-texel cone has the radius 2/N, and the four
-/// neighbours of a texel near a face centre lie 2·atan(1/N) ≈ 2/N − 2/(3N³) away, inside the
-/// rim by 1/(3N²) relative (2e-8 at 4096²): far below what f32 unit directions resolve of the
-/// squared chord of so narrow a cone (about 4e-4), so f32 and f64 decide those taps
-/// differently (measured: 2.95e-4 relative on this sample, 1.3e-7 at 2048²). This bounds what
-/// the f32 inside test gives there today; exact face-plane differences would close it.
+/// Not within [`TOLERANCE`]: CubeMapGen's one-texel cone has the radius atan(1/N), and next to
+/// a face's edges the angle between neighbouring texel centres falls towards 1/N, so those
+/// neighbours sit on the rim to within far less than what f32 unit directions resolve of so
+/// narrow a cone's squared chord (about 4e-4 relative at 4096²): f32 and f64 decide them
+/// differently. Measured on a whole 4096² bake of a smooth map: 0.14 % of texels over 1e-5,
+/// concentrated next to the edges (1318 of 4096 in face 0's first row, 36 in its twentieth), off
+/// by a neighbour's weight (2.95e-4 on this sample; 1.3e-7 at 2048², where none was sampled).
+/// This bounds what the f32 inside test gives there today.
 #[test]
 #[ignore = "4096² takes minutes on lavapipe: run with --ignored"]
 fn the_narrowest_cone_baked_at_4096_is_within_the_f32_rim_resolution() {
