@@ -270,7 +270,9 @@ impl Gpu {
 
     /// Binds at most `max_bytes` of a buffer at once, as an adapter with that limit would:
     /// levels larger than that are reached through windows (src/gpu/window.rs). For tests and
-    /// for checking a bake against a smaller adapter's limit; at least 4 KiB.
+    /// for checking a bake against a smaller adapter's limit; at least 4 KiB, and it should
+    /// hold a few rows of the largest level (a window holds at least two rows of a face: a
+    /// limit below that makes a binding over it, which the device refuses as an error).
     pub fn limit_bindings(&self, max_bytes: u64) {
         self.binding_bytes
             .store(max_bytes.max(4096), std::sync::atomic::Ordering::Relaxed);
