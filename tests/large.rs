@@ -4,7 +4,7 @@
 //! `the_narrowest_cone_baked_at_4096_is_within_the_f32_rim_resolution`.) At these sizes every level and the base exceed lavapipe's 128 MiB
 //! binding, so the gathers read the source through windows (src/gpu/window.rs), and a wide
 //! cone sums up to 5·10⁷ taps in f32: the test bounds that accumulation error (DESIGN.md §4).
-//! Odd sizes run the same windowed path on a device limited to 1 MiB bindings.
+//! Odd sizes run on a device limited to 1 MiB bindings, through which 1023² is windowed.
 
 mod common;
 
@@ -167,8 +167,7 @@ fn the_narrowest_cone_baked_at_4096_is_within_the_f32_rim_resolution() {
     narrowest_bake_within(g, 4096, 1e-3);
 }
 
-/// A device of its own whose bindings hold at most 1 MiB, so that odd sizes up to 1023² are
-/// windowed too.
+/// A device of its own whose bindings hold at most 1 MiB, so that an odd 1023² is windowed.
 fn small_bindings() -> Option<&'static Gpu> {
     gpu()?;
     static GPU: OnceLock<Gpu> = OnceLock::new();
@@ -180,8 +179,13 @@ fn small_bindings() -> Option<&'static Gpu> {
 }
 
 #[test]
-fn odd_sizes_run_the_same_windowed_path() {
+fn odd_sizes_match_f64_with_1023_through_windows() {
     let Some(g) = small_bindings() else { return };
+    // 3², 5² and 7² fit one binding (the smallest limit a device takes, 4 KiB, would still
+    // hold 5²); 1023² does not, and its rows do not split evenly into windows.
+    let limits = g.binding_limits();
+    assert!(limits.fits_whole(7) && !limits.fits_whole(1023));
+    assert!(limits.windows(1023, 1).len() > 6);
     for n in [3, 5, 7, 1023] {
         narrowest_bake_matches_f64(g, n);
         every_level_matches_f64(g, n, &Settings::cmft(), 8);

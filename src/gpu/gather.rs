@@ -526,9 +526,13 @@ impl Gpu {
         while item < items {
             // As many items as the time budget allows at the throughput measured so far.
             let budget = self.visit_budget(options);
-            let item_visits = work.row_visits * work.tiles[0].row_count as f64;
-            let per_submit = ((budget / item_visits).floor() as u32).max(1);
-            let batch_end = (item + per_submit).min(items);
+            let (mut batch_end, mut visits) = (item, 0.0);
+            while batch_end < items
+                && (batch_end == item || visits + work.item_visits(batch_end) <= budget)
+            {
+                visits += work.item_visits(batch_end);
+                batch_end += 1;
+            }
             let submitted = Instant::now();
             let mut encoder = self
                 .device
@@ -555,7 +559,7 @@ impl Gpu {
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
-            self.measured(item_visits * (batch_end - item) as f64, submitted.elapsed());
+            self.measured(visits, submitted.elapsed());
             item = batch_end;
             progress(item as f64 / items as f64);
         }

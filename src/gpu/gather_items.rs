@@ -136,7 +136,7 @@ pub(super) struct GatherWork {
     pub dst_windows: Vec<RowWindow>,
     /// Windows of the source.
     pub src_windows: Vec<RowWindow>,
-    /// Estimated visits of one item (one tile's chunk in one source window), per tile row.
+    /// Estimated visits of one tile row of an item (one chunk in one source window).
     pub row_visits: f64,
 }
 
@@ -252,6 +252,11 @@ impl GatherWork {
             &self.tiles[(k / per_tile) as usize],
             ((k % per_tile) / self.chunks) as usize,
         )
+    }
+
+    /// Estimated visits of item `k`: its tile's rows of one chunk in one source window.
+    pub fn item_visits(&self, k: u32) -> f64 {
+        self.row_visits * self.item(k).0.row_count as f64
     }
 
     /// Output texels per workgroup along x and y.

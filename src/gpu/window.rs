@@ -51,11 +51,6 @@ impl RowWindow {
         self.end_row - self.first_row
     }
 
-    /// Whether the window is the whole level.
-    pub fn is_whole(&self) -> bool {
-        self.first_row == 0 && self.end_row == FACES as u32 * self.face_size
-    }
-
     /// The window bound in `buffer`, whose texels are `texel_bytes` long.
     pub fn binding<'a>(
         &self,
@@ -148,7 +143,8 @@ impl BindingLimits {
             .collect()
     }
 
-    /// Windows of one face's rows [first, end) at most, for passes that work face by face.
+    /// Windows of one face's rows, none spanning two faces, each starting on a multiple of
+    /// `step` rows of the face: for passes that work face by face.
     pub fn face_windows(&self, n: u32, face: u32, step: u32) -> Vec<RowWindow> {
         let per = self.rows_per_window(n, step).min(n);
         (0..n.div_ceil(per))
