@@ -69,18 +69,14 @@ struct GatherParams {
     // g mod N of face g / N; src/gpu/window.rs). Taps outside it are another item's.
     src_row_first: u32,
     src_row_end: u32,
-    // `gather_probe_lockstep` with FLAG_PARTIAL: global source rows per split (workgroup y),
-    // and the slots of one split's texels (the list's length).
-    split_rows: u32,
-    split_stride: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 const FLAG_WINDOWED: u32 = 16u;
-// The last chunk writes the raw sums (Σ w·rgb·Ω, Σ w·Ω), which the host adds up over splits.
-const FLAG_PARTIAL: u32 = 32u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
 // x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
@@ -524,8 +520,6 @@ fn finish(index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
     }
     if ((params.flags & FLAG_LAST_CHUNK) == 0u) {
         accum[out_index] = sum;
-    } else if ((params.flags & FLAG_PARTIAL) != 0u) {
-        dst[out_index] = sum;
     } else {
         var value: vec3<f32>;
         if (sum.w > 0.0) {
@@ -711,34 +705,6 @@ fn probe_own_walk(i: u32) {
     let axis = probe_axis(k);
     let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
     finish(k, axis, walked.t0, walked.visited);
-}
-
-// Listed texels of wide cones (a quarter of the sphere or more) walk every row of every face in
-// the same order: each invocation takes four of them and weighs every load for all four (as
-// `gather_quad` does for a block), WIDE_LANES invocations to a workgroup (one SIMD batch on lavapipe, whose
-// lanes then load the same texel at once, and whose share of gallivm's loop limit is a batch's).
-@compute @workgroup_size(WIDE_LANES, 1, 1)
-fn gather_probe_lockstep(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    let first = 4u * (wid.x * WIDE_LANES + lane);
-    if (first >= params.row_count) {
-        return;
-    }
-    var axes: array<vec3<f32>, 4>;
-    for (var j = 0u; j < 4u; j++) {
-        axes[j] = probe_axis(params.row_offset + min(first + j, params.row_count - 1u));
-    }
-    // Every texel of every face, this split's rows of them: the four cones lie anywhere.
-    var cone = level_cone();
-    cone.whole = true;
-    let split = wid.y * params.split_rows;
-    let rows = vec2(max(params.src_row_first, split), min(params.src_row_end, split + params.split_rows));
-    let walked = accumulate_rows(axes[0], cone, axes, 4u, 0u, 1u, rows);
-    let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
-    for (var j = 0u; j < 4u; j++) {
-        if (first + j < params.row_count) {
-            finish(wid.y * params.split_stride + params.row_offset + first + j, axes[j], taps[j], walked.visited);
-        }
-    }
 }
 
 // One listed texel per workgroup, texels [row_offset, row_offset + row_count) of the list, each

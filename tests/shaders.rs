@@ -76,8 +76,8 @@ fn gather_params_layout_matches_wgsl() {
         series,
         src_row_first,
         src_row_end,
-        split_rows,
-        split_stride,
+        _pad0,
+        _pad1,
     );
     assert_eq!(
         wgsl, rust,

@@ -69,10 +69,10 @@ pub struct GatherParams {
     pub src_row_first: u32,
     /// One past its last (6·N where the source is bound whole).
     pub src_row_end: u32,
-    /// A split lockstep probe ([`FLAG_PARTIAL`]): global source rows per split.
-    pub split_rows: u32,
-    /// … and the slots of one split's texels (the list's length).
-    pub split_stride: u32,
+    /// Padding to the WGSL struct's size.
+    pub _pad0: u32,
+    /// Padding to the WGSL struct's size.
+    pub _pad1: u32,
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -83,9 +83,6 @@ pub const FLAG_FIRST_CHUNK: u32 = 4;
 pub const FLAG_LAST_CHUNK: u32 = 8;
 /// `flags` bit: the source is bound in windows, so one item may not hold every tap of a walk.
 pub const FLAG_WINDOWED: u32 = 16;
-/// `flags` bit: the last chunk writes the raw sums (Σ w·rgb·Ω, Σ w·Ω) into the texel's slot of
-/// its split, which the host adds up (`gather_probe_lockstep`).
-pub const FLAG_PARTIAL: u32 = 32;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
@@ -222,12 +219,10 @@ pub const ENTRY_POINTS: [(&str, Schedule, [u32; 3], u32); 4] = [
 
 /// The accuracy check's walks over listed texels, by [`ProbeWalk`]: `gather_probe`, one texel
 /// per workgroup of WIDE_LANES invocations as `gather_wide`; `gather_probe_texel`, one per
-/// invocation as `gather`; `gather_probe_lockstep`, four per invocation sharing every load,
-/// WIDE_LANES invocations to a workgroup.
-pub const PROBE_ENTRY_POINTS: [(&str, [u32; 3]); 3] = [
+/// invocation as `gather`.
+pub const PROBE_ENTRY_POINTS: [(&str, [u32; 3]); 2] = [
     ("gather_probe", [schedule::WIDE_LANES, 1, 1]),
     ("gather_probe_texel", [64, 1, 1]),
-    ("gather_probe_lockstep", [schedule::WIDE_LANES, 1, 1]),
 ];
 
 /// How a probe walks its listed texels' cones (the index of its entry point in
@@ -238,11 +233,6 @@ pub enum ProbeWalk {
     Wide = 0,
     /// One texel per invocation: narrow cones, whose short walks differ by texel.
     Texel = 1,
-    /// Four texels per invocation, one SIMD batch to a workgroup, every one walking every texel
-    /// of the source: cones of a quarter of the sphere or more, where a whole walk visits at
-    /// most four times the cone's taps, every load serves four texels, and the lanes of a
-    /// batch load the same texel at once.
-    Lockstep = 2,
 }
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into

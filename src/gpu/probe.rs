@@ -13,8 +13,8 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    shader_kernel, GatherBindings, GatherParams, ProbeWalk, FLAG_PARTIAL, KERNEL_POWER,
-    KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
+    shader_kernel, GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10,
+    KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
@@ -33,14 +33,14 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
 
 /// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups, source window):
 /// tiles of `per_tile` listed texels, each walk over every source window in `chunks`, `group`
-/// texels per workgroup along x and `splits` of the walk along y.
+/// texels per workgroup.
 fn probe_items(
     level: &GatherParams,
     count: u32,
     per_tile: u32,
     src_windows: &[RowWindow],
     chunks: u32,
-    [group, splits]: [u32; 2],
+    group: u32,
 ) -> (Vec<u8>, Vec<ProbeItem>) {
     let tiles: Vec<Tile> = (0..count.div_ceil(per_tile))
         .map(|t| Tile {
@@ -59,7 +59,6 @@ fn probe_items(
         .map(|(k, p)| ProbeItem {
             offset: (k as u64 * PARAMS_STRIDE) as u32,
             groups: p.row_count.div_ceil(group),
-            splits,
             window: (k / per_window) % src_windows.len(),
         })
         .collect();
@@ -71,17 +70,16 @@ fn probe_items(
 struct ProbeItem {
     offset: u32,
     groups: u32,
-    /// Workgroups along y: the splits of a lockstep walk.
-    splits: u32,
     window: usize,
 }
 
 /// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and how its
-/// texels' walks are spread over a workgroup's lanes.
+/// texels' walks are spread over a workgroup's lanes. (A lockstep walk, four listed texels per
+/// invocation sharing each load of the whole source, measured 3–4× slower than the wide walk
+/// on lavapipe at 256² and 1024², and was taken out.)
 pub(super) fn variant(lp: &LevelPlan) -> (u32, ProbeWalk) {
-    let walk = if lp.half_angle_rad >= LOCKSTEP_HALF_ANGLE {
-        ProbeWalk::Lockstep
-    } else if lp.box_radius_texels >= WIDE_RADIUS_TEXELS {
+    let walk = if lp.box_radius_texels >= WIDE_RADIUS_TEXELS || lp.half_angle_rad >= WIDE_HALF_ANGLE
+    {
         ProbeWalk::Wide
     } else {
         ProbeWalk::Texel
@@ -89,40 +87,13 @@ pub(super) fn variant(lp: &LevelPlan) -> (u32, ProbeWalk) {
     (probe_kernel(lp), walk)
 }
 
-/// Half-angle from which a probe's texels walk the whole source four at a time
-/// ([`ProbeWalk::Lockstep`]): a cone of 60° holds a quarter of the sphere, so a whole walk
-/// shared by four texels costs each what its own cone would.
-const LOCKSTEP_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
+/// Half-angle from which a probe's lanes share each texel's walk whatever the source's size:
+/// a cone of 60° holds a quarter of the sphere.
+const WIDE_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
 
 /// Cone radius, in source texels at a face centre, from which a probe's lanes share each
 /// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
 const WIDE_RADIUS_TEXELS: f64 = 32.0;
-
-/// Workgroups a lockstep probe aims for, splitting its walk where its texels fill fewer: every
-/// core of a CPU adapter then has work.
-const LOCKSTEP_WORKGROUPS: u32 = 16;
-
-/// Per texel, the RGB of its raw sums (Σ w·rgb·Ω, Σ w·Ω) added over the splits of a lockstep
-/// walk (`slots` holds split s's texel k at s·count + k), in f64.
-fn add_splits(slots: &[[f32; 4]], count: usize) -> Vec<[f32; 3]> {
-    (0..count)
-        .map(|k| {
-            let mut sum = [0.0f64; 4];
-            for slot in slots.iter().skip(k).step_by(count) {
-                for c in 0..4 {
-                    sum[c] += slot[c] as f64;
-                }
-            }
-            // A cone of 60° or more always holds texel centres.
-            let w = sum[3].max(f64::MIN_POSITIVE);
-            [
-                (sum[0] / w) as f32,
-                (sum[1] / w) as f32,
-                (sum[2] / w) as f32,
-            ]
-        })
-        .collect()
-}
 
 /// Most workgroups one dispatch may have along x (WebGPU's limit).
 const MAX_GROUPS: u32 = 65535;
@@ -137,9 +108,6 @@ struct ProbeWork {
     item_visits: f64,
     values: wgpu::Buffer,
     count: u32,
-    /// Splits of a lockstep walk over the source's rows, each workgroup row of the dispatch
-    /// writing its texels' raw sums to its own slots (0: one walk per texel, values written).
-    splits: u32,
     /// Kept alive until the work is submitted.
     _buffers: Vec<wgpu::Buffer>,
 }
@@ -172,18 +140,12 @@ impl Gpu {
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
-            let sizes: Vec<u64> = work
-                .iter()
-                .map(|w| 16 * w.count as u64 * w.splits.max(1) as u64)
-                .collect();
+            let sizes: Vec<u64> = work.iter().map(|w| 16 * w.count as u64).collect();
             let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.values).collect();
             let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
-            let mut values = bytes.into_iter().zip(&work).map(|(b, w)| {
+            let mut values = bytes.into_iter().map(|b| {
                 let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
-                if w.splits == 0 {
-                    return v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>();
-                }
-                add_splits(&v, w.count as usize)
+                v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>()
             });
             Ok(probes
                 .iter()
@@ -208,16 +170,10 @@ impl Gpu {
     ) -> ProbeWork {
         let count = texels.len() as u32;
         let cut = self.probe_cut(lp, count, options);
-        let (level, chunks, splits) = (&cut.level, cut.chunks, cut.splits);
+        let (level, chunks) = (&cut.level, cut.chunks);
         let src_windows = self.binding_limits().windows(lp.source_size, 1);
-        let (bytes, items) = probe_items(
-            level,
-            count,
-            cut.per_tile,
-            &src_windows,
-            chunks,
-            [cut.group, splits.max(1)],
-        );
+        let (bytes, items) =
+            probe_items(level, count, cut.per_tile, &src_windows, chunks, cut.group);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -244,7 +200,7 @@ impl Gpu {
             bytemuck::cast_slice(texels),
             wgpu::BufferUsages::STORAGE,
         );
-        let slots = count as u64 * splits.max(1) as u64;
+        let slots = count as u64;
         let values = storage("cubefilter.probe.values", 16 * slots);
         let accum = (chunks > 1 || src_windows.len() > 1)
             .then(|| storage("cubefilter.probe.accum", 16 * slots));
@@ -277,7 +233,6 @@ impl Gpu {
             item_visits: cut.per_texel * cut.per_tile as f64,
             values,
             count,
-            splits,
             _buffers: buffers,
         }
     }
@@ -310,7 +265,7 @@ impl Gpu {
                 for (w, item) in &all[next..end] {
                     pass.set_pipeline(&w.pipeline);
                     pass.set_bind_group(0, &w.bind_groups[item.window], &[item.offset]);
-                    pass.dispatch_workgroups(item.groups, item.splits, 1);
+                    pass.dispatch_workgroups(item.groups, 1, 1);
                 }
             }
             let index = self.queue.submit([encoder.finish()]);
@@ -327,10 +282,9 @@ impl Gpu {
 struct ProbeCut {
     kernel: u32,
     walk: ProbeWalk,
-    /// The level's uniforms, chunk size and split fields set.
+    /// The level's uniforms, chunk size set.
     level: GatherParams,
     chunks: u32,
-    splits: u32,
     /// Estimated visits of one texel's item.
     per_texel: f64,
     /// Listed texels per workgroup.
@@ -340,57 +294,35 @@ struct ProbeCut {
 }
 
 impl Gpu {
-    /// The walk, chunks, splits and tiles of a probe of `count` texels of `lp`.
+    /// The walk, chunks and tiles of a probe of `count` texels of `lp`.
     fn probe_cut(&self, lp: &LevelPlan, count: u32, options: &GpuOptions) -> ProbeCut {
         // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
         // long rows among a workgroup's lanes.
         let (kernel, walk) = variant(lp);
         let schedule = match walk {
             ProbeWalk::Wide => Schedule::Wide,
-            ProbeWalk::Texel | ProbeWalk::Lockstep => Schedule::PerTexel,
+            ProbeWalk::Texel => Schedule::PerTexel,
         };
         let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
         let strided = walk == ProbeWalk::Wide;
-        // Lockstep walks visit every texel.
-        let whole = walk == ProbeWalk::Lockstep;
-        let (chunk_taps, mut chunks) =
-            walk_chunks_in(self, lp, whole, schedule, invocations, strided);
-        let mut per_texel = schedule::estimated_visits(lp, whole, schedule) / chunks as f64;
-        let rows = 6 * lp.source_size;
-        let mut splits = 0;
-        if whole {
-            // Enough workgroups for every core: the source's rows split among workgroup rows,
-            // each split's walk in its own chunks; a load serves four texels.
-            let groups = count.div_ceil(4 * invocations);
-            splits = LOCKSTEP_WORKGROUPS.div_ceil(groups).clamp(1, rows);
-            let split_taps = rows.div_ceil(splits) as u64 * lp.source_size as u64;
-            chunks = split_taps.div_ceil(chunk_taps as u64).max(1) as u32;
-            per_texel = splits as f64 * split_taps as f64 / chunks as f64 / 4.0;
-        }
-        // Listed texels per workgroup: one for the wide walk, four per invocation in lockstep,
-        // one per invocation otherwise.
+        let (chunk_taps, chunks) = walk_chunks_in(self, lp, false, schedule, invocations, strided);
+        let per_texel = schedule::estimated_visits(lp, false, schedule) / chunks as f64;
+        // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
         let group = match walk {
             ProbeWalk::Wide => 1,
             ProbeWalk::Texel => invocations,
-            ProbeWalk::Lockstep => 4 * invocations,
         };
         let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
             .clamp(1, count.min(MAX_GROUPS * group));
-        let mut level = GatherParams {
+        let level = GatherParams {
             chunk_taps,
             ..GatherParams::for_level(lp, false)
         };
-        if splits > 0 {
-            level.flags |= FLAG_PARTIAL;
-            level.split_rows = rows.div_ceil(splits);
-            level.split_stride = count;
-        }
         ProbeCut {
             kernel,
             walk,
             level,
             chunks,
-            splits,
             per_texel,
             group,
             per_tile,
