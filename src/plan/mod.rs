@@ -204,14 +204,19 @@ impl Plan {
 
     /// The plan a measured bake starts from (`job::accuracy`): as [`Plan::new`], but with
     /// `--max-error` each level's first source is chosen by the error model divided by
-    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one), since the
-    /// measurement on the scene moves any level that misses the target to a finer source.
+    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one; GGX:
+    /// [`GGX_FIRST_CHOICE_OPTIMISM`]), since the measurement on the scene moves any level that
+    /// misses the target to a finer source.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
             let count = plan.levels.len() as u32;
+            let optimism = match settings.schedule {
+                Schedule::Ggx { .. } => GGX_FIRST_CHOICE_OPTIMISM,
+                _ => FIRST_CHOICE_OPTIMISM,
+            };
             plan.levels = (0..count)
-                .map(|m| level_plan(base_size, settings, m, count, None, FIRST_CHOICE_OPTIMISM))
+                .map(|m| level_plan(base_size, settings, m, count, None, optimism))
                 .collect();
         }
         Ok(plan)
