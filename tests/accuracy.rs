@@ -351,3 +351,55 @@ fn a_pyramid_bake_without_the_check_measures_nothing_and_bakes_the_same() {
     settings.max_error = Some(0.01);
     assert!(settings.validate().is_err());
 }
+
+#[test]
+fn gpu_probes_match_the_f64_reference_on_every_walk() {
+    // The check's exact values on the device against the f64 reference's, texel by texel, on
+    // a sun map: narrow cones (one texel per invocation), wide ones (a workgroup's lanes
+    // sharing a texel's walk) and cones of 60° and more on a source too small for the wide
+    // rule by radius alone (which walked four texels in lockstep before that walk was taken
+    // out as slower).
+    let Some(gpu) = gpu_executor() else {
+        return;
+    };
+    let base = sun_map("city.exr", 64, DVec3::new(0.3, 0.8, 0.5));
+    let plan = Plan::new(64, &Settings::cmft()).unwrap();
+    let levels: Vec<_> = (0..plan.levels.len() as u32)
+        .map(|m| plan.exact_level(m))
+        .collect();
+    let degrees: Vec<f64> = levels
+        .iter()
+        .map(|l| l.half_angle_rad.to_degrees())
+        .collect();
+    assert!(
+        degrees[0] < 10.0 && degrees.iter().any(|&d| d >= 60.0),
+        "{degrees:?}"
+    );
+    let lists: Vec<Vec<u32>> = levels
+        .iter()
+        .map(|lp| (0..6 * lp.face_size * lp.face_size).step_by(5).collect())
+        .collect();
+    let probes: Vec<cubefilter::exec::Probe> = levels
+        .iter()
+        .zip(&lists)
+        .map(|(level, texels)| cubefilter::exec::Probe { level, texels })
+        .collect();
+    let on_gpu = gpu.probe(&base, &probes).unwrap();
+    let on_cpu = Reference::default().probe(&base, &probes).unwrap();
+    let mut worst = 0.0f64;
+    for (k, (g, c)) in on_gpu.iter().zip(&on_cpu).enumerate() {
+        assert_eq!(g.len(), lists[k].len());
+        for (vg, vc) in g.iter().zip(c) {
+            for ch in 0..3 {
+                let d = (vg[ch] as f64 - vc[ch] as f64).abs() / (vc[ch] as f64).abs().max(1e-3);
+                worst = worst.max(d);
+                assert!(
+                    d <= 1e-5,
+                    "level {k} ({:.1}°): gpu {vg:?} f64 {vc:?}",
+                    degrees[k]
+                );
+            }
+        }
+    }
+    eprintln!("worst relative difference of GPU probes against f64: {worst:.2e}");
+}
