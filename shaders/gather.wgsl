@@ -225,8 +225,9 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
     } else if (KERNEL == KERNEL_GGX) {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
-        let q = 1.0 + c2 * k.power;
-        return max(1.0 - 0.5 * c2, 0.0) / (q * q);
+        // A moments tap widens it: k·scale, times scale (1 elsewhere; see moment_tap).
+        let q = 1.0 + c2 * (k.power * scale);
+        return scale * max(1.0 - 0.5 * c2, 0.0) / (q * q);
     }
     var u: f32;
     if (KERNEL == KERNEL_POWER_4) {
@@ -242,8 +243,9 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
 }
 
 // Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of source
-// texel i, w = 1/(1 + n·v), v its energy's per-axis angular variance (moments_final in
-// reduce.wgsl). Mirrors moment_tap in src/reference/gather.rs.
+// texel i, w = 1/(1 + m·v), v its energy's per-axis angular variance (moments_final in
+// reduce.wgsl), m = n for cosⁿ and 4k for GGX (moments_widening in src/plan/kernel.rs).
+// Mirrors moment_tap in src/reference/gather.rs.
 fn moment_tap(i: u32, n: f32) -> vec4<f32> {
     let m = moments[i];
     return vec4(m.xyz, 1.0 / (1.0 + n * m.w));
@@ -449,7 +451,7 @@ fn accumulate_rows(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>
                 var at = dir;
                 var scale = 1.0;
                 if (MOMENTS) {
-                    let mt = moment_tap(i, kc.power);
+                    let mt = moment_tap(i, select(kc.power, 4.0 * kc.power, KERNEL == KERNEL_GGX));
                     at = mt.xyz;
                     scale = mt.w;
                 }

@@ -96,9 +96,17 @@ const BAKE_REFUSED: &[Refused] = &[
         &["--moments", "--source chain"],
     ),
     (
-        "--moments with a GGX kernel",
-        &["--preset", "ggx", "--source", "pyramid", "--moments"],
-        &["--moments", "--kernel ggx"],
+        "--moments with a disc kernel",
+        &[
+            "--preset",
+            "cubemapgen",
+            "--kernel",
+            "disc",
+            "--source",
+            "pyramid",
+            "--moments",
+        ],
+        &["--moments", "--kernel disc"],
     ),
     (
         "--moments with --no-solid-angle",
@@ -275,9 +283,18 @@ const OTHERS_REFUSED: &[Refused] = &[
         &["--max-error", "--only"],
     ),
     (
-        "tradeoff --moments with a GGX kernel",
-        &["tradeoff", "--size", "8", "--preset", "ggx", "--moments"],
-        &["--moments", "--kernel ggx"],
+        "tradeoff --moments with a disc kernel",
+        &[
+            "tradeoff",
+            "--size",
+            "8",
+            "--preset",
+            "cubemapgen",
+            "--kernel",
+            "disc",
+            "--moments",
+        ],
+        &["--moments", "--kernel disc"],
     ),
     (
         "tradeoff --calibrate with --only",

@@ -11,6 +11,7 @@ use cubefilter::plan::{Plan, Settings, Source, SourcePolicy, MIN_PYRAMID_FACE};
 use cubefilter::reference::reduce::{pyramid, reduce};
 use cubefilter::reference::{self, Walk};
 use cubefilter::{CubeLevel, Cubemap};
+use glam::DVec3;
 
 use common::*;
 
@@ -399,4 +400,59 @@ fn moments_keep_small_lights_in_place() {
         errors[0],
         errors[1]
     );
+}
+
+fn ggx_pyramid_settings(moments: bool) -> Settings {
+    let mut s = Settings::ggx();
+    s.source = Some(SourcePolicy::Pyramid);
+    s.pyramid_moments = moments;
+    s
+}
+
+#[test]
+fn ggx_moments_keep_a_sun_in_place() {
+    // GGX lobes by moments (the lobe's k widened to k/(1 + 4k·v), its integral kept): a 1° sun
+    // of 3e4 on city.exr stays at its energy centroid instead of moving to its pyramid texel's
+    // centre. Relative L1 over all levels against the exact bake, f64 reference.
+    let mut base = load("city.exr", 64);
+    cubefilter::measure::scenes::add_sun(&mut base, DVec3::new(0.4, 0.7, 0.6), 1.0, [3e4; 3]);
+    let mut exact_s = Settings::ggx();
+    exact_s.source = Some(SourcePolicy::Exact);
+    let exact = cpu_bake(&base, &Plan::new(64, &exact_s).unwrap());
+    let mut errors = Vec::new();
+    for moments in [false, true] {
+        let plan = Plan::new(64, &ggx_pyramid_settings(moments)).unwrap();
+        assert!(plan
+            .levels
+            .iter()
+            .any(|l| l.moments == moments && matches!(l.source, Source::Pyramid(_))));
+        let cube = cpu_bake(&base, &plan);
+        errors.push(cubefilter::measure::metrics::cube_metrics(&cube, &exact).rel_l1);
+    }
+    println!(
+        "city + sun 64², ggx pyramid rel L1: box {:.2e}, moments {:.2e}",
+        errors[0], errors[1]
+    );
+    assert!(
+        errors[1] * 3.0 < errors[0],
+        "box {:.2e} vs moments {:.2e}",
+        errors[0],
+        errors[1]
+    );
+}
+
+#[test]
+fn gpu_ggx_moments_bakes_match_cpu() {
+    let Some(gpu) = gpu() else { return };
+    let mut base = load("bridge.exr", 64);
+    cubefilter::measure::scenes::add_sun(&mut base, DVec3::new(-0.3, 0.6, 0.7), 1.0, [3e4; 3]);
+    let plan = Plan::new(64, &ggx_pyramid_settings(true)).unwrap();
+    assert!(plan.levels.iter().any(|l| l.moments));
+    let (g, _) = gpu
+        .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+        .unwrap();
+    let (c, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+    // As the cosine-power moments: the spread cancels in f32 near 1e-7, which GGX's k
+    // magnifies near the rim.
+    assert_cubes_close("gpu-ggx-moments", &g, &c, 1e-3, 1e-4, 0.0, 1e-4);
 }

@@ -107,9 +107,10 @@ pub(crate) struct FilterArgs {
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
     pub(crate) exclude_base: bool,
-    /// For --source pyramid and --max-error, cosine-power kernels: gather each pyramid texel by
-    /// its energy moments (its energy at its energy centroid, the lobe widened by its spread)
-    /// instead of as a box average at its centre: 2–6× lower error, about 1.5× the time
+    /// For --source pyramid and --max-error, cosine-power and GGX kernels: gather each pyramid
+    /// texel by its energy moments (its energy at its energy centroid, the lobe widened by its
+    /// spread) instead of as a box average at its centre: 2–6× lower error (about 30× next to a
+    /// sun), about 1.5× the time
     #[arg(long)]
     pub(crate) moments: bool,
     /// Hold every level's error (solid-angle-weighted relative L1 against the exact gather) to

@@ -5,7 +5,7 @@ use cubefilter::exec::Executor;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::io;
 use cubefilter::job::{self, bench, calibrate, tradeoff};
-use cubefilter::plan::{pyramid_error_constant, Kernel, Settings};
+use cubefilter::plan::{pyramid_error_constant, Settings};
 use cubefilter::report::level_table;
 use cubefilter::{Error, Result};
 
@@ -139,7 +139,7 @@ fn run_calibrate(
             row.map, row.error_k2, row.level, row.k, row.error
         );
     }
-    let moments = settings.pyramid_moments && settings.kernel == Kernel::CosinePower;
+    let moments = settings.pyramid_moments && settings.moments_apply();
     println!(
         "C (worst over maps) = {worst_all:.4}; the model uses {}",
         pyramid_error_constant(moments)

@@ -10,7 +10,7 @@ use crate::exec::Executor;
 use crate::io::{decode_texels, encode_texels, OutputFormat};
 use crate::measure::metrics::{cube_metrics, per_level_metrics, Metrics};
 use crate::pictures::plot::PlotPoint;
-use crate::plan::{Kernel, Plan, Settings, SourcePolicy};
+use crate::plan::{Plan, Settings, SourcePolicy};
 use crate::report::MeasuredError;
 use crate::{CubeLevel, Cubemap, Result};
 
@@ -86,8 +86,8 @@ pub fn spread(base: &Settings) -> Vec<(String, Settings)> {
             }),
         ));
     }
-    // The preset's pyramid by moments: what they buy (cosine-power kernels only).
-    if base.kernel == Kernel::CosinePower && base.solid_angle_weighting {
+    // The preset's pyramid by moments: what they buy (cosine-power and GGX kernels).
+    if base.moments_apply() {
         for k in [base.min_kernel_texels, 1.0] {
             v.push((
                 format!("{} moments", pyramid_name(k)),

@@ -137,7 +137,85 @@ pub fn ggx_sigma(alpha2: f64, half_angle_rad: f64) -> f64 {
     (0.5 * m2 / m0).sqrt()
 }
 
+/// ∫ w dΩ over the cone of half-angle θmax for the GGX kernel of roughness α² ([`ggx_weight`],
+/// w = u/(1 + 2k(1 − u))² with u = cos θ): with S = 1 + 2k(1 − cos θmax), in closed form
+/// 2π/(2k)·[(1 + 1/(2k))(1 − 1/S) − ln S/(2k)]; where k is small (α near 1) that cancels, and
+/// a midpoint rule in u over the smooth integrand takes its place.
+pub fn ggx_integral(alpha2: f64, half_angle_rad: f64) -> f64 {
+    let k = ggx_k(alpha2);
+    let lo = half_angle_rad.cos();
+    if k < 1e-3 {
+        let steps = 4096;
+        let h = (1.0 - lo) / steps as f64;
+        let sum: f64 = (0..steps)
+            .map(|i| {
+                let u = lo + (i as f64 + 0.5) * h;
+                let q = 1.0 + 2.0 * k * (1.0 - u);
+                u / (q * q)
+            })
+            .sum();
+        return 2.0 * std::f64::consts::PI * sum * h;
+    }
+    let s = 1.0 + 2.0 * k * (1.0 - lo);
+    let inv = 1.0 / (2.0 * k);
+    2.0 * std::f64::consts::PI * inv * ((1.0 + inv) * (1.0 - 1.0 / s) - s.ln() * inv)
+}
+
+/// The integral over its cone that a moments gather of `kernel` divides by
+/// (`LevelPlan::lobe_integral`): cosine power n or GGX α², both carried in `cosine_power`.
+pub fn lobe_integral(kernel: Kernel, cosine_power: f64, half_angle_rad: f64) -> f64 {
+    match kernel {
+        Kernel::Ggx => ggx_integral(cosine_power, half_angle_rad),
+        _ => cosine_power_integral(cosine_power, half_angle_rad),
+    }
+}
+
+/// The factor by which a moments tap's energy spread v widens `kernel`, 1/(1 + m·v), and m: n
+/// for cosⁿ (exact where cosⁿ is its Gaussian, e^(−nθ²/2)); 4k for GGX, whose core
+/// 1/(1 + kθ²)² is e^(−2kθ²) to second order (k = (1 − α²)/(4α²), what `cosine_power`'s
+/// shader constant is for GGX). The widened lobe is the kernel with n·f (GGX: k·f), times f
+/// to keep its integral.
+pub fn moments_widening(kernel: Kernel, cosine_power: f64) -> f64 {
+    match kernel {
+        Kernel::Ggx => 4.0 * ggx_k(cosine_power),
+        _ => cosine_power,
+    }
+}
+
 /// ∫ cosⁿθ dΩ over the cone of half-angle θmax: 2π(1 − cosⁿ⁺¹θmax)/(n + 1).
 pub fn cosine_power_integral(n: f64, half_angle_rad: f64) -> f64 {
     2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos().powf(n + 1.0)) / (n + 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∫ w dΩ by a fine midpoint rule in θ, for comparison.
+    fn ggx_integral_numeric(alpha2: f64, half_angle_rad: f64) -> f64 {
+        let steps = 200_000;
+        let h = half_angle_rad / steps as f64;
+        let sum: f64 = (0..steps)
+            .map(|i| {
+                let t = (i as f64 + 0.5) * h;
+                ggx_weight(alpha2, angle_to_chord2(t)) * t.sin()
+            })
+            .sum();
+        2.0 * std::f64::consts::PI * sum * h
+    }
+
+    #[test]
+    fn ggx_integral_matches_quadrature_on_both_branches() {
+        // Sharp lobes (the closed form), α near 1 (the midpoint rule in cos θ, k < 1e-3) and
+        // the boundary between them.
+        for alpha in [1.0 / 64.0, 0.1, 0.3, 0.7, 0.97, 0.999, 1.0] {
+            let alpha2: f64 = alpha * alpha;
+            let half = ggx_cutoff(alpha2, GGX_EPSILON).min(std::f64::consts::FRAC_PI_2);
+            let (a, b) = (
+                ggx_integral(alpha2, half),
+                ggx_integral_numeric(alpha2, half),
+            );
+            assert!((a - b).abs() <= 1e-7 * b, "α {alpha}: {a} vs {b}");
+        }
+    }
 }

@@ -93,11 +93,13 @@ pub struct LevelPlan {
     pub predicted_error: f64,
     /// Gather from the pyramid by its moments: every pyramid texel's energy placed at its
     /// energy centroid, the lobe cosⁿ widened by the energy's spread v about it (n' = n/(1 + nv),
-    /// scaled by n'/n to keep its integral), the sum divided by the lobe's integral. To second
+    /// scaled by n'/n to keep its integral; GGX: k' = k/(1 + 4kv), [`moments_widening`]), the sum
+    /// divided by the lobe's integral. To second
     /// order this is what the base's texels inside the pyramid texel would give, a bright small
     /// light included, which the box average moves to the texel centre.
     pub moments: bool,
-    /// ∫ cosⁿθ dΩ over the cone: 2π(1 − cosⁿ⁺¹θmax)/(n + 1) (the normaliser of a moments gather).
+    /// ∫ w dΩ over the cone, the normaliser of a moments gather ([`lobe_integral`]): cosⁿ's
+    /// 2π(1 − cosⁿ⁺¹θmax)/(n + 1), or GGX's [`ggx_integral`].
     pub lobe_integral: f64,
 }
 
@@ -474,7 +476,7 @@ fn level_plan(
         fixup: settings.fixup,
         predicted_error,
         moments,
-        lobe_integral: cosine_power_integral(cosine_power, half_angle_rad),
+        lobe_integral: lobe_integral(settings.kernel, cosine_power, half_angle_rad),
     }
 }
 

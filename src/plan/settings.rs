@@ -388,7 +388,7 @@ impl Settings {
     /// Whether a pyramid source can be gathered by its moments under these settings: cosine-
     /// power lobes weighted by solid angle (`LevelPlan::moments`).
     pub fn moments_apply(&self) -> bool {
-        self.kernel == Kernel::CosinePower && self.solid_angle_weighting
+        matches!(self.kernel, Kernel::CosinePower | Kernel::Ggx) && self.solid_angle_weighting
     }
 
     /// Checks ranges once, with a message that names the offending value.
@@ -523,10 +523,10 @@ impl Settings {
             );
         }
         if self.pyramid_moments {
-            if self.kernel != Kernel::CosinePower {
+            if !matches!(self.kernel, Kernel::CosinePower | Kernel::Ggx) {
                 return bad(format!(
-                    "--moments gathers cosine-power lobes (--preset cmft); --kernel {} gathers \
-                     pyramid texels as box averages: leave --moments out",
+                    "--moments gathers cosine-power and GGX lobes (--preset cmft, ggx); --kernel \
+                     {} gathers pyramid texels as box averages: leave --moments out",
                     self.kernel.name()
                 ));
             }

@@ -13,7 +13,7 @@ use glam::DVec3;
 use crate::geometry::cube::{self, TexelInfo, FACE_BASIS};
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::region::{self, RegionCone};
-use crate::plan::{ggx_weight, Kernel, LevelPlan};
+use crate::plan::{ggx_k, ggx_weight, moments_widening, Kernel, LevelPlan};
 use crate::report::TapCounts;
 
 use super::weight::texel_weight;
@@ -51,6 +51,19 @@ impl Falloff {
             chord2_max: level.chord2_max(),
             cosine_power: level.cosine_power,
             gauss_k: level.gaussian_k(),
+        }
+    }
+
+    /// A moments tap's weight at squared chord `c2` from the axis, its lobe widened by `scale`
+    /// ([`moments_widening`]): cosⁿ' with n' = scale·n, or GGX with k' = scale·k (before the
+    /// factor `scale` that keeps the integral). Only for the kernels moments apply to.
+    pub fn widened(&self, c2: f64, scale: f64) -> f64 {
+        match self.kernel {
+            Kernel::Ggx => {
+                let q = 1.0 + c2 * ggx_k(self.cosine_power) * scale;
+                (1.0 - 0.5 * c2).max(0.0) / (q * q)
+            }
+            _ => (scale * self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
         }
     }
 
@@ -118,10 +131,12 @@ pub fn gather(
             counts.inside += 1;
             let omega = texel_weight(t, solid_angle_weighting);
             let w = if let Some(m) = moments {
-                // cosⁿ' with n' = scale·n, times scale to keep the lobe's integral.
-                let (at, scale) = moment_tap(m.texels[idx], falloff.cosine_power);
+                // The lobe widened (cosⁿ': n' = scale·n; GGX: k' = scale·k), times scale to
+                // keep its integral.
+                let widening = moments_widening(falloff.kernel, falloff.cosine_power);
+                let (at, scale) = moment_tap(m.texels[idx], widening);
                 let c2 = cube::chord2(at, axis);
-                scale * (scale * falloff.cosine_power * (-0.5 * c2).ln_1p()).exp() * omega
+                scale * falloff.widened(c2, scale) * omega
             } else {
                 falloff.weight(c2) * omega
             };
