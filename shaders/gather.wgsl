@@ -225,9 +225,13 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
     } else if (KERNEL == KERNEL_GGX) {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
-        // A moments tap widens it: k·scale, times scale (1 elsewhere; see moment_tap).
-        let q = 1.0 + c2 * (k.power * scale);
-        return scale * max(1.0 - 0.5 * c2, 0.0) / (q * q);
+        // A moments tap blurs it by its energy's spread v to second order (the heat equation:
+        // w + v/2·Δw), a = 4k·v = 1/scale − 1 (0 elsewhere; see moment_tap): the core widens,
+        // the tail and the integral stay. Mirrors Falloff::widened in src/reference/gather.rs.
+        let kr2 = c2 * k.power;
+        let q = 1.0 + kr2;
+        let a = (1.0 - scale) / scale;
+        return max(1.0 - 0.5 * c2, 0.0) / (q * q) * max(1.0 + a * (2.0 * kr2 - 1.0) / (q * q), 0.0);
     }
     var u: f32;
     if (KERNEL == KERNEL_POWER_4) {

@@ -170,11 +170,13 @@ pub fn lobe_integral(kernel: Kernel, cosine_power: f64, half_angle_rad: f64) -> 
     }
 }
 
-/// The factor by which a moments tap's energy spread v widens `kernel`, 1/(1 + m·v), and m: n
-/// for cosⁿ (exact where cosⁿ is its Gaussian, e^(−nθ²/2)); 4k for GGX, whose core
-/// 1/(1 + kθ²)² is e^(−2kθ²) to second order (k = (1 − α²)/(4α²), what `cosine_power`'s
-/// shader constant is for GGX). The widened lobe is the kernel with n·f (GGX: k·f), times f
-/// to keep its integral.
+/// The m of a moments tap's widening factor 1/(1 + m·v), v its energy's spread: n for cosⁿ,
+/// widened to n/(1 + nv) (exact where cosⁿ is its Gaussian, e^(−nθ²/2)) and scaled to keep its
+/// integral; 4k for GGX (k = (1 − α²)/(4α²), the shader's constant for GGX), whose lobe is
+/// blurred by v to second order instead, w + v/2·Δw = w·(1 + 4kv·(2kc² − 1)/(1 + kc²)²): a
+/// k/(1 + 4kv) in the core would also swell the θ⁻⁴ tail by 1 + 4kv, which a blur leaves as
+/// it is (that form measured 2.77e-2 against the box's 2.41e-2 on the bundled map's sharpest
+/// GGX level from 64²).
 pub fn moments_widening(kernel: Kernel, cosine_power: f64) -> f64 {
     match kernel {
         Kernel::Ggx => 4.0 * ggx_k(cosine_power),

@@ -55,15 +55,19 @@ impl Falloff {
     }
 
     /// A moments tap's weight at squared chord `c2` from the axis, its lobe widened by `scale`
-    /// ([`moments_widening`]): cosⁿ' with n' = scale·n, or GGX with k' = scale·k (before the
-    /// factor `scale` that keeps the integral). Only for the kernels moments apply to.
+    /// = 1/(1 + m·v) ([`moments_widening`]): cosⁿ' with n' = scale·n, times scale to keep the
+    /// integral; GGX blurred by the spread v to second order, w·(1 + 4kv·(2kc² − 1)/(1 + kc²)²)
+    /// (w + v/2·Δw, which keeps the tail and the integral). Only for the kernels moments apply to.
     pub fn widened(&self, c2: f64, scale: f64) -> f64 {
         match self.kernel {
             Kernel::Ggx => {
-                let q = 1.0 + c2 * ggx_k(self.cosine_power) * scale;
+                let kr2 = c2 * ggx_k(self.cosine_power);
+                let q = 1.0 + kr2;
+                let a = (1.0 - scale) / scale;
                 (1.0 - 0.5 * c2).max(0.0) / (q * q)
+                    * (1.0 + a * (2.0 * kr2 - 1.0) / (q * q)).max(0.0)
             }
-            _ => (scale * self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
+            _ => scale * (scale * self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
         }
     }
 
@@ -131,12 +135,11 @@ pub fn gather(
             counts.inside += 1;
             let omega = texel_weight(t, solid_angle_weighting);
             let w = if let Some(m) = moments {
-                // The lobe widened (cosⁿ': n' = scale·n; GGX: k' = scale·k), times scale to
-                // keep its integral.
+                // The lobe widened by the tap's energy spread, its integral kept.
                 let widening = moments_widening(falloff.kernel, falloff.cosine_power);
                 let (at, scale) = moment_tap(m.texels[idx], widening);
                 let c2 = cube::chord2(at, axis);
-                scale * falloff.widened(c2, scale) * omega
+                falloff.widened(c2, scale) * omega
             } else {
                 falloff.weight(c2) * omega
             };
