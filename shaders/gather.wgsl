@@ -377,12 +377,9 @@ fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32
 //
 // `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
 // lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES). `visited` counts the whole walk either way.
+// Only the source window's global rows [src_row_first, src_row_end) are walked.
 fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32) -> Walked {
-    return accumulate_rows(walk_axis, cone, axes, count, first, stride, vec2(params.src_row_first, params.src_row_end));
-}
-
-// `accumulate` over global source rows [rows.x, rows.y) only (inside the source window).
-fn accumulate_rows(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32, rows_in: vec2<u32>) -> Walked {
+    let rows_in = vec2(params.src_row_first, params.src_row_end);
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
