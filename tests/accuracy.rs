@@ -403,3 +403,88 @@ fn gpu_probes_match_the_f64_reference_on_every_walk() {
     }
     eprintln!("worst relative difference of GPU probes against f64: {worst:.2e}");
 }
+
+/// The f64 reference, counting the texels it is asked to gather exactly, per level.
+struct CountingProbes {
+    inner: Reference,
+    probed: std::sync::Mutex<std::collections::HashMap<u32, usize>>,
+}
+
+impl Executor for CountingProbes {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+
+    fn bake_with_progress(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        progress: &mut dyn FnMut(cubefilter::report::Progress),
+    ) -> cubefilter::Result<(Cubemap, Vec<cubefilter::report::LevelReport>)> {
+        self.inner.bake_with_progress(base, plan, progress)
+    }
+
+    fn probe(
+        &self,
+        base: &CubeLevel,
+        probes: &[cubefilter::exec::Probe],
+    ) -> cubefilter::Result<Vec<Vec<[f32; 3]>>> {
+        let mut probed = self.probed.lock().unwrap();
+        for p in probes {
+            *probed.entry(p.level.level).or_default() += p.texels.len();
+        }
+        self.inner.probe(base, probes)
+    }
+
+    fn project_sh(&self, level: &CubeLevel, order: u32) -> cubefilter::Result<Vec<[f64; 3]>> {
+        self.inner.project_sh(level, order)
+    }
+}
+
+#[test]
+fn a_refined_level_is_measured_again_on_its_first_sample() {
+    // A refinement round re-measures a level on the texels of its first sample, whose exact
+    // values it already has: each level's exact gathers run once however many rounds it takes,
+    // and the check's taps count them once.
+    let base = sun_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    settings.levels = Some(5);
+    let counting = CountingProbes {
+        inner: Reference::default(),
+        probed: Default::default(),
+    };
+    let measured = bake_measured(&counting, &base, &settings, &mut |_| {}).unwrap();
+    assert!(measured.cost.rounds >= 1, "the sun made no level miss");
+    let probed = counting.probed.into_inner().unwrap();
+    for (m, report) in measured.reports.iter().enumerate() {
+        match &report.measured_error {
+            // Measured on one sample: its texels were gathered exactly once.
+            Some(e) if e.samples > 0 => {
+                assert_eq!(
+                    probed.get(&(m as u32)),
+                    Some(&(e.samples as usize)),
+                    "level {m}"
+                );
+            }
+            _ => {}
+        }
+    }
+    // The check's exact taps: each level's sample, once.
+    let taps: f64 = probed
+        .iter()
+        .map(|(&m, &texels)| texels as f64 * measured.plan.exact_level(m).expected_taps)
+        .sum();
+    assert!(
+        (measured.cost.check_taps - taps).abs() <= 1e-9 * taps,
+        "check taps {} against the samples' {taps}",
+        measured.cost.check_taps
+    );
+    assert!(
+        measured.reports.iter().any(|r| r
+            .measured_error
+            .as_ref()
+            .is_some_and(|e| e.samples > 0 && !e.refined_from.is_empty())),
+        "no refined level was measured again on a pyramid source"
+    );
+}

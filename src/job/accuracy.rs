@@ -128,6 +128,9 @@ pub fn bake_measured(
     cost.bake_milliseconds = ms_since(started);
     let budget = CHECK_SHARE * plan.expected_taps();
     let mut history: HashMap<u32, Vec<String>> = HashMap::new();
+    // Each level's sample and its exact values, gathered once: a refined level is measured
+    // again on the same texels, whose exact values do not depend on the source.
+    let mut probed: HashMap<u32, Probed> = HashMap::new();
     let mut check: Vec<u32> = plan
         .levels
         .iter()
@@ -143,9 +146,20 @@ pub fn bake_measured(
             levels: check.len(),
         }));
         let started = Instant::now();
-        let measured = measure_levels(executor, base, &plan, &cube, &check, budget, round)?;
+        let fresh: Vec<u32> = check
+            .iter()
+            .copied()
+            .filter(|m| !probed.contains_key(m))
+            .collect();
+        let measured = measure_levels(executor, base, &plan, &cube, &check, budget, &mut probed)?;
         cost.check_milliseconds += ms_since(started);
-        cost.check_taps += measured.iter().map(|m| m.exact_taps).sum::<f64>();
+        // Exact taps are spent once per level, when it is first sampled.
+        cost.check_taps += check
+            .iter()
+            .zip(&measured)
+            .filter(|(m, _)| fresh.contains(m))
+            .map(|(_, e)| e.exact_taps)
+            .sum::<f64>();
         let mut failing = Vec::new();
         for (m, error) in check.iter().zip(measured) {
             let refined_from = history.get(m).cloned().unwrap_or_default();
@@ -313,7 +327,22 @@ pub fn finer_source(
     }
 }
 
-/// The measured errors of `levels` of `plan` (baked as `cube`), sharing `budget` exact taps.
+/// A level's sample for the check and the exact values at its texels.
+pub struct Probed {
+    /// The texels drawn, and what each draw weighs.
+    pub sample: Sample,
+    /// The exact gather at each of `sample.texels` (RGB).
+    pub exact: Vec<[f32; 3]>,
+}
+
+/// The measured errors of `levels` of `plan` (baked as `cube`), each with the exact taps its
+/// sample cost when it was drawn. A level not in `probed` is
+/// sampled first (the new ones sharing `budget` exact taps) and its exact values gathered, in
+/// one probe of the executor; every level is then estimated on its sample. A level refined
+/// since it was sampled is measured on the same texels: their exact values are its exact
+/// gather's whatever the source, and a sample drawn from the coarser bake's energy still
+/// weighs its draws truly (the estimate stays unbiased; only its spread could grow, and the
+/// bound carries that).
 pub fn measure_levels(
     executor: &dyn Executor,
     base: &CubeLevel,
@@ -321,43 +350,52 @@ pub fn measure_levels(
     cube: &Cubemap,
     levels: &[u32],
     budget: f64,
-    round: usize,
+    probed: &mut HashMap<u32, Probed>,
 ) -> Result<Vec<MeasuredError>> {
-    if levels.is_empty() {
-        return Ok(Vec::new());
-    }
-    let per_level = budget.max(CHECK_FLOOR_TAPS) / levels.len() as f64;
-    let exact: Vec<LevelPlan> = levels.iter().map(|&m| plan.exact_level(m)).collect();
-    // Each level's sample on its own thread: the host work is a full pass over the level.
-    let samples: Vec<Sample> = std::thread::scope(|s| {
-        let drawing: Vec<_> = levels
+    let new: Vec<u32> = levels
+        .iter()
+        .copied()
+        .filter(|m| !probed.contains_key(m))
+        .collect();
+    if !new.is_empty() {
+        let per_level = budget.max(CHECK_FLOOR_TAPS) / new.len() as f64;
+        let exact: Vec<LevelPlan> = new.iter().map(|&m| plan.exact_level(m)).collect();
+        // Each level's sample on its own thread: the host work is a full pass over the level.
+        let samples: Vec<Sample> = std::thread::scope(|s| {
+            let drawing: Vec<_> = new
+                .iter()
+                .zip(&exact)
+                .map(|(&m, lp)| {
+                    let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15;
+                    let level = &cube.levels[m as usize];
+                    s.spawn(move || Sample::draw(level, lp, per_level, seed))
+                })
+                .collect();
+            drawing
+                .into_iter()
+                .map(|h| h.join().expect("sampling thread panicked"))
+                .collect()
+        });
+        let probes: Vec<Probe> = exact
             .iter()
-            .zip(&exact)
-            .map(|(&m, lp)| {
-                let seed = ((m as u64 + 1) * 0x9E37_79B9_7F4A_7C15) ^ round as u64;
-                let level = &cube.levels[m as usize];
-                s.spawn(move || Sample::draw(level, lp, per_level, seed))
+            .zip(&samples)
+            .map(|(lp, s)| Probe {
+                level: lp,
+                texels: &s.texels,
             })
             .collect();
-        drawing
-            .into_iter()
-            .map(|h| h.join().expect("sampling thread panicked"))
-            .collect()
-    });
-    let probes: Vec<Probe> = exact
-        .iter()
-        .zip(&samples)
-        .map(|(lp, s)| Probe {
-            level: lp,
-            texels: &s.texels,
-        })
-        .collect();
-    let values = executor.probe(base, &probes)?;
+        let values = executor.probe(base, &probes)?;
+        for ((m, sample), exact) in new.iter().zip(samples).zip(values) {
+            probed.insert(*m, Probed { sample, exact });
+        }
+    }
     Ok(levels
         .iter()
-        .zip(&exact)
-        .zip(samples.iter().zip(values))
-        .map(|((&m, lp), (s, v))| s.estimate(&cube.levels[m as usize], lp, &v))
+        .map(|&m| {
+            let p = &probed[&m];
+            p.sample
+                .estimate(&cube.levels[m as usize], &plan.exact_level(m), &p.exact)
+        })
         .collect())
 }
 
