@@ -175,6 +175,24 @@ pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
     area_element(x0, y0) - area_element(x0, y1) - area_element(x1, y0) + area_element(x1, y1)
 }
 
+/// [`texel_solid_angle`] of every texel of one N×N face, row-major (the same on every face),
+/// from the (N + 1)² corner terms computed once instead of four per texel: the same values,
+/// bit for bit.
+pub fn face_solid_angles(face_size: u32) -> Vec<f64> {
+    let (n, size) = (face_size as usize, face_size as f64);
+    let corner = |k: usize| 2.0 * k as f64 / size - 1.0;
+    let corners: Vec<f64> = (0..(n + 1) * (n + 1))
+        .map(|i| area_element(corner(i % (n + 1)), corner(i / (n + 1))))
+        .collect();
+    let at = |x: usize, y: usize| corners[y * (n + 1) + x];
+    (0..n * n)
+        .map(|k| {
+            let (x, y) = (k % n, k / n);
+            at(x, y) - at(x, y + 1) - at(x + 1, y) + at(x + 1, y + 1)
+        })
+        .collect()
+}
+
 /// One entry of the normalizer / solid-angle table: unit direction of the texel centre and the
 /// texel's solid angle (CubeMapGen's normalizer cube).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -239,6 +257,18 @@ pub fn angle_to_chord2(theta: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn face_solid_angles_are_each_texels_bit_for_bit() {
+        for n in [1, 2, 3, 7, 64] {
+            let table = face_solid_angles(n);
+            assert_eq!(table.len(), (n * n) as usize);
+            for (k, &w) in table.iter().enumerate() {
+                let (x, y) = (k as u32 % n, k as u32 / n);
+                assert_eq!(w.to_bits(), texel_solid_angle(x, y, n).to_bits(), "{n}² ({x}, {y})");
+            }
+        }
+    }
 
     #[test]
     fn solid_angles_sum_to_4pi() {

@@ -59,9 +59,7 @@ impl CubeLevel {
     /// the sphere, which resampling and the pyramid's reduction keep.
     pub fn energy(&self) -> [f64; 3] {
         let n = self.face_size;
-        let omega: Vec<f64> = (0..n * n)
-            .map(|k| super::cube::texel_solid_angle(k % n, k / n, n))
-            .collect();
+        let omega = super::cube::face_solid_angles(n);
         let mut e = [0.0f64; 3];
         for (i, t) in self.texels.iter().enumerate() {
             let w = omega[i % (n * n) as usize];

@@ -410,7 +410,7 @@ pub struct Sample {
     all: bool,
     /// Expected exact taps of the texels.
     taps: f64,
-    /// Solid angles of one face's texels (`face_solid_angles`), for the estimate.
+    /// Solid angles of one face's texels (`cube::face_solid_angles`), for the estimate.
     omega: Vec<f64>,
 }
 
@@ -423,7 +423,7 @@ impl Sample {
     /// sampled off the fixup band, which the gather alone does not make.
     pub fn draw(level: &CubeLevel, lp: &LevelPlan, budget: f64, seed: u64) -> Sample {
         let n = level.face_size;
-        let omega = face_solid_angles(n);
+        let omega = cube::face_solid_angles(n);
         let nn = (n * n) as usize;
         let total = FACES * nn;
         let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
@@ -622,13 +622,6 @@ fn splitmix(seed: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
-}
-
-/// Solid angles of one face's texels, row-major (the same on every face).
-fn face_solid_angles(n: u32) -> Vec<f64> {
-    (0..n * n)
-        .map(|k| cube::texel_solid_angle(k % n, k / n, n))
-        .collect()
 }
 
 /// Solid-angle mean of a level's RGB sum.

@@ -34,9 +34,7 @@ struct Sums {
 impl Sums {
     fn add_level(&mut self, a: &CubeLevel, e: &CubeLevel) {
         let n = e.face_size;
-        let omega: Vec<f64> = (0..n * n)
-            .map(|k| cube::texel_solid_angle(k % n, k / n, n))
-            .collect();
+        let omega = cube::face_solid_angles(n);
         let mean = e
             .texels
             .iter()

@@ -12,9 +12,7 @@ pub fn reduce(child: &CubeLevel) -> CubeLevel {
     let m = child.face_size;
     debug_assert!(m.is_multiple_of(2), "only even faces halve exactly");
     let n = m / 2;
-    let omega: Vec<f64> = (0..m * m)
-        .map(|k| cube::texel_solid_angle(k % m, k / m, m))
-        .collect();
+    let omega = cube::face_solid_angles(m);
     CubeLevel::from_fn(n, |face, x, y| {
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0;
