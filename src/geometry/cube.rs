@@ -265,7 +265,11 @@ mod tests {
             assert_eq!(table.len(), (n * n) as usize);
             for (k, &w) in table.iter().enumerate() {
                 let (x, y) = (k as u32 % n, k as u32 / n);
-                assert_eq!(w.to_bits(), texel_solid_angle(x, y, n).to_bits(), "{n}² ({x}, {y})");
+                assert_eq!(
+                    w.to_bits(),
+                    texel_solid_angle(x, y, n).to_bits(),
+                    "{n}² ({x}, {y})"
+                );
             }
         }
     }
