@@ -146,20 +146,10 @@ pub fn bake_measured(
             levels: check.len(),
         }));
         let started = Instant::now();
-        let fresh: Vec<u32> = check
-            .iter()
-            .copied()
-            .filter(|m| !probed.contains_key(m))
-            .collect();
-        let measured = measure_levels(executor, base, &plan, &cube, &check, budget, &mut probed)?;
+        let (measured, taps) =
+            measure_levels(executor, base, &plan, &cube, &check, budget, &mut probed)?;
         cost.check_milliseconds += ms_since(started);
-        // Exact taps are spent once per level, when it is first sampled.
-        cost.check_taps += check
-            .iter()
-            .zip(&measured)
-            .filter(|(m, _)| fresh.contains(m))
-            .map(|(_, e)| e.exact_taps)
-            .sum::<f64>();
+        cost.check_taps += taps;
         let mut failing = Vec::new();
         for (m, error) in check.iter().zip(measured) {
             let refined_from = history.get(m).cloned().unwrap_or_default();
@@ -336,7 +326,7 @@ pub struct Probed {
 }
 
 /// The measured errors of `levels` of `plan` (baked as `cube`), each with the exact taps its
-/// sample cost when it was drawn. A level not in `probed` is
+/// sample cost when it was drawn, and the exact taps spent now. A level not in `probed` is
 /// sampled first (the new ones sharing `budget` exact taps) and its exact values gathered, in
 /// one probe of the executor; every level is then estimated on its sample. A level refined
 /// since it was sampled is measured on the same texels: their exact values are its exact
@@ -351,7 +341,7 @@ pub fn measure_levels(
     levels: &[u32],
     budget: f64,
     probed: &mut HashMap<u32, Probed>,
-) -> Result<Vec<MeasuredError>> {
+) -> Result<(Vec<MeasuredError>, f64)> {
     let new: Vec<u32> = levels
         .iter()
         .copied()
@@ -389,14 +379,17 @@ pub fn measure_levels(
             probed.insert(*m, Probed { sample, exact });
         }
     }
-    Ok(levels
+    let errors: Vec<MeasuredError> = levels
         .iter()
         .map(|&m| {
             let p = &probed[&m];
             p.sample
                 .estimate(&cube.levels[m as usize], &plan.exact_level(m), &p.exact)
         })
-        .collect())
+        .collect();
+    // Exact taps are spent once per level, when it is first sampled.
+    let spent = new.iter().map(|m| probed[m].sample.taps).sum();
+    Ok((errors, spent))
 }
 
 /// Texels drawn from a level for the check, and what each draw weighs.
