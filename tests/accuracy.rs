@@ -234,11 +234,12 @@ fn a_sample_finds_a_sun_in_a_dark_level() {
 
 #[test]
 fn refinement_steps_by_the_error_ratio() {
-    // Box → moments at the same pyramid level is expected to cut the error 6×, each pyramid
+    // Box → moments at the same pyramid level is expected to cut the error 18×, each pyramid
     // level finer 4×; after level 1 the base.
     let p = Source::Pyramid;
     assert_eq!(finer_source(p(3), false, true, 0.02, 0.005), (p(3), true));
-    assert_eq!(finer_source(p(3), false, true, 0.05, 0.005), (p(2), true));
+    assert_eq!(finer_source(p(3), false, true, 0.05, 0.005), (p(3), true));
+    assert_eq!(finer_source(p(3), false, true, 0.2, 0.005), (p(2), true));
     assert_eq!(
         finer_source(p(3), false, false, 0.015, 0.005),
         (p(2), false)
@@ -252,8 +253,9 @@ fn refinement_steps_by_the_error_ratio() {
         finer_source(p(1), false, false, 0.006, 0.005),
         (Source::Base, false)
     );
+    assert_eq!(finer_source(p(3), false, true, 1.0, 0.005), (p(1), true));
     assert_eq!(
-        finer_source(p(3), false, true, 1.0, 0.005),
+        finer_source(p(3), false, true, 4.0, 0.005),
         (Source::Base, false)
     );
 }

@@ -285,8 +285,12 @@ pub fn finer_step(source: Source, moments: bool, moments_apply: bool) -> (Source
 
 /// Expected fall of the error from box averages to moments at the same pyramid level: 6–8× on
 /// the lamp-lit bundled maps and about 18× next to a sun (README, "Speed and accuracy"); a
-/// finer pyramid level brings 4× (the error's 1/k²).
-pub const MOMENTS_GAIN: f64 = 6.0;
+/// finer pyramid level brings 4× (the error's 1/k²). The sun's figure: a moments rung that
+/// misses costs another round on the same sample (a rebake of a level at 1.5× the box's
+/// taps), one taken too soon a pyramid level at 4×. Measured at 256² (12 bundled maps and
+/// three sun maps, `--max-error` 0.005 cmft and 0.01 GGX): at 6 the GGX sun maps took 7.1 s and
+/// the cmft ones 3.9 s, at 18 3.6 s and 3.2 s, the bundled batches the same within the noise.
+pub const MOMENTS_GAIN: f64 = 18.0;
 /// Expected fall of the error per pyramid level finer.
 pub const LEVEL_GAIN: f64 = 4.0;
 
