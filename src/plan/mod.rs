@@ -206,9 +206,9 @@ impl Plan {
 
     /// The plan a measured bake starts from (`job::accuracy`): as [`Plan::new`], but with
     /// `--max-error` each level's first source is chosen by the error model divided by
-    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one; GGX:
-    /// [`GGX_FIRST_CHOICE_OPTIMISM`]), since the measurement on the scene moves any level that
-    /// misses the target to a finer source.
+    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one), since the
+    /// measurement on the scene moves any level that misses the target to a finer source. GGX
+    /// levels start on moments, by the moments model divided by [`GGX_FIRST_CHOICE_OPTIMISM`].
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -217,8 +217,12 @@ impl Plan {
                 Schedule::Ggx { .. } => GGX_FIRST_CHOICE_OPTIMISM,
                 _ => FIRST_CHOICE_OPTIMISM,
             };
+            let mut first = settings.clone();
+            if matches!(settings.schedule, Schedule::Ggx { .. }) {
+                first.pyramid_moments = settings.moments_apply();
+            }
             plan.levels = (0..count)
-                .map(|m| level_plan(base_size, settings, m, count, None, optimism))
+                .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .collect();
         }
         Ok(plan)

@@ -49,11 +49,13 @@ pub fn max_pyramid_level(base_size: u32) -> u32 {
 /// bake or less; scenes that need finer sources are moved there by their measured error.
 pub const FIRST_CHOICE_OPTIMISM: f64 = 32.0;
 
-/// [`FIRST_CHOICE_OPTIMISM`] for GGX lobes, one pyramid level where the cosine powers take two
-/// or three. The model's width (the lobe's RMS radius) is set by GGX's θ⁻⁴ tail, which
-/// overstates the core that a coarse source blurs, so the model runs low on GGX's sharpest
-/// gathered level (31° at 256²: from 32², 1.42e-1 measured on the bundled map against 1.04e-1
-/// predicted). Over the twelve bundled maps at 256² (`--preset ggx --max-error 0.01`) the
-/// levels finally baked visited 7.7e9 texels in all at 4, against 1.09e10 at 1 (every sharpest
-/// level from 128²) and 1.11e10 at 32 (misses baked twice, one map's level down to the base).
-pub const GGX_FIRST_CHOICE_OPTIMISM: f64 = 4.0;
+/// [`FIRST_CHOICE_OPTIMISM`] for GGX lobes, whose first choice gathers by moments: none, the
+/// moments model as it stands. The model's width (the lobe's RMS radius) is set by GGX's θ⁻⁴
+/// tail, which overstates the core that a coarse source blurs, so the box model ran low on
+/// GGX's sharpest gathered level (31° at 256²: from 32², 1.42e-1 measured on the bundled map
+/// against 1.04e-1 predicted). Measured at 256², `--preset ggx --max-error 0.01`, on the bundled
+/// map, city and three sun maps: box first at 4 took 0.74–1.41 s with a refinement round on
+/// four of them; moments first at 1 0.83–1.02 s with none (at 4 every map needed a round,
+/// 1.9–2.1 s). On the twelve bundled maps the box first choice visited 7.7e9 texels in all at
+/// 4, 1.09e10 at 1 and 1.11e10 at 32.
+pub const GGX_FIRST_CHOICE_OPTIMISM: f64 = 1.0;
