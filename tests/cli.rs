@@ -295,3 +295,20 @@ fn gloss_scale_and_bias_are_bounded() {
     ]);
     assert!(!rows.is_empty());
 }
+
+#[test]
+fn dry_run_names_the_sources_gathered_by_moments() {
+    // GGX's measured bake starts its gathered levels on pyramid moments; the plan says so per
+    // level, and a box pyramid's levels say nothing more than their pyramid level.
+    let ggx = dry_run_rows(&["--preset", "ggx", "--max-error", "0.01", "--size", "64"]);
+    assert!(ggx.len() > 2, "{ggx:?}");
+    for row in &ggx[1..] {
+        assert!(row[6].starts_with('P') && row[8] == "moments", "{row:?}");
+    }
+    let boxes = dry_run_rows(&["--source", "pyramid", "--size", "64"]);
+    assert!(boxes.iter().any(|r| r[6].starts_with('P')), "{boxes:?}");
+    assert!(
+        boxes.iter().all(|r| !r.contains(&"moments".to_string())),
+        "{boxes:?}"
+    );
+}

@@ -12,7 +12,7 @@ impl Plan {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>12} {:>9} {:>10} {:>10}",
+            "{:>5} {:>6} {:>13} {:>11} {:>11} {:>10} {:>16} {:>9} {:>10} {:>10}",
             "level",
             "size",
             "kernel",
@@ -28,11 +28,12 @@ impl Plan {
             let src = match l.source {
                 Source::Base => "base".to_string(),
                 Source::Level(k) => format!("L{k}"),
+                Source::Pyramid(p) if l.moments => format!("P{p} {}² moments", l.source_size),
                 Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
             let _ = writeln!(
                 s,
-                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>12} {:>9.2} {:>10.0} {:>10.2e}{}",
+                "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>16} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
                 l.face_size,
                 l.kernel.name(),
