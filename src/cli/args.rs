@@ -109,7 +109,7 @@ pub(crate) struct FilterArgs {
     pub(crate) exclude_base: bool,
     /// For --source pyramid and --max-error, cosine-power and GGX kernels: gather each pyramid
     /// texel by its energy moments (its energy at its energy centroid, the lobe widened by its
-    /// spread) instead of as a box average at its centre: 2–6× lower error (about 30× next to a
+    /// spread) instead of as a box average at its centre: 2–6× lower error (18–40× next to a
     /// sun), about 1.5× the time
     #[arg(long)]
     pub(crate) moments: bool,

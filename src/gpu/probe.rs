@@ -200,11 +200,11 @@ impl Gpu {
             bytemuck::cast_slice(texels),
             wgpu::BufferUsages::STORAGE,
         );
-        let slots = count as u64;
-        let values = storage("cubefilter.probe.values", 16 * slots);
+        let texel_count = count as u64;
+        let values = storage("cubefilter.probe.values", 16 * texel_count);
         let accum = (chunks > 1 || src_windows.len() > 1)
-            .then(|| storage("cubefilter.probe.accum", 16 * slots));
-        let counts = storage("cubefilter.probe.counts", 8 * slots);
+            .then(|| storage("cubefilter.probe.accum", 16 * texel_count));
+        let counts = storage("cubefilter.probe.counts", 8 * texel_count);
         let bind_groups = src_windows
             .iter()
             .map(|&src_window| {

@@ -93,10 +93,10 @@ pub struct LevelPlan {
     pub predicted_error: f64,
     /// Gather from the pyramid by its moments: every pyramid texel's energy placed at its
     /// energy centroid, the lobe cosⁿ widened by the energy's spread v about it (n' = n/(1 + nv),
-    /// scaled by n'/n to keep its integral; GGX: k' = k/(1 + 4kv), [`moments_widening`]), the sum
-    /// divided by the lobe's integral. To second
-    /// order this is what the base's texels inside the pyramid texel would give, a bright small
-    /// light included, which the box average moves to the texel centre.
+    /// scaled by n'/n to keep its integral; GGX blurred by v to second order, w + v/2·Δw:
+    /// [`moments_widening`]), the sum divided by the lobe's integral. To second order this is
+    /// what the base's texels inside the pyramid texel would give, a bright small light
+    /// included, which the box average moves to the texel centre.
     pub moments: bool,
     /// ∫ w dΩ over the cone, the normaliser of a moments gather ([`lobe_integral`]): cosⁿ's
     /// 2π(1 − cosⁿ⁺¹θmax)/(n + 1), or GGX's [`ggx_integral`].
@@ -213,14 +213,13 @@ impl Plan {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
             let count = plan.levels.len() as u32;
-            let optimism = match settings.schedule {
-                Schedule::Ggx { .. } => GGX_FIRST_CHOICE_OPTIMISM,
-                _ => FIRST_CHOICE_OPTIMISM,
-            };
             let mut first = settings.clone();
-            if matches!(settings.schedule, Schedule::Ggx { .. }) {
+            let optimism = if matches!(settings.schedule, Schedule::Ggx { .. }) {
                 first.pyramid_moments = settings.moments_apply();
-            }
+                GGX_FIRST_CHOICE_OPTIMISM
+            } else {
+                FIRST_CHOICE_OPTIMISM
+            };
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .collect();
