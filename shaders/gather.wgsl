@@ -46,7 +46,7 @@ struct GatherParams {
     direction_mode: u32,
     // Output texel index where the dst, accum and counts bindings start (their window).
     dst_base: u32,
-    // Source texel index where the src, table and moments bindings start.
+    // Source texel index where the src and moments bindings start.
     src_base: u32,
     // Inside test: |d − c|² ≤ 4 sin²(θmax/2), computed in f64 on the CPU.
     chord2_max: f32,
@@ -107,20 +107,19 @@ const TINY: f32 = 1e-6;
 const UNBOUNDED: f32 = 4.0;
 
 @group(0) @binding(0) var<uniform> params: GatherParams;
-// Normalizer table of the source size: xyz = unit direction (built in f64), w = solid angle.
-@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
 // Source texels weighted by solid angle: rgb·Ω, Ω (or rgb, 1 without solid-angle weighting).
-@group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
+// Their directions are computed where they are walked, not read from the normalizer table.
+@group(0) @binding(1) var<storage, read> src: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> dst: array<vec4<f32>>;
 // Partial sums between chunks: Σ w·rgb·Ω, Σ w·Ω.
-@group(0) @binding(4) var<storage, read_write> accum: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> accum: array<vec4<f32>>;
 // Per output texel: source texels visited and inside its cone, summed over the chunks. Plain
 // stores, one slot per texel: atomics on shared counters serialise the lanes and cost lavapipe
 // more than a short walk itself.
-@group(0) @binding(5) var<storage, read_write> counts: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read_write> counts: array<vec2<u32>>;
 // Moments levels: per source texel xyz = Σ L·Ω·d and w = Σ L·Ω over the base texels it holds
 // (reduce.wgsl); other levels bind something else here and never read it.
-@group(0) @binding(6) var<storage, read> moments: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> moments: array<vec4<f32>>;
 
 // The cone the regions are built from: sin² and cos of its half-angle, or whole faces.
 struct RegionCone {
@@ -433,20 +432,16 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var r3 = zero;
             // Indices into the window's bindings.
             let row_start = (f * n + u32(j)) * n + u32(cols.x) - params.src_base;
-            // Shared walks compute directions instead of loading them: one load less per
-            // tap, and the arithmetic is shared by the texels. Each from its own index (no
-            // drift along the row).
+            // Directions are computed, not loaded: one load less per tap, which costs lavapipe
+            // more than the arithmetic (measured 1.35× faster alone and in wide walks, where
+            // a shared walk also shares the arithmetic). Each from its own index (no drift
+            // along the row).
             let m = face_basis(f);
             let row_origin = m[2] + texel_center(u32(j), n) * m[1] - m[0];
             let step = (2.0 / f32(n)) * m[0];
             for (var i = row_start + skip + first; i < row_start + take; i += stride) {
-                var dir: vec3<f32>;
-                if (count == 1u) {
-                    dir = table[i].xyz;
-                } else {
-                    let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
-                    dir = p * inverseSqrt(dot(p, p));
-                }
+                let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
+                let dir = p * inverseSqrt(dot(p, p));
                 // Moments: the tap is in where its centre is (what the regions guarantee), and
                 // weighs as its energy centroid with its lobe widened.
                 var at = dir;
@@ -681,7 +676,7 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
 
 // The listed output texels of the accuracy check (src/gpu/probe.rs): entry k is the index
 // face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
-@group(0) @binding(7) var<storage, read> probe_texels: array<u32>;
+@group(0) @binding(6) var<storage, read> probe_texels: array<u32>;
 
 // The direction listed texel k is filtered for.
 fn probe_axis(k: u32) -> vec3<f32> {

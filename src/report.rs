@@ -64,6 +64,11 @@ pub struct LevelReport {
     pub texels_inside: u64,
     /// Wall time of the level's passes and its readback, milliseconds.
     pub milliseconds: f64,
+    /// The device's own time for the level's gather, milliseconds, from GPU timestamp queries
+    /// (the passes' start to end, summed over its submissions); `None` on the CPU, for copied
+    /// levels, and where the device has no timestamp queries.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device_milliseconds: Option<f64>,
     /// How the GPU gather walked the level (the name of `gpu::schedule::Schedule`); `None` on the CPU
     /// and for copied levels.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -126,6 +131,7 @@ impl LevelReport {
             texels_visited: counts.visited,
             texels_inside: counts.inside,
             milliseconds,
+            device_milliseconds: None,
             schedule: None,
             seam_before: None,
             seam_after: None,
@@ -151,6 +157,11 @@ fn percent(fraction: Option<f64>) -> String {
     fraction.map_or("-".to_string(), |f| format!("{:.1} %", 100.0 * f))
 }
 
+/// Milliseconds as the table prints them, "-" where there are none.
+fn milliseconds(ms: Option<f64>) -> String {
+    ms.map_or("-".to_string(), |ms| format!("{ms:.1}"))
+}
+
 /// Inside-texels per second, "-" where nothing was gathered.
 fn rate(inside: u64, visited: u64, milliseconds: f64) -> String {
     match visited {
@@ -165,18 +176,23 @@ pub fn level_table(levels: &[LevelReport]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| level | size | half-angle° | walk | output texels | visited | inside | inside/visited | ms | inside/s |"
+        "| level | size | half-angle° | walk | output texels | visited | inside | inside/visited | ms | device ms | inside/s |"
     );
-    let _ = writeln!(s, "|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     let (mut visited, mut inside, mut ms, mut out) = (0u64, 0u64, 0.0f64, 0u64);
+    // Summed where every gathered level has it.
+    let mut device_ms = Some(0.0);
     for l in levels {
         visited += l.texels_visited;
         inside += l.texels_inside;
         ms += l.milliseconds;
         out += l.output_texels;
+        if l.texels_visited > 0 {
+            device_ms = device_ms.zip(l.device_milliseconds).map(|(a, b)| a + b);
+        }
         let _ = writeln!(
             s,
-            "| {} | {} | {:.3} | {} | {} | {:.3e} | {:.3e} | {} | {:.1} | {} |",
+            "| {} | {} | {:.3} | {} | {} | {:.3e} | {:.3e} | {} | {:.1} | {} | {} |",
             l.level,
             l.face_size,
             l.half_angle_deg,
@@ -186,18 +202,20 @@ pub fn level_table(levels: &[LevelReport]) -> String {
             l.texels_inside as f64,
             percent(l.efficiency()),
             l.milliseconds,
+            milliseconds(l.device_milliseconds),
             rate(l.texels_inside, l.texels_visited, l.milliseconds)
         );
     }
     // Over the levels that gathered: a copied level adds nothing to either count.
     let _ = writeln!(
         s,
-        "| all | | | | {} | {:.3e} | {:.3e} | {} | {:.1} | {} |",
+        "| all | | | | {} | {:.3e} | {:.3e} | {} | {:.1} | {} | {} |",
         out,
         visited as f64,
         inside as f64,
         percent(ratio(inside, visited)),
         ms,
+        milliseconds(device_ms.filter(|_| visited > 0)),
         rate(inside, visited, ms)
     );
     s

@@ -6,7 +6,7 @@ mod common;
 use std::path::Path;
 use std::time::Instant;
 
-use common::{cubefilter, hdri, run_ok, scratch};
+use common::{cubefilter, hdri, noise_cube, run_ok, scratch};
 
 /// The report of a bake of `input` at 32² into `dir`, and the bake's wall time seen from
 /// outside the process, milliseconds.
@@ -216,4 +216,45 @@ fn a_library_bake_reports_its_stages() {
     for stage in ["preflight", "decode", "resample", "bake", "encode"] {
         assert!(stage_ms(&timings, stage).is_some(), "no {stage}: {timings}");
     }
+}
+
+/// Each gathered level reports the device's own time for its gather where the device has
+/// timestamp queries (lavapipe, the CI adapter, does): more than nothing, and within the
+/// level's wall time; a copied level has none, and the CPU reference none at all.
+#[test]
+fn gathered_levels_report_their_device_time() {
+    use cubefilter::exec::Executor;
+    use cubefilter::gpu::GpuOptions;
+    use cubefilter::plan::{Plan, Settings};
+    let Some(gpu) = common::gpu() else {
+        return;
+    };
+    if gpu.adapter_info.name.contains("llvmpipe") {
+        assert!(gpu.timestamps(), "lavapipe has timestamp queries");
+    }
+    let base = noise_cube(32, 7);
+    // GGX: level 0 is a copy of the base, the others gather.
+    let plan = Plan::new(32, &Settings::ggx()).unwrap();
+    let (_, reports) = gpu
+        .bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+        .unwrap();
+    for (lp, r) in plan.levels.iter().zip(&reports) {
+        match (lp.copy_source, gpu.timestamps()) {
+            (false, true) => {
+                let device = r
+                    .device_milliseconds
+                    .expect("a gathered level's device time");
+                assert!(
+                    device > 0.0 && device <= r.milliseconds * 1.01 + 0.05,
+                    "level {}: {device} ms on the device, {} ms wall",
+                    r.level,
+                    r.milliseconds
+                );
+            }
+            _ => assert_eq!(r.device_milliseconds, None, "level {}", r.level),
+        }
+    }
+    let cpu = cubefilter::reference::Reference::default();
+    let (_, reports) = cpu.bake(&base, &plan, &mut |_| {}).unwrap();
+    assert!(reports.iter().all(|r| r.device_milliseconds.is_none()));
 }

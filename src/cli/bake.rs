@@ -56,13 +56,16 @@ impl Feedback {
     }
 
     fn level(&self, l: &LevelReport) {
-        let line = format!(
+        let mut line = format!(
             "level {}/{}: {}² done in {:.0} ms",
             l.level + 1,
             self.levels,
             l.face_size,
             l.milliseconds
         );
+        if let Some(device) = l.device_milliseconds {
+            line += &format!(" ({device:.0} ms on the device)");
+        }
         match &self.bar {
             Some(bar) => {
                 bar.set_position((l.level as u64 + 1) * STEPS);

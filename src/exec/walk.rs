@@ -71,6 +71,11 @@ pub trait Passes {
     fn schedule_name(&self, _lp: &LevelPlan) -> Option<&'static str> {
         None
     }
+    /// The device's own time for the gathers since this was last asked, milliseconds, where
+    /// the executor measures it (GPU timestamp queries); `None` elsewhere.
+    fn take_device_milliseconds(&mut self) -> Option<f64> {
+        None
+    }
 }
 
 /// The intermediates a walk keeps.
@@ -174,6 +179,7 @@ pub fn walk<P: Passes>(
         let (texels, level, counts, seam_before) =
             run_level(passes, &mut kept, base, lp, kept_for_later, &mut work)?;
         let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
+        report.device_milliseconds = passes.take_device_milliseconds();
         if !lp.copy_source {
             report.schedule = passes.schedule_name(lp);
         }

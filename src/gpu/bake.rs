@@ -37,7 +37,11 @@ impl Gpu {
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         crate::exec::check_base(base, plan)?;
         self.check_memory(plan)?;
-        let mut passes = GpuPasses { gpu: self, options };
+        let mut passes = GpuPasses {
+            gpu: self,
+            options,
+            device_ms: None,
+        };
         let result = checked(&self.device, "", || walk(&mut passes, base, plan, progress));
         self.check_lost()?;
         result
@@ -57,6 +61,8 @@ impl Gpu {
 struct GpuPasses<'a> {
     gpu: &'a Gpu,
     options: &'a GpuOptions,
+    /// Device time of the gathers since the walk last took it, where the device times them.
+    device_ms: Option<f64>,
 }
 
 impl Passes for GpuPasses<'_> {
@@ -103,8 +109,15 @@ impl Passes for GpuPasses<'_> {
         moments: Option<&wgpu::Buffer>,
         work: &mut dyn FnMut(f64),
     ) -> Result<(wgpu::Buffer, TapCounts)> {
-        self.gpu
-            .gather_level(lp, weighted, moments, self.options, work)
+        let (level, counts, device_ms) =
+            self.gpu
+                .gather_level(lp, weighted, moments, self.options, work)?;
+        self.device_ms = device_ms.map(|ms| ms + self.device_ms.unwrap_or(0.0));
+        Ok((level, counts))
+    }
+
+    fn take_device_milliseconds(&mut self) -> Option<f64> {
+        self.device_ms.take()
     }
 
     fn fixup(&mut self, level: &mut wgpu::Buffer, lp: &LevelPlan) -> Result<()> {

@@ -55,12 +55,14 @@ pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::Ad
                 })?
         }
     };
-    // Pipeline caches where the adapter has them and the disk cache is on (see pipeline_cache).
-    let features = if super::pipeline_cache::directory().is_some() {
-        adapter.features() & wgpu::Features::PIPELINE_CACHE
+    // Pipeline caches where the adapter has them and the disk cache is on (see pipeline_cache),
+    // and timestamp queries where it has them (the levels' device time, see timer).
+    let cache = if super::pipeline_cache::directory().is_some() {
+        wgpu::Features::PIPELINE_CACHE
     } else {
         wgpu::Features::empty()
     };
+    let features = adapter.features() & (cache | wgpu::Features::TIMESTAMP_QUERY);
     let (device, queue) = adapter
         .request_device(&wgpu::DeviceDescriptor {
             label: Some("cubefilter.device"),

@@ -15,6 +15,7 @@ use crate::Result;
 use super::device::{shader_module, storage_entry, uniform_entry, wait_for, PassLayout};
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
+use super::timer::PassTimer;
 use super::window::RowWindow;
 use super::{readback, shaders, Gpu, GpuOptions};
 
@@ -45,7 +46,7 @@ pub struct GatherParams {
     pub direction_mode: u32,
     /// Output texel index where the dst, accum and counts windows start.
     pub dst_base: u32,
-    /// Source texel index where the src, table and moments windows start.
+    /// Source texel index where the src and moments windows start.
     pub src_base: u32,
     /// The inside test's bound |d − c|² ≤ 4 sin²(θmax/2), computed in f64, rounded down.
     pub chord2_max: f32,
@@ -270,12 +271,11 @@ impl GatherPipelines {
             &[
                 uniform_entry(0, true, std::mem::size_of::<GatherParams>()),
                 storage_entry(1, true),
-                storage_entry(2, true),
+                storage_entry(2, false),
                 storage_entry(3, false),
                 storage_entry(4, false),
-                storage_entry(5, false),
+                storage_entry(5, true),
                 storage_entry(6, true),
-                storage_entry(7, true),
             ],
         );
         GatherPipelines {
@@ -366,11 +366,11 @@ pub(super) struct GatherBindings<'a> {
     pub accum: Option<&'a wgpu::Buffer>,
     pub counts: &'a wgpu::Buffer,
     pub moments: Option<&'a wgpu::Buffer>,
-    /// `gather_probe`'s texel list (other entry points bind the table there and never read it).
+    /// `gather_probe`'s texel list (other entry points bind their source there and never read it).
     pub probe_texels: Option<&'a wgpu::Buffer>,
     /// Where dst, accum and counts are bound (`None`: whole, as a probe's values are).
     pub dst_window: Option<RowWindow>,
-    /// Where src, the table and moments are bound.
+    /// Where src and moments are bound.
     pub src_window: RowWindow,
 }
 
@@ -384,7 +384,7 @@ impl Gpu {
         moments: Option<&wgpu::Buffer>,
         options: &GpuOptions,
         work: &mut dyn FnMut(f64),
-    ) -> Result<(wgpu::Buffer, TapCounts)> {
+    ) -> Result<(wgpu::Buffer, TapCounts, Option<f64>)> {
         let n = lp.face_size;
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let cut = GatherWork::new(self, lp, options);
@@ -429,7 +429,7 @@ impl Gpu {
                             dst_window: Some(d),
                             src_window,
                         };
-                        self.gather_bind_group(lp, &bindings, &label("bind_group"))
+                        self.gather_bind_group(&bindings, &label("bind_group"))
                     })
                     .collect()
             })
@@ -441,7 +441,20 @@ impl Gpu {
             moments.is_some(),
         );
         self.note_device_memory();
-        self.dispatch_gather(&cut, &pipeline, &bind_groups, options, &label, work)?;
+        let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
+        self.dispatch_gather(
+            &cut,
+            &pipeline,
+            &bind_groups,
+            options,
+            &label,
+            &mut timer,
+            work,
+        )?;
+        let device_ms = match &timer {
+            Some(t) => t.read(self)?,
+            None => None,
+        };
         let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
         readback::read_into(
             &self.device,
@@ -456,16 +469,14 @@ impl Gpu {
             };
             c
         });
-        Ok((dst, counts))
+        Ok((dst, counts, device_ms))
     }
 
     pub(super) fn gather_bind_group<'a>(
         &self,
-        lp: &LevelPlan,
         b: &GatherBindings<'a>,
         label: &str,
     ) -> wgpu::BindGroup {
-        let table = self.table(lp.source_size);
         let src = |buffer| b.src_window.binding(buffer, 16);
         let dst = |buffer: &'a wgpu::Buffer, texel_bytes| match b.dst_window {
             Some(w) => w.binding(buffer, texel_bytes),
@@ -477,7 +488,6 @@ impl Gpu {
                 offset: 0,
                 size: wgpu::BufferSize::new(std::mem::size_of::<GatherParams>() as u64),
             }),
-            src(&table),
             src(b.src),
             dst(b.dst, 16),
             // A one-chunk level never touches accum; bind dst there to avoid allocating it.
@@ -485,9 +495,10 @@ impl Gpu {
             dst(b.counts, 8),
             // Read by moments levels only; others bind their source there.
             src(b.moments.unwrap_or(b.src)),
+            // Read by probes only; others bind their source there.
             match b.probe_texels {
                 Some(list) => list.as_entire_binding(),
-                None => src(&table),
+                None => src(b.src),
             },
         ];
         super::device::bind_resources(
@@ -499,7 +510,10 @@ impl Gpu {
     }
 
     /// Batches the level's items into submissions of at most the visit budget, each waited
-    /// for (its time feeds the throughput estimate that sizes the next).
+    /// for (its time feeds the throughput estimate that sizes the next); each submission's
+    /// pass is timed by `timer` where there is one.
+    // The level's work and its bindings, and what watches it: options, labels, timer, progress.
+    #[allow(clippy::too_many_arguments)]
     fn dispatch_gather(
         &self,
         work: &GatherWork,
@@ -507,6 +521,7 @@ impl Gpu {
         bind_groups: &[Vec<wgpu::BindGroup>],
         options: &GpuOptions,
         label: &dyn Fn(&str) -> String,
+        timer: &mut Option<PassTimer>,
         progress: &mut dyn FnMut(f64),
     ) -> Result<()> {
         let n = work.level_params.dst_size;
@@ -532,7 +547,7 @@ impl Gpu {
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some(&label("pass")),
-                    timestamp_writes: None,
+                    timestamp_writes: timer.as_mut().and_then(PassTimer::next_pass),
                 });
                 pass.set_pipeline(pipeline);
                 for k in item..batch_end {

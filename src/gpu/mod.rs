@@ -18,6 +18,7 @@ pub mod schedule;
 pub mod sh;
 pub mod shaders;
 pub mod table_pass;
+mod timer;
 pub mod weight;
 pub mod window;
 
@@ -232,6 +233,15 @@ impl Gpu {
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
             device_peak: Default::default(),
         })
+    }
+
+    /// Whether the device has timestamp queries: levels then report their device time
+    /// (`LevelReport::device_milliseconds`). A device from [`Gpu::new`] asks for them where the
+    /// adapter has them; an adopted device has them where its owner asked.
+    pub fn timestamps(&self) -> bool {
+        self.device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
     }
 
     /// Visits one submission may carry: half of what the measured throughput does in the time

@@ -75,8 +75,12 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
         if let Source::Level(_) = lp.source {
             add(Build::Table(lp.source_size));
         }
-        // A pyramid level is checked by exact gathers over the weighted base (job::accuracy).
-        if !lp.copy_source && matches!(lp.source, Source::Pyramid(_)) {
+        // A pyramid level is checked by exact gathers over the weighted base (job::accuracy),
+        // unless the check is off.
+        if plan.settings.check_accuracy
+            && !lp.copy_source
+            && matches!(lp.source, Source::Pyramid(_))
+        {
             let (kernel, walk) = super::probe::variant(&plan.exact_level(lp.level));
             add(Build::Probe(kernel, walk));
             add(Build::Weight);

@@ -219,7 +219,7 @@ impl Gpu {
                     dst_window: None,
                     src_window,
                 };
-                self.gather_bind_group(lp, &bindings, "cubefilter.probe.bind_group")
+                self.gather_bind_group(&bindings, "cubefilter.probe.bind_group")
             })
             .collect();
         let mut buffers = vec![params, list, counts];
