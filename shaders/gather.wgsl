@@ -286,6 +286,14 @@ fn line_span(cone: RegionCone, ct: f32, cw: f32, cn: f32, w: f32) -> vec2<f32> {
     return vec2(-UNBOUNDED, lo);
 }
 
+// Whether the cone with local axis c may reach the face: false only where it cannot (its
+// axis is farther than θ + arccos(1/√3) from the normal). See may_reach_face in
+// src/geometry/region.rs.
+fn may_reach_face(cone: RegionCone, c: vec3<f32>) -> bool {
+    let reach_cos = cone.cos * 0.57735027 - sqrt(cone.sin2) * 0.81649658;
+    return cone.whole || c.z >= reach_cos - 1e-4;
+}
+
 // Range of row coordinates b the cone reaches on a face, for local axis c. See face_rows in
 // src/geometry/region.rs.
 fn face_rows(cone: RegionCone, c: vec3<f32>) -> vec2<f32> {
@@ -397,6 +405,9 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
         let c = walk_axis * face_basis(f);
         var rows = vec2(0, i32(n) - 1);
         if (!cone.whole) {
+            if (!may_reach_face(cone, c)) {
+                continue;
+            }
             let r = face_rows(cone, c);
             if (r.x > r.y) {
                 continue;

@@ -81,6 +81,24 @@ pub fn line_span(ct: f64, cw: f64, cn: f64, w: f64, cone: &RegionCone) -> (f64, 
     }
 }
 
+/// cos and sin of the widest angle between a face's normal and a direction on the face,
+/// arccos(1/√3) (towards a cube corner).
+const CORNER_COS: f64 = 0.577_350_269_189_625_8;
+const CORNER_SIN: f64 = 0.816_496_580_927_726;
+/// Slack of [`may_reach_face`]'s test, far above f32 rounding of its terms (about 1e-7).
+const REACH_MARGIN: f64 = 1e-4;
+
+/// Whether the cone with local axis c (normal component `c.z`) may reach the face: `false`
+/// only where it cannot. Every direction on a face lies within arccos(1/√3) of its normal, so
+/// a cone whose axis is farther than θ + arccos(1/√3) from the normal misses the face. One
+/// comparison, against [`face_rows`]' four edge crossings: a narrow cone's walk skips the
+/// faces it does not touch (up to five of six) at once.
+pub fn may_reach_face(c: DVec3, cone: &RegionCone) -> bool {
+    // θ + arccos(1/√3) < 145° for θ < 90°, where cos still falls as the angle grows.
+    let reach_cos = cone.cos * CORNER_COS - cone.sin2.sqrt() * CORNER_SIN;
+    cone.whole_faces || c.z >= reach_cos - REACH_MARGIN
+}
+
 /// Range of face-plane row coordinates b in [−1, 1] that the cone reaches on one face, for the
 /// local axis c = (cx, cy, cz) (right, down, normal components). Empty when lo > hi.
 pub fn face_rows(c: DVec3, cone: &RegionCone) -> (f64, f64) {
@@ -147,4 +165,54 @@ pub fn texel_range(lo: f64, hi: f64, n: u32) -> (i64, i64) {
         .floor()
         .min(n as f64 - 1.0) as i64;
     (first, last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::cube;
+
+    /// No face that holds a texel centre inside the cone, or that `face_rows` would walk, is
+    /// ever skipped: axes all over the sphere, from a hundredth of a degree to 89.9°.
+    #[test]
+    fn may_reach_face_never_skips_a_face_the_cone_reaches() {
+        let n = 24;
+        let mut skipped = 0;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..3000 {
+            let axis = cube::unit(DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5));
+            let theta = (1e-4f64).max(next().powi(2) * 1.569);
+            let cone = region_cone(theta, n);
+            for (face, basis) in cube::FACE_BASIS.iter().enumerate() {
+                let local = DVec3::new(
+                    axis.dot(basis.right),
+                    axis.dot(basis.down),
+                    axis.dot(basis.forward),
+                );
+                let reaches = may_reach_face(local, &cone);
+                skipped += !reaches as u32;
+                let (v0, v1) = face_rows(local, &cone);
+                assert!(
+                    reaches || v0 > v1,
+                    "axis {axis}, θ {theta}, face {face}: rows {v0}..{v1}"
+                );
+                let inside = (0..n * n).any(|k| {
+                    let d = cube::texel_direction(face, k % n, k / n, n);
+                    d.dot(axis) >= theta.cos()
+                });
+                assert!(
+                    reaches || !inside,
+                    "axis {axis}, θ {theta}, face {face} holds a texel"
+                );
+            }
+        }
+        // And it does skip: most faces of narrow cones.
+        assert!(skipped > 3000 * 2, "{skipped} faces skipped");
+    }
 }

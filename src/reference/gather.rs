@@ -159,6 +159,9 @@ pub fn gather(
         let (row_first, row_last) = if walk == Walk::AllTexels || cone.whole_faces {
             (0, n as i64 - 1)
         } else {
+            if !region::may_reach_face(local, cone) {
+                continue;
+            }
             let (v0, v1) = region::face_rows(local, cone);
             if v0 > v1 {
                 continue;
