@@ -34,6 +34,15 @@ fn sun_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
     cube
 }
 
+/// A bundled map with a disc of 3° and 3e3 composited on: at 64² and 128² a moments first
+/// choice misses 0.005 on some levels next to it, where a 1° sun of 3e4 it keeps within 0.001
+/// on every level at 64² (so that no refinement would run).
+fn disc_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
+    let (mut cube, _) = load_cube(&hdri(name), Some(n));
+    add_sun(&mut cube, dir.normalize(), 3.0, [3e3, 3e3, 3e3]);
+    cube
+}
+
 fn exact_bake(executor: &dyn Executor, base: &CubeLevel, settings: &Settings) -> Cubemap {
     let mut s = settings.clone();
     s.max_error = None;
@@ -290,11 +299,11 @@ fn cubemapgen_small_levels_report_their_unsampled_sphere() {
 
 #[test]
 fn refinements_are_announced_and_recorded() {
-    // A sun at 64² makes the first choice miss on some levels: each is announced with the
-    // source it leaves and the one it goes to, and the report's history says the same.
+    // A resolved disc at 64² makes the first choice miss on some levels: each is announced
+    // with the source it leaves and the one it goes to, and the report's history says the same.
     use cubefilter::job::accuracy::{CheckEvent, MeasuredProgress};
     use cubefilter::report::source_label;
-    let base = sun_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
+    let base = disc_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
     let mut settings = Settings::cmft();
     settings.max_error = Some(0.005);
     settings.levels = Some(5);
@@ -315,7 +324,7 @@ fn refinements_are_announced_and_recorded() {
         MeasuredProgress::Bake(_) => {}
     })
     .unwrap();
-    assert!(!moves.is_empty(), "the sun made no level miss");
+    assert!(!moves.is_empty(), "the disc made no level miss");
     assert_eq!(rounds[0], 0);
     for (m, report) in measured.reports.iter().enumerate() {
         let history = report
@@ -448,7 +457,8 @@ fn a_refined_level_is_measured_again_on_its_first_sample() {
     // A refinement round re-measures a level on the texels of its first sample, whose exact
     // values it already has: each level's exact gathers run once however many rounds it takes,
     // and the check's taps count them once.
-    let base = sun_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
+    // At 128² level 1 moves from P2 moments to P1 moments: a pyramid source measured again.
+    let base = disc_map("forest.exr", 128, DVec3::new(-0.9, 0.15, 0.4));
     let mut settings = Settings::cmft();
     settings.max_error = Some(0.005);
     settings.levels = Some(5);
@@ -457,7 +467,7 @@ fn a_refined_level_is_measured_again_on_its_first_sample() {
         probed: Default::default(),
     };
     let measured = bake_measured(&counting, &base, &settings, &mut |_| {}).unwrap();
-    assert!(measured.cost.rounds >= 1, "the sun made no level miss");
+    assert!(measured.cost.rounds >= 1, "the disc made no level miss");
     let probed = counting.probed.into_inner().unwrap();
     for (m, report) in measured.reports.iter().enumerate() {
         match &report.measured_error {

@@ -205,20 +205,22 @@ impl Plan {
     }
 
     /// The plan a measured bake starts from (`job::accuracy`): as [`Plan::new`], but with
-    /// `--max-error` each level's first source is chosen by the error model divided by
-    /// [`FIRST_CHOICE_OPTIMISM`] (a typical scene, not the worst bundled one), since the
-    /// measurement on the scene moves any level that misses the target to a finer source. GGX
-    /// levels start on moments, by the moments model divided by [`GGX_FIRST_CHOICE_OPTIMISM`].
+    /// `--max-error` each level's first source is chosen by the error model divided by an
+    /// optimism (a typical scene, not the worst bundled one), since the measurement on the scene
+    /// moves any level that misses the target to a finer source. Where moments apply (cosine
+    /// power and GGX, weighted by solid angle) levels start on moments, by the moments model
+    /// over [`MOMENTS_FIRST_CHOICE_OPTIMISM`] (GGX: [`GGX_FIRST_CHOICE_OPTIMISM`]); elsewhere
+    /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`].
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
             let count = plan.levels.len() as u32;
             let mut first = settings.clone();
-            let optimism = if matches!(settings.schedule, Schedule::Ggx { .. }) {
-                first.pyramid_moments = settings.moments_apply();
-                GGX_FIRST_CHOICE_OPTIMISM
-            } else {
-                FIRST_CHOICE_OPTIMISM
+            first.pyramid_moments = settings.moments_apply();
+            let optimism = match (&settings.schedule, first.pyramid_moments) {
+                (Schedule::Ggx { .. }, _) => GGX_FIRST_CHOICE_OPTIMISM,
+                (_, true) => MOMENTS_FIRST_CHOICE_OPTIMISM,
+                (_, false) => FIRST_CHOICE_OPTIMISM,
             };
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))

@@ -49,6 +49,15 @@ pub fn max_pyramid_level(base_size: u32) -> u32 {
 /// bake or less; scenes that need finer sources are moved there by their measured error.
 pub const FIRST_CHOICE_OPTIMISM: f64 = 32.0;
 
+/// [`FIRST_CHOICE_OPTIMISM`] for cosine-power lobes weighted by solid angle, whose first
+/// choice gathers by moments: the moments model over 10. Measured at 256², cmft preset,
+/// `--max-error 0.005`, a batch of the twelve bundled maps, against the box first choice at 32
+/// in the same session: 5.3–6.1 s at 8 and 5.6–5.7 s at 10 and 12, box first 7.3–7.5 s (its
+/// refinements rebake most maps' sharpest levels by moments); at 6 the bundled map's level 0
+/// starts on P1 and the batch took 7.1–8.0 s. 512², bundled map: 2.2–2.7 s at 8 and 12, box
+/// first 2.8–3.1 s.
+pub const MOMENTS_FIRST_CHOICE_OPTIMISM: f64 = 10.0;
+
 /// [`FIRST_CHOICE_OPTIMISM`] for GGX lobes, whose first choice gathers by moments: none, the
 /// moments model as it stands. The model's width (the lobe's RMS radius) is set by GGX's θ⁻⁴
 /// tail, which overstates the core that a coarse source blurs, so the box model ran low on
