@@ -543,74 +543,126 @@ impl Sample {
     }
 }
 
-/// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band).
+/// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
+/// by face through face-sized scratch, twice (the shares' totals, then each texel's mix): at
+/// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
+/// page faults than the arithmetic.
 fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
-    let n = level.face_size;
-    let nn = (n * n) as usize;
-    let inside = |x: u32, y: u32| x >= band && y >= band && x < n - band && y < n - band;
-    let energy: Vec<f64> = level
-        .texels
-        .iter()
-        .map(|t| (t[0].abs() + t[1].abs() + t[2].abs()) as f64)
-        .collect();
-    let (hi, lo) = block_extremes(&energy, n);
-    let mut spread = vec![0.0; level.texels.len()];
-    let mut dense = vec![0.0; level.texels.len()];
-    let mut steep = vec![0.0; level.texels.len()];
-    for face in 0..FACES {
-        for y in 0..n {
-            for x in 0..n {
-                if !inside(x, y) {
-                    continue;
-                }
-                let i = face * nn + (y * n + x) as usize;
-                let w = omega[(y * n + x) as usize];
-                spread[i] = w;
-                dense[i] = w * hi[i];
-                steep[i] = w * (hi[i] - lo[i]);
+    let n = level.face_size as usize;
+    let nn = n * n;
+    let band = band as usize;
+    let mut blocks = BlockExtremes::new(n);
+    // Each texel outside the band of a face: its index within the face and its terms, solid
+    // angle (spread), energy (dense) and steepness (steep), from the face's block extremes.
+    let each_texel = |blocks: &BlockExtremes, f: &mut dyn FnMut(usize, f64, f64, f64)| {
+        for y in band..n - band {
+            for x in band..n - band {
+                let k = y * n + x;
+                let w = omega[k];
+                f(k, w, w * blocks.hi[k], w * (blocks.hi[k] - blocks.lo[k]));
             }
         }
+    };
+    let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
+    let (mut s, mut d, mut g) = (0.0, 0.0, 0.0);
+    for face in 0..FACES {
+        blocks.of_face(face_texels(face));
+        each_texel(&blocks, &mut |_, ws, wd, wg| {
+            s += ws;
+            d += wd;
+            g += wg;
+        });
     }
-    let total = |v: &[f64]| v.iter().sum::<f64>();
-    let (s, d, g) = (total(&spread), total(&dense), total(&steep));
     // Shares of the three densities, those with nothing to follow given to the solid angle.
     let share_d = if d > 0.0 { ENERGY_SHARE } else { 0.0 };
     let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
     let share_s = 1.0 - share_d - share_g;
-    (0..spread.len())
-        .map(|i| {
-            let mut q = share_s * spread[i] / s;
+    let mut q = vec![0.0; FACES * nn];
+    for face in 0..FACES {
+        blocks.of_face(face_texels(face));
+        let out = &mut q[face * nn..(face + 1) * nn];
+        each_texel(&blocks, &mut |k, ws, wd, wg| {
+            out[k] = share_s * ws / s;
             if d > 0.0 {
-                q += share_d * dense[i] / d;
+                out[k] += share_d * wd / d;
             }
             if g > 0.0 {
-                q += share_g * steep[i] / g;
+                out[k] += share_g * wg / g;
             }
-            q
-        })
-        .collect()
+        });
+    }
+    q
 }
 
-/// Largest and smallest of `v` over each texel's 3×3 block within its face (separably: rows,
-/// then columns).
-fn block_extremes(v: &[f64], n: u32) -> (Vec<f64>, Vec<f64>) {
-    let n = n as usize;
-    let pass = |src: &[f64], step: usize, f: fn(f64, f64) -> f64| -> Vec<f64> {
-        let mut out = src.to_vec();
-        for (i, o) in out.iter_mut().enumerate() {
-            let along = if step == 1 { i % n } else { i / n % n };
-            if along > 0 {
-                *o = f(*o, src[i - step]);
-            }
-            if along + 1 < n {
-                *o = f(*o, src[i + step]);
-            }
+/// Largest and smallest energy (RGB sum) over each texel's 3×3 block within one face
+/// (separably: rows, then columns), in scratch reused face after face.
+struct BlockExtremes {
+    n: usize,
+    energy: Vec<f64>,
+    row_hi: Vec<f64>,
+    row_lo: Vec<f64>,
+    hi: Vec<f64>,
+    lo: Vec<f64>,
+}
+
+impl BlockExtremes {
+    fn new(n: usize) -> Self {
+        let v = vec![0.0; n * n];
+        BlockExtremes {
+            n,
+            energy: v.clone(),
+            row_hi: v.clone(),
+            row_lo: v.clone(),
+            hi: v.clone(),
+            lo: v,
         }
-        out
-    };
-    let hi = pass(&pass(v, 1, f64::max), n, f64::max);
-    let lo = pass(&pass(v, 1, f64::min), n, f64::min);
-    (hi, lo)
+    }
+
+    fn of_face(&mut self, texels: &[[f32; 4]]) {
+        let n = self.n;
+        for (e, t) in self.energy.iter_mut().zip(texels) {
+            *e = (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
+        }
+        // Rows (neighbours 1 apart), then columns (n apart).
+        extremes_pass(
+            n,
+            1,
+            &self.energy,
+            &self.energy,
+            &mut self.row_hi,
+            &mut self.row_lo,
+        );
+        extremes_pass(n, n, &self.row_hi, &self.row_lo, &mut self.hi, &mut self.lo);
+    }
+}
+
+/// Along every line of one face (rows where `step` is 1, columns where it is n): each texel's
+/// largest of `src_hi` and smallest of `src_lo` over itself and its two neighbours.
+fn extremes_pass(
+    n: usize,
+    step: usize,
+    src_hi: &[f64],
+    src_lo: &[f64],
+    hi: &mut [f64],
+    lo: &mut [f64],
+) {
+    for line in 0..n {
+        let first = if step == 1 { line * n } else { line };
+        for a in 0..n {
+            let i = first + a * step;
+            let (mut h, mut l) = (src_hi[i], src_lo[i]);
+            if a > 0 {
+                h = h.max(src_hi[i - step]);
+                l = l.min(src_lo[i - step]);
+            }
+            if a + 1 < n {
+                h = h.max(src_hi[i + step]);
+                l = l.min(src_lo[i + step]);
+            }
+            hi[i] = h;
+            lo[i] = l;
+        }
+    }
 }
 
 /// SplitMix64: a seeded, reproducible offset for the systematic sample.
@@ -650,7 +702,13 @@ pub fn unsampled_share(lp: &LevelPlan) -> Option<f64> {
                 let d = cube::texel_direction(face, x, y, fine);
                 let w = cube::texel_solid_angle(x, y, fine);
                 all += w;
-                if !centres.iter().any(|c| cube::chord2(*c, d) <= bound) {
+                // The output texel this fine texel lies in first: its cone nearly always
+                // reaches it, and the scan of every centre is left for the rest.
+                let own =
+                    centres[(face * n as usize + (y / 4) as usize) * n as usize + (x / 4) as usize];
+                let reached = cube::chord2(own, d) <= bound
+                    || centres.iter().any(|c| cube::chord2(*c, d) <= bound);
+                if !reached {
                     out += w;
                 }
             }
