@@ -107,17 +107,18 @@ pub(crate) struct FilterArgs {
     /// Make level 0 a plain copy of the source instead of filtering it (cmft's exclude-base).
     #[arg(long)]
     pub(crate) exclude_base: bool,
-    /// For --source pyramid and --max-error, cosine-power and GGX kernels: gather each pyramid
-    /// texel by its energy moments (its energy at its energy centroid, the lobe widened by its
-    /// spread) instead of as a box average at its centre: 2–6× lower error (18–40× next to a
-    /// sun), about 1.5× the time
+    /// For --source pyramid, cosine-power and GGX kernels: gather each pyramid texel by its
+    /// energy moments (its energy at its energy centroid, the lobe widened by its spread)
+    /// instead of as a box average at its centre: 2–6× lower error (18–40× next to a sun),
+    /// about 1.5× the time. --max-error starts these kernels on moments without it
     #[arg(long)]
     pub(crate) moments: bool,
     /// Hold every level's error (solid-angle-weighted relative L1 against the exact gather) to
     /// at most E, e.g. 0.005, measured on this scene: each level starts on a coarse pyramid
-    /// source, its error is measured by exact gathers at a sample of its texels, and a level
-    /// whose bound misses E is baked again from a finer source (moments, a finer pyramid level,
-    /// the base) until it holds. Also the --irradiance target [default 0.01].
+    /// source (by moments for cosine-power and GGX kernels), its error is measured by exact
+    /// gathers at a sample of its texels, and a level whose bound misses E is baked again from
+    /// a finer source (moments, a finer pyramid level, the base) until it holds. Also the
+    /// --irradiance target [default 0.01].
     #[arg(long, value_name = "E")]
     pub(crate) max_error: Option<f64>,
 }

@@ -8,11 +8,33 @@ use wgpu::util::DeviceExt;
 use crate::geometry::cube;
 use crate::{Error, Result};
 
-/// Picks an adapter and opens a device on it, with the adapter's own limits.
+/// Picks an adapter and opens a device on it, with the adapter's own limits. Without
+/// `WGPU_BACKEND` the primary backends (Vulkan, Metal, DX12) are searched first, and GL only
+/// where they have no adapter for us: bringing up GL's instance (EGL) alone took 30–40 ms
+/// here, beside lavapipe's 40–50 ms for Vulkan.
 pub(crate) async fn open_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    let searches = match wgpu::Backends::from_env() {
+        Some(chosen) => vec![chosen],
+        None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::all()],
+    };
+    let mut missing = None;
+    for backends in searches {
+        match open_device_on(backends).await {
+            Err(e @ Error::NoAdapter(_)) => missing = Some(e),
+            opened => return opened,
+        }
+    }
+    Err(missing.expect("at least one search"))
+}
+
+/// [`open_device`] over `backends` only.
+async fn open_device_on(
+    backends: wgpu::Backends,
+) -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends,
+        ..wgpu::InstanceDescriptor::new_without_display_handle_from_env()
+    });
     let adapters = instance.enumerate_adapters(backends).await;
     let names: Vec<String> = adapters
         .iter()

@@ -3,7 +3,6 @@
 //! to machine code, tens of milliseconds each.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use crate::plan::{Pass, Plan, Source};
 use crate::{Error, Result};
@@ -102,19 +101,21 @@ impl Gpu {
             .map_or(1, |n| n.get())
             .min(builds.len());
         let next = AtomicUsize::new(0);
-        let built = Mutex::new(Vec::new());
+        let warm = Warm::new(self);
         // Error scopes are per thread: each worker catches what its own builds raise (an
-        // uncaught one would go to wgpu's default handler, which panics).
+        // uncaught one would go to wgpu's default handler, which panics). Each pipeline is
+        // warmed as soon as it is built, so that the driver compiles it while the workers
+        // build the next ones.
         let work = || {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             while let Some(b) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
                 if let Some(p) = self.build(*b) {
-                    built.lock().expect("build list poisoned").push(p);
+                    warm.submit(self, &p);
                 }
             }
             pollster::block_on(scope.pop())
         };
-        let mut errors: Vec<wgpu::Error> = std::thread::scope(|s| {
+        let errors: Vec<wgpu::Error> = std::thread::scope(|s| {
             let workers: Vec<_> = (1..threads).map(|_| s.spawn(work)).collect();
             let mut errors: Vec<_> = work().into_iter().collect();
             for w in workers {
@@ -122,16 +123,14 @@ impl Gpu {
             }
             errors
         });
-        let pipelines = built.into_inner().expect("build list poisoned");
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let warmed = self.warm(&pipelines);
-        errors.extend(pollster::block_on(scope.pop()));
         if let Some(e) = errors.first() {
             return Err(Error::Gpu(format!(
                 "building the pipelines failed (a cubefilter bug, please report it): {e}"
             )));
         }
-        warmed?;
+        // Submissions run in order: once an empty one is done, every warming dispatch is.
+        let index = self.queue.submit([]);
+        super::device::wait(&self.device, index)?;
         if let Some(c) = &self.disk_cache {
             c.save();
         }
@@ -163,14 +162,33 @@ impl Gpu {
         }
     }
 
-    /// Dispatches each of `pipelines` once over nothing (all-zero uniforms, for which every
-    /// entry point returns at once), and waits: lavapipe compiles a pipeline to machine code
-    /// at its first dispatch, not when it is created, and this moves that out of the bake.
-    fn warm(&self, pipelines: &[(wgpu::ComputePipeline, bool)]) -> Result<()> {
-        if pipelines.is_empty() {
-            return Ok(());
-        }
-        let d = &self.device;
+    /// weight.wgsl's pipeline, built on first use.
+    pub(super) fn weight_pipeline(&self) -> &wgpu::ComputePipeline {
+        self.weight.get_or_init(|| {
+            self.table_passes
+                .pipeline(&self.device, "weight", shaders::WEIGHT_WGSL)
+        })
+    }
+
+    /// fixup.wgsl's pipelines, built on first use.
+    pub(super) fn fixup_pipelines(&self) -> &fixup::FixupPipelines {
+        self.fixup
+            .get_or_init(|| fixup::FixupPipelines::new(&self.device))
+    }
+}
+
+/// What warming a pipeline binds: zeroed buffers in both layouts. Each pipeline is dispatched
+/// once over nothing (all-zero uniforms, for which every entry point returns at once):
+/// lavapipe compiles a pipeline to machine code at its first dispatch, not when it is
+/// created, and this moves that out of the bake.
+struct Warm {
+    gather_group: wgpu::BindGroup,
+    table_group: wgpu::BindGroup,
+}
+
+impl Warm {
+    fn new(gpu: &Gpu) -> Warm {
+        let d = &gpu.device;
         let buffer = |usage| {
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("cubefilter.warm"),
@@ -183,8 +201,8 @@ impl Gpu {
         // read-only and read-write in one dispatch.
         let uniform = buffer(wgpu::BufferUsages::UNIFORM);
         // As many as the layouts have, so that a binding added to a pass needs nothing here.
-        let gather_layout = &self.gather.layout;
-        let table_layout = &self.table_passes.layout;
+        let gather_layout = &gpu.gather.layout;
+        let table_layout = &gpu.table_passes.layout;
         let storages = gather_layout
             .storage_bindings
             .max(table_layout.storage_bindings);
@@ -212,49 +230,41 @@ impl Gpu {
                 entries: &entries,
             })
         };
-        let gather_group = group(
-            &gather_layout.bind_group,
-            std::mem::size_of::<gather::GatherParams>(),
-            gather_layout.storage_bindings,
-        );
-        let table_group = group(
-            &table_layout.bind_group,
-            std::mem::size_of::<super::weight::WeightParams>(),
-            table_layout.storage_bindings,
-        );
-        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("cubefilter.warm"),
-        });
+        Warm {
+            gather_group: group(
+                &gather_layout.bind_group,
+                std::mem::size_of::<gather::GatherParams>(),
+                gather_layout.storage_bindings,
+            ),
+            table_group: group(
+                &table_layout.bind_group,
+                std::mem::size_of::<super::weight::WeightParams>(),
+                table_layout.storage_bindings,
+            ),
+        }
+    }
+
+    /// Submits one dispatch of `pipeline` (with whether it has the gather's layout), without
+    /// waiting for it.
+    fn submit(&self, gpu: &Gpu, (pipeline, is_gather): &(wgpu::ComputePipeline, bool)) {
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cubefilter.warm"),
+            });
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cubefilter.warm"),
                 timestamp_writes: None,
             });
-            for (pipeline, is_gather) in pipelines {
-                pass.set_pipeline(pipeline);
-                if *is_gather {
-                    pass.set_bind_group(0, &gather_group, &[0]);
-                } else {
-                    pass.set_bind_group(0, &table_group, &[]);
-                }
-                pass.dispatch_workgroups(1, 1, 1);
+            pass.set_pipeline(pipeline);
+            if *is_gather {
+                pass.set_bind_group(0, &self.gather_group, &[0]);
+            } else {
+                pass.set_bind_group(0, &self.table_group, &[]);
             }
+            pass.dispatch_workgroups(1, 1, 1);
         }
-        let index = self.queue.submit([encoder.finish()]);
-        super::device::wait(d, index)
-    }
-
-    /// weight.wgsl's pipeline, built on first use.
-    pub(super) fn weight_pipeline(&self) -> &wgpu::ComputePipeline {
-        self.weight.get_or_init(|| {
-            self.table_passes
-                .pipeline(&self.device, "weight", shaders::WEIGHT_WGSL)
-        })
-    }
-
-    /// fixup.wgsl's pipelines, built on first use.
-    pub(super) fn fixup_pipelines(&self) -> &fixup::FixupPipelines {
-        self.fixup
-            .get_or_init(|| fixup::FixupPipelines::new(&self.device))
+        gpu.queue.submit([encoder.finish()]);
     }
 }

@@ -12,6 +12,7 @@ pub mod irradiance;
 pub mod memory;
 pub mod output;
 pub mod paths;
+pub mod sample;
 pub mod timing;
 pub mod tradeoff;
 

@@ -1,0 +1,305 @@
+//! The accuracy check's sample (`job::accuracy`): texels drawn from a baked level by a density
+//! that mixes their solid angles, their energy and its steepness (systematic sampling, so that
+//! one sun texel cannot escape it), and the level's error against its exact gather estimated
+//! from the exact values there, with a bound.
+
+use crate::geometry::cube::{self, FACES};
+use crate::geometry::cubemap::{average_faces, CubeLevel};
+use crate::plan::LevelPlan;
+use crate::report::MeasuredError;
+
+/// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
+pub const MIN_SAMPLES: usize = 48;
+/// Fewest texels where one exact texel costs more than [`LARGE_WALK_TAPS`] (a cone of 60° or
+/// wider over a base above 1400²): so many exact gathers would cost several times the bake,
+/// and the bound widens only as 1/√n.
+pub const MIN_SAMPLES_LARGE: usize = 16;
+/// Exact taps of one texel from which a level takes [`MIN_SAMPLES_LARGE`].
+pub const LARGE_WALK_TAPS: f64 = 4e6;
+/// Most texels one level is checked at.
+pub const MAX_SAMPLES: usize = 4096;
+
+/// Shares of the sampling density that follow the level's energy (its largest over each 3×3
+/// block: a sun's neighbourhood is always sampled) and its steepness (the energy's range over
+/// each 3×3 block: where a source that misplaces a sun errs most); the rest is spread by solid
+/// angle alone.
+const ENERGY_SHARE: f64 = 0.35;
+/// Standard errors added to the estimate for its bound.
+const BOUND_SIGMAS: f64 = 2.0;
+
+/// Texels drawn from a level for the check, and what each draw weighs.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// The distinct texels to gather exactly (indices face·N² + y·N + x).
+    pub texels: Vec<u32>,
+    /// Per draw: its index into `texels` and Ω/(S·q), its weight in the estimate.
+    draws: Vec<(usize, f64)>,
+    /// Every texel of the level is in `texels`.
+    all: bool,
+    /// Expected exact taps of the texels.
+    pub(crate) taps: f64,
+    /// Solid angles of one face's texels (`cube::face_solid_angles`), for the estimate.
+    omega: Vec<f64>,
+}
+
+impl Sample {
+    /// Draws texels of `level` (baked) to compare with its exact gather `lp`, as many as
+    /// `budget` exact taps allow within [`MIN_SAMPLES`] (or [`MIN_SAMPLES_LARGE`] where one
+    /// costs more than [`LARGE_WALK_TAPS`])..=[`MAX_SAMPLES`]: every texel where
+    /// they are fewer or cheap enough, else a systematic sample from a density mixing the
+    /// texels' solid angles, their energy and its steepness (`density`). Edge-fixup levels are
+    /// sampled off the fixup band, which the gather alone does not make.
+    pub fn draw(level: &CubeLevel, lp: &LevelPlan, budget: f64, seed: u64) -> Sample {
+        let n = level.face_size;
+        let omega = cube::face_solid_angles(n);
+        let nn = (n * n) as usize;
+        let total = FACES * nn;
+        let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
+        let min = if lp.expected_taps > LARGE_WALK_TAPS {
+            MIN_SAMPLES_LARGE
+        } else {
+            MIN_SAMPLES
+        };
+        if total <= want.max(min) {
+            return Sample {
+                texels: (0..total as u32).collect(),
+                draws: (0..total).map(|i| (i, omega[i % nn])).collect(),
+                all: true,
+                taps: total as f64 * lp.expected_taps,
+                omega,
+            };
+        }
+        let count = want.clamp(min, MAX_SAMPLES);
+        let band = if lp.fixup.mode.is_edge_pass() && n > 2 * lp.fixup.width_texels {
+            lp.fixup.width_texels
+        } else {
+            0
+        };
+        let q = density(level, band, &omega);
+        let mut texels = Vec::with_capacity(count);
+        let mut draws = Vec::with_capacity(count);
+        let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
+        let mut cumulative = 0.0;
+        let mut i = 0usize;
+        for _ in 0..count {
+            // The next draw is where the cumulative density passes u (systematic sampling).
+            while i + 1 < total && cumulative + q[i] <= u {
+                cumulative += q[i];
+                i += 1;
+            }
+            // Draws come in texel order, so a texel drawn again is the last one listed.
+            let t = i as u32;
+            if texels.last() != Some(&t) {
+                texels.push(t);
+            }
+            let at = texels.len() - 1;
+            let omega = omega[t as usize % nn];
+            draws.push((at, omega / (count as f64 * q[i])));
+            u += 1.0 / count as f64;
+        }
+        Sample {
+            taps: texels.len() as f64 * lp.expected_taps,
+            texels,
+            draws,
+            all: false,
+            omega,
+        }
+    }
+
+    /// The measured error of `level` (baked; the level drawn from, or another of its size)
+    /// given the exact values of the sample's texels.
+    pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
+        let n = level.face_size;
+        let nn = (n * n) as usize;
+        assert_eq!(
+            self.omega.len(),
+            nn,
+            "a sample estimates a level of its own size"
+        );
+        let omega = &self.omega;
+        let l1 = |t: &[f32; 4]| (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
+        let diff = |t: &[f32; 4], e: &[f32; 3]| {
+            (0..3)
+                .map(|c| (t[c] as f64 - e[c] as f64).abs())
+                .sum::<f64>()
+        };
+        let (estimate, sigma) = if self.all {
+            // Every texel: finish the exact level as the bake finished this one.
+            let mut e = CubeLevel {
+                face_size: n,
+                texels: exact.iter().map(|v| [v[0], v[1], v[2], 1.0]).collect(),
+            };
+            if lp.fixup.mode.is_edge_pass() {
+                crate::reference::fixup::apply(&mut e, &lp.fixup);
+            }
+            if lp.average_faces {
+                average_faces(&mut e);
+            }
+            let (mut num, mut den) = (0.0, 0.0);
+            for (i, (b, x)) in level.texels.iter().zip(&e.texels).enumerate() {
+                let w = omega[i % nn];
+                num += w * diff(b, &[x[0], x[1], x[2]]);
+                den += w * l1(x);
+            }
+            (num / den.max(f64::MIN_POSITIVE), 0.0)
+        } else {
+            let den: f64 = level
+                .texels
+                .iter()
+                .enumerate()
+                .map(|(i, t)| omega[i % nn] * l1(t))
+                .sum();
+            let ys: Vec<f64> = self
+                .draws
+                .iter()
+                .map(|&(at, w)| {
+                    let t = &level.texels[self.texels[at] as usize];
+                    w * self.draws.len() as f64 * diff(t, &exact[at])
+                })
+                .collect();
+            let s = ys.len() as f64;
+            let mean = ys.iter().sum::<f64>() / s;
+            let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (s - 1.0).max(1.0);
+            let den = den.max(f64::MIN_POSITIVE);
+            (mean / den, (var / s).sqrt() / den)
+        };
+        MeasuredError {
+            estimate,
+            bound: estimate + BOUND_SIGMAS * sigma,
+            samples: self.texels.len() as u32,
+            all_texels: self.all,
+            exact_taps: self.taps,
+            refined_from: Vec::new(),
+        }
+    }
+}
+
+/// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
+/// by face through face-sized scratch, twice (the shares' totals, then each texel's mix): at
+/// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
+/// page faults than the arithmetic.
+fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
+    let n = level.face_size as usize;
+    let nn = n * n;
+    let band = band as usize;
+    let mut blocks = BlockExtremes::new(n);
+    // Each texel outside the band of a face: its index within the face and its terms, solid
+    // angle (spread), energy (dense) and steepness (steep), from the face's block extremes.
+    let each_texel = |blocks: &BlockExtremes, f: &mut dyn FnMut(usize, f64, f64, f64)| {
+        for y in band..n - band {
+            for x in band..n - band {
+                let k = y * n + x;
+                let w = omega[k];
+                f(k, w, w * blocks.hi[k], w * (blocks.hi[k] - blocks.lo[k]));
+            }
+        }
+    };
+    let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
+    let (mut s, mut d, mut g) = (0.0, 0.0, 0.0);
+    for face in 0..FACES {
+        blocks.of_face(face_texels(face));
+        each_texel(&blocks, &mut |_, ws, wd, wg| {
+            s += ws;
+            d += wd;
+            g += wg;
+        });
+    }
+    // Shares of the three densities, those with nothing to follow given to the solid angle.
+    let share_d = if d > 0.0 { ENERGY_SHARE } else { 0.0 };
+    let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
+    let share_s = 1.0 - share_d - share_g;
+    let mut q = vec![0.0; FACES * nn];
+    for face in 0..FACES {
+        blocks.of_face(face_texels(face));
+        let out = &mut q[face * nn..(face + 1) * nn];
+        each_texel(&blocks, &mut |k, ws, wd, wg| {
+            out[k] = share_s * ws / s;
+            if d > 0.0 {
+                out[k] += share_d * wd / d;
+            }
+            if g > 0.0 {
+                out[k] += share_g * wg / g;
+            }
+        });
+    }
+    q
+}
+
+/// Largest and smallest energy (RGB sum) over each texel's 3×3 block within one face
+/// (separably: rows, then columns), in scratch reused face after face.
+struct BlockExtremes {
+    n: usize,
+    energy: Vec<f64>,
+    row_hi: Vec<f64>,
+    row_lo: Vec<f64>,
+    hi: Vec<f64>,
+    lo: Vec<f64>,
+}
+
+impl BlockExtremes {
+    fn new(n: usize) -> Self {
+        let v = vec![0.0; n * n];
+        BlockExtremes {
+            n,
+            energy: v.clone(),
+            row_hi: v.clone(),
+            row_lo: v.clone(),
+            hi: v.clone(),
+            lo: v,
+        }
+    }
+
+    fn of_face(&mut self, texels: &[[f32; 4]]) {
+        let n = self.n;
+        for (e, t) in self.energy.iter_mut().zip(texels) {
+            *e = (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
+        }
+        // Rows (neighbours 1 apart), then columns (n apart).
+        extremes_pass(
+            n,
+            1,
+            &self.energy,
+            &self.energy,
+            &mut self.row_hi,
+            &mut self.row_lo,
+        );
+        extremes_pass(n, n, &self.row_hi, &self.row_lo, &mut self.hi, &mut self.lo);
+    }
+}
+
+/// Along every line of one face (rows where `step` is 1, columns where it is n): each texel's
+/// largest of `src_hi` and smallest of `src_lo` over itself and its two neighbours.
+fn extremes_pass(
+    n: usize,
+    step: usize,
+    src_hi: &[f64],
+    src_lo: &[f64],
+    hi: &mut [f64],
+    lo: &mut [f64],
+) {
+    for line in 0..n {
+        let first = if step == 1 { line * n } else { line };
+        for a in 0..n {
+            let i = first + a * step;
+            let (mut h, mut l) = (src_hi[i], src_lo[i]);
+            if a > 0 {
+                h = h.max(src_hi[i - step]);
+                l = l.min(src_lo[i - step]);
+            }
+            if a + 1 < n {
+                h = h.max(src_hi[i + step]);
+                l = l.min(src_lo[i + step]);
+            }
+            hi[i] = h;
+            lo[i] = l;
+        }
+    }
+}
+
+/// SplitMix64: a seeded, reproducible offset for the systematic sample.
+fn splitmix(seed: u64) -> u64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
