@@ -209,9 +209,7 @@ pub fn texel_table(face_size: u32) -> Vec<TexelInfo> {
     let n = face_size;
     let mut table = Vec::with_capacity(FACES * (n * n) as usize);
     // Solid angle depends only on (x, y), not the face: compute one face and reuse it.
-    let omega: Vec<f64> = (0..n * n)
-        .map(|k| texel_solid_angle(k % n, k / n, n))
-        .collect();
+    let omega = face_solid_angles(n);
     for face in 0..FACES {
         for y in 0..n {
             for x in 0..n {

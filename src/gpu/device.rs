@@ -276,11 +276,19 @@ fn buffer_entry(
 /// direction, solid angle): built in f64 and uploaded as f32, since the solid-angle formula
 /// cancels catastrophically in f32.
 pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffer {
-    let data: Vec<[f32; 4]> = cube::texel_table(face_size)
-        .iter()
-        .map(|t| {
-            let d = t.direction;
-            [d[0] as f32, d[1] as f32, d[2] as f32, t.solid_angle as f32]
+    // As `cube::texel_table` in f32, without its f64 copy (12 MiB at 256²).
+    let n = face_size;
+    let omega = cube::face_solid_angles(n);
+    let data: Vec<[f32; 4]> = (0..cube::FACES)
+        .flat_map(|face| (0..n * n).map(move |k| (face, k)))
+        .map(|(face, k)| {
+            let d = cube::texel_direction(face, k % n, k / n, n);
+            [
+                d[0] as f32,
+                d[1] as f32,
+                d[2] as f32,
+                omega[k as usize] as f32,
+            ]
         })
         .collect();
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
