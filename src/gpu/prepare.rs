@@ -268,3 +268,26 @@ impl Warm {
         gpu.queue.submit([encoder.finish()]);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Settings, SourcePolicy};
+
+    /// A pyramid bake builds the check's pipelines only where it measures its error.
+    #[test]
+    fn the_check_pipelines_are_built_only_for_a_checked_bake() {
+        let mut settings = Settings::cmft();
+        settings.source = Some(SourcePolicy::Pyramid);
+        let probes = |s: &Settings| {
+            let plan = Plan::new(64, s).unwrap();
+            builds(&plan, &GpuOptions::default())
+                .iter()
+                .filter(|b| matches!(b, Build::Probe(..)))
+                .count()
+        };
+        assert!(probes(&settings) > 0);
+        settings.check_accuracy = false;
+        assert_eq!(probes(&settings), 0);
+    }
+}
