@@ -43,6 +43,18 @@ fn disc_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
     cube
 }
 
+/// forest.exr with the disc low in the west at `n`², and the cmft preset's first five levels
+/// held to 0.005: a bake that refines some levels.
+fn refining_bake(n: u32) -> (CubeLevel, Settings) {
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    settings.levels = Some(5);
+    (
+        disc_map("forest.exr", n, DVec3::new(-0.9, 0.15, 0.4)),
+        settings,
+    )
+}
+
 fn exact_bake(executor: &dyn Executor, base: &CubeLevel, settings: &Settings) -> Cubemap {
     let mut s = settings.clone();
     s.max_error = None;
@@ -303,10 +315,7 @@ fn refinements_are_announced_and_recorded() {
     // with the source it leaves and the one it goes to, and the report's history says the same.
     use cubefilter::job::accuracy::{CheckEvent, MeasuredProgress};
     use cubefilter::report::source_label;
-    let base = disc_map("forest.exr", 64, DVec3::new(-0.9, 0.15, 0.4));
-    let mut settings = Settings::cmft();
-    settings.max_error = Some(0.005);
-    settings.levels = Some(5);
+    let (base, settings) = refining_bake(64);
     let mut rounds = Vec::new();
     let mut moves: Vec<(u32, String, String)> = Vec::new();
     let measured = bake_measured(&Reference::default(), &base, &settings, &mut |p| match p {
@@ -458,10 +467,7 @@ fn a_refined_level_is_measured_again_on_its_first_sample() {
     // values it already has: each level's exact gathers run once however many rounds it takes,
     // and the check's taps count them once.
     // At 128² level 1 moves from P2 moments to P1 moments: a pyramid source measured again.
-    let base = disc_map("forest.exr", 128, DVec3::new(-0.9, 0.15, 0.4));
-    let mut settings = Settings::cmft();
-    settings.max_error = Some(0.005);
-    settings.levels = Some(5);
+    let (base, settings) = refining_bake(128);
     let counting = CountingProbes {
         inner: Reference::default(),
         probed: Default::default(),
