@@ -45,9 +45,13 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
                         options.schedule,
                     );
                     add(Build::Gather(gather::shader_kernel(lp), s, lp.moments));
+                }
+                // The weight pass reads the source size's table (the gather computes its
+                // directions).
+                Pass::Weight => {
+                    add(Build::Weight);
                     add(Build::Table(lp.source_size));
                 }
-                Pass::Weight => add(Build::Weight),
                 Pass::Reduce(p) => {
                     if p > 0 {
                         add(Build::Reduce(REDUCE));

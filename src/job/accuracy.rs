@@ -401,19 +401,21 @@ pub fn unsampled_share(lp: &LevelPlan) -> Option<f64> {
             cube::output_direction(face, rem % n, rem / n, n, mode)
         })
         .collect();
-    let fine = 4 * n;
+    // Fine texels per output texel along each axis.
+    const FINER: u32 = 4;
+    let fine = FINER * n;
+    let omega = cube::face_solid_angles(fine);
     let bound = lp.chord2_max();
     let (mut out, mut all) = (0.0, 0.0);
     for face in 0..FACES {
         for y in 0..fine {
             for x in 0..fine {
                 let d = cube::texel_direction(face, x, y, fine);
-                let w = cube::texel_solid_angle(x, y, fine);
+                let w = omega[(y * fine + x) as usize];
                 all += w;
                 // The output texel this fine texel lies in first: its cone nearly always
                 // reaches it, and the scan of every centre is left for the rest.
-                let own =
-                    centres[(face * n as usize + (y / 4) as usize) * n as usize + (x / 4) as usize];
+                let own = centres[((face as u32 * n + y / FINER) * n + x / FINER) as usize];
                 let reached = cube::chord2(own, d) <= bound
                     || centres.iter().any(|c| cube::chord2(*c, d) <= bound);
                 if !reached {
