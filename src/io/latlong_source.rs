@@ -217,8 +217,21 @@ impl<'a> TapSource<'a> {
     /// linear in u along each of the two nearest rows on that row's own grid (pixel centres at
     /// u·W_row − ½, wrapping: the seam at u = 0 is continuous on the sphere), then linear in θ
     /// between the rows' knots (clamped: rows stop at the poles).
-    #[inline]
+    #[inline(always)]
     pub(super) fn sample(&self, u: f64, theta: f64) -> [f32; 4] {
+        let rows = self.locate(theta);
+        let top = self.row_at(rows.top, u);
+        if rows.bottom == rows.top {
+            return top;
+        }
+        let bottom = self.row_at(rows.bottom, u);
+        rows.blend(top, bottom)
+    }
+
+    /// The two rows a tap at polar angle `theta` interpolates between, and its weight on the
+    /// lower one (the first part of [`sample`](Self::sample), which depends on θ alone).
+    #[inline(always)]
+    pub(super) fn locate(&self, theta: f64) -> RowPair {
         let knots = &self.knots;
         let last = knots.len() - 1;
         // Knots sit within a tenth of a pixel of the row centres: start there, then settle.
@@ -232,12 +245,40 @@ impl<'a> TapSource<'a> {
         }
         if k == last || theta <= knots[k] {
             // Beyond the first or last knot: that row alone.
-            return sample_row(self.row(k), u);
+            return RowPair {
+                top: k as u32,
+                bottom: k as u32,
+                fy: 0.0,
+            };
         }
-        let fy = ((theta - knots[k]) * self.inv_spacing[k]) as f32;
-        let top = sample_row(self.row(k), u);
-        let bottom = sample_row(self.row(k + 1), u);
-        std::array::from_fn(|c| top[c] + fy * (bottom[c] - top[c]))
+        RowPair {
+            top: k as u32,
+            bottom: k as u32 + 1,
+            fy: ((theta - knots[k]) * self.inv_spacing[k]) as f32,
+        }
+    }
+
+    /// Row `k` interpolated at `u` (the second part of [`sample`](Self::sample)).
+    #[inline(always)]
+    pub(super) fn row_at(&self, k: u32, u: f64) -> [f32; 4] {
+        sample_row(self.row(k as usize), u)
+    }
+}
+
+/// Where a tap falls between the rows of a [`TapSource`]: rows `top` and `bottom` (the same
+/// row beyond the first or last knot), and the lower one's weight.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct RowPair {
+    pub top: u32,
+    pub bottom: u32,
+    pub fy: f32,
+}
+
+impl RowPair {
+    /// The tap's value from its rows' values at its u.
+    #[inline]
+    pub(super) fn blend(self, top: [f32; 4], bottom: [f32; 4]) -> [f32; 4] {
+        std::array::from_fn(|c| top[c] + self.fy * (bottom[c] - top[c]))
     }
 }
 

@@ -7,6 +7,7 @@
 //! Every writer goes through [`stage_file`] (usually as [`write_atomically`]), so a failed
 //! write never leaves a half-written file where a good one is expected.
 
+mod atan;
 mod dds;
 mod exr;
 mod format;

@@ -3,12 +3,13 @@
 //! the map's energy Σ Ω·value survives (DESIGN.md §3).
 
 use std::borrow::Cow;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 use glam::DVec3;
 
+use super::atan::{atan2, atan_unit};
 use super::latlong::{wrap01, LatLongConvention};
-use super::latlong_source::{latlong_halvings, reduce_latlong, TapSource, TAPS_PER_PIXEL};
+use super::latlong_source::{latlong_halvings, reduce_latlong, RowPair, TapSource, TAPS_PER_PIXEL};
 use super::Image;
 use crate::geometry::cube::{face_point, FACES, FACE_BASIS};
 use crate::CubeLevel;
@@ -53,44 +54,94 @@ pub fn latlong_into_cube(image: Image, face_size: u32, convention: LatLongConven
 }
 
 fn resample(image: Cow<'_, Image>, face_size: u32, convention: LatLongConvention) -> CubeLevel {
-    assert!(face_size > 0, "face size must be at least 1");
-    assert!(image.width > 0 && image.height > 0, "empty lat-long map");
-    let n = face_size;
-    let halvings = latlong_halvings(image.width, image.height, n);
-    let mut source = reduce_latlong(image, halvings);
-    let texel = 2.0 / n as f64; // face-plane texel size = its angle at the face centre
-    let taps = (TAPS_PER_PIXEL * texel / (PI / source.height as f64)).ceil();
-    let taps = (taps as u32).clamp(2, MAX_TAPS_PER_AXIS);
-    // Taps are farthest apart (in angle) at the face centre, where the face plane is tangent.
-    let widths = TapSource::prepare(&mut source, texel / taps as f64);
-    let source = TapSource::new(&source, widths);
-    let u_shift = convention.u_shift();
-    let faces: Vec<FaceTaps> = (0..FACES)
-        .map(|face| FaceTaps::new(face, n, taps, u_shift))
-        .collect();
+    let prepared = Prepared::new(image, face_size, convention);
+    integrate(&prepared.faces, &prepared.source(), face_size)
+}
 
-    // Work is handed out in bands of texel rows (all faces' rows in storage order), so every
-    // core stays busy whatever the core count; a band is a contiguous slice of the output.
+/// A map made ready for the taps of a cube of one face size, and those taps.
+struct Prepared<'a> {
+    image: Cow<'a, Image>,
+    /// Pixels in use per row (see [`TapSource::prepare`]).
+    widths: Vec<u32>,
+    faces: Vec<FaceTaps>,
+}
+
+impl<'a> Prepared<'a> {
+    fn new(image: Cow<'a, Image>, face_size: u32, convention: LatLongConvention) -> Self {
+        assert!(face_size > 0, "face size must be at least 1");
+        assert!(image.width > 0 && image.height > 0, "empty lat-long map");
+        let n = face_size;
+        let halvings = latlong_halvings(image.width, image.height, n);
+        let mut image = reduce_latlong(image, halvings);
+        let texel = 2.0 / n as f64; // face-plane texel size = its angle at the face centre
+        let taps = (TAPS_PER_PIXEL * texel / (PI / image.height as f64)).ceil();
+        let taps = (taps as u32).clamp(2, MAX_TAPS_PER_AXIS);
+        // Taps are farthest apart (in angle) at the face centre, where the face plane is tangent.
+        let widths = TapSource::prepare(&mut image, texel / taps as f64);
+        let u_shift = convention.u_shift();
+        let faces = (0..FACES)
+            .map(|face| FaceTaps::new(face, n, taps, u_shift))
+            .collect();
+        Self {
+            image,
+            widths,
+            faces,
+        }
+    }
+
+    fn source(&self) -> TapSource<'_> {
+        TapSource::new(&self.image, self.widths.clone())
+    }
+}
+
+/// Every texel of the cube of face size `n` whose faces' taps are `faces`, on all cores.
+///
+/// Work is handed out by texel row: one item is row y of the four side faces at once (see
+/// [`integrate_side_rows`]), or row y of +Y with its mirror row on −Y; items are taken in
+/// order by whichever core is free, so every core stays busy whatever the core count.
+fn integrate(faces: &[FaceTaps], source: &TapSource, n: u32) -> CubeLevel {
     let row_len = n as usize;
-    let band_rows = 2;
     let mut texels = vec![[0.0f32; 4]; FACES * row_len * row_len];
-    let bands = std::sync::Mutex::new(texels.chunks_mut(band_rows * row_len).enumerate());
-    let band_count = (FACES * row_len).div_ceil(band_rows);
+    let (sides, polar): (Vec<usize>, Vec<usize>) =
+        (0..FACES).partition(|&f| faces[f].columns.is_some());
+    let side_faces: [&FaceTaps; 4] = std::array::from_fn(|k| &faces[sides[k]]);
+    let mut face_rows: Vec<_> = texels
+        .chunks_mut(row_len * row_len)
+        .map(|face| face.chunks_mut(row_len))
+        .collect();
+    let mut items: Vec<Work<'_>> = Vec::with_capacity(2 * row_len);
+    for y in 0..n {
+        let rows = std::array::from_fn(|k| face_rows[sides[k]].next().expect("a row per y"));
+        items.push(Work::Sides(y, rows));
+    }
+    // +Y's row y and −Y's row N − 1 − y hold mirrored taps (see `integrate_row`).
+    let (plus, minus) = (polar[0], polar[1]);
+    let f = (&FACE_BASIS[plus], &FACE_BASIS[minus]);
+    assert!(f.0.right == f.1.right && f.0.down == -f.1.down && f.0.forward == -f.1.forward);
+    let mut minus_rows: Vec<_> = face_rows[minus].by_ref().collect();
+    for (y, row) in face_rows[plus].by_ref().enumerate() {
+        let mirrored = minus_rows.pop().expect("a −Y row per +Y row");
+        items.push(Work::Poles(y as u32, [row, mirrored]));
+    }
     let threads = std::thread::available_parallelism()
         .map_or(1, |p| p.get())
-        .min(band_count);
+        .min(items.len());
+    let items = std::sync::Mutex::new(items.into_iter());
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
                 let mut sums = RowSums::new(row_len, faces[0].axis.coords.len());
-                // The guard is dropped inside `and_then`, so the lock is held only to take a
-                // band. A poisoned lock means another worker panicked; the scope re-raises it.
-                let next_band = || bands.lock().ok().and_then(|mut bands| bands.next());
-                while let Some((band, out)) = next_band() {
-                    for (k, row) in out.chunks_mut(row_len).enumerate() {
-                        let global_row = band * band_rows + k;
-                        let (face, y) = (global_row / row_len, (global_row % row_len) as u32);
-                        faces[face].integrate_row(&source, y, &mut sums, row);
+                // The guard is dropped inside `and_then`, so the lock is held only to take an
+                // item. A poisoned lock means another worker panicked; the scope re-raises it.
+                let next_item = || items.lock().ok().and_then(|mut items| items.next());
+                while let Some(item) = next_item() {
+                    match item {
+                        Work::Sides(y, mut rows) => {
+                            integrate_side_rows(&side_faces, source, y, &mut sums, &mut rows)
+                        }
+                        Work::Poles(y, [row, mirrored]) => {
+                            faces[plus].integrate_row(source, y, &mut sums, row, Some(mirrored))
+                        }
                     }
                 }
             });
@@ -106,20 +157,26 @@ fn resample(image: Cow<'_, Image>, face_size: u32, convention: LatLongConvention
 /// row at hand its weight, u and θ.
 struct RowSums {
     value: Vec<[f64; 4]>,
+    /// The mirrored row's Σ w·value (see [`FaceTaps::integrate_row`]).
+    mirror: Vec<[f64; 4]>,
     weight: Vec<f64>,
     tap_weight: Vec<f32>,
     tap_u: Vec<f64>,
     tap_theta: Vec<f64>,
+    /// The rows and weight of each tap of one tap column of a texel row (side faces).
+    column: Vec<(RowPair, f32)>,
 }
 
 impl RowSums {
     fn new(n: usize, taps: usize) -> Self {
         Self {
             value: vec![[0.0; 4]; n],
+            mirror: vec![[0.0; 4]; n],
             weight: vec![0.0; n],
             tap_weight: vec![0.0; taps],
             tap_u: vec![0.0; taps],
             tap_theta: vec![0.0; taps],
+            column: Vec::with_capacity(MAX_TAPS_PER_AXIS as usize),
         }
     }
 }
@@ -218,33 +275,62 @@ impl FaceTaps {
     /// tap row across the whole face, first each tap's weight and position (a loop without
     /// lookups, which the compiler vectorises on the side faces), then the lookups, in order,
     /// so that consecutive taps read neighbouring pixels.
-    fn integrate_row(&self, source: &TapSource, y: u32, sums: &mut RowSums, out: &mut [[f32; 4]]) {
+    ///
+    /// With `mirror` (on +Y only), also row N − 1 − y of −Y: its taps are those of this row
+    /// mirrored through the equator, ( a, −1, −b) for ( a, 1, b), at the same weights and u and
+    /// at θ' = π − θ, so the one computation of each tap serves both faces.
+    fn integrate_row(
+        &self,
+        source: &TapSource,
+        y: u32,
+        sums: &mut RowSums,
+        out: &mut [[f32; 4]],
+        mirror: Option<&mut [[f32; 4]]>,
+    ) {
         sums.value.fill([0.0; 4]);
+        sums.mirror.fill([0.0; 4]);
         sums.weight.fill(0.0);
         for j in self.axis.texel(y as usize) {
             let b = self.axis.coords[j];
             self.tap_row(b, sums);
-            let texels = sums.value.iter_mut().zip(sums.weight.iter_mut());
-            for (x, (value_sum, weight_sum)) in texels.enumerate() {
+            let texels = sums
+                .value
+                .iter_mut()
+                .zip(sums.mirror.iter_mut())
+                .zip(sums.weight.iter_mut());
+            for (x, ((value_sum, mirror_sum), weight_sum)) in texels.enumerate() {
                 // A texel's taps of one tap row (at most 16) are summed in f32, 4-wide, and
                 // then added to the f64 sums: rounding stays below 1e-6 of the texel's value.
-                let (mut values, mut weights) = ([0.0f32; 4], 0.0f32);
+                let (mut values, mut mirrored, mut weights) = ([0.0f32; 4], [0.0f32; 4], 0.0f32);
                 for i in self.axis.texel(x) {
-                    let weight = sums.tap_weight[i];
-                    let value = source.sample(sums.tap_u[i], sums.tap_theta[i]);
+                    let (weight, u, theta) = (sums.tap_weight[i], sums.tap_u[i], sums.tap_theta[i]);
+                    let value = source.sample(u, theta);
                     for c in 0..4 {
                         values[c] += weight * value[c];
+                    }
+                    if mirror.is_some() {
+                        let value = source.sample(u, PI - theta);
+                        for c in 0..4 {
+                            mirrored[c] += weight * value[c];
+                        }
                     }
                     weights += weight;
                 }
                 for c in 0..4 {
                     value_sum[c] += values[c] as f64;
+                    mirror_sum[c] += mirrored[c] as f64;
                 }
                 *weight_sum += weights as f64;
             }
         }
+        let mean = |value: &[f64; 4], weight: &f64| value.map(|v| (v / weight) as f32);
         for ((texel, value), weight) in out.iter_mut().zip(&sums.value).zip(&sums.weight) {
-            *texel = value.map(|v| (v / weight) as f32);
+            *texel = mean(value, weight);
+        }
+        if let Some(mirror) = mirror {
+            for ((texel, value), weight) in mirror.iter_mut().zip(&sums.mirror).zip(&sums.weight) {
+                *texel = mean(value, weight);
+            }
         }
     }
 
@@ -272,10 +358,111 @@ impl FaceTaps {
                     *weight = (1.0 / (r2 * r2.sqrt())) as f32;
                     let DVec3 { x, y, z } = face_point(self.face, a, b);
                     *u = self.shifted(0.5 + atan2(z, x) / (2.0 * PI));
-                    *theta = atan2(x.hypot(z), y);
+                    // x, z ∈ [−1, 1]: no overflow for hypot to guard against.
+                    *theta = atan2((x * x + z * z).sqrt(), y);
                 }
             }
         }
+    }
+}
+
+/// One item of the resampling's work: row y of the four side faces (in the order of their
+/// face indices), or row y of +Y with row N − 1 − y of −Y.
+enum Work<'a> {
+    Sides(u32, [&'a mut [[f32; 4]]; 4]),
+    Poles(u32, [&'a mut [[f32; 4]]; 2]),
+}
+
+/// Texel row `y` of the four side faces at once, into `rows`: the same taps as
+/// [`FaceTaps::integrate_row`] (the same weights, positions and lookups, summed in another
+/// order), in far less work. On ±X and ±Z a tap's weight and θ depend on its tap column's a
+/// and its tap row's b alone, the same on all four faces, and its u on the column alone; so a
+/// tap column's weights and rows are found once for four faces, and down a tap column (one u)
+/// a source row is interpolated in u once for all the taps that read it, not once per tap.
+fn integrate_side_rows(
+    faces: &[&FaceTaps; 4],
+    source: &TapSource,
+    y: u32,
+    sums: &mut RowSums,
+    rows: &mut [&mut [[f32; 4]]; 4],
+) {
+    let axis = &faces[0].axis;
+    let columns: [&[Column]; 4] =
+        std::array::from_fn(|f| faces[f].columns.as_deref().expect("a side face"));
+    let tap_rows = &axis.coords[axis.texel(y as usize)];
+    for x in 0..rows[0].len() {
+        let (mut values, mut weight) = ([[0.0f64; 4]; 4], 0.0f64);
+        for i in axis.texel(x) {
+            // This tap column's taps in the texel: weights and rows, shared by the four faces.
+            let column = &columns[0][i];
+            sums.column.clear();
+            let mut column_weight = 0.0f32;
+            for &b in tap_rows {
+                let r2 = column.r2 + b * b;
+                let w = (1.0 / (r2 * r2.sqrt())) as f32;
+                let theta = FRAC_PI_2 + atan_unit(b * column.inv_horizontal);
+                sums.column.push((source.locate(theta), w));
+                column_weight += w;
+            }
+            weight += column_weight as f64;
+            for (f, value) in values.iter_mut().enumerate() {
+                let u = columns[f][i].u;
+                let mut cache = RowCache::default();
+                let mut sum = [0.0f32; 4];
+                for &(pair, w) in &sums.column {
+                    let top = cache.get(pair.top, || source.row_at(pair.top, u));
+                    let v = if pair.bottom == pair.top {
+                        top
+                    } else {
+                        pair.blend(
+                            top,
+                            cache.get(pair.bottom, || source.row_at(pair.bottom, u)),
+                        )
+                    };
+                    for c in 0..4 {
+                        sum[c] += w * v[c];
+                    }
+                }
+                for c in 0..4 {
+                    value[c] += sum[c] as f64;
+                }
+            }
+        }
+        for (row, value) in rows.iter_mut().zip(&values) {
+            row[x] = value.map(|v| (v / weight) as f32);
+        }
+    }
+}
+
+/// The last two source rows interpolated at one u, by row index: down a tap column the rows
+/// only move on, so each is interpolated once.
+struct RowCache {
+    rows: [(u32, [f32; 4]); 2],
+    /// The slot used last (the other is replaced on a miss).
+    last: usize,
+}
+
+impl Default for RowCache {
+    fn default() -> Self {
+        Self {
+            rows: [(u32::MAX, [0.0; 4]); 2],
+            last: 0,
+        }
+    }
+}
+
+impl RowCache {
+    #[inline]
+    fn get(&mut self, k: u32, value: impl FnOnce() -> [f32; 4]) -> [f32; 4] {
+        for slot in 0..2 {
+            if self.rows[slot].0 == k {
+                self.last = slot;
+                return self.rows[slot].1;
+            }
+        }
+        self.last = 1 - self.last;
+        self.rows[self.last] = (k, value());
+        self.rows[self.last].1
     }
 }
 
@@ -287,72 +474,6 @@ struct Column {
     r2: f64,
     /// 1 / |xz|, the inverse distance from the Y axis in the face plane.
     inv_horizontal: f64,
-}
-
-/// atan(t) to within an ulp or two, without a libm call (the calls were most of a tap's cost):
-/// Cephes' `atan`, reduced to |x| ≤ 0.66 and a rational approximation there.
-#[inline]
-fn atan(t: f64) -> f64 {
-    let x = t.abs();
-    // tan(3π/8) = 2.414…: beyond, atan x = π/2 − atan(1/x); above 0.66, π/4 + atan((x−1)/(x+1)).
-    let (offset, x) = if x > 2.414_213_562_373_095 {
-        (FRAC_PI_2, -1.0 / x)
-    } else if x > 0.66 {
-        (FRAC_PI_4, (x - 1.0) / (x + 1.0))
-    } else {
-        (0.0, x)
-    };
-    (offset + atan_reduced(x)).copysign(t)
-}
-
-/// Cephes' rational approximation of atan x for |x| ≤ 0.66.
-#[inline]
-fn atan_reduced(x: f64) -> f64 {
-    const P: [f64; 5] = [
-        -8.750_608_600_031_904e-1,
-        -1.615_753_718_733_365e1,
-        -7.500_855_792_314_705e1,
-        -1.228_866_684_490_136e2,
-        -6.485_021_904_942_025e1,
-    ];
-    const Q: [f64; 5] = [
-        2.485_846_490_142_306e1,
-        1.650_270_098_316_988e2,
-        4.328_810_604_912_903e2,
-        4.853_903_996_359_137e2,
-        1.945_506_571_482_614e2,
-    ];
-    let z = x * x;
-    let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
-    let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-    x + x * z * p / q
-}
-
-/// [`atan`] for |t| ≤ 1, without branches (the side faces' θ), so that a loop of them vectorises.
-#[inline]
-fn atan_unit(t: f64) -> f64 {
-    let x = t.abs();
-    let big = x > 0.66;
-    let reduced = if big { (x - 1.0) / (x + 1.0) } else { x };
-    let offset = if big { FRAC_PI_4 } else { 0.0 };
-    (offset + atan_reduced(reduced)).copysign(t)
-}
-
-/// atan2(y, x) from [`atan`], for finite arguments (atan2(0, 0) = 0).
-#[inline]
-fn atan2(y: f64, x: f64) -> f64 {
-    let (ax, ay) = (x.abs(), y.abs());
-    let r = if ax >= ay {
-        if ax == 0.0 {
-            0.0
-        } else {
-            atan(ay / ax)
-        }
-    } else {
-        FRAC_PI_2 - atan(ax / ay)
-    };
-    let r = if x < 0.0 { PI - r } else { r };
-    r.copysign(y)
 }
 
 #[cfg(test)]
@@ -497,20 +618,6 @@ mod tests {
         );
     }
 
-    #[test]
-    fn fast_atan_matches_libm() {
-        let mut worst = 0.0f64;
-        for k in -2000..=2000 {
-            let t = k as f64 / 400.0;
-            worst = worst.max((atan(t) - t.atan()).abs());
-            for (y, x) in [(t, 1.0), (1.0, t), (t, -1.0), (-1.0, t), (-t, -0.3)] {
-                worst = worst.max((atan2(y, x) - y.atan2(x)).abs());
-            }
-        }
-        assert!(worst < 1e-15, "{worst}");
-        assert_eq!(atan2(0.0, 0.0), 0.0);
-    }
-
     /// Maps much finer than the cube (halved to twice the cube's resolution, then 9–18 taps
     /// per texel axis at a face centre, fewer off it): a one-pixel sun in a 2048×1024 map, 10
     /// to 80 source pixels per texel axis, still lands once, to about 1 %.
@@ -526,6 +633,51 @@ mod tests {
             (1024, 777),
         ];
         assert_sun_energy_kept(2048, 1024, &positions, &[8, 16, 24, 64]);
+    }
+
+    /// The shared walks (four side faces at once, ±Y as mirrored pairs) give what every face's
+    /// own taps give, row by row, up to the order of their f32 partial sums: on maps with HDR
+    /// spikes and zeros, with and without halving and reduced polar rows, odd sizes included.
+    #[test]
+    fn shared_walks_match_each_face_walked_alone() {
+        let mut state = 99u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for (w, h, sizes) in [
+            (64, 32, &[1u32, 2, 5, 16, 33][..]),
+            (256, 128, &[3, 7, 24][..]),
+        ] {
+            let mut image = Image::new(w, h);
+            for p in image.pixels.iter_mut() {
+                let spike = if next() < 0.01 { 1e4 } else { 1.0 };
+                *p = [next() * spike, next(), (next() - 0.2).max(0.0), 1.0];
+            }
+            for &n in sizes {
+                let prepared = Prepared::new(Cow::Borrowed(&image), n, LatLongConvention::U0PosX);
+                let source = prepared.source();
+                let shared = integrate(&prepared.faces, &source, n);
+                let mut sums = RowSums::new(n as usize, prepared.faces[0].axis.coords.len());
+                let rows = shared.texels.chunks(n as usize).enumerate();
+                for (g, row) in rows {
+                    let (face, y) = (g / n as usize, (g % n as usize) as u32);
+                    let mut alone = vec![[0.0f32; 4]; n as usize];
+                    prepared.faces[face].integrate_row(&source, y, &mut sums, &mut alone, None);
+                    for (a, b) in row.iter().zip(&alone) {
+                        for c in 0..4 {
+                            let tolerance = 2e-6 * b[c].abs().max(1e-3);
+                            assert!(
+                                (a[c] - b[c]).abs() <= tolerance,
+                                "{w}×{h} → {n}², face {face} row {y}: {a:?} vs {b:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]
