@@ -236,17 +236,28 @@ pub enum ProbeWalk {
     Texel = 1,
 }
 
+/// A level's gather with fewer expected inside-cone taps than this runs its narrow cosine-power
+/// lobe on the 10-term series, not on the 4- or 6-term one: a pipeline costs lavapipe 40–60 ms
+/// of CPU to build (each run: its shader cache keeps only the machine code), while the shorter
+/// series save at most a few percent of a gather this small (5e7 taps: about 0.1 s here). A
+/// pyramid bake then builds two gather pipelines instead of four; gathers from the base keep
+/// their own.
+const SMALL_GATHER_TAPS: f64 = 5e7;
+
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
-/// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl).
+/// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl),
+/// small gathers sharing the 10-term variant ([`SMALL_GATHER_TAPS`]).
 pub fn shader_kernel(lp: &LevelPlan) -> u32 {
     let x_max = 1.0 - lp.half_angle_rad.cos();
+    let texels = 6.0 * (lp.face_size as f64).powi(2);
+    let large = lp.expected_taps * texels >= SMALL_GATHER_TAPS;
     match lp.kernel {
         Kernel::Disc => KERNEL_DISC,
         Kernel::Cone => KERNEL_CONE,
         Kernel::Cosine => KERNEL_COSINE,
         Kernel::Gaussian => KERNEL_GAUSSIAN,
-        Kernel::CosinePower if x_max < 0.02 => KERNEL_POWER_4,
-        Kernel::CosinePower if x_max < 0.0625 => KERNEL_POWER_6,
+        Kernel::CosinePower if large && x_max < 0.02 => KERNEL_POWER_4,
+        Kernel::CosinePower if large && x_max < 0.0625 => KERNEL_POWER_6,
         Kernel::CosinePower if x_max < 0.25 => KERNEL_POWER_10,
         Kernel::CosinePower => KERNEL_POWER,
         Kernel::Ggx => KERNEL_GGX,

@@ -278,6 +278,35 @@ mod tests {
     use super::*;
     use crate::plan::{Settings, SourcePolicy};
 
+    /// The gather kernels a plan's builds use.
+    fn gather_kernels(settings: &Settings) -> Vec<u32> {
+        let plan = Plan::new(256, settings).unwrap();
+        builds(&plan, &GpuOptions::default())
+            .iter()
+            .filter_map(|b| match b {
+                Build::Gather(kernel, ..) => Some(*kernel),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// A 256² pyramid bake's narrow cosine-power lobes (every gather small) share the 10-term
+    /// series, so fewer pipelines are built; the exact bake's large level 0 keeps the 4-term one.
+    #[test]
+    fn small_gathers_share_one_series_variant() {
+        use super::gather::{KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6};
+        let mut settings = Settings::cmft();
+        settings.source = Some(SourcePolicy::Pyramid);
+        settings.check_accuracy = false;
+        let pyramid = gather_kernels(&settings);
+        assert!(pyramid.contains(&KERNEL_POWER_10), "{pyramid:?}");
+        assert!(!pyramid.contains(&KERNEL_POWER_4) && !pyramid.contains(&KERNEL_POWER_6));
+        settings.source = Some(SourcePolicy::Exact);
+        settings.check_accuracy = true;
+        let exact = gather_kernels(&settings);
+        assert!(exact.contains(&KERNEL_POWER_4), "{exact:?}");
+    }
+
     /// A pyramid bake builds the check's pipelines only where it measures its error.
     #[test]
     fn the_check_pipelines_are_built_only_for_a_checked_bake() {
