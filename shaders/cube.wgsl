@@ -70,6 +70,12 @@ fn remapped_coordinate(i: u32, n: u32, mode: u32) -> f32 {
 // (0 none, 1 stretch, 2 warp; FixupMode::direction_mode in src/plan/settings.rs). Mirrors
 // cube::output_direction in src/geometry/cube.rs.
 fn output_direction(face: u32, x: u32, y: u32, n: u32, mode: u32) -> vec3<f32> {
+    return normalize(output_point(face, x, y, n, mode));
+}
+
+// `output_direction` before normalising: the point on the face plane (forward + a·right +
+// b·down), whose components are ±1 and the texel's face-plane coordinates.
+fn output_point(face: u32, x: u32, y: u32, n: u32, mode: u32) -> vec3<f32> {
     let m = face_basis(face);
-    return normalize(m[2] + remapped_coordinate(x, n, mode) * m[0] + remapped_coordinate(y, n, mode) * m[1]);
+    return m[2] + remapped_coordinate(x, n, mode) * m[0] + remapped_coordinate(y, n, mode) * m[1];
 }

@@ -34,6 +34,7 @@ struct GatherParams {
     row_count: u32,
     // Bit 1: walk every texel (the brute-force check). Bit 2: first chunk. Bit 3: last chunk.
     // Bit 4: the source is bound in windows, and this item's may not hold every tap.
+    // Bit 5: the cone is a few texels wide: the precise inside test (FLAG_PRECISE_RIM).
     flags: u32,
     // Face of the tile's first output texels: the dispatch's z counts from it.
     face_first: u32,
@@ -77,6 +78,9 @@ const FLAG_ALL_TEXELS: u32 = 2u;
 const FLAG_FIRST_CHUNK: u32 = 4u;
 const FLAG_LAST_CHUNK: u32 = 8u;
 const FLAG_WINDOWED: u32 = 16u;
+// Bit 5: a cone a few source texels wide, whose rim passes within f32 rounding of texel
+// centres: the inside test takes its chord from face points (`precise_chord2`).
+const FLAG_PRECISE_RIM: u32 = 32u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
 // x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
@@ -378,19 +382,38 @@ fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32
     }
 }
 
+// |d − c|² for the directions d = p/|p| and c = q/|q| of face-plane points p and q (a source
+// texel's and an output texel's), to f32 accuracy relative to itself. The plain difference of
+// the f32 unit vectors errs by ~1e-7 absolute, which is 4e-4 of a one-texel chord at 4096², as
+// much as next-to-edge neighbours lie off that cone's rim (about 1/N relative): f32 and f64
+// then decide them differently. Here p − q is exact (±1s and texel coordinates, dyadic for
+// power-of-two sizes) and d − c = (p − q)/|p| + q·(1/|p| − 1/|q|), with
+// 1/|p| − 1/|q| = (q − p)·(q + p) / (|p|·|q|·(|p| + |q|)): no cancellation anywhere.
+// The f64 reference needs no such care (src/reference/gather.rs).
+fn precise_chord2(p: vec3<f32>, q: vec3<f32>) -> f32 {
+    let pq = p - q;
+    let ip = inverseSqrt(dot(p, p));
+    let iq = inverseSqrt(dot(q, q));
+    let inverse_difference = dot(-pq, q + p) * ip * iq / (1.0 / ip + 1.0 / iq);
+    let c = pq * ip + q * inverse_difference;
+    return dot(c, c);
+}
+
 // Walks this chunk's rows of the regions of `cone` around `walk_axis`, summing the taps of
 // `count` (1, 2 or 4) output texels from the same loads. `count` is a constant at each call
 // site, so the unused texels compile away.
 //
 // `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
 // lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES). `visited` counts the whole walk either way.
-// Only the source window's global rows [src_row_first, src_row_end) are walked.
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, count: u32, first: u32, stride: u32) -> Walked {
+// Only the source window's global rows [src_row_first, src_row_end) are walked. `point0` is
+// axes[0]'s face-plane point, for the precise inside test of one texel's walk (FLAG_PRECISE_RIM).
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32) -> Walked {
     let rows_in = vec2(params.src_row_first, params.src_row_end);
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
     let kc = kernel_constants();
+    let precise_rim = (params.flags & FLAG_PRECISE_RIM) != 0u;
     let zero = Taps(vec4(0.0), 0u);
     var out = Walked(zero, zero, zero, zero, 0u);
     let axis0 = axes[0];
@@ -465,7 +488,10 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                 if (count == 1u) {
                     // Alone, loading the value only inside the cone is faster on lavapipe.
                     let d = dir - axis0;
-                    let c2 = dot(d, d);
+                    var c2 = dot(d, d);
+                    if (precise_rim) {
+                        c2 = precise_chord2(p, point0);
+                    }
                     if (c2 <= kc.chord2_max) {
                         let e = at - axis0;
                         r0.sum += src[i] * kernel_weight(dot(e, e), kc, scale);
@@ -580,8 +606,9 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
         return;
     }
-    let axis = output_direction(face, x, y, n_dst, params.direction_mode);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
+    let point = output_point(face, x, y, n_dst, params.direction_mode);
+    let axis = normalize(point);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -596,7 +623,7 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, 4u, 0u, 1u);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
     for (var k = 0u; k < 4u; k++) {
         finish_block_texel(b, k, taps[k], walked.visited);
@@ -651,8 +678,8 @@ var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 // The sum of one output texel's walk shared by the WIDE_LANES lanes of a workgroup: lane k takes
 // texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
 // memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
-fn wide_walk(axis: vec3<f32>, lane: u32) -> Walked {
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, lane, WIDE_LANES);
+fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES);
     wide_sum[lane] = walked.t0.sum;
     wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
@@ -678,8 +705,9 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
     if (x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
         return;
     }
-    let axis = output_direction(face, x, y, n_dst, params.direction_mode);
-    let walked = wide_walk(axis, lane);
+    let point = output_point(face, x, y, n_dst, params.direction_mode);
+    let axis = normalize(point);
+    let walked = wide_walk(axis, point, lane);
     if (lane == 0u) {
         finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
     }
@@ -689,13 +717,13 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
 // face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
 @group(0) @binding(6) var<storage, read> probe_texels: array<u32>;
 
-// The direction listed texel k is filtered for.
-fn probe_axis(k: u32) -> vec3<f32> {
+// The face-plane point of the direction listed texel k is filtered for (`output_point`).
+fn probe_point(k: u32) -> vec3<f32> {
     let n_dst = params.dst_size;
     let texel = probe_texels[k];
     let face = texel / (n_dst * n_dst);
     let rem = texel % (n_dst * n_dst);
-    return output_direction(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
+    return output_point(face, rem % n_dst, rem / n_dst, n_dst, params.direction_mode);
 }
 
 // One listed texel per invocation, texels [row_offset, row_offset + row_count) of the list, each
@@ -711,8 +739,9 @@ fn probe_own_walk(i: u32) {
         return;
     }
     let k = i + params.row_offset;
-    let axis = probe_axis(k);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), 1u, 0u, 1u);
+    let point = probe_point(k);
+    let axis = normalize(point);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u);
     finish(k, axis, walked.t0, walked.visited);
 }
 
@@ -725,8 +754,9 @@ fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
         return;
     }
     let k = wid.x + params.row_offset;
-    let axis = probe_axis(k);
-    let walked = wide_walk(axis, lane);
+    let point = probe_point(k);
+    let axis = normalize(point);
+    let walked = wide_walk(axis, point, lane);
     if (lane == 0u) {
         finish(k, axis, walked.t0, walked.visited);
     }
@@ -747,7 +777,7 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, 4u, lane, WIDE_LANES);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES);
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;

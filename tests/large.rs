@@ -1,7 +1,7 @@
 //! Numerics at the top of the size range (issue 14): at 2048² (and, `#[ignore]`d for time, at
 //! 4096²) a sunlit map's levels are gathered on the GPU at sampled texels and compared with the
-//! f64 reference there. (At 4096² the one-texel cone misses 1e-5: see
-//! `the_narrowest_cone_baked_at_4096_is_within_the_f32_rim_resolution`.) At these sizes every level and the base exceed lavapipe's 128 MiB
+//! f64 reference there, the one-texel cone also at every texel of each face's first two rows
+//! (see `the_narrowest_cone_baked_at_4096_matches_f64`). At these sizes every level and the base exceed lavapipe's 128 MiB
 //! binding, so the gathers read the source through windows (src/gpu/window.rs), and a wide
 //! cone sums up to 5·10⁷ taps in f32: the test bounds that accumulation error (DESIGN.md §4).
 //! Odd sizes run on a device limited to 1 MiB bindings, through which 1023² is windowed.
@@ -95,11 +95,6 @@ fn every_level_matches_f64(g: &Gpu, n: u32, settings: &Settings, per_level: u32)
 /// The narrowest cone (CubeMapGen's level 0, one texel) baked whole on `g` at face size `n`,
 /// against f64 at sampled texels: the gather's output windows too.
 fn narrowest_bake_matches_f64(g: &Gpu, n: u32) {
-    narrowest_bake_within(g, n, TOLERANCE);
-}
-
-/// [`narrowest_bake_matches_f64`] within `tolerance`.
-fn narrowest_bake_within(g: &Gpu, n: u32, tolerance: f64) {
     let (base, sun) = sunlit(n);
     let mut s = Settings::cubemapgen();
     s.levels = Some(1);
@@ -111,7 +106,12 @@ fn narrowest_bake_within(g: &Gpu, n: u32, tolerance: f64) {
         .unwrap()
         .0;
     let lp = plan.exact_level(0);
-    let texels = sample(&lp, 4096, sun);
+    let mut texels = sample(&lp, 4096, sun);
+    // And every texel of each face's first two rows: next to the edges a one-texel cone's rim
+    // passes closest to neighbouring texel centres (about 1/N relative).
+    texels.extend((0..6).flat_map(|f| f * n * n..f * n * n + 2 * n));
+    texels.sort_unstable();
+    texels.dedup();
     let reference = Reference::default()
         .probe(
             &base,
@@ -130,7 +130,7 @@ fn narrowest_bake_within(g: &Gpu, n: u32, tolerance: f64) {
         .collect();
     let e = worst(&baked, &reference[0]);
     eprintln!("{n}²: baked level 0: worst relative difference {e:.2e}");
-    assert!(e <= tolerance, "{n}²: {e:.2e} > {tolerance:e}");
+    assert!(e <= TOLERANCE, "{n}²: {e:.2e} > {TOLERANCE:e}");
 }
 
 #[test]
@@ -152,19 +152,17 @@ fn every_ggx_level_at_4096_matches_f64_on_sampled_texels() {
     every_level_matches_f64(g, 4096, &Settings::ggx(), 4);
 }
 
-/// Not within [`TOLERANCE`]: CubeMapGen's one-texel cone has the radius atan(1/N), and next to
-/// a face's edges the angle between neighbouring texel centres falls towards 1/N, so those
-/// neighbours sit on the rim to within far less than what f32 unit directions resolve of so
-/// narrow a cone's squared chord (about 4e-4 relative at 4096²): f32 and f64 decide them
-/// differently. Measured on a whole 4096² bake of a smooth map: 0.14 % of texels over 1e-5,
-/// concentrated next to the edges (1318 of 4096 in face 0's first row, 36 in its twentieth), off
-/// by a neighbour's weight (2.95e-4 on this sample; 1.3e-7 at 2048², where none was sampled).
-/// This bounds what the f32 inside test gives there today.
+/// CubeMapGen's one-texel cone has the radius atan(1/N), and next to a face's edges the angle
+/// between neighbouring texel centres falls towards 1/N, so those neighbours sit off the rim by
+/// about 1/N relative: less, at 4096², than f32 unit directions resolve of so narrow a cone's
+/// squared chord (about 4e-4). With the chord taken from face points (FLAG_PRECISE_RIM) f32
+/// decides them as f64 does; before, 0.14 % of a whole 4096² bake's texels were over 1e-5 (by a
+/// neighbour's weight, 2.95e-4 on this sample; 5.9e-4 on the 2048² test's edge rows).
 #[test]
 #[ignore = "4096² takes minutes on lavapipe: run with --ignored"]
-fn the_narrowest_cone_baked_at_4096_is_within_the_f32_rim_resolution() {
+fn the_narrowest_cone_baked_at_4096_matches_f64() {
     let Some(g) = gpu() else { return };
-    narrowest_bake_within(g, 4096, 1e-3);
+    narrowest_bake_matches_f64(g, 4096);
 }
 
 /// A device of its own whose bindings hold at most 1 MiB, so that an odd 1023² is windowed.

@@ -2,7 +2,7 @@
 //! No GPU needed.
 
 use cubefilter::gpu::fixup::FixupParams;
-use cubefilter::gpu::gather::{GatherParams, KERNEL_IDS};
+use cubefilter::gpu::gather::{GatherParams, FLAG_IDS, KERNEL_IDS};
 use cubefilter::gpu::reduce::ReduceParams;
 use cubefilter::gpu::sh::ShParams;
 use cubefilter::gpu::shaders;
@@ -196,9 +196,9 @@ fn workgroup_sizes_match_wgsl() {
 }
 
 #[test]
-fn kernel_ids_match_wgsl() {
+fn kernel_ids_and_flags_match_wgsl() {
     let m = module("gather");
-    for (name, id) in KERNEL_IDS {
+    for (name, id) in KERNEL_IDS.into_iter().chain(FLAG_IDS) {
         let (_, c) = m
             .constants
             .iter()

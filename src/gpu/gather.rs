@@ -32,7 +32,8 @@ pub struct GatherParams {
     pub row_offset: u32,
     /// Output rows this tile covers.
     pub row_count: u32,
-    /// [`FLAG_ALL_TEXELS`], [`FLAG_FIRST_CHUNK`], [`FLAG_LAST_CHUNK`], [`FLAG_WINDOWED`].
+    /// [`FLAG_ALL_TEXELS`], [`FLAG_FIRST_CHUNK`], [`FLAG_LAST_CHUNK`], [`FLAG_WINDOWED`],
+    /// [`FLAG_PRECISE_RIM`].
     pub flags: u32,
     /// Face of the tile's first output texels (the dispatch's z counts from it).
     pub face_first: u32,
@@ -84,6 +85,22 @@ pub const FLAG_FIRST_CHUNK: u32 = 4;
 pub const FLAG_LAST_CHUNK: u32 = 8;
 /// `flags` bit: the source is bound in windows, so one item may not hold every tap of a walk.
 pub const FLAG_WINDOWED: u32 = 16;
+/// `flags` bit: a cone at most [`PRECISE_RIM_TEXELS`] source texels in radius, whose one-texel
+/// walks take the inside test's chord from face points (`precise_chord2` in gather.wgsl): at
+/// such radii texel centres next to a face's edges lie off the rim by about 1/N relative, which
+/// f32 unit directions no longer resolve at 4096².
+pub const FLAG_PRECISE_RIM: u32 = 32;
+/// The `flags` bits by their WGSL names (tests/shaders.rs checks them against gather.wgsl).
+pub const FLAG_IDS: [(&str, u32); 5] = [
+    ("FLAG_ALL_TEXELS", FLAG_ALL_TEXELS),
+    ("FLAG_FIRST_CHUNK", FLAG_FIRST_CHUNK),
+    ("FLAG_LAST_CHUNK", FLAG_LAST_CHUNK),
+    ("FLAG_WINDOWED", FLAG_WINDOWED),
+    ("FLAG_PRECISE_RIM", FLAG_PRECISE_RIM),
+];
+
+/// Radius (in source texels at a face centre) up to which a cone takes [`FLAG_PRECISE_RIM`].
+const PRECISE_RIM_TEXELS: f64 = 4.0;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
@@ -103,6 +120,11 @@ impl GatherParams {
         let mut flags = 0;
         if all_texels {
             flags |= FLAG_ALL_TEXELS;
+        }
+        // The chord over a face-centre texel's angle, 2/N.
+        let radius_texels = lp.chord2_max().sqrt() * lp.source_size as f64 / 2.0;
+        if radius_texels <= PRECISE_RIM_TEXELS {
+            flags |= FLAG_PRECISE_RIM;
         }
         GatherParams {
             src_size: lp.source_size,
