@@ -41,8 +41,8 @@ fn own_index(t: vec3<u32>, n: u32, base: u32) -> u32 {
 }
 
 @group(0) @binding(0) var<uniform> params: ReduceParams;
-// Normalizer table of the child size: w = solid angle.
-@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
+// Solid-angle table of the child size (exact, computed in f64 on the CPU).
+@group(0) @binding(1) var<storage, read> table: array<f32>;
 @group(0) @binding(2) var<storage, read> child: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> parent: array<vec4<f32>>;
 
@@ -57,7 +57,7 @@ fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     var omega = 0.0;
     for (var k = 0u; k < 4u; k++) {
         let i = child_index(t, k);
-        let w = table[i].w;
+        let w = table[i];
         sum += w * child[i].xyz;
         omega += w;
     }
@@ -77,10 +77,9 @@ fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = own_index(p, n, params.child_base);
-    let t = table[i];
     let v = child[i];
-    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * t.w;
-    parent[own_index(p, n, params.parent_base)] = vec4(e * t.xyz, e);
+    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * table[i];
+    parent[own_index(p, n, params.parent_base)] = vec4(e * texel_direction(p.x, p.z, p.y, n), e);
 }
 
 // A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::reduce_moments).

@@ -14,6 +14,11 @@ struct ShParams {
     groups_x: u32,
     // The first texel projected; texels [first, texel_count) of the bound window are.
     first: u32,
+    // The level's texel index at the bound window's start, and its face size.
+    base: u32,
+    face_size: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 const SH_MAX: u32 = 25u;
@@ -21,8 +26,9 @@ const SH_THREADS: u32 = 64u;
 const SH_TEXELS_PER_THREAD: u32 = 16u;
 
 @group(0) @binding(0) var<uniform> params: ShParams;
-// xyz = unit direction, w = solid angle (built in f64 on the CPU, uploaded as f32).
-@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
+// Each texel's solid angle (exact, computed in f64 on the CPU, uploaded as f32); directions are
+// computed from the texel's index.
+@group(0) @binding(1) var<storage, read> table: array<f32>;
 // K_l0 for m = 0, √2·K_l|m| otherwise, indexed l² + l + m (sh::basis_factors, f64 → f32).
 @group(0) @binding(2) var<storage, read> factors: array<f32>;
 @group(0) @binding(3) var<storage, read> src: array<vec4<f32>>;
@@ -46,9 +52,11 @@ fn sh_project(
     for (var t = 0u; t < SH_TEXELS_PER_THREAD; t++) {
         let i = base + t * SH_THREADS + lid;
         if (i < params.texel_count) {
-            let info = table[i];
-            let d = info.xyz;
-            let lw = src[i].xyz * info.w;
+            let n = params.face_size;
+            let g = i + params.base;
+            let k = g % (n * n);
+            let d = texel_direction(g / (n * n), k % n, k / n, n);
+            let lw = src[i].xyz * table[i];
             // (x + iy)^m = sin^m θ·e^{imφ}; q = P_l^m(z) / sin^m θ by the upward recurrence.
             var re = 1.0;
             var im = 0.0;

@@ -1,5 +1,5 @@
-// Multiplies a source level by its texels' solid angles from the normalizer / solid-angle
-// table, once per source level, so that each gather tap is a single load (rgb·Ω, Ω).
+// Multiplies a source level by its texels' solid angles from the solid-angle table, once per
+// source level, so that each gather tap is a single load (rgb·Ω, Ω).
 // Mirrored by src/reference/weight.rs.
 
 // Keep in sync with WeightParams in src/gpu/weight.rs.
@@ -17,9 +17,9 @@ struct WeightParams {
 }
 
 @group(0) @binding(0) var<uniform> params: WeightParams;
-// xyz = unit direction, w = solid angle (built in f64 on the CPU).
+// Each texel's solid angle (exact, computed in f64 on the CPU).
 // The table, src and dst are bound over the same window of the level.
-@group(0) @binding(1) var<storage, read> table: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> table: array<f32>;
 @group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
 
@@ -30,6 +30,6 @@ fn weight(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (i >= params.end) {
         return;
     }
-    let omega = select(1.0, table[i].w, params.solid_angle != 0u);
+    let omega = select(1.0, table[i], params.solid_angle != 0u);
     dst[i] = vec4(src[i].xyz * omega, omega);
 }

@@ -39,10 +39,14 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
 #[test]
 fn pyramid_and_chain_memory_is_counted() {
     let level = |n: u64| 16 * 6 * n * n;
-    // cmft exact at 64: base, weighted base + table, and 4 × the 64² output (output, partial
-    // sums, readback copy, and the per-texel tap counts with their readback copy).
+    // cmft exact at 64: base, weighted base + solid-angle table (an f32 per texel, a quarter
+    // of a level), and 4 × the 64² output (output, partial sums, readback copy, and the
+    // per-texel tap counts with their readback copy).
     let exact = MemoryPlan::new(&Plan::new(64, &Settings::cmft()).unwrap());
-    assert_eq!(exact.peak_bytes, level(64) + 2 * level(64) + 4 * level(64));
+    assert_eq!(
+        exact.peak_bytes,
+        level(64) + level(64) + level(64) / 4 + 4 * level(64)
+    );
     // The same with a pyramid: its reduced levels and their weighted copies and tables come in.
     let mut s = Settings::cmft();
     s.source = Some(SourcePolicy::Pyramid);

@@ -146,7 +146,17 @@ fn reduce_params_layout_matches_wgsl() {
 #[test]
 fn sh_params_layout_matches_wgsl() {
     let (wgsl, size) = wgsl_layout("sh", "ShParams");
-    let rust = rust_offsets!(ShParams, texel_count, order, groups_x, first);
+    let rust = rust_offsets!(
+        ShParams,
+        texel_count,
+        order,
+        groups_x,
+        first,
+        base,
+        face_size,
+        _pad0,
+        _pad1
+    );
     assert_eq!(wgsl, rust);
     assert_eq!(size as usize, std::mem::size_of::<ShParams>());
 }

@@ -1,5 +1,5 @@
 //! Device set-up and the plumbing every pass shares: adapter choice, error scopes, waiting,
-//! bind-group helpers and the normalizer / solid-angle table upload.
+//! bind-group helpers and the solid-angle table upload.
 
 use std::time::Duration;
 
@@ -272,25 +272,21 @@ fn buffer_entry(
     }
 }
 
-/// The normalizer / solid-angle table of an N×N cube as a storage buffer of vec4 (unit
-/// direction, solid angle): built in f64 and uploaded as f32, since the solid-angle formula
-/// cancels catastrophically in f32.
+/// The solid-angle table of an N×N cube as a storage buffer of f32, one per texel: built in
+/// f64 and uploaded as f32, since the solid-angle formula cancels catastrophically in f32.
 pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffer {
-    // As `cube::texel_table` in f32, without its f64 copy (12 MiB at 256²).
-    let n = face_size;
-    let omega = cube::face_solid_angles(n);
-    let data: Vec<[f32; 4]> = (0..cube::FACES)
-        .flat_map(|face| (0..n * n).map(move |k| (face, k)))
-        .map(|(face, k)| {
-            let d = cube::texel_direction(face, k % n, k / n, n);
-            [
-                d[0] as f32,
-                d[1] as f32,
-                d[2] as f32,
-                omega[k as usize] as f32,
-            ]
-        })
+    // Each texel's solid angle, exact in f64 (`cube::face_solid_angles`, the same on every face)
+    // and stored as f32, in the level's own texel order so that it is bound over the level's
+    // windows. The passes compute directions where they need them: with them the table was
+    // four times the size (400 MiB at 2048², about 1.5 s to build and upload on this machine).
+    let omega: Vec<f32> = cube::face_solid_angles(face_size)
+        .into_iter()
+        .map(|w| w as f32)
         .collect();
+    let mut data = Vec::with_capacity(cube::FACES * omega.len());
+    for _ in 0..cube::FACES {
+        data.extend_from_slice(&omega);
+    }
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some(&format!("cubefilter.table.{face_size}")),
         contents: bytemuck::cast_slice(&data),

@@ -8,7 +8,7 @@ use crate::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryPlan {
     /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
-    /// solid-angle-weighted sources, normalizer tables, kept chain levels, and the largest
+    /// solid-angle-weighted sources, solid-angle tables, kept chain levels, and the largest
     /// level's output, partial sums, readback copy and tap counts.
     pub peak_bytes: u64,
     /// The largest single buffer (a full-resolution level).
@@ -43,8 +43,12 @@ impl MemoryPlan {
         let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
         sources.sort_unstable();
         sources.dedup();
-        // A weighted copy and a normalizer table per source size.
-        let weighted_and_tables: u64 = sources.iter().map(|&n| 2 * level_bytes(n)).sum();
+        // A weighted copy and a solid-angle table (an f32 per texel, a quarter of a level) per
+        // source size.
+        let weighted_and_tables: u64 = sources
+            .iter()
+            .map(|&n| level_bytes(n) + level_bytes(n) / 4)
+            .sum();
         let chain: u64 = plan
             .levels
             .iter()

@@ -319,7 +319,7 @@ impl Gpu {
         }
     }
 
-    /// The normalizer / solid-angle table of an N×N cube on the device, cached per size.
+    /// The solid-angle table of an N×N cube on the device (`device::table_buffer`), cached per size.
     fn table(&self, face_size: u32) -> Arc<wgpu::Buffer> {
         let mut tables = self.tables.lock().expect("table cache poisoned");
         tables

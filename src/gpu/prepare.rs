@@ -1,4 +1,4 @@
-//! What a plan needs built before its bake (pipelines, normalizer tables), and nothing else,
+//! What a plan needs built before its bake (pipelines, solid-angle tables), and nothing else,
 //! built side by side on the machine's cores: a driver such as lavapipe compiles every pipeline
 //! to machine code, tens of milliseconds each.
 
@@ -20,7 +20,7 @@ enum Build {
     /// Entry point of reduce.wgsl.
     Reduce(usize),
     Fixup,
-    /// The normalizer table of a face size.
+    /// The solid-angle table of a face size.
     Table(u32),
     /// An accuracy-check pipeline: shader kernel id, wide.
     Probe(u32, super::gather::ProbeWalk),
@@ -96,7 +96,7 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
 
 impl Gpu {
     /// Builds what `plan` will use and is not built yet: the pipelines of its passes (only
-    /// those) and its normalizer tables, on up to as many threads as there are cores. A bake
+    /// those) and its solid-angle tables, on up to as many threads as there are cores. A bake
     /// builds what it lacks itself, on first use; calling this first (the CLI does, while the
     /// input loads) takes that time out of the bake, and a benchmark times only the bake.
     pub fn prepare(&self, plan: &Plan, options: &GpuOptions) -> Result<()> {

@@ -28,6 +28,14 @@ pub struct ShParams {
     pub groups_x: u32,
     /// The first texel projected, counted from the bound window's start.
     pub first: u32,
+    /// The level's texel index at the bound window's start.
+    pub base: u32,
+    /// Face size of the level (texel directions are computed from indices).
+    pub face_size: u32,
+    /// Padding to a 16-byte multiple.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Invocations per workgroup of sh.wgsl's entry point.
@@ -86,7 +94,7 @@ impl ShPipelines {
     }
 
     /// Radiance coefficients L_lm (RGB, index l² + l + m, the convention of `crate::geometry::sh`) of
-    /// `level`, with `table` the device's normalizer table of its size.
+    /// `level`, with `table` the device's solid-angle table of its size.
     pub(crate) fn project(
         &self,
         device: &wgpu::Device,
@@ -138,6 +146,10 @@ impl ShPipelines {
                 order,
                 groups_x,
                 first: first - w.base,
+                base: w.base,
+                face_size: w.face_size,
+                _pad0: 0,
+                _pad1: 0,
             };
             let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("cubefilter.sh.params"),
@@ -154,7 +166,7 @@ impl ShPipelines {
             });
             let resources = [
                 params.as_entire_binding(),
-                w.binding(table, 16),
+                w.binding(table, super::table_pass::TABLE_TEXEL_BYTES),
                 self.factors.as_entire_binding(),
                 w.binding(level, 16),
                 buffer.as_entire_binding(),

@@ -1,4 +1,4 @@
-//! The (uniform, normalizer table, source, destination) layout that weight.wgsl and reduce.wgsl
+//! The (uniform, solid-angle table, source, destination) layout that weight.wgsl and reduce.wgsl
 //! share, its pipelines' builder, and its one encoder.
 
 use wgpu::util::DeviceExt;
@@ -11,6 +11,9 @@ use super::Gpu;
 
 // The weight and reduce passes share one bind group layout, whose uniform has one size.
 const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::<ReduceParams>());
+
+/// Bytes of one entry of the solid-angle table (`device::table_buffer`): an f32 per texel.
+pub(super) const TABLE_TEXEL_BYTES: u64 = 4;
 
 /// The shared layout of the table passes.
 pub struct TablePassLayout {
@@ -63,7 +66,7 @@ pub(super) struct TableItem {
 }
 
 impl Gpu {
-    /// Encodes and submits one pass of the (uniform, normalizer table, source, destination)
+    /// Encodes and submits one pass of the (uniform, solid-angle table, source, destination)
     /// layout that weight.wgsl and reduce.wgsl share: a dispatch per item, each through its
     /// windows, in one submission.
     pub(super) fn table_pass(
@@ -90,7 +93,7 @@ impl Gpu {
                     });
                 let entries = [
                     (params.as_entire_binding()),
-                    item.src.binding(&table, 16),
+                    item.src.binding(&table, TABLE_TEXEL_BYTES),
                     item.src.binding(src, 16),
                     item.dst.binding(dst, 16),
                 ];

@@ -78,8 +78,8 @@ pub struct BindingLimits {
 
 /// Bytes of an RGBA f32 texel, the widest a window holds.
 const TEXEL_BYTES: u64 = 16;
-/// Bytes of the narrowest texel a window is bound over (the gather's tap counts).
-const NARROWEST_TEXEL: u64 = 8;
+/// Bytes of the narrowest texel a window is bound over (the solid-angle table's f32).
+const NARROWEST_TEXEL: u64 = 4;
 
 impl BindingLimits {
     /// The limits of `device`.
@@ -91,8 +91,8 @@ impl BindingLimits {
         }
     }
 
-    /// Texels a window's `base` is a multiple of: its offset is then aligned for texels of 8
-    /// and of 16 bytes alike.
+    /// Texels a window's `base` is a multiple of: its offset is then aligned for texels of 4,
+    /// 8 and 16 bytes alike.
     fn base_step(&self) -> u64 {
         (self.offset_alignment / NARROWEST_TEXEL).max(1)
     }
