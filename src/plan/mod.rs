@@ -180,7 +180,7 @@ pub fn level_size(face_size: u32, level: u32) -> u32 {
     (face_size >> level).max(1)
 }
 
-fn cone_solid_angle(half_angle_rad: f64) -> f64 {
+pub(crate) fn cone_solid_angle(half_angle_rad: f64) -> f64 {
     2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos())
 }
 
@@ -210,7 +210,9 @@ impl Plan {
     /// moves any level that misses the target to a finer source. Where moments apply (cosine
     /// power and GGX, weighted by solid angle) levels start on moments, by the moments model
     /// over [`MOMENTS_FIRST_CHOICE_OPTIMISM`] (GGX: [`GGX_FIRST_CHOICE_OPTIMISM`]); elsewhere
-    /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`].
+    /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`]. A pyramid level's
+    /// cone is then cut where it leaves out [`TRUNCATION_SHARE`] of the target's worth of the
+    /// lobe's integral ([`truncated_cone`]); a refined level has the schedule's cone again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -222,8 +224,11 @@ impl Plan {
                 (_, true) => MOMENTS_FIRST_CHOICE_OPTIMISM,
                 (_, false) => FIRST_CHOICE_OPTIMISM,
             };
+            // A pyramid level's cone may be cut short by a share of the target too.
+            let share = TRUNCATION_SHARE * settings.max_error.unwrap_or(0.0);
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
+                .map(|lp| truncated_cone(lp, share))
                 .collect();
         }
         Ok(plan)

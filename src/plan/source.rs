@@ -1,5 +1,7 @@
 //! Where levels gather from: the pyramid's limits and the error model that picks its level.
 
+use super::{cone_solid_angle, lobe_integral, Kernel, LevelPlan, Source};
+
 /// Predicted error (solid-angle-weighted relative L1 against exact) of gathering a kernel
 /// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
 /// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
@@ -68,3 +70,100 @@ pub const MOMENTS_FIRST_CHOICE_OPTIMISM: f64 = 10.0;
 /// 1.9–2.1 s). On the twelve bundled maps the box first choice visited 7.7e9 texels in all at
 /// 4, 1.09e10 at 1 and 1.11e10 at 32.
 pub const GGX_FIRST_CHOICE_OPTIMISM: f64 = 1.0;
+
+/// Share of `--max-error`'s target E that a first choice may spend on cutting a pyramid
+/// level's cone short of the schedule's ε: the share of the lobe's integral left out. The
+/// error this adds is about that share times the scene's contrast between the lobe's tail and
+/// its core, and the measurement moves a level that misses to a finer source, whose cone is
+/// the schedule's again. GGX's θ⁻⁴ tail holds much of its cone's taps and little of its
+/// energy: at α = 1/64 (the ggx preset's level 1) the cut at E/4 = 0.0025 of E = 0.01 keeps
+/// 22° of the 31° that ε = 1e-5 gives, about half the taps.
+pub const TRUNCATION_SHARE: f64 = 0.25;
+
+/// Share of a level's expected taps a cut must save to be made ([`truncated_cone`]): a lobe
+/// whose tail holds few of its taps (cosⁿ or GGX lobes over most of a hemisphere) keeps the
+/// schedule's cone and its lower error.
+pub const MIN_TRUNCATION_SAVING: f64 = 0.3;
+
+/// `lp` with its cone cut at the smallest half-angle (not below the level's one-texel
+/// clamp, atan(1/N)) that keeps all but `share` of the lobe's integral over its cone: cosine
+/// power and GGX levels from a pyramid source, where that saves [`MIN_TRUNCATION_SAVING`] of
+/// the cone's solid angle (others are returned as they are). Its expected
+/// taps, box radius and lobe integral follow; its predicted error grows by `share`.
+pub fn truncated_cone(mut lp: LevelPlan, share: f64) -> LevelPlan {
+    let lobe = matches!(lp.kernel, Kernel::CosinePower | Kernel::Ggx);
+    if !lobe || !matches!(lp.source, Source::Pyramid(_)) || share <= 0.0 {
+        return lp;
+    }
+    let integral = |theta: f64| lobe_integral(lp.kernel, lp.cosine_power, theta);
+    let keep = (1.0 - share) * integral(lp.half_angle_rad);
+    let (mut lo, mut hi) = (0.0f64, lp.half_angle_rad);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if integral(mid) >= keep {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let theta = hi.max((1.0 / lp.face_size as f64).atan());
+    let saving = 1.0 - cone_solid_angle(theta) / cone_solid_angle(lp.half_angle_rad);
+    if saving < MIN_TRUNCATION_SAVING {
+        return lp;
+    }
+    let h = 2.0 / lp.source_size as f64;
+    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (lp.source_size as f64).powi(2));
+    lp.half_angle_rad = theta;
+    lp.box_radius_texels = theta / h;
+    lp.expected_taps = (cone_solid_angle(theta) / texel_omega).max(1.0);
+    lp.lobe_integral = integral(theta);
+    lp.predicted_error += share;
+    lp
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Plan, Settings};
+
+    /// A `--max-error` first choice cuts a narrow GGX lobe's cone to what keeps all but E/4 of
+    /// its integral, leaves near-hemisphere lobes whole, and a refined level (as the check
+    /// rebuilds it) has the schedule's cone again.
+    #[test]
+    fn first_choice_cuts_only_cones_whose_tail_holds_many_taps() {
+        let mut settings = Settings::ggx();
+        settings.max_error = Some(0.01);
+        let first = Plan::first_choice(2048, &settings).unwrap();
+        let plain = Plan::new(2048, &settings).unwrap();
+        let l1 = &first.levels[1];
+        let full = plain.level_with_moments(1, l1.source, l1.moments);
+        assert!(matches!(l1.source, Source::Pyramid(_)));
+        let kept = lobe_integral(l1.kernel, l1.cosine_power, l1.half_angle_rad)
+            / lobe_integral(l1.kernel, l1.cosine_power, full.half_angle_rad);
+        assert!((kept - (1.0 - 0.0025)).abs() < 1e-9, "kept {kept}");
+        assert!(l1.half_angle_rad < 0.8 * full.half_angle_rad, "{l1:?}");
+        assert!(l1.expected_taps < 0.7 * full.expected_taps);
+        assert_eq!(
+            l1.lobe_integral,
+            lobe_integral(l1.kernel, l1.cosine_power, l1.half_angle_rad)
+        );
+        // Level 8 (α = 1) spans a hemisphere: a cut would save little, so none is made.
+        let l8 = &first.levels[8];
+        let full8 = plain.level_with_moments(8, l8.source, l8.moments);
+        assert_eq!(l8.half_angle_rad, full8.half_angle_rad);
+        // Without --max-error, and from the base, nothing is cut.
+        settings.max_error = None;
+        // (Angles compared: a copied level's lobe integral is NaN, never equal to itself.)
+        let angles = |p: &Plan| {
+            p.levels
+                .iter()
+                .map(|l| l.half_angle_rad)
+                .collect::<Vec<_>>()
+        };
+        let unmeasured = Plan::new(2048, &settings).unwrap();
+        let first = Plan::first_choice(2048, &settings).unwrap();
+        assert_eq!(angles(&first), angles(&unmeasured));
+        let base = truncated_cone(plain.exact_level(1), 0.0025);
+        assert_eq!(base.half_angle_rad, plain.exact_level(1).half_angle_rad);
+    }
+}
