@@ -211,7 +211,7 @@ impl Plan {
     /// power and GGX, weighted by solid angle) levels start on moments, by the moments model
     /// over [`MOMENTS_FIRST_CHOICE_OPTIMISM`] (GGX: [`GGX_FIRST_CHOICE_OPTIMISM`]); elsewhere
     /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`]. A pyramid level's
-    /// cone is then cut where it leaves out [`TRUNCATION_SHARE`] of the target's worth of the
+    /// cone is then cut where it leaves out [`truncation_share`] of the target's worth of the
     /// lobe's integral ([`truncated_cone`]); a refined level has the schedule's cone again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
@@ -225,7 +225,7 @@ impl Plan {
                 (_, false) => FIRST_CHOICE_OPTIMISM,
             };
             // A pyramid level's cone may be cut short by a share of the target too.
-            let share = TRUNCATION_SHARE * settings.max_error.unwrap_or(0.0);
+            let share = truncation_share(settings.kernel) * settings.max_error.unwrap_or(0.0);
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .map(|lp| truncated_cone(lp, share))

@@ -72,13 +72,27 @@ pub const MOMENTS_FIRST_CHOICE_OPTIMISM: f64 = 10.0;
 pub const GGX_FIRST_CHOICE_OPTIMISM: f64 = 1.0;
 
 /// Share of `--max-error`'s target E that a first choice may spend on cutting a pyramid
-/// level's cone short of the schedule's ε: the share of the lobe's integral left out. The
-/// error this adds is about that share times the scene's contrast between the lobe's tail and
-/// its core, and the measurement moves a level that misses to a finer source, whose cone is
-/// the schedule's again. GGX's θ⁻⁴ tail holds much of its cone's taps and little of its
-/// energy: at α = 1/64 (the ggx preset's level 1) the cut at E/4 = 0.0025 of E = 0.01 keeps
-/// 22° of the 31° that ε = 1e-5 gives, about half the taps.
-pub const TRUNCATION_SHARE: f64 = 0.25;
+/// level's cone short of the schedule's ε: the share of the lobe's integral left out (0: no
+/// cut). The error this adds is about that share times the scene's contrast between the lobe's
+/// tail and its core, and the measurement moves a level that misses to a finer source, whose
+/// cone is the schedule's again.
+///
+/// GGX's θ⁻⁴ tail holds much of its cone's taps and little of its energy: at α = 1/64 (the
+/// ggx preset's level 1) a cut at E/4 = 0.0025 of E = 0.01 keeps 22.8° of the 31° that
+/// ε = 1e-5 gives, 45 % fewer taps. Cosine-power lobes are not cut: their taps fall about as
+/// fast as their energy, and the cut's error lies in a ring around each bright source, where
+/// the check's sample (drawn by energy and its steepness) looks less. On four sun maps at 256²
+/// (`tradeoff`), a cut at E/4 or E/10 left the measured error 0.56–0.69 of the true one on
+/// some levels, against 0.87–1.13 uncut; with GGX cut at E/4, 0.71–1.71 (uncut 0.83–1.71).
+pub fn truncation_share(kernel: Kernel) -> f64 {
+    match kernel {
+        Kernel::Ggx => GGX_TRUNCATION_SHARE,
+        _ => 0.0,
+    }
+}
+
+/// [`truncation_share`] of GGX lobes.
+pub const GGX_TRUNCATION_SHARE: f64 = 0.25;
 
 /// Share of a level's expected taps a cut must save to be made ([`truncated_cone`]): a lobe
 /// whose tail holds few of its taps (cosⁿ or GGX lobes over most of a hemisphere) keeps the
