@@ -32,13 +32,13 @@ fn probe_kernel(lp: &LevelPlan) -> u32 {
 }
 
 /// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups, source window):
-/// tiles of `per_tile` listed texels, each walk over every source window in `chunks`, `group`
-/// texels per workgroup.
+/// tiles of `per_tile` listed texels, each walk over every row range of `ranges` (each inside
+/// the source window of the binding it names) in `chunks`, `group` texels per workgroup.
 fn probe_items(
     level: &GatherParams,
     count: u32,
     per_tile: u32,
-    src_windows: &[RowWindow],
+    ranges: &[(RowWindow, usize)],
     chunks: u32,
     group: u32,
 ) -> (Vec<u8>, Vec<ProbeItem>) {
@@ -51,7 +51,8 @@ fn probe_items(
             window: 0,
         })
         .collect();
-    let (bytes, params) = item_params(level, &tiles, &[], src_windows, chunks);
+    let windows: Vec<RowWindow> = ranges.iter().map(|r| r.0).collect();
+    let (bytes, params) = item_params(level, &tiles, &[], &windows, chunks);
     let per_window = chunks as usize;
     let items = params
         .iter()
@@ -59,10 +60,39 @@ fn probe_items(
         .map(|(k, p)| ProbeItem {
             offset: (k as u64 * PARAMS_STRIDE) as u32,
             groups: p.row_count.div_ceil(group),
-            window: (k / per_window) % src_windows.len(),
+            window: ranges[(k / per_window) % ranges.len()].1,
         })
         .collect();
     (bytes, items)
+}
+
+/// The source rows a probe's walks are split into: each window's rows in runs of at most
+/// `rows` (all of them where `rows` is `None`), with the index of the window whose binding
+/// they are read through. A run's walk visits only its own rows: unlike chunks of a walk's
+/// taps, which each count the taps of every row before their own (the rows' spans computed
+/// again and again: at 4096², 180 chunks of a hemisphere's walk over its 12 000 rows), a
+/// run costs its taps and the region set-up of its faces.
+fn row_ranges(src_windows: &[RowWindow], rows: Option<u32>) -> Vec<(RowWindow, usize)> {
+    src_windows
+        .iter()
+        .enumerate()
+        .flat_map(|(k, w)| {
+            let step = rows.unwrap_or(w.end_row - w.first_row).max(1);
+            (w.first_row..w.end_row)
+                .step_by(step as usize)
+                .map(move |first| {
+                    let end_row = (first + step).min(w.end_row);
+                    (
+                        RowWindow {
+                            first_row: first,
+                            end_row,
+                            ..*w
+                        },
+                        k,
+                    )
+                })
+        })
+        .collect()
 }
 
 /// One dispatch of a probe: its uniforms' offset, workgroups, and source window.
@@ -172,8 +202,8 @@ impl Gpu {
         let cut = self.probe_cut(lp, count, options);
         let (level, chunks) = (&cut.level, cut.chunks);
         let src_windows = self.binding_limits().windows(lp.source_size, 1);
-        let (bytes, items) =
-            probe_items(level, count, cut.per_tile, &src_windows, chunks, cut.group);
+        let ranges = row_ranges(&src_windows, cut.rows_per_item);
+        let (bytes, items) = probe_items(level, count, cut.per_tile, &ranges, chunks, cut.group);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -202,7 +232,7 @@ impl Gpu {
         );
         let texel_count = count as u64;
         let values = storage("cubefilter.probe.values", 16 * texel_count);
-        let accum = (chunks > 1 || src_windows.len() > 1)
+        let accum = (chunks > 1 || ranges.len() > 1)
             .then(|| storage("cubefilter.probe.accum", 16 * texel_count));
         let counts = storage("cubefilter.probe.counts", 8 * texel_count);
         let bind_groups = src_windows
@@ -285,6 +315,9 @@ struct ProbeCut {
     /// The level's uniforms, chunk size set.
     level: GatherParams,
     chunks: u32,
+    /// Source rows per item, where a walk is split by rows (see [`row_ranges`]) rather than
+    /// into chunks of its taps.
+    rows_per_item: Option<u32>,
     /// Estimated visits of one texel's item.
     per_texel: f64,
     /// Listed texels per workgroup.
@@ -306,7 +339,25 @@ impl Gpu {
         let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
         let strided = walk == ProbeWalk::Wide;
         let (chunk_taps, chunks) = walk_chunks_in(self, lp, false, schedule, invocations, strided);
-        let per_texel = schedule::estimated_visits(lp, false, schedule) / chunks as f64;
+        let visits = schedule::estimated_visits(lp, false, schedule);
+        // A walk longer than one chunk is split into runs of source rows instead, as many as
+        // the loop budget allows: per row, one iteration per lane's share of its taps and two
+        // more; the face loop and set-up take the rest of a 64-iteration margin.
+        let n = lp.source_size;
+        let per_row = if strided {
+            n.div_ceil(schedule::WIDE_LANES) + 2
+        } else {
+            n + 1
+        };
+        let budget = self.loop_budget * 64 / invocations;
+        let rows = (budget.saturating_sub(64) / per_row).max(1);
+        let split = chunks > 1 && rows < 6 * n;
+        let (chunk_taps, chunks, rows_per_item, per_texel) = if split {
+            let run_visits = (rows as f64 * n as f64).min(visits);
+            (u32::MAX, 1, Some(rows), run_visits)
+        } else {
+            (chunk_taps, chunks, None, visits / chunks as f64)
+        };
         // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
         let group = match walk {
             ProbeWalk::Wide => 1,
@@ -323,9 +374,49 @@ impl Gpu {
             walk,
             level,
             chunks,
+            rows_per_item,
             per_texel,
             group,
             per_tile,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs of rows cover each window's rows exactly once, in order, each naming its window's
+    /// binding; without a run length, one run per window.
+    #[test]
+    fn row_ranges_cover_every_window_once() {
+        let window = |first_row, end_row, base| RowWindow {
+            first_row,
+            end_row,
+            base,
+            face_size: 16,
+        };
+        let windows = [window(0, 40, 0), window(40, 96, 512)];
+        assert_eq!(
+            row_ranges(&windows, None),
+            vec![(windows[0], 0), (windows[1], 1)]
+        );
+        let runs = row_ranges(&windows, Some(16));
+        let rows: Vec<(u32, u32, u32, usize)> = runs
+            .iter()
+            .map(|(w, k)| (w.first_row, w.end_row, w.base, *k))
+            .collect();
+        assert_eq!(
+            rows,
+            vec![
+                (0, 16, 0, 0),
+                (16, 32, 0, 0),
+                (32, 40, 0, 0),
+                (40, 56, 512, 1),
+                (56, 72, 512, 1),
+                (72, 88, 512, 1),
+                (88, 96, 512, 1),
+            ]
+        );
     }
 }
