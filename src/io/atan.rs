@@ -69,35 +69,9 @@ pub(super) fn atan2(y: f64, x: f64) -> f64 {
     r.copysign(y)
 }
 
-/// [`atan2`] without branches (the same values, bit for bit), so that a loop of them
-/// vectorises: the ±Y faces' longitudes and polar angles.
-#[inline]
-pub(super) fn atan2_branchless(y: f64, x: f64) -> f64 {
-    let (ax, ay) = (x.abs(), y.abs());
-    let (big, small) = (ax.max(ay), ax.min(ay));
-    let t = if big == 0.0 { 0.0 } else { small / big };
-    let r = atan_unit(t);
-    let r = if ay > ax { FRAC_PI_2 - r } else { r };
-    let r = if x < 0.0 { PI - r } else { r };
-    r.copysign(y)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn branchless_atan2_is_atan2_bit_for_bit() {
-        let values = [0.0, -0.0, 1e-300, 0.3, 0.66, 0.661, 1.0, 1.5, 2.5, 1e3];
-        for &a in &values {
-            for &b in &values {
-                for (y, x) in [(a, b), (-a, b), (a, -b), (-a, -b)] {
-                    let (got, want) = (atan2_branchless(y, x), atan2(y, x));
-                    assert_eq!(got.to_bits(), want.to_bits(), "atan2({y}, {x})");
-                }
-            }
-        }
-    }
 
     #[test]
     fn fast_atan_matches_libm() {

@@ -7,7 +7,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use glam::DVec3;
 
-use super::atan::{atan2, atan2_branchless, atan_unit};
+use super::atan::{atan2, atan_unit};
 use super::latlong::{wrap01, LatLongConvention};
 use super::latlong_source::{latlong_halvings, reduce_latlong, RowPair, TapSource, TAPS_PER_PIXEL};
 use super::Image;
@@ -357,9 +357,9 @@ impl FaceTaps {
                     let r2 = 1.0 + a * a + b * b;
                     *weight = (1.0 / (r2 * r2.sqrt())) as f32;
                     let DVec3 { x, y, z } = face_point(self.face, a, b);
-                    *u = self.shifted(0.5 + atan2_branchless(z, x) / (2.0 * PI));
+                    *u = self.shifted(0.5 + atan2(z, x) / (2.0 * PI));
                     // x, z ∈ [−1, 1]: no overflow for hypot to guard against.
-                    *theta = atan2_branchless((x * x + z * z).sqrt(), y);
+                    *theta = atan2((x * x + z * z).sqrt(), y);
                 }
             }
         }
