@@ -100,7 +100,7 @@ pub const FLAG_IDS: [(&str, u32); 5] = [
 ];
 
 /// Radius (in source texels at a face centre) up to which a cone takes [`FLAG_PRECISE_RIM`].
-const PRECISE_RIM_TEXELS: f64 = 4.0;
+pub const PRECISE_RIM_TEXELS: f64 = 4.0;
 
 /// The largest f32 not above `x`: the f32 inside bound then never admits a texel the f64
 /// bound excludes (at exactly 90°, 4 sin²(45°) rounds up to 2.0 in f32 otherwise).
@@ -264,15 +264,14 @@ pub enum ProbeWalk {
 /// series save at most a few percent of a gather this small (5e7 taps: about 0.1 s here). A
 /// pyramid bake then builds two gather pipelines instead of four; gathers from the base keep
 /// their own.
-const SMALL_GATHER_TAPS: f64 = 5e7;
+pub const SMALL_GATHER_TAPS: f64 = 5e7;
 
 /// The shader's kernel id for a level: the kernel, with cosine power split by how far into
 /// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl),
 /// small gathers sharing the 10-term variant ([`SMALL_GATHER_TAPS`]).
 pub fn shader_kernel(lp: &LevelPlan) -> u32 {
     let x_max = 1.0 - lp.half_angle_rad.cos();
-    let texels = 6.0 * (lp.face_size as f64).powi(2);
-    let large = lp.expected_taps * texels >= SMALL_GATHER_TAPS;
+    let large = lp.level_taps() >= SMALL_GATHER_TAPS;
     match lp.kernel {
         Kernel::Disc => KERNEL_DISC,
         Kernel::Cone => KERNEL_CONE,

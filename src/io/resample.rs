@@ -278,7 +278,9 @@ impl FaceTaps {
     ///
     /// With `mirror` (on +Y only), also row N − 1 − y of −Y: its taps are those of this row
     /// mirrored through the equator, ( a, −1, −b) for ( a, 1, b), at the same weights and u and
-    /// at θ' = π − θ, so the one computation of each tap serves both faces.
+    /// at θ' = π − θ, so the one computation of each tap serves both faces. [`integrate`] walks
+    /// ±Y so and the side faces by [`integrate_side_rows`]; this walk of any one face alone is
+    /// what the tests compare both with.
     fn integrate_row(
         &self,
         source: &TapSource,

@@ -125,6 +125,11 @@ pub enum Pass {
 }
 
 impl LevelPlan {
+    /// Inside-the-cone taps expected over all of this level's texels (a work estimate).
+    pub fn level_taps(&self) -> f64 {
+        self.expected_taps * 6.0 * (self.face_size as f64).powi(2)
+    }
+
     /// The passes that make this level, in order.
     pub fn passes(&self) -> Vec<Pass> {
         let mut passes = Vec::new();
@@ -182,6 +187,13 @@ pub fn level_size(face_size: u32, level: u32) -> u32 {
 
 pub(crate) fn cone_solid_angle(half_angle_rad: f64) -> f64 {
     2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos())
+}
+
+/// Source texels expected inside a cone of `half_angle_rad` over a `source_size`² cube: the
+/// cone's solid angle over a mean texel's.
+pub(crate) fn cone_texels(half_angle_rad: f64, source_size: u32) -> f64 {
+    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
+    cone_solid_angle(half_angle_rad) / texel_omega
 }
 
 impl Plan {
@@ -262,10 +274,7 @@ impl Plan {
 
     /// Total expected inside-the-cone taps (a work estimate, not a measurement).
     pub fn expected_taps(&self) -> f64 {
-        self.levels
-            .iter()
-            .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
-            .sum()
+        self.levels.iter().map(LevelPlan::level_taps).sum()
     }
 }
 
@@ -289,12 +298,11 @@ pub fn irradiance_plan(base_size: u32, face_size: u32, source: Source) -> Result
     let mut plan = Plan::new(base_size, &settings)?;
     let lp = &mut plan.levels[0];
     let source_size = source_size(base_size, source);
-    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
     lp.face_size = face_size.max(1);
     lp.source = source;
     lp.source_size = source_size;
     lp.box_radius_texels = lp.half_angle_rad / (2.0 / source_size as f64);
-    lp.expected_taps = cone_solid_angle(lp.half_angle_rad) / texel_omega;
+    lp.expected_taps = cone_texels(lp.half_angle_rad, source_size);
     Ok(plan)
 }
 
@@ -463,7 +471,6 @@ fn level_plan(
         }
         _ => (half_angle_rad, cosine_power),
     };
-    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (source_size as f64).powi(2));
     LevelPlan {
         level: m,
         face_size,
@@ -479,7 +486,7 @@ fn level_plan(
         expected_taps: if copy_source {
             1.0
         } else {
-            (cone_solid_angle(half_angle_rad) / texel_omega).max(1.0)
+            cone_texels(half_angle_rad, source_size).max(1.0)
         },
         average_faces: matches!(settings.schedule, Schedule::Cmft { .. }) && face_size == 1,
         solid_angle_weighting: settings.solid_angle_weighting,

@@ -1,6 +1,6 @@
 //! Where levels gather from: the pyramid's limits and the error model that picks its level.
 
-use super::{cone_solid_angle, lobe_integral, Kernel, LevelPlan, Source};
+use super::{cone_solid_angle, cone_texels, lobe_integral, Kernel, LevelPlan, Source};
 
 /// Predicted error (solid-angle-weighted relative L1 against exact) of gathering a kernel
 /// whose width (`kernel_sigma`) spans `k` texels of a pyramid level instead of the base, by
@@ -125,11 +125,9 @@ pub fn truncated_cone(mut lp: LevelPlan, share: f64) -> LevelPlan {
     if saving < MIN_TRUNCATION_SAVING {
         return lp;
     }
-    let h = 2.0 / lp.source_size as f64;
-    let texel_omega = 4.0 * std::f64::consts::PI / (6.0 * (lp.source_size as f64).powi(2));
     lp.half_angle_rad = theta;
-    lp.box_radius_texels = theta / h;
-    lp.expected_taps = (cone_solid_angle(theta) / texel_omega).max(1.0);
+    lp.box_radius_texels = theta / (2.0 / lp.source_size as f64);
+    lp.expected_taps = cone_texels(theta, lp.source_size).max(1.0);
     lp.lobe_integral = integral(theta);
     lp.predicted_error += share;
     lp
@@ -154,7 +152,8 @@ mod tests {
         assert!(matches!(l1.source, Source::Pyramid(_)));
         let kept = lobe_integral(l1.kernel, l1.cosine_power, l1.half_angle_rad)
             / lobe_integral(l1.kernel, l1.cosine_power, full.half_angle_rad);
-        assert!((kept - (1.0 - 0.0025)).abs() < 1e-9, "kept {kept}");
+        let share = GGX_TRUNCATION_SHARE * 0.01;
+        assert!((kept - (1.0 - share)).abs() < 1e-9, "kept {kept}");
         assert!(l1.half_angle_rad < 0.8 * full.half_angle_rad, "{l1:?}");
         assert!(l1.expected_taps < 0.7 * full.expected_taps);
         assert_eq!(
@@ -177,7 +176,7 @@ mod tests {
         let unmeasured = Plan::new(2048, &settings).unwrap();
         let first = Plan::first_choice(2048, &settings).unwrap();
         assert_eq!(angles(&first), angles(&unmeasured));
-        let base = truncated_cone(plain.exact_level(1), 0.0025);
+        let base = truncated_cone(plain.exact_level(1), share);
         assert_eq!(base.half_angle_rad, plain.exact_level(1).half_angle_rad);
     }
 }
