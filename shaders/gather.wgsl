@@ -105,6 +105,12 @@ override KERNEL: u32 = 0u;
 // energy centroid, read from `moments`, and the lobe widens by the energy's spread there.
 override MOMENTS: bool = false;
 
+// The source (and a moments level's moments) are read from `src_texture` (and
+// `moments_texture`), 2D arrays of N×N layers, one per face, not from the storage buffers:
+// lavapipe loads a storage buffer lane by lane in a loop, and fetches texels 8–9× faster
+// (src/gpu/source_texture.rs). Off where the source is larger than the adapter's textures.
+override TEXTURE_SOURCE: bool = false;
+
 // Keep in sync with src/geometry/region.rs.
 const INDEX_MARGIN: f32 = 0.01;
 const TINY: f32 = 1e-6;
@@ -124,6 +130,25 @@ const UNBOUNDED: f32 = 4.0;
 // Moments levels: per source texel xyz = Σ L·Ω·d and w = Σ L·Ω over the base texels it holds
 // (reduce.wgsl); other levels bind something else here and never read it.
 @group(0) @binding(5) var<storage, read> moments: array<vec4<f32>>;
+// `src` and `moments` as textures, read where TEXTURE_SOURCE is set (other pipelines bind a
+// 1×1 stand-in here, as texture-source pipelines bind one at `src` and `moments`).
+@group(0) @binding(7) var src_texture: texture_2d_array<f32>;
+@group(0) @binding(8) var moments_texture: texture_2d_array<f32>;
+
+// Source texel `i` (its index in the source, counted from the window's start), which is
+// texel (x, y) of face f.
+fn source_texel(i: u32, f: u32, x: u32, y: u32) -> vec4<f32> {
+    if (TEXTURE_SOURCE) {
+        return textureLoad(src_texture, vec2(x, y), f, 0);
+    }
+    return src[i];
+}
+
+// Source texel `t` (its index face·N² + y·N + x in the whole source).
+fn source_at(t: u32) -> vec4<f32> {
+    let n = params.src_size;
+    return source_texel(t - params.src_base, t / (n * n), t % n, (t / n) % n);
+}
 
 // The cone the regions are built from: sin² and cos of its half-angle, or whole faces.
 struct RegionCone {
@@ -253,8 +278,13 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
 // texel i, w = 1/(1 + m·v), v its energy's per-axis angular variance (moments_final in
 // reduce.wgsl), m = n for cosⁿ and 4k for GGX (moments_widening in src/plan/kernel.rs).
 // Mirrors moment_tap in src/reference/gather.rs.
-fn moment_tap(i: u32, n: f32) -> vec4<f32> {
-    let m = moments[i];
+fn moment_tap(i: u32, f: u32, x: u32, y: u32, n: f32) -> vec4<f32> {
+    var m: vec4<f32>;
+    if (TEXTURE_SOURCE) {
+        m = textureLoad(moments_texture, vec2(x, y), f, 0);
+    } else {
+        m = moments[i];
+    }
     return vec4(m.xyz, 1.0 / (1.0 + n * m.w));
 }
 
@@ -474,14 +504,15 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             let row_origin = m[2] + texel_center(u32(j), n) * m[1] - m[0];
             let step = (2.0 / f32(n)) * m[0];
             for (var i = row_start + skip + first; i < row_start + take; i += stride) {
-                let p = row_origin + (f32(i - row_start + u32(cols.x)) + 0.5) * step;
+                let x = i - row_start + u32(cols.x);
+                let p = row_origin + (f32(x) + 0.5) * step;
                 let dir = p * inverseSqrt(dot(p, p));
                 // Moments: the tap is in where its centre is (what the regions guarantee), and
                 // weighs as its energy centroid with its lobe widened.
                 var at = dir;
                 var scale = 1.0;
                 if (MOMENTS) {
-                    let mt = moment_tap(i, select(kc.power, 4.0 * kc.power, KERNEL == KERNEL_GGX));
+                    let mt = moment_tap(i, f, x, u32(j), select(kc.power, 4.0 * kc.power, KERNEL == KERNEL_GGX));
                     at = mt.xyz;
                     scale = mt.w;
                 }
@@ -494,11 +525,11 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     }
                     if (c2 <= kc.chord2_max) {
                         let e = at - axis0;
-                        r0.sum += src[i] * kernel_weight(dot(e, e), kc, scale);
+                        r0.sum += source_texel(i, f, x, u32(j)) * kernel_weight(dot(e, e), kc, scale);
                         r0.inside += 1u;
                     }
                 } else {
-                    let v = src[i];
+                    let v = source_texel(i, f, x, u32(j));
                     tap(&r0, dir, at, v, axis0, kc, scale);
                     tap(&r1, dir, at, v, axis1, kc, scale);
                     if (count == 4u) {
@@ -529,7 +560,7 @@ fn window_nearest(axis: vec3<f32>) -> vec4<f32> {
     if (t < params.src_row_first * n || t >= params.src_row_end * n) {
         return vec4(0.0);
     }
-    let v = src[t - params.src_base];
+    let v = source_at(t);
     return vec4(v.xyz / v.w, 1.0);
 }
 
@@ -563,7 +594,7 @@ fn finish(index: u32, axis: vec3<f32>, taps: Taps, visited: u32) {
             value = sum.xyz / select(sum.w, params.lobe_integral, MOMENTS);
         } else if (!windowed) {
             // No texel centre inside a sub-texel cone: its limit is the texel it points into.
-            let t = src[nearest_texel(axis, params.src_size)];
+            let t = source_at(nearest_texel(axis, params.src_size));
             value = t.xyz / t.w;
         } else if (nearest.w != 0.0) {
             value = nearest.xyz;

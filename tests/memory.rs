@@ -13,10 +13,10 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
         memory.largest_buffer_bytes, level0,
         "a 4096² RGBA32F level is 1.5 GiB"
     );
-    // Base, its weighted copy, its table, and the level-0 output, partial sums, readback and
-    // tap counts.
+    // Base, its weighted copy and that copy's texture, its table, and the level-0 output,
+    // partial sums, readback and tap counts.
     assert!(
-        memory.peak_bytes >= 6 * level0 && memory.peak_bytes < 8 * level0,
+        memory.peak_bytes >= 7 * level0 && memory.peak_bytes < 9 * level0,
         "{memory:?}"
     );
     // WebGPU's default 256 MiB per buffer: refused, naming sizes and the largest power-of-two
@@ -39,13 +39,13 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
 #[test]
 fn pyramid_and_chain_memory_is_counted() {
     let level = |n: u64| 16 * 6 * n * n;
-    // cmft exact at 64: base, weighted base + solid-angle table (an f32 per texel, a quarter
-    // of a level), and 4 × the 64² output (output, partial sums, readback copy, and the
-    // per-texel tap counts with their readback copy).
+    // cmft exact at 64: base, weighted base + its texture copy + solid-angle table (an f32 per
+    // texel, a quarter of a level), and 4 × the 64² output (output, partial sums, readback
+    // copy, and the per-texel tap counts with their readback copy).
     let exact = MemoryPlan::new(&Plan::new(64, &Settings::cmft()).unwrap());
     assert_eq!(
         exact.peak_bytes,
-        level(64) + level(64) + level(64) / 4 + 4 * level(64)
+        level(64) + 2 * level(64) + level(64) / 4 + 4 * level(64)
     );
     // The same with a pyramid: its reduced levels and their weighted copies and tables come in.
     let mut s = Settings::cmft();

@@ -20,13 +20,17 @@ use wgpu::util::DeviceExt;
 /// Bytes the windowed device binds at once: 16 KiB, 1/6 of a 32² level.
 const WINDOW_BYTES: u64 = 16 << 10;
 
-/// A device of its own (the shared one binds whole levels), limited to [`WINDOW_BYTES`].
+/// A device of its own (the shared one binds whole levels), limited to [`WINDOW_BYTES`], whose
+/// gathers read their sources from the storage buffers through windows, as on an adapter
+/// whose textures are too small for the source: so the comparisons with the shared device,
+/// which reads texture copies (src/gpu/source_texture.rs), check both paths against each other.
 fn windowed() -> Option<&'static Gpu> {
     gpu()?;
     static GPU: OnceLock<Gpu> = OnceLock::new();
     Some(GPU.get_or_init(|| {
         let g = Gpu::new().expect("a second device on the adapter");
         g.limit_bindings(WINDOW_BYTES);
+        g.read_sources_from_buffers(true);
         g
     }))
 }
@@ -47,6 +51,15 @@ fn assert_same(what: &str, windowed: &Cubemap, whole: &Cubemap, rel: f64) {
             cmp.describe(&format!("{what} level {k}"))
         );
     }
+}
+
+#[test]
+fn the_shared_device_reads_textures_and_the_windowed_one_buffers() {
+    let (Some(shared), Some(w)) = (gpu(), windowed()) else {
+        return;
+    };
+    assert!(shared.texture_source_fits(32) && shared.texture_source_fits(1023));
+    assert!(!w.texture_source_fits(32));
 }
 
 #[test]

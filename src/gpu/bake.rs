@@ -9,6 +9,7 @@ use crate::{Error, Result};
 
 use super::device::checked;
 use super::memory::MemoryPlan;
+use super::source_texture::{SourceTextures, SourceViews};
 use super::{readback, schedule, Gpu, GpuOptions};
 
 impl Gpu {
@@ -41,6 +42,7 @@ impl Gpu {
             gpu: self,
             options,
             device_ms: None,
+            textures: SourceTextures::default(),
         };
         let result = checked(&self.device, "", || walk(&mut passes, base, plan, progress));
         self.check_lost()?;
@@ -63,6 +65,8 @@ struct GpuPasses<'a> {
     options: &'a GpuOptions,
     /// Device time of the gathers since the walk last took it, where the device times them.
     device_ms: Option<f64>,
+    /// The sources the gathers read, copied into textures.
+    textures: SourceTextures,
 }
 
 impl Passes for GpuPasses<'_> {
@@ -109,9 +113,19 @@ impl Passes for GpuPasses<'_> {
         moments: Option<&wgpu::Buffer>,
         work: &mut dyn FnMut(f64),
     ) -> Result<(wgpu::Buffer, TapCounts)> {
+        let g = self.gpu;
+        let n = lp.source_size;
+        let src = self.textures.view(g, weighted, n);
+        let moments_view = moments.and_then(|m| self.textures.view(g, m, n));
+        let views = match &src {
+            Some(_) => SourceViews {
+                src: src.as_ref(),
+                moments: moments_view.as_ref(),
+            },
+            None => SourceViews::BUFFERS,
+        };
         let (level, counts, device_ms) =
-            self.gpu
-                .gather_level(lp, weighted, moments, self.options, work)?;
+            g.gather_level(lp, weighted, moments, views, self.options, work)?;
         self.device_ms = device_ms.map(|ms| ms + self.device_ms.unwrap_or(0.0));
         Ok((level, counts))
     }

@@ -146,6 +146,8 @@ pub struct PassLayout {
     /// Its storage-buffer bindings (after the uniform at binding 0), for `Gpu::prepare`'s
     /// warm-up, which binds a dummy buffer to each.
     pub(crate) storage_bindings: usize,
+    /// Its texture bindings, which follow the storage buffers' (the warm-up binds a stand-in).
+    pub(crate) texture_bindings: usize,
 }
 
 impl PassLayout {
@@ -172,10 +174,15 @@ impl PassLayout {
                 )
             })
             .count();
+        let texture_bindings = entries
+            .iter()
+            .filter(|e| matches!(e.ty, wgpu::BindingType::Texture { .. }))
+            .count();
         PassLayout {
             bind_group,
             pipeline,
             storage_bindings,
+            texture_bindings,
         }
     }
 
@@ -252,6 +259,20 @@ pub(crate) fn uniform_entry(
         has_dynamic_offset,
         wgpu::BufferSize::new(size as u64),
     )
+}
+
+/// A compute-stage entry of a bind group layout for an unfilterable f32 2D-array texture.
+pub(crate) fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2Array,
+            multisampled: false,
+        },
+        count: None,
+    }
 }
 
 fn buffer_entry(

@@ -12,9 +12,12 @@ use crate::plan::{ggx_k, Kernel, LevelPlan};
 use crate::report::TapCounts;
 use crate::Result;
 
-use super::device::{shader_module, storage_entry, uniform_entry, wait_for, PassLayout};
+use super::device::{
+    shader_module, storage_entry, texture_entry, uniform_entry, wait_for, PassLayout,
+};
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
+use super::source_texture::SourceViews;
 use super::timer::PassTimer;
 use super::window::RowWindow;
 use super::{readback, shaders, Gpu, GpuOptions};
@@ -182,10 +185,13 @@ pub struct GatherPipelines {
     module: wgpu::ShaderModule,
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
-    pipelines:
-        std::sync::Mutex<std::collections::HashMap<(u32, Schedule, bool), wgpu::ComputePipeline>>,
-    /// The probe entry points by shader kernel id and walk (the accuracy check, src/gpu/probe.rs).
-    probes: std::sync::Mutex<std::collections::HashMap<(u32, ProbeWalk), wgpu::ComputePipeline>>,
+    pipelines: std::sync::Mutex<
+        std::collections::HashMap<(u32, Schedule, bool, bool), wgpu::ComputePipeline>,
+    >,
+    /// The probe entry points by shader kernel id, walk and texture source (the accuracy
+    /// check, src/gpu/probe.rs).
+    probes:
+        std::sync::Mutex<std::collections::HashMap<(u32, ProbeWalk, bool), wgpu::ComputePipeline>>,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -308,6 +314,8 @@ impl GatherPipelines {
                 storage_entry(4, false),
                 storage_entry(5, true),
                 storage_entry(6, true),
+                texture_entry(7),
+                texture_entry(8),
             ],
         );
         GatherPipelines {
@@ -318,31 +326,27 @@ impl GatherPipelines {
         }
     }
 
-    /// The probe entry point of `walk` for shader kernel id `kernel`: compiled on first use,
-    /// then cached.
+    /// The probe entry point of `walk` for shader kernel id `kernel`, reading its source from
+    /// a texture if `textured`: compiled on first use, then cached.
     pub fn probe_pipeline(
         &self,
         device: &wgpu::Device,
         kernel: u32,
         walk: ProbeWalk,
+        textured: bool,
     ) -> wgpu::ComputePipeline {
         let entry = PROBE_ENTRY_POINTS[walk as usize].0;
         let label = format!("cubefilter.gather.kernel{kernel}.{entry}");
-        self.cached(
-            &self.probes,
-            (kernel, walk),
-            device,
-            &label,
-            entry,
+        let overrides = Overrides {
             kernel,
-            false,
-        )
+            moments: false,
+            textured,
+        };
+        self.cached(&self.probes, (kernel, walk, textured), device, &label, entry, overrides)
     }
 
     /// The pipeline under `key` in `cache`, else compiled (outside the lock, so that
-    /// `Gpu::prepare` builds variants side by side) from `entry` with the `KERNEL` and
-    /// `MOMENTS` overrides, and kept.
-    #[allow(clippy::too_many_arguments)]
+    /// `Gpu::prepare` builds variants side by side) from `entry` with `overrides`, and kept.
     fn cached<K: std::hash::Hash + Eq>(
         &self,
         cache: &std::sync::Mutex<std::collections::HashMap<K, wgpu::ComputePipeline>>,
@@ -350,16 +354,16 @@ impl GatherPipelines {
         device: &wgpu::Device,
         label: &str,
         entry: &str,
-        kernel: u32,
-        moments: bool,
+        overrides: Overrides,
     ) -> wgpu::ComputePipeline {
         if let Some(p) = cache.lock().expect("pipeline cache poisoned").get(&key) {
             return p.clone();
         }
         let options = wgpu::PipelineCompilationOptions {
             constants: &[
-                ("KERNEL", kernel as f64),
-                ("MOMENTS", moments as u32 as f64),
+                ("KERNEL", overrides.kernel as f64),
+                ("MOMENTS", overrides.moments as u32 as f64),
+                ("TEXTURE_SOURCE", overrides.textured as u32 as f64),
             ],
             zero_initialize_workgroup_memory: false,
         };
@@ -371,23 +375,39 @@ impl GatherPipelines {
     }
 
     /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
-    /// reading energy moments if `moments`: compiled on first use, then cached.
+    /// reading energy moments if `moments` and its source from textures if `textured`:
+    /// compiled on first use, then cached.
     pub fn pipeline(
         &self,
         device: &wgpu::Device,
         kernel: u32,
         schedule: Schedule,
         moments: bool,
+        textured: bool,
     ) -> wgpu::ComputePipeline {
         let (entry, _) = entry_point(schedule);
         let label = format!(
-            "cubefilter.gather.kernel{kernel}.{}{}",
+            "cubefilter.gather.kernel{kernel}.{}{}{}",
             schedule.name(),
-            if moments { ".moments" } else { "" }
+            if moments { ".moments" } else { "" },
+            if textured { ".texture" } else { "" }
         );
-        let key = (kernel, schedule, moments);
-        self.cached(&self.pipelines, key, device, &label, entry, kernel, moments)
+        let key = (kernel, schedule, moments, textured);
+        let overrides = Overrides {
+            kernel,
+            moments,
+            textured,
+        };
+        self.cached(&self.pipelines, key, device, &label, entry, overrides)
     }
+}
+
+/// The override constants of one gather pipeline: `KERNEL`, `MOMENTS`, `TEXTURE_SOURCE`.
+#[derive(Clone, Copy)]
+struct Overrides {
+    kernel: u32,
+    moments: bool,
+    textured: bool,
 }
 
 /// The buffers one level's gather binds besides its uniforms.
@@ -404,6 +424,8 @@ pub(super) struct GatherBindings<'a> {
     pub dst_window: Option<RowWindow>,
     /// Where src and moments are bound.
     pub src_window: RowWindow,
+    /// src and moments as textures, where the gather reads those.
+    pub views: SourceViews<'a>,
 }
 
 impl Gpu {
@@ -414,6 +436,7 @@ impl Gpu {
         lp: &LevelPlan,
         src: &wgpu::Buffer,
         moments: Option<&wgpu::Buffer>,
+        views: SourceViews,
         options: &GpuOptions,
         work: &mut dyn FnMut(f64),
     ) -> Result<(wgpu::Buffer, TapCounts, Option<f64>)> {
@@ -460,6 +483,7 @@ impl Gpu {
                             probe_texels: None,
                             dst_window: Some(d),
                             src_window,
+                            views,
                         };
                         self.gather_bind_group(&bindings, &label("bind_group"))
                     })
@@ -471,6 +495,7 @@ impl Gpu {
             shader_kernel(lp),
             cut.schedule,
             moments.is_some(),
+            views.textured(),
         );
         self.note_device_memory();
         let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
@@ -509,7 +534,13 @@ impl Gpu {
         b: &GatherBindings<'a>,
         label: &str,
     ) -> wgpu::BindGroup {
-        let src = |buffer| b.src_window.binding(buffer, 16);
+        let (stand_in_view, stand_in_buffer) = self.stand_ins();
+        // A gather that reads textures binds the stand-in where the source buffers go: a
+        // texture source never needs windows.
+        let src = |buffer| match b.views.src {
+            Some(_) => stand_in_buffer.as_entire_binding(),
+            None => b.src_window.binding(buffer, 16),
+        };
         let dst = |buffer: &'a wgpu::Buffer, texel_bytes| match b.dst_window {
             Some(w) => w.binding(buffer, texel_bytes),
             None => buffer.as_entire_binding(),
@@ -532,6 +563,8 @@ impl Gpu {
                 Some(list) => list.as_entire_binding(),
                 None => src(b.src),
             },
+            wgpu::BindingResource::TextureView(b.views.src.unwrap_or(stand_in_view)),
+            wgpu::BindingResource::TextureView(b.views.moments.unwrap_or(stand_in_view)),
         ];
         super::device::bind_resources(
             &self.device,

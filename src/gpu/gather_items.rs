@@ -152,7 +152,7 @@ impl GatherWork {
         );
         let (chunk_taps, chunks) = walk_chunks(gpu, lp, options.all_texels, schedule);
         let limits = gpu.binding_limits();
-        let src_windows = limits.windows(lp.source_size, 1);
+        let src_windows = gpu.source_windows(lp.source_size);
         // Visits of one output row of one face, one chunk, one source window (an upper bound:
         // a window holds only part of each walk).
         let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);

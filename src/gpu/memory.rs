@@ -8,8 +8,9 @@ use crate::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryPlan {
     /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
-    /// solid-angle-weighted sources, solid-angle tables, kept chain levels, and the largest
-    /// level's output, partial sums, readback copy and tap counts.
+    /// solid-angle-weighted sources and their texture copies (src/gpu/source_texture.rs),
+    /// solid-angle tables, kept chain levels, and the largest level's output, partial sums,
+    /// readback copy and tap counts.
     pub peak_bytes: u64,
     /// The largest single buffer (a full-resolution level).
     pub largest_buffer_bytes: u64,
@@ -34,20 +35,20 @@ impl MemoryPlan {
             .unwrap_or(0);
         let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
         // Energy moments, of the base and of every pyramid level, and what the gather reads of
-        // them, where a level uses them.
+        // them (in a buffer and a texture), where a level uses them.
         let moments = if plan.levels.iter().any(|l| l.moments) {
-            base + 2 * pyramid
+            base + 3 * pyramid
         } else {
             0
         };
         let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
         sources.sort_unstable();
         sources.dedup();
-        // A weighted copy and a solid-angle table (an f32 per texel, a quarter of a level) per
-        // source size.
+        // A weighted copy, its texture copy and a solid-angle table (an f32 per texel, a quarter
+        // of a level) per source size.
         let weighted_and_tables: u64 = sources
             .iter()
-            .map(|&n| level_bytes(n) + level_bytes(n) / 4)
+            .map(|&n| 2 * level_bytes(n) + level_bytes(n) / 4)
             .sum();
         let chain: u64 = plan
             .levels

@@ -17,6 +17,7 @@ pub mod reduce;
 pub mod schedule;
 pub mod sh;
 pub mod shaders;
+mod source_texture;
 pub mod table_pass;
 mod timer;
 pub mod weight;
@@ -111,6 +112,11 @@ pub struct Gpu {
     /// The most device memory the allocator has reserved at any sample so far, bytes (0: none
     /// reported).
     device_peak: std::sync::atomic::AtomicU64,
+    /// Gathers read their sources from the storage buffers, not from texture copies
+    /// ([`read_sources_from_buffers`](Gpu::read_sources_from_buffers)).
+    buffer_sources: std::sync::atomic::AtomicBool,
+    /// What pipelines bind where they read no texture or no buffer (src/gpu/source_texture.rs).
+    stand_ins: std::sync::OnceLock<(wgpu::TextureView, wgpu::Buffer)>,
 }
 
 /// A [`Gpu`] with the options it bakes with: the GPU side of [`Executor`].
@@ -232,6 +238,8 @@ impl Gpu {
             visits_per_ms,
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
             device_peak: Default::default(),
+            buffer_sources: Default::default(),
+            stand_ins: Default::default(),
         })
     }
 

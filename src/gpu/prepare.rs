@@ -8,26 +8,28 @@ use crate::plan::{Pass, Plan, Source};
 use crate::{Error, Result};
 
 use super::reduce::{MOMENTS_BASE, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
+use super::device::PassLayout;
 use super::schedule::{self, Schedule};
 use super::{fixup, gather, shaders, Gpu, GpuOptions};
 
 /// One thing to build.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Build {
-    /// A gather pipeline: shader kernel id, schedule, moments.
-    Gather(u32, Schedule, bool),
+    /// A gather pipeline: shader kernel id, schedule, moments, texture source.
+    Gather(u32, Schedule, bool, bool),
     Weight,
     /// Entry point of reduce.wgsl.
     Reduce(usize),
     Fixup,
     /// The solid-angle table of a face size.
     Table(u32),
-    /// An accuracy-check pipeline: shader kernel id, wide.
-    Probe(u32, super::gather::ProbeWalk),
+    /// An accuracy-check pipeline: shader kernel id, walk, texture source.
+    Probe(u32, super::gather::ProbeWalk, bool),
 }
 
-/// What `plan`'s passes use, each once, the gathers (the slowest to compile) first.
-fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
+/// What `plan`'s passes use, each once, the gathers (the slowest to compile) first;
+/// `textured` tells whether a gather over a source of a face size reads it as a texture.
+fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> Vec<Build> {
     let mut out: Vec<Build> = Vec::new();
     let mut add = |b: Build| {
         if !out.contains(&b) {
@@ -44,7 +46,8 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
                         options.min_quad_efficiency,
                         options.schedule,
                     );
-                    add(Build::Gather(gather::shader_kernel(lp), s, lp.moments));
+                    let t = textured(lp.source_size);
+                    add(Build::Gather(gather::shader_kernel(lp), s, lp.moments, t));
                 }
                 // The weight pass reads the source size's table (the gather computes its
                 // directions).
@@ -85,7 +88,7 @@ fn builds(plan: &Plan, options: &GpuOptions) -> Vec<Build> {
             && matches!(lp.source, Source::Pyramid(_))
         {
             let (kernel, walk) = super::probe::variant(&plan.exact_level(lp.level));
-            add(Build::Probe(kernel, walk));
+            add(Build::Probe(kernel, walk, textured(plan.base_size)));
             add(Build::Weight);
             add(Build::Table(plan.base_size));
         }
@@ -100,7 +103,7 @@ impl Gpu {
     /// builds what it lacks itself, on first use; calling this first (the CLI does, while the
     /// input loads) takes that time out of the bake, and a benchmark times only the bake.
     pub fn prepare(&self, plan: &Plan, options: &GpuOptions) -> Result<()> {
-        let builds = builds(plan, options);
+        let builds = builds(plan, options, &|n| self.texture_source_fits(n));
         let threads = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .min(builds.len());
@@ -145,14 +148,16 @@ impl Gpu {
     /// table passes').
     fn build(&self, b: Build) -> Option<(wgpu::ComputePipeline, bool)> {
         match b {
-            Build::Gather(kernel, schedule, moments) => Some((
+            Build::Gather(kernel, schedule, moments, textured) => Some((
                 self.gather
-                    .pipeline(&self.device, kernel, schedule, moments),
+                    .pipeline(&self.device, kernel, schedule, moments, textured),
                 true,
             )),
-            Build::Probe(kernel, walk) => {
-                Some((self.gather.probe_pipeline(&self.device, kernel, walk), true))
-            }
+            Build::Probe(kernel, walk, textured) => Some((
+                self.gather
+                    .probe_pipeline(&self.device, kernel, walk, textured),
+                true,
+            )),
             Build::Weight => Some((self.weight_pipeline().clone(), false)),
             Build::Reduce(k) => Some((self.reduce_pipeline(k).clone(), false)),
             Build::Fixup => {
@@ -213,7 +218,9 @@ impl Warm {
         let storage: Vec<wgpu::Buffer> = (0..storages)
             .map(|_| buffer(wgpu::BufferUsages::STORAGE))
             .collect();
-        let group = |layout: &wgpu::BindGroupLayout, uniform_size: usize, storages: usize| {
+        let (stand_in_view, _) = gpu.stand_ins();
+        let group = |layout: &PassLayout, uniform_size: usize| {
+            let storages = layout.storage_bindings;
             let mut entries = vec![wgpu::BindGroupEntry {
                 binding: 0,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -228,23 +235,20 @@ impl Warm {
                     resource: b.as_entire_binding(),
                 }
             }));
+            // Textures follow the storage buffers.
+            entries.extend((0..layout.texture_bindings).map(|k| wgpu::BindGroupEntry {
+                binding: (1 + storages + k) as u32,
+                resource: wgpu::BindingResource::TextureView(stand_in_view),
+            }));
             d.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cubefilter.warm"),
-                layout,
+                layout: &layout.bind_group,
                 entries: &entries,
             })
         };
         Warm {
-            gather_group: group(
-                &gather_layout.bind_group,
-                std::mem::size_of::<gather::GatherParams>(),
-                gather_layout.storage_bindings,
-            ),
-            table_group: group(
-                &table_layout.bind_group,
-                std::mem::size_of::<super::weight::WeightParams>(),
-                table_layout.storage_bindings,
-            ),
+            gather_group: group(gather_layout, std::mem::size_of::<gather::GatherParams>()),
+            table_group: group(table_layout, std::mem::size_of::<super::weight::WeightParams>()),
         }
     }
 
@@ -281,7 +285,7 @@ mod tests {
     /// The gather kernels a plan's builds use.
     fn gather_kernels(settings: &Settings) -> Vec<u32> {
         let plan = Plan::new(256, settings).unwrap();
-        builds(&plan, &GpuOptions::default())
+        builds(&plan, &GpuOptions::default(), &|_| true)
             .iter()
             .filter_map(|b| match b {
                 Build::Gather(kernel, ..) => Some(*kernel),
@@ -314,7 +318,7 @@ mod tests {
         settings.source = Some(SourcePolicy::Pyramid);
         let probes = |s: &Settings| {
             let plan = Plan::new(64, s).unwrap();
-            builds(&plan, &GpuOptions::default())
+            builds(&plan, &GpuOptions::default(), &|_| true)
                 .iter()
                 .filter(|b| matches!(b, Build::Probe(..)))
                 .count()

@@ -18,6 +18,7 @@ use super::gather::{
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
+use super::source_texture::{SourceTextures, SourceViews};
 use super::window::RowWindow;
 use super::{readback, Gpu, GpuOptions};
 
@@ -159,6 +160,7 @@ impl Gpu {
         let result = checked(&self.device, " in the accuracy check", || {
             let raw = self.level_buffer("cubefilter.probe.base", n, Some(&base.texels))?;
             let mut weighted: [Option<wgpu::Buffer>; 2] = [None, None];
+            let mut textures = SourceTextures::default();
             let mut work = Vec::with_capacity(probes.len());
             for p in probes.iter().filter(|p| !p.texels.is_empty()) {
                 let w = p.level.solid_angle_weighting;
@@ -166,7 +168,8 @@ impl Gpu {
                     weighted[w as usize] = Some(self.weight_source(&raw, n, w)?);
                 }
                 let src = weighted[w as usize].as_ref().expect("weighted above");
-                work.push(self.probe_work(p.level, src, p.texels, options));
+                let view = textures.view(self, src, n);
+                work.push(self.probe_work(p.level, src, view.as_ref(), p.texels, options));
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
@@ -195,13 +198,14 @@ impl Gpu {
         &self,
         lp: &LevelPlan,
         src: &wgpu::Buffer,
+        view: Option<&wgpu::TextureView>,
         texels: &[u32],
         options: &GpuOptions,
     ) -> ProbeWork {
         let count = texels.len() as u32;
         let cut = self.probe_cut(lp, count, options);
         let (level, chunks) = (&cut.level, cut.chunks);
-        let src_windows = self.binding_limits().windows(lp.source_size, 1);
+        let src_windows = self.source_windows(lp.source_size);
         let ranges = row_ranges(&src_windows, cut.rows_per_item);
         let (bytes, items) = probe_items(level, count, cut.per_tile, &ranges, chunks, cut.group);
         let storage = |label: &str, size: u64| {
@@ -248,6 +252,10 @@ impl Gpu {
                     probe_texels: Some(&list),
                     dst_window: None,
                     src_window,
+                    views: SourceViews {
+                        src: view,
+                        moments: None,
+                    },
                 };
                 self.gather_bind_group(&bindings, "cubefilter.probe.bind_group")
             })
@@ -257,7 +265,7 @@ impl Gpu {
         ProbeWork {
             pipeline: self
                 .gather
-                .probe_pipeline(&self.device, cut.kernel, cut.walk),
+                .probe_pipeline(&self.device, cut.kernel, cut.walk, view.is_some()),
             bind_groups,
             items,
             item_visits: cut.per_texel * cut.per_tile as f64,

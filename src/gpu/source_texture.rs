@@ -1,0 +1,200 @@
+//! The gather's sources as textures: a weighted source level (and a moments level's moments)
+//! copied into a 2D-array texture of six N×N layers, which the gather reads with
+//! `textureLoad` instead of indexing the storage buffer (`TEXTURE_SOURCE` in gather.wgsl).
+//!
+//! Why: lavapipe (llvmpipe) loads from a storage buffer lane by lane, in a loop with a bounds
+//! check per lane, while a texel fetch is one vector gather. Measured on this project's CI
+//! machine (Mesa 22.3.6, 2 cores), 2.7e8 divergent vec4 loads each way in one process:
+//! storage buffer 7.2–7.6e7 loads/s, texture 5.8–6.8e8 loads/s. A uniform index does not
+//! help the buffer (7.3–7.7e7): llvmpipe does not see it as uniform inside a loop.
+//!
+//! The copy is made once per source buffer and bake ([`SourceTextures`]) by
+//! `copy_buffer_to_texture`, which binds nothing, so a source larger than one storage binding
+//! needs no windows. Where a source is larger than the adapter's textures, or
+//! [`Gpu::read_sources_from_buffers`] asked for it, the gather reads the buffer as before.
+
+use std::collections::HashMap;
+
+use crate::geometry::cube::FACES;
+
+use super::window::RowWindow;
+use super::Gpu;
+
+/// Bytes of one RGBA f32 texel.
+const TEXEL_BYTES: u32 = 16;
+
+/// What a gather reads its source through: the texture views where the source is copied into
+/// textures, or nothing (the storage buffers).
+#[derive(Clone, Copy)]
+pub(super) struct SourceViews<'a> {
+    pub src: Option<&'a wgpu::TextureView>,
+    pub moments: Option<&'a wgpu::TextureView>,
+}
+
+impl SourceViews<'_> {
+    /// Reading the storage buffers.
+    pub const BUFFERS: SourceViews<'static> = SourceViews {
+        src: None,
+        moments: None,
+    };
+
+    /// Whether the gather reads textures.
+    pub fn textured(&self) -> bool {
+        self.src.is_some()
+    }
+}
+
+/// Texture copies of the source buffers a bake's gathers read, made on first use and kept
+/// while the buffers are (the walk keeps its weighted sources and moments for the bake).
+#[derive(Default)]
+pub(super) struct SourceTextures {
+    views: HashMap<wgpu::Buffer, wgpu::TextureView>,
+}
+
+impl SourceTextures {
+    /// The texture copy of `buffer`, a level of face size `n`, or `None` where the gather is
+    /// to read the buffer itself.
+    pub fn view(&mut self, gpu: &Gpu, buffer: &wgpu::Buffer, n: u32) -> Option<wgpu::TextureView> {
+        if !gpu.texture_source_fits(n) {
+            return None;
+        }
+        let view = self
+            .views
+            .entry(buffer.clone())
+            .or_insert_with(|| gpu.source_texture(buffer, n));
+        Some(view.clone())
+    }
+}
+
+impl Gpu {
+    /// Whether a gather over a source of face size `n` reads it as a texture: on, unless
+    /// [`read_sources_from_buffers`](Self::read_sources_from_buffers) turned it off, wherever
+    /// the adapter's 2D-array textures hold N×N×6.
+    pub fn texture_source_fits(&self, n: u32) -> bool {
+        let limits = self.device.limits();
+        !self
+            .buffer_sources
+            .load(std::sync::atomic::Ordering::Relaxed)
+            && n <= limits.max_texture_dimension_2d
+            && FACES as u32 <= limits.max_texture_array_layers
+    }
+
+    /// Makes every gather read its source from the storage buffers (through windows where a
+    /// source is larger than a binding), as on an adapter whose textures are too small: for
+    /// tests, which compare both paths.
+    pub fn read_sources_from_buffers(&self, on: bool) {
+        self.buffer_sources
+            .store(on, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The windows a gather over a source of face size `n` binds it in: one, the whole level,
+    /// where it reads a texture; else as many as the storage binding limit needs.
+    pub(super) fn source_windows(&self, n: u32) -> Vec<RowWindow> {
+        if self.texture_source_fits(n) {
+            vec![RowWindow::whole(n)]
+        } else {
+            self.binding_limits().windows(n, 1)
+        }
+    }
+
+    /// A texture holding `buffer`'s level of face size `n`, face f in layer f, copied on the
+    /// queue (before any later submission reads it).
+    pub(super) fn source_texture(&self, buffer: &wgpu::Buffer, n: u32) -> wgpu::TextureView {
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("cubefilter.source_texture.{n}")),
+            size: wgpu::Extent3d {
+                width: n,
+                height: n,
+                depth_or_array_layers: FACES as u32,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cubefilter.source_texture.copy"),
+            });
+        let row_bytes = n * TEXEL_BYTES;
+        let copy = |encoder: &mut wgpu::CommandEncoder, first_row: u32, rows: u32, layers: u32| {
+            let (face, row) = (first_row / n, first_row % n);
+            encoder.copy_buffer_to_texture(
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: first_row as u64 * row_bytes as u64,
+                        bytes_per_row: (rows > 1 || layers > 1).then_some(row_bytes),
+                        rows_per_image: (layers > 1).then_some(n),
+                    },
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: row,
+                        z: face,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width: n,
+                    height: rows,
+                    depth_or_array_layers: layers,
+                },
+            );
+        };
+        if row_bytes % wgpu::COPY_BYTES_PER_ROW_ALIGNMENT == 0 {
+            copy(&mut encoder, 0, n, FACES as u32);
+        } else {
+            // Rows whose length is not a multiple of 256 bytes (N not a multiple of 16): one
+            // copy per row, which needs no row pitch.
+            for g in 0..FACES as u32 * n {
+                copy(&mut encoder, g, 1, 1);
+            }
+        }
+        self.queue.submit([encoder.finish()]);
+        self.note_device_memory();
+        texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("cubefilter.source_texture.view"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        })
+    }
+
+    /// A 1×1 texture bound where a pipeline reads no texture source, and a 16-byte buffer bound
+    /// where one reads nothing but textures.
+    pub(super) fn stand_ins(&self) -> &(wgpu::TextureView, wgpu::Buffer) {
+        self.stand_ins.get_or_init(|| {
+            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("cubefilter.source_texture.stand_in"),
+                size: wgpu::Extent3d {
+                    width: 1,
+                    height: 1,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            });
+            let view = texture.create_view(&wgpu::TextureViewDescriptor {
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            });
+            let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cubefilter.source_buffer.stand_in"),
+                size: TEXEL_BYTES as u64,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            (view, buffer)
+        })
+    }
+}
