@@ -3,10 +3,11 @@
 //! `textureLoad` instead of indexing the storage buffer (`TEXTURE_SOURCE` in gather.wgsl).
 //!
 //! Why: lavapipe (llvmpipe) loads from a storage buffer lane by lane, in a loop with a bounds
-//! check per lane, while a texel fetch is one vector gather. Measured on this project's CI
-//! machine (Mesa 22.3.6, 2 cores), 2.7e8 divergent vec4 loads each way in one process:
-//! storage buffer 7.2–7.6e7 loads/s, texture 5.8–6.8e8 loads/s. A uniform index does not
-//! help the buffer (7.3–7.7e7): llvmpipe does not see it as uniform inside a loop.
+//! check per lane, while a texel fetch is one vector gather. `examples/load_rate.rs` measures
+//! both with the same indices; on this project's CI machine (Mesa 22.3.6, 2 cores), 2.7e8
+//! divergent vec4 loads each way in one process: storage buffer 3.8–7.6e7 loads/s, texture
+//! 3.5–6.8e8 loads/s, 8–11× as many. A workgroup-uniform index does not help the buffer
+//! (7.3–7.7e7): llvmpipe does not see it as uniform inside a loop.
 //!
 //! The copy is made once per source buffer and bake ([`SourceTextures`]) by
 //! `copy_buffer_to_texture`, which binds nothing, so a source larger than one storage binding
