@@ -428,6 +428,16 @@ pub(super) struct GatherBindings<'a> {
     pub views: SourceViews<'a>,
 }
 
+/// Whether `device_ms` of timestamps can be the device time of gathers that took `wall_ms`
+/// from their first dispatch to the wait for the last. On a CPU adapter the device's time is the host's, and what runs between
+/// a submission's two timestamps is nearly all of a gather's wall time; lavapipe 22.3 writes
+/// both of a pass's timestamps within 0.1–2 ms of each other for a pipeline that reads two
+/// textures (a moments level: 1.9 ms for a 12.7 s level), so a CPU adapter's span under 1 % of
+/// a wall time over 20 ms is no measurement, and the level reports none.
+fn plausible_device_ms(device_ms: f64, wall_ms: f64, cpu_adapter: bool) -> bool {
+    !cpu_adapter || wall_ms < 20.0 || device_ms >= 0.01 * wall_ms
+}
+
 impl Gpu {
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
     /// bounded by the visit budget. Returns the level's buffer and its tap counts.
@@ -499,6 +509,7 @@ impl Gpu {
         );
         self.note_device_memory();
         let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
+        let started = Instant::now();
         self.dispatch_gather(
             &cut,
             &pipeline,
@@ -512,6 +523,9 @@ impl Gpu {
             Some(t) => t.read(self)?,
             None => None,
         };
+        let cpu = self.adapter_info.device_type == wgpu::DeviceType::Cpu;
+        let wall_ms = started.elapsed().as_secs_f64() * 1e3;
+        let device_ms = device_ms.filter(|&d| plausible_device_ms(d, wall_ms, cpu));
         let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
         readback::read_into(
             &self.device,
@@ -634,5 +648,20 @@ impl Gpu {
             progress(item as f64 / items as f64);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plausible_device_ms;
+
+    #[test]
+    fn a_cpu_adapters_timestamps_must_span_its_work() {
+        // lavapipe on a moments level: 1.9 ms of timestamps for 12.7 s of gathering.
+        assert!(!plausible_device_ms(1.9, 12690.0, true));
+        assert!(plausible_device_ms(845.9, 889.7, true));
+        // Too short a level to tell; and a GPU's device time may be any share of the wall.
+        assert!(plausible_device_ms(0.1, 10.0, true));
+        assert!(plausible_device_ms(1.9, 12690.0, false));
     }
 }
