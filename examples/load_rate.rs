@@ -43,6 +43,13 @@ fn main() {
     pollster::block_on(run());
 }
 
+/// What the two pipelines read and write.
+struct Resources {
+    buffer: wgpu::Buffer,
+    view: wgpu::TextureView,
+    out: wgpu::Buffer,
+}
+
 async fn run() {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -55,43 +62,8 @@ async fn run() {
         .request_device(&wgpu::DeviceDescriptor::default())
         .await
         .expect("a device");
-    let texels = (6 * N * N) as usize;
-    let data: Vec<f32> = (0..4 * texels).map(|i| (i % 97) as f32 * 0.01).collect();
-    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::cast_slice(&data),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
-    let texture = device.create_texture_with_data(
-        &queue,
-        &wgpu::TextureDescriptor {
-            label: None,
-            size: wgpu::Extent3d {
-                width: N,
-                height: N,
-                depth_or_array_layers: 6,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
-        wgpu::util::TextureDataOrder::LayerMajor,
-        bytemuck::cast_slice(&data),
-    );
-    let view = texture.create_view(&wgpu::TextureViewDescriptor {
-        dimension: Some(wgpu::TextureViewDimension::D2Array),
-        ..Default::default()
-    });
+    let r = resources(&device, &queue);
     let invocations = GROUPS.iter().product::<u32>() as u64 * 64;
-    let out = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: invocations * 16,
-        usage: wgpu::BufferUsages::STORAGE,
-        mapped_at_creation: false,
-    });
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: None,
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -121,15 +93,15 @@ async fn run() {
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: buffer.as_entire_binding(),
+                    resource: r.buffer.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
+                    resource: wgpu::BindingResource::TextureView(&r.view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: out.as_entire_binding(),
+                    resource: r.out.as_entire_binding(),
                 },
             ],
         });
@@ -159,8 +131,57 @@ async fn run() {
     for _ in 0..2 {
         for (texture, p) in &pipelines {
             let s = dispatch(p, GROUPS);
-            let way = if *texture { "texture" } else { "storage buffer" };
-            println!("{way:>14}: {:.3e} loads in {:.1} ms, {:.3e} loads/s", loads, s * 1e3, loads / s);
+            let way = if *texture {
+                "texture"
+            } else {
+                "storage buffer"
+            };
+            println!(
+                "{way:>14}: {:.3e} loads in {:.1} ms, {:.3e} loads/s",
+                loads,
+                s * 1e3,
+                loads / s
+            );
         }
     }
+}
+
+fn resources(device: &wgpu::Device, queue: &wgpu::Queue) -> Resources {
+    let texels = (6 * N * N) as usize;
+    let data: Vec<f32> = (0..4 * texels).map(|i| (i % 97) as f32 * 0.01).collect();
+    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let texture = device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: None,
+            size: wgpu::Extent3d {
+                width: N,
+                height: N,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(&data),
+    );
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    });
+    let out = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size: GROUPS.iter().product::<u32>() as u64 * 64 * 16,
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    Resources { buffer, view, out }
 }

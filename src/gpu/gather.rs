@@ -342,7 +342,14 @@ impl GatherPipelines {
             moments: false,
             textured,
         };
-        self.cached(&self.probes, (kernel, walk, textured), device, &label, entry, overrides)
+        self.cached(
+            &self.probes,
+            (kernel, walk, textured),
+            device,
+            &label,
+            entry,
+            overrides,
+        )
     }
 
     /// The pipeline under `key` in `cache`, else compiled (outside the lock, so that
@@ -519,13 +526,7 @@ impl Gpu {
             &mut timer,
             work,
         )?;
-        let device_ms = match &timer {
-            Some(t) => t.read(self)?,
-            None => None,
-        };
-        let cpu = self.adapter_info.device_type == wgpu::DeviceType::Cpu;
-        let wall_ms = started.elapsed().as_secs_f64() * 1e3;
-        let device_ms = device_ms.filter(|&d| plausible_device_ms(d, wall_ms, cpu));
+        let device_ms = self.device_milliseconds(timer.as_ref(), started)?;
         let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
         readback::read_into(
             &self.device,
@@ -541,6 +542,22 @@ impl Gpu {
             c
         });
         Ok((dst, counts, device_ms))
+    }
+
+    /// The device time `timer` measured for gathers dispatched from `started` until now, where
+    /// it measured a plausible one ([`plausible_device_ms`]).
+    fn device_milliseconds(
+        &self,
+        timer: Option<&PassTimer>,
+        started: Instant,
+    ) -> Result<Option<f64>> {
+        let device_ms = match timer {
+            Some(t) => t.read(self)?,
+            None => None,
+        };
+        let cpu = self.adapter_info.device_type == wgpu::DeviceType::Cpu;
+        let wall_ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(device_ms.filter(|&d| plausible_device_ms(d, wall_ms, cpu)))
     }
 
     pub(super) fn gather_bind_group<'a>(

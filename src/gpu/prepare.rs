@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use crate::plan::{Pass, Plan, Source};
 use crate::{Error, Result};
 
-use super::reduce::{MOMENTS_BASE, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
 use super::device::PassLayout;
+use super::reduce::{MOMENTS_BASE, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
 use super::schedule::{self, Schedule};
 use super::{fixup, gather, shaders, Gpu, GpuOptions};
 
@@ -248,7 +248,10 @@ impl Warm {
         };
         Warm {
             gather_group: group(gather_layout, std::mem::size_of::<gather::GatherParams>()),
-            table_group: group(table_layout, std::mem::size_of::<super::weight::WeightParams>()),
+            table_group: group(
+                table_layout,
+                std::mem::size_of::<super::weight::WeightParams>(),
+            ),
         }
     }
 

@@ -263,9 +263,12 @@ impl Gpu {
         let mut buffers = vec![params, list, counts];
         buffers.extend(accum);
         ProbeWork {
-            pipeline: self
-                .gather
-                .probe_pipeline(&self.device, cut.kernel, cut.walk, view.is_some()),
+            pipeline: self.gather.probe_pipeline(
+                &self.device,
+                cut.kernel,
+                cut.walk,
+                view.is_some(),
+            ),
             bind_groups,
             items,
             item_visits: cut.per_texel * cut.per_tile as f64,
