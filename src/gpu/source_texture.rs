@@ -149,7 +149,7 @@ impl Gpu {
                 },
             );
         };
-        if row_bytes % wgpu::COPY_BYTES_PER_ROW_ALIGNMENT == 0 {
+        if row_bytes.is_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) {
             copy(&mut encoder, 0, n, FACES as u32);
         } else {
             // Rows whose length is not a multiple of 256 bytes (N not a multiple of 16): one
