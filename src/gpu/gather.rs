@@ -436,13 +436,15 @@ pub(super) struct GatherBindings<'a> {
 }
 
 /// Whether `device_ms` of timestamps can be the device time of gathers that took `wall_ms`
-/// from their first dispatch to the wait for the last. On a CPU adapter the device's time is the host's, and what runs between
-/// a submission's two timestamps is nearly all of a gather's wall time; lavapipe 22.3 writes
-/// both of a pass's timestamps within 0.1–2 ms of each other for a pipeline that reads two
-/// textures (a moments level: 1.9 ms for a 12.7 s level), so a CPU adapter's span under 1 % of
-/// a wall time over 20 ms is no measurement, and the level reports none.
+/// from their first dispatch to the wait for the last. On a CPU adapter the device's time is
+/// the host's, and what runs between a submission's two timestamps is most of a gather's wall
+/// time (95–98 % for the exact levels of `bench`, 74 % for a 140 ms pyramid level). lavapipe
+/// 22.3 writes a pass's timestamps too close together for pipelines that read two textures
+/// (moments levels: 1.9 ms reported for a 12.7 s level at 2048², 18.5 s for a 54 s one at
+/// 4096²), so a CPU adapter's span under half of a wall time over 20 ms is no measurement, and
+/// the level reports none.
 fn plausible_device_ms(device_ms: f64, wall_ms: f64, cpu_adapter: bool) -> bool {
-    !cpu_adapter || wall_ms < 20.0 || device_ms >= 0.01 * wall_ms
+    !cpu_adapter || wall_ms < 20.0 || device_ms >= 0.5 * wall_ms
 }
 
 impl Gpu {
@@ -676,7 +678,9 @@ mod tests {
     fn a_cpu_adapters_timestamps_must_span_its_work() {
         // lavapipe on a moments level: 1.9 ms of timestamps for 12.7 s of gathering.
         assert!(!plausible_device_ms(1.9, 12690.0, true));
+        assert!(!plausible_device_ms(18460.0, 54069.0, true));
         assert!(plausible_device_ms(845.9, 889.7, true));
+        assert!(plausible_device_ms(105.9, 143.7, true));
         // Too short a level to tell; and a GPU's device time may be any share of the wall.
         assert!(plausible_device_ms(0.1, 10.0, true));
         assert!(plausible_device_ms(1.9, 12690.0, false));
