@@ -62,3 +62,36 @@ fn pyramid_and_chain_memory_is_counted() {
     let kept: u64 = (0..6).map(|k| level(64 >> k)).sum();
     assert!(chain.peak_bytes >= kept + 3 * level(64), "{chain:?}");
 }
+
+#[test]
+fn copied_levels_weight_nothing_and_the_check_is_counted_after_the_bake() {
+    let level = |n: u64| 16 * 6 * n * n;
+    // GGX from the base: level 0 is a copy of it (upload and readback at most), so the
+    // weighted sources are the base's alone, for levels 1…; the largest gathered output is
+    // level 1's.
+    let exact = MemoryPlan::new(&Plan::new(64, &Settings::ggx()).unwrap());
+    assert_eq!(
+        exact.peak_bytes,
+        level(64) + 2 * level(64) + level(64) / 4 + (4 * level(32)).max(2 * level(64))
+    );
+    // The same measured against exact (pyramid sources): the check then holds the base, its
+    // weighted copy and that copy's texture, and the base's table, after the bake is done.
+    let mut s = Settings::ggx();
+    s.source = Some(SourcePolicy::Pyramid);
+    let plan = Plan::new(64, &s).unwrap();
+    let pyramid = MemoryPlan::new(&plan);
+    assert!(plan.settings.check_accuracy);
+    assert!(
+        pyramid.peak_bytes >= 3 * level(64) + level(64) / 4,
+        "{pyramid:?}: {}",
+        plan.table()
+    );
+    // Without the check the bake alone counts; with it, never less.
+    let mut unchecked = s.clone();
+    unchecked.check_accuracy = false;
+    let without = MemoryPlan::new(&Plan::new(64, &unchecked).unwrap());
+    assert!(
+        without.peak_bytes <= pyramid.peak_bytes,
+        "{without:?} {pyramid:?}"
+    );
+}

@@ -9,8 +9,9 @@ use crate::{Error, Result};
 pub struct MemoryPlan {
     /// Everything alive at the peak, an upper bound: base, pyramid and its moments,
     /// solid-angle-weighted sources and their texture copies (src/gpu/source_texture.rs),
-    /// solid-angle tables, kept chain levels, and the largest level's output, partial sums,
-    /// readback copy and tap counts.
+    /// solid-angle tables, kept chain levels, and the largest gathered level's output, partial
+    /// sums, readback copy and tap counts (or a copied level's upload and readback); or, where
+    /// larger, what the accuracy check holds after the bake.
     pub peak_bytes: u64,
     /// The largest single buffer (a full-resolution level).
     pub largest_buffer_bytes: u64,
@@ -41,7 +42,10 @@ impl MemoryPlan {
         } else {
             0
         };
-        let mut sources: Vec<u32> = plan.levels.iter().map(|l| l.source_size).collect();
+        // Copied levels weight nothing and gather nothing.
+        let gathered: Vec<&crate::plan::LevelPlan> =
+            plan.levels.iter().filter(|l| !l.copy_source).collect();
+        let mut sources: Vec<u32> = gathered.iter().map(|l| l.source_size).collect();
         sources.sort_unstable();
         sources.dedup();
         // A weighted copy, its texture copy and a solid-angle table (an f32 per texel, a quarter
@@ -60,16 +64,35 @@ impl MemoryPlan {
             })
             .map(|l| level_bytes(l.face_size))
             .sum();
-        let largest_output = plan
-            .levels
+        let largest = |levels: &mut dyn Iterator<Item = &crate::plan::LevelPlan>| {
+            levels.map(|l| level_bytes(l.face_size)).max().unwrap_or(0)
+        };
+        let largest_output = largest(&mut plan.levels.iter());
+        // A gathered level: output, partial sums and readback copy, and its tap counts (8 bytes
+        // a texel, and their readback copy). A copied one: its upload and readback copy.
+        let largest_gathered = largest(&mut gathered.iter().copied());
+        let largest_copy = largest(&mut plan.levels.iter().filter(|l| l.copy_source));
+        let outputs = (4 * largest_gathered).max(2 * largest_copy);
+        let bake = base + pyramid + moments + weighted_and_tables + chain + outputs;
+        // The accuracy check runs after the bake's buffers are gone: the base, its weighted
+        // copy and that copy's texture per solid-angle weighting of the checked levels, and
+        // the base's table (the probes' own lists and values are small).
+        let checked: Vec<&crate::plan::LevelPlan> = gathered
             .iter()
-            .map(|l| level_bytes(l.face_size))
-            .max()
-            .unwrap_or(0);
-        // Output, partial sums and readback copy of the largest level, and its tap counts
-        // (8 bytes a texel, and their readback copy).
+            .copied()
+            .filter(|l| plan.settings.check_accuracy && matches!(l.source, Source::Pyramid(_)))
+            .collect();
+        let weightings = [true, false]
+            .iter()
+            .filter(|&&w| checked.iter().any(|l| l.solid_angle_weighting == w))
+            .count() as u64;
+        let check = if checked.is_empty() {
+            0
+        } else {
+            base + 2 * weightings * base + base / 4
+        };
         MemoryPlan {
-            peak_bytes: base + pyramid + moments + weighted_and_tables + chain + 4 * largest_output,
+            peak_bytes: bake.max(check),
             largest_buffer_bytes: base.max(largest_output),
         }
     }
