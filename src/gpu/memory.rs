@@ -76,7 +76,8 @@ impl MemoryPlan {
         let bake = base + pyramid + moments + weighted_and_tables + chain + outputs;
         // The accuracy check runs after the bake's buffers are gone: the base, its weighted
         // copy and that copy's texture per solid-angle weighting of the checked levels, and
-        // the base's table (the probes' own lists and values are small).
+        // the solid-angle tables the device keeps from the bake, the base's and the pyramid's
+        // (the probes' own lists and values are small).
         let checked: Vec<&crate::plan::LevelPlan> = gathered
             .iter()
             .copied()
@@ -89,7 +90,7 @@ impl MemoryPlan {
         let check = if checked.is_empty() {
             0
         } else {
-            base + 2 * weightings * base + base / 4
+            base + 2 * weightings * base + (base + pyramid) / 4
         };
         MemoryPlan {
             peak_bytes: bake.max(check),
