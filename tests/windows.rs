@@ -258,3 +258,51 @@ fn probes_and_sh_through_windows_match_whole_bindings() {
         }
     }
 }
+
+/// Reading the source from a texture copy (the shared device) and from the storage buffer (a
+/// device told to, with whole bindings) are the same loads of the same f32s, summed in the same
+/// order: the bakes agree bit for bit, on every schedule and with moments.
+#[test]
+fn texture_and_buffer_sources_give_the_same_bits() {
+    let Some(textured) = gpu() else {
+        return;
+    };
+    static BUFFERS: OnceLock<Gpu> = OnceLock::new();
+    let buffers = BUFFERS.get_or_init(|| {
+        let g = Gpu::new().expect("a second device on the adapter");
+        g.read_sources_from_buffers(true);
+        g
+    });
+    assert!(textured.texture_source_fits(32) && !buffers.texture_source_fits(32));
+    let base = smooth_cube_with_sun(32);
+    let mut moments = Settings::cmft();
+    moments.source = Some(SourcePolicy::Pyramid);
+    moments.pyramid_moments = true;
+    let mut ggx_moments = Settings::ggx();
+    ggx_moments.source = Some(SourcePolicy::Pyramid);
+    ggx_moments.pyramid_moments = true;
+    for (what, s) in [
+        ("cmft exact", Settings::cmft()),
+        ("cmft pyramid moments", moments),
+        ("ggx pyramid moments", ggx_moments),
+        ("cubemapgen chain", Settings::cubemapgen()),
+    ] {
+        for schedule in [
+            None,
+            Some(Schedule::PerTexel),
+            Some(Schedule::Wide),
+            Some(Schedule::WideQuad),
+        ] {
+            let options = GpuOptions {
+                schedule,
+                ..Default::default()
+            };
+            let a = bake(textured, &base, &s, &options);
+            let b = bake(buffers, &base, &s, &options);
+            assert!(
+                a == b,
+                "{what} {schedule:?}: texture and buffer sources differ"
+            );
+        }
+    }
+}
