@@ -101,20 +101,13 @@ impl Gpu {
     /// A texture holding `buffer`'s level of face size `n`, face f in layer f, copied on the
     /// queue (before any later submission reads it).
     pub(super) fn source_texture(&self, buffer: &wgpu::Buffer, n: u32) -> wgpu::TextureView {
-        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("cubefilter.source_texture.{n}")),
-            size: wgpu::Extent3d {
-                width: n,
-                height: n,
-                depth_or_array_layers: FACES as u32,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
+        let texture = rgba32f_array(
+            &self.device,
+            &format!("cubefilter.source_texture.{n}"),
+            n,
+            FACES as u32,
+            wgpu::TextureUsages::COPY_DST,
+        );
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -171,20 +164,13 @@ impl Gpu {
     /// where one reads nothing but textures.
     pub(super) fn stand_ins(&self) -> &(wgpu::TextureView, wgpu::Buffer) {
         self.stand_ins.get_or_init(|| {
-            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("cubefilter.source_texture.stand_in"),
-                size: wgpu::Extent3d {
-                    width: 1,
-                    height: 1,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba32Float,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            });
+            let texture = rgba32f_array(
+                &self.device,
+                "cubefilter.source_texture.stand_in",
+                1,
+                1,
+                wgpu::TextureUsages::empty(),
+            );
             let view = texture.create_view(&wgpu::TextureViewDescriptor {
                 dimension: Some(wgpu::TextureViewDimension::D2Array),
                 ..Default::default()
@@ -198,4 +184,29 @@ impl Gpu {
             (view, buffer)
         })
     }
+}
+
+/// An RGBA32F 2D-array texture of `layers` n×n layers that shaders read (`TEXTURE_BINDING`),
+/// with `usage` besides.
+fn rgba32f_array(
+    device: &wgpu::Device,
+    label: &str,
+    n: u32,
+    layers: u32,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: n,
+            height: n,
+            depth_or_array_layers: layers,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | usage,
+        view_formats: &[],
+    })
 }
