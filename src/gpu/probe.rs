@@ -124,7 +124,12 @@ const WIDE_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
 
 /// Cone radius, in source texels at a face centre, from which a probe's lanes share each
 /// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
-const WIDE_RADIUS_TEXELS: f64 = 32.0;
+/// Listed texels lie far apart, so lanes walking their own cones load from far apart and
+/// diverge: at 256² the check's levels 0–2 (radii 14–33 texels) ran at 0.6–0.9e8 exact
+/// visits/s so, against 2.2–4.4e8 for the wide levels; walked wide, a batch of the twelve
+/// bundled maps spent 1.18–1.20 s checking against 1.28–1.32 s (two alternating batches), and
+/// 1024² was unchanged (1.96–2.07 s against 1.95–2.09 s).
+const WIDE_RADIUS_TEXELS: f64 = 8.0;
 
 /// Most workgroups one dispatch may have along x (WebGPU's limit).
 const MAX_GROUPS: u32 = 65535;

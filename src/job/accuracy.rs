@@ -17,7 +17,9 @@ use crate::plan::{LevelPlan, Plan, Settings, Source};
 use crate::report::{source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
-pub use super::sample::{Sample, LARGE_WALK_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE};
+pub use super::sample::{
+    min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
+};
 
 /// Exact taps the check may spend: this share of the bake's expected taps…
 pub const CHECK_SHARE: f64 = 0.1;

@@ -8,16 +8,26 @@ use crate::geometry::cubemap::{average_faces, CubeLevel};
 use crate::plan::LevelPlan;
 use crate::report::MeasuredError;
 
-/// Fewest texels a sampled level is checked at (a level with fewer is checked at all).
+/// Fewest texels a sampled level is checked at (a level with fewer is checked at all), where
+/// so many cost at most [`FLOOR_TAPS`]…
 pub const MIN_SAMPLES: usize = 48;
-/// Fewest texels where one exact texel costs more than [`LARGE_WALK_TAPS`] (a cone of 60° or
-/// wider over a base above 1400²): so many exact gathers would cost several times the bake,
-/// and the bound widens only as 1/√n.
+/// …and the fewest where they would cost more (as many as [`FLOOR_TAPS`] pays for, down to
+/// this): a wide cone's exact texel costs a large share of the base (at 256², 2×10⁵ taps for a
+/// 67° cone), and its level's error, smooth with the lobe, needs few texels to bound.
 pub const MIN_SAMPLES_LARGE: usize = 16;
-/// Exact taps of one texel from which a level takes [`MIN_SAMPLES_LARGE`].
-pub const LARGE_WALK_TAPS: f64 = 4e6;
+/// Exact taps the fewest texels of one level may cost before their count goes below
+/// [`MIN_SAMPLES`]: a few milliseconds on lavapipe.
+pub const FLOOR_TAPS: f64 = 1.5e6;
 /// Most texels one level is checked at.
 pub const MAX_SAMPLES: usize = 4096;
+
+/// Fewest texels a level is checked at where one exact texel costs `taps`: [`MIN_SAMPLES`]
+/// where they cost at most [`FLOOR_TAPS`], else as many as that pays for, but never under
+/// [`MIN_SAMPLES_LARGE`].
+pub fn min_samples(taps: f64) -> usize {
+    let paid = (FLOOR_TAPS / taps.max(1.0)).floor() as usize;
+    paid.clamp(MIN_SAMPLES_LARGE, MIN_SAMPLES)
+}
 
 /// Shares of the sampling density that follow the level's energy (its largest over each 3×3
 /// block: a sun's neighbourhood is always sampled) and its steepness (the energy's range over
@@ -44,8 +54,7 @@ pub struct Sample {
 
 impl Sample {
     /// Draws texels of `level` (baked) to compare with its exact gather `lp`, as many as
-    /// `budget` exact taps allow within [`MIN_SAMPLES`] (or [`MIN_SAMPLES_LARGE`] where one
-    /// costs more than [`LARGE_WALK_TAPS`])..=[`MAX_SAMPLES`]: every texel where
+    /// `budget` exact taps allow within [`min_samples`]..=[`MAX_SAMPLES`]: every texel where
     /// they are fewer or cheap enough, else a systematic sample from a density mixing the
     /// texels' solid angles, their energy and its steepness (`density`). Edge-fixup levels are
     /// sampled off the fixup band, which the gather alone does not make.
@@ -55,11 +64,7 @@ impl Sample {
         let nn = (n * n) as usize;
         let total = FACES * nn;
         let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
-        let min = if lp.expected_taps > LARGE_WALK_TAPS {
-            MIN_SAMPLES_LARGE
-        } else {
-            MIN_SAMPLES
-        };
+        let min = min_samples(lp.expected_taps);
         if total <= want.max(min) {
             return Sample {
                 texels: (0..total as u32).collect(),
@@ -302,4 +307,43 @@ fn splitmix(seed: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Plan, Settings};
+
+    /// At 256² the cmft schedule's narrow levels are checked at 48 texels or more, and its wide
+    /// ones, whose exact texels each cost a large share of the base, at fewer (never under 16,
+    /// nor over what [`FLOOR_TAPS`] pays for), and the 1×1 level at all six.
+    #[test]
+    fn the_fewest_texels_follow_what_an_exact_texel_costs() {
+        let plan = Plan::new(256, &Settings::cmft()).unwrap();
+        let mut counts = Vec::new();
+        for m in 0..plan.levels.len() as u32 {
+            let lp = plan.exact_level(m);
+            let level = CubeLevel::filled(lp.face_size, [1.0, 0.5, 0.25, 1.0]);
+            let sample = Sample::draw(&level, &lp, 0.0, 7);
+            let total = 6 * (lp.face_size * lp.face_size) as usize;
+            let n = sample.texels.len();
+            if sample.all {
+                assert_eq!(n, total, "level {m}");
+            } else {
+                assert!(n >= MIN_SAMPLES_LARGE, "level {m}: {n}");
+                let floor_taps = FLOOR_TAPS.max(MIN_SAMPLES_LARGE as f64 * lp.expected_taps);
+                assert!(n == MIN_SAMPLES || sample.taps <= floor_taps, "level {m}");
+            }
+            counts.push((n, sample.all));
+        }
+        assert!(counts[0].0 >= MIN_SAMPLES, "{counts:?}");
+        assert!(
+            counts.iter().any(|c| c.0 < MIN_SAMPLES && !c.1),
+            "{counts:?}"
+        );
+        assert_eq!(counts.last().unwrap().0, 6);
+        assert_eq!(min_samples(FLOOR_TAPS / 48.0), MIN_SAMPLES);
+        assert_eq!(min_samples(FLOOR_TAPS / 20.0), 20);
+        assert_eq!(min_samples(1e9), MIN_SAMPLES_LARGE);
+    }
 }
