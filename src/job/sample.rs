@@ -273,7 +273,9 @@ impl BlockExtremes {
 }
 
 /// Along every line of one face (rows where `step` is 1, columns where it is n): each texel's
-/// largest of `src_hi` and smallest of `src_lo` over itself and its two neighbours.
+/// largest of `src_hi` and smallest of `src_lo` over itself and its two neighbours. Texels are
+/// visited in memory order either way: walked down its columns (a cache line a load), the
+/// column pass made drawing a 1024² level's sample 1.6× slower.
 fn extremes_pass(
     n: usize,
     step: usize,
@@ -282,10 +284,11 @@ fn extremes_pass(
     hi: &mut [f64],
     lo: &mut [f64],
 ) {
-    for line in 0..n {
-        let first = if step == 1 { line * n } else { line };
-        for a in 0..n {
-            let i = first + a * step;
+    for y in 0..n {
+        for x in 0..n {
+            let i = y * n + x;
+            // Position along the line, which decides whether the neighbours exist.
+            let a = if step == 1 { x } else { y };
             let (mut h, mut l) = (src_hi[i], src_lo[i]);
             if a > 0 {
                 h = h.max(src_hi[i - step]);
@@ -313,6 +316,43 @@ fn splitmix(seed: u64) -> u64 {
 mod tests {
     use super::*;
     use crate::plan::{Plan, Settings};
+
+    /// Each texel's block extremes are the largest and smallest energy of the 3×3 block around
+    /// it, clipped to the face, on an odd face of scattered values.
+    #[test]
+    fn block_extremes_are_each_texels_3x3_block() {
+        let n = 7usize;
+        let mut state = 0x1234_5678u64;
+        let texels: Vec<[f32; 4]> = (0..n * n)
+            .map(|_| {
+                state = splitmix(state);
+                let v = (state >> 40) as f32 / (1u64 << 24) as f32;
+                [v, -0.5 * v, 0.25, 1.0]
+            })
+            .collect();
+        let mut blocks = BlockExtremes::new(n);
+        blocks.of_face(&texels);
+        let energy = |x: usize, y: usize| {
+            let t = texels[y * n + x];
+            (t[0].abs() + t[1].abs() + t[2].abs()) as f64
+        };
+        for y in 0..n {
+            for x in 0..n {
+                let (mut hi, mut lo) = (f64::MIN, f64::MAX);
+                for by in y.saturating_sub(1)..(y + 2).min(n) {
+                    for bx in x.saturating_sub(1)..(x + 2).min(n) {
+                        hi = hi.max(energy(bx, by));
+                        lo = lo.min(energy(bx, by));
+                    }
+                }
+                assert_eq!(
+                    (blocks.hi[y * n + x], blocks.lo[y * n + x]),
+                    (hi, lo),
+                    "({x}, {y})"
+                );
+            }
+        }
+    }
 
     /// At 256² the cmft schedule's narrow levels are checked at 48 texels or more, and its wide
     /// ones, whose exact texels each cost a large share of the base, at fewer (never under 16,
