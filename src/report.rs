@@ -232,6 +232,16 @@ pub fn source_label(source: Source, moments: bool) -> String {
     }
 }
 
+/// A level's source as [`source_label`] names it, and the size it was gathered at where it
+/// was upsampled: "P6 moments at 256²".
+pub fn level_source_label(lp: &crate::plan::LevelPlan) -> String {
+    let label = source_label(lp.source, lp.moments);
+    match lp.upsample_from {
+        Some(size) => format!("{label} at {size}²"),
+        None => label,
+    }
+}
+
 /// Per level, the error model's prediction beside the error measured on the scene, the
 /// sources a level was refined from, and its energy (`bake` prints it after the level table);
 /// `None` where no level was measured.
@@ -253,7 +263,7 @@ pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Optio
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
             l.level,
-            source_label(lp.source, lp.moments),
+            level_source_label(lp),
             num((lp.predicted_error > 0.0).then_some(lp.predicted_error)),
             num(m.filter(|m| m.samples > 0).map(|m| m.estimate)),
             num(m.filter(|m| m.samples > 0).map(|m| m.bound)),

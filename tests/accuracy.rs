@@ -506,3 +506,58 @@ fn a_refined_level_is_measured_again_on_its_first_sample() {
         "no refined level was measured again on a pyramid source"
     );
 }
+
+/// Gathering a level at half its size per axis and upsampling it errs, against the same gather
+/// at its own size, by no more than the point-light model predicts (`upsample_error_per_h2`),
+/// on a sun map, for GGX and cosine-power lobes alike, and by a share of it that shows the
+/// model is not idle; the upsampled level keeps the sun's energy.
+#[test]
+fn upsampling_errs_within_the_point_light_model_on_a_sun_map() {
+    let Some(gpu) = gpu_executor() else {
+        return;
+    };
+    let base = sun_map("city.exr", 256, DVec3::new(0.3, 0.8, 0.5));
+    for (settings, levels) in [(Settings::ggx(), 2..6u32), (Settings::cmft(), 1..4u32)] {
+        let plan = Plan::new(256, &settings).unwrap();
+        for m in levels {
+            let full = plan.level_with_moments(m, Source::Pyramid(3), true);
+            let up = cubefilter::plan::LevelPlan {
+                upsample_from: Some(full.face_size / 2),
+                ..full.clone()
+            };
+            let bake = |lp: &cubefilter::plan::LevelPlan| {
+                let one = Plan {
+                    levels: vec![lp.clone()],
+                    ..plan.clone()
+                };
+                gpu.bake(&base, &one, &mut |_| {})
+                    .unwrap()
+                    .0
+                    .levels
+                    .remove(0)
+            };
+            let (a, b) = (bake(&up), bake(&full));
+            assert_eq!(a.face_size, b.face_size);
+            let error = level_metrics(&a, &b).rel_l1;
+            let model = cubefilter::plan::predicted_upsample_error(&up);
+            eprintln!(
+                "{:?} level {m} ({}² from {}²): upsampling {error:.2e}, model {model:.2e}",
+                settings.kernel,
+                full.face_size,
+                full.face_size / 2
+            );
+            assert!(error <= model, "level {m}: {error:.2e} > {model:.2e}");
+            assert!(
+                error >= 0.02 * model,
+                "level {m}: {error:.2e} ≪ {model:.2e}"
+            );
+            let (ea, eb) = (a.energy(), b.energy());
+            for c in 0..3 {
+                assert!(
+                    (ea[c] / eb[c] - 1.0).abs() < 0.01,
+                    "level {m}: {ea:?} {eb:?}"
+                );
+            }
+        }
+    }
+}

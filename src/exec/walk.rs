@@ -181,7 +181,7 @@ pub fn walk<P: Passes>(
         let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
         report.device_milliseconds = passes.take_device_milliseconds();
         if !lp.copy_source {
-            report.schedule = passes.schedule_name(lp);
+            report.schedule = passes.schedule_name(&lp.gathered());
         }
         report.seam_before = seam_before;
         report.seam_after = Some(seam_stats(&texels));
@@ -233,9 +233,26 @@ fn run_level<P: Passes>(
                     Source::Pyramid(p) if lp.moments => kept.moment_taps.get(&p),
                     _ => None,
                 };
-                let (l, c) = passes.gather(lp, &kept.weighted[&lp.source], moments, work)?;
+                let gathered = lp.gathered();
+                let (l, c) = passes.gather(&gathered, &kept.weighted[&lp.source], moments, work)?;
                 level = Some(l);
                 counts = c;
+            }
+            // Upsampled on the host (a bilinear tap per texel), and put back where a later pass
+            // or level needs the executor's own copy.
+            Pass::Upsample => {
+                let l = level
+                    .take()
+                    .expect("a level is gathered before it is upsampled");
+                let small = passes.read(&l, lp.gathered().face_size)?;
+                let up = crate::geometry::upsample(&small, n);
+                let last = lp.passes().last() == Some(&Pass::Upsample);
+                if kept_for_later || !last {
+                    level = Some(passes.copy(&up, lp)?);
+                }
+                if last {
+                    texels = Some(up);
+                }
             }
             Pass::Fixup | Pass::AverageFaces => {
                 let l = level.as_mut().expect("a level is made before its fixup");

@@ -9,3 +9,6 @@ pub mod edges;
 pub mod region;
 pub mod sample;
 pub mod sh;
+pub mod upsample;
+
+pub use upsample::upsample;

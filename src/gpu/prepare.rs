@@ -40,6 +40,7 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
         for pass in lp.passes() {
             match pass {
                 Pass::Gather => {
+                    let lp = &lp.gathered();
                     let s = schedule::schedule(
                         lp,
                         options.all_texels,
@@ -75,7 +76,7 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                     }
                 }
                 Pass::Fixup => add(Build::Fixup),
-                Pass::Copy | Pass::AverageFaces => {}
+                Pass::Copy | Pass::AverageFaces | Pass::Upsample => {}
             }
         }
         if let Source::Level(_) = lp.source {

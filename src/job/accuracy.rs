@@ -13,8 +13,8 @@ use serde::Serialize;
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
-use crate::plan::{LevelPlan, Plan, Settings, Source};
-use crate::report::{source_label, LevelReport, MeasuredError, Progress};
+use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source};
+use crate::report::{level_source_label, LevelReport, MeasuredError, Progress};
 use crate::Result;
 
 pub use super::sample::{
@@ -162,7 +162,7 @@ pub fn bake_measured(
                 bound,
                 target,
                 from: &from,
-                to: &source_label(lp.source, lp.moments),
+                to: &level_source_label(lp),
             }));
         }
         let sub = Plan {
@@ -210,16 +210,18 @@ fn refined_levels(
         .iter()
         .map(|&(m, bound)| {
             let lp = &plan.levels[m as usize];
+            // An upsampled level that would meet the target without its upsampling's share
+            // is gathered at its own size from the same source first.
+            let upsampling = predicted_upsample_error(lp);
             let (source, moments) = if round == MAX_ROUNDS {
                 (Source::Base, false)
+            } else if upsampling > 0.0 && bound - upsampling <= target {
+                (lp.source, lp.moments)
             } else {
                 let apply = plan.settings.moments_apply();
                 finer_source(lp.source, lp.moments, apply, bound, target)
             };
-            history
-                .entry(m)
-                .or_default()
-                .push(source_label(lp.source, lp.moments));
+            history.entry(m).or_default().push(level_source_label(lp));
             plan.level_with_moments(m, source, moments)
         })
         .collect()

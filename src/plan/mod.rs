@@ -101,6 +101,12 @@ pub struct LevelPlan {
     /// ∫ w dΩ over the cone, the normaliser of a moments gather ([`lobe_integral`]): cosⁿ's
     /// 2π(1 − cosⁿ⁺¹θmax)/(n + 1), or GGX's [`ggx_integral`].
     pub lobe_integral: f64,
+    /// Gathered at this face size and upsampled to `face_size` (seamless bilinear,
+    /// [`upsample()`](crate::geometry::upsample())): a first choice under `--max-error` where
+    /// the lobe spans many output texels ([`upsampled`]); `None` where the level is gathered
+    /// at its own size.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub upsample_from: Option<u32>,
 }
 
 /// One step of a level's work (`LevelPlan::passes`), in order. Both executors walk these
@@ -114,8 +120,11 @@ pub enum Pass {
     Moments(u32),
     /// The level's source weighted by its texels' solid angles (weight.wgsl).
     Weight,
-    /// The angular-extent gather (gather.wgsl).
+    /// The angular-extent gather (gather.wgsl), at the level's gather size
+    /// ([`LevelPlan::gathered`]).
     Gather,
+    /// The gathered level upsampled to the level's face size (`LevelPlan::upsample_from`).
+    Upsample,
     /// The source itself, texel for texel (GGX level 0, cmft's exclude-base).
     Copy,
     /// The edge fixup (fixup.wgsl).
@@ -127,7 +136,17 @@ pub enum Pass {
 impl LevelPlan {
     /// Inside-the-cone taps expected over all of this level's texels (a work estimate).
     pub fn level_taps(&self) -> f64 {
-        self.expected_taps * 6.0 * (self.face_size as f64).powi(2)
+        self.expected_taps * 6.0 * (self.gathered().face_size as f64).powi(2)
+    }
+
+    /// The level as its gather makes it: at `upsample_from`'s face size where it is upsampled
+    /// afterwards, else itself.
+    pub fn gathered(&self) -> LevelPlan {
+        LevelPlan {
+            face_size: self.upsample_from.unwrap_or(self.face_size),
+            upsample_from: None,
+            ..self.clone()
+        }
     }
 
     /// The passes that make this level, in order.
@@ -143,6 +162,9 @@ impl LevelPlan {
                 }
             }
             passes.extend([Pass::Weight, Pass::Gather]);
+            if self.upsample_from.is_some() {
+                passes.push(Pass::Upsample);
+            }
         }
         if self.fixup.mode.is_edge_pass() {
             passes.push(Pass::Fixup);
@@ -224,7 +246,10 @@ impl Plan {
     /// over [`MOMENTS_FIRST_CHOICE_OPTIMISM`] (GGX: [`GGX_FIRST_CHOICE_OPTIMISM`]); elsewhere
     /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`]. A pyramid level's
     /// cone is then cut where it leaves out [`truncation_share`] of the target's worth of the
-    /// lobe's integral ([`truncated_cone`]); a refined level has the schedule's cone again.
+    /// lobe's integral ([`truncated_cone`]), and a level whose lobe spans many output texels
+    /// is gathered at a smaller face size and upsampled where that costs at most
+    /// [`UPSAMPLE_SHARE`] of the target ([`upsampled`]); a refined level has the schedule's
+    /// cone and its own size again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -237,10 +262,12 @@ impl Plan {
                 (_, false) => FIRST_CHOICE_OPTIMISM,
             };
             // A pyramid level's cone may be cut short by a share of the target too.
-            let share = truncation_share(settings.kernel) * settings.max_error.unwrap_or(0.0);
+            let target = settings.max_error.unwrap_or(0.0);
+            let share = truncation_share(settings.kernel) * target;
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .map(|lp| truncated_cone(lp, share))
+                .map(|lp| upsampled(lp, UPSAMPLE_SHARE * target))
                 .collect();
         }
         Ok(plan)
@@ -494,6 +521,7 @@ fn level_plan(
         predicted_error,
         moments,
         lobe_integral: lobe_integral(settings.kernel, cosine_power, half_angle_rad),
+        upsample_from: None,
     }
 }
 

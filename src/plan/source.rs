@@ -133,10 +133,143 @@ pub fn truncated_cone(mut lp: LevelPlan, share: f64) -> LevelPlan {
     lp
 }
 
+/// Share of `--max-error`'s target E that a first choice may spend on gathering a level at a
+/// smaller face size and upsampling it ([`upsampled`]).
+pub const UPSAMPLE_SHARE: f64 = 0.25;
+
+/// Relative L1 error of bilinear upsampling a point light's lobe from spacing h, over (h/σ)²
+/// (σ the lobe's peak width: cosⁿ ≈ 1 − θ²/(2σ²) with σ = 1/√n; GGX's 1/(1 + θ²/(4α²))²
+/// with σ = α): measured on a fine grid, the worst of on-grid and half-texel offsets, 0.127
+/// for cosine power (a Gaussian) and 0.054 for GGX (whose energy lies more in its flat tail).
+/// A point light is the sharpest thing a lobe's output holds; a scene's other light is
+/// smoother and errs less.
+pub fn upsample_error_per_h2(kernel: Kernel) -> Option<f64> {
+    match kernel {
+        Kernel::CosinePower => Some(0.127),
+        Kernel::Ggx => Some(0.054),
+        _ => None,
+    }
+}
+
+/// The lobe's peak width σ in radians ([`upsample_error_per_h2`]), for cosine power and GGX.
+fn peak_sigma(lp: &LevelPlan) -> Option<f64> {
+    match lp.kernel {
+        Kernel::CosinePower if lp.cosine_power > 0.0 => Some(1.0 / lp.cosine_power.sqrt()),
+        Kernel::Ggx if lp.cosine_power > 0.0 => Some(lp.cosine_power.sqrt()),
+        _ => None,
+    }
+}
+
+/// The point-light model's upsampling error from face size `size` ([`upsample_error_per_h2`]
+/// `c`, peak width `sigma`).
+fn upsample_error(c: f64, sigma: f64, size: u32) -> f64 {
+    c * (2.0 / size as f64 / sigma).powi(2)
+}
+
+/// The predicted error of `lp`'s upsampling (0 where it is gathered at its own size).
+pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
+    match (
+        lp.upsample_from,
+        upsample_error_per_h2(lp.kernel),
+        peak_sigma(lp),
+    ) {
+        (Some(size), Some(c), Some(sigma)) => upsample_error(c, sigma, size),
+        _ => 0.0,
+    }
+}
+
+/// `lp` gathered at the smallest face size N/2^k whose upsampling to N errs by at most
+/// `budget` (point-light model, [`upsample_error_per_h2`], with h = 2/size, the widest
+/// texel's angle): pyramid levels of cosine power or GGX, without an edge fixup, stretched
+/// directions or face averaging, where a size 2× smaller per axis or more qualifies (others
+/// are returned as they are). Its predicted error grows by the upsampling's. With E = 0.01,
+/// GGX levels 2–5 at 2048² qualify at half their size per axis (a quarter of the taps); with
+/// E = 0.005 the cmft schedule's level 0 from 2048² up. Smaller cubes keep their sizes.
+pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
+    let (Some(c), Some(sigma)) = (upsample_error_per_h2(lp.kernel), peak_sigma(&lp)) else {
+        return lp;
+    };
+    let plain = lp.fixup.mode == crate::plan::FixupMode::None && !lp.average_faces;
+    if !plain || !matches!(lp.source, Source::Pyramid(_)) || lp.copy_source || budget <= 0.0 {
+        return lp;
+    }
+    let error = |size: u32| upsample_error(c, sigma, size);
+    let mut size = lp.face_size;
+    while size.is_multiple_of(2) && size > 2 && error(size / 2) <= budget {
+        size /= 2;
+    }
+    if size < lp.face_size {
+        lp.predicted_error += error(size);
+        lp.upsample_from = Some(size);
+    }
+    lp
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Plan, Settings};
+    use crate::plan::{Pass, Plan, Settings};
+
+    /// A `--max-error` first choice gathers levels whose lobes span many output texels at half
+    /// their size per axis (GGX levels 2–5 at 2048² with E = 0.01, the cmft schedule's level 0
+    /// at 2048² with E = 0.005), within its share of the target, and nothing at 256² or
+    /// without `--max-error`; a refined level is gathered at its own size.
+    #[test]
+    fn first_choice_upsamples_only_levels_many_texels_wide() {
+        let mut ggx = Settings::ggx();
+        ggx.max_error = Some(0.01);
+        let plan = Plan::first_choice(2048, &ggx).unwrap();
+        let sizes: Vec<Option<u32>> = plan.levels.iter().map(|l| l.upsample_from).collect();
+        let half = |m: usize| Some(2048 >> (m + 1));
+        assert_eq!(
+            sizes,
+            vec![
+                None,
+                None,
+                half(2),
+                half(3),
+                half(4),
+                half(5),
+                None,
+                None,
+                None
+            ],
+            "{sizes:?}"
+        );
+        for lp in &plan.levels {
+            let e = predicted_upsample_error(lp);
+            assert!(
+                e <= UPSAMPLE_SHARE * 0.01 + 1e-15,
+                "level {}: {e}",
+                lp.level
+            );
+            assert_eq!(e > 0.0, lp.upsample_from.is_some());
+            assert_eq!(
+                lp.passes().contains(&Pass::Upsample),
+                lp.upsample_from.is_some()
+            );
+            assert_eq!(
+                lp.gathered().face_size,
+                lp.upsample_from.unwrap_or(lp.face_size)
+            );
+        }
+        let refined = plan.level_with_moments(2, plan.levels[2].source, true);
+        assert_eq!(refined.upsample_from, None);
+        let mut cmft = Settings::cmft();
+        cmft.max_error = Some(0.005);
+        let plan = Plan::first_choice(2048, &cmft).unwrap();
+        let sizes: Vec<Option<u32>> = plan.levels.iter().map(|l| l.upsample_from).collect();
+        assert_eq!(sizes[0], Some(1024), "{sizes:?}");
+        assert!(sizes[1..].iter().all(Option::is_none), "{sizes:?}");
+        for settings in [&ggx, &cmft] {
+            let small = Plan::first_choice(256, settings).unwrap();
+            assert!(small.levels.iter().all(|l| l.upsample_from.is_none()));
+            let mut plain = settings.clone();
+            plain.max_error = None;
+            let plain = Plan::first_choice(2048, &plain).unwrap();
+            assert!(plain.levels.iter().all(|l| l.upsample_from.is_none()));
+        }
+    }
 
     /// A `--max-error` first choice cuts a narrow GGX lobe's cone to what keeps all but E/4 of
     /// its integral, leaves near-hemisphere lobes whole, and a refined level (as the check
