@@ -50,11 +50,13 @@ impl Plan {
                 l.expected_taps,
                 l.predicted_error,
                 if l.copy_source {
-                    "  (copy of the source)"
+                    "  (copy of the source)".to_string()
                 } else if l.average_faces {
-                    "  (then mean of six)"
+                    "  (then mean of six)".to_string()
+                } else if let Some(size) = l.upsample_from {
+                    format!("  (gathered at {size}², upsampled)")
                 } else {
-                    ""
+                    String::new()
                 }
             );
         }
