@@ -430,3 +430,33 @@ pub fn unsampled_share(lp: &LevelPlan) -> Option<f64> {
     }
     Some(out / all)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::source_label;
+
+    /// An upsampled level that misses the target by less than its upsampling's predicted
+    /// share is gathered again from the same source at its own size; one that misses by more
+    /// goes to a finer source, at its own size too; the history names the upsampled source.
+    #[test]
+    fn an_upsampled_level_is_first_refined_to_its_own_size() {
+        let mut settings = Settings::ggx();
+        settings.max_error = Some(0.01);
+        let plan = Plan::first_choice(2048, &settings).unwrap();
+        let lp = &plan.levels[2];
+        assert!(lp.upsample_from.is_some());
+        let share = predicted_upsample_error(lp);
+        let mut history = HashMap::new();
+        let near = refined_levels(&plan, &[(2, 0.01 + 0.5 * share)], 0, 0.01, &mut history);
+        assert_eq!((near[0].source, near[0].moments), (lp.source, lp.moments));
+        assert_eq!(near[0].upsample_from, None);
+        let far = refined_levels(&plan, &[(2, 0.03)], 0, 0.01, &mut history);
+        assert_ne!(far[0].source, lp.source);
+        assert_eq!(far[0].upsample_from, None);
+        assert_eq!(
+            history[&2][0],
+            format!("{} at 256²", source_label(lp.source, true))
+        );
+    }
+}
