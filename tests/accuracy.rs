@@ -508,17 +508,18 @@ fn a_refined_level_is_measured_again_on_its_first_sample() {
 }
 
 /// Gathering a level at half its size per axis and upsampling it errs, against the same gather
-/// at its own size, by no more than the point-light model predicts (`upsample_error_per_h2`),
-/// on a sun map, for GGX and cosine-power lobes alike, and by a share of it that shows the
-/// model is not idle; the upsampled level keeps the sun's energy.
+/// at its own size, by no more than the model predicts (`upsample_constants`: Catmull-Rom
+/// inside the faces, bilinear along their edges), on a sun map at 512², for GGX and
+/// cosine-power lobes alike (h/σ 0.44–0.77), and by a share of it that shows the model is not
+/// idle; the upsampled level keeps the sun's energy.
 #[test]
-fn upsampling_errs_within_the_point_light_model_on_a_sun_map() {
+fn upsampling_errs_within_the_model_on_a_sun_map() {
     let Some(gpu) = gpu_executor() else {
         return;
     };
-    let base = sun_map("city.exr", 256, DVec3::new(0.3, 0.8, 0.5));
+    let base = sun_map("city.exr", 512, DVec3::new(0.3, 0.8, 0.5));
     for (settings, levels) in [(Settings::ggx(), 2..6u32), (Settings::cmft(), 1..4u32)] {
-        let plan = Plan::new(256, &settings).unwrap();
+        let plan = Plan::new(512, &settings).unwrap();
         for m in levels {
             let full = plan.level_with_moments(m, Source::Pyramid(3), true);
             let up = cubefilter::plan::LevelPlan {

@@ -1,14 +1,53 @@
-//! A cube level made larger: each texel of the N×N level the seamless bilinear sample of the
-//! smaller one in its direction (`sample::Sampler::Seamless`: across face edges, and at a face
-//! corner the mean of its three texels), for levels whose lobe spans many texels and which are
-//! gathered at a smaller size (`LevelPlan::upsample_from`).
+//! A cube level made larger, for levels whose lobe spans many texels and which are gathered at
+//! a smaller size (`LevelPlan::upsample_from`): inside each face by Catmull-Rom (bicubic, the
+//! 4×4 texels around the point; its error falls as h³ where bilinear's falls as h²), and where
+//! those texels would cross the face's edge by the seamless bilinear sample
+//! (`sample::Sampler::Seamless`: across face edges, and at a face corner the mean of its three
+//! texels).
 
-use super::cube::{texel_direction, FACES};
+use super::cube::{direction_to_face, texel_direction, FACES};
 use super::cubemap::CubeLevel;
 use super::sample::{sample, Sampler};
 
-/// `level` upsampled to face size `face_size` (at least the level's own): every texel the
-/// seamless bilinear sample of `level` at its centre's direction, rows shared among the cores.
+/// Catmull-Rom weights of the texels at −1, 0, 1, 2 from a point `t` ∈ [0, 1) past texel 0.
+fn catmull_rom(t: f64) -> [f64; 4] {
+    let (t2, t3) = (t * t, t * t * t);
+    [
+        -0.5 * t3 + t2 - 0.5 * t,
+        1.5 * t3 - 2.5 * t2 + 1.0,
+        -1.5 * t3 + 2.0 * t2 + 0.5 * t,
+        0.5 * t3 - 0.5 * t2,
+    ]
+}
+
+/// `level` sampled in direction of output texel (face, x, y) of a `face_size` cube: Catmull-Rom
+/// where its 4×4 texels lie on the face, else seamless bilinear.
+fn upsampled_texel(level: &CubeLevel, face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] {
+    let d = texel_direction(face, x, y, face_size);
+    let n = level.face_size as i64;
+    let (f, a, b) = direction_to_face(d);
+    // Continuous texel coordinates: texel i's centre at i.
+    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+    let (i0, j0) = (u.floor() as i64, v.floor() as i64);
+    if i0 < 1 || j0 < 1 || i0 + 2 >= n || j0 + 2 >= n {
+        return sample(level, d, Sampler::Seamless);
+    }
+    let (wu, wv) = (catmull_rom(u - i0 as f64), catmull_rom(v - j0 as f64));
+    let mut out = [0.0f64; 3];
+    for (q, wq) in wv.iter().enumerate() {
+        for (p, wp) in wu.iter().enumerate() {
+            let t = level.get(f, (i0 - 1 + p as i64) as u32, (j0 - 1 + q as i64) as u32);
+            for c in 0..3 {
+                out[c] += wp * wq * t[c] as f64;
+            }
+        }
+    }
+    out
+}
+
+/// `level` upsampled to face size `face_size` (at least the level's own), rows shared among
+/// the cores: each texel [`upsampled_texel`] at its centre's direction.
 pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
     assert!(face_size >= level.face_size, "upsampling to a smaller face");
     let n = face_size as usize;
@@ -23,8 +62,7 @@ pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
                     let r = k * rows_per_thread + j;
                     let (face, y) = (r / n, (r % n) as u32);
                     for (x, t) in row.iter_mut().enumerate() {
-                        let d = texel_direction(face, x as u32, y, face_size);
-                        let v = sample(level, d, Sampler::Seamless);
+                        let v = upsampled_texel(level, face, x as u32, y, face_size);
                         *t = [v[0] as f32, v[1] as f32, v[2] as f32, 1.0];
                     }
                 }
@@ -37,19 +75,18 @@ pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::cube::texel_direction;
     use glam::DVec3;
 
     /// A constant level stays constant; a level that is a smooth function of direction comes
-    /// back close to that function at the larger size, across face edges too; and a level
-    /// upsampled to its own size is itself.
+    /// back close to that function at the larger size, closer inside the faces (Catmull-Rom)
+    /// than along their edges (bilinear across them); and a level upsampled to its own size
+    /// is itself.
     #[test]
     fn upsampling_keeps_constants_and_follows_smooth_levels() {
         let constant = CubeLevel::filled(5, [2.0, 1.0, 0.5, 1.0]);
         let up = upsample(&constant, 20);
-        assert!(up.texels.iter().all(|t| (t[0] - 2.0).abs() < 1e-6
-            && (t[1] - 1.0).abs() < 1e-6
-            && (t[2] - 0.5).abs() < 1e-6));
+        let near = |t: &[f32; 4], v: [f32; 3]| (0..3).all(|c| (t[c] - v[c]).abs() < 1e-6);
+        assert!(up.texels.iter().all(|t| near(t, [2.0, 1.0, 0.5])));
         // A lobe 40° wide around a direction between three faces.
         let axis = DVec3::new(0.6, 0.5, -0.62).normalize();
         let f = |d: DVec3| (8.0 * (d.normalize().dot(axis) - 1.0)).exp();
@@ -58,22 +95,23 @@ mod tests {
             [v, 0.5 * v, 0.25, 1.0]
         });
         let fine = upsample(&coarse, 128);
-        // Worst error inside the faces and in their outer coarse texel's band (where the
-        // taps cross edges and corners): bilinear errs by about h²/(8σ²) of the peak, 0.4 %.
+        // Worst error inside the faces and in their outer band of 1.5 coarse texels (where
+        // the taps cross edges and corners): bilinear errs by about h²/(8σ²) of the peak,
+        // 0.4 %, Catmull-Rom by far less.
         let (mut inner, mut band) = (0.0f64, 0.0f64);
         for face in 0..FACES {
             for y in 0..128 {
                 for x in 0..128 {
                     let want = f(texel_direction(face, x, y, 128));
                     let got = fine.get(face, x, y)[0] as f64;
-                    let near_edge = x.min(y).min(127 - x).min(127 - y) < 4;
+                    let near_edge = x.min(y).min(127 - x).min(127 - y) < 8;
                     let worst = if near_edge { &mut band } else { &mut inner };
                     *worst = worst.max((got - want).abs());
                 }
             }
         }
         assert!(
-            inner < 8e-3 && band < 8e-3,
+            inner < 5e-4 && band < 8e-3,
             "inner {inner:.2e}, edge band {band:.2e}"
         );
         assert_eq!(upsample(&coarse, 32), coarse);

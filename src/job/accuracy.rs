@@ -454,9 +454,8 @@ mod tests {
         let far = refined_levels(&plan, &[(2, 0.03)], 0, 0.01, &mut history);
         assert_ne!(far[0].source, lp.source);
         assert_eq!(far[0].upsample_from, None);
-        assert_eq!(
-            history[&2][0],
-            format!("{} at 256²", source_label(lp.source, true))
-        );
+        let size = lp.upsample_from.unwrap();
+        let label = format!("{} at {size}²", source_label(lp.source, true));
+        assert_eq!(history[&2][0], label);
     }
 }

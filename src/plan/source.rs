@@ -137,21 +137,28 @@ pub fn truncated_cone(mut lp: LevelPlan, share: f64) -> LevelPlan {
 /// smaller face size and upsampling it ([`upsampled`]).
 pub const UPSAMPLE_SHARE: f64 = 0.25;
 
-/// Relative L1 error of bilinear upsampling a point light's lobe from spacing h, over (h/σ)²
-/// (σ the lobe's peak width: cosⁿ ≈ 1 − θ²/(2σ²) with σ = 1/√n; GGX's 1/(1 + θ²/(4α²))²
-/// with σ = α): measured on a fine grid, the worst of on-grid and half-texel offsets, 0.127
-/// for cosine power (a Gaussian) and 0.054 for GGX (whose energy lies more in its flat tail).
-/// A point light is the sharpest thing a lobe's output holds; a scene's other light is
-/// smoother and errs less.
-pub fn upsample_error_per_h2(kernel: Kernel) -> Option<f64> {
+/// Relative L1 error of upsampling a point light's lobe from spacing h (σ the lobe's peak
+/// width: cosⁿ ≈ 1 − θ²/(2σ²) with σ = 1/√n; GGX's 1/(1 + θ²/(4α²))² with σ = α), measured
+/// on a fine grid at the worst of on-grid and half-texel offsets for h/σ from 1/4 to 1: inside
+/// a face, Catmull-Rom, C₃·(h/σ)³ with C₃ = 0.050 for cosine power (a Gaussian) and 0.020 for
+/// GGX (whose energy lies more in its flat tail); along the faces' edges, where the upsampler
+/// is bilinear, C₂·(h/σ)² with C₂ = 0.127 and 0.054. A point light is the sharpest thing a
+/// lobe's output holds; a scene's other light is smoother and errs less.
+pub fn upsample_constants(kernel: Kernel) -> Option<(f64, f64)> {
     match kernel {
-        Kernel::CosinePower => Some(0.127),
-        Kernel::Ggx => Some(0.054),
+        Kernel::CosinePower => Some((0.050, 0.127)),
+        Kernel::Ggx => Some((0.020, 0.054)),
         _ => None,
     }
 }
 
-/// The lobe's peak width σ in radians ([`upsample_error_per_h2`]), for cosine power and GGX.
+/// Largest h/σ the constants of [`upsample_constants`] were measured at.
+const MAX_UPSAMPLE_H_OVER_SIGMA: f64 = 1.0;
+
+/// Most halvings per axis of an upsampled level's gather.
+const MAX_UPSAMPLE_HALVINGS: u32 = 2;
+
+/// The lobe's peak width σ in radians ([`upsample_constants`]), for cosine power and GGX.
 fn peak_sigma(lp: &LevelPlan) -> Option<f64> {
     match lp.kernel {
         Kernel::CosinePower if lp.cosine_power > 0.0 => Some(1.0 / lp.cosine_power.sqrt()),
@@ -160,17 +167,21 @@ fn peak_sigma(lp: &LevelPlan) -> Option<f64> {
     }
 }
 
-/// The point-light model's upsampling error from face size `size` ([`upsample_error_per_h2`]
-/// `c`, peak width `sigma`).
-fn upsample_error(c: f64, sigma: f64, size: u32) -> f64 {
-    c * (2.0 / size as f64 / sigma).powi(2)
+/// The model's upsampling error from face size `size` (h = 2/size, the widest texel's
+/// angle): a point light inside a face (Catmull-Rom), plus the bilinear band along the edges
+/// (1.5 texels each side of each edge, 6/size of a face) weighted by its share of the face,
+/// as light spread over the sphere meets it. A point light inside that band errs as bilinear
+/// does; the check measures that case.
+fn upsample_error((c3, c2): (f64, f64), sigma: f64, size: u32) -> f64 {
+    let r = 2.0 / size as f64 / sigma;
+    c3 * r.powi(3) + (6.0 / size as f64).min(1.0) * c2 * r * r
 }
 
 /// The predicted error of `lp`'s upsampling (0 where it is gathered at its own size).
 pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
     match (
         lp.upsample_from,
-        upsample_error_per_h2(lp.kernel),
+        upsample_constants(lp.kernel),
         peak_sigma(lp),
     ) {
         (Some(size), Some(c), Some(sigma)) => upsample_error(c, sigma, size),
@@ -178,28 +189,35 @@ pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
     }
 }
 
-/// `lp` gathered at the smallest face size N/2^k whose upsampling to N errs by at most
-/// `budget` (point-light model, [`upsample_error_per_h2`], with h = 2/size, the widest
-/// texel's angle): pyramid levels of cosine power or GGX, without an edge fixup, stretched
-/// directions or face averaging, where a size 2× smaller per axis or more qualifies (others
-/// are returned as they are). Its predicted error grows by the upsampling's. With E = 0.01,
-/// GGX levels 2–5 at 2048² qualify at half their size per axis (a quarter of the taps); with
-/// E = 0.005 the cmft schedule's level 0 from 2048² up. Smaller cubes keep their sizes.
+/// `lp` gathered at the smallest face size N/2^k (k ≤ 2) whose upsampling to N errs by at
+/// most `budget` by the model ([`upsample_constants`], h/σ ≤ 1): pyramid levels of cosine
+/// power or GGX, without an edge fixup, stretched directions or face averaging, where a size
+/// 2× smaller per axis or more qualifies (others are returned as they are). Its predicted
+/// error grows by the upsampling's. With E = 0.01 the ggx preset's levels 1–6 qualify at
+/// 2048², none at 256²; with E = 0.005 the cmft schedule's levels 0 and 1 from 1024², none at
+/// 512² or less.
 pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
-    let (Some(c), Some(sigma)) = (upsample_error_per_h2(lp.kernel), peak_sigma(&lp)) else {
+    let (Some(c), Some(sigma)) = (upsample_constants(lp.kernel), peak_sigma(&lp)) else {
         return lp;
     };
     let plain = lp.fixup.mode == crate::plan::FixupMode::None && !lp.average_faces;
     if !plain || !matches!(lp.source, Source::Pyramid(_)) || lp.copy_source || budget <= 0.0 {
         return lp;
     }
-    let error = |size: u32| upsample_error(c, sigma, size);
+    let fits = |size: u32| {
+        2.0 / size as f64 / sigma <= MAX_UPSAMPLE_H_OVER_SIGMA
+            && upsample_error(c, sigma, size) <= budget
+    };
     let mut size = lp.face_size;
-    while size.is_multiple_of(2) && size > 2 && error(size / 2) <= budget {
+    while size.is_multiple_of(2)
+        && size > 2
+        && lp.face_size / size < 1 << MAX_UPSAMPLE_HALVINGS
+        && fits(size / 2)
+    {
         size /= 2;
     }
     if size < lp.face_size {
-        lp.predicted_error += error(size);
+        lp.predicted_error += upsample_error(c, sigma, size);
         lp.upsample_from = Some(size);
     }
     lp
@@ -210,63 +228,60 @@ mod tests {
     use super::*;
     use crate::plan::{Pass, Plan, Settings};
 
-    /// A `--max-error` first choice gathers levels whose lobes span many output texels at half
-    /// their size per axis (GGX levels 2–5 at 2048² with E = 0.01, the cmft schedule's level 0
-    /// at 2048² with E = 0.005), within its share of the target, and nothing at 256² or
-    /// without `--max-error`; a refined level is gathered at its own size.
+    /// A `--max-error` first choice gathers levels whose lobes span many output texels at a
+    /// smaller size, the smallest (at most 4× per axis) within its share of the target and
+    /// h/σ ≤ 1 (the ggx preset's levels 1–6 at 2048² with E = 0.01, the cmft schedule's
+    /// levels 0 and 1 at 1024² with E = 0.005), and nothing at 256² or without `--max-error`;
+    /// a refined level is gathered at its own size.
     #[test]
     fn first_choice_upsamples_only_levels_many_texels_wide() {
         let mut ggx = Settings::ggx();
         ggx.max_error = Some(0.01);
-        let plan = Plan::first_choice(2048, &ggx).unwrap();
-        let sizes: Vec<Option<u32>> = plan.levels.iter().map(|l| l.upsample_from).collect();
-        let half = |m: usize| Some(2048 >> (m + 1));
-        assert_eq!(
-            sizes,
-            vec![
-                None,
-                None,
-                half(2),
-                half(3),
-                half(4),
-                half(5),
-                None,
-                None,
-                None
-            ],
-            "{sizes:?}"
-        );
-        for lp in &plan.levels {
-            let e = predicted_upsample_error(lp);
-            assert!(
-                e <= UPSAMPLE_SHARE * 0.01 + 1e-15,
-                "level {}: {e}",
-                lp.level
-            );
-            assert_eq!(e > 0.0, lp.upsample_from.is_some());
-            assert_eq!(
-                lp.passes().contains(&Pass::Upsample),
-                lp.upsample_from.is_some()
-            );
-            assert_eq!(
-                lp.gathered().face_size,
-                lp.upsample_from.unwrap_or(lp.face_size)
-            );
-        }
-        let refined = plan.level_with_moments(2, plan.levels[2].source, true);
-        assert_eq!(refined.upsample_from, None);
         let mut cmft = Settings::cmft();
         cmft.max_error = Some(0.005);
-        let plan = Plan::first_choice(2048, &cmft).unwrap();
-        let sizes: Vec<Option<u32>> = plan.levels.iter().map(|l| l.upsample_from).collect();
-        assert_eq!(sizes[0], Some(1024), "{sizes:?}");
-        assert!(sizes[1..].iter().all(Option::is_none), "{sizes:?}");
-        for settings in [&ggx, &cmft] {
+        for (settings, n, upsampled_levels) in [(&ggx, 2048, 1..=6), (&cmft, 1024, 0..=1)] {
+            let target = settings.max_error.unwrap();
+            let plan = Plan::first_choice(n, settings).unwrap();
+            for lp in &plan.levels {
+                let m = lp.level;
+                assert_eq!(
+                    lp.upsample_from.is_some(),
+                    upsampled_levels.contains(&m),
+                    "{m}"
+                );
+                let e = predicted_upsample_error(lp);
+                assert!(e <= UPSAMPLE_SHARE * target + 1e-15, "level {m}: {e}");
+                assert_eq!(e > 0.0, lp.upsample_from.is_some());
+                assert_eq!(
+                    lp.passes().contains(&Pass::Upsample),
+                    lp.upsample_from.is_some()
+                );
+                assert_eq!(
+                    lp.gathered().face_size,
+                    lp.upsample_from.unwrap_or(lp.face_size)
+                );
+                let Some(size) = lp.upsample_from else {
+                    continue;
+                };
+                // The smallest that qualifies: half of it would err by more, or be over 4×.
+                let smaller = LevelPlan {
+                    upsample_from: Some(size / 2),
+                    ..lp.clone()
+                };
+                assert!(
+                    lp.face_size / size == 4
+                        || predicted_upsample_error(&smaller) > UPSAMPLE_SHARE * target
+                        || 2.0 / (size / 2) as f64 > lp.cosine_power.sqrt().max(1e-9).recip(),
+                    "level {m} at {size}²"
+                );
+            }
+            let refined = plan.level_with_moments(1, plan.levels[1].source, true);
+            assert_eq!(refined.upsample_from, None);
             let small = Plan::first_choice(256, settings).unwrap();
             assert!(small.levels.iter().all(|l| l.upsample_from.is_none()));
             let mut plain = settings.clone();
             plain.max_error = None;
-            let plain = Plan::first_choice(2048, &plain).unwrap();
+            let plain = Plan::first_choice(n, &plain).unwrap();
             assert!(plain.levels.iter().all(|l| l.upsample_from.is_none()));
         }
     }
