@@ -194,8 +194,8 @@ pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
 /// power or GGX, without an edge fixup, stretched directions or face averaging, where a size
 /// 2× smaller per axis or more qualifies (others are returned as they are). Its predicted
 /// error grows by the upsampling's. With E = 0.01 the ggx preset's levels 1–6 qualify at
-/// 2048², none at 256²; with E = 0.005 the cmft schedule's levels 0 and 1 from 1024², none at
-/// 512² or less.
+/// 2048², none at 512² or less; with E = 0.005 the cmft schedule's levels 0–1 at 1024² and
+/// 0–3 at 2048², none at 512² or less.
 pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
     let (Some(c), Some(sigma)) = (upsample_constants(lp.kernel), peak_sigma(&lp)) else {
         return lp;
