@@ -47,7 +47,8 @@ fn upsampled_texel(level: &CubeLevel, face: usize, x: u32, y: u32, face_size: u3
 }
 
 /// `level` upsampled to face size `face_size` (at least the level's own), rows shared among
-/// the cores: each texel [`upsampled_texel`] at its centre's direction.
+/// the cores: each texel `level` sampled at its centre's direction, by Catmull-Rom where the
+/// 4×4 texels around it lie on one face, else by the seamless bilinear sample.
 pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
     assert!(face_size >= level.face_size, "upsampling to a smaller face");
     let n = face_size as usize;
