@@ -21,7 +21,8 @@ pub use super::sample::{
     min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
 };
 
-/// Exact taps the check may spend: this share of the bake's expected taps…
+/// Exact taps the check may spend: this share of the bake's expected taps, its upsampled
+/// levels counted at their own sizes…
 pub const CHECK_SHARE: f64 = 0.1;
 /// …or this many, whichever is more (a few tens of milliseconds on lavapipe).
 pub const CHECK_FLOOR_TAPS: f64 = 1e7;
@@ -113,7 +114,7 @@ pub fn bake_measured(
             progress(MeasuredProgress::Bake(p))
         })?;
     cost.bake_milliseconds = ms_since(started);
-    let budget = CHECK_SHARE * plan.expected_taps();
+    let budget = CHECK_SHARE * own_size_taps(&plan);
     let mut history: HashMap<u32, Vec<String>> = HashMap::new();
     // Each level's sample and its exact values, gathered once: a refined level is measured
     // again on the same texels, whose exact values do not depend on the source.
@@ -195,6 +196,18 @@ pub fn bake_measured(
         reports,
         cost,
     })
+}
+
+/// The plan's expected taps with every level gathered at its own size: what the check's
+/// budget follows. Counted as gathered, the upsampled levels' smaller gathers shrank every
+/// level's sample: at 1024² the ggx preset's level 1 on the bundled default input drew 49
+/// texels instead of 70, its bound rose from 9.99e-3 to 1.14e-2 over E = 0.01 (its estimate
+/// 7.9e-3), and its refinement took 24 s of a 32 s bake.
+fn own_size_taps(plan: &Plan) -> f64 {
+    plan.levels
+        .iter()
+        .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
+        .sum()
 }
 
 /// The failing levels' next plans (the base in the last round), their sources so far recorded
