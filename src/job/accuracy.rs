@@ -206,7 +206,13 @@ pub fn bake_measured(
 fn own_size_taps(plan: &Plan) -> f64 {
     plan.levels
         .iter()
-        .map(|l| l.expected_taps * 6.0 * (l.face_size as f64).powi(2))
+        .map(|l| {
+            let own = LevelPlan {
+                upsample_from: None,
+                ..l.clone()
+            };
+            own.level_taps()
+        })
         .sum()
 }
 

@@ -268,10 +268,11 @@ mod tests {
                     upsample_from: Some(size / 2),
                     ..lp.clone()
                 };
+                let h_over_sigma = 2.0 / (size / 2) as f64 / peak_sigma(lp).unwrap();
                 assert!(
                     lp.face_size / size == 4
                         || predicted_upsample_error(&smaller) > UPSAMPLE_SHARE * target
-                        || 2.0 / (size / 2) as f64 > lp.cosine_power.sqrt().max(1e-9).recip(),
+                        || h_over_sigma > MAX_UPSAMPLE_H_OVER_SIGMA,
                     "level {m} at {size}²"
                 );
             }
