@@ -562,3 +562,32 @@ fn upsampling_errs_within_the_model_on_a_sun_map() {
         }
     }
 }
+
+/// The report's device peak is what the bake's buffers and textures held, within the memory
+/// plan's bound, beside what the allocator's blocks reserved (at least as much; on lavapipe a
+/// 64 MiB block however small the bake, which the plan does not count).
+#[test]
+fn the_device_peak_is_within_the_plan_and_the_blocks_reserve_more() {
+    // A device of its own: the allocator's report covers the whole device, which the other
+    // tests here share.
+    if gpu_executor().is_none() {
+        return;
+    }
+    let gpu = GpuExecutor {
+        gpu: Gpu::new().expect("a second device on the adapter"),
+        options: Default::default(),
+    };
+    let base = sun_map("city.exr", 64, DVec3::new(0.3, 0.8, 0.5));
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
+    let plan = Plan::first_choice(64, &settings).unwrap();
+    let memory = cubefilter::job::memory::MemoryReport::measure(&gpu, &plan);
+    let (peak, reserved) = (memory.device_peak_bytes, memory.device_reserved_peak_bytes);
+    let (Some(peak), Some(reserved), Some(planned)) = (peak, reserved, memory.device_planned_bytes)
+    else {
+        panic!("a Vulkan device reports its allocator: {memory:?}");
+    };
+    assert!(peak > 0 && peak <= planned, "{memory:?}");
+    assert!(reserved >= peak, "{memory:?}");
+}

@@ -33,6 +33,12 @@ pub trait Executor {
         None
     }
 
+    /// The most device memory the device's allocator reserved for them so far (its memory
+    /// blocks, used or not), bytes, where the device reports it.
+    fn device_memory_reserved_peak(&self) -> Option<u64> {
+        None
+    }
+
     /// Whether the device's buffers live in host memory (a CPU adapter such as lavapipe), so
     /// that the host-memory plan counts them too.
     fn device_memory_is_host(&self) -> bool {

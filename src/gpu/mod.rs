@@ -112,6 +112,8 @@ pub struct Gpu {
     /// The most device memory the allocator has reserved at any sample so far, bytes (0: none
     /// reported).
     device_peak: std::sync::atomic::AtomicU64,
+    /// The most device memory the allocator's blocks reserved at any sample (≥ `device_peak`).
+    device_reserved_peak: std::sync::atomic::AtomicU64,
     /// Gathers read their sources from the storage buffers, not from texture copies
     /// ([`read_sources_from_buffers`](Gpu::read_sources_from_buffers)).
     buffer_sources: std::sync::atomic::AtomicBool,
@@ -160,6 +162,10 @@ impl Executor for GpuExecutor {
 
     fn device_memory_peak(&self) -> Option<u64> {
         self.gpu.device_memory_peak()
+    }
+
+    fn device_memory_reserved_peak(&self) -> Option<u64> {
+        self.gpu.device_memory_reserved_peak()
     }
 
     fn device_memory_is_host(&self) -> bool {
@@ -238,6 +244,7 @@ impl Gpu {
             visits_per_ms,
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
             device_peak: Default::default(),
+            device_reserved_peak: Default::default(),
             buffer_sources: Default::default(),
             stand_ins: Default::default(),
         })
@@ -296,19 +303,34 @@ impl Gpu {
             .store(max_bytes.max(4096), std::sync::atomic::Ordering::Relaxed);
     }
 
-    /// Samples the device memory the allocator holds now into the peak (where the backend
-    /// reports it: Vulkan and DX12 do). Called where a pass has made its buffers.
+    /// Samples the device memory the allocator holds now into the peaks (where the backend
+    /// reports it: Vulkan and DX12 do): what the buffers and textures take, and what its
+    /// memory blocks reserve (64 MiB at the least on lavapipe, whatever a small bake needs).
+    /// Called where a pass has made its buffers.
     pub(crate) fn note_device_memory(&self) {
+        use std::sync::atomic::Ordering::Relaxed;
         if let Some(r) = self.device.generate_allocator_report() {
-            self.device_peak
-                .fetch_max(r.total_reserved_bytes, std::sync::atomic::Ordering::Relaxed);
+            self.device_peak.fetch_max(r.total_allocated_bytes, Relaxed);
+            self.device_reserved_peak
+                .fetch_max(r.total_reserved_bytes, Relaxed);
         }
     }
 
-    /// The most device memory held at any sample since the device was opened, bytes; `None`
-    /// where the backend reports none.
+    /// The most device memory the buffers and textures held at any sample since the device
+    /// was opened, bytes (what the memory plan bounds); `None` where the backend reports none.
     pub fn device_memory_peak(&self) -> Option<u64> {
         match self.device_peak.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => None,
+            b => Some(b),
+        }
+    }
+
+    /// The most device memory the allocator's blocks reserved at any sample, bytes.
+    pub fn device_memory_reserved_peak(&self) -> Option<u64> {
+        match self
+            .device_reserved_peak
+            .load(std::sync::atomic::Ordering::Relaxed)
+        {
             0 => None,
             b => Some(b),
         }

@@ -146,8 +146,12 @@ pub struct MemoryReport {
     /// The process's peak resident memory when the report was written (`VmHWM`; on lavapipe
     /// it includes the device's buffers, which live in host memory).
     pub host_peak_bytes: Option<u64>,
-    /// The most device memory the allocator held at any pass (where the backend reports it).
+    /// The most device memory the bake's buffers and textures held at any pass (where the
+    /// backend reports it): what `device_planned_bytes` bounds.
     pub device_peak_bytes: Option<u64>,
+    /// The most device memory the allocator's blocks reserved at any pass, used or not (on
+    /// lavapipe at least 64 MiB however small the bake).
+    pub device_reserved_peak_bytes: Option<u64>,
     /// The device memory planned for the bake before it ran (`gpu::MemoryPlan`, an upper
     /// bound); `None` on the CPU.
     pub device_planned_bytes: Option<u64>,
@@ -159,6 +163,7 @@ impl MemoryReport {
         MemoryReport {
             host_peak_bytes: peak_host_bytes(),
             device_peak_bytes: executor.device_memory_peak(),
+            device_reserved_peak_bytes: executor.device_memory_reserved_peak(),
             device_planned_bytes: (!executor.runs_on_cpu())
                 .then(|| crate::gpu::MemoryPlan::new(plan).peak_bytes),
         }
@@ -173,10 +178,11 @@ impl std::fmt::Display for MemoryReport {
         };
         write!(
             f,
-            "memory: host peak {}, device peak {} (planned at most {})",
+            "memory: host peak {}, device peak {} (planned at most {}; {} reserved by the allocator)",
             gib(self.host_peak_bytes),
             gib(self.device_peak_bytes),
-            gib(self.device_planned_bytes)
+            gib(self.device_planned_bytes),
+            gib(self.device_reserved_peak_bytes)
         )
     }
 }
