@@ -238,8 +238,8 @@ fn run_level<P: Passes>(
                 level = Some(l);
                 counts = c;
             }
-            // Upsampled on the host (a bilinear tap per texel), and put back where a later pass
-            // or level needs the executor's own copy.
+            // Upsampled on the host (`geometry::upsample`), and put back where a later pass or
+            // level needs the executor's own copy.
             Pass::Upsample => {
                 let l = level
                     .take()

@@ -35,15 +35,20 @@ fn upsampled_texel(level: &CubeLevel, face: usize, x: u32, y: u32, face_size: u3
     }
     let (wu, wv) = (catmull_rom(u - i0 as f64), catmull_rom(v - j0 as f64));
     let mut out = [0.0f64; 3];
+    let mut least = [f64::MAX; 3];
     for (q, wq) in wv.iter().enumerate() {
         for (p, wp) in wu.iter().enumerate() {
             let t = level.get(f, (i0 - 1 + p as i64) as u32, (j0 - 1 + q as i64) as u32);
             for c in 0..3 {
                 out[c] += wp * wq * t[c] as f64;
+                least[c] = least[c].min(t[c] as f64);
             }
         }
     }
-    out
+    // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower than its taps,
+    // a level of non-negative light stays non-negative (and the error can only shrink, as
+    // the true value is no lower either for a lobe of non-negative weights).
+    [0, 1, 2].map(|c| out[c].max(least[c].min(0.0)))
 }
 
 /// `level` upsampled to face size `face_size` (at least the level's own), rows shared among
@@ -116,5 +121,22 @@ mod tests {
             "inner {inner:.2e}, edge band {band:.2e}"
         );
         assert_eq!(upsample(&coarse, 32), coarse);
+    }
+
+    /// A single bright texel on a black face (the sharpest light a level can hold) comes back
+    /// without negative texels beside it, where Catmull-Rom's negative lobes would put them,
+    /// and with its light spread around it.
+    #[test]
+    fn a_bright_texel_on_black_upsamples_without_negative_light() {
+        let mut level = CubeLevel::filled(16, [0.0, 0.0, 0.0, 1.0]);
+        level.set(2, 8, 8, [1e4, 5e3, 1.0, 1.0]);
+        let up = upsample(&level, 64);
+        let least = up
+            .texels
+            .iter()
+            .flat_map(|t| t[..3].to_vec())
+            .fold(f32::MAX, f32::min);
+        assert!(least >= 0.0, "{least:e}");
+        assert!(up.get(2, 33, 33)[0] > 1e3);
     }
 }
