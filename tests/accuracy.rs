@@ -582,7 +582,7 @@ fn the_device_peak_is_within_the_plan_and_the_blocks_reserve_more() {
     settings.max_error = Some(0.005);
     bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
     let plan = Plan::first_choice(64, &settings).unwrap();
-    let memory = cubefilter::job::memory::MemoryReport::measure(&gpu, &plan);
+    let memory = cubefilter::job::memory::MemoryReport::measure(&gpu, &plan, None);
     let (peak, reserved) = (memory.device_peak_bytes, memory.device_reserved_peak_bytes);
     let (Some(peak), Some(reserved), Some(planned)) = (peak, reserved, memory.device_planned_bytes)
     else {

@@ -9,7 +9,14 @@ use ::exr::prelude::{
     LayerAttributes, SpecificChannels, Vec2,
 };
 
-use super::latlong_source::LatLongReducer;
+use std::ops::Range;
+
+use ::exr::block::reader::ChunksReader;
+use ::exr::block::UncompressedBlock;
+use ::exr::meta::attribute::SampleType;
+
+use super::latlong_source::{latlong_halvings, LatLongReducer, RowReducer};
+use super::resample::{band_bytes, stream_into_cube, RowSupply, Streamed};
 use super::{
     cube_to_image, write_atomically, Image, LatLongConvention, Layout, SanitizeOptions,
     SanitizeStats,
@@ -22,6 +29,11 @@ const OUTPUT_ENCODING: Encoding = Encoding::SMALL_LOSSLESS;
 
 /// The header of the file's first layer with R, G and B channels, or why there is none.
 fn rgb_header(path: &Path) -> Result<::exr::meta::header::Header> {
+    Ok(rgb_layer(path)?.1)
+}
+
+/// [`rgb_header`] and the layer's index.
+fn rgb_layer(path: &Path) -> Result<(usize, ::exr::meta::header::Header)> {
     let input_error = |reason: String| Error::Input {
         path: path.to_owned(),
         reason,
@@ -31,12 +43,13 @@ fn rgb_header(path: &Path) -> Result<::exr::meta::header::Header> {
     let has = |header: &::exr::meta::header::Header, name: &str| {
         header.channels.list.iter().any(|c| c.name.eq(name))
     };
-    if let Some(h) = meta
+    if let Some((i, h)) = meta
         .headers
         .iter()
-        .find(|h| has(h, "R") && has(h, "G") && has(h, "B"))
+        .enumerate()
+        .find(|(_, h)| has(h, "R") && has(h, "G") && has(h, "B"))
     {
-        return Ok(h.clone());
+        return Ok((i, h.clone()));
     }
     let channels: Vec<String> = meta
         .headers
@@ -115,6 +128,188 @@ pub(super) fn read_exr_reduced(
         }
     };
     read_first_rgb_layer(path, new_reducer, add)??.finish()
+}
+
+/// A lat-long EXR resampled into a cube of `face_size` a band of rows at a time (see
+/// [`stream_into_cube`]), sanitized and halved [`latlong_halvings`] times as it is decoded: the
+/// map is never held whole, only a band of its rows. `None` where its RGB layer is not one
+/// this reader streams (deep data, subsampled channels); the caller reads it whole then.
+pub(super) fn stream_exr_latlong(
+    path: &Path,
+    face_size: u32,
+    sanitize: &SanitizeOptions,
+    convention: LatLongConvention,
+) -> Result<Option<(Streamed, SanitizeStats)>> {
+    let Some(mut rows) = ExrRows::new(path, face_size, sanitize)? else {
+        return Ok(None);
+    };
+    stream_rows(&mut rows, face_size, convention, band_bytes(face_size))
+}
+
+/// [`stream_exr_latlong`] of `rows`, `band` bytes of rows at a time.
+fn stream_rows(
+    rows: &mut ExrRows,
+    face_size: u32,
+    convention: LatLongConvention,
+    band: u64,
+) -> Result<Option<(Streamed, SanitizeStats)>> {
+    let (width, height) = (rows.width >> rows.halvings, rows.height >> rows.halvings);
+    let streamed = stream_into_cube(width, height, face_size, convention, band, rows)?;
+    let unused = RowReducer::new(1, 1, 0, &SanitizeOptions::default())?;
+    let reducer = std::mem::replace(&mut rows.reducer, unused);
+    Ok(Some((streamed, reducer.finish()?)))
+}
+
+/// The rows of a lat-long EXR's first RGB layer for [`stream_into_cube`]: each load opens the
+/// file and decodes only the chunks (scan-line blocks or tiles) that hold rows asked for and
+/// not decoded before, in parallel; the rows of a chunk beyond those asked for wait in the
+/// [`RowReducer`] until they are.
+struct ExrRows<'a> {
+    path: &'a Path,
+    layer: usize,
+    width: u32,
+    height: u32,
+    halvings: u32,
+    /// Per channel of the layer, its slot in an RGBA pixel (R, G, B; the rest are not read:
+    /// sanitizing makes alpha 1).
+    slots: Vec<Option<usize>>,
+    reducer: RowReducer,
+    /// The chunks decoded so far, by the position of their first pixel.
+    decoded: std::collections::HashSet<(usize, usize)>,
+}
+
+impl<'a> ExrRows<'a> {
+    fn new(path: &'a Path, face_size: u32, sanitize: &SanitizeOptions) -> Result<Option<Self>> {
+        let (layer, header) = rgb_layer(path)?;
+        let streamable = !header.deep
+            && header
+                .channels
+                .list
+                .iter()
+                .all(|c| c.sampling == Vec2(1, 1));
+        if !streamable {
+            return Ok(None);
+        }
+        let (width, height) = image_size(path)?;
+        let halvings = latlong_halvings(width, height, face_size);
+        let slot = |name: &str| ["R", "G", "B"].iter().position(|s| name == *s);
+        let slots = header
+            .channels
+            .list
+            .iter()
+            .map(|c| slot(&c.name.to_string()))
+            .collect();
+        Ok(Some(Self {
+            path,
+            layer,
+            width,
+            height,
+            halvings,
+            slots,
+            reducer: RowReducer::new(width, height, halvings, sanitize)?,
+            decoded: Default::default(),
+        }))
+    }
+
+    fn input_error(&self, reason: impl ToString) -> Error {
+        Error::Input {
+            path: self.path.to_owned(),
+            reason: reason.to_string(),
+        }
+    }
+
+    /// Adds a decoded chunk's pixels to the reducer, row by row.
+    fn add_block(
+        &mut self,
+        header: &::exr::meta::header::Header,
+        block: &UncompressedBlock,
+    ) -> Result<()> {
+        let (x0, y0) = (
+            block.index.pixel_position.x(),
+            block.index.pixel_position.y(),
+        );
+        let (w, h) = (block.index.pixel_size.x(), block.index.pixel_size.y());
+        if x0 + w > self.width as usize || y0 + h > self.height as usize {
+            return Err(self.input_error(format!("a chunk at ({x0}, {y0}) lies outside the image")));
+        }
+        let mut pixels = vec![[0.0f32, 0.0, 0.0, 1.0]; w * h];
+        for line in block.lines(&header.channels) {
+            let at = line.location;
+            let Some(slot) = self.slots.get(at.channel).copied().flatten() else {
+                continue;
+            };
+            let (x, y) = (at.position.x() - x0, at.position.y() - y0);
+            let out = pixels[y * w + x..][..at.sample_count].iter_mut();
+            let bytes = line.value;
+            match header.channels.list[at.channel].sample_type {
+                SampleType::F16 => {
+                    for (p, b) in out.zip(bytes.chunks_exact(2)) {
+                        p[slot] = ::half::f16::from_le_bytes([b[0], b[1]]).to_f32();
+                    }
+                }
+                SampleType::F32 => {
+                    for (p, b) in out.zip(bytes.chunks_exact(4)) {
+                        p[slot] = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                    }
+                }
+                SampleType::U32 => {
+                    for (p, b) in out.zip(bytes.chunks_exact(4)) {
+                        p[slot] = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32;
+                    }
+                }
+            }
+        }
+        for (y, row) in pixels.chunks(w).enumerate() {
+            self.reducer.add_row(x0 as u32, (y0 + y) as u32, row);
+        }
+        Ok(())
+    }
+}
+
+impl RowSupply for ExrRows<'_> {
+    fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
+        let k = self.halvings;
+        let wanted: Vec<Range<usize>> = rows
+            .iter()
+            .map(|r| (r.start << k) as usize..(r.end << k) as usize)
+            .collect();
+        let file = std::fs::File::open(self.path).map_err(|e| self.input_error(e))?;
+        let reader = ::exr::block::read(std::io::BufReader::new(file), false)
+            .map_err(|e| self.input_error(e))?;
+        let (layer, decoded) = (self.layer, &mut self.decoded);
+        let chunks = reader
+            .filter_chunks(false, |_, _, block| {
+                let (y, h) = (block.pixel_position.y(), block.pixel_size.y());
+                let needed = wanted.iter().any(|r| r.start < y + h && y < r.end);
+                block.layer == layer
+                    && block.level == Vec2(0, 0)
+                    && needed
+                    && decoded.insert((block.pixel_position.x(), y))
+            })
+            .map_err(|e| self.input_error(e))?;
+        let mut failed = None;
+        let decoding = chunks.decompress_parallel(false, |meta, block| {
+            if failed.is_none() {
+                failed = self
+                    .add_block(&meta.headers[block.index.layer], &block)
+                    .err();
+            }
+            Ok(())
+        });
+        decoding.map_err(|e| self.input_error(e))?;
+        if let Some(error) = failed {
+            return Err(error);
+        }
+        rows.iter()
+            .cloned()
+            .flatten()
+            .map(|r| {
+                let row = self.reducer.take(r);
+                row.map(|row| (r, row))
+                    .ok_or_else(|| self.input_error(format!("row {} has no pixels", r << k)))
+            })
+            .collect()
+    }
 }
 
 /// Writes one RGBA f32 layer, losslessly.
@@ -245,6 +440,49 @@ mod tests {
     use crate::io::cube_to_cross;
     use crate::io::test_support::{data_dir, scratch_dir};
     use crate::CubeLevel;
+
+    /// A bundled map streamed a few rows at a time (and at once) gives the cube that decoding
+    /// it whole and resampling gives, bit for bit where it is not halved, with the same
+    /// sanitizing counts; halved, within f32 rounding of the sums' order. As the bundled
+    /// file (f16, DWAB: one chunk of 256 rows) and as f32 ZIP (chunks of 16 rows, each
+    /// decoded by the band that first needs it).
+    #[test]
+    fn streamed_exr_is_the_whole_maps_cube() {
+        let bundled = data_dir().join("hdri/city.exr");
+        let zip = scratch_dir("exr-streamed").join("city-zip.exr");
+        write_exr(&zip, &read_exr(&bundled).unwrap()).unwrap();
+        for path in [bundled, zip] {
+            streamed_matches_whole(&path);
+        }
+    }
+
+    fn streamed_matches_whole(path: &Path) {
+        let sanitize = SanitizeOptions::default();
+        let convention = LatLongConvention::Gltf;
+        let (w, h) = image_size(path).unwrap();
+        for n in [128u32, 48, 32] {
+            let k = latlong_halvings(w, h, n);
+            let (image, stats) = read_exr_reduced(path, k, &sanitize).unwrap();
+            let whole = crate::io::latlong_into_cube(image, n, convention);
+            for band_rows in [5u64, 100_000] {
+                let mut rows = ExrRows::new(path, n, &sanitize).unwrap().unwrap();
+                let band = band_rows * 2 * 16 * (w >> k) as u64;
+                let (streamed, got) = stream_rows(&mut rows, n, convention, band)
+                    .unwrap()
+                    .unwrap();
+                assert_eq!(got, stats, "n={n}");
+                let tolerance = if k == 0 { 0.0 } else { 2e-6 };
+                for (a, b) in streamed.cube.texels.iter().zip(&whole.texels) {
+                    for c in 0..4 {
+                        assert!(
+                            (a[c] - b[c]).abs() <= tolerance * b[c].abs(),
+                            "{path:?} n={n} band {band_rows}: {a:?} vs {b:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     fn pattern(width: u32, height: u32) -> Image {
         let mut image = Image::new(width, height);

@@ -97,16 +97,93 @@ impl LatLongReducer {
         let value = self.sanitizer.pixel(value);
         let w = self.row_weight[y as usize];
         let i = self.image.index(x >> self.shift, y >> self.shift);
-        let out = &mut self.image.pixels[i];
-        for c in 0..4 {
-            out[c] += w * value[c];
-        }
+        accumulate(&mut self.image.pixels[i], w, value);
     }
 
     /// The reduced map, and what sanitizing it changed (or the `strict` error).
     pub(crate) fn finish(self) -> Result<(Image, SanitizeStats)> {
         let stats = self.sanitizer.finish()?;
         Ok((self.image, stats))
+    }
+}
+
+/// `out += w · value`, the sum of a halved pixel (f32, as [`LatLongReducer`] keeps it).
+#[inline]
+fn accumulate(out: &mut [f32; 4], w: f32, value: [f32; 4]) {
+    for c in 0..4 {
+        out[c] += w * value[c];
+    }
+}
+
+/// [`LatLongReducer`] for a map whose rows arrive a block of rows at a time and leave as soon
+/// as they are complete, for a resampling that holds a band of rows at a time: each halved row
+/// is summed exactly as the reducer sums it, and handed out by [`RowReducer::take`] once all
+/// its 2^k source rows are in.
+pub(crate) struct RowReducer {
+    width: u32,
+    shift: u32,
+    row_weight: Vec<f32>,
+    sanitizer: Sanitizer,
+    /// Halved rows being summed, and the source pixels each holds so far.
+    partial: std::collections::HashMap<u32, (Vec<[f32; 4]>, u64)>,
+    /// Halved rows complete and not yet taken.
+    ready: std::collections::HashMap<u32, Vec<[f32; 4]>>,
+}
+
+impl RowReducer {
+    /// A reducer of a `width × height` map by 2^`halvings`, which must divide both sides.
+    pub(crate) fn new(
+        width: u32,
+        height: u32,
+        halvings: u32,
+        sanitize: &SanitizeOptions,
+    ) -> Result<Self> {
+        let block = 1u32 << halvings;
+        if !width.is_multiple_of(block) || !height.is_multiple_of(block) {
+            return Err(Error::InvalidInput(format!(
+                "a {width}×{height} map cannot be halved {halvings} times"
+            )));
+        }
+        let row_weight = block_row_weights(width, height, halvings);
+        Ok(Self {
+            width,
+            shift: halvings,
+            row_weight: row_weight.into_iter().map(|w| w as f32).collect(),
+            sanitizer: Sanitizer::new(sanitize)?,
+            partial: Default::default(),
+            ready: Default::default(),
+        })
+    }
+
+    /// Adds `pixels` of source row `y`, from column `x` on, sanitized. A row given twice is
+    /// the caller's error, and makes the row complete too soon.
+    pub(crate) fn add_row(&mut self, x: u32, y: u32, pixels: &[[f32; 4]]) {
+        let halved = y >> self.shift;
+        let width = (self.width >> self.shift) as usize;
+        let (sum, count) = self
+            .partial
+            .entry(halved)
+            .or_insert_with(|| (vec![[0.0; 4]; width], 0));
+        let w = self.row_weight[y as usize];
+        for (i, &value) in pixels.iter().enumerate() {
+            let value = self.sanitizer.pixel(value);
+            accumulate(&mut sum[(x as usize + i) >> self.shift], w, value);
+        }
+        *count += pixels.len() as u64;
+        if *count >= (self.width as u64) << self.shift {
+            let (row, _) = self.partial.remove(&halved).expect("the row being summed");
+            self.ready.insert(halved, row);
+        }
+    }
+
+    /// Halved row `row`, if all of it is in.
+    pub(crate) fn take(&mut self, row: u32) -> Option<Vec<[f32; 4]>> {
+        self.ready.remove(&row)
+    }
+
+    /// What sanitizing changed (or the `strict` error).
+    pub(crate) fn finish(self) -> Result<SanitizeStats> {
+        self.sanitizer.finish()
     }
 }
 
@@ -151,66 +228,75 @@ pub(super) fn reduce_latlong(image: Cow<'_, Image>, halvings: u32) -> Cow<'_, Im
 /// weighted by sin θ, integrates to exactly that row's solid angle (see [`row_knots`]); they
 /// differ from the centres by 0.07 pixel in the first row and by under 0.01 from the fifth on.
 pub(super) struct TapSource<'a> {
-    pixels: &'a [[f32; 4]],
-    /// Distance between the starts of rows: the map's width.
-    stride: usize,
-    /// Pixels in use per row: the width, or fewer where the row was reduced.
-    widths: Vec<u32>,
+    /// Each row's pixels in use: the width, or fewer where the row was reduced; empty for a
+    /// row that is not loaded (a streamed map holds a band of rows at a time).
+    rows: Vec<&'a [[f32; 4]]>,
+    knots: &'a Knots,
+}
+
+/// Per-row interpolation knots of an H-row map (see [`row_knots`]), made once per map.
+pub(super) struct Knots {
     /// Polar angle of each row's interpolation knot, increasing.
     knots: Vec<f64>,
     /// 1 / (knot k+1 − knot k): a tap multiplies instead of dividing.
     inv_spacing: Vec<f64>,
 }
 
-impl<'a> TapSource<'a> {
-    /// Reduces `image`'s rows in place as taps `tap_angle` apart (the largest angular spacing
-    /// between neighbouring taps) need; a borrowed image is copied only if a row needs it.
-    pub(super) fn prepare(image: &mut Cow<'_, Image>, tap_angle: f64) -> Vec<u32> {
-        let (w, h) = (image.width, image.height);
-        let widths: Vec<u32> = (0..h)
-            .map(|y| {
-                let sin_theta = (PI * (y as f64 + 0.5) / h as f64).sin();
-                // Pixels of angular width 2π·sin θ / m, each spanning TAPS_PER_PIXEL taps.
-                let m = (2.0 * PI * sin_theta / (TAPS_PER_PIXEL * tap_angle)).floor() as u32;
-                // A multiple of 4, so that the coarser grid is the same in every longitude
-                // convention (they differ by quarter turns) and a map resamples alike in all.
-                if m >= w {
-                    w
-                } else if m >= 4 {
-                    m / 4 * 4
-                } else {
-                    1
-                }
-            })
-            .collect();
-        if widths.iter().any(|&m| m < w) {
-            let pixels = &mut image.to_mut().pixels;
-            for (row, &m) in pixels.chunks_mut(w as usize).zip(&widths) {
-                if m < w {
-                    reduce_row_in_place(row, m);
-                }
+impl Knots {
+    pub(super) fn new(height: u32) -> Self {
+        let knots = row_knots(height);
+        let inv_spacing = knots.windows(2).map(|k| 1.0 / (k[1] - k[0])).collect();
+        Self { knots, inv_spacing }
+    }
+}
+
+/// Pixels in use per row of a `width × height` map sampled by taps `tap_angle` apart (the
+/// largest angular spacing between neighbouring taps): the width, or fewer near the poles,
+/// where rows are sin θ narrower than they are tall (see [`TapSource`]).
+pub(super) fn row_widths(width: u32, height: u32, tap_angle: f64) -> Vec<u32> {
+    (0..height)
+        .map(|y| {
+            let sin_theta = (PI * (y as f64 + 0.5) / height as f64).sin();
+            // Pixels of angular width 2π·sin θ / m, each spanning TAPS_PER_PIXEL taps.
+            let m = (2.0 * PI * sin_theta / (TAPS_PER_PIXEL * tap_angle)).floor() as u32;
+            // A multiple of 4, so that the coarser grid is the same in every longitude
+            // convention (they differ by quarter turns) and a map resamples alike in all.
+            if m >= width {
+                width
+            } else if m >= 4 {
+                m / 4 * 4
+            } else {
+                1
             }
-        }
-        widths
+        })
+        .collect()
+}
+
+impl<'a> TapSource<'a> {
+    /// The source over `image`, whose rows were reduced in place to `widths` (see
+    /// [`row_widths`]).
+    pub(super) fn new(image: &'a Image, widths: &[u32], knots: &'a Knots) -> Self {
+        let rows = image
+            .pixels
+            .chunks(image.width as usize)
+            .zip(widths)
+            .map(|(row, &m)| &row[..m as usize])
+            .collect();
+        Self::from_rows(rows, knots)
     }
 
-    /// The source over `image`, whose rows [`TapSource::prepare`] reduced to `widths`.
-    pub(super) fn new(image: &'a Image, widths: Vec<u32>) -> Self {
-        let knots = row_knots(image.height);
-        let inv_spacing = knots.windows(2).map(|k| 1.0 / (k[1] - k[0])).collect();
-        Self {
-            pixels: &image.pixels,
-            stride: image.width as usize,
-            widths,
-            knots,
-            inv_spacing,
-        }
+    /// The source over rows given one by one (each reduced to its [`row_widths`]; empty
+    /// where not loaded), `knots` made for their number.
+    pub(super) fn from_rows(rows: Vec<&'a [[f32; 4]]>, knots: &'a Knots) -> Self {
+        assert_eq!(rows.len(), knots.knots.len(), "a knot per row");
+        Self { rows, knots }
     }
 
     #[inline]
     fn row(&self, y: usize) -> &[[f32; 4]] {
-        let start = y * self.stride;
-        &self.pixels[start..start + self.widths[y] as usize]
+        let row = self.rows[y];
+        debug_assert!(!row.is_empty(), "row {y} is not loaded");
+        row
     }
 
     /// Bilinear lookup at (u, θ), u ∈ [0, 1] in the default convention, θ the polar angle:
@@ -232,7 +318,7 @@ impl<'a> TapSource<'a> {
     /// lower one (the first part of [`sample`](Self::sample), which depends on θ alone).
     #[inline(always)]
     pub(super) fn locate(&self, theta: f64) -> RowPair {
-        let knots = &self.knots;
+        let knots = &self.knots.knots;
         let last = knots.len() - 1;
         // Knots sit within a tenth of a pixel of the row centres: start there, then settle.
         let (guess, _) = floor_frac((theta * (1.0 / PI) * knots.len() as f64 - 0.5).max(-1.0));
@@ -254,7 +340,7 @@ impl<'a> TapSource<'a> {
         RowPair {
             top: k as u32,
             bottom: k as u32 + 1,
-            fy: ((theta - knots[k]) * self.inv_spacing[k]) as f32,
+            fy: ((theta - knots[k]) * self.knots.inv_spacing[k]) as f32,
         }
     }
 
@@ -353,7 +439,10 @@ fn floor_frac(x: f64) -> (i64, f64) {
 /// of the source span it covers (fractional pixels counted by overlap), so the row's sum ×
 /// pixel width, i.e. its energy, is unchanged. In place: output j reads from pixel ⌊j·W/m⌋ ≥ j
 /// on, so it never reads what an earlier output overwrote.
-fn reduce_row_in_place(row: &mut [[f32; 4]], m: u32) {
+pub(super) fn reduce_row_in_place(row: &mut [[f32; 4]], m: u32) {
+    if m as usize >= row.len() {
+        return;
+    }
     let span = row.len() as f64 / m as f64;
     for j in 0..m as usize {
         let (lo, hi) = (j as f64 * span, (j + 1) as f64 * span);

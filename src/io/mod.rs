@@ -175,6 +175,80 @@ pub fn read_latlong(
     })
 }
 
+/// A lat-long map made into a cube by [`read_latlong_cube`], and what that cost.
+#[derive(Clone, Debug)]
+pub struct LatLongCube {
+    /// The cube.
+    pub cube: CubeLevel,
+    /// What sanitizing the map changed.
+    pub sanitize: SanitizeStats,
+    /// Reading and decoding the file, milliseconds.
+    pub decode_ms: f64,
+    /// Resampling the map into the cube, milliseconds.
+    pub resample_ms: f64,
+    /// The most bytes of map pixels held at once.
+    pub map_bytes: u64,
+}
+
+/// [`read_latlong`] and [`latlong_into_cube`] in one: the cube of face size `face_size` of the
+/// lat-long map in `path`, in `convention`. An OpenEXR map is streamed: decoded, sanitized
+/// and halved a band of rows at a time and resampled as its rows arrive, so that the map is
+/// never held whole (a 16384×8192 map is 2 GiB as RGBA f32; a band is a quarter of the cube,
+/// at least 64 MiB), and the cube is the same, texel for texel. A Radiance map (its
+/// run-length rows must be read in order) is read whole, halved, and resampled.
+pub fn read_latlong_cube(
+    path: &Path,
+    face_size: u32,
+    sanitize: &SanitizeOptions,
+    convention: LatLongConvention,
+) -> Result<LatLongCube> {
+    read_checked(path, |p| {
+        let start = std::time::Instant::now();
+        if p.kind == FileKind::Exr {
+            let streamed = exr::stream_exr_latlong(path, face_size, sanitize, convention)?;
+            if let Some((streamed, stats)) = streamed {
+                let total = start.elapsed().as_secs_f64() * 1e3;
+                return Ok(LatLongCube {
+                    cube: streamed.cube,
+                    sanitize: stats,
+                    decode_ms: streamed.load_ms,
+                    resample_ms: total - streamed.load_ms,
+                    map_bytes: streamed.peak_row_bytes,
+                });
+            }
+        }
+        let halvings = latlong_halvings(p.width, p.height, face_size);
+        let (image, stats) = match p.kind {
+            FileKind::Exr => exr::read_exr_reduced(path, halvings, sanitize),
+            _ => hdr::read_hdr_reduced(path, halvings, sanitize),
+        }?;
+        let decode_ms = start.elapsed().as_secs_f64() * 1e3;
+        let map_bytes = 16 * image.pixels.len() as u64;
+        let cube = latlong_into_cube(image, face_size, convention);
+        Ok(LatLongCube {
+            cube,
+            sanitize: stats,
+            decode_ms,
+            resample_ms: start.elapsed().as_secs_f64() * 1e3 - decode_ms,
+            map_bytes,
+        })
+    })
+}
+
+/// Bytes of map rows that [`read_latlong_cube`] holds at its peak for a `width × height` map
+/// of `kind` ("exr" or "hdr") made into a cube of face size `face_size`: for OpenEXR two
+/// bands and the rest of two chunks of at most 256 rows, for Radiance the halved map (and
+/// the decoder's RGB copy of the full one); never more than the halved map plus the copy.
+pub fn latlong_input_bytes(kind: &str, width: u32, height: u32, face_size: u32) -> u64 {
+    let pixels = width as u64 * height as u64;
+    let halved = 16 * (pixels >> (2 * latlong_halvings(width, height, face_size)));
+    if kind == "hdr" {
+        return 12 * pixels + halved;
+    }
+    let chunks = 2 * 256 * 16 * width as u64;
+    halved.min(2 * resample::band_bytes(face_size) + chunks)
+}
+
 /// Reads level 0 of a KTX2 or DDS cube map (see [`read_ktx2_cube`], [`read_dds_cube`]), its
 /// face size first checked against [`MAX_FACE_SIZE`]; a panic inside a decoder becomes an
 /// error.

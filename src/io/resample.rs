@@ -9,7 +9,10 @@ use glam::DVec3;
 
 use super::atan::{atan2, atan_unit};
 use super::latlong::{wrap01, LatLongConvention};
-use super::latlong_source::{latlong_halvings, reduce_latlong, RowPair, TapSource, TAPS_PER_PIXEL};
+use super::latlong_source::{
+    latlong_halvings, reduce_latlong, reduce_row_in_place, row_widths, Knots, RowPair, TapSource,
+    TAPS_PER_PIXEL,
+};
 use super::Image;
 use crate::geometry::cube::{face_point, FACES, FACE_BASIS};
 use crate::CubeLevel;
@@ -55,102 +58,232 @@ pub fn latlong_into_cube(image: Image, face_size: u32, convention: LatLongConven
 
 fn resample(image: Cow<'_, Image>, face_size: u32, convention: LatLongConvention) -> CubeLevel {
     let prepared = Prepared::new(image, face_size, convention);
-    integrate(&prepared.faces, &prepared.source(), face_size)
+    let source = prepared.source();
+    let mut texels = vec![[0.0f32; 4]; FACES * (face_size as usize).pow(2)];
+    let work = Work::rows(face_size);
+    integrate(&prepared.taps.faces, &source, face_size, &work, &mut texels);
+    CubeLevel { face_size, texels }
 }
 
-/// A map made ready for the taps of a cube of one face size, and those taps.
-struct Prepared<'a> {
-    image: Cow<'a, Image>,
-    /// Pixels in use per row (see [`TapSource::prepare`]).
-    widths: Vec<u32>,
+/// The taps of a cube of one face size over a lat-long map of a given size: each face's tap
+/// grid, the pixels in use per map row, and the rows' interpolation knots.
+pub(super) struct Taps {
     faces: Vec<FaceTaps>,
+    /// Pixels in use per row (see [`row_widths`]).
+    pub(super) widths: Vec<u32>,
+    pub(super) knots: Knots,
 }
 
-impl<'a> Prepared<'a> {
-    fn new(image: Cow<'a, Image>, face_size: u32, convention: LatLongConvention) -> Self {
-        assert!(face_size > 0, "face size must be at least 1");
-        assert!(image.width > 0 && image.height > 0, "empty lat-long map");
-        let n = face_size;
-        let halvings = latlong_halvings(image.width, image.height, n);
-        let mut image = reduce_latlong(image, halvings);
+impl Taps {
+    /// The taps of a cube of face size `n` over a `width × height` map (as halved, see
+    /// [`latlong_halvings`]) in `convention`.
+    pub(super) fn new(width: u32, height: u32, n: u32, convention: LatLongConvention) -> Self {
+        assert!(n > 0, "face size must be at least 1");
+        assert!(width > 0 && height > 0, "empty lat-long map");
         let texel = 2.0 / n as f64; // face-plane texel size = its angle at the face centre
-        let taps = (TAPS_PER_PIXEL * texel / (PI / image.height as f64)).ceil();
+        let taps = (TAPS_PER_PIXEL * texel / (PI / height as f64)).ceil();
         let taps = (taps as u32).clamp(2, MAX_TAPS_PER_AXIS);
         // Taps are farthest apart (in angle) at the face centre, where the face plane is tangent.
-        let widths = TapSource::prepare(&mut image, texel / taps as f64);
+        let widths = row_widths(width, height, texel / taps as f64);
         let u_shift = convention.u_shift();
         let faces = (0..FACES)
             .map(|face| FaceTaps::new(face, n, taps, u_shift))
             .collect();
         Self {
-            image,
-            widths,
             faces,
+            widths,
+            knots: Knots::new(height),
         }
-    }
-
-    fn source(&self) -> TapSource<'_> {
-        TapSource::new(&self.image, self.widths.clone())
     }
 }
 
-/// Every texel of the cube of face size `n` whose faces' taps are `faces`, on all cores.
+/// A map made ready for the taps of a cube of one face size, and those taps.
+struct Prepared<'a> {
+    image: Cow<'a, Image>,
+    taps: Taps,
+}
+
+impl<'a> Prepared<'a> {
+    fn new(image: Cow<'a, Image>, face_size: u32, convention: LatLongConvention) -> Self {
+        assert!(image.width > 0 && image.height > 0, "empty lat-long map");
+        let halvings = latlong_halvings(image.width, image.height, face_size);
+        let mut image = reduce_latlong(image, halvings);
+        let taps = Taps::new(image.width, image.height, face_size, convention);
+        if taps.widths.iter().any(|&m| m < image.width) {
+            let w = image.width as usize;
+            let pixels = &mut image.to_mut().pixels;
+            for (row, &m) in pixels.chunks_mut(w).zip(&taps.widths) {
+                reduce_row_in_place(row, m);
+            }
+        }
+        Self { image, taps }
+    }
+
+    fn source(&self) -> TapSource<'_> {
+        TapSource::new(&self.image, &self.taps.widths, &self.taps.knots)
+    }
+}
+
+/// One item of the resampling's work: texels `x0..x1` of texel row `y` of the four side faces
+/// (in the order of their face indices), or of +Y's row `y` with their mirrors `N − x1..N − x0`
+/// in that row, and the same texels of −Y's row N − 1 − y (see [`FaceTaps::integrate_row`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Work {
+    y: u32,
+    poles: bool,
+    x0: u32,
+    x1: u32,
+}
+
+impl Work {
+    /// Every texel of a cube of face size `n`, a whole texel row an item.
+    fn rows(n: u32) -> Vec<Work> {
+        Self::pieces(n, n)
+    }
+
+    /// Every texel of a cube of face size `n`, in items of at most `width` texels a row
+    /// (twice that on ±Y, with the mirrors), side rows first.
+    pub(super) fn pieces(n: u32, width: u32) -> Vec<Work> {
+        let piece = |y, poles, x0: u32, end: u32| Work {
+            y,
+            poles,
+            x0,
+            x1: (x0 + width).min(end),
+        };
+        let half = n.div_ceil(2);
+        let sides = (0..n).flat_map(|y| {
+            (0..n)
+                .step_by(width as usize)
+                .map(move |x0| piece(y, false, x0, n))
+        });
+        let poles = (0..n).flat_map(|y| {
+            (0..half)
+                .step_by(width as usize)
+                .map(move |x0| piece(y, true, x0, half))
+        });
+        sides.chain(poles).collect()
+    }
+
+    /// The texels of its row(s) that this item makes: x0..x1, and on ±Y their mirrors.
+    fn texels(&self, n: u32) -> [std::ops::Range<usize>; 2] {
+        let (x0, x1) = (self.x0 as usize, self.x1 as usize);
+        let n = n as usize;
+        if self.poles {
+            [x0..x1, (n - x1).max(x1)..n - x0]
+        } else {
+            [x0..x1, 0..0]
+        }
+    }
+
+    /// The polar angles its taps can have, on the side faces or on +Y (−Y's are π minus
+    /// those): bounds over the texels' face-plane squares, in which every tap lies.
+    pub(super) fn theta_range(&self, n: u32) -> (f64, f64) {
+        let texel = 2.0 / n as f64;
+        let edge = |k: u32| -1.0 + k as f64 * texel;
+        let (a0, a1) = (edge(self.x0), edge(self.x1));
+        let (b0, b1) = (edge(self.y), edge(self.y + 1));
+        let nearest = |lo: f64, hi: f64| {
+            if lo <= 0.0 && hi >= 0.0 {
+                0.0
+            } else {
+                lo.abs().min(hi.abs())
+            }
+        };
+        let farthest = |lo: f64, hi: f64| lo.abs().max(hi.abs());
+        let (a_near, a_far) = (nearest(a0, a1), farthest(a0, a1));
+        if self.poles {
+            // θ = atan(√(a² + b²)) on +Y; the mirrored texels have the same |a|.
+            let (b_near, b_far) = (nearest(b0, b1), farthest(b0, b1));
+            (a_near.hypot(b_near).atan(), a_far.hypot(b_far).atan())
+        } else {
+            // θ = π/2 + atan(b/√(1 + a²)): monotonic in b, and in |a| for a fixed b.
+            let g = [b0, b1]
+                .into_iter()
+                .flat_map(|b| [a_near, a_far].map(move |a| b / (1.0 + a * a).sqrt()));
+            let (lo, hi) = g.fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            (FRAC_PI_2 + lo.atan(), FRAC_PI_2 + hi.atan())
+        }
+    }
+}
+
+/// The texels of `work` of a cube of face size `n` whose faces' taps are `faces`, into
+/// `texels` (the cube's, face after face), on all cores.
 ///
-/// Work is handed out by texel row: one item is row y of the four side faces at once (see
-/// [`integrate_side_rows`]), or row y of +Y with its mirror row on −Y; items are taken in
-/// order by whichever core is free, so every core stays busy whatever the core count.
-fn integrate(faces: &[FaceTaps], source: &TapSource, n: u32) -> CubeLevel {
+/// Items are taken in order by whichever core is free, so every core stays busy whatever the
+/// core count; each is made in the worker's own rows and then copied into the cube.
+fn integrate(
+    faces: &[FaceTaps],
+    source: &TapSource,
+    n: u32,
+    work: &[Work],
+    texels: &mut [[f32; 4]],
+) {
     let row_len = n as usize;
-    let mut texels = vec![[0.0f32; 4]; FACES * row_len * row_len];
+    assert_eq!(texels.len(), FACES * row_len * row_len);
     let (sides, polar): (Vec<usize>, Vec<usize>) =
         (0..FACES).partition(|&f| faces[f].columns.is_some());
     let side_faces: [&FaceTaps; 4] = std::array::from_fn(|k| &faces[sides[k]]);
-    let mut face_rows: Vec<_> = texels
-        .chunks_mut(row_len * row_len)
-        .map(|face| face.chunks_mut(row_len))
-        .collect();
-    let mut items: Vec<Work<'_>> = Vec::with_capacity(2 * row_len);
-    for y in 0..n {
-        let rows = std::array::from_fn(|k| face_rows[sides[k]].next().expect("a row per y"));
-        items.push(Work::Sides(y, rows));
-    }
     // +Y's row y and −Y's row N − 1 − y hold mirrored taps (see `integrate_row`).
     let (plus, minus) = (polar[0], polar[1]);
     let f = (&FACE_BASIS[plus], &FACE_BASIS[minus]);
     assert!(f.0.right == f.1.right && f.0.down == -f.1.down && f.0.forward == -f.1.forward);
-    let mut minus_rows: Vec<_> = face_rows[minus].by_ref().collect();
-    for (y, row) in face_rows[plus].by_ref().enumerate() {
-        let mirrored = minus_rows.pop().expect("a −Y row per +Y row");
-        items.push(Work::Poles(y as u32, [row, mirrored]));
-    }
     let threads = std::thread::available_parallelism()
         .map_or(1, |p| p.get())
-        .min(items.len());
-    let items = std::sync::Mutex::new(items.into_iter());
+        .min(work.len());
+    let items = std::sync::Mutex::new(work.iter());
+    let cube = std::sync::Mutex::new(texels);
+    let at = |face: usize, y: u32| (face * row_len + y as usize) * row_len;
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
                 let mut sums = RowSums::new(row_len, faces[0].axis.coords.len());
-                // The guard is dropped inside `and_then`, so the lock is held only to take an
-                // item. A poisoned lock means another worker panicked; the scope re-raises it.
-                let next_item = || items.lock().ok().and_then(|mut items| items.next());
+                let mut rows = [(); 4].map(|_| vec![[0.0f32; 4]; row_len]);
+                // The guards are dropped inside `and_then`, so a lock is held only to take an
+                // item or to copy one. A poisoned lock means another worker panicked; the scope
+                // re-raises it.
+                let next_item = || {
+                    items
+                        .lock()
+                        .ok()
+                        .and_then(|mut items| items.next().copied())
+                };
                 while let Some(item) = next_item() {
-                    match item {
-                        Work::Sides(y, mut rows) => {
-                            integrate_side_rows(&side_faces, source, y, &mut sums, &mut rows)
-                        }
-                        Work::Poles(y, [row, mirrored]) => {
-                            faces[plus].integrate_row(source, y, &mut sums, row, Some(mirrored))
+                    let ranges = item.texels(n);
+                    let mut writes: Vec<(usize, usize)> = Vec::with_capacity(4);
+                    if item.poles {
+                        let [row, mirrored, ..] = &mut rows;
+                        faces[plus].integrate_row(
+                            source,
+                            item.y,
+                            &ranges,
+                            &mut sums,
+                            row,
+                            Some(mirrored),
+                        );
+                        writes.push((0, at(plus, item.y)));
+                        writes.push((1, at(minus, n - 1 - item.y)));
+                    } else {
+                        integrate_side_rows(
+                            &side_faces,
+                            source,
+                            item.y,
+                            &ranges[0],
+                            &mut sums,
+                            &mut rows,
+                        );
+                        writes.extend((0..4).map(|k| (k, at(sides[k], item.y))));
+                    }
+                    let Ok(mut cube) = cube.lock() else { return };
+                    for (k, start) in writes {
+                        for range in ranges.iter().filter(|r| !r.is_empty()) {
+                            cube[start + range.start..start + range.end]
+                                .copy_from_slice(&rows[k][range.clone()]);
                         }
                     }
                 }
             });
         }
     });
-    CubeLevel {
-        face_size: n,
-        texels,
-    }
 }
 
 /// One worker's scratch for a texel row: per texel Σ w·value and Σ w, and per tap of the tap
@@ -288,26 +421,32 @@ impl FaceTaps {
     /// at θ' = π − θ, so the one computation of each tap serves both faces. [`integrate`] walks
     /// ±Y so and the side faces by [`integrate_side_rows`]; this walk of any one face alone is
     /// what the tests compare both with.
+    ///
+    /// Only the texels `texels` of the row are made (on ±Y a range and its mirror: the taps
+    /// of the first range, halved, give the rest); `out` and `mirror` are indexed by x.
     fn integrate_row(
         &self,
         source: &TapSource,
         y: u32,
+        texels: &[std::ops::Range<usize>; 2],
         sums: &mut RowSums,
         out: &mut [[f32; 4]],
         mirror: Option<&mut [[f32; 4]]>,
     ) {
-        sums.value.fill([0.0; 4]);
-        sums.mirror.fill([0.0; 4]);
-        sums.weight.fill(0.0);
+        let xs = || texels.iter().cloned().flatten();
+        for x in xs() {
+            sums.value[x] = [0.0; 4];
+            sums.mirror[x] = [0.0; 4];
+            sums.weight[x] = 0.0;
+        }
+        let first = &texels[0];
+        let taps = self.axis.offsets[first.start]..self.axis.offsets[first.end];
         for j in self.axis.texel(y as usize) {
             let b = self.axis.coords[j];
-            self.tap_row(b, sums);
-            let texels = sums
-                .value
-                .iter_mut()
-                .zip(sums.mirror.iter_mut())
-                .zip(sums.weight.iter_mut());
-            for (x, ((value_sum, mirror_sum), weight_sum)) in texels.enumerate() {
+            self.tap_row(b, taps.clone(), sums);
+            for x in xs() {
+                let (value_sum, mirror_sum, weight_sum) =
+                    (&mut sums.value[x], &mut sums.mirror[x], &mut sums.weight[x]);
                 // A texel's taps of one tap row (at most 16) are summed in f32, 4-wide, and
                 // then added to the f64 sums: rounding stays below 1e-6 of the texel's value.
                 let (mut values, mut mirrored, mut weights) = ([0.0f32; 4], [0.0f32; 4], 0.0f32);
@@ -332,45 +471,44 @@ impl FaceTaps {
                 *weight_sum += weights as f64;
             }
         }
-        let mean = |value: &[f64; 4], weight: &f64| value.map(|v| (v / weight) as f32);
-        for ((texel, value), weight) in out.iter_mut().zip(&sums.value).zip(&sums.weight) {
-            *texel = mean(value, weight);
+        let mean = |value: &[f64; 4], weight: f64| value.map(|v| (v / weight) as f32);
+        for x in xs() {
+            out[x] = mean(&sums.value[x], sums.weight[x]);
         }
         if let Some(mirror) = mirror {
-            for ((texel, value), weight) in mirror.iter_mut().zip(&sums.mirror).zip(&sums.weight) {
-                *texel = mean(value, weight);
+            for x in xs() {
+                mirror[x] = mean(&sums.mirror[x], sums.weight[x]);
             }
         }
     }
 
-    /// Weight (the differential solid angle 1/(1 + a² + b²)^{3/2}), u and θ of every tap of
-    /// the tap row at face-plane height `b`, into `sums`.
-    fn tap_row(&self, b: f64, sums: &mut RowSums) {
+    /// Weight (the differential solid angle 1/(1 + a² + b²)^{3/2}), u and θ of the taps `taps`
+    /// (indices into the axis) of the tap row at face-plane height `b`, into `sums`; on ±Y
+    /// also of their mirrors (see below).
+    fn tap_row(&self, b: f64, taps: std::ops::Range<usize>, sums: &mut RowSums) {
         match &self.columns {
             // y = −b on side faces, so θ = atan2(|xz|, −b) = π/2 + atan(b/|xz|), |b/|xz|| ≤ 1.
             Some(columns) => {
-                let taps = sums
-                    .tap_weight
-                    .iter_mut()
-                    .zip(&mut sums.tap_u)
-                    .zip(&mut sums.tap_theta);
-                for (((weight, u), theta), column) in taps.zip(columns) {
+                for i in taps {
+                    let column = &columns[i];
                     let r2 = column.r2 + b * b;
-                    *weight = (1.0 / (r2 * r2.sqrt())) as f32;
-                    *u = column.u;
-                    *theta = FRAC_PI_2 + atan_unit(b * column.inv_horizontal);
+                    sums.tap_weight[i] = (1.0 / (r2 * r2.sqrt())) as f32;
+                    sums.tap_u[i] = column.u;
+                    sums.tap_theta[i] = FRAC_PI_2 + atan_unit(b * column.inv_horizontal);
                 }
             }
             // On ±Y the tap at −a is the tap at a mirrored through the plane of the face's
             // axis and its a = 0 line: the same weight and θ, and the default convention's
             // longitude 2·u₀ − u, u₀ that line's. Tap coordinates are symmetric (`TapAxis`),
-            // so the first half of a tap row (with the middle tap of an odd count) gives the
-            // rest, and the atan2s and square roots are computed for half the taps.
+            // so the taps of the first half of a tap row (with the middle tap of an odd count)
+            // give their mirrors, and the atan2s and square roots are computed for half the taps.
             None => {
                 let coords = &self.axis.coords;
                 let count = coords.len();
                 let half = count.div_ceil(2);
-                for (i, &a) in coords[..half].iter().enumerate() {
+                let computed = taps.start..taps.end.min(half);
+                for i in computed.clone() {
+                    let a = coords[i];
                     let r2 = 1.0 + a * a + b * b;
                     sums.tap_weight[i] = (1.0 / (r2 * r2.sqrt())) as f32;
                     let DVec3 { x, y, z } = face_point(self.face, a, b);
@@ -378,26 +516,22 @@ impl FaceTaps {
                     // x, z ∈ [−1, 1]: no overflow for hypot to guard against.
                     sums.tap_theta[i] = atan2((x * x + z * z).sqrt(), y);
                 }
-                for i in half..count {
-                    let m = count - 1 - i;
-                    sums.tap_weight[i] = sums.tap_weight[m];
-                    sums.tap_theta[i] = sums.tap_theta[m];
-                    // 2·u₀ − u ∈ (−1, 2): at most one wrap each way.
-                    sums.tap_u[i] = wrap01(self.twice_u0 - sums.tap_u[m]).clamp(0.0, 1.0);
+                for m in computed.clone() {
+                    let i = count - 1 - m;
+                    if i >= half {
+                        sums.tap_weight[i] = sums.tap_weight[m];
+                        sums.tap_theta[i] = sums.tap_theta[m];
+                        // 2·u₀ − u ∈ (−1, 2): at most one wrap each way.
+                        sums.tap_u[i] = wrap01(self.twice_u0 - sums.tap_u[m]).clamp(0.0, 1.0);
+                        sums.tap_u[i] = self.shifted(sums.tap_u[i]);
+                    }
                 }
-                for u in &mut sums.tap_u[..count] {
+                for u in &mut sums.tap_u[computed] {
                     *u = self.shifted(*u);
                 }
             }
         }
     }
-}
-
-/// One item of the resampling's work: row y of the four side faces (in the order of their
-/// face indices), or row y of +Y with row N − 1 − y of −Y.
-enum Work<'a> {
-    Sides(u32, [&'a mut [[f32; 4]]; 4]),
-    Poles(u32, [&'a mut [[f32; 4]]; 2]),
 }
 
 /// Texel row `y` of the four side faces at once, into `rows`: the same taps as
@@ -410,14 +544,15 @@ fn integrate_side_rows(
     faces: &[&FaceTaps; 4],
     source: &TapSource,
     y: u32,
+    texels: &std::ops::Range<usize>,
     sums: &mut RowSums,
-    rows: &mut [&mut [[f32; 4]]; 4],
+    rows: &mut [Vec<[f32; 4]>; 4],
 ) {
     let axis = &faces[0].axis;
     let columns: [&[Column]; 4] =
         std::array::from_fn(|f| faces[f].columns.as_deref().expect("a side face"));
     let tap_rows = &axis.coords[axis.texel(y as usize)];
-    for x in 0..rows[0].len() {
+    for x in texels.clone() {
         let (mut values, mut weight) = ([[0.0f64; 4]; 4], 0.0f64);
         for i in axis.texel(x) {
             // This tap column's taps in the texel: weights and rows, shared by the four faces.
@@ -502,6 +637,10 @@ struct Column {
     /// 1 / |xz|, the inverse distance from the Y axis in the face plane.
     inv_horizontal: f64,
 }
+
+#[path = "resample_stream.rs"]
+mod stream;
+pub(super) use stream::{band_bytes, stream_into_cube, RowSupply, Streamed};
 
 #[cfg(test)]
 #[path = "resample_tests.rs"]

@@ -181,13 +181,16 @@ fn shared_walks_match_each_face_walked_alone() {
         for &n in sizes {
             let prepared = Prepared::new(Cow::Borrowed(&image), n, LatLongConvention::U0PosX);
             let source = prepared.source();
-            let shared = integrate(&prepared.faces, &source, n);
-            let mut sums = RowSums::new(n as usize, prepared.faces[0].axis.coords.len());
-            let rows = shared.texels.chunks(n as usize).enumerate();
+            let faces = &prepared.taps.faces;
+            let mut texels = vec![[0.0f32; 4]; FACES * (n as usize).pow(2)];
+            integrate(faces, &source, n, &Work::rows(n), &mut texels);
+            let mut sums = RowSums::new(n as usize, faces[0].axis.coords.len());
+            let rows = texels.chunks(n as usize).enumerate();
             for (g, row) in rows {
                 let (face, y) = (g / n as usize, (g % n as usize) as u32);
                 let mut alone = vec![[0.0f32; 4]; n as usize];
-                prepared.faces[face].integrate_row(&source, y, &mut sums, &mut alone, None);
+                let whole = [0..n as usize, 0..0];
+                faces[face].integrate_row(&source, y, &whole, &mut sums, &mut alone, None);
                 for (a, b) in row.iter().zip(&alone) {
                     for c in 0..4 {
                         let tolerance = 2e-6 * b[c].abs().max(1e-3);
@@ -214,7 +217,7 @@ fn polar_tap_rows_from_their_mirrored_half_are_each_taps_own() {
                 let count = f.axis.coords.len();
                 let mut sums = RowSums::new(n as usize, count);
                 for &b in &f.axis.coords {
-                    f.tap_row(b, &mut sums);
+                    f.tap_row(b, 0..count, &mut sums);
                     for (i, &a) in f.axis.coords.iter().enumerate() {
                         let DVec3 { x, y, z } = face_point(face, a, b);
                         let u = f.shifted(0.5 + atan2(z, x) / (2.0 * PI));

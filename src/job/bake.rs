@@ -336,9 +336,8 @@ pub fn bake_one(
         report: input_report,
         mut timings,
     } = input.into();
-    if let Some(irr) = irradiance_options {
-        irr.validate()?;
-    }
+    let load_host_peak = super::memory::peak_host_bytes();
+    irradiance_options.map(|irr| irr.validate()).transpose()?;
     let irradiance_path = irradiance_options.map(|irr| irr.path.as_path());
     // Again, for embedders that did not plan the job, with the face files actually read.
     let plan = timings.time("plan", || {
@@ -398,7 +397,7 @@ pub fn bake_one(
     };
     let irradiance_measured = irradiance_staged.as_ref().map(|s| s.4.clone());
     timings.finish();
-    let memory = super::memory::MemoryReport::measure(executor, &plan);
+    let memory = super::memory::MemoryReport::measure(executor, &plan, load_host_peak);
     let report = BakeReport {
         tool: format!("cubefilter {}", env!("CARGO_PKG_VERSION")),
         adapter: name,

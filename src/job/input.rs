@@ -142,16 +142,13 @@ pub fn load_input_timed(
     }
     let size = (shape.width, shape.height);
     if shape.layout == Layout::LatLong.name() {
-        // Sanitized and halved as it is decoded, then consumed by the resampling: the
-        // full-size map of a halved input is never held, and the map is dropped with the
-        // resampling that consumes it.
+        // Sanitized and halved as it is decoded; an OpenEXR map a band of rows at a time,
+        // resampled as its rows arrive, so that it is never held whole.
         let n = shape.face_size;
-        let (image, stats) =
-            timings.time("decode", || io::read_latlong(path, n, &opts.sanitize))?;
-        let cube = timings.time("resample", || {
-            io::latlong_into_cube(image, n, opts.latlong_convention)
-        });
-        return Ok((cube, report(size, shape.layout, n, stats)));
+        let made = io::read_latlong_cube(path, n, &opts.sanitize, opts.latlong_convention)?;
+        timings.record("decode", made.decode_ms);
+        timings.record("resample", made.resample_ms);
+        return Ok((made.cube, report(size, shape.layout, n, made.sanitize)));
     }
     let image = timings.time("decode", || io::read_image(path))?;
     let tiled = match opts.layout {

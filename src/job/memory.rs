@@ -57,10 +57,8 @@ impl HostMemory {
         let base = cube_bytes(plan.base_size);
         let levels: u64 = plan.levels.iter().map(|l| cube_bytes(l.face_size)).sum();
         let input_bytes = if input.layout == "latlong" {
-            // io::read_latlong halves as it decodes; the resampling then works in place.
-            let halvings = crate::io::latlong_halvings(input.width, input.height, input.face_size);
-            let decoder = if input.kind == "hdr" { 12 * pixels } else { 0 };
-            decoder + 16 * (pixels >> (2 * halvings))
+            // io::read_latlong_cube streams OpenEXR maps a band of rows at a time.
+            crate::io::latlong_input_bytes(input.kind, input.width, input.height, input.face_size)
         } else {
             16 * pixels
         };
@@ -146,6 +144,11 @@ pub struct MemoryReport {
     /// The process's peak resident memory when the report was written (`VmHWM`; on lavapipe
     /// it includes the device's buffers, which live in host memory).
     pub host_peak_bytes: Option<u64>,
+    /// The process's peak resident memory when the input had been loaded and made a cube,
+    /// before the bake: what reading, decoding and resampling took (a lat-long OpenEXR map
+    /// is streamed, so that this stays near the cube's size, see
+    /// [`read_latlong_cube`](crate::io::read_latlong_cube)).
+    pub load_host_peak_bytes: Option<u64>,
     /// The most device memory the bake's buffers and textures held at any pass (where the
     /// backend reports it): what `device_planned_bytes` bounds.
     pub device_peak_bytes: Option<u64>,
@@ -158,10 +161,16 @@ pub struct MemoryReport {
 }
 
 impl MemoryReport {
-    /// What `executor` reports after baking `plan`.
-    pub fn measure(executor: &dyn crate::exec::Executor, plan: &Plan) -> MemoryReport {
+    /// What `executor` reports after baking `plan`, whose input was loaded when the host
+    /// peak was `load_host_peak_bytes`.
+    pub fn measure(
+        executor: &dyn crate::exec::Executor,
+        plan: &Plan,
+        load_host_peak_bytes: Option<u64>,
+    ) -> MemoryReport {
         MemoryReport {
             host_peak_bytes: peak_host_bytes(),
+            load_host_peak_bytes,
             device_peak_bytes: executor.device_memory_peak(),
             device_reserved_peak_bytes: executor.device_memory_reserved_peak(),
             device_planned_bytes: (!executor.runs_on_cpu())
@@ -178,8 +187,9 @@ impl std::fmt::Display for MemoryReport {
         };
         write!(
             f,
-            "memory: host peak {}, device peak {} (planned at most {}; {} reserved by the allocator)",
+            "memory: host peak {} ({} when the input was loaded), device peak {} (planned at most {}; {} reserved by the allocator)",
             gib(self.host_peak_bytes),
+            gib(self.load_host_peak_bytes),
             gib(self.device_peak_bytes),
             gib(self.device_planned_bytes),
             gib(self.device_reserved_peak_bytes)
@@ -262,7 +272,7 @@ mod tests {
     }
 
     #[test]
-    fn a_large_latlong_input_counts_only_its_halved_copy() {
+    fn a_large_latlong_input_counts_only_what_its_reader_holds() {
         let shape = |face_size, kind| InputShape {
             kind,
             width: 16384,
@@ -276,10 +286,16 @@ mod tests {
             HostMemory::new(&shape(n, kind), &plan, Runs::default()).input_bytes
         };
         let full = 16 * 16384 * 8192u64;
-        assert_eq!(input(4096, "exr"), full);
-        assert_eq!(input(2048, "exr"), full);
-        assert_eq!(input(1024, "exr"), full / 4);
+        // OpenEXR is streamed: two bands (a quarter of the cube each, at least 64 MiB) and
+        // two chunks of 256 rows, or the halved map where that is less.
+        let chunks = 2 * 256 * 16 * 16384;
+        let cube = |n: u64| 16 * 6 * n * n;
+        assert_eq!(input(4096, "exr"), cube(4096) / 2 + chunks);
+        assert_eq!(input(2048, "exr"), cube(2048) / 2 + chunks);
+        assert_eq!(input(1024, "exr"), 2 * (64 << 20) + chunks);
+        assert!(input(1024, "exr") < full / 4);
         assert_eq!(input(256, "exr"), full / 64);
+        // Radiance maps are read whole, with the decoder's RGB copy.
         assert_eq!(input(1024, "hdr"), full / 4 + 12 * 16384 * 8192);
     }
 
