@@ -444,14 +444,24 @@ mod tests {
     /// A bundled map streamed a few rows at a time (and at once) gives the cube that decoding
     /// it whole and resampling gives, bit for bit where it is not halved, with the same
     /// sanitizing counts; halved, within f32 rounding of the sums' order. As the bundled
-    /// file (f16, DWAB: one chunk of 256 rows) and as f32 ZIP (chunks of 16 rows, each
-    /// decoded by the band that first needs it).
+    /// file (f16, DWAB: one chunk of 256 rows), as f32 ZIP (chunks of 16 rows, each decoded
+    /// by the band that first needs it) and as f32 tiles.
     #[test]
     fn streamed_exr_is_the_whole_maps_cube() {
         let bundled = data_dir().join("hdri/city.exr");
-        let zip = scratch_dir("exr-streamed").join("city-zip.exr");
-        write_exr(&zip, &read_exr(&bundled).unwrap()).unwrap();
-        for path in [bundled, zip] {
+        let dir = scratch_dir("exr-streamed");
+        let image = read_exr(&bundled).unwrap();
+        let zip = dir.join("city-zip.exr");
+        write_exr(&zip, &image).unwrap();
+        // Tiles of 48×40 pixels: blocks that do not span a row, and rows split across them.
+        let tiled = dir.join("city-tiled.exr");
+        let mut layer = rgba_layer(&image, LayerAttributes::default());
+        layer.encoding = Encoding {
+            blocks: ::exr::prelude::Blocks::Tiles(Vec2(48, 40)),
+            ..Encoding::SMALL_LOSSLESS
+        };
+        ExrImage::from_layer(layer).write().to_file(&tiled).unwrap();
+        for path in [bundled, zip, tiled] {
             streamed_matches_whole(&path);
         }
     }
