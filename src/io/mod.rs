@@ -191,11 +191,13 @@ pub struct LatLongCube {
 }
 
 /// [`read_latlong`] and [`latlong_into_cube`] in one: the cube of face size `face_size` of the
-/// lat-long map in `path`, in `convention`. An OpenEXR map is streamed: decoded, sanitized
-/// and halved a band of rows at a time and resampled as its rows arrive, so that the map is
-/// never held whole (a 16384×8192 map is 2 GiB as RGBA f32; a band is a quarter of the cube,
-/// at least 64 MiB), and the cube is the same, texel for texel. A Radiance map (its
-/// run-length rows must be read in order) is read whole, halved, and resampled.
+/// lat-long map in `path`, in `convention`. The map is streamed: decoded, sanitized and halved
+/// a band of rows at a time and resampled as its rows arrive, so that it is never held whole
+/// (a 16384×8192 map is 2 GiB as RGBA f32; a band is a quarter of the cube, at least 64 MiB),
+/// and the cube is the same, texel for texel. OpenEXR maps decode only the chunks that hold a
+/// band's rows; Radiance maps are first walked for their scanlines' offsets. A Radiance map
+/// with flat or old-style scanlines, and an OpenEXR layer with deep data or subsampled
+/// channels, is read whole, halved, and resampled.
 pub fn read_latlong_cube(
     path: &Path,
     face_size: u32,
@@ -204,18 +206,19 @@ pub fn read_latlong_cube(
 ) -> Result<LatLongCube> {
     read_checked(path, |p| {
         let start = std::time::Instant::now();
-        if p.kind == FileKind::Exr {
-            let streamed = exr::stream_exr_latlong(path, face_size, sanitize, convention)?;
-            if let Some((streamed, stats)) = streamed {
-                let total = start.elapsed().as_secs_f64() * 1e3;
-                return Ok(LatLongCube {
-                    cube: streamed.cube,
-                    sanitize: stats,
-                    decode_ms: streamed.load_ms,
-                    resample_ms: total - streamed.load_ms,
-                    map_bytes: streamed.peak_row_bytes,
-                });
-            }
+        let streamed = match p.kind {
+            FileKind::Exr => exr::stream_exr_latlong(path, face_size, sanitize, convention)?,
+            _ => hdr::stream_hdr_latlong(path, face_size, sanitize, convention)?,
+        };
+        if let Some((streamed, stats)) = streamed {
+            let total = start.elapsed().as_secs_f64() * 1e3;
+            return Ok(LatLongCube {
+                cube: streamed.cube,
+                sanitize: stats,
+                decode_ms: streamed.load_ms,
+                resample_ms: total - streamed.load_ms,
+                map_bytes: streamed.peak_row_bytes,
+            });
         }
         let halvings = latlong_halvings(p.width, p.height, face_size);
         let (image, stats) = match p.kind {
@@ -236,9 +239,10 @@ pub fn read_latlong_cube(
 }
 
 /// Bytes of map rows that [`read_latlong_cube`] holds at its peak for a `width × height` map
-/// of `kind` ("exr" or "hdr") made into a cube of face size `face_size`: for OpenEXR two
-/// bands and the rest of two chunks of at most 256 rows, for Radiance the halved map (and
-/// the decoder's RGB copy of the full one); never more than the halved map plus the copy.
+/// of `kind` ("exr" or "hdr") made into a cube of face size `face_size`, from the header
+/// alone: for OpenEXR two bands and the rest of two chunks of at most 256 rows (or the halved
+/// map, if less); for Radiance the halved map and the decoder's RGB copy of the full one,
+/// which is what a file that cannot be streamed takes (a header does not say which).
 pub fn latlong_input_bytes(kind: &str, width: u32, height: u32, face_size: u32) -> u64 {
     let pixels = width as u64 * height as u64;
     let halved = 16 * (pixels >> (2 * latlong_halvings(width, height, face_size)));
