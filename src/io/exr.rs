@@ -267,6 +267,10 @@ impl<'a> ExrRows<'a> {
 }
 
 impl RowSupply for ExrRows<'_> {
+    fn held_bytes(&self) -> u64 {
+        self.reducer.held_bytes()
+    }
+
     fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
         let k = self.halvings;
         let wanted: Vec<Range<usize>> = rows
@@ -481,6 +485,14 @@ mod tests {
                     .unwrap()
                     .unwrap();
                 assert_eq!(got, stats, "n={n}");
+                // What the memory plan counts: two bands and two chunks of up to 256 rows.
+                let row = 16 * (w >> k) as u64;
+                let bound = (2 * band + 2 * 256 * row).min(row * (h >> k) as u64);
+                let held = streamed.peak_row_bytes;
+                assert!(
+                    held <= bound,
+                    "{path:?} n={n}: {held} bytes held, {bound} planned"
+                );
                 let tolerance = if k == 0 { 0.0 } else { 2e-6 };
                 for (a, b) in streamed.cube.texels.iter().zip(&whole.texels) {
                     for c in 0..4 {

@@ -206,6 +206,10 @@ struct HdrRows<'a> {
 }
 
 impl RowSupply for HdrRows<'_> {
+    fn held_bytes(&self) -> u64 {
+        self.reducer.held_bytes()
+    }
+
     fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
         let input_error = |reason: String| Error::Input {
             path: self.path.to_owned(),

@@ -176,6 +176,13 @@ impl RowReducer {
         }
     }
 
+    /// Bytes of the halved rows it holds, complete or not.
+    pub(crate) fn held_bytes(&self) -> u64 {
+        let partial = self.partial.values().map(|(row, _)| row.len());
+        let ready = self.ready.values().map(Vec::len);
+        16 * partial.chain(ready).sum::<usize>() as u64
+    }
+
     /// Halved row `row`, if all of it is in.
     pub(crate) fn take(&mut self, row: u32) -> Option<Vec<[f32; 4]>> {
         self.ready.remove(&row)

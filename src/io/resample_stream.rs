@@ -20,6 +20,11 @@ pub(in crate::io) trait RowSupply {
     /// Rows of the map (as halved, see [`latlong_halvings`](super::latlong_halvings)),
     /// sanitized, at full width: one for every row index in `rows`, in any order.
     fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>>;
+
+    /// Bytes of rows it holds that were not asked for yet (the rest of a decoded chunk).
+    fn held_bytes(&self) -> u64 {
+        0
+    }
 }
 
 /// Texels an item makes per row (and as many mirrored ones on ±Y): its taps then read a few
@@ -31,7 +36,7 @@ pub(in crate::io) struct Streamed {
     pub cube: CubeLevel,
     /// Wall time spent in [`RowSupply::load`], milliseconds; the rest of the call resampled.
     pub load_ms: f64,
-    /// The most bytes of map rows held at once.
+    /// The most bytes of map rows held at once, the supply's included.
     pub peak_row_bytes: u64,
 }
 
@@ -88,7 +93,7 @@ pub(in crate::io) fn stream_into_cube(
             missing.is_none(),
             "row {missing:?} was asked for and not given"
         );
-        peak_row_bytes = peak_row_bytes.max(held);
+        peak_row_bytes = peak_row_bytes.max(held + supply.held_bytes());
         let end = next + work[next..].partition_point(|&(_, (_, deepest))| deepest <= to);
         let items: Vec<Work> = work[next..end].iter().map(|&(w, _)| w).collect();
         let source = TapSource::from_rows(rows.iter().map(Vec::as_slice).collect(), &taps.knots);
