@@ -15,7 +15,7 @@ use ::exr::block::reader::ChunksReader;
 use ::exr::block::UncompressedBlock;
 use ::exr::meta::attribute::SampleType;
 
-use super::latlong_source::{latlong_halvings, LatLongReducer, RowReducer};
+use super::latlong_source::{latlong_halvings, LatLongReducer, NumberedRows, RowReducer};
 use super::resample::{band_bytes, stream_into_cube, RowSupply, Streamed};
 use super::{
     cube_to_image, write_atomically, Image, LatLongConvention, Layout, SanitizeOptions,
@@ -271,7 +271,7 @@ impl RowSupply for ExrRows<'_> {
         self.reducer.held_bytes()
     }
 
-    fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
+    fn load(&mut self, rows: &[Range<u32>]) -> Result<NumberedRows> {
         let k = self.halvings;
         let wanted: Vec<Range<usize>> = rows
             .iter()
@@ -304,15 +304,8 @@ impl RowSupply for ExrRows<'_> {
         if let Some(error) = failed {
             return Err(error);
         }
-        rows.iter()
-            .cloned()
-            .flatten()
-            .map(|r| {
-                let row = self.reducer.take(r);
-                row.map(|row| (r, row))
-                    .ok_or_else(|| self.input_error(format!("row {} has no pixels", r << k)))
-            })
-            .collect()
+        let taken = self.reducer.take(rows);
+        taken.map_err(|r| self.input_error(format!("row {} has no pixels", r << k)))
     }
 }
 

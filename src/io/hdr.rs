@@ -8,7 +8,7 @@ use image::ImageDecoder;
 
 use std::ops::Range;
 
-use super::latlong_source::{latlong_halvings, LatLongReducer, RowReducer};
+use super::latlong_source::{latlong_halvings, LatLongReducer, NumberedRows, RowReducer};
 use super::resample::{band_bytes, stream_into_cube, RowSupply, Streamed};
 use super::{Image, LatLongConvention, SanitizeOptions, SanitizeStats};
 use crate::{Error, Result};
@@ -210,7 +210,7 @@ impl RowSupply for HdrRows<'_> {
         self.reducer.held_bytes()
     }
 
-    fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
+    fn load(&mut self, rows: &[Range<u32>]) -> Result<NumberedRows> {
         let input_error = |reason: String| Error::Input {
             path: self.path.to_owned(),
             reason,
@@ -233,15 +233,8 @@ impl RowSupply for HdrRows<'_> {
                 self.reducer.add_row(0, y as u32, &pixels);
             }
         }
-        rows.iter()
-            .cloned()
-            .flatten()
-            .map(|r| {
-                let row = self.reducer.take(r);
-                row.map(|row| (r, row))
-                    .ok_or_else(|| input_error(format!("row {} was not decoded", r << k)))
-            })
-            .collect()
+        let taken = self.reducer.take(rows);
+        taken.map_err(|r| input_error(format!("row {} was not decoded", r << k)))
     }
 }
 

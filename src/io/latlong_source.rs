@@ -56,6 +56,43 @@ fn block_row_weights(width: u32, height: u32, halvings: u32) -> Vec<f64> {
         .collect()
 }
 
+/// What both reducers do to a source pixel: sanitize it, weigh it by its row's share of its
+/// block ([`block_row_weights`], in f32 as the sums are) and add it to its halved pixel.
+struct Halving {
+    shift: u32,
+    row_weight: Vec<f32>,
+    sanitizer: Sanitizer,
+}
+
+impl Halving {
+    /// The halving of a `width × height` map by 2^`halvings`, which must divide both sides.
+    fn new(width: u32, height: u32, halvings: u32, sanitize: &SanitizeOptions) -> Result<Self> {
+        let block = 1u32 << halvings;
+        if !width.is_multiple_of(block) || !height.is_multiple_of(block) {
+            return Err(Error::InvalidInput(format!(
+                "a {width}×{height} map cannot be halved {halvings} times"
+            )));
+        }
+        let weights = block_row_weights(width, height, halvings);
+        Ok(Self {
+            shift: halvings,
+            row_weight: weights.into_iter().map(|w| w as f32).collect(),
+            sanitizer: Sanitizer::new(sanitize)?,
+        })
+    }
+
+    /// Adds source pixel `value` of row `y`, sanitized, to `out`. Unreduced (k = 0), it is
+    /// stored as it is (0 + 1·v).
+    #[inline]
+    fn add(&mut self, out: &mut [f32; 4], y: u32, value: [f32; 4]) {
+        let value = self.sanitizer.pixel(value);
+        let w = self.row_weight[y as usize];
+        for c in 0..4 {
+            out[c] += w * value[c];
+        }
+    }
+}
+
 /// A lat-long map sanitized and halved `k` times as its pixels arrive, in any order, each
 /// pixel of the result the solid-angle-weighted mean of the 2^k × 2^k pixels it replaces (see
 /// [`block_row_weights`]). A reader that feeds it holds only the halved map, never the full
@@ -63,9 +100,7 @@ fn block_row_weights(width: u32, height: u32, halvings: u32) -> Vec<f64> {
 /// map is: a block's mean is within a few f32 ulps of [`reduce_latlong`]'s f64 one.
 pub(crate) struct LatLongReducer {
     image: Image,
-    shift: u32,
-    row_weight: Vec<f32>,
-    sanitizer: Sanitizer,
+    halving: Halving,
 }
 
 impl LatLongReducer {
@@ -76,44 +111,28 @@ impl LatLongReducer {
         halvings: u32,
         sanitize: &SanitizeOptions,
     ) -> Result<Self> {
-        let block = 1u32 << halvings;
-        if !width.is_multiple_of(block) || !height.is_multiple_of(block) {
-            return Err(Error::InvalidInput(format!(
-                "a {width}×{height} map cannot be halved {halvings} times"
-            )));
-        }
-        let row_weight = block_row_weights(width, height, halvings);
-        Ok(LatLongReducer {
-            image: Image::new(width >> halvings, height >> halvings),
-            shift: halvings,
-            row_weight: row_weight.into_iter().map(|w| w as f32).collect(),
-            sanitizer: Sanitizer::new(sanitize)?,
-        })
+        let halving = Halving::new(width, height, halvings, sanitize)?;
+        let image = Image::new(width >> halvings, height >> halvings);
+        Ok(LatLongReducer { image, halving })
     }
 
     /// Adds source pixel (x, y), sanitized. Unreduced (k = 0), it is stored as it is.
     #[inline]
     pub(crate) fn add(&mut self, x: u32, y: u32, value: [f32; 4]) {
-        let value = self.sanitizer.pixel(value);
-        let w = self.row_weight[y as usize];
-        let i = self.image.index(x >> self.shift, y >> self.shift);
-        accumulate(&mut self.image.pixels[i], w, value);
+        let shift = self.halving.shift;
+        let i = self.image.index(x >> shift, y >> shift);
+        self.halving.add(&mut self.image.pixels[i], y, value);
     }
 
     /// The reduced map, and what sanitizing it changed (or the `strict` error).
     pub(crate) fn finish(self) -> Result<(Image, SanitizeStats)> {
-        let stats = self.sanitizer.finish()?;
+        let stats = self.halving.sanitizer.finish()?;
         Ok((self.image, stats))
     }
 }
 
-/// `out += w · value`, the sum of a halved pixel (f32, as [`LatLongReducer`] keeps it).
-#[inline]
-fn accumulate(out: &mut [f32; 4], w: f32, value: [f32; 4]) {
-    for c in 0..4 {
-        out[c] += w * value[c];
-    }
-}
+/// Halved rows by index, as a band of them is handed over.
+pub(crate) type NumberedRows = Vec<(u32, Vec<[f32; 4]>)>;
 
 /// [`LatLongReducer`] for a map whose rows arrive a block of rows at a time and leave as soon
 /// as they are complete, for a resampling that holds a band of rows at a time: each halved row
@@ -121,9 +140,7 @@ fn accumulate(out: &mut [f32; 4], w: f32, value: [f32; 4]) {
 /// its 2^k source rows are in.
 pub(crate) struct RowReducer {
     width: u32,
-    shift: u32,
-    row_weight: Vec<f32>,
-    sanitizer: Sanitizer,
+    halving: Halving,
     /// Halved rows being summed, and the source pixels each holds so far.
     partial: std::collections::HashMap<u32, (Vec<[f32; 4]>, u64)>,
     /// Halved rows complete and not yet taken.
@@ -131,25 +148,11 @@ pub(crate) struct RowReducer {
 }
 
 impl RowReducer {
-    /// A reducer of a `width × height` map by 2^`halvings`, which must divide both sides.
-    pub(crate) fn new(
-        width: u32,
-        height: u32,
-        halvings: u32,
-        sanitize: &SanitizeOptions,
-    ) -> Result<Self> {
-        let block = 1u32 << halvings;
-        if !width.is_multiple_of(block) || !height.is_multiple_of(block) {
-            return Err(Error::InvalidInput(format!(
-                "a {width}×{height} map cannot be halved {halvings} times"
-            )));
-        }
-        let row_weight = block_row_weights(width, height, halvings);
+    /// [`LatLongReducer::new`]'s reduction, a row at a time.
+    pub(crate) fn new(width: u32, height: u32, k: u32, opts: &SanitizeOptions) -> Result<Self> {
         Ok(Self {
             width,
-            shift: halvings,
-            row_weight: row_weight.into_iter().map(|w| w as f32).collect(),
-            sanitizer: Sanitizer::new(sanitize)?,
+            halving: Halving::new(width, height, k, opts)?,
             partial: Default::default(),
             ready: Default::default(),
         })
@@ -158,19 +161,19 @@ impl RowReducer {
     /// Adds `pixels` of source row `y`, from column `x` on, sanitized. A row given twice is
     /// the caller's error, and makes the row complete too soon.
     pub(crate) fn add_row(&mut self, x: u32, y: u32, pixels: &[[f32; 4]]) {
-        let halved = y >> self.shift;
-        let width = (self.width >> self.shift) as usize;
+        let shift = self.halving.shift;
+        let halved = y >> shift;
+        let width = (self.width >> shift) as usize;
         let (sum, count) = self
             .partial
             .entry(halved)
             .or_insert_with(|| (vec![[0.0; 4]; width], 0));
-        let w = self.row_weight[y as usize];
         for (i, &value) in pixels.iter().enumerate() {
-            let value = self.sanitizer.pixel(value);
-            accumulate(&mut sum[(x as usize + i) >> self.shift], w, value);
+            self.halving
+                .add(&mut sum[(x as usize + i) >> shift], y, value);
         }
         *count += pixels.len() as u64;
-        if *count >= (self.width as u64) << self.shift {
+        if *count >= (self.width as u64) << shift {
             let (row, _) = self.partial.remove(&halved).expect("the row being summed");
             self.ready.insert(halved, row);
         }
@@ -183,14 +186,18 @@ impl RowReducer {
         16 * partial.chain(ready).sum::<usize>() as u64
     }
 
-    /// Halved row `row`, if all of it is in.
-    pub(crate) fn take(&mut self, row: u32) -> Option<Vec<[f32; 4]>> {
-        self.ready.remove(&row)
+    /// The halved rows `rows`, taken out; or the first of them that is not all in.
+    pub(crate) fn take(
+        &mut self,
+        rows: &[std::ops::Range<u32>],
+    ) -> std::result::Result<NumberedRows, u32> {
+        let take = |r: u32| self.ready.remove(&r).map(|row| (r, row)).ok_or(r);
+        rows.iter().cloned().flatten().map(take).collect()
     }
 
     /// What sanitizing changed (or the `strict` error).
     pub(crate) fn finish(self) -> Result<SanitizeStats> {
-        self.sanitizer.finish()
+        self.halving.sanitizer.finish()
     }
 }
 

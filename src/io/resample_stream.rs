@@ -12,14 +12,14 @@ use std::time::Instant;
 use super::{integrate, Taps, Work};
 use crate::geometry::cube::FACES;
 use crate::io::latlong::LatLongConvention;
-use crate::io::latlong_source::{reduce_row_in_place, TapSource};
+use crate::io::latlong_source::{reduce_row_in_place, NumberedRows, TapSource};
 use crate::{CubeLevel, Result};
 
 /// Where a streamed resampling gets its map's rows.
 pub(in crate::io) trait RowSupply {
     /// Rows of the map (as halved, see [`latlong_halvings`](super::latlong_halvings)),
     /// sanitized, at full width: one for every row index in `rows`, in any order.
-    fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>>;
+    fn load(&mut self, rows: &[Range<u32>]) -> Result<NumberedRows>;
 
     /// Bytes of rows it holds that were not asked for yet (the rest of a decoded chunk).
     fn held_bytes(&self) -> u64 {
@@ -175,7 +175,7 @@ mod tests {
     }
 
     impl RowSupply for InMemory<'_> {
-        fn load(&mut self, rows: &[Range<u32>]) -> Result<Vec<(u32, Vec<[f32; 4]>)>> {
+        fn load(&mut self, rows: &[Range<u32>]) -> Result<NumberedRows> {
             self.loads += 1;
             let w = self.image.width as usize;
             Ok(rows
