@@ -313,13 +313,13 @@ impl<'a> TapSource<'a> {
         row
     }
 
-    /// Bilinear lookup at (u, θ), u ∈ [0, 1] in the default convention, θ the polar angle:
-    /// linear in u along each of the two nearest rows on that row's own grid (pixel centres at
-    /// u·W_row − ½, wrapping: the seam at u = 0 is continuous on the sphere), then linear in θ
-    /// between the rows' knots (clamped: rows stop at the poles).
+    /// Bilinear lookup at (u, θ), u ∈ [0, 1] in the default convention, θ the polar angle,
+    /// given the rows `rows` that [`locate`](Self::locate) found for θ: linear in u along each
+    /// of the two rows on that row's own grid (pixel centres at u·W_row − ½, wrapping: the seam
+    /// at u = 0 is continuous on the sphere), then linear in θ between the rows' knots
+    /// (clamped: rows stop at the poles).
     #[inline(always)]
-    pub(super) fn sample(&self, u: f64, theta: f64) -> [f32; 4] {
-        let rows = self.locate(theta);
+    pub(super) fn sample_at(&self, rows: RowPair, u: f64) -> [f32; 4] {
         let top = self.row_at(rows.top, u);
         if rows.bottom == rows.top {
             return top;
@@ -329,7 +329,7 @@ impl<'a> TapSource<'a> {
     }
 
     /// The two rows a tap at polar angle `theta` interpolates between, and its weight on the
-    /// lower one (the first part of [`sample`](Self::sample), which depends on θ alone).
+    /// lower one (the first part of a lookup, which depends on θ alone).
     #[inline(always)]
     pub(super) fn locate(&self, theta: f64) -> RowPair {
         let knots = &self.knots.knots;
@@ -358,7 +358,22 @@ impl<'a> TapSource<'a> {
         }
     }
 
-    /// Row `k` interpolated at `u` (the second part of [`sample`](Self::sample)).
+    /// Where a tap at π − θ falls, from where one at θ falls: the knots are symmetric
+    /// (t_{H−1−k} = π − t_k), so between the mirrored rows at the mirrored fraction. One locate
+    /// serves a ±Y tap and its mirror: the resample 8–19 % faster (three alternating runs of a
+    /// synthetic 8192×4096 map to 1024², 8.5–9.7 s → 7.6–9.0 s), the values within an f32
+    /// rounding of locating π − θ itself.
+    #[inline(always)]
+    pub(super) fn mirrored(&self, rows: RowPair) -> RowPair {
+        let last = self.rows.len() as u32 - 1;
+        RowPair {
+            top: last - rows.bottom,
+            bottom: last - rows.top,
+            fy: 1.0 - rows.fy,
+        }
+    }
+
+    /// Row `k` interpolated at `u` (the second part of [`sample_at`](Self::sample_at)).
     #[inline(always)]
     pub(super) fn row_at(&self, k: u32, u: f64) -> [f32; 4] {
         sample_row(self.row(k as usize), u)
@@ -542,6 +557,27 @@ mod tests {
             }
         }
         image
+    }
+
+    /// The mirror of where a tap at θ falls is where one at π − θ falls: the same value up to
+    /// rounding (at a knot one may blend in a neighbour row by ~1e-16), on even and odd
+    /// heights, at knots and between them.
+    #[test]
+    fn mirrored_rows_are_where_the_mirrored_tap_falls() {
+        for h in [1u32, 2, 3, 8, 45, 256] {
+            let knots = Knots::new(h);
+            let rows: Vec<Vec<[f32; 4]>> = (0..h).map(|y| vec![[1.0 + y as f32; 4]]).collect();
+            let source = TapSource::from_rows(rows.iter().map(Vec::as_slice).collect(), &knots);
+            let thetas = (0..=4000).map(|i| PI * i as f64 / 4000.0);
+            for theta in thetas.chain(knots.knots.clone()) {
+                let direct = source.sample_at(source.locate(PI - theta), 0.5)[0];
+                let mirror = source.sample_at(source.mirrored(source.locate(theta)), 0.5)[0];
+                assert!(
+                    (direct - mirror).abs() <= 1e-5 * direct,
+                    "h={h} θ={theta}: {direct} {mirror}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -452,12 +452,14 @@ impl FaceTaps {
                 let (mut values, mut mirrored, mut weights) = ([0.0f32; 4], [0.0f32; 4], 0.0f32);
                 for i in self.axis.texel(x) {
                     let (weight, u, theta) = (sums.tap_weight[i], sums.tap_u[i], sums.tap_theta[i]);
-                    let value = source.sample(u, theta);
+                    let rows = source.locate(theta);
+                    let value = source.sample_at(rows, u);
                     for c in 0..4 {
                         values[c] += weight * value[c];
                     }
                     if mirror.is_some() {
-                        let value = source.sample(u, PI - theta);
+                        // θ' = π − θ lies between the mirrored rows (see `TapSource::mirrored`).
+                        let value = source.sample_at(source.mirrored(rows), u);
                         for c in 0..4 {
                             mirrored[c] += weight * value[c];
                         }
