@@ -151,7 +151,8 @@ impl Work {
             x1: (x0 + width).min(end),
         };
         let half = n.div_ceil(2);
-        let sides = (0..n).flat_map(|y| {
+        // Side rows y < N/2 carry their mirror N − 1 − y (see `integrate_side_rows`).
+        let sides = (0..half).flat_map(|y| {
             (0..n)
                 .step_by(width as usize)
                 .map(move |x0| piece(y, false, x0, n))
@@ -237,7 +238,7 @@ fn integrate(
         for _ in 0..threads {
             scope.spawn(|| {
                 let mut sums = RowSums::new(row_len, faces[0].axis.coords.len());
-                let mut rows = [(); 4].map(|_| vec![[0.0f32; 4]; row_len]);
+                let mut rows = [(); 8].map(|_| vec![[0.0f32; 4]; row_len]);
                 // The guards are dropped inside `and_then`, so a lock is held only to take an
                 // item or to copy one. A poisoned lock means another worker panicked; the scope
                 // re-raises it.
@@ -263,15 +264,15 @@ fn integrate(
                         writes.push((0, at(plus, item.y)));
                         writes.push((1, at(minus, n - 1 - item.y)));
                     } else {
-                        integrate_side_rows(
-                            &side_faces,
-                            source,
-                            item.y,
-                            &ranges[0],
-                            &mut sums,
-                            &mut rows,
-                        );
+                        let mirror = n - 1 - item.y != item.y;
+                        let row = (item.y, mirror);
+                        let texels = &ranges[0];
+                        integrate_side_rows(&side_faces, source, row, texels, &mut sums, &mut rows);
                         writes.extend((0..4).map(|k| (k, at(sides[k], item.y))));
+                        if mirror {
+                            let mirrored = n - 1 - item.y;
+                            writes.extend((0..4).map(|k| (4 + k, at(sides[k], mirrored))));
+                        }
                     }
                     let Ok(mut cube) = cube.lock() else { return };
                     for (k, start) in writes {
@@ -536,26 +537,29 @@ impl FaceTaps {
     }
 }
 
-/// Texel row `y` of the four side faces at once, into `rows`: the same taps as
-/// [`FaceTaps::integrate_row`] (the same weights, positions and lookups, summed in another
-/// order), in far less work. On ±X and ±Z a tap's weight and θ depend on its tap column's a
-/// and its tap row's b alone, the same on all four faces, and its u on the column alone; so a
-/// tap column's weights and rows are found once for four faces, and down a tap column (one u)
-/// a source row is interpolated in u once for all the taps that read it, not once per tap.
+/// Texel row `y` of the four side faces at once, into `rows[..4]`, and with `mirror` their
+/// row N − 1 − y into `rows[4..]`: the same taps as [`FaceTaps::integrate_row`] (the same
+/// weights, positions and lookups, summed in another order), in far less work. On ±X and ±Z a
+/// tap's weight and θ depend on its tap column's a and its tap row's b alone, the same on all
+/// four faces, and its u on the column alone; so a tap column's weights and rows are found
+/// once for four faces, and down a tap column (one u) a source row is interpolated in u once
+/// for all the taps that read it, not once per tap. Row N − 1 − y's taps are row y's mirrored
+/// through the equator (b ↦ −b: the same weight and u, θ' = π − θ), so their rows come from
+/// the same search ([`TapSource::mirrored`]).
 fn integrate_side_rows(
     faces: &[&FaceTaps; 4],
     source: &TapSource,
-    y: u32,
+    (y, mirror): (u32, bool),
     texels: &std::ops::Range<usize>,
     sums: &mut RowSums,
-    rows: &mut [Vec<[f32; 4]>; 4],
+    rows: &mut [Vec<[f32; 4]>; 8],
 ) {
     let axis = &faces[0].axis;
     let columns: [&[Column]; 4] =
         std::array::from_fn(|f| faces[f].columns.as_deref().expect("a side face"));
     let tap_rows = &axis.coords[axis.texel(y as usize)];
     for x in texels.clone() {
-        let (mut values, mut weight) = ([[0.0f64; 4]; 4], 0.0f64);
+        let (mut values, mut weight) = ([[0.0f64; 4]; 8], 0.0f64);
         for i in axis.texel(x) {
             // This tap column's taps in the texel: weights and rows, shared by the four faces.
             let column = &columns[0][i];
@@ -569,32 +573,52 @@ fn integrate_side_rows(
                 column_weight += w;
             }
             weight += column_weight as f64;
-            for (f, value) in values.iter_mut().enumerate() {
+            let (direct, mirrored) = values.split_at_mut(4);
+            for f in 0..4 {
                 let u = columns[f][i].u;
-                let mut cache = RowCache::default();
-                let mut sum = [0.0f32; 4];
-                for &(pair, w) in &sums.column {
-                    let top = cache.get(pair.top, || source.row_at(pair.top, u));
-                    let v = if pair.bottom == pair.top {
-                        top
-                    } else {
-                        pair.blend(
-                            top,
-                            cache.get(pair.bottom, || source.row_at(pair.bottom, u)),
-                        )
-                    };
-                    for c in 0..4 {
-                        sum[c] += w * v[c];
-                    }
-                }
-                for c in 0..4 {
-                    value[c] += sum[c] as f64;
+                add_column(source, &sums.column, u, |p| p, &mut direct[f]);
+                if mirror {
+                    let flip = |p| source.mirrored(p);
+                    add_column(source, &sums.column, u, flip, &mut mirrored[f]);
                 }
             }
         }
-        for (row, value) in rows.iter_mut().zip(&values) {
+        let made = if mirror { 8 } else { 4 };
+        for (row, value) in rows.iter_mut().zip(&values).take(made) {
             row[x] = value.map(|v| (v / weight) as f32);
         }
+    }
+}
+
+/// Adds to `value` one tap column's taps `column` (rows and weights, each pair taken through
+/// `rows`) at longitude `u`, each source row interpolated in u once.
+#[inline(always)]
+fn add_column(
+    source: &TapSource,
+    column: &[(RowPair, f32)],
+    u: f64,
+    rows: impl Fn(RowPair) -> RowPair,
+    value: &mut [f64; 4],
+) {
+    let mut cache = RowCache::default();
+    let mut sum = [0.0f32; 4];
+    for &(pair, w) in column {
+        let pair = rows(pair);
+        let top = cache.get(pair.top, || source.row_at(pair.top, u));
+        let v = if pair.bottom == pair.top {
+            top
+        } else {
+            pair.blend(
+                top,
+                cache.get(pair.bottom, || source.row_at(pair.bottom, u)),
+            )
+        };
+        for c in 0..4 {
+            sum[c] += w * v[c];
+        }
+    }
+    for c in 0..4 {
+        value[c] += sum[c] as f64;
     }
 }
 
