@@ -68,7 +68,12 @@ fn rgb_layer(path: &Path) -> Result<(usize, ::exr::meta::header::Header)> {
 
 /// Width and height of the first layer with R, G and B channels, from the header alone.
 pub(super) fn image_size(path: &Path) -> Result<(u32, u32)> {
-    let size = rgb_header(path)?.layer_size;
+    layer_size(path, &rgb_header(path)?)
+}
+
+/// Width and height of the layer `header` of the file `path`.
+fn layer_size(path: &Path, header: &::exr::meta::header::Header) -> Result<(u32, u32)> {
+    let size = header.layer_size;
     let dim = |v: usize| {
         u32::try_from(v).map_err(|_| Error::Input {
             path: path.to_owned(),
@@ -140,24 +145,23 @@ pub(super) fn stream_exr_latlong(
     sanitize: &SanitizeOptions,
     convention: LatLongConvention,
 ) -> Result<Option<(Streamed, SanitizeStats)>> {
-    let Some(mut rows) = ExrRows::new(path, face_size, sanitize)? else {
+    let Some(rows) = ExrRows::new(path, face_size, sanitize)? else {
         return Ok(None);
     };
-    stream_rows(&mut rows, face_size, convention, band_bytes(face_size))
+    let band = band_bytes(face_size);
+    stream_rows(rows, face_size, convention, band).map(Some)
 }
 
 /// [`stream_exr_latlong`] of `rows`, `band` bytes of rows at a time.
 fn stream_rows(
-    rows: &mut ExrRows,
+    mut rows: ExrRows,
     face_size: u32,
     convention: LatLongConvention,
     band: u64,
-) -> Result<Option<(Streamed, SanitizeStats)>> {
+) -> Result<(Streamed, SanitizeStats)> {
     let (width, height) = (rows.width >> rows.halvings, rows.height >> rows.halvings);
-    let streamed = stream_into_cube(width, height, face_size, convention, band, rows)?;
-    let unused = RowReducer::new(1, 1, 0, &SanitizeOptions::default())?;
-    let reducer = std::mem::replace(&mut rows.reducer, unused);
-    Ok(Some((streamed, reducer.finish()?)))
+    let streamed = stream_into_cube(width, height, face_size, convention, band, &mut rows)?;
+    Ok((streamed, rows.reducer.finish()?))
 }
 
 /// The rows of a lat-long EXR's first RGB layer for [`stream_into_cube`]: each load opens the
@@ -190,7 +194,7 @@ impl<'a> ExrRows<'a> {
         if !streamable {
             return Ok(None);
         }
-        let (width, height) = image_size(path)?;
+        let (width, height) = layer_size(path, &header)?;
         let halvings = latlong_halvings(width, height, face_size);
         let slot = |name: &str| ["R", "G", "B"].iter().position(|s| name == *s);
         let slots = header
@@ -472,11 +476,9 @@ mod tests {
             let (image, stats) = read_exr_reduced(path, k, &sanitize).unwrap();
             let whole = crate::io::latlong_into_cube(image, n, convention);
             for band_rows in [5u64, 100_000] {
-                let mut rows = ExrRows::new(path, n, &sanitize).unwrap().unwrap();
+                let rows = ExrRows::new(path, n, &sanitize).unwrap().unwrap();
                 let band = band_rows * 2 * 16 * (w >> k) as u64;
-                let (streamed, got) = stream_rows(&mut rows, n, convention, band)
-                    .unwrap()
-                    .unwrap();
+                let (streamed, got) = stream_rows(rows, n, convention, band).unwrap();
                 assert_eq!(got, stats, "n={n}");
                 // What the memory plan counts: two bands and two chunks of up to 256 rows.
                 let row = 16 * (w >> k) as u64;

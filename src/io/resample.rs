@@ -125,8 +125,9 @@ impl<'a> Prepared<'a> {
 }
 
 /// One item of the resampling's work: texels `x0..x1` of texel row `y` of the four side faces
-/// (in the order of their face indices), or of +Y's row `y` with their mirrors `N − x1..N − x0`
-/// in that row, and the same texels of −Y's row N − 1 − y (see [`FaceTaps::integrate_row`]).
+/// (in the order of their face indices) and of their row N − 1 − y where that is another row
+/// (see [`integrate_side_rows`]); or of +Y's row `y` with their mirrors `N − x1..N − x0` in that
+/// row, and the same texels of −Y's row N − 1 − y (see [`FaceTaps::integrate_row`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Work {
     y: u32,
@@ -141,8 +142,8 @@ impl Work {
         Self::pieces(n, n)
     }
 
-    /// Every texel of a cube of face size `n`, in items of at most `width` texels a row
-    /// (twice that on ±Y, with the mirrors), side rows first.
+    /// Every texel of a cube of face size `n`, in items of at most `width` texels a row (with
+    /// their mirrors: a second row on the side faces, twice the texels on ±Y), side rows first.
     pub(super) fn pieces(n: u32, width: u32) -> Vec<Work> {
         let piece = |y, poles, x0: u32, end: u32| Work {
             y,
@@ -151,7 +152,6 @@ impl Work {
             x1: (x0 + width).min(end),
         };
         let half = n.div_ceil(2);
-        // Side rows y < N/2 carry their mirror N − 1 − y (see `integrate_side_rows`).
         let sides = (0..half).flat_map(|y| {
             (0..n)
                 .step_by(width as usize)
@@ -176,8 +176,9 @@ impl Work {
         }
     }
 
-    /// The polar angles its taps can have, on the side faces or on +Y (−Y's are π minus
-    /// those): bounds over the texels' face-plane squares, in which every tap lies.
+    /// The polar angles the taps of its row `y` can have, on the side faces or on +Y (its
+    /// mirrored rows' are π minus those): bounds over the texels' face-plane squares, in which
+    /// every tap lies.
     pub(super) fn theta_range(&self, n: u32) -> (f64, f64) {
         let texel = 2.0 / n as f64;
         let edge = |k: u32| -1.0 + k as f64 * texel;
@@ -250,8 +251,9 @@ fn integrate(
                 };
                 while let Some(item) = next_item() {
                     let ranges = item.texels(n);
-                    let mut writes: Vec<(usize, usize)> = Vec::with_capacity(4);
-                    if item.poles {
+                    // Which of `rows` goes where in the cube.
+                    let mut writes = [(0, 0); 8];
+                    let count = if item.poles {
                         let [row, mirrored, ..] = &mut rows;
                         faces[plus].integrate_row(
                             source,
@@ -261,21 +263,26 @@ fn integrate(
                             row,
                             Some(mirrored),
                         );
-                        writes.push((0, at(plus, item.y)));
-                        writes.push((1, at(minus, n - 1 - item.y)));
+                        writes[0] = (0, at(plus, item.y));
+                        writes[1] = (1, at(minus, n - 1 - item.y));
+                        2
                     } else {
                         let mirror = n - 1 - item.y != item.y;
                         let row = (item.y, mirror);
                         let texels = &ranges[0];
                         integrate_side_rows(&side_faces, source, row, texels, &mut sums, &mut rows);
-                        writes.extend((0..4).map(|k| (k, at(sides[k], item.y))));
-                        if mirror {
-                            let mirrored = n - 1 - item.y;
-                            writes.extend((0..4).map(|k| (4 + k, at(sides[k], mirrored))));
+                        for k in 0..4 {
+                            writes[k] = (k, at(sides[k], item.y));
+                            writes[4 + k] = (4 + k, at(sides[k], n - 1 - item.y));
                         }
-                    }
+                        if mirror {
+                            8
+                        } else {
+                            4
+                        }
+                    };
                     let Ok(mut cube) = cube.lock() else { return };
-                    for (k, start) in writes {
+                    for &(k, start) in &writes[..count] {
                         for range in ranges.iter().filter(|r| !r.is_empty()) {
                             cube[start + range.start..start + range.end]
                                 .copy_from_slice(&rows[k][range.clone()]);

@@ -27,7 +27,7 @@ pub(in crate::io) trait RowSupply {
     }
 }
 
-/// Texels an item makes per row (and as many mirrored ones on ±Y): its taps then read a few
+/// Texels an item makes per row (and as many in its mirrored row): its taps then read a few
 /// dozen map rows at most, so that rows can be dropped soon after they are loaded.
 const PIECE: u32 = 32;
 
@@ -141,7 +141,8 @@ fn rows_of_depths(from: u32, to: u32, h: u32) -> Vec<Range<u32>> {
 /// The shallowest and deepest rows (see [`depth`]) the taps of `work` read in an H-row map
 /// for a cube of face size `n`: from bounds of its taps' polar angles, widened by two rows for
 /// the interpolation between rows (whose knots sit within 0.075 of a row of its centre) and
-/// rounding; on ±Y the mirrored texels of −Y read the mirrored rows, of the same depths.
+/// rounding. Its mirrored row (−Y's, or the side faces' N − 1 − y) reads the mirrored map rows,
+/// of the same depths.
 fn depths(work: &Work, n: u32, h: u32) -> (u32, u32) {
     let (t0, t1) = work.theta_range(n);
     let last = (h - 1) as f64;
@@ -208,8 +209,8 @@ mod tests {
     }
 
     /// A band of a few rows at a time gives the cube of the whole map, bit for bit, each row
-    /// loaded once, on even and odd map heights and face sizes, in two conventions; the last
-    /// band's rows are all that is held at once.
+    /// loaded once, on even and odd map heights and face sizes, in two conventions; a band of
+    /// a few rows holds less than three quarters of the map at once.
     #[test]
     fn streamed_cube_is_the_whole_maps_bit_for_bit() {
         for (w, h, sizes) in [
@@ -254,9 +255,10 @@ mod tests {
         }
     }
 
-    /// Every tap of every item falls within the rows its depths name: a row missing from the
-    /// band would panic in the lookup (an empty row), so a narrower bound fails the test
-    /// above; this checks the bound against the taps' own angles at a finer grain.
+    /// Every tap of every item's row `y` lies within the item's polar-angle bounds, from which
+    /// its depths come (its mirrored row's by symmetry). A row missing from a band would panic
+    /// in the lookup (an empty row), so a bound too narrow fails the test above; this checks
+    /// the bound against the taps' own angles at a finer grain.
     #[test]
     fn item_angle_bounds_hold_every_tap() {
         for n in [1u32, 2, 7, 32, 65] {

@@ -142,8 +142,8 @@ pub fn load_input_timed(
     }
     let size = (shape.width, shape.height);
     if shape.layout == Layout::LatLong.name() {
-        // Sanitized and halved as it is decoded; an OpenEXR map a band of rows at a time,
-        // resampled as its rows arrive, so that it is never held whole.
+        // Sanitized and halved as it is decoded, a band of rows at a time, and resampled as
+        // its rows arrive, so that it is never held whole.
         let n = shape.face_size;
         let made = io::read_latlong_cube(path, n, &opts.sanitize, opts.latlong_convention)?;
         timings.record("decode", made.decode_ms);

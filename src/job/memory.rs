@@ -145,8 +145,8 @@ pub struct MemoryReport {
     /// it includes the device's buffers, which live in host memory).
     pub host_peak_bytes: Option<u64>,
     /// The process's peak resident memory when the input had been loaded and made a cube,
-    /// before the bake: what reading, decoding and resampling took (a lat-long OpenEXR map
-    /// is streamed, so that this stays near the cube's size, see
+    /// before the bake: what reading, decoding and resampling took (a lat-long map is
+    /// streamed, so that this stays near the cube's size, see
     /// [`read_latlong_cube`](crate::io::read_latlong_cube)).
     pub load_host_peak_bytes: Option<u64>,
     /// The most device memory the bake's buffers and textures held at any pass (where the
