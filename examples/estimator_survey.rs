@@ -1,0 +1,196 @@
+//! How well the accuracy check knows each level's error: every bundled map and three sun maps
+//! (a 1° disc of 3e4 composited on), baked under `--max-error` and exactly, level by level:
+//! the check's estimate and bound beside the true error (the solid-angle-weighted relative L1
+//! against the exact bake), their ratio, and a summary of the levels outside a factor 1.5 and
+//! of any bound or true error over the target. A measurement, not a test: it prints what it
+//! finds and exits 0 either way.
+//!
+//! `cargo run --release --example estimator_survey -- [SIZE] [cmft|ggx|both]` (defaults: 256,
+//! both; cmft at `--max-error 0.005` over all fifteen scenes, ggx at 0.01 over the sun maps
+//! and three bundled ones). About three minutes at 256² on lavapipe, most of it the exact
+//! bakes.
+
+use std::path::PathBuf;
+
+use cubefilter::exec::Executor;
+use cubefilter::gpu::{Gpu, GpuExecutor};
+use cubefilter::job::accuracy::{bake_measured, is_approximate};
+use cubefilter::job::{load_input, LoadOptions};
+use cubefilter::measure::metrics::level_metrics;
+use cubefilter::measure::scenes::add_sun;
+use cubefilter::plan::{Plan, Settings, SourcePolicy};
+use cubefilter::CubeLevel;
+use glam::DVec3;
+
+const BUNDLED: [&str; 12] = [
+    "apartment.exr",
+    "bridge.exr",
+    "city.exr",
+    "dawn.exr",
+    "forest.exr",
+    "hall.exr",
+    "lab.exr",
+    "lobby.exr",
+    "night.exr",
+    "studio.exr",
+    "venice.exr",
+    "warehouse.exr",
+];
+
+/// Below this true error a level is counted apart: f32 noise and the exact bake's own rounding
+/// are a few 1e-6 there, and the estimator is not held to a ratio.
+const RATIO_FLOOR: f64 = 1e-4;
+
+fn main() -> cubefilter::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let size: u32 = args
+        .first()
+        .map_or(256, |a| a.parse().expect("a face size"));
+    let which = args.get(1).map_or("both", String::as_str);
+    let hdri = |name: &str| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/hdri")
+            .join(name)
+    };
+    let sanitize = LoadOptions::default().sanitize;
+    let load = |name: &str| load_input(&hdri(name), Some(size), &sanitize).map(|(c, _)| c);
+    let suns = [
+        ("city + sun", "city.exr", DVec3::new(0.3, 0.8, -0.5)),
+        (
+            "forest + low sun",
+            "forest.exr",
+            DVec3::new(-0.9, 0.15, 0.4),
+        ),
+        ("venice + sun", "venice.exr", DVec3::new(-0.4, 0.7, -0.6)),
+    ];
+    let mut bundled: Vec<(String, CubeLevel)> = Vec::new();
+    for name in BUNDLED {
+        bundled.push((name.to_string(), load(name)?));
+    }
+    let mut sun_maps: Vec<(String, CubeLevel)> = Vec::new();
+    for (label, name, dir) in suns {
+        let mut cube = load(name)?;
+        add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
+        sun_maps.push((label.to_string(), cube));
+    }
+    let gpu = GpuExecutor {
+        gpu: Gpu::new()?,
+        options: Default::default(),
+    };
+    println!("{size}² on {}", gpu.name());
+    println!(
+        "| scene | preset | level | source | true | estimate | bound | texels | estimate/true |"
+    );
+    println!("|---|---|---:|---|---:|---:|---:|---:|---:|");
+    let mut tally = Tally::default();
+    if which == "cmft" || which == "both" {
+        let mut cmft = Settings::cmft();
+        cmft.max_error = Some(0.005);
+        for (name, base) in bundled.iter().chain(&sun_maps) {
+            survey(&gpu, name, "cmft", base, &cmft, &mut tally)?;
+        }
+    }
+    if which == "ggx" || which == "both" {
+        let mut ggx = Settings::ggx();
+        ggx.max_error = Some(0.01);
+        for (name, base) in sun_maps.iter().chain(&bundled[..3]) {
+            survey(&gpu, name, "ggx", base, &ggx, &mut tally)?;
+        }
+    }
+    println!(
+        "\n{} measured levels with a true error over {RATIO_FLOOR:e}: estimate/true {:.2}–{:.2}, {} outside a factor 1.5 ({} under, {} over); {} levels below it; {} bounds and {} true errors over the target",
+        tally.rated,
+        tally.lowest,
+        tally.highest,
+        tally.under + tally.over,
+        tally.under,
+        tally.over,
+        tally.small,
+        tally.bound_over,
+        tally.true_over
+    );
+    Ok(())
+}
+
+/// What the survey found, over every scene and preset.
+struct Tally {
+    rated: usize,
+    small: usize,
+    under: usize,
+    over: usize,
+    lowest: f64,
+    highest: f64,
+    bound_over: usize,
+    true_over: usize,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Tally {
+            rated: 0,
+            small: 0,
+            under: 0,
+            over: 0,
+            lowest: f64::INFINITY,
+            highest: 0.0,
+            bound_over: 0,
+            true_over: 0,
+        }
+    }
+}
+
+/// One scene under one preset: its measured bake against its exact bake, a row per measured
+/// level.
+fn survey(
+    gpu: &GpuExecutor,
+    name: &str,
+    preset: &str,
+    base: &CubeLevel,
+    settings: &Settings,
+    tally: &mut Tally,
+) -> cubefilter::Result<()> {
+    let measured = bake_measured(gpu, base, settings, &mut |_| {})?;
+    let mut exact_settings = settings.clone();
+    exact_settings.max_error = None;
+    exact_settings.pyramid_moments = false;
+    exact_settings.source = Some(SourcePolicy::Exact);
+    let plan = Plan::new(base.face_size, &exact_settings)?;
+    let (exact, _) = gpu.bake(base, &plan, &mut |_| {})?;
+    let target = settings.max_error.unwrap_or(f64::INFINITY);
+    for (m, (lp, report)) in measured
+        .plan
+        .levels
+        .iter()
+        .zip(&measured.reports)
+        .enumerate()
+    {
+        let truth = level_metrics(&measured.cube.levels[m], &exact.levels[m]).rel_l1;
+        tally.true_over += usize::from(truth > target);
+        let Some(e) = report
+            .measured_error
+            .as_ref()
+            .filter(|_| is_approximate(lp))
+        else {
+            continue;
+        };
+        tally.bound_over += usize::from(e.bound > target);
+        let ratio = e.estimate / truth;
+        if truth > RATIO_FLOOR {
+            tally.rated += 1;
+            tally.lowest = tally.lowest.min(ratio);
+            tally.highest = tally.highest.max(ratio);
+            tally.under += usize::from(ratio < 1.0 / 1.5);
+            tally.over += usize::from(ratio > 1.5);
+        } else {
+            tally.small += 1;
+        }
+        println!(
+            "| {name} | {preset} | {m} | {} | {truth:.2e} | {:.2e} | {:.2e} | {} | {ratio:.2} |",
+            cubefilter::report::level_source_label(lp),
+            e.estimate,
+            e.bound,
+            e.samples
+        );
+    }
+    Ok(())
+}
