@@ -16,9 +16,9 @@ use cubefilter::exec::Executor;
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate};
 use cubefilter::job::{load_input, LoadOptions};
-use cubefilter::measure::metrics::level_metrics;
+use cubefilter::measure::metrics::per_level_metrics;
 use cubefilter::measure::scenes::add_sun;
-use cubefilter::plan::{Plan, Settings, SourcePolicy};
+use cubefilter::plan::{Plan, Settings};
 use cubefilter::CubeLevel;
 use glam::DVec3;
 
@@ -150,21 +150,13 @@ fn survey(
     tally: &mut Tally,
 ) -> cubefilter::Result<()> {
     let measured = bake_measured(gpu, base, settings, &mut |_| {})?;
-    let mut exact_settings = settings.clone();
-    exact_settings.max_error = None;
-    exact_settings.pyramid_moments = false;
-    exact_settings.source = Some(SourcePolicy::Exact);
-    let plan = Plan::new(base.face_size, &exact_settings)?;
+    let plan = Plan::new(base.face_size, &settings.exact())?;
     let (exact, _) = gpu.bake(base, &plan, &mut |_| {})?;
     let target = settings.max_error.unwrap_or(f64::INFINITY);
-    for (m, (lp, report)) in measured
-        .plan
-        .levels
-        .iter()
-        .zip(&measured.reports)
-        .enumerate()
-    {
-        let truth = level_metrics(&measured.cube.levels[m], &exact.levels[m]).rel_l1;
+    let truths = per_level_metrics(&measured.cube, &exact);
+    let levels = measured.plan.levels.iter().zip(&measured.reports);
+    for (m, ((lp, report), truth)) in levels.zip(&truths).enumerate() {
+        let truth = truth.rel_l1;
         tally.true_over += usize::from(truth > target);
         let Some(e) = report
             .measured_error

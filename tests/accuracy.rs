@@ -56,11 +56,7 @@ fn refining_bake(n: u32) -> (CubeLevel, Settings) {
 }
 
 fn exact_bake(executor: &dyn Executor, base: &CubeLevel, settings: &Settings) -> Cubemap {
-    let mut s = settings.clone();
-    s.max_error = None;
-    s.pyramid_moments = false;
-    s.source = Some(SourcePolicy::Exact);
-    let plan = Plan::new(base.face_size, &s).unwrap();
+    let plan = Plan::new(base.face_size, &settings.exact()).unwrap();
     executor.bake(base, &plan, &mut |_| {}).unwrap().0
 }
 

@@ -48,11 +48,7 @@ pub fn calibrate_map(
     executor: &dyn Executor,
 ) -> Result<CalibrationRow> {
     let (base, _) = load_input(map, Some(size), &SanitizeOptions::default())?;
-    let mut exact_settings = settings.clone();
-    exact_settings.source = Some(SourcePolicy::Exact);
-    exact_settings.max_error = None;
-    // Moments change pyramid sources only (`Settings::validate`).
-    exact_settings.pyramid_moments = false;
+    let exact_settings = settings.exact();
     let exact_plan = Plan::new(size, &exact_settings)?;
     let exact = executor.bake(&base, &exact_plan, &mut |_| {})?.0;
     let mut worst = (0.0f64, 0u32, 0.0f64, 0.0f64);

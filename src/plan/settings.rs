@@ -314,6 +314,18 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// These settings as `--source exact` bakes them, the reference their error is measured
+    /// against: every level from the base, no target, no moments (which change pyramid
+    /// sources only, `Settings::validate`).
+    pub fn exact(&self) -> Self {
+        Settings {
+            source: Some(SourcePolicy::Exact),
+            max_error: None,
+            pyramid_moments: false,
+            ..self.clone()
+        }
+    }
+
     /// CubeMapGen's defaults: cosine kernel, base angle 0 (level 0 is the source at one texel's
     /// extent), initial mip angle 1°, ×2 per level, solid-angle weighting on.
     pub fn cubemapgen() -> Self {
