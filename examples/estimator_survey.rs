@@ -178,7 +178,7 @@ fn survey(
         }
         println!(
             "| {name} | {preset} | {m} | {} | {truth:.2e} | {:.2e} | {:.2e} | {} | {ratio:.2} |",
-            cubefilter::report::level_source_label(lp),
+            cubefilter::report::level_label(lp, report),
             e.estimate,
             e.bound,
             e.samples

@@ -70,8 +70,10 @@ struct GatherParams {
     // g mod N of face g / N; src/gpu/window.rs). Taps outside it are another item's.
     src_row_first: u32,
     src_row_end: u32,
-    _pad0: u32,
-    _pad1: u32,
+    // First output column of this tile and the number of columns it covers (the whole row
+    // but where a patched level gathers only some tiles; probes ignore them).
+    col_offset: u32,
+    col_count: u32,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
@@ -631,10 +633,10 @@ fn widened_cone(chord: f32) -> RegionCone {
 @compute @workgroup_size(8, 8, 1)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n_dst = params.dst_size;
-    let x = gid.x;
+    let x = gid.x + params.col_offset;
     let y = gid.y + params.row_offset;
     let face = gid.z + params.face_first;
-    if (x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
+    if (gid.x >= params.col_count || x >= n_dst || gid.y >= params.row_count || y >= n_dst) {
         return;
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
@@ -648,9 +650,9 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(8, 8, 1)
 fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     let last_row = params.row_offset + params.row_count - 1u;
-    let x0 = 2u * gid.x;
+    let x0 = 2u * gid.x + params.col_offset;
     let y0 = 2u * gid.y + params.row_offset;
-    if (x0 >= params.dst_size || y0 > last_row) {
+    if (2u * gid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row) {
         return;
     }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
@@ -729,11 +731,11 @@ fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let n_dst = params.dst_size;
-    let x = wid.x;
+    let x = wid.x + params.col_offset;
     let y = wid.y + params.row_offset;
     let face = wid.z + params.face_first;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
-    if (x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
+    if (wid.x >= params.col_count || x >= n_dst || wid.y >= params.row_count || y >= n_dst) {
         return;
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
@@ -801,10 +803,10 @@ var<workgroup> wide_quad_inside: array<array<u32, WIDE_LANES>, 4>;
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
     let last_row = params.row_offset + params.row_count - 1u;
-    let x0 = 2u * wid.x;
+    let x0 = 2u * wid.x + params.col_offset;
     let y0 = 2u * wid.y + params.row_offset;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
-    if (x0 >= params.dst_size || y0 > last_row) {
+    if (2u * wid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row) {
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);

@@ -92,6 +92,23 @@ pub struct LevelReport {
     /// it is above 1e-3 (the CubeMapGen chain's narrow cones on small levels).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsampled: Option<f64>,
+    /// Tiles baked again from a finer source where the level's check found its error, the
+    /// rest kept from `source` (`job::accuracy`); `None` where the whole level is one source's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub patch: Option<Patch>,
+}
+
+/// Tiles of a level baked again from a finer source where its check found the error.
+#[derive(Clone, Debug, Serialize)]
+pub struct Patch {
+    /// The finer source ([`level_source_label`]).
+    pub source: String,
+    /// Tiles baked again.
+    pub tiles: u32,
+    /// Their side, in texels.
+    pub tile_size: u32,
+    /// Their share of the level's texels.
+    pub share: f64,
 }
 
 /// A level's error against the exact gather, estimated from exact gathers at a sample of its
@@ -115,6 +132,17 @@ pub struct MeasuredError {
 }
 
 impl LevelReport {
+    /// Adds a patch's work (`other`, the bake of some of this level's tiles) to this level's.
+    pub fn add_work(&mut self, other: &LevelReport) {
+        self.texels_visited += other.texels_visited;
+        self.texels_inside += other.texels_inside;
+        self.milliseconds += other.milliseconds;
+        self.device_milliseconds = match (self.device_milliseconds, other.device_milliseconds) {
+            (Some(a), Some(b)) => Some(a + b),
+            _ => None,
+        };
+    }
+
     /// The report of level `lp` from its tap counts and time; schedule and seams are filled in
     /// by the walk.
     pub fn new(lp: &LevelPlan, counts: TapCounts, milliseconds: f64) -> Self {
@@ -138,6 +166,7 @@ impl LevelReport {
             measured_error: None,
             energy: None,
             unsampled: None,
+            patch: None,
         }
     }
 
@@ -242,6 +271,20 @@ pub fn level_source_label(lp: &crate::plan::LevelPlan) -> String {
     }
 }
 
+/// A level's source as its report names it: [`level_source_label`], and a patch's share and
+/// source where it has one ("P2 moments + 6.2 % P1 moments").
+pub fn level_label(lp: &LevelPlan, report: &LevelReport) -> String {
+    match &report.patch {
+        Some(p) => format!(
+            "{} + {:.1} % {}",
+            level_source_label(lp),
+            100.0 * p.share,
+            p.source
+        ),
+        None => level_source_label(lp),
+    }
+}
+
 /// Per level, the error model's prediction beside the error measured on the scene, the
 /// sources a level was refined from, and its energy (`bake` prints it after the level table);
 /// `None` where no level was measured.
@@ -263,7 +306,7 @@ pub fn accuracy_table(plan: &crate::plan::Plan, levels: &[LevelReport]) -> Optio
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} |",
             l.level,
-            level_source_label(lp),
+            level_label(lp, l),
             num((lp.predicted_error > 0.0).then_some(lp.predicted_error)),
             num(m.filter(|m| m.samples > 0).map(|m| m.estimate)),
             num(m.filter(|m| m.samples > 0).map(|m| m.bound)),

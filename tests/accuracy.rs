@@ -7,12 +7,14 @@ mod common;
 use cubefilter::exec::Executor;
 use cubefilter::geometry::cube;
 use cubefilter::gpu::{Gpu, GpuExecutor};
+use cubefilter::job::accuracy::MeasuredProgress;
 use cubefilter::job::accuracy::{bake_measured, finer_source, is_approximate, Measured, Sample};
+use cubefilter::job::patch::PATCH_MAX_SHARE;
 use cubefilter::measure::metrics::level_metrics;
 use cubefilter::measure::scenes::add_sun;
-use cubefilter::plan::{Plan, Settings, Source, SourcePolicy};
+use cubefilter::plan::{Fixup, FixupMode, Plan, Settings, Source, SourcePolicy};
 use cubefilter::reference::Reference;
-use cubefilter::report::level_warnings;
+use cubefilter::report::{level_source_label, level_warnings, Progress};
 use cubefilter::{CubeLevel, Cubemap};
 use glam::DVec3;
 
@@ -148,6 +150,66 @@ fn max_error_holds_on_sun_maps_and_the_worst_bundled_map() {
         .filter(|l| is_approximate(l))
         .count();
     assert!(kept >= 4, "{name} by moments: {kept} pyramid levels");
+}
+
+#[test]
+fn a_patch_keeps_the_promise_at_a_fraction_of_a_whole_refinement() {
+    // At 256² the low sun makes level 0 (from P2 moments) miss 0.005 by a little, in the few
+    // tiles around the sun: they are baked again from P1 moments, the rest kept, and the level
+    // measured again on a fresh sample holds the target, truly too, for a share of the taps
+    // baking it again whole would take.
+    let Some(gpu) = gpu_executor() else { return };
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    let base = sun_map("forest.exr", 256, DVec3::new(0.6, 0.15, 0.78));
+    // Level 0's reports as each bake made them: the first, then the patch's.
+    let mut level0 = Vec::new();
+    let measured = bake_measured(&gpu, &base, &settings, &mut |p| {
+        if let MeasuredProgress::Bake(Progress::Level(r)) = p {
+            if r.level == 0 {
+                level0.push(r.clone());
+            }
+        }
+    })
+    .unwrap();
+    let exact = exact_bake(&gpu, &base, &settings);
+    // Every level holds the target, truly and by its bound; the patched one's estimate knows
+    // its error.
+    for (m, r) in measured.reports.iter().enumerate() {
+        let truth = level_metrics(&measured.cube.levels[m], &exact.levels[m]).rel_l1;
+        let e = r.measured_error.as_ref().unwrap();
+        assert!(
+            truth <= 0.005 && e.bound <= 0.005,
+            "level {m}: true {truth}, {e:?}"
+        );
+        if m == 0 {
+            let ratio = e.estimate / truth;
+            assert!(
+                (1.0 / 1.5..=1.5).contains(&ratio),
+                "level 0: true {truth}, {e:?}"
+            );
+        }
+    }
+    let report = &measured.reports[0];
+    let patch = report.patch.as_ref().expect("level 0 was not patched");
+    assert!(patch.share < 0.2, "{patch:?}");
+    let e = report.measured_error.as_ref().unwrap();
+    assert_eq!(e.refined_from, ["P2 moments"]);
+    let whole = measured
+        .plan
+        .level_with_moments(0, Source::Pyramid(1), true);
+    assert_eq!(level_source_label(&whole), patch.source);
+    assert_eq!(level0.len(), 2, "level 0 was baked {} times", level0.len());
+    let patch_taps = level0[1].texels_inside as f64;
+    assert!(
+        patch_taps < 0.3 * whole.level_taps(),
+        "the patch took {patch_taps:.3e} taps, the whole level {:.3e}",
+        whole.level_taps()
+    );
+    assert_eq!(
+        report.texels_inside,
+        level0[0].texels_inside + level0[1].texels_inside
+    );
 }
 
 #[test]
@@ -309,7 +371,7 @@ fn cubemapgen_small_levels_report_their_unsampled_sphere() {
 fn refinements_are_announced_and_recorded() {
     // A resolved disc at 64² makes the first choice miss on some levels: each is announced
     // with the source it leaves and the one it goes to, and the report's history says the same.
-    use cubefilter::job::accuracy::{CheckEvent, MeasuredProgress};
+    use cubefilter::job::accuracy::CheckEvent;
     use cubefilter::report::source_label;
     let (base, settings) = refining_bake(64);
     let mut rounds = Vec::new();
@@ -322,8 +384,10 @@ fn refinements_are_announced_and_recorded() {
             target,
             from,
             to,
+            patch_share,
         }) => {
             assert!(bound > target);
+            assert!(patch_share.is_none_or(|s| s > 0.0 && s <= PATCH_MAX_SHARE));
             moves.push((level, from.to_string(), to.to_string()));
         }
         MeasuredProgress::Bake(_) => {}
@@ -341,9 +405,14 @@ fn refinements_are_announced_and_recorded() {
             moves.iter().filter(|(l, ..)| *l == m as u32).collect();
         let froms: Vec<String> = announced.iter().map(|(_, f, _)| f.clone()).collect();
         assert_eq!(froms, history, "level {m}");
+        // The last move names the level's source, or its patch's where it was patched.
         if let Some((_, _, to)) = announced.last() {
             let lp = &measured.plan.levels[m];
-            assert_eq!(*to, source_label(lp.source, lp.moments), "level {m}");
+            let last = match &report.patch {
+                Some(p) => p.source.clone(),
+                None => source_label(lp.source, lp.moments),
+            };
+            assert_eq!(*to, last, "level {m}");
         }
     }
 }
@@ -458,48 +527,56 @@ impl Executor for CountingProbes {
 }
 
 #[test]
-fn a_refined_level_is_measured_again_on_its_first_sample() {
-    // A refinement round re-measures a level on the texels of its first sample, whose exact
-    // values it already has: each level's exact gathers run once however many rounds it takes,
-    // and the check's taps count them once.
-    // At 128² level 1 moves from P2 moments to P1 moments: a pyramid source measured again.
+fn a_refined_level_is_measured_again_on_its_first_sample_and_a_patched_one_on_a_fresh_one() {
+    // A level baked again whole is measured on the texels of its first sample, whose exact
+    // values it already has. A patched level is measured on a fresh sample drawn at the first
+    // one's cost (the first chose its tiles, so measuring the patch on it would favour them).
+    // Either way each sample's exact gathers run once, and the check's taps count each once.
+    // At 128² level 1 is patched from P1 moments; with an edge fixup (whose band a patch
+    // would not make) it moves whole from P2 moments to P1 moments instead.
     let (base, settings) = refining_bake(128);
-    let counting = CountingProbes {
-        inner: Reference::default(),
-        probed: Default::default(),
+    let mut fixed = settings.clone();
+    fixed.fixup = Fixup {
+        mode: FixupMode::PullHermite,
+        width_texels: 1,
     };
-    let measured = bake_measured(&counting, &base, &settings, &mut |_| {}).unwrap();
-    assert!(measured.cost.rounds >= 1, "the disc made no level miss");
-    let probed = counting.probed.into_inner().unwrap();
-    for (m, report) in measured.reports.iter().enumerate() {
-        match &report.measured_error {
-            // Measured on one sample: its texels were gathered exactly once.
-            Some(e) if e.samples > 0 => {
-                assert_eq!(
-                    probed.get(&(m as u32)),
-                    Some(&(e.samples as usize)),
-                    "level {m}"
-                );
+    let (mut patched, mut refined) = (0, 0);
+    for settings in [settings, fixed] {
+        let counting = CountingProbes {
+            inner: Reference::default(),
+            probed: Default::default(),
+        };
+        let measured = bake_measured(&counting, &base, &settings, &mut |_| {}).unwrap();
+        assert!(measured.cost.rounds >= 1, "the disc made no level miss");
+        let probed = counting.probed.into_inner().unwrap();
+        for (m, report) in measured.reports.iter().enumerate() {
+            let Some(e) = report.measured_error.as_ref().filter(|e| e.samples > 0) else {
+                continue;
+            };
+            let texels = probed[&(m as u32)];
+            if report.patch.is_some() {
+                // Two samples: the first and the fresh one the level is measured on.
+                assert!(texels > e.samples as usize, "level {m}: {texels} texels");
+                patched += 1;
+            } else {
+                assert_eq!(texels, e.samples as usize, "level {m}");
+                refined += usize::from(!e.refined_from.is_empty());
             }
-            _ => {}
         }
+        let taps: f64 = probed
+            .iter()
+            .map(|(&m, &texels)| texels as f64 * measured.plan.exact_level(m).expected_taps)
+            .sum();
+        assert!(
+            (measured.cost.check_taps - taps).abs() <= 1e-9 * taps,
+            "check taps {} against the samples' {taps}",
+            measured.cost.check_taps
+        );
     }
-    // The check's exact taps: each level's sample, once.
-    let taps: f64 = probed
-        .iter()
-        .map(|(&m, &texels)| texels as f64 * measured.plan.exact_level(m).expected_taps)
-        .sum();
+    assert!(patched > 0, "no level was patched");
     assert!(
-        (measured.cost.check_taps - taps).abs() <= 1e-9 * taps,
-        "check taps {} against the samples' {taps}",
-        measured.cost.check_taps
-    );
-    assert!(
-        measured.reports.iter().any(|r| r
-            .measured_error
-            .as_ref()
-            .is_some_and(|e| e.samples > 0 && !e.refined_from.is_empty())),
-        "no refined level was measured again on a pyramid source"
+        refined > 0,
+        "no level was baked again whole and measured again on a pyramid source"
     );
 }
 

@@ -352,3 +352,46 @@ fn every_schedule_matches_cpu() {
         }
     }
 }
+
+#[test]
+fn a_patch_gathers_its_tiles_as_the_whole_level_does() {
+    // A patched level (the accuracy check's refinement of the tiles that hold its error)
+    // gathers only its tiles, each texel exactly as the whole level's gather makes it: the
+    // pieces start on even rows and columns, so they walk the same 2×2 blocks. On every GPU
+    // schedule and the CPU reference, odd faces (whose last tiles are cut) and moments levels.
+    use cubefilter::plan::SourcePolicy;
+    for n in [40u32, 37] {
+        let base = smooth_cube_with_sun(n);
+        let mut pyramid = Settings::cmft();
+        pyramid.source = Some(SourcePolicy::Pyramid);
+        pyramid.pyramid_moments = true;
+        for (name, s) in [("cmft", Settings::cmft()), ("moments", pyramid)] {
+            let plan = Plan::new(n, &s).unwrap();
+            let patched = patched_plan(&plan);
+            let (whole, _) = reference::bake(&base, &plan, Walk::Regions, &mut |_| {});
+            let (part, _) = reference::bake(&base, &patched, Walk::Regions, &mut |_| {});
+            assert_patch_matches(&format!("cpu {name} {n}²"), &patched, &part, &whole);
+            let Some(gpu) = gpu() else { continue };
+            for schedule in EVERY_SCHEDULE {
+                let options = GpuOptions {
+                    schedule,
+                    ..GpuOptions::default()
+                };
+                let (whole, all) = gpu.bake(&base, &plan, &options, &mut |_| {}).unwrap();
+                let (part, some) = gpu.bake(&base, &patched, &options, &mut |_| {}).unwrap();
+                let what = format!("gpu {name} {n}² {schedule:?}");
+                assert_patch_matches(&what, &patched, &part, &whole);
+                // A patch visits only its tiles' share of its level's texels.
+                for ((lp, a), s) in patched.levels.iter().zip(&all).zip(&some) {
+                    if lp.tiles.is_some() {
+                        assert!(
+                            0 < s.texels_visited && s.texels_visited < a.texels_visited,
+                            "{what} level {}",
+                            lp.level
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

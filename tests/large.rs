@@ -10,7 +10,7 @@ mod common;
 
 use std::sync::OnceLock;
 
-use common::{gpu, smooth_cube};
+use common::{assert_patch_matches, gpu, patched_plan, smooth_cube, smooth_cube_with_sun};
 use cubefilter::exec::{Executor, Probe};
 use cubefilter::gpu::{Gpu, GpuOptions};
 use cubefilter::measure::scenes::add_sun;
@@ -174,6 +174,24 @@ fn small_bindings() -> Option<&'static Gpu> {
         g.limit_bindings(1 << 20);
         g
     }))
+}
+
+#[test]
+fn a_patch_through_windows_gathers_its_tiles_as_the_whole_level_does() {
+    // 1 MiB bindings window a 128² level (six faces of 16-byte texels are 1.5 MiB): a patch's
+    // tiles are cut at the windows' rows and each piece gathered through its own window.
+    let Some(g) = small_bindings() else { return };
+    let n = 128;
+    assert!(!g.binding_limits().fits_whole(n));
+    let base = smooth_cube_with_sun(n);
+    let mut settings = Settings::cmft();
+    settings.levels = Some(2);
+    let plan = Plan::new(n, &settings).unwrap();
+    let patched = patched_plan(&plan);
+    let options = GpuOptions::default();
+    let (whole, _) = g.bake(&base, &plan, &options, &mut |_| {}).unwrap();
+    let (part, _) = g.bake(&base, &patched, &options, &mut |_| {}).unwrap();
+    assert_patch_matches("windowed 128²", &patched, &part, &whole);
 }
 
 #[test]

@@ -76,8 +76,8 @@ fn gather_params_layout_matches_wgsl() {
         series,
         src_row_first,
         src_row_end,
-        _pad0,
-        _pad1,
+        col_offset,
+        col_count,
     );
     assert_eq!(
         wgsl, rust,

@@ -8,7 +8,7 @@ mod common;
 
 use std::sync::OnceLock;
 
-use common::{compare_level, gpu, noise_cube, smooth_cube_with_sun};
+use common::{compare_level, gpu, noise_cube, smooth_cube_with_sun, EVERY_SCHEDULE};
 use cubefilter::exec::Probe;
 use cubefilter::gpu::fixup::FixupPipelines;
 use cubefilter::gpu::readback::read_level;
@@ -168,13 +168,7 @@ fn gathers_through_windows_match_whole_bindings() {
         ("cubemapgen disc", disc),
     ];
     for (what, s) in &cases {
-        for schedule in [
-            None,
-            Some(Schedule::PerTexel),
-            Some(Schedule::Quad),
-            Some(Schedule::Wide),
-            Some(Schedule::WideQuad),
-        ] {
+        for schedule in EVERY_SCHEDULE {
             let options = GpuOptions {
                 schedule,
                 ..Default::default()

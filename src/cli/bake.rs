@@ -282,15 +282,25 @@ fn check_line(c: &CheckEvent) -> String {
             target,
             from,
             to,
-        } => format!(
-            "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking it again from {to}"
-        ),
+            patch_share,
+        } => {
+            let what = match patch_share {
+                Some(share) => format!(
+                    "{:.1} % of it (the tiles where the check found its error)",
+                    100.0 * share
+                ),
+                None => "it".to_string(),
+            };
+            format!(
+                "mip level {level}: measured bound {bound:.2e} > {target} from {from}: baking {what} again from {to}"
+            )
+        }
     }
 }
 
 /// What `--dry-run` adds under a plan with pyramid levels: the prediction is the model's, the
 /// bake measures.
-const MEASURED_NOTE: &str = "pred. err is the error model's (the worst of the bundled maps); the bake measures each pyramid level's error on the scene by exact gathers at a sample of its texels, reports it, and with --max-error bakes a level that misses again from a finer source";
+const MEASURED_NOTE: &str = "pred. err is the error model's (the worst of the bundled maps); the bake measures each pyramid level's error on the scene by exact gathers at a sample of its texels, reports it, and with --max-error bakes a level that misses again from a finer source (first only the tiles where its check found the error)";
 
 /// `--irradiance-size` unless given.
 const DEFAULT_IRRADIANCE_SIZE: u32 = 32;

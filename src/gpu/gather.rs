@@ -74,10 +74,11 @@ pub struct GatherParams {
     pub src_row_first: u32,
     /// One past its last (6·N where the source is bound whole).
     pub src_row_end: u32,
-    /// Padding to the WGSL struct's size.
-    pub _pad0: u32,
-    /// Padding to the WGSL struct's size.
-    pub _pad1: u32,
+    /// First output column of this tile (0 but where a patched level gathers some tiles).
+    pub col_offset: u32,
+    /// Output columns this tile covers (the face size but where a patched level gathers some
+    /// tiles; probes ignore it).
+    pub col_count: u32,
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -154,6 +155,7 @@ impl GatherParams {
                 Default::default()
             },
             src_row_end: FACES as u32 * lp.source_size,
+            col_count: lp.face_size,
             ..Default::default()
         }
     }
@@ -625,7 +627,6 @@ impl Gpu {
         timer: &mut Option<PassTimer>,
         progress: &mut dyn FnMut(f64),
     ) -> Result<()> {
-        let n = work.level_params.dst_size;
         let group = work.group();
         let items = work.items();
         let mut item = 0u32;
@@ -656,7 +657,7 @@ impl Gpu {
                     let bind_group = &bind_groups[tile.window][w];
                     pass.set_bind_group(0, bind_group, &[(k as u64 * PARAMS_STRIDE) as u32]);
                     pass.dispatch_workgroups(
-                        n.div_ceil(group),
+                        tile.col_count.div_ceil(group),
                         tile.row_count.div_ceil(group),
                         tile.faces,
                     );

@@ -4,7 +4,7 @@
 //! (src/gpu/window.rs).
 
 use crate::geometry::cube::FACES;
-use crate::plan::LevelPlan;
+use crate::plan::{LevelPlan, Tiles};
 
 use super::gather::{
     entry_point, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, FLAG_WINDOWED, PARAMS_STRIDE,
@@ -60,13 +60,16 @@ pub(super) fn walk_chunks_in(
     (chunk_taps, chunks)
 }
 
-/// One tile of a gather's output: `row_count` rows (or listed texels) from `row_offset`, of
-/// faces `face_first` on (all six where `faces` is 6, one where the level is windowed), inside
-/// output window `window`.
+/// One tile of a gather's output: `row_count` rows (or listed texels) from `row_offset` and
+/// `col_count` columns from `col_offset` (whole rows but where a patched level gathers some
+/// tiles), of faces `face_first` on (all six where `faces` is 6, one where the level is
+/// windowed or patched), inside output window `window`.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Tile {
     pub row_offset: u32,
     pub row_count: u32,
+    pub col_offset: u32,
+    pub col_count: u32,
     pub face_first: u32,
     pub faces: u32,
     pub window: usize,
@@ -104,6 +107,8 @@ pub(super) fn item_params(
                 let p = GatherParams {
                     row_offset: tile.row_offset,
                     row_count: tile.row_count,
+                    col_offset: tile.col_offset,
+                    col_count: tile.col_count,
                     face_first: tile.face_first,
                     dst_base: dst_windows.get(tile.window).map_or(0, |d| d.base),
                     src_base: src.base,
@@ -123,6 +128,34 @@ pub(super) fn item_params(
     (bytes, items)
 }
 
+/// The pieces of a patched level's listed tiles (`LevelPlan::tiles`) in the whole level's
+/// `tiles`: each listed tile cut by the tiles' rows, faces and output windows, so that it keeps
+/// their submission budget and bindings. Pieces start on even rows and columns, so their 2×2
+/// blocks are the whole level's, walked the same.
+fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
+    let mut pieces = Vec::new();
+    for &index in &patch.list {
+        let r = patch.rect(n, index);
+        for t in tiles {
+            let on_face = (t.face_first..t.face_first + t.faces).contains(&r.face);
+            let first = r.y.max(t.row_offset);
+            let end = (r.y + r.height).min(t.row_offset + t.row_count);
+            if on_face && first < end {
+                pieces.push(Tile {
+                    row_offset: first,
+                    row_count: end - first,
+                    col_offset: r.x,
+                    col_count: r.width,
+                    face_first: r.face,
+                    faces: 1,
+                    window: t.window,
+                });
+            }
+        }
+    }
+    pieces
+}
+
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
 /// budget), output rows into tiles (each inside the submission's visit budget and one output
 /// window), the source into windows (src/gpu/window.rs).
@@ -136,8 +169,8 @@ pub(super) struct GatherWork {
     pub dst_windows: Vec<RowWindow>,
     /// Windows of the source.
     pub src_windows: Vec<RowWindow>,
-    /// Estimated visits of one tile row of an item (one chunk in one source window).
-    pub row_visits: f64,
+    /// Estimated visits of one output texel in one item (one chunk in one source window).
+    pub texel_visits: f64,
 }
 
 impl GatherWork {
@@ -156,7 +189,8 @@ impl GatherWork {
         // Visits of one output row of one face, one chunk, one source window (an upper bound:
         // a window holds only part of each walk).
         let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
-        let row_visits = (per_texel / chunks as f64).max(1.0) * n as f64;
+        let texel_visits = (per_texel / chunks as f64).max(1.0);
+        let row_visits = texel_visits * n as f64;
         let faces = if limits.fits_whole(n) {
             FACES as u32
         } else {
@@ -175,6 +209,8 @@ impl GatherWork {
                 .map(|t| Tile {
                     row_offset: t * rows_per_tile,
                     row_count: rows_per_tile.min(n - t * rows_per_tile),
+                    col_offset: 0,
+                    col_count: n,
                     face_first: 0,
                     faces,
                     window: 0,
@@ -183,6 +219,10 @@ impl GatherWork {
             (vec![RowWindow::whole(n)], tiles)
         } else {
             Self::face_tiles(&limits, n, rows_per_tile)
+        };
+        let tiles = match &lp.tiles {
+            Some(patch) => patch_pieces(patch, n, &tiles),
+            None => tiles,
         };
         GatherWork {
             schedule,
@@ -194,7 +234,7 @@ impl GatherWork {
             tiles,
             dst_windows,
             src_windows,
-            row_visits: row_visits * faces as f64,
+            texel_visits,
         }
     }
 
@@ -217,6 +257,8 @@ impl GatherWork {
                     tiles.push(Tile {
                         row_offset: row,
                         row_count: count,
+                        col_offset: 0,
+                        col_count: n,
                         face_first: face,
                         faces: 1,
                         window: windows.len(),
@@ -254,9 +296,10 @@ impl GatherWork {
         )
     }
 
-    /// Estimated visits of item `k`: its tile's rows of one chunk in one source window.
+    /// Estimated visits of item `k`: its tile's texels, one chunk in one source window.
     pub fn item_visits(&self, k: u32) -> f64 {
-        self.row_visits * self.item(k).0.row_count as f64
+        let tile = self.item(k).0;
+        self.texel_visits * (tile.row_count * tile.col_count * tile.faces) as f64
     }
 
     /// Output texels per workgroup along x and y.

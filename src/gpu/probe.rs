@@ -47,6 +47,8 @@ fn probe_items(
         .map(|t| Tile {
             row_offset: t * per_tile,
             row_count: per_tile.min(count - t * per_tile),
+            col_offset: 0,
+            col_count: level.dst_size,
             face_first: 0,
             faces: 1,
             window: 0,

@@ -3,7 +3,8 @@
 //! stratified over the sphere and weighted toward where its energy is, and its error (the
 //! solid-angle-weighted relative L1 of `measure::metrics`) is estimated with a bound. With
 //! `--max-error E` a level whose bound is above E is baked again from a finer source until it
-//! holds (the base, where nothing coarser does): no level is left above E.
+//! holds (the base, where nothing coarser does), first only in the tiles where its sample found
+//! the error where that can pay (`job::patch`): no level is left above E.
 
 use std::collections::HashMap;
 use std::time::Instant;
@@ -13,9 +14,12 @@ use serde::Serialize;
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
-use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source};
-use crate::report::{level_source_label, LevelReport, MeasuredError, Progress};
+use crate::measure::seam::seam_stats;
+use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source, Tiles};
+use crate::report::{level_label, level_source_label, LevelReport, MeasuredError, Patch, Progress};
 use crate::Result;
+
+use super::patch::{apply_patch, patch_tiles, tile_share};
 
 pub use super::sample::{
     min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
@@ -89,6 +93,9 @@ pub enum CheckEvent<'a> {
         from: &'a str,
         /// The source it is baked from now.
         to: &'a str,
+        /// The share of its texels baked again where only the tiles holding most of its
+        /// measured error are (a patch); `None` where the whole level is.
+        patch_share: Option<f64>,
     },
 }
 
@@ -106,25 +113,31 @@ pub fn bake_measured(
     settings: &Settings,
     progress: &mut dyn FnMut(MeasuredProgress),
 ) -> Result<Measured> {
-    let mut plan = Plan::first_choice(base.face_size, settings)?;
+    let plan = Plan::first_choice(base.face_size, settings)?;
     let mut cost = CheckCost::default();
     let started = Instant::now();
-    let (mut cube, mut reports) =
-        executor.bake_with_progress(base, &plan, &mut |p: Progress| {
-            progress(MeasuredProgress::Bake(p))
-        })?;
+    let (cube, reports) = executor.bake_with_progress(base, &plan, &mut |p: Progress| {
+        progress(MeasuredProgress::Bake(p))
+    })?;
     cost.bake_milliseconds = ms_since(started);
-    let budget = CHECK_SHARE * own_size_taps(&plan);
-    let mut history: HashMap<u32, Vec<String>> = HashMap::new();
-    // Each level's sample and its exact values, gathered once: a refined level is measured
-    // again on the same texels, whose exact values do not depend on the source.
-    let mut probed: HashMap<u32, Probed> = HashMap::new();
     let mut check: Vec<u32> = plan
         .levels
         .iter()
         .filter(|l| settings.check_accuracy && is_approximate(l))
         .map(|l| l.level)
         .collect();
+    let mut bake = Checked {
+        executor,
+        base,
+        budget: CHECK_SHARE * own_size_taps(&plan),
+        plan,
+        cube,
+        reports,
+        cost,
+        history: HashMap::new(),
+        probed: HashMap::new(),
+        redraws: HashMap::new(),
+    };
     for round in 0..=MAX_ROUNDS {
         if check.is_empty() {
             break;
@@ -133,62 +146,22 @@ pub fn bake_measured(
             round,
             levels: check.len(),
         }));
-        let started = Instant::now();
-        let (measured, taps) =
-            measure_levels(executor, base, &plan, &cube, &check, budget, &mut probed)?;
-        cost.check_milliseconds += ms_since(started);
-        cost.check_taps += taps;
-        let mut failing = Vec::new();
-        for (m, error) in check.iter().zip(measured) {
-            let refined_from = history.get(m).cloned().unwrap_or_default();
-            if settings.max_error.is_some_and(|e| error.bound > e) {
-                failing.push((*m, error.bound));
-            }
-            reports[*m as usize].measured_error = Some(MeasuredError {
-                refined_from,
-                ..error
-            });
-        }
+        let failing = bake.measure(&check, settings.max_error)?;
         let Some(target) = settings.max_error else {
             break;
         };
         if failing.is_empty() {
             break;
         }
-        let refined = refined_levels(&plan, &failing, round, target, &mut history);
-        for (lp, &(m, bound)) in refined.iter().zip(&failing) {
-            let from = history[&m].last().cloned().unwrap_or_default();
-            progress(MeasuredProgress::Check(CheckEvent::Refine {
-                level: m,
-                bound,
-                target,
-                from: &from,
-                to: &level_source_label(lp),
-            }));
-        }
-        let sub = Plan {
-            levels: refined.clone(),
-            ..plan.clone()
-        };
-        let started = Instant::now();
-        let (again, again_reports) =
-            executor.bake_with_progress(base, &sub, &mut |p: Progress| {
-                progress(MeasuredProgress::Bake(p))
-            })?;
-        cost.refine_milliseconds += ms_since(started);
-        cost.rounds += 1;
-        for ((lp, level), report) in refined.iter().zip(again.levels).zip(again_reports) {
-            cube.levels[lp.level as usize] = level;
-            reports[lp.level as usize] = report;
-            plan.levels[lp.level as usize] = lp.clone();
-        }
-        check = refined
-            .iter()
-            .filter(|l| is_approximate(l))
-            .map(|l| l.level)
-            .collect();
-        mark_exact(&mut reports, &refined, &history);
+        check = bake.refine(&failing, round, target, progress)?;
     }
+    let Checked {
+        plan,
+        cube,
+        mut reports,
+        cost,
+        ..
+    } = bake;
     describe_levels(base, &plan, &cube, &mut reports);
     Ok(Measured {
         plan,
@@ -196,6 +169,165 @@ pub fn bake_measured(
         reports,
         cost,
     })
+}
+
+/// A bake being checked and refined: what it is, and what the check has learnt so far.
+struct Checked<'a> {
+    executor: &'a dyn Executor,
+    base: &'a CubeLevel,
+    /// Exact taps for the levels' first samples.
+    budget: f64,
+    /// The plan as baked so far (a patched level keeps the plan it was patched over).
+    plan: Plan,
+    cube: Cubemap,
+    reports: Vec<LevelReport>,
+    cost: CheckCost,
+    /// Per level, the sources it was baked from before its current one.
+    history: HashMap<u32, Vec<String>>,
+    /// Each level's sample and its exact values, gathered once: a level baked again whole is
+    /// measured again on the same texels, whose exact values do not depend on the source.
+    probed: HashMap<u32, Probed>,
+    /// Levels whose sample is drawn afresh (after a patch): how many times, and the exact
+    /// taps of their first sample.
+    redraws: HashMap<u32, (u64, f64)>,
+}
+
+impl Checked<'_> {
+    /// Measures `levels` and records their errors; returns those whose bound misses
+    /// `target`, with the bound.
+    fn measure(&mut self, levels: &[u32], target: Option<f64>) -> Result<Vec<(u32, f64)>> {
+        let started = Instant::now();
+        let draws = Draws {
+            budget: self.budget,
+            redraws: &self.redraws,
+        };
+        let (measured, taps) = measure_levels(
+            self.executor,
+            self.base,
+            &self.plan,
+            &self.cube,
+            levels,
+            &draws,
+            &mut self.probed,
+        )?;
+        self.cost.check_milliseconds += ms_since(started);
+        self.cost.check_taps += taps;
+        let mut failing = Vec::new();
+        for (m, error) in levels.iter().zip(measured) {
+            let refined_from = self.history.get(m).cloned().unwrap_or_default();
+            if target.is_some_and(|e| error.bound > e) {
+                failing.push((*m, error.bound));
+            }
+            self.reports[*m as usize].measured_error = Some(MeasuredError {
+                refined_from,
+                ..error
+            });
+        }
+        Ok(failing)
+    }
+
+    /// Bakes the `failing` levels of round `round` again: where the check found the error
+    /// in few tiles, those from the finer source (a patch), else the whole level. Returns the
+    /// levels to measure again.
+    fn refine(
+        &mut self,
+        failing: &[(u32, f64)],
+        round: usize,
+        target: f64,
+        progress: &mut dyn FnMut(MeasuredProgress),
+    ) -> Result<Vec<u32>> {
+        let refined: Vec<LevelPlan> = refined_levels(&self.plan, failing, round, target)
+            .into_iter()
+            .zip(failing)
+            .map(|(lp, &(m, bound))| {
+                let at = m as usize;
+                let tiles = (round < MAX_ROUNDS && self.reports[at].patch.is_none())
+                    .then(|| {
+                        patch_tiles(
+                            &self.plan.levels[at],
+                            &lp,
+                            &self.probed[&m],
+                            &self.cube.levels[at],
+                            bound,
+                            target,
+                        )
+                    })
+                    .flatten();
+                LevelPlan { tiles, ..lp }
+            })
+            .collect();
+        for (lp, &(m, bound)) in refined.iter().zip(failing) {
+            let from = level_label(&self.plan.levels[m as usize], &self.reports[m as usize]);
+            self.history.entry(m).or_default().push(from.clone());
+            progress(MeasuredProgress::Check(CheckEvent::Refine {
+                level: m,
+                bound,
+                target,
+                from: &from,
+                to: &level_source_label(lp),
+                patch_share: lp.tiles.as_ref().map(|t| tile_share(t, lp.face_size)),
+            }));
+        }
+        let sub = Plan {
+            levels: refined.clone(),
+            ..self.plan.clone()
+        };
+        let started = Instant::now();
+        let (again, again_reports) =
+            self.executor
+                .bake_with_progress(self.base, &sub, &mut |p: Progress| {
+                    progress(MeasuredProgress::Bake(p))
+                })?;
+        self.cost.refine_milliseconds += ms_since(started);
+        self.cost.rounds += 1;
+        for ((lp, level), report) in refined.iter().zip(again.levels).zip(again_reports) {
+            match &lp.tiles {
+                Some(tiles) => self.take_patch(lp, tiles, &level, &report),
+                None => {
+                    let m = lp.level as usize;
+                    self.cube.levels[m] = level;
+                    self.reports[m] = report;
+                    self.plan.levels[m] = lp.clone();
+                }
+            }
+        }
+        mark_exact(&mut self.reports, &refined, &self.history);
+        Ok(refined
+            .iter()
+            .filter(|l| l.tiles.is_some() || is_approximate(l))
+            .map(|l| l.level)
+            .collect())
+    }
+
+    /// A patch of level `lp` baked as `level` (its `tiles` gathered, the rest zero): its tiles
+    /// into the level, its work into the level's report, and a fresh sample to measure it
+    /// (the first chose the tiles).
+    fn take_patch(
+        &mut self,
+        lp: &LevelPlan,
+        tiles: &Tiles,
+        level: &CubeLevel,
+        report: &LevelReport,
+    ) {
+        let m = lp.level as usize;
+        apply_patch(&mut self.cube.levels[m], level, tiles);
+        let r = &mut self.reports[m];
+        r.patch = Some(Patch {
+            source: level_source_label(lp),
+            tiles: tiles.list.len() as u32,
+            tile_size: tiles.size,
+            share: tile_share(tiles, lp.face_size),
+        });
+        r.add_work(report);
+        r.seam_after = Some(seam_stats(&self.cube.levels[m]));
+        if let Some(first) = self.probed.remove(&lp.level) {
+            let entry = self
+                .redraws
+                .entry(lp.level)
+                .or_insert((0, first.sample.taps));
+            entry.0 += 1;
+        }
+    }
 }
 
 /// The plan's expected taps with every level gathered at its own size: what the check's
@@ -216,14 +348,13 @@ fn own_size_taps(plan: &Plan) -> f64 {
         .sum()
 }
 
-/// The failing levels' next plans (the base in the last round), their sources so far recorded
-/// in `history`.
+/// The failing levels' next plans (the base in the last round), whole levels: a patch is
+/// chosen from them afterwards ([`patch_tiles`]).
 fn refined_levels(
     plan: &Plan,
     failing: &[(u32, f64)],
     round: usize,
     target: f64,
-    history: &mut HashMap<u32, Vec<String>>,
 ) -> Vec<LevelPlan> {
     failing
         .iter()
@@ -240,7 +371,6 @@ fn refined_levels(
                 let apply = plan.settings.moments_apply();
                 finer_source(lp.source, lp.moments, apply, bound, target)
             };
-            history.entry(m).or_default().push(level_source_label(lp));
             plan.level_with_moments(m, source, moments)
         })
         .collect()
@@ -252,7 +382,10 @@ fn mark_exact(
     refined: &[LevelPlan],
     history: &HashMap<u32, Vec<String>>,
 ) {
-    for lp in refined.iter().filter(|l| !is_approximate(l)) {
+    for lp in refined
+        .iter()
+        .filter(|l| l.tiles.is_none() && !is_approximate(l))
+    {
         reports[lp.level as usize].measured_error = Some(MeasuredError {
             estimate: 0.0,
             bound: 0.0,
@@ -329,6 +462,16 @@ pub fn finer_source(
     }
 }
 
+/// What the check's samples may cost: `budget` exact taps shared by the levels drawn for the
+/// first time, and per level drawn again (after a patch) how many times it was and the taps
+/// of its first sample, which a fresh one costs again.
+pub struct Draws<'a> {
+    /// Exact taps for the first samples (at least [`CHECK_FLOOR_TAPS`] among them).
+    pub budget: f64,
+    /// Per level drawn again: (times, taps of its first sample).
+    pub redraws: &'a HashMap<u32, (u64, f64)>,
+}
+
 /// A level's sample for the check and the exact values at its texels.
 pub struct Probed {
     /// The texels drawn, and what each draw weighs.
@@ -339,19 +482,20 @@ pub struct Probed {
 
 /// The measured errors of `levels` of `plan` (baked as `cube`), each with the exact taps its
 /// sample cost when it was drawn, and the exact taps spent now. A level not in `probed` is
-/// sampled first (the new ones sharing `budget` exact taps) and its exact values gathered, in
-/// one probe of the executor; every level is then estimated on its sample. A level refined
-/// since it was sampled is measured on the same texels: their exact values are its exact
-/// gather's whatever the source, and a sample drawn from the coarser bake's energy still
-/// weighs its draws truly (the estimate stays unbiased; only its spread could grow, and the
-/// bound carries that).
+/// sampled first (the new ones sharing the `draws` budget, one drawn again after a patch at
+/// its first sample's cost with a new seed) and its exact values gathered, in one probe of the
+/// executor; every level is then estimated on its sample. A level baked again whole since it
+/// was sampled is measured on the same texels: their exact values are its exact gather's
+/// whatever the source, and a sample drawn from the coarser bake's energy still weighs its
+/// draws truly (the estimate stays unbiased; only its spread could grow, and the bound carries
+/// that). A patch was chosen from its sample's errors, so it is not measured on that sample.
 pub fn measure_levels(
     executor: &dyn Executor,
     base: &CubeLevel,
     plan: &Plan,
     cube: &Cubemap,
     levels: &[u32],
-    budget: f64,
+    draws: &Draws,
     probed: &mut HashMap<u32, Probed>,
 ) -> Result<(Vec<MeasuredError>, f64)> {
     let new: Vec<u32> = levels
@@ -360,7 +504,11 @@ pub fn measure_levels(
         .filter(|m| !probed.contains_key(m))
         .collect();
     if !new.is_empty() {
-        let per_level = budget.max(CHECK_FLOOR_TAPS) / new.len() as f64;
+        let first_draws = new
+            .iter()
+            .filter(|m| !draws.redraws.contains_key(m))
+            .count();
+        let per_level = draws.budget.max(CHECK_FLOOR_TAPS) / first_draws.max(1) as f64;
         let exact: Vec<LevelPlan> = new.iter().map(|&m| plan.exact_level(m)).collect();
         // Each level's sample on its own thread: the host work is a full pass over the level.
         let samples: Vec<Sample> = std::thread::scope(|s| {
@@ -368,9 +516,13 @@ pub fn measure_levels(
                 .iter()
                 .zip(&exact)
                 .map(|(&m, lp)| {
-                    let seed = (m as u64 + 1) * 0x9E37_79B9_7F4A_7C15;
+                    // A level drawn again takes a new seed and what its first sample cost.
+                    let (redraw, taps) = draws.redraws.get(&m).copied().unwrap_or((0, per_level));
+                    let seed = (m as u64 + 1)
+                        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                        .wrapping_add(redraw.wrapping_mul(0xD1B5_4A32_D192_ED03));
                     let level = &cube.levels[m as usize];
-                    s.spawn(move || Sample::draw(level, lp, per_level, seed))
+                    s.spawn(move || Sample::draw(level, lp, taps, seed))
                 })
                 .collect();
             drawing
@@ -466,15 +618,16 @@ mod tests {
         let lp = &plan.levels[2];
         assert!(lp.upsample_from.is_some());
         let share = predicted_upsample_error(lp);
-        let mut history = HashMap::new();
-        let near = refined_levels(&plan, &[(2, 0.01 + 0.5 * share)], 0, 0.01, &mut history);
+        let near = refined_levels(&plan, &[(2, 0.01 + 0.5 * share)], 0, 0.01);
         assert_eq!((near[0].source, near[0].moments), (lp.source, lp.moments));
         assert_eq!(near[0].upsample_from, None);
-        let far = refined_levels(&plan, &[(2, 0.03)], 0, 0.01, &mut history);
+        let far = refined_levels(&plan, &[(2, 0.03)], 0, 0.01);
         assert_ne!(far[0].source, lp.source);
         assert_eq!(far[0].upsample_from, None);
+        // The history names the upsampled source (no patch: an upsampled level is never one).
         let size = lp.upsample_from.unwrap();
         let label = format!("{} at {size}²", source_label(lp.source, true));
-        assert_eq!(history[&2][0], label);
+        let report = LevelReport::new(lp, Default::default(), 0.0);
+        assert_eq!(level_label(lp, &report), label);
     }
 }

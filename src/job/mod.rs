@@ -11,6 +11,7 @@ pub mod input;
 pub mod irradiance;
 pub mod memory;
 pub mod output;
+pub mod patch;
 pub mod paths;
 pub mod sample;
 pub mod timing;

@@ -179,6 +179,26 @@ impl Sample {
     }
 }
 
+impl Sample {
+    /// Each drawn texel with its share of the estimate's numerator (over its draws, Ω/(S·q)
+    /// times |b − x|, the L1 of level texel b against exact value x): where the sample found
+    /// the level's error.
+    pub fn texel_errors(&self, level: &CubeLevel, exact: &[[f32; 3]]) -> Vec<(u32, f64)> {
+        let mut errors: Vec<(u32, f64)> = self.texels.iter().map(|&t| (t, 0.0)).collect();
+        for &(at, w) in &self.draws {
+            let (b, x) = (&level.texels[self.texels[at] as usize], &exact[at]);
+            let diff: f64 = (0..3).map(|c| (b[c] as f64 - x[c] as f64).abs()).sum();
+            errors[at].1 += w * diff;
+        }
+        errors
+    }
+
+    /// Whether every texel of the level is in the sample (its estimate is the error).
+    pub fn is_all(&self) -> bool {
+        self.all
+    }
+}
+
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
 /// by face through face-sized scratch, twice (the shares' totals, then each texel's mix): at
 /// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in

@@ -243,8 +243,9 @@ impl Passes for CpuPasses {
     }
 }
 
-/// One level's gather over every output texel, split across the machine's cores. A moments
-/// level (`LevelPlan::moments`) takes `src`'s texels as points at their centres.
+/// One level's gather over every output texel (a patched level's listed tiles only, the rest
+/// left zero), split across the machine's cores. A moments level (`LevelPlan::moments`) takes
+/// `src`'s texels as points at their centres.
 pub fn filter_level(
     src: &CubeLevel,
     table: &[cube::TexelInfo],
@@ -294,6 +295,12 @@ pub fn filter_level_with(
                         let idx = c * chunk + k;
                         let face = idx / (n * n) as usize;
                         let rem = (idx % (n * n) as usize) as u32;
+                        // A patched level gathers its listed tiles only.
+                        if let Some(tiles) = &lp.tiles {
+                            if !tiles.contains(n, face as u32, rem % n, rem / n) {
+                                continue;
+                            }
+                        }
                         let axis = cube::output_direction(
                             face,
                             rem % n,

@@ -368,3 +368,65 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     names.sort();
     names
 }
+
+/// `plan` with every level of 8² or more patched (`LevelPlan::tiles`): a scattered third of
+/// its tiles, always the first and the last (the last of an odd face cut at its edge).
+pub fn patched_plan(plan: &cubefilter::plan::Plan) -> cubefilter::plan::Plan {
+    let mut patched = plan.clone();
+    for lp in patched.levels.iter_mut().filter(|l| l.face_size >= 8) {
+        let size = cubefilter::job::patch::patch_tile_size(lp.face_size);
+        let per_side = lp.face_size.div_ceil(size);
+        let count = 6 * per_side * per_side;
+        let list = (0..count)
+            .filter(|&t| t == 0 || t + 1 == count || hash01(t as u64 + 17 * lp.level as u64) < 0.33)
+            .collect();
+        lp.tiles = Some(cubefilter::plan::Tiles { size, list });
+    }
+    patched
+}
+
+/// A patched bake (of [`patched_plan`]) against the whole one: every texel of a patched level's
+/// tiles the same bits, every other texel zero, and the unpatched levels the same.
+pub fn assert_patch_matches(
+    what: &str,
+    patched_plan: &cubefilter::plan::Plan,
+    patched: &Cubemap,
+    whole: &Cubemap,
+) {
+    for (lp, (p, w)) in patched_plan
+        .levels
+        .iter()
+        .zip(patched.levels.iter().zip(&whole.levels))
+    {
+        let n = lp.face_size;
+        for (i, (a, b)) in p.texels.iter().zip(&w.texels).enumerate() {
+            let (face, rem) = (i as u32 / (n * n), i as u32 % (n * n));
+            let inside = lp
+                .tiles
+                .as_ref()
+                .is_none_or(|t| t.contains(n, face, rem % n, rem / n));
+            let expected = if inside { *b } else { [0.0; 4] };
+            assert_eq!(
+                a[..3],
+                expected[..3],
+                "{what} level {} texel {i} (face {face}, x {}, y {}, in a tile: {inside})",
+                lp.level,
+                rem % n,
+                rem / n
+            );
+        }
+    }
+}
+
+/// Each GPU gather schedule forced on every level it applies to, and `None` (each level's own
+/// choice).
+pub const EVERY_SCHEDULE: [Option<cubefilter::gpu::schedule::Schedule>; 5] = {
+    use cubefilter::gpu::schedule::Schedule;
+    [
+        None,
+        Some(Schedule::PerTexel),
+        Some(Schedule::Quad),
+        Some(Schedule::Wide),
+        Some(Schedule::WideQuad),
+    ]
+};
