@@ -20,15 +20,6 @@ use glam::DVec3;
 
 use common::*;
 
-/// A GPU executor on the shared device, or `None` where the GPU tests are skipped.
-fn gpu_executor() -> Option<GpuExecutor> {
-    let g = gpu()?;
-    Some(GpuExecutor {
-        gpu: Gpu::from_device(g.device.clone(), g.queue.clone(), g.adapter_info.clone()).unwrap(),
-        options: Default::default(),
-    })
-}
-
 /// A bundled map at `n`² with a 1° sun of 3e4 composited on (1e4–1e5 × the map's mean).
 fn sun_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
     let (mut cube, _) = load_cube(&hdri(name), Some(n));

@@ -6,7 +6,7 @@
 mod common;
 
 use cubefilter::exec::Executor;
-use cubefilter::gpu::{GpuExecutor, GpuOptions};
+use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::reference::Reference;
 use cubefilter::report::Progress;
@@ -94,20 +94,13 @@ fn dry_run_reads_headers_only_at_any_size() {
 
 #[test]
 fn a_gpu_level_reports_its_work_as_it_goes() {
-    let Some(gpu) = gpu() else { return };
-    let executor = GpuExecutor {
-        gpu: cubefilter::gpu::Gpu::from_device(
-            gpu.device.clone(),
-            gpu.queue.clone(),
-            gpu.adapter_info.clone(),
-        )
-        .unwrap(),
-        // Tiny submissions: many per level.
-        options: GpuOptions {
-            max_visits_per_submit: 2e4,
-            max_ms_per_submit: 0.01,
-            ..GpuOptions::default()
-        },
+    // Tiny submissions: many per level.
+    let Some(executor) = gpu_executor_with(GpuOptions {
+        max_visits_per_submit: 2e4,
+        max_ms_per_submit: 0.01,
+        ..GpuOptions::default()
+    }) else {
+        return;
     };
     // Tiles are at least 16 rows: 64² gives level 0 four submissions or more.
     let base = smooth_cube_with_sun(64);

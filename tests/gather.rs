@@ -395,3 +395,57 @@ fn a_patch_gathers_its_tiles_as_the_whole_level_does() {
         }
     }
 }
+
+#[test]
+fn bad_tiles_are_refused_before_anything_is_baked() {
+    // A plan from the library may list any tiles: out of range, unsorted, of side 0, or on a
+    // level whose fixup or mean of six would read the texels a patch leaves out. Each is an
+    // error on both executors, naming the level.
+    use cubefilter::exec::Executor;
+    use cubefilter::plan::{Fixup, FixupMode, Tiles};
+    let n = 16;
+    let base = smooth_cube_with_sun(n);
+    let plan = Plan::new(n, &Settings::cmft()).unwrap();
+    let with = |m: usize, tiles: Tiles, fixup: Option<Fixup>| {
+        let mut p = plan.clone();
+        p.levels[m].tiles = Some(tiles);
+        if let Some(f) = fixup {
+            p.levels[m].fixup = f;
+        }
+        p
+    };
+    let tiles = |size: u32, list: Vec<u32>| Tiles { size, list };
+    let pull = Fixup {
+        mode: FixupMode::PullHermite,
+        width_texels: 1,
+    };
+    let last = plan.levels.len() - 1;
+    let cases = [
+        ("side 0", with(0, tiles(0, vec![0]), None)),
+        ("out of range", with(0, tiles(8, vec![0, 24]), None)),
+        ("unsorted", with(0, tiles(8, vec![3, 1]), None)),
+        ("repeated", with(0, tiles(8, vec![1, 1]), None)),
+        ("edge fixup", with(0, tiles(8, vec![1]), Some(pull))),
+        ("mean of six", with(last, tiles(8, vec![0]), None)),
+    ];
+    let reference = cubefilter::reference::Reference::default();
+    let gpu = gpu_executor();
+    for (what, plan) in &cases {
+        let mut executors: Vec<&dyn Executor> = vec![&reference];
+        if let Some(g) = &gpu {
+            executors.push(g);
+        }
+        for e in executors {
+            let err = e.bake(&base, plan, &mut |_| {}).map(|_| ()).unwrap_err();
+            assert!(
+                err.to_string().contains("lists tiles"),
+                "{what} on {}: {err}",
+                e.name()
+            );
+        }
+    }
+    // A valid patch of the same plan bakes.
+    reference
+        .bake(&base, &with(0, tiles(8, vec![1, 5]), None), &mut |_| {})
+        .unwrap();
+}

@@ -472,16 +472,7 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
     let e00 = json["irradiance"][0][0].as_f64().unwrap();
     assert!((e00 - PI * c.radiance[0][0]).abs() < 1e-12 * e00);
     assert!(irradiance(&Reference::default(), &base, 5, 8, 0.01).is_err());
-    if let Some(gpu) = gpu() {
-        let g = cubefilter::gpu::GpuExecutor {
-            gpu: cubefilter::gpu::Gpu::from_device(
-                gpu.device.clone(),
-                gpu.queue.clone(),
-                gpu.adapter_info.clone(),
-            )
-            .unwrap(),
-            options: Default::default(),
-        };
+    if let Some(g) = gpu_executor() {
         let made_g = irradiance(&g, &base, 4, 8, 0.01).unwrap();
         let cc = project(&base, 4);
         let cg = &made_g.coefficients;

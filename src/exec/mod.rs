@@ -114,7 +114,7 @@ pub fn check_probe(base: &CubeLevel, probe: &Probe) -> Result<()> {
 /// Checks that `base` is what `plan` was made for: a whole cube of the plan's face size, every
 /// RGB value finite, non-negative and at most [`io::MAX_VALUE`] (what `io::sanitize` makes of
 /// any input; the shaders assume it, and one NaN or negative texel would spread into every
-/// level).
+/// level), and every patched level's tiles valid.
 pub fn check_base(base: &CubeLevel, plan: &Plan) -> Result<()> {
     check_size(base)?;
     if base.face_size != plan.base_size {
@@ -123,7 +123,44 @@ pub fn check_base(base: &CubeLevel, plan: &Plan) -> Result<()> {
             plan.base_size, base.face_size
         )));
     }
+    for lp in &plan.levels {
+        check_tiles(lp)?;
+    }
     check_values(base)
+}
+
+/// Checks a patched level's tiles (`LevelPlan::tiles`): a side of at least one texel, listed
+/// once each in increasing order, each on the level's faces, and a level whose passes are its
+/// gather alone (an edge fixup, upsampling or cmft's mean of six would read the texels left
+/// out).
+fn check_tiles(lp: &crate::plan::LevelPlan) -> Result<()> {
+    let Some(tiles) = &lp.tiles else {
+        return Ok(());
+    };
+    let bad = |why: String| {
+        Err(Error::InvalidInput(format!(
+            "level {} lists tiles to gather, but {why}",
+            lp.level
+        )))
+    };
+    if tiles.size == 0 {
+        return bad("their side is 0".into());
+    }
+    let count = crate::geometry::cube::FACES as u64 * (tiles.per_side(lp.face_size) as u64).pow(2);
+    if !tiles.list.windows(2).all(|w| w[0] < w[1]) {
+        return bad("they are not listed once each in increasing order".into());
+    }
+    if let Some(&t) = tiles.list.iter().find(|&&t| t as u64 >= count) {
+        return bad(format!("tile {t} is outside its {count} tiles"));
+    }
+    if lp.copy_source
+        || lp.upsample_from.is_some()
+        || lp.fixup.mode.is_edge_pass()
+        || lp.average_faces
+    {
+        return bad("its passes are more than a gather (a copy, upsampling, an edge fixup or the mean of six), which would read the texels left out".into());
+    }
+    Ok(())
 }
 
 /// Checks that `level` is a whole cube (6·N² texels, N ≥ 1) whose RGB values are finite,

@@ -430,3 +430,19 @@ pub const EVERY_SCHEDULE: [Option<cubefilter::gpu::schedule::Schedule>; 5] = {
         Some(Schedule::WideQuad),
     ]
 };
+
+/// An executor on the shared device with `options`, or `None` where the GPU tests are skipped.
+pub fn gpu_executor_with(
+    options: cubefilter::gpu::GpuOptions,
+) -> Option<cubefilter::gpu::GpuExecutor> {
+    let g = gpu()?;
+    Some(cubefilter::gpu::GpuExecutor {
+        gpu: Gpu::from_device(g.device.clone(), g.queue.clone(), g.adapter_info.clone()).unwrap(),
+        options,
+    })
+}
+
+/// [`gpu_executor_with`] the default options.
+pub fn gpu_executor() -> Option<cubefilter::gpu::GpuExecutor> {
+    gpu_executor_with(Default::default())
+}
