@@ -69,6 +69,14 @@ fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
 // direction; `child` is the base and `child_size` its face size.
 const MOMENT_FLOOR: f32 = 1e-30;
 
+// The energy moment of base texel (face f, column x, row y) of face size n, at index i of
+// `child` and the table.
+fn texel_moment(f: u32, x: u32, y: u32, n: u32, i: u32) -> vec4<f32> {
+    let v = child[i];
+    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * table[i];
+    return vec4(e * texel_direction(f, x, y, n), e);
+}
+
 @compute @workgroup_size(8, 8, 1)
 fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = params.child_size;
@@ -77,9 +85,25 @@ fn moments_base(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let i = own_index(p, n, params.child_base);
-    let v = child[i];
-    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * table[i];
-    parent[own_index(p, n, params.parent_base)] = vec4(e * texel_direction(p.x, p.z, p.y, n), e);
+    parent[own_index(p, n, params.parent_base)] = texel_moment(p.x, p.z, p.y, n, i);
+}
+
+// Pyramid level 1's moments straight from the base: each parent the sum of its 2×2 children's
+// energy moments, as `moments_base` then `moments_reduce` make it, without the base-size
+// buffer between them (a bake never reads the base texels' own moments).
+@compute @workgroup_size(8, 8, 1)
+fn moments_base_halved(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let m = params.child_size;
+    let n = m / 2u;
+    let t = parent_texel(gid, n);
+    if (t.x == 6u) {
+        return;
+    }
+    var sum = vec4<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        sum += texel_moment(t.x, 2u * t.z + k % 2u, 2u * t.y + k / 2u, m, child_index(t, k));
+    }
+    parent[own_index(t, n, params.parent_base)] = sum;
 }
 
 // A pyramid level's moments, the sums of its 2×2 children's (reference::reduce::reduce_moments).

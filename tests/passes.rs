@@ -92,6 +92,14 @@ fn reduce_passes_match_their_mirrors() {
             1e-6,
             1e-6,
         );
+        // The same sums in one pass from the level.
+        assert_close(
+            &what("moments_base_halved"),
+            &got.halved_moments,
+            &as_level(n / 2, &parent),
+            1e-6,
+            1e-6,
+        );
         let taps: Vec<[f64; 4]> = moments.iter().map(|&m| reduce::moments_final(m)).collect();
         // The spread v = 1 − |Σ L·Ω·d|/Σ L·Ω is 0 for a single texel: it cancels to ~1e-7.
         let c = compare_level(&got.taps, &as_level(n, &taps), 1e-6, 1e-6);

@@ -28,8 +28,17 @@ pub trait Passes {
     fn copy(&mut self, base: &CubeLevel, lp: &LevelPlan) -> Result<Self::Level, Self::Error>;
     /// One pyramid step: `child` (even face size `child_size`) halved.
     fn reduce(&mut self, child: &Self::Level, child_size: u32) -> Result<Self::Level, Self::Error>;
-    /// Energy moments of the base texels themselves.
+    /// Energy moments of the base texels themselves (read only where a level gathers pyramid
+    /// level 0 by moments).
     fn moments_of_base(
+        &mut self,
+        base: &Self::Level,
+        size: u32,
+    ) -> Result<Self::Moments, Self::Error>;
+    /// Moments of pyramid level 1, the sums of the base texels' own (even face size `size`):
+    /// [`moments_of_base`](Passes::moments_of_base) then
+    /// [`reduce_moments`](Passes::reduce_moments), without keeping the base's.
+    fn level_one_moments(
         &mut self,
         base: &Self::Level,
         size: u32,
@@ -84,8 +93,10 @@ struct Kept<P: Passes> {
     base_size: u32,
     /// Pyramid levels 1, 2, … as far as made (level 0 is the base).
     pyramid: Vec<P::Level>,
-    /// Moments of pyramid levels 0, 1, … as far as made.
+    /// Moments of pyramid levels 1, 2, … as far as made (the base's own only where pyramid
+    /// level 0 is gathered by moments).
     moments: Vec<P::Moments>,
+    base_moments: Option<P::Moments>,
     /// What moments gathers read, by pyramid level.
     moment_taps: HashMap<u32, P::Moments>,
     /// Weighted sources, made once each.
@@ -113,18 +124,26 @@ impl<P: Passes> Kept<P> {
     }
 
     fn moments_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
-        if self.moments.is_empty() {
-            let m = passes.moments_of_base(&self.base, self.base_size)?;
+        if p == 0 && self.base_moments.is_none() {
+            self.base_moments = Some(passes.moments_of_base(&self.base, self.base_size)?);
+        }
+        if p > 0 && self.moments.is_empty() {
+            let m = passes.level_one_moments(&self.base, self.base_size)?;
             self.moments.push(m);
         }
-        while self.moments.len() as u32 <= p {
+        // Level k's moments are `moments[k − 1]`.
+        while (self.moments.len() as u32) < p {
             let k = self.moments.len() as u32;
-            let next =
-                passes.reduce_moments(&self.moments[k as usize - 1], self.base_size >> (k - 1))?;
+            let next = passes.reduce_moments(&self.moments[k as usize - 1], self.base_size >> k)?;
             self.moments.push(next);
         }
         if !self.moment_taps.contains_key(&p) {
-            let taps = passes.finish_moments(&self.moments[p as usize], self.base_size >> p)?;
+            let moments = match p {
+                0 => self.base_moments.as_ref(),
+                p => self.moments.get(p as usize - 1),
+            };
+            let moments = moments.expect("a level's moments are made before their taps");
+            let taps = passes.finish_moments(moments, self.base_size >> p)?;
             self.moment_taps.insert(p, taps);
         }
         Ok(())
@@ -157,6 +176,7 @@ pub fn walk<P: Passes>(
         base_size: base.face_size,
         pyramid: Vec::new(),
         moments: Vec::new(),
+        base_moments: None,
         moment_taps: HashMap::new(),
         weighted: HashMap::new(),
         outputs: HashMap::new(),

@@ -94,6 +94,10 @@ impl Passes for GpuPasses<'_> {
         self.gpu.moments_pass(base, size, true)
     }
 
+    fn level_one_moments(&mut self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
+        self.gpu.level_one_moments(base, size)
+    }
+
     fn reduce_moments(&mut self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
         self.gpu.moments_pass(child, child_size, false)
     }

@@ -35,10 +35,15 @@ impl MemoryPlan {
             .max()
             .unwrap_or(0);
         let pyramid: u64 = (1..=depth).map(|p| level_bytes(plan.base_size >> p)).sum();
-        // Energy moments, of the base and of every pyramid level, and what the gather reads of
-        // them (in a buffer and a texture), where a level uses them.
+        // Energy moments of every pyramid level and what the gather reads of them (in a buffer
+        // and a texture), where a level uses them; the base's own only where a level gathers
+        // pyramid level 0 by moments (level 1's are summed from the base directly).
+        let moments_of_base = plan
+            .levels
+            .iter()
+            .any(|l| l.moments && l.source == Source::Pyramid(0));
         let moments = if plan.levels.iter().any(|l| l.moments) {
-            base + 3 * pyramid
+            3 * pyramid + if moments_of_base { 3 * base } else { 0 }
         } else {
             0
         };

@@ -8,7 +8,7 @@ use crate::plan::{Pass, Plan, Source};
 use crate::{Error, Result};
 
 use super::device::PassLayout;
-use super::reduce::{MOMENTS_BASE, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
+use super::reduce::{MOMENTS_BASE, MOMENTS_BASE_HALVED, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
 use super::schedule::{self, Schedule};
 use super::{fixup, gather, shaders, Gpu, GpuOptions};
 
@@ -66,8 +66,12 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                     }
                 }
                 Pass::Moments(p) => {
-                    add(Build::Reduce(MOMENTS_BASE));
-                    if p > 0 {
+                    add(Build::Reduce(if p == 0 {
+                        MOMENTS_BASE
+                    } else {
+                        MOMENTS_BASE_HALVED
+                    }));
+                    if p > 1 {
                         add(Build::Reduce(MOMENTS_REDUCE));
                     }
                     add(Build::Reduce(MOMENTS_FINAL));

@@ -34,11 +34,12 @@ pub struct ReduceParams {
 }
 
 /// Invocations per workgroup of reduce.wgsl's entry points: 8×8 output texels of every face.
-pub const ENTRY_POINTS: [(&str, [u32; 3]); 4] = [
+pub const ENTRY_POINTS: [(&str, [u32; 3]); 5] = [
     ("reduce", GROUP),
     ("moments_base", GROUP),
     ("moments_reduce", GROUP),
     ("moments_final", GROUP),
+    ("moments_base_halved", GROUP),
 ];
 const GROUP: [u32; 3] = [8, 8, 1];
 
@@ -46,7 +47,7 @@ const GROUP: [u32; 3] = [8, 8, 1];
 /// (a pyramid without moments needs only `reduce`).
 #[derive(Default)]
 pub struct ReducePipelines {
-    built: [std::sync::OnceLock<wgpu::ComputePipeline>; 4],
+    built: [std::sync::OnceLock<wgpu::ComputePipeline>; 5],
 }
 
 /// Index in [`ENTRY_POINTS`] of one pyramid step: a level's 2×2 solid-angle-weighted reduction.
@@ -57,6 +58,8 @@ pub const MOMENTS_BASE: usize = 1;
 pub const MOMENTS_REDUCE: usize = 2;
 /// … of moments turned into what the gather reads: centroid and spread.
 pub const MOMENTS_FINAL: usize = 3;
+/// … of pyramid level 1's moments straight from the base (the first two in one pass).
+pub const MOMENTS_BASE_HALVED: usize = 4;
 
 impl ReducePipelines {
     /// The pipeline of entry point `k` with the shared table-pass `layout`, built on first use.
@@ -118,6 +121,19 @@ impl Gpu {
                 size / 2,
             )
         }
+    }
+
+    /// Pyramid level 1's energy moments straight from the base of face size `size` (even):
+    /// what [`moments_pass`](Self::moments_pass) of the base and then of its moments make, in
+    /// one pass and without the base-size buffer between them.
+    pub(super) fn level_one_moments(&self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
+        self.face_pass(
+            "moments",
+            self.reduce_pipeline(MOMENTS_BASE_HALVED),
+            base,
+            size,
+            size / 2,
+        )
     }
 
     /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
@@ -187,6 +203,8 @@ pub struct ReduceOutputs {
     pub moments: CubeLevel,
     /// Those moments summed 2×2 (moments_reduce), face size N/2.
     pub parent_moments: CubeLevel,
+    /// The same sums straight from the level (moments_base_halved), face size N/2.
+    pub halved_moments: CubeLevel,
     /// Centroid and spread of the level's moments (moments_final), face size N.
     pub taps: CubeLevel,
 }
@@ -212,6 +230,7 @@ impl Gpu {
                 parent: read(&self.reduce_source(&src, n)?, n / 2)?,
                 moments: read(&moments, n)?,
                 parent_moments: read(&parent_moments, n / 2)?,
+                halved_moments: read(&self.level_one_moments(&src, n)?, n / 2)?,
                 taps: read(&taps, n)?,
             })
         })

@@ -182,6 +182,15 @@ impl Passes for CpuPasses {
         Ok(reduce::level_moments(base, self.table(size)))
     }
 
+    fn level_one_moments(
+        &mut self,
+        base: &CubeLevel,
+        size: u32,
+    ) -> Result<Vec<[f64; 4]>, Infallible> {
+        let own = reduce::level_moments(base, self.table(size));
+        Ok(reduce::reduce_moments(&own, size))
+    }
+
     fn reduce_moments(
         &mut self,
         child: &Vec<[f64; 4]>,
