@@ -153,11 +153,7 @@ fn check_tiles(lp: &crate::plan::LevelPlan) -> Result<()> {
     if let Some(&t) = tiles.list.iter().find(|&&t| t as u64 >= count) {
         return bad(format!("tile {t} is outside its {count} tiles"));
     }
-    if lp.copy_source
-        || lp.upsample_from.is_some()
-        || lp.fixup.mode.is_edge_pass()
-        || lp.average_faces
-    {
+    if !lp.is_gather_alone() {
         return bad("its passes are more than a gather (a copy, upsampling, an edge fixup or the mean of six), which would read the texels left out".into());
     }
     Ok(())

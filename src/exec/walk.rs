@@ -96,6 +96,7 @@ struct Kept<P: Passes> {
     /// Moments of pyramid levels 1, 2, … as far as made (the base's own only where pyramid
     /// level 0 is gathered by moments).
     moments: Vec<P::Moments>,
+    /// The base texels' own moments, made only where pyramid level 0 is gathered by moments.
     base_moments: Option<P::Moments>,
     /// What moments gathers read, by pyramid level.
     moment_taps: HashMap<u32, P::Moments>,

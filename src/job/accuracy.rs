@@ -19,7 +19,7 @@ use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source, T
 use crate::report::{level_label, level_source_label, LevelReport, MeasuredError, Patch, Progress};
 use crate::Result;
 
-use super::patch::{apply_patch, patch_tiles, tile_share};
+use super::patch::{apply_patch, patch_tiles};
 
 pub use super::sample::{
     min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
@@ -265,7 +265,7 @@ impl Checked<'_> {
                 target,
                 from: &from,
                 to: &level_source_label(lp),
-                patch_share: lp.tiles.as_ref().map(|t| tile_share(t, lp.face_size)),
+                patch_share: lp.tiles.as_ref().map(|t| t.share(lp.face_size)),
             }));
         }
         let sub = Plan {
@@ -291,12 +291,14 @@ impl Checked<'_> {
                 }
             }
         }
-        mark_exact(&mut self.reports, &refined, &self.history);
-        Ok(refined
+        // Each level as now baked (a patched one keeps the plan it was patched over) is
+        // measured again, or is exact.
+        let (again, exact): (Vec<u32>, Vec<u32>) = refined
             .iter()
-            .filter(|l| l.tiles.is_some() || is_approximate(l))
             .map(|l| l.level)
-            .collect())
+            .partition(|&m| is_approximate(&self.plan.levels[m as usize]));
+        mark_exact(&mut self.reports, &exact, &self.history);
+        Ok(again)
     }
 
     /// A patch of level `lp` baked as `level` (its `tiles` gathered, the rest zero): its tiles
@@ -316,7 +318,7 @@ impl Checked<'_> {
             source: level_source_label(lp),
             tiles: tiles.list.len() as u32,
             tile_size: tiles.size,
-            share: tile_share(tiles, lp.face_size),
+            share: tiles.share(lp.face_size),
         });
         r.add_work(report);
         r.seam_after = Some(seam_stats(&self.cube.levels[m]));
@@ -376,23 +378,16 @@ fn refined_levels(
         .collect()
 }
 
-/// Refined levels that reached the base are exact: their history stays in the report.
-fn mark_exact(
-    reports: &mut [LevelReport],
-    refined: &[LevelPlan],
-    history: &HashMap<u32, Vec<String>>,
-) {
-    for lp in refined
-        .iter()
-        .filter(|l| l.tiles.is_none() && !is_approximate(l))
-    {
-        reports[lp.level as usize].measured_error = Some(MeasuredError {
+/// `levels`, refined to the base, are exact: their history stays in the report.
+fn mark_exact(reports: &mut [LevelReport], levels: &[u32], history: &HashMap<u32, Vec<String>>) {
+    for &m in levels {
+        reports[m as usize].measured_error = Some(MeasuredError {
             estimate: 0.0,
             bound: 0.0,
             samples: 0,
             all_texels: false,
             exact_taps: 0.0,
-            refined_from: history[&lp.level].clone(),
+            refined_from: history[&m].clone(),
         });
     }
 }

@@ -6,7 +6,6 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::{LevelPlan, Source, Tiles};
 
@@ -47,11 +46,11 @@ pub fn patch_tiles(
     target: f64,
 ) -> Option<Tiles> {
     let n = from.face_size;
+    // `finer` is gathered in tiles, so it must be its gather alone; `from` too, since its
+    // passes after the gather would have to be redone over the patched level.
     let patchable = from.tiles.is_none()
-        && from.upsample_from.is_none()
-        && finer.upsample_from.is_none()
-        && !from.fixup.mode.is_edge_pass()
-        && !from.average_faces
+        && from.is_gather_alone()
+        && finer.is_gather_alone()
         && !probed.sample.is_all()
         && n >= 32
         && probed.sample.taps <= PATCH_MAX_PROBE_SHARE * finer.level_taps();
@@ -92,7 +91,7 @@ pub fn patch_tiles(
         chosen.insert(index);
     }
     tiles.list = chosen.into_iter().collect();
-    (tile_share(&tiles, n) <= PATCH_MAX_SHARE).then_some(tiles)
+    (tiles.share(n) <= PATCH_MAX_SHARE).then_some(tiles)
 }
 
 /// The expected fall of a level's error from `from`'s source to `to`'s, as [`finer_source`](super::accuracy::finer_source)
@@ -107,11 +106,6 @@ fn expected_fall(from: &LevelPlan, to: &LevelPlan) -> f64 {
         1.0
     };
     moments * LEVEL_GAIN.powi(p as i32 - q as i32)
-}
-
-/// The share of a level of `n`² faces that `tiles` cover.
-pub fn tile_share(tiles: &Tiles, n: u32) -> f64 {
-    tiles.texels(n) as f64 / (FACES as f64 * (n as f64).powi(2))
 }
 
 /// Copies the texels of `tiles` from `patch` (a level gathered in those tiles) into `level`.

@@ -111,6 +111,22 @@ impl Sample {
         }
     }
 
+    /// Each drawn texel with its share of the estimate's numerator (over its draws, Ω/(S·q)
+    /// times |b − x|, the L1 of level texel b against exact value x): where the sample found
+    /// the level's error.
+    pub fn texel_errors(&self, level: &CubeLevel, exact: &[[f32; 3]]) -> Vec<(u32, f64)> {
+        let mut errors: Vec<(u32, f64)> = self.texels.iter().map(|&t| (t, 0.0)).collect();
+        for &(at, w) in &self.draws {
+            errors[at].1 += w * l1_difference(&level.texels[self.texels[at] as usize], &exact[at]);
+        }
+        errors
+    }
+
+    /// Whether every texel of the level is in the sample (its estimate is the error).
+    pub fn is_all(&self) -> bool {
+        self.all
+    }
+
     /// The measured error of `level` (baked; the level drawn from, or another of its size)
     /// given the exact values of the sample's texels.
     pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
@@ -123,11 +139,6 @@ impl Sample {
         );
         let omega = &self.omega;
         let l1 = |t: &[f32; 4]| (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
-        let diff = |t: &[f32; 4], e: &[f32; 3]| {
-            (0..3)
-                .map(|c| (t[c] as f64 - e[c] as f64).abs())
-                .sum::<f64>()
-        };
         let (estimate, sigma) = if self.all {
             // Every texel: finish the exact level as the bake finished this one.
             let mut e = CubeLevel {
@@ -143,7 +154,7 @@ impl Sample {
             let (mut num, mut den) = (0.0, 0.0);
             for (i, (b, x)) in level.texels.iter().zip(&e.texels).enumerate() {
                 let w = omega[i % nn];
-                num += w * diff(b, &[x[0], x[1], x[2]]);
+                num += w * l1_difference(b, &[x[0], x[1], x[2]]);
                 den += w * l1(x);
             }
             (num / den.max(f64::MIN_POSITIVE), 0.0)
@@ -159,7 +170,7 @@ impl Sample {
                 .iter()
                 .map(|&(at, w)| {
                     let t = &level.texels[self.texels[at] as usize];
-                    w * self.draws.len() as f64 * diff(t, &exact[at])
+                    w * self.draws.len() as f64 * l1_difference(t, &exact[at])
                 })
                 .collect();
             let s = ys.len() as f64;
@@ -179,24 +190,9 @@ impl Sample {
     }
 }
 
-impl Sample {
-    /// Each drawn texel with its share of the estimate's numerator (over its draws, Ω/(S·q)
-    /// times |b − x|, the L1 of level texel b against exact value x): where the sample found
-    /// the level's error.
-    pub fn texel_errors(&self, level: &CubeLevel, exact: &[[f32; 3]]) -> Vec<(u32, f64)> {
-        let mut errors: Vec<(u32, f64)> = self.texels.iter().map(|&t| (t, 0.0)).collect();
-        for &(at, w) in &self.draws {
-            let (b, x) = (&level.texels[self.texels[at] as usize], &exact[at]);
-            let diff: f64 = (0..3).map(|c| (b[c] as f64 - x[c] as f64).abs()).sum();
-            errors[at].1 += w * diff;
-        }
-        errors
-    }
-
-    /// Whether every texel of the level is in the sample (its estimate is the error).
-    pub fn is_all(&self) -> bool {
-        self.all
-    }
+/// |t − e| summed over RGB: a baked texel's L1 difference from its exact value.
+fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
+    (0..3).map(|c| (t[c] as f64 - e[c] as f64).abs()).sum()
 }
 
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face

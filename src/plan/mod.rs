@@ -6,11 +6,13 @@ mod contract;
 mod kernel;
 mod settings;
 mod source;
+mod tiles;
 
 pub use contract::{ContractLevel, RoughnessContract};
 pub use kernel::*;
 pub use settings::*;
 pub use source::*;
+pub use tiles::{TileRect, Tiles};
 
 use serde::Serialize;
 
@@ -113,76 +115,6 @@ pub struct LevelPlan {
     pub tiles: Option<Tiles>,
 }
 
-/// Square tiles of a level's faces: `size` texels a side (the last of a row or column cut at
-/// the face's edge), listed by index face·T² + ty·T + tx, T = ⌈N / size⌉, in increasing order.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-pub struct Tiles {
-    /// Texels a side.
-    pub size: u32,
-    /// The tiles, sorted.
-    pub list: Vec<u32>,
-}
-
-/// Where one tile lies on its face.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct TileRect {
-    /// Its face.
-    pub face: u32,
-    /// Its first column and row.
-    pub x: u32,
-    /// Its first row.
-    pub y: u32,
-    /// Its columns (at most `size`).
-    pub width: u32,
-    /// Its rows.
-    pub height: u32,
-}
-
-impl Tiles {
-    /// Tiles a side of a face of `n` texels.
-    pub fn per_side(&self, n: u32) -> u32 {
-        n.div_ceil(self.size)
-    }
-
-    /// The tile holding texel (x, y) of `face` on faces of `n` texels.
-    pub fn index_of(&self, n: u32, face: u32, x: u32, y: u32) -> u32 {
-        let t = self.per_side(n);
-        (face * t + y / self.size) * t + x / self.size
-    }
-
-    /// Whether texel (x, y) of `face` is in a listed tile.
-    pub fn contains(&self, n: u32, face: u32, x: u32, y: u32) -> bool {
-        self.list
-            .binary_search(&self.index_of(n, face, x, y))
-            .is_ok()
-    }
-
-    /// Where listed tile `index` lies on faces of `n` texels.
-    pub fn rect(&self, n: u32, index: u32) -> TileRect {
-        let t = self.per_side(n);
-        let (face, rem) = (index / (t * t), index % (t * t));
-        let (x, y) = ((rem % t) * self.size, (rem / t) * self.size);
-        TileRect {
-            face,
-            x,
-            y,
-            width: self.size.min(n - x),
-            height: self.size.min(n - y),
-        }
-    }
-
-    /// Texels in the listed tiles, on faces of `n` texels.
-    pub fn texels(&self, n: u32) -> u64 {
-        self.list
-            .iter()
-            .map(|&i| {
-                let r = self.rect(n, i);
-                r.width as u64 * r.height as u64
-            })
-            .sum()
-    }
-}
-
 /// One step of a level's work (`LevelPlan::passes`), in order. Both executors walk these
 /// (`exec::walk`); steps that make a shared intermediate (a pyramid level, moments, a weighted
 /// source) run once per bake however many levels ask for them.
@@ -226,6 +158,17 @@ impl LevelPlan {
             upsample_from: None,
             ..self.clone()
         }
+    }
+
+    /// Whether the level is its gather alone (and what that reads): no copy, upsampling, edge
+    /// fixup or mean of six, each of which would read texels a patch (`tiles`) leaves out.
+    pub fn is_gather_alone(&self) -> bool {
+        self.passes().iter().all(|p| {
+            matches!(
+                p,
+                Pass::Reduce(_) | Pass::Moments(_) | Pass::Weight | Pass::Gather
+            )
+        })
     }
 
     /// The passes that make this level, in order.
@@ -608,36 +551,6 @@ fn level_plan(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The tiles of an odd face (the last of each row and column cut at its edge) cover every
-    /// texel once, and a texel is in a listed tile exactly where that tile's rect holds it.
-    #[test]
-    fn tiles_partition_odd_faces() {
-        for (n, size) in [(37u32, 8u32), (64, 32), (5, 8)] {
-            let per_side = n.div_ceil(size);
-            let all = Tiles {
-                size,
-                list: (0..6 * per_side * per_side).collect(),
-            };
-            assert_eq!(all.texels(n), 6 * (n as u64).pow(2), "{n}² by {size}");
-            let some = Tiles {
-                size,
-                list: all.list.iter().copied().filter(|t| t % 3 == 1).collect(),
-            };
-            for face in 0..6 {
-                for y in 0..n {
-                    for x in 0..n {
-                        let index = some.index_of(n, face, x, y);
-                        let r = all.rect(n, index);
-                        assert_eq!(r.face, face);
-                        assert!((r.x..r.x + r.width).contains(&x));
-                        assert!((r.y..r.y + r.height).contains(&y));
-                        assert_eq!(some.contains(n, face, x, y), index % 3 == 1);
-                    }
-                }
-            }
-        }
-    }
 
     #[test]
     fn cmft_schedule_matches_golden_parameters() {
