@@ -145,10 +145,11 @@ fn max_error_holds_on_sun_maps_and_the_worst_bundled_map() {
 
 #[test]
 fn a_patch_keeps_the_promise_at_a_fraction_of_a_whole_refinement() {
-    // At 256² the low sun makes level 0 (from P2 moments) miss 0.005 by a little, in the few
-    // tiles around the sun: they are baked again from P1 moments, the rest kept, and the level
-    // measured again on a fresh sample holds the target, truly too, for a share of the taps
-    // baking it again whole would take.
+    // At 256² level 0 is gathered from P2 moments at 128² and upsampled; the low sun makes it
+    // miss 0.005 by a little, in the few tiles around the sun, where both the source and the
+    // upsampling err: they are baked again from P1 moments at 256², the rest kept, and the
+    // level measured again on a fresh sample holds the target, truly too, for a share of the
+    // taps baking it again whole would take.
     let Some(gpu) = gpu_executor() else { return };
     let mut settings = Settings::cmft();
     settings.max_error = Some(0.005);
@@ -185,7 +186,7 @@ fn a_patch_keeps_the_promise_at_a_fraction_of_a_whole_refinement() {
     let patch = report.patch.as_ref().expect("level 0 was not patched");
     assert!(patch.share < 0.2, "{patch:?}");
     let e = report.measured_error.as_ref().unwrap();
-    assert_eq!(e.refined_from, ["P2 moments"]);
+    assert_eq!(e.refined_from, ["P2 moments at 128²"]);
     let whole = measured
         .plan
         .level_with_moments(0, Source::Pyramid(1), true);

@@ -239,21 +239,21 @@ impl Checked<'_> {
         let refined: Vec<LevelPlan> = refined_levels(&self.plan, failing, round, target)
             .into_iter()
             .zip(failing)
-            .map(|(lp, &(m, bound))| {
+            .map(|(whole, &(m, bound))| {
                 let at = m as usize;
-                let tiles = (round < MAX_ROUNDS && self.reports[at].patch.is_none())
-                    .then(|| {
-                        patch_tiles(
-                            &self.plan.levels[at],
-                            &lp,
-                            &self.probed[&m],
-                            &self.cube.levels[at],
-                            bound,
-                            target,
-                        )
-                    })
-                    .flatten();
-                LevelPlan { tiles, ..lp }
+                if round == MAX_ROUNDS || self.reports[at].patch.is_some() {
+                    return whole;
+                }
+                let from = &self.plan.levels[at];
+                let patch = self.patch_source(from, &whole, bound, target);
+                let probed = &self.probed[&m];
+                match patch_tiles(from, &patch, probed, &self.cube.levels[at], bound, target) {
+                    Some(tiles) => LevelPlan {
+                        tiles: Some(tiles),
+                        ..patch
+                    },
+                    None => whole,
+                }
             })
             .collect();
         for (lp, &(m, bound)) in refined.iter().zip(failing) {
@@ -299,6 +299,27 @@ impl Checked<'_> {
             .partition(|&m| is_approximate(&self.plan.levels[m as usize]));
         mark_exact(&mut self.reports, &exact, &self.history);
         Ok(again)
+    }
+
+    /// What a patch of level `from` (whose bound `bound` missed `target`) gathers its tiles
+    /// from: what `whole`, its refinement as a whole level, does, but for an upsampled level,
+    /// which is baked again whole at its own size from the same source first
+    /// ([`refined_levels`]): its patch is gathered at its own size from the finer source the
+    /// bound asks for, as an own-size level's would be (where the check finds the error in a
+    /// few tiles, a sun's, that is where both the source and the upsampling err).
+    fn patch_source(
+        &self,
+        from: &LevelPlan,
+        whole: &LevelPlan,
+        bound: f64,
+        target: f64,
+    ) -> LevelPlan {
+        if from.upsample_from.is_none() {
+            return whole.clone();
+        }
+        let apply = self.plan.settings.moments_apply();
+        let (source, moments) = finer_source(from.source, from.moments, apply, bound, target);
+        self.plan.level_with_moments(from.level, source, moments)
     }
 
     /// A patch of level `lp` baked as `level` (its `tiles` gathered, the rest zero): its tiles
@@ -619,7 +640,7 @@ mod tests {
         let far = refined_levels(&plan, &[(2, 0.03)], 0, 0.01);
         assert_ne!(far[0].source, lp.source);
         assert_eq!(far[0].upsample_from, None);
-        // The history names the upsampled source (no patch: an upsampled level is never one).
+        // The history names the upsampled source (and no patch: none was made).
         let size = lp.upsample_from.unwrap();
         let label = format!("{} at {size}²", source_label(lp.source, true));
         let report = LevelReport::new(lp, Default::default(), 0.0);

@@ -47,9 +47,10 @@ pub fn patch_tiles(
 ) -> Option<Tiles> {
     let n = from.face_size;
     // `finer` is gathered in tiles, so it must be its gather alone; `from` too, since its
-    // passes after the gather would have to be redone over the patched level.
+    // passes after the gather would have to be redone over the patched level, but for an
+    // upsampling, which the patch's own-size tiles replace.
     let patchable = from.tiles.is_none()
-        && from.is_gather_alone()
+        && from.gathered().is_gather_alone()
         && finer.is_gather_alone()
         && !probed.sample.is_all()
         && n >= 32

@@ -269,9 +269,9 @@ impl Plan {
     /// on box averages, by the box model over [`FIRST_CHOICE_OPTIMISM`]. A pyramid level's
     /// cone is then cut where it leaves out [`truncation_share`] of the target's worth of the
     /// lobe's integral ([`truncated_cone`]), and a level whose lobe spans many output texels
-    /// is gathered at a smaller face size and upsampled where that costs at most
-    /// [`UPSAMPLE_SHARE`] of the target ([`upsampled`]); a refined level has the schedule's
-    /// cone and its own size again.
+    /// is gathered at a smaller face size and upsampled where the point-light model over
+    /// [`upsample_optimism`] puts that at most [`UPSAMPLE_SHARE`] of the target
+    /// ([`upsampled`]); a refined level has the schedule's cone and its own size again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -286,10 +286,11 @@ impl Plan {
             // A pyramid level's cone may be cut short by a share of the target too.
             let target = settings.max_error.unwrap_or(0.0);
             let share = truncation_share(settings.kernel) * target;
+            let upsampling = UPSAMPLE_SHARE * upsample_optimism(settings.kernel) * target;
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .map(|lp| truncated_cone(lp, share))
-                .map(|lp| upsampled(lp, UPSAMPLE_SHARE * target))
+                .map(|lp| upsampled(lp, upsampling))
                 .collect();
         }
         Ok(plan)

@@ -137,6 +137,31 @@ pub fn truncated_cone(mut lp: LevelPlan, share: f64) -> LevelPlan {
 /// smaller face size and upsampling it ([`upsampled`]).
 pub const UPSAMPLE_SHARE: f64 = 0.25;
 
+/// How much lower than a point light's the first choice expects a scene's upsampling error
+/// for cosine-power lobes ([`upsampled`] from
+/// [`Plan::first_choice`](crate::plan::Plan::first_choice)): the model is the sharpest case,
+/// a lobe's output that is one point light, and a scene's light is mostly smoother. Measured
+/// at 256², cmft preset, `--max-error 0.005`, level 0 gathered at 128² (the model 2.07e-2) and
+/// upsampled, against its own-size gather from the same source (P2 moments): city 6.10e-4
+/// against 5.79e-4, lobby 3.41e-3 against 3.17e-3, city with a 1° sun 3.40e-3 against
+/// 1.15e-3, forest with a low sun 7.15e-3 (bound) against 5.48e-3: 30–700× under the model on
+/// the bundled maps and about 3× next to a sun. A level that misses is patched from the next
+/// finer source at its own size where the check finds its error in few tiles, else baked
+/// again whole at its own size.
+pub const UPSAMPLE_FIRST_CHOICE_OPTIMISM: f64 = 20.0;
+
+/// The first choice's optimism for upsampling `kernel`'s lobes: [`UPSAMPLE_FIRST_CHOICE_OPTIMISM`]
+/// for cosine power; none for GGX, as for its pyramid levels ([`GGX_FIRST_CHOICE_OPTIMISM`]):
+/// at 20 the ggx preset's levels 2–3 at 256² were gathered at 32² and 16², and the check's 16
+/// texels on level 3 (32²) estimated 0.60–1.92 of the true error on four of seven scenes,
+/// against 0.82–1.11 for the level at its own size.
+pub fn upsample_optimism(kernel: Kernel) -> f64 {
+    match kernel {
+        Kernel::Ggx => 1.0,
+        _ => UPSAMPLE_FIRST_CHOICE_OPTIMISM,
+    }
+}
+
 /// Relative L1 error of upsampling a point light's lobe from spacing h (σ the lobe's peak
 /// width: cosⁿ ≈ 1 − θ²/(2σ²) with σ = 1/√n; GGX's 1/(1 + θ²/(4α²))² with σ = α), measured
 /// on a fine grid at the worst of on-grid and half-texel offsets for h/σ from 1/4 to 1: inside
@@ -193,9 +218,10 @@ pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
 /// most `budget` by the model ([`upsample_constants`], h/σ ≤ 1): pyramid levels of cosine
 /// power or GGX, without an edge fixup, stretched directions or face averaging, where a size
 /// 2× smaller per axis or more qualifies (others are returned as they are). Its predicted
-/// error grows by the upsampling's. With E = 0.01 the ggx preset's levels 1–6 qualify at
-/// 2048², none at 512² or less; with E = 0.005 the cmft schedule's levels 0–1 at 1024² and
-/// 0–3 at 2048², none at 512² or less.
+/// error grows by the upsampling's. With the first choice's budget (E/4 times
+/// [`upsample_optimism`]) and E = 0.01 the ggx preset's levels 1–6 qualify at 2048², none at
+/// 512² or less; with E = 0.005 the cmft schedule's level 0 at 256², levels 0–2 at 512² and
+/// 0–4 at 1024², none at 128².
 pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
     let (Some(c), Some(sigma)) = (upsample_constants(lp.kernel), peak_sigma(&lp)) else {
         return lp;
@@ -229,18 +255,25 @@ mod tests {
     use crate::plan::{Pass, Plan, Settings};
 
     /// A `--max-error` first choice gathers levels whose lobes span many output texels at a
-    /// smaller size, the smallest (at most 4× per axis) within its share of the target and
-    /// h/σ ≤ 1 (the ggx preset's levels 1–6 at 2048² with E = 0.01, the cmft schedule's
-    /// levels 0 and 1 at 1024² with E = 0.005), and nothing at 256² or without `--max-error`;
-    /// a refined level is gathered at its own size.
+    /// smaller size, the smallest (at most 4× per axis) within its share of the target by the
+    /// point-light model over the first choice's optimism and h/σ ≤ 1 (the ggx preset's levels
+    /// 1–6 at 2048² with E = 0.01, none at 256²; the cmft schedule's level 0 at 256² and 0–4 at
+    /// 1024² with E = 0.005), nothing at 128² or without `--max-error`; a refined level is
+    /// gathered at its own size.
     #[test]
     fn first_choice_upsamples_only_levels_many_texels_wide() {
         let mut ggx = Settings::ggx();
         ggx.max_error = Some(0.01);
         let mut cmft = Settings::cmft();
         cmft.max_error = Some(0.005);
-        for (settings, n, upsampled_levels) in [(&ggx, 2048, 1..=6), (&cmft, 1024, 0..=1)] {
-            let target = settings.max_error.unwrap();
+        let cases = [
+            (&ggx, 2048, 1..=6),
+            (&cmft, 1024, 0..=4),
+            (&cmft, 256, 0..=0),
+        ];
+        for (settings, n, upsampled_levels) in cases {
+            let optimism = upsample_optimism(settings.kernel);
+            let budget = UPSAMPLE_SHARE * optimism * settings.max_error.unwrap();
             let plan = Plan::first_choice(n, settings).unwrap();
             for lp in &plan.levels {
                 let m = lp.level;
@@ -250,7 +283,7 @@ mod tests {
                     "{m}"
                 );
                 let e = predicted_upsample_error(lp);
-                assert!(e <= UPSAMPLE_SHARE * target + 1e-15, "level {m}: {e}");
+                assert!(e <= budget + 1e-15, "level {m}: {e}");
                 assert_eq!(e > 0.0, lp.upsample_from.is_some());
                 assert_eq!(
                     lp.passes().contains(&Pass::Upsample),
@@ -271,14 +304,14 @@ mod tests {
                 let h_over_sigma = 2.0 / (size / 2) as f64 / peak_sigma(lp).unwrap();
                 assert!(
                     lp.face_size / size == 4
-                        || predicted_upsample_error(&smaller) > UPSAMPLE_SHARE * target
+                        || predicted_upsample_error(&smaller) > budget
                         || h_over_sigma > MAX_UPSAMPLE_H_OVER_SIGMA,
                     "level {m} at {size}²"
                 );
             }
             let refined = plan.level_with_moments(1, plan.levels[1].source, true);
             assert_eq!(refined.upsample_from, None);
-            let small = Plan::first_choice(256, settings).unwrap();
+            let small = Plan::first_choice(128, settings).unwrap();
             assert!(small.levels.iter().all(|l| l.upsample_from.is_none()));
             let mut plain = settings.clone();
             plain.max_error = None;
