@@ -241,11 +241,16 @@ impl Checked<'_> {
             .zip(failing)
             .map(|(whole, &(m, bound))| {
                 let at = m as usize;
-                if round == MAX_ROUNDS || self.reports[at].patch.is_some() {
+                if round == MAX_ROUNDS {
                     return whole;
                 }
                 let from = &self.plan.levels[at];
                 let patch = self.patch_source(from, &whole, bound, target);
+                // A patched level that still misses is baked again whole, from no coarser a
+                // source than its patch (an upsampled one not from its own source again).
+                if self.reports[at].patch.is_some() {
+                    return patch;
+                }
                 let probed = &self.probed[&m];
                 match patch_tiles(from, &patch, probed, &self.cube.levels[at], bound, target) {
                     Some(tiles) => LevelPlan {
