@@ -130,8 +130,9 @@ pub(super) fn item_params(
 
 /// The pieces of a patched level's listed tiles (`LevelPlan::tiles`) in the whole level's
 /// `tiles`: each listed tile cut by the tiles' rows, faces and output windows, so that it keeps
-/// their submission budget and bindings. Pieces start on even rows and columns, so their 2×2
-/// blocks are the whole level's, walked the same.
+/// their submission budget and bindings. Pieces start where their tiles do, on even rows and
+/// columns wherever the tile side is even (on every power-of-two face), so their 2×2 blocks
+/// are the whole level's, walked the same.
 fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
     let mut pieces = Vec::new();
     for &index in &patch.list {

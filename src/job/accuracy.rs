@@ -244,18 +244,19 @@ impl Checked<'_> {
                 if round == MAX_ROUNDS {
                     return whole;
                 }
-                let from = &self.plan.levels[at];
-                let patch = self.patch_source(from, &whole, bound, target);
-                // A patched level that still misses is baked again whole, from no coarser a
-                // source than its patch (an upsampled one not from its own source again).
+                // A patch, and a patched level that still misses (baked again whole), take
+                // the finer source: for most levels that is `whole`, but an upsampled level
+                // is first baked again whole from its own source at its own size.
+                let finer = finer_level(&self.plan, m, bound, target);
                 if self.reports[at].patch.is_some() {
-                    return patch;
+                    return finer;
                 }
+                let from = &self.plan.levels[at];
                 let probed = &self.probed[&m];
-                match patch_tiles(from, &patch, probed, &self.cube.levels[at], bound, target) {
+                match patch_tiles(from, &finer, probed, &self.cube.levels[at], bound, target) {
                     Some(tiles) => LevelPlan {
                         tiles: Some(tiles),
-                        ..patch
+                        ..finer
                     },
                     None => whole,
                 }
@@ -304,27 +305,6 @@ impl Checked<'_> {
             .partition(|&m| is_approximate(&self.plan.levels[m as usize]));
         mark_exact(&mut self.reports, &exact, &self.history);
         Ok(again)
-    }
-
-    /// What a patch of level `from` (whose bound `bound` missed `target`) gathers its tiles
-    /// from: what `whole`, its refinement as a whole level, does, but for an upsampled level,
-    /// which is baked again whole at its own size from the same source first
-    /// ([`refined_levels`]): its patch is gathered at its own size from the finer source the
-    /// bound asks for, as an own-size level's would be (where the check finds the error in a
-    /// few tiles, a sun's, that is where both the source and the upsampling err).
-    fn patch_source(
-        &self,
-        from: &LevelPlan,
-        whole: &LevelPlan,
-        bound: f64,
-        target: f64,
-    ) -> LevelPlan {
-        if from.upsample_from.is_none() {
-            return whole.clone();
-        }
-        let apply = self.plan.settings.moments_apply();
-        let (source, moments) = finer_source(from.source, from.moments, apply, bound, target);
-        self.plan.level_with_moments(from.level, source, moments)
     }
 
     /// A patch of level `lp` baked as `level` (its `tiles` gathered, the rest zero): its tiles
@@ -391,17 +371,24 @@ fn refined_levels(
             // An upsampled level that would meet the target without its upsampling's share
             // is gathered at its own size from the same source first.
             let upsampling = predicted_upsample_error(lp);
-            let (source, moments) = if round == MAX_ROUNDS {
-                (Source::Base, false)
+            if round == MAX_ROUNDS {
+                plan.level_with_moments(m, Source::Base, false)
             } else if upsampling > 0.0 && bound - upsampling <= target {
-                (lp.source, lp.moments)
+                plan.level_with_moments(m, lp.source, lp.moments)
             } else {
-                let apply = plan.settings.moments_apply();
-                finer_source(lp.source, lp.moments, apply, bound, target)
-            };
-            plan.level_with_moments(m, source, moments)
+                finer_level(plan, m, bound, target)
+            }
         })
         .collect()
+}
+
+/// Level `m` of `plan` at its own size from the source its bound `bound` asks for to meet
+/// `target` ([`finer_source`]).
+fn finer_level(plan: &Plan, m: u32, bound: f64, target: f64) -> LevelPlan {
+    let lp = &plan.levels[m as usize];
+    let apply = plan.settings.moments_apply();
+    let (source, moments) = finer_source(lp.source, lp.moments, apply, bound, target);
+    plan.level_with_moments(m, source, moments)
 }
 
 /// `levels`, refined to the base, are exact: their history stays in the report.
