@@ -106,10 +106,13 @@ fn seamless_tap(level: &CubeLevel, face: usize, i: i64, j: i64) -> [f64; 3] {
 
 /// The cube edge on `side` of `face`, and whether that side is the edge's first.
 fn edge_of(face: usize, side: FaceSide) -> (CubeEdge, bool) {
+    // Derived once: the lat-long writer and the upsampling ask for each texel near an edge.
+    static EDGES: std::sync::OnceLock<Vec<CubeEdge>> = std::sync::OnceLock::new();
     let me = edges::FaceEdge { face, side };
-    edges::cube_edges()
-        .into_iter()
-        .find_map(|e| {
+    EDGES
+        .get_or_init(edges::cube_edges)
+        .iter()
+        .find_map(|&e| {
             if e.sides[0] == me {
                 Some((e, true))
             } else if e.sides[1] == me {

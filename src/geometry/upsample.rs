@@ -5,7 +5,7 @@
 //! (`sample::Sampler::Seamless`: across face edges, and at a face corner the mean of its three
 //! texels).
 
-use super::cube::{direction_to_face, texel_direction, FACES};
+use super::cube::{texel_center, texel_direction, FACES};
 use super::cubemap::CubeLevel;
 use super::sample::{sample, Sampler};
 
@@ -20,57 +20,97 @@ fn catmull_rom(t: f64) -> [f64; 4] {
     ]
 }
 
-/// `level` sampled in direction of output texel (face, x, y) of a `face_size` cube: Catmull-Rom
-/// where its 4×4 texels lie on the face, else seamless bilinear.
-fn upsampled_texel(level: &CubeLevel, face: usize, x: u32, y: u32, face_size: u32) -> [f64; 3] {
-    let d = texel_direction(face, x, y, face_size);
-    let n = level.face_size as i64;
-    let (f, a, b) = direction_to_face(d);
-    // Continuous texel coordinates: texel i's centre at i.
-    let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
-    let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
-    let (i0, j0) = (u.floor() as i64, v.floor() as i64);
-    if i0 < 1 || j0 < 1 || i0 + 2 >= n || j0 + 2 >= n {
-        return sample(level, d, Sampler::Seamless);
-    }
-    let (wu, wv) = (catmull_rom(u - i0 as f64), catmull_rom(v - j0 as f64));
-    let mut out = [0.0f64; 3];
-    let mut least = [f64::MAX; 3];
-    for (q, wq) in wv.iter().enumerate() {
-        for (p, wp) in wu.iter().enumerate() {
-            let t = level.get(f, (i0 - 1 + p as i64) as u32, (j0 - 1 + q as i64) as u32);
-            for c in 0..3 {
-                out[c] += wp * wq * t[c] as f64;
-                least[c] = least[c].min(t[c] as f64);
+/// One axis of the Catmull-Rom sample at `n_out` output texels from `n_src`: for each output
+/// texel, the first of its four source texels and their weights, or `None` where the four would
+/// leave the face. An output texel's centre lies on the face it belongs to, at face coordinate
+/// `texel_center`, so both axes of every face share these.
+fn axis_taps(n_out: u32, n_src: u32) -> Vec<Option<(usize, [f64; 4])>> {
+    let n = n_src as i64;
+    (0..n_out)
+        .map(|x| {
+            // Continuous source texel coordinate: texel i's centre at i.
+            let u = (texel_center(x, n_out) + 1.0) * 0.5 * n_src as f64 - 0.5;
+            let i0 = u.floor() as i64;
+            (i0 >= 1 && i0 + 2 < n).then(|| ((i0 - 1) as usize, catmull_rom(u - i0 as f64)))
+        })
+        .collect()
+}
+
+/// Face `face` of `level` upsampled into `out` (`n`² texels): Catmull-Rom, separably (each
+/// source row's four-tap sums and least taps once per output column, then four rows per
+/// output), where the 4×4 texels lie on the face; elsewhere the seamless bilinear sample.
+fn upsample_face(
+    level: &CubeLevel,
+    face: usize,
+    taps: &[Option<(usize, [f64; 4])>],
+    out: &mut [[f32; 4]],
+) {
+    let n = taps.len();
+    let m = level.face_size as usize;
+    let row = |j: usize| &level.texels[(face * m + j) * m..(face * m + j + 1) * m];
+    // Per source row j and output column x: Σ_p w_p·t and the least of the four taps.
+    let mut sums = vec![[0.0f64; 3]; m * n];
+    let mut least = vec![[f64::MAX; 3]; m * n];
+    for j in 0..m {
+        let src = row(j);
+        for (x, tap) in taps.iter().enumerate() {
+            let Some((i, w)) = tap else { continue };
+            let (s, l) = (&mut sums[j * n + x], &mut least[j * n + x]);
+            for (p, wp) in w.iter().enumerate() {
+                let t = src[i + p];
+                for c in 0..3 {
+                    s[c] += wp * t[c] as f64;
+                    l[c] = l[c].min(t[c] as f64);
+                }
             }
         }
     }
-    // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower than its taps,
-    // a level of non-negative light stays non-negative (and the error can only shrink, as
-    // the true value is no lower either for a lobe of non-negative weights).
-    [0, 1, 2].map(|c| out[c].max(least[c].min(0.0)))
+    for (y, out_row) in out.chunks_mut(n).enumerate() {
+        for (x, t) in out_row.iter_mut().enumerate() {
+            let v = match (taps[x], taps[y]) {
+                (Some(_), Some((j, w))) => {
+                    let mut v = [0.0f64; 3];
+                    let mut low = [f64::MAX; 3];
+                    for (q, wq) in w.iter().enumerate() {
+                        let k = (j + q) * n + x;
+                        for c in 0..3 {
+                            v[c] += wq * sums[k][c];
+                            low[c] = low[c].min(least[k][c]);
+                        }
+                    }
+                    // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower
+                    // than its taps, a level of non-negative light stays non-negative (and the
+                    // error can only shrink, as the true value is no lower either for a lobe
+                    // of non-negative weights).
+                    [0, 1, 2].map(|c| v[c].max(low[c].min(0.0)))
+                }
+                _ => sample(
+                    level,
+                    texel_direction(face, x as u32, y as u32, n as u32),
+                    Sampler::Seamless,
+                ),
+            };
+            *t = [v[0] as f32, v[1] as f32, v[2] as f32, 1.0];
+        }
+    }
 }
 
-/// `level` upsampled to face size `face_size` (at least the level's own), rows shared among
+/// `level` upsampled to face size `face_size` (at least the level's own), faces shared among
 /// the cores: each texel `level` sampled at its centre's direction, by Catmull-Rom where the
 /// 4×4 texels around it lie on one face, else by the seamless bilinear sample.
 pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
     assert!(face_size >= level.face_size, "upsampling to a smaller face");
     let n = face_size as usize;
+    let taps = axis_taps(face_size, level.face_size);
     let mut texels = vec![[0.0f32; 4]; FACES * n * n];
     let threads = std::thread::available_parallelism().map_or(1, |p| p.get());
-    // Rows of all faces, in order, dealt out in contiguous runs.
-    let rows_per_thread = (FACES * n).div_ceil(threads);
+    let faces_per_thread = FACES.div_ceil(threads);
     std::thread::scope(|scope| {
-        for (k, chunk) in texels.chunks_mut(rows_per_thread * n).enumerate() {
+        for (k, chunk) in texels.chunks_mut(faces_per_thread * n * n).enumerate() {
+            let taps = &taps;
             scope.spawn(move || {
-                for (j, row) in chunk.chunks_mut(n).enumerate() {
-                    let r = k * rows_per_thread + j;
-                    let (face, y) = (r / n, (r % n) as u32);
-                    for (x, t) in row.iter_mut().enumerate() {
-                        let v = upsampled_texel(level, face, x as u32, y, face_size);
-                        *t = [v[0] as f32, v[1] as f32, v[2] as f32, 1.0];
-                    }
+                for (f, face) in chunk.chunks_mut(n * n).enumerate() {
+                    upsample_face(level, k * faces_per_thread + f, taps, face);
                 }
             });
         }
@@ -121,6 +161,66 @@ mod tests {
             "inner {inner:.2e}, edge band {band:.2e}"
         );
         assert_eq!(upsample(&coarse, 32), coarse);
+    }
+
+    /// The separable sum is the 4×4 Catmull-Rom sample at each texel's direction, found as the
+    /// seamless sampler finds its face and coordinates, at ratios that are not powers of two.
+    #[test]
+    fn the_separable_sum_is_the_sample_at_each_direction() {
+        use crate::geometry::cube::direction_to_face;
+        for (small, large) in [(12u32, 40u32), (25, 100), (7, 8)] {
+            let level = CubeLevel::from_fn(small, |face, x, y| {
+                let v = ((face * 31 + x as usize * 7 + y as usize * 13) % 17) as f32 - 3.0;
+                [v, 0.5 * v + 1.0, 2.0, 1.0]
+            });
+            let up = upsample(&level, large);
+            let n = small as i64;
+            for face in 0..FACES {
+                for y in 0..large {
+                    for x in 0..large {
+                        let (f, a, b) = direction_to_face(texel_direction(face, x, y, large));
+                        let u = (a + 1.0) * 0.5 * n as f64 - 0.5;
+                        let v = (b + 1.0) * 0.5 * n as f64 - 0.5;
+                        let (i0, j0) = (u.floor() as i64, v.floor() as i64);
+                        let want = if i0 < 1 || j0 < 1 || i0 + 2 >= n || j0 + 2 >= n {
+                            sample(
+                                &level,
+                                texel_direction(face, x, y, large),
+                                Sampler::Seamless,
+                            )
+                        } else {
+                            assert_eq!(f, face);
+                            let (wu, wv) = (catmull_rom(u - i0 as f64), catmull_rom(v - j0 as f64));
+                            let mut out = [0.0f64; 3];
+                            let mut least = [f64::MAX; 3];
+                            for (q, wq) in wv.iter().enumerate() {
+                                for (p, wp) in wu.iter().enumerate() {
+                                    let t = level.get(
+                                        f,
+                                        (i0 - 1 + p as i64) as u32,
+                                        (j0 - 1 + q as i64) as u32,
+                                    );
+                                    for c in 0..3 {
+                                        out[c] += wp * wq * t[c] as f64;
+                                        least[c] = least[c].min(t[c] as f64);
+                                    }
+                                }
+                            }
+                            [0, 1, 2].map(|c| out[c].max(least[c].min(0.0)))
+                        };
+                        let got = up.get(face, x, y);
+                        for c in 0..3 {
+                            assert!(
+                                (got[c] as f64 - want[c]).abs() <= 1e-5 * (1.0 + want[c].abs()),
+                                "{small}→{large} face {face} ({x}, {y}) channel {c}: {} against {}",
+                                got[c],
+                                want[c]
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// A single bright texel on a black face (the sharpest light a level can hold) comes back
