@@ -271,7 +271,7 @@ impl Plan {
     /// lobe's integral ([`truncated_cone`]), and a level whose lobe spans many output texels
     /// is gathered at a smaller face size and upsampled where the point-light model over
     /// [`upsample_optimism`] puts that at most [`UPSAMPLE_SHARE`] of the target
-    /// ([`upsampled`]); a refined level has the schedule's cone and its own size again.
+    /// ([`upsampled`]; one halving to at least [`HALVING_MIN_SIZE`] by [`halving_optimism`]); a refined level has the schedule's cone and its own size again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -287,10 +287,11 @@ impl Plan {
             let target = settings.max_error.unwrap_or(0.0);
             let share = truncation_share(settings.kernel) * target;
             let upsampling = UPSAMPLE_SHARE * upsample_optimism(settings.kernel) * target;
+            let halving = UPSAMPLE_SHARE * halving_optimism(settings.kernel) * target;
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
                 .map(|lp| truncated_cone(lp, share))
-                .map(|lp| upsampled(lp, upsampling))
+                .map(|lp| upsampled(lp, upsampling, halving))
                 .collect();
         }
         Ok(plan)

@@ -162,6 +162,30 @@ pub fn upsample_optimism(kernel: Kernel) -> f64 {
     }
 }
 
+/// The first choice's optimism for gathering a level at half its size, to a size of at least
+/// [`HALVING_MIN_SIZE`], where [`upsample_optimism`] would keep it at its own: 60 for cosine
+/// power (GGX as [`upsample_optimism`]). Measured at 256², cmft preset, `--max-error 0.005`,
+/// level 1 (128²) gathered at 64² from P2 moments (h/σ = 0.92; the model at 60 allows it, at
+/// 20 not): on the twelve bundled maps 6.3e-4–4.3e-3 true, eight within E as baked and four
+/// patched from P1 moments in 1.3–10.9 % of the level; with a 1° sun of 3e4 on city and venice
+/// patched in 0.8 % and 0.5 %, forest with a low sun baked again at its own size. A batch of
+/// the twelve took 7.6–8.2 s of CPU against 8.8–9.7 s (three batches each, alternating).
+pub const HALVING_FIRST_CHOICE_OPTIMISM: f64 = 60.0;
+
+/// Smallest face size [`HALVING_FIRST_CHOICE_OPTIMISM`] gathers a level at: below it the
+/// upsampler's bilinear band along the edges (6/size of a face) is a tenth of the level or
+/// more, and the model's edge term the less certain one. At 512², level 3 (64²) gathered at
+/// 32² by that optimism missed E on city and forest with a sun (baked again in part and whole).
+pub const HALVING_MIN_SIZE: u32 = 64;
+
+/// [`HALVING_FIRST_CHOICE_OPTIMISM`] for `kernel`'s lobes.
+pub fn halving_optimism(kernel: Kernel) -> f64 {
+    match kernel {
+        Kernel::Ggx => upsample_optimism(kernel),
+        _ => HALVING_FIRST_CHOICE_OPTIMISM,
+    }
+}
+
 /// Relative L1 error of upsampling a point light's lobe from spacing h (σ the lobe's peak
 /// width: cosⁿ ≈ 1 − θ²/(2σ²) with σ = 1/√n; GGX's 1/(1 + θ²/(4α²))² with σ = α), measured
 /// on a fine grid at the worst of on-grid and half-texel offsets for h/σ from 1/4 to 1: inside
@@ -221,8 +245,10 @@ pub fn predicted_upsample_error(lp: &LevelPlan) -> f64 {
 /// error grows by the upsampling's. With the first choice's budget (E/4 times
 /// [`upsample_optimism`]) and E = 0.01 the ggx preset's levels 1–6 qualify at 2048², none at
 /// 512² or less; with E = 0.005 the cmft schedule's level 0 at 256², levels 0–2 at 512² and
-/// 0–4 at 1024², none at 128².
-pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
+/// 0–4 at 1024², none at 128². A level that stays at its own size by `budget` is gathered at
+/// half of it where that is at least [`HALVING_MIN_SIZE`] and errs by at most `halving_budget`
+/// (the cmft schedule's level 1 at 256²).
+pub fn upsampled(mut lp: LevelPlan, budget: f64, halving_budget: f64) -> LevelPlan {
     let (Some(c), Some(sigma)) = (upsample_constants(lp.kernel), peak_sigma(&lp)) else {
         return lp;
     };
@@ -230,7 +256,7 @@ pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
     if !plain || !matches!(lp.source, Source::Pyramid(_)) || lp.copy_source || budget <= 0.0 {
         return lp;
     }
-    let fits = |size: u32| {
+    let fits = |size: u32, budget: f64| {
         2.0 / size as f64 / sigma <= MAX_UPSAMPLE_H_OVER_SIGMA
             && upsample_error(c, sigma, size) <= budget
     };
@@ -238,7 +264,14 @@ pub fn upsampled(mut lp: LevelPlan, budget: f64) -> LevelPlan {
     while size.is_multiple_of(2)
         && size > 2
         && lp.face_size / size < 1 << MAX_UPSAMPLE_HALVINGS
-        && fits(size / 2)
+        && fits(size / 2, budget)
+    {
+        size /= 2;
+    }
+    if size == lp.face_size
+        && size.is_multiple_of(2)
+        && size / 2 >= HALVING_MIN_SIZE
+        && fits(size / 2, halving_budget)
     {
         size /= 2;
     }
@@ -256,10 +289,11 @@ mod tests {
 
     /// A `--max-error` first choice gathers levels whose lobes span many output texels at a
     /// smaller size, the smallest (at most 4× per axis) within its share of the target by the
-    /// point-light model over the first choice's optimism and h/σ ≤ 1 (the ggx preset's levels
-    /// 1–6 at 2048² with E = 0.01, none at 256²; the cmft schedule's level 0 at 256² and 0–4 at
-    /// 1024² with E = 0.005), nothing at 128² or without `--max-error`; a refined level is
-    /// gathered at its own size.
+    /// point-light model over the first choice's optimism and h/σ ≤ 1, or else at half its
+    /// size (at least 64²) by the halving's optimism (the ggx preset's levels 1–6 at 2048² with
+    /// E = 0.01, none at 256²; the cmft schedule's levels 0–1 at 256², level 1 by the halving,
+    /// and 0–4 at 1024² with E = 0.005), nothing at 128² or without `--max-error`; a refined
+    /// level is gathered at its own size.
     #[test]
     fn first_choice_upsamples_only_levels_many_texels_wide() {
         let mut ggx = Settings::ggx();
@@ -269,11 +303,14 @@ mod tests {
         let cases = [
             (&ggx, 2048, 1..=6),
             (&cmft, 1024, 0..=4),
-            (&cmft, 256, 0..=0),
+            (&cmft, 256, 0..=1),
         ];
+        let mut halved = Vec::new();
         for (settings, n, upsampled_levels) in cases {
             let optimism = upsample_optimism(settings.kernel);
             let budget = UPSAMPLE_SHARE * optimism * settings.max_error.unwrap();
+            let halving_budget =
+                UPSAMPLE_SHARE * halving_optimism(settings.kernel) * settings.max_error.unwrap();
             let plan = Plan::first_choice(n, settings).unwrap();
             for lp in &plan.levels {
                 let m = lp.level;
@@ -283,7 +320,16 @@ mod tests {
                     "{m}"
                 );
                 let e = predicted_upsample_error(lp);
-                assert!(e <= budget + 1e-15, "level {m}: {e}");
+                if e > budget + 1e-15 {
+                    // Only by the halving: half the level's size, no smaller than 64².
+                    let size = lp.upsample_from.unwrap();
+                    assert!(e <= halving_budget + 1e-15, "level {m}: {e}");
+                    assert!(
+                        lp.face_size == 2 * size && size >= HALVING_MIN_SIZE,
+                        "level {m}"
+                    );
+                    halved.push((settings.kernel, n, m));
+                }
                 assert_eq!(e > 0.0, lp.upsample_from.is_some());
                 assert_eq!(
                     lp.passes().contains(&Pass::Upsample),
@@ -296,7 +342,8 @@ mod tests {
                 let Some(size) = lp.upsample_from else {
                     continue;
                 };
-                // The smallest that qualifies: half of it would err by more, or be over 4×.
+                // The smallest that qualifies: half of it would err by more, or be over 4×
+                // (or below the halving's smallest size, for a level halved by its optimism).
                 let smaller = LevelPlan {
                     upsample_from: Some(size / 2),
                     ..lp.clone()
@@ -318,6 +365,7 @@ mod tests {
             let plain = Plan::first_choice(n, &plain).unwrap();
             assert!(plain.levels.iter().all(|l| l.upsample_from.is_none()));
         }
+        assert_eq!(halved, vec![(Kernel::CosinePower, 256, 1)]);
     }
 
     /// A `--max-error` first choice cuts a narrow GGX lobe's cone to what keeps all but E/4 of
