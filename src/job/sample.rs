@@ -198,12 +198,13 @@ fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
 /// by face through face-sized scratch, twice (the shares' totals, then each texel's mix): at
 /// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
-/// page faults than the arithmetic.
+/// page faults than the arithmetic. The faces are shared among the cores (level 0 is most of
+/// the check's host work, and the device waits for it); the totals are summed face by face
+/// in face order, so the density is the same on any number of cores.
 fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     let n = level.face_size as usize;
     let nn = n * n;
     let band = band as usize;
-    let mut blocks = BlockExtremes::new(n);
     // Each texel outside the band of a face: its index within the face and its terms, solid
     // angle (spread), energy (dense) and steepness (steep), from the face's block extremes.
     let each_texel = |blocks: &BlockExtremes, f: &mut dyn FnMut(usize, f64, f64, f64)| {
@@ -216,35 +217,74 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
         }
     };
     let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
+    let threads = if n >= PARALLEL_DENSITY_SIZE {
+        std::thread::available_parallelism().map_or(1, |p| p.get().min(FACES))
+    } else {
+        1
+    };
+    let per_thread = FACES.div_ceil(threads);
+    // Per face, its three terms summed.
+    let totals: Vec<[f64; 3]> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..FACES)
+            .step_by(per_thread)
+            .map(|first| {
+                scope.spawn(move || {
+                    let mut blocks = BlockExtremes::new(n);
+                    (first..(first + per_thread).min(FACES))
+                        .map(|face| {
+                            blocks.of_face(face_texels(face));
+                            let mut t = [0.0; 3];
+                            each_texel(&blocks, &mut |_, ws, wd, wg| {
+                                t[0] += ws;
+                                t[1] += wd;
+                                t[2] += wg;
+                            });
+                            t
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().expect("a sampling thread panicked"))
+            .collect()
+    });
     let (mut s, mut d, mut g) = (0.0, 0.0, 0.0);
-    for face in 0..FACES {
-        blocks.of_face(face_texels(face));
-        each_texel(&blocks, &mut |_, ws, wd, wg| {
-            s += ws;
-            d += wd;
-            g += wg;
-        });
+    for t in &totals {
+        s += t[0];
+        d += t[1];
+        g += t[2];
     }
     // Shares of the three densities, those with nothing to follow given to the solid angle.
     let share_d = if d > 0.0 { ENERGY_SHARE } else { 0.0 };
     let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
     let share_s = 1.0 - share_d - share_g;
     let mut q = vec![0.0; FACES * nn];
-    for face in 0..FACES {
-        blocks.of_face(face_texels(face));
-        let out = &mut q[face * nn..(face + 1) * nn];
-        each_texel(&blocks, &mut |k, ws, wd, wg| {
-            out[k] = share_s * ws / s;
-            if d > 0.0 {
-                out[k] += share_d * wd / d;
-            }
-            if g > 0.0 {
-                out[k] += share_g * wg / g;
-            }
-        });
-    }
+    std::thread::scope(|scope| {
+        for (k, faces) in q.chunks_mut(per_thread * nn).enumerate() {
+            scope.spawn(move || {
+                let mut blocks = BlockExtremes::new(n);
+                for (f, out) in faces.chunks_mut(nn).enumerate() {
+                    blocks.of_face(face_texels(k * per_thread + f));
+                    each_texel(&blocks, &mut |k, ws, wd, wg| {
+                        out[k] = share_s * ws / s;
+                        if d > 0.0 {
+                            out[k] += share_d * wd / d;
+                        }
+                        if g > 0.0 {
+                            out[k] += share_g * wg / g;
+                        }
+                    });
+                }
+            });
+        }
+    });
     q
 }
+
+/// Face size from which [`density`] shares a level's faces among the cores.
+const PARALLEL_DENSITY_SIZE: usize = 64;
 
 /// Largest and smallest energy (RGB sum) over each texel's 3×3 block within one face
 /// (separably: rows, then columns), in scratch reused face after face.
