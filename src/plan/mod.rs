@@ -242,7 +242,9 @@ pub(crate) fn cone_texels(half_angle_rad: f64, source_size: u32) -> f64 {
 
 impl Plan {
     /// The plan of `settings` for a base of face size `base_size`: validates the settings, then
-    /// derives every level's constants.
+    /// derives every level's constants. Without `--max-error`, a pyramid level whose lobe spans
+    /// many output texels is gathered at a smaller size and upsampled ([`upsampled`]) where
+    /// the model puts that at most [`UPSAMPLE_SHARE`] of the level's own predicted error.
     pub fn new(base_size: u32, settings: &Settings) -> Result<Plan> {
         settings.validate()?;
         if base_size == 0 {
@@ -250,8 +252,18 @@ impl Plan {
         }
         let max_levels = full_chain_levels(base_size);
         let count = settings.levels.unwrap_or(max_levels).min(max_levels);
+        // Without a target, a pyramid level whose lobe spans many output texels is gathered
+        // smaller where the upsampling's model error is at most a quarter of the level's own
+        // predicted error (the fast mode's level 0 at 256² and above).
         let levels = (0..count)
             .map(|m| level_plan(base_size, settings, m, count, None, 1.0))
+            .map(|lp| match settings.max_error {
+                None => {
+                    let budget = UPSAMPLE_SHARE * lp.predicted_error;
+                    upsampled(lp, budget, budget)
+                }
+                Some(_) => lp,
+            })
             .collect();
         Ok(Plan {
             base_size,

@@ -287,6 +287,27 @@ mod tests {
     use super::*;
     use crate::plan::{Pass, Plan, Settings};
 
+    /// Each level of `plan` with its predicted upsampling error, once it is asserted that the
+    /// levels upsampled are those `expected` names.
+    fn upsampling_errors<'a>(
+        plan: &'a Plan,
+        expected: &dyn Fn(u32) -> bool,
+    ) -> Vec<(&'a LevelPlan, f64)> {
+        plan.levels
+            .iter()
+            .map(|lp| {
+                let m = lp.level;
+                assert_eq!(
+                    lp.upsample_from.is_some(),
+                    expected(m),
+                    "{}² level {m}",
+                    plan.base_size
+                );
+                (lp, predicted_upsample_error(lp))
+            })
+            .collect()
+    }
+
     /// A `--max-error` first choice gathers levels whose lobes span many output texels at a
     /// smaller size, the smallest (at most 4× per axis) within its share of the target by the
     /// point-light model over the first choice's optimism and h/σ ≤ 1, or else at half its
@@ -312,14 +333,8 @@ mod tests {
             let halving_budget =
                 UPSAMPLE_SHARE * halving_optimism(settings.kernel) * settings.max_error.unwrap();
             let plan = Plan::first_choice(n, settings).unwrap();
-            for lp in &plan.levels {
+            for (lp, e) in upsampling_errors(&plan, &|m| upsampled_levels.contains(&m)) {
                 let m = lp.level;
-                assert_eq!(
-                    lp.upsample_from.is_some(),
-                    upsampled_levels.contains(&m),
-                    "{m}"
-                );
-                let e = predicted_upsample_error(lp);
                 if e > budget + 1e-15 {
                     // Only by the halving: half the level's size, no smaller than 64².
                     let size = lp.upsample_from.unwrap();
@@ -366,6 +381,29 @@ mod tests {
             assert!(plain.levels.iter().all(|l| l.upsample_from.is_none()));
         }
         assert_eq!(halved, vec![(Kernel::CosinePower, 256, 1)]);
+    }
+
+    /// Without a target, `--source pyramid` gathers a level smaller where the upsampling's
+    /// model error is at most a quarter of the level's own prediction: the cmft schedule's
+    /// level 0 at 256² (from 128²), levels 0–2 at 512², nothing at 128², and nothing where
+    /// every level is gathered from the base.
+    #[test]
+    fn the_fast_mode_upsamples_within_a_quarter_of_its_own_prediction() {
+        let mut pyramid = Settings::cmft();
+        pyramid.source = Some(crate::plan::SourcePolicy::Pyramid);
+        for (n, upsampled_levels) in [(128, 0..0), (256, 0..1), (512, 0..3)] {
+            let plan = Plan::new(n, &pyramid).unwrap();
+            for (lp, e) in upsampling_errors(&plan, &|m| upsampled_levels.contains(&m)) {
+                let m = lp.level;
+                // The prediction grew by the upsampling's, at most a quarter of what it was.
+                assert!(
+                    e <= UPSAMPLE_SHARE * (lp.predicted_error - e) + 1e-15,
+                    "{n}² level {m}"
+                );
+            }
+            let exact = Plan::new(n, &Settings::cmft()).unwrap();
+            assert!(exact.levels.iter().all(|l| l.upsample_from.is_none()));
+        }
     }
 
     /// A `--max-error` first choice cuts a narrow GGX lobe's cone to what keeps all but E/4 of
