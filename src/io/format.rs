@@ -4,6 +4,7 @@
 //! encoding, never rounded to infinity, and every clamped channel value is counted.
 
 use half::f16;
+use half::slice::HalfFloatSliceExt;
 use serde::Serialize;
 
 use super::packed::{self, RGB9E5_MAX, UFLOAT10_MAX, UFLOAT11_MAX};
@@ -91,16 +92,31 @@ pub(crate) fn encode_texels(texels: &[[f32; 4]], format: OutputFormat, out: &mut
             }
         }
         OutputFormat::Rgba16Float => {
-            for &value in texels.iter().flatten() {
-                // Clamp before converting: f16 rounds anything ≥ 65520 to infinity. NaN passes
-                // through as NaN (sanitised inputs have none; hiding one would hide a bug).
-                let v = if value.abs() > F16_MAX {
-                    clamped += 1;
-                    value.clamp(-F16_MAX, F16_MAX)
-                } else {
-                    value
-                };
-                out.extend_from_slice(&f16::from_f32(v).to_le_bytes());
+            // In runs through scratch, converted a slice at a time (the CPU's own conversion,
+            // several values an instruction, where it has one): a 512² chain is 8.4 million
+            // values, which one at a time took 50 ms.
+            const RUN: usize = 4096;
+            let values = texels.as_flattened();
+            let (mut wide, mut narrow) = ([0.0f32; RUN], [f16::ZERO; RUN]);
+            for run in values.chunks(RUN) {
+                for (w, &value) in wide.iter_mut().zip(run) {
+                    // Clamp before converting: f16 rounds anything ≥ 65520 to infinity. NaN
+                    // passes through as NaN (sanitised inputs have none; hiding one would hide
+                    // a bug).
+                    *w = if value.abs() > F16_MAX {
+                        clamped += 1;
+                        value.clamp(-F16_MAX, F16_MAX)
+                    } else {
+                        value
+                    };
+                }
+                let k = run.len();
+                narrow[..k].convert_from_f32_slice(&wide[..k]);
+                let start = out.len();
+                out.resize(start + 2 * k, 0);
+                for (bytes, h) in out[start..].chunks_exact_mut(2).zip(&narrow[..k]) {
+                    bytes.copy_from_slice(&h.to_le_bytes());
+                }
             }
         }
         OutputFormat::Rgb9e5 => {
@@ -164,5 +180,54 @@ mod tests {
             assert_eq!(bytes.len(), 2 * format.texel_bytes());
             assert_eq!(decode_texels(&bytes, format), texels, "{format:?}");
         }
+    }
+
+    /// Half floats written a run at a time are what converting each value alone gives, over
+    /// more than one run (a last run cut short), with values clamped to ±65504 and counted,
+    /// subnormals, signed zeros and NaN.
+    #[test]
+    fn half_floats_in_runs_are_each_value_converted_alone() {
+        let mut state = 0x9E37_79B9u32;
+        let specials = [
+            0.0,
+            -0.0,
+            1e-7,
+            -3e-5,
+            65504.0,
+            65519.0,
+            65520.0,
+            -1e6,
+            f32::INFINITY,
+            f32::NAN,
+        ];
+        let texels: Vec<[f32; 4]> = (0..3001)
+            .map(|i| {
+                std::array::from_fn(|c| {
+                    state ^= state << 13;
+                    state ^= state >> 17;
+                    state ^= state << 5;
+                    match (i * 4 + c) % 97 {
+                        k if k < specials.len() => specials[k],
+                        _ => f32::from_bits(0x3000_0000 + (state >> 4)) - 1e-3,
+                    }
+                })
+            })
+            .collect();
+        let mut bytes = Vec::new();
+        let clamped = encode_texels(&texels, OutputFormat::Rgba16Float, &mut bytes);
+        let mut want = Vec::new();
+        let mut want_clamped = 0;
+        for &v in texels.as_flattened() {
+            let c = if v.abs() > F16_MAX {
+                want_clamped += 1;
+                v.clamp(-F16_MAX, F16_MAX)
+            } else {
+                v
+            };
+            want.extend_from_slice(&f16::from_f32(c).to_le_bytes());
+        }
+        assert_eq!(clamped, want_clamped);
+        assert!(clamped > 0);
+        assert_eq!(bytes, want);
     }
 }
