@@ -283,7 +283,8 @@ impl Plan {
     /// lobe's integral ([`truncated_cone`]), and a level whose lobe spans many output texels
     /// is gathered at a smaller face size and upsampled where the point-light model over
     /// [`upsample_optimism`] puts that at most [`UPSAMPLE_SHARE`] of the target
-    /// ([`upsampled`]; one halving to at least [`HALVING_MIN_SIZE`] by [`halving_optimism`]); a refined level has the schedule's cone and its own size again.
+    /// ([`upsampled`]; one halving to at least [`HALVING_MIN_SIZE`] by [`halving_optimism`]);
+    /// a refined level has the schedule's cone and its own size again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {

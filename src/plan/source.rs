@@ -169,7 +169,7 @@ pub fn upsample_optimism(kernel: Kernel) -> f64 {
 /// 20 not): on the twelve bundled maps 6.3e-4–4.3e-3 true, eight within E as baked and four
 /// patched from P1 moments in 1.3–10.9 % of the level; with a 1° sun of 3e4 on city and venice
 /// patched in 0.8 % and 0.5 %, forest with a low sun baked again at its own size. A batch of
-/// the twelve took 7.6–8.2 s of CPU against 8.8–9.7 s (three batches each, alternating).
+/// the twelve took 7.35–7.94 s of CPU against 8.04–8.67 s (three batches each, alternating).
 pub const HALVING_FIRST_CHOICE_OPTIMISM: f64 = 60.0;
 
 /// Smallest face size [`HALVING_FIRST_CHOICE_OPTIMISM`] gathers a level at: below it the
