@@ -36,9 +36,15 @@ fn axis_taps(n_out: u32, n_src: u32) -> Vec<Option<(usize, [f64; 4])>> {
         .collect()
 }
 
+/// One source row's Catmull-Rom sums along the row for each output column (Σ_p w_p·t) and the
+/// least of those four taps (zero where the column's taps leave the face).
+type RowSums = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// Face `face` of `level` upsampled into `out` (`n`² texels): Catmull-Rom, separably (each
-/// source row's four-tap sums and least taps once per output column, then four rows per
-/// output), where the 4×4 texels lie on the face; elsewhere the seamless bilinear sample.
+/// source row's sums along it once per output column, then four rows' per output), where the
+/// 4×4 texels lie on the face; elsewhere the seamless bilinear sample. Output rows are made in
+/// order, so only the four source rows they read are held (a 4096² level 0 gathered at 1024²
+/// would hold 200 MB per face otherwise).
 fn upsample_face(
     level: &CubeLevel,
     face: usize,
@@ -47,35 +53,48 @@ fn upsample_face(
 ) {
     let n = taps.len();
     let m = level.face_size as usize;
-    let row = |j: usize| &level.texels[(face * m + j) * m..(face * m + j + 1) * m];
-    // Per source row j and output column x: Σ_p w_p·t and the least of the four taps.
-    let mut sums = vec![[0.0f64; 3]; m * n];
-    let mut least = vec![[f64::MAX; 3]; m * n];
-    for j in 0..m {
-        let src = row(j);
+    let row_sums = |j: usize| -> RowSums {
+        let src = &level.texels[(face * m + j) * m..(face * m + j + 1) * m];
+        let mut sums = vec![[0.0f64; 3]; n];
+        let mut least = vec![[f64::MAX; 3]; n];
         for (x, tap) in taps.iter().enumerate() {
             let Some((i, w)) = tap else { continue };
-            let (s, l) = (&mut sums[j * n + x], &mut least[j * n + x]);
             for (p, wp) in w.iter().enumerate() {
                 let t = src[i + p];
                 for c in 0..3 {
-                    s[c] += wp * t[c] as f64;
-                    l[c] = l[c].min(t[c] as f64);
+                    sums[x][c] += wp * t[c] as f64;
+                    least[x][c] = least[x][c].min(t[c] as f64);
                 }
             }
         }
-    }
+        (sums, least)
+    };
+    // Source rows `first`.. of the window, as the output rows reach them.
+    let mut window: std::collections::VecDeque<RowSums> = Default::default();
+    let mut first = 0usize;
     for (y, out_row) in out.chunks_mut(n).enumerate() {
+        let rows = taps[y].map(|(j, w)| {
+            while !window.is_empty() && first < j {
+                window.pop_front();
+                first += 1;
+            }
+            if window.is_empty() {
+                first = j;
+            }
+            while window.len() < 4 {
+                window.push_back(row_sums(first + window.len()));
+            }
+            w
+        });
         for (x, t) in out_row.iter_mut().enumerate() {
-            let v = match (taps[x], taps[y]) {
-                (Some(_), Some((j, w))) => {
+            let v = match (taps[x], rows) {
+                (Some(_), Some(w)) => {
                     let mut v = [0.0f64; 3];
                     let mut low = [f64::MAX; 3];
-                    for (q, wq) in w.iter().enumerate() {
-                        let k = (j + q) * n + x;
+                    for (wq, (sums, least)) in w.iter().zip(&window) {
                         for c in 0..3 {
-                            v[c] += wq * sums[k][c];
-                            low[c] = low[c].min(least[k][c]);
+                            v[c] += wq * sums[x][c];
+                            low[c] = low[c].min(least[x][c]);
                         }
                     }
                     // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower
