@@ -217,7 +217,7 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
         }
     };
     let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
-    let threads = if n >= PARALLEL_DENSITY_SIZE {
+    let threads = if (PARALLEL_DENSITY_SIZE..=PARALLEL_DENSITY_MAX_SIZE).contains(&n) {
         std::thread::available_parallelism().map_or(1, |p| p.get().min(FACES))
     } else {
         1
@@ -283,8 +283,11 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     q
 }
 
-/// Face size from which [`density`] shares a level's faces among the cores.
+/// Face size from which [`density`] shares a level's faces among the cores…
 const PARALLEL_DENSITY_SIZE: usize = 64;
+/// …and up to which: each thread holds a face's scratch (40 bytes a texel, 42 MB at 1024²,
+/// 670 MB at 4096²), which larger faces would multiply by the cores.
+const PARALLEL_DENSITY_MAX_SIZE: usize = 1024;
 
 /// Largest and smallest energy (RGB sum) over each texel's 3×3 block within one face
 /// (separably: rows, then columns), in scratch reused face after face.
