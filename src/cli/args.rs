@@ -96,7 +96,9 @@ pub(crate) struct FilterArgs {
     #[arg(long, value_name = "TEXELS")]
     pub(crate) fixup_width: Option<u32>,
     /// Where levels gather from: exact (the full-resolution base), chain (the previous level,
-    /// CubeMapGen) or pyramid (a reduced base, bounded cost) [cmft: exact; cubemapgen: chain].
+    /// CubeMapGen) or pyramid (a reduced base, bounded cost; a level whose lobe spans many
+    /// output texels gathered smaller and upsampled, where the model puts that within a quarter
+    /// of its own error) [cmft: exact; cubemapgen: chain].
     #[arg(long, value_enum)]
     pub(crate) source: Option<SourceArg>,
     /// For --source pyramid: the coarsest reduced source on which the kernel's width (its
