@@ -399,7 +399,7 @@ fn a_patch_gathers_its_tiles_as_the_whole_level_does() {
 #[test]
 fn bad_tiles_are_refused_before_anything_is_baked() {
     // A plan from the library may list any tiles: out of range, unsorted, of side 0, or on a
-    // level whose fixup or mean of six would read the texels a patch leaves out. Each is an
+    // level whose fixup, mean of six or upsampling would read the texels a patch leaves out. Each is an
     // error on both executors, naming the level.
     use cubefilter::exec::Executor;
     use cubefilter::plan::{Fixup, FixupMode, Tiles};
@@ -427,6 +427,11 @@ fn bad_tiles_are_refused_before_anything_is_baked() {
         ("repeated", with(0, tiles(8, vec![1, 1]), None)),
         ("edge fixup", with(0, tiles(8, vec![1]), Some(pull))),
         ("mean of six", with(last, tiles(8, vec![0]), None)),
+        ("upsampled", {
+            let mut p = with(0, tiles(8, vec![1]), None);
+            p.levels[0].upsample_from = Some(n / 2);
+            p
+        }),
     ];
     let reference = cubefilter::reference::Reference::default();
     let gpu = gpu_executor();

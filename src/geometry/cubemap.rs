@@ -116,9 +116,57 @@ pub fn average_faces(level: &mut CubeLevel) {
     level.texels.iter_mut().for_each(|t| *t = mean);
 }
 
+/// Runs `work(scratch, face, part)` for each of the six faces, `part` being the face's
+/// `out.len() / 6` values of `out`: the faces shared among up to `threads` threads in runs of
+/// consecutive faces, each thread making its `scratch` once (per-face results in `out`, so
+/// they are the same on any number of threads).
+pub fn for_each_face<T: Send, S>(
+    out: &mut [T],
+    threads: usize,
+    scratch: impl Fn() -> S + Sync,
+    work: impl Fn(&mut S, usize, &mut [T]) + Sync,
+) {
+    let per_face = out.len() / FACES;
+    assert_eq!(per_face * FACES, out.len(), "a part of out per face");
+    let faces_per_thread = FACES.div_ceil(threads.clamp(1, FACES));
+    let (scratch, work) = (&scratch, &work);
+    std::thread::scope(|scope| {
+        for (k, faces) in out.chunks_mut(faces_per_thread * per_face).enumerate() {
+            scope.spawn(move || {
+                let mut s = scratch();
+                for (f, part) in faces.chunks_mut(per_face).enumerate() {
+                    work(&mut s, k * faces_per_thread + f, part);
+                }
+            });
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every face's part is handed its own face, once, on any number of threads, and each
+    /// thread's scratch is made once for its run of faces.
+    #[test]
+    fn each_face_gets_its_own_part_on_any_number_of_threads() {
+        for threads in [0, 1, 2, 4, 7] {
+            let mut out = vec![(usize::MAX, 0usize); FACES * 3];
+            let made = std::sync::atomic::AtomicUsize::new(0);
+            let scratch = || made.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            for_each_face(&mut out, threads, scratch, |_, face, part| {
+                assert_eq!(part.len(), 3);
+                for (k, v) in part.iter_mut().enumerate() {
+                    assert_eq!(v.0, usize::MAX, "face {face} written twice");
+                    *v = (face, k);
+                }
+            });
+            let want: Vec<(usize, usize)> = (0..FACES * 3).map(|i| (i / 3, i % 3)).collect();
+            assert_eq!(out, want, "{threads} threads");
+            let runs = FACES.div_ceil(FACES.div_ceil(threads.clamp(1, FACES)));
+            assert_eq!(made.into_inner(), runs, "{threads} threads");
+        }
+    }
 
     #[test]
     fn energy_of_a_constant_cube_is_its_value_times_four_pi() {

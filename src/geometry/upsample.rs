@@ -6,7 +6,7 @@
 //! texels).
 
 use super::cube::{texel_center, texel_direction, FACES};
-use super::cubemap::CubeLevel;
+use super::cubemap::{for_each_face, CubeLevel};
 use super::sample::{sample, Sampler};
 
 /// Catmull-Rom weights of the texels at −1, 0, 1, 2 from a point `t` ∈ [0, 1) past texel 0.
@@ -20,11 +20,15 @@ fn catmull_rom(t: f64) -> [f64; 4] {
     ]
 }
 
+/// An output texel's first source texel along one axis and the four taps' weights, or `None`
+/// where they would leave the face.
+type AxisTaps = Option<(usize, [f64; 4])>;
+
 /// One axis of the Catmull-Rom sample at `n_out` output texels from `n_src`: for each output
 /// texel, the first of its four source texels and their weights, or `None` where the four would
 /// leave the face. An output texel's centre lies on the face it belongs to, at face coordinate
 /// `texel_center`, so both axes of every face share these.
-fn axis_taps(n_out: u32, n_src: u32) -> Vec<Option<(usize, [f64; 4])>> {
+fn axis_taps(n_out: u32, n_src: u32) -> Vec<AxisTaps> {
     let n = n_src as i64;
     (0..n_out)
         .map(|x| {
@@ -45,12 +49,7 @@ type RowSums = (Vec<[f64; 3]>, Vec<[f64; 3]>);
 /// 4×4 texels lie on the face; elsewhere the seamless bilinear sample. Output rows are made in
 /// order, so only the four source rows they read are held (a 4096² level 0 gathered at 1024²
 /// would hold 200 MB per face otherwise).
-fn upsample_face(
-    level: &CubeLevel,
-    face: usize,
-    taps: &[Option<(usize, [f64; 4])>],
-    out: &mut [[f32; 4]],
-) {
+fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[f32; 4]]) {
     let n = taps.len();
     let m = level.face_size as usize;
     let row_sums = |j: usize| -> RowSums {
@@ -123,17 +122,12 @@ pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
     let taps = axis_taps(face_size, level.face_size);
     let mut texels = vec![[0.0f32; 4]; FACES * n * n];
     let threads = std::thread::available_parallelism().map_or(1, |p| p.get());
-    let faces_per_thread = FACES.div_ceil(threads);
-    std::thread::scope(|scope| {
-        for (k, chunk) in texels.chunks_mut(faces_per_thread * n * n).enumerate() {
-            let taps = &taps;
-            scope.spawn(move || {
-                for (f, face) in chunk.chunks_mut(n * n).enumerate() {
-                    upsample_face(level, k * faces_per_thread + f, taps, face);
-                }
-            });
-        }
-    });
+    for_each_face(
+        &mut texels,
+        threads,
+        || (),
+        |_, face, out| upsample_face(level, face, &taps, out),
+    );
     CubeLevel { face_size, texels }
 }
 

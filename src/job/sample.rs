@@ -4,7 +4,7 @@
 //! from the exact values there, with a bound.
 
 use crate::geometry::cube::{self, FACES};
-use crate::geometry::cubemap::{average_faces, CubeLevel};
+use crate::geometry::cubemap::{average_faces, for_each_face, CubeLevel};
 use crate::plan::LevelPlan;
 use crate::report::MeasuredError;
 
@@ -222,33 +222,16 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     } else {
         1
     };
-    let per_thread = FACES.div_ceil(threads);
-    // Per face, its three terms summed.
-    let totals: Vec<[f64; 3]> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..FACES)
-            .step_by(per_thread)
-            .map(|first| {
-                scope.spawn(move || {
-                    let mut blocks = BlockExtremes::new(n);
-                    (first..(first + per_thread).min(FACES))
-                        .map(|face| {
-                            blocks.of_face(face_texels(face));
-                            let mut t = [0.0; 3];
-                            each_texel(&blocks, &mut |_, ws, wd, wg| {
-                                t[0] += ws;
-                                t[1] += wd;
-                                t[2] += wg;
-                            });
-                            t
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().expect("a sampling thread panicked"))
-            .collect()
+    // Per face, its three terms summed; the sums in face order.
+    let mut totals = [[0.0f64; 3]; FACES];
+    let face_blocks = || BlockExtremes::new(n);
+    for_each_face(&mut totals, threads, face_blocks, |blocks, face, t| {
+        blocks.of_face(face_texels(face));
+        each_texel(blocks, &mut |_, ws, wd, wg| {
+            t[0][0] += ws;
+            t[0][1] += wd;
+            t[0][2] += wg;
+        });
     });
     let (mut s, mut d, mut g) = (0.0, 0.0, 0.0);
     for t in &totals {
@@ -261,24 +244,17 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
     let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
     let share_s = 1.0 - share_d - share_g;
     let mut q = vec![0.0; FACES * nn];
-    std::thread::scope(|scope| {
-        for (k, faces) in q.chunks_mut(per_thread * nn).enumerate() {
-            scope.spawn(move || {
-                let mut blocks = BlockExtremes::new(n);
-                for (f, out) in faces.chunks_mut(nn).enumerate() {
-                    blocks.of_face(face_texels(k * per_thread + f));
-                    each_texel(&blocks, &mut |k, ws, wd, wg| {
-                        out[k] = share_s * ws / s;
-                        if d > 0.0 {
-                            out[k] += share_d * wd / d;
-                        }
-                        if g > 0.0 {
-                            out[k] += share_g * wg / g;
-                        }
-                    });
-                }
-            });
-        }
+    for_each_face(&mut q, threads, face_blocks, |blocks, face, out| {
+        blocks.of_face(face_texels(face));
+        each_texel(blocks, &mut |k, ws, wd, wg| {
+            out[k] = share_s * ws / s;
+            if d > 0.0 {
+                out[k] += share_d * wd / d;
+            }
+            if g > 0.0 {
+                out[k] += share_g * wg / g;
+            }
+        });
     });
     q
 }

@@ -259,8 +259,9 @@ impl Plan {
             .map(|m| level_plan(base_size, settings, m, count, None, 1.0))
             .map(|lp| match settings.max_error {
                 None => {
+                    // No halving beyond that budget (its budget 0).
                     let budget = UPSAMPLE_SHARE * lp.predicted_error;
-                    upsampled(lp, budget, budget)
+                    upsampled(lp, budget, 0.0)
                 }
                 Some(_) => lp,
             })
