@@ -15,7 +15,7 @@
 //   wide cones over few output texels: neighbouring lanes load neighbouring texels, and all
 //   cores get work.
 // - `gather_probe`, `gather_probe_texel`: `gather_wide` and `gather` over a list of output texels
-//   (the accuracy check's exact values).
+//   (the accuracy check's exact values), their sums left for the host to add and divide.
 // - `gather_wide_quad`: both at once, a workgroup sharing one 2×2 block's walk. The lanes of
 //   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
 //   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
@@ -436,10 +436,12 @@ fn precise_chord2(p: vec3<f32>, q: vec3<f32>) -> f32 {
 // site, so the unused texels compile away.
 //
 // `first` and `stride` pick this invocation's share of every row: (0, 1) walks all of it; the
-// lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES). `visited` counts the whole walk either way.
+// lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES), and `visited` counts
+// the whole walk either way. With `by_rows` they pick its share of the rows instead, each
+// walked whole (`gather_probe`), and `visited` counts this invocation's rows.
 // Only the source window's global rows [src_row_first, src_row_end) are walked. `point0` is
 // axes[0]'s face-plane point, for the precise inside test of one texel's walk (FLAG_PRECISE_RIM).
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32) -> Walked {
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool) -> Walked {
     let rows_in = vec2(params.src_row_first, params.src_row_end);
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
@@ -470,7 +472,11 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             rows = texel_range(r, n);
         }
         rows = vec2(max(rows.x, i32(rows_in.x) - i32(f * n)), min(rows.y, i32(rows_in.y) - 1 - i32(f * n)));
-        for (var j = rows.x; j <= rows.y && taps_before < chunk_end; j++) {
+        let row_first = select(0, i32(first), by_rows);
+        let row_stride = select(1, i32(stride), by_rows);
+        let col_first = select(first, 0u, by_rows);
+        let col_stride = select(stride, 1u, by_rows);
+        for (var j = rows.x + row_first; j <= rows.y && taps_before < chunk_end; j += row_stride) {
             var cols = vec2(0, i32(n) - 1);
             if (!cone.whole) {
                 let s = line_span(cone, c.x, c.y, c.z, texel_center(u32(j), n));
@@ -505,7 +511,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             let m = face_basis(f);
             let row_origin = m[2] + texel_center(u32(j), n) * m[1] - m[0];
             let step = (2.0 / f32(n)) * m[0];
-            for (var i = row_start + skip + first; i < row_start + take; i += stride) {
+            for (var i = row_start + skip + col_first; i < row_start + take; i += col_stride) {
                 let x = i - row_start + u32(cols.x);
                 let p = row_origin + (f32(x) + 0.5) * step;
                 let dir = p * inverseSqrt(dot(p, p));
@@ -641,7 +647,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -656,7 +662,7 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
     for (var k = 0u; k < 4u; k++) {
         finish_block_texel(b, k, taps[k], walked.visited);
@@ -712,7 +718,7 @@ var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 // texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
 // memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
 fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false);
     wide_sum[lane] = walked.t0.sum;
     wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
@@ -747,7 +753,7 @@ fn gather_wide(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_
 }
 
 // The listed output texels of the accuracy check (src/gpu/probe.rs): entry k is the index
-// face·N² + y·N + x of an output texel of `dst_size`; its value goes to dst[k].
+// face·N² + y·N + x of an output texel of `dst_size`; its sums go to `accum` (`probe_store`).
 @group(0) @binding(6) var<storage, read> probe_texels: array<u32>;
 
 // The face-plane point of the direction listed texel k is filtered for (`output_point`).
@@ -774,25 +780,38 @@ fn probe_own_walk(i: u32) {
     let k = i + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u);
-    finish(k, axis, walked.t0, walked.visited);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false);
+    probe_store(k, walked.t0);
+}
+
+// A probe's sums, left unfinished: lane `lane` of listed texel k's walk adds its Σ w·rgb·Ω,
+// Σ w·Ω to accum[k·lanes + lane] (its walk's first item stores them), and the host adds the
+// lanes, divides, and takes the nearest base texel where no texel centre was inside
+// (src/gpu/probe.rs). No lane waits for another: a workgroup barrier makes lavapipe compile the
+// walk as a coroutine, which took it 80–150 ms against 30–45 ms without.
+fn probe_store(slot: u32, taps: Taps) {
+    var sum = taps.sum;
+    if ((params.flags & FLAG_FIRST_CHUNK) == 0u) {
+        sum += accum[slot];
+    }
+    accum[slot] = sum;
 }
 
 // One listed texel per workgroup, texels [row_offset, row_offset + row_count) of the list, each
-// walked as in `gather_wide` (wide cones, whose long rows the lanes share).
+// walk shared by the lanes as in `gather_wide` but by rows: lane k walks rows k, k + WIDE_LANES,
+// … whole, each working out its own rows' spans (shared by columns, every lane worked out every
+// row's, and a narrow cone's short rows left lanes idle: 15 % slower at 256²'s levels 0–3).
+// Each lane's part is stored apart (`probe_store`).
 @compute @workgroup_size(WIDE_LANES, 1, 1)
 fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    // Uniform across the workgroup, so returning here keeps the barrier below uniform.
     if (wid.x >= params.row_count) {
         return;
     }
     let k = wid.x + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = wide_walk(axis, point, lane);
-    if (lane == 0u) {
-        finish(k, axis, walked.t0, walked.visited);
-    }
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true);
+    probe_store(k * WIDE_LANES + lane, walked.t0);
 }
 
 var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 4>;
@@ -810,7 +829,7 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES, false);
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;

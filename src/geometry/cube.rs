@@ -129,6 +129,15 @@ pub fn remapped_coordinate(i: u32, face_size: u32, mode: u32) -> f64 {
     }
 }
 
+/// Index of the texel of an n² face size whose footprint holds direction `d`. Mirrors
+/// `nearest_texel` in cube.wgsl.
+pub fn nearest_texel(d: DVec3, n: u32) -> usize {
+    let (face, a, b) = direction_to_face(d);
+    let to_index =
+        |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;
+    (face * n as usize + to_index(b)) * n as usize + to_index(a)
+}
+
 /// The face a direction falls on, and its face-plane coordinates (a, b) in [−1, 1].
 /// Ties go to the first of X, Y, Z (the same rule as the texel table's corners never reach).
 pub fn direction_to_face(d: impl Into<DVec3>) -> (usize, f64, f64) {

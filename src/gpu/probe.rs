@@ -1,12 +1,14 @@
 //! The accuracy check's exact values on the device: a level gathered from the base at a list of
 //! its texels (gather.wgsl's `gather_probe`, one texel per workgroup as `gather_wide`), so that
 //! a level baked from a coarser source can be compared with what the exact gather gives there.
+//! The device leaves each walk's sums per lane; the host adds them up and divides.
 
 use std::time::Instant;
 
 use wgpu::util::DeviceExt;
 
 use crate::exec::{check_probe, Probe};
+use crate::geometry::cube;
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::LevelPlan;
 use crate::Result;
@@ -144,7 +146,9 @@ struct ProbeWork {
     bind_groups: Vec<wgpu::BindGroup>,
     items: Vec<ProbeItem>,
     item_visits: f64,
-    values: wgpu::Buffer,
+    /// Per listed texel, `lanes` slots of Σ w·rgb·Ω, Σ w·Ω (gather.wgsl's `probe_store`).
+    sums: wgpu::Buffer,
+    lanes: u32,
     count: u32,
     /// Kept alive until the work is submitted.
     _buffers: Vec<wgpu::Buffer>,
@@ -180,18 +184,19 @@ impl Gpu {
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
-            let sizes: Vec<u64> = work.iter().map(|w| 16 * w.count as u64).collect();
-            let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.values).collect();
+            let sizes: Vec<u64> = work.iter().map(|w| w.sums_bytes()).collect();
+            let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.sums).collect();
             let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
-            let mut values = bytes.into_iter().map(|b| {
-                let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
-                v.iter().map(|v| [v[0], v[1], v[2]]).collect::<Vec<_>>()
-            });
+            let mut values = bytes.into_iter().zip(&work);
             Ok(probes
                 .iter()
                 .map(|p| match p.texels.is_empty() {
                     true => Vec::new(),
-                    false => values.next().expect("one result per probe with texels"),
+                    false => {
+                        let (b, w) = values.next().expect("one result per probe with texels");
+                        let sums: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
+                        finish_sums(&sums, w.lanes, base, p)
+                    }
                 })
                 .collect())
         });
@@ -241,20 +246,22 @@ impl Gpu {
             bytemuck::cast_slice(texels),
             wgpu::BufferUsages::STORAGE,
         );
-        let texel_count = count as u64;
-        let values = storage("cubefilter.probe.values", 16 * texel_count);
-        let accum = (chunks > 1 || ranges.len() > 1)
-            .then(|| storage("cubefilter.probe.accum", 16 * texel_count));
-        let counts = storage("cubefilter.probe.counts", 8 * texel_count);
+        let lanes = match cut.walk {
+            ProbeWalk::Wide => schedule::WIDE_LANES,
+            ProbeWalk::Texel => 1,
+        };
+        // The probe entry points write only their sums, at accum (where a bind group without
+        // one binds dst, as it also does counts).
+        let sums = storage("cubefilter.probe.sums", 16 * (count * lanes) as u64);
         let bind_groups = src_windows
             .iter()
             .map(|&src_window| {
                 let bindings = GatherBindings {
                     params: &params,
                     src,
-                    dst: &values,
-                    accum: accum.as_ref(),
-                    counts: &counts,
+                    dst: &sums,
+                    accum: None,
+                    counts: &sums,
                     moments: None,
                     probe_texels: Some(&list),
                     dst_window: None,
@@ -267,8 +274,6 @@ impl Gpu {
                 self.gather_bind_group(&bindings, "cubefilter.probe.bind_group")
             })
             .collect();
-        let mut buffers = vec![params, list, counts];
-        buffers.extend(accum);
         ProbeWork {
             pipeline: self.gather.probe_pipeline(
                 &self.device,
@@ -279,9 +284,10 @@ impl Gpu {
             bind_groups,
             items,
             item_visits: cut.per_texel * cut.per_tile as f64,
-            values,
+            sums,
+            lanes,
             count,
-            _buffers: buffers,
+            _buffers: vec![params, list],
         }
     }
 
@@ -326,6 +332,40 @@ impl Gpu {
     }
 }
 
+impl ProbeWork {
+    fn sums_bytes(&self) -> u64 {
+        16 * (self.count * self.lanes) as u64
+    }
+}
+
+/// Probe `p`'s values from its walks' sums, `lanes` per listed texel: the lanes added up (in
+/// f64) and divided; where no texel centre of `base` was inside a cone (one narrower than
+/// the gap between them), the texel its direction falls in, the filter's limit as θ → 0 (as
+/// `finish` in gather.wgsl).
+fn finish_sums(sums: &[[f32; 4]], lanes: u32, base: &CubeLevel, p: &Probe) -> Vec<[f32; 3]> {
+    let lp = p.level;
+    let n = lp.face_size;
+    let mode = lp.fixup.mode.direction_mode();
+    sums.chunks_exact(lanes as usize)
+        .zip(p.texels)
+        .map(|(parts, &t)| {
+            let mut sum = [0.0f64; 4];
+            for part in parts {
+                for (s, v) in sum.iter_mut().zip(part) {
+                    *s += *v as f64;
+                }
+            }
+            if sum[3] > 0.0 {
+                return [0, 1, 2].map(|c| (sum[c] / sum[3]) as f32);
+            }
+            let (face, rem) = ((t / (n * n)) as usize, t % (n * n));
+            let axis = cube::output_direction(face, rem % n, rem / n, n, mode);
+            let v = base.texels[cube::nearest_texel(axis, base.face_size)];
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
 /// How a probe of `count` texels is cut up ([`Gpu::probe_cut`]).
 struct ProbeCut {
     kernel: u32,
@@ -355,26 +395,40 @@ impl Gpu {
             ProbeWalk::Texel => Schedule::PerTexel,
         };
         let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
-        let strided = walk == ProbeWalk::Wide;
-        let (chunk_taps, chunks) = walk_chunks_in(self, lp, false, schedule, invocations, strided);
         let visits = schedule::estimated_visits(lp, false, schedule);
-        // A walk longer than one chunk is split into runs of source rows instead, as many as
-        // the loop budget allows: per row, one iteration per lane's share of its taps and two
-        // more; the face loop and set-up take the rest of a 64-iteration margin.
         let n = lp.source_size;
-        let per_row = if strided {
-            n.div_ceil(schedule::WIDE_LANES) + 2
-        } else {
-            n + 1
-        };
         let budget = self.loop_budget * 64 / invocations;
-        let rows = (budget.saturating_sub(64) / per_row).max(1);
-        let split = chunks > 1 && rows < 6 * n;
-        let (chunk_taps, chunks, rows_per_item, per_texel) = if split {
-            let run_visits = (rows as f64 * n as f64).min(visits);
-            (u32::MAX, 1, Some(rows), run_visits)
-        } else {
-            (chunk_taps, chunks, None, visits / chunks as f64)
+        let (chunk_taps, chunks, rows_per_item, per_texel) = match walk {
+            ProbeWalk::Wide => {
+                // Each lane walks every WIDE_LANES-th row whole (gather.wgsl's `gather_probe`):
+                // at most ⌈rows / WIDE_LANES⌉ rows of the walk's widest (a cone spans as many
+                // columns of a face as rows), an iteration each and one more; the face loop and
+                // set-up take the rest of a 64-iteration margin. Where the whole walk does not
+                // fit, it is split into runs of source rows (see [`row_ranges`]).
+                let (_, max_rows) = schedule::walk_bounds(lp, false, schedule);
+                let widest = (max_rows / 6).clamp(1, n);
+                let lanes = schedule::WIDE_LANES;
+                let rows = lanes * (budget.saturating_sub(64) / (widest + 1)).max(1);
+                if max_rows <= rows {
+                    (u32::MAX, 1, None, visits)
+                } else {
+                    let run_visits = (rows as f64 * widest as f64).min(visits);
+                    (u32::MAX, 1, Some(rows), run_visits)
+                }
+            }
+            ProbeWalk::Texel => {
+                let (chunk_taps, chunks) =
+                    walk_chunks_in(self, lp, false, schedule, invocations, false);
+                // A walk longer than one chunk is split into runs of source rows instead, as
+                // many as the loop budget allows: per row, one iteration per tap and one more.
+                let rows = (budget.saturating_sub(64) / (n + 1)).max(1);
+                if chunks > 1 && rows < 6 * n {
+                    let run_visits = (rows as f64 * n as f64).min(visits);
+                    (u32::MAX, 1, Some(rows), run_visits)
+                } else {
+                    (chunk_taps, chunks, None, visits / chunks as f64)
+                }
+            }
         };
         // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
         let group = match walk {

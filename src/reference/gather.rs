@@ -199,16 +199,8 @@ pub fn gather(
     } else {
         // A cone narrower than the gap between texel centres holds none of them: the limit of
         // the filter as θ → 0 is the texel the direction falls in.
-        let v = src.texels[nearest_texel(axis, n)];
+        let v = src.texels[cube::nearest_texel(axis, n)];
         [v[0] as f64, v[1] as f64, v[2] as f64, 1.0]
     };
     (value, counts)
-}
-
-/// Index of the texel whose footprint holds direction `d`. Mirrors `nearest_texel` in cube.wgsl.
-pub fn nearest_texel(d: DVec3, n: u32) -> usize {
-    let (face, a, b) = cube::direction_to_face(d);
-    let to_index =
-        |t: f64| (((t + 1.0) * 0.5 * n as f64).floor() as i64).clamp(0, n as i64 - 1) as usize;
-    (face * n as usize + to_index(b)) * n as usize + to_index(a)
 }
