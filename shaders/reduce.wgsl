@@ -45,6 +45,33 @@ fn own_index(t: vec3<u32>, n: u32, base: u32) -> u32 {
 @group(0) @binding(1) var<storage, read> table: array<f32>;
 @group(0) @binding(2) var<storage, read> child: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> parent: array<vec4<f32>>;
+// `child` and one face of the table as textures (six layers, and one of r32float), read where
+// TEXTURE_SOURCE is set: lavapipe loads storage buffers lane by lane, and these passes do
+// little else (src/gpu/table_pass.rs). Other pipelines bind 1×1 stand-ins here.
+@group(0) @binding(4) var child_texture: texture_2d_array<f32>;
+@group(0) @binding(5) var table_texture: texture_2d_array<f32>;
+override TEXTURE_SOURCE: bool = false;
+
+// Child texel (face f, column x, row y), at index i of `child` and the table: its value and
+// its solid angle.
+fn child_texel(i: u32, f: u32, x: u32, y: u32) -> vec4<f32> {
+    if (TEXTURE_SOURCE) {
+        return textureLoad(child_texture, vec2(x, y), f, 0);
+    }
+    return child[i];
+}
+
+fn child_omega(i: u32, x: u32, y: u32) -> f32 {
+    if (TEXTURE_SOURCE) {
+        return textureLoad(table_texture, vec2(x, y), 0, 0).x;
+    }
+    return table[i];
+}
+
+// Child k (x + 2y order) of parent texel `t`: (face, column, row).
+fn child_of(t: vec3<u32>, k: u32) -> vec3<u32> {
+    return vec3(t.x, 2u * t.z + k % 2u, 2u * t.y + k / 2u);
+}
 
 @compute @workgroup_size(8, 8, 1)
 fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -57,8 +84,9 @@ fn reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     var omega = 0.0;
     for (var k = 0u; k < 4u; k++) {
         let i = child_index(t, k);
-        let w = table[i];
-        sum += w * child[i].xyz;
+        let c = child_of(t, k);
+        let w = child_omega(i, c.y, c.z);
+        sum += w * child_texel(i, c.x, c.y, c.z).xyz;
         omega += w;
     }
     parent[own_index(t, n, params.parent_base)] = vec4(sum / omega, 1.0);
@@ -72,8 +100,8 @@ const MOMENT_FLOOR: f32 = 1e-30;
 // The energy moment of base texel (face f, column x, row y) of face size n, at index i of
 // `child` and the table.
 fn texel_moment(f: u32, x: u32, y: u32, n: u32, i: u32) -> vec4<f32> {
-    let v = child[i];
-    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * table[i];
+    let v = child_texel(i, f, x, y);
+    let e = max((v.x + v.y + v.z) / 3.0, MOMENT_FLOOR) * child_omega(i, x, y);
     return vec4(e * texel_direction(f, x, y, n), e);
 }
 
@@ -116,7 +144,8 @@ fn moments_reduce(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     var sum = vec4<f32>(0.0);
     for (var k = 0u; k < 4u; k++) {
-        sum += child[child_index(t, k)];
+        let c = child_of(t, k);
+        sum += child_texel(child_index(t, k), c.x, c.y, c.z);
     }
     parent[own_index(t, n, params.parent_base)] = sum;
 }
@@ -131,7 +160,7 @@ fn moments_final(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (t.x == 6u) {
         return;
     }
-    let m = child[own_index(t, n, params.child_base)];
+    let m = child_texel(own_index(t, n, params.child_base), t.x, t.z, t.y);
     let len = length(m.xyz);
     parent[own_index(t, n, params.parent_base)] = vec4(m.xyz / len, max(1.0 - len / m.w, 0.0));
 }

@@ -58,6 +58,27 @@ fn weight_pass_matches_its_mirror() {
     }
 }
 
+/// The accuracy check weighs the base on the host as it uploads it (gpu::weight::weigh_on_host):
+/// the same bits as weight.wgsl on the device, at sizes that are not powers of two too. (Its
+/// upload in runs is held to the f64 reference by the probe tests in tests/accuracy.rs.)
+#[test]
+fn the_host_weighting_is_the_weight_pass_bit_for_bit() {
+    let Some(gpu) = gpu() else { return };
+    for (n, solid_angle) in [(1, true), (5, true), (27, true), (27, false)] {
+        let level = input(n);
+        let host = cubefilter::gpu::weight::weigh_on_host(&level, solid_angle);
+        let device = gpu.weight_level(&level, solid_angle).unwrap();
+        assert_eq!(host.face_size, n);
+        for (i, (h, d)) in host.texels.iter().zip(&device.texels).enumerate() {
+            assert_eq!(
+                h.map(f32::to_bits),
+                d.map(f32::to_bits),
+                "{n}² solid angle {solid_angle}, texel {i}: {h:?} vs {d:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn reduce_passes_match_their_mirrors() {
     let Some(gpu) = gpu() else { return };

@@ -94,8 +94,8 @@ fn weight_params_layout_matches_wgsl() {
         first,
         end,
         solid_angle,
-        _pad0,
-        _pad1,
+        face_size,
+        base,
         _pad2,
         _pad3,
         _pad4

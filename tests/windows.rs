@@ -27,12 +27,16 @@ const WINDOW_BYTES: u64 = 16 << 10;
 fn windowed() -> Option<&'static Gpu> {
     gpu()?;
     static GPU: OnceLock<Gpu> = OnceLock::new();
-    Some(GPU.get_or_init(|| {
-        let g = Gpu::new().expect("a second device on the adapter");
-        g.limit_bindings(WINDOW_BYTES);
-        g.read_sources_from_buffers(true);
-        g
-    }))
+    Some(GPU.get_or_init(|| limited_device(true)))
+}
+
+/// A device of its own whose bindings hold at most [`WINDOW_BYTES`], reading the passes'
+/// sources from storage buffers where `buffers` (else from textures, where they fit).
+fn limited_device(buffers: bool) -> Gpu {
+    let g = Gpu::new().expect("another device on the adapter");
+    g.limit_bindings(WINDOW_BYTES);
+    g.read_sources_from_buffers(buffers);
+    g
 }
 
 fn bake(g: &Gpu, base: &CubeLevel, settings: &Settings, options: &GpuOptions) -> Cubemap {
@@ -83,28 +87,43 @@ fn the_limit_really_cuts_levels_into_windows() {
     assert_eq!(row, 6 * 32);
 }
 
+/// A device limited to [`WINDOW_BYTES`] per binding that still reads its table passes' sources
+/// from textures: the passes' outputs are windowed while their inputs are whole.
+fn windowed_textured() -> Option<&'static Gpu> {
+    gpu()?;
+    static GPU: OnceLock<Gpu> = OnceLock::new();
+    Some(GPU.get_or_init(|| limited_device(false)))
+}
+
 #[test]
 fn elementwise_passes_are_bit_identical_through_windows() {
-    let (Some(whole), Some(w)) = (gpu(), windowed()) else {
+    let (Some(whole), Some(w), Some(wt)) = (gpu(), windowed(), windowed_textured()) else {
         return;
     };
+    assert!(wt.texture_source_fits(32) && !w.texture_source_fits(32));
     let level = noise_cube(32, 3);
-    for solid_angle in [true, false] {
+    for (what, g) in [("buffers", w), ("textures", wt)] {
+        for solid_angle in [true, false] {
+            assert_eq!(
+                g.weight_level(&level, solid_angle).unwrap().texels,
+                whole.weight_level(&level, solid_angle).unwrap().texels,
+                "weight (solid angle {solid_angle}), windows reading {what}"
+            );
+        }
+        let a = g.reduce_passes(&level).unwrap();
+        let b = whole.reduce_passes(&level).unwrap();
+        assert_eq!(a.parent.texels, b.parent.texels, "reduce, {what}");
+        assert_eq!(a.moments.texels, b.moments.texels, "moments_base, {what}");
         assert_eq!(
-            w.weight_level(&level, solid_angle).unwrap().texels,
-            whole.weight_level(&level, solid_angle).unwrap().texels,
-            "weight (solid angle {solid_angle})"
+            a.parent_moments.texels, b.parent_moments.texels,
+            "moments_reduce, {what}"
         );
+        assert_eq!(
+            a.halved_moments.texels, b.halved_moments.texels,
+            "moments_base_halved, {what}"
+        );
+        assert_eq!(a.taps.texels, b.taps.texels, "moments_final, {what}");
     }
-    let a = w.reduce_passes(&level).unwrap();
-    let b = whole.reduce_passes(&level).unwrap();
-    assert_eq!(a.parent.texels, b.parent.texels, "reduce");
-    assert_eq!(a.moments.texels, b.moments.texels, "moments_base");
-    assert_eq!(
-        a.parent_moments.texels, b.parent_moments.texels,
-        "moments_reduce"
-    );
-    assert_eq!(a.taps.texels, b.taps.texels, "moments_final");
 }
 
 #[test]

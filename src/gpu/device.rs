@@ -300,10 +300,7 @@ pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffe
     // and stored as f32, in the level's own texel order so that it is bound over the level's
     // windows. The passes compute directions where they need them: with them the table was
     // four times the size (400 MiB at 2048², about 1.5 s to build and upload on this machine).
-    let omega: Vec<f32> = cube::face_solid_angles(face_size)
-        .into_iter()
-        .map(|w| w as f32)
-        .collect();
+    let omega = super::weight::face_omega(face_size);
     let mut data = Vec::with_capacity(cube::FACES * omega.len());
     for _ in 0..cube::FACES {
         data.extend_from_slice(&omega);

@@ -90,7 +90,8 @@ pub struct Gpu {
     table_passes: TablePassLayout,
     /// The pipelines of weight.wgsl, reduce.wgsl and fixup.wgsl, each built on first use or by
     /// [`Gpu::prepare`] where a plan needs it.
-    weight: std::sync::OnceLock<wgpu::ComputePipeline>,
+    /// weight.wgsl's pipelines: reading buffers, and textures.
+    weight: [std::sync::OnceLock<wgpu::ComputePipeline>; 2],
     reduce: ReducePipelines,
     fixup: std::sync::OnceLock<fixup::FixupPipelines>,
     /// The pipeline cache kept on disk, where [`Gpu::new`] opened one.
@@ -100,6 +101,8 @@ pub struct Gpu {
     /// Normalizer / solid-angle tables by face size, built once per size (the gather, the
     /// pyramid and the SH projection all read them).
     tables: Mutex<HashMap<u32, Arc<wgpu::Buffer>>>,
+    /// One face of each table as a texture, by face size (`table_texture`).
+    table_textures: Mutex<HashMap<u32, Arc<wgpu::TextureView>>>,
     lost: Arc<Mutex<Option<String>>>,
     /// Loop iterations one invocation may run per dispatch (see `gather::loop_budget`).
     loop_budget: u32,
@@ -239,6 +242,7 @@ impl Gpu {
             disk_cache: None,
             sh: std::sync::OnceLock::new(),
             tables: Mutex::new(HashMap::new()),
+            table_textures: Mutex::new(HashMap::new()),
             lost,
             loop_budget,
             visits_per_ms,
@@ -381,15 +385,11 @@ impl Gpu {
         )
     }
 
-    fn level_buffer(
-        &self,
-        label: &str,
-        face_size: u32,
-        contents: Option<&[[f32; 4]]>,
-    ) -> Result<wgpu::Buffer> {
+    /// Bytes of a level of face size `face_size` (RGBA32F), where the adapter allows a buffer
+    /// that large: passes bind windows of it (src/gpu/window.rs), so the buffer itself is
+    /// bounded by the adapter's buffer limit only.
+    fn level_bytes(&self, face_size: u32) -> Result<u64> {
         let size = (FACES as u64) * (face_size as u64).pow(2) * 16;
-        // Passes bind windows of it (src/gpu/window.rs); the buffer itself is bounded by the
-        // adapter's buffer limit only.
         let max = self.device.limits().max_buffer_size;
         if size > max {
             return Err(Error::Gpu(format!(
@@ -399,26 +399,38 @@ impl Gpu {
                 max as f64 / 1048576.0
             )));
         }
-        let usage = wgpu::BufferUsages::STORAGE
-            | wgpu::BufferUsages::COPY_SRC
-            | wgpu::BufferUsages::COPY_DST;
+        Ok(size)
+    }
+
+    fn level_buffer(
+        &self,
+        label: &str,
+        face_size: u32,
+        contents: Option<&[[f32; 4]]>,
+    ) -> Result<wgpu::Buffer> {
+        let size = self.level_bytes(face_size)?;
         Ok(match contents {
             Some(texels) => self
                 .device
                 .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(label),
                     contents: bytemuck::cast_slice(texels),
-                    usage,
+                    usage: LEVEL_USAGE,
                 }),
             None => self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
                 size,
-                usage,
+                usage: LEVEL_USAGE,
                 mapped_at_creation: false,
             }),
         })
     }
 }
+
+/// What a level's buffer is used for: bound by the passes, copied from and into.
+const LEVEL_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::COPY_SRC)
+    .union(wgpu::BufferUsages::COPY_DST);
 
 impl Drop for Gpu {
     fn drop(&mut self) {

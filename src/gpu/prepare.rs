@@ -17,12 +17,13 @@ use super::{fixup, gather, shaders, Gpu, GpuOptions};
 enum Build {
     /// A gather pipeline: shader kernel id, schedule, moments, texture source.
     Gather(u32, Schedule, bool, bool),
-    Weight,
-    /// Entry point of reduce.wgsl.
-    Reduce(usize),
+    /// weight.wgsl's pipeline: texture source.
+    Weight(bool),
+    /// Entry point of reduce.wgsl, texture source.
+    Reduce(usize, bool),
     Fixup,
-    /// The solid-angle table of a face size.
-    Table(u32),
+    /// The solid-angle table of a face size: as a buffer, or (true) one face as a texture.
+    Table(u32, bool),
     /// An accuracy-check pipeline: shader kernel id, walk, texture source.
     Probe(u32, super::gather::ProbeWalk, bool),
 }
@@ -36,6 +37,9 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
             out.push(b);
         }
     };
+    // The table a table pass over a level of face size n reads: a texture where the pass reads
+    // its source from one.
+    let table = |n: u32| Build::Table(n, textured(n));
     for lp in &plan.levels {
         for pass in lp.passes() {
             match pass {
@@ -53,30 +57,32 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                 // The weight pass reads the source size's table (the gather computes its
                 // directions).
                 Pass::Weight => {
-                    add(Build::Weight);
-                    add(Build::Table(lp.source_size));
+                    add(Build::Weight(textured(lp.source_size)));
+                    add(table(lp.source_size));
                 }
+                // The reductions down to a pyramid source read the table of every finer size,
+                // each pass its source as a texture where that size fits one.
                 Pass::Reduce(p) => {
-                    if p > 0 {
-                        add(Build::Reduce(REDUCE));
-                    }
-                    // The reductions down to a pyramid source read the table of every finer size.
                     for k in 0..p {
-                        add(Build::Table(plan.base_size >> k));
+                        let child = plan.base_size >> k;
+                        add(Build::Reduce(REDUCE, textured(child)));
+                        add(table(child));
                     }
                 }
                 Pass::Moments(p) => {
-                    add(Build::Reduce(if p == 0 {
+                    let base = plan.base_size;
+                    let first = if p == 0 {
                         MOMENTS_BASE
                     } else {
                         MOMENTS_BASE_HALVED
-                    }));
-                    if p > 1 {
-                        add(Build::Reduce(MOMENTS_REDUCE));
+                    };
+                    add(Build::Reduce(first, textured(base)));
+                    for k in 1..p {
+                        add(Build::Reduce(MOMENTS_REDUCE, textured(base >> k)));
                     }
-                    add(Build::Reduce(MOMENTS_FINAL));
+                    add(Build::Reduce(MOMENTS_FINAL, textured(base >> p)));
                     for k in 0..=p {
-                        add(Build::Table(plan.base_size >> k));
+                        add(table(base >> k));
                     }
                 }
                 Pass::Fixup => add(Build::Fixup),
@@ -84,7 +90,7 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
             }
         }
         if let Source::Level(_) = lp.source {
-            add(Build::Table(lp.source_size));
+            add(table(lp.source_size));
         }
         // A pyramid level is checked by exact gathers over the weighted base (job::accuracy),
         // unless the check is off.
@@ -92,10 +98,9 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
             && !lp.copy_source
             && matches!(lp.source, Source::Pyramid(_))
         {
+            // The probes weigh the base on the host as they upload it.
             let (kernel, walk) = super::probe::variant(&plan.exact_level(lp.level));
             add(Build::Probe(kernel, walk, textured(plan.base_size)));
-            add(Build::Weight);
-            add(Build::Table(plan.base_size));
         }
     }
     out.sort_by_key(|b| !matches!(b, Build::Gather(..) | Build::Probe(..)));
@@ -163,24 +168,28 @@ impl Gpu {
                     .probe_pipeline(&self.device, kernel, walk, textured),
                 true,
             )),
-            Build::Weight => Some((self.weight_pipeline().clone(), false)),
-            Build::Reduce(k) => Some((self.reduce_pipeline(k).clone(), false)),
+            Build::Weight(textured) => Some((self.weight_pipeline(textured).clone(), false)),
+            Build::Reduce(k, textured) => Some((self.reduce_pipeline(k, textured).clone(), false)),
             Build::Fixup => {
                 self.fixup_pipelines();
                 None
             }
-            Build::Table(n) => {
+            Build::Table(n, false) => {
                 self.table(n);
+                None
+            }
+            Build::Table(n, true) => {
+                self.table_texture(n);
                 None
             }
         }
     }
 
-    /// weight.wgsl's pipeline, built on first use.
-    pub(super) fn weight_pipeline(&self) -> &wgpu::ComputePipeline {
-        self.weight.get_or_init(|| {
+    /// weight.wgsl's pipeline, reading textures where `textured`, built on first use.
+    pub(super) fn weight_pipeline(&self, textured: bool) -> &wgpu::ComputePipeline {
+        self.weight[textured as usize].get_or_init(|| {
             self.table_passes
-                .pipeline(&self.device, "weight", shaders::WEIGHT_WGSL)
+                .pipeline(&self.device, "weight", shaders::WEIGHT_WGSL, textured)
         })
     }
 

@@ -169,14 +169,13 @@ impl Gpu {
         }
         let n = base.face_size;
         let result = checked(&self.device, " in the accuracy check", || {
-            let raw = self.level_buffer("cubefilter.probe.base", n, Some(&base.texels))?;
             let mut weighted: [Option<wgpu::Buffer>; 2] = [None, None];
             let mut textures = SourceTextures::default();
             let mut work = Vec::with_capacity(probes.len());
             for p in probes.iter().filter(|p| !p.texels.is_empty()) {
                 let w = p.level.solid_angle_weighting;
                 if weighted[w as usize].is_none() {
-                    weighted[w as usize] = Some(self.weight_source(&raw, n, w)?);
+                    weighted[w as usize] = Some(self.weighted_on_host(base, w)?);
                 }
                 let src = weighted[w as usize].as_ref().expect("weighted above");
                 let view = textures.view(self, src, n);

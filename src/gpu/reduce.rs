@@ -43,11 +43,11 @@ pub const ENTRY_POINTS: [(&str, [u32; 3]); 5] = [
 ];
 const GROUP: [u32; 3] = [8, 8, 1];
 
-/// The reduce.wgsl pipelines, one per entry point of [`ENTRY_POINTS`], each built on first use
-/// (a pyramid without moments needs only `reduce`).
+/// The reduce.wgsl pipelines, one per entry point of [`ENTRY_POINTS`] reading buffers and one
+/// reading textures, each built on first use (a pyramid without moments needs only `reduce`).
 #[derive(Default)]
 pub struct ReducePipelines {
-    built: [std::sync::OnceLock<wgpu::ComputePipeline>; 5],
+    built: [[std::sync::OnceLock<wgpu::ComputePipeline>; 5]; 2],
 }
 
 /// Index in [`ENTRY_POINTS`] of one pyramid step: a level's 2×2 solid-angle-weighted reduction.
@@ -62,22 +62,26 @@ pub const MOMENTS_FINAL: usize = 3;
 pub const MOMENTS_BASE_HALVED: usize = 4;
 
 impl ReducePipelines {
-    /// The pipeline of entry point `k` with the shared table-pass `layout`, built on first use.
+    /// The pipeline of entry point `k` with the shared table-pass `layout`, reading textures
+    /// where `textured`, built on first use.
     pub fn get(
         &self,
         device: &wgpu::Device,
         layout: &TablePassLayout,
         k: usize,
+        textured: bool,
     ) -> &wgpu::ComputePipeline {
-        self.built[k]
-            .get_or_init(|| layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL))
+        self.built[textured as usize][k].get_or_init(|| {
+            layout.pipeline(device, ENTRY_POINTS[k].0, shaders::REDUCE_WGSL, textured)
+        })
     }
 }
 
 impl Gpu {
-    /// Entry point `k` of reduce.wgsl, built on first use.
-    pub(super) fn reduce_pipeline(&self, k: usize) -> &wgpu::ComputePipeline {
-        self.reduce.get(&self.device, &self.table_passes, k)
+    /// Entry point `k` of reduce.wgsl, reading textures where `textured`, built on first use.
+    pub(super) fn reduce_pipeline(&self, k: usize, textured: bool) -> &wgpu::ComputePipeline {
+        self.reduce
+            .get(&self.device, &self.table_passes, k, textured)
     }
 
     /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
@@ -86,13 +90,7 @@ impl Gpu {
         child: &wgpu::Buffer,
         child_size: u32,
     ) -> Result<wgpu::Buffer> {
-        self.face_pass(
-            "pyramid",
-            self.reduce_pipeline(REDUCE),
-            child,
-            child_size,
-            child_size / 2,
-        )
+        self.face_pass("pyramid", REDUCE, child, child_size, child_size / 2)
     }
 
     /// Energy moments (reduce.wgsl): of the base texels themselves (`of_base`, `src` the raw
@@ -105,21 +103,9 @@ impl Gpu {
         of_base: bool,
     ) -> Result<wgpu::Buffer> {
         if of_base {
-            self.face_pass(
-                "moments",
-                self.reduce_pipeline(MOMENTS_BASE),
-                src,
-                size,
-                size,
-            )
+            self.face_pass("moments", MOMENTS_BASE, src, size, size)
         } else {
-            self.face_pass(
-                "moments",
-                self.reduce_pipeline(MOMENTS_REDUCE),
-                src,
-                size,
-                size / 2,
-            )
+            self.face_pass("moments", MOMENTS_REDUCE, src, size, size / 2)
         }
     }
 
@@ -127,24 +113,12 @@ impl Gpu {
     /// what [`moments_pass`](Self::moments_pass) of the base and then of its moments make, in
     /// one pass and without the base-size buffer between them.
     pub(super) fn level_one_moments(&self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.face_pass(
-            "moments",
-            self.reduce_pipeline(MOMENTS_BASE_HALVED),
-            base,
-            size,
-            size / 2,
-        )
+        self.face_pass("moments", MOMENTS_BASE_HALVED, base, size, size / 2)
     }
 
     /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
     pub(super) fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.face_pass(
-            "moment_taps",
-            self.reduce_pipeline(MOMENTS_FINAL),
-            raw,
-            size,
-            size,
-        )
+        self.face_pass("moment_taps", MOMENTS_FINAL, raw, size, size)
     }
 
     /// A reduce.wgsl pass over `src` (face size `child_size`, the `ReduceParams` and the table
@@ -152,7 +126,7 @@ impl Gpu {
     fn face_pass(
         &self,
         name: &str,
-        pipeline: &wgpu::ComputePipeline,
+        entry: usize,
         src: &wgpu::Buffer,
         child_size: u32,
         n: u32,
@@ -189,7 +163,16 @@ impl Gpu {
                 }
             })
             .collect();
-        self.table_pass(&format!("cubefilter.{name}"), pipeline, src, &out, &items);
+        let views = self.table_pass_views(src, child_size);
+        let pipeline = self.reduce_pipeline(entry, views.is_some());
+        self.table_pass(
+            &format!("cubefilter.{name}"),
+            pipeline,
+            src,
+            &out,
+            &items,
+            views.as_ref(),
+        );
         Ok(out)
     }
 }

@@ -171,10 +171,7 @@ impl Gpu {
                 1,
                 wgpu::TextureUsages::empty(),
             );
-            let view = texture.create_view(&wgpu::TextureViewDescriptor {
-                dimension: Some(wgpu::TextureViewDimension::D2Array),
-                ..Default::default()
-            });
+            let view = array_view(&texture);
             let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("cubefilter.source_buffer.stand_in"),
                 size: TEXEL_BYTES as u64,
@@ -186,6 +183,46 @@ impl Gpu {
     }
 }
 
+impl Gpu {
+    /// One face of the solid-angle table of face size `n` (the same on every face) as an
+    /// R32F 2D-array texture of one layer, made on first use and kept: what the table passes
+    /// read where they read textures (src/gpu/table_pass.rs).
+    pub(super) fn table_texture(&self, n: u32) -> std::sync::Arc<wgpu::TextureView> {
+        let mut textures = self.table_textures.lock().expect("table textures poisoned");
+        textures
+            .entry(n)
+            .or_insert_with(|| {
+                let texture = array_texture(
+                    &self.device,
+                    &format!("cubefilter.table_texture.{n}"),
+                    (n, 1, wgpu::TextureFormat::R32Float),
+                    wgpu::TextureUsages::COPY_DST,
+                );
+                let omega = super::weight::face_omega(n);
+                self.queue.write_texture(
+                    texture.as_image_copy(),
+                    bytemuck::cast_slice(&omega),
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(4 * n),
+                        rows_per_image: Some(n),
+                    },
+                    texture.size(),
+                );
+                std::sync::Arc::new(array_view(&texture))
+            })
+            .clone()
+    }
+}
+
+/// A view of all of `texture`'s layers as a 2D array, as the passes bind it.
+fn array_view(texture: &wgpu::Texture) -> wgpu::TextureView {
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    })
+}
+
 /// An RGBA32F 2D-array texture of `layers` n×n layers that shaders read (`TEXTURE_BINDING`),
 /// with `usage` besides.
 fn rgba32f_array(
@@ -193,6 +230,22 @@ fn rgba32f_array(
     label: &str,
     n: u32,
     layers: u32,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    array_texture(
+        device,
+        label,
+        (n, layers, wgpu::TextureFormat::Rgba32Float),
+        usage,
+    )
+}
+
+/// A 2D-array texture of (n, layers, format): `layers` n×n layers, that shaders read
+/// (`TEXTURE_BINDING`), with `usage` besides.
+fn array_texture(
+    device: &wgpu::Device,
+    label: &str,
+    (n, layers, format): (u32, u32, wgpu::TextureFormat),
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
@@ -205,7 +258,7 @@ fn rgba32f_array(
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
+        format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | usage,
         view_formats: &[],
     })

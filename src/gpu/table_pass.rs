@@ -1,9 +1,16 @@
 //! The (uniform, solid-angle table, source, destination) layout that weight.wgsl and reduce.wgsl
 //! share, its pipelines' builder, and its one encoder.
+//!
+//! Where the adapter's textures hold the level, the passes read the source and the table as
+//! textures (`TEXTURE_SOURCE`), as the gathers do (src/gpu/source_texture.rs): these passes
+//! load little else, and lavapipe loads storage buffers lane by lane. At 256² the pyramid's
+//! first step and the base's moments took 10–18 ms each so.
 
 use wgpu::util::DeviceExt;
 
-use super::device::{shader_module, storage_entry, uniform_entry, PassLayout};
+use std::sync::Arc;
+
+use super::device::{shader_module, storage_entry, texture_entry, uniform_entry, PassLayout};
 use super::reduce::ReduceParams;
 use super::weight::WeightParams;
 use super::window::RowWindow;
@@ -33,22 +40,35 @@ impl TablePassLayout {
                     storage_entry(1, true),
                     storage_entry(2, true),
                     storage_entry(3, false),
+                    // The source and the table as textures (stand-ins where the pass reads
+                    // the buffers).
+                    texture_entry(4),
+                    texture_entry(5),
                 ],
             ),
         }
     }
 
-    /// The pipeline of entry point `name` of the pass `source` (WGSL, before assembly).
+    /// The pipeline of entry point `name` of the pass `source` (WGSL, before assembly),
+    /// reading its source and table from textures where `textured`.
     pub fn pipeline(
         &self,
         device: &wgpu::Device,
         name: &str,
         source: &str,
+        textured: bool,
     ) -> wgpu::ComputePipeline {
         let module = shader_module(device, name, source);
-        let label = format!("cubefilter.{name}");
-        self.layout
-            .pipeline(device, &label, &module, name, Default::default())
+        let label = format!(
+            "cubefilter.{name}{}",
+            if textured { ".textured" } else { "" }
+        );
+        let constants = [("TEXTURE_SOURCE", textured as u32 as f64)];
+        let options = wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            ..Default::default()
+        };
+        self.layout.pipeline(device, &label, &module, name, options)
     }
 }
 
@@ -69,6 +89,7 @@ impl Gpu {
     /// Encodes and submits one pass of the (uniform, solid-angle table, source, destination)
     /// layout that weight.wgsl and reduce.wgsl share: a dispatch per item, each through its
     /// windows, in one submission.
+    /// `views` are the source and the table as textures, for a pipeline that reads those.
     pub(super) fn table_pass(
         &self,
         label: &str,
@@ -76,11 +97,19 @@ impl Gpu {
         src: &wgpu::Buffer,
         dst: &wgpu::Buffer,
         items: &[TableItem],
+        views: Option<&TablePassViews>,
     ) {
         let Some(first) = items.first() else {
             return;
         };
-        let table = self.table(first.src.face_size);
+        let (stand_in, stand_in_buffer) = self.stand_ins();
+        // A pass that reads textures binds stand-ins for the table and source buffers (and
+        // the storage table is never made for its size).
+        let (src_view, table_view) = match views {
+            Some(v) => (&v.source, &*v.table),
+            None => (stand_in, stand_in),
+        };
+        let table = views.is_none().then(|| self.table(first.src.face_size));
         let bind_groups: Vec<wgpu::BindGroup> = items
             .iter()
             .map(|item| {
@@ -91,11 +120,23 @@ impl Gpu {
                         contents: &item.params,
                         usage: wgpu::BufferUsages::UNIFORM,
                     });
+                let (table, src) = match &table {
+                    Some(t) => (
+                        item.src.binding(t, TABLE_TEXEL_BYTES),
+                        item.src.binding(src, 16),
+                    ),
+                    None => (
+                        stand_in_buffer.as_entire_binding(),
+                        stand_in_buffer.as_entire_binding(),
+                    ),
+                };
                 let entries = [
                     (params.as_entire_binding()),
-                    item.src.binding(&table, TABLE_TEXEL_BYTES),
-                    item.src.binding(src, 16),
+                    table,
+                    src,
                     item.dst.binding(dst, 16),
+                    wgpu::BindingResource::TextureView(src_view),
+                    wgpu::BindingResource::TextureView(table_view),
                 ];
                 super::device::bind_resources(
                     &self.device,
@@ -123,4 +164,20 @@ impl Gpu {
         }
         self.queue.submit([encoder.finish()]);
     }
+
+    /// What a table pass over `src` (a level of face size `n`) reads as textures: the level
+    /// copied into one, and one face of its table; `None` where the adapter's textures do not
+    /// hold it (or tests asked for buffers), and the pass reads the buffers.
+    pub(super) fn table_pass_views(&self, src: &wgpu::Buffer, n: u32) -> Option<TablePassViews> {
+        self.texture_source_fits(n).then(|| TablePassViews {
+            source: self.source_texture(src, n),
+            table: self.table_texture(n),
+        })
+    }
+}
+
+/// A table pass's source and table as textures ([`Gpu::table_pass_views`]).
+pub(super) struct TablePassViews {
+    source: wgpu::TextureView,
+    table: Arc<wgpu::TextureView>,
 }

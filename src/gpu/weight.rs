@@ -3,6 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
+use crate::geometry::cube::{self, FACES};
 use crate::{CubeLevel, Result};
 
 use super::device::checked;
@@ -20,16 +21,62 @@ pub struct WeightParams {
     pub end: u32,
     /// 1: weight by solid angle; 0: every texel weighs 1.
     pub solid_angle: u32,
+    /// The level's face size (read where the pass reads textures).
+    pub face_size: u32,
+    /// Level texel index where the bound window starts (`first` and `end` count from it).
+    pub base: u32,
     /// Padding to `ReduceParams`' size (the two share a layout).
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
     /// Padding.
     pub _pad2: u32,
     /// Padding.
     pub _pad3: u32,
     /// Padding.
     pub _pad4: u32,
+}
+
+/// Texels weighed at a time on the host: a small scratch between the level and the mapping.
+const HOST_RUN: usize = 4096;
+
+/// Each texel's solid angle on one face of size `n`, as the table of the weight pass holds it
+/// (exact in f64, stored as f32; the same on every face).
+pub fn face_omega(n: u32) -> Vec<f32> {
+    cube::face_solid_angles(n)
+        .into_iter()
+        .map(|w| w as f32)
+        .collect()
+}
+
+/// Texels `first..first + out.len()` of `level` as weight.wgsl makes them, in f32 with the
+/// same operations, so bit for bit: (r·Ω, g·Ω, b·Ω, Ω), or (r, g, b, 1) without
+/// `solid_angle`; `omega` is [`face_omega`] of its face size.
+fn weigh_run(
+    level: &CubeLevel,
+    omega: &[f32],
+    solid_angle: bool,
+    first: usize,
+    out: &mut [[f32; 4]],
+) {
+    let per_face = omega.len();
+    for (k, (o, v)) in out.iter_mut().zip(&level.texels[first..]).enumerate() {
+        let w = if solid_angle {
+            omega[(first + k) % per_face]
+        } else {
+            1.0
+        };
+        *o = [v[0] * w, v[1] * w, v[2] * w, w];
+    }
+}
+
+/// `level` weighted on the host as weight.wgsl weighs it on the device (the same bits): what
+/// the accuracy check uploads for its exact gathers, weighed so as it is copied to the device.
+pub fn weigh_on_host(level: &CubeLevel, solid_angle: bool) -> CubeLevel {
+    let omega = face_omega(level.face_size);
+    let mut texels = vec![[0.0f32; 4]; level.texels.len()];
+    weigh_run(level, &omega, solid_angle, 0, &mut texels);
+    CubeLevel {
+        face_size: level.face_size,
+        texels,
+    }
 }
 
 /// Invocations per workgroup of weight.wgsl's entry point.
@@ -56,6 +103,8 @@ impl Gpu {
                     first: first - w.base,
                     end: end - w.base,
                     solid_angle: solid_angle as u32,
+                    face_size,
+                    base: w.base,
                     ..Default::default()
                 };
                 let groups = (end - first).div_ceil(ENTRY_POINTS[0].1[0]);
@@ -67,18 +116,57 @@ impl Gpu {
                 }
             })
             .collect();
+        let views = self.table_pass_views(raw, face_size);
         self.table_pass(
             "cubefilter.weight",
-            self.weight_pipeline(),
+            self.weight_pipeline(views.is_some()),
             raw,
             &out,
             &items,
+            views.as_ref(),
         );
         Ok(out)
     }
 }
 
 impl Gpu {
+    /// `level` weighted as [`weight_source`](Self::weight_source) weighs it, made on the host
+    /// while it is copied into the buffer ([`weigh_on_host`]), in runs through a small
+    /// scratch: the copy is one the upload makes anyway, while the pass would upload the raw
+    /// level and load two storage buffers per texel, which lavapipe does lane by lane (about
+    /// 10 ms at 256², 16× that at 1024²). For the accuracy check, which weighs the base once.
+    pub(super) fn weighted_on_host(
+        &self,
+        level: &CubeLevel,
+        solid_angle: bool,
+    ) -> Result<wgpu::Buffer> {
+        let n = level.face_size;
+        debug_assert_eq!(level.texels.len(), FACES * (n as usize).pow(2));
+        let size = self.level_bytes(n)?;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cubefilter.weighted.host"),
+            size,
+            usage: super::LEVEL_USAGE,
+            mapped_at_creation: true,
+        });
+        let omega = face_omega(n);
+        let mut scratch = vec![[0.0f32; 4]; HOST_RUN.min(level.texels.len())];
+        {
+            let mut view = buffer
+                .get_mapped_range_mut(..)
+                .expect("a buffer mapped at creation maps whole");
+            for first in (0..level.texels.len()).step_by(HOST_RUN) {
+                let run = &mut scratch[..HOST_RUN.min(level.texels.len() - first)];
+                weigh_run(level, &omega, solid_angle, first, run);
+                let at = first * 16;
+                view.slice(at..at + run.len() * 16)
+                    .copy_from_slice(bytemuck::cast_slice(run));
+            }
+        }
+        buffer.unmap();
+        Ok(buffer)
+    }
+
     /// The weight pass alone over an in-memory level: (r·Ω, g·Ω, b·Ω, Ω) per texel, Ω the
     /// texel's solid angle (1 without `solid_angle`). For tests against
     /// `reference::weight::weight`, and for engines that compose passes.
