@@ -37,9 +37,9 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
             out.push(b);
         }
     };
-    // The table a table pass over a level of face size n reads: a texture where the pass reads
-    // its source from one.
-    let table = |n: u32| Build::Table(n, textured(n));
+    // Whether a table pass over a level of face size n reads textures, and the table it reads.
+    let table_textured = |n: u32| super::table_pass::reads_textures(n, textured(n));
+    let table = |n: u32| Build::Table(n, table_textured(n));
     for lp in &plan.levels {
         for pass in lp.passes() {
             match pass {
@@ -57,7 +57,7 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                 // The weight pass reads the source size's table (the gather computes its
                 // directions).
                 Pass::Weight => {
-                    add(Build::Weight(textured(lp.source_size)));
+                    add(Build::Weight(table_textured(lp.source_size)));
                     add(table(lp.source_size));
                 }
                 // The reductions down to a pyramid source read the table of every finer size,
@@ -65,7 +65,7 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                 Pass::Reduce(p) => {
                     for k in 0..p {
                         let child = plan.base_size >> k;
-                        add(Build::Reduce(REDUCE, textured(child)));
+                        add(Build::Reduce(REDUCE, table_textured(child)));
                         add(table(child));
                     }
                 }
@@ -76,11 +76,11 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                     } else {
                         MOMENTS_BASE_HALVED
                     };
-                    add(Build::Reduce(first, textured(base)));
+                    add(Build::Reduce(first, table_textured(base)));
                     for k in 1..p {
-                        add(Build::Reduce(MOMENTS_REDUCE, textured(base >> k)));
+                        add(Build::Reduce(MOMENTS_REDUCE, table_textured(base >> k)));
                     }
-                    add(Build::Reduce(MOMENTS_FINAL, textured(base >> p)));
+                    add(Build::Reduce(MOMENTS_FINAL, table_textured(base >> p)));
                     for k in 0..=p {
                         add(table(base >> k));
                     }

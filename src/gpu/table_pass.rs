@@ -1,8 +1,8 @@
 //! The (uniform, solid-angle table, source, destination) layout that weight.wgsl and reduce.wgsl
 //! share, its pipelines' builder, and its one encoder.
 //!
-//! Where the adapter's textures hold the level, the passes read the source and the table as
-//! textures (`TEXTURE_SOURCE`), as the gathers do (src/gpu/source_texture.rs): these passes
+//! Where the adapter's textures hold the level (up to 1024² faces), the passes read the source
+//! and the table as textures (`TEXTURE_SOURCE`), as the gathers do (src/gpu/source_texture.rs): these passes
 //! load little else, and lavapipe loads storage buffers lane by lane. At 256² the pyramid's
 //! first step and the base's moments took 10–18 ms each so.
 
@@ -18,6 +18,19 @@ use super::Gpu;
 
 // The weight and reduce passes share one bind group layout, whose uniform has one size.
 const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::<ReduceParams>());
+
+/// Largest face size whose table passes read textures. Each such pass copies its source into
+/// a texture, one level more on the device while it runs: at 2048² (a pyramid bake of city.exr)
+/// that took the device peak from 0.99 to 1.24 GiB for a bake stage of 3.21 → 3.16 s, where the
+/// passes are a small share of the work; at 256² and 512² they are not (README, "The table
+/// passes and the check's exact gathers").
+pub(super) const TEXTURE_MAX_FACE: u32 = 1024;
+
+/// Whether the table passes over a level of face size `n` read textures, given whether the
+/// adapter's textures hold it (`fits`, [`Gpu::texture_source_fits`]).
+pub(super) fn reads_textures(n: u32, fits: bool) -> bool {
+    fits && n <= TEXTURE_MAX_FACE
+}
 
 /// Bytes of one entry of the solid-angle table (`device::table_buffer`): an f32 per texel.
 pub(super) const TABLE_TEXEL_BYTES: u64 = 4;
@@ -167,9 +180,10 @@ impl Gpu {
 
     /// What a table pass over `src` (a level of face size `n`) reads as textures: the level
     /// copied into one, and one face of its table; `None` where the adapter's textures do not
-    /// hold it (or tests asked for buffers), and the pass reads the buffers.
+    /// hold it (or tests asked for buffers) or it is larger than [`TEXTURE_MAX_FACE`], and the
+    /// pass reads the buffers.
     pub(super) fn table_pass_views(&self, src: &wgpu::Buffer, n: u32) -> Option<TablePassViews> {
-        self.texture_source_fits(n).then(|| TablePassViews {
+        reads_textures(n, self.texture_source_fits(n)).then(|| TablePassViews {
             source: self.source_texture(src, n),
             table: self.table_texture(n),
         })
@@ -180,4 +194,18 @@ impl Gpu {
 pub(super) struct TablePassViews {
     source: wgpu::TextureView,
     table: Arc<wgpu::TextureView>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Textures up to 1024² faces, where the adapter's textures hold the level; buffers above
+    /// and wherever they do not.
+    #[test]
+    fn table_passes_read_textures_up_to_1024_where_they_fit() {
+        assert!(reads_textures(1, true) && reads_textures(1024, true));
+        assert!(!reads_textures(1025, true) && !reads_textures(2048, true));
+        assert!(!reads_textures(256, false));
+    }
 }
