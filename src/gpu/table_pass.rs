@@ -2,9 +2,10 @@
 //! share, its pipelines' builder, and its one encoder.
 //!
 //! Where the adapter's textures hold the level (up to 1024² faces), the passes read the source
-//! and the table as textures (`TEXTURE_SOURCE`), as the gathers do (src/gpu/source_texture.rs): these passes
-//! load little else, and lavapipe loads storage buffers lane by lane. At 256² the pyramid's
-//! first step and the base's moments took 10–18 ms each so.
+//! and the table as textures (`TEXTURE_SOURCE`), as the gathers do
+//! (src/gpu/source_texture.rs): these passes load little else, and lavapipe loads storage
+//! buffers lane by lane. At 256² the pyramid's first step and the base's moments took 10–18 ms
+//! each so.
 
 use wgpu::util::DeviceExt;
 
@@ -102,6 +103,7 @@ impl Gpu {
     /// Encodes and submits one pass of the (uniform, solid-angle table, source, destination)
     /// layout that weight.wgsl and reduce.wgsl share: a dispatch per item, each through its
     /// windows, in one submission.
+    ///
     /// `views` are the source and the table as textures, for a pipeline that reads those.
     pub(super) fn table_pass(
         &self,
