@@ -58,15 +58,15 @@ fn weight_pass_matches_its_mirror() {
     }
 }
 
-/// The accuracy check weighs the base on the host as it uploads it (gpu::weight::weigh_on_host):
-/// the same bits as weight.wgsl on the device, at sizes that are not powers of two too. (Its
-/// upload in runs is held to the f64 reference by the probe tests in tests/accuracy.rs.)
+/// The accuracy check weighs the base on the host as it uploads it (`Gpu::weight_level_on_host`
+/// reads that upload back): the same bits as weight.wgsl on the device, at sizes that are not
+/// powers of two, and at 41² over three of the upload's runs of 4096 texels.
 #[test]
 fn the_host_weighting_is_the_weight_pass_bit_for_bit() {
     let Some(gpu) = gpu() else { return };
-    for (n, solid_angle) in [(1, true), (5, true), (27, true), (27, false)] {
+    for (n, solid_angle) in [(1, true), (5, true), (41, true), (41, false)] {
         let level = input(n);
-        let host = cubefilter::gpu::weight::weigh_on_host(&level, solid_angle);
+        let host = gpu.weight_level_on_host(&level, solid_angle).unwrap();
         let device = gpu.weight_level(&level, solid_angle).unwrap();
         assert_eq!(host.face_size, n);
         for (i, (h, d)) in host.texels.iter().zip(&device.texels).enumerate() {

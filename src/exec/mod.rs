@@ -92,6 +92,18 @@ pub struct Probe<'a> {
     pub texels: &'a [u32],
 }
 
+impl Probe<'_> {
+    /// The direction listed texel `t` (an index of [`texels`](Self::texels)' kind) is
+    /// filtered for: the level's output direction there (`probe_point` in gather.wgsl).
+    pub fn axis(&self, t: u32) -> glam::DVec3 {
+        let lp = self.level;
+        let n = lp.face_size;
+        let (face, rem) = ((t / (n * n)) as usize, t % (n * n));
+        let mode = lp.fixup.mode.direction_mode();
+        crate::geometry::cube::output_direction(face, rem % n, rem / n, n, mode)
+    }
+}
+
 /// Checks a probe before any work: the level gathers from the base, and every texel exists.
 pub fn check_probe(base: &CubeLevel, probe: &Probe) -> Result<()> {
     let lp = probe.level;

@@ -429,7 +429,7 @@ pub(super) struct GatherBindings<'a> {
     pub moments: Option<&'a wgpu::Buffer>,
     /// `gather_probe`'s texel list (other entry points bind their source there and never read it).
     pub probe_texels: Option<&'a wgpu::Buffer>,
-    /// Where dst, accum and counts are bound (`None`: whole, as a probe's values are).
+    /// Where dst, accum and counts are bound (`None`: whole, as a probe's sums are).
     pub dst_window: Option<RowWindow>,
     /// Where src and moments are bound.
     pub src_window: RowWindow,

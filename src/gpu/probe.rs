@@ -149,7 +149,6 @@ struct ProbeWork {
     /// Per listed texel, `lanes` slots of Σ w·rgb·Ω, Σ w·Ω (gather.wgsl's `probe_store`).
     sums: wgpu::Buffer,
     lanes: u32,
-    count: u32,
     /// Kept alive until the work is submitted.
     _buffers: Vec<wgpu::Buffer>,
 }
@@ -183,7 +182,7 @@ impl Gpu {
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
-            let sizes: Vec<u64> = work.iter().map(|w| w.sums_bytes()).collect();
+            let sizes: Vec<u64> = work.iter().map(|w| w.sums.size()).collect();
             let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.sums).collect();
             let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
             let mut values = bytes.into_iter().zip(&work);
@@ -285,7 +284,6 @@ impl Gpu {
             item_visits: cut.per_texel * cut.per_tile as f64,
             sums,
             lanes,
-            count,
             _buffers: vec![params, list],
         }
     }
@@ -331,20 +329,11 @@ impl Gpu {
     }
 }
 
-impl ProbeWork {
-    fn sums_bytes(&self) -> u64 {
-        16 * (self.count * self.lanes) as u64
-    }
-}
-
 /// Probe `p`'s values from its walks' sums, `lanes` per listed texel: the lanes added up (in
 /// f64) and divided; where no texel centre of `base` was inside a cone (one narrower than
 /// the gap between them), the texel its direction falls in, the filter's limit as θ → 0 (as
 /// `finish` in gather.wgsl).
 fn finish_sums(sums: &[[f32; 4]], lanes: u32, base: &CubeLevel, p: &Probe) -> Vec<[f32; 3]> {
-    let lp = p.level;
-    let n = lp.face_size;
-    let mode = lp.fixup.mode.direction_mode();
     sums.chunks_exact(lanes as usize)
         .zip(p.texels)
         .map(|(parts, &t)| {
@@ -357,9 +346,7 @@ fn finish_sums(sums: &[[f32; 4]], lanes: u32, base: &CubeLevel, p: &Probe) -> Ve
             if sum[3] > 0.0 {
                 return [0, 1, 2].map(|c| (sum[c] / sum[3]) as f32);
             }
-            let (face, rem) = ((t / (n * n)) as usize, t % (n * n));
-            let axis = cube::output_direction(face, rem % n, rem / n, n, mode);
-            let v = base.texels[cube::nearest_texel(axis, base.face_size)];
+            let v = base.texels[cube::nearest_texel(p.axis(t), base.face_size)];
             [v[0], v[1], v[2]]
         })
         .collect()

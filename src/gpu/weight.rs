@@ -67,18 +67,6 @@ fn weigh_run(
     }
 }
 
-/// `level` weighted on the host as weight.wgsl weighs it on the device (the same bits): what
-/// the accuracy check uploads for its exact gathers, weighed so as it is copied to the device.
-pub fn weigh_on_host(level: &CubeLevel, solid_angle: bool) -> CubeLevel {
-    let omega = face_omega(level.face_size);
-    let mut texels = vec![[0.0f32; 4]; level.texels.len()];
-    weigh_run(level, &omega, solid_angle, 0, &mut texels);
-    CubeLevel {
-        face_size: level.face_size,
-        texels,
-    }
-}
-
 /// Invocations per workgroup of weight.wgsl's entry point.
 pub const ENTRY_POINTS: [(&str, [u32; 3]); 1] = [("weight", [64, 1, 1])];
 
@@ -130,9 +118,8 @@ impl Gpu {
 }
 
 impl Gpu {
-    /// `level` weighted as [`weight_source`](Self::weight_source) weighs it, made on the host
-    /// while it is copied into the buffer ([`weigh_on_host`]), in runs through a small
-    /// scratch: the copy is one the upload makes anyway, while the pass would upload the raw
+    /// `level` weighted as [`weight_source`](Self::weight_source) weighs it (the same bits),
+    /// made on the host while it is copied into the buffer, in runs through a small scratch: the copy is one the upload makes anyway, while the pass would upload the raw
     /// level and load two storage buffers per texel, which lavapipe does lane by lane (about
     /// 10 ms at 256², 16× that at 1024²). For the accuracy check, which weighs the base once.
     pub(super) fn weighted_on_host(
@@ -165,6 +152,16 @@ impl Gpu {
         }
         buffer.unmap();
         Ok(buffer)
+    }
+
+    /// [`weight_level`](Self::weight_level) as the accuracy check weighs the base: on the
+    /// host, in its upload (`weighted_on_host`), read back. For tests against the pass.
+    pub fn weight_level_on_host(&self, level: &CubeLevel, solid_angle: bool) -> Result<CubeLevel> {
+        let n = level.face_size;
+        checked(&self.device, " weighing on the host", || {
+            let out = self.weighted_on_host(level, solid_angle)?;
+            readback::read_level(&self.device, &self.queue, &out, n)
+        })
     }
 
     /// The weight pass alone over an in-memory level: (r·Ω, g·Ω, b·Ω, Ω) per texel, Ω the

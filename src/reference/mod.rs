@@ -87,7 +87,6 @@ fn probe_level(
     walk: Walk,
 ) -> Vec<[f32; 3]> {
     let lp = p.level;
-    let n = lp.face_size;
     let falloff = Falloff::new(lp);
     let cone = region::region_cone(lp.half_angle_rad, base.face_size);
     let mut out = vec![[0.0f32; 3]; p.texels.len()];
@@ -98,9 +97,7 @@ fn probe_level(
             let (falloff, cone) = (&falloff, &cone);
             s.spawn(move || {
                 for (&t, v) in texels.iter().zip(values) {
-                    let (face, rem) = ((t / (n * n)) as usize, t % (n * n));
-                    let mode = lp.fixup.mode.direction_mode();
-                    let axis = cube::output_direction(face, rem % n, rem / n, n, mode);
+                    let axis = p.axis(t);
                     let (g, _) = gather::gather(
                         base,
                         table,
