@@ -20,6 +20,7 @@ use crate::report::{level_label, level_source_label, LevelReport, MeasuredError,
 use crate::Result;
 
 use super::patch::{apply_patch, patch_tiles};
+use super::rings::{self, Rings};
 
 pub use super::sample::{
     min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
@@ -518,19 +519,22 @@ pub fn measure_levels(
             .count();
         let per_level = draws.budget.max(CHECK_FLOOR_TAPS) / first_draws.max(1) as f64;
         let exact: Vec<LevelPlan> = new.iter().map(|&m| plan.exact_level(m)).collect();
+        let rings = level_rings(base, plan, &new, &exact);
         // Each level's sample on its own thread: the host work is a full pass over the level.
         let samples: Vec<Sample> = std::thread::scope(|s| {
             let drawing: Vec<_> = new
                 .iter()
                 .zip(&exact)
-                .map(|(&m, lp)| {
+                .zip(&rings)
+                .map(|((&m, lp), rings)| {
                     // A level drawn again takes a new seed and what its first sample cost.
                     let (redraw, taps) = draws.redraws.get(&m).copied().unwrap_or((0, per_level));
                     let seed = (m as u64 + 1)
                         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
                         .wrapping_add(redraw.wrapping_mul(0xD1B5_4A32_D192_ED03));
                     let level = &cube.levels[m as usize];
-                    s.spawn(move || Sample::draw(level, lp, taps, seed))
+                    let rings = rings.as_ref().map(|r| (r, &plan.levels[m as usize]));
+                    s.spawn(move || Sample::draw_lit(level, lp, taps, seed, rings))
                 })
                 .collect();
             drawing
@@ -562,6 +566,37 @@ pub fn measure_levels(
     // Exact taps are spent once per level, when it is first sampled.
     let spent = new.iter().map(|m| probed[m].sample.taps).sum();
     Ok((errors, spent))
+}
+
+/// Per level of `levels` (with `exact`, their exact gathers' plans), the rings round the
+/// lights of the source it was baked from (`job::rings`); the lights are found once per
+/// source size.
+fn level_rings(
+    base: &CubeLevel,
+    plan: &Plan,
+    levels: &[u32],
+    exact: &[LevelPlan],
+) -> Vec<Option<Rings>> {
+    // Levels baked from anything coarser than the base.
+    let coarse = |(&m, exact): (&u32, &LevelPlan)| {
+        let baked = &plan.levels[m as usize];
+        (baked.source_size < exact.source_size).then_some(baked)
+    };
+    let sizes: Vec<u32> = levels
+        .iter()
+        .zip(exact)
+        .filter_map(coarse)
+        .map(|b| b.source_size)
+        .collect();
+    let lights = rings::lights_by_size(base, &sizes);
+    levels
+        .iter()
+        .zip(exact)
+        .map(|level| {
+            let baked = coarse(level)?;
+            Rings::new(lights[&baked.source_size].clone(), baked, level.1)
+        })
+        .collect()
 }
 
 /// Solid-angle mean of a level's RGB sum.

@@ -13,6 +13,7 @@ pub mod memory;
 pub mod output;
 pub mod patch;
 pub mod paths;
+pub mod rings;
 pub mod sample;
 pub mod timing;
 pub mod tradeoff;

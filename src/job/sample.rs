@@ -8,6 +8,8 @@ use crate::geometry::cubemap::{average_faces, for_each_face, CubeLevel};
 use crate::plan::LevelPlan;
 use crate::report::MeasuredError;
 
+use super::rings::Rings;
+
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all), where
 /// so many cost at most [`FLOOR_TAPS`]…
 pub const MIN_SAMPLES: usize = 48;
@@ -34,6 +36,9 @@ pub fn min_samples(taps: f64) -> usize {
 /// each 3×3 block: where a source that misplaces a sun errs most); the rest is spread by solid
 /// angle alone.
 const ENERGY_SHARE: f64 = 0.35;
+/// Least share the rings take (`Rings::share`); below it the density leaves them out, and
+/// spends nothing on them (up to 8 lights, each tested at every texel).
+const MIN_RING_SHARE: f64 = 0.01;
 /// Standard errors added to the estimate for its bound.
 const BOUND_SIGMAS: f64 = 2.0;
 
@@ -59,6 +64,19 @@ impl Sample {
     /// texels' solid angles, their energy and its steepness (`density`). Edge-fixup levels are
     /// sampled off the fixup band, which the gather alone does not make.
     pub fn draw(level: &CubeLevel, lp: &LevelPlan, budget: f64, seed: u64) -> Sample {
+        Sample::draw_lit(level, lp, budget, seed, None)
+    }
+
+    /// [`Sample::draw`], the density also following `rings` (with the level's plan as baked,
+    /// for its predicted error) where it has them: the bands round the source's lights where
+    /// a coarse source errs beyond what the level's energy shows (`job::rings`).
+    pub fn draw_lit(
+        level: &CubeLevel,
+        lp: &LevelPlan,
+        budget: f64,
+        seed: u64,
+        rings: Option<(&Rings, &LevelPlan)>,
+    ) -> Sample {
         let n = level.face_size;
         let omega = cube::face_solid_angles(n);
         let nn = (n * n) as usize;
@@ -80,7 +98,7 @@ impl Sample {
         } else {
             0
         };
-        let q = density(level, band, &omega);
+        let q = density(level, band, &omega, rings);
         let mut texels = Vec::with_capacity(count);
         let mut draws = Vec::with_capacity(count);
         let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
@@ -200,63 +218,112 @@ fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
 /// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
 /// page faults than the arithmetic. The faces are shared among the cores (level 0 is most of
 /// the check's host work, and the device waits for it); the totals are summed face by face
-/// in face order, so the density is the same on any number of cores.
-fn density(level: &CubeLevel, band: u32, omega: &[f64]) -> Vec<f64> {
+/// in face order, so the density is the same on any number of cores. Where `rings` (with the
+/// level's plan as baked) call for a share (`Rings::share`), the rings take it from the other
+/// three in proportion.
+fn density(
+    level: &CubeLevel,
+    band: u32,
+    omega: &[f64],
+    rings: Option<(&Rings, &LevelPlan)>,
+) -> Vec<f64> {
     let n = level.face_size as usize;
     let nn = n * n;
     let band = band as usize;
-    // Each texel outside the band of a face: its index within the face and its terms, solid
-    // angle (spread), energy (dense) and steepness (steep), from the face's block extremes.
-    let each_texel = |blocks: &BlockExtremes, f: &mut dyn FnMut(usize, f64, f64, f64)| {
-        for y in band..n - band {
-            for x in band..n - band {
-                let k = y * n + x;
-                let w = omega[k];
-                f(k, w, w * blocks.hi[k], w * (blocks.hi[k] - blocks.lo[k]));
-            }
-        }
-    };
-    let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
     let threads = if (PARALLEL_DENSITY_SIZE..=PARALLEL_DENSITY_MAX_SIZE).contains(&n) {
         std::thread::available_parallelism().map_or(1, |p| p.get().min(FACES))
     } else {
         1
     };
-    // Per face, its three terms summed; the sums in face order.
-    let mut totals = [[0.0f64; 3]; FACES];
+    // The rings' term of every texel (Ω times `Rings::at`), where they take a share.
+    let rings = rings.and_then(|(r, baked)| {
+        let share = r.share(level_l1(level, omega), baked.predicted_error);
+        (share >= MIN_RING_SHARE).then(|| {
+            let mut terms = vec![0.0; FACES * nn];
+            for_each_face(
+                &mut terms,
+                threads,
+                || (),
+                |_, face, out| {
+                    r.face_terms(face, n as u32, omega, out);
+                },
+            );
+            (terms, share)
+        })
+    });
+    // Each texel outside the band of a face: its index within the face and its terms, solid
+    // angle (spread), energy (dense), steepness (steep) and rings, from the face's block
+    // extremes.
+    let each_texel = |blocks: &BlockExtremes, face: usize, f: &mut dyn FnMut(usize, [f64; 4])| {
+        for y in band..n - band {
+            for x in band..n - band {
+                let k = y * n + x;
+                let w = omega[k];
+                let ring = rings.as_ref().map_or(0.0, |(t, _)| t[face * nn + k]);
+                f(
+                    k,
+                    [w, w * blocks.hi[k], w * (blocks.hi[k] - blocks.lo[k]), ring],
+                );
+            }
+        }
+    };
+    let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
+    // Per face, its four terms summed; the sums in face order.
+    let mut totals = [[0.0f64; 4]; FACES];
     let face_blocks = || BlockExtremes::new(n);
     for_each_face(&mut totals, threads, face_blocks, |blocks, face, t| {
         blocks.of_face(face_texels(face));
-        each_texel(blocks, &mut |_, ws, wd, wg| {
-            t[0][0] += ws;
-            t[0][1] += wd;
-            t[0][2] += wg;
+        each_texel(blocks, face, &mut |_, terms| {
+            for (s, v) in t[0].iter_mut().zip(terms) {
+                *s += v;
+            }
         });
     });
-    let (mut s, mut d, mut g) = (0.0, 0.0, 0.0);
+    let mut sums = [0.0f64; 4];
     for t in &totals {
-        s += t[0];
-        d += t[1];
-        g += t[2];
+        for (s, v) in sums.iter_mut().zip(t) {
+            *s += v;
+        }
     }
-    // Shares of the three densities, those with nothing to follow given to the solid angle.
-    let share_d = if d > 0.0 { ENERGY_SHARE } else { 0.0 };
-    let share_g = if g > 0.0 { ENERGY_SHARE } else { 0.0 };
-    let share_s = 1.0 - share_d - share_g;
+    // Shares of the four densities, those with nothing to follow given to the solid angle.
+    let share_r = match rings {
+        Some((_, share)) if sums[3] > 0.0 => share,
+        _ => 0.0,
+    };
+    let rest = 1.0 - share_r;
+    let share_d = if sums[1] > 0.0 {
+        rest * ENERGY_SHARE
+    } else {
+        0.0
+    };
+    let share_g = if sums[2] > 0.0 {
+        rest * ENERGY_SHARE
+    } else {
+        0.0
+    };
+    let shares = [1.0 - share_d - share_g - share_r, share_d, share_g, share_r];
     let mut q = vec![0.0; FACES * nn];
     for_each_face(&mut q, threads, face_blocks, |blocks, face, out| {
         blocks.of_face(face_texels(face));
-        each_texel(blocks, &mut |k, ws, wd, wg| {
-            out[k] = share_s * ws / s;
-            if d > 0.0 {
-                out[k] += share_d * wd / d;
-            }
-            if g > 0.0 {
-                out[k] += share_g * wg / g;
-            }
+        each_texel(blocks, face, &mut |k, terms| {
+            out[k] = (0..4)
+                .filter(|&i| shares[i] > 0.0)
+                .map(|i| shares[i] * terms[i] / sums[i])
+                .sum();
         });
     });
     q
+}
+
+/// Σ Ω·(|r| + |g| + |b|) over a level's texels.
+fn level_l1(level: &CubeLevel, omega: &[f64]) -> f64 {
+    let nn = omega.len();
+    level
+        .texels
+        .iter()
+        .enumerate()
+        .map(|(i, t)| omega[i % nn] * (t[0].abs() + t[1].abs() + t[2].abs()) as f64)
+        .sum()
 }
 
 /// Face size from which [`density`] shares a level's faces among the cores…
