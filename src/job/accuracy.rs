@@ -533,8 +533,7 @@ pub fn measure_levels(
                         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
                         .wrapping_add(redraw.wrapping_mul(0xD1B5_4A32_D192_ED03));
                     let level = &cube.levels[m as usize];
-                    let rings = rings.as_ref().map(|r| (r, &plan.levels[m as usize]));
-                    s.spawn(move || Sample::draw_lit(level, lp, taps, seed, rings))
+                    s.spawn(move || Sample::draw_lit(level, lp, taps, seed, rings.as_ref()))
                 })
                 .collect();
             drawing

@@ -60,7 +60,9 @@ pub fn lights_by_size(base: &CubeLevel, sizes: &[u32]) -> HashMap<u32, Vec<Light
             Some((from, grid)) if from % size == 0 => summed(grid, *from, size),
             _ => {
                 let grid = energy_grid(base, size);
-                finest.get_or_insert((size, grid.clone()));
+                if finest.is_none() {
+                    finest = Some((size, grid.clone()));
+                }
                 grid
             }
         };
@@ -142,6 +144,8 @@ pub struct Rings {
     /// lights of this times their energy, over the level's Σ Ω·|b|, is their predicted
     /// relative error.
     per_energy: f64,
+    /// The level's predicted error as baked (`LevelPlan::predicted_error`).
+    predicted: f64,
 }
 
 impl Rings {
@@ -187,19 +191,20 @@ impl Rings {
             full_cos: full.cos(),
             falloff,
             per_energy: (rim_weight * rim_area + annulus) / lobe,
+            predicted: baked.predicted_error,
         })
     }
 
-    /// The density's share for the rings of a level whose Σ Ω·|b| is `level_l1` and whose
-    /// error the plan predicted at `predicted`: [`RING_SHARE`] where the rings' predicted
-    /// relative error is at least [`RING_SHARE_FULL_AT`] of it, less in proportion below.
-    pub fn share(&self, level_l1: f64, predicted: f64) -> f64 {
+    /// The density's share for the rings of the level, baked, whose Σ Ω·|b| is `level_l1`:
+    /// [`RING_SHARE`] where the rings' predicted relative error is at least
+    /// [`RING_SHARE_FULL_AT`] of the level's predicted error, less in proportion below.
+    pub fn share(&self, level_l1: f64) -> f64 {
         let energy: f64 = self.lights.iter().map(|l| l.energy).sum();
         let ring_error = self.per_energy * energy / level_l1.max(f64::MIN_POSITIVE);
         if ring_error.is_nan() || ring_error <= 0.0 {
             return 0.0;
         }
-        let full_at = RING_SHARE_FULL_AT * predicted;
+        let full_at = RING_SHARE_FULL_AT * self.predicted;
         if full_at > 0.0 {
             RING_SHARE * (ring_error / full_at).min(1.0)
         } else {
@@ -395,7 +400,7 @@ mod tests {
         let within = |with_rings: bool| {
             (0..40u64)
                 .filter(|&seed| {
-                    let r = with_rings.then_some((&rings, baked));
+                    let r = with_rings.then_some(&rings);
                     let sample = Sample::draw_lit(&level, &exact_plan, 0.0, seed, r);
                     assert!(!sample.is_all() && sample.texels.len() <= 16);
                     let values: Vec<[f32; 3]> = sample

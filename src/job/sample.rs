@@ -67,15 +67,15 @@ impl Sample {
         Sample::draw_lit(level, lp, budget, seed, None)
     }
 
-    /// [`Sample::draw`], the density also following `rings` (with the level's plan as baked,
-    /// for its predicted error) where it has them: the bands round the source's lights where
-    /// a coarse source errs beyond what the level's energy shows (`job::rings`).
+    /// [`Sample::draw`], the density also following `rings` where it has them: the bands
+    /// round the source's lights where a coarse source errs beyond what the level's energy
+    /// shows (`job::rings`).
     pub fn draw_lit(
         level: &CubeLevel,
         lp: &LevelPlan,
         budget: f64,
         seed: u64,
-        rings: Option<(&Rings, &LevelPlan)>,
+        rings: Option<&Rings>,
     ) -> Sample {
         let n = level.face_size;
         let omega = cube::face_solid_angles(n);
@@ -177,12 +177,7 @@ impl Sample {
             }
             (num / den.max(f64::MIN_POSITIVE), 0.0)
         } else {
-            let den: f64 = level
-                .texels
-                .iter()
-                .enumerate()
-                .map(|(i, t)| omega[i % nn] * l1(t))
-                .sum();
+            let den = level_l1(level, omega);
             let ys: Vec<f64> = self
                 .draws
                 .iter()
@@ -218,15 +213,9 @@ fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
 /// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
 /// page faults than the arithmetic. The faces are shared among the cores (level 0 is most of
 /// the check's host work, and the device waits for it); the totals are summed face by face
-/// in face order, so the density is the same on any number of cores. Where `rings` (with the
-/// level's plan as baked) call for a share (`Rings::share`), the rings take it from the other
-/// three in proportion.
-fn density(
-    level: &CubeLevel,
-    band: u32,
-    omega: &[f64],
-    rings: Option<(&Rings, &LevelPlan)>,
-) -> Vec<f64> {
+/// in face order, so the density is the same on any number of cores. Where `rings` call for
+/// a share (`Rings::share`), the rings take it from the other three in proportion.
+fn density(level: &CubeLevel, band: u32, omega: &[f64], rings: Option<&Rings>) -> Vec<f64> {
     let n = level.face_size as usize;
     let nn = n * n;
     let band = band as usize;
@@ -236,8 +225,8 @@ fn density(
         1
     };
     // The rings' term of every texel (Ω times `Rings::at`), where they take a share.
-    let rings = rings.and_then(|(r, baked)| {
-        let share = r.share(level_l1(level, omega), baked.predicted_error);
+    let rings = rings.and_then(|r| {
+        let share = r.share(level_l1(level, omega));
         (share >= MIN_RING_SHARE).then(|| {
             let mut terms = vec![0.0; FACES * nn];
             for_each_face(
