@@ -222,6 +222,32 @@ fn the_estimate_knows_the_error_of_a_plain_pyramid_bake() {
 }
 
 #[test]
+fn wide_levels_measured_in_two_levels_know_their_error() {
+    // At 256² the default pyramid bakes the wide levels from 32²: their samples are gathered
+    // exactly at a quarter of their draws only, and from the base halved once at every draw
+    // (`job::two_level`), for less than the exact sample's taps; each level's estimate is still
+    // within a factor 1.5 of its true error.
+    let Some(gpu) = gpu_executor() else { return };
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Pyramid);
+    let base = sun_map("city.exr", 256, DVec3::new(0.5, 0.45, -0.74));
+    let measured = bake_measured(&gpu, &base, &settings, &mut |_| {}).unwrap();
+    let exact = exact_bake(&gpu, &base, &settings);
+    check("city + sun, pyramid", &measured, &exact, None);
+    let two_level = measured
+        .reports
+        .iter()
+        .enumerate()
+        .filter_map(|(m, r)| Some((m, r.measured_error.as_ref()?)))
+        .filter(|(m, e)| {
+            let full = e.samples as f64 * measured.plan.exact_level(*m as u32).expected_taps;
+            !e.all_texels && e.exact_taps < 0.7 * full
+        })
+        .count();
+    assert!(two_level >= 2, "{two_level} levels measured in two levels");
+}
+
+#[test]
 fn ggx_max_error_holds_on_a_sun_map() {
     let Some(gpu) = gpu_executor() else { return };
     let mut settings = Settings::ggx();

@@ -190,9 +190,16 @@ pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
 pub fn face_solid_angles(face_size: u32) -> Vec<f64> {
     let (n, size) = (face_size as usize, face_size as f64);
     let corner = |k: usize| 2.0 * k as f64 / size - 1.0;
-    let corners: Vec<f64> = (0..(n + 1) * (n + 1))
-        .map(|i| area_element(corner(i % (n + 1)), corner(i / (n + 1))))
-        .collect();
+    // area_element(x, y) = area_element(y, x) bit for bit (x·y and x² + y² are the same
+    // products and sums either way): half the corners are the others' mirror images.
+    let mut corners = vec![0.0; (n + 1) * (n + 1)];
+    for j in 0..=n {
+        for i in 0..=j {
+            let a = area_element(corner(i), corner(j));
+            corners[j * (n + 1) + i] = a;
+            corners[i * (n + 1) + j] = a;
+        }
+    }
     let at = |x: usize, y: usize| corners[y * (n + 1) + x];
     (0..n * n)
         .map(|k| {

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::exec::{Executor, Probe};
+use crate::exec::Executor;
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::measure::seam::seam_stats;
@@ -19,8 +19,8 @@ use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source, T
 use crate::report::{level_label, level_source_label, LevelReport, MeasuredError, Patch, Progress};
 use crate::Result;
 
+pub use super::check::{measure_levels, Draws, Probed};
 use super::patch::{apply_patch, patch_tiles};
-use super::rings::{self, Rings};
 
 pub use super::sample::{
     min_samples, Sample, FLOOR_TAPS, MAX_SAMPLES, MIN_SAMPLES, MIN_SAMPLES_LARGE,
@@ -469,133 +469,6 @@ pub fn finer_source(
             return at;
         }
     }
-}
-
-/// What the check's samples may cost: `budget` exact taps shared by the levels drawn for the
-/// first time, and per level drawn again (after a patch) how many times it was and the taps
-/// of its first sample, which a fresh one costs again.
-pub struct Draws<'a> {
-    /// Exact taps for the first samples (at least [`CHECK_FLOOR_TAPS`] among them).
-    pub budget: f64,
-    /// Per level drawn again: (times, taps of its first sample).
-    pub redraws: &'a HashMap<u32, (u64, f64)>,
-}
-
-/// A level's sample for the check and the exact values at its texels.
-pub struct Probed {
-    /// The texels drawn, and what each draw weighs.
-    pub sample: Sample,
-    /// The exact gather at each of `sample.texels` (RGB).
-    pub exact: Vec<[f32; 3]>,
-}
-
-/// The measured errors of `levels` of `plan` (baked as `cube`), each with the exact taps its
-/// sample cost when it was drawn, and the exact taps spent now. A level not in `probed` is
-/// sampled first (the new ones sharing the `draws` budget, one drawn again after a patch at
-/// its first sample's cost with a new seed) and its exact values gathered, in one probe of the
-/// executor; every level is then estimated on its sample. A level baked again whole since it
-/// was sampled is measured on the same texels: their exact values are its exact gather's
-/// whatever the source, and a sample drawn from the coarser bake's energy still weighs its
-/// draws truly (the estimate stays unbiased; only its spread could grow, and the bound carries
-/// that). A patch was chosen from its sample's errors, so it is not measured on that sample.
-pub fn measure_levels(
-    executor: &dyn Executor,
-    base: &CubeLevel,
-    plan: &Plan,
-    cube: &Cubemap,
-    levels: &[u32],
-    draws: &Draws,
-    probed: &mut HashMap<u32, Probed>,
-) -> Result<(Vec<MeasuredError>, f64)> {
-    let new: Vec<u32> = levels
-        .iter()
-        .copied()
-        .filter(|m| !probed.contains_key(m))
-        .collect();
-    if !new.is_empty() {
-        let first_draws = new
-            .iter()
-            .filter(|m| !draws.redraws.contains_key(m))
-            .count();
-        let per_level = draws.budget.max(CHECK_FLOOR_TAPS) / first_draws.max(1) as f64;
-        let exact: Vec<LevelPlan> = new.iter().map(|&m| plan.exact_level(m)).collect();
-        let rings = level_rings(base, plan, &new, &exact);
-        // Each level's sample on its own thread: the host work is a full pass over the level.
-        let samples: Vec<Sample> = std::thread::scope(|s| {
-            let drawing: Vec<_> = new
-                .iter()
-                .zip(&exact)
-                .zip(&rings)
-                .map(|((&m, lp), rings)| {
-                    // A level drawn again takes a new seed and what its first sample cost.
-                    let (redraw, taps) = draws.redraws.get(&m).copied().unwrap_or((0, per_level));
-                    let seed = (m as u64 + 1)
-                        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                        .wrapping_add(redraw.wrapping_mul(0xD1B5_4A32_D192_ED03));
-                    let level = &cube.levels[m as usize];
-                    s.spawn(move || Sample::draw_lit(level, lp, taps, seed, rings.as_ref()))
-                })
-                .collect();
-            drawing
-                .into_iter()
-                .map(|h| h.join().expect("sampling thread panicked"))
-                .collect()
-        });
-        let probes: Vec<Probe> = exact
-            .iter()
-            .zip(&samples)
-            .map(|(lp, s)| Probe {
-                level: lp,
-                texels: &s.texels,
-            })
-            .collect();
-        let values = executor.probe(base, &probes)?;
-        for ((m, sample), exact) in new.iter().zip(samples).zip(values) {
-            probed.insert(*m, Probed { sample, exact });
-        }
-    }
-    let errors: Vec<MeasuredError> = levels
-        .iter()
-        .map(|&m| {
-            let p = &probed[&m];
-            p.sample
-                .estimate(&cube.levels[m as usize], &plan.exact_level(m), &p.exact)
-        })
-        .collect();
-    // Exact taps are spent once per level, when it is first sampled.
-    let spent = new.iter().map(|m| probed[m].sample.taps).sum();
-    Ok((errors, spent))
-}
-
-/// Per level of `levels` (with `exact`, their exact gathers' plans), the rings round the
-/// lights of the source it was baked from (`job::rings`); the lights are found once per
-/// source size.
-fn level_rings(
-    base: &CubeLevel,
-    plan: &Plan,
-    levels: &[u32],
-    exact: &[LevelPlan],
-) -> Vec<Option<Rings>> {
-    // Levels baked from anything coarser than the base.
-    let coarse = |(&m, exact): (&u32, &LevelPlan)| {
-        let baked = &plan.levels[m as usize];
-        (baked.source_size < exact.source_size).then_some(baked)
-    };
-    let sizes: Vec<u32> = levels
-        .iter()
-        .zip(exact)
-        .filter_map(coarse)
-        .map(|b| b.source_size)
-        .collect();
-    let lights = rings::lights_by_size(base, &sizes);
-    levels
-        .iter()
-        .zip(exact)
-        .map(|level| {
-            let baked = coarse(level)?;
-            Rings::new(lights[&baked.source_size].clone(), baked, level.1)
-        })
-        .collect()
 }
 
 /// Solid-angle mean of a level's RGB sum.

@@ -7,6 +7,7 @@ pub mod backend;
 pub mod bake;
 pub mod bench;
 pub mod calibrate;
+pub mod check;
 pub mod input;
 pub mod irradiance;
 pub mod memory;
@@ -17,6 +18,7 @@ pub mod rings;
 pub mod sample;
 pub mod timing;
 pub mod tradeoff;
+pub mod two_level;
 
 use std::path::Path;
 

@@ -41,6 +41,8 @@ const ENERGY_SHARE: f64 = 0.35;
 const MIN_RING_SHARE: f64 = 0.01;
 /// Standard errors added to the estimate for its bound.
 const BOUND_SIGMAS: f64 = 2.0;
+/// A subsample of a sample's draws takes every this-many-th (`Sample::subsample`).
+pub const SUBSAMPLE_STRIDE: usize = 4;
 
 /// Texels drawn from a level for the check, and what each draw weighs.
 #[derive(Clone, Debug)]
@@ -186,11 +188,9 @@ impl Sample {
                     w * self.draws.len() as f64 * l1_difference(t, &exact[at])
                 })
                 .collect();
-            let s = ys.len() as f64;
-            let mean = ys.iter().sum::<f64>() / s;
-            let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (s - 1.0).max(1.0);
+            let (mean, sigma) = mean_and_error(&ys);
             let den = den.max(f64::MIN_POSITIVE);
-            (mean / den, (var / s).sqrt() / den)
+            (mean / den, sigma / den)
         };
         MeasuredError {
             estimate,
@@ -203,23 +203,96 @@ impl Sample {
     }
 }
 
+impl Sample {
+    /// How many draws the sample made (a texel drawn twice counts twice).
+    pub fn draw_count(&self) -> usize {
+        self.draws.len()
+    }
+
+    /// The texels (indices into `texels`, ascending) of the subsample of draws `phase`,
+    /// `phase` + [`SUBSAMPLE_STRIDE`], …: a systematic sample itself, with a spacing
+    /// [`SUBSAMPLE_STRIDE`] times the sample's, whose offset is uniform over it where `phase`
+    /// is drawn uniformly.
+    pub fn subsample(&self, phase: usize) -> Vec<usize> {
+        let mut at: Vec<usize> = self.subsample_draws(phase).map(|d| d.0).collect();
+        at.dedup();
+        at
+    }
+
+    fn subsample_draws(&self, phase: usize) -> impl Iterator<Item = &(usize, f64)> {
+        self.draws.iter().skip(phase).step_by(SUBSAMPLE_STRIDE)
+    }
+
+    /// The measured error of `level` from a reference close to its exact gather, `reference`
+    /// at every texel of the sample, and the exact values `exact` at the subsample `phase`
+    /// (`Some` at least there): the reference's estimate of Σ Ω·|b − y| plus the subsample's
+    /// of Σ Ω·(|b − x| − |b − y|), unbiased for Σ Ω·|b − x| (`job::two_level`). The bound adds
+    /// both parts' standard errors (as if they were perfectly correlated).
+    pub fn estimate_two_level(
+        &self,
+        level: &CubeLevel,
+        reference: &[[f32; 3]],
+        exact: &[Option<[f32; 3]>],
+        phase: usize,
+    ) -> MeasuredError {
+        assert!(!self.all, "a level gathered whole needs no reference");
+        let den = level_l1(level, &self.omega).max(f64::MIN_POSITIVE);
+        let s = self.draws.len() as f64;
+        let term = |&(_, w): &(usize, f64), diff: f64| w * s * diff;
+        let texel = |at: usize| &level.texels[self.texels[at] as usize];
+        let ys: Vec<f64> = self
+            .draws
+            .iter()
+            .map(|d| term(d, l1_difference(texel(d.0), &reference[d.0])))
+            .collect();
+        let zs: Vec<f64> = self
+            .subsample_draws(phase)
+            .map(|d| {
+                let x = exact[d.0].expect("exact at every texel of the subsample");
+                let b = texel(d.0);
+                term(d, l1_difference(b, &x) - l1_difference(b, &reference[d.0]))
+            })
+            .collect();
+        let (mean_y, sigma_y) = mean_and_error(&ys);
+        let (mean_z, sigma_z) = mean_and_error(&zs);
+        let estimate = ((mean_y + mean_z) / den).max(0.0);
+        MeasuredError {
+            estimate,
+            bound: estimate + BOUND_SIGMAS * (sigma_y + sigma_z) / den,
+            samples: self.texels.len() as u32,
+            all_texels: false,
+            exact_taps: self.taps,
+            refined_from: Vec::new(),
+        }
+    }
+}
+
+/// The mean of `ys` and its standard error.
+fn mean_and_error(ys: &[f64]) -> (f64, f64) {
+    let s = ys.len() as f64;
+    let mean = ys.iter().sum::<f64>() / s;
+    let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (s - 1.0).max(1.0);
+    (mean, (var / s).sqrt())
+}
+
 /// |t − e| summed over RGB: a baked texel's L1 difference from its exact value.
 fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
     (0..3).map(|c| (t[c] as f64 - e[c] as f64).abs()).sum()
 }
 
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
-/// by face through face-sized scratch, twice (the shares' totals, then each texel's mix): at
-/// 256² level 0 is the check's largest host work, and whole-level temporaries cost it more in
-/// page faults than the arithmetic. The faces are shared among the cores (level 0 is most of
-/// the check's host work, and the device waits for it); the totals are summed face by face
-/// in face order, so the density is the same on any number of cores. Where `rings` call for
-/// a share (`Rings::share`), the rings take it from the other three in proportion.
+/// by face, twice (the shares' totals, then each texel's mix), each pass streaming the face's
+/// rows through [`BlockExtremes`]' three rows of scratch: at 1024² level 0 is the check's
+/// largest host work, and face-sized temporaries (five of them, read twice) had made it
+/// 300 ms. The faces are shared among the cores (the device waits for the draws); the totals
+/// are summed face by face in face order, so the density is the same on any number of cores.
+/// Where `rings` call for a share (`Rings::share`), the rings take it from the other three in
+/// proportion.
 fn density(level: &CubeLevel, band: u32, omega: &[f64], rings: Option<&Rings>) -> Vec<f64> {
     let n = level.face_size as usize;
     let nn = n * n;
     let band = band as usize;
-    let threads = if (PARALLEL_DENSITY_SIZE..=PARALLEL_DENSITY_MAX_SIZE).contains(&n) {
+    let threads = if n >= PARALLEL_DENSITY_SIZE {
         std::thread::available_parallelism().map_or(1, |p| p.get().min(FACES))
     } else {
         1
@@ -240,30 +313,20 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64], rings: Option<&Rings>) -
             (terms, share)
         })
     });
-    // Each texel outside the band of a face: its index within the face and its terms, solid
-    // angle (spread), energy (dense), steepness (steep) and rings, from the face's block
-    // extremes.
-    let each_texel = |blocks: &BlockExtremes, face: usize, f: &mut dyn FnMut(usize, [f64; 4])| {
-        for y in band..n - band {
-            for x in band..n - band {
-                let k = y * n + x;
-                let w = omega[k];
-                let ring = rings.as_ref().map_or(0.0, |(t, _)| t[face * nn + k]);
-                f(
-                    k,
-                    [w, w * blocks.hi[k], w * (blocks.hi[k] - blocks.lo[k]), ring],
-                );
-            }
-        }
+    let ring_terms = rings.as_ref().map(|(t, _)| t.as_slice());
+    let each_texel = |face: usize| FaceTerms {
+        texels: &level.texels[face * nn..(face + 1) * nn],
+        rings: ring_terms.map(|t| &t[face * nn..(face + 1) * nn]),
+        omega,
+        band,
     };
-    let face_texels = |face: usize| &level.texels[face * nn..(face + 1) * nn];
     // Per face, its four terms summed; the sums in face order.
     let mut totals = [[0.0f64; 4]; FACES];
     let face_blocks = || BlockExtremes::new(n);
     for_each_face(&mut totals, threads, face_blocks, |blocks, face, t| {
-        blocks.of_face(face_texels(face));
-        each_texel(blocks, face, &mut |_, terms| {
-            for (s, v) in t[0].iter_mut().zip(terms) {
+        let total = &mut t[0];
+        each_texel(face).for_each(blocks, |_, terms| {
+            for (s, v) in total.iter_mut().zip(terms) {
                 *s += v;
             }
         });
@@ -291,14 +354,16 @@ fn density(level: &CubeLevel, band: u32, omega: &[f64], rings: Option<&Rings>) -
         0.0
     };
     let shares = [1.0 - share_d - share_g - share_r, share_d, share_g, share_r];
+    // Each term's factor in a texel's density: its share over its total (a term with no share
+    // has a total of 0, and no factor).
+    let scale = [0, 1, 2, 3].map(|i| match shares[i] > 0.0 {
+        true => shares[i] / sums[i],
+        false => 0.0,
+    });
     let mut q = vec![0.0; FACES * nn];
     for_each_face(&mut q, threads, face_blocks, |blocks, face, out| {
-        blocks.of_face(face_texels(face));
-        each_texel(blocks, face, &mut |k, terms| {
-            out[k] = (0..4)
-                .filter(|&i| shares[i] > 0.0)
-                .map(|i| shares[i] * terms[i] / sums[i])
-                .sum();
+        each_texel(face).for_each(blocks, |k, terms| {
+            out[k] = (0..4).map(|i| scale[i] * terms[i]).sum();
         });
     });
     q
@@ -315,82 +380,110 @@ fn level_l1(level: &CubeLevel, omega: &[f64]) -> f64 {
         .sum()
 }
 
-/// Face size from which [`density`] shares a level's faces among the cores…
-const PARALLEL_DENSITY_SIZE: usize = 64;
-/// …and up to which: each thread holds a face's scratch (40 bytes a texel, 42 MB at 1024²,
-/// 670 MB at 4096²), which larger faces would multiply by the cores.
-const PARALLEL_DENSITY_MAX_SIZE: usize = 1024;
+/// One face's texels outside the band, with what [`density`] mixes.
+struct FaceTerms<'a> {
+    texels: &'a [[f32; 4]],
+    /// The face's ring terms, where the rings take a share.
+    rings: Option<&'a [f64]>,
+    /// Solid angles of one face's texels.
+    omega: &'a [f64],
+    band: usize,
+}
 
-/// Largest and smallest energy (RGB sum) over each texel's 3×3 block within one face
-/// (separably: rows, then columns), in scratch reused face after face.
+impl FaceTerms<'_> {
+    /// Calls `f(k, terms)` for each texel k of the face outside the band, in memory order:
+    /// its solid angle (spread), energy (dense), steepness (steep) and rings, from its block
+    /// extremes.
+    fn for_each(self, blocks: &mut BlockExtremes, mut f: impl FnMut(usize, [f64; 4])) {
+        let (omega, rings, band) = (self.omega, self.rings, self.band);
+        let n = blocks.n;
+        blocks.scan(self.texels, band, |y, hi, lo| {
+            for x in band..n - band {
+                let k = y * n + x;
+                let w = omega[k];
+                let (h, l) = (hi[x] as f64, lo[x] as f64);
+                f(k, [w, w * h, w * (h - l), rings.map_or(0.0, |r| r[k])]);
+            }
+        });
+    }
+}
+
+/// Face size from which [`density`] shares a level's faces among the cores.
+const PARALLEL_DENSITY_SIZE: usize = 64;
+
+/// Largest and smallest energy (RGB sum, in f32 as a texel's sum is: the extremes are then
+/// exact) over each texel's 3×3 block within one face, row by row: each row's extremes along
+/// it, in a ring of three rows, then across the rows at hand.
 struct BlockExtremes {
     n: usize,
-    energy: Vec<f64>,
-    row_hi: Vec<f64>,
-    row_lo: Vec<f64>,
-    hi: Vec<f64>,
-    lo: Vec<f64>,
+    /// Row extremes of rows y − 1, y, y + 1, at `y % 3` of their own row.
+    row_hi: [Vec<f32>; 3],
+    row_lo: [Vec<f32>; 3],
+    /// The current row's block extremes.
+    hi: Vec<f32>,
+    lo: Vec<f32>,
 }
 
 impl BlockExtremes {
     fn new(n: usize) -> Self {
-        let v = vec![0.0; n * n];
+        let v = vec![0.0f32; n];
         BlockExtremes {
             n,
-            energy: v.clone(),
-            row_hi: v.clone(),
-            row_lo: v.clone(),
+            row_hi: [v.clone(), v.clone(), v.clone()],
+            row_lo: [v.clone(), v.clone(), v.clone()],
             hi: v.clone(),
             lo: v,
         }
     }
 
-    fn of_face(&mut self, texels: &[[f32; 4]]) {
+    /// Calls `row(y, hi, lo)` for the rows y in band..n − band of face `texels`, in order,
+    /// with every texel's block extremes along that row.
+    fn scan(
+        &mut self,
+        texels: &[[f32; 4]],
+        band: usize,
+        mut row: impl FnMut(usize, &[f32], &[f32]),
+    ) {
         let n = self.n;
-        for (e, t) in self.energy.iter_mut().zip(texels) {
-            *e = (t[0].abs() + t[1].abs() + t[2].abs()) as f64;
+        // The next row whose extremes along it are to be worked out.
+        let mut next = band.saturating_sub(1);
+        for y in band..n.saturating_sub(band) {
+            let below = (y + 1).min(n - 1);
+            while next <= below {
+                self.row_extremes(texels, next);
+                next += 1;
+            }
+            self.hi.copy_from_slice(&self.row_hi[y % 3]);
+            self.lo.copy_from_slice(&self.row_lo[y % 3]);
+            for r in [y.wrapping_sub(1), y + 1] {
+                if r < n {
+                    let (h, l) = (&self.row_hi[r % 3], &self.row_lo[r % 3]);
+                    for x in 0..n {
+                        self.hi[x] = self.hi[x].max(h[x]);
+                        self.lo[x] = self.lo[x].min(l[x]);
+                    }
+                }
+            }
+            row(y, &self.hi, &self.lo);
         }
-        // Rows (neighbours 1 apart), then columns (n apart).
-        extremes_pass(
-            n,
-            1,
-            &self.energy,
-            &self.energy,
-            &mut self.row_hi,
-            &mut self.row_lo,
-        );
-        extremes_pass(n, n, &self.row_hi, &self.row_lo, &mut self.hi, &mut self.lo);
     }
-}
 
-/// Along every line of one face (rows where `step` is 1, columns where it is n): each texel's
-/// largest of `src_hi` and smallest of `src_lo` over itself and its two neighbours. Texels are
-/// visited in memory order either way: walked down its columns (a cache line a load), the
-/// column pass made drawing a 1024² level's sample 1.6× slower.
-fn extremes_pass(
-    n: usize,
-    step: usize,
-    src_hi: &[f64],
-    src_lo: &[f64],
-    hi: &mut [f64],
-    lo: &mut [f64],
-) {
-    for y in 0..n {
+    /// Row r's energies' extremes over each texel and its two neighbours along the row, into
+    /// its slot.
+    fn row_extremes(&mut self, texels: &[[f32; 4]], r: usize) {
+        let n = self.n;
+        let energy = |x: usize| {
+            let t = texels[r * n + x];
+            t[0].abs() + t[1].abs() + t[2].abs()
+        };
+        let (hi, lo) = (&mut self.row_hi[r % 3], &mut self.row_lo[r % 3]);
+        let (mut left, mut here) = (f32::NAN, energy(0));
         for x in 0..n {
-            let i = y * n + x;
-            // Position along the line, which decides whether the neighbours exist.
-            let a = if step == 1 { x } else { y };
-            let (mut h, mut l) = (src_hi[i], src_lo[i]);
-            if a > 0 {
-                h = h.max(src_hi[i - step]);
-                l = l.min(src_lo[i - step]);
-            }
-            if a + 1 < n {
-                h = h.max(src_hi[i + step]);
-                l = l.min(src_lo[i + step]);
-            }
-            hi[i] = h;
-            lo[i] = l;
+            let right = if x + 1 < n { energy(x + 1) } else { f32::NAN };
+            // f32::max and min ignore a NaN: the missing neighbours past the face's edges.
+            hi[x] = here.max(left).max(right);
+            lo[x] = here.min(left).min(right);
+            (left, here) = (here, right);
         }
     }
 }
@@ -422,27 +515,82 @@ mod tests {
             })
             .collect();
         let mut blocks = BlockExtremes::new(n);
-        blocks.of_face(&texels);
         let energy = |x: usize, y: usize| {
             let t = texels[y * n + x];
             (t[0].abs() + t[1].abs() + t[2].abs()) as f64
         };
-        for y in 0..n {
-            for x in 0..n {
-                let (mut hi, mut lo) = (f64::MIN, f64::MAX);
-                for by in y.saturating_sub(1)..(y + 2).min(n) {
-                    for bx in x.saturating_sub(1)..(x + 2).min(n) {
-                        hi = hi.max(energy(bx, by));
-                        lo = lo.min(energy(bx, by));
+        for band in [0, 1, 2] {
+            let mut rows = Vec::new();
+            blocks.scan(&texels, band, |y, hi_row, lo_row| {
+                rows.push(y);
+                for x in 0..n {
+                    let (mut hi, mut lo) = (f64::MIN, f64::MAX);
+                    for by in y.saturating_sub(1)..(y + 2).min(n) {
+                        for bx in x.saturating_sub(1)..(x + 2).min(n) {
+                            hi = hi.max(energy(bx, by));
+                            lo = lo.min(energy(bx, by));
+                        }
                     }
+                    assert_eq!((hi_row[x] as f64, lo_row[x] as f64), (hi, lo), "({x}, {y})");
                 }
-                assert_eq!(
-                    (blocks.hi[y * n + x], blocks.lo[y * n + x]),
-                    (hi, lo),
-                    "({x}, {y})"
-                );
-            }
+            });
+            assert_eq!(rows, (band..n - band).collect::<Vec<_>>(), "band {band}");
         }
+    }
+
+    /// A two-level estimate averaged over the subsample's four phases is the plain estimate
+    /// on exact values (the phases' subsamples split the draws), and with an exact reference
+    /// every phase's is; a reference off the exact values moves each phase's estimate.
+    #[test]
+    fn two_level_estimates_average_to_the_exact_one_over_their_phases() {
+        let plan = Plan::new(32, &Settings::cmft()).unwrap();
+        let lp = plan.exact_level(3);
+        let n = lp.face_size;
+        let mut state = 0x5EED_u64;
+        let mut noise = || {
+            state = splitmix(state);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let level = CubeLevel::from_fn(n, |f, x, y| {
+            let v = 1.0 + (f as u32 * 7 + x * 3 + y) as f32 * 0.05;
+            [v, 0.5 * v, 0.25, 1.0]
+        });
+        let total = level.texels.len();
+        let sample = Sample::draw(&level, &lp, 16.0 * lp.expected_taps, 3);
+        assert!(
+            !sample.is_all() && sample.draw_count() == MIN_SAMPLES,
+            "{}",
+            sample.texels.len()
+        );
+        let exact: Vec<[f32; 3]> = sample
+            .texels
+            .iter()
+            .map(|&t| {
+                let b = level.texels[t as usize];
+                [b[0] * (1.0 + 0.1 * noise()), b[1], b[2] - 0.05 * noise()]
+            })
+            .collect();
+        let reference: Vec<[f32; 3]> = exact
+            .iter()
+            .map(|x| [x[0] * (1.0 + 0.02 * noise()), x[1] + 0.01 * noise(), x[2]])
+            .collect();
+        let plain = sample.estimate(&level, &lp, &exact);
+        let known: Vec<Option<[f32; 3]>> = exact.iter().map(|&x| Some(x)).collect();
+        let mut mean = 0.0;
+        for phase in 0..SUBSAMPLE_STRIDE {
+            let at = sample.subsample(phase);
+            assert!(at.windows(2).all(|w| w[0] < w[1]) && *at.last().unwrap() < total);
+            let same = sample.estimate_two_level(&level, &exact, &known, phase);
+            assert!((same.estimate - plain.estimate).abs() <= 1e-12 * plain.estimate);
+            let two = sample.estimate_two_level(&level, &reference, &known, phase);
+            assert!(two.estimate != plain.estimate && two.bound > two.estimate);
+            mean += two.estimate / SUBSAMPLE_STRIDE as f64;
+        }
+        assert!(
+            (mean - plain.estimate).abs() <= 1e-12 * plain.estimate,
+            "{mean} against {}",
+            plain.estimate
+        );
     }
 
     /// At 256² the cmft schedule's narrow levels are checked at 48 texels or more, and its wide

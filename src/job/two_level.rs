@@ -1,0 +1,148 @@
+//! The check's dear levels measured in two levels, as multilevel Monte Carlo does: a wide
+//! cone's exact texel walks a large share of the base (at 1024², 3·10⁶ taps for a hemisphere),
+//! and its level is baked from a source far coarser than the base. Such a level's sample is
+//! gathered exactly from the base only at a subsample of its draws, and at every draw from a
+//! halved base (the box pyramid, 4× fewer taps a halving), a reference far finer than what the
+//! level was baked from. The estimate is the reference's plus what the subsample measures
+//! the exact values to move it by (`Sample::estimate_two_level`): unbiased for the error
+//! against the exact gather, since a systematic subsample with a random phase is itself a
+//! systematic sample, and the moved part is small, as the reference is close to exact.
+
+use crate::geometry::cubemap::CubeLevel;
+use crate::plan::{LevelPlan, Plan};
+use crate::reference::reduce::reduce;
+
+use super::sample::{min_samples, Sample, MIN_SAMPLES, SUBSAMPLE_STRIDE};
+
+/// How much finer than what a level was baked from its reference must be, in face size: the
+/// error falls about 4× a pyramid level (`accuracy::LEVEL_GAIN`), so the reference's is
+/// about a sixteenth of the bake's and the subsample corrects little.
+const REFERENCE_MARGIN: u32 = 4;
+/// What a moments source is worth in face size of a box pyramid level: its error is
+/// `accuracy::MOMENTS_GAIN` = 18 times smaller, about two levels.
+const MOMENTS_SIZE_GAIN: u32 = 4;
+/// Smallest face a reference is gathered from.
+const MIN_REFERENCE_SIZE: u32 = 16;
+/// Most of the exact taps a two-level measure may cost against the exact sample it replaces:
+/// below this it is not worth its spread.
+const MAX_COST_SHARE: f64 = 0.6;
+
+/// How a level's sample is measured in two levels.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    /// The base halved this many times is the reference's source.
+    pub halvings: u32,
+    /// The exact gather's plan at the halved base's size, from it as its base.
+    pub plan: LevelPlan,
+    /// The subsample gathered exactly: draws phase, phase + [`SUBSAMPLE_STRIDE`], ….
+    pub phase: usize,
+    /// Indices into the sample's texels of the subsample's texels.
+    pub exact_texels: Vec<usize>,
+}
+
+/// The reference level `m` of `plan` (baked; `exact` its exact gather) is measured with on
+/// `sample`, or `None` where its exact texels are cheap, or the base cannot be halved far
+/// enough below the level's source for it to pay. `seed` picks the subsample's phase.
+pub fn reference_for(
+    plan: &Plan,
+    m: u32,
+    exact: &LevelPlan,
+    sample: &Sample,
+    seed: u64,
+) -> Option<Reference> {
+    let baked = &plan.levels[m as usize];
+    if sample.is_all()
+        || sample.draw_count() < 2 * SUBSAMPLE_STRIDE
+        || min_samples(exact.expected_taps) >= MIN_SAMPLES
+    {
+        return None;
+    }
+    let worth = baked.source_size * if baked.moments { MOMENTS_SIZE_GAIN } else { 1 };
+    let least = (REFERENCE_MARGIN * worth).max(MIN_REFERENCE_SIZE);
+    let n = exact.source_size;
+    let halvings = (1..n.trailing_zeros() + 1)
+        .take_while(|&k| n >> k >= least)
+        .last()?;
+    let size = n >> halvings;
+    let ratio = size as f64 / n as f64;
+    let plan = LevelPlan {
+        source_size: size,
+        box_radius_texels: exact.box_radius_texels * ratio,
+        expected_taps: exact.expected_taps * ratio * ratio,
+        ..exact.clone()
+    };
+    let phase = (seed >> 33) as usize % SUBSAMPLE_STRIDE;
+    let exact_texels = sample.subsample(phase);
+    let count = sample.texels.len() as f64;
+    let cost = count * plan.expected_taps + exact_texels.len() as f64 * exact.expected_taps;
+    (cost <= MAX_COST_SHARE * count * exact.expected_taps).then_some(Reference {
+        halvings,
+        plan,
+        phase,
+        exact_texels,
+    })
+}
+
+/// The base halved 1, 2, … `most` times (the box pyramid of the reference executor).
+pub fn halved_bases(base: &CubeLevel, most: u32) -> Vec<CubeLevel> {
+    let mut out: Vec<CubeLevel> = Vec::with_capacity(most as usize);
+    for _ in 0..most {
+        let next = reduce(out.last().unwrap_or(base));
+        out.push(next);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::Settings;
+
+    /// At 1024² the first choice under `--max-error` bakes the wide levels from a small
+    /// moments source, and their samples take a reference at a halved base at least
+    /// [`REFERENCE_MARGIN`] × 4 times their source's size, exact at a quarter of the draws,
+    /// for at most [`MAX_COST_SHARE`] of the exact sample's taps; level 0, whose exact texels
+    /// are cheap, takes none, and neither does any level at 256².
+    #[test]
+    fn wide_levels_of_large_bakes_take_a_reference() {
+        let mut settings = Settings::cmft();
+        settings.max_error = Some(0.005);
+        let mut taken = 0;
+        for n in [256, 1024] {
+            let plan = Plan::first_choice(n, &settings).unwrap();
+            for m in 0..plan.levels.len() as u32 {
+                let exact = plan.exact_level(m);
+                let level = CubeLevel::filled(exact.face_size, [1.0, 0.5, 0.25, 1.0]);
+                let sample = Sample::draw(&level, &exact, 0.0, 11);
+                let Some(r) = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567) else {
+                    continue;
+                };
+                assert_eq!(n, 1024, "level {m}");
+                let baked = &plan.levels[m as usize];
+                assert!(baked.moments && m > 0, "level {m}");
+                assert!(
+                    r.plan.source_size >= REFERENCE_MARGIN * MOMENTS_SIZE_GAIN * baked.source_size
+                );
+                assert_eq!(r.plan.source_size, n >> r.halvings);
+                assert_eq!(r.exact_texels, sample.subsample(r.phase));
+                assert!(r.exact_texels.len() * SUBSAMPLE_STRIDE >= sample.draw_count());
+                let cost = sample.texels.len() as f64 * r.plan.expected_taps
+                    + r.exact_texels.len() as f64 * exact.expected_taps;
+                assert!(cost <= MAX_COST_SHARE * sample.taps, "level {m}");
+                taken += 1;
+            }
+        }
+        assert!(taken >= 4, "{taken} levels took a reference");
+    }
+
+    /// The halved bases are the box pyramid's levels, each half the last's size.
+    #[test]
+    fn halved_bases_halve_in_turn() {
+        let base = CubeLevel::from_fn(8, |f, x, y| [(f as u32 + x * y) as f32, 1.0, 0.5, 1.0]);
+        let halved = halved_bases(&base, 2);
+        assert_eq!(halved.len(), 2);
+        assert_eq!(halved[0].texels, reduce(&base).texels);
+        assert_eq!(halved[1].texels, reduce(&halved[0]).texels);
+        assert_eq!(halved[1].face_size, 2);
+    }
+}
