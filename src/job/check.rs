@@ -53,12 +53,8 @@ impl Probed {
         let error = match &self.two_level {
             None => self.sample.estimate(level, exact_lp, &self.exact),
             Some(t) => {
-                let mut known = vec![None; self.exact.len()];
-                for &at in &t.reference.exact_texels {
-                    known[at] = Some(self.exact[at]);
-                }
                 self.sample
-                    .estimate_two_level(level, &t.values, &known, t.reference.phase)
+                    .estimate_two_level(level, &t.values, &self.exact, t.reference.phase)
             }
         };
         MeasuredError {
@@ -72,11 +68,13 @@ impl Probed {
 /// sample cost when it was drawn, and the exact taps spent now. A level not in `probed` is
 /// sampled first (the new ones sharing the `draws` budget, one drawn again after a patch at
 /// its first sample's cost with a new seed) and its exact values gathered, in one probe of the
-/// executor; every level is then estimated on its sample. A level baked again whole since it
-/// was sampled is measured on the same texels: their exact values are its exact gather's
-/// whatever the source, and a sample drawn from the coarser bake's energy still weighs its
-/// draws truly (the estimate stays unbiased; only its spread could grow, and the bound carries
-/// that). A patch was chosen from its sample's errors, so it is not measured on that sample.
+/// base (and one of each halved base the levels measured in two levels take a reference from);
+/// every level is then estimated on its sample. A level baked again whole since it was sampled
+/// is measured on the same texels: their exact values are its exact gather's whatever the
+/// source (gathered then where its two-level sample lacked them), and a sample drawn from the
+/// coarser bake's energy still weighs its draws truly (the estimate stays unbiased; only its
+/// spread could grow, and the bound carries that). A patch was chosen from its sample's
+/// errors, so it is not measured on that sample.
 pub fn measure_levels(
     executor: &dyn Executor,
     base: &CubeLevel,
@@ -132,22 +130,10 @@ pub fn measure_levels(
         let references: Vec<Option<Reference>> = (0..new.len())
             .map(|i| reference_for(plan, new[i], &exact[i], &samples[i], seeds[i]))
             .collect();
-        let values = probe_samples(executor, base, &exact, &samples, &references)?;
-        for (((m, sample), reference), (exact, two_level)) in
-            new.iter().zip(samples).zip(references).zip(values)
-        {
-            let taps = match &reference {
-                None => sample.taps,
-                Some(r) => {
-                    let exact_taps = sample.taps / sample.texels.len() as f64;
-                    r.exact_texels.len() as f64 * exact_taps
-                        + sample.texels.len() as f64 * r.plan.expected_taps
-                }
-            };
+        let values = probe_samples(executor, base, &exact, &samples, references)?;
+        for ((m, sample), (exact, two_level)) in new.iter().zip(samples).zip(values) {
+            let taps = two_level.as_ref().map_or(sample.taps, |t| t.reference.taps);
             spent += taps;
-            let two_level = reference
-                .zip(two_level)
-                .map(|(reference, values)| TwoLevel { reference, values });
             let p = Probed {
                 sample,
                 exact,
@@ -183,17 +169,17 @@ fn probe_samples(
     base: &CubeLevel,
     exact: &[LevelPlan],
     samples: &[Sample],
-    references: &[Option<Reference>],
-) -> Result<Vec<(Values, Option<Values>)>> {
+    references: Vec<Option<Reference>>,
+) -> Result<Vec<(Values, Option<TwoLevel>)>> {
     let exact_texels: Vec<Vec<u32>> = samples
         .iter()
-        .zip(references)
+        .zip(&references)
         .map(|(s, r)| match r {
             None => s.texels.clone(),
             Some(r) => r.exact_texels.iter().map(|&at| s.texels[at]).collect(),
         })
         .collect();
-    let mut exact_values = probe_lists(executor, base, exact, &exact_texels)?;
+    let exact_values = probe_lists(executor, base, exact, &exact_texels)?;
     let most = references.iter().flatten().map(|r| r.halvings).max();
     let halved = most.map_or_else(Vec::new, |k| halved_bases(base, k));
     let mut reference_values: Vec<Option<Values>> = vec![None; samples.len()];
@@ -219,19 +205,20 @@ fn probe_samples(
             reference_values[i] = Some(values);
         }
     }
-    Ok((0..samples.len())
-        .map(|i| {
-            let Some(reference) = reference_values[i].take() else {
-                return (std::mem::take(&mut exact_values[i]), None);
-            };
-            let mut values = reference.clone();
-            let r = references[i]
-                .as_ref()
-                .expect("a reference where its values are");
-            for (&at, v) in r.exact_texels.iter().zip(&exact_values[i]) {
-                values[at] = *v;
+    Ok(exact_values
+        .into_iter()
+        .zip(references)
+        .zip(reference_values)
+        .map(|((exact, reference), values)| match (reference, values) {
+            (Some(reference), Some(values)) => {
+                // The exact values where they were gathered, the reference's elsewhere.
+                let mut all = values.clone();
+                for (&at, v) in reference.exact_texels.iter().zip(exact) {
+                    all[at] = v;
+                }
+                (all, Some(TwoLevel { reference, values }))
             }
-            (values, Some(reference))
+            _ => (exact, None),
         })
         .collect())
 }

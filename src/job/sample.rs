@@ -180,14 +180,9 @@ impl Sample {
             (num / den.max(f64::MIN_POSITIVE), 0.0)
         } else {
             let den = level_l1(level, omega);
-            let ys: Vec<f64> = self
-                .draws
-                .iter()
-                .map(|&(at, w)| {
-                    let t = &level.texels[self.texels[at] as usize];
-                    w * self.draws.len() as f64 * l1_difference(t, &exact[at])
-                })
-                .collect();
+            let ys = self.terms(level, self.draws.iter(), |b, at| {
+                l1_difference(b, &exact[at])
+            });
             let (mean, sigma) = mean_and_error(&ys);
             let den = den.max(f64::MIN_POSITIVE);
             (mean / den, sigma / den)
@@ -219,40 +214,45 @@ impl Sample {
         at
     }
 
+    /// Per draw of `draws` (the sample's, or a subsample's), its term of an estimate of
+    /// Σ Ω·diff over the level: Ω/q times `diff` of the drawn texel's baked value and its
+    /// index into `texels`.
+    fn terms<'s>(
+        &'s self,
+        level: &CubeLevel,
+        draws: impl Iterator<Item = &'s (usize, f64)>,
+        diff: impl Fn(&[f32; 4], usize) -> f64,
+    ) -> Vec<f64> {
+        let s = self.draws.len() as f64;
+        draws
+            .map(|&(at, w)| w * s * diff(&level.texels[self.texels[at] as usize], at))
+            .collect()
+    }
+
     fn subsample_draws(&self, phase: usize) -> impl Iterator<Item = &(usize, f64)> {
         self.draws.iter().skip(phase).step_by(SUBSAMPLE_STRIDE)
     }
 
     /// The measured error of `level` from a reference close to its exact gather, `reference`
     /// at every texel of the sample, and the exact values `exact` at the subsample `phase`
-    /// (`Some` at least there): the reference's estimate of Σ Ω·|b − y| plus the subsample's
+    /// (what it holds at other texels is not read): the reference's estimate of Σ Ω·|b − y| plus the subsample's
     /// of Σ Ω·(|b − x| − |b − y|), unbiased for Σ Ω·|b − x| (`job::two_level`). The bound adds
     /// both parts' standard errors (as if they were perfectly correlated).
     pub fn estimate_two_level(
         &self,
         level: &CubeLevel,
         reference: &[[f32; 3]],
-        exact: &[Option<[f32; 3]>],
+        exact: &[[f32; 3]],
         phase: usize,
     ) -> MeasuredError {
         assert!(!self.all, "a level gathered whole needs no reference");
         let den = level_l1(level, &self.omega).max(f64::MIN_POSITIVE);
-        let s = self.draws.len() as f64;
-        let term = |&(_, w): &(usize, f64), diff: f64| w * s * diff;
-        let texel = |at: usize| &level.texels[self.texels[at] as usize];
-        let ys: Vec<f64> = self
-            .draws
-            .iter()
-            .map(|d| term(d, l1_difference(texel(d.0), &reference[d.0])))
-            .collect();
-        let zs: Vec<f64> = self
-            .subsample_draws(phase)
-            .map(|d| {
-                let x = exact[d.0].expect("exact at every texel of the subsample");
-                let b = texel(d.0);
-                term(d, l1_difference(b, &x) - l1_difference(b, &reference[d.0]))
-            })
-            .collect();
+        let ys = self.terms(level, self.draws.iter(), |b, at| {
+            l1_difference(b, &reference[at])
+        });
+        let zs = self.terms(level, self.subsample_draws(phase), |b, at| {
+            l1_difference(b, &exact[at]) - l1_difference(b, &reference[at])
+        });
         let (mean_y, sigma_y) = mean_and_error(&ys);
         let (mean_z, sigma_z) = mean_and_error(&zs);
         let estimate = ((mean_y + mean_z) / den).max(0.0);
@@ -575,14 +575,13 @@ mod tests {
             .map(|x| [x[0] * (1.0 + 0.02 * noise()), x[1] + 0.01 * noise(), x[2]])
             .collect();
         let plain = sample.estimate(&level, &lp, &exact);
-        let known: Vec<Option<[f32; 3]>> = exact.iter().map(|&x| Some(x)).collect();
         let mut mean = 0.0;
         for phase in 0..SUBSAMPLE_STRIDE {
             let at = sample.subsample(phase);
             assert!(at.windows(2).all(|w| w[0] < w[1]) && *at.last().unwrap() < total);
-            let same = sample.estimate_two_level(&level, &exact, &known, phase);
+            let same = sample.estimate_two_level(&level, &exact, &exact, phase);
             assert!((same.estimate - plain.estimate).abs() <= 1e-12 * plain.estimate);
-            let two = sample.estimate_two_level(&level, &reference, &known, phase);
+            let two = sample.estimate_two_level(&level, &reference, &exact, phase);
             assert!(two.estimate != plain.estimate && two.bound > two.estimate);
             mean += two.estimate / SUBSAMPLE_STRIDE as f64;
         }

@@ -38,6 +38,8 @@ pub struct Reference {
     pub phase: usize,
     /// Indices into the sample's texels of the subsample's texels.
     pub exact_texels: Vec<usize>,
+    /// Expected taps of the exact subsample and the reference at every texel.
+    pub taps: f64,
 }
 
 /// The reference level `m` of `plan` (baked; `exact` its exact gather) is measured with on
@@ -63,23 +65,17 @@ pub fn reference_for(
     let halvings = (1..n.trailing_zeros() + 1)
         .take_while(|&k| n >> k >= least)
         .last()?;
-    let size = n >> halvings;
-    let ratio = size as f64 / n as f64;
-    let plan = LevelPlan {
-        source_size: size,
-        box_radius_texels: exact.box_radius_texels * ratio,
-        expected_taps: exact.expected_taps * ratio * ratio,
-        ..exact.clone()
-    };
+    let plan = exact.from_base_of_size(n >> halvings);
     let phase = (seed >> 33) as usize % SUBSAMPLE_STRIDE;
     let exact_texels = sample.subsample(phase);
     let count = sample.texels.len() as f64;
-    let cost = count * plan.expected_taps + exact_texels.len() as f64 * exact.expected_taps;
-    (cost <= MAX_COST_SHARE * count * exact.expected_taps).then_some(Reference {
+    let taps = count * plan.expected_taps + exact_texels.len() as f64 * exact.expected_taps;
+    (taps <= MAX_COST_SHARE * count * exact.expected_taps).then_some(Reference {
         halvings,
         plan,
         phase,
         exact_texels,
+        taps,
     })
 }
 
@@ -128,6 +124,7 @@ mod tests {
                 assert!(r.exact_texels.len() * SUBSAMPLE_STRIDE >= sample.draw_count());
                 let cost = sample.texels.len() as f64 * r.plan.expected_taps
                     + r.exact_texels.len() as f64 * exact.expected_taps;
+                assert_eq!(r.taps, cost, "level {m}");
                 assert!(cost <= MAX_COST_SHARE * sample.taps, "level {m}");
                 taken += 1;
             }

@@ -140,6 +140,18 @@ pub enum Pass {
 }
 
 impl LevelPlan {
+    /// This level's gather, kernel and cone as they are, from a base of face `size` (the
+    /// accuracy check's reference, a halved base: `job::two_level`).
+    pub fn from_base_of_size(&self, size: u32) -> LevelPlan {
+        LevelPlan {
+            source: Source::Base,
+            source_size: size,
+            box_radius_texels: box_radius_texels(self.half_angle_rad, size),
+            expected_taps: cone_texels(self.half_angle_rad, size).max(1.0),
+            ..self.clone()
+        }
+    }
+
     /// Inside-the-cone taps expected over all of this level's texels (a work estimate).
     pub fn level_taps(&self) -> f64 {
         let n = self.gathered().face_size;
@@ -231,6 +243,11 @@ pub fn level_size(face_size: u32, level: u32) -> u32 {
 
 pub(crate) fn cone_solid_angle(half_angle_rad: f64) -> f64 {
     2.0 * std::f64::consts::PI * (1.0 - half_angle_rad.cos())
+}
+
+/// A cone's radius in source texels at a face centre (`LevelPlan::box_radius_texels`).
+fn box_radius_texels(half_angle_rad: f64, source_size: u32) -> f64 {
+    half_angle_rad / (2.0 / source_size as f64)
 }
 
 /// Source texels expected inside a cone of `half_angle_rad` over a `source_size`² cube: the
@@ -547,7 +564,7 @@ fn level_plan(
         copy_source,
         source,
         source_size,
-        box_radius_texels: half_angle_rad / (2.0 / source_size as f64),
+        box_radius_texels: box_radius_texels(half_angle_rad, source_size),
         expected_taps: if copy_source {
             1.0
         } else {
