@@ -219,7 +219,8 @@ fn a_library_bake_reports_its_stages() {
 }
 
 /// Each gathered level reports the device's own time for its gather where the device has
-/// timestamp queries (lavapipe, the CI adapter, does): more than nothing, and within the
+/// timestamp queries and is not a CPU adapter (lavapipe, the CI adapter, has them, but its
+/// timestamps do not bracket the work: `Gpu::timestamps`): more than nothing, and within the
 /// level's wall time; a copied level has none, and the CPU reference none at all.
 #[test]
 fn gathered_levels_report_their_device_time() {
@@ -229,8 +230,8 @@ fn gathered_levels_report_their_device_time() {
     let Some(gpu) = common::gpu() else {
         return;
     };
-    if gpu.adapter_info.name.contains("llvmpipe") {
-        assert!(gpu.timestamps(), "lavapipe has timestamp queries");
+    if gpu.adapter_info.device_type == wgpu::DeviceType::Cpu {
+        assert!(!gpu.timestamps(), "a CPU adapter reports no device time");
     }
     let base = noise_cube(32, 7);
     // GGX: level 0 is a copy of the base, the others gather.

@@ -437,18 +437,6 @@ pub(super) struct GatherBindings<'a> {
     pub views: SourceViews<'a>,
 }
 
-/// Whether `device_ms` of timestamps can be the device time of gathers that took `wall_ms`
-/// from their first dispatch to the wait for the last, on an adapter whose timestamps are
-/// `suspect`: a CPU adapter's for a pipeline that reads two textures (a moments level's).
-/// lavapipe 22.3 writes such a pass's two timestamps too close together: 0.1–0.3 ms reported
-/// for 200 ms moments levels at 256², 1.9 ms for a 12.7 s one at 2048², 18.5 s for a 54 s one
-/// at 4096², while its other gathers report 74–98 % of their wall time (less only where the
-/// first dispatch compiles the pipeline). A suspect span under half of a wall time over 20 ms is
-/// no measurement, and the level reports none.
-fn plausible_device_ms(device_ms: f64, wall_ms: f64, suspect: bool) -> bool {
-    !suspect || wall_ms < 20.0 || device_ms >= 0.5 * wall_ms
-}
-
 impl Gpu {
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
     /// bounded by the visit budget. Returns the level's buffer and its tap counts.
@@ -520,7 +508,6 @@ impl Gpu {
         );
         self.note_device_memory();
         let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
-        let started = Instant::now();
         self.dispatch_gather(
             &cut,
             &pipeline,
@@ -530,8 +517,10 @@ impl Gpu {
             &mut timer,
             work,
         )?;
-        let two_textures = views.moments.is_some();
-        let device_ms = self.device_milliseconds(timer.as_ref(), started, two_textures)?;
+        let device_ms = match &timer {
+            Some(t) => t.read(self)?,
+            None => None,
+        };
         let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
         readback::read_into(
             &self.device,
@@ -547,24 +536,6 @@ impl Gpu {
             c
         });
         Ok((dst, counts, device_ms))
-    }
-
-    /// The device time `timer` measured for gathers dispatched from `started` until now, where
-    /// it measured a plausible one ([`plausible_device_ms`]); `two_textures` where the gathers
-    /// read their source and moments from textures.
-    fn device_milliseconds(
-        &self,
-        timer: Option<&PassTimer>,
-        started: Instant,
-        two_textures: bool,
-    ) -> Result<Option<f64>> {
-        let device_ms = match timer {
-            Some(t) => t.read(self)?,
-            None => None,
-        };
-        let suspect = two_textures && self.adapter_info.device_type == wgpu::DeviceType::Cpu;
-        let wall_ms = started.elapsed().as_secs_f64() * 1e3;
-        Ok(device_ms.filter(|&d| plausible_device_ms(d, wall_ms, suspect)))
     }
 
     pub(super) fn gather_bind_group<'a>(
@@ -671,22 +642,5 @@ impl Gpu {
             progress(item as f64 / items as f64);
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::plausible_device_ms;
-
-    #[test]
-    fn a_cpu_adapters_timestamps_must_span_its_work() {
-        // lavapipe on moments levels: 1.9 ms of timestamps for 12.7 s of gathering.
-        assert!(!plausible_device_ms(1.9, 12690.0, true));
-        assert!(!plausible_device_ms(18460.0, 54069.0, true));
-        assert!(plausible_device_ms(845.9, 889.7, true));
-        // Too short a level to tell; and other timestamps (a GPU's, or a first dispatch that
-        // compiles its pipeline) may be any share of the wall.
-        assert!(plausible_device_ms(0.1, 10.0, true));
-        assert!(plausible_device_ms(1.9, 12690.0, false));
     }
 }

@@ -254,13 +254,22 @@ impl Gpu {
         })
     }
 
-    /// Whether the device has timestamp queries: levels then report their device time
-    /// (`LevelReport::device_milliseconds`). A device from [`Gpu::new`] asks for them where the
-    /// adapter has them; an adopted device has them where its owner asked.
+    /// Whether levels report their device time (`LevelReport::device_milliseconds`): where the
+    /// device has timestamp queries (a device from [`Gpu::new`] asks for them where the adapter
+    /// has them; an adopted device has them where its owner asked), and is not a CPU adapter.
+    ///
+    /// Lavapipe 22.3's timestamps do not bracket the work between them. With the warm-up
+    /// binding zeroed uniforms they spanned 74–98 % of a gather's wall time, but its moments
+    /// gathers' spanned 0.1–0.3 ms of 200 ms; once the warm-up binds each pipeline's real
+    /// uniforms (`prepare`'s `Warm`), every gather's spanned 0.0–0.2 ms of 46–82 ms (256², the
+    /// pyramid levels). On a CPU adapter the device's time is the host's own, which the wall
+    /// times show.
     pub fn timestamps(&self) -> bool {
-        self.device
-            .features()
-            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        self.adapter_info.device_type != wgpu::DeviceType::Cpu
+            && self
+                .device
+                .features()
+                .contains(wgpu::Features::TIMESTAMP_QUERY)
     }
 
     /// Visits one submission may carry: half of what the measured throughput does in the time

@@ -4,13 +4,16 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::plan::{Pass, Plan, Source};
+use crate::plan::{LevelPlan, Pass, Plan, Source};
 use crate::{Error, Result};
 
-use super::device::PassLayout;
-use super::reduce::{MOMENTS_BASE, MOMENTS_BASE_HALVED, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE};
+use wgpu::util::DeviceExt;
+
+use super::reduce::{
+    ReduceParams, MOMENTS_BASE, MOMENTS_BASE_HALVED, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE,
+};
 use super::schedule::{self, Schedule};
-use super::{fixup, gather, shaders, Gpu, GpuOptions};
+use super::{fixup, gather, shaders, source_texture, Gpu, GpuOptions};
 
 /// One thing to build.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,13 +31,33 @@ enum Build {
     Probe(u32, super::gather::ProbeWalk, bool),
 }
 
-/// What `plan`'s passes use, each once, the gathers (the slowest to compile) first;
-/// `textured` tells whether a gather over a source of a face size reads it as a texture.
-fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> Vec<Build> {
-    let mut out: Vec<Build> = Vec::new();
-    let mut add = |b: Build| {
-        if !out.contains(&b) {
-            out.push(b);
+/// The first use of a build in a plan, whose uniforms its warming dispatch reads ([`Warm`]).
+#[derive(Clone, Debug)]
+enum FirstUse {
+    /// The gather of this level.
+    Gather(LevelPlan),
+    /// A probe of this level (the check's exact gathers).
+    Probe(LevelPlan),
+    /// weight.wgsl over a level of this face size, by solid angle or not.
+    Weight { size: u32, solid_angle: bool },
+    /// A reduce.wgsl pass over a level of this face size, into one of that size or half it.
+    Reduce { size: u32, halves: bool },
+    /// Nothing dispatched (a table, the fixup's pipelines).
+    None,
+}
+
+/// What `plan`'s passes use, each once with its first use, the gathers (the slowest to
+/// compile) first; `textured` tells whether a gather over a source of a face size reads it as
+/// a texture.
+fn builds(
+    plan: &Plan,
+    options: &GpuOptions,
+    textured: &dyn Fn(u32) -> bool,
+) -> Vec<(Build, FirstUse)> {
+    let mut out: Vec<(Build, FirstUse)> = Vec::new();
+    let mut add_use = |b: Build, first: FirstUse| {
+        if !out.iter().any(|(o, _)| *o == b) {
+            out.push((b, first));
         }
     };
     // Whether a table pass over a level of face size n reads textures, and the table it reads.
@@ -52,45 +75,53 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
                         options.schedule,
                     );
                     let t = textured(lp.source_size);
-                    add(Build::Gather(gather::shader_kernel(lp), s, lp.moments, t));
+                    let b = Build::Gather(gather::shader_kernel(lp), s, lp.moments, t);
+                    add_use(b, FirstUse::Gather(lp.clone()));
                 }
                 // The weight pass reads the source size's table (the gather computes its
                 // directions).
                 Pass::Weight => {
-                    add(Build::Weight(table_textured(lp.source_size)));
-                    add(table(lp.source_size));
+                    let (size, solid_angle) = (lp.source_size, lp.solid_angle_weighting);
+                    let b = Build::Weight(table_textured(size));
+                    add_use(b, FirstUse::Weight { size, solid_angle });
+                    add_use(table(size), FirstUse::None);
                 }
                 // The reductions down to a pyramid source read the table of every finer size,
                 // each pass its source as a texture where that size fits one.
                 Pass::Reduce(p) => {
                     for k in 0..p {
-                        let child = plan.base_size >> k;
-                        add(Build::Reduce(REDUCE, table_textured(child)));
-                        add(table(child));
+                        let size = plan.base_size >> k;
+                        let b = Build::Reduce(REDUCE, table_textured(size));
+                        add_use(b, FirstUse::Reduce { size, halves: true });
+                        add_use(table(size), FirstUse::None);
                     }
                 }
                 Pass::Moments(p) => {
                     let base = plan.base_size;
-                    let first = if p == 0 {
-                        MOMENTS_BASE
+                    let (first, halves) = if p == 0 {
+                        (MOMENTS_BASE, false)
                     } else {
-                        MOMENTS_BASE_HALVED
+                        (MOMENTS_BASE_HALVED, true)
                     };
-                    add(Build::Reduce(first, table_textured(base)));
+                    let mut pass = |entry, size: u32, halves| {
+                        let b = Build::Reduce(entry, table_textured(size));
+                        add_use(b, FirstUse::Reduce { size, halves });
+                    };
+                    pass(first, base, halves);
                     for k in 1..p {
-                        add(Build::Reduce(MOMENTS_REDUCE, table_textured(base >> k)));
+                        pass(MOMENTS_REDUCE, base >> k, true);
                     }
-                    add(Build::Reduce(MOMENTS_FINAL, table_textured(base >> p)));
+                    pass(MOMENTS_FINAL, base >> p, false);
                     for k in 0..=p {
-                        add(table(base >> k));
+                        add_use(table(base >> k), FirstUse::None);
                     }
                 }
-                Pass::Fixup => add(Build::Fixup),
+                Pass::Fixup => add_use(Build::Fixup, FirstUse::None),
                 Pass::Copy | Pass::AverageFaces | Pass::Upsample => {}
             }
         }
         if let Source::Level(_) = lp.source {
-            add(table(lp.source_size));
+            add_use(table(lp.source_size), FirstUse::None);
         }
         // A pyramid level is checked by exact gathers over the weighted base (job::accuracy),
         // unless the check is off.
@@ -99,11 +130,13 @@ fn builds(plan: &Plan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> 
             && matches!(lp.source, Source::Pyramid(_))
         {
             // The probes weigh the base on the host as they upload it.
-            let (kernel, walk) = super::probe::variant(&plan.exact_level(lp.level));
-            add(Build::Probe(kernel, walk, textured(plan.base_size)));
+            let exact = plan.exact_level(lp.level);
+            let (kernel, walk) = super::probe::variant(&exact);
+            let b = Build::Probe(kernel, walk, textured(plan.base_size));
+            add_use(b, FirstUse::Probe(exact));
         }
     }
-    out.sort_by_key(|b| !matches!(b, Build::Gather(..) | Build::Probe(..)));
+    out.sort_by_key(|(b, _)| !matches!(b, Build::Gather(..) | Build::Probe(..)));
     out
 }
 
@@ -125,9 +158,10 @@ impl Gpu {
         // build the next ones.
         let work = || {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-            while let Some(b) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
-                if let Some(p) = self.build(*b) {
-                    warm.submit(self, &p);
+            while let Some((b, first)) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
+                if let Some((pipeline, bound)) = self.build(*b) {
+                    let uniforms = self.warm_uniforms(first, options);
+                    warm.submit(self, &pipeline, bound, &uniforms);
                 }
             }
             pollster::block_on(scope.pop())
@@ -154,22 +188,33 @@ impl Gpu {
         Ok(())
     }
 
-    /// Builds `b`; a pipeline comes back with whether it has the gather's layout (else the
-    /// table passes').
-    fn build(&self, b: Build) -> Option<(wgpu::ComputePipeline, bool)> {
+    /// Builds `b`; a pipeline comes back with the textures its pass binds.
+    fn build(&self, b: Build) -> Option<(wgpu::ComputePipeline, Bound)> {
         match b {
             Build::Gather(kernel, schedule, moments, textured) => Some((
                 self.gather
                     .pipeline(&self.device, kernel, schedule, moments, textured),
-                true,
+                Bound::Gather {
+                    textured,
+                    moments: moments && textured,
+                },
             )),
             Build::Probe(kernel, walk, textured) => Some((
                 self.gather
                     .probe_pipeline(&self.device, kernel, walk, textured),
-                true,
+                Bound::Gather {
+                    textured,
+                    moments: false,
+                },
             )),
-            Build::Weight(textured) => Some((self.weight_pipeline(textured).clone(), false)),
-            Build::Reduce(k, textured) => Some((self.reduce_pipeline(k, textured).clone(), false)),
+            Build::Weight(textured) => Some((
+                self.weight_pipeline(textured).clone(),
+                Bound::Table { textured },
+            )),
+            Build::Reduce(k, textured) => Some((
+                self.reduce_pipeline(k, textured).clone(),
+                Bound::Table { textured },
+            )),
             Build::Fixup => {
                 self.fixup_pipelines();
                 None
@@ -200,97 +245,175 @@ impl Gpu {
     }
 }
 
-/// What warming a pipeline binds: zeroed buffers in both layouts. Each pipeline is dispatched
-/// once over nothing (all-zero uniforms, for which every entry point returns at once):
-/// lavapipe compiles a pipeline to machine code at its first dispatch, not when it is
-/// created, and this moves that out of the bake.
+/// The textures a pass binds, as its warming dispatch binds them too.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Bound {
+    /// The gather's layout: the source read as a texture (`textured`), and a moments level's
+    /// moments too (`moments`); a stand-in where not.
+    Gather { textured: bool, moments: bool },
+    /// The table passes' layout: the source and the table as textures where `textured`.
+    Table { textured: bool },
+}
+
+/// What warming a pipeline binds: zeroed buffers in both layouts, textures of the kinds the
+/// pass itself binds, and the uniforms of the pipeline's first use in the plan. Each pipeline
+/// is dispatched once, one workgroup, over those buffers (every index the shaders make is
+/// bounds-checked into them): lavapipe compiles a pipeline at its first dispatch, not when it
+/// is created, and this moves that out of the bake.
+///
+/// Lavapipe compiles a pipeline for what its first dispatch binds. It first tries the
+/// uniforms inlined as constants, and keeps that variant if it is less than half the shader,
+/// otherwise it compiles the plain shader and stops trying. All-zero uniforms (which the
+/// warm-up bound before) made every entry point return at once, so the inlined variant was
+/// kept, and the bake's first dispatch, with real uniforms, compiled the shader again: 6–16 ms
+/// at each pipeline's first dispatch, on the bake's path. It also compiles one variant per
+/// kind of texture bound (its format, and one layer or several), so the stand-ins are of the
+/// source's kind (RGBA f32, six layers) and of the table's (R32F, one layer).
 struct Warm {
-    gather_group: wgpu::BindGroup,
-    table_group: wgpu::BindGroup,
+    storage: Vec<wgpu::Buffer>,
+    /// The one-layer RGBA stand-in that passes bind where they read no texture.
+    stand_in: wgpu::TextureView,
+    source: wgpu::TextureView,
+    table: wgpu::TextureView,
 }
 
 impl Warm {
     fn new(gpu: &Gpu) -> Warm {
         let d = &gpu.device;
-        let buffer = |usage| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cubefilter.warm"),
-                size: 256,
-                usage,
-                mapped_at_creation: false,
-            })
-        };
+        // As many as the layouts have, so that a binding added to a pass needs nothing here.
         // Zero-initialised by wgpu. One buffer per binding: a buffer may not be bound both
         // read-only and read-write in one dispatch.
-        let uniform = buffer(wgpu::BufferUsages::UNIFORM);
-        // As many as the layouts have, so that a binding added to a pass needs nothing here.
-        let gather_layout = &gpu.gather.layout;
-        let table_layout = &gpu.table_passes.layout;
-        let storages = gather_layout
+        let storages = gpu
+            .gather
+            .layout
             .storage_bindings
-            .max(table_layout.storage_bindings);
-        let storage: Vec<wgpu::Buffer> = (0..storages)
-            .map(|_| buffer(wgpu::BufferUsages::STORAGE))
-            .collect();
-        let (stand_in_view, _) = gpu.stand_ins();
-        let group = |layout: &PassLayout, uniform_size: usize| {
-            let storages = layout.storage_bindings;
-            let mut entries = vec![wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &uniform,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(uniform_size as u64),
-                }),
-            }];
-            entries.extend(storage[..storages].iter().enumerate().map(|(i, b)| {
-                wgpu::BindGroupEntry {
-                    binding: i as u32 + 1,
-                    resource: b.as_entire_binding(),
-                }
-            }));
-            // Textures follow the storage buffers.
-            entries.extend((0..layout.texture_bindings).map(|k| wgpu::BindGroupEntry {
-                binding: (1 + storages + k) as u32,
-                resource: wgpu::BindingResource::TextureView(stand_in_view),
-            }));
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("cubefilter.warm"),
-                layout: &layout.bind_group,
-                entries: &entries,
+            .max(gpu.table_passes.layout.storage_bindings);
+        let storage = (0..storages)
+            .map(|_| {
+                d.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("cubefilter.warm"),
+                    size: 256,
+                    usage: wgpu::BufferUsages::STORAGE,
+                    mapped_at_creation: false,
+                })
             })
-        };
+            .collect();
         Warm {
-            gather_group: group(gather_layout, std::mem::size_of::<gather::GatherParams>()),
-            table_group: group(
-                table_layout,
-                std::mem::size_of::<super::weight::WeightParams>(),
-            ),
+            storage,
+            stand_in: gpu.stand_ins().0.clone(),
+            source: source_texture::warm_texture(d, wgpu::TextureFormat::Rgba32Float, 6),
+            table: source_texture::warm_texture(d, wgpu::TextureFormat::R32Float, 1),
         }
     }
 
-    /// Submits one dispatch of `pipeline` (with whether it has the gather's layout), without
-    /// waiting for it.
-    fn submit(&self, gpu: &Gpu, (pipeline, is_gather): &(wgpu::ComputePipeline, bool)) {
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cubefilter.warm"),
-            });
+    /// Submits one workgroup of `pipeline`, binding what its pass binds (`bound`) and
+    /// `uniforms`, without waiting.
+    fn submit(&self, gpu: &Gpu, pipeline: &wgpu::ComputePipeline, bound: Bound, uniforms: &[u8]) {
+        let d = &gpu.device;
+        let uniform = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.warm"),
+            contents: uniforms,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let (layout, views, uniform_size) = match bound {
+            Bound::Gather { textured, moments } => {
+                let src = if textured {
+                    &self.source
+                } else {
+                    &self.stand_in
+                };
+                let moments = if moments {
+                    &self.source
+                } else {
+                    &self.stand_in
+                };
+                let size = std::mem::size_of::<gather::GatherParams>();
+                (&gpu.gather.layout, [src, moments], size)
+            }
+            Bound::Table { textured } => {
+                let views = match textured {
+                    true => [&self.source, &self.table],
+                    false => [&self.stand_in, &self.stand_in],
+                };
+                let size = std::mem::size_of::<ReduceParams>();
+                (&gpu.table_passes.layout, views, size)
+            }
+        };
+        let storages = layout.storage_bindings;
+        let mut entries = vec![wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: &uniform,
+                offset: 0,
+                size: wgpu::BufferSize::new(uniform_size as u64),
+            }),
+        }];
+        entries.extend(self.storage[..storages].iter().enumerate().map(|(i, b)| {
+            wgpu::BindGroupEntry {
+                binding: i as u32 + 1,
+                resource: b.as_entire_binding(),
+            }
+        }));
+        // Textures follow the storage buffers, in the layouts' order: the gather's source and
+        // moments, the table passes' source and table.
+        debug_assert_eq!(layout.texture_bindings, views.len());
+        entries.extend(views.iter().enumerate().map(|(k, v)| wgpu::BindGroupEntry {
+            binding: (1 + storages + k) as u32,
+            resource: wgpu::BindingResource::TextureView(v),
+        }));
+        let group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cubefilter.warm"),
+            layout: &layout.bind_group,
+            entries: &entries,
+        });
+        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("cubefilter.warm"),
+        });
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cubefilter.warm"),
                 timestamp_writes: None,
             });
             pass.set_pipeline(pipeline);
-            if *is_gather {
-                pass.set_bind_group(0, &self.gather_group, &[0]);
-            } else {
-                pass.set_bind_group(0, &self.table_group, &[]);
-            }
+            let offsets: &[u32] = match bound {
+                Bound::Gather { .. } => &[0],
+                Bound::Table { .. } => &[],
+            };
+            pass.set_bind_group(0, &group, offsets);
             pass.dispatch_workgroups(1, 1, 1);
         }
         gpu.queue.submit([encoder.finish()]);
+    }
+}
+
+impl Gpu {
+    /// The uniforms of a build's first use, as its pass binds them for its first dispatch
+    /// (a gather's or probe's first item; a table pass over a whole level), padded to at least
+    /// one uniform struct of the gather's layout.
+    fn warm_uniforms(&self, first: &FirstUse, options: &GpuOptions) -> Vec<u8> {
+        // A table pass's first dispatch binds its first item's uniforms.
+        let first_params = |items: Vec<super::table_pass::TableItem>| {
+            items.into_iter().next().map_or_else(Vec::new, |i| i.params)
+        };
+        let mut bytes = match first {
+            FirstUse::Gather(lp) => {
+                super::gather_items::GatherWork::new(self, lp, options).params_bytes()
+            }
+            FirstUse::Probe(lp) => self.probe_params(lp, options),
+            FirstUse::Weight { size, solid_angle } => {
+                first_params(self.weight_items(*size, *solid_angle))
+            }
+            FirstUse::Reduce { size, halves } => {
+                let n = if *halves { size / 2 } else { *size };
+                first_params(self.face_pass_items(*size, n))
+            }
+            FirstUse::None => Vec::new(),
+        };
+        let least = std::mem::size_of::<gather::GatherParams>();
+        if bytes.len() < least {
+            bytes.resize(least, 0);
+        }
+        bytes
     }
 }
 
@@ -304,7 +427,7 @@ mod tests {
         let plan = Plan::new(256, settings).unwrap();
         builds(&plan, &GpuOptions::default(), &|_| true)
             .iter()
-            .filter_map(|b| match b {
+            .filter_map(|(b, _)| match b {
                 Build::Gather(kernel, ..) => Some(*kernel),
                 _ => None,
             })
@@ -328,6 +451,48 @@ mod tests {
         assert!(exact.contains(&KERNEL_POWER_4), "{exact:?}");
     }
 
+    /// Each pipeline is warmed for its first use in the plan: a gather for the first level it
+    /// gathers, the pyramid's halving for the base, a probe for the first checked level.
+    #[test]
+    fn each_pipeline_is_warmed_for_its_first_use() {
+        let mut settings = Settings::cmft();
+        settings.source = Some(SourcePolicy::Pyramid);
+        let plan = Plan::new(64, &settings).unwrap();
+        let builds = builds(&plan, &GpuOptions::default(), &|_| true);
+        let first_gather = plan.levels.iter().find(|l| !l.copy_source).unwrap();
+        let first_checked = plan
+            .levels
+            .iter()
+            .find(|l| matches!(l.source, Source::Pyramid(_)))
+            .unwrap();
+        let mut seen = (false, false, false);
+        for (b, first) in &builds {
+            match (b, first) {
+                (Build::Gather(..), FirstUse::Gather(lp)) => {
+                    if lp.level == first_gather.level {
+                        assert_eq!(lp.face_size, first_gather.gathered().face_size);
+                        seen.0 = true;
+                    }
+                }
+                (Build::Reduce(REDUCE, _), FirstUse::Reduce { size, halves }) => {
+                    assert!(*halves && *size == 64, "{size} {halves}");
+                    seen.1 = true;
+                }
+                (Build::Probe(..), FirstUse::Probe(lp)) => {
+                    // The exact gather of the level it checks.
+                    assert_eq!(lp.source, Source::Base);
+                    seen.2 |= lp.level == first_checked.level;
+                }
+                (Build::Weight(_), FirstUse::Weight { size, solid_angle }) => {
+                    assert!(*solid_angle && size.is_power_of_two());
+                }
+                (Build::Table(..) | Build::Fixup, FirstUse::None) => {}
+                other => panic!("a build warmed for another kind of use: {other:?}"),
+            }
+        }
+        assert_eq!(seen, (true, true, true), "{builds:?}");
+    }
+
     /// A pyramid bake builds the check's pipelines only where it measures its error.
     #[test]
     fn the_check_pipelines_are_built_only_for_a_checked_bake() {
@@ -337,7 +502,7 @@ mod tests {
             let plan = Plan::new(64, s).unwrap();
             builds(&plan, &GpuOptions::default(), &|_| true)
                 .iter()
-                .filter(|b| matches!(b, Build::Probe(..)))
+                .filter(|(b, _)| matches!(b, Build::Probe(..)))
                 .count()
         };
         assert!(probes(&settings) > 0);

@@ -288,6 +288,14 @@ impl Gpu {
         }
     }
 
+    /// The uniforms of a probe of one texel of `lp`, items after items as [`Gpu::probe`]
+    /// binds them: what the probe pipeline's warming dispatch reads (`Gpu::prepare`).
+    pub(super) fn probe_params(&self, lp: &LevelPlan, options: &GpuOptions) -> Vec<u8> {
+        let cut = self.probe_cut(lp, 1, options);
+        let ranges = row_ranges(&self.source_windows(lp.source_size), cut.rows_per_item);
+        probe_items(&cut.level, 1, cut.per_tile, &ranges, cut.chunks, cut.group).0
+    }
+
     /// Every probe's items in order, in submissions of at most the visit budget.
     fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<()> {
         let all: Vec<(&ProbeWork, ProbeItem)> = work

@@ -132,6 +132,23 @@ impl Gpu {
         n: u32,
     ) -> Result<wgpu::Buffer> {
         let out = self.level_buffer(&format!("cubefilter.{name}.{n}"), n, None)?;
+        let items = self.face_pass_items(child_size, n);
+        let views = self.table_pass_views(src, child_size);
+        let pipeline = self.reduce_pipeline(entry, views.is_some());
+        self.table_pass(
+            &format!("cubefilter.{name}"),
+            pipeline,
+            src,
+            &out,
+            &items,
+            views.as_ref(),
+        );
+        Ok(out)
+    }
+
+    /// The dispatches of a reduce.wgsl pass over a level of face size `child_size` into one of
+    /// face size `n`: runs of output rows whose children fit a window too.
+    pub(super) fn face_pass_items(&self, child_size: u32, n: u32) -> Vec<TableItem> {
         let limits = self.binding_limits();
         // Output windows whose children fit a window too: a halving pass reads global rows
         // [2·first, 2·end) of the child (child row 2g + k of parent row g), others the same rows.
@@ -142,7 +159,7 @@ impl Gpu {
             .min(limits.rows_per_window(child_size, step * ratio) / ratio)
             .max(1);
         let rows = FACES as u32 * n;
-        let items: Vec<TableItem> = (0..rows.div_ceil(per))
+        (0..rows.div_ceil(per))
             .map(|k| {
                 let (first, end) = (k * per, ((k + 1) * per).min(rows));
                 let dst = limits.window(n, first, end);
@@ -162,18 +179,7 @@ impl Gpu {
                     groups: [n.div_ceil(GROUP[0]), (end - first).div_ceil(GROUP[1]), 1],
                 }
             })
-            .collect();
-        let views = self.table_pass_views(src, child_size);
-        let pipeline = self.reduce_pipeline(entry, views.is_some());
-        self.table_pass(
-            &format!("cubefilter.{name}"),
-            pipeline,
-            src,
-            &out,
-            &items,
-            views.as_ref(),
-        );
-        Ok(out)
+            .collect()
     }
 }
 

@@ -240,6 +240,22 @@ fn rgba32f_array(
     )
 }
 
+/// A 1×1 2D-array texture of `layers` layers in `format`, viewed whole: what a pipeline's
+/// warming dispatch binds in place of a real source or table of that kind (`gpu::prepare`).
+pub(super) fn warm_texture(
+    device: &wgpu::Device,
+    format: wgpu::TextureFormat,
+    layers: u32,
+) -> wgpu::TextureView {
+    let texture = array_texture(
+        device,
+        "cubefilter.warm",
+        (1, layers, format),
+        wgpu::TextureUsages::empty(),
+    );
+    array_view(&texture)
+}
+
 /// A 2D-array texture of (n, layers, format): `layers` n×n layers, that shaders read
 /// (`TEXTURE_BINDING`), with `usage` besides.
 fn array_texture(

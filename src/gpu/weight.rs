@@ -80,9 +80,23 @@ impl Gpu {
     ) -> Result<wgpu::Buffer> {
         let out =
             self.level_buffer(&format!("cubefilter.weighted.{face_size}"), face_size, None)?;
-        // Source, table and output share each window.
-        let items: Vec<TableItem> = self
-            .binding_limits()
+        let items = self.weight_items(face_size, solid_angle);
+        let views = self.table_pass_views(raw, face_size);
+        self.table_pass(
+            "cubefilter.weight",
+            self.weight_pipeline(views.is_some()),
+            raw,
+            &out,
+            &items,
+            views.as_ref(),
+        );
+        Ok(out)
+    }
+
+    /// The dispatches of [`weight_source`](Self::weight_source) over a level of `face_size`:
+    /// one per window, in which source, table and output share it.
+    pub(super) fn weight_items(&self, face_size: u32, solid_angle: bool) -> Vec<TableItem> {
+        self.binding_limits()
             .windows(face_size, 1)
             .into_iter()
             .map(|w| {
@@ -103,17 +117,7 @@ impl Gpu {
                     groups: [groups.min(65535), groups.div_ceil(65535), 1],
                 }
             })
-            .collect();
-        let views = self.table_pass_views(raw, face_size);
-        self.table_pass(
-            "cubefilter.weight",
-            self.weight_pipeline(views.is_some()),
-            raw,
-            &out,
-            &items,
-            views.as_ref(),
-        );
-        Ok(out)
+            .collect()
     }
 }
 
