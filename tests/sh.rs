@@ -481,6 +481,43 @@ fn irradiance_runs_on_both_executors_and_writes_json() {
     }
 }
 
+/// What a bake builds ahead for its irradiance cube (`irradiance_passes`, through
+/// `Executor::prepare_also`) is what the irradiance then runs: the convolution from the source
+/// it starts on, and a probe of the exact convolution, which gathers from the base. Building
+/// them ahead (and warming each once) changes no value of the cube or the coefficients.
+#[test]
+fn the_irradiance_passes_built_ahead_are_the_ones_it_runs() {
+    use cubefilter::exec::{Also, Executor};
+    use cubefilter::job::irradiance::irradiance_passes;
+    let mut base = smooth_cube(64);
+    let sun = glam::DVec3::new(0.3, 0.8, -0.5);
+    cubefilter::measure::scenes::add_sun(&mut base, sun, 1.0, [3e4; 3]);
+    let (convolution, exact) = irradiance_passes(64, 16).unwrap();
+    assert_eq!(exact.source, Source::Base);
+    let made = irradiance(&Reference::default(), &base, 2, 16, 0.01).unwrap();
+    assert_eq!(
+        made.measured.convolution_source,
+        Some(convolution.levels[0].source)
+    );
+    let (Some(cold), Some(warm)) = (gpu_executor(), gpu_executor()) else {
+        return;
+    };
+    let also = Also {
+        plans: std::slice::from_ref(&convolution),
+        probes: std::slice::from_ref(&exact),
+        sh: Some((64, 2)),
+    };
+    warm.prepare_also(&also).unwrap();
+    let a = irradiance(&cold, &base, 2, 16, 0.01).unwrap();
+    let b = irradiance(&warm, &base, 2, 16, 0.01).unwrap();
+    assert_eq!(a.cube.texels, b.cube.texels);
+    assert_eq!(a.coefficients.radiance, b.coefficients.radiance);
+    assert_eq!(
+        a.measured.convolution_source,
+        made.measured.convolution_source
+    );
+}
+
 /// By default the irradiance cube is within 1 % of the exact cosine convolution: on a map with
 /// a sun the SH cube misses that, so the cube written is the convolution, and the error the
 /// bake measured agrees with the true one (every texel gathered exactly here).

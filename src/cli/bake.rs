@@ -97,24 +97,8 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     settings.check_accuracy = !args.no_check;
     settings.validate()?;
     let max_ms_per_submit = check_bake_flags(&args)?;
-    let destinations = Destinations {
-        inputs: args.inputs.clone(),
-        output: args.output.clone(),
-        out_dir: args.out_dir.clone(),
-        container: args.container.map(Into::into),
-        report: args.report.clone(),
-        irradiance: args.irradiance.clone(),
-        format: args.format.is_some(),
-        out_layout: args.out_layout.is_some(),
-        png: args.png,
-        png_exposure: args.png_exposure.is_some(),
-        face_names: None,
-    };
     let (load, outputs) = load_and_output_options(&args);
-    let destinations = Destinations {
-        face_names: Some(load.face_names.clone()),
-        ..destinations
-    };
+    let destinations = destinations(&args, &load);
     let jobs = job::plan_jobs(&destinations, &default_input_for(&args.inputs)?)?;
     check_latlong_convention(&args, &jobs)?;
     if args.dry_run {
@@ -163,16 +147,19 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         timings.record("start", origin.elapsed().as_secs_f64() * 1e3);
         let open = || executor(args.backend, gpu_options, gpu_flag.as_deref());
         let cpu = args.backend == BackendArg::Cpu;
-        let (executor, mut input) =
-            job::open_while_loading(open, &job.input, &load, &settings, cpu, timings)?;
+        let irradiance = irradiance_options(&args);
+        let (executor, mut input) = job::open_while_loading(
+            open,
+            &job.input,
+            &load,
+            &settings,
+            irradiance.as_ref(),
+            cpu,
+            timings,
+        )?;
         let created = input
             .timings
             .time("directories", || job::bake::prepare_directories(&jobs))?;
-        let irradiance = args.irradiance.as_ref().map(|path| IrradianceOptions {
-            path: path.clone(),
-            size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
-            order: args.sh_order.unwrap_or(DEFAULT_SH_ORDER),
-        });
         let result = bake_and_print(job, input, executor.as_ref(), &ctx, irradiance.as_ref());
         if result.is_err() {
             created.remove_empty();
@@ -190,6 +177,33 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         created.remove_empty();
     }
     result
+}
+
+/// Where `bake`'s outputs go, for `job::plan_jobs`.
+fn destinations(args: &BakeArgs, load: &LoadOptions) -> Destinations {
+    Destinations {
+        inputs: args.inputs.clone(),
+        output: args.output.clone(),
+        out_dir: args.out_dir.clone(),
+        container: args.container.map(Into::into),
+        report: args.report.clone(),
+        irradiance: args.irradiance.clone(),
+        format: args.format.is_some(),
+        out_layout: args.out_layout.is_some(),
+        png: args.png,
+        png_exposure: args.png_exposure.is_some(),
+        face_names: Some(load.face_names.clone()),
+    }
+}
+
+/// The irradiance cube `--irradiance` asks for, with its size and SH order (defaults where
+/// not given).
+fn irradiance_options(args: &BakeArgs) -> Option<IrradianceOptions> {
+    args.irradiance.as_ref().map(|path| IrradianceOptions {
+        path: path.clone(),
+        size: args.irradiance_size.unwrap_or(DEFAULT_IRRADIANCE_SIZE),
+        order: args.sh_order.unwrap_or(DEFAULT_SH_ORDER),
+    })
 }
 
 /// Bakes every job on one executor, each input's failure reported and the others still baked;

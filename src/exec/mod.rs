@@ -21,6 +21,12 @@ pub trait Executor {
         Ok(())
     }
 
+    /// Builds what a job will run besides its plan's passes ([`Also`]: the irradiance cube's),
+    /// as [`prepare`](Self::prepare) does for a plan. Optional, as that is.
+    fn prepare_also(&self, _also: &Also) -> Result<()> {
+        Ok(())
+    }
+
     /// Whether the bake runs on the host's own memory and cores (the f64 reference), which the
     /// job layer's host-memory plan counts.
     fn runs_on_cpu(&self) -> bool {
@@ -81,6 +87,18 @@ pub trait Executor {
     /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m; the
     /// convention of `geometry::sh`).
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>>;
+}
+
+/// What a job will run besides its plan's passes, for [`Executor::prepare_also`]: the passes
+/// of other plans, probes of levels, and an SH projection (`job::irradiance`'s).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Also<'a> {
+    /// Plans to be baked besides the job's own.
+    pub plans: &'a [Plan],
+    /// Levels to be probed ([`Executor::probe`]).
+    pub probes: &'a [crate::plan::LevelPlan],
+    /// An SH projection of a cube of this face size to this order ([`Executor::project_sh`]).
+    pub sh: Option<(u32, u32)>,
 }
 
 /// Texels of one level to gather exactly ([`Executor::probe`]).

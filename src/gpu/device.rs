@@ -214,6 +214,32 @@ pub fn shader_module(device: &wgpu::Device, name: &str, source: &str) -> wgpu::S
     })
 }
 
+/// One workgroup of each of `pipelines` in turn over `group` (with dynamic `offsets`),
+/// submitted and not waited for: the warm-up dispatches of `Gpu::prepare`.
+pub(crate) fn dispatch_once(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+    pipelines: &[&wgpu::ComputePipeline],
+    group: &wgpu::BindGroup,
+    offsets: &[u32],
+) {
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+    {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(label),
+            timestamp_writes: None,
+        });
+        for pipeline in pipelines {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, offsets);
+            pass.dispatch_workgroups(1, 1, 1);
+        }
+    }
+    queue.submit([encoder.finish()]);
+}
+
 /// A bind group of `resources`, binding i holding the i-th (whole buffers, or windows of
 /// them: src/gpu/window.rs).
 pub(crate) fn bind_resources(

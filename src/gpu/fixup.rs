@@ -113,6 +113,61 @@ impl FixupPipelines {
         }
     }
 
+    /// One workgroup of each entry point with the uniforms of `fixup`'s dispatch over `window`
+    /// (the first of its level), over stand-in buffers, not waited for: lavapipe compiles a
+    /// pipeline for the uniforms of its first dispatch (`gpu::prepare`'s warm-up), so the bake's
+    /// fixup compiles nothing.
+    pub fn warm(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        window: &RowWindow,
+        fixup: &Fixup,
+    ) {
+        let n = window.face_size;
+        let params = FixupParams {
+            row_first: window.first_row,
+            row_end: window.end_row,
+            base: window.base,
+            ..FixupParams::new(n, fixup)
+        };
+        let init = |contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cubefilter.fixup.warm"),
+                contents,
+                usage,
+            })
+        };
+        let stand_in = || init(&[0; 256], wgpu::BufferUsages::STORAGE);
+        let params = init(bytemuck::bytes_of(&params), wgpu::BufferUsages::UNIFORM);
+        let groups = init(
+            bytemuck::cast_slice(&group_table(n)),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let (level, border) = (stand_in(), stand_in());
+        let resources = [
+            params.as_entire_binding(),
+            groups.as_entire_binding(),
+            level.as_entire_binding(),
+            border.as_entire_binding(),
+        ];
+        let group = super::device::bind_resources(
+            device,
+            "cubefilter.fixup.warm",
+            &self.layout,
+            resources.into(),
+        );
+        let pipelines = [&self.border, &self.border_finish, &self.faces];
+        super::device::dispatch_once(
+            device,
+            queue,
+            "cubefilter.fixup.warm",
+            &pipelines,
+            &group,
+            &[],
+        );
+    }
+
     /// Fixes the seams of one level in place. `level` holds 6·N² RGBA f32 texels, bound
     /// through `windows` (src/gpu/window.rs). A no-op for modes that are not an edge pass (warp
     /// and stretch act in the gather).

@@ -141,6 +141,10 @@ impl Executor for GpuExecutor {
         self.gpu.prepare(plan, &self.options)
     }
 
+    fn prepare_also(&self, also: &crate::exec::Also) -> Result<()> {
+        self.gpu.prepare_also(also, &self.options)
+    }
+
     fn check_plan(&self, plan: &Plan) -> Result<()> {
         self.gpu.check_memory(plan)
     }
@@ -376,13 +380,7 @@ impl Gpu {
     pub fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {
         crate::exec::check_sh_order(order)?;
         crate::exec::check_level(level)?;
-        let pipelines = match self.sh.get() {
-            Some(p) => p,
-            None => {
-                let built = sh::ShPipelines::new(&self.device)?;
-                self.sh.get_or_init(|| built)
-            }
-        };
+        let pipelines = self.sh_pipelines()?;
         let table = self.table(level.face_size);
         pipelines.project(
             &self.device,
@@ -392,6 +390,27 @@ impl Gpu {
             &self.binding_limits(),
             order,
         )
+    }
+
+    /// sh.wgsl's pipeline, built on first use.
+    fn sh_pipelines(&self) -> Result<&sh::ShPipelines> {
+        match self.sh.get() {
+            Some(p) => Ok(p),
+            None => {
+                let built = sh::ShPipelines::new(&self.device)?;
+                Ok(self.sh.get_or_init(|| built))
+            }
+        }
+    }
+
+    /// Builds sh.wgsl's pipeline and dispatches one workgroup of it with the uniforms of a
+    /// projection of a `size`² cube to `order` over stand-in buffers (as `prepare` warms the
+    /// other pipelines). A failure to build is left for the projection itself to report.
+    pub(super) fn warm_sh(&self, size: u32, order: u32) {
+        if let Ok(p) = self.sh_pipelines() {
+            let window = self.binding_limits().windows(size, 1)[0];
+            p.warm(&self.device, &self.queue, &self.table(size), &window, order);
+        }
     }
 
     /// Bytes of a level of face size `face_size` (RGBA32F), where the adapter allows a buffer

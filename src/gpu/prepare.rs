@@ -4,6 +4,7 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use crate::exec::Also;
 use crate::plan::{LevelPlan, Pass, Plan, Source};
 use crate::{Error, Result};
 
@@ -29,6 +30,8 @@ enum Build {
     Table(u32, bool),
     /// An accuracy-check pipeline: shader kernel id, walk, texture source.
     Probe(u32, super::gather::ProbeWalk, bool),
+    /// sh.wgsl's projection.
+    Sh,
 }
 
 /// The first use of a build in a plan, whose uniforms its warming dispatch reads ([`Warm`]).
@@ -42,6 +45,13 @@ enum FirstUse {
     Weight { size: u32, solid_angle: bool },
     /// A reduce.wgsl pass over a level of this face size, into one of that size or half it.
     Reduce { size: u32, halves: bool },
+    /// An SH projection of a cube of this face size to this order.
+    Sh { size: u32, order: u32 },
+    /// The edge fixup of a level of this face size.
+    Fixup {
+        size: u32,
+        fixup: crate::plan::Fixup,
+    },
     /// Nothing dispatched (a table, the fixup's pipelines).
     None,
 }
@@ -116,7 +126,10 @@ fn builds(
                         add_use(table(base >> k), FirstUse::None);
                     }
                 }
-                Pass::Fixup => add_use(Build::Fixup, FirstUse::None),
+                Pass::Fixup => {
+                    let (size, fixup) = (lp.face_size, lp.fixup);
+                    add_use(Build::Fixup, FirstUse::Fixup { size, fixup });
+                }
                 Pass::Copy | Pass::AverageFaces | Pass::Upsample => {}
             }
         }
@@ -146,7 +159,42 @@ impl Gpu {
     /// builds what it lacks itself, on first use; calling this first (the CLI does, while the
     /// input loads) takes that time out of the bake, and a benchmark times only the bake.
     pub fn prepare(&self, plan: &Plan, options: &GpuOptions) -> Result<()> {
-        let builds = builds(plan, options, &|n| self.texture_source_fits(n));
+        self.prepare_builds(
+            builds(plan, options, &|n| self.texture_source_fits(n)),
+            options,
+        )
+    }
+
+    /// [`prepare`](Self::prepare) for what a job runs besides its plan ([`Also`]): the passes
+    /// of `also.plans`, the probes of `also.probes`, the SH projection. The irradiance cube's
+    /// (`job::irradiance`) took 250 ms of building and first dispatches in a 256² bake.
+    pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
+        let textured = |n| self.texture_source_fits(n);
+        let mut all: Vec<(Build, FirstUse)> = Vec::new();
+        let more = also
+            .plans
+            .iter()
+            .flat_map(|p| builds(p, options, &textured));
+        let probes = also.probes.iter().map(|lp| {
+            let (kernel, walk) = super::probe::variant(lp);
+            let b = Build::Probe(kernel, walk, textured(lp.source_size));
+            (b, FirstUse::Probe(lp.clone()))
+        });
+        let sh = also
+            .sh
+            .map(|(size, order)| (Build::Sh, FirstUse::Sh { size, order }));
+        for (b, first) in more.chain(probes).chain(sh) {
+            if !all.iter().any(|(o, _)| *o == b) {
+                all.push((b, first));
+            }
+        }
+        all.sort_by_key(|(b, _)| !matches!(b, Build::Gather(..) | Build::Probe(..)));
+        self.prepare_builds(all, options)
+    }
+
+    /// Builds `builds` on up to as many threads as there are cores, each pipeline warmed for
+    /// its first use as soon as it is built.
+    fn prepare_builds(&self, builds: Vec<(Build, FirstUse)>, options: &GpuOptions) -> Result<()> {
         let threads = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .min(builds.len());
@@ -159,7 +207,13 @@ impl Gpu {
         let work = || {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             while let Some((b, first)) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
-                if let Some((pipeline, bound)) = self.build(*b) {
+                if let FirstUse::Sh { size, order } = first {
+                    self.warm_sh(*size, *order);
+                } else if let FirstUse::Fixup { size, fixup } = first {
+                    let window = self.binding_limits().windows(*size, 1)[0];
+                    let f = self.fixup_pipelines();
+                    f.warm(&self.device, &self.queue, &window, fixup);
+                } else if let Some((pipeline, bound)) = self.build(*b) {
                     let uniforms = self.warm_uniforms(first, options);
                     warm.submit(self, &pipeline, bound, &uniforms);
                 }
@@ -227,6 +281,8 @@ impl Gpu {
                 self.table_texture(n);
                 None
             }
+            // Built and warmed by `warm_sh`.
+            Build::Sh => None,
         }
     }
 
@@ -366,23 +422,18 @@ impl Warm {
             layout: &layout.bind_group,
             entries: &entries,
         });
-        let mut encoder = d.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("cubefilter.warm"),
-        });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("cubefilter.warm"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(pipeline);
-            let offsets: &[u32] = match bound {
-                Bound::Gather { .. } => &[0],
-                Bound::Table { .. } => &[],
-            };
-            pass.set_bind_group(0, &group, offsets);
-            pass.dispatch_workgroups(1, 1, 1);
-        }
-        gpu.queue.submit([encoder.finish()]);
+        let offsets: &[u32] = match bound {
+            Bound::Gather { .. } => &[0],
+            Bound::Table { .. } => &[],
+        };
+        super::device::dispatch_once(
+            d,
+            &gpu.queue,
+            "cubefilter.warm",
+            &[pipeline],
+            &group,
+            offsets,
+        );
     }
 }
 
@@ -407,7 +458,7 @@ impl Gpu {
                 let n = if *halves { size / 2 } else { *size };
                 first_params(self.face_pass_items(*size, n))
             }
-            FirstUse::None => Vec::new(),
+            FirstUse::Sh { .. } | FirstUse::Fixup { .. } | FirstUse::None => Vec::new(),
         };
         let least = std::mem::size_of::<gather::GatherParams>();
         if bytes.len() < least {
@@ -486,11 +537,26 @@ mod tests {
                 (Build::Weight(_), FirstUse::Weight { size, solid_angle }) => {
                     assert!(*solid_angle && size.is_power_of_two());
                 }
-                (Build::Table(..) | Build::Fixup, FirstUse::None) => {}
+                (Build::Table(..), FirstUse::None) => {}
                 other => panic!("a build warmed for another kind of use: {other:?}"),
             }
         }
         assert_eq!(seen, (true, true, true), "{builds:?}");
+        // CubeMapGen's edge fixup, warmed for the first level that has one.
+        let plan = Plan::new(64, &Settings::cubemapgen()).unwrap();
+        let fixed = plan
+            .levels
+            .iter()
+            .find(|l| l.fixup.mode.is_edge_pass())
+            .unwrap();
+        let all = super::builds(&plan, &GpuOptions::default(), &|_| true);
+        let fixup = all.iter().find(|(b, _)| *b == Build::Fixup).unwrap();
+        match fixup.1 {
+            FirstUse::Fixup { size, fixup } => {
+                assert_eq!((size, fixup), (fixed.face_size, fixed.fixup));
+            }
+            ref other => panic!("the fixup warmed for {other:?}"),
+        }
     }
 
     /// A pyramid bake builds the check's pipelines only where it measures its error.

@@ -53,6 +53,27 @@ pub struct ShPipelines {
     factors: wgpu::Buffer,
 }
 
+impl ShParams {
+    /// The uniforms of the projection of window `w` to `order`, with its workgroups along x
+    /// and y (a 2D grid where one row of 65535 does not hold them).
+    fn of_window(w: &RowWindow, order: u32) -> (ShParams, u32, u32) {
+        let (first, end) = w.texels();
+        let groups = (end - first).div_ceil(TEXELS_PER_GROUP);
+        let groups_x = groups.min(65535);
+        let params = ShParams {
+            texel_count: end - w.base,
+            order,
+            groups_x,
+            first: first - w.base,
+            base: w.base,
+            face_size: w.face_size,
+            _pad0: 0,
+            _pad1: 0,
+        };
+        (params, groups_x, groups.div_ceil(groups_x))
+    }
+}
+
 impl ShPipelines {
     /// Compiles sh.wgsl on `device` and uploads the basis factors; a validation error becomes
     /// [`Error::Gpu`].
@@ -120,6 +141,52 @@ impl ShPipelines {
         })
     }
 
+    /// One workgroup of the projection of window `w` to `order`, over stand-in buffers, not
+    /// waited for: lavapipe compiles the pipeline for these uniforms at its first dispatch
+    /// (see `gpu::prepare`'s warm-up), so the projection itself compiles nothing.
+    pub(crate) fn warm(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        table: &wgpu::Buffer,
+        w: &RowWindow,
+        order: u32,
+    ) {
+        let (params, _, _) = ShParams::of_window(w, order);
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cubefilter.sh.warm"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let stand_in = |usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cubefilter.sh.warm"),
+                size: SLOTS * 16,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let (level, partials) = (
+            stand_in(wgpu::BufferUsages::STORAGE),
+            stand_in(wgpu::BufferUsages::STORAGE),
+        );
+        let resources = [
+            params.as_entire_binding(),
+            w.binding(table, super::table_pass::TABLE_TEXEL_BYTES),
+            self.factors.as_entire_binding(),
+            level.as_entire_binding(),
+            partials.as_entire_binding(),
+        ];
+        let group = super::device::bind_resources(
+            device,
+            "cubefilter.sh.warm",
+            &self.layout,
+            resources.into(),
+        );
+        let pipelines = [&self.pipeline];
+        super::device::dispatch_once(device, queue, "cubefilter.sh.warm", &pipelines, &group, &[]);
+    }
+
     fn project_inner(
         &self,
         device: &wgpu::Device,
@@ -137,20 +204,8 @@ impl ShPipelines {
             label: Some("cubefilter.sh.encoder"),
         });
         for w in windows {
-            let (first, end) = w.texels();
-            let groups = (end - first).div_ceil(TEXELS_PER_GROUP);
-            let groups_x = groups.min(65535);
-            let groups_y = groups.div_ceil(groups_x);
-            let params = ShParams {
-                texel_count: end - w.base,
-                order,
-                groups_x,
-                first: first - w.base,
-                base: w.base,
-                face_size: w.face_size,
-                _pad0: 0,
-                _pad1: 0,
-            };
+            let (params, groups_x, groups_y) = ShParams::of_window(w, order);
+            let groups = (params.texel_count - params.first).div_ceil(TEXELS_PER_GROUP);
             let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("cubefilter.sh.params"),
                 contents: bytemuck::bytes_of(&params),

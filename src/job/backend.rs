@@ -5,9 +5,10 @@ use std::time::Instant;
 
 use super::bake::Loaded;
 use super::input::{load_input_timed, probe_input, LoadOptions};
+use super::irradiance::{irradiance_passes, IrradianceOptions};
 use super::memory;
 use super::timing::Timings;
-use crate::exec::Executor;
+use crate::exec::{Also, Executor};
 use crate::gpu::{Gpu, GpuExecutor, GpuOptions};
 use crate::plan::{Plan, Settings};
 use crate::reference::Reference;
@@ -64,6 +65,7 @@ pub fn open_while_loading(
     input: &Path,
     load: &LoadOptions,
     settings: &Settings,
+    irradiance: Option<&IrradianceOptions>,
     cpu: bool,
     mut timings: Timings,
 ) -> Result<(Box<dyn Executor + Send>, Loaded)> {
@@ -86,6 +88,14 @@ pub fn open_while_loading(
             let start = Instant::now();
             if executor.check_plan(&plan).is_ok() {
                 executor.prepare(&plan)?;
+            }
+            if let Some(irr) = irradiance {
+                let (convolution, exact) = irradiance_passes(shape.face_size, irr.size)?;
+                executor.prepare_also(&Also {
+                    plans: &[convolution],
+                    probes: &[exact],
+                    sh: Some((shape.face_size, irr.order)),
+                })?;
             }
             Ok::<_, Error>((executor, device_ms, ms(start)))
         });

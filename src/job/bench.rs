@@ -113,7 +113,8 @@ pub fn bench_whole(
     let result = (0..runs).try_for_each(|_| {
         super::memory::reset_peak_host();
         let timings = Timings::default();
-        let (executor, loaded) = open_while_loading(open, input, load, settings, cpu, timings)?;
+        let (executor, loaded) =
+            open_while_loading(open, input, load, settings, None, cpu, timings)?;
         let outputs = OutputOptions::default();
         let outcome = bake_one(
             &job,

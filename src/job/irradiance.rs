@@ -8,7 +8,7 @@ use serde::Serialize;
 use super::accuracy::{Sample, CHECK_FLOOR_TAPS};
 use crate::exec::{check_sh_order, Executor, Probe};
 use crate::geometry::sh::ShCoefficients;
-use crate::plan::{irradiance_plan, Source};
+use crate::plan::{irradiance_plan, LevelPlan, Plan, Source};
 use crate::report::MeasuredError;
 use crate::{CubeLevel, Result};
 
@@ -85,6 +85,30 @@ pub struct IrradianceMeasured {
     pub convolution_error: Option<MeasuredError>,
 }
 
+/// The pyramid level a convolution into a `size`² cube from an `n`² base is first gathered
+/// from: the coarsest of at least 32² and of the cube's size (the base where it is smaller).
+fn first_convolution_source(n: u32, size: u32) -> u32 {
+    let mut p = 0;
+    while n >> (p + 1) >= CONVOLUTION_SOURCE_SIZE.max(size.min(n)) && (n >> p).is_multiple_of(2) {
+        p += 1;
+    }
+    p
+}
+
+/// What [`irradiance`] of an `n`² base into a `size`² cube runs besides the bake, to build
+/// ahead (`Executor::prepare_also`): the convolution plan from its first source, and the exact
+/// convolution it is checked against (probed); the SH projection is the base's.
+pub fn irradiance_passes(n: u32, size: u32) -> Result<(Plan, LevelPlan)> {
+    let p = first_convolution_source(n, size);
+    let source = if p == 0 {
+        Source::Base
+    } else {
+        Source::Pyramid(p)
+    };
+    let exact = irradiance_plan(n, size, Source::Base)?.levels.remove(0);
+    Ok((irradiance_plan(n, size, source)?, exact))
+}
+
 /// Irradiance of `base` by what the scene needs: the SH projection (on the GPU when
 /// `executor` is one, else in f64) and its `size`² cube of E/π, measured against the exact
 /// cosine convolution at a sample of texels; where it misses `target`, the cube is the cosine
@@ -133,10 +157,7 @@ pub fn irradiance(
     }
     // The coarsest pyramid level of at least 32² (the base where it is smaller), finer while
     // the measured error misses the target.
-    let mut p = 0;
-    while n >> (p + 1) >= CONVOLUTION_SOURCE_SIZE.max(size.min(n)) && (n >> p).is_multiple_of(2) {
-        p += 1;
-    }
+    let mut p = first_convolution_source(n, size);
     loop {
         let source = if p == 0 {
             Source::Base
