@@ -166,8 +166,10 @@ impl Gpu {
     }
 
     /// [`prepare`](Self::prepare) for what a job runs besides its plan ([`Also`]): the passes
-    /// of `also.plans`, the probes of `also.probes`, the SH projection. The irradiance cube's
-    /// (`job::irradiance`) took 250 ms of building and first dispatches in a 256² bake.
+    /// of `also.plans`, the probes of `also.probes`, the SH projection: for the irradiance cube
+    /// (`job::irradiance`) of a 256² bake, its stage took 371–525 ms built on first use and
+    /// 286–418 ms built ahead (where the wait for the device grew by about as much, both cores
+    /// being busy while the input loads).
     pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
         let textured = |n| self.texture_source_fits(n);
         let mut all: Vec<(Build, FirstUse)> = Vec::new();
