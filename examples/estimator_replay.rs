@@ -9,37 +9,17 @@
 //!
 //! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS]` (defaults: 256, 100).
 
-use std::path::PathBuf;
-
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate, CHECK_FLOOR_TAPS};
 use cubefilter::job::rings::{lights_by_size, Rings};
 use cubefilter::job::sample::{min_samples, Sample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
-use cubefilter::job::{load_input, LoadOptions};
 use cubefilter::measure::metrics::per_level_metrics;
-use cubefilter::measure::scenes::add_sun;
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::CubeLevel;
-use glam::DVec3;
-
-const BUNDLED: [&str; 12] = [
-    "apartment.exr",
-    "bridge.exr",
-    "city.exr",
-    "dawn.exr",
-    "forest.exr",
-    "hall.exr",
-    "lab.exr",
-    "lobby.exr",
-    "night.exr",
-    "studio.exr",
-    "venice.exr",
-    "warehouse.exr",
-];
-
-/// Levels whose true error is under this are left out, as in `estimator_survey`.
-const RATIO_FLOOR: f64 = 1e-4;
+#[path = "shared/scenes.rs"]
+mod shared;
+use shared::{scenes, RATIO_FLOOR};
 
 fn main() -> cubefilter::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -49,32 +29,7 @@ fn main() -> cubefilter::Result<()> {
     let seeds: u64 = args
         .get(1)
         .map_or(100, |a| a.parse().expect("a seed count"));
-    let hdri = |name: &str| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/hdri")
-            .join(name)
-    };
-    let sanitize = LoadOptions::default().sanitize;
-    let load = |name: &str| load_input(&hdri(name), Some(size), &sanitize).map(|(c, _)| c);
-    let suns = [
-        ("city + sun", "city.exr", DVec3::new(0.3, 0.8, -0.5)),
-        (
-            "forest + low sun",
-            "forest.exr",
-            DVec3::new(-0.9, 0.15, 0.4),
-        ),
-        ("venice + sun", "venice.exr", DVec3::new(-0.4, 0.7, -0.6)),
-    ];
-    let mut bundled: Vec<(String, CubeLevel)> = Vec::new();
-    for name in BUNDLED {
-        bundled.push((name.to_string(), load(name)?));
-    }
-    let mut sun_maps: Vec<(String, CubeLevel)> = Vec::new();
-    for (label, name, dir) in suns {
-        let mut cube = load(name)?;
-        add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
-        sun_maps.push((label.to_string(), cube));
-    }
+    let (bundled, sun_maps) = scenes(size)?;
     let gpu = GpuExecutor {
         gpu: Gpu::new()?,
         options: Default::default(),
@@ -85,9 +40,6 @@ fn main() -> cubefilter::Result<()> {
     );
     println!("| scene | preset | level | true | texels | under | over | bound under true |");
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
-    let mut sums = [0.0f64; 3];
-    let mut worst = 0.0f64;
-    let mut levels = 0;
     let mut cmft = Settings::cmft();
     cmft.max_error = Some(0.005);
     let mut ggx = Settings::ggx();
@@ -102,77 +54,90 @@ fn main() -> cubefilter::Result<()> {
                 .chain(&bundled[..3])
                 .map(|s| (s, "ggx", &ggx)),
         );
+    let mut shares: Vec<[f64; 3]> = Vec::new();
     for ((name, base), preset, settings) in jobs {
-        let measured = bake_measured(&gpu, base, settings, &mut |_| {})?;
-        let plan = Plan::new(base.face_size, &settings.exact())?;
-        let (exact, _) = gpu.bake(base, &plan, &mut |_| {})?;
-        let truths = per_level_metrics(&measured.cube, &exact);
-        let baked = &measured.plan;
-        let approximate: Vec<u32> = (0..baked.levels.len() as u32)
-            .filter(|&m| is_approximate(&baked.levels[m as usize]))
-            .collect();
-        let per_level = CHECK_FLOOR_TAPS / approximate.len().max(1) as f64;
-        let sizes: Vec<u32> = approximate
-            .iter()
-            .map(|&m| baked.levels[m as usize].source_size)
-            .collect();
-        let lights = lights_by_size(base, &sizes);
-        for &m in &approximate {
-            let (lp, truth) = (&baked.levels[m as usize], truths[m as usize].rel_l1);
-            let exact_lp = baked.exact_level(m);
-            if truth <= RATIO_FLOOR || min_samples(exact_lp.expected_taps) >= MIN_SAMPLES {
-                continue;
-            }
-            let rings = (lp.source_size < exact_lp.source_size)
-                .then(|| Rings::new(lights[&lp.source_size].clone(), lp, &exact_lp))
-                .flatten();
-            let level = &measured.cube.levels[m as usize];
-            let exact_level = &exact.levels[m as usize];
-            let (mut under, mut over, mut short, mut texels) = (0u64, 0u64, 0u64, 0);
-            for k in 0..seeds {
-                let seed = (m as u64 + 1)
-                    .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                    .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
-                let sample = Sample::draw_lit(level, &exact_lp, per_level, seed, rings.as_ref());
-                let values: Vec<[f32; 3]> = sample
-                    .texels
-                    .iter()
-                    .map(|&t| {
-                        let v = exact_level.texels[t as usize];
-                        [v[0], v[1], v[2]]
-                    })
-                    .collect();
-                let e = sample.estimate(level, &exact_lp, &values);
-                let ratio = e.estimate / truth;
-                under += u64::from(ratio < 1.0 / 1.5);
-                over += u64::from(ratio > 1.5);
-                short += u64::from(e.bound < truth);
-                texels = sample.texels.len();
-            }
-            let share = |c: u64| c as f64 / seeds as f64;
-            let (u, o, s) = (share(under), share(over), share(short));
-            // A level checked at all its texels is estimated exactly: its bound is the true
-            // error to rounding, and nothing is drawn.
-            if texels == 6 * (level.face_size as usize).pow(2) {
-                println!("| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - |");
-                continue;
-            }
-            sums[0] += u;
-            sums[1] += o;
-            sums[2] += s;
-            worst = worst.max(u + o);
-            levels += 1;
-            println!(
-                "| {name} | {preset} | {m} | {truth:.2e} | {texels} | {u:.2} | {o:.2} | {s:.2} |"
-            );
-        }
+        shares.extend(replay(&gpu, name, preset, base, settings, seeds)?);
     }
+    let sum = |i: usize| shares.iter().map(|s| s[i]).sum::<f64>();
+    let worst = shares.iter().map(|s| s[0] + s[1]).fold(0.0, f64::max);
     println!(
-        "\n{levels} levels drawn at their fewest texels: expected per survey {:.2} under 1/1.5, {:.2} over 1.5, {:.2} bounds under the truth; the worst level outside in {:.0} % of seeds",
-        sums[0],
-        sums[1],
-        sums[2],
+        "\n{} levels drawn at their fewest texels: expected per survey {:.2} under 1/1.5, {:.2} over 1.5, {:.2} bounds under the truth; the worst level outside in {:.0} % of seeds",
+        shares.len(),
+        sum(0),
+        sum(1),
+        sum(2),
         100.0 * worst
     );
     Ok(())
+}
+
+/// One scene under one preset: each level drawn at its fewest texels, replayed from `seeds`
+/// seeds, a row each; per such level, the shares of seeds under 1/1.5, over 1.5, and with the
+/// bound under the truth.
+fn replay(
+    gpu: &GpuExecutor,
+    name: &str,
+    preset: &str,
+    base: &CubeLevel,
+    settings: &Settings,
+    seeds: u64,
+) -> cubefilter::Result<Vec<[f64; 3]>> {
+    let measured = bake_measured(gpu, base, settings, &mut |_| {})?;
+    let plan = Plan::new(base.face_size, &settings.exact())?;
+    let (exact, _) = gpu.bake(base, &plan, &mut |_| {})?;
+    let truths = per_level_metrics(&measured.cube, &exact);
+    let baked = &measured.plan;
+    let approximate: Vec<u32> = (0..baked.levels.len() as u32)
+        .filter(|&m| is_approximate(&baked.levels[m as usize]))
+        .collect();
+    let per_level = CHECK_FLOOR_TAPS / approximate.len().max(1) as f64;
+    let sizes: Vec<u32> = approximate
+        .iter()
+        .map(|&m| baked.levels[m as usize].source_size)
+        .collect();
+    let lights = lights_by_size(base, &sizes);
+    let mut out = Vec::new();
+    for &m in &approximate {
+        let (lp, truth) = (&baked.levels[m as usize], truths[m as usize].rel_l1);
+        let exact_lp = baked.exact_level(m);
+        if truth <= RATIO_FLOOR || min_samples(exact_lp.expected_taps) >= MIN_SAMPLES {
+            continue;
+        }
+        let rings = (lp.source_size < exact_lp.source_size)
+            .then(|| Rings::new(lights[&lp.source_size].clone(), lp, &exact_lp))
+            .flatten();
+        let level = &measured.cube.levels[m as usize];
+        let exact_level = &exact.levels[m as usize];
+        let (mut counts, mut texels) = ([0u64; 3], 0);
+        for k in 0..seeds {
+            let seed = (m as u64 + 1)
+                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
+            let sample = Sample::draw_lit(level, &exact_lp, per_level, seed, rings.as_ref());
+            let values: Vec<[f32; 3]> = sample
+                .texels
+                .iter()
+                .map(|&t| {
+                    let v = exact_level.texels[t as usize];
+                    [v[0], v[1], v[2]]
+                })
+                .collect();
+            let e = sample.estimate(level, &exact_lp, &values);
+            let ratio = e.estimate / truth;
+            counts[0] += u64::from(ratio < 1.0 / 1.5);
+            counts[1] += u64::from(ratio > 1.5);
+            counts[2] += u64::from(e.bound < truth);
+            texels = sample.texels.len();
+        }
+        // A level checked at all its texels is estimated exactly: its bound is the true error
+        // to rounding, and nothing is drawn.
+        if texels == 6 * (level.face_size as usize).pow(2) {
+            println!("| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - |");
+            continue;
+        }
+        let [u, o, s] = counts.map(|c| c as f64 / seeds as f64);
+        println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {u:.2} | {o:.2} | {s:.2} |");
+        out.push([u, o, s]);
+    }
+    Ok(out)
 }

@@ -10,36 +10,15 @@
 //! and three bundled ones). About three minutes at 256² on lavapipe, most of it the exact
 //! bakes.
 
-use std::path::PathBuf;
-
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate};
-use cubefilter::job::{load_input, LoadOptions};
 use cubefilter::measure::metrics::per_level_metrics;
-use cubefilter::measure::scenes::add_sun;
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::CubeLevel;
-use glam::DVec3;
-
-const BUNDLED: [&str; 12] = [
-    "apartment.exr",
-    "bridge.exr",
-    "city.exr",
-    "dawn.exr",
-    "forest.exr",
-    "hall.exr",
-    "lab.exr",
-    "lobby.exr",
-    "night.exr",
-    "studio.exr",
-    "venice.exr",
-    "warehouse.exr",
-];
-
-/// Below this true error a level is counted apart: f32 noise and the exact bake's own rounding
-/// are a few 1e-6 there, and the estimator is not held to a ratio.
-const RATIO_FLOOR: f64 = 1e-4;
+#[path = "shared/scenes.rs"]
+mod shared;
+use shared::{scenes, RATIO_FLOOR};
 
 fn main() -> cubefilter::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -47,32 +26,7 @@ fn main() -> cubefilter::Result<()> {
         .first()
         .map_or(256, |a| a.parse().expect("a face size"));
     let which = args.get(1).map_or("both", String::as_str);
-    let hdri = |name: &str| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/hdri")
-            .join(name)
-    };
-    let sanitize = LoadOptions::default().sanitize;
-    let load = |name: &str| load_input(&hdri(name), Some(size), &sanitize).map(|(c, _)| c);
-    let suns = [
-        ("city + sun", "city.exr", DVec3::new(0.3, 0.8, -0.5)),
-        (
-            "forest + low sun",
-            "forest.exr",
-            DVec3::new(-0.9, 0.15, 0.4),
-        ),
-        ("venice + sun", "venice.exr", DVec3::new(-0.4, 0.7, -0.6)),
-    ];
-    let mut bundled: Vec<(String, CubeLevel)> = Vec::new();
-    for name in BUNDLED {
-        bundled.push((name.to_string(), load(name)?));
-    }
-    let mut sun_maps: Vec<(String, CubeLevel)> = Vec::new();
-    for (label, name, dir) in suns {
-        let mut cube = load(name)?;
-        add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
-        sun_maps.push((label.to_string(), cube));
-    }
+    let (bundled, sun_maps) = scenes(size)?;
     let gpu = GpuExecutor {
         gpu: Gpu::new()?,
         options: Default::default(),
