@@ -19,7 +19,7 @@ use cubefilter::plan::{Plan, Settings};
 use cubefilter::CubeLevel;
 #[path = "shared/scenes.rs"]
 mod shared;
-use shared::{scenes, RATIO_FLOOR};
+use shared::{jobs, scenes, RATIO_FLOOR};
 
 fn main() -> cubefilter::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -40,23 +40,9 @@ fn main() -> cubefilter::Result<()> {
     );
     println!("| scene | preset | level | true | texels | under | over | bound under true |");
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
-    let mut cmft = Settings::cmft();
-    cmft.max_error = Some(0.005);
-    let mut ggx = Settings::ggx();
-    ggx.max_error = Some(0.01);
-    let jobs = bundled
-        .iter()
-        .chain(&sun_maps)
-        .map(|s| (s, "cmft", &cmft))
-        .chain(
-            sun_maps
-                .iter()
-                .chain(&bundled[..3])
-                .map(|s| (s, "ggx", &ggx)),
-        );
     let mut shares: Vec<[f64; 3]> = Vec::new();
-    for ((name, base), preset, settings) in jobs {
-        shares.extend(replay(&gpu, name, preset, base, settings, seeds)?);
+    for (name, preset, base, settings) in jobs(&bundled, &sun_maps, "both") {
+        shares.extend(replay(&gpu, name, preset, base, &settings, seeds)?);
     }
     let sum = |i: usize| shares.iter().map(|s| s[i]).sum::<f64>();
     let worst = shares.iter().map(|s| s[0] + s[1]).fold(0.0, f64::max);
@@ -114,14 +100,7 @@ fn replay(
                 .wrapping_mul(0x9E37_79B9_7F4A_7C15)
                 .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
             let sample = Sample::draw_lit(level, &exact_lp, per_level, seed, rings.as_ref());
-            let values: Vec<[f32; 3]> = sample
-                .texels
-                .iter()
-                .map(|&t| {
-                    let v = exact_level.texels[t as usize];
-                    [v[0], v[1], v[2]]
-                })
-                .collect();
+            let values = sample.values_in(exact_level);
             let e = sample.estimate(level, &exact_lp, &values);
             let ratio = e.estimate / truth;
             counts[0] += u64::from(ratio < 1.0 / 1.5);

@@ -18,7 +18,7 @@ use cubefilter::plan::{Plan, Settings};
 use cubefilter::CubeLevel;
 #[path = "shared/scenes.rs"]
 mod shared;
-use shared::{scenes, RATIO_FLOOR};
+use shared::{jobs, scenes, RATIO_FLOOR};
 
 fn main() -> cubefilter::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -37,19 +37,8 @@ fn main() -> cubefilter::Result<()> {
     );
     println!("|---|---|---:|---|---:|---:|---:|---:|---:|");
     let mut tally = Tally::default();
-    if which == "cmft" || which == "both" {
-        let mut cmft = Settings::cmft();
-        cmft.max_error = Some(0.005);
-        for (name, base) in bundled.iter().chain(&sun_maps) {
-            survey(&gpu, name, "cmft", base, &cmft, &mut tally)?;
-        }
-    }
-    if which == "ggx" || which == "both" {
-        let mut ggx = Settings::ggx();
-        ggx.max_error = Some(0.01);
-        for (name, base) in sun_maps.iter().chain(&bundled[..3]) {
-            survey(&gpu, name, "ggx", base, &ggx, &mut tally)?;
-        }
+    for (name, preset, base, settings) in jobs(&bundled, &sun_maps, which) {
+        survey(&gpu, name, preset, base, &settings, &mut tally)?;
     }
     println!(
         "\n{} measured levels with a true error over {RATIO_FLOOR:e}: estimate/true {:.2}–{:.2}, {} outside a factor 1.5 ({} under, {} over); {} levels below it; {} bounds and {} true errors over the target",

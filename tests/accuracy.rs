@@ -293,14 +293,7 @@ fn an_exact_level_measures_zero_and_every_texel_when_small() {
     let level = &cube.levels[3];
     let sample = Sample::draw(level, lp, 1e9, 1);
     assert_eq!(sample.texels.len(), 6 * 4);
-    let exact: Vec<[f32; 3]> = sample
-        .texels
-        .iter()
-        .map(|&t| {
-            let v = level.texels[t as usize];
-            [v[0], v[1], v[2]]
-        })
-        .collect();
+    let exact = sample.values_in(level);
     let e = sample.estimate(level, lp, &exact);
     assert!(e.all_texels && e.estimate == 0.0 && e.bound == 0.0, "{e:?}");
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use cubefilter::job::{load_input, LoadOptions};
 use cubefilter::measure::scenes::add_sun;
+use cubefilter::plan::Settings;
 use cubefilter::CubeLevel;
 use glam::DVec3;
 
@@ -60,4 +61,30 @@ pub fn scenes(size: u32) -> cubefilter::Result<(Named, Named)> {
         sun_maps.push((label.to_string(), cube));
     }
     Ok((bundled, sun_maps))
+}
+
+/// The survey's jobs, (scene, preset, cube, settings): every scene under cmft at
+/// `--max-error 0.005`, and the sun maps and the first three bundled maps under GGX at 0.01;
+/// `which` is "cmft", "ggx" or "both".
+pub fn jobs<'a>(
+    bundled: &'a Named,
+    sun_maps: &'a Named,
+    which: &str,
+) -> Vec<(&'a str, &'static str, &'a CubeLevel, Settings)> {
+    let mut cmft = Settings::cmft();
+    cmft.max_error = Some(0.005);
+    let mut ggx = Settings::ggx();
+    ggx.max_error = Some(0.01);
+    let mut out = Vec::new();
+    if which == "cmft" || which == "both" {
+        for (name, base) in bundled.iter().chain(sun_maps) {
+            out.push((name.as_str(), "cmft", base, cmft.clone()));
+        }
+    }
+    if which == "ggx" || which == "both" {
+        for (name, base) in sun_maps.iter().chain(&bundled[..3]) {
+            out.push((name.as_str(), "ggx", base, ggx.clone()));
+        }
+    }
+    out
 }

@@ -25,6 +25,7 @@ enum Build {
     Weight(bool),
     /// Entry point of reduce.wgsl, texture source.
     Reduce(usize, bool),
+    /// fixup.wgsl's three pipelines.
     Fixup,
     /// The solid-angle table of a face size: as a buffer, or (true) one face as a texture.
     Table(u32, bool),
@@ -52,7 +53,7 @@ enum FirstUse {
         size: u32,
         fixup: crate::plan::Fixup,
     },
-    /// Nothing dispatched (a table, the fixup's pipelines).
+    /// Nothing dispatched (a solid-angle table).
     None,
 }
 
@@ -64,12 +65,8 @@ fn builds(
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
 ) -> Vec<(Build, FirstUse)> {
-    let mut out: Vec<(Build, FirstUse)> = Vec::new();
-    let mut add_use = |b: Build, first: FirstUse| {
-        if !out.iter().any(|(o, _)| *o == b) {
-            out.push((b, first));
-        }
-    };
+    let mut uses: Vec<(Build, FirstUse)> = Vec::new();
+    let mut add_use = |b: Build, first: FirstUse| uses.push((b, first));
     // Whether a table pass over a level of face size n reads textures, and the table it reads.
     let table_textured = |n: u32| super::table_pass::reads_textures(n, textured(n));
     let table = |n: u32| Build::Table(n, table_textured(n));
@@ -143,10 +140,27 @@ fn builds(
             && matches!(lp.source, Source::Pyramid(_))
         {
             // The probes weigh the base on the host as they upload it.
-            let exact = plan.exact_level(lp.level);
-            let (kernel, walk) = super::probe::variant(&exact);
-            let b = Build::Probe(kernel, walk, textured(plan.base_size));
-            add_use(b, FirstUse::Probe(exact));
+            let (b, first) = probe_build(plan.exact_level(lp.level), textured);
+            add_use(b, first);
+        }
+    }
+    first_uses(uses)
+}
+
+/// The probe pipeline of the exact level `lp` (gathered from the base), with that first use.
+fn probe_build(lp: LevelPlan, textured: &dyn Fn(u32) -> bool) -> (Build, FirstUse) {
+    let (kernel, walk) = super::probe::variant(&lp);
+    let b = Build::Probe(kernel, walk, textured(lp.source_size));
+    (b, FirstUse::Probe(lp))
+}
+
+/// Each build of `uses` once, with its first use, the gathers and probes (the slowest to
+/// compile) first.
+fn first_uses(uses: impl IntoIterator<Item = (Build, FirstUse)>) -> Vec<(Build, FirstUse)> {
+    let mut out: Vec<(Build, FirstUse)> = Vec::new();
+    for (b, first) in uses {
+        if !out.iter().any(|(o, _)| *o == b) {
+            out.push((b, first));
         }
     }
     out.sort_by_key(|(b, _)| !matches!(b, Build::Gather(..) | Build::Probe(..)));
@@ -172,26 +186,18 @@ impl Gpu {
     /// being busy while the input loads).
     pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
         let textured = |n| self.texture_source_fits(n);
-        let mut all: Vec<(Build, FirstUse)> = Vec::new();
         let more = also
             .plans
             .iter()
             .flat_map(|p| builds(p, options, &textured));
-        let probes = also.probes.iter().map(|lp| {
-            let (kernel, walk) = super::probe::variant(lp);
-            let b = Build::Probe(kernel, walk, textured(lp.source_size));
-            (b, FirstUse::Probe(lp.clone()))
-        });
+        let probes = also
+            .probes
+            .iter()
+            .map(|lp| probe_build(lp.clone(), &textured));
         let sh = also
             .sh
             .map(|(size, order)| (Build::Sh, FirstUse::Sh { size, order }));
-        for (b, first) in more.chain(probes).chain(sh) {
-            if !all.iter().any(|(o, _)| *o == b) {
-                all.push((b, first));
-            }
-        }
-        all.sort_by_key(|(b, _)| !matches!(b, Build::Gather(..) | Build::Probe(..)));
-        self.prepare_builds(all, options)
+        self.prepare_builds(first_uses(more.chain(probes).chain(sh)), options)
     }
 
     /// Builds `builds` on up to as many threads as there are cores, each pipeline warmed for
@@ -209,13 +215,7 @@ impl Gpu {
         let work = || {
             let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
             while let Some((b, first)) = builds.get(next.fetch_add(1, Ordering::Relaxed)) {
-                if let FirstUse::Sh { size, order } = first {
-                    self.warm_sh(*size, *order);
-                } else if let FirstUse::Fixup { size, fixup } = first {
-                    let window = self.binding_limits().windows(*size, 1)[0];
-                    let f = self.fixup_pipelines();
-                    f.warm(&self.device, &self.queue, &window, fixup);
-                } else if let Some((pipeline, bound)) = self.build(*b) {
+                if let Some((pipeline, bound)) = self.build(*b, first) {
                     let uniforms = self.warm_uniforms(first, options);
                     warm.submit(self, &pipeline, bound, &uniforms);
                 }
@@ -244,8 +244,10 @@ impl Gpu {
         Ok(())
     }
 
-    /// Builds `b`; a pipeline comes back with the textures its pass binds.
-    fn build(&self, b: Build) -> Option<(wgpu::ComputePipeline, Bound)> {
+    /// Builds `b`; a pipeline comes back with the textures its pass binds, for `Warm` to warm
+    /// for its first use. The fixup's and the SH projection's, with layouts of their own, are
+    /// warmed here.
+    fn build(&self, b: Build, first: &FirstUse) -> Option<(wgpu::ComputePipeline, Bound)> {
         match b {
             Build::Gather(kernel, schedule, moments, textured) => Some((
                 self.gather
@@ -272,7 +274,11 @@ impl Gpu {
                 Bound::Table { textured },
             )),
             Build::Fixup => {
-                self.fixup_pipelines();
+                let f = self.fixup_pipelines();
+                if let FirstUse::Fixup { size, fixup } = first {
+                    let window = self.binding_limits().windows(*size, 1)[0];
+                    f.warm(&self.device, &self.queue, &window, fixup);
+                }
                 None
             }
             Build::Table(n, false) => {
@@ -283,8 +289,12 @@ impl Gpu {
                 self.table_texture(n);
                 None
             }
-            // Built and warmed by `warm_sh`.
-            Build::Sh => None,
+            Build::Sh => {
+                if let FirstUse::Sh { size, order } = first {
+                    self.warm_sh(*size, *order);
+                }
+                None
+            }
         }
     }
 
@@ -536,8 +546,9 @@ mod tests {
                     assert_eq!(lp.source, Source::Base);
                     seen.2 |= lp.level == first_checked.level;
                 }
+                // One weight pipeline: warmed for the first gathered level's source.
                 (Build::Weight(_), FirstUse::Weight { size, solid_angle }) => {
-                    assert!(*solid_angle && size.is_power_of_two());
+                    assert!(*solid_angle && *size == first_gather.source_size);
                 }
                 (Build::Table(..), FirstUse::None) => {}
                 other => panic!("a build warmed for another kind of use: {other:?}"),

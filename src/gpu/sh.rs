@@ -54,9 +54,9 @@ pub struct ShPipelines {
 }
 
 impl ShParams {
-    /// The uniforms of the projection of window `w` to `order`, with its workgroups along x
-    /// and y (a 2D grid where one row of 65535 does not hold them).
-    fn of_window(w: &RowWindow, order: u32) -> (ShParams, u32, u32) {
+    /// The uniforms of the projection of window `w` to `order`, with its workgroups (laid out
+    /// `groups_x` to a row of the 2D grid, where one row of 65535 does not hold them).
+    fn of_window(w: &RowWindow, order: u32) -> (ShParams, u32) {
         let (first, end) = w.texels();
         let groups = (end - first).div_ceil(TEXELS_PER_GROUP);
         let groups_x = groups.min(65535);
@@ -70,7 +70,7 @@ impl ShParams {
             _pad0: 0,
             _pad1: 0,
         };
-        (params, groups_x, groups.div_ceil(groups_x))
+        (params, groups)
     }
 }
 
@@ -152,7 +152,7 @@ impl ShPipelines {
         w: &RowWindow,
         order: u32,
     ) {
-        let (params, _, _) = ShParams::of_window(w, order);
+        let (params, _) = ShParams::of_window(w, order);
         let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cubefilter.sh.warm"),
             contents: bytemuck::bytes_of(&params),
@@ -204,8 +204,9 @@ impl ShPipelines {
             label: Some("cubefilter.sh.encoder"),
         });
         for w in windows {
-            let (params, groups_x, groups_y) = ShParams::of_window(w, order);
-            let groups = (params.texel_count - params.first).div_ceil(TEXELS_PER_GROUP);
+            let (params, groups) = ShParams::of_window(w, order);
+            let groups_x = params.groups_x;
+            let groups_y = groups.div_ceil(groups_x);
             let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("cubefilter.sh.params"),
                 contents: bytemuck::bytes_of(&params),

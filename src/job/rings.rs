@@ -403,14 +403,7 @@ mod tests {
                     let r = with_rings.then_some(&rings);
                     let sample = Sample::draw_lit(&level, &exact_plan, 0.0, seed, r);
                     assert!(!sample.is_all() && sample.texels.len() <= 16);
-                    let values: Vec<[f32; 3]> = sample
-                        .texels
-                        .iter()
-                        .map(|&t| {
-                            let v = exact.texels[t as usize];
-                            [v[0], v[1], v[2]]
-                        })
-                        .collect();
+                    let values = sample.values_in(&exact);
                     let ratio = sample.estimate(&level, &exact_plan, &values).estimate / truth;
                     (1.0 / 1.5..=1.5).contains(&ratio)
                 })

@@ -147,6 +147,19 @@ impl Sample {
         self.all
     }
 
+    /// `level`'s RGB at the sample's texels, in their order: the exact values
+    /// [`estimate`](Self::estimate) reads, where the exact level is at hand whole (tests,
+    /// `examples/estimator_replay`).
+    pub fn values_in(&self, level: &CubeLevel) -> Vec<[f32; 3]> {
+        self.texels
+            .iter()
+            .map(|&t| {
+                let v = level.texels[t as usize];
+                [v[0], v[1], v[2]]
+            })
+            .collect()
+    }
+
     /// The measured error of `level` (baked; the level drawn from, or another of its size)
     /// given the exact values of the sample's texels.
     pub fn estimate(&self, level: &CubeLevel, lp: &LevelPlan, exact: &[[f32; 3]]) -> MeasuredError {
