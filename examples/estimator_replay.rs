@@ -7,15 +7,21 @@
 //! whose bound is under the truth, and their sums over all levels: the expected number of
 //! levels outside per survey. A measurement, not a test.
 //!
-//! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS]` (defaults: 256, 100).
+//! Levels the check measures in two levels (`job::two_level`: the default pyramid's wide levels)
+//! are replayed as it measures them: each seed's reference from the halved base (gathered
+//! once at every texel) and its exact subsample.
+//!
+//! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS] [WHICH]` (defaults: 256,
+//! 100, both; WHICH as `estimator_survey` takes it, with "pyramid" and "all").
 
-use cubefilter::exec::Executor;
+use cubefilter::exec::{Executor, Probe};
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate, CHECK_FLOOR_TAPS};
 use cubefilter::job::rings::{lights_by_size, Rings};
 use cubefilter::job::sample::{min_samples, Sample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
+use cubefilter::job::two_level::{draw_taps, halved_bases, reference_for, reference_plan};
 use cubefilter::measure::metrics::per_level_metrics;
-use cubefilter::plan::{Plan, Settings};
+use cubefilter::plan::{LevelPlan, Plan, Settings};
 use cubefilter::CubeLevel;
 #[path = "shared/scenes.rs"]
 mod shared;
@@ -29,6 +35,7 @@ fn main() -> cubefilter::Result<()> {
     let seeds: u64 = args
         .get(1)
         .map_or(100, |a| a.parse().expect("a seed count"));
+    let which = args.get(2).map_or("both", String::as_str);
     let (bundled, sun_maps) = scenes(size)?;
     let gpu = GpuExecutor {
         gpu: Gpu::new()?,
@@ -38,10 +45,10 @@ fn main() -> cubefilter::Result<()> {
         "{size}² on {}, {seeds} seeds a level, MIN_SAMPLES_LARGE {MIN_SAMPLES_LARGE}",
         gpu.name()
     );
-    println!("| scene | preset | level | true | texels | under | over | bound under true |");
-    println!("|---|---|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | preset | level | true | texels | measured from | under | over | bound under true |");
+    println!("|---|---|---:|---:|---:|---|---:|---:|---:|");
     let mut shares: Vec<[f64; 3]> = Vec::new();
-    for (name, preset, base, settings) in jobs(&bundled, &sun_maps, "both") {
+    for (name, preset, base, settings) in jobs(&bundled, &sun_maps, which) {
         shares.extend(replay(&gpu, name, preset, base, &settings, seeds)?);
     }
     let sum = |i: usize| shares.iter().map(|s| s[i]).sum::<f64>();
@@ -92,31 +99,123 @@ fn replay(
         let rings = (lp.source_size < exact_lp.source_size)
             .then(|| Rings::new(lights[&lp.source_size].clone(), lp, &exact_lp))
             .flatten();
-        let level = &measured.cube.levels[m as usize];
-        let exact_level = &exact.levels[m as usize];
-        let (mut counts, mut texels) = ([0u64; 3], 0);
+        let price = reference_plan(baked, m, &exact_lp)
+            .map_or(exact_lp.expected_taps, |(_, r)| draw_taps(&r, &exact_lp));
+        let level = Level {
+            price,
+            m,
+            baked: &measured.cube.levels[m as usize],
+            exact: &exact.levels[m as usize],
+            exact_lp,
+            rings,
+            per_level,
+        };
+        let reference = level.reference(gpu, base, baked)?;
+        let (counts, texels, all) =
+            level.redraw(baked, reference.as_ref().map(|r| &r.0), truth, seeds);
+        // A level checked at all its texels is estimated exactly: its bound is the true error
+        // to rounding, and nothing is drawn.
+        if all {
+            println!("| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - | - |");
+            continue;
+        }
+        let how = reference
+            .as_ref()
+            .map_or("exact".to_string(), |r| format!("{}² + exact", r.1));
+        let [u, o, s] = counts.map(|c| c as f64 / seeds as f64);
+        println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {how} | {u:.2} | {o:.2} | {s:.2} |");
+        out.push([u, o, s]);
+    }
+    Ok(out)
+}
+
+/// A level to replay: as baked and exact, how the check draws it.
+struct Level<'a> {
+    m: u32,
+    baked: &'a CubeLevel,
+    exact: &'a CubeLevel,
+    exact_lp: LevelPlan,
+    rings: Option<Rings>,
+    per_level: f64,
+    /// Exact taps a draw costs (less where it is measured in two levels).
+    price: f64,
+}
+
+impl Level<'_> {
+    /// The check's sample of this level from `seed`: its k-th redraw's seed is the check's.
+    fn draw(&self, k: u64) -> (Sample, u64) {
+        let seed = (self.m as u64 + 1)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let sample = Sample::draw_priced(
+            self.baked,
+            &self.exact_lp,
+            self.per_level,
+            self.price,
+            seed,
+            self.rings.as_ref(),
+        );
+        (sample, seed)
+    }
+
+    /// The level gathered exactly from the halved base its check takes a reference from
+    /// (`job::two_level`), at every texel, where its first sample takes one.
+    fn reference(
+        &self,
+        gpu: &GpuExecutor,
+        base: &CubeLevel,
+        plan: &Plan,
+    ) -> cubefilter::Result<Option<(CubeLevel, u32)>> {
+        let (sample, seed) = self.draw(0);
+        let Some(r) = reference_for(plan, self.m, &self.exact_lp, &sample, seed) else {
+            return Ok(None);
+        };
+        let halved = halved_bases(base, r.halvings)
+            .pop()
+            .expect("halved at least once");
+        let n = self.baked.face_size;
+        let all: Vec<u32> = (0..6 * n * n).collect();
+        let probe = Probe {
+            level: &r.plan,
+            texels: &all,
+        };
+        let values = gpu.probe(&halved, &[probe])?.remove(0);
+        let mut texels = values.into_iter().map(|v| [v[0], v[1], v[2], 1.0]);
+        let level = CubeLevel::from_fn(n, |_, _, _| texels.next().expect("one value a texel"));
+        Ok(Some((level, r.plan.source_size)))
+    }
+
+    /// Every seed's estimate against `truth`: how many are under 1/1.5, over 1.5, and have
+    /// their bound under the truth; the texels the last sample drew, and whether they are all
+    /// the level's (its estimate exact). Where the check takes
+    /// a reference (`reference`, at every texel), each seed's is the check's own, its phase
+    /// included, and the estimate the two-level one.
+    fn redraw(
+        &self,
+        plan: &Plan,
+        reference: Option<&CubeLevel>,
+        truth: f64,
+        seeds: u64,
+    ) -> ([u64; 3], usize, bool) {
+        let (mut counts, mut texels, mut all) = ([0u64; 3], 0, false);
         for k in 0..seeds {
-            let seed = (m as u64 + 1)
-                .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
-            let sample = Sample::draw_lit(level, &exact_lp, per_level, seed, rings.as_ref());
-            let values = sample.values_in(exact_level);
-            let e = sample.estimate(level, &exact_lp, &values);
+            let (sample, seed) = self.draw(k);
+            let values = sample.values_in(self.exact);
+            let two_level = reference.and_then(|level| {
+                let r = reference_for(plan, self.m, &self.exact_lp, &sample, seed)?;
+                Some((sample.values_in(level), r.phase))
+            });
+            let e = match two_level {
+                Some((refs, phase)) => sample.estimate_two_level(self.baked, &refs, &values, phase),
+                None => sample.estimate(self.baked, &self.exact_lp, &values),
+            };
             let ratio = e.estimate / truth;
             counts[0] += u64::from(ratio < 1.0 / 1.5);
             counts[1] += u64::from(ratio > 1.5);
             counts[2] += u64::from(e.bound < truth);
             texels = sample.texels.len();
+            all = sample.is_all();
         }
-        // A level checked at all its texels is estimated exactly: its bound is the true error
-        // to rounding, and nothing is drawn.
-        if texels == 6 * (level.face_size as usize).pow(2) {
-            println!("| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - |");
-            continue;
-        }
-        let [u, o, s] = counts.map(|c| c as f64 / seeds as f64);
-        println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {u:.2} | {o:.2} | {s:.2} |");
-        out.push([u, o, s]);
+        (counts, texels, all)
     }
-    Ok(out)
 }

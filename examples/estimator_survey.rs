@@ -5,9 +5,10 @@
 //! of any bound or true error over the target. A measurement, not a test: it prints what it
 //! finds and exits 0 either way.
 //!
-//! `cargo run --release --example estimator_survey -- [SIZE] [cmft|ggx|both]` (defaults: 256,
-//! both; cmft at `--max-error 0.005` over all fifteen scenes, ggx at 0.01 over the sun maps
-//! and three bundled ones). About three minutes at 256² on lavapipe, most of it the exact
+//! `cargo run --release --example estimator_survey -- [SIZE] [cmft|ggx|both|pyramid|all]`
+//! (defaults: 256, both; cmft at `--max-error 0.005` over all fifteen scenes, ggx at 0.01 over
+//! the sun maps and three bundled ones; pyramid: all fifteen under the plain pyramid with no
+//! target, whose wide levels are measured in two levels; all: the three). About three minutes at 256² on lavapipe, most of it the exact
 //! bakes.
 
 use cubefilter::exec::Executor;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use cubefilter::job::{load_input, LoadOptions};
 use cubefilter::measure::scenes::add_sun;
-use cubefilter::plan::Settings;
+use cubefilter::plan::{Settings, SourcePolicy};
 use cubefilter::CubeLevel;
 use glam::DVec3;
 
@@ -65,7 +65,9 @@ pub fn scenes(size: u32) -> cubefilter::Result<(Named, Named)> {
 
 /// The survey's jobs, (scene, preset, cube, settings): every scene under cmft at
 /// `--max-error 0.005`, and the sun maps and the first three bundled maps under GGX at 0.01;
-/// `which` is "cmft", "ggx" or "both".
+/// with "pyramid", every scene as `bake` does by default (cmft from the pyramid, no target,
+/// checked: the wide levels measured in two levels). `which` is "cmft", "ggx", "both" (the
+/// two), "pyramid" or "all" (the three).
 pub fn jobs<'a>(
     bundled: &'a Named,
     sun_maps: &'a Named,
@@ -76,14 +78,21 @@ pub fn jobs<'a>(
     let mut ggx = Settings::ggx();
     ggx.max_error = Some(0.01);
     let mut out = Vec::new();
-    if which == "cmft" || which == "both" {
+    if which == "cmft" || which == "both" || which == "all" {
         for (name, base) in bundled.iter().chain(sun_maps) {
             out.push((name.as_str(), "cmft", base, cmft.clone()));
         }
     }
-    if which == "ggx" || which == "both" {
+    if which == "ggx" || which == "both" || which == "all" {
         for (name, base) in sun_maps.iter().chain(&bundled[..3]) {
             out.push((name.as_str(), "ggx", base, ggx.clone()));
+        }
+    }
+    if which == "pyramid" || which == "all" {
+        let mut pyramid = Settings::cmft();
+        pyramid.source = Some(SourcePolicy::Pyramid);
+        for (name, base) in bundled.iter().chain(sun_maps) {
+            out.push((name.as_str(), "pyramid", base, pyramid.clone()));
         }
     }
     out

@@ -330,10 +330,7 @@ impl Checked<'_> {
         r.add_work(report);
         r.seam_after = Some(seam_stats(&self.cube.levels[m]));
         if let Some(first) = self.probed.remove(&lp.level) {
-            let entry = self
-                .redraws
-                .entry(lp.level)
-                .or_insert((0, first.sample.taps));
+            let entry = self.redraws.entry(lp.level).or_insert((0, first.taps));
             entry.0 += 1;
         }
     }

@@ -14,7 +14,7 @@ use crate::Result;
 use super::accuracy::CHECK_FLOOR_TAPS;
 use super::rings::{self, Rings};
 use super::sample::Sample;
-use super::two_level::{halved_bases, reference_for, Reference};
+use super::two_level::{draw_taps, halved_bases, reference_for, reference_plan, Reference};
 
 /// What the check's samples may cost: `budget` exact taps shared by the levels drawn for the
 /// first time, and per level drawn again (after a patch) how many times it was and the taps
@@ -119,7 +119,12 @@ pub fn measure_levels(
                     // A level drawn again costs what its first sample cost.
                     let taps = draws.redraws.get(&m).map_or(per_level, |r| r.1);
                     let level = &cube.levels[m as usize];
-                    s.spawn(move || Sample::draw_lit(level, lp, taps, seed, rings.as_ref()))
+                    // A level measured in two levels draws as many more as its draws cost less.
+                    let price = reference_plan(plan, m, lp)
+                        .map_or(lp.expected_taps, |(_, r)| draw_taps(&r, lp));
+                    s.spawn(move || {
+                        Sample::draw_priced(level, lp, taps, price, seed, rings.as_ref())
+                    })
                 })
                 .collect();
             drawing

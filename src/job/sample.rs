@@ -41,8 +41,12 @@ const ENERGY_SHARE: f64 = 0.35;
 const MIN_RING_SHARE: f64 = 0.01;
 /// Standard errors added to the estimate for its bound.
 const BOUND_SIGMAS: f64 = 2.0;
-/// A subsample of a sample's draws takes every this-many-th (`Sample::subsample`).
-pub const SUBSAMPLE_STRIDE: usize = 4;
+/// A subsample of a sample's draws takes every this-many-th (`Sample::subsample`). At 4, a
+/// level measured in two levels spent as much on its subsample as on its reference; at 8 its
+/// draws cost 3/8 of an exact one rather than 1/2 where the reference is the base halved once,
+/// and the replay's levels outside a factor 1.5 went from 0.21 to 0.04 a survey
+/// (`examples/estimator_replay 256 100 pyramid`).
+pub const SUBSAMPLE_STRIDE: usize = 8;
 
 /// Texels drawn from a level for the check, and what each draw weighs.
 #[derive(Clone, Debug)]
@@ -79,13 +83,29 @@ impl Sample {
         seed: u64,
         rings: Option<&Rings>,
     ) -> Sample {
+        Sample::draw_priced(level, lp, budget, lp.expected_taps, seed, rings)
+    }
+
+    /// [`Sample::draw_lit`] where one draw costs `draw_taps` exact taps rather than the exact
+    /// gather's (a level measured in two levels, `job::two_level::draw_taps`): as many draws
+    /// as `budget` pays for at that price, and at least as many as the fewest exact draws
+    /// ([`min_samples`]) would cost. Every texel is taken (all exact) only where the budget
+    /// pays for them at the exact price.
+    pub fn draw_priced(
+        level: &CubeLevel,
+        lp: &LevelPlan,
+        budget: f64,
+        draw_taps: f64,
+        seed: u64,
+        rings: Option<&Rings>,
+    ) -> Sample {
         let n = level.face_size;
         let omega = cube::face_solid_angles(n);
         let nn = (n * n) as usize;
         let total = FACES * nn;
-        let want = (budget / lp.expected_taps.max(1.0)).floor() as usize;
-        let min = min_samples(lp.expected_taps);
-        if total <= want.max(min) {
+        let exact_taps = lp.expected_taps.max(1.0);
+        let min = min_samples(exact_taps);
+        if total <= ((budget / exact_taps).floor() as usize).max(min) {
             return Sample {
                 texels: (0..total as u32).collect(),
                 draws: (0..total).map(|i| (i, omega[i % nn])).collect(),
@@ -94,7 +114,9 @@ impl Sample {
                 omega,
             };
         }
-        let count = want.clamp(min, MAX_SAMPLES);
+        let price = draw_taps.clamp(1.0, exact_taps);
+        let fewest = (min as f64 * exact_taps / price).floor() as usize;
+        let count = ((budget / price).floor() as usize).clamp(fewest, MAX_SAMPLES);
         let band = if lp.fixup.mode.is_edge_pass() && n > 2 * lp.fixup.width_texels {
             lp.fixup.width_texels
         } else {
@@ -551,7 +573,7 @@ mod tests {
         }
     }
 
-    /// A two-level estimate averaged over the subsample's four phases is the plain estimate
+    /// A two-level estimate averaged over the subsample's phases is the plain estimate
     /// on exact values (the phases' subsamples split the draws), and with an exact reference
     /// every phase's is; a reference off the exact values moves each phase's estimate.
     #[test]

@@ -7,6 +7,14 @@
 //! the exact values to move it by (`Sample::estimate_two_level`): unbiased for the error
 //! against the exact gather, since a systematic subsample with a random phase is itself a
 //! systematic sample, and the moved part is small, as the reference is close to exact.
+//!
+//! Its draws are priced at what they cost in two levels ([`draw_taps`]), so the level's share
+//! of the check's taps buys more of them (`Sample::draw_priced`): the reference carries the
+//! sample's spread, and is the cheap part. Priced as exact draws, such samples spent half their
+//! share on as few draws as an exact sample would take, and at 256² the plain pyramid's wide
+//! levels on lamp-lit maps fell outside a factor 1.5 of the truth in up to 44 % of the seeds
+//! replayed (`examples/estimator_replay`, lobby.exr level 6); priced at their cost, with a
+//! subsample of every 8th draw, 4 %.
 
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::{LevelPlan, Plan};
@@ -23,8 +31,8 @@ const REFERENCE_MARGIN: u32 = 4;
 const MOMENTS_SIZE_GAIN: u32 = 4;
 /// Smallest face a reference is gathered from.
 const MIN_REFERENCE_SIZE: u32 = 16;
-/// Most of the exact taps a two-level measure may cost against the exact sample it replaces:
-/// below this it is not worth its spread.
+/// Most of an exact draw's taps a draw measured in two levels may cost ([`draw_taps`]): above
+/// this its extra draws do not pay for the subsample's spread.
 const MAX_COST_SHARE: f64 = 0.6;
 
 /// How a level's sample is measured in two levels.
@@ -52,31 +60,48 @@ pub fn reference_for(
     sample: &Sample,
     seed: u64,
 ) -> Option<Reference> {
-    let baked = &plan.levels[m as usize];
-    if sample.is_all()
-        || sample.draw_count() < 2 * SUBSAMPLE_STRIDE
-        || min_samples(exact.expected_taps) >= MIN_SAMPLES
-    {
+    if sample.is_all() || sample.draw_count() < 2 * SUBSAMPLE_STRIDE {
         return None;
     }
-    let worth = baked.source_size * if baked.moments { MOMENTS_SIZE_GAIN } else { 1 };
-    let least = (REFERENCE_MARGIN * worth).max(MIN_REFERENCE_SIZE);
-    let n = exact.source_size;
-    let halvings = (1..n.trailing_zeros() + 1)
-        .take_while(|&k| n >> k >= least)
-        .last()?;
-    let plan = exact.from_base_of_size(n >> halvings);
+    let (halvings, plan) = reference_plan(plan, m, exact)?;
     let phase = (seed >> 33) as usize % SUBSAMPLE_STRIDE;
     let exact_texels = sample.subsample(phase);
     let count = sample.texels.len() as f64;
     let taps = count * plan.expected_taps + exact_texels.len() as f64 * exact.expected_taps;
-    (taps <= MAX_COST_SHARE * count * exact.expected_taps).then_some(Reference {
+    Some(Reference {
         halvings,
         plan,
         phase,
         exact_texels,
         taps,
     })
+}
+
+/// The halvings of the base and the exact gather from it that level `m` of `plan` (`exact`
+/// its exact gather) takes its reference from, whatever its sample: `None` where its exact
+/// texels are cheap, the base cannot be halved far enough below the level's source, or a
+/// draw measured in two levels ([`draw_taps`]) would cost more than 0.6 of an exact one
+/// (`MAX_COST_SHARE`). The check prices the level's draws by it before drawing them.
+pub fn reference_plan(plan: &Plan, m: u32, exact: &LevelPlan) -> Option<(u32, LevelPlan)> {
+    if min_samples(exact.expected_taps) >= MIN_SAMPLES {
+        return None;
+    }
+    let baked = &plan.levels[m as usize];
+    let worth = baked.source_size * if baked.moments { MOMENTS_SIZE_GAIN } else { 1 };
+    let least = (REFERENCE_MARGIN * worth).max(MIN_REFERENCE_SIZE);
+    let n = exact.source_size;
+    let halvings = (1..n.trailing_zeros() + 1)
+        .take_while(|&k| n >> k >= least)
+        .last()?;
+    let reference = exact.from_base_of_size(n >> halvings);
+    (draw_taps(&reference, exact) <= MAX_COST_SHARE * exact.expected_taps)
+        .then_some((halvings, reference))
+}
+
+/// Expected taps of one draw measured in two levels: the reference at every draw, the exact
+/// gather at one in [`SUBSAMPLE_STRIDE`].
+pub fn draw_taps(reference: &LevelPlan, exact: &LevelPlan) -> f64 {
+    reference.expected_taps + exact.expected_taps / SUBSAMPLE_STRIDE as f64
 }
 
 /// The base halved 1, 2, … `most` times (the box pyramid of the reference executor).
@@ -96,9 +121,9 @@ mod tests {
 
     /// At 1024² the first choice under `--max-error` bakes the wide levels from a small
     /// moments source, and their samples take a reference at a halved base at least
-    /// [`REFERENCE_MARGIN`] × 4 times their source's size, exact at a quarter of the draws,
-    /// for at most [`MAX_COST_SHARE`] of the exact sample's taps; level 0, whose exact texels
-    /// are cheap, takes none, and neither does any level at 256².
+    /// [`REFERENCE_MARGIN`] × 4 times their source's size, exact at every
+    /// [`SUBSAMPLE_STRIDE`]-th draw, for at most [`MAX_COST_SHARE`] of the exact sample's taps;
+    /// level 0, whose exact texels are cheap, takes none, and neither does any level at 256².
     #[test]
     fn wide_levels_of_large_bakes_take_a_reference() {
         let mut settings = Settings::cmft();
@@ -130,6 +155,51 @@ mod tests {
             }
         }
         assert!(taken >= 4, "{taken} levels took a reference");
+    }
+
+    /// A level measured in two levels, drawn at the price of its draws, takes as many more
+    /// draws as they cost less, for about the exact sample's taps: at its fewest, the taps of
+    /// the fewest exact draws; with a budget, that budget. A level measured exactly draws as
+    /// it did.
+    #[test]
+    fn priced_draws_spend_the_exact_samples_taps() {
+        let mut settings = Settings::cmft();
+        settings.max_error = Some(0.005);
+        let plan = Plan::first_choice(1024, &settings).unwrap();
+        let mut priced = 0;
+        for m in 0..plan.levels.len() as u32 {
+            let exact = plan.exact_level(m);
+            let level = CubeLevel::filled(exact.face_size, [1.0, 0.5, 0.25, 1.0]);
+            for budget in [0.0, 4.0 * crate::job::sample::FLOOR_TAPS] {
+                let plain = Sample::draw(&level, &exact, budget, 11);
+                let Some((_, reference)) = reference_plan(&plan, m, &exact) else {
+                    let same =
+                        Sample::draw_priced(&level, &exact, budget, exact.expected_taps, 11, None);
+                    assert_eq!(same.texels, plain.texels, "level {m}");
+                    continue;
+                };
+                let price = draw_taps(&reference, &exact);
+                assert!(price <= MAX_COST_SHARE * exact.expected_taps, "level {m}");
+                let sample = Sample::draw_priced(&level, &exact, budget, price, 11, None);
+                let spent = sample.draw_count() as f64 * price;
+                let exact_spent = plain.draw_count() as f64 * exact.expected_taps;
+                assert!(
+                    sample.draw_count() as f64 >= 1.5 * plain.draw_count() as f64,
+                    "level {m}: {} draws against {}",
+                    sample.draw_count(),
+                    plain.draw_count()
+                );
+                assert!(
+                    spent <= exact_spent + exact.expected_taps
+                        && spent > exact_spent - 2.0 * exact.expected_taps,
+                    "level {m}: {spent:.3e} against {exact_spent:.3e}"
+                );
+                let r = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567).unwrap();
+                assert!(r.taps <= spent + exact.expected_taps, "level {m}");
+                priced += 1;
+            }
+        }
+        assert!(priced >= 8, "{priced} samples priced");
     }
 
     /// The halved bases are the box pyramid's levels, each half the last's size.
