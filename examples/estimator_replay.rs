@@ -9,7 +9,7 @@
 //!
 //! Levels the check measures in two levels (`job::two_level`: the default pyramid's wide levels)
 //! are replayed as it measures them: each seed's reference from the halved base (gathered
-//! once at every texel) and its exact subsample.
+//! once at every texel any seed draws) and its exact subsample.
 //!
 //! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS] [WHICH]` (defaults: 256,
 //! 100, both; WHICH as `estimator_survey` takes it, with "pyramid" and "all").
@@ -110,7 +110,7 @@ fn replay(
             rings,
             per_level,
         };
-        let reference = level.reference(gpu, base, baked)?;
+        let reference = level.reference(gpu, base, baked, seeds)?;
         let (counts, texels, all) =
             level.redraw(baked, reference.as_ref().map(|r| &r.0), truth, seeds);
         // A level checked at all its texels is estimated exactly: its bound is the true error
@@ -159,12 +159,14 @@ impl Level<'_> {
     }
 
     /// The level gathered exactly from the halved base its check takes a reference from
-    /// (`job::two_level`), at every texel, where its first sample takes one.
+    /// (`job::two_level`), where its first sample takes one: at every texel any of the
+    /// `seeds` samples draws (zero elsewhere), and the reference's source size.
     fn reference(
         &self,
         gpu: &GpuExecutor,
         base: &CubeLevel,
         plan: &Plan,
+        seeds: u64,
     ) -> cubefilter::Result<Option<(CubeLevel, u32)>> {
         let (sample, seed) = self.draw(0);
         let Some(r) = reference_for(plan, self.m, &self.exact_lp, &sample, seed) else {
@@ -173,23 +175,26 @@ impl Level<'_> {
         let halved = halved_bases(base, r.halvings)
             .pop()
             .expect("halved at least once");
-        let n = self.baked.face_size;
-        let all: Vec<u32> = (0..6 * n * n).collect();
+        let mut drawn: Vec<u32> = (0..seeds).flat_map(|k| self.draw(k).0.texels).collect();
+        drawn.sort_unstable();
+        drawn.dedup();
         let probe = Probe {
             level: &r.plan,
-            texels: &all,
+            texels: &drawn,
         };
         let values = gpu.probe(&halved, &[probe])?.remove(0);
-        let mut texels = values.into_iter().map(|v| [v[0], v[1], v[2], 1.0]);
-        let level = CubeLevel::from_fn(n, |_, _, _| texels.next().expect("one value a texel"));
+        let mut level = CubeLevel::filled(self.baked.face_size, [0.0; 4]);
+        for (&t, v) in drawn.iter().zip(values) {
+            level.texels[t as usize] = [v[0], v[1], v[2], 1.0];
+        }
         Ok(Some((level, r.plan.source_size)))
     }
 
     /// Every seed's estimate against `truth`: how many are under 1/1.5, over 1.5, and have
     /// their bound under the truth; the texels the last sample drew, and whether they are all
-    /// the level's (its estimate exact). Where the check takes
-    /// a reference (`reference`, at every texel), each seed's is the check's own, its phase
-    /// included, and the estimate the two-level one.
+    /// the level's (its estimate exact). Where the check takes a reference (`reference`, at
+    /// every texel drawn), each seed's is the check's own, its phase included, and the
+    /// estimate the two-level one.
     fn redraw(
         &self,
         plan: &Plan,
