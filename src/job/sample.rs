@@ -89,8 +89,8 @@ impl Sample {
     /// [`Sample::draw_lit`] where one draw costs `draw_taps` exact taps rather than the exact
     /// gather's (a level measured in two levels, `job::two_level::draw_taps`): as many draws
     /// as `budget` pays for at that price, and at least as many as the fewest exact draws
-    /// ([`min_samples`]) would cost. Every texel is taken (all exact) only where the budget
-    /// pays for them at the exact price.
+    /// ([`min_samples`]) would cost, up to [`MIN_SAMPLES`]. Every texel is taken (all exact)
+    /// only where the budget pays for them at the exact price.
     pub fn draw_priced(
         level: &CubeLevel,
         lp: &LevelPlan,
@@ -115,7 +115,10 @@ impl Sample {
             };
         }
         let price = draw_taps.clamp(1.0, exact_taps);
-        let fewest = (min as f64 * exact_taps / price).floor() as usize;
+        // Cheaper draws buy more of them at the fewest, up to the count of a level whose texels
+        // are cheap: at 2048² a two-level draw costs 3/16 of an exact one, and 85 draws (the
+        // fewest exact draws' taps) made GGX `--max-error 0.01`'s check 3.9 → 6.9 s.
+        let fewest = ((min as f64 * exact_taps / price).floor() as usize).clamp(min, MIN_SAMPLES);
         let count = ((budget / price).floor() as usize).clamp(fewest, MAX_SAMPLES);
         let band = if lp.fixup.mode.is_edge_pass() && n > 2 * lp.fixup.width_texels {
             lp.fixup.width_texels

@@ -14,7 +14,7 @@
 //! share on as few draws as an exact sample would take, and at 256² the plain pyramid's wide
 //! levels on lamp-lit maps fell outside a factor 1.5 of the truth in up to 44 % of the seeds
 //! replayed (`examples/estimator_replay`, lobby.exr level 6); priced at their cost, with a
-//! subsample of every 8th draw, 4 %.
+//! subsample of every 8th draw and at most 48 draws at the fewest, in none.
 
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::{LevelPlan, Plan};
@@ -158,48 +158,68 @@ mod tests {
     }
 
     /// A level measured in two levels, drawn at the price of its draws, takes as many more
-    /// draws as they cost less, for about the exact sample's taps: at its fewest, the taps of
-    /// the fewest exact draws; with a budget, that budget. A level measured exactly draws as
-    /// it did.
+    /// draws as they cost less: with a budget, as many as it pays for at that price; at its
+    /// fewest, as many as the fewest exact draws' taps pay for, up to [`MIN_SAMPLES`] (at
+    /// 1024², where a draw costs 3/8 of an exact one, the taps of the fewest exact draws; at
+    /// 2048², where it costs 3/16, the cap). Never more than the exact sample's taps, and a
+    /// level measured exactly draws as it did.
     #[test]
     fn priced_draws_spend_the_exact_samples_taps() {
         let mut settings = Settings::cmft();
         settings.max_error = Some(0.005);
-        let plan = Plan::first_choice(1024, &settings).unwrap();
-        let mut priced = 0;
-        for m in 0..plan.levels.len() as u32 {
-            let exact = plan.exact_level(m);
-            let level = CubeLevel::filled(exact.face_size, [1.0, 0.5, 0.25, 1.0]);
-            for budget in [0.0, 4.0 * crate::job::sample::FLOOR_TAPS] {
-                let plain = Sample::draw(&level, &exact, budget, 11);
-                let Some((_, reference)) = reference_plan(&plan, m, &exact) else {
-                    let same =
-                        Sample::draw_priced(&level, &exact, budget, exact.expected_taps, 11, None);
-                    assert_eq!(same.texels, plain.texels, "level {m}");
-                    continue;
-                };
-                let price = draw_taps(&reference, &exact);
-                assert!(price <= MAX_COST_SHARE * exact.expected_taps, "level {m}");
-                let sample = Sample::draw_priced(&level, &exact, budget, price, 11, None);
-                let spent = sample.draw_count() as f64 * price;
-                let exact_spent = plain.draw_count() as f64 * exact.expected_taps;
-                assert!(
-                    sample.draw_count() as f64 >= 1.5 * plain.draw_count() as f64,
-                    "level {m}: {} draws against {}",
-                    sample.draw_count(),
-                    plain.draw_count()
-                );
-                assert!(
-                    spent <= exact_spent + exact.expected_taps
-                        && spent > exact_spent - 2.0 * exact.expected_taps,
-                    "level {m}: {spent:.3e} against {exact_spent:.3e}"
-                );
-                let r = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567).unwrap();
-                assert!(r.taps <= spent + exact.expected_taps, "level {m}");
-                priced += 1;
+        let (mut priced, mut capped) = (0, 0);
+        for n in [1024, 2048] {
+            let plan = Plan::first_choice(n, &settings).unwrap();
+            for m in 0..plan.levels.len() as u32 {
+                let exact = plan.exact_level(m);
+                let level = CubeLevel::filled(exact.face_size, [1.0, 0.5, 0.25, 1.0]);
+                for budget in [0.0, 4.0 * crate::job::sample::FLOOR_TAPS] {
+                    let plain = Sample::draw(&level, &exact, budget, 11);
+                    let Some((_, reference)) = reference_plan(&plan, m, &exact) else {
+                        let same = Sample::draw_priced(
+                            &level,
+                            &exact,
+                            budget,
+                            exact.expected_taps,
+                            11,
+                            None,
+                        );
+                        assert_eq!(same.texels, plain.texels, "{n}² level {m}");
+                        continue;
+                    };
+                    let price = draw_taps(&reference, &exact);
+                    assert!(
+                        price <= MAX_COST_SHARE * exact.expected_taps,
+                        "{n}² level {m}"
+                    );
+                    let sample = Sample::draw_priced(&level, &exact, budget, price, 11, None);
+                    let fewest = ((min_samples(exact.expected_taps) as f64 * exact.expected_taps
+                        / price)
+                        .floor() as usize)
+                        .min(MIN_SAMPLES);
+                    let paid = (budget / price).floor() as usize;
+                    assert_eq!(sample.draw_count(), paid.max(fewest), "{n}² level {m}");
+                    assert!(
+                        sample.draw_count() as f64 >= 1.5 * plain.draw_count() as f64,
+                        "{n}² level {m}: {} draws against {}",
+                        sample.draw_count(),
+                        plain.draw_count()
+                    );
+                    let spent = sample.draw_count() as f64 * price;
+                    let exact_spent = plain.draw_count() as f64 * exact.expected_taps;
+                    assert!(
+                        spent <= exact_spent + exact.expected_taps,
+                        "{n}² level {m}: {spent:.3e} against {exact_spent:.3e}"
+                    );
+                    let r = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567).unwrap();
+                    assert!(r.taps <= spent + exact.expected_taps, "{n}² level {m}");
+                    priced += 1;
+                    capped += usize::from(budget == 0.0 && fewest == MIN_SAMPLES);
+                }
             }
         }
-        assert!(priced >= 8, "{priced} samples priced");
+        assert!(priced >= 16, "{priced} samples priced");
+        assert!(capped >= 4, "{capped} samples at the cap");
     }
 
     /// The halved bases are the box pyramid's levels, each half the last's size.
