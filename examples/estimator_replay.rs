@@ -19,7 +19,7 @@ use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate, CHECK_FLOOR_TAPS};
 use cubefilter::job::rings::{lights_by_size, Rings};
 use cubefilter::job::sample::{min_samples, Sample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
-use cubefilter::job::two_level::{draw_taps, halved_bases, reference_for, reference_plan};
+use cubefilter::job::two_level::{draw_price, halved_bases, reference_for};
 use cubefilter::measure::metrics::per_level_metrics;
 use cubefilter::plan::{LevelPlan, Plan, Settings};
 use cubefilter::CubeLevel;
@@ -99,10 +99,8 @@ fn replay(
         let rings = (lp.source_size < exact_lp.source_size)
             .then(|| Rings::new(lights[&lp.source_size].clone(), lp, &exact_lp))
             .flatten();
-        let price = reference_plan(baked, m, &exact_lp)
-            .map_or(exact_lp.expected_taps, |(_, r)| draw_taps(&r, &exact_lp));
         let level = Level {
-            price,
+            price: draw_price(baked, m, &exact_lp),
             m,
             baked: &measured.cube.levels[m as usize],
             exact: &exact.levels[m as usize],
@@ -110,9 +108,10 @@ fn replay(
             rings,
             per_level,
         };
-        let reference = level.reference(gpu, base, baked, seeds)?;
+        let samples: Vec<(Sample, u64)> = (0..seeds).map(|k| level.draw(k)).collect();
+        let reference = level.reference(gpu, base, baked, &samples)?;
         let (counts, texels, all) =
-            level.redraw(baked, reference.as_ref().map(|r| &r.0), truth, seeds);
+            level.redraw(baked, reference.as_ref().map(|r| &r.0), truth, &samples);
         // A level checked at all its texels is estimated exactly: its bound is the true error
         // to rounding, and nothing is drawn.
         if all {
@@ -142,7 +141,8 @@ struct Level<'a> {
 }
 
 impl Level<'_> {
-    /// The check's sample of this level from `seed`: its k-th redraw's seed is the check's.
+    /// The sample of this level the check draws at its `k`-th redraw (the first at 0), and its
+    /// seed.
     fn draw(&self, k: u64) -> (Sample, u64) {
         let seed = (self.m as u64 + 1)
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -159,23 +159,23 @@ impl Level<'_> {
     }
 
     /// The level gathered exactly from the halved base its check takes a reference from
-    /// (`job::two_level`), where its first sample takes one: at every texel any of the
-    /// `seeds` samples draws (zero elsewhere), and the reference's source size.
+    /// (`job::two_level`), where its first sample takes one: at every texel any of `samples`
+    /// draws (zero elsewhere), and the reference's source size.
     fn reference(
         &self,
         gpu: &GpuExecutor,
         base: &CubeLevel,
         plan: &Plan,
-        seeds: u64,
+        samples: &[(Sample, u64)],
     ) -> cubefilter::Result<Option<(CubeLevel, u32)>> {
-        let (sample, seed) = self.draw(0);
-        let Some(r) = reference_for(plan, self.m, &self.exact_lp, &sample, seed) else {
+        let (sample, seed) = &samples[0];
+        let Some(r) = reference_for(plan, self.m, &self.exact_lp, sample, *seed) else {
             return Ok(None);
         };
         let halved = halved_bases(base, r.halvings)
             .pop()
             .expect("halved at least once");
-        let mut drawn: Vec<u32> = (0..seeds).flat_map(|k| self.draw(k).0.texels).collect();
+        let mut drawn: Vec<u32> = samples.iter().flat_map(|s| s.0.texels.clone()).collect();
         drawn.sort_unstable();
         drawn.dedup();
         let probe = Probe {
@@ -190,24 +190,23 @@ impl Level<'_> {
         Ok(Some((level, r.plan.source_size)))
     }
 
-    /// Every seed's estimate against `truth`: how many are under 1/1.5, over 1.5, and have
-    /// their bound under the truth; the texels the last sample drew, and whether they are all
-    /// the level's (its estimate exact). Where the check takes a reference (`reference`, at
-    /// every texel drawn), each seed's is the check's own, its phase included, and the
-    /// estimate the two-level one.
+    /// Every sample's estimate (`samples`, one a seed) against `truth`: how many are under
+    /// 1/1.5, over 1.5, and have their bound under the truth; the texels the last sample drew,
+    /// and whether they are all the level's (its estimate exact). Where the check takes a
+    /// reference (`reference`, at every texel drawn), each seed's is the check's own, its
+    /// phase included, and the estimate the two-level one.
     fn redraw(
         &self,
         plan: &Plan,
         reference: Option<&CubeLevel>,
         truth: f64,
-        seeds: u64,
+        samples: &[(Sample, u64)],
     ) -> ([u64; 3], usize, bool) {
         let (mut counts, mut texels, mut all) = ([0u64; 3], 0, false);
-        for k in 0..seeds {
-            let (sample, seed) = self.draw(k);
+        for (sample, seed) in samples {
             let values = sample.values_in(self.exact);
             let two_level = reference.and_then(|level| {
-                let r = reference_for(plan, self.m, &self.exact_lp, &sample, seed)?;
+                let r = reference_for(plan, self.m, &self.exact_lp, sample, *seed)?;
                 Some((sample.values_in(level), r.phase))
             });
             let e = match two_level {

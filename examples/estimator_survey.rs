@@ -8,8 +8,8 @@
 //! `cargo run --release --example estimator_survey -- [SIZE] [cmft|ggx|both|pyramid|all]`
 //! (defaults: 256, both; cmft at `--max-error 0.005` over all fifteen scenes, ggx at 0.01 over
 //! the sun maps and three bundled ones; pyramid: all fifteen under the plain pyramid with no
-//! target, whose wide levels are measured in two levels; all: the three). About three minutes at 256² on lavapipe, most of it the exact
-//! bakes.
+//! target, whose wide levels are measured in two levels; all: the three). About three minutes
+//! at 256² on lavapipe, most of it the exact bakes.
 
 use cubefilter::exec::Executor;
 use cubefilter::gpu::{Gpu, GpuExecutor};

@@ -14,7 +14,7 @@ use crate::Result;
 use super::accuracy::CHECK_FLOOR_TAPS;
 use super::rings::{self, Rings};
 use super::sample::Sample;
-use super::two_level::{draw_taps, halved_bases, reference_for, reference_plan, Reference};
+use super::two_level::{draw_price, halved_bases, reference_for, Reference};
 
 /// What the check's samples may cost: `budget` exact taps shared by the levels drawn for the
 /// first time, and per level drawn again (after a patch) how many times it was and the taps
@@ -120,8 +120,7 @@ pub fn measure_levels(
                     let taps = draws.redraws.get(&m).map_or(per_level, |r| r.1);
                     let level = &cube.levels[m as usize];
                     // A level measured in two levels draws as many more as its draws cost less.
-                    let price = reference_plan(plan, m, lp)
-                        .map_or(lp.expected_taps, |(_, r)| draw_taps(&r, lp));
+                    let price = draw_price(plan, m, lp);
                     s.spawn(move || {
                         Sample::draw_priced(level, lp, taps, price, seed, rings.as_ref())
                     })

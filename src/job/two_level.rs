@@ -98,6 +98,13 @@ pub fn reference_plan(plan: &Plan, m: u32, exact: &LevelPlan) -> Option<(u32, Le
         .then_some((halvings, reference))
 }
 
+/// Exact taps one draw of level `m` of `plan` (`exact` its exact gather) costs, which the check
+/// prices its sample by (`Sample::draw_priced`): [`draw_taps`] where it is measured in two
+/// levels ([`reference_plan`]), else the exact gather's.
+pub fn draw_price(plan: &Plan, m: u32, exact: &LevelPlan) -> f64 {
+    reference_plan(plan, m, exact).map_or(exact.expected_taps, |(_, r)| draw_taps(&r, exact))
+}
+
 /// Expected taps of one draw measured in two levels: the reference at every draw, the exact
 /// gather at one in [`SUBSAMPLE_STRIDE`].
 pub fn draw_taps(reference: &LevelPlan, exact: &LevelPlan) -> f64 {
