@@ -7,9 +7,10 @@
 //! whose bound is under the truth, and their sums over all levels: the expected number of
 //! levels outside per survey. A measurement, not a test.
 //!
-//! Levels the check measures in two levels (`job::two_level`: the default pyramid's wide levels)
-//! are replayed as it measures them: each seed's reference from the halved base (gathered
-//! once at every texel any seed draws) and its exact subsample.
+//! Levels the check measures in two levels (`job::two_level`: the default pyramid's wide levels,
+//! from the halved base; the `--max-error` moments levels' wide ones, by moments from a pyramid
+//! level) are replayed as it measures them: each seed's reference (gathered once at every texel
+//! any seed draws) and its exact subsample.
 //!
 //! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS] [WHICH]` (defaults: 256,
 //! 100, both; WHICH as `estimator_survey` takes it, with "pyramid" and "all").
@@ -120,7 +121,7 @@ fn replay(
         }
         let how = reference
             .as_ref()
-            .map_or("exact".to_string(), |r| format!("{}² + exact", r.1));
+            .map_or("exact".to_string(), |r| format!("{} + exact", r.1));
         let [u, o, s] = counts.map(|c| c as f64 / seeds as f64);
         println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {how} | {u:.2} | {o:.2} | {s:.2} |");
         out.push([u, o, s]);
@@ -158,23 +159,28 @@ impl Level<'_> {
         (sample, seed)
     }
 
-    /// The level gathered exactly from the halved base its check takes a reference from
-    /// (`job::two_level`), where its first sample takes one: at every texel any of `samples`
-    /// draws (zero elsewhere), and the reference's source size.
+    /// The level gathered exactly from the halved base its check takes a reference from, or
+    /// by moments from a pyramid level (`job::two_level`), where its first sample takes one:
+    /// at every texel any of `samples` draws (zero elsewhere), and the reference's source
+    /// ("128²" for a halved base, "P1 moments" by moments).
     fn reference(
         &self,
         gpu: &GpuExecutor,
         base: &CubeLevel,
         plan: &Plan,
         samples: &[(Sample, u64)],
-    ) -> cubefilter::Result<Option<(CubeLevel, u32)>> {
+    ) -> cubefilter::Result<Option<(CubeLevel, String)>> {
         let (sample, seed) = &samples[0];
         let Some(r) = reference_for(plan, self.m, &self.exact_lp, sample, *seed) else {
             return Ok(None);
         };
-        let halved = halved_bases(base, r.halvings)
-            .pop()
-            .expect("halved at least once");
+        // A reference by moments gathers from a pyramid level of the base itself.
+        let halved = match r.plan.moments {
+            true => base.clone(),
+            false => halved_bases(base, r.halvings)
+                .pop()
+                .expect("halved at least once"),
+        };
         let mut drawn: Vec<u32> = samples.iter().flat_map(|s| s.0.texels.clone()).collect();
         drawn.sort_unstable();
         drawn.dedup();
@@ -187,7 +193,11 @@ impl Level<'_> {
         for (&t, v) in drawn.iter().zip(values) {
             level.texels[t as usize] = [v[0], v[1], v[2], 1.0];
         }
-        Ok(Some((level, r.plan.source_size)))
+        let source = match r.plan.moments {
+            true => format!("P{} moments", r.halvings),
+            false => format!("{}²", r.plan.source_size),
+        };
+        Ok(Some((level, source)))
     }
 
     /// Every sample's estimate (`samples`, one a seed) against `truth`: how many are under

@@ -225,7 +225,7 @@ fn bake_all(
             })
             .and_then(|shape| Plan::first_choice(shape.face_size, ctx.settings))
             // Builds only what an earlier input's plan did not.
-            .and_then(|plan| timings.time("pipelines", || executor.prepare(&plan)))
+            .and_then(|plan| timings.time("pipelines", || job::check::prepare(executor, &plan)))
             .and_then(|_| job::load_input_timed(&job.input, load, &mut timings))
             .and_then(|(base, report)| {
                 let input = Loaded {

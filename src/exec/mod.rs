@@ -81,7 +81,9 @@ pub trait Executor {
 
     /// The exact values of listed texels: per [`Probe`], its level gathered from `base` at its
     /// texels (RGB, in the order listed). What the accuracy check compares a baked level with;
-    /// each probe's level must gather from the base.
+    /// each probe's level gathers from the base, or by moments from a pyramid level of it (the
+    /// check's reference for a level baked from a far coarser one's moments: `job::two_level`)
+    /// as a bake would gather it there.
     fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>>;
 
     /// Radiance SH coefficients L_lm of `level` up to `order` (RGB, index l² + l + m; the
@@ -104,7 +106,8 @@ pub struct Also<'a> {
 /// Texels of one level to gather exactly ([`Executor::probe`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Probe<'a> {
-    /// The level, as gathered from the base (`Source::Base`).
+    /// The level, as gathered from the base (`Source::Base`), or by moments from a pyramid
+    /// level of it (`Source::Pyramid`, `moments`).
     pub level: &'a crate::plan::LevelPlan,
     /// Its texels, as indices face·N² + y·N + x.
     pub texels: &'a [u32],
@@ -122,13 +125,26 @@ impl Probe<'_> {
     }
 }
 
-/// Checks a probe before any work: the level gathers from the base, and every texel exists.
+/// Checks a probe before any work: the level gathers from the base, or by moments from a
+/// pyramid level of it ([`Executor::probe`]), and every texel exists.
 pub fn check_probe(base: &CubeLevel, probe: &Probe) -> Result<()> {
     let lp = probe.level;
-    if lp.source != crate::plan::Source::Base || lp.source_size != base.face_size || lp.moments {
+    let from = match lp.source {
+        crate::plan::Source::Base if !lp.moments => Some(0),
+        crate::plan::Source::Pyramid(k) if lp.moments && (1..32).contains(&k) => Some(k),
+        _ => None,
+    };
+    // A pyramid level k of the base halves it k times, each an even size.
+    let halves =
+        |k: u32| base.face_size.is_multiple_of(1 << k) && lp.source_size == base.face_size >> k;
+    if !from.is_some_and(halves) {
         return Err(Error::InvalidInput(format!(
-            "level {} probes the base ({}²) but gathers from {:?} ({}²)",
-            lp.level, base.face_size, lp.source, lp.source_size
+            "level {} probes a base of {}² faces but gathers from {:?} ({}²{}): a probe gathers from the base, or by moments from a pyramid level of it",
+            lp.level,
+            base.face_size,
+            lp.source,
+            lp.source_size,
+            if lp.moments { ", by moments" } else { "" }
         )));
     }
     let count = (crate::geometry::cube::FACES as u64) * (lp.face_size as u64).pow(2);

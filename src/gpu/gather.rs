@@ -190,10 +190,11 @@ pub struct GatherPipelines {
     pipelines: std::sync::Mutex<
         std::collections::HashMap<(u32, Schedule, bool, bool), wgpu::ComputePipeline>,
     >,
-    /// The probe entry points by shader kernel id, walk and texture source (the accuracy
-    /// check, src/gpu/probe.rs).
-    probes:
-        std::sync::Mutex<std::collections::HashMap<(u32, ProbeWalk, bool), wgpu::ComputePipeline>>,
+    /// The probe entry points by shader kernel id, walk, moments and texture source (the
+    /// accuracy check, src/gpu/probe.rs).
+    probes: std::sync::Mutex<
+        std::collections::HashMap<(u32, ProbeWalk, bool, bool), wgpu::ComputePipeline>,
+    >,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -328,25 +329,30 @@ impl GatherPipelines {
         }
     }
 
-    /// The probe entry point of `walk` for shader kernel id `kernel`, reading its source from
-    /// a texture if `textured`: compiled on first use, then cached.
+    /// The probe entry point of `walk` for shader kernel id `kernel`, reading energy moments
+    /// if `moments` and its source from a texture if `textured`: compiled on first use, then
+    /// cached.
     pub fn probe_pipeline(
         &self,
         device: &wgpu::Device,
         kernel: u32,
         walk: ProbeWalk,
+        moments: bool,
         textured: bool,
     ) -> wgpu::ComputePipeline {
         let entry = PROBE_ENTRY_POINTS[walk as usize].0;
-        let label = format!("cubefilter.gather.kernel{kernel}.{entry}");
+        let label = format!(
+            "cubefilter.gather.kernel{kernel}.{entry}{}",
+            if moments { ".moments" } else { "" }
+        );
         let overrides = Overrides {
             kernel,
-            moments: false,
+            moments,
             textured,
         };
         self.cached(
             &self.probes,
-            (kernel, walk, textured),
+            (kernel, walk, moments, textured),
             device,
             &label,
             entry,

@@ -29,8 +29,8 @@ enum Build {
     Fixup,
     /// The solid-angle table of a face size: as a buffer, or (true) one face as a texture.
     Table(u32, bool),
-    /// An accuracy-check pipeline: shader kernel id, walk, texture source.
-    Probe(u32, super::gather::ProbeWalk, bool),
+    /// An accuracy-check pipeline: shader kernel id, walk, moments, texture source.
+    Probe(u32, super::gather::ProbeWalk, bool, bool),
     /// sh.wgsl's projection.
     Sh,
 }
@@ -147,11 +147,30 @@ fn builds(
     first_uses(uses)
 }
 
-/// The probe pipeline of the exact level `lp` (gathered from the base), with that first use.
+/// The probe pipeline of level `lp` (gathered from the base, or by moments from a pyramid
+/// level), with that first use.
 fn probe_build(lp: LevelPlan, textured: &dyn Fn(u32) -> bool) -> (Build, FirstUse) {
     let (kernel, walk) = super::probe::variant(&lp);
-    let b = Build::Probe(kernel, walk, textured(lp.source_size));
+    let b = Build::Probe(kernel, walk, lp.moments, textured(lp.source_size));
     (b, FirstUse::Probe(lp))
+}
+
+/// What [`Gpu::prepare_also`] builds for `also`: its plans' passes, its probes (the check's
+/// exact levels, and its references by moments), its SH projection.
+fn also_builds(
+    also: &Also,
+    options: &GpuOptions,
+    textured: &dyn Fn(u32) -> bool,
+) -> Vec<(Build, FirstUse)> {
+    let more = also.plans.iter().flat_map(|p| builds(p, options, textured));
+    let probes = also
+        .probes
+        .iter()
+        .map(|lp| probe_build(lp.clone(), textured));
+    let sh = also
+        .sh
+        .map(|(size, order)| (Build::Sh, FirstUse::Sh { size, order }));
+    first_uses(more.chain(probes).chain(sh))
 }
 
 /// Each build of `uses` once, with its first use, the gathers and probes (the slowest to
@@ -186,18 +205,7 @@ impl Gpu {
     /// being busy while the input loads).
     pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
         let textured = |n| self.texture_source_fits(n);
-        let more = also
-            .plans
-            .iter()
-            .flat_map(|p| builds(p, options, &textured));
-        let probes = also
-            .probes
-            .iter()
-            .map(|lp| probe_build(lp.clone(), &textured));
-        let sh = also
-            .sh
-            .map(|(size, order)| (Build::Sh, FirstUse::Sh { size, order }));
-        self.prepare_builds(first_uses(more.chain(probes).chain(sh)), options)
+        self.prepare_builds(also_builds(also, options, &textured), options)
     }
 
     /// Builds `builds` on up to as many threads as there are cores, each pipeline warmed for
@@ -257,12 +265,12 @@ impl Gpu {
                     moments: moments && textured,
                 },
             )),
-            Build::Probe(kernel, walk, textured) => Some((
+            Build::Probe(kernel, walk, moments, textured) => Some((
                 self.gather
-                    .probe_pipeline(&self.device, kernel, walk, textured),
+                    .probe_pipeline(&self.device, kernel, walk, moments, textured),
                 Bound::Gather {
                     textured,
-                    moments: false,
+                    moments: moments && textured,
                 },
             )),
             Build::Weight(textured) => Some((
@@ -570,6 +578,33 @@ mod tests {
             }
             ref other => panic!("the fixup warmed for {other:?}"),
         }
+    }
+
+    /// A probe by moments (the check's reference for a moments level) builds the probe
+    /// pipeline reading moments, warmed for that probe, beside the exact one.
+    #[test]
+    fn a_probe_by_moments_builds_its_moments_pipeline() {
+        let plan = Plan::new(64, &Settings::cmft()).unwrap();
+        let exact = plan.exact_level(4);
+        let by_moments = plan.level_with_moments(4, Source::Pyramid(1), true);
+        let probes = [exact.clone(), by_moments.clone()];
+        let also = Also {
+            plans: &[],
+            probes: &probes,
+            sh: None,
+        };
+        let built: Vec<(Build, FirstUse)> = also_builds(&also, &GpuOptions::default(), &|_| true);
+        let moments: Vec<bool> = built
+            .iter()
+            .map(|(b, first)| match (b, first) {
+                (Build::Probe(_, _, moments, true), FirstUse::Probe(lp)) => {
+                    assert_eq!(lp.moments, *moments);
+                    *moments
+                }
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(moments, vec![false, true]);
     }
 
     /// A pyramid bake builds the check's pipelines only where it measures its error.

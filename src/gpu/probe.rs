@@ -3,6 +3,7 @@
 //! a level baked from a coarser source can be compared with what the exact gather gives there.
 //! The device leaves each walk's sums per lane; the host adds them up and divides.
 
+use std::collections::HashMap;
 use std::time::Instant;
 
 use wgpu::util::DeviceExt;
@@ -10,7 +11,8 @@ use wgpu::util::DeviceExt;
 use crate::exec::{check_probe, Probe};
 use crate::geometry::cube;
 use crate::geometry::cubemap::CubeLevel;
-use crate::plan::LevelPlan;
+use crate::geometry::pyramid;
+use crate::plan::{LevelPlan, Source};
 use crate::Result;
 
 use super::device::{checked, wait_for};
@@ -166,19 +168,25 @@ impl Gpu {
         for p in probes {
             check_probe(base, p)?;
         }
-        let n = base.face_size;
         let result = checked(&self.device, " in the accuracy check", || {
-            let mut weighted: [Option<wgpu::Buffer>; 2] = [None, None];
+            let mut sources = ProbeSources::default();
             let mut textures = SourceTextures::default();
             let mut work = Vec::with_capacity(probes.len());
             for p in probes.iter().filter(|p| !p.texels.is_empty()) {
-                let w = p.level.solid_angle_weighting;
-                if weighted[w as usize].is_none() {
-                    weighted[w as usize] = Some(self.weighted_on_host(base, w)?);
-                }
-                let src = weighted[w as usize].as_ref().expect("weighted above");
-                let view = textures.view(self, src, n);
-                work.push(self.probe_work(p.level, src, view.as_ref(), p.texels, options));
+                let (src, moments) = sources.of(self, base, p.level)?;
+                let n = p.level.source_size;
+                let view = textures.view(self, &src, n);
+                // Textures for both or for neither, as a bake binds them.
+                let moments_view = match view {
+                    Some(_) => moments.as_ref().and_then(|m| textures.view(self, m, n)),
+                    None => None,
+                };
+                let views = SourceViews {
+                    src: view.as_ref(),
+                    moments: moments_view.as_ref(),
+                };
+                let w = self.probe_work(p.level, &src, moments.as_ref(), views, p.texels, options);
+                work.push(w);
             }
             self.note_device_memory();
             self.run_probes(&work, options)?;
@@ -193,7 +201,7 @@ impl Gpu {
                     false => {
                         let (b, w) = values.next().expect("one result per probe with texels");
                         let sums: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
-                        finish_sums(&sums, w.lanes, base, p)
+                        finish_sums(&sums, w.lanes, base, p, &mut sources)
                     }
                 })
                 .collect())
@@ -208,7 +216,8 @@ impl Gpu {
         &self,
         lp: &LevelPlan,
         src: &wgpu::Buffer,
-        view: Option<&wgpu::TextureView>,
+        moments: Option<&wgpu::Buffer>,
+        views: SourceViews,
         texels: &[u32],
         options: &GpuOptions,
     ) -> ProbeWork {
@@ -260,14 +269,11 @@ impl Gpu {
                     dst: &sums,
                     accum: None,
                     counts: &sums,
-                    moments: None,
+                    moments,
                     probe_texels: Some(&list),
                     dst_window: None,
                     src_window,
-                    views: SourceViews {
-                        src: view,
-                        moments: None,
-                    },
+                    views,
                 };
                 self.gather_bind_group(&bindings, "cubefilter.probe.bind_group")
             })
@@ -277,7 +283,8 @@ impl Gpu {
                 &self.device,
                 cut.kernel,
                 cut.walk,
-                view.is_some(),
+                lp.moments,
+                views.textured(),
             ),
             bind_groups,
             items,
@@ -338,10 +345,18 @@ impl Gpu {
 }
 
 /// Probe `p`'s values from its walks' sums, `lanes` per listed texel: the lanes added up (in
-/// f64) and divided; where no texel centre of `base` was inside a cone (one narrower than
-/// the gap between them), the texel its direction falls in, the filter's limit as θ → 0 (as
-/// `finish` in gather.wgsl).
-fn finish_sums(sums: &[[f32; 4]], lanes: u32, base: &CubeLevel, p: &Probe) -> Vec<[f32; 3]> {
+/// f64) and divided (by the taps' weights, or a moments level's by its lobe's integral);
+/// where no texel centre of the source was inside a cone (one narrower than the gap between
+/// them), the texel its direction falls in, the filter's limit as θ → 0 (as `finish` in
+/// gather.wgsl).
+fn finish_sums(
+    sums: &[[f32; 4]],
+    lanes: u32,
+    base: &CubeLevel,
+    p: &Probe,
+    sources: &mut ProbeSources,
+) -> Vec<[f32; 3]> {
+    let lp = p.level;
     sums.chunks_exact(lanes as usize)
         .zip(p.texels)
         .map(|(parts, &t)| {
@@ -352,12 +367,90 @@ fn finish_sums(sums: &[[f32; 4]], lanes: u32, base: &CubeLevel, p: &Probe) -> Ve
                 }
             }
             if sum[3] > 0.0 {
-                return [0, 1, 2].map(|c| (sum[c] / sum[3]) as f32);
+                let by = if lp.moments { lp.lobe_integral } else { sum[3] };
+                return [0, 1, 2].map(|c| (sum[c] / by) as f32);
             }
-            let v = base.texels[cube::nearest_texel(p.axis(t), base.face_size)];
+            let source = sources.on_host(base, lp);
+            let v = source.texels[cube::nearest_texel(p.axis(t), source.face_size)];
             [v[0], v[1], v[2]]
         })
         .collect()
+}
+
+/// The sources a probe's levels gather from, each made once on the host and uploaded: the
+/// base weighted, and for a level gathered by moments from pyramid level k, that level
+/// weighted and what a moments gather reads of its moments (`geometry::pyramid`, in f64: the
+/// finest straight from the base, coarser ones from it). Made on the device by the bake's
+/// passes instead, from the base uploaded again, the 1024² check spent 0.49–0.58 s on them:
+/// two table passes over the base, each copying it into a texture first.
+#[derive(Default)]
+struct ProbeSources {
+    /// The base weighted by solid angle (1) or not (0).
+    weighted_base: [Option<wgpu::Buffer>; 2],
+    /// Per (pyramid level, by solid angle): the weighted level and its moments' taps.
+    made: HashMap<(u32, bool), (wgpu::Buffer, wgpu::Buffer)>,
+    /// Pyramid levels on the host and their energy moments, by level.
+    host: std::collections::BTreeMap<u32, (CubeLevel, Vec<[f64; 4]>)>,
+}
+
+impl ProbeSources {
+    /// The weighted source `lp` gathers from `base` and, for a moments level, the moments.
+    fn of(
+        &mut self,
+        gpu: &Gpu,
+        base: &CubeLevel,
+        lp: &LevelPlan,
+    ) -> Result<(wgpu::Buffer, Option<wgpu::Buffer>)> {
+        let w = lp.solid_angle_weighting;
+        let Source::Pyramid(k) = lp.source else {
+            if self.weighted_base[w as usize].is_none() {
+                self.weighted_base[w as usize] = Some(gpu.weighted_on_host(base, w)?);
+            }
+            let src = self.weighted_base[w as usize].clone().expect("made above");
+            return Ok((src, None));
+        };
+        if let Some((src, taps)) = self.made.get(&(k, w)) {
+            return Ok((src.clone(), Some(taps.clone())));
+        }
+        let (level, moments) = self.pyramid(base, k);
+        let src = gpu.weighted_on_host(level, w)?;
+        let taps: Vec<[f32; 4]> = moments
+            .iter()
+            .map(|&m| pyramid::moments_final(m).map(|v| v as f32))
+            .collect();
+        let taps = gpu.level_buffer("cubefilter.probe.moments", level.face_size, Some(&taps))?;
+        self.made.insert((k, w), (src.clone(), taps.clone()));
+        Ok((src, Some(taps)))
+    }
+
+    /// Pyramid level `k` of `base` on the host and its moments: from the finest level made
+    /// so far below it, else straight from the base.
+    fn pyramid(&mut self, base: &CubeLevel, k: u32) -> &(CubeLevel, Vec<[f64; 4]>) {
+        if !self.host.contains_key(&k) {
+            let finer = self.host.range(..k).next_back().map(|(&j, _)| j);
+            let made = match finer {
+                None => pyramid::pyramid_level(base, k),
+                Some(j) => {
+                    let (mut level, mut moments) = self.host[&j].clone();
+                    for _ in j..k {
+                        moments = pyramid::reduce_moments(&moments, level.face_size);
+                        level = pyramid::reduce(&level);
+                    }
+                    (level, moments)
+                }
+            };
+            self.host.insert(k, made);
+        }
+        &self.host[&k]
+    }
+
+    /// The source `lp` gathers from `base`, on the host: the base, or its pyramid level.
+    fn on_host<'a>(&'a mut self, base: &'a CubeLevel, lp: &LevelPlan) -> &'a CubeLevel {
+        match lp.source {
+            Source::Pyramid(k) => &self.pyramid(base, k).0,
+            _ => base,
+        }
+    }
 }
 
 /// How a probe of `count` texels is cut up ([`Gpu::probe_cut`]).

@@ -87,7 +87,7 @@ pub fn open_while_loading(
             let device_ms = ms(start);
             let start = Instant::now();
             if executor.check_plan(&plan).is_ok() {
-                executor.prepare(&plan)?;
+                super::check::prepare(executor.as_ref(), &plan)?;
             }
             if let Some(irr) = irradiance {
                 let (convolution, exact) = irradiance_passes(shape.face_size, irr.size)?;

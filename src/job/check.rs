@@ -5,7 +5,7 @@
 
 use std::collections::HashMap;
 
-use crate::exec::{Executor, Probe};
+use crate::exec::{Also, Executor, Probe};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::plan::{LevelPlan, Plan};
 use crate::report::MeasuredError;
@@ -14,7 +14,22 @@ use crate::Result;
 use super::accuracy::CHECK_FLOOR_TAPS;
 use super::rings::{self, Rings};
 use super::sample::Sample;
-use super::two_level::{draw_price, halved_bases, reference_for, Reference};
+use super::two_level::{draw_price, halved_bases, moments_references, reference_for, Reference};
+
+/// Builds what `plan`'s bake and its check run ([`Executor::prepare`]): also the probes of the
+/// references the check gathers by moments (`two_level::moments_references`), which the
+/// plan's own passes do not name. Optional, as that is.
+pub fn prepare(executor: &dyn Executor, plan: &Plan) -> Result<()> {
+    let probes = moments_references(plan);
+    if probes.is_empty() {
+        return executor.prepare(plan);
+    }
+    executor.prepare_also(&Also {
+        plans: std::slice::from_ref(plan),
+        probes: &probes,
+        sh: None,
+    })
+}
 
 /// What the check's samples may cost: `budget` exact taps shared by the levels drawn for the
 /// first time, and per level drawn again (after a patch) how many times it was and the taps
@@ -68,7 +83,8 @@ impl Probed {
 /// sample cost when it was drawn, and the exact taps spent now. A level not in `probed` is
 /// sampled first (the new ones sharing the `draws` budget, one drawn again after a patch at
 /// its first sample's cost with a new seed) and its exact values gathered, in one probe of the
-/// base (and one of each halved base the levels measured in two levels take a reference from);
+/// base (with the references by moments, and one of each halved base a box reference is
+/// gathered from, for the levels measured in two levels);
 /// every level is then estimated on its sample. A level baked again whole since it was sampled
 /// is measured on the same texels: their exact values are its exact gather's whatever the
 /// source (gathered then where its two-level sample lacked them), and a sample drawn from the
@@ -167,7 +183,8 @@ type Values = Vec<[f32; 3]>;
 
 /// Per sample, its exact values (all of them, or where it has a reference its subsample's,
 /// the reference's elsewhere) and the reference's values at all its texels: one probe of the
-/// base, and one of each halved base a reference is made from.
+/// base (the references by moments among it), and one of each halved base a box reference is
+/// made from.
 fn probe_samples(
     executor: &dyn Executor,
     base: &CubeLevel,
@@ -183,16 +200,39 @@ fn probe_samples(
             Some(r) => r.exact_texels.iter().map(|&at| s.texels[at]).collect(),
         })
         .collect();
-    let exact_values = probe_lists(executor, base, exact, &exact_texels)?;
-    let most = references.iter().flatten().map(|r| r.halvings).max();
-    let halved = most.map_or_else(Vec::new, |k| halved_bases(base, k));
+    // The exact gathers and the references by moments probe the base itself, in one probe.
+    let by_moments: Vec<usize> = (0..samples.len())
+        .filter(|&i| references[i].as_ref().is_some_and(|r| r.plan.moments))
+        .collect();
+    let mut probes: Vec<Probe> = exact
+        .iter()
+        .zip(&exact_texels)
+        .map(|(level, texels)| Probe { level, texels })
+        .collect();
+    probes.extend(by_moments.iter().map(|&i| Probe {
+        level: &references[i].as_ref().expect("filtered above").plan,
+        texels: &samples[i].texels,
+    }));
+    let mut exact_values = executor.probe(base, &probes)?;
     let mut reference_values: Vec<Option<Values>> = vec![None; samples.len()];
+    for (&i, values) in by_moments.iter().zip(exact_values.split_off(samples.len())) {
+        reference_values[i] = Some(values);
+    }
+    // The box references, one probe of each halved base.
+    let boxed = |r: &Reference| !r.plan.moments;
+    let most = references
+        .iter()
+        .flatten()
+        .filter(|r| boxed(r))
+        .map(|r| r.halvings)
+        .max();
+    let halved = most.map_or_else(Vec::new, |k| halved_bases(base, k));
     for (k, halved) in halved.iter().enumerate() {
         let at: Vec<usize> = (0..samples.len())
             .filter(|&i| {
                 references[i]
                     .as_ref()
-                    .is_some_and(|r| r.halvings == k as u32 + 1)
+                    .is_some_and(|r| boxed(r) && r.halvings == k as u32 + 1)
             })
             .collect();
         if at.is_empty() {

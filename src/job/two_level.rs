@@ -2,8 +2,10 @@
 //! cone's exact texel walks a large share of the base (at 1024², 3·10⁶ taps for a hemisphere),
 //! and its level is baked from a source far coarser than the base. Such a level's sample is
 //! gathered exactly from the base only at a subsample of its draws, and at every draw from a
-//! halved base (the box pyramid, 4× fewer taps a halving), a reference far finer than what the
-//! level was baked from. The estimate is the reference's plus what the subsample measures
+//! reference far finer than what the level was baked from: a halved base (the box pyramid, 4×
+//! fewer taps a halving) for a level baked from the box pyramid, or for one baked by moments
+//! the level gathered by moments from a pyramid level (a moments source is worth a box level
+//! 4× its size, so that costs a sixteenth of the box reference's taps). The estimate is the reference's plus what the subsample measures
 //! the exact values to move it by (`Sample::estimate_two_level`): unbiased for the error
 //! against the exact gather, since a systematic subsample with a random phase is itself a
 //! systematic sample, and the moved part is small, as the reference is close to exact.
@@ -17,7 +19,7 @@
 //! subsample of every 8th draw and at most 48 draws at the fewest, in none.
 
 use crate::geometry::cubemap::CubeLevel;
-use crate::plan::{LevelPlan, Plan};
+use crate::plan::{LevelPlan, Plan, Source};
 use crate::reference::reduce::reduce;
 
 use super::sample::{min_samples, Sample, MIN_SAMPLES, SUBSAMPLE_STRIDE};
@@ -32,15 +34,24 @@ const MOMENTS_SIZE_GAIN: u32 = 4;
 /// Smallest face a reference is gathered from.
 const MIN_REFERENCE_SIZE: u32 = 16;
 /// Most of an exact draw's taps a draw measured in two levels may cost ([`draw_taps`]): above
-/// this its extra draws do not pay for the subsample's spread.
-const MAX_COST_SHARE: f64 = 0.6;
+/// this its extra draws do not pay for the subsample's spread. A draw by moments from the
+/// base halved once (the `--max-error` wide levels at 256²) costs 0.625.
+const MAX_COST_SHARE: f64 = 0.7;
+/// What a tap by moments costs in exact taps (its moments loaded too, the lobe widened):
+/// lavapipe, 256², city + sun, 40 texels of levels 3–7 probed exactly and by moments from
+/// 128²: 1.7× a plain tap for cosine-power lobes, about 2.5× for GGX's, by the time's slope
+/// over the taps. Priced as plain taps, the draws by moments made the GGX check at 256² take
+/// 112–124 ms against 80–130 ms (medians 116 and 88) for fewer taps.
+pub const MOMENTS_TAP_COST: f64 = 2.0;
 
 /// How a level's sample is measured in two levels.
 #[derive(Clone, Debug)]
 pub struct Reference {
     /// The base halved this many times is the reference's source.
     pub halvings: u32,
-    /// The exact gather's plan at the halved base's size, from it as its base.
+    /// The reference's plan: the exact gather at the halved base's size, from it as its base;
+    /// or, for a level baked by moments, that level gathered by moments from pyramid level
+    /// `halvings` of the base (`plan.moments`).
     pub plan: LevelPlan,
     /// The subsample gathered exactly: draws phase, phase + [`SUBSAMPLE_STRIDE`], ….
     pub phase: usize,
@@ -77,25 +88,54 @@ pub fn reference_for(
     })
 }
 
-/// The halvings of the base and the exact gather from it that level `m` of `plan` (`exact`
-/// its exact gather) takes its reference from, whatever its sample: `None` where its exact
-/// texels are cheap, the base cannot be halved far enough below the level's source, or a
-/// draw measured in two levels ([`draw_taps`]) would cost more than 0.6 of an exact one
+/// The halvings of the base and the gather from it that level `m` of `plan` (`exact` its
+/// exact gather) takes its reference from, whatever its sample: `None` where its exact texels
+/// are cheap, the base cannot be halved far enough below the level's source, or a draw
+/// measured in two levels ([`draw_taps`]) would cost more than 0.6 of an exact one
 /// (`MAX_COST_SHARE`). The check prices the level's draws by it before drawing them.
+///
+/// A level baked from a box pyramid level takes the exact gather from the halved base as its
+/// base. A level baked by moments takes the level gathered by moments from the coarsest
+/// pyramid level worth `REFERENCE_MARGIN` (4) times its own source, which costs a sixteenth of
+/// the box reference's taps for the same worth (`MOMENTS_SIZE_GAIN`): at 256² the box
+/// reference would have to be finer than the base itself.
 pub fn reference_plan(plan: &Plan, m: u32, exact: &LevelPlan) -> Option<(u32, LevelPlan)> {
     if min_samples(exact.expected_taps) >= MIN_SAMPLES {
         return None;
     }
     let baked = &plan.levels[m as usize];
-    let worth = baked.source_size * if baked.moments { MOMENTS_SIZE_GAIN } else { 1 };
-    let least = (REFERENCE_MARGIN * worth).max(MIN_REFERENCE_SIZE);
+    let gain = |moments: bool| if moments { MOMENTS_SIZE_GAIN } else { 1 };
+    let least =
+        (REFERENCE_MARGIN * baked.source_size * gain(baked.moments)).max(MIN_REFERENCE_SIZE);
     let n = exact.source_size;
     let halvings = (1..n.trailing_zeros() + 1)
-        .take_while(|&k| n >> k >= least)
+        .take_while(|&k| (n >> k) * gain(baked.moments) >= least && n >> k >= MIN_REFERENCE_SIZE)
         .last()?;
-    let reference = exact.from_base_of_size(n >> halvings);
+    let reference = match baked.moments {
+        false => exact.from_base_of_size(n >> halvings),
+        true => {
+            let by_moments = plan.level_with_moments(m, Source::Pyramid(halvings), true);
+            let same = by_moments.moments && by_moments.face_size == exact.face_size;
+            same.then_some(by_moments)?
+        }
+    };
     (draw_taps(&reference, exact) <= MAX_COST_SHARE * exact.expected_taps)
         .then_some((halvings, reference))
+}
+
+/// The references of `plan`'s levels that the check measures by moments ([`reference_plan`]):
+/// what its probes gather besides the exact levels, for `Executor::prepare_also` to build
+/// before the bake. None where the check is off.
+pub fn moments_references(plan: &Plan) -> Vec<LevelPlan> {
+    if !plan.settings.check_accuracy {
+        return Vec::new();
+    }
+    (0..plan.levels.len() as u32)
+        .filter(|&m| super::accuracy::is_approximate(&plan.levels[m as usize]))
+        .filter_map(|m| reference_plan(plan, m, &plan.exact_level(m)))
+        .map(|(_, r)| r)
+        .filter(|r| r.moments)
+        .collect()
 }
 
 /// Exact taps one draw of level `m` of `plan` (`exact` its exact gather) costs, which the check
@@ -105,10 +145,15 @@ pub fn draw_price(plan: &Plan, m: u32, exact: &LevelPlan) -> f64 {
     reference_plan(plan, m, exact).map_or(exact.expected_taps, |(_, r)| draw_taps(&r, exact))
 }
 
-/// Expected taps of one draw measured in two levels: the reference at every draw, the exact
-/// gather at one in [`SUBSAMPLE_STRIDE`].
+/// What one draw measured in two levels costs, in exact taps: the reference at every draw (a
+/// tap by moments at [`MOMENTS_TAP_COST`]), the exact gather at one in [`SUBSAMPLE_STRIDE`].
 pub fn draw_taps(reference: &LevelPlan, exact: &LevelPlan) -> f64 {
-    reference.expected_taps + exact.expected_taps / SUBSAMPLE_STRIDE as f64
+    let tap = if reference.moments {
+        MOMENTS_TAP_COST
+    } else {
+        1.0
+    };
+    reference.expected_taps * tap + exact.expected_taps / SUBSAMPLE_STRIDE as f64
 }
 
 /// The base halved 1, 2, … `most` times (the box pyramid of the reference executor).
@@ -126,11 +171,11 @@ mod tests {
     use super::*;
     use crate::plan::Settings;
 
-    /// At 1024² the first choice under `--max-error` bakes the wide levels from a small
-    /// moments source, and their samples take a reference at a halved base at least
-    /// [`REFERENCE_MARGIN`] × 4 times their source's size, exact at every
-    /// [`SUBSAMPLE_STRIDE`]-th draw, for at most [`MAX_COST_SHARE`] of the exact sample's taps;
-    /// level 0, whose exact texels are cheap, takes none, and neither does any level at 256².
+    /// The first choice under `--max-error` bakes the wide levels from a small moments
+    /// source, and their samples take a reference by moments from a pyramid level worth at
+    /// least [`REFERENCE_MARGIN`] times their source (as large as it, or larger), exact at
+    /// every [`SUBSAMPLE_STRIDE`]-th draw, for at most [`MAX_COST_SHARE`] of the exact
+    /// sample's taps; level 0, whose exact texels are cheap, takes none.
     #[test]
     fn wide_levels_of_large_bakes_take_a_reference() {
         let mut settings = Settings::cmft();
@@ -145,15 +190,14 @@ mod tests {
                 let Some(r) = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567) else {
                     continue;
                 };
-                assert_eq!(n, 1024, "level {m}");
                 let baked = &plan.levels[m as usize];
-                assert!(baked.moments && m > 0, "level {m}");
-                assert!(
-                    r.plan.source_size >= REFERENCE_MARGIN * MOMENTS_SIZE_GAIN * baked.source_size
-                );
+                assert!(baked.moments && m > 0, "{n}² level {m}");
+                assert!(r.plan.moments && r.plan.source == Source::Pyramid(r.halvings));
+                assert!(r.plan.source_size >= REFERENCE_MARGIN * baked.source_size);
                 assert_eq!(r.plan.source_size, n >> r.halvings);
                 assert_eq!(r.exact_texels, sample.subsample(r.phase));
-                assert!(r.exact_texels.len() * SUBSAMPLE_STRIDE >= sample.draw_count());
+                // Every SUBSAMPLE_STRIDE-th draw from its phase.
+                assert!((r.exact_texels.len() + 1) * SUBSAMPLE_STRIDE >= sample.draw_count());
                 let cost = sample.texels.len() as f64 * r.plan.expected_taps
                     + r.exact_texels.len() as f64 * exact.expected_taps;
                 assert_eq!(r.taps, cost, "level {m}");
@@ -161,15 +205,15 @@ mod tests {
                 taken += 1;
             }
         }
-        assert!(taken >= 4, "{taken} levels took a reference");
+        assert!(taken >= 8, "{taken} levels took a reference");
     }
 
     /// A level measured in two levels, drawn at the price of its draws, takes as many more
     /// draws as they cost less: with a budget, as many as it pays for at that price; at its
-    /// fewest, as many as the fewest exact draws' taps pay for, up to [`MIN_SAMPLES`] (at
-    /// 1024², where a draw costs 3/8 of an exact one, the taps of the fewest exact draws; at
-    /// 2048², where it costs 3/16, the cap). Never more than the exact sample's taps, and a
-    /// level measured exactly draws as it did.
+    /// fewest, as many as the fewest exact draws' taps pay for, up to [`MIN_SAMPLES`] (the
+    /// cap, at 1024² and 2048², where a draw by moments costs the exact subsample's eighth and
+    /// a reference of 1/16–1/64 of an exact draw). Never more than the exact sample's taps,
+    /// and a level measured exactly draws as it did.
     #[test]
     fn priced_draws_spend_the_exact_samples_taps() {
         let mut settings = Settings::cmft();
@@ -206,8 +250,10 @@ mod tests {
                         .min(MIN_SAMPLES);
                     let paid = (budget / price).floor() as usize;
                     assert_eq!(sample.draw_count(), paid.max(fewest), "{n}² level {m}");
+                    // As many more as the draws cost less, up to the cap at the fewest.
+                    let more = (1.5 * plain.draw_count() as f64).min(MIN_SAMPLES.max(paid) as f64);
                     assert!(
-                        sample.draw_count() as f64 >= 1.5 * plain.draw_count() as f64,
+                        sample.draw_count() as f64 >= more,
                         "{n}² level {m}: {} draws against {}",
                         sample.draw_count(),
                         plain.draw_count()

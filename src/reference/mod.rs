@@ -15,7 +15,7 @@ use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::region;
-use crate::plan::{LevelPlan, Plan};
+use crate::plan::{LevelPlan, Plan, Source};
 use crate::report::{LevelReport, Progress, TapCounts};
 use crate::Result;
 
@@ -68,7 +68,15 @@ impl Executor for Reference {
         let table = cube::texel_table(base.face_size);
         Ok(probes
             .iter()
-            .map(|p| probe_level(base, &table, p, self.walk))
+            .map(|p| match p.level.source {
+                Source::Pyramid(k) => {
+                    // By moments from pyramid level k, as the walk makes them for a bake.
+                    let (level, moments) = reduce::pyramid_level(base, k);
+                    let table = cube::texel_table(level.face_size);
+                    probe_level(&level, &table, Some(&moments), p, self.walk)
+                }
+                _ => probe_level(base, &table, None, p, self.walk),
+            })
             .collect())
     }
 
@@ -79,14 +87,20 @@ impl Executor for Reference {
     }
 }
 
-/// One probe's texels gathered from `base` (whose table is `table`), split across the cores.
+/// One probe's texels gathered from `base` (whose table is `table`; by `moments`, its energy
+/// moments, where the probe's level is a moments level), split across the cores.
 fn probe_level(
     base: &CubeLevel,
     table: &[cube::TexelInfo],
+    moments: Option<&[[f64; 4]]>,
     p: &Probe,
     walk: Walk,
 ) -> Vec<[f32; 3]> {
     let lp = p.level;
+    let moments = moments.map(|texels| Moments {
+        texels,
+        lobe_integral: lp.lobe_integral,
+    });
     let falloff = Falloff::new(lp);
     let cone = region::region_cone(lp.half_angle_rad, base.face_size);
     let mut out = vec![[0.0f32; 3]; p.texels.len()];
@@ -104,7 +118,7 @@ fn probe_level(
                         falloff,
                         cone,
                         lp.solid_angle_weighting,
-                        None,
+                        moments,
                         axis,
                         walk,
                     );

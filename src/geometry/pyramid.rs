@@ -1,0 +1,216 @@
+//! The source pyramid on the host, in f64: a level's solid-angle-weighted halving and its
+//! energy moments. Mirrors shaders/reduce.wgsl. The CPU executor's reduce passes
+//! (`reference::reduce`), and what the accuracy check's references by moments gather from on
+//! either executor ([`pyramid_level`]).
+
+use glam::DVec3;
+
+use super::cube::{self, FACES};
+use super::cubemap::CubeLevel;
+
+/// Each parent texel of `child` (even face size) becomes the solid-angle-weighted mean of its
+/// 2×2 children. A parent's footprint is the union of its children's, so the map's energy
+/// (Σ Ω·value) is unchanged.
+pub fn reduce(child: &CubeLevel) -> CubeLevel {
+    let m = child.face_size;
+    debug_assert!(m.is_multiple_of(2), "only even faces halve exactly");
+    let n = m / 2;
+    let omega = cube::face_solid_angles(m);
+    CubeLevel::from_fn(n, |face, x, y| {
+        let mut sum = [0.0f64; 3];
+        let mut weight = 0.0;
+        for k in 0..4u32 {
+            let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
+            let w = omega[(cy * m + cx) as usize];
+            let v = child.get(face, cx, cy);
+            for c in 0..3 {
+                sum[c] += w * v[c] as f64;
+            }
+            weight += w;
+        }
+        [
+            (sum[0] / weight) as f32,
+            (sum[1] / weight) as f32,
+            (sum[2] / weight) as f32,
+            1.0,
+        ]
+    })
+}
+
+/// The pyramid of `base` down to level `depth` (index p holds base >> p; index 0 is a copy).
+pub fn pyramid(base: &CubeLevel, depth: u32) -> Vec<CubeLevel> {
+    let mut levels = vec![base.clone()];
+    for _ in 0..depth {
+        let next = reduce(levels.last().expect("starts with the base"));
+        levels.push(next);
+    }
+    levels
+}
+
+/// Luminance of a texel for the energy moments: the mean of its three channels, at least
+/// `MOMENT_FLOOR` so that a black texel keeps a direction. Mirrors moments_base in reduce.wgsl.
+pub fn moment_luminance(v: [f32; 4]) -> f64 {
+    ((v[0] as f64 + v[1] as f64 + v[2] as f64) / 3.0).max(MOMENT_FLOOR)
+}
+
+/// Least luminance of a texel in its moments.
+pub const MOMENT_FLOOR: f64 = 1e-30;
+
+/// Energy moments of `level`'s texels, each a point at its centre: xyz = L·Ω·d, w = L·Ω.
+pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 4]> {
+    level
+        .texels
+        .iter()
+        .zip(table)
+        .map(|(v, t)| {
+            let e = moment_luminance(*v) * t.solid_angle;
+            [
+                e * t.direction[0],
+                e * t.direction[1],
+                e * t.direction[2],
+                e,
+            ]
+        })
+        .collect()
+}
+
+/// The energy moments of the next pyramid level: each parent texel's Σ L·Ω·d and Σ L·Ω over
+/// its 2×2 children (`child` of face size `m`, even). Mirrors `moments_reduce` in
+/// shaders/reduce.wgsl.
+pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
+    let n = m / 2;
+    let mut parent = vec![[0.0f64; 4]; FACES * (n * n) as usize];
+    for face in 0..FACES {
+        for y in 0..n {
+            for x in 0..n {
+                let out = &mut parent[(face * n as usize + y as usize) * n as usize + x as usize];
+                for k in 0..4u32 {
+                    let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
+                    let c = child[(face * m as usize + cy as usize) * m as usize + cx as usize];
+                    for i in 0..4 {
+                        out[i] += c[i];
+                    }
+                }
+            }
+        }
+    }
+    parent
+}
+
+/// Pyramid level `k` of `base` (face size divisible by 2^k) and its energy moments, straight
+/// from the base's texels: what `k` times [`reduce`], and [`level_moments`] then `k` times
+/// [`reduce_moments`], make (a parent's footprint is the union of its children's, so its
+/// solid-angle-weighted mean and its sums are those over its 2^k × 2^k block), to rounding, in
+/// one pass over the base on the machine's cores, without the base-size moments between (at
+/// 1024², 200 MB). What the accuracy check's references by moments read (`exec::Executor::probe`).
+pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
+    let m = base.face_size;
+    debug_assert!(
+        m.is_multiple_of(1 << k),
+        "only faces divisible by 2^k halve k times"
+    );
+    let (n, block) = (m >> k, 1u32 << k);
+    let omega = cube::face_solid_angles(m);
+    let centres: Vec<f64> = (0..m).map(|i| cube::texel_center(i, m)).collect();
+    let rows = FACES * n as usize;
+    let mut level = vec![[0.0f32; 4]; rows * n as usize];
+    let mut moments = vec![[0.0f64; 4]; rows * n as usize];
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let per = rows.div_ceil(threads).max(1) * n as usize;
+    std::thread::scope(|s| {
+        for (c, (texels, sums)) in level
+            .chunks_mut(per)
+            .zip(moments.chunks_mut(per))
+            .enumerate()
+        {
+            let (omega, centres) = (&omega, &centres);
+            s.spawn(move || {
+                for (i, (texel, sums)) in texels.iter_mut().zip(sums).enumerate() {
+                    let at = c * per + i;
+                    let (face, rem) = (at / (n * n) as usize, (at % (n * n) as usize) as u32);
+                    let (px, py) = (rem % n, rem / n);
+                    let (mut rgb, mut weight) = ([0.0f64; 3], 0.0);
+                    for y in py * block..(py + 1) * block {
+                        let row = cube::face_point(face, 0.0, centres[y as usize]);
+                        let right =
+                            cube::face_point(face, 1.0, 0.0) - cube::face_point(face, 0.0, 0.0);
+                        for x in px * block..(px + 1) * block {
+                            let w = omega[(y * m + x) as usize];
+                            let v = base.get(face, x, y);
+                            for (sum, v) in rgb.iter_mut().zip(v) {
+                                *sum += w * v as f64;
+                            }
+                            weight += w;
+                            let e = moment_luminance(v) * w;
+                            // texel_direction, its centres and face axes taken once a row.
+                            let p = row + centres[x as usize] * right;
+                            let d = p / p.length();
+                            sums[0] += e * d.x;
+                            sums[1] += e * d.y;
+                            sums[2] += e * d.z;
+                            sums[3] += e;
+                        }
+                    }
+                    let [r, g, b] = rgb.map(|c| (c / weight) as f32);
+                    *texel = [r, g, b, 1.0];
+                }
+            });
+        }
+    });
+    (
+        CubeLevel {
+            face_size: n,
+            texels: level,
+        },
+        moments,
+    )
+}
+
+/// What a moments gather reads of one texel's moments `m` (Σ L·Ω·d, Σ L·Ω): the energy
+/// centroid and v = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it.
+/// Mirrors `moments_final` in shaders/reduce.wgsl.
+pub fn moments_final(m: [f64; 4]) -> [f64; 4] {
+    let len = DVec3::new(m[0], m[1], m[2]).length();
+    let v = (1.0 - len / m[3]).max(0.0);
+    [m[0] / len, m[1] / len, m[2] / len, v]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pyramid level k and its moments straight from the base are the base reduced k times
+    /// and its moments summed 2×2 k times, to rounding.
+    #[test]
+    fn pyramid_levels_straight_from_the_base_are_the_reduced_ones() {
+        let base = CubeLevel::from_fn(16, |f, x, y| {
+            let v = ((f as u32 * 7 + x * 3 + y * 5) % 11) as f32;
+            [v, 0.5 * v, if x == 3 && y == 9 { 1e4 } else { 0.1 }, 1.0]
+        });
+        let mut chained = level_moments(&base, &cube::texel_table(16));
+        let mut reduced = base.clone();
+        for k in 1..=3u32 {
+            chained = reduce_moments(&chained, 16 >> (k - 1));
+            reduced = reduce(&reduced);
+            let (level, direct) = pyramid_level(&base, k);
+            assert_eq!(level.face_size, 16 >> k);
+            for (a, b) in level.texels.iter().zip(&reduced.texels) {
+                for i in 0..4 {
+                    assert!(
+                        (a[i] - b[i]).abs() <= 1e-6 * b[i].abs().max(1.0),
+                        "level {k}"
+                    );
+                }
+            }
+            assert_eq!(direct.len(), FACES * (16usize >> k).pow(2));
+            for (a, b) in direct.iter().zip(&chained) {
+                for i in 0..4 {
+                    assert!(
+                        (a[i] - b[i]).abs() <= 1e-12 * b[3].abs(),
+                        "level {k}: {a:?} {b:?}"
+                    );
+                }
+            }
+        }
+    }
+}
