@@ -5,8 +5,9 @@
 //! reference far finer than what the level was baked from: a halved base (the box pyramid, 4×
 //! fewer taps a halving) for a level baked from the box pyramid, or for one baked by moments
 //! the level gathered by moments from a pyramid level (a moments source is worth a box level
-//! 4× its size, so that costs a sixteenth of the box reference's taps). The estimate is the reference's plus what the subsample measures
-//! the exact values to move it by (`Sample::estimate_two_level`): unbiased for the error
+//! 4× its size, so that costs a sixteenth of the box reference's taps). The estimate is the
+//! reference's plus what the subsample measures the exact values to move it by
+//! (`Sample::estimate_two_level`): unbiased for the error
 //! against the exact gather, since a systematic subsample with a random phase is itself a
 //! systematic sample, and the moved part is small, as the reference is close to exact.
 //!
@@ -40,8 +41,9 @@ const MAX_COST_SHARE: f64 = 0.7;
 /// What a tap by moments costs in exact taps (its moments loaded too, the lobe widened):
 /// lavapipe, 256², city + sun, 40 texels of levels 3–7 probed exactly and by moments from
 /// 128²: 1.7× a plain tap for cosine-power lobes, about 2.5× for GGX's, by the time's slope
-/// over the taps. Priced as plain taps, the draws by moments made the GGX check at 256² take
-/// 112–124 ms against 80–130 ms (medians 116 and 88) for fewer taps.
+/// over the taps. Priced as plain taps, the draws by moments made the checks at 256² longer
+/// for fewer taps (six alternating runs, city + sun, medians: GGX 114.5 ms before, 155.5 ms
+/// so, 125.5 ms priced at two; cmft 143.5, 171 and 167.5 ms).
 pub const MOMENTS_TAP_COST: f64 = 2.0;
 
 /// How a level's sample is measured in two levels.
@@ -91,7 +93,7 @@ pub fn reference_for(
 /// The halvings of the base and the gather from it that level `m` of `plan` (`exact` its
 /// exact gather) takes its reference from, whatever its sample: `None` where its exact texels
 /// are cheap, the base cannot be halved far enough below the level's source, or a draw
-/// measured in two levels ([`draw_taps`]) would cost more than 0.6 of an exact one
+/// measured in two levels ([`draw_taps`]) would cost more than 0.7 of an exact one
 /// (`MAX_COST_SHARE`). The check prices the level's draws by it before drawing them.
 ///
 /// A level baked from a box pyramid level takes the exact gather from the halved base as its
