@@ -176,10 +176,8 @@ impl Level<'_> {
         };
         // A reference by moments gathers from a pyramid level of the base itself.
         let halved = match r.plan.moments {
-            true => base.clone(),
-            false => halved_bases(base, r.halvings)
-                .pop()
-                .expect("halved at least once"),
+            true => None,
+            false => halved_bases(base, r.halvings).pop(),
         };
         let mut drawn: Vec<u32> = samples.iter().flat_map(|s| s.0.texels.clone()).collect();
         drawn.sort_unstable();
@@ -188,7 +186,9 @@ impl Level<'_> {
             level: &r.plan,
             texels: &drawn,
         };
-        let values = gpu.probe(&halved, &[probe])?.remove(0);
+        let values = gpu
+            .probe(halved.as_ref().unwrap_or(base), &[probe])?
+            .remove(0);
         let mut level = CubeLevel::filled(self.baked.face_size, [0.0; 4]);
         for (&t, v) in drawn.iter().zip(values) {
             level.texels[t as usize] = [v[0], v[1], v[2], 1.0];

@@ -189,8 +189,7 @@ fn moments_levels_of_the_first_choice_take_a_reference_by_moments() {
             "{n}²: {} references",
             by_moments.len()
         );
-        let prepared = moments_references(&plan);
-        assert_eq!(prepared.len(), by_moments.len(), "{n}²");
+        assert_eq!(moments_references(&plan), by_moments, "{n}²");
         // Without the check there is nothing to prepare.
         let mut unchecked = plan.clone();
         unchecked.settings.check_accuracy = false;

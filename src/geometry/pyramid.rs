@@ -102,7 +102,8 @@ pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
 /// [`reduce_moments`], make (a parent's footprint is the union of its children's, so its
 /// solid-angle-weighted mean and its sums are those over its 2^k × 2^k block), to rounding, in
 /// one pass over the base on the machine's cores, without the base-size moments between (at
-/// 1024², 200 MB). What the accuracy check's references by moments read (`exec::Executor::probe`).
+/// 1024², 200 MB). What the accuracy check's references by moments read
+/// (`exec::Executor::probe`).
 pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
     let m = base.face_size;
     debug_assert!(
@@ -111,7 +112,6 @@ pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
     );
     let (n, block) = (m >> k, 1u32 << k);
     let omega = cube::face_solid_angles(m);
-    let centres: Vec<f64> = (0..m).map(|i| cube::texel_center(i, m)).collect();
     let rows = FACES * n as usize;
     let mut level = vec![[0.0f32; 4]; rows * n as usize];
     let mut moments = vec![[0.0f64; 4]; rows * n as usize];
@@ -123,7 +123,7 @@ pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
             .zip(moments.chunks_mut(per))
             .enumerate()
         {
-            let (omega, centres) = (&omega, &centres);
+            let omega = &omega;
             s.spawn(move || {
                 for (i, (texel, sums)) in texels.iter_mut().zip(sums).enumerate() {
                     let at = c * per + i;
@@ -131,9 +131,6 @@ pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
                     let (px, py) = (rem % n, rem / n);
                     let (mut rgb, mut weight) = ([0.0f64; 3], 0.0);
                     for y in py * block..(py + 1) * block {
-                        let row = cube::face_point(face, 0.0, centres[y as usize]);
-                        let right =
-                            cube::face_point(face, 1.0, 0.0) - cube::face_point(face, 0.0, 0.0);
                         for x in px * block..(px + 1) * block {
                             let w = omega[(y * m + x) as usize];
                             let v = base.get(face, x, y);
@@ -142,9 +139,7 @@ pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
                             }
                             weight += w;
                             let e = moment_luminance(v) * w;
-                            // texel_direction, its centres and face axes taken once a row.
-                            let p = row + centres[x as usize] * right;
-                            let d = p / p.length();
+                            let d = cube::texel_direction(face, x, y, m);
                             sums[0] += e * d.x;
                             sums[1] += e * d.y;
                             sums[2] += e * d.z;

@@ -204,11 +204,7 @@ fn probe_samples(
     let by_moments: Vec<usize> = (0..samples.len())
         .filter(|&i| references[i].as_ref().is_some_and(|r| r.plan.moments))
         .collect();
-    let mut probes: Vec<Probe> = exact
-        .iter()
-        .zip(&exact_texels)
-        .map(|(level, texels)| Probe { level, texels })
-        .collect();
+    let mut probes = listed(exact, &exact_texels);
     probes.extend(by_moments.iter().map(|&i| Probe {
         level: &references[i].as_ref().expect("filtered above").plan,
         texels: &samples[i].texels,
@@ -274,12 +270,16 @@ fn probe_lists(
     levels: &[LevelPlan],
     texels: &[Vec<u32>],
 ) -> Result<Vec<Values>> {
-    let probes: Vec<Probe> = levels
+    executor.probe(base, &listed(levels, texels))
+}
+
+/// A probe of each of `levels` at its list of `texels`.
+fn listed<'a>(levels: &'a [LevelPlan], texels: &'a [Vec<u32>]) -> Vec<Probe<'a>> {
+    levels
         .iter()
         .zip(texels)
         .map(|(level, texels)| Probe { level, texels })
-        .collect();
-    executor.probe(base, &probes)
+        .collect()
 }
 
 /// The exact values of `levels`' samples (measured in two levels) at the texels their

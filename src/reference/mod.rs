@@ -66,14 +66,24 @@ impl Executor for Reference {
             crate::exec::check_probe(base, p)?;
         }
         let table = cube::texel_table(base.face_size);
+        // By moments from pyramid level k, as the walk makes them for a bake: each level, its
+        // moments and its table made once, however many probes read it.
+        let mut pyramid = std::collections::BTreeMap::new();
+        for p in probes {
+            if let Source::Pyramid(k) = p.level.source {
+                pyramid.entry(k).or_insert_with(|| {
+                    let (level, moments) = reduce::pyramid_level(base, k);
+                    let table = cube::texel_table(level.face_size);
+                    (level, moments, table)
+                });
+            }
+        }
         Ok(probes
             .iter()
             .map(|p| match p.level.source {
                 Source::Pyramid(k) => {
-                    // By moments from pyramid level k, as the walk makes them for a bake.
-                    let (level, moments) = reduce::pyramid_level(base, k);
-                    let table = cube::texel_table(level.face_size);
-                    probe_level(&level, &table, Some(&moments), p, self.walk)
+                    let (level, moments, table) = &pyramid[&k];
+                    probe_level(level, table, Some(moments), p, self.walk)
                 }
                 _ => probe_level(base, &table, None, p, self.walk),
             })
