@@ -164,6 +164,7 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         if result.is_err() {
             created.remove_empty();
         }
+        leave_for_exit(executor);
         return result.map(|_| ());
     }
     let created = job::bake::prepare_directories(&jobs)?;
@@ -171,12 +172,22 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     let opened = Instant::now();
     let result = executor(args.backend, gpu_options, gpu_flag.as_deref()).and_then(|executor| {
         let device_ms = opened.elapsed().as_secs_f64() * 1e3;
-        bake_all(&jobs, &load, executor.as_ref(), &ctx, (origin, device_ms))
+        let baked = bake_all(&jobs, &load, executor.as_ref(), &ctx, (origin, device_ms));
+        leave_for_exit(executor);
+        baked
     });
     if result.is_err() {
         created.remove_empty();
     }
     result
+}
+
+/// Saves what the executor caches for later runs and leaves the rest to the process's exit:
+/// `bake` returns to `main` right after, and tearing the device down first (lavapipe freeing
+/// its memory and joining its threads) cost 5–11 ms a run.
+fn leave_for_exit(executor: Box<dyn Executor>) {
+    executor.save_caches();
+    std::mem::forget(executor);
 }
 
 /// Where `bake`'s outputs go, for `job::plan_jobs`.

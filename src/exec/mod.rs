@@ -27,6 +27,11 @@ pub trait Executor {
         Ok(())
     }
 
+    /// Writes what later runs reuse (the GPU executor's pipeline cache) where it changed. Its
+    /// drop does too; a process about to exit may call this and skip the drop (the CLI does:
+    /// a lavapipe device took 5–11 ms to tear down).
+    fn save_caches(&self) {}
+
     /// Whether the bake runs on the host's own memory and cores (the f64 reference), which the
     /// job layer's host-memory plan counts.
     fn runs_on_cpu(&self) -> bool {

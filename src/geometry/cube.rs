@@ -6,6 +6,7 @@
 //! `forward + a·right + b·down`, normalised.
 
 use glam::DVec3;
+use std::sync::{Arc, Mutex};
 
 /// Number of cube faces.
 pub const FACES: usize = 6;
@@ -187,7 +188,41 @@ pub fn texel_solid_angle(x: u32, y: u32, face_size: u32) -> f64 {
 /// [`texel_solid_angle`] of every texel of one N×N face, row-major (the same on every face),
 /// from the (N + 1)² corner terms computed once instead of four per texel: the same values,
 /// bit for bit.
-pub fn face_solid_angles(face_size: u32) -> Vec<f64> {
+///
+/// The tables of the last few sizes asked for are kept, up to [`SOLID_ANGLE_CACHE_BYTES`] in
+/// all: a bake checked by `--max-error` asked for the 1024² one seven times (27 ms each), and
+/// for the 256² one nine times.
+pub fn face_solid_angles(face_size: u32) -> Arc<[f64]> {
+    static KEPT: Mutex<Kept> = Mutex::new(Vec::new());
+    // A poisoned lock only loses the cache.
+    let found = KEPT.lock().ok().and_then(|k| {
+        k.iter()
+            .find(|(n, _)| *n == face_size)
+            .map(|(_, t)| t.clone())
+    });
+    if let Some(table) = found {
+        return table;
+    }
+    let table: Arc<[f64]> = compute_face_solid_angles(face_size).into();
+    if let (true, Ok(mut k)) = (table.len() * 8 <= SOLID_ANGLE_CACHE_BYTES, KEPT.lock()) {
+        k.retain(|(n, _)| *n != face_size);
+        k.push((face_size, table.clone()));
+        // The oldest go first.
+        while k.iter().map(|(_, t)| t.len() * 8).sum::<usize>() > SOLID_ANGLE_CACHE_BYTES {
+            k.remove(0);
+        }
+    }
+    table
+}
+
+/// The tables [`face_solid_angles`] keeps, by face size, oldest first.
+type Kept = Vec<(u32, Arc<[f64]>)>;
+
+/// Most bytes of solid-angle tables [`face_solid_angles`] keeps: every size up to 2048² at
+/// once (2048² alone is 32 MiB; larger tables are made each time, not kept).
+pub const SOLID_ANGLE_CACHE_BYTES: usize = 48 << 20;
+
+fn compute_face_solid_angles(face_size: u32) -> Vec<f64> {
     let (n, size) = (face_size as usize, face_size as f64);
     let corner = |k: usize| 2.0 * k as f64 / size - 1.0;
     // area_element(x, y) = area_element(y, x) bit for bit (x·y and x² + y² are the same
@@ -286,6 +321,35 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A size asked for again gets the kept table itself, equal to one made afresh; tables
+    /// larger than the cache are made each time; the oldest sizes leave first. (Sizes no other
+    /// test of this process asks for, so that tests running beside it keep nothing here.)
+    #[test]
+    fn solid_angle_tables_are_kept_within_their_budget() {
+        let (a, b) = (face_solid_angles(5), face_solid_angles(5));
+        assert!(Arc::ptr_eq(&a, &b));
+        assert_eq!(&a[..], &compute_face_solid_angles(5)[..]);
+        // 2600² (52 MiB) is over the budget: never kept.
+        let side = 2600;
+        assert!((side * side) as usize * 8 > SOLID_ANGLE_CACHE_BYTES);
+        assert!(!Arc::ptr_eq(
+            &face_solid_angles(side),
+            &face_solid_angles(side)
+        ));
+        // Two 1447² tables (16 MiB each) and a 2047² one (32 MiB) overfill the budget: the
+        // first 1447² leaves.
+        let (p, q, big) = (1447, 1449, 2047);
+        let first = face_solid_angles(p);
+        let second = face_solid_angles(q);
+        let _ = face_solid_angles(big);
+        assert!(!Arc::ptr_eq(&first, &face_solid_angles(p)));
+        assert!(Arc::ptr_eq(
+            &face_solid_angles(big),
+            &face_solid_angles(big)
+        ));
+        drop(second);
     }
 
     #[test]

@@ -149,6 +149,10 @@ impl Executor for GpuExecutor {
         self.gpu.check_memory(plan)
     }
 
+    fn save_caches(&self) {
+        self.gpu.save_caches();
+    }
+
     fn bake_with_progress(
         &self,
         base: &CubeLevel,
@@ -460,12 +464,19 @@ const LEVEL_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::COPY_SRC)
     .union(wgpu::BufferUsages::COPY_DST);
 
-impl Drop for Gpu {
-    fn drop(&mut self) {
-        // What the bakes built since the last save (a pipeline first used late, e.g. SH).
+impl Gpu {
+    /// Writes the pipeline cache to its file where it changed since it was read or last
+    /// written: what the bakes built since (a pipeline first used late, e.g. SH).
+    pub fn save_caches(&self) {
         if let Some(c) = &self.disk_cache {
             c.save();
         }
+    }
+}
+
+impl Drop for Gpu {
+    fn drop(&mut self) {
+        self.save_caches();
         pipeline_cache::unregister(&self.device);
     }
 }

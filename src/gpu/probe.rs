@@ -22,7 +22,7 @@ use super::gather::{
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
-use super::source_texture::{SourceTextures, SourceViews};
+use super::source_texture::SourceViews;
 use super::window::RowWindow;
 use super::{readback, Gpu, GpuOptions};
 
@@ -170,22 +170,23 @@ impl Gpu {
         }
         let result = checked(&self.device, " in the accuracy check", || {
             let mut sources = ProbeSources::default();
-            let mut textures = SourceTextures::default();
             let mut work = Vec::with_capacity(probes.len());
             for p in probes.iter().filter(|p| !p.texels.is_empty()) {
-                let (src, moments) = sources.of(self, base, p.level)?;
-                let n = p.level.source_size;
-                let view = textures.view(self, &src, n);
-                // Textures for both or for neither, as a bake binds them.
-                let moments_view = match view {
-                    Some(_) => moments.as_ref().and_then(|m| textures.view(self, m, n)),
-                    None => None,
+                let w = match sources.of(self, base, p.level)? {
+                    DeviceSource::Buffers { src, moments } => {
+                        let (views, moments) = (SourceViews::BUFFERS, moments.as_ref());
+                        self.probe_work(p.level, &src, moments, views, p.texels, options)
+                    }
+                    // Where the gather reads textures it binds no source buffer (the stand-in).
+                    DeviceSource::Textures { src, moments } => {
+                        let views = SourceViews {
+                            src: Some(&src),
+                            moments: moments.as_ref(),
+                        };
+                        let stand_in = &self.stand_ins().1;
+                        self.probe_work(p.level, stand_in, None, views, p.texels, options)
+                    }
                 };
-                let views = SourceViews {
-                    src: view.as_ref(),
-                    moments: moments_view.as_ref(),
-                };
-                let w = self.probe_work(p.level, &src, moments.as_ref(), views, p.texels, options);
                 work.push(w);
             }
             self.note_device_memory();
@@ -383,44 +384,87 @@ fn finish_sums(
 /// finest straight from the base, coarser ones from it). Made on the device by the bake's
 /// passes instead, from the base uploaded again, the 1024² check spent 0.49–0.58 s on them:
 /// two table passes over the base, each copying it into a texture first.
+///
+/// Where the gather reads textures they are written straight into textures: a storage buffer
+/// copied into one cost the 1024² check two copies of the 96 MiB base more.
 #[derive(Default)]
 struct ProbeSources {
     /// The base weighted by solid angle (1) or not (0).
-    weighted_base: [Option<wgpu::Buffer>; 2],
+    weighted_base: [Option<DeviceSource>; 2],
     /// Per (pyramid level, by solid angle): the weighted level and its moments' taps.
-    made: HashMap<(u32, bool), (wgpu::Buffer, wgpu::Buffer)>,
+    made: HashMap<(u32, bool), DeviceSource>,
     /// Pyramid levels on the host and their energy moments, by level.
     host: std::collections::BTreeMap<u32, (CubeLevel, Vec<[f64; 4]>)>,
 }
 
+/// A probe's source on the device, and a moments level's moments: textures where the gather
+/// reads those, else storage buffers.
+#[derive(Clone)]
+enum DeviceSource {
+    Buffers {
+        src: wgpu::Buffer,
+        moments: Option<wgpu::Buffer>,
+    },
+    Textures {
+        src: wgpu::TextureView,
+        moments: Option<wgpu::TextureView>,
+    },
+}
+
+impl DeviceSource {
+    /// `level` weighted (by solid angle where `solid_angle`) on the host and uploaded, with
+    /// `moments` (a moments gather's taps) beside it, as textures where the gather over a level
+    /// of its size reads those.
+    fn upload(
+        gpu: &Gpu,
+        level: &CubeLevel,
+        solid_angle: bool,
+        moments: Option<&[[f32; 4]]>,
+    ) -> Result<DeviceSource> {
+        let n = level.face_size;
+        if gpu.texture_source_fits(n) {
+            let moments = moments.map(|m| {
+                gpu.texture_from_host("cubefilter.probe.moments", n, |first, run| {
+                    run.copy_from_slice(&m[first..first + run.len()])
+                })
+            });
+            return Ok(DeviceSource::Textures {
+                src: gpu.weighted_texture_on_host(level, solid_angle),
+                moments,
+            });
+        }
+        let moments = match moments {
+            Some(m) => Some(gpu.level_buffer("cubefilter.probe.moments", n, Some(m))?),
+            None => None,
+        };
+        Ok(DeviceSource::Buffers {
+            src: gpu.weighted_on_host(level, solid_angle)?,
+            moments,
+        })
+    }
+}
+
 impl ProbeSources {
     /// The weighted source `lp` gathers from `base` and, for a moments level, the moments.
-    fn of(
-        &mut self,
-        gpu: &Gpu,
-        base: &CubeLevel,
-        lp: &LevelPlan,
-    ) -> Result<(wgpu::Buffer, Option<wgpu::Buffer>)> {
+    fn of(&mut self, gpu: &Gpu, base: &CubeLevel, lp: &LevelPlan) -> Result<DeviceSource> {
         let w = lp.solid_angle_weighting;
         let Source::Pyramid(k) = lp.source else {
             if self.weighted_base[w as usize].is_none() {
-                self.weighted_base[w as usize] = Some(gpu.weighted_on_host(base, w)?);
+                self.weighted_base[w as usize] = Some(DeviceSource::upload(gpu, base, w, None)?);
             }
-            let src = self.weighted_base[w as usize].clone().expect("made above");
-            return Ok((src, None));
+            return Ok(self.weighted_base[w as usize].clone().expect("made above"));
         };
-        if let Some((src, taps)) = self.made.get(&(k, w)) {
-            return Ok((src.clone(), Some(taps.clone())));
+        if let Some(made) = self.made.get(&(k, w)) {
+            return Ok(made.clone());
         }
         let (level, moments) = self.pyramid(base, k);
-        let src = gpu.weighted_on_host(level, w)?;
         let taps: Vec<[f32; 4]> = moments
             .iter()
             .map(|&m| pyramid::moments_final(m).map(|v| v as f32))
             .collect();
-        let taps = gpu.level_buffer("cubefilter.probe.moments", level.face_size, Some(&taps))?;
-        self.made.insert((k, w), (src.clone(), taps.clone()));
-        Ok((src, Some(taps)))
+        let made = DeviceSource::upload(gpu, level, w, Some(&taps))?;
+        self.made.insert((k, w), made.clone());
+        Ok(made)
     }
 
     /// Pyramid level `k` of `base` on the host and its moments: from the finest level made

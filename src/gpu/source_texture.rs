@@ -24,6 +24,9 @@ use super::Gpu;
 /// Bytes of one RGBA f32 texel.
 const TEXEL_BYTES: u32 = 16;
 
+/// Texels [`Gpu::texture_from_host`] writes at a time, at most (whole rows; 1 MiB).
+const HOST_RUN_TEXELS: usize = 1 << 16;
+
 /// What a gather reads its source through: the texture views where the source is copied into
 /// textures, or nothing (the storage buffers).
 #[derive(Clone, Copy)]
@@ -158,6 +161,61 @@ impl Gpu {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         })
+    }
+
+    /// A texture of a level of face size `n` made on the host, face f in layer f: `fill(first,
+    /// run)` writes its texels `first..first + run.len()` (face by face, row-major) in runs of
+    /// whole rows, each written straight into the texture (`Queue::write_texture`). No storage
+    /// buffer lies between, as none is read where a gather reads textures: what the accuracy
+    /// check's probes read their host-made sources through (src/gpu/probe.rs).
+    pub(super) fn texture_from_host(
+        &self,
+        label: &str,
+        n: u32,
+        mut fill: impl FnMut(usize, &mut [[f32; 4]]),
+    ) -> wgpu::TextureView {
+        let texture = rgba32f_array(
+            &self.device,
+            label,
+            n,
+            FACES as u32,
+            wgpu::TextureUsages::COPY_DST,
+        );
+        let side = n as usize;
+        let rows = (HOST_RUN_TEXELS / side).clamp(1, side);
+        let mut scratch = vec![[0.0f32; 4]; rows * side];
+        for face in 0..FACES {
+            for row in (0..side).step_by(rows) {
+                let count = rows.min(side - row);
+                let run = &mut scratch[..count * side];
+                fill((face * side + row) * side, run);
+                self.queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: row as u32,
+                            z: face as u32,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    bytemuck::cast_slice(run),
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(n * TEXEL_BYTES),
+                        rows_per_image: None,
+                    },
+                    wgpu::Extent3d {
+                        width: n,
+                        height: count as u32,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
+        }
+        self.note_device_memory();
+        array_view(&texture)
     }
 
     /// A 1×1 texture bound where a pipeline reads no texture source, and a 16-byte buffer bound

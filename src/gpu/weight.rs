@@ -41,8 +41,8 @@ const HOST_RUN: usize = 4096;
 /// (exact in f64, stored as f32; the same on every face).
 pub fn face_omega(n: u32) -> Vec<f32> {
     cube::face_solid_angles(n)
-        .into_iter()
-        .map(|w| w as f32)
+        .iter()
+        .map(|&w| w as f32)
         .collect()
 }
 
@@ -156,6 +156,20 @@ impl Gpu {
         }
         buffer.unmap();
         Ok(buffer)
+    }
+
+    /// `level` weighted as [`weighted_on_host`](Self::weighted_on_host) weighs it (the same
+    /// bits), written straight into a texture ([`Gpu::texture_from_host`]): for a probe that
+    /// reads its source as a texture, which then needs no storage buffer and no copy of one.
+    pub(super) fn weighted_texture_on_host(
+        &self,
+        level: &CubeLevel,
+        solid_angle: bool,
+    ) -> wgpu::TextureView {
+        let omega = face_omega(level.face_size);
+        self.texture_from_host("cubefilter.weighted.host", level.face_size, |first, run| {
+            weigh_run(level, &omega, solid_angle, first, run)
+        })
     }
 
     /// [`weight_level`](Self::weight_level) as the accuracy check weighs the base: on the

@@ -42,6 +42,11 @@ pub struct HostMemory {
     pub device_bytes: u64,
 }
 
+/// What `geometry::cube::face_solid_angles` keeps of a bake of base size `n`, at most.
+fn kept_tables(n: u32) -> u64 {
+    (8 * (n as u64).pow(2) * 4 / 3).min(crate::geometry::cube::SOLID_ANGLE_CACHE_BYTES as u64)
+}
+
 fn cube_bytes(n: u32) -> u64 {
     16 * FACES as u64 * (n as u64).pow(2)
 }
@@ -64,8 +69,9 @@ impl HostMemory {
         };
         HostMemory {
             input_bytes,
-            // The base, the levels, and their encoded bytes (at most as large).
-            cube_bytes: base + 2 * levels,
+            // The base, the levels, and their encoded bytes (at most as large), and the
+            // solid-angle tables kept (8 bytes a texel of a face, the smaller sizes a third more).
+            cube_bytes: base + 2 * levels + kept_tables(plan.base_size),
             // Tables (32 bytes a texel, twice a level's 16), the base's upload and weighted
             // copies.
             reference_bytes: if reference { 4 * base } else { 0 },

@@ -60,7 +60,7 @@ pub struct Sample {
     /// Expected exact taps of the texels.
     pub(crate) taps: f64,
     /// Solid angles of one face's texels (`cube::face_solid_angles`), for the estimate.
-    omega: Vec<f64>,
+    omega: std::sync::Arc<[f64]>,
 }
 
 impl Sample {
