@@ -27,8 +27,6 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use wgpu::util::DeviceExt;
-
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
@@ -441,21 +439,20 @@ impl Gpu {
         contents: Option<&[[f32; 4]]>,
     ) -> Result<wgpu::Buffer> {
         let size = self.level_bytes(face_size)?;
-        Ok(match contents {
-            Some(texels) => self
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: bytemuck::cast_slice(texels),
-                    usage: LEVEL_USAGE,
-                }),
-            None => self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage: LEVEL_USAGE,
-                mapped_at_creation: false,
-            }),
-        })
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: LEVEL_USAGE,
+            mapped_at_creation: false,
+        });
+        // Written through the queue, not mapped at creation: wgpu fills a buffer mapped at
+        // creation with zeros first (a 96 MiB memset for a 1024² base, which is then
+        // overwritten whole).
+        if let Some(texels) = contents {
+            self.queue
+                .write_buffer(&buffer, 0, bytemuck::cast_slice(texels));
+        }
+        Ok(buffer)
     }
 }
 
