@@ -10,6 +10,7 @@ use crate::{Error, Result};
 use super::device::checked;
 use super::memory::MemoryPlan;
 use super::source_texture::{SourceTextures, SourceViews};
+use super::table_pass::{self, TableSource};
 use super::{readback, schedule, Gpu, GpuOptions};
 
 impl Gpu {
@@ -43,6 +44,7 @@ impl Gpu {
             options,
             device_ms: None,
             textures: SourceTextures::default(),
+            base_texture: None,
         };
         let result = checked(&self.device, "", || walk(&mut passes, base, plan, progress));
         self.check_lost()?;
@@ -67,6 +69,19 @@ struct GpuPasses<'a> {
     device_ms: Option<f64>,
     /// The sources the gathers read, copied into textures.
     textures: SourceTextures,
+    /// Where the table passes read the base as a texture: the buffer that stands for the base
+    /// in the walk (holding nothing), and the texture it was written into.
+    base_texture: Option<(wgpu::Buffer, wgpu::TextureView)>,
+}
+
+impl GpuPasses<'_> {
+    /// What a table pass reads for `level`: the base's texture where `level` stands for it.
+    fn table_source<'b>(&'b self, level: &'b wgpu::Buffer) -> TableSource<'b> {
+        match &self.base_texture {
+            Some((stands_for, view)) if stands_for == level => TableSource::Texture(view),
+            _ => TableSource::Buffer(level),
+        }
+    }
 }
 
 impl Passes for GpuPasses<'_> {
@@ -74,9 +89,27 @@ impl Passes for GpuPasses<'_> {
     type Moments = wgpu::Buffer;
     type Error = Error;
 
+    /// Only the table passes (pyramid, moments, weight) read the uploaded base. Where they
+    /// read textures it is written straight into one, and a buffer holding nothing stands for
+    /// it in the walk: uploaded into a buffer and copied into a texture by each pass, a 1024²
+    /// base cost a fresh 96 MiB buffer more and a copy per pass (README, "Fixed costs,
+    /// measured again").
     fn upload(&mut self, base: &CubeLevel) -> Result<wgpu::Buffer> {
-        self.gpu
-            .level_buffer("cubefilter.level.base", base.face_size, Some(&base.texels))
+        let (g, n) = (self.gpu, base.face_size);
+        if !table_pass::reads_textures(n, g.texture_source_fits(n)) {
+            return g.level_buffer("cubefilter.level.base", n, Some(&base.texels));
+        }
+        let view = g.texture_from_host("cubefilter.level.base", n, |first, run| {
+            run.copy_from_slice(&base.texels[first..first + run.len()])
+        });
+        let stands_for = g.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cubefilter.level.base.texture"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        self.base_texture = Some((stands_for.clone(), view));
+        Ok(stands_for)
     }
 
     fn copy(&mut self, base: &CubeLevel, lp: &LevelPlan) -> Result<wgpu::Buffer> {
@@ -87,19 +120,20 @@ impl Passes for GpuPasses<'_> {
     }
 
     fn reduce(&mut self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
-        self.gpu.reduce_source(child, child_size)
+        self.gpu.reduce_source(self.table_source(child), child_size)
     }
 
     fn moments_of_base(&mut self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.gpu.moments_pass(base, size, true)
+        self.gpu.moments_pass(self.table_source(base), size, true)
     }
 
     fn level_one_moments(&mut self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.gpu.level_one_moments(base, size)
+        self.gpu.level_one_moments(self.table_source(base), size)
     }
 
     fn reduce_moments(&mut self, child: &wgpu::Buffer, child_size: u32) -> Result<wgpu::Buffer> {
-        self.gpu.moments_pass(child, child_size, false)
+        self.gpu
+            .moments_pass(TableSource::Buffer(child), child_size, false)
     }
 
     fn finish_moments(&mut self, moments: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
@@ -107,7 +141,8 @@ impl Passes for GpuPasses<'_> {
     }
 
     fn weight(&mut self, raw: &wgpu::Buffer, size: u32, solid_angle: bool) -> Result<wgpu::Buffer> {
-        self.gpu.weight_source(raw, size, solid_angle)
+        self.gpu
+            .weight_source(self.table_source(raw), size, solid_angle)
     }
 
     fn gather(

@@ -7,7 +7,7 @@ use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Error, Result};
 
 use super::device::checked;
-use super::table_pass::{TableItem, TablePassLayout};
+use super::table_pass::{TableItem, TablePassLayout, TableSource};
 use super::{readback, shaders, Gpu};
 
 /// Uniforms of the pyramid reduction pass. Keep in sync with `ReduceParams` in
@@ -87,7 +87,7 @@ impl Gpu {
     /// One level of the source pyramid (reduce.wgsl): `child` (even face size) halved.
     pub(super) fn reduce_source(
         &self,
-        child: &wgpu::Buffer,
+        child: TableSource,
         child_size: u32,
     ) -> Result<wgpu::Buffer> {
         self.face_pass("pyramid", REDUCE, child, child_size, child_size / 2)
@@ -98,7 +98,7 @@ impl Gpu {
     /// of face size `size`).
     pub(super) fn moments_pass(
         &self,
-        src: &wgpu::Buffer,
+        src: TableSource,
         size: u32,
         of_base: bool,
     ) -> Result<wgpu::Buffer> {
@@ -112,13 +112,19 @@ impl Gpu {
     /// Pyramid level 1's energy moments straight from the base of face size `size` (even):
     /// what [`moments_pass`](Self::moments_pass) of the base and then of its moments make, in
     /// one pass and without the base-size buffer between them.
-    pub(super) fn level_one_moments(&self, base: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
+    pub(super) fn level_one_moments(&self, base: TableSource, size: u32) -> Result<wgpu::Buffer> {
         self.face_pass("moments", MOMENTS_BASE_HALVED, base, size, size / 2)
     }
 
     /// The centroid and spread a moments gather reads, from a level's moments (reduce.wgsl).
     pub(super) fn moments_finish(&self, raw: &wgpu::Buffer, size: u32) -> Result<wgpu::Buffer> {
-        self.face_pass("moment_taps", MOMENTS_FINAL, raw, size, size)
+        self.face_pass(
+            "moment_taps",
+            MOMENTS_FINAL,
+            TableSource::Buffer(raw),
+            size,
+            size,
+        )
     }
 
     /// A reduce.wgsl pass over `src` (face size `child_size`, the `ReduceParams` and the table
@@ -127,7 +133,7 @@ impl Gpu {
         &self,
         name: &str,
         entry: usize,
-        src: &wgpu::Buffer,
+        src: TableSource,
         child_size: u32,
         n: u32,
     ) -> Result<wgpu::Buffer> {
@@ -138,7 +144,7 @@ impl Gpu {
         self.table_pass(
             &format!("cubefilter.{name}"),
             pipeline,
-            src,
+            src.buffer(self),
             &out,
             &items,
             views.as_ref(),
@@ -212,14 +218,15 @@ impl Gpu {
             let read =
                 |b: &wgpu::Buffer, size| readback::read_level(&self.device, &self.queue, b, size);
             let src = self.level_buffer("cubefilter.reduce.src", n, Some(&level.texels))?;
-            let moments = self.moments_pass(&src, n, true)?;
-            let parent_moments = self.moments_pass(&moments, n, false)?;
+            let source = TableSource::Buffer(&src);
+            let moments = self.moments_pass(source, n, true)?;
+            let parent_moments = self.moments_pass(TableSource::Buffer(&moments), n, false)?;
             let taps = self.moments_finish(&moments, n)?;
             Ok(ReduceOutputs {
-                parent: read(&self.reduce_source(&src, n)?, n / 2)?,
+                parent: read(&self.reduce_source(source, n)?, n / 2)?,
                 moments: read(&moments, n)?,
                 parent_moments: read(&parent_moments, n / 2)?,
-                halved_moments: read(&self.level_one_moments(&src, n)?, n / 2)?,
+                halved_moments: read(&self.level_one_moments(source, n)?, n / 2)?,
                 taps: read(&taps, n)?,
             })
         })

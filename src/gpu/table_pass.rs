@@ -181,14 +181,41 @@ impl Gpu {
     }
 
     /// What a table pass over `src` (a level of face size `n`) reads as textures: the level
-    /// copied into one, and one face of its table; `None` where the adapter's textures do not
-    /// hold it (or tests asked for buffers) or it is larger than [`TEXTURE_MAX_FACE`], and the
-    /// pass reads the buffers.
-    pub(super) fn table_pass_views(&self, src: &wgpu::Buffer, n: u32) -> Option<TablePassViews> {
+    /// (copied into one from its buffer, or the texture it was written into), and one face of
+    /// its table; `None` where the adapter's textures do not hold it (or tests asked for
+    /// buffers) or it is larger than [`TEXTURE_MAX_FACE`], and the pass reads the buffers.
+    pub(super) fn table_pass_views(&self, src: TableSource, n: u32) -> Option<TablePassViews> {
+        if let TableSource::Texture(view) = src {
+            return Some(TablePassViews {
+                source: view.clone(),
+                table: self.table_texture(n),
+            });
+        }
         reads_textures(n, self.texture_source_fits(n)).then(|| TablePassViews {
-            source: self.source_texture(src, n),
+            source: self.source_texture(src.buffer(self), n),
             table: self.table_texture(n),
         })
+    }
+}
+
+/// What a table pass reads its source level from: its buffer (copied into a texture where the
+/// pass reads textures), or a texture the level was written into from the host, which such a
+/// pass then reads with no buffer and no copy (the bake's base, see `upload` in
+/// src/gpu/bake.rs).
+#[derive(Clone, Copy)]
+pub(super) enum TableSource<'a> {
+    Buffer(&'a wgpu::Buffer),
+    Texture(&'a wgpu::TextureView),
+}
+
+impl<'a> TableSource<'a> {
+    /// The buffer the pass binds: the level's, or the stand-in (a pass that reads textures
+    /// binds no source buffer).
+    pub fn buffer(self, gpu: &'a Gpu) -> &'a wgpu::Buffer {
+        match self {
+            TableSource::Buffer(b) => b,
+            TableSource::Texture(_) => &gpu.stand_ins().1,
+        }
     }
 }
 

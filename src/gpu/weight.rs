@@ -7,7 +7,7 @@ use crate::geometry::cube::{self, FACES};
 use crate::{CubeLevel, Result};
 
 use super::device::checked;
-use super::table_pass::TableItem;
+use super::table_pass::{TableItem, TableSource};
 use super::{readback, Gpu};
 
 /// Uniforms of the solid-angle weighting pass. Keep in sync with `WeightParams` in
@@ -74,7 +74,7 @@ impl Gpu {
     /// A source level multiplied by its texels' solid angles (weight.wgsl).
     pub(super) fn weight_source(
         &self,
-        raw: &wgpu::Buffer,
+        raw: TableSource,
         face_size: u32,
         solid_angle: bool,
     ) -> Result<wgpu::Buffer> {
@@ -85,7 +85,7 @@ impl Gpu {
         self.table_pass(
             "cubefilter.weight",
             self.weight_pipeline(views.is_some()),
-            raw,
+            raw.buffer(self),
             &out,
             &items,
             views.as_ref(),
@@ -189,7 +189,7 @@ impl Gpu {
         let n = level.face_size;
         checked(&self.device, " in the weight pass", || {
             let src = self.level_buffer("cubefilter.weight.src", n, Some(&level.texels))?;
-            let out = self.weight_source(&src, n, solid_angle)?;
+            let out = self.weight_source(TableSource::Buffer(&src), n, solid_angle)?;
             readback::read_level(&self.device, &self.queue, &out, n)
         })
     }
