@@ -104,10 +104,25 @@ pub const WIDE_QUAD_MIN_TAPS: f64 = 5000.0;
 
 /// Least share of a shared 2×2 walk inside each texel's cone for `gather_wide_quad`, as
 /// `quad_efficiency` estimates it (conservatively: at a face centre). Its lanes skip the
-/// weights together outside a cone, so waste costs little more than the inside test, but the
-/// walk should stay tight: on the cmft 256² job level 5 (estimate 0.69) keeps 76 % of its
-/// visits inside, level 6 (0.59) only 68 %, and runs as a wide walk (100 %) instead.
-pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.65;
+/// weights together outside a cone, so waste costs little more than the inside test: on the
+/// cmft 256² job level 6 (4², estimate 0.59) keeps 68 % of its visits inside and still ran in
+/// 35.8 ms against 47.2 ms as a wide walk (100 %); at 128² level 4 (8², 0.646) in 16.0–16.3 ms
+/// against 24.9–25.3 ms wide and 47.6–52.9 ms per texel, level 5 (4², 0.566) in 8.8–9.1 ms
+/// against 11.9–12.2 ms wide. A 2² face (about 0.45) runs wide: 16.8 ms against 29.1 ms at 256².
+pub const WIDE_QUAD_MIN_EFFICIENCY: f64 = 0.55;
+
+/// Taps per output texel from which a small level that quads do not suit (their shared walk
+/// too loose) has its 2×2 blocks walked by whole workgroups even below [`WIDE_QUAD_MIN_TAPS`],
+/// rather than per texel: a face of at most [`WIDE_MAX_FACE`]² has few texels to spread over
+/// the lanes. The cmft job's level 2 at 128² (32², 1955 taps a texel, quad estimate 0.747)
+/// ran in 44.8–44.9 ms so, against 64.0–70.8 ms per texel (58.8–59.7 ms as quads).
+pub const WIDE_QUAD_SMALL_FACE_MIN_TAPS: f64 = 1000.0;
+
+/// Taps of a whole level from which a small face takes [`WIDE_QUAD_SMALL_FACE_MIN_TAPS`]:
+/// smaller gathers take a few milliseconds whatever their schedule, and a schedule of their
+/// own could cost a pipeline more (40–60 ms of lavapipe's CPU to build), as it would the
+/// pyramid bake's levels 5–6 (4e5 and 2e5 taps).
+pub const WIDE_QUAD_SMALL_FACE_MIN_LEVEL_TAPS: f64 = 1e6;
 
 /// Whether `schedule` can run the level: shared 2×2 walks need a region (not whole faces,
 /// not the brute-force walk) and at least a 2² face.
@@ -136,7 +151,14 @@ pub fn schedule(
     }
     let quads = schedule_applies(lp, all_texels, Schedule::Quad);
     let efficiency = quad_efficiency(lp);
-    if quads && lp.expected_taps >= WIDE_QUAD_MIN_TAPS && efficiency >= WIDE_QUAD_MIN_EFFICIENCY {
+    // Only where the level would run per texel or wide otherwise: a level that quads suit
+    // keeps them (and the plan its pipelines).
+    let small_face = lp.face_size <= WIDE_MAX_FACE
+        && efficiency < min_quad_efficiency
+        && lp.expected_taps >= WIDE_QUAD_SMALL_FACE_MIN_TAPS
+        && lp.level_taps() >= WIDE_QUAD_SMALL_FACE_MIN_LEVEL_TAPS;
+    let wide_quad_taps = lp.expected_taps >= WIDE_QUAD_MIN_TAPS || small_face;
+    if quads && wide_quad_taps && efficiency >= WIDE_QUAD_MIN_EFFICIENCY {
         Schedule::WideQuad
     } else if lp.expected_taps >= WIDE_MIN_TAPS && lp.face_size <= WIDE_MAX_FACE {
         Schedule::Wide
@@ -186,5 +208,47 @@ pub fn estimated_visits(lp: &LevelPlan, all_texels: bool, schedule: Schedule) ->
             1.0
         };
         (1.1 * lp.expected_taps / share).min(6.0 * n * n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Plan, Settings, SourcePolicy};
+
+    fn schedules(size: u32, source: SourcePolicy) -> Vec<Schedule> {
+        let mut settings = Settings::cmft();
+        settings.source = Some(source);
+        let plan = Plan::first_choice(size, &settings).unwrap();
+        plan.levels
+            .iter()
+            .map(|lp| schedule(&lp.gathered(), false, 0.75, None))
+            .collect()
+    }
+
+    /// The exact cmft bake at 128² (the bundled map's default) walks its small levels that
+    /// quads do not suit by whole workgroups in 2×2 blocks, not per texel: levels 2 (32²), 4
+    /// (8²) and 5 (4²); a 2² face stays wide. At 256² level 6 (4²) joins them.
+    #[test]
+    fn small_exact_levels_share_2x2_walks_by_workgroups() {
+        use Schedule::*;
+        let exact_128 = schedules(128, SourcePolicy::Exact);
+        assert_eq!(
+            exact_128,
+            [Quad, Quad, WideQuad, WideQuad, WideQuad, WideQuad, Wide, Wide]
+        );
+        let exact_256 = schedules(256, SourcePolicy::Exact);
+        assert_eq!(exact_256[6], WideQuad);
+        assert_eq!(&exact_256[7..], [Wide, Wide]);
+    }
+
+    /// A pyramid bake's small levels (a few 1e5 taps each) keep one schedule for all of them,
+    /// so that the bake builds no third gather pipeline.
+    #[test]
+    fn small_gathers_keep_their_schedule() {
+        use Schedule::*;
+        let pyramid_256 = schedules(256, SourcePolicy::Pyramid);
+        assert_eq!(&pyramid_256[5..], [PerTexel; 4]);
+        assert!(pyramid_256[..5].iter().all(|&s| s == Quad));
     }
 }
