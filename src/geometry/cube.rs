@@ -344,12 +344,13 @@ mod tests {
         let first = face_solid_angles(p);
         let second = face_solid_angles(q);
         let _ = face_solid_angles(big);
+        // The second stays (asking for a kept size does not reorder them).
+        assert!(Arc::ptr_eq(&second, &face_solid_angles(q)));
         assert!(!Arc::ptr_eq(&first, &face_solid_angles(p)));
         assert!(Arc::ptr_eq(
             &face_solid_angles(big),
             &face_solid_angles(big)
         ));
-        drop(second);
     }
 
     #[test]

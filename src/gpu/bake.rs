@@ -99,9 +99,7 @@ impl Passes for GpuPasses<'_> {
         if !table_pass::reads_textures(n, g.texture_source_fits(n)) {
             return g.level_buffer("cubefilter.level.base", n, Some(&base.texels));
         }
-        let view = g.texture_from_host("cubefilter.level.base", n, |first, run| {
-            run.copy_from_slice(&base.texels[first..first + run.len()])
-        });
+        let view = g.texture_of_texels("cubefilter.level.base", n, &base.texels);
         let stands_for = g.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cubefilter.level.base.texture"),
             size: 16,

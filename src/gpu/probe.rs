@@ -423,11 +423,7 @@ impl DeviceSource {
     ) -> Result<DeviceSource> {
         let n = level.face_size;
         if gpu.texture_source_fits(n) {
-            let moments = moments.map(|m| {
-                gpu.texture_from_host("cubefilter.probe.moments", n, |first, run| {
-                    run.copy_from_slice(&m[first..first + run.len()])
-                })
-            });
+            let moments = moments.map(|m| gpu.texture_of_texels("cubefilter.probe.moments", n, m));
             return Ok(DeviceSource::Textures {
                 src: gpu.weighted_texture_on_host(level, solid_angle),
                 moments,

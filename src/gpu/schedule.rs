@@ -138,8 +138,9 @@ pub fn schedule_applies(lp: &LevelPlan, all_texels: bool, schedule: Schedule) ->
 }
 
 /// The schedule for a level: `forced` where it applies, else shared 2×2 walks by whole
-/// workgroups for wide cones, wide walks where those do not pay, quads where their shared
-/// walk stays tight, per texel otherwise.
+/// workgroups for wide cones (and for small faces that quads do not suit, see
+/// [`WIDE_QUAD_SMALL_FACE_MIN_TAPS`]), wide walks where those do not pay, quads where their
+/// shared walk stays tight, per texel otherwise.
 pub fn schedule(
     lp: &LevelPlan,
     all_texels: bool,

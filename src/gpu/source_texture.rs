@@ -218,6 +218,19 @@ impl Gpu {
         array_view(&texture)
     }
 
+    /// A texture holding `texels`, a level of face size `n` (face by face, row-major), written
+    /// from the host as [`texture_from_host`](Self::texture_from_host) writes one.
+    pub(super) fn texture_of_texels(
+        &self,
+        label: &str,
+        n: u32,
+        texels: &[[f32; 4]],
+    ) -> wgpu::TextureView {
+        self.texture_from_host(label, n, |first, run| {
+            run.copy_from_slice(&texels[first..first + run.len()])
+        })
+    }
+
     /// A 1×1 texture bound where a pipeline reads no texture source, and a 16-byte buffer bound
     /// where one reads nothing but textures.
     pub(super) fn stand_ins(&self) -> &(wgpu::TextureView, wgpu::Buffer) {

@@ -125,7 +125,8 @@ impl Gpu {
     /// `level` weighted as [`weight_source`](Self::weight_source) weighs it (the same bits),
     /// made on the host while it is copied into the buffer, in runs through a small scratch: the copy is one the upload makes anyway, while the pass would upload the raw
     /// level and load two storage buffers per texel, which lavapipe does lane by lane (about
-    /// 10 ms at 256², 16× that at 1024²). For the accuracy check, which weighs the base once.
+    /// 10 ms at 256², 16× that at 1024²). For the accuracy check where its probes read buffers
+    /// (where they read textures, [`weighted_texture_on_host`](Self::weighted_texture_on_host)).
     pub(super) fn weighted_on_host(
         &self,
         level: &CubeLevel,
