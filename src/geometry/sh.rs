@@ -72,8 +72,13 @@ pub fn basis_factors(order: u32) -> Vec<f64> {
 /// All real SH basis functions up to `order` at unit direction `d`, written to `out`
 /// (length at least (order+1)²). Mirrored by `sh_basis` in shaders/sh.wgsl.
 pub fn basis(order: u32, d: impl Into<DVec3>, out: &mut [f64]) {
+    basis_with(order, &basis_factors(order), d, out);
+}
+
+/// [`basis`] with the order's [`basis_factors`] made once by the caller (high orders evaluated
+/// at many directions: `examples/zonal_harmonics.rs`).
+pub fn basis_with(order: u32, factors: &[f64], d: impl Into<DVec3>, out: &mut [f64]) {
     let DVec3 { x, y, z } = d.into();
-    let factors = basis_factors(order);
     // (x + iy)^m = sin^m θ · e^{imφ}; Q_l^m = P_l^m(z) / sin^m θ, a polynomial in z.
     let (mut re, mut im) = (1.0f64, 0.0f64);
     for m in 0..=order {
