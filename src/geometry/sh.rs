@@ -75,8 +75,8 @@ pub fn basis(order: u32, d: impl Into<DVec3>, out: &mut [f64]) {
     basis_with(order, &basis_factors(order), d, out);
 }
 
-/// [`basis`] with the order's [`basis_factors`] made once by the caller (high orders evaluated
-/// at many directions: `examples/zonal_harmonics.rs`).
+/// [`basis`] with the order's [`basis_factors`] made once by the caller, for many directions
+/// (a projection, a cube of values; `examples/zonal_harmonics.rs` at high orders).
 pub fn basis_with(order: u32, factors: &[f64], d: impl Into<DVec3>, out: &mut [f64]) {
     let DVec3 { x, y, z } = d.into();
     // (x + iy)^m = sin^m θ · e^{imφ}; Q_l^m = P_l^m(z) / sin^m θ, a polynomial in z.
@@ -163,9 +163,11 @@ impl ShCoefficients {
     pub fn irradiance_cube(&self, face_size: u32) -> CubeLevel {
         let e = self.irradiance();
         let mut y = vec![0.0; coefficient_count(self.order)];
+        let factors = basis_factors(self.order);
         CubeLevel::from_fn(face_size, |f, x, yy| {
-            basis(
+            basis_with(
                 self.order,
+                &factors,
                 cube::texel_direction(f, x, yy, face_size),
                 &mut y,
             );

@@ -3,7 +3,9 @@
 
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::CubeLevel;
-use crate::geometry::sh::{basis, coefficient_count, ShCoefficients, MAX_ORDER};
+use crate::geometry::sh::{
+    basis_factors, basis_with, coefficient_count, ShCoefficients, MAX_ORDER,
+};
 
 /// Projects a cube level onto the SH basis up to `order` in f64:
 /// L_lm = Σ_texels L·Y_lm(d)·Ω with the exact texel solid angles.
@@ -13,8 +15,9 @@ pub fn project(level: &CubeLevel, order: u32) -> ShCoefficients {
     let count = coefficient_count(order);
     let mut sums = vec![[0.0f64; 3]; count];
     let mut y = vec![0.0; count];
+    let factors = basis_factors(order);
     for (t, info) in level.texels.iter().zip(&table) {
-        basis(order, info.direction, &mut y);
+        basis_with(order, &factors, info.direction, &mut y);
         for k in 0..count {
             let w = y[k] * info.solid_angle;
             for ch in 0..3 {
