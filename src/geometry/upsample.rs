@@ -56,58 +56,67 @@ fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[
         let src = &level.texels[(face * m + j) * m..(face * m + j + 1) * m];
         let mut sums = vec![[0.0f64; 3]; n];
         let mut least = vec![[f64::MAX; 3]; n];
-        for (x, tap) in taps.iter().enumerate() {
+        for ((tap, sum), low) in taps.iter().zip(&mut sums).zip(&mut least) {
             let Some((i, w)) = tap else { continue };
-            for (p, wp) in w.iter().enumerate() {
-                let t = src[i + p];
+            for (wp, t) in w.iter().zip(&src[*i..*i + 4]) {
                 for c in 0..3 {
-                    sums[x][c] += wp * t[c] as f64;
-                    least[x][c] = least[x][c].min(t[c] as f64);
+                    sum[c] += wp * t[c] as f64;
+                    low[c] = low[c].min(t[c] as f64);
                 }
             }
         }
         (sums, least)
     };
+    let seamless = |x: usize, y: usize| {
+        let v = sample(
+            level,
+            texel_direction(face, x as u32, y as u32, n as u32),
+            Sampler::Seamless,
+        );
+        [v[0] as f32, v[1] as f32, v[2] as f32, 1.0]
+    };
     // Source rows `first`.. of the window, as the output rows reach them.
     let mut window: std::collections::VecDeque<RowSums> = Default::default();
     let mut first = 0usize;
     for (y, out_row) in out.chunks_mut(n).enumerate() {
-        let rows = taps[y].map(|(j, w)| {
-            while !window.is_empty() && first < j {
-                window.pop_front();
-                first += 1;
+        let Some((j, w)) = taps[y] else {
+            for (x, t) in out_row.iter_mut().enumerate() {
+                *t = seamless(x, y);
             }
-            if window.is_empty() {
-                first = j;
-            }
-            while window.len() < 4 {
-                window.push_back(row_sums(first + window.len()));
-            }
-            w
-        });
+            continue;
+        };
+        while !window.is_empty() && first < j {
+            window.pop_front();
+            first += 1;
+        }
+        if window.is_empty() {
+            first = j;
+        }
+        while window.len() < 4 {
+            window.push_back(row_sums(first + window.len()));
+        }
+        // The four rows' sums and least taps, each n long. Each texel's sum is made in the
+        // order of its taps (from 0, as a running sum), so that the level is the same whatever
+        // the loop's shape.
+        let sums: [&[[f64; 3]]; 4] = [0, 1, 2, 3].map(|q| &window[q].0[..n]);
+        let least: [&[[f64; 3]]; 4] = [0, 1, 2, 3].map(|q| &window[q].1[..n]);
         for (x, t) in out_row.iter_mut().enumerate() {
-            let v = match (taps[x], rows) {
-                (Some(_), Some(w)) => {
-                    let mut v = [0.0f64; 3];
-                    let mut low = [f64::MAX; 3];
-                    for (wq, (sums, least)) in w.iter().zip(&window) {
-                        for c in 0..3 {
-                            v[c] += wq * sums[x][c];
-                            low[c] = low[c].min(least[x][c]);
-                        }
-                    }
-                    // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower
-                    // than its taps, a level of non-negative light stays non-negative (and the
-                    // error can only shrink, as the true value is no lower either for a lobe
-                    // of non-negative weights).
-                    [0, 1, 2].map(|c| v[c].max(low[c].min(0.0)))
+            if taps[x].is_none() {
+                *t = seamless(x, y);
+                continue;
+            }
+            // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower than its
+            // taps, a level of non-negative light stays non-negative (and the error can only
+            // shrink, as the true value is no lower either for a lobe of non-negative weights).
+            let (mut v, mut low) = ([0.0f64; 3], [f64::MAX; 3]);
+            for q in 0..4 {
+                let (s, l) = (sums[q][x], least[q][x]);
+                for c in 0..3 {
+                    v[c] += w[q] * s[c];
+                    low[c] = low[c].min(l[c]);
                 }
-                _ => sample(
-                    level,
-                    texel_direction(face, x as u32, y as u32, n as u32),
-                    Sampler::Seamless,
-                ),
-            };
+            }
+            let v = [0, 1, 2].map(|c| v[c].max(low[c].min(0.0)));
             *t = [v[0] as f32, v[1] as f32, v[2] as f32, 1.0];
         }
     }
