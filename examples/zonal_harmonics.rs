@@ -1,10 +1,10 @@
 //! The cmft schedule's wide levels (small cosine powers n) by a zonal-harmonic product against
-//! the exact gather: the base projected onto SH up to order L (on the host, f64, one core), each
-//! level's lobe (cosⁿθ inside the gather's cone, as the gather weighs it) expanded by Funk–Hecke,
-//! g_l = 2π ∫ cosⁿθ P_l(cos θ) d(cos θ) over the cone, and the level evaluated as
-//! Σ_lm (g_l / g_0) L_lm Y_lm(d) at each texel direction. Prints, per level and order, the
-//! solid-angle-weighted relative L1 against the exact bake's level and the times beside the
-//! gather's. A measurement, not a test.
+//! the exact gather: the base projected onto SH up to order L (on the host, f64, one core:
+//! `reference::sh::radiance_coefficients`), each level's lobe (cosⁿθ inside the gather's cone,
+//! as the gather weighs it) expanded by Funk–Hecke, g_l = 2π ∫ cosⁿθ P_l(cos θ) d(cos θ) over
+//! the cone, and the level evaluated as Σ_lm (g_l / g_0) L_lm Y_lm(d) at each texel direction.
+//! Prints, per level and order, the solid-angle-weighted relative L1 against the exact bake's
+//! level and the times beside the gather's. A measurement, not a test.
 //!
 //! `cargo run --release --example zonal_harmonics -- [INPUT] [SIZE] [sun]` (defaults: the bundled
 //! city.exr, 256; `sun` composites a 1° disc of 3e4 at 0.3, 0.8, −0.5 onto it).
@@ -21,6 +21,7 @@ use cubefilter::job::load_input;
 use cubefilter::measure::metrics::level_metrics;
 use cubefilter::measure::scenes::add_sun;
 use cubefilter::plan::{Plan, Settings};
+use cubefilter::reference::sh::radiance_coefficients;
 use cubefilter::CubeLevel;
 use glam::DVec3;
 
@@ -56,7 +57,7 @@ fn main() -> cubefilter::Result<()> {
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for order in ORDERS {
         let started = Instant::now();
-        let coefficients = project(&base, order);
+        let coefficients = radiance_coefficients(&base, order);
         let projection_ms = started.elapsed().as_secs_f64() * 1e3;
         for (i, lp) in plan.levels.iter().enumerate() {
             let started = Instant::now();
@@ -79,28 +80,6 @@ fn main() -> cubefilter::Result<()> {
         }
     }
     Ok(())
-}
-
-/// L_lm = Σ L·Y_lm(d)·Ω over the base's texels, RGB, up to `order`.
-fn project(base: &CubeLevel, order: u32) -> Vec<[f64; 3]> {
-    let count = coefficient_count(order);
-    let factors = basis_factors(order);
-    let mut sums = vec![[0.0f64; 3]; count];
-    let mut y = vec![0.0; count];
-    for (t, info) in base
-        .texels
-        .iter()
-        .zip(cube::texel_table(base.face_size).iter())
-    {
-        basis_with(order, &factors, info.direction, &mut y);
-        for (s, &yk) in sums.iter_mut().zip(&y) {
-            let w = yk * info.solid_angle;
-            for c in 0..3 {
-                s[c] += t[c] as f64 * w;
-            }
-        }
-    }
-    sums
 }
 
 /// g_l / g_0 for l = 0..=order, g_l = 2π ∫ tⁿ P_l(t) dt over [c0, 1] (Simpson's rule).

@@ -11,6 +11,15 @@ use crate::geometry::sh::{
 /// L_lm = Σ_texels L·Y_lm(d)·Ω with the exact texel solid angles.
 pub fn project(level: &CubeLevel, order: u32) -> ShCoefficients {
     assert!(order <= MAX_ORDER, "SH order {order} > {MAX_ORDER}");
+    ShCoefficients {
+        order,
+        radiance: radiance_coefficients(level, order),
+    }
+}
+
+/// The RGB coefficients L_lm of [`project`], at any order (the bake's SH stops at
+/// [`MAX_ORDER`]; `examples/zonal_harmonics.rs` goes to 24).
+pub fn radiance_coefficients(level: &CubeLevel, order: u32) -> Vec<[f64; 3]> {
     let table = cube::texel_table(level.face_size);
     let count = coefficient_count(order);
     let mut sums = vec![[0.0f64; 3]; count];
@@ -29,8 +38,5 @@ pub fn project(level: &CubeLevel, order: u32) -> ShCoefficients {
         level.texels.len(),
         FACES * (level.face_size as usize).pow(2)
     );
-    ShCoefficients {
-        order,
-        radiance: sums,
-    }
+    sums
 }
