@@ -241,6 +241,59 @@ fn gpu_pyramid_bakes_match_cpu() {
     }
 }
 
+/// Where a bake makes its sources on the host (`Gpu::sources_on_host`, a CPU adapter's default:
+/// the pyramid and its moments in f64, each source weighed as the weight pass weighs it) and
+/// where the device's reduce, moments and weight passes make them (in f32), the bakes agree:
+/// from the base bit for bit, from box averages to f32 rounding, by moments within what the
+/// f32 spread's cancellation allows (`gpu_pyramid_bakes_match_cpu`).
+#[test]
+fn host_and_device_sources_bake_alike() {
+    use std::sync::OnceLock;
+    let Some(shared) = gpu() else { return };
+    static DEVICES: OnceLock<(cubefilter::gpu::Gpu, cubefilter::gpu::Gpu)> = OnceLock::new();
+    let (host, device) = DEVICES.get_or_init(|| {
+        let host = cubefilter::gpu::Gpu::new().expect("a second device on the adapter");
+        host.make_sources_on_host(true);
+        let device = cubefilter::gpu::Gpu::new().expect("a third device on the adapter");
+        device.make_sources_on_host(false);
+        (host, device)
+    });
+    assert!(host.sources_on_host() && !device.sources_on_host());
+    let cpu_adapter = shared.adapter_info.device_type == wgpu::DeviceType::Cpu;
+    assert_eq!(
+        shared.sources_on_host(),
+        cpu_adapter,
+        "the default follows the adapter"
+    );
+    let base = load("bridge.exr", 64);
+    let mut moments = pyramid_settings(0.7);
+    moments.pyramid_moments = true;
+    let cases = [
+        ("exact", exact_settings(), None),
+        ("pyramid", pyramid_settings(0.7), Some((2e-6, 2e-7))),
+        ("pyramid moments", moments, Some((1e-3, 1e-4))),
+    ];
+    for (what, s, tolerance) in cases {
+        let plan = Plan::new(base.face_size, &s).unwrap();
+        let bake = |g: &cubefilter::gpu::Gpu| {
+            g.bake(&base, &plan, &GpuOptions::default(), &mut |_| {})
+                .unwrap()
+                .0
+        };
+        let (on_host, on_device) = (bake(host), bake(device));
+        match tolerance {
+            None => assert!(on_host == on_device, "{what}: not the same bits"),
+            Some((rel, l1)) => {
+                assert!(
+                    on_host != on_device,
+                    "{what}: the same bits, so one path twice?"
+                );
+                assert_cubes_close(what, &on_host, &on_device, rel, 1e-6, 0.0, l1);
+            }
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // What the plan picks
 

@@ -36,6 +36,9 @@ fn limited_device(buffers: bool) -> Gpu {
     let g = Gpu::new().expect("another device on the adapter");
     g.limit_bindings(WINDOW_BYTES);
     g.read_sources_from_buffers(buffers);
+    // The bakes' reduce, moments and weight passes through windows too (a CPU adapter makes
+    // those sources on the host by default).
+    g.make_sources_on_host(false);
     g
 }
 

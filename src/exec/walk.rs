@@ -85,14 +85,52 @@ pub trait Passes {
     fn take_device_milliseconds(&mut self) -> Option<f64> {
         None
     }
+    /// Whether the sources a gather reads from the base or its pyramid, and their moments, are
+    /// better made on the host from the base's texels (the pyramid and the moments by
+    /// `geometry::pyramid`, in f64) and handed over ready
+    /// ([`weighted_from_host`](Passes::weighted_from_host),
+    /// [`moment_taps_from_host`](Passes::moment_taps_from_host)) than made by this executor's
+    /// own reduce, moments and weight passes: the GPU executor on a CPU adapter, whose device
+    /// is the host's cores.
+    fn sources_on_host(&self) -> bool {
+        false
+    }
+    /// What a moments gather reads of a pyramid level of face size `size`, from its texels'
+    /// energy moments (Σ L·Ω·d, Σ L·Ω) made on the host in f64
+    /// (`geometry::pyramid::pyramid_level`): as [`finish_moments`](Passes::finish_moments)
+    /// makes it from the executor's own.
+    fn moment_taps_from_host(
+        &mut self,
+        moments: &[[f64; 4]],
+        size: u32,
+    ) -> Result<Self::Moments, Self::Error>;
+    /// `level` (made on the host) as a gather reads it: weighted by its texels' solid angles
+    /// where `solid_angle`, as [`weight`](Passes::weight) weighs it.
+    fn weighted_from_host(
+        &mut self,
+        level: &CubeLevel,
+        solid_angle: bool,
+    ) -> Result<Self::Level, Self::Error> {
+        let raw = self.upload(level)?;
+        self.weight(&raw, level.face_size, solid_angle)
+    }
 }
 
 /// The intermediates a walk keeps.
-struct Kept<P: Passes> {
-    base: P::Level,
+struct Kept<'b, P: Passes> {
+    /// The base's texels.
+    texels: &'b CubeLevel,
+    /// The base as the executor holds it, uploaded when a pass first reads it (none does where
+    /// the executor makes its sources on the host).
+    base: Option<P::Level>,
     base_size: u32,
     /// Pyramid levels 1, 2, … as far as made (level 0 is the base).
     pyramid: Vec<P::Level>,
+    /// The same made on the host, where the executor takes its sources so
+    /// ([`Passes::sources_on_host`]).
+    host_pyramid: Vec<CubeLevel>,
+    /// Energy moments of pyramid levels made on the host, by level.
+    host_moments: std::collections::BTreeMap<u32, Vec<[f64; 4]>>,
     /// Moments of pyramid levels 1, 2, … as far as made (the base's own only where pyramid
     /// level 0 is gathered by moments).
     moments: Vec<P::Moments>,
@@ -106,16 +144,61 @@ struct Kept<P: Passes> {
     outputs: HashMap<u32, P::Level>,
 }
 
-impl<P: Passes> Kept<P> {
+impl<P: Passes> Kept<'_, P> {
+    /// Uploads the base where no pass has yet (then `pyramid_level(0)` holds it).
+    fn upload_base(&mut self, passes: &mut P) -> Result<(), P::Error> {
+        if self.base.is_none() {
+            self.base = Some(passes.upload(self.texels)?);
+        }
+        Ok(())
+    }
+
     fn pyramid_level(&self, p: u32) -> &P::Level {
         if p == 0 {
-            &self.base
+            self.base
+                .as_ref()
+                .expect("the base is uploaded before it is read")
         } else {
             &self.pyramid[p as usize - 1]
         }
     }
 
+    /// Pyramid level `p` made on the host (level 0 is the base's texels).
+    fn host_level(&mut self, p: u32) -> &CubeLevel {
+        while (self.host_pyramid.len() as u32) < p {
+            let next =
+                crate::geometry::pyramid::reduce(self.host_pyramid.last().unwrap_or(self.texels));
+            self.host_pyramid.push(next);
+        }
+        match p {
+            0 => self.texels,
+            p => &self.host_pyramid[p as usize - 1],
+        }
+    }
+
+    /// Energy moments of pyramid level `p` made on the host: summed from the finest level's
+    /// made so far below it, else in one pass over the base on the host's cores
+    /// (`pyramid::pyramid_level`, without the moments of the levels between).
+    fn host_moments(&mut self, p: u32) -> &[[f64; 4]] {
+        use crate::geometry::pyramid;
+        if !self.host_moments.contains_key(&p) {
+            let made = match self.host_moments.range(..p).next_back() {
+                None => pyramid::pyramid_level(self.texels, p).1,
+                Some((&finer, moments)) => (finer..p).fold(moments.clone(), |m, k| {
+                    pyramid::reduce_moments(&m, self.base_size >> k)
+                }),
+            };
+            self.host_moments.insert(p, made);
+        }
+        &self.host_moments[&p]
+    }
+
     fn reduce_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
+        if passes.sources_on_host() {
+            // Made on the host as the weighted sources need them (`weight`).
+            return Ok(());
+        }
+        self.upload_base(passes)?;
         while (self.pyramid.len() as u32) < p {
             let k = self.pyramid.len() as u32;
             let next = passes.reduce(self.pyramid_level(k), self.base_size >> k)?;
@@ -125,11 +208,23 @@ impl<P: Passes> Kept<P> {
     }
 
     fn moments_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
+        if passes.sources_on_host() {
+            if !self.moment_taps.contains_key(&p) {
+                let size = self.base_size >> p;
+                let taps = passes.moment_taps_from_host(self.host_moments(p), size);
+                self.moment_taps.insert(p, taps?);
+            }
+            return Ok(());
+        }
+        if self.base_moments.is_none() && (p == 0 || self.moments.is_empty()) {
+            self.upload_base(passes)?;
+        }
         if p == 0 && self.base_moments.is_none() {
-            self.base_moments = Some(passes.moments_of_base(&self.base, self.base_size)?);
+            let m = passes.moments_of_base(self.pyramid_level(0), self.base_size)?;
+            self.base_moments = Some(m);
         }
         if p > 0 && self.moments.is_empty() {
-            let m = passes.level_one_moments(&self.base, self.base_size)?;
+            let m = passes.level_one_moments(self.pyramid_level(0), self.base_size)?;
             self.moments.push(m);
         }
         // Level k's moments are `moments[k − 1]`.
@@ -154,14 +249,30 @@ impl<P: Passes> Kept<P> {
         if self.weighted.contains_key(&lp.source) {
             return Ok(());
         }
-        let raw = match lp.source {
-            Source::Base => &self.base,
-            Source::Level(k) => &self.outputs[&k],
-            Source::Pyramid(p) => self.pyramid_level(p),
+        let solid_angle = lp.solid_angle_weighting;
+        // The base is pyramid level 0.
+        let w = match lp.source {
+            Source::Level(k) => passes.weight(&self.outputs[&k], lp.source_size, solid_angle)?,
+            Source::Base => self.weighted_pyramid_level(passes, 0, solid_angle)?,
+            Source::Pyramid(p) => self.weighted_pyramid_level(passes, p, solid_angle)?,
         };
-        let w = passes.weight(raw, lp.source_size, lp.solid_angle_weighting)?;
         self.weighted.insert(lp.source, w);
         Ok(())
+    }
+
+    /// Pyramid level `p` weighted: made on the host where the executor takes its sources so,
+    /// else by its own passes (the reductions to `p` already made).
+    fn weighted_pyramid_level(
+        &mut self,
+        passes: &mut P,
+        p: u32,
+        solid_angle: bool,
+    ) -> Result<P::Level, P::Error> {
+        if passes.sources_on_host() {
+            return passes.weighted_from_host(self.host_level(p), solid_angle);
+        }
+        self.upload_base(passes)?;
+        passes.weight(self.pyramid_level(p), self.base_size >> p, solid_angle)
     }
 }
 
@@ -173,9 +284,12 @@ pub fn walk<P: Passes>(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<(Cubemap, Vec<LevelReport>), P::Error> {
     let mut kept = Kept::<P> {
-        base: passes.upload(base)?,
+        texels: base,
+        base: None,
         base_size: base.face_size,
         pyramid: Vec::new(),
+        host_pyramid: Vec::new(),
+        host_moments: Default::default(),
         moments: Vec::new(),
         base_moments: None,
         moment_taps: HashMap::new(),

@@ -75,6 +75,19 @@ struct GpuPasses<'a> {
 }
 
 impl GpuPasses<'_> {
+    /// A buffer holding nothing that stands in the walk for `view`, a source made on the host
+    /// straight into a texture, which the gathers read through it.
+    fn stand_in_for(&mut self, view: wgpu::TextureView) -> wgpu::Buffer {
+        let stands_for = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cubefilter.host_source.stand_in"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        self.textures.insert(stands_for.clone(), view);
+        stands_for
+    }
+
     /// What a table pass reads for `level`: the base's texture where `level` stands for it.
     fn table_source<'b>(&'b self, level: &'b wgpu::Buffer) -> TableSource<'b> {
         match &self.base_texture {
@@ -187,6 +200,37 @@ impl Passes for GpuPasses<'_> {
             .queue
             .write_buffer(level, 0, bytemuck::cast_slice(&texels.texels));
         Ok(())
+    }
+
+    fn sources_on_host(&self) -> bool {
+        self.gpu.sources_on_host()
+    }
+
+    /// Weighted on the host as the weight pass weighs it (the same bits) and written straight
+    /// into the texture the gather reads, for which a buffer holding nothing stands in the walk;
+    /// into a storage buffer where the gather reads buffers.
+    fn weighted_from_host(&mut self, level: &CubeLevel, solid_angle: bool) -> Result<wgpu::Buffer> {
+        let g = self.gpu;
+        if !g.texture_source_fits(level.face_size) {
+            return g.weighted_on_host(level, solid_angle);
+        }
+        let view = g.weighted_texture_on_host(level, solid_angle);
+        Ok(self.stand_in_for(view))
+    }
+
+    /// Each texel's energy centroid and spread (`pyramid::moments_final`) in f32, as the
+    /// moments pass leaves them, written straight into a texture where the gather reads one.
+    fn moment_taps_from_host(&mut self, moments: &[[f64; 4]], size: u32) -> Result<wgpu::Buffer> {
+        let g = self.gpu;
+        let taps: Vec<[f32; 4]> = moments
+            .iter()
+            .map(|&m| crate::geometry::pyramid::moments_final(m).map(|v| v as f32))
+            .collect();
+        if !g.texture_source_fits(size) {
+            return g.level_buffer("cubefilter.moment_taps.host", size, Some(&taps));
+        }
+        let view = g.texture_of_texels("cubefilter.moment_taps.host", size, &taps);
+        Ok(self.stand_in_for(view))
     }
 
     fn schedule_name(&self, lp: &LevelPlan) -> Option<&'static str> {

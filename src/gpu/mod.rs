@@ -118,6 +118,9 @@ pub struct Gpu {
     /// Gathers read their sources from the storage buffers, not from texture copies
     /// ([`read_sources_from_buffers`](Gpu::read_sources_from_buffers)).
     buffer_sources: std::sync::atomic::AtomicBool,
+    /// Where bakes make their sources where [`make_sources_on_host`](Gpu::make_sources_on_host)
+    /// chose: 0 by the adapter's type, 1 on the host, 2 on the device.
+    host_sources: std::sync::atomic::AtomicU8,
     /// What pipelines bind where they read no texture or no buffer (src/gpu/source_texture.rs).
     stand_ins: std::sync::OnceLock<(wgpu::TextureView, wgpu::Buffer)>,
 }
@@ -256,6 +259,7 @@ impl Gpu {
             device_peak: Default::default(),
             device_reserved_peak: Default::default(),
             buffer_sources: Default::default(),
+            host_sources: Default::default(),
             stand_ins: Default::default(),
         })
     }

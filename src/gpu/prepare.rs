@@ -59,11 +59,14 @@ enum FirstUse {
 
 /// What `plan`'s passes use, each once with its first use, the gathers (the slowest to
 /// compile) first; `textured` tells whether a gather over a source of a face size reads it as
-/// a texture.
+/// a texture, `host_sources` whether the sources read from the base or its pyramid, and the
+/// moments, are made on the host (`Gpu::sources_on_host`: no reduce, moments or weight pass
+/// for them).
 fn builds(
     plan: &Plan,
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
+    host_sources: bool,
 ) -> Vec<(Build, FirstUse)> {
     let mut uses: Vec<(Build, FirstUse)> = Vec::new();
     let mut add_use = |b: Build, first: FirstUse| uses.push((b, first));
@@ -85,6 +88,9 @@ fn builds(
                     let b = Build::Gather(gather::shader_kernel(lp), s, lp.moments, t);
                     add_use(b, FirstUse::Gather(lp.clone()));
                 }
+                Pass::Weight | Pass::Reduce(_)
+                    if host_sources && matches!(lp.source, Source::Base | Source::Pyramid(_)) => {}
+                Pass::Moments(_) if host_sources => {}
                 // The weight pass reads the source size's table (the gather computes its
                 // directions).
                 Pass::Weight => {
@@ -161,8 +167,12 @@ fn also_builds(
     also: &Also,
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
+    host_sources: bool,
 ) -> Vec<(Build, FirstUse)> {
-    let more = also.plans.iter().flat_map(|p| builds(p, options, textured));
+    let more = also
+        .plans
+        .iter()
+        .flat_map(|p| builds(p, options, textured, host_sources));
     let probes = also
         .probes
         .iter()
@@ -193,7 +203,12 @@ impl Gpu {
     /// input loads) takes that time out of the bake, and a benchmark times only the bake.
     pub fn prepare(&self, plan: &Plan, options: &GpuOptions) -> Result<()> {
         self.prepare_builds(
-            builds(plan, options, &|n| self.texture_source_fits(n)),
+            builds(
+                plan,
+                options,
+                &|n| self.texture_source_fits(n),
+                self.sources_on_host(),
+            ),
             options,
         )
     }
@@ -205,7 +220,8 @@ impl Gpu {
     /// being busy while the input loads).
     pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
         let textured = |n| self.texture_source_fits(n);
-        self.prepare_builds(also_builds(also, options, &textured), options)
+        let built = also_builds(also, options, &textured, self.sources_on_host());
+        self.prepare_builds(built, options)
     }
 
     /// Builds `builds` on up to as many threads as there are cores, each pipeline warmed for
@@ -496,7 +512,7 @@ mod tests {
     /// The gather kernels a plan's builds use.
     fn gather_kernels(settings: &Settings) -> Vec<u32> {
         let plan = Plan::new(256, settings).unwrap();
-        builds(&plan, &GpuOptions::default(), &|_| true)
+        builds(&plan, &GpuOptions::default(), &|_| true, false)
             .iter()
             .filter_map(|(b, _)| match b {
                 Build::Gather(kernel, ..) => Some(*kernel),
@@ -529,7 +545,7 @@ mod tests {
         let mut settings = Settings::cmft();
         settings.source = Some(SourcePolicy::Pyramid);
         let plan = Plan::new(64, &settings).unwrap();
-        let builds = builds(&plan, &GpuOptions::default(), &|_| true);
+        let builds = builds(&plan, &GpuOptions::default(), &|_| true, false);
         let first_gather = plan.levels.iter().find(|l| !l.copy_source).unwrap();
         let first_checked = plan
             .levels
@@ -570,7 +586,7 @@ mod tests {
             .iter()
             .find(|l| l.fixup.mode.is_edge_pass())
             .unwrap();
-        let all = super::builds(&plan, &GpuOptions::default(), &|_| true);
+        let all = super::builds(&plan, &GpuOptions::default(), &|_| true, false);
         let fixup = all.iter().find(|(b, _)| *b == Build::Fixup).unwrap();
         match fixup.1 {
             FirstUse::Fixup { size, fixup } => {
@@ -593,7 +609,8 @@ mod tests {
             probes: &probes,
             sh: None,
         };
-        let built: Vec<(Build, FirstUse)> = also_builds(&also, &GpuOptions::default(), &|_| true);
+        let built: Vec<(Build, FirstUse)> =
+            also_builds(&also, &GpuOptions::default(), &|_| true, false);
         let moments: Vec<bool> = built
             .iter()
             .map(|(b, first)| match (b, first) {
@@ -614,7 +631,7 @@ mod tests {
         settings.source = Some(SourcePolicy::Pyramid);
         let probes = |s: &Settings| {
             let plan = Plan::new(64, s).unwrap();
-            builds(&plan, &GpuOptions::default(), &|_| true)
+            builds(&plan, &GpuOptions::default(), &|_| true, false)
                 .iter()
                 .filter(|(b, _)| matches!(b, Build::Probe(..)))
                 .count()

@@ -56,6 +56,12 @@ pub(super) struct SourceTextures {
 }
 
 impl SourceTextures {
+    /// Keeps `view` as the texture of `stands_for`, a buffer that holds nothing and stands for
+    /// a source made on the host straight into a texture.
+    pub fn insert(&mut self, stands_for: wgpu::Buffer, view: wgpu::TextureView) {
+        self.views.insert(stands_for, view);
+    }
+
     /// The texture copy of `buffer`, a level of face size `n`, or `None` where the gather is
     /// to read the buffer itself.
     pub fn view(&mut self, gpu: &Gpu, buffer: &wgpu::Buffer, n: u32) -> Option<wgpu::TextureView> {
@@ -89,6 +95,28 @@ impl Gpu {
     pub fn read_sources_from_buffers(&self, on: bool) {
         self.buffer_sources
             .store(on, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Whether a bake makes the sources its gathers read from the base, its pyramid and their
+    /// moments on the host ([`Passes::sources_on_host`](crate::exec::walk::Passes::sources_on_host)),
+    /// not by the reduce, moments and weight passes: on a CPU adapter, unless
+    /// [`make_sources_on_host`](Self::make_sources_on_host) chose. There the device is the
+    /// host's own cores, and the passes cost more than the host's f64 pyramid and weighing:
+    /// the base is written into a texture for the pyramid's first reduction and the moments,
+    /// and each weighted source written by one pass and copied into a texture by another.
+    pub fn sources_on_host(&self) -> bool {
+        match self.host_sources.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => self.adapter_info.device_type == wgpu::DeviceType::Cpu,
+            choice => choice == 1,
+        }
+    }
+
+    /// Makes bakes make their sources on the host (`true`) or by the device's passes, whatever
+    /// the adapter: for tests, which hold either to the other.
+    pub fn make_sources_on_host(&self, host: bool) {
+        let choice = if host { 1 } else { 2 };
+        self.host_sources
+            .store(choice, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// The windows a gather over a source of face size `n` binds it in: one, the whole level,

@@ -220,6 +220,15 @@ impl Passes for CpuPasses {
         Ok(reduce::reduce_moments(child, child_size))
     }
 
+    /// The moments themselves, as [`finish_moments`](Passes::finish_moments) leaves them.
+    fn moment_taps_from_host(
+        &mut self,
+        moments: &[[f64; 4]],
+        _size: u32,
+    ) -> Result<Vec<[f64; 4]>, Infallible> {
+        Ok(moments.to_vec())
+    }
+
     /// The f64 gather computes each tap's centroid and spread from the moments themselves.
     fn finish_moments(
         &mut self,
