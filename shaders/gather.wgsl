@@ -118,7 +118,13 @@ const INDEX_MARGIN: f32 = 0.01;
 const TINY: f32 = 1e-6;
 const UNBOUNDED: f32 = 4.0;
 
-@group(0) @binding(0) var<uniform> params: GatherParams;
+// The uniforms, in a read-only storage buffer rather than a uniform one: at a pipeline's first
+// dispatch lavapipe tries the shader again with the uniforms that steer its branches and loops
+// inlined as constants (re-running its NIR optimisation over the whole shader), and keeps that
+// try only where it shrinks the shader by half, which it never does here. With nothing in a
+// uniform buffer it does not try (src/gpu/device.rs, `params_entry`). Read once per walk, or
+// per texel in `finish`, so the storage loads cost nothing measurable.
+@group(0) @binding(0) var<storage, read> params: GatherParams;
 // Source texels weighted by solid angle: rgb·Ω, Ω (or rgb, 1 without solid-angle weighting).
 // Their directions are computed where they are walked, not read from the normalizer table.
 @group(0) @binding(1) var<storage, read> src: array<vec4<f32>>;
@@ -448,6 +454,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     let chunk_end = chunk_first + params.chunk_taps;
     let kc = kernel_constants();
     let precise_rim = (params.flags & FLAG_PRECISE_RIM) != 0u;
+    // Read here, not per row: a storage load stays in the loop (lavapipe hoists uniform ones).
+    let src_base = params.src_base;
     let zero = Taps(vec4(0.0), 0u);
     var out = Walked(zero, zero, zero, zero, 0u);
     let axis0 = axes[0];
@@ -503,7 +511,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var r2 = zero;
             var r3 = zero;
             // Indices into the window's bindings.
-            let row_start = (f * n + u32(j)) * n + u32(cols.x) - params.src_base;
+            let row_start = (f * n + u32(j)) * n + u32(cols.x) - src_base;
             // Directions are computed, not loaded: one load less per tap, which costs lavapipe
             // more than the arithmetic (measured 1.35× faster alone and in wide walks, where
             // a shared walk also shares the arithmetic). Each from its own index (no drift

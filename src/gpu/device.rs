@@ -143,7 +143,7 @@ pub struct PassLayout {
     /// The layout of the pass's one bind group, which its bind groups are made with.
     pub bind_group: wgpu::BindGroupLayout,
     pipeline: wgpu::PipelineLayout,
-    /// Its storage-buffer bindings (after the uniform at binding 0), for `Gpu::prepare`'s
+    /// Its storage-buffer bindings (after the uniforms at binding 0), for `Gpu::prepare`'s
     /// warm-up, which binds a dummy buffer to each.
     pub(crate) storage_bindings: usize,
     /// Its texture bindings, which follow the storage buffers' (the warm-up binds a stand-in).
@@ -164,6 +164,8 @@ impl PassLayout {
         });
         let storage_bindings = entries
             .iter()
+            // Binding 0 holds the uniforms, in a storage buffer or a uniform one.
+            .filter(|e| e.binding != 0)
             .filter(|e| {
                 matches!(
                     e.ty,
@@ -270,6 +272,20 @@ pub(crate) fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLay
         wgpu::BufferBindingType::Storage { read_only },
         false,
         None,
+    )
+}
+
+/// The gather's uniforms at binding 0 as a read-only storage buffer with a dynamic offset
+/// (one item's at a time), `size` bytes. A uniform buffer's loads that steer branches and
+/// loops make lavapipe re-optimise the whole shader with their values inlined at each
+/// pipeline's first dispatch (`update_inline_shader_state` in Mesa's lvp_execute.c), which it
+/// then throws away for the gathers: 12–15 % of their build time on one core.
+pub(crate) fn params_entry(size: usize) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        0,
+        wgpu::BufferBindingType::Storage { read_only: true },
+        true,
+        wgpu::BufferSize::new(size as u64),
     )
 }
 

@@ -13,7 +13,7 @@ use crate::report::TapCounts;
 use crate::Result;
 
 use super::device::{
-    shader_module, storage_entry, texture_entry, uniform_entry, wait_for, PassLayout,
+    params_entry, shader_module, storage_entry, texture_entry, wait_for, PassLayout,
 };
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
@@ -310,7 +310,7 @@ impl GatherPipelines {
             device,
             "gather",
             &[
-                uniform_entry(0, true, std::mem::size_of::<GatherParams>()),
+                params_entry(std::mem::size_of::<GatherParams>()),
                 storage_entry(1, true),
                 storage_entry(2, false),
                 storage_entry(3, false),
@@ -470,7 +470,7 @@ impl Gpu {
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(&label("params")),
                 contents: &cut.params_bytes(),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::STORAGE,
             });
         // Visited and inside counts per output texel (shaders/gather.wgsl, `counts`).
         let counts_size = 8 * FACES as u64 * (n as u64).pow(2);

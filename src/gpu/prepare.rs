@@ -360,7 +360,10 @@ enum Bound {
 /// kept, and the bake's first dispatch, with real uniforms, compiled the shader again: 6–16 ms
 /// at each pipeline's first dispatch, on the bake's path. It also compiles one variant per
 /// kind of texture bound (its format, and one layer or several), so the stand-ins are of the
-/// source's kind (RGBA f32, six layers) and of the table's (R32F, one layer).
+/// source's kind (RGBA f32, six layers) and of the table's (R32F, one layer). The gathers
+/// hold their uniforms in a storage buffer, so lavapipe has nothing to inline and no variant
+/// to try for them (`device::params_entry`); the table passes keep a uniform buffer (theirs
+/// moved too changed nothing measurable).
 struct Warm {
     storage: Vec<wgpu::Buffer>,
     /// The one-layer RGBA stand-in that passes bind where they read no texture.
@@ -405,7 +408,8 @@ impl Warm {
         let uniform = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("cubefilter.warm"),
             contents: uniforms,
-            usage: wgpu::BufferUsages::UNIFORM,
+            // The gathers bind it as storage, the table passes as a uniform.
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::STORAGE,
         });
         let (layout, views, uniform_size) = match bound {
             Bound::Gather { textured, moments } => {

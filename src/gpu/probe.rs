@@ -247,7 +247,7 @@ impl Gpu {
         let params = init(
             "cubefilter.probe.params",
             &bytes,
-            wgpu::BufferUsages::UNIFORM,
+            wgpu::BufferUsages::STORAGE,
         );
         let list = init(
             "cubefilter.probe.texels",
