@@ -525,6 +525,31 @@ mod tests {
             .collect()
     }
 
+    /// Where the sources are made on the host (`Gpu::sources_on_host`), a pyramid bake by
+    /// moments builds its gathers and nothing of the reduce, moments or weight passes; made
+    /// by the passes, it builds those too.
+    #[test]
+    fn sources_made_on_the_host_build_no_table_pass() {
+        let mut settings = Settings::cmft();
+        settings.source = Some(SourcePolicy::Pyramid);
+        settings.pyramid_moments = true;
+        settings.check_accuracy = false;
+        let plan = Plan::new(64, &settings).unwrap();
+        let table_passes = |host: bool| {
+            builds(&plan, &GpuOptions::default(), &|_| true, host)
+                .iter()
+                .filter(|(b, _)| !matches!(b, Build::Gather(..)))
+                .count()
+        };
+        let gathers = builds(&plan, &GpuOptions::default(), &|_| true, true)
+            .iter()
+            .filter(|(b, _)| matches!(b, Build::Gather(..)))
+            .count();
+        assert!(gathers > 0);
+        assert_eq!(table_passes(true), 0);
+        assert!(table_passes(false) > 0);
+    }
+
     /// A 256² pyramid bake's narrow cosine-power lobes (every gather small) share the 10-term
     /// series, so fewer pipelines are built; the exact bake's large level 0 keeps the 4-term one.
     #[test]
