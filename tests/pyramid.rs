@@ -294,6 +294,59 @@ fn host_and_device_sources_bake_alike() {
     }
 }
 
+/// Where the sources are made on the host, a bake shares its base's pyramid and moments with
+/// the probes that follow it (`Executor::bake_sharing`, `probe_sharing`: the accuracy check's
+/// references by moments), and the probes read the same values as from a pyramid of their
+/// own.
+#[test]
+fn probes_read_the_pyramid_their_bake_made() {
+    use cubefilter::exec::{Executor, Probe};
+    use cubefilter::geometry::pyramid::HostPyramid;
+    let Some(executor) = gpu_executor() else {
+        return;
+    };
+    executor.gpu.make_sources_on_host(true);
+    let base = load("bridge.exr", 64);
+    let mut s = pyramid_settings(0.7);
+    s.pyramid_moments = true;
+    let plan = Plan::new(base.face_size, &s).unwrap();
+    let mut host = HostPyramid::default();
+    executor
+        .bake_sharing(&base, &plan, &mut host, &mut |_| {})
+        .unwrap();
+    let made = host.levels_with_moments();
+    assert!(!made.is_empty(), "the bake made no moments on the host");
+    let m = plan
+        .levels
+        .iter()
+        .find(|l| l.moments)
+        .expect("a level by moments")
+        .level;
+    let Source::Pyramid(k) = plan.levels[m as usize].source else {
+        panic!("level {m} is not from the pyramid");
+    };
+    assert!(made.contains(&k), "{made:?} lacks P{k}");
+    let reference = plan.level_with_moments(m, Source::Pyramid(k), true);
+    let texels: Vec<u32> = (0..6 * reference.face_size.pow(2)).step_by(7).collect();
+    let probes = [Probe {
+        level: &reference,
+        texels: &texels,
+    }];
+    let shared = executor.probe_sharing(&base, &probes, &mut host).unwrap();
+    let own = executor.probe(&base, &probes).unwrap();
+    assert_eq!(
+        host.levels_with_moments(),
+        made,
+        "the probe made its moments again"
+    );
+    for (a, b) in shared[0].iter().zip(&own[0]) {
+        for c in 0..3 {
+            let tolerance = 1e-6 * b[c].abs().max(1e-6);
+            assert!((a[c] - b[c]).abs() <= tolerance, "{a:?} {b:?}");
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // What the plan picks
 

@@ -5,6 +5,7 @@
 
 pub mod walk;
 
+use crate::geometry::pyramid::HostPyramid;
 use crate::io;
 use crate::plan::Plan;
 use crate::report::{LevelReport, Progress};
@@ -83,6 +84,33 @@ pub trait Executor {
         plan: &Plan,
         progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)>;
+
+    /// [`bake_with_progress`](Self::bake_with_progress), sharing `host` with the caller's
+    /// other bakes and probes of `base`: what was made on the host of its pyramid and moments,
+    /// which an executor that makes its sources there reads and adds to (the GPU executor on
+    /// a CPU adapter); others ignore it.
+    fn bake_sharing(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        host: &mut HostPyramid,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        let _ = host;
+        self.bake_with_progress(base, plan, progress)
+    }
+
+    /// [`probe`](Self::probe), sharing `host` as [`bake_sharing`](Self::bake_sharing) does:
+    /// the references by moments read their pyramid level and its moments from it.
+    fn probe_sharing(
+        &self,
+        base: &CubeLevel,
+        probes: &[Probe],
+        host: &mut HostPyramid,
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
+        let _ = host;
+        self.probe(base, probes)
+    }
 
     /// The exact values of listed texels: per [`Probe`], its level gathered from `base` at its
     /// texels (RGB, in the order listed). What the accuracy check compares a baked level with;

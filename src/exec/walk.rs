@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::measure::seam::seam_stats;
 use crate::plan::{LevelPlan, Pass, Plan, Source};
 use crate::report::{LevelReport, Progress, TapCounts};
@@ -120,17 +121,15 @@ pub trait Passes {
 struct Kept<'b, P: Passes> {
     /// The base's texels.
     texels: &'b CubeLevel,
+    /// The base's pyramid and moments made on the host, where the executor takes its sources
+    /// so ([`Passes::sources_on_host`]): the caller's, shared with its other bakes and probes.
+    host: &'b mut HostPyramid,
     /// The base as the executor holds it, uploaded when a pass first reads it (none does where
     /// the executor makes its sources on the host).
     base: Option<P::Level>,
     base_size: u32,
     /// Pyramid levels 1, 2, … as far as made (level 0 is the base).
     pyramid: Vec<P::Level>,
-    /// The same made on the host, where the executor takes its sources so
-    /// ([`Passes::sources_on_host`]).
-    host_pyramid: Vec<CubeLevel>,
-    /// Energy moments of pyramid levels made on the host, by level.
-    host_moments: std::collections::BTreeMap<u32, Vec<[f64; 4]>>,
     /// Moments of pyramid levels 1, 2, … as far as made (the base's own only where pyramid
     /// level 0 is gathered by moments).
     moments: Vec<P::Moments>,
@@ -163,36 +162,6 @@ impl<P: Passes> Kept<'_, P> {
         }
     }
 
-    /// Pyramid level `p` made on the host (level 0 is the base's texels).
-    fn host_level(&mut self, p: u32) -> &CubeLevel {
-        while (self.host_pyramid.len() as u32) < p {
-            let next =
-                crate::geometry::pyramid::reduce(self.host_pyramid.last().unwrap_or(self.texels));
-            self.host_pyramid.push(next);
-        }
-        match p {
-            0 => self.texels,
-            p => &self.host_pyramid[p as usize - 1],
-        }
-    }
-
-    /// Energy moments of pyramid level `p` made on the host: summed from the finest level's
-    /// made so far below it, else in one pass over the base on the host's cores
-    /// (`pyramid::pyramid_level`, without the moments of the levels between).
-    fn host_moments(&mut self, p: u32) -> &[[f64; 4]] {
-        use crate::geometry::pyramid;
-        if !self.host_moments.contains_key(&p) {
-            let made = match self.host_moments.range(..p).next_back() {
-                None => pyramid::pyramid_level(self.texels, p).1,
-                Some((&finer, moments)) => (finer..p).fold(moments.clone(), |m, k| {
-                    pyramid::reduce_moments(&m, self.base_size >> k)
-                }),
-            };
-            self.host_moments.insert(p, made);
-        }
-        &self.host_moments[&p]
-    }
-
     fn reduce_to(&mut self, passes: &mut P, p: u32) -> Result<(), P::Error> {
         if passes.sources_on_host() {
             // Made on the host as the weighted sources need them (`weight`).
@@ -211,7 +180,7 @@ impl<P: Passes> Kept<'_, P> {
         if passes.sources_on_host() {
             if !self.moment_taps.contains_key(&p) {
                 let size = self.base_size >> p;
-                let taps = passes.moment_taps_from_host(self.host_moments(p), size);
+                let taps = passes.moment_taps_from_host(self.host.moments(self.texels, p), size);
                 self.moment_taps.insert(p, taps?);
             }
             return Ok(());
@@ -269,7 +238,7 @@ impl<P: Passes> Kept<'_, P> {
         solid_angle: bool,
     ) -> Result<P::Level, P::Error> {
         if passes.sources_on_host() {
-            return passes.weighted_from_host(self.host_level(p), solid_angle);
+            return passes.weighted_from_host(self.host.level(self.texels, p), solid_angle);
         }
         self.upload_base(passes)?;
         passes.weight(self.pyramid_level(p), self.base_size >> p, solid_angle)
@@ -277,19 +246,21 @@ impl<P: Passes> Kept<'_, P> {
 }
 
 /// Runs `plan` over `base` with `passes`; `progress` hears each level's work and its end.
+/// `host` holds what was made on the host of `base`'s pyramid (by the caller's other bakes and
+/// probes of it), and gets what this walk makes there.
 pub fn walk<P: Passes>(
     passes: &mut P,
     base: &CubeLevel,
     plan: &Plan,
+    host: &mut HostPyramid,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<(Cubemap, Vec<LevelReport>), P::Error> {
     let mut kept = Kept::<P> {
         texels: base,
+        host,
         base: None,
         base_size: base.face_size,
         pyramid: Vec::new(),
-        host_pyramid: Vec::new(),
-        host_moments: Default::default(),
         moments: Vec::new(),
         base_moments: None,
         moment_taps: HashMap::new(),

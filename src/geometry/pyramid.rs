@@ -3,6 +3,8 @@
 //! (`reference::reduce`), and what the accuracy check's references by moments gather from on
 //! either executor ([`pyramid_level`]).
 
+use std::collections::BTreeMap;
+
 use glam::DVec3;
 
 use super::cube::{self, FACES};
@@ -161,6 +163,75 @@ pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
     )
 }
 
+/// One base's pyramid levels and their energy moments made on the host, each once, for every
+/// bake and probe of a job to share (`Executor::bake_sharing`, `Executor::probe_sharing`: the
+/// first bake, its refinements and the accuracy check's references by moments). It holds no
+/// reference to the base: every call passes it, and it must be the same base each time.
+#[derive(Debug, Default)]
+pub struct HostPyramid {
+    /// Pyramid levels 1, 2, … made so far, by level.
+    levels: BTreeMap<u32, CubeLevel>,
+    /// Their energy moments (Σ L·Ω·d, Σ L·Ω per texel) made so far, by level.
+    moments: BTreeMap<u32, Vec<[f64; 4]>>,
+}
+
+impl HostPyramid {
+    /// Pyramid level `k` of `base` (level 0 is the base): halved from the finest level made so
+    /// far below it, the levels between kept.
+    pub fn level<'a>(&'a mut self, base: &'a CubeLevel, k: u32) -> &'a CubeLevel {
+        if k == 0 {
+            return base;
+        }
+        if self.levels.contains_key(&k) {
+            return &self.levels[&k];
+        }
+        let made = self.levels.range(..k).next_back().map_or(0, |(&j, _)| j);
+        for j in made..k {
+            let finer = if j == 0 { base } else { &self.levels[&j] };
+            let next = reduce(finer);
+            self.levels.insert(j + 1, next);
+        }
+        &self.levels[&k]
+    }
+
+    /// The energy moments of pyramid level `k` of `base`: summed from the finest level's made
+    /// so far below it, else in one pass over the base on the machine's cores
+    /// ([`pyramid_level`]), without the moments between.
+    pub fn moments(&mut self, base: &CubeLevel, k: u32) -> &[[f64; 4]] {
+        if !self.moments.contains_key(&k) {
+            let made = match self.moments.range(..k).next_back() {
+                Some((&finer, moments)) => (finer..k).fold(moments.clone(), |m, j| {
+                    reduce_moments(&m, base.face_size >> j)
+                }),
+                // The level it makes too is not kept: levels come from `level` alone, so a
+                // level's texels do not depend on which was asked for first.
+                None => pyramid_level(base, k).1,
+            };
+            self.moments.insert(k, made);
+        }
+        &self.moments[&k]
+    }
+
+    /// The levels whose moments are made (for tests, and for callers that check what was
+    /// shared).
+    pub fn levels_with_moments(&self) -> Vec<u32> {
+        self.moments.keys().copied().collect()
+    }
+
+    /// Pyramid level `k` of `base` and its energy moments ([`level`](Self::level),
+    /// [`moments`](Self::moments)).
+    pub fn level_and_moments<'a>(
+        &'a mut self,
+        base: &'a CubeLevel,
+        k: u32,
+    ) -> (&'a CubeLevel, &'a [[f64; 4]]) {
+        self.moments(base, k);
+        self.level(base, k);
+        let level = if k == 0 { base } else { &self.levels[&k] };
+        (level, &self.moments[&k])
+    }
+}
+
 /// What a moments gather reads of one texel's moments `m` (Σ L·Ω·d, Σ L·Ω): the energy
 /// centroid and v = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it.
 /// Mirrors `moments_final` in shaders/reduce.wgsl.
@@ -173,6 +244,38 @@ pub fn moments_final(m: [f64; 4]) -> [f64; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A host pyramid's levels are the base reduced k times, to the bit, whatever was asked
+    /// first; its moments those straight from the base or summed from a finer level's, to
+    /// rounding; and nothing is made twice.
+    #[test]
+    fn a_host_pyramid_makes_each_level_once_as_the_reductions_do() {
+        let base = CubeLevel::from_fn(16, |f, x, y| {
+            let v = ((f as u32 * 5 + x * 7 + y * 3) % 13) as f32;
+            [v, 0.25 * v, if x == 9 && y == 2 { 3e4 } else { 0.2 }, 1.0]
+        });
+        let mut host = HostPyramid::default();
+        // Moments first: the level they are made with is not the one `level` keeps.
+        let direct = host.moments(&base, 2).to_vec();
+        let summed = host.moments(&base, 3).to_vec();
+        assert_eq!(host.levels_with_moments(), vec![2, 3]);
+        let mut reduced = base.clone();
+        for k in 1..=3u32 {
+            reduced = reduce(&reduced);
+            assert_eq!(host.level(&base, k).texels, reduced.texels, "level {k}");
+        }
+        let (_, straight) = pyramid_level(&base, 3);
+        for (a, b) in summed.iter().zip(&straight) {
+            for i in 0..4 {
+                assert!((a[i] - b[i]).abs() <= 1e-12 * b[3].abs(), "{a:?} {b:?}");
+            }
+        }
+        assert_eq!(direct, pyramid_level(&base, 2).1);
+        let (level, moments) = host.level_and_moments(&base, 2);
+        assert_eq!(level.face_size, 4);
+        assert_eq!(moments, &direct[..]);
+        assert!(std::ptr::eq(host.level(&base, 0), &base));
+    }
 
     /// Pyramid level k and its moments straight from the base are the base reduced k times
     /// and its moments summed 2×2 k times, to rounding.

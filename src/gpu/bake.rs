@@ -3,6 +3,7 @@
 
 use crate::exec::walk::{walk, Passes};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::plan::{LevelPlan, Plan};
 use crate::report::{LevelReport, Progress, TapCounts};
 use crate::{Error, Result};
@@ -37,6 +38,21 @@ impl Gpu {
         options: &GpuOptions,
         progress: &mut dyn FnMut(Progress),
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        let mut host = HostPyramid::default();
+        self.bake_sharing(base, plan, options, &mut host, progress)
+    }
+
+    /// [`bake_with_progress`](Self::bake_with_progress), sharing `host`, what was made on the
+    /// host of `base`'s pyramid, with the caller's other bakes and probes of `base`
+    /// (`Executor::bake_sharing`).
+    pub fn bake_sharing(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        options: &GpuOptions,
+        host: &mut HostPyramid,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
         crate::exec::check_base(base, plan)?;
         self.check_memory(plan)?;
         let mut passes = GpuPasses {
@@ -46,7 +62,9 @@ impl Gpu {
             textures: SourceTextures::default(),
             base_texture: None,
         };
-        let result = checked(&self.device, "", || walk(&mut passes, base, plan, progress));
+        let result = checked(&self.device, "", || {
+            walk(&mut passes, base, plan, host, progress)
+        });
         self.check_lost()?;
         result
     }

@@ -30,6 +30,7 @@ use std::time::Duration;
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::FACES;
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::plan::Plan;
 use crate::report::{LevelReport, Progress};
 use crate::{Error, Result};
@@ -164,8 +165,28 @@ impl Executor for GpuExecutor {
             .bake_with_progress(base, plan, &self.options, progress)
     }
 
+    fn bake_sharing(
+        &self,
+        base: &CubeLevel,
+        plan: &Plan,
+        host: &mut HostPyramid,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<(Cubemap, Vec<LevelReport>)> {
+        self.gpu
+            .bake_sharing(base, plan, &self.options, host, progress)
+    }
+
     fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>> {
         self.gpu.probe(base, probes, &self.options)
+    }
+
+    fn probe_sharing(
+        &self,
+        base: &CubeLevel,
+        probes: &[Probe],
+        host: &mut HostPyramid,
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
+        self.gpu.probe_sharing(base, probes, &self.options, host)
     }
 
     fn project_sh(&self, level: &CubeLevel, order: u32) -> Result<Vec<[f64; 3]>> {

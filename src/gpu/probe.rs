@@ -11,7 +11,7 @@ use wgpu::util::DeviceExt;
 use crate::exec::{check_probe, Probe};
 use crate::geometry::cube;
 use crate::geometry::cubemap::CubeLevel;
-use crate::geometry::pyramid;
+use crate::geometry::pyramid::{self, HostPyramid};
 use crate::plan::{LevelPlan, Source};
 use crate::Result;
 
@@ -164,12 +164,28 @@ impl Gpu {
         probes: &[Probe],
         options: &GpuOptions,
     ) -> Result<Vec<Vec<[f32; 3]>>> {
+        self.probe_sharing(base, probes, options, &mut HostPyramid::default())
+    }
+
+    /// [`probe`](Self::probe), sharing `host`, what was made on the host of `base`'s pyramid,
+    /// with the caller's other bakes and probes of `base` (`Executor::probe_sharing`).
+    pub fn probe_sharing(
+        &self,
+        base: &CubeLevel,
+        probes: &[Probe],
+        options: &GpuOptions,
+        host: &mut HostPyramid,
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
         crate::exec::check_level(base)?;
         for p in probes {
             check_probe(base, p)?;
         }
         let result = checked(&self.device, " in the accuracy check", || {
-            let mut sources = ProbeSources::default();
+            let mut sources = ProbeSources {
+                weighted_base: [None, None],
+                made: HashMap::new(),
+                host,
+            };
             let mut work = Vec::with_capacity(probes.len());
             for p in probes.iter().filter(|p| !p.texels.is_empty()) {
                 let w = match sources.of(self, base, p.level)? {
@@ -355,7 +371,7 @@ fn finish_sums(
     lanes: u32,
     base: &CubeLevel,
     p: &Probe,
-    sources: &mut ProbeSources,
+    sources: &mut ProbeSources<'_>,
 ) -> Vec<[f32; 3]> {
     let lp = p.level;
     sums.chunks_exact(lanes as usize)
@@ -387,14 +403,14 @@ fn finish_sums(
 ///
 /// Where the gather reads textures they are written straight into textures: a storage buffer
 /// copied into one cost the 1024² check two copies of the 96 MiB base more.
-#[derive(Default)]
-struct ProbeSources {
+struct ProbeSources<'h> {
     /// The base weighted by solid angle (1) or not (0).
     weighted_base: [Option<DeviceSource>; 2],
     /// Per (pyramid level, by solid angle): the weighted level and its moments' taps.
     made: HashMap<(u32, bool), DeviceSource>,
-    /// Pyramid levels on the host and their energy moments, by level.
-    host: std::collections::BTreeMap<u32, (CubeLevel, Vec<[f64; 4]>)>,
+    /// Pyramid levels on the host and their energy moments, shared with the caller's other
+    /// bakes and probes of the base.
+    host: &'h mut HostPyramid,
 }
 
 /// A probe's source on the device, and a moments level's moments: textures where the gather
@@ -440,7 +456,7 @@ impl DeviceSource {
     }
 }
 
-impl ProbeSources {
+impl ProbeSources<'_> {
     /// The weighted source `lp` gathers from `base` and, for a moments level, the moments.
     fn of(&mut self, gpu: &Gpu, base: &CubeLevel, lp: &LevelPlan) -> Result<DeviceSource> {
         let w = lp.solid_angle_weighting;
@@ -453,7 +469,7 @@ impl ProbeSources {
         if let Some(made) = self.made.get(&(k, w)) {
             return Ok(made.clone());
         }
-        let (level, moments) = self.pyramid(base, k);
+        let (level, moments) = self.host.level_and_moments(base, k);
         let taps: Vec<[f32; 4]> = moments
             .iter()
             .map(|&m| pyramid::moments_final(m).map(|v| v as f32))
@@ -463,31 +479,10 @@ impl ProbeSources {
         Ok(made)
     }
 
-    /// Pyramid level `k` of `base` on the host and its moments: from the finest level made
-    /// so far below it, else straight from the base.
-    fn pyramid(&mut self, base: &CubeLevel, k: u32) -> &(CubeLevel, Vec<[f64; 4]>) {
-        if !self.host.contains_key(&k) {
-            let finer = self.host.range(..k).next_back().map(|(&j, _)| j);
-            let made = match finer {
-                None => pyramid::pyramid_level(base, k),
-                Some(j) => {
-                    let (mut level, mut moments) = self.host[&j].clone();
-                    for _ in j..k {
-                        moments = pyramid::reduce_moments(&moments, level.face_size);
-                        level = pyramid::reduce(&level);
-                    }
-                    (level, moments)
-                }
-            };
-            self.host.insert(k, made);
-        }
-        &self.host[&k]
-    }
-
     /// The source `lp` gathers from `base`, on the host: the base, or its pyramid level.
     fn on_host<'a>(&'a mut self, base: &'a CubeLevel, lp: &LevelPlan) -> &'a CubeLevel {
         match lp.source {
-            Source::Pyramid(k) => &self.pyramid(base, k).0,
+            Source::Pyramid(k) => self.host.level(base, k),
             _ => base,
         }
     }

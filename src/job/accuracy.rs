@@ -14,6 +14,7 @@ use serde::Serialize;
 use crate::exec::Executor;
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::measure::seam::seam_stats;
 use crate::plan::{predicted_upsample_error, LevelPlan, Plan, Settings, Source, Tiles};
 use crate::report::{level_label, level_source_label, LevelReport, MeasuredError, Patch, Progress};
@@ -117,7 +118,10 @@ pub fn bake_measured(
     let plan = Plan::first_choice(base.face_size, settings)?;
     let mut cost = CheckCost::default();
     let started = Instant::now();
-    let (cube, reports) = executor.bake_with_progress(base, &plan, &mut |p: Progress| {
+    // The first bake, its refinements and the check's references by moments make the base's
+    // pyramid on the host once between them, where the executor makes its sources there.
+    let mut host = HostPyramid::default();
+    let (cube, reports) = executor.bake_sharing(base, &plan, &mut host, &mut |p: Progress| {
         progress(MeasuredProgress::Bake(p))
     })?;
     cost.bake_milliseconds = ms_since(started);
@@ -130,6 +134,7 @@ pub fn bake_measured(
     let mut bake = Checked {
         executor,
         base,
+        host,
         budget: CHECK_SHARE * own_size_taps(&plan),
         plan,
         cube,
@@ -176,6 +181,8 @@ pub fn bake_measured(
 struct Checked<'a> {
     executor: &'a dyn Executor,
     base: &'a CubeLevel,
+    /// The base's pyramid and moments made on the host so far (`HostPyramid`).
+    host: HostPyramid,
     /// Exact taps for the levels' first samples.
     budget: f64,
     /// The plan as baked so far (a patched level keeps the plan it was patched over).
@@ -205,6 +212,7 @@ impl Checked<'_> {
         let (measured, taps) = measure_levels(
             self.executor,
             self.base,
+            &mut self.host,
             &self.plan,
             &self.cube,
             levels,
@@ -282,7 +290,7 @@ impl Checked<'_> {
         let started = Instant::now();
         let (again, again_reports) =
             self.executor
-                .bake_with_progress(self.base, &sub, &mut |p: Progress| {
+                .bake_sharing(self.base, &sub, &mut self.host, &mut |p: Progress| {
                     progress(MeasuredProgress::Bake(p))
                 })?;
         self.cost.refine_milliseconds += ms_since(started);

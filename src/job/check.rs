@@ -7,6 +7,7 @@ use std::collections::HashMap;
 
 use crate::exec::{Also, Executor, Probe};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::plan::{LevelPlan, Plan};
 use crate::report::MeasuredError;
 use crate::Result;
@@ -91,9 +92,16 @@ impl Probed {
 /// coarser bake's energy still weighs its draws truly (the estimate stays unbiased; only its
 /// spread could grow, and the bound carries that). A patch was chosen from its sample's
 /// errors, so it is not measured on that sample.
+///
+/// `host` is what the job made on the host of `base`'s pyramid and moments, which the
+/// references by moments read and add to (`Executor::probe_sharing`).
+// The bake being checked (executor, base and its host pyramid, plan, cube), the levels, and
+// what the check knows of them.
+#[allow(clippy::too_many_arguments)]
 pub fn measure_levels(
     executor: &dyn Executor,
     base: &CubeLevel,
+    host: &mut HostPyramid,
     plan: &Plan,
     cube: &Cubemap,
     levels: &[u32],
@@ -150,7 +158,7 @@ pub fn measure_levels(
         let references: Vec<Option<Reference>> = (0..new.len())
             .map(|i| reference_for(plan, new[i], &exact[i], &samples[i], seeds[i]))
             .collect();
-        let values = probe_samples(executor, base, &exact, &samples, references)?;
+        let values = probe_samples(executor, base, host, &exact, &samples, references)?;
         for ((m, sample), (exact, two_level)) in new.iter().zip(samples).zip(values) {
             let taps = two_level.as_ref().map_or(sample.taps, |t| t.reference.taps);
             spent += taps;
@@ -188,6 +196,7 @@ type Values = Vec<[f32; 3]>;
 fn probe_samples(
     executor: &dyn Executor,
     base: &CubeLevel,
+    host: &mut HostPyramid,
     exact: &[LevelPlan],
     samples: &[Sample],
     references: Vec<Option<Reference>>,
@@ -209,7 +218,7 @@ fn probe_samples(
         level: &references[i].as_ref().expect("filtered above").plan,
         texels: &samples[i].texels,
     }));
-    let mut exact_values = executor.probe(base, &probes)?;
+    let mut exact_values = executor.probe_sharing(base, &probes, host)?;
     let mut reference_values: Vec<Option<Values>> = vec![None; samples.len()];
     for (&i, values) in by_moments.iter().zip(exact_values.split_off(samples.len())) {
         reference_values[i] = Some(values);

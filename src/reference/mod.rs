@@ -14,6 +14,7 @@ use crate::exec::walk::Passes;
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::pyramid::HostPyramid;
 use crate::geometry::region;
 use crate::plan::{LevelPlan, Plan, Source};
 use crate::report::{LevelReport, Progress, TapCounts};
@@ -56,7 +57,13 @@ impl Executor for Reference {
             walk: self.walk,
             tables: Vec::new(),
         };
-        let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, progress);
+        let Ok(result) = crate::exec::walk::walk(
+            &mut passes,
+            base,
+            plan,
+            &mut HostPyramid::default(),
+            progress,
+        );
         Ok(result)
     }
 
@@ -151,11 +158,17 @@ pub fn bake(
         walk,
         tables: Vec::new(),
     };
-    let Ok(result) = crate::exec::walk::walk(&mut passes, base, plan, &mut |p| {
-        if let Progress::Level(l) = p {
-            progress(l)
-        }
-    });
+    let Ok(result) = crate::exec::walk::walk(
+        &mut passes,
+        base,
+        plan,
+        &mut HostPyramid::default(),
+        &mut |p| {
+            if let Progress::Level(l) = p {
+                progress(l)
+            }
+        },
+    );
     result
 }
 
