@@ -339,12 +339,57 @@ fn probes_read_the_pyramid_their_bake_made() {
         made,
         "the probe made its moments again"
     );
-    for (a, b) in shared[0].iter().zip(&own[0]) {
-        for c in 0..3 {
-            let tolerance = 1e-6 * b[c].abs().max(1e-6);
-            assert!((a[c] - b[c]).abs() <= tolerance, "{a:?} {b:?}");
+    let close = |a: &[[f32; 3]], b: &[[f32; 3]], scale: f32, what: &str| {
+        for (a, b) in a.iter().zip(b) {
+            for c in 0..3 {
+                let tolerance = 1e-6 * (scale * b[c]).abs().max(1e-6);
+                assert!(
+                    (a[c] - scale * b[c]).abs() <= tolerance,
+                    "{what}: {a:?} {b:?}"
+                );
+            }
         }
-    }
+    };
+    close(&shared[0], &own[0], 1.0, "shared against own");
+    // That they read it, not a pyramid of their own: a host pyramid made of the base at twice
+    // its radiance (the moment taps do not scale) makes both the probe's reference and the
+    // bake's level by moments twice as bright.
+    let doubled = CubeLevel {
+        face_size: base.face_size,
+        texels: base
+            .texels
+            .iter()
+            .map(|t| [2.0 * t[0], 2.0 * t[1], 2.0 * t[2], t[3]])
+            .collect(),
+    };
+    let mut other = HostPyramid::default();
+    other.level_and_moments(&doubled, k);
+    let read = executor.probe_sharing(&base, &probes, &mut other).unwrap();
+    close(
+        &read[0],
+        &own[0],
+        2.0,
+        "the probe over the doubled host pyramid",
+    );
+    let (plain, _) = executor
+        .bake_with_progress(&base, &plan, &mut |_| {})
+        .unwrap();
+    let (over, _) = executor
+        .bake_sharing(&base, &plan, &mut other, &mut |_| {})
+        .unwrap();
+    let level = |c: &Cubemap| -> Vec<[f32; 3]> {
+        c.levels[m as usize]
+            .texels
+            .iter()
+            .map(|t| [t[0], t[1], t[2]])
+            .collect()
+    };
+    close(
+        &level(&over),
+        &level(&plain),
+        2.0,
+        "the bake over the doubled host pyramid",
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

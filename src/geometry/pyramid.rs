@@ -232,6 +232,15 @@ impl HostPyramid {
     }
 }
 
+/// What a moments gather reads of a level's moments, texel by texel ([`moments_final`]), in
+/// f32 as the moments pass leaves it: what both executors' host-made moment taps upload.
+pub fn moment_taps(moments: &[[f64; 4]]) -> Vec<[f32; 4]> {
+    moments
+        .iter()
+        .map(|&m| moments_final(m).map(|v| v as f32))
+        .collect()
+}
+
 /// What a moments gather reads of one texel's moments `m` (Σ L·Ω·d, Σ L·Ω): the energy
 /// centroid and v = 1 − |Σ L·Ω·d|/Σ L·Ω, the energy's per-axis angular variance about it.
 /// Mirrors `moments_final` in shaders/reduce.wgsl.

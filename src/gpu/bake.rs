@@ -240,10 +240,7 @@ impl Passes for GpuPasses<'_> {
     /// moments pass leaves them, written straight into a texture where the gather reads one.
     fn moment_taps_from_host(&mut self, moments: &[[f64; 4]], size: u32) -> Result<wgpu::Buffer> {
         let g = self.gpu;
-        let taps: Vec<[f32; 4]> = moments
-            .iter()
-            .map(|&m| crate::geometry::pyramid::moments_final(m).map(|v| v as f32))
-            .collect();
+        let taps = crate::geometry::pyramid::moment_taps(moments);
         if !g.texture_source_fits(size) {
             return g.level_buffer("cubefilter.moment_taps.host", size, Some(&taps));
         }

@@ -470,10 +470,7 @@ impl ProbeSources<'_> {
             return Ok(made.clone());
         }
         let (level, moments) = self.host.level_and_moments(base, k);
-        let taps: Vec<[f32; 4]> = moments
-            .iter()
-            .map(|&m| pyramid::moments_final(m).map(|v| v as f32))
-            .collect();
+        let taps = pyramid::moment_taps(moments);
         let made = DeviceSource::upload(gpu, level, w, Some(&taps))?;
         self.made.insert((k, w), made.clone());
         Ok(made)
