@@ -98,7 +98,7 @@ pub trait Passes {
     }
     /// What a moments gather reads of a pyramid level of face size `size`, from its texels'
     /// energy moments (Σ L·Ω·d, Σ L·Ω) made on the host in f64
-    /// (`geometry::pyramid::pyramid_level`): as [`finish_moments`](Passes::finish_moments)
+    /// (`geometry::pyramid::base_moments`): as [`finish_moments`](Passes::finish_moments)
     /// makes it from the executor's own.
     fn moment_taps_from_host(
         &mut self,

@@ -1,7 +1,7 @@
 //! The source pyramid on the host, in f64: a level's solid-angle-weighted halving and its
 //! energy moments. Mirrors shaders/reduce.wgsl. The CPU executor's reduce passes
 //! (`reference::reduce`), and what the accuracy check's references by moments gather from on
-//! either executor ([`pyramid_level`]).
+//! either executor ([`base_moments`], [`HostPyramid`]).
 
 use std::collections::BTreeMap;
 
@@ -99,68 +99,53 @@ pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
     parent
 }
 
-/// Pyramid level `k` of `base` (face size divisible by 2^k) and its energy moments, straight
-/// from the base's texels: what `k` times [`reduce`], and [`level_moments`] then `k` times
-/// [`reduce_moments`], make (a parent's footprint is the union of its children's, so its
-/// solid-angle-weighted mean and its sums are those over its 2^k × 2^k block), to rounding, in
-/// one pass over the base on the machine's cores, without the base-size moments between (at
-/// 1024², 200 MB). What the accuracy check's references by moments read
-/// (`exec::Executor::probe`).
-pub fn pyramid_level(base: &CubeLevel, k: u32) -> (CubeLevel, Vec<[f64; 4]>) {
+/// The energy moments of pyramid level `k` of `base` (face size divisible by 2^k) straight from
+/// the base's texels: what [`level_moments`] then `k` times [`reduce_moments`] make (a parent's
+/// footprint is the union of its children's, so its sums are those over its 2^k × 2^k block),
+/// to rounding, without the base-size moments between (at 1024², 200 MB). One pass over the
+/// base, row by row (each parent's children added row by row, left to right: the order, and so
+/// the bits, of a walk parent by parent), on the machine's cores. Walked parent by parent, each
+/// reading its block's short runs of rows and making the level's texels too, levels 2 and 4 of
+/// a 1024² base took 100–128 ms and 80 ms on lavapipe's 2-core machine; row by row, moments
+/// alone, 79–85 ms and 32–39 ms (three runs each, a later hour). What the check's references by
+/// moments, and the bakes' sources by moments where the executor makes them on the host, read.
+pub fn base_moments(base: &CubeLevel, k: u32) -> Vec<[f64; 4]> {
     let m = base.face_size;
     debug_assert!(
         m.is_multiple_of(1 << k),
         "only faces divisible by 2^k halve k times"
     );
-    let (n, block) = (m >> k, 1u32 << k);
+    let (n, block) = ((m >> k) as usize, 1usize << k);
     let omega = cube::face_solid_angles(m);
-    let rows = FACES * n as usize;
-    let mut level = vec![[0.0f32; 4]; rows * n as usize];
-    let mut moments = vec![[0.0f64; 4]; rows * n as usize];
+    let rows = FACES * n;
+    let mut moments = vec![[0.0f64; 4]; rows * n];
     let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-    let per = rows.div_ceil(threads).max(1) * n as usize;
+    let per = rows.div_ceil(threads).max(1) * n;
     std::thread::scope(|s| {
-        for (c, (texels, sums)) in level
-            .chunks_mut(per)
-            .zip(moments.chunks_mut(per))
-            .enumerate()
-        {
+        for (c, sums) in moments.chunks_mut(per).enumerate() {
             let omega = &omega;
             s.spawn(move || {
-                for (i, (texel, sums)) in texels.iter_mut().zip(sums).enumerate() {
-                    let at = c * per + i;
-                    let (face, rem) = (at / (n * n) as usize, (at % (n * n) as usize) as u32);
-                    let (px, py) = (rem % n, rem / n);
-                    let (mut rgb, mut weight) = ([0.0f64; 3], 0.0);
-                    for y in py * block..(py + 1) * block {
-                        for x in px * block..(px + 1) * block {
+                for (r, out) in sums.chunks_mut(n).enumerate() {
+                    let row = c * per / n + r;
+                    let (face, py) = (row / n, row % n);
+                    for y in (py * block..(py + 1) * block).map(|y| y as u32) {
+                        let texels = &base.texels[(face * m as usize + y as usize) * m as usize..];
+                        for (x, v) in (0..m).zip(texels) {
                             let w = omega[(y * m + x) as usize];
-                            let v = base.get(face, x, y);
-                            for (sum, v) in rgb.iter_mut().zip(v) {
-                                *sum += w * v as f64;
-                            }
-                            weight += w;
-                            let e = moment_luminance(v) * w;
+                            let e = moment_luminance(*v) * w;
                             let d = cube::texel_direction(face, x, y, m);
+                            let sums = &mut out[x as usize >> k];
                             sums[0] += e * d.x;
                             sums[1] += e * d.y;
                             sums[2] += e * d.z;
                             sums[3] += e;
                         }
                     }
-                    let [r, g, b] = rgb.map(|c| (c / weight) as f32);
-                    *texel = [r, g, b, 1.0];
                 }
             });
         }
     });
-    (
-        CubeLevel {
-            face_size: n,
-            texels: level,
-        },
-        moments,
-    )
+    moments
 }
 
 /// One base's pyramid levels and their energy moments made on the host, each once, for every
@@ -173,6 +158,8 @@ pub struct HostPyramid {
     levels: BTreeMap<u32, CubeLevel>,
     /// Their energy moments (Σ L·Ω·d, Σ L·Ω per texel) made so far, by level.
     moments: BTreeMap<u32, Vec<[f64; 4]>>,
+    /// The finest level whose moments the job will ask for ([`plan_moments`](Self::plan_moments)).
+    planned: Option<u32>,
 }
 
 impl HostPyramid {
@@ -194,20 +181,33 @@ impl HostPyramid {
         &self.levels[&k]
     }
 
+    /// Says that the job will ask for the moments of level `k` (and perhaps of coarser
+    /// levels, before it): the first moments made from the base are then level `k`'s (or
+    /// those asked for, where finer), and coarser ones are summed from them. A checked bake
+    /// by moments made its sources' moments from the base, then its check's references made
+    /// a finer level's from the base again: at 1024², 110 ms of the check for level 2.
+    pub fn plan_moments(&mut self, k: u32) {
+        self.planned = Some(self.planned.map_or(k, |j| j.min(k)));
+    }
+
     /// The energy moments of pyramid level `k` of `base`: summed from the finest level's made
     /// so far below it, else in one pass over the base on the machine's cores
-    /// ([`pyramid_level`]), without the moments between.
+    /// ([`base_moments`]), without the moments between; where a finer level is planned
+    /// ([`plan_moments`](Self::plan_moments)) that pass makes its moments, kept, and `k`'s
+    /// are summed from them.
     pub fn moments(&mut self, base: &CubeLevel, k: u32) -> &[[f64; 4]] {
         if !self.moments.contains_key(&k) {
-            let made = match self.moments.range(..k).next_back() {
-                Some((&finer, moments)) => (finer..k).fold(moments.clone(), |m, j| {
+            if self.moments.range(..k).next_back().is_none() {
+                let first = self.planned.map_or(k, |j| j.min(k));
+                self.moments.insert(first, base_moments(base, first));
+            }
+            if !self.moments.contains_key(&k) {
+                let (&finer, moments) = self.moments.range(..k).next_back().expect("made above");
+                let made = (finer..k).fold(moments.clone(), |m, j| {
                     reduce_moments(&m, base.face_size >> j)
-                }),
-                // The level it makes too is not kept: levels come from `level` alone, so a
-                // level's texels do not depend on which was asked for first.
-                None => pyramid_level(base, k).1,
-            };
-            self.moments.insert(k, made);
+                });
+                self.moments.insert(k, made);
+            }
         }
         &self.moments[&k]
     }
@@ -254,17 +254,23 @@ pub fn moments_final(m: [f64; 4]) -> [f64; 4] {
 mod tests {
     use super::*;
 
+    /// A 16² base of scattered values (varied by `seed`) with one bright texel `sun` on
+    /// every face.
+    fn lit_base(seed: u32, sun: (u32, u32), bright: f32) -> CubeLevel {
+        CubeLevel::from_fn(16, |f, x, y| {
+            let v = ((f as u32 * seed + x * 7 + y * 3) % 13) as f32;
+            [v, 0.25 * v, if (x, y) == sun { bright } else { 0.2 }, 1.0]
+        })
+    }
+
     /// A host pyramid's levels are the base reduced k times, to the bit, whatever was asked
     /// first; its moments those straight from the base or summed from a finer level's, to
     /// rounding; and nothing is made twice.
     #[test]
     fn a_host_pyramid_makes_each_level_once_as_the_reductions_do() {
-        let base = CubeLevel::from_fn(16, |f, x, y| {
-            let v = ((f as u32 * 5 + x * 7 + y * 3) % 13) as f32;
-            [v, 0.25 * v, if x == 9 && y == 2 { 3e4 } else { 0.2 }, 1.0]
-        });
+        let base = lit_base(5, (9, 2), 3e4);
         let mut host = HostPyramid::default();
-        // Moments first: the level they are made with is not the one `level` keeps.
+        // Moments first: they make no level.
         let direct = host.moments(&base, 2).to_vec();
         let summed = host.moments(&base, 3).to_vec();
         assert_eq!(host.levels_with_moments(), vec![2, 3]);
@@ -273,42 +279,28 @@ mod tests {
             reduced = reduce(&reduced);
             assert_eq!(host.level(&base, k).texels, reduced.texels, "level {k}");
         }
-        let (_, straight) = pyramid_level(&base, 3);
+        let straight = base_moments(&base, 3);
         for (a, b) in summed.iter().zip(&straight) {
             for i in 0..4 {
                 assert!((a[i] - b[i]).abs() <= 1e-12 * b[3].abs(), "{a:?} {b:?}");
             }
         }
-        assert_eq!(direct, pyramid_level(&base, 2).1);
+        assert_eq!(direct, base_moments(&base, 2));
         let (level, moments) = host.level_and_moments(&base, 2);
         assert_eq!(level.face_size, 4);
         assert_eq!(moments, &direct[..]);
         assert!(std::ptr::eq(host.level(&base, 0), &base));
     }
 
-    /// Pyramid level k and its moments straight from the base are the base reduced k times
-    /// and its moments summed 2×2 k times, to rounding.
+    /// Pyramid level k's moments straight from the base are the base's moments summed 2×2 k
+    /// times, to rounding.
     #[test]
-    fn pyramid_levels_straight_from_the_base_are_the_reduced_ones() {
-        let base = CubeLevel::from_fn(16, |f, x, y| {
-            let v = ((f as u32 * 7 + x * 3 + y * 5) % 11) as f32;
-            [v, 0.5 * v, if x == 3 && y == 9 { 1e4 } else { 0.1 }, 1.0]
-        });
+    fn moments_straight_from_the_base_are_the_reduced_ones() {
+        let base = lit_base(7, (3, 9), 1e4);
         let mut chained = level_moments(&base, &cube::texel_table(16));
-        let mut reduced = base.clone();
         for k in 1..=3u32 {
             chained = reduce_moments(&chained, 16 >> (k - 1));
-            reduced = reduce(&reduced);
-            let (level, direct) = pyramid_level(&base, k);
-            assert_eq!(level.face_size, 16 >> k);
-            for (a, b) in level.texels.iter().zip(&reduced.texels) {
-                for i in 0..4 {
-                    assert!(
-                        (a[i] - b[i]).abs() <= 1e-6 * b[i].abs().max(1.0),
-                        "level {k}"
-                    );
-                }
-            }
+            let direct = base_moments(&base, k);
             assert_eq!(direct.len(), FACES * (16usize >> k).pow(2));
             for (a, b) in direct.iter().zip(&chained) {
                 for i in 0..4 {
@@ -319,5 +311,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// With a finer level planned, the first moments asked for are summed from the planned
+    /// level's, which are made from the base once and kept; later ones are summed from the
+    /// finest made.
+    #[test]
+    fn planned_moments_are_made_first_and_summed_from() {
+        let base = lit_base(3, (11, 4), 2e4);
+        let mut host = HostPyramid::default();
+        host.plan_moments(2);
+        host.plan_moments(1);
+        let m3 = host.moments(&base, 3).to_vec();
+        assert_eq!(host.levels_with_moments(), vec![1, 3]);
+        let m2 = host.moments(&base, 2).to_vec();
+        assert_eq!(host.levels_with_moments(), vec![1, 2, 3]);
+        let m1 = base_moments(&base, 1);
+        assert_eq!(host.moments(&base, 1), &m1[..]);
+        assert_eq!(m2, reduce_moments(&m1, 8));
+        assert_eq!(m3, reduce_moments(&m2, 4));
+        // Unplanned, level 3's come straight from the base (the same to rounding only).
+        let straight = HostPyramid::default().moments(&base, 3).to_vec();
+        assert_eq!(straight, base_moments(&base, 3));
     }
 }

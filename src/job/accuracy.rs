@@ -121,6 +121,9 @@ pub fn bake_measured(
     // The first bake, its refinements and the check's references by moments make the base's
     // pyramid on the host once between them, where the executor makes its sources there.
     let mut host = HostPyramid::default();
+    if let Some(k) = super::two_level::finest_reference_moments(&plan) {
+        host.plan_moments(k);
+    }
     let (cube, reports) = executor.bake_sharing(base, &plan, &mut host, &mut |p: Progress| {
         progress(MeasuredProgress::Bake(p))
     })?;

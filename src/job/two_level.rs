@@ -140,6 +140,19 @@ pub fn moments_references(plan: &Plan) -> Vec<LevelPlan> {
         .collect()
 }
 
+/// The finest pyramid level whose moments the check's references by moments read
+/// ([`moments_references`]), which the job's host pyramid makes first
+/// (`HostPyramid::plan_moments`).
+pub fn finest_reference_moments(plan: &Plan) -> Option<u32> {
+    moments_references(plan)
+        .iter()
+        .filter_map(|r| match r.source {
+            Source::Pyramid(k) => Some(k),
+            _ => None,
+        })
+        .min()
+}
+
 /// Exact taps one draw of level `m` of `plan` (`exact` its exact gather) costs, which the check
 /// prices its sample by (`Sample::draw_priced`): [`draw_taps`] where it is measured in two
 /// levels ([`reference_plan`]), else the exact gather's.
@@ -286,5 +299,24 @@ mod tests {
         assert_eq!(halved[0].texels, reduce(&base).texels);
         assert_eq!(halved[1].texels, reduce(&halved[0]).texels);
         assert_eq!(halved[1].face_size, 2);
+    }
+
+    /// A checked bake by moments plans its check's finest reference level on its host pyramid:
+    /// at 256² the base halved once, at 1024² twice, and with `--source pyramid --moments`
+    /// too; a bake by box levels, whose references are box ones, plans none.
+    #[test]
+    fn the_finest_reference_is_planned_where_the_check_runs() {
+        let mut settings = Settings::cmft();
+        settings.max_error = Some(0.005);
+        let finest = |n, s: &Settings| finest_reference_moments(&Plan::first_choice(n, s).unwrap());
+        assert_eq!(finest(256, &settings), Some(1));
+        assert_eq!(finest(1024, &settings), Some(2));
+        settings.max_error = None;
+        settings.source = Some(crate::plan::SourcePolicy::Pyramid);
+        settings.pyramid_moments = true;
+        assert_eq!(finest(256, &settings), Some(1));
+        // Box levels take box references, gathered from halved bases: no moments.
+        settings.pyramid_moments = false;
+        assert_eq!(finest(256, &settings), None);
     }
 }

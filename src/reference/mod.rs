@@ -79,7 +79,12 @@ impl Executor for Reference {
         for p in probes {
             if let Source::Pyramid(k) = p.level.source {
                 pyramid.entry(k).or_insert_with(|| {
-                    let (level, moments) = reduce::pyramid_level(base, k);
+                    // Halved k times, as the bakes' pyramids are (`HostPyramid::level`).
+                    let level = (0..k).fold(None, |l: Option<CubeLevel>, _| {
+                        Some(reduce::reduce(l.as_ref().unwrap_or(base)))
+                    });
+                    let level = level.unwrap_or_else(|| base.clone());
+                    let moments = reduce::base_moments(base, k);
                     let table = cube::texel_table(level.face_size);
                     (level, moments, table)
                 });
