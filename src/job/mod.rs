@@ -8,6 +8,7 @@ pub mod bake;
 pub mod bench;
 pub mod calibrate;
 pub mod check;
+mod density;
 pub mod input;
 pub mod irradiance;
 pub mod memory;

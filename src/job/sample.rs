@@ -4,10 +4,11 @@
 //! from the exact values there, with a bound.
 
 use crate::geometry::cube::{self, FACES};
-use crate::geometry::cubemap::{average_faces, for_each_face, CubeLevel};
+use crate::geometry::cubemap::{average_faces, CubeLevel};
 use crate::plan::LevelPlan;
 use crate::report::MeasuredError;
 
+use super::density::density;
 use super::rings::Rings;
 
 /// Fewest texels a sampled level is checked at (a level with fewer is checked at all), where
@@ -31,14 +32,6 @@ pub fn min_samples(taps: f64) -> usize {
     paid.clamp(MIN_SAMPLES_LARGE, MIN_SAMPLES)
 }
 
-/// Shares of the sampling density that follow the level's energy (its largest over each 3×3
-/// block: a sun's neighbourhood is always sampled) and its steepness (the energy's range over
-/// each 3×3 block: where a source that misplaces a sun errs most); the rest is spread by solid
-/// angle alone.
-const ENERGY_SHARE: f64 = 0.35;
-/// Least share the rings take (`Rings::share`); below it the density leaves them out, and
-/// spends nothing on them (up to 8 lights, each tested at every texel).
-const MIN_RING_SHARE: f64 = 0.01;
 /// Standard errors added to the estimate for its bound.
 const BOUND_SIGMAS: f64 = 2.0;
 /// A subsample of a sample's draws takes every this-many-th (`Sample::subsample`). At 4, a
@@ -125,27 +118,26 @@ impl Sample {
         } else {
             0
         };
-        let q = density(level, band, &omega, rings);
+        let density = density(level, band, &omega, rings);
+        // Systematic sampling: draw j is where the cumulative density passes u_j.
+        let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
+        let us: Vec<f64> = (0..count)
+            .map(|_| {
+                let at = u;
+                u += 1.0 / count as f64;
+                at
+            })
+            .collect();
         let mut texels = Vec::with_capacity(count);
         let mut draws = Vec::with_capacity(count);
-        let mut u = (splitmix(seed) >> 11) as f64 / (1u64 << 53) as f64 / count as f64;
-        let mut cumulative = 0.0;
-        let mut i = 0usize;
-        for _ in 0..count {
-            // The next draw is where the cumulative density passes u (systematic sampling).
-            while i + 1 < total && cumulative + q[i] <= u {
-                cumulative += q[i];
-                i += 1;
-            }
+        for (t, q) in density.draw(&us) {
             // Draws come in texel order, so a texel drawn again is the last one listed.
-            let t = i as u32;
             if texels.last() != Some(&t) {
                 texels.push(t);
             }
             let at = texels.len() - 1;
             let omega = omega[t as usize % nn];
-            draws.push((at, omega / (count as f64 * q[i])));
-            u += 1.0 / count as f64;
+            draws.push((at, omega / (count as f64 * q)));
         }
         Sample {
             taps: texels.len() as f64 * lp.expected_taps,
@@ -318,97 +310,8 @@ fn l1_difference(t: &[f32; 4], e: &[f32; 3]) -> f64 {
     (0..3).map(|c| (t[c] as f64 - e[c] as f64).abs()).sum()
 }
 
-/// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band). Face
-/// by face, twice (the shares' totals, then each texel's mix), each pass streaming the face's
-/// rows through [`BlockExtremes`]' three rows of scratch: at 1024² level 0 is the check's
-/// largest host work, and face-sized temporaries (five of them, read twice) had made it
-/// 300 ms. The faces are shared among the cores (the device waits for the draws); the totals
-/// are summed face by face in face order, so the density is the same on any number of cores.
-/// Where `rings` call for a share (`Rings::share`), the rings take it from the other three in
-/// proportion.
-fn density(level: &CubeLevel, band: u32, omega: &[f64], rings: Option<&Rings>) -> Vec<f64> {
-    let n = level.face_size as usize;
-    let nn = n * n;
-    let band = band as usize;
-    let threads = if n >= PARALLEL_DENSITY_SIZE {
-        std::thread::available_parallelism().map_or(1, |p| p.get().min(FACES))
-    } else {
-        1
-    };
-    // The rings' term of every texel (Ω times `Rings::at`), where they take a share.
-    let rings = rings.and_then(|r| {
-        let share = r.share(level_l1(level, omega));
-        (share >= MIN_RING_SHARE).then(|| {
-            let mut terms = vec![0.0; FACES * nn];
-            for_each_face(
-                &mut terms,
-                threads,
-                || (),
-                |_, face, out| {
-                    r.face_terms(face, n as u32, omega, out);
-                },
-            );
-            (terms, share)
-        })
-    });
-    let ring_terms = rings.as_ref().map(|(t, _)| t.as_slice());
-    let each_texel = |face: usize| FaceTerms {
-        texels: &level.texels[face * nn..(face + 1) * nn],
-        rings: ring_terms.map(|t| &t[face * nn..(face + 1) * nn]),
-        omega,
-        band,
-    };
-    // Per face, its four terms summed; the sums in face order.
-    let mut totals = [[0.0f64; 4]; FACES];
-    let face_blocks = || BlockExtremes::new(n);
-    for_each_face(&mut totals, threads, face_blocks, |blocks, face, t| {
-        let total = &mut t[0];
-        each_texel(face).for_each(blocks, |_, terms| {
-            for (s, v) in total.iter_mut().zip(terms) {
-                *s += v;
-            }
-        });
-    });
-    let mut sums = [0.0f64; 4];
-    for t in &totals {
-        for (s, v) in sums.iter_mut().zip(t) {
-            *s += v;
-        }
-    }
-    // Shares of the four densities, those with nothing to follow given to the solid angle.
-    let share_r = match rings {
-        Some((_, share)) if sums[3] > 0.0 => share,
-        _ => 0.0,
-    };
-    let rest = 1.0 - share_r;
-    let share_d = if sums[1] > 0.0 {
-        rest * ENERGY_SHARE
-    } else {
-        0.0
-    };
-    let share_g = if sums[2] > 0.0 {
-        rest * ENERGY_SHARE
-    } else {
-        0.0
-    };
-    let shares = [1.0 - share_d - share_g - share_r, share_d, share_g, share_r];
-    // Each term's factor in a texel's density: its share over its total (a term with no share
-    // has a total of 0, and no factor).
-    let scale = [0, 1, 2, 3].map(|i| match shares[i] > 0.0 {
-        true => shares[i] / sums[i],
-        false => 0.0,
-    });
-    let mut q = vec![0.0; FACES * nn];
-    for_each_face(&mut q, threads, face_blocks, |blocks, face, out| {
-        each_texel(face).for_each(blocks, |k, terms| {
-            out[k] = (0..4).map(|i| scale[i] * terms[i]).sum();
-        });
-    });
-    q
-}
-
 /// Σ Ω·(|r| + |g| + |b|) over a level's texels.
-fn level_l1(level: &CubeLevel, omega: &[f64]) -> f64 {
+pub(super) fn level_l1(level: &CubeLevel, omega: &[f64]) -> f64 {
     let nn = omega.len();
     level
         .texels
@@ -418,116 +321,8 @@ fn level_l1(level: &CubeLevel, omega: &[f64]) -> f64 {
         .sum()
 }
 
-/// One face's texels outside the band, with what [`density`] mixes.
-struct FaceTerms<'a> {
-    texels: &'a [[f32; 4]],
-    /// The face's ring terms, where the rings take a share.
-    rings: Option<&'a [f64]>,
-    /// Solid angles of one face's texels.
-    omega: &'a [f64],
-    band: usize,
-}
-
-impl FaceTerms<'_> {
-    /// Calls `f(k, terms)` for each texel k of the face outside the band, in memory order:
-    /// its solid angle (spread), energy (dense), steepness (steep) and rings, from its block
-    /// extremes.
-    fn for_each(self, blocks: &mut BlockExtremes, mut f: impl FnMut(usize, [f64; 4])) {
-        let (omega, rings, band) = (self.omega, self.rings, self.band);
-        let n = blocks.n;
-        blocks.scan(self.texels, band, |y, hi, lo| {
-            for x in band..n - band {
-                let k = y * n + x;
-                let w = omega[k];
-                let (h, l) = (hi[x] as f64, lo[x] as f64);
-                f(k, [w, w * h, w * (h - l), rings.map_or(0.0, |r| r[k])]);
-            }
-        });
-    }
-}
-
-/// Face size from which [`density`] shares a level's faces among the cores.
-const PARALLEL_DENSITY_SIZE: usize = 64;
-
-/// Largest and smallest energy (RGB sum, in f32 as a texel's sum is: the extremes are then
-/// exact) over each texel's 3×3 block within one face, row by row: each row's extremes along
-/// it, in a ring of three rows, then across the rows at hand.
-struct BlockExtremes {
-    n: usize,
-    /// Row extremes of rows y − 1, y, y + 1, at `y % 3` of their own row.
-    row_hi: [Vec<f32>; 3],
-    row_lo: [Vec<f32>; 3],
-    /// The current row's block extremes.
-    hi: Vec<f32>,
-    lo: Vec<f32>,
-}
-
-impl BlockExtremes {
-    fn new(n: usize) -> Self {
-        let v = vec![0.0f32; n];
-        BlockExtremes {
-            n,
-            row_hi: [v.clone(), v.clone(), v.clone()],
-            row_lo: [v.clone(), v.clone(), v.clone()],
-            hi: v.clone(),
-            lo: v,
-        }
-    }
-
-    /// Calls `row(y, hi, lo)` for the rows y in band..n − band of face `texels`, in order,
-    /// with every texel's block extremes along that row.
-    fn scan(
-        &mut self,
-        texels: &[[f32; 4]],
-        band: usize,
-        mut row: impl FnMut(usize, &[f32], &[f32]),
-    ) {
-        let n = self.n;
-        // The next row whose extremes along it are to be worked out.
-        let mut next = band.saturating_sub(1);
-        for y in band..n.saturating_sub(band) {
-            let below = (y + 1).min(n - 1);
-            while next <= below {
-                self.row_extremes(texels, next);
-                next += 1;
-            }
-            self.hi.copy_from_slice(&self.row_hi[y % 3]);
-            self.lo.copy_from_slice(&self.row_lo[y % 3]);
-            for r in [y.wrapping_sub(1), y + 1] {
-                if r < n {
-                    let (h, l) = (&self.row_hi[r % 3], &self.row_lo[r % 3]);
-                    for x in 0..n {
-                        self.hi[x] = self.hi[x].max(h[x]);
-                        self.lo[x] = self.lo[x].min(l[x]);
-                    }
-                }
-            }
-            row(y, &self.hi, &self.lo);
-        }
-    }
-
-    /// Row r's energies' extremes over each texel and its two neighbours along the row, into
-    /// its slot.
-    fn row_extremes(&mut self, texels: &[[f32; 4]], r: usize) {
-        let n = self.n;
-        let energy = |x: usize| {
-            let t = texels[r * n + x];
-            t[0].abs() + t[1].abs() + t[2].abs()
-        };
-        let (hi, lo) = (&mut self.row_hi[r % 3], &mut self.row_lo[r % 3]);
-        let (mut left, mut here) = (f32::NAN, energy(0));
-        for x in 0..n {
-            let right = if x + 1 < n { energy(x + 1) } else { f32::NAN };
-            // f32::max and min ignore a NaN: the missing neighbours past the face's edges.
-            hi[x] = here.max(left).max(right);
-            lo[x] = here.min(left).min(right);
-            (left, here) = (here, right);
-        }
-    }
-}
-
 /// SplitMix64: a seeded, reproducible offset for the systematic sample.
-fn splitmix(seed: u64) -> u64 {
+pub(super) fn splitmix(seed: u64) -> u64 {
     let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -538,43 +333,6 @@ fn splitmix(seed: u64) -> u64 {
 mod tests {
     use super::*;
     use crate::plan::{Plan, Settings};
-
-    /// Each texel's block extremes are the largest and smallest energy of the 3×3 block around
-    /// it, clipped to the face, on an odd face of scattered values.
-    #[test]
-    fn block_extremes_are_each_texels_3x3_block() {
-        let n = 7usize;
-        let mut state = 0x1234_5678u64;
-        let texels: Vec<[f32; 4]> = (0..n * n)
-            .map(|_| {
-                state = splitmix(state);
-                let v = (state >> 40) as f32 / (1u64 << 24) as f32;
-                [v, -0.5 * v, 0.25, 1.0]
-            })
-            .collect();
-        let mut blocks = BlockExtremes::new(n);
-        let energy = |x: usize, y: usize| {
-            let t = texels[y * n + x];
-            (t[0].abs() + t[1].abs() + t[2].abs()) as f64
-        };
-        for band in [0, 1, 2] {
-            let mut rows = Vec::new();
-            blocks.scan(&texels, band, |y, hi_row, lo_row| {
-                rows.push(y);
-                for x in 0..n {
-                    let (mut hi, mut lo) = (f64::MIN, f64::MAX);
-                    for by in y.saturating_sub(1)..(y + 2).min(n) {
-                        for bx in x.saturating_sub(1)..(x + 2).min(n) {
-                            hi = hi.max(energy(bx, by));
-                            lo = lo.min(energy(bx, by));
-                        }
-                    }
-                    assert_eq!((hi_row[x] as f64, lo_row[x] as f64), (hi, lo), "({x}, {y})");
-                }
-            });
-            assert_eq!(rows, (band..n - band).collect::<Vec<_>>(), "band {band}");
-        }
-    }
 
     /// A two-level estimate averaged over the subsample's phases is the plain estimate
     /// on exact values (the phases' subsamples split the draws), and with an exact reference
