@@ -196,6 +196,8 @@ impl Density<'_> {
                 if let Some(last) = last {
                     drawn.resize(end - first, last);
                 }
+                // A face holding draws has a share, so some texel of it has a density.
+                debug_assert_eq!(drawn.len(), end - first, "face {face}");
             },
         );
         faces.concat()
