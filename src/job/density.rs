@@ -17,6 +17,7 @@ const ENERGY_SHARE: f64 = 0.35;
 /// Least share the rings take (`Rings::share`); below it the density leaves them out, and
 /// spends nothing on them (up to 8 lights, each tested at every texel).
 const MIN_RING_SHARE: f64 = 0.01;
+
 /// The sampling density of a level's texels (sums to 1; 0 inside an excluded edge band), as
 /// its terms' factors and each face's share: the shares' totals are summed face by face (one
 /// pass streaming the face's rows through [`BlockExtremes`]' three rows of scratch), and each
