@@ -68,33 +68,31 @@ impl Executor for Reference {
     }
 
     fn probe(&self, base: &CubeLevel, probes: &[Probe]) -> Result<Vec<Vec<[f32; 3]>>> {
+        self.probe_sharing(base, probes, &mut HostPyramid::default())
+    }
+
+    /// By moments from pyramid level k, the level and its moments read from `host`, as the
+    /// GPU executor's probes read them (made there once, however many probes read them);
+    /// each level's table made once.
+    fn probe_sharing(
+        &self,
+        base: &CubeLevel,
+        probes: &[Probe],
+        host: &mut HostPyramid,
+    ) -> Result<Vec<Vec<[f32; 3]>>> {
         crate::exec::check_level(base)?;
         for p in probes {
             crate::exec::check_probe(base, p)?;
         }
         let table = cube::texel_table(base.face_size);
-        // By moments from pyramid level k, as the walk makes them for a bake: each level, its
-        // moments and its table made once, however many probes read it.
-        let mut pyramid = std::collections::BTreeMap::new();
-        for p in probes {
-            if let Source::Pyramid(k) = p.level.source {
-                pyramid.entry(k).or_insert_with(|| {
-                    // Halved k times, as the bakes' pyramids are (`HostPyramid::level`).
-                    let level = (0..k).fold(None, |l: Option<CubeLevel>, _| {
-                        Some(reduce::reduce(l.as_ref().unwrap_or(base)))
-                    });
-                    let level = level.unwrap_or_else(|| base.clone());
-                    let moments = reduce::base_moments(base, k);
-                    let table = cube::texel_table(level.face_size);
-                    (level, moments, table)
-                });
-            }
-        }
+        let mut tables = std::collections::BTreeMap::new();
         Ok(probes
             .iter()
             .map(|p| match p.level.source {
                 Source::Pyramid(k) => {
-                    let (level, moments, table) = &pyramid[&k];
+                    let (level, moments) = host.level_and_moments(base, k);
+                    let n = level.face_size;
+                    let table = tables.entry(k).or_insert_with(|| cube::texel_table(n));
                     probe_level(level, table, Some(moments), p, self.walk)
                 }
                 _ => probe_level(base, &table, None, p, self.walk),
