@@ -123,8 +123,8 @@ impl Passes for GpuPasses<'_> {
     /// Only the table passes (pyramid, moments, weight) read the uploaded base. Where they
     /// read textures it is written straight into one, and a buffer holding nothing stands for
     /// it in the walk: uploaded into a buffer and copied into a texture by each pass, a 1024²
-    /// base cost a fresh 96 MiB buffer more and a copy per pass (README, "Fixed costs,
-    /// measured again").
+    /// base cost a fresh 96 MiB buffer more and a copy per pass (docs/measurements.md,
+    /// "Fixed costs, measured again").
     fn upload(&mut self, base: &CubeLevel) -> Result<wgpu::Buffer> {
         let (g, n) = (self.gpu, base.face_size);
         if !table_pass::reads_textures(n, g.texture_source_fits(n)) {

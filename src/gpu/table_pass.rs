@@ -23,8 +23,8 @@ const _: () = assert!(std::mem::size_of::<WeightParams>() == std::mem::size_of::
 /// Largest face size whose table passes read textures. Each such pass copies its source into
 /// a texture, one level more on the device while it runs: at 2048² (a pyramid bake of city.exr)
 /// that took the device peak from 0.99 to 1.24 GiB for a bake stage of 3.21 → 3.16 s, where the
-/// passes are a small share of the work; at 256² and 512² they are not (README, "The table
-/// passes and the check's exact gathers").
+/// passes are a small share of the work; at 256² and 512² they are not (docs/measurements.md,
+/// "The table passes and the check's exact gathers").
 pub(super) const TEXTURE_MAX_FACE: u32 = 1024;
 
 /// Whether the table passes over a level of face size `n` read textures, given whether the

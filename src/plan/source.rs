@@ -7,7 +7,8 @@ use super::{cone_solid_angle, cone_texels, lobe_integral, Kernel, LevelPlan, Sou
 /// moments or by box averages (see `LevelPlan::moments`); what remains of either falls as 1/k².
 /// The constants cover the worst level of the twelve bundled HDRIs at 128², measured by
 /// `cubefilter tradeoff --calibrate tests/data/hdri --size 128` (`--moments` for moments):
-/// box worst 0.052 (warehouse.exr), moments 0.0145 (dawn.exr); README, "Speed and accuracy".
+/// box worst 0.052 (warehouse.exr), moments 0.0145 (dawn.exr); README, "The sources a level
+/// gathers from".
 pub fn pyramid_error_model(k: f64, moments: bool) -> f64 {
     pyramid_error_constant(moments) / (k * k)
 }
@@ -25,7 +26,8 @@ pub fn pyramid_error_constant(moments: bool) -> f64 {
 pub const MIN_PYRAMID_FACE: u32 = 32;
 
 /// `--min-kernel-texels` unless given, for the cmft and CubeMapGen presets: on the 256² cmft
-/// job 10–16× faster than exact at 0.39 % relative L1 (README, "Speed and accuracy").
+/// job 10–16× faster than exact at 0.39 % relative L1 (docs/measurements.md, "Whole-process
+/// time").
 pub const DEFAULT_MIN_KERNEL_TEXELS: f64 = 0.7;
 
 /// `--min-kernel-texels` unless given, for the ggx preset: GGX's θ⁻⁴ tail makes its RMS width
