@@ -12,16 +12,24 @@
 //! level) are replayed as it measures them: each seed's reference (gathered once at every texel
 //! any seed draws) and its exact subsample.
 //!
-//! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS] [WHICH]` (defaults: 256,
-//! 100, both; WHICH as `estimator_survey` takes it, with "pyramid" and "all").
+//! Beside the check's own subsample (every 8th draw, or every 16th where an exact texel is
+//! dearest: `two_level::subsample_stride`), each seed is also estimated at every 8th draw from
+//! the same phase, and those shares are printed too. Only the levels replayed are baked
+//! exactly, so that large faces stay affordable (at 1024² about five minutes a scene).
+//!
+//! `cargo run --release --example estimator_replay -- [SIZE] [SEEDS] [WHICH] [SCENES]`
+//! (defaults: 256, 100, both, every scene; WHICH as `estimator_survey` takes it, with
+//! "pyramid" and "all"; SCENES a comma-separated list of scene names, such as
+//! "city.exr,city + sun").
 
 use cubefilter::exec::{Executor, Probe};
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate, CHECK_FLOOR_TAPS};
 use cubefilter::job::rings::{lights_by_size, Rings};
-use cubefilter::job::sample::{min_samples, Sample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
+use cubefilter::job::sample::SUBSAMPLE_STRIDE;
+use cubefilter::job::sample::{min_samples, Sample, Subsample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
 use cubefilter::job::two_level::{draw_price, halved_bases, reference_for};
-use cubefilter::measure::metrics::per_level_metrics;
+use cubefilter::measure::metrics::level_metrics;
 use cubefilter::plan::{LevelPlan, Plan, Settings};
 use cubefilter::CubeLevel;
 #[path = "shared/scenes.rs"]
@@ -46,13 +54,23 @@ fn main() -> cubefilter::Result<()> {
         "{size}² on {}, {seeds} seeds a level, MIN_SAMPLES_LARGE {MIN_SAMPLES_LARGE}",
         gpu.name()
     );
-    println!("| scene | preset | level | true | texels | measured from | under | over | bound under true |");
-    println!("|---|---|---:|---:|---:|---|---:|---:|---:|");
-    let mut shares: Vec<[f64; 3]> = Vec::new();
+    println!("| scene | preset | level | true | texels | measured from | stride | under | over | bound under true | at stride 8: under, over, bound under |");
+    println!("|---|---|---:|---:|---:|---|---:|---:|---:|---:|---|");
+    let mut shares: Vec<[f64; 6]> = Vec::new();
+    // Only the scenes named, where a fourth argument names them (comma-separated).
+    let only: Vec<&str> = args.get(3).map_or(Vec::new(), |a| a.split(',').collect());
     for (name, preset, base, settings) in jobs(&bundled, &sun_maps, which) {
-        shares.extend(replay(&gpu, name, preset, base, &settings, seeds)?);
+        if only.is_empty() || only.contains(&name) {
+            shares.extend(replay(&gpu, name, preset, base, &settings, seeds)?);
+        }
     }
     let sum = |i: usize| shares.iter().map(|s| s[i]).sum::<f64>();
+    println!(
+        "at every 8th draw throughout: expected per survey {:.2} under 1/1.5, {:.2} over 1.5, {:.2} bounds under the truth",
+        sum(3),
+        sum(4),
+        sum(5)
+    );
     let worst = shares.iter().map(|s| s[0] + s[1]).fold(0.0, f64::max);
     println!(
         "\n{} levels drawn at their fewest texels: expected per survey {:.2} under 1/1.5, {:.2} over 1.5, {:.2} bounds under the truth; the worst level outside in {:.0} % of seeds",
@@ -67,7 +85,7 @@ fn main() -> cubefilter::Result<()> {
 
 /// One scene under one preset: each level drawn at its fewest texels, replayed from `seeds`
 /// seeds, a row each; per such level, the shares of seeds under 1/1.5, over 1.5, and with the
-/// bound under the truth.
+/// bound under the truth, at the check's own subsample and then at every 8th draw.
 fn replay(
     gpu: &GpuExecutor,
     name: &str,
@@ -75,15 +93,25 @@ fn replay(
     base: &CubeLevel,
     settings: &Settings,
     seeds: u64,
-) -> cubefilter::Result<Vec<[f64; 3]>> {
+) -> cubefilter::Result<Vec<[f64; 6]>> {
     let measured = bake_measured(gpu, base, settings, &mut |_| {})?;
-    let plan = Plan::new(base.face_size, &settings.exact())?;
-    let (exact, _) = gpu.bake(base, &plan, &mut |_| {})?;
-    let truths = per_level_metrics(&measured.cube, &exact);
     let baked = &measured.plan;
     let approximate: Vec<u32> = (0..baked.levels.len() as u32)
         .filter(|&m| is_approximate(&baked.levels[m as usize]))
         .collect();
+    // Only the levels replayed are baked exactly (at 1024² the narrow ones would take minutes).
+    let replayed: Vec<u32> = approximate
+        .iter()
+        .copied()
+        .filter(|&m| min_samples(baked.exact_level(m).expected_taps) < MIN_SAMPLES)
+        .collect();
+    let exact_plan = Plan {
+        levels: replayed.iter().map(|&m| baked.exact_level(m)).collect(),
+        ..baked.clone()
+    };
+    let (exact_cube, _) = gpu.bake(base, &exact_plan, &mut |_| {})?;
+    let exact: std::collections::HashMap<u32, CubeLevel> =
+        replayed.iter().copied().zip(exact_cube.levels).collect();
     let per_level = CHECK_FLOOR_TAPS / approximate.len().max(1) as f64;
     let sizes: Vec<u32> = approximate
         .iter()
@@ -91,10 +119,11 @@ fn replay(
         .collect();
     let lights = lights_by_size(base, &sizes);
     let mut out = Vec::new();
-    for &m in &approximate {
-        let (lp, truth) = (&baked.levels[m as usize], truths[m as usize].rel_l1);
+    for &m in &replayed {
+        let lp = &baked.levels[m as usize];
+        let truth = level_metrics(&measured.cube.levels[m as usize], &exact[&m]).rel_l1;
         let exact_lp = baked.exact_level(m);
-        if truth <= RATIO_FLOOR || min_samples(exact_lp.expected_taps) >= MIN_SAMPLES {
+        if truth <= RATIO_FLOOR {
             continue;
         }
         let rings = (lp.source_size < exact_lp.source_size)
@@ -104,7 +133,7 @@ fn replay(
             price: draw_price(baked, m, &exact_lp),
             m,
             baked: &measured.cube.levels[m as usize],
-            exact: &exact.levels[m as usize],
+            exact: &exact[&m],
             exact_lp,
             rings,
             per_level,
@@ -116,15 +145,18 @@ fn replay(
         // A level checked at all its texels is estimated exactly: its bound is the true error
         // to rounding, and nothing is drawn.
         if all {
-            println!("| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - | - |");
+            println!(
+                "| {name} | {preset} | {m} | {truth:.2e} | all {texels} | - | - | - | - | - | - |"
+            );
             continue;
         }
         let how = reference
             .as_ref()
             .map_or("exact".to_string(), |r| format!("{} + exact", r.1));
-        let [u, o, s] = counts.map(|c| c as f64 / seeds as f64);
-        println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {how} | {u:.2} | {o:.2} | {s:.2} |");
-        out.push([u, o, s]);
+        // The last count sums the seeds' strides: their mean, which is every seed's.
+        let [u, o, s, u8, o8, s8, stride] = counts.map(|c| c as f64 / seeds as f64);
+        println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {how} | {stride} | {u:.2} | {o:.2} | {s:.2} | {u8:.2} {o8:.2} {s8:.2} |");
+        out.push([u, o, s, u8, o8, s8]);
     }
     Ok(out)
 }
@@ -211,22 +243,39 @@ impl Level<'_> {
         reference: Option<&CubeLevel>,
         truth: f64,
         samples: &[(Sample, u64)],
-    ) -> ([u64; 3], usize, bool) {
-        let (mut counts, mut texels, mut all) = ([0u64; 3], 0, false);
+    ) -> ([u64; 7], usize, bool) {
+        let (mut counts, mut texels, mut all) = ([0u64; 7], 0, false);
         for (sample, seed) in samples {
             let values = sample.values_in(self.exact);
             let two_level = reference.and_then(|level| {
                 let r = reference_for(plan, self.m, &self.exact_lp, sample, *seed)?;
-                Some((sample.values_in(level), r.phase))
+                Some((sample.values_in(level), r.subsample))
             });
-            let e = match two_level {
-                Some((refs, phase)) => sample.estimate_two_level(self.baked, &refs, &values, phase),
-                None => sample.estimate(self.baked, &self.exact_lp, &values),
+            // The check's own subsample, and every 8th draw from the same phase.
+            let (e, e8, stride) = match two_level {
+                Some((refs, sub)) => {
+                    let eight = Subsample {
+                        phase: sub.phase % SUBSAMPLE_STRIDE,
+                        stride: SUBSAMPLE_STRIDE,
+                    };
+                    (
+                        sample.estimate_two_level(self.baked, &refs, &values, sub),
+                        sample.estimate_two_level(self.baked, &refs, &values, eight),
+                        sub.stride,
+                    )
+                }
+                None => {
+                    let e = sample.estimate(self.baked, &self.exact_lp, &values);
+                    (e.clone(), e, 0)
+                }
             };
-            let ratio = e.estimate / truth;
-            counts[0] += u64::from(ratio < 1.0 / 1.5);
-            counts[1] += u64::from(ratio > 1.5);
-            counts[2] += u64::from(e.bound < truth);
+            for (k, e) in [(0, &e), (3, &e8)] {
+                let ratio = e.estimate / truth;
+                counts[k] += u64::from(ratio < 1.0 / 1.5);
+                counts[k + 1] += u64::from(ratio > 1.5);
+                counts[k + 2] += u64::from(e.bound < truth);
+            }
+            counts[6] += stride as u64;
             texels = sample.texels.len();
             all = sample.is_all();
         }

@@ -70,7 +70,7 @@ impl Probed {
             None => self.sample.estimate(level, exact_lp, &self.exact),
             Some(t) => {
                 self.sample
-                    .estimate_two_level(level, &t.values, &self.exact, t.reference.phase)
+                    .estimate_two_level(level, &t.values, &self.exact, t.reference.subsample)
             }
         };
         MeasuredError {

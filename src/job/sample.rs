@@ -41,6 +41,15 @@ const BOUND_SIGMAS: f64 = 2.0;
 /// (`examples/estimator_replay 256 100 pyramid`).
 pub const SUBSAMPLE_STRIDE: usize = 8;
 
+/// A systematic subsample of a sample's draws: draws `phase`, `phase + stride`, ….
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Subsample {
+    /// The first draw taken, below `stride`.
+    pub phase: usize,
+    /// Every this-many-th draw is taken.
+    pub stride: usize,
+}
+
 /// Texels drawn from a level for the check, and what each draw weighs.
 #[derive(Clone, Debug)]
 pub struct Sample {
@@ -234,12 +243,11 @@ impl Sample {
         self.draws.len()
     }
 
-    /// The texels (indices into `texels`, ascending) of the subsample of draws `phase`,
-    /// `phase` + [`SUBSAMPLE_STRIDE`], …: a systematic sample itself, with a spacing
-    /// [`SUBSAMPLE_STRIDE`] times the sample's, whose offset is uniform over it where `phase`
-    /// is drawn uniformly.
-    pub fn subsample(&self, phase: usize) -> Vec<usize> {
-        let mut at: Vec<usize> = self.subsample_draws(phase).map(|d| d.0).collect();
+    /// The texels (indices into `texels`, ascending) of the subsample `sub` of the draws: a
+    /// systematic sample itself, with a spacing `sub.stride` times the sample's, whose offset
+    /// is uniform over it where `sub.phase` is drawn uniformly.
+    pub fn subsample(&self, sub: Subsample) -> Vec<usize> {
+        let mut at: Vec<usize> = self.subsample_draws(sub).map(|d| d.0).collect();
         at.dedup();
         at
     }
@@ -259,12 +267,12 @@ impl Sample {
             .collect()
     }
 
-    fn subsample_draws(&self, phase: usize) -> impl Iterator<Item = &(usize, f64)> {
-        self.draws.iter().skip(phase).step_by(SUBSAMPLE_STRIDE)
+    fn subsample_draws(&self, sub: Subsample) -> impl Iterator<Item = &(usize, f64)> {
+        self.draws.iter().skip(sub.phase).step_by(sub.stride)
     }
 
     /// The measured error of `level` from a reference close to its exact gather, `reference`
-    /// at every texel of the sample, and the exact values `exact` at the subsample `phase`
+    /// at every texel of the sample, and the exact values `exact` at the subsample `sub`
     /// (what it holds at other texels is not read): the reference's estimate of Σ Ω·|b − y| plus the subsample's
     /// of Σ Ω·(|b − x| − |b − y|), unbiased for Σ Ω·|b − x| (`job::two_level`). The bound adds
     /// both parts' standard errors (as if they were perfectly correlated).
@@ -273,14 +281,14 @@ impl Sample {
         level: &CubeLevel,
         reference: &[[f32; 3]],
         exact: &[[f32; 3]],
-        phase: usize,
+        sub: Subsample,
     ) -> MeasuredError {
         assert!(!self.all, "a level gathered whole needs no reference");
         let den = level_l1(level, &self.omega).max(f64::MIN_POSITIVE);
         let ys = self.terms(level, self.draws.iter(), |b, at| {
             l1_difference(b, &reference[at])
         });
-        let zs = self.terms(level, self.subsample_draws(phase), |b, at| {
+        let zs = self.terms(level, self.subsample_draws(sub), |b, at| {
             l1_difference(b, &exact[at]) - l1_difference(b, &reference[at])
         });
         let (mean_y, sigma_y) = mean_and_error(&ys);
@@ -373,11 +381,15 @@ mod tests {
         let plain = sample.estimate(&level, &lp, &exact);
         let mut mean = 0.0;
         for phase in 0..SUBSAMPLE_STRIDE {
-            let at = sample.subsample(phase);
+            let sub = Subsample {
+                phase,
+                stride: SUBSAMPLE_STRIDE,
+            };
+            let at = sample.subsample(sub);
             assert!(at.windows(2).all(|w| w[0] < w[1]) && *at.last().unwrap() < total);
-            let same = sample.estimate_two_level(&level, &exact, &exact, phase);
+            let same = sample.estimate_two_level(&level, &exact, &exact, sub);
             assert!((same.estimate - plain.estimate).abs() <= 1e-12 * plain.estimate);
-            let two = sample.estimate_two_level(&level, &reference, &exact, phase);
+            let two = sample.estimate_two_level(&level, &reference, &exact, sub);
             assert!(two.estimate != plain.estimate && two.bound > two.estimate);
             mean += two.estimate / SUBSAMPLE_STRIDE as f64;
         }

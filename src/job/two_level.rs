@@ -18,12 +18,24 @@
 //! levels on lamp-lit maps fell outside a factor 1.5 of the truth in up to 44 % of the seeds
 //! replayed (`examples/estimator_replay`, lobby.exr level 6); priced at their cost, with a
 //! subsample of every 8th draw and at most 48 draws at the fewest, in none.
+//!
+//! Where an exact texel is dearest (the level's fewest texels `MIN_SAMPLES_LARGE`) and the
+//! sample has 48 draws or more, the subsample takes every 16th draw instead
+//! ([`DEAR_SUBSAMPLE_STRIDE`]; the draws are priced as before): at 1024², levels 2–8 of the
+//! cmft schedule, whose reference by moments is close enough to exact that their corrections
+//! spread little. At 1024² that took the check from 0.91–1.07 s to 0.72–0.79 s (city and
+//! city + sun, three alternating runs each). Replayed over 100 seeds at 1024²
+//! (`estimator_replay 1024 100 cmft` on city, city + sun, forest + low sun and venice + sun,
+//! 29 levels), it is expected to put 0.31 estimates a survey under 1/1.5 of the truth, 0.16
+//! over 1.5 and 0.67 bounds under the truth, against 0.27, 0.14 and 0.65 at every 8th draw.
 
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::{LevelPlan, Plan, Source};
 use crate::reference::reduce::reduce;
 
-use super::sample::{min_samples, Sample, MIN_SAMPLES, SUBSAMPLE_STRIDE};
+use super::sample::{
+    min_samples, Sample, Subsample, MIN_SAMPLES, MIN_SAMPLES_LARGE, SUBSAMPLE_STRIDE,
+};
 
 /// How much finer than what a level was baked from its reference must be, in face size: the
 /// error falls about 4× a pyramid level (`accuracy::LEVEL_GAIN`), so the reference's is
@@ -34,6 +46,12 @@ const REFERENCE_MARGIN: u32 = 4;
 const MOMENTS_SIZE_GAIN: u32 = 4;
 /// Smallest face a reference is gathered from.
 const MIN_REFERENCE_SIZE: u32 = 16;
+/// The subsample's stride where a level's exact texel is dearest (its fewest texels
+/// [`MIN_SAMPLES_LARGE`]) and the sample has draws enough for three exact texels at it: at
+/// 1024² the cmft schedule's levels 2–8 (levels 5–8's six exact texels each, at 48 draws and
+/// every 8th, had taken 0.44 s of a 1.2 s check). Its draws are still priced at
+/// [`SUBSAMPLE_STRIDE`].
+pub const DEAR_SUBSAMPLE_STRIDE: usize = 2 * SUBSAMPLE_STRIDE;
 /// Most of an exact draw's taps a draw measured in two levels may cost ([`draw_taps`]): above
 /// this its extra draws do not pay for the subsample's spread. A draw by moments from the
 /// base halved once (the `--max-error` wide levels at 256²) costs 0.625.
@@ -55,8 +73,9 @@ pub struct Reference {
     /// or, for a level baked by moments, that level gathered by moments from pyramid level
     /// `halvings` of the base (`plan.moments`).
     pub plan: LevelPlan,
-    /// The subsample gathered exactly: draws phase, phase + [`SUBSAMPLE_STRIDE`], ….
-    pub phase: usize,
+    /// The subsample gathered exactly (every [`SUBSAMPLE_STRIDE`]-th draw, or every
+    /// [`DEAR_SUBSAMPLE_STRIDE`]-th where an exact texel is dearest: [`subsample_stride`]).
+    pub subsample: Subsample,
     /// Indices into the sample's texels of the subsample's texels.
     pub exact_texels: Vec<usize>,
     /// Expected taps of the exact subsample and the reference at every texel.
@@ -77,17 +96,33 @@ pub fn reference_for(
         return None;
     }
     let (halvings, plan) = reference_plan(plan, m, exact)?;
-    let phase = (seed >> 33) as usize % SUBSAMPLE_STRIDE;
-    let exact_texels = sample.subsample(phase);
+    let stride = subsample_stride(sample, exact);
+    let subsample = Subsample {
+        phase: (seed >> 33) as usize % stride,
+        stride,
+    };
+    let exact_texels = sample.subsample(subsample);
     let count = sample.texels.len() as f64;
     let taps = count * plan.expected_taps + exact_texels.len() as f64 * exact.expected_taps;
     Some(Reference {
         halvings,
         plan,
-        phase,
+        subsample,
         exact_texels,
         taps,
     })
+}
+
+/// The stride of `sample`'s exact subsample (`exact` its level's exact gather):
+/// [`DEAR_SUBSAMPLE_STRIDE`] where an exact texel is dearest and the sample has three draws
+/// or more at that stride, else [`SUBSAMPLE_STRIDE`].
+pub fn subsample_stride(sample: &Sample, exact: &LevelPlan) -> usize {
+    let dearest = min_samples(exact.expected_taps) == MIN_SAMPLES_LARGE;
+    if dearest && sample.draw_count() >= 3 * DEAR_SUBSAMPLE_STRIDE {
+        DEAR_SUBSAMPLE_STRIDE
+    } else {
+        SUBSAMPLE_STRIDE
+    }
 }
 
 /// The halvings of the base and the gather from it that level `m` of `plan` (`exact` its
@@ -210,9 +245,11 @@ mod tests {
                 assert!(r.plan.moments && r.plan.source == Source::Pyramid(r.halvings));
                 assert!(r.plan.source_size >= REFERENCE_MARGIN * baked.source_size);
                 assert_eq!(r.plan.source_size, n >> r.halvings);
-                assert_eq!(r.exact_texels, sample.subsample(r.phase));
-                // Every SUBSAMPLE_STRIDE-th draw from its phase.
-                assert!((r.exact_texels.len() + 1) * SUBSAMPLE_STRIDE >= sample.draw_count());
+                assert_eq!(r.exact_texels, sample.subsample(r.subsample));
+                assert_eq!(r.subsample.stride, subsample_stride(&sample, &exact));
+                assert!(r.subsample.phase < r.subsample.stride);
+                // Every stride-th draw from its phase.
+                assert!((r.exact_texels.len() + 1) * r.subsample.stride >= sample.draw_count());
                 let cost = sample.texels.len() as f64 * r.plan.expected_taps
                     + r.exact_texels.len() as f64 * exact.expected_taps;
                 assert_eq!(r.taps, cost, "level {m}");
@@ -288,6 +325,44 @@ mod tests {
         }
         assert!(priced >= 16, "{priced} samples priced");
         assert!(capped >= 4, "{capped} samples at the cap");
+    }
+
+    /// Priced as the check prices them, the `--max-error` first choice's samples take every
+    /// 16th draw exactly where an exact texel is dearest and the sample has 48 draws or more
+    /// (at 1024², levels 2–8 of the cmft schedule), and every 8th elsewhere (at 256², every
+    /// level: there the dearest levels have fewer draws).
+    #[test]
+    fn the_dearest_levels_are_gathered_exactly_at_every_16th_draw() {
+        let mut settings = Settings::cmft();
+        settings.max_error = Some(0.005);
+        let mut dear = Vec::new();
+        for n in [256, 1024] {
+            let plan = Plan::first_choice(n, &settings).unwrap();
+            for m in 0..plan.levels.len() as u32 {
+                let exact = plan.exact_level(m);
+                let level = CubeLevel::filled(exact.face_size, [1.0, 0.5, 0.25, 1.0]);
+                let price = draw_price(&plan, m, &exact);
+                let sample = Sample::draw_priced(&level, &exact, 0.0, price, 11, None);
+                let Some(r) = reference_for(&plan, m, &exact, &sample, 0xABCD_0123_4567) else {
+                    continue;
+                };
+                let dearest = min_samples(exact.expected_taps) == MIN_SAMPLES_LARGE;
+                let stride = match dearest && sample.draw_count() >= 48 {
+                    true => DEAR_SUBSAMPLE_STRIDE,
+                    false => SUBSAMPLE_STRIDE,
+                };
+                assert_eq!(r.subsample.stride, stride, "{n}² level {m}");
+                assert_eq!(r.exact_texels, sample.subsample(r.subsample));
+                // Two exact texels or more, every stride-th draw from the phase.
+                assert!(r.exact_texels.len() >= 2, "{n}² level {m}");
+                assert!((r.exact_texels.len() + 1) * stride >= sample.draw_count());
+                if stride == DEAR_SUBSAMPLE_STRIDE {
+                    dear.push((n, m));
+                }
+            }
+        }
+        assert!(dear.iter().all(|&(n, _)| n == 1024), "{dear:?}");
+        assert!(dear.len() >= 4, "{dear:?}");
     }
 
     /// The halved bases are the box pyramid's levels, each half the last's size.
