@@ -24,10 +24,12 @@
 //! ([`DEAR_SUBSAMPLE_STRIDE`]; the draws are priced as before): at 1024², levels 2–8 of the
 //! cmft schedule, whose reference by moments is close enough to exact that their corrections
 //! spread little. At 1024² that took the check from 0.91–1.07 s to 0.72–0.79 s (city and
-//! city + sun, three alternating runs each). Replayed over 100 seeds at 1024²
-//! (`estimator_replay 1024 100 cmft` on city, city + sun, forest + low sun and venice + sun,
-//! 29 levels), it is expected to put 0.31 estimates a survey under 1/1.5 of the truth, 0.16
-//! over 1.5 and 0.67 bounds under the truth, against 0.27, 0.14 and 0.65 at every 8th draw.
+//! city + sun, three alternating runs each), and the 16384×8192 map's GGX check at 2048² from
+//! 4.92 to 3.90 s. Replayed over 100 seeds (`estimator_replay`), the estimates outside a factor
+//! 1.5 and the bounds under the truth per survey: at 1024² (cmft on city, city + sun,
+//! forest + low sun and venice + sun; 29 levels) 0.31, 0.16 and 0.67, against 0.27, 0.14 and
+//! 0.65 at every 8th draw; at 512² (both presets, all fifteen scenes; 129 levels) 0.28, 0.09
+//! and 1.48, against 0.22, 0.09 and 1.58.
 
 use crate::geometry::cubemap::CubeLevel;
 use crate::plan::{LevelPlan, Plan, Source};
