@@ -26,8 +26,9 @@ use cubefilter::exec::{Executor, Probe};
 use cubefilter::gpu::{Gpu, GpuExecutor};
 use cubefilter::job::accuracy::{bake_measured, is_approximate, CHECK_FLOOR_TAPS};
 use cubefilter::job::rings::{lights_by_size, Rings};
-use cubefilter::job::sample::SUBSAMPLE_STRIDE;
-use cubefilter::job::sample::{min_samples, Sample, Subsample, MIN_SAMPLES, MIN_SAMPLES_LARGE};
+use cubefilter::job::sample::{
+    min_samples, Sample, Subsample, MIN_SAMPLES, MIN_SAMPLES_LARGE, SUBSAMPLE_STRIDE,
+};
 use cubefilter::job::two_level::{draw_price, halved_bases, reference_for};
 use cubefilter::measure::metrics::level_metrics;
 use cubefilter::plan::{LevelPlan, Plan, Settings};
@@ -140,7 +141,7 @@ fn replay(
         };
         let samples: Vec<(Sample, u64)> = (0..seeds).map(|k| level.draw(k)).collect();
         let reference = level.reference(gpu, base, baked, &samples)?;
-        let (counts, texels, all) =
+        let (counts, stride, texels, all) =
             level.redraw(baked, reference.as_ref().map(|r| &r.0), truth, &samples);
         // A level checked at all its texels is estimated exactly: its bound is the true error
         // to rounding, and nothing is drawn.
@@ -153,8 +154,7 @@ fn replay(
         let how = reference
             .as_ref()
             .map_or("exact".to_string(), |r| format!("{} + exact", r.1));
-        // The last count sums the seeds' strides: their mean, which is every seed's.
-        let [u, o, s, u8, o8, s8, stride] = counts.map(|c| c as f64 / seeds as f64);
+        let [u, o, s, u8, o8, s8] = counts.map(|c| c as f64 / seeds as f64);
         println!("| {name} | {preset} | {m} | {truth:.2e} | {texels} | {how} | {stride} | {u:.2} | {o:.2} | {s:.2} | {u8:.2} {o8:.2} {s8:.2} |");
         out.push([u, o, s, u8, o8, s8]);
     }
@@ -233,18 +233,20 @@ impl Level<'_> {
     }
 
     /// Every sample's estimate (`samples`, one a seed) against `truth`: how many are under
-    /// 1/1.5, over 1.5, and have their bound under the truth; the texels the last sample drew,
-    /// and whether they are all the level's (its estimate exact). Where the check takes a
-    /// reference (`reference`, at every texel drawn), each seed's is the check's own, its
-    /// phase included, and the estimate the two-level one.
+    /// 1/1.5, over 1.5, and have their bound under the truth, at the check's own subsample and
+    /// then at every 8th draw from the same phase; the check's subsample stride (0 without a
+    /// reference; the draws, and so the stride, are the same for every seed); the texels the
+    /// last sample drew, and whether they are all the level's (its estimate exact). Where the
+    /// check takes a reference (`reference`, at every texel drawn), each seed's is the check's
+    /// own, its phase included, and the estimate the two-level one.
     fn redraw(
         &self,
         plan: &Plan,
         reference: Option<&CubeLevel>,
         truth: f64,
         samples: &[(Sample, u64)],
-    ) -> ([u64; 7], usize, bool) {
-        let (mut counts, mut texels, mut all) = ([0u64; 7], 0, false);
+    ) -> ([u64; 6], usize, usize, bool) {
+        let (mut counts, mut stride, mut texels, mut all) = ([0u64; 6], 0, 0, false);
         for (sample, seed) in samples {
             let values = sample.values_in(self.exact);
             let two_level = reference.and_then(|level| {
@@ -252,7 +254,7 @@ impl Level<'_> {
                 Some((sample.values_in(level), r.subsample))
             });
             // The check's own subsample, and every 8th draw from the same phase.
-            let (e, e8, stride) = match two_level {
+            let (e, e8, sub_stride) = match two_level {
                 Some((refs, sub)) => {
                     let eight = Subsample {
                         phase: sub.phase % SUBSAMPLE_STRIDE,
@@ -275,10 +277,10 @@ impl Level<'_> {
                 counts[k + 1] += u64::from(ratio > 1.5);
                 counts[k + 2] += u64::from(e.bound < truth);
             }
-            counts[6] += stride as u64;
+            stride = sub_stride;
             texels = sample.texels.len();
             all = sample.is_all();
         }
-        (counts, texels, all)
+        (counts, stride, texels, all)
     }
 }

@@ -443,8 +443,7 @@ pub fn finer_step(source: Source, moments: bool, moments_apply: bool) -> (Source
 
 /// Expected fall of the error from box averages to moments at the same pyramid level: 6–8× on
 /// the lamp-lit bundled maps and about 18× next to a sun (docs/measurements.md, "Whole-process
-/// time"); a
-/// finer pyramid level brings 4× (the error's 1/k²). The sun's figure: a moments rung that
+/// time"); a finer pyramid level brings 4× (the error's 1/k²). The sun's figure: a moments rung that
 /// misses costs another round on the same sample (a rebake of a level at 1.5× the box's
 /// taps), one taken too soon a pyramid level at 4×. Measured at 256² (12 bundled maps and
 /// three sun maps, `--max-error` 0.005 cmft and 0.01 GGX): at 6 the GGX sun maps took 7.1 s and

@@ -248,7 +248,8 @@ mod tests {
                 assert!(r.plan.source_size >= REFERENCE_MARGIN * baked.source_size);
                 assert_eq!(r.plan.source_size, n >> r.halvings);
                 assert_eq!(r.exact_texels, sample.subsample(r.subsample));
-                assert_eq!(r.subsample.stride, subsample_stride(&sample, &exact));
+                // Unpriced, a dearest level draws its fewest (16): every 8th draw stays.
+                assert_eq!(r.subsample.stride, SUBSAMPLE_STRIDE, "{n}² level {m}");
                 assert!(r.subsample.phase < r.subsample.stride);
                 // Every stride-th draw from its phase.
                 assert!((r.exact_texels.len() + 1) * r.subsample.stride >= sample.draw_count());
