@@ -76,6 +76,51 @@ impl Default for GpuOptions {
     }
 }
 
+/// The device's measured throughput in texel visits per millisecond, which sizes submissions
+/// ([`GpuOptions::max_ms_per_submit`]). Submissions are timed in windows of at least
+/// [`Throughput::WINDOW_MS`]: a short one alone times mostly its fixed latency, so short ones
+/// are added up until they fill a window. A window slower than the estimate replaces it at
+/// once, a faster one moves it gradually. (Short submissions used to be skipped: one slow
+/// submission, a first use, left the estimate so low that every submission after it was short,
+/// and it never rose again; a probe of 512 texels at 256² then took 171 submissions of 0.45 ms.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Throughput {
+    /// The estimate.
+    visits_per_ms: f64,
+    /// Visits and milliseconds of the submissions not yet folded in.
+    pending_visits: f64,
+    pending_ms: f64,
+}
+
+impl Throughput {
+    /// Shortest span of submissions timed as one.
+    const WINDOW_MS: f64 = 5.0;
+
+    fn new(visits_per_ms: f64) -> Self {
+        Throughput {
+            visits_per_ms,
+            pending_visits: 0.0,
+            pending_ms: 0.0,
+        }
+    }
+
+    /// Adds a submission of `visits` that took `ms`; folds the window in once it is full.
+    fn fold(&mut self, visits: f64, ms: f64) {
+        self.pending_visits += visits;
+        self.pending_ms += ms;
+        if self.pending_ms < Self::WINDOW_MS {
+            return;
+        }
+        let rate = self.pending_visits / self.pending_ms;
+        self.visits_per_ms = if rate < self.visits_per_ms {
+            rate
+        } else {
+            0.7 * self.visits_per_ms + 0.3 * rate
+        };
+        (self.pending_visits, self.pending_ms) = (0.0, 0.0);
+    }
+}
+
 /// A device with the pipelines built for it, reusable across levels and files.
 pub struct Gpu {
     /// The device every buffer and pipeline is made on (the caller's, or one `Gpu::new` chose).
@@ -105,9 +150,8 @@ pub struct Gpu {
     lost: Arc<Mutex<Option<String>>>,
     /// Loop iterations one invocation may run per dispatch (see `gather::loop_budget`).
     loop_budget: u32,
-    /// Measured throughput, texel visits per millisecond (a guess by adapter type until the
-    /// first submission is timed).
-    visits_per_ms: Mutex<f64>,
+    /// Measured throughput (a guess by adapter type until the first submissions are timed).
+    throughput: Mutex<Throughput>,
     /// Most bytes one binding holds: the adapter's limit, or less where
     /// [`limit_bindings`](Gpu::limit_bindings) asked for it.
     binding_bytes: std::sync::atomic::AtomicU64,
@@ -255,11 +299,13 @@ impl Gpu {
         }
         let loop_budget = schedule::loop_budget(&adapter_info);
         // Conservative starting points: lavapipe on two cores does ~3e5 visits/ms.
-        let visits_per_ms = Mutex::new(if adapter_info.device_type == wgpu::DeviceType::Cpu {
-            1e5
-        } else {
-            1e7
-        });
+        let throughput = Mutex::new(Throughput::new(
+            if adapter_info.device_type == wgpu::DeviceType::Cpu {
+                1e5
+            } else {
+                1e7
+            },
+        ));
         Ok(Gpu {
             device,
             queue,
@@ -275,7 +321,7 @@ impl Gpu {
             table_textures: Mutex::new(HashMap::new()),
             lost,
             loop_budget,
-            visits_per_ms,
+            throughput,
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
             device_peak: Default::default(),
             device_reserved_peak: Default::default(),
@@ -306,24 +352,19 @@ impl Gpu {
     /// Visits one submission may carry: half of what the measured throughput does in the time
     /// budget (the estimates of a submission's visits are themselves approximate).
     fn visit_budget(&self, options: &GpuOptions) -> f64 {
-        let rate = *self.visits_per_ms.lock().expect("throughput poisoned");
+        let rate = self
+            .throughput
+            .lock()
+            .expect("throughput poisoned")
+            .visits_per_ms;
         (0.5 * rate * options.max_ms_per_submit).clamp(1e4, options.max_visits_per_submit)
     }
 
-    /// Folds a timed submission into the throughput estimate (submissions too short to time
-    /// well are skipped; the estimate follows slowdowns at once and speed-ups gradually).
+    /// Folds a timed submission into the throughput estimate (`Throughput::fold`).
     fn measured(&self, visits: f64, elapsed: Duration) {
         let ms = elapsed.as_secs_f64() * 1e3;
-        if ms < 5.0 {
-            return;
-        }
-        let rate = visits / ms;
-        let mut r = self.visits_per_ms.lock().expect("throughput poisoned");
-        *r = if rate < *r {
-            rate
-        } else {
-            0.7 * *r + 0.3 * rate
-        };
+        let mut t = self.throughput.lock().expect("throughput poisoned");
+        t.fold(visits, ms);
     }
 
     /// What one binding may hold here: the adapter's limits, within any smaller limit set by
@@ -500,5 +541,29 @@ impl Drop for Gpu {
     fn drop(&mut self) {
         self.save_caches();
         pipeline_cache::unregister(&self.device);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Throughput;
+
+    /// After one slow first submission the estimate recovers from short submissions, which
+    /// add up to timed windows, and a slower window replaces it at once.
+    #[test]
+    fn the_throughput_estimate_recovers_from_a_slow_submission() {
+        let mut t = Throughput::new(1e5);
+        // A first use: 1000 visits in 6 ms.
+        t.fold(1e3, 6.0);
+        assert!(t.visits_per_ms < 200.0);
+        // The device does 1e5 visits a ms after 0.45 ms of latency a submission; each
+        // submission holds what 125 ms of the estimate would (half of 250 ms).
+        for _ in 0..40 {
+            let visits = (125.0 * t.visits_per_ms).clamp(1e4, 1.5e8);
+            t.fold(visits, 0.45 + visits / 1e5);
+        }
+        assert!(t.visits_per_ms > 0.9e5, "{}", t.visits_per_ms);
+        t.fold(1e5, 10.0);
+        assert!(t.visits_per_ms < 2e4, "{}", t.visits_per_ms);
     }
 }
