@@ -601,14 +601,11 @@ mod tests {
                         let b = bounded.gather(axis);
                         let relative = b.slack[0] / exact[0].abs();
                         tight += usize::from(relative > 0.0 && relative < 1e-3);
-                        for c in 0..3 {
-                            let off = (b.value[c] - exact[c]).abs();
+                        let channels = b.value.iter().zip(&b.slack).zip(&exact);
+                        for (c, ((&v, &s), &e)) in channels.enumerate() {
                             assert!(
-                                off <= b.slack[c] + 1e-9 * exact[c].abs(),
-                                "level {m} k {k} texel {t} channel {c}: {} vs {} slack {}",
-                                b.value[c],
-                                exact[c],
-                                b.slack[c]
+                                (v - e).abs() <= s + 1e-9 * e.abs(),
+                                "level {m} k {k} texel {t} channel {c}: {v} vs {e} slack {s}"
                             );
                         }
                     }

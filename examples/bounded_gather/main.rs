@@ -3,7 +3,8 @@
 //! the same texels. Measured for the check's exact values on lavapipe and not kept there (see
 //! docs/measurements.md, "Exact values bounded on the host"); kept here as the tool that
 //! measured it, and as the proof's check: the run fails if an exact value lies outside its
-//! slack.
+//! slack, and its tests (`bounded.rs`, run by `cargo test` with the suite) check the bound on
+//! a small lit base at every level of both schedules.
 //!
 //! `cargo run --release --example bounded_gather -- [SIZE] [TEXELS]` (defaults 128 and 12
 //! texels a level): city.exr and city with a 1° sun of 3e4, cmft and GGX presets, blocks of
