@@ -85,13 +85,13 @@ fn add_symmetric(m: &mut Sym, a: DVec3, b: DVec3) {
 }
 
 impl Sums {
-    fn add(&mut self, d: DVec3, v: f64) {
+    /// Adds `v` at offset `d` (`dd` = d·dᵀ) to the signed sums.
+    fn add_signed(&mut self, d: DVec3, dd: &Sym, v: f64) {
         self.zeroth += v;
         self.first += v * d;
-        add_outer(&mut self.second, d, v);
-        self.abs_zeroth += v.abs();
-        self.abs_first += v.abs() * d;
-        add_outer(&mut self.magnitude, d, v.abs());
+        for (m, e) in self.second.iter_mut().zip(dd) {
+            *m += v * e;
+        }
     }
 
     /// Adds `other`, whose sums are about a centroid `delta` from this one's (d − c becomes
@@ -246,13 +246,7 @@ fn blocks_of(
 }
 
 /// The base indices of block (bx, by) of `face`, `side` texels square, on an n² base.
-fn block_texels(
-    face: usize,
-    bx: u32,
-    by: u32,
-    side: u32,
-    n: u32,
-) -> impl Iterator<Item = usize> + Clone {
+fn block_texels(face: usize, bx: u32, by: u32, side: u32, n: u32) -> impl Iterator<Item = usize> {
     (by * side..(by + 1) * side).flat_map(move |y| {
         let row = (face * n as usize + y as usize) * n as usize;
         (bx * side..(bx + 1) * side).map(move |x| row + x as usize)
@@ -260,31 +254,28 @@ fn block_texels(
 }
 
 /// A block's centroid and sums over `texels` of `base` (its geometry is `blocks_of`'s,
-/// `centre` its centre direction). Where no value is negative (every input, sanitized) the
-/// sums are taken in one pass about `centre` and moved to the centroid (the parallel-axis
-/// theorem), and those of |ω·L| are the same.
+/// `centre` its centre direction): taken in one pass about `centre` and moved to the centroid
+/// (the parallel-axis theorem). Those of |ω·L| are the signed sums less twice those of the
+/// negative values (|x| = x − 2·min(x, 0)), which a sanitized input has none of.
 fn make_block(
     base: &CubeLevel,
     table: &[TexelInfo],
-    texels: impl Iterator<Item = usize> + Clone,
+    texels: impl Iterator<Item = usize>,
     centre: DVec3,
     solid_angle_weighting: bool,
 ) -> Block {
-    let mut raw = [Sums::default(); 4];
-    let mut negative = false;
-    for i in texels.clone() {
+    let (mut raw, mut negative) = ([Sums::default(); 4], [Sums::default(); 4]);
+    for i in texels {
         let t = &table[i];
         let w = texel_weight(t, solid_angle_weighting);
         let d = t.direction - centre;
-        let e = outer(d);
+        let dd = outer(d);
         let v = base.texels[i];
         let values = [w, w * v[0] as f64, w * v[1] as f64, w * v[2] as f64];
-        for (s, x) in raw.iter_mut().zip(values) {
-            negative |= x < 0.0;
-            s.zeroth += x;
-            s.first += x * d;
-            for (m, e) in s.second.iter_mut().zip(e) {
-                *m += x * e;
+        for ((s, n), x) in raw.iter_mut().zip(&mut negative).zip(values) {
+            s.add_signed(d, &dd, x);
+            if x < 0.0 {
+                n.add_signed(d, &dd, x);
             }
         }
     }
@@ -293,21 +284,10 @@ fn make_block(
         centroid,
         ..Block::default()
     };
-    if negative {
-        for i in texels {
-            let t = &table[i];
-            let w = texel_weight(t, solid_angle_weighting);
-            let d = t.direction - centroid;
-            let v = base.texels[i];
-            block.sums[0].add(d, w);
-            for (s, v) in block.sums[1..].iter_mut().zip(v) {
-                s.add(d, w * v as f64);
-            }
-        }
-        return block;
-    }
-    for (s, r) in block.sums.iter_mut().zip(&mut raw) {
-        (r.abs_zeroth, r.abs_first, r.magnitude) = (r.zeroth, r.first, r.second);
+    for ((s, r), n) in block.sums.iter_mut().zip(&mut raw).zip(&negative) {
+        r.abs_zeroth = r.zeroth - 2.0 * n.zeroth;
+        r.abs_first = r.first - 2.0 * n.first;
+        r.magnitude = std::array::from_fn(|j| r.second[j] - 2.0 * n.second[j]);
         s.merge(r, centre - centroid);
     }
     block

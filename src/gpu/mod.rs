@@ -563,7 +563,10 @@ mod tests {
             t.fold(visits, 0.45 + visits / 1e5);
         }
         assert!(t.visits_per_ms > 0.9e5, "{}", t.visits_per_ms);
+        // A full window slower than the estimate replaces it (a fresh estimate, so that no
+        // short submissions are pending in the window).
+        let mut t = Throughput::new(1e5);
         t.fold(1e5, 10.0);
-        assert!(t.visits_per_ms < 2e4, "{}", t.visits_per_ms);
+        assert_eq!(t.visits_per_ms, 1e4);
     }
 }
