@@ -1,6 +1,8 @@
-//! How fast the adapter loads source texels two ways: from a storage buffer (`src[i]`) and from
-//! a texture (`textureLoad`), with the same indices and arithmetic, as the gather's inner loop
-//! reads its source (src/gpu/source_texture.rs says why the gather reads textures).
+//! How fast the adapter loads source texels three ways: from a storage buffer (`src[i]`), from
+//! a sampled texture (`textureLoad` with a mip level) and from a read-only storage texture
+//! (`textureLoad` of its one level), with the same indices and arithmetic, as the gather's
+//! inner loop reads its source (src/gpu/source_texture.rs says why the gather reads storage
+//! textures).
 //!
 //! `cargo run --release --example load_rate` prints, per way, the time of 2.7e8 divergent vec4
 //! loads (neighbouring invocations read neighbouring texels of a 256²×6 RGBA32F level) and
@@ -17,7 +19,9 @@ const SHADER: &str = r#"
 @group(0) @binding(0) var<storage, read> src: array<vec4<f32>>;
 @group(0) @binding(1) var tex: texture_2d_array<f32>;
 @group(0) @binding(2) var<storage, read_write> dst: array<vec4<f32>>;
-override TEXTURE: bool = false;
+@group(0) @binding(3) var image: texture_storage_2d_array<rgba32float, read>;
+// 0: storage buffer, 1: texture, 2: read-only storage texture.
+override WAY: u32 = 0u;
 
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) g: vec3<u32>) {
@@ -28,8 +32,10 @@ fn main(@builtin(global_invocation_id) g: vec3<u32>) {
         let row = (g.y * 3u + j) % n;
         for (var i = 0u; i < 32u; i++) {
             let col = (g.x * 3u + i) % n;
-            if (TEXTURE) {
+            if (WAY == 1u) {
                 s += textureLoad(tex, vec2(col, row), face, 0);
+            } else if (WAY == 2u) {
+                s += textureLoad(image, vec2(col, row), face);
             } else {
                 s += src[(face * n + row) * n + col];
             }
@@ -68,10 +74,10 @@ async fn run() {
         label: None,
         source: wgpu::ShaderSource::Wgsl(SHADER.into()),
     });
-    let pipelines: Vec<(bool, wgpu::ComputePipeline)> = [false, true]
+    let pipelines: Vec<(u32, wgpu::ComputePipeline)> = [0, 1, 2]
         .into_iter()
-        .map(|texture| {
-            let constants = [("TEXTURE", texture as u32 as f64)];
+        .map(|way| {
+            let constants = [("WAY", way as f64)];
             let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: None,
                 layout: None,
@@ -83,7 +89,7 @@ async fn run() {
                 },
                 cache: None,
             });
-            (texture, p)
+            (way, p)
         })
         .collect();
     let dispatch = |pipeline: &wgpu::ComputePipeline, groups: [u32; 3]| {
@@ -102,6 +108,10 @@ async fn run() {
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: r.out.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&r.view),
                 },
             ],
         });
@@ -129,13 +139,9 @@ async fn run() {
     }
     let loads = invocations as f64 * 32.0 * 32.0;
     for _ in 0..2 {
-        for (texture, p) in &pipelines {
+        for (way, p) in &pipelines {
             let s = dispatch(p, GROUPS);
-            let way = if *texture {
-                "texture"
-            } else {
-                "storage buffer"
-            };
+            let way = ["storage buffer", "texture", "storage texture"][*way as usize];
             println!(
                 "{way:>14}: {:.3e} loads in {:.1} ms, {:.3e} loads/s",
                 loads,
@@ -167,7 +173,7 @@ fn resources(device: &wgpu::Device, queue: &wgpu::Queue) -> Resources {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,

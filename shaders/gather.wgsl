@@ -110,7 +110,10 @@ override MOMENTS: bool = false;
 // The source (and a moments level's moments) are read from `src_texture` (and
 // `moments_texture`), 2D arrays of N×N layers, one per face, not from the storage buffers:
 // lavapipe loads a storage buffer lane by lane in a loop, and fetches texels 8–9× faster
-// (src/gpu/source_texture.rs). Off where the source is larger than the adapter's textures.
+// (src/gpu/source_texture.rs). They are read-only storage textures, not sampled ones: a sampled
+// texture's `textureLoad` takes a mip level, which lavapipe resolves lane by lane in an outlined
+// fetch (11 % of an exact bake's time), and a storage texture's binds one level. Off where the
+// source is larger than the adapter's textures.
 override TEXTURE_SOURCE: bool = false;
 
 // Keep in sync with src/geometry/region.rs.
@@ -138,16 +141,17 @@ const UNBOUNDED: f32 = 4.0;
 // Moments levels: per source texel xyz = Σ L·Ω·d and w = Σ L·Ω over the base texels it holds
 // (reduce.wgsl); other levels bind something else here and never read it.
 @group(0) @binding(5) var<storage, read> moments: array<vec4<f32>>;
-// `src` and `moments` as textures, read where TEXTURE_SOURCE is set (other pipelines bind a
-// 1×1 stand-in here, as texture-source pipelines bind one at `src` and `moments`).
-@group(0) @binding(7) var src_texture: texture_2d_array<f32>;
-@group(0) @binding(8) var moments_texture: texture_2d_array<f32>;
+// `src` and `moments` as read-only storage textures, read where TEXTURE_SOURCE is set (other
+// pipelines bind a 1×1 stand-in here, as texture-source pipelines bind one at `src` and
+// `moments`).
+@group(0) @binding(7) var src_texture: texture_storage_2d_array<rgba32float, read>;
+@group(0) @binding(8) var moments_texture: texture_storage_2d_array<rgba32float, read>;
 
 // Source texel `i` (its index in the source, counted from the window's start), which is
 // texel (x, y) of face f.
 fn source_texel(i: u32, f: u32, x: u32, y: u32) -> vec4<f32> {
     if (TEXTURE_SOURCE) {
-        return textureLoad(src_texture, vec2(x, y), f, 0);
+        return textureLoad(src_texture, vec2(x, y), f);
     }
     return src[i];
 }
@@ -190,23 +194,31 @@ fn angle_of_chord2(c2: f32) -> f32 {
 // 5e-7 absolute, which an exponent n in the thousands turns into 1e-3), to f32 accuracy where
 // the truncation allows: 4 terms for x = c²/2 < 0.02 (truncation below 4e-8 relative), 6 for
 // x < 1/16 (below 1e-8), 10 for x < 1/4 (below 1e-7). The coefficients come folded (`series`).
+// Evaluated by Estrin's scheme (pairs of terms, then powers of c⁴), not Horner's: lavapipe emits
+// no fused multiply-adds, so Horner's rule is a chain of 2·terms dependent operations per tap
+// and texel, and halving its depth made the levels that take 6 and 10 terms 15–30 % faster.
 fn power_log_4(c2: f32, k: KernelConstants) -> f32 {
     let s = k.series[0];
-    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * s.w)));
+    let q = c2 * c2;
+    return c2 * ((s.x + c2 * s.y) + q * (s.z + c2 * s.w));
 }
 
 fn power_log_6(c2: f32, k: KernelConstants) -> f32 {
     let s = k.series[0];
     let t = k.series[1];
-    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * (s.w + c2 * (t.x + c2 * t.y)))));
+    let q = c2 * c2;
+    return c2 * ((s.x + c2 * s.y) + q * ((s.z + c2 * s.w) + q * (t.x + c2 * t.y)));
 }
 
 fn power_log_10(c2: f32, k: KernelConstants) -> f32 {
     let s = k.series[0];
     let t = k.series[1];
     let v = k.series[2];
-    let tail = t.y + c2 * (t.z + c2 * (t.w + c2 * (v.x + c2 * v.y)));
-    return c2 * (s.x + c2 * (s.y + c2 * (s.z + c2 * (s.w + c2 * (t.x + c2 * tail)))));
+    let q = c2 * c2;
+    let q2 = q * q;
+    let low = (s.x + c2 * s.y) + q * (s.z + c2 * s.w);
+    let high = (t.x + c2 * t.y) + q * (t.z + c2 * t.w);
+    return c2 * (low + q2 * (high + q2 * (v.x + c2 * v.y)));
 }
 
 // On all of [0, 2]: the series below x = 1/4, the built-in log above (reached only by wide
@@ -219,7 +231,8 @@ fn power_log(c2: f32, k: KernelConstants) -> f32 {
 // 2^u for u in [−126, 0] (a weight's exponent), without the built-in's range checks or a
 // float-to-int conversion (WGSL's saturates, which costs): adding 1.5·2^23 rounds u to the
 // integer k in the low mantissa bits, f = u − k in [−½, ½] takes a degree-5 polynomial
-// (relative error below 1e-7), and 2^k is k + 127 moved into the exponent bits.
+// (relative error below 1e-7; by Estrin's scheme, as `power_log_4`), and 2^k is k + 127 moved
+// into the exponent bits.
 const ROUND_MAGIC: f32 = 12582912.0;
 const ROUND_MAGIC_BITS: u32 = 0x4B400000u;
 
@@ -227,7 +240,8 @@ fn exp2_small(u: f32) -> f32 {
     let v = max(u, -126.0);
     let k = bitcast<i32>(bitcast<u32>(v + ROUND_MAGIC) - ROUND_MAGIC_BITS);
     let f = v - f32(k);
-    let p = 1.00000007 + f * (0.693146967 + f * (0.240221197 + f * (0.0555071328 + f * (0.00967554174 + f * 0.0013276472))));
+    let f2 = f * f;
+    let p = (1.00000007 + f * 0.693146967) + f2 * ((0.240221197 + f * 0.0555071328) + f2 * (0.00967554174 + f * 0.0013276472));
     return p * bitcast<f32>(u32(k + 127) << 23u);
 }
 
@@ -289,7 +303,7 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
 fn moment_tap(i: u32, f: u32, x: u32, y: u32, n: f32) -> vec4<f32> {
     var m: vec4<f32>;
     if (TEXTURE_SOURCE) {
-        m = textureLoad(moments_texture, vec2(x, y), f, 0);
+        m = textureLoad(moments_texture, vec2(x, y), f);
     } else {
         m = moments[i];
     }
@@ -409,15 +423,15 @@ struct Walked {
 }
 
 // One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
-// cone, weighed at `at` (its centre, or a moments tap's centroid).
-fn tap(taps: ptr<function, Taps>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) {
+// cone, weighed at `at` (its centre, or a moments tap's centroid); 1 where in. Branch-free:
+// lavapipe runs a branch's body for the whole SIMD batch anyway and blends each sum it writes.
+fn tap(sum: ptr<function, vec4<f32>>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) -> u32 {
     let d = dir - axis;
     let c2 = dot(d, d);
-    if (c2 <= k.chord2_max) {
-        let e = at - axis;
-        (*taps).sum += value * kernel_weight(dot(e, e), k, scale);
-        (*taps).inside += 1u;
-    }
+    let inside = c2 <= k.chord2_max;
+    let e = at - axis;
+    *sum += value * select(0.0, kernel_weight(dot(e, e), k, scale), inside);
+    return select(0u, 1u, inside);
 }
 
 // |d − c|² for the directions d = p/|p| and c = q/|q| of face-plane points p and q (a source
@@ -507,9 +521,15 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             // Partial sums per row keep f32 accumulation error growing with the row length
             // plus the row count, not with the whole tap count.
             var r0 = zero;
-            var r1 = zero;
-            var r2 = zero;
-            var r3 = zero;
+            // A shared walk's sums and inside counts for this row; the counts two to a word in
+            // 16-bit halves (a row has at most N < 2^16 taps: MAX_FACE_SIZE in src/plan/mod.rs),
+            // two accumulators instead of four.
+            var inside01 = 0u;
+            var inside23 = 0u;
+            var s0 = vec4(0.0);
+            var s1 = vec4(0.0);
+            var s2 = vec4(0.0);
+            var s3 = vec4(0.0);
             // Indices into the window's bindings.
             let row_start = (f * n + u32(j)) * n + u32(cols.x) - src_base;
             // Directions are computed, not loaded: one load less per tap, which costs lavapipe
@@ -546,23 +566,26 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     }
                 } else {
                     let v = source_texel(i, f, x, u32(j));
-                    tap(&r0, dir, at, v, axis0, kc, scale);
-                    tap(&r1, dir, at, v, axis1, kc, scale);
+                    let in0 = tap(&s0, dir, at, v, axis0, kc, scale);
+                    let in1 = tap(&s1, dir, at, v, axis1, kc, scale);
+                    inside01 += in0 + (in1 << 16u);
                     if (count == 4u) {
-                        tap(&r2, dir, at, v, axis2, kc, scale);
-                        tap(&r3, dir, at, v, axis3, kc, scale);
+                        let in2 = tap(&s2, dir, at, v, axis2, kc, scale);
+                        let in3 = tap(&s3, dir, at, v, axis3, kc, scale);
+                        inside23 += in2 + (in3 << 16u);
                     }
                 }
             }
+
             out.visited += take - skip;
-            out.t0.sum += r0.sum;
-            out.t0.inside += r0.inside;
-            out.t1.sum += r1.sum;
-            out.t1.inside += r1.inside;
-            out.t2.sum += r2.sum;
-            out.t2.inside += r2.inside;
-            out.t3.sum += r3.sum;
-            out.t3.inside += r3.inside;
+            out.t0.sum += r0.sum + s0;
+            out.t0.inside += r0.inside + (inside01 & 0xffffu);
+            out.t1.sum += s1;
+            out.t1.inside += inside01 >> 16u;
+            out.t2.sum += s2;
+            out.t2.inside += inside23 & 0xffffu;
+            out.t3.sum += s3;
+            out.t3.inside += inside23 >> 16u;
         }
     }
     return out;

@@ -317,6 +317,22 @@ pub(crate) fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// A read-only RGBA32F storage texture, a 2D array: how the gathers read their sources.
+/// Lavapipe reads one 4–5× faster than a sampled texture's `textureLoad` of the same texels, whose
+/// per-lane mip level it resolves lane by lane (`examples/load_rate.rs`).
+pub(crate) fn storage_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::ReadOnly,
+            format: wgpu::TextureFormat::Rgba32Float,
+            view_dimension: wgpu::TextureViewDimension::D2Array,
+        },
+        count: None,
+    }
+}
+
 fn buffer_entry(
     binding: u32,
     ty: wgpu::BufferBindingType,

@@ -13,7 +13,7 @@ use crate::report::TapCounts;
 use crate::Result;
 
 use super::device::{
-    params_entry, shader_module, storage_entry, texture_entry, wait_for, PassLayout,
+    params_entry, shader_module, storage_entry, storage_texture_entry, wait_for, PassLayout,
 };
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
@@ -317,8 +317,8 @@ impl GatherPipelines {
                 storage_entry(4, false),
                 storage_entry(5, true),
                 storage_entry(6, true),
-                texture_entry(7),
-                texture_entry(8),
+                storage_texture_entry(7),
+                storage_texture_entry(8),
             ],
         );
         GatherPipelines {

@@ -1,13 +1,22 @@
 //! The gather's sources as textures: a weighted source level (and a moments level's moments)
 //! copied into a 2D-array texture of six N×N layers, which the gather reads with
-//! `textureLoad` instead of indexing the storage buffer (`TEXTURE_SOURCE` in gather.wgsl).
+//! `textureLoad` as a read-only storage texture instead of indexing the storage buffer
+//! (`TEXTURE_SOURCE` in gather.wgsl). The table passes read the same textures sampled.
 //!
 //! Why: lavapipe (llvmpipe) loads from a storage buffer lane by lane, in a loop with a bounds
-//! check per lane, while a texel fetch is one vector gather. `examples/load_rate.rs` measures
-//! both with the same indices; on this project's CI machine (Mesa 22.3.6, 2 cores), 2.7e8
-//! divergent vec4 loads each way in one process: storage buffer 3.8–7.6e7 loads/s, texture
-//! 3.5–6.8e8 loads/s, 8–11× as many. A workgroup-uniform index does not help the buffer
-//! (7.3–7.7e7): llvmpipe does not see it as uniform inside a loop.
+//! check per lane, while a texel fetch is one vector gather; and a sampled texture's
+//! `textureLoad` takes a mip level, which it resolves lane by lane in an outlined fetch, where a
+//! storage texture binds one level. `examples/load_rate.rs` measures the three with the same
+//! indices, 2.7e8 divergent vec4 loads each way in one process:
+//!
+//! | machine (Mesa 22.3.6, 2 cores) | storage buffer | texture | storage texture |
+//! |---|---|---|---|
+//! | the CI machine of the earlier sessions | 3.8–7.6e7 loads/s | 3.5–6.8e8 | – |
+//! | an AVX-512 EPYC (2026-12-25, four runs) | 4.5–6.4e8 | 7.3–8.8e8 | 1.8–2.4e9 |
+//!
+//! A workgroup-uniform index did not help the buffer (7.3–7.7e7 on the first machine): llvmpipe
+//! does not see it as uniform inside a loop. Read-only storage access to RGBA32F is in the
+//! WebGPU core, so every adapter has it.
 //!
 //! The copy is made once per source buffer and bake ([`SourceTextures`]) by
 //! `copy_buffer_to_texture`, which binds nothing, so a source larger than one storage binding
@@ -363,6 +372,12 @@ fn array_texture(
     (n, layers, format): (u32, u32, wgpu::TextureFormat),
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
+    // RGBA32F sources are read as read-only storage textures by the gathers
+    // (`device::storage_texture_entry`), and sampled by the table passes.
+    let storage = match format {
+        wgpu::TextureFormat::Rgba32Float => wgpu::TextureUsages::STORAGE_BINDING,
+        _ => wgpu::TextureUsages::empty(),
+    };
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
@@ -374,7 +389,7 @@ fn array_texture(
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | usage,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | storage | usage,
         view_formats: &[],
     })
 }

@@ -231,6 +231,11 @@ pub struct Plan {
     pub levels: Vec<LevelPlan>,
 }
 
+/// The largest face size a plan accepts: the shaders index a level's texels (6·N²) in 32 bits,
+/// and count a row's taps (at most N) in 16-bit halves of a word (gather.wgsl, `accumulate`).
+/// Such a cube holds 6·26754² texels, 69 GB as RGBA f32.
+pub const MAX_FACE_SIZE: u32 = 26_754;
+
 /// Largest level count for a face size: down to 1×1.
 pub fn full_chain_levels(face_size: u32) -> u32 {
     32 - face_size.max(1).leading_zeros()
@@ -266,6 +271,12 @@ impl Plan {
         settings.validate()?;
         if base_size == 0 {
             return Err(Error::InvalidInput("the input cube has face size 0".into()));
+        }
+        if base_size > MAX_FACE_SIZE {
+            return Err(Error::InvalidInput(format!(
+                "the cube's face size {base_size} is above the largest this build bakes \
+                 ({MAX_FACE_SIZE}); resample it smaller (--size)"
+            )));
         }
         let max_levels = full_chain_levels(base_size);
         let count = settings.levels.unwrap_or(max_levels).min(max_levels);
@@ -605,6 +616,18 @@ mod tests {
             assert_eq!(l.source, Source::Base);
         }
         assert!(plan.levels[4].average_faces);
+    }
+
+    /// Faces whose texel indices or row counts would overflow the shaders' words are refused
+    /// with an error, not baked wrong.
+    #[test]
+    fn faces_above_the_largest_are_refused() {
+        let s = Settings::cmft();
+        assert!(Plan::new(MAX_FACE_SIZE, &s).is_ok());
+        assert!(6 * (MAX_FACE_SIZE as u64).pow(2) <= u32::MAX as u64);
+        assert!(6 * (MAX_FACE_SIZE as u64 + 1).pow(2) > u32::MAX as u64);
+        let e = Plan::new(MAX_FACE_SIZE + 1, &s).unwrap_err().to_string();
+        assert!(e.contains("above the largest"), "{e}");
     }
 
     #[test]
