@@ -20,6 +20,18 @@
 //   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
 //   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
 //
+// Mirror walks (FLAG_MIRROR, both block schedules): the cube, its texel grid and every kernel
+// are symmetric under the reflection x → −x, which maps column x of a face to column N − 1 − x
+// of face f ^ 1 (±X) or of f itself (the other four; see cube.wgsl's face bases). So the left
+// half of every face walks, and each tap's weight for a block texel serves its mirror image
+// too, whose source texel is the tap's image: one more load and four more sums per tap instead
+// of four more weights. On lavapipe the weights are the cost: a 256² exact bake's block levels
+// ran 1.4–1.6× as fast. The images' taps are those their own walks would take (exactly where
+// N is a power of two), summed in another order: within f32 rounding of the direct walk
+// (`tests/gather.rs`, `mirror_walks_match_direct_walks`). Not for moments levels (a texel's
+// energy centroid is the scene's, not symmetric), seam-remapped directions, windowed sources
+// or faces that are not a multiple of four (src/gpu/gather_items.rs, `GatherWork::new`).
+//
 // Work per invocation is split into chunks of at most `chunk_taps` taps of its walk: a
 // submission then has bounded cost (driver watchdogs), and lavapipe, whose gallivm silently
 // ends the loops of a workgroup after 65535 iterations in total, never truncates a sum.
@@ -83,6 +95,10 @@ const FLAG_WINDOWED: u32 = 16u;
 // Bit 5: a cone a few source texels wide, whose rim passes within f32 rounding of texel
 // centres: the inside test takes its chord from face points (`precise_chord2`).
 const FLAG_PRECISE_RIM: u32 = 32u;
+// Bit 6: a quad walk also gathers its blocks' mirror images under x → −x (`accumulate`).
+const FLAG_MIRROR: u32 = 64u;
+// Bit 7, with bit 6: write only the mirror images (a patch's piece in a face's right half).
+const FLAG_MIRROR_ONLY: u32 = 128u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
 // x = 1 − cos θ in its cone (how much of ln(1 − x)'s series it needs), and GGX (n = v = r,
@@ -420,18 +436,28 @@ struct Walked {
     t2: Taps,
     t3: Taps,
     visited: u32,
+    // Mirror walks: the sums of the four texels' mirror images (their inside counts are
+    // t0..t3's).
+    m0: vec4<f32>,
+    m1: vec4<f32>,
+    m2: vec4<f32>,
+    m3: vec4<f32>,
 }
 
 // One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
 // cone, weighed at `at` (its centre, or a moments tap's centroid); 1 where in. Branch-free:
 // lavapipe runs a branch's body for the whole SIMD batch anyway and blends each sum it writes.
-fn tap(sum: ptr<function, vec4<f32>>, dir: vec3<f32>, at: vec3<f32>, value: vec4<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) -> u32 {
+struct TapWeight {
+    w: f32,
+    inside: u32,
+}
+
+fn tap(dir: vec3<f32>, at: vec3<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) -> TapWeight {
     let d = dir - axis;
     let c2 = dot(d, d);
     let inside = c2 <= k.chord2_max;
     let e = at - axis;
-    *sum += value * select(0.0, kernel_weight(dot(e, e), k, scale), inside);
-    return select(0u, 1u, inside);
+    return TapWeight(select(0.0, kernel_weight(dot(e, e), k, scale), inside), select(0u, 1u, inside));
 }
 
 // |d − c|² for the directions d = p/|p| and c = q/|q| of face-plane points p and q (a source
@@ -461,7 +487,7 @@ fn precise_chord2(p: vec3<f32>, q: vec3<f32>) -> f32 {
 // walked whole (`gather_probe`), and `visited` counts this invocation's rows.
 // Only the source window's global rows [src_row_first, src_row_end) are walked. `point0` is
 // axes[0]'s face-plane point, for the precise inside test of one texel's walk (FLAG_PRECISE_RIM).
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool) -> Walked {
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool, mirror: bool) -> Walked {
     let rows_in = vec2(params.src_row_first, params.src_row_end);
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
@@ -471,7 +497,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     // Read here, not per row: a storage load stays in the loop (lavapipe hoists uniform ones).
     let src_base = params.src_base;
     let zero = Taps(vec4(0.0), 0u);
-    var out = Walked(zero, zero, zero, zero, 0u);
+    var out = Walked(zero, zero, zero, zero, 0u, vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
     let axis0 = axes[0];
     let axis1 = axes[1];
     let axis2 = axes[2];
@@ -530,6 +556,14 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var s1 = vec4(0.0);
             var s2 = vec4(0.0);
             var s3 = vec4(0.0);
+            var ms0 = vec4(0.0);
+            var ms1 = vec4(0.0);
+            var ms2 = vec4(0.0);
+            var ms3 = vec4(0.0);
+            // The mirror image of this row under x → −x: row j of face f ^ 1 (±X) or of f, its
+            // columns reversed (see cube.wgsl's face bases).
+            let mirror_face = select(f, f ^ 1u, f < 2u);
+            let mirror_row_end = (mirror_face * n + u32(j)) * n + n - 1u - src_base;
             // Indices into the window's bindings.
             let row_start = (f * n + u32(j)) * n + u32(cols.x) - src_base;
             // Directions are computed, not loaded: one load less per tap, which costs lavapipe
@@ -566,13 +600,26 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     }
                 } else {
                     let v = source_texel(i, f, x, u32(j));
-                    let in0 = tap(&s0, dir, at, v, axis0, kc, scale);
-                    let in1 = tap(&s1, dir, at, v, axis1, kc, scale);
-                    inside01 += in0 + (in1 << 16u);
+                    let w0 = tap(dir, at, axis0, kc, scale);
+                    let w1 = tap(dir, at, axis1, kc, scale);
+                    s0 += v * w0.w;
+                    s1 += v * w1.w;
+                    inside01 += w0.inside + (w1.inside << 16u);
+                    var w2 = TapWeight(0.0, 0u);
+                    var w3 = TapWeight(0.0, 0u);
                     if (count == 4u) {
-                        let in2 = tap(&s2, dir, at, v, axis2, kc, scale);
-                        let in3 = tap(&s3, dir, at, v, axis3, kc, scale);
-                        inside23 += in2 + (in3 << 16u);
+                        w2 = tap(dir, at, axis2, kc, scale);
+                        w3 = tap(dir, at, axis3, kc, scale);
+                        s2 += v * w2.w;
+                        s3 += v * w3.w;
+                        inside23 += w2.inside + (w3.inside << 16u);
+                    }
+                    if (mirror) {
+                        let vm = source_texel(mirror_row_end - x, mirror_face, n - 1u - x, u32(j));
+                        ms0 += vm * w0.w;
+                        ms1 += vm * w1.w;
+                        ms2 += vm * w2.w;
+                        ms3 += vm * w3.w;
                     }
                 }
             }
@@ -586,6 +633,10 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             out.t2.inside += inside23 & 0xffffu;
             out.t3.sum += s3;
             out.t3.inside += inside23 >> 16u;
+            out.m0 += ms0;
+            out.m1 += ms1;
+            out.m2 += ms2;
+            out.m3 += ms3;
         }
     }
     return out;
@@ -678,7 +729,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, false);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -692,11 +743,24 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (2u * gid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row) {
         return;
     }
+    // A mirror walk's blocks are those of the left half; each also finishes its mirror image.
+    let mirror = (params.flags & FLAG_MIRROR) != 0u;
+    if (mirror && x0 >= params.dst_size / 2u) {
+        return;
+    }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false, mirror);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
-    for (var k = 0u; k < 4u; k++) {
-        finish_block_texel(b, k, taps[k], walked.visited);
+    if ((params.flags & FLAG_MIRROR_ONLY) == 0u) {
+        for (var k = 0u; k < 4u; k++) {
+            finish_block_texel(b, k, taps[k], walked.visited, false);
+        }
+    }
+    if (mirror) {
+        let sums = array(walked.m0, walked.m1, walked.m2, walked.m3);
+        for (var k = 0u; k < 4u; k++) {
+            finish_block_texel(b, k, Taps(sums[k], taps[k].inside), walked.visited, true);
+        }
     }
 }
 
@@ -727,15 +791,23 @@ fn quad_block(face: u32, x0: u32, y0: u32, last_row: u32) -> Block {
     return Block(face, x0, y0, x0 + 1u < n_dst, y0 + 1u <= last_row, array(a0, a1, a2, a3), centre, widened_cone(chord));
 }
 
-// Finishes texel k (x + 2y order) of the block, if it exists.
-fn finish_block_texel(b: Block, k: u32, taps: Taps, visited: u32) {
+// Finishes texel k (x + 2y order) of the block, if it exists; or, where `mirrored`, its image
+// under x → −x (FLAG_MIRROR): column N − 1 − x of face f ^ 1 (±X) or of f.
+fn finish_block_texel(b: Block, k: u32, taps: Taps, visited: u32, mirrored: bool) {
     let dx = k & 1u;
     let dy = k >> 1u;
     if ((dx == 1u && !b.has_x1) || (dy == 1u && !b.has_y1)) {
         return;
     }
     let n_dst = params.dst_size;
-    finish((b.face * n_dst + b.y0 + dy) * n_dst + b.x0 + dx, b.axes[k], taps, visited);
+    let x = b.x0 + dx;
+    let a = b.axes[k];
+    if (mirrored) {
+        let face = select(b.face, b.face ^ 1u, b.face < 2u);
+        finish((face * n_dst + b.y0 + dy) * n_dst + n_dst - 1u - x, vec3(-a.x, a.y, a.z), taps, visited);
+    } else {
+        finish((b.face * n_dst + b.y0 + dy) * n_dst + x, a, taps, visited);
+    }
 }
 
 // Invocations sharing one output texel in `gather_wide`. Keep in sync with WIDE_LANES in
@@ -749,7 +821,7 @@ var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 // texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
 // memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
 fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false, false);
     wide_sum[lane] = walked.t0.sum;
     wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
@@ -811,7 +883,7 @@ fn probe_own_walk(i: u32) {
     let k = i + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, false);
     probe_store(k, walked.t0);
 }
 
@@ -841,11 +913,12 @@ fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
     let k = wid.x + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true, false);
     probe_store(k * WIDE_LANES + lane, walked.t0);
 }
 
-var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 4>;
+// Rows 4–7: the mirror images' sums (FLAG_MIRROR).
+var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 8>;
 var<workgroup> wide_quad_inside: array<array<u32, WIDE_LANES>, 4>;
 
 // One 2×2 block of output texels per workgroup: the lanes share the block's walk as in
@@ -856,27 +929,40 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
     let x0 = 2u * wid.x + params.col_offset;
     let y0 = 2u * wid.y + params.row_offset;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
-    if (2u * wid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row) {
+    // A mirror walk's blocks are those of the left half, as in `gather_quad`.
+    let mirror = (params.flags & FLAG_MIRROR) != 0u;
+    if (2u * wid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row || (mirror && x0 >= params.dst_size / 2u)) {
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES, false);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES, false, mirror);
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;
     wide_quad_sum[3][lane] = walked.t3.sum;
+    wide_quad_sum[4][lane] = walked.m0;
+    wide_quad_sum[5][lane] = walked.m1;
+    wide_quad_sum[6][lane] = walked.m2;
+    wide_quad_sum[7][lane] = walked.m3;
     wide_quad_inside[0][lane] = walked.t0.inside;
     wide_quad_inside[1][lane] = walked.t1.inside;
     wide_quad_inside[2][lane] = walked.t2.inside;
     wide_quad_inside[3][lane] = walked.t3.inside;
     workgroupBarrier();
-    // Lane k finishes texel k of the block.
-    if (lane < 4u) {
+    // Lane k finishes texel k of the block, and lane 4 + k its mirror image.
+    if (lane < 4u || mirror) {
+        let texel = lane % 4u;
         var total = Taps(vec4(0.0), 0u);
         for (var k = 0u; k < WIDE_LANES; k++) {
             total.sum += wide_quad_sum[lane][k];
-            total.inside += wide_quad_inside[lane][k];
+            total.inside += wide_quad_inside[texel][k];
         }
-        finish_block_texel(b, lane, total, walked.visited);
+        if (lane < 4u) {
+            if ((params.flags & FLAG_MIRROR_ONLY) == 0u) {
+                finish_block_texel(b, lane, total, walked.visited, false);
+            }
+        } else {
+            finish_block_texel(b, texel, total, walked.visited, true);
+        }
     }
 }

@@ -354,6 +354,53 @@ fn every_schedule_matches_cpu() {
 }
 
 #[test]
+fn mirror_walks_match_direct_walks() {
+    // A quad level's right halves gathered from its left halves' walks (one weight for a texel
+    // and its image under x → −x, `FLAG_MIRROR`) against every texel walking its own cone:
+    // the same taps, summed in another order. On a power-of-two face the images' coordinates are
+    // exact, so every texel visits and takes in the same taps; on 20² (a multiple of four, not of
+    // two's powers) a rim texel may fall the other side in f32.
+    use cubefilter::gpu::schedule::Schedule;
+    let Some(gpu) = gpu() else { return };
+    for n in [32u32, 20] {
+        let base = smooth_cube_with_sun(n);
+        for (name, s) in [
+            ("cmft", Settings::cmft()),
+            ("ggx", Settings::ggx()),
+            ("cone", cubemapgen(Kernel::Cone, 8.0, 10.0)),
+        ] {
+            let plan = Plan::new(n, &s).unwrap();
+            for schedule in [Schedule::Quad, Schedule::WideQuad] {
+                let bake = |mirror: bool| {
+                    let options = GpuOptions {
+                        schedule: Some(schedule),
+                        mirror,
+                        ..GpuOptions::default()
+                    };
+                    gpu.bake(&base, &plan, &options, &mut |_| {}).unwrap()
+                };
+                let ((m, mr), (d, dr)) = (bake(true), bake(false));
+                let what = format!("mirror-{name}-{n}-{}", schedule.name());
+                let off = if n.is_power_of_two() { 0.0 } else { 0.01 };
+                assert_cubes_close(&what, &m, &d, 2e-6, 1e-7, off, 1e-6);
+                for (x, y) in mr.iter().zip(&dr) {
+                    assert_eq!(
+                        x.texels_visited, y.texels_visited,
+                        "{what} level {}",
+                        x.level
+                    );
+                    if n.is_power_of_two() {
+                        assert_eq!(x.texels_inside, y.texels_inside, "{what} level {}", x.level);
+                    } else {
+                        assert_inside_close(&what, x, y);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn a_patch_gathers_its_tiles_as_the_whole_level_does() {
     // A patched level (the accuracy check's refinement of the tiles that hold its error)
     // gathers only its tiles, each texel exactly as the whole level's gather makes it: the

@@ -7,7 +7,8 @@ use crate::geometry::cube::FACES;
 use crate::plan::{LevelPlan, Tiles};
 
 use super::gather::{
-    entry_point, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, FLAG_WINDOWED, PARAMS_STRIDE,
+    entry_point, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, FLAG_MIRROR, FLAG_MIRROR_ONLY,
+    FLAG_WINDOWED, PARAMS_STRIDE,
 };
 use super::schedule::{self, Schedule};
 use super::window::{BindingLimits, RowWindow};
@@ -73,6 +74,22 @@ pub(super) struct Tile {
     pub face_first: u32,
     pub faces: u32,
     pub window: usize,
+    /// `flags` bits of this tile's items besides the level's: [`FLAG_MIRROR`] where its walks
+    /// also gather their blocks' mirror images, with [`FLAG_MIRROR_ONLY`] where they write only
+    /// those (a patch's piece in the right half of a face, gathered from its left half).
+    pub flags: u32,
+}
+
+impl Tile {
+    /// Output texels written per texel walked: 2 where the walks write the texels and their
+    /// mirror images, 1 where they write either.
+    fn texels_per_walk(&self) -> f64 {
+        if self.flags & FLAG_MIRROR != 0 && self.flags & FLAG_MIRROR_ONLY == 0 {
+            2.0
+        } else {
+            1.0
+        }
+    }
 }
 
 /// Every item's uniforms, PARAMS_STRIDE apart, item (tile t, source window w, chunk c) at
@@ -94,7 +111,7 @@ pub(super) fn item_params(
     for tile in tiles {
         for (w, src) in src_windows.iter().enumerate() {
             for c in 0..chunks {
-                let mut flags = level.flags;
+                let mut flags = level.flags | tile.flags;
                 if c == 0 && w == 0 {
                     flags |= FLAG_FIRST_CHUNK;
                 }
@@ -133,6 +150,11 @@ pub(super) fn item_params(
 /// their submission budget and bindings. Pieces start where their tiles do, on even rows and
 /// columns wherever the tile side is even (on every power-of-two face), so their 2×2 blocks
 /// are the whole level's, walked the same.
+///
+/// Where the whole level walks mirrored (its tiles carry [`FLAG_MIRROR`]), a piece is cut at the
+/// face's middle column: its left part is walked as itself (the whole level's left half is, bit
+/// for bit), its right part is gathered as the mirror image of the left part's image
+/// ([`FLAG_MIRROR_ONLY`]), so that it too is made as the whole level makes it.
 fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
     let mut pieces = Vec::new();
     for &index in &patch.list {
@@ -141,20 +163,56 @@ fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
             let on_face = (t.face_first..t.face_first + t.faces).contains(&r.face);
             let first = r.y.max(t.row_offset);
             let end = (r.y + r.height).min(t.row_offset + t.row_count);
-            if on_face && first < end {
+            if !on_face || first >= end {
+                continue;
+            }
+            let piece = Tile {
+                row_offset: first,
+                row_count: end - first,
+                col_offset: r.x,
+                col_count: r.width,
+                face_first: r.face,
+                faces: 1,
+                window: t.window,
+                flags: 0,
+            };
+            if t.flags & FLAG_MIRROR == 0 {
+                pieces.push(piece);
+                continue;
+            }
+            let half = n / 2;
+            let (x0, x1) = (r.x, r.x + r.width);
+            if x0 < half {
                 pieces.push(Tile {
-                    row_offset: first,
-                    row_count: end - first,
-                    col_offset: r.x,
-                    col_count: r.width,
-                    face_first: r.face,
-                    faces: 1,
-                    window: t.window,
+                    col_count: x1.min(half) - x0,
+                    ..piece
+                });
+            }
+            if x1 > half {
+                // Columns [max(x0, N/2), x1) of face f are the images of columns
+                // [N − x1, N − max(x0, N/2)) of its mirror face.
+                let from = x0.max(half);
+                pieces.push(Tile {
+                    col_offset: n - x1,
+                    col_count: x1 - from,
+                    face_first: mirror_face(r.face),
+                    flags: FLAG_MIRROR | FLAG_MIRROR_ONLY,
+                    ..piece
                 });
             }
         }
     }
     pieces
+}
+
+/// The face holding the mirror images under x → −x of a face's texels: ±X swap, the others
+/// map to themselves (with their columns reversed; see `FACE_BASIS`).
+fn mirror_face(face: u32) -> u32 {
+    if face < 2 {
+        face ^ 1
+    } else {
+        face
+    }
 }
 
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
@@ -170,7 +228,7 @@ pub(super) struct GatherWork {
     pub dst_windows: Vec<RowWindow>,
     /// Windows of the source.
     pub src_windows: Vec<RowWindow>,
-    /// Estimated visits of one output texel in one item (one chunk in one source window).
+    /// Estimated visits of one output texel's walk in one item (one chunk in one source window).
     pub texel_visits: f64,
 }
 
@@ -190,13 +248,26 @@ impl GatherWork {
         // Visits of one output row of one face, one chunk, one source window (an upper bound:
         // a window holds only part of each walk).
         let per_texel = schedule::estimated_visits(lp, options.all_texels, schedule);
-        let texel_visits = (per_texel / chunks as f64).max(1.0);
-        let row_visits = texel_visits * n as f64;
         let faces = if limits.fits_whole(n) {
             FACES as u32
         } else {
             1
         };
+        // Mirror walks (FLAG_MIRROR) where the tiles are whole rows of all six faces, the source
+        // one binding, the lobe the same for a texel and its image (no moments: the energy
+        // centroids are the scene's, not symmetric; no seam remapping), and the left halves whole
+        // blocks (a patch's pieces too: an even tile side). Half the invocations then walk, each
+        // for twice the texels.
+        let mirror = options.mirror
+            && matches!(schedule, Schedule::Quad | Schedule::WideQuad)
+            && faces == FACES as u32
+            && lp.tiles.as_ref().is_none_or(|t| t.size.is_multiple_of(2))
+            && src_windows.len() == 1
+            && !lp.moments
+            && level_params.direction_mode == 0
+            && n.is_multiple_of(4);
+        let texel_visits = (per_texel / chunks as f64).max(1.0);
+        let row_visits = texel_visits * n as f64 / if mirror { 2.0 } else { 1.0 };
         // Tiles of whole output rows that fit one submission's budget; they start on block rows.
         let rows_per_tile =
             ((gpu.visit_budget(options) / (row_visits * faces as f64)).floor() as u32).clamp(1, n);
@@ -215,6 +286,7 @@ impl GatherWork {
                     face_first: 0,
                     faces,
                     window: 0,
+                    flags: if mirror { FLAG_MIRROR } else { 0 },
                 })
                 .collect();
             (vec![RowWindow::whole(n)], tiles)
@@ -263,6 +335,7 @@ impl GatherWork {
                         face_first: face,
                         faces: 1,
                         window: windows.len(),
+                        flags: 0,
                     });
                     row += count;
                 }
@@ -297,10 +370,11 @@ impl GatherWork {
         )
     }
 
-    /// Estimated visits of item `k`: its tile's texels, one chunk in one source window.
+    /// Estimated visits of item `k`: its tile's walks, one chunk in one source window.
     pub fn item_visits(&self, k: u32) -> f64 {
         let tile = self.item(k).0;
         self.texel_visits * (tile.row_count * tile.col_count * tile.faces) as f64
+            / tile.texels_per_walk()
     }
 
     /// Output texels per workgroup along x and y.

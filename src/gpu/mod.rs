@@ -61,6 +61,9 @@ pub struct GpuOptions {
     /// Run every level with this schedule where it applies (tests and experiments); `None`
     /// lets `gather::schedule` choose per level.
     pub schedule: Option<schedule::Schedule>,
+    /// Gather the right half of a quad level from its left half's walks (`FLAG_MIRROR` in
+    /// shaders/gather.wgsl) where that applies; off for tests that compare both ways.
+    pub mirror: bool,
 }
 
 impl Default for GpuOptions {
@@ -72,6 +75,7 @@ impl Default for GpuOptions {
             timeout: Duration::from_secs(120),
             min_quad_efficiency: 0.75,
             schedule: None,
+            mirror: true,
         }
     }
 }

@@ -56,6 +56,7 @@ fn probe_items(
             face_first: 0,
             faces: 1,
             window: 0,
+            flags: 0,
         })
         .collect();
     let windows: Vec<RowWindow> = ranges.iter().map(|r| r.0).collect();
