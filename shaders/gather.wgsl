@@ -20,13 +20,14 @@
 //   a SIMD batch then walk the same rows (no lane waits for a longer row of another cone, as
 //   in `gather_quad` once its lanes' blocks lie far apart), and each load serves four texels.
 //
-// Mirror walks (FLAG_MIRROR, both block schedules): the cube, its texel grid and every kernel
-// are symmetric under the reflection x → −x, which maps column x of a face to column N − 1 − x
-// of face f ^ 1 (±X) or of f itself (the other four; see cube.wgsl's face bases). So the left
-// half of every face walks, and each tap's weight for a block texel serves its mirror image
-// too, whose source texel is the tap's image: one more load and four more sums per tap instead
-// of four more weights. On lavapipe the weights are the cost: a 256² exact bake's block levels
-// ran 1.4–1.6× as fast. The images' taps are those their own walks would take (exactly where
+// Mirror walks (FLAG_MIRROR, FLAG_MIRROR_Y, both block schedules): the cube, its texel grid and
+// every kernel are symmetric under the reflections x → −x and y → −y. The first maps column x
+// of a face to column N − 1 − x of face f ^ 1 (±X) or of f itself (the other four), the second
+// row y to row N − 1 − y of face f ^ 1 (±Y) or of f (see cube.wgsl's face bases). So the
+// top-left quarter of every face walks, and each tap's weight for a block texel serves the
+// texel's three images too, whose source texels are the tap's images: three more loads and
+// twelve more sums per tap instead of twelve more weights. On lavapipe the weights are the cost:
+// a 256² exact bake's gather took 680 ms against 1306 ms without. The images' taps are those their own walks would take (exactly where
 // N is a power of two), summed in another order: within f32 rounding of the direct walk
 // (`tests/gather.rs`, `mirror_walks_match_direct_walks`). Not for moments levels (a texel's
 // energy centroid is the scene's, not symmetric), seam-remapped directions, windowed sources
@@ -95,9 +96,12 @@ const FLAG_WINDOWED: u32 = 16u;
 // Bit 5: a cone a few source texels wide, whose rim passes within f32 rounding of texel
 // centres: the inside test takes its chord from face points (`precise_chord2`).
 const FLAG_PRECISE_RIM: u32 = 32u;
-// Bit 6: a quad walk also gathers its blocks' mirror images under x → −x (`accumulate`).
+// Bit 6: a block walk also gathers its blocks' mirror images under x → −x (`accumulate`).
 const FLAG_MIRROR: u32 = 64u;
-// Bit 7, with bit 6: write only the mirror images (a patch's piece in a face's right half).
+// Bit 8: … and under y → −y; with bit 6 also under both.
+const FLAG_MIRROR_Y: u32 = 256u;
+// Bit 7, with bit 6 or 8 or both: write only the image under all the reflections asked for (a
+// patch's piece in another quarter of a face than the top left).
 const FLAG_MIRROR_ONLY: u32 = 128u;
 
 // Kernel ids of the `KERNEL` override: the fall-offs, cosine power split by the reach of
@@ -436,12 +440,28 @@ struct Walked {
     t2: Taps,
     t3: Taps,
     visited: u32,
-    // Mirror walks: the sums of the four texels' mirror images (their inside counts are
-    // t0..t3's).
-    m0: vec4<f32>,
-    m1: vec4<f32>,
-    m2: vec4<f32>,
-    m3: vec4<f32>,
+    // Mirror walks: the sums of the four texels' images under x → −x (m), y → −y (y) and both
+    // (z); their inside counts are t0..t3's.
+    m: Sums4,
+    y: Sums4,
+    z: Sums4,
+}
+
+// Four texels' sums Σ w·(rgb·Ω, Ω).
+struct Sums4 {
+    s0: vec4<f32>,
+    s1: vec4<f32>,
+    s2: vec4<f32>,
+    s3: vec4<f32>,
+}
+
+// `sums` plus `value` weighted for each of the four texels.
+fn add_weighted(sums: Sums4, value: vec4<f32>, w0: f32, w1: f32, w2: f32, w3: f32) -> Sums4 {
+    return Sums4(sums.s0 + value * w0, sums.s1 + value * w1, sums.s2 + value * w2, sums.s3 + value * w3);
+}
+
+fn add_sums(a: Sums4, b: Sums4) -> Sums4 {
+    return Sums4(a.s0 + b.s0, a.s1 + b.s1, a.s2 + b.s2, a.s3 + b.s3);
 }
 
 // One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
@@ -487,7 +507,7 @@ fn precise_chord2(p: vec3<f32>, q: vec3<f32>) -> f32 {
 // walked whole (`gather_probe`), and `visited` counts this invocation's rows.
 // Only the source window's global rows [src_row_first, src_row_end) are walked. `point0` is
 // axes[0]'s face-plane point, for the precise inside test of one texel's walk (FLAG_PRECISE_RIM).
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool, mirror: bool) -> Walked {
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool, mirror: u32) -> Walked {
     let rows_in = vec2(params.src_row_first, params.src_row_end);
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
@@ -497,7 +517,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     // Read here, not per row: a storage load stays in the loop (lavapipe hoists uniform ones).
     let src_base = params.src_base;
     let zero = Taps(vec4(0.0), 0u);
-    var out = Walked(zero, zero, zero, zero, 0u, vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+    let none = Sums4(vec4(0.0), vec4(0.0), vec4(0.0), vec4(0.0));
+    var out = Walked(zero, zero, zero, zero, 0u, none, none, none);
     let axis0 = axes[0];
     let axis1 = axes[1];
     let axis2 = axes[2];
@@ -556,14 +577,19 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             var s1 = vec4(0.0);
             var s2 = vec4(0.0);
             var s3 = vec4(0.0);
-            var ms0 = vec4(0.0);
-            var ms1 = vec4(0.0);
-            var ms2 = vec4(0.0);
-            var ms3 = vec4(0.0);
-            // The mirror image of this row under x → −x: row j of face f ^ 1 (±X) or of f, its
-            // columns reversed (see cube.wgsl's face bases).
-            let mirror_face = select(f, f ^ 1u, f < 2u);
+            var ms = none;
+            var ys = none;
+            var zs = none;
+            // The row's images (see cube.wgsl's face bases): under x → −x row j of face f ^ 1
+            // (±X) or of f, its columns reversed; under y → −y row N − 1 − j of face f ^ 1 (±Y)
+            // or of f; under both, the x image of that.
+            let mirror_face = mirror_x_face(f);
             let mirror_row_end = (mirror_face * n + u32(j)) * n + n - 1u - src_base;
+            let y_face = mirror_y_face(f);
+            let y_row = n - 1u - u32(j);
+            let y_row_start = (y_face * n + y_row) * n - src_base;
+            let z_face = mirror_x_face(y_face);
+            let z_row_end = (z_face * n + y_row) * n + n - 1u - src_base;
             // Indices into the window's bindings.
             let row_start = (f * n + u32(j)) * n + u32(cols.x) - src_base;
             // Directions are computed, not loaded: one load less per tap, which costs lavapipe
@@ -614,12 +640,17 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                         s3 += v * w3.w;
                         inside23 += w2.inside + (w3.inside << 16u);
                     }
-                    if (mirror) {
+                    if ((mirror & 1u) != 0u) {
                         let vm = source_texel(mirror_row_end - x, mirror_face, n - 1u - x, u32(j));
-                        ms0 += vm * w0.w;
-                        ms1 += vm * w1.w;
-                        ms2 += vm * w2.w;
-                        ms3 += vm * w3.w;
+                        ms = add_weighted(ms, vm, w0.w, w1.w, w2.w, w3.w);
+                    }
+                    if ((mirror & 2u) != 0u) {
+                        let vy = source_texel(y_row_start + x, y_face, x, y_row);
+                        ys = add_weighted(ys, vy, w0.w, w1.w, w2.w, w3.w);
+                    }
+                    if (mirror == 3u) {
+                        let vz = source_texel(z_row_end - x, z_face, n - 1u - x, y_row);
+                        zs = add_weighted(zs, vz, w0.w, w1.w, w2.w, w3.w);
                     }
                 }
             }
@@ -633,10 +664,9 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
             out.t2.inside += inside23 & 0xffffu;
             out.t3.sum += s3;
             out.t3.inside += inside23 >> 16u;
-            out.m0 += ms0;
-            out.m1 += ms1;
-            out.m2 += ms2;
-            out.m3 += ms3;
+            out.m = add_sums(out.m, ms);
+            out.y = add_sums(out.y, ys);
+            out.z = add_sums(out.z, zs);
         }
     }
     return out;
@@ -729,7 +759,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u);
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -743,25 +773,56 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (2u * gid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row) {
         return;
     }
-    // A mirror walk's blocks are those of the left half; each also finishes its mirror image.
-    let mirror = (params.flags & FLAG_MIRROR) != 0u;
-    if (mirror && x0 >= params.dst_size / 2u) {
+    // A mirror walk's blocks are those of the mirrored halves' first; each also finishes its
+    // images.
+    let mirror = mirror_bits();
+    if (mirror_skips(mirror, x0, y0)) {
         return;
     }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
     let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false, mirror);
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
-    if ((params.flags & FLAG_MIRROR_ONLY) == 0u) {
-        for (var k = 0u; k < 4u; k++) {
-            finish_block_texel(b, k, taps[k], walked.visited, false);
+    let images = array(Sums4(walked.t0.sum, walked.t1.sum, walked.t2.sum, walked.t3.sum), walked.m, walked.y, walked.z);
+    for (var image = 0u; image < 4u; image++) {
+        if (writes_image(mirror, image)) {
+            let sums = array(images[image].s0, images[image].s1, images[image].s2, images[image].s3);
+            for (var k = 0u; k < 4u; k++) {
+                finish_block_texel(b, k, Taps(sums[k], taps[k].inside), walked.visited, image);
+            }
         }
     }
-    if (mirror) {
-        let sums = array(walked.m0, walked.m1, walked.m2, walked.m3);
-        for (var k = 0u; k < 4u; k++) {
-            finish_block_texel(b, k, Taps(sums[k], taps[k].inside), walked.visited, true);
-        }
+}
+
+// The reflections a mirror walk gathers the images of: bit 0 x → −x (FLAG_MIRROR), bit 1
+// y → −y (FLAG_MIRROR_Y).
+fn mirror_bits() -> u32 {
+    return select(0u, 1u, (params.flags & FLAG_MIRROR) != 0u) | select(0u, 2u, (params.flags & FLAG_MIRROR_Y) != 0u);
+}
+
+// Whether the block at (x0, y0) is another's image, made by that one's walk.
+fn mirror_skips(mirror: u32, x0: u32, y0: u32) -> bool {
+    let half = params.dst_size / 2u;
+    return ((mirror & 1u) != 0u && x0 >= half) || ((mirror & 2u) != 0u && y0 >= half);
+}
+
+// Whether a walk with reflections `mirror` writes its texels' image under the reflections of
+// `image` (0 the texels themselves): every one it gathers, or with FLAG_MIRROR_ONLY only the
+// image under all of them.
+fn writes_image(mirror: u32, image: u32) -> bool {
+    if ((image & ~mirror) != 0u) {
+        return false;
     }
+    return (params.flags & FLAG_MIRROR_ONLY) == 0u || image == mirror;
+}
+
+// The faces of a face's images: under x → −x ±X swap, under y → −y ±Y; the others map to
+// themselves (with their columns or rows reversed).
+fn mirror_x_face(f: u32) -> u32 {
+    return select(f, f ^ 1u, f < 2u);
+}
+
+fn mirror_y_face(f: u32) -> u32 {
+    return select(f, f ^ 1u, f == 2u || f == 3u);
 }
 
 // A 2×2 block of output texels from (x0, y0) on `face`, cut at the face's last column and at
@@ -791,23 +852,31 @@ fn quad_block(face: u32, x0: u32, y0: u32, last_row: u32) -> Block {
     return Block(face, x0, y0, x0 + 1u < n_dst, y0 + 1u <= last_row, array(a0, a1, a2, a3), centre, widened_cone(chord));
 }
 
-// Finishes texel k (x + 2y order) of the block, if it exists; or, where `mirrored`, its image
-// under x → −x (FLAG_MIRROR): column N − 1 − x of face f ^ 1 (±X) or of f.
-fn finish_block_texel(b: Block, k: u32, taps: Taps, visited: u32, mirrored: bool) {
+// Finishes texel k (x + 2y order) of the block, if it exists; or its image under the
+// reflections of `image` (bit 0 x → −x: column N − 1 − x; bit 1 y → −y: row N − 1 − y; the faces
+// of `mirror_x_face` and `mirror_y_face`).
+fn finish_block_texel(b: Block, k: u32, taps: Taps, visited: u32, image: u32) {
     let dx = k & 1u;
     let dy = k >> 1u;
     if ((dx == 1u && !b.has_x1) || (dy == 1u && !b.has_y1)) {
         return;
     }
     let n_dst = params.dst_size;
-    let x = b.x0 + dx;
-    let a = b.axes[k];
-    if (mirrored) {
-        let face = select(b.face, b.face ^ 1u, b.face < 2u);
-        finish((face * n_dst + b.y0 + dy) * n_dst + n_dst - 1u - x, vec3(-a.x, a.y, a.z), taps, visited);
-    } else {
-        finish((b.face * n_dst + b.y0 + dy) * n_dst + x, a, taps, visited);
+    var x = b.x0 + dx;
+    var y = b.y0 + dy;
+    var face = b.face;
+    var a = b.axes[k];
+    if ((image & 1u) != 0u) {
+        x = n_dst - 1u - x;
+        face = mirror_x_face(face);
+        a.x = -a.x;
     }
+    if ((image & 2u) != 0u) {
+        y = n_dst - 1u - y;
+        face = mirror_y_face(face);
+        a.y = -a.y;
+    }
+    finish((face * n_dst + y) * n_dst + x, a, taps, visited);
 }
 
 // Invocations sharing one output texel in `gather_wide`. Keep in sync with WIDE_LANES in
@@ -821,7 +890,7 @@ var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 // texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
 // memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
 fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false, 0u);
     wide_sum[lane] = walked.t0.sum;
     wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
@@ -883,7 +952,7 @@ fn probe_own_walk(i: u32) {
     let k = i + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u);
     probe_store(k, walked.t0);
 }
 
@@ -913,12 +982,12 @@ fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
     let k = wid.x + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true, false);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true, 0u);
     probe_store(k * WIDE_LANES + lane, walked.t0);
 }
 
-// Rows 4–7: the mirror images' sums (FLAG_MIRROR).
-var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 8>;
+// Rows 4 image + k: texel k's image under the reflections of `image` (FLAG_MIRROR, FLAG_MIRROR_Y).
+var<workgroup> wide_quad_sum: array<array<vec4<f32>, WIDE_LANES>, 16>;
 var<workgroup> wide_quad_inside: array<array<u32, WIDE_LANES>, 4>;
 
 // One 2×2 block of output texels per workgroup: the lanes share the block's walk as in
@@ -929,9 +998,9 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
     let x0 = 2u * wid.x + params.col_offset;
     let y0 = 2u * wid.y + params.row_offset;
     // Uniform across the workgroup, so returning here keeps the barrier below uniform.
-    // A mirror walk's blocks are those of the left half, as in `gather_quad`.
-    let mirror = (params.flags & FLAG_MIRROR) != 0u;
-    if (2u * wid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row || (mirror && x0 >= params.dst_size / 2u)) {
+    // A mirror walk's blocks are those of the mirrored halves' first, as in `gather_quad`.
+    let mirror = mirror_bits();
+    if (2u * wid.x >= params.col_count || x0 >= params.dst_size || y0 > last_row || mirror_skips(mirror, x0, y0)) {
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
@@ -940,29 +1009,29 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;
     wide_quad_sum[3][lane] = walked.t3.sum;
-    wide_quad_sum[4][lane] = walked.m0;
-    wide_quad_sum[5][lane] = walked.m1;
-    wide_quad_sum[6][lane] = walked.m2;
-    wide_quad_sum[7][lane] = walked.m3;
+    let images = array(walked.m, walked.y, walked.z);
+    for (var image = 0u; image < 3u; image++) {
+        wide_quad_sum[4u * image + 4u][lane] = images[image].s0;
+        wide_quad_sum[4u * image + 5u][lane] = images[image].s1;
+        wide_quad_sum[4u * image + 6u][lane] = images[image].s2;
+        wide_quad_sum[4u * image + 7u][lane] = images[image].s3;
+    }
     wide_quad_inside[0][lane] = walked.t0.inside;
     wide_quad_inside[1][lane] = walked.t1.inside;
     wide_quad_inside[2][lane] = walked.t2.inside;
     wide_quad_inside[3][lane] = walked.t3.inside;
     workgroupBarrier();
-    // Lane k finishes texel k of the block, and lane 4 + k its mirror image.
-    if (lane < 4u || mirror) {
-        let texel = lane % 4u;
-        var total = Taps(vec4(0.0), 0u);
-        for (var k = 0u; k < WIDE_LANES; k++) {
-            total.sum += wide_quad_sum[lane][k];
-            total.inside += wide_quad_inside[texel][k];
-        }
-        if (lane < 4u) {
-            if ((params.flags & FLAG_MIRROR_ONLY) == 0u) {
-                finish_block_texel(b, lane, total, walked.visited, false);
+    // Lane l finishes slots l and l + 8 (slot 4·image + texel) where the walk writes them.
+    for (var slot = lane; slot < 16u; slot += WIDE_LANES) {
+        let image = slot / 4u;
+        let texel = slot % 4u;
+        if (writes_image(mirror, image)) {
+            var total = Taps(vec4(0.0), 0u);
+            for (var k = 0u; k < WIDE_LANES; k++) {
+                total.sum += wide_quad_sum[slot][k];
+                total.inside += wide_quad_inside[texel][k];
             }
-        } else {
-            finish_block_texel(b, texel, total, walked.visited, true);
+            finish_block_texel(b, texel, total, walked.visited, image);
         }
     }
 }

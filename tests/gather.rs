@@ -355,8 +355,9 @@ fn every_schedule_matches_cpu() {
 
 #[test]
 fn mirror_walks_match_direct_walks() {
-    // A quad level's right halves gathered from its left halves' walks (one weight for a texel
-    // and its image under x → −x, `FLAG_MIRROR`) against every texel walking its own cone:
+    // A block level's faces gathered from their top-left quarters' walks (one weight for a texel
+    // and its images under x → −x, y → −y and both: `FLAG_MIRROR`, `FLAG_MIRROR_Y`) against
+    // every texel walking its own cone:
     // the same taps, summed in another order. On a power-of-two face the images' coordinates are
     // exact, so every texel visits and takes in the same taps; on 20² (a multiple of four, not of
     // two's powers) a rim texel may fall the other side in f32.

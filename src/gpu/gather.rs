@@ -94,16 +94,20 @@ pub const FLAG_WINDOWED: u32 = 16;
 /// such radii texel centres next to a face's edges lie off the rim by about 1/N relative, which
 /// f32 unit directions no longer resolve at 4096².
 pub const FLAG_PRECISE_RIM: u32 = 32;
-/// `flags` bit: a quad walk of the left half of every face also gathers its blocks' mirror
+/// `flags` bit: a block walk of the left half of every face also gathers its blocks' mirror
 /// images under x → −x (the right halves: ±X swap, the other faces map to themselves), from the
 /// same weights: the cube and every kernel are symmetric under the reflection, so one weight
 /// serves a texel and its image, at the cost of a second load (`GatherWork::new` says where).
 pub const FLAG_MIRROR: u32 = 64;
-/// `flags` bit, with [`FLAG_MIRROR`]: write only the mirror images (a patch's piece in the right
-/// half of a face, walked from its image in the left half).
+/// `flags` bit: the same under y → −y (the bottom halves: ±Y swap); with [`FLAG_MIRROR`] also
+/// under both, so the top-left quarter of every face walks for the whole level.
+pub const FLAG_MIRROR_Y: u32 = 256;
+/// `flags` bit, with [`FLAG_MIRROR`] or [`FLAG_MIRROR_Y`] or both: write only the image under all
+/// the reflections asked for (a patch's piece in another quarter of a face than the top left,
+/// walked from its image there).
 pub const FLAG_MIRROR_ONLY: u32 = 128;
 /// The `flags` bits by their WGSL names (tests/shaders.rs checks them against gather.wgsl).
-pub const FLAG_IDS: [(&str, u32); 7] = [
+pub const FLAG_IDS: [(&str, u32); 8] = [
     ("FLAG_ALL_TEXELS", FLAG_ALL_TEXELS),
     ("FLAG_FIRST_CHUNK", FLAG_FIRST_CHUNK),
     ("FLAG_LAST_CHUNK", FLAG_LAST_CHUNK),
@@ -111,6 +115,7 @@ pub const FLAG_IDS: [(&str, u32); 7] = [
     ("FLAG_PRECISE_RIM", FLAG_PRECISE_RIM),
     ("FLAG_MIRROR", FLAG_MIRROR),
     ("FLAG_MIRROR_ONLY", FLAG_MIRROR_ONLY),
+    ("FLAG_MIRROR_Y", FLAG_MIRROR_Y),
 ];
 
 /// Radius (in source texels at a face centre) up to which a cone takes [`FLAG_PRECISE_RIM`].

@@ -8,7 +8,7 @@ use crate::plan::{LevelPlan, Tiles};
 
 use super::gather::{
     entry_point, GatherParams, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, FLAG_MIRROR, FLAG_MIRROR_ONLY,
-    FLAG_WINDOWED, PARAMS_STRIDE,
+    FLAG_MIRROR_Y, FLAG_WINDOWED, PARAMS_STRIDE,
 };
 use super::schedule::{self, Schedule};
 use super::window::{BindingLimits, RowWindow};
@@ -74,21 +74,30 @@ pub(super) struct Tile {
     pub face_first: u32,
     pub faces: u32,
     pub window: usize,
-    /// `flags` bits of this tile's items besides the level's: [`FLAG_MIRROR`] where its walks
-    /// also gather their blocks' mirror images, with [`FLAG_MIRROR_ONLY`] where they write only
-    /// those (a patch's piece in the right half of a face, gathered from its left half).
+    /// `flags` bits of this tile's items besides the level's: [`FLAG_MIRROR`] and
+    /// [`FLAG_MIRROR_Y`] where its walks also gather their blocks' mirror images, with
+    /// [`FLAG_MIRROR_ONLY`] where they write only one image (a patch's piece in another quarter
+    /// of a face than the top left, gathered from its image there).
     pub flags: u32,
 }
 
 impl Tile {
-    /// Output texels written per texel walked: 2 where the walks write the texels and their
-    /// mirror images, 1 where they write either.
-    fn texels_per_walk(&self) -> f64 {
-        if self.flags & FLAG_MIRROR != 0 && self.flags & FLAG_MIRROR_ONLY == 0 {
-            2.0
-        } else {
-            1.0
-        }
+    /// Output texels walked in this tile of a level of face size `n`: all, but where the walks
+    /// write their images too, only those of the left half (x mirror) and of the top half
+    /// (y mirror) walk.
+    fn walked_texels(&self, n: u32) -> u64 {
+        let all_images = self.flags & FLAG_MIRROR_ONLY == 0;
+        // The span [first, first + count) cut at the middle where that axis is mirrored.
+        let walked = |first: u32, count: u32, mirror: u32| {
+            if all_images && self.flags & mirror != 0 {
+                first.max(n / 2).min(first + count) - first
+            } else {
+                count
+            }
+        };
+        let cols = walked(self.col_offset, self.col_count, FLAG_MIRROR);
+        let rows = walked(self.row_offset, self.row_count, FLAG_MIRROR_Y);
+        rows as u64 * cols as u64 * self.faces as u64
     }
 }
 
@@ -151,10 +160,11 @@ pub(super) fn item_params(
 /// columns wherever the tile side is even (on every power-of-two face), so their 2×2 blocks
 /// are the whole level's, walked the same.
 ///
-/// Where the whole level walks mirrored (its tiles carry [`FLAG_MIRROR`]), a piece is cut at the
-/// face's middle column: its left part is walked as itself (the whole level's left half is, bit
-/// for bit), its right part is gathered as the mirror image of the left part's image
-/// ([`FLAG_MIRROR_ONLY`]), so that it too is made as the whole level makes it.
+/// Where the whole level walks mirrored (its tiles carry [`FLAG_MIRROR`] and [`FLAG_MIRROR_Y`]),
+/// a piece is cut at the face's middle column and row: its top-left part is walked as itself
+/// (the whole level's top-left quarter is, bit for bit), each other part is gathered as the
+/// image of its image in the top-left quarter ([`FLAG_MIRROR_ONLY`]), so that it too is made as
+/// the whole level makes it.
 fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
     let mut pieces = Vec::new();
     for &index in &patch.list {
@@ -176,39 +186,88 @@ fn patch_pieces(patch: &Tiles, n: u32, tiles: &[Tile]) -> Vec<Tile> {
                 window: t.window,
                 flags: 0,
             };
-            if t.flags & FLAG_MIRROR == 0 {
+            if t.flags & (FLAG_MIRROR | FLAG_MIRROR_Y) == 0 {
                 pieces.push(piece);
                 continue;
             }
-            let half = n / 2;
-            let (x0, x1) = (r.x, r.x + r.width);
-            if x0 < half {
-                pieces.push(Tile {
-                    col_count: x1.min(half) - x0,
-                    ..piece
-                });
-            }
-            if x1 > half {
-                // Columns [max(x0, N/2), x1) of face f are the images of columns
-                // [N − x1, N − max(x0, N/2)) of its mirror face.
-                let from = x0.max(half);
-                pieces.push(Tile {
-                    col_offset: n - x1,
-                    col_count: x1 - from,
-                    face_first: mirror_face(r.face),
-                    flags: FLAG_MIRROR | FLAG_MIRROR_ONLY,
-                    ..piece
-                });
-            }
+            pieces.extend(mirrored_quarters(piece, n, t.flags));
         }
     }
     pieces
 }
 
-/// The face holding the mirror images under x → −x of a face's texels: ±X swap, the others
-/// map to themselves (with their columns reversed; see `FACE_BASIS`).
-fn mirror_face(face: u32) -> u32 {
+/// A piece of a level whose walks gather the images of `mirrors` ([`FLAG_MIRROR`],
+/// [`FLAG_MIRROR_Y`]), cut at the face's middle column (x mirror) and row (y mirror): the part
+/// the walks make as itself, and each other part as the image of its image there.
+fn mirrored_quarters(piece: Tile, n: u32, mirrors: u32) -> Vec<Tile> {
+    let half = n / 2;
+    // The spans [first, end) of an axis on either side of the middle, and whether each is the
+    // far side: columns or rows [max(a, N/2), b) are the images of [N − b, N − max(a, N/2)).
+    let sides = |first: u32, count: u32, mirrored: bool| {
+        let end = first + count;
+        if !mirrored {
+            return vec![(first, count, false)];
+        }
+        let mut v = Vec::new();
+        if first < half {
+            v.push((first, end.min(half) - first, false));
+        }
+        if end > half {
+            let from = first.max(half);
+            v.push((n - end, end - from, true));
+        }
+        v
+    };
+    let mut parts = Vec::new();
+    for (col_offset, col_count, far_x) in sides(
+        piece.col_offset,
+        piece.col_count,
+        mirrors & FLAG_MIRROR != 0,
+    ) {
+        for (row_offset, row_count, far_y) in sides(
+            piece.row_offset,
+            piece.row_count,
+            mirrors & FLAG_MIRROR_Y != 0,
+        ) {
+            let mut face = piece.face_first;
+            let mut flags = 0;
+            if far_x {
+                face = mirror_x_face(face);
+                flags |= FLAG_MIRROR;
+            }
+            if far_y {
+                face = mirror_y_face(face);
+                flags |= FLAG_MIRROR_Y;
+            }
+            if flags != 0 {
+                flags |= FLAG_MIRROR_ONLY;
+            }
+            parts.push(Tile {
+                row_offset,
+                row_count,
+                col_offset,
+                col_count,
+                face_first: face,
+                flags,
+                ..piece
+            });
+        }
+    }
+    parts
+}
+
+/// The faces holding a face's mirror images (see `FACE_BASIS`): under x → −x ±X swap, under
+/// y → −y ±Y; the others map to themselves, with their columns or rows reversed.
+fn mirror_x_face(face: u32) -> u32 {
     if face < 2 {
+        face ^ 1
+    } else {
+        face
+    }
+}
+
+fn mirror_y_face(face: u32) -> u32 {
+    if face == 2 || face == 3 {
         face ^ 1
     } else {
         face
@@ -256,8 +315,8 @@ impl GatherWork {
         // Mirror walks (FLAG_MIRROR) where the tiles are whole rows of all six faces, the source
         // one binding, the lobe the same for a texel and its image (no moments: the energy
         // centroids are the scene's, not symmetric; no seam remapping), and the left halves whole
-        // blocks (a patch's pieces too: an even tile side). Half the invocations then walk, each
-        // for twice the texels.
+        // blocks (a patch's pieces too: an even tile side). A quarter of the invocations then
+        // walk (the faces' top-left quarters), each for four times the texels.
         let mirror = options.mirror
             && matches!(schedule, Schedule::Quad | Schedule::WideQuad)
             && faces == FACES as u32
@@ -267,6 +326,7 @@ impl GatherWork {
             && level_params.direction_mode == 0
             && n.is_multiple_of(4);
         let texel_visits = (per_texel / chunks as f64).max(1.0);
+        // A top-half row's walks, the dearest: half its texels' where they walk mirrored.
         let row_visits = texel_visits * n as f64 / if mirror { 2.0 } else { 1.0 };
         // Tiles of whole output rows that fit one submission's budget; they start on block rows.
         let rows_per_tile =
@@ -286,7 +346,11 @@ impl GatherWork {
                     face_first: 0,
                     faces,
                     window: 0,
-                    flags: if mirror { FLAG_MIRROR } else { 0 },
+                    flags: if mirror {
+                        FLAG_MIRROR | FLAG_MIRROR_Y
+                    } else {
+                        0
+                    },
                 })
                 .collect();
             (vec![RowWindow::whole(n)], tiles)
@@ -373,8 +437,7 @@ impl GatherWork {
     /// Estimated visits of item `k`: its tile's walks, one chunk in one source window.
     pub fn item_visits(&self, k: u32) -> f64 {
         let tile = self.item(k).0;
-        self.texel_visits * (tile.row_count * tile.col_count * tile.faces) as f64
-            / tile.texels_per_walk()
+        self.texel_visits * tile.walked_texels(self.level_params.dst_size) as f64
     }
 
     /// Output texels per workgroup along x and y.

@@ -61,8 +61,9 @@ pub struct GpuOptions {
     /// Run every level with this schedule where it applies (tests and experiments); `None`
     /// lets `gather::schedule` choose per level.
     pub schedule: Option<schedule::Schedule>,
-    /// Gather the right half of a quad level from its left half's walks (`FLAG_MIRROR` in
-    /// shaders/gather.wgsl) where that applies; off for tests that compare both ways.
+    /// Gather the other three quarters of a block level's faces from the walks of their top-left
+    /// quarters (`FLAG_MIRROR`, `FLAG_MIRROR_Y` in shaders/gather.wgsl) where that applies; off
+    /// for tests that compare both ways.
     pub mirror: bool,
 }
 
