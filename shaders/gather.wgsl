@@ -1,5 +1,7 @@
 // Angular-extent gather (Isidoro & Mitchell 2005). Mirrored by src/reference/gather.rs and
-// src/geometry/region.rs, function for function.
+// src/geometry/region.rs, function for function, but for two walks of the GPU's own: the
+// mirror walks and the half-space rows of whole-face walks (`accumulate`), which take the same
+// taps in another order, within f32 rounding.
 //
 // Every output texel sums, over the per-face regions of its cone, the source texels whose
 // centre passes the chord-length inside test, weighted by the kernel fall-off; the source
@@ -416,6 +418,23 @@ fn face_rows(cone: RegionCone, c: vec3<f32>) -> vec2<f32> {
     return vec2(lo, hi);
 }
 
+// Margin on p·axis for the half-space walk's bound (f32 rounding of the local axis and of the
+// texel coordinates is about 1e-7).
+const HALF_SPACE_MARGIN: f32 = 1e-4;
+
+// Columns of row b (its face-plane coordinate) whose centres a have c.z + b·c.y + a·c.x ≥ h:
+// the half-space walk's row span (`accumulate`), for the local axis c.
+fn half_space_cols(c: vec3<f32>, b: f32, h: f32, n: u32) -> vec2<i32> {
+    let rest = h - c.z - b * c.y;
+    if (abs(c.x) <= TINY) {
+        // No bound along the row: all of it or none.
+        return select(vec2(1, 0), vec2(0, i32(n) - 1), rest <= 0.0);
+    }
+    let a = rest / c.x;
+    let span = select(vec2(-UNBOUNDED, a), vec2(a, UNBOUNDED), c.x > 0.0);
+    return texel_range(span, n);
+}
+
 // Texel indices [x, y] whose centres lie in the coordinate interval s; empty when x > y.
 fn texel_range(s: vec2<f32>, n: u32) -> vec2<i32> {
     let half_n = 0.5 * f32(n);
@@ -525,11 +544,21 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
     let axis3 = axes[3];
     // Taps of the walk before the current row, to place each row in the chunk sequence.
     var taps_before = 0u;
+    // A whole-face walk (a cone reaching 90°, inflated) still takes only texels whose face
+    // point p has p·axis ≥ h: h = cos θ of the region cone where that is ≥ 0 (|p| ≥ 1), else
+    // √3·cos θ (|p| ≤ √3), less a margin for rounding. Every texel inside the cone passes, so
+    // the sums are the same; about half the texels of a hemisphere's walk no longer are
+    // visited (the brute-force check, FLAG_ALL_TEXELS, still visits every one).
+    let half_space = cone.whole && (params.flags & FLAG_ALL_TEXELS) == 0u;
+    let half_bound = select(1.7320508 * cone.cos, cone.cos, cone.cos >= 0.0) - HALF_SPACE_MARGIN;
     // The faces and rows of the source window (all of them where the source fits one binding).
     let face_end = min(6u, rows_in.y / n + select(0u, 1u, rows_in.y % n != 0u));
     for (var f = rows_in.x / n; f < face_end && taps_before < chunk_end; f++) {
         let c = walk_axis * face_basis(f);
         var rows = vec2(0, i32(n) - 1);
+        if (half_space && c.z + abs(c.x) + abs(c.y) < half_bound) {
+            continue;
+        }
         if (!cone.whole) {
             if (!may_reach_face(cone, c)) {
                 continue;
@@ -553,6 +582,8 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     continue;
                 }
                 cols = texel_range(s, n);
+            } else if (half_space) {
+                cols = half_space_cols(c, texel_center(u32(j), n), half_bound, n);
             }
             if (cols.x > cols.y) {
                 continue;

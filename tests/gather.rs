@@ -146,10 +146,17 @@ fn regions_are_tight() {
 
 #[test]
 fn gpu_regions_miss_nothing() {
+    // Every walk against the brute force (every texel of every face): the cones' regions, and
+    // the half-space bound of the walks whose cones reach 90° (GGX's wide levels, the last
+    // levels of the others), on every block and single-texel schedule the sizes pick.
     let Some(gpu) = gpu() else { return };
-    for n in [1u32, 2, 3, 7, 16] {
+    for n in [1u32, 2, 3, 7, 16, 32] {
         let base = noise_cube(n, 11 + n as u64);
-        for s in [cubemapgen(Kernel::Disc, 20.0, 40.0), Settings::cmft()] {
+        for s in [
+            cubemapgen(Kernel::Disc, 20.0, 40.0),
+            Settings::cmft(),
+            Settings::ggx(),
+        ] {
             let plan = Plan::new(n, &s).unwrap();
             let regions = GpuOptions::default();
             let brute = GpuOptions {
