@@ -29,9 +29,11 @@
 // top-left quarter of every face walks, and each tap's weight for a block texel serves the
 // texel's three images too, whose source texels are the tap's images: three more loads and
 // twelve more sums per tap instead of twelve more weights. On lavapipe the weights are the cost:
-// a 256² exact bake's gather took 680 ms against 1306 ms without. The images' taps are those their own walks would take (exactly where
-// N is a power of two), summed in another order: within f32 rounding of the direct walk
-// (`tests/gather.rs`, `mirror_walks_match_direct_walks`). Not for moments levels (a texel's
+// a 256² exact bake's gather (`bench`, minimum of five runs) took 875 ms against 1306 ms with
+// x → −x alone, and 680 ms against 942 ms with both, in a later pair. The images' taps are
+// those their own walks would take (exactly where N is a power of two), summed in another
+// order: within f32 rounding of the direct walk (`tests/gather.rs`,
+// `mirror_walks_match_direct_walks`). Not for moments levels (a texel's
 // energy centroid is the scene's, not symmetric), seam-remapped directions, windowed sources
 // or faces that are not a multiple of four (src/gpu/gather_items.rs, `GatherWork::new`).
 //
@@ -483,14 +485,15 @@ fn add_sums(a: Sums4, b: Sums4) -> Sums4 {
     return Sums4(a.s0 + b.s0, a.s1 + b.s1, a.s2 + b.s2, a.s3 + b.s3);
 }
 
-// One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
-// cone, weighed at `at` (its centre, or a moments tap's centroid); 1 where in. Branch-free:
-// lavapipe runs a branch's body for the whole SIMD batch anyway and blends each sum it writes.
+// One tap's weight for one output texel (0 outside its cone) and whether it is inside.
 struct TapWeight {
     w: f32,
     inside: u32,
 }
 
+// One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
+// cone, weighed at `at` (its centre, or a moments tap's centroid). Branch-free: lavapipe runs a
+// branch's body for the whole SIMD batch anyway and blends each sum it writes.
 fn tap(dir: vec3<f32>, at: vec3<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) -> TapWeight {
     let d = dir - axis;
     let c2 = dot(d, d);

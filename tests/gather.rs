@@ -148,7 +148,8 @@ fn regions_are_tight() {
 fn gpu_regions_miss_nothing() {
     // Every walk against the brute force (every texel of every face): the cones' regions, and
     // the half-space bound of the walks whose cones reach 90° (GGX's wide levels, the last
-    // levels of the others), on every block and single-texel schedule the sizes pick.
+    // levels of the others), on every block and single-texel schedule the sizes pick. The same
+    // inside taps, and never more visits.
     let Some(gpu) = gpu() else { return };
     for n in [1u32, 2, 3, 7, 16, 32] {
         let base = noise_cube(n, 11 + n as u64);
@@ -165,8 +166,24 @@ fn gpu_regions_miss_nothing() {
             };
             let (a, ra) = gpu.bake(&base, &plan, &regions, &mut |_| {}).unwrap();
             let (b, rb) = gpu.bake(&base, &plan, &brute, &mut |_| {}).unwrap();
-            for (x, y) in ra.iter().zip(&rb) {
+            for ((x, y), lp) in ra.iter().zip(&rb).zip(&plan.levels) {
                 assert_eq!(x.texels_inside, y.texels_inside, "n={n} level {}", x.level);
+                assert!(
+                    x.texels_visited <= y.texels_visited,
+                    "n={n} level {}",
+                    x.level
+                );
+                // A cone within a degree of 90° (whole faces once inflated or widened for a
+                // block) takes the half-space bound: about half of every face, not all of it.
+                if lp.half_angle_rad.to_degrees() >= 89.0 {
+                    assert!(
+                        x.texels_visited as f64 <= 0.75 * y.texels_visited as f64,
+                        "n={n} level {}: {} of {} visited",
+                        x.level,
+                        x.texels_visited,
+                        y.texels_visited
+                    );
+                }
             }
             assert_cubes_close(
                 &format!("gpu-regions-vs-brute-{n}"),
@@ -364,10 +381,10 @@ fn every_schedule_matches_cpu() {
 fn mirror_walks_match_direct_walks() {
     // A block level's faces gathered from their top-left quarters' walks (one weight for a texel
     // and its images under x → −x, y → −y and both: `FLAG_MIRROR`, `FLAG_MIRROR_Y`) against
-    // every texel walking its own cone:
-    // the same taps, summed in another order. On a power-of-two face the images' coordinates are
-    // exact, so every texel visits and takes in the same taps; on 20² (a multiple of four, not of
-    // two's powers) a rim texel may fall the other side in f32.
+    // every texel walking its own cone: the same taps, summed in another order. On a
+    // power-of-two face the images' coordinates are exact, so every texel visits and takes in
+    // the same taps; on 20² (a multiple of four, not of two's powers) a rim texel may fall the
+    // other side in f32.
     use cubefilter::gpu::schedule::Schedule;
     let Some(gpu) = gpu() else { return };
     for n in [32u32, 20] {
@@ -391,6 +408,19 @@ fn mirror_walks_match_direct_walks() {
                 let what = format!("mirror-{name}-{n}-{}", schedule.name());
                 let off = if n.is_power_of_two() { 0.0 } else { 0.01 };
                 assert_cubes_close(&what, &m, &d, 2e-6, 1e-7, off, 1e-6);
+                // The images sum in another order, so some texels differ in their last bits:
+                // were none to, no level would have walked mirrored. (GGX at 20² gathers only
+                // 10², 5², … faces, none a multiple of four: there none does.)
+                let mirrored = plan
+                    .levels
+                    .iter()
+                    .any(|lp| !lp.copy_source && lp.face_size.is_multiple_of(4));
+                let differ = m
+                    .levels
+                    .iter()
+                    .zip(&d.levels)
+                    .any(|(a, b)| a.texels != b.texels);
+                assert_eq!(differ, mirrored, "{what}: whether the mirror walks ran");
                 for (x, y) in mr.iter().zip(&dr) {
                     assert_eq!(
                         x.texels_visited, y.texels_visited,

@@ -318,8 +318,8 @@ pub(crate) fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
 }
 
 /// A read-only RGBA32F storage texture, a 2D array: how the gathers read their sources.
-/// Lavapipe reads one 4–5× faster than a sampled texture's `textureLoad` of the same texels, whose
-/// per-lane mip level it resolves lane by lane (`examples/load_rate.rs`).
+/// Lavapipe reads one 2.1–2.8× as fast as a sampled texture's `textureLoad` of the same texels,
+/// whose mip level it resolves lane by lane (`examples/load_rate.rs`).
 pub(crate) fn storage_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,

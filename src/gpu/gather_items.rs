@@ -3,7 +3,7 @@
 //! inside a submission's visit budget and one output window, the source into windows
 //! (src/gpu/window.rs).
 
-use crate::geometry::cube::FACES;
+use crate::geometry::cube::{FACES, FACE_BASIS};
 use crate::plan::{LevelPlan, Tiles};
 
 use super::gather::{
@@ -232,11 +232,11 @@ fn mirrored_quarters(piece: Tile, n: u32, mirrors: u32) -> Vec<Tile> {
             let mut face = piece.face_first;
             let mut flags = 0;
             if far_x {
-                face = mirror_x_face(face);
+                face = mirror_face(face, 0);
                 flags |= FLAG_MIRROR;
             }
             if far_y {
-                face = mirror_y_face(face);
+                face = mirror_face(face, 1);
                 flags |= FLAG_MIRROR_Y;
             }
             if flags != 0 {
@@ -256,22 +256,17 @@ fn mirrored_quarters(piece: Tile, n: u32, mirrors: u32) -> Vec<Tile> {
     parts
 }
 
-/// The faces holding a face's mirror images (see `FACE_BASIS`): under x → −x ±X swap, under
-/// y → −y ±Y; the others map to themselves, with their columns or rows reversed.
-fn mirror_x_face(face: u32) -> u32 {
-    if face < 2 {
-        face ^ 1
-    } else {
-        face
-    }
-}
-
-fn mirror_y_face(face: u32) -> u32 {
-    if face == 2 || face == 3 {
-        face ^ 1
-    } else {
-        face
-    }
+/// The face holding the mirror images of `face`'s texels under the reflection of world axis
+/// `axis` (0 x, 1 y): the face whose normal is the reflected normal. Its columns (x) or rows (y)
+/// run reversed, as `mirror_x_face` and `mirror_y_face` in gather.wgsl take them (the test
+/// below checks both against [`FACE_BASIS`]).
+fn mirror_face(face: u32, axis: usize) -> u32 {
+    let mut forward = FACE_BASIS[face as usize].forward;
+    forward[axis] = -forward[axis];
+    FACE_BASIS
+        .iter()
+        .position(|b| b.forward == forward)
+        .expect("the cube is symmetric under its axes' reflections") as u32
 }
 
 /// How one level's gather is cut up: walks into chunks (each inside the adapter's loop
@@ -443,5 +438,44 @@ impl GatherWork {
     /// Output texels per workgroup along x and y.
     pub fn group(&self) -> u32 {
         entry_point(self.schedule).1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mirror_face;
+    use crate::geometry::cube::{texel_direction, FACES};
+    use glam::DVec3;
+
+    /// A texel's image under x → −x is column N − 1 − x of `mirror_face(f, 0)`, under y → −y row
+    /// N − 1 − y of `mirror_face(f, 1)`: the reflected direction, as the mirror walks read and
+    /// write them. The faces are those gather.wgsl's `mirror_x_face` and `mirror_y_face` give.
+    #[test]
+    fn mirror_faces_hold_the_reflected_texels() {
+        let n = 8;
+        for face in 0..FACES as u32 {
+            for y in 0..n {
+                for x in 0..n {
+                    let d = texel_direction(face as usize, x, y, n);
+                    let ix = texel_direction(mirror_face(face, 0) as usize, n - 1 - x, y, n);
+                    let iy = texel_direction(mirror_face(face, 1) as usize, x, n - 1 - y, n);
+                    assert!(
+                        (ix - DVec3::new(-d.x, d.y, d.z)).length() < 1e-12,
+                        "{face} {x} {y}"
+                    );
+                    assert!(
+                        (iy - DVec3::new(d.x, -d.y, d.z)).length() < 1e-12,
+                        "{face} {x} {y}"
+                    );
+                }
+            }
+        }
+        let faces = |axis| {
+            (0..FACES as u32)
+                .map(|f| mirror_face(f, axis))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(faces(0), [1, 0, 2, 3, 4, 5]);
+        assert_eq!(faces(1), [0, 1, 3, 2, 4, 5]);
     }
 }
