@@ -830,6 +830,11 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
 // The reflections a mirror walk gathers the images of: bit 0 x → −x (FLAG_MIRROR), bit 1
 // y → −y (FLAG_MIRROR_Y).
 fn mirror_bits() -> u32 {
+    // Moments levels never walk mirrored (their centroids are the scene's): a constant 0 here
+    // compiles the images' loads and sums out of their pipelines.
+    if (MOMENTS) {
+        return 0u;
+    }
     return select(0u, 1u, (params.flags & FLAG_MIRROR) != 0u) | select(0u, 2u, (params.flags & FLAG_MIRROR_Y) != 0u);
 }
 
