@@ -284,9 +284,10 @@ fn kernel_constants() -> KernelConstants {
     return KernelConstants(params.series, params.inv_half_angle, params.gauss_k, params.cosine_power, params.chord2_max);
 }
 
-// `scale` = n'/n of a moments tap (cosine power only; 1 elsewhere): the lobe cosⁿ' widened to
-// n' = scale·n, times scale so that its integral stays that of cosⁿ.
-fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
+// `widen` is a moments tap's widening of the lobe (`moment_tap`; `no_widening()` elsewhere): for
+// cosine power the scale n'/n, the lobe cosⁿ' widened to n' = scale·n, times scale so that its
+// integral stays that of cosⁿ; for GGX a = 4k·v (below). Other kernels ignore it.
+fn kernel_weight(c2: f32, k: KernelConstants, widen: f32) -> f32 {
     if (KERNEL == KERNEL_DISC) {
         return 1.0;
     } else if (KERNEL == KERNEL_CONE) {
@@ -300,12 +301,13 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
         // D_GGX(cos(θ/2))·cos θ over its peak: cos θ / (1 + c²·k)², rational in c², with no
         // cancellation for small α (the plan keeps the cone within 90°, so cos θ ≥ 0).
         // A moments tap blurs it by its energy's spread v to second order (the heat equation:
-        // w + v/2·Δw), a = 4k·v = 1/scale − 1 (0 elsewhere; see moment_tap): the core widens,
-        // the tail and the integral stay. Mirrors Falloff::widened in src/reference/gather.rs.
+        // w + v/2·Δw), a = 4k·v = `widen` (0 elsewhere; see moment_tap): the core widens, the
+        // tail and the integral stay. Mirrors Falloff::widened in src/reference/gather.rs.
+        // One division per tap and texel: lavapipe divides at a fraction of its multiply rate.
         let kr2 = c2 * k.power;
         let q = 1.0 + kr2;
-        let a = (1.0 - scale) / scale;
-        return max(1.0 - 0.5 * c2, 0.0) / (q * q) * max(1.0 + a * (2.0 * kr2 - 1.0) / (q * q), 0.0);
+        let r = 1.0 / (q * q);
+        return max(1.0 - 0.5 * c2, 0.0) * r * max(1.0 + widen * (2.0 * kr2 - 1.0) * r, 0.0);
     }
     var u: f32;
     if (KERNEL == KERNEL_POWER_4) {
@@ -317,21 +319,28 @@ fn kernel_weight(c2: f32, k: KernelConstants, scale: f32) -> f32 {
     } else {
         u = power_log(c2, k);
     }
-    return scale * exp2_small(scale * u);
+    return widen * exp2_small(widen * u);
+}
+
+// `kernel_weight`'s `widen` of a tap that is not widened: GGX's a = 0, cosine power's scale 1.
+fn no_widening() -> f32 {
+    return select(1.0, 0.0, KERNEL == KERNEL_GGX);
 }
 
 // Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of source
-// texel i, w = 1/(1 + m·v), v its energy's per-axis angular variance (moments_final in
-// reduce.wgsl), m = n for cosⁿ and 4k for GGX (moments_widening in src/plan/kernel.rs).
+// texel i, w its `widen` for `kernel_weight`: for cosine power the scale 1/(1 + n·v), for GGX
+// a = 4k·v itself (no division), v its energy's per-axis angular variance (moments_final in
+// reduce.wgsl; m = n for cosⁿ and 4k for GGX is moments_widening in src/plan/kernel.rs).
 // Mirrors moment_tap in src/reference/gather.rs.
-fn moment_tap(i: u32, f: u32, x: u32, y: u32, n: f32) -> vec4<f32> {
+fn moment_tap(i: u32, f: u32, x: u32, y: u32, m_factor: f32) -> vec4<f32> {
     var m: vec4<f32>;
     if (TEXTURE_SOURCE) {
         m = textureLoad(moments_texture, vec2(x, y), f);
     } else {
         m = moments[i];
     }
-    return vec4(m.xyz, 1.0 / (1.0 + n * m.w));
+    let spread = m_factor * m.w;
+    return vec4(m.xyz, select(1.0 / (1.0 + spread), spread, KERNEL == KERNEL_GGX));
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
@@ -494,12 +503,12 @@ struct TapWeight {
 // One tap of a shared walk for one output texel: in where `dir` (its centre) is inside the
 // cone, weighed at `at` (its centre, or a moments tap's centroid). Branch-free: lavapipe runs a
 // branch's body for the whole SIMD batch anyway and blends each sum it writes.
-fn tap(dir: vec3<f32>, at: vec3<f32>, axis: vec3<f32>, k: KernelConstants, scale: f32) -> TapWeight {
+fn tap(dir: vec3<f32>, at: vec3<f32>, axis: vec3<f32>, k: KernelConstants, widen: f32) -> TapWeight {
     let d = dir - axis;
     let c2 = dot(d, d);
     let inside = c2 <= k.chord2_max;
     let e = at - axis;
-    return TapWeight(select(0.0, kernel_weight(dot(e, e), k, scale), inside), select(0u, 1u, inside));
+    return TapWeight(select(0.0, kernel_weight(dot(e, e), k, widen), inside), select(0u, 1u, inside));
 }
 
 // |d − c|² for the directions d = p/|p| and c = q/|q| of face-plane points p and q (a source
@@ -640,11 +649,11 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                 // Moments: the tap is in where its centre is (what the regions guarantee), and
                 // weighs as its energy centroid with its lobe widened.
                 var at = dir;
-                var scale = 1.0;
+                var widen = no_widening();
                 if (MOMENTS) {
                     let mt = moment_tap(i, f, x, u32(j), select(kc.power, 4.0 * kc.power, KERNEL == KERNEL_GGX));
                     at = mt.xyz;
-                    scale = mt.w;
+                    widen = mt.w;
                 }
                 if (count == 1u) {
                     // Alone, loading the value only inside the cone is faster on lavapipe.
@@ -655,21 +664,21 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                     }
                     if (c2 <= kc.chord2_max) {
                         let e = at - axis0;
-                        r0.sum += source_texel(i, f, x, u32(j)) * kernel_weight(dot(e, e), kc, scale);
+                        r0.sum += source_texel(i, f, x, u32(j)) * kernel_weight(dot(e, e), kc, widen);
                         r0.inside += 1u;
                     }
                 } else {
                     let v = source_texel(i, f, x, u32(j));
-                    let w0 = tap(dir, at, axis0, kc, scale);
-                    let w1 = tap(dir, at, axis1, kc, scale);
+                    let w0 = tap(dir, at, axis0, kc, widen);
+                    let w1 = tap(dir, at, axis1, kc, widen);
                     s0 += v * w0.w;
                     s1 += v * w1.w;
                     inside01 += w0.inside + (w1.inside << 16u);
                     var w2 = TapWeight(0.0, 0u);
                     var w3 = TapWeight(0.0, 0u);
                     if (count == 4u) {
-                        w2 = tap(dir, at, axis2, kc, scale);
-                        w3 = tap(dir, at, axis3, kc, scale);
+                        w2 = tap(dir, at, axis2, kc, widen);
+                        w3 = tap(dir, at, axis3, kc, widen);
                         s2 += v * w2.w;
                         s3 += v * w3.w;
                         inside23 += w2.inside + (w3.inside << 16u);
