@@ -327,20 +327,23 @@ fn no_widening() -> f32 {
     return select(1.0, 0.0, KERNEL == KERNEL_GGX);
 }
 
-// Where a moments tap's energy sits and how its lobe widens: xyz the energy centroid of source
-// texel i, w its `widen` for `kernel_weight`: for cosine power the scale 1/(1 + n·v), for GGX
-// a = 4k·v itself (no division), v its energy's per-axis angular variance (moments_final in
-// reduce.wgsl; m = n for cosⁿ and 4k for GGX is moments_widening in src/plan/kernel.rs).
-// Mirrors moment_tap in src/reference/gather.rs.
-fn moment_tap(i: u32, f: u32, x: u32, y: u32, m_factor: f32) -> vec4<f32> {
+// Where a moments tap's energy sits and how its lobe widens, for the kernel constant `power`
+// (n, or GGX's k): xyz the energy centroid of source texel i, w its `widen` for
+// `kernel_weight`: for cosine power the scale 1/(1 + n·v), for GGX a = 4k·v itself (no
+// division); v is its energy's per-axis angular variance (moments_final in reduce.wgsl), and
+// m = n for cosⁿ and 4k for GGX its factor (moments_widening in src/plan/kernel.rs). As
+// moment_tap in src/reference/gather.rs, which hands GGX the scale too and turns it back into
+// a in Falloff::widened.
+fn moment_tap(i: u32, f: u32, x: u32, y: u32, power: f32) -> vec4<f32> {
     var m: vec4<f32>;
     if (TEXTURE_SOURCE) {
         m = textureLoad(moments_texture, vec2(x, y), f);
     } else {
         m = moments[i];
     }
-    let spread = m_factor * m.w;
-    return vec4(m.xyz, select(1.0 / (1.0 + spread), spread, KERNEL == KERNEL_GGX));
+    let ggx = KERNEL == KERNEL_GGX;
+    let spread = select(power, 4.0 * power, ggx) * m.w;
+    return vec4(m.xyz, select(1.0 / (1.0 + spread), spread, ggx));
 }
 
 // Interval of t along p(t) = t·e_t + w·e_w + e_n inside the real nappe of the cone with local
@@ -651,7 +654,7 @@ fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>,
                 var at = dir;
                 var widen = no_widening();
                 if (MOMENTS) {
-                    let mt = moment_tap(i, f, x, u32(j), select(kc.power, 4.0 * kc.power, KERNEL == KERNEL_GGX));
+                    let mt = moment_tap(i, f, x, u32(j), kc.power);
                     at = mt.xyz;
                     widen = mt.w;
                 }
