@@ -16,35 +16,22 @@ use cubefilter::exec::Executor;
 use cubefilter::geometry::cube;
 use cubefilter::geometry::cubemap::average_faces;
 use cubefilter::geometry::sh::{basis_factors, basis_with, coefficient_count, index};
-use cubefilter::gpu::{Gpu, GpuExecutor};
-use cubefilter::job::load_input;
 use cubefilter::measure::metrics::level_metrics;
-use cubefilter::measure::scenes::add_sun;
 use cubefilter::plan::{Plan, Settings};
 use cubefilter::reference::sh::radiance_coefficients;
 use cubefilter::CubeLevel;
-use glam::DVec3;
 
 /// Orders the base is projected to.
 const ORDERS: [u32; 6] = [2, 4, 8, 12, 16, 24];
 /// Levels whose cosine power is at most this are compared.
 const MAX_POWER: f64 = 64.0;
 
+#[path = "shared/scene_args.rs"]
+mod scene_args;
+use scene_args::scene_from_args;
+
 fn main() -> cubefilter::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let input = args
-        .first()
-        .map_or("tests/data/hdri/city.exr", String::as_str);
-    let size: u32 = args.get(1).map_or(256, |a| a.parse().expect("a face size"));
-    let (mut base, _) = load_input(input.as_ref(), Some(size), &Default::default())?;
-    if args.get(2).map(String::as_str) == Some("sun") {
-        let sun = DVec3::new(0.3, 0.8, -0.5).normalize();
-        add_sun(&mut base, sun, 1.0, [3e4, 2.9e4, 2.6e4]);
-    }
-    let gpu = GpuExecutor {
-        gpu: Gpu::new()?,
-        options: Default::default(),
-    };
+    let (input, size, base, gpu) = scene_from_args()?;
     // Only the compared levels are gathered (each from the base, so a plan of them alone).
     let mut plan = Plan::new(size, &Settings::cmft().exact())?;
     plan.levels

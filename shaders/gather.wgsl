@@ -91,6 +91,10 @@ struct GatherParams {
     // but where a patched level gathers only some tiles; probes ignore them).
     col_offset: u32,
     col_count: u32,
+    // GGX: a split lobe's share, the weight times (1 − clamp(a·c² + b, 0, 1))·(1 − clamp(a′·c²
+    // + b′, 0, 1)) for (a, b, a′, b′) (plan::Ramp in src/plan/split.rs; zero where the lobe is
+    // whole).
+    ramp: vec4<f32>,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
@@ -278,10 +282,12 @@ struct KernelConstants {
     // The cosine power n, or GGX's k.
     power: f32,
     chord2_max: f32,
+    // GGX: a split lobe's share (GatherParams.ramp).
+    ramp: vec4<f32>,
 }
 
 fn kernel_constants() -> KernelConstants {
-    return KernelConstants(params.series, params.inv_half_angle, params.gauss_k, params.cosine_power, params.chord2_max);
+    return KernelConstants(params.series, params.inv_half_angle, params.gauss_k, params.cosine_power, params.chord2_max, params.ramp);
 }
 
 // `widen` is a moments tap's widening of the lobe (`moment_tap`; `no_widening()` elsewhere): for
@@ -304,10 +310,13 @@ fn kernel_weight(c2: f32, k: KernelConstants, widen: f32) -> f32 {
         // w + v/2·Δw), a = 4k·v = `widen` (0 elsewhere; see moment_tap): the core widens, the
         // tail and the integral stay. Mirrors Falloff::widened in src/reference/gather.rs.
         // One division per tap and texel: lavapipe divides at a fraction of its multiply rate.
+        // A split lobe's core or tail takes its share (1 where the lobe is whole).
         let kr2 = c2 * k.power;
         let q = 1.0 + kr2;
         let r = 1.0 / (q * q);
-        return max(1.0 - 0.5 * c2, 0.0) * r * max(1.0 + widen * (2.0 * kr2 - 1.0) * r, 0.0);
+        let bands = clamp(c2 * k.ramp.xz + k.ramp.yw, vec2(0.0), vec2(1.0));
+        let share = (1.0 - bands.x) * (1.0 - bands.y);
+        return max(1.0 - 0.5 * c2, 0.0) * share * r * max(1.0 + widen * (2.0 * kr2 - 1.0) * r, 0.0);
     }
     var u: f32;
     if (KERNEL == KERNEL_POWER_4) {

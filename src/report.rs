@@ -14,7 +14,7 @@ pub enum Progress<'a> {
     Work {
         /// The level.
         level: u32,
-        /// The share of its gather done, 0..=1.
+        /// The share of its gathers done, 0..=1 (a split level's core and tail together).
         fraction: f64,
     },
     /// A level is finished.
@@ -261,10 +261,16 @@ pub fn source_label(source: Source, moments: bool) -> String {
     }
 }
 
-/// A level's source as [`source_label`] names it, and the size it was gathered at where it
-/// was upsampled: "P6 moments at 256²".
+/// A level's source as [`source_label`] names it, the tail's source where it is split, and the
+/// size it was gathered at where it was upsampled: "P6 moments at 256²", "P2 moments, tail P3–P4".
 pub fn level_source_label(lp: &crate::plan::LevelPlan) -> String {
-    let label = source_label(lp.source, lp.moments);
+    let mut label = source_label(lp.source, lp.moments);
+    if let (Some(split), crate::plan::Source::Pyramid(p)) = (lp.split, lp.source) {
+        label = match split.tail_levels {
+            1 => format!("{label}, tail P{}", p + 1),
+            k => format!("{label}, tail P{}–P{}", p + 1, p + k),
+        };
+    }
     match lp.upsample_from {
         Some(size) => format!("{label} at {size}²"),
         None => label,

@@ -78,6 +78,7 @@ fn gather_params_layout_matches_wgsl() {
         src_row_end,
         col_offset,
         col_count,
+        ramp,
     );
     assert_eq!(
         wgsl, rust,

@@ -340,9 +340,23 @@ fn run_level<P: Passes>(
                     _ => None,
                 };
                 let gathered = lp.gathered();
+                // A split level's core is its taps' share of the level's work.
+                let share = gathered.expected_taps / lp.expected_taps;
+                let work = &mut |f: f64| work(f * share);
                 let (l, c) = passes.gather(&gathered, &kept.weighted[&lp.source], moments, work)?;
                 level = Some(l);
                 counts = c;
+            }
+            // A split level's tail, added to its core.
+            Pass::Tail => {
+                let l = level
+                    .as_mut()
+                    .expect("a split level's core is gathered before its tail");
+                let (sum, c) = add_tail(passes, kept, lp, l, work)?;
+                counts += c;
+                if lp.passes().last() == Some(&Pass::Tail) {
+                    texels = Some(sum);
+                }
             }
             // Upsampled on the host (`geometry::upsample`), and put back where a later pass or
             // level needs the executor's own copy.
@@ -384,4 +398,40 @@ fn run_level<P: Passes>(
         )?,
     };
     Ok((texels, level, counts, seam_before))
+}
+
+/// The tail of split level `lp` gathered from its own (coarser) sources and added to
+/// `level`, its core, on the host (every part is divided by the whole lobe's integral, so the
+/// level is their sum); returns the sum's texels and the tail's tap counts.
+fn add_tail<P: Passes>(
+    passes: &mut P,
+    kept: &mut Kept<P>,
+    lp: &LevelPlan,
+    level: &mut P::Level,
+    work: &mut dyn FnMut(f64),
+) -> Result<(CubeLevel, TapCounts), P::Error> {
+    let size = lp.gathered().face_size;
+    let mut sum = passes.read(level, size)?;
+    let mut counts = TapCounts::default();
+    // The work done so far: the core's share, then each tail gather's.
+    let mut done = lp.gathered().expected_taps / lp.expected_taps;
+    for tail in lp.tail_gathers() {
+        let share = tail.expected_taps / lp.expected_taps;
+        let work = &mut |f: f64| work(done + f * share);
+        kept.weight(passes, &tail)?;
+        let moments = match tail.source {
+            Source::Pyramid(p) => kept.moment_taps.get(&p),
+            _ => None,
+        };
+        let (t, c) = passes.gather(&tail, &kept.weighted[&tail.source], moments, work)?;
+        done += share;
+        counts += c;
+        for (s, a) in sum.texels.iter_mut().zip(&passes.read(&t, size)?.texels) {
+            for (s, a) in s.iter_mut().zip(a).take(3) {
+                *s += a;
+            }
+        }
+    }
+    passes.write(level, &sum)?;
+    Ok((sum, counts))
 }

@@ -73,20 +73,28 @@ fn builds(
     // Whether a table pass over a level of face size n reads textures, and the table it reads.
     let table_textured = |n: u32| super::table_pass::reads_textures(n, textured(n));
     let table = |n: u32| Build::Table(n, table_textured(n));
+    let gather_use = |lp| gather_build(lp, options, textured);
     for lp in &plan.levels {
         for pass in lp.passes() {
             match pass {
                 Pass::Gather => {
-                    let lp = &lp.gathered();
-                    let s = schedule::schedule(
-                        lp,
-                        options.all_texels,
-                        options.min_quad_efficiency,
-                        options.schedule,
-                    );
-                    let t = textured(lp.source_size);
-                    let b = Build::Gather(gather::shader_kernel(lp), s, lp.moments, t);
-                    add_use(b, FirstUse::Gather(lp.clone()));
+                    let (b, first) = gather_use(lp.gathered());
+                    add_use(b, first);
+                }
+                // A split level's tail: its gather, and its source weighted where the device
+                // weighs it.
+                Pass::Tail => {
+                    for tail in lp.tail_gathers() {
+                        if !host_sources {
+                            let (size, solid_angle) =
+                                (tail.source_size, tail.solid_angle_weighting);
+                            let first = FirstUse::Weight { size, solid_angle };
+                            add_use(Build::Weight(table_textured(size)), first);
+                            add_use(table(size), FirstUse::None);
+                        }
+                        let (b, first) = gather_use(tail);
+                        add_use(b, first);
+                    }
                 }
                 Pass::Weight | Pass::Reduce(_)
                     if host_sources && matches!(lp.source, Source::Base | Source::Pyramid(_)) => {}
@@ -151,6 +159,23 @@ fn builds(
         }
     }
     first_uses(uses)
+}
+
+/// The pipeline of the gather `lp`, with that first use.
+fn gather_build(
+    lp: LevelPlan,
+    options: &GpuOptions,
+    textured: &dyn Fn(u32) -> bool,
+) -> (Build, FirstUse) {
+    let s = schedule::schedule(
+        &lp,
+        options.all_texels,
+        options.min_quad_efficiency,
+        options.schedule,
+    );
+    let t = textured(lp.source_size);
+    let b = Build::Gather(gather::shader_kernel(&lp), s, lp.moments, t);
+    (b, FirstUse::Gather(lp))
 }
 
 /// The probe pipeline of level `lp` (gathered from the base, or by moments from a pyramid

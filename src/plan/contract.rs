@@ -55,6 +55,18 @@ impl Plan {
                     "  (then mean of six)".to_string()
                 } else if let Some(size) = l.upsample_from {
                     format!("  (gathered at {size}², upsampled)")
+                } else if let Some(split) = l.split {
+                    let tails: Vec<String> = l
+                        .tail_gathers()
+                        .iter()
+                        .map(|t| format!("{}²", t.source_size))
+                        .collect();
+                    format!(
+                        "  (core to {:.1}°, tail from {} past {:.1}°, each twice as far)",
+                        split.to_rad.to_degrees(),
+                        tails.join(", "),
+                        split.from_rad.to_degrees()
+                    )
                 } else {
                     String::new()
                 }

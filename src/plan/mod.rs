@@ -3,15 +3,22 @@
 //! the same plan, so they can be compared texel for texel, and `--dry-run` prints it.
 
 mod contract;
+mod irradiance;
 mod kernel;
 mod settings;
 mod source;
+mod split;
 mod tiles;
 
 pub use contract::{ContractLevel, RoughnessContract};
+pub use irradiance::irradiance_plan;
 pub use kernel::*;
 pub use settings::*;
 pub use source::*;
+pub use split::{
+    split_tail, Ramp, Split, MAX_TAIL_LEVELS, MIN_SPLIT_SAVING, MIN_TAIL_SIZE, RAMP_FROM_TEXELS,
+    RAMP_TO_TEXELS,
+};
 pub use tiles::{TileRect, Tiles};
 
 use serde::Serialize;
@@ -113,6 +120,14 @@ pub struct LevelPlan {
     /// its check found the error (`job::accuracy`). `None`: every texel.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tiles: Option<Tiles>,
+    /// Gathered in two parts, the lobe's core from `source` and its tail from a coarser
+    /// pyramid level ([`split_tail`]); `None` where one gather makes the level.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub split: Option<Split>,
+    /// This gather's share of a split lobe ([`Ramp`]): set on the gathers a split level makes
+    /// ([`LevelPlan::gathered`], [`LevelPlan::tail_gathers`]), `None` elsewhere.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ramp: Option<Ramp>,
 }
 
 /// One step of a level's work (`LevelPlan::passes`), in order. Both executors walk these
@@ -129,6 +144,8 @@ pub enum Pass {
     /// The angular-extent gather (gather.wgsl), at the level's gather size
     /// ([`LevelPlan::gathered`]).
     Gather,
+    /// A split level's tail gathered and added to its core (`LevelPlan::split`, `tail_gathers`).
+    Tail,
     /// The gathered level upsampled to the level's face size (`LevelPlan::upsample_from`).
     Upsample,
     /// The source itself, texel for texel (GGX level 0, cmft's exclude-base).
@@ -148,6 +165,8 @@ impl LevelPlan {
             source_size: size,
             box_radius_texels: box_radius_texels(self.half_angle_rad, size),
             expected_taps: cone_texels(self.half_angle_rad, size).max(1.0),
+            split: None,
+            ramp: None,
             ..self.clone()
         }
     }
@@ -163,12 +182,17 @@ impl LevelPlan {
     }
 
     /// The level as its gather makes it: at `upsample_from`'s face size where it is upsampled
-    /// afterwards, else itself.
+    /// afterwards, else itself; a split level's core ([`split_tail`]).
     pub fn gathered(&self) -> LevelPlan {
-        LevelPlan {
+        let gathered = LevelPlan {
             face_size: self.upsample_from.unwrap_or(self.face_size),
             upsample_from: None,
+            split: None,
             ..self.clone()
+        };
+        match self.split {
+            Some(split) => gathered.core_of(split),
+            None => gathered,
         }
     }
 
@@ -195,7 +219,15 @@ impl LevelPlan {
                     passes.push(Pass::Moments(p));
                 }
             }
+            for tail in self.tail_gathers() {
+                if let Source::Pyramid(q) = tail.source {
+                    passes.extend([Pass::Reduce(q), Pass::Moments(q)]);
+                }
+            }
             passes.extend([Pass::Weight, Pass::Gather]);
+            if self.split.is_some() {
+                passes.push(Pass::Tail);
+            }
             if self.upsample_from.is_some() {
                 passes.push(Pass::Upsample);
             }
@@ -313,7 +345,9 @@ impl Plan {
     /// is gathered at a smaller face size and upsampled where the point-light model over
     /// [`upsample_optimism`] puts that at most [`UPSAMPLE_SHARE`] of the target
     /// ([`upsampled`]; one halving to at least [`HALVING_MIN_SIZE`] by [`halving_optimism`]);
-    /// a refined level has the schedule's cone and its own size again.
+    /// a GGX level whose cone was cut is split instead where that saves taps, its tail from a
+    /// coarser level over the whole cone ([`split_tail`]); a refined level has the schedule's
+    /// cone and its own size again.
     pub fn first_choice(base_size: u32, settings: &Settings) -> Result<Plan> {
         let mut plan = Plan::new(base_size, settings)?;
         if settings.max_error.is_some() {
@@ -332,8 +366,10 @@ impl Plan {
             let halving = UPSAMPLE_SHARE * halving_optimism(settings.kernel) * target;
             plan.levels = (0..count)
                 .map(|m| level_plan(base_size, &first, m, count, None, optimism))
-                .map(|lp| truncated_cone(lp, share))
-                .map(|lp| upsampled(lp, upsampling, halving))
+                .map(|uncut| {
+                    let cut = upsampled(truncated_cone(uncut.clone(), share), upsampling, halving);
+                    split_tail(cut, &uncut)
+                })
                 .collect();
         }
         Ok(plan)
@@ -369,34 +405,6 @@ impl Plan {
     pub fn expected_taps(&self) -> f64 {
         self.levels.iter().map(LevelPlan::level_taps).sum()
     }
-}
-
-/// Diffuse irradiance as a gather (`bake --irradiance`): a `face_size`² cube of E/π, the
-/// cosine lobe over the hemisphere, normalised by its integral π, gathered from `source` of a
-/// `base_size`² base. The box of a pyramid source widens this lobe (σ ≈ 0.8 rad) by under
-/// 0.1 % of its variance at 32² and is left as it is.
-pub fn irradiance_plan(base_size: u32, face_size: u32, source: Source) -> Result<Plan> {
-    let settings = Settings {
-        schedule: Schedule::CubeMapGen {
-            base_angle_deg: 180.0,
-            mip_angle_deg: 180.0,
-            mip_scale: 1.0,
-        },
-        kernel: Kernel::Cosine,
-        levels: Some(1),
-        fixup: Fixup::NONE,
-        source: Some(SourcePolicy::Exact),
-        ..Settings::cubemapgen()
-    };
-    let mut plan = Plan::new(base_size, &settings)?;
-    let lp = &mut plan.levels[0];
-    let source_size = source_size(base_size, source);
-    lp.face_size = face_size.max(1);
-    lp.source = source;
-    lp.source_size = source_size;
-    lp.box_radius_texels = lp.half_angle_rad / (2.0 / source_size as f64);
-    lp.expected_taps = cone_texels(lp.half_angle_rad, source_size);
-    Ok(plan)
 }
 
 /// What the schedule asks of level `m` of `count`: the source it is defined on, the half-angle
@@ -449,7 +457,7 @@ fn scheduled(settings: &Settings, m: u32, count: u32) -> (Source, f64, f64) {
 }
 
 /// Face size of a source of a plan over a `base_size`² base.
-fn source_size(base_size: u32, source: Source) -> u32 {
+pub(crate) fn source_size(base_size: u32, source: Source) -> u32 {
     match source {
         Source::Base => base_size,
         Source::Level(k) => level_size(base_size, k),
@@ -589,6 +597,8 @@ fn level_plan(
         lobe_integral: lobe_integral(settings.kernel, cosine_power, half_angle_rad),
         upsample_from: None,
         tiles: None,
+        split: None,
+        ramp: None,
     }
 }
 

@@ -13,7 +13,7 @@ use glam::DVec3;
 use crate::geometry::cube::{self, TexelInfo, FACE_BASIS};
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::region::{self, RegionCone};
-use crate::plan::{ggx_k, ggx_weight, moments_widening, Kernel, LevelPlan};
+use crate::plan::{ggx_k, ggx_weight, moments_widening, Kernel, LevelPlan, Ramp};
 use crate::report::TapCounts;
 
 use super::weight::texel_weight;
@@ -40,6 +40,8 @@ pub struct Falloff {
     pub cosine_power: f64,
     /// 1/(2σ²) of the angular Gaussian, σ = θmax/3.
     pub gauss_k: f64,
+    /// GGX: a split lobe's share of the weight ([`LevelPlan::ramp`]).
+    pub ramp: Option<Ramp>,
 }
 
 impl Falloff {
@@ -51,6 +53,7 @@ impl Falloff {
             chord2_max: level.chord2_max(),
             cosine_power: level.cosine_power,
             gauss_k: level.gaussian_k(),
+            ramp: level.ramp,
         }
     }
 
@@ -66,6 +69,7 @@ impl Falloff {
                 let a = (1.0 - scale) / scale;
                 (1.0 - 0.5 * c2).max(0.0) / (q * q)
                     * (1.0 + a * (2.0 * kr2 - 1.0) / (q * q)).max(0.0)
+                    * self.share(c2)
             }
             _ => scale * (scale * self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
         }
@@ -85,8 +89,13 @@ impl Falloff {
             // cosⁿθ = exp(n·ln(1 − c²/2)); ln_1p keeps small angles exact.
             Kernel::CosinePower => (self.cosine_power * (-0.5 * c2).ln_1p()).exp(),
             // α² travels in `cosine_power`.
-            Kernel::Ggx => ggx_weight(self.cosine_power, c2),
+            Kernel::Ggx => ggx_weight(self.cosine_power, c2) * self.share(c2),
         }
+    }
+
+    /// A split GGX lobe's share at squared chord `c2` (1 where the lobe is whole).
+    fn share(&self, c2: f64) -> f64 {
+        self.ramp.map_or(1.0, |r| r.factor(c2))
     }
 }
 

@@ -1,0 +1,320 @@
+//! A GGX level's lobe split by angle between gathers by moments: its core from the pyramid
+//! level the first choice picked, its long tail from a coarser one (a first choice under
+//! `--max-error`, [`split_tail`]).
+//!
+//! GGX falls as θ⁻⁴, so most of a narrow lobe's cone holds little of its weight, and the first
+//! choice used to cut that tail off ([`truncated_cone`](super::truncated_cone)): at 256², level
+//! 1 (α² = 2.4e-4) was gathered from P2 by moments over 22.8° of the schedule's 31°, and the cut
+//! was most of its error (the same gather uncut: 7.2e-4 on city + sun against 3.0e-3). A few
+//! of a coarser level's texels from the centre the tail is smooth at that level's scale, so the
+//! core is gathered from the first choice's level out to [`RAMP_TO_TEXELS`] of the coarser
+//! level's texels and the tail from the coarser level over the schedule's whole cone, the
+//! weight passing from one to the other linearly in c² from [`RAMP_FROM_TEXELS`] on. Every part
+//! is a moments gather divided by the whole cone's lobe integral, so the level is their sum.
+//!
+//! Measured at 256², city + 1° sun of 3e4 and lobby (`examples/split_tail.rs`: relative L1
+//! against the exact bake; each level baked alone in-process, pipelines built, three times):
+//!
+//! | level | cut before | split | taps a texel | ms (city + sun) |
+//! |---|---|---|---|---|
+//! | 1 (P2, tail P3 from 7.2° to 10.7°) | 3.01e-3, 3.58e-3 | 1.49e-3, 3.14e-3 | 964 → 653 | 109–113 → 91–102 |
+//! | 2 (P3, tail P4 from 14.3° to 21.5°) | 3.23e-3, 1.97e-3 | 1.29e-3, 2.15e-3 | 1510 → 884 | 39–40 → 32–33 |
+//!
+//! A second tail level (P4 then P5, each band twice as far out) took the taps to 538 and 587
+//! but not the time (114–118 ms and 36–40 ms, against 117–120 and 45–46 ms cut in the same
+//! run), at 1.65e-3 and 1.57e-3 on city + sun: each gather pays its walks' set-up over the
+//! level's every 2×2 block, about as much as 150 taps, and its own dispatch and readback
+//! ([`MAX_TAIL_LEVELS`]).
+
+use serde::Serialize;
+
+use super::{cone_texels, Kernel, LevelPlan, Source};
+use crate::geometry::cube::angle_to_chord2;
+
+/// Where the weight starts passing from one gather to the next coarser one, in the coarser
+/// source's texels at a face centre (2/N radians each).
+pub const RAMP_FROM_TEXELS: f64 = 2.0;
+/// Where it has passed: the finer gather's cone.
+pub const RAMP_TO_TEXELS: f64 = 3.0;
+/// Most pyramid levels coarser than the core a level's tail is gathered from: one (a second
+/// saved taps but not time on lavapipe, see the module's notes).
+pub const MAX_TAIL_LEVELS: u32 = 1;
+/// Smallest face of a tail's source.
+pub const MIN_TAIL_SIZE: u32 = 8;
+/// Share of the level's taps a split must save to be made.
+pub const MIN_SPLIT_SAVING: f64 = 0.2;
+
+/// A level gathered in parts ([`split_tail`]): its core from the level's own source
+/// (pyramid level p), its tail from levels p + 1, …, p + `tail_levels`, each over a cone twice
+/// as wide as the one before it; between gather k and k + 1 the weight passes from the one to
+/// the other from `from_rad`·2^k to `to_rad`·2^k ([`Ramp`]), the last gather reaching the
+/// level's whole cone.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Split {
+    /// Pyramid levels the tail is gathered from, beyond the core's (1 or 2).
+    pub tail_levels: u32,
+    /// Where the weight starts passing from the core to the first tail gather, radians.
+    pub from_rad: f64,
+    /// Where it has passed: the core's cone, radians.
+    pub to_rad: f64,
+}
+
+impl Split {
+    /// The band of the boundary between gather `k` and `k + 1`, radians.
+    fn band(&self, k: u32) -> [f64; 2] {
+        let scale = f64::from(1u32 << k);
+        [self.from_rad * scale, self.to_rad * scale]
+    }
+}
+
+/// A gather's share of a split lobe: its weight times the product of a rise from 0 to 1 over
+/// the band it shares with the finer gather inside it and a fall from 1 to 0 over the band it
+/// shares with the coarser one outside, each linear in c² (the squared chord the weight is
+/// evaluated at: a moments tap's energy centroid). Next to each other, the two gathers' shares
+/// add up to 1 in their band; bands do not overlap, so the shares add up to 1 everywhere.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Ramp {
+    /// Where the share rises from 0 to 1, radians (`None`: the core, 1 from the centre).
+    pub rise: Option<[f64; 2]>,
+    /// Where it falls from 1 to 0, radians (`None`: the last gather, 1 to the rim).
+    pub fall: Option<[f64; 2]>,
+}
+
+impl Ramp {
+    /// (a, b) of the fall's factor and then of the rise's, each 1 − clamp(a·c² + b, 0, 1):
+    /// what the shader receives (zero coefficients leave the weight as it is).
+    pub fn chord2_coefficients(&self) -> [f64; 4] {
+        let chords = |[from, to]: [f64; 2]| (angle_to_chord2(from), angle_to_chord2(to));
+        let fall = self.fall.map_or([0.0; 2], |band| {
+            let (lo, hi) = chords(band);
+            let a = 1.0 / (hi - lo);
+            [a, -lo * a]
+        });
+        let rise = self.rise.map_or([0.0; 2], |band| {
+            let (lo, hi) = chords(band);
+            let a = 1.0 / (hi - lo);
+            [-a, hi * a]
+        });
+        [fall[0], fall[1], rise[0], rise[1]]
+    }
+
+    /// The share at squared chord `c2`.
+    pub fn factor(&self, c2: f64) -> f64 {
+        let [fa, fb, ra, rb] = self.chord2_coefficients();
+        (1.0 - (fa * c2 + fb).clamp(0.0, 1.0)) * (1.0 - (ra * c2 + rb).clamp(0.0, 1.0))
+    }
+}
+
+impl LevelPlan {
+    /// The tail's gathers of a split level ([`Split`]), the finest first: from pyramid levels
+    /// p + 1, p + 2, … by moments, each over a cone twice as wide as the one before it (the
+    /// last over the level's), at the size the level is gathered at; none where the level is
+    /// not split.
+    pub fn tail_gathers(&self) -> Vec<LevelPlan> {
+        let (Some(split), Source::Pyramid(p)) = (self.split, self.source) else {
+            return Vec::new();
+        };
+        (1..=split.tail_levels)
+            .map(|k| {
+                let size = (self.source_size >> k).max(1);
+                let last = k == split.tail_levels;
+                let cone = if last {
+                    self.half_angle_rad
+                } else {
+                    split.band(k)[1]
+                };
+                LevelPlan {
+                    face_size: self.upsample_from.unwrap_or(self.face_size),
+                    upsample_from: None,
+                    source: Source::Pyramid(p + k),
+                    source_size: size,
+                    half_angle_rad: cone,
+                    box_radius_texels: cone / (2.0 / size as f64),
+                    expected_taps: cone_texels(cone, size).max(1.0),
+                    split: None,
+                    ramp: Some(Ramp {
+                        rise: Some(split.band(k - 1)),
+                        fall: (!last).then(|| split.band(k)),
+                    }),
+                    ..self.clone()
+                }
+            })
+            .collect()
+    }
+
+    /// The core's gather of a split level: the level's own source, its cone cut at the first
+    /// band's end, the weight times the core's share.
+    pub(super) fn core_of(mut self, split: Split) -> LevelPlan {
+        let cone = split.to_rad;
+        self.half_angle_rad = cone;
+        self.box_radius_texels = cone / (2.0 / self.source_size as f64);
+        self.expected_taps = cone_texels(cone, self.source_size).max(1.0);
+        self.ramp = Some(Ramp {
+            rise: None,
+            fall: Some(split.band(0)),
+        });
+        self
+    }
+}
+
+/// `cut`, a GGX level the first choice gathers by moments from a pyramid level over a cone cut
+/// short of `uncut`'s (the same level's schedule cone: [`truncated_cone`](super::truncated_cone)),
+/// split instead where that saves [`MIN_SPLIT_SAVING`] of its taps: its tail from up to
+/// [`MAX_TAIL_LEVELS`] coarser pyramid levels of at least [`MIN_TAIL_SIZE`]² over `uncut`'s
+/// whole cone, no longer cut; a coarser level joins where its band ends inside the cut
+/// cone. The level keeps `uncut`'s cone and lobe integral and `cut`'s predicted error (the
+/// split's measured error was below the cut's, see the module's table); its expected taps are
+/// its gathers'. Levels gathered at a smaller size (`upsample_from`), patched, or with an
+/// edge fixup or a mean of six are left as they are.
+pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
+    let plain = cut.fixup.mode == super::FixupMode::None && !cut.average_faces;
+    let eligible = cut.kernel == Kernel::Ggx
+        && matches!(cut.source, Source::Pyramid(_))
+        && cut.moments
+        && plain
+        && cut.upsample_from.is_none()
+        && cut.tiles.is_none()
+        && cut.split.is_none()
+        && cut.half_angle_rad < uncut.half_angle_rad;
+    if !eligible {
+        return cut;
+    }
+    let texel = |k: u32| 2.0 / (cut.source_size >> k) as f64;
+    // Coarser levels while their size allows and their band ends inside the cut cone.
+    let fits = |k: u32| {
+        cut.source_size.is_multiple_of(1 << k)
+            && cut.source_size >> k >= MIN_TAIL_SIZE
+            && RAMP_TO_TEXELS * texel(k) < cut.half_angle_rad
+    };
+    let tail_levels = (1..=MAX_TAIL_LEVELS).take_while(|&k| fits(k)).count() as u32;
+    if tail_levels == 0 {
+        return cut;
+    }
+    let split = Split {
+        tail_levels,
+        from_rad: RAMP_FROM_TEXELS * texel(1),
+        to_rad: RAMP_TO_TEXELS * texel(1),
+    };
+    let level = LevelPlan {
+        half_angle_rad: uncut.half_angle_rad,
+        box_radius_texels: uncut.box_radius_texels,
+        lobe_integral: uncut.lobe_integral,
+        split: Some(split),
+        ..cut.clone()
+    };
+    let core = level.clone().core_of(split);
+    let taps = core.expected_taps
+        + level
+            .tail_gathers()
+            .iter()
+            .map(|t| t.expected_taps)
+            .sum::<f64>();
+    if taps > (1.0 - MIN_SPLIT_SAVING) * cut.expected_taps {
+        return cut;
+    }
+    LevelPlan {
+        expected_taps: taps,
+        ..level
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Pass, Plan, Settings};
+
+    /// The shares of a split level's gathers add up to 1 at every angle: 1 for the core inside
+    /// its band and 0 past it, 0 for the last gather inside its band and 1 past it.
+    #[test]
+    fn the_shares_add_up_to_one() {
+        let split = Split {
+            tail_levels: 2,
+            from_rad: 0.12,
+            to_rad: 0.18,
+        };
+        let core = Ramp {
+            rise: None,
+            fall: Some(split.band(0)),
+        };
+        let middle = Ramp {
+            rise: Some(split.band(0)),
+            fall: Some(split.band(1)),
+        };
+        let last = Ramp {
+            rise: Some(split.band(1)),
+            fall: None,
+        };
+        for k in 0..=600 {
+            let theta = k as f64 * 0.6 / 600.0;
+            let c2 = angle_to_chord2(theta);
+            let shares = [core, middle, last].map(|r| r.factor(c2));
+            let sum: f64 = shares.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-12, "θ {theta}: {shares:?}");
+            if theta <= split.from_rad {
+                assert_eq!(shares[0], 1.0, "θ {theta}");
+            }
+            if theta >= split.to_rad {
+                assert_eq!(shares[0], 0.0, "θ {theta}");
+            }
+            if theta >= 2.0 * split.to_rad {
+                assert_eq!(shares[2], 1.0, "θ {theta}");
+            }
+        }
+    }
+
+    /// The ggx preset's first choice under `--max-error 0.01` at 256² splits the levels it used
+    /// to cut (1 and 2), each over its whole cone with fewer taps than the cut, its tail from
+    /// the next [`MAX_TAIL_LEVELS`] pyramid levels; nothing of the cmft preset. A split level's
+    /// passes make every source and gather the tail.
+    #[test]
+    fn ggx_first_choice_splits_its_cut_levels() {
+        let mut settings = Settings::ggx();
+        settings.max_error = Some(0.01);
+        let plan = Plan::first_choice(256, &settings).unwrap();
+        let schedule = Plan::new(256, &settings.exact()).unwrap();
+        let split: Vec<u32> = plan
+            .levels
+            .iter()
+            .filter(|l| l.split.is_some())
+            .map(|l| l.level)
+            .collect();
+        assert_eq!(split, [1, 2]);
+        for m in split {
+            let lp = &plan.levels[m as usize];
+            let Source::Pyramid(p) = lp.source else {
+                panic!("level {m} reads {:?}", lp.source)
+            };
+            assert_eq!(lp.split.unwrap().tail_levels, MAX_TAIL_LEVELS);
+            assert_eq!(
+                lp.half_angle_rad,
+                schedule.levels[m as usize].half_angle_rad
+            );
+            let core = lp.gathered();
+            let tails = lp.tail_gathers();
+            assert_eq!(core.half_angle_rad, lp.split.unwrap().to_rad);
+            let sources: Vec<Source> = tails.iter().map(|t| t.source).collect();
+            let expected: Vec<Source> = (1..=MAX_TAIL_LEVELS)
+                .map(|k| Source::Pyramid(p + k))
+                .collect();
+            assert_eq!(sources, expected);
+            let last = tails.last().unwrap();
+            assert_eq!(last.half_angle_rad, lp.half_angle_rad);
+            let mut cone = core.half_angle_rad;
+            for t in &tails[..tails.len() - 1] {
+                assert!((t.half_angle_rad - 2.0 * cone).abs() < 1e-12);
+                cone = t.half_angle_rad;
+            }
+            let taps = core.expected_taps + tails.iter().map(|t| t.expected_taps).sum::<f64>();
+            assert_eq!(taps, lp.expected_taps);
+            let passes = lp.passes();
+            let coarsest = Pass::Moments(p + MAX_TAIL_LEVELS);
+            for pass in [Pass::Moments(p), coarsest, Pass::Gather, Pass::Tail] {
+                assert!(passes.contains(&pass), "level {m}: {passes:?}");
+            }
+        }
+        let mut cmft = Settings::cmft();
+        cmft.max_error = Some(0.005);
+        let plan = Plan::first_choice(256, &cmft).unwrap();
+        assert!(plan.levels.iter().all(|l| l.split.is_none()));
+    }
+}
