@@ -31,7 +31,8 @@ impl Plan {
                 Source::Pyramid(p) if l.moments => format!("P{p} {}² moments", l.source_size),
                 Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
-            let _ = writeln!(
+            let _ =
+                writeln!(
                 s,
                 "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>16} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
@@ -62,10 +63,11 @@ impl Plan {
                         .map(|t| format!("{}²", t.source_size))
                         .collect();
                     format!(
-                        "  (core to {:.1}°, tail from {} past {:.1}°, each twice as far)",
+                        "  (core to {:.1}°, tail from {} past {:.1}°{})",
                         split.to_rad.to_degrees(),
                         tails.join(", "),
-                        split.from_rad.to_degrees()
+                        split.from_rad.to_degrees(),
+                        if tails.len() > 1 { ", each twice as far" } else { "" }
                     )
                 } else {
                     String::new()

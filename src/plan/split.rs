@@ -5,9 +5,9 @@
 //! GGX falls as θ⁻⁴, so most of a narrow lobe's cone holds little of its weight, and the first
 //! choice used to cut that tail off ([`truncated_cone`](super::truncated_cone)): at 256², level
 //! 1 (α² = 2.4e-4) was gathered from P2 by moments over 22.8° of the schedule's 31°, and the cut
-//! was most of its error (the same gather uncut: 7.2e-4 on city + sun against 3.0e-3). A few
-//! of a coarser level's texels from the centre the tail is smooth at that level's scale, so the
-//! core is gathered from the first choice's level out to [`RAMP_TO_TEXELS`] of the coarser
+//! was most of its error (the same gather uncut: 7.2e-4 on city + sun against 3.0e-3). Beyond
+//! a few of a coarser level's texels from the centre the tail is smooth at that level's scale,
+//! so the core is gathered from the first choice's level out to [`RAMP_TO_TEXELS`] of the coarser
 //! level's texels and the tail from the coarser level over the schedule's whole cone, the
 //! weight passing from one to the other linearly in c² from [`RAMP_FROM_TEXELS`] on. Every part
 //! is a moments gather divided by the whole cone's lobe integral, so the level is their sum.
@@ -17,14 +17,14 @@
 //!
 //! | level | cut before | split | taps a texel | ms (city + sun) |
 //! |---|---|---|---|---|
-//! | 1 (P2, tail P3 from 7.2° to 10.7°) | 3.01e-3, 3.58e-3 | 1.49e-3, 3.14e-3 | 964 → 653 | 109–113 → 91–102 |
+//! | 1 (P2, tail P3 from 7.2° to 10.7°) | 3.01e-3, 3.58e-3 | 1.49e-3, 3.14e-3 | 964 → 653 | 109–114 → 91–102 |
 //! | 2 (P3, tail P4 from 14.3° to 21.5°) | 3.23e-3, 1.97e-3 | 1.29e-3, 2.15e-3 | 1510 → 884 | 39–40 → 32–33 |
 //!
 //! A second tail level (P4 then P5, each band twice as far out) took the taps to 538 and 587
 //! but not the time (114–118 ms and 36–40 ms, against 117–120 and 45–46 ms cut in the same
-//! run), at 1.65e-3 and 1.57e-3 on city + sun: each gather pays its walks' set-up over the
-//! level's every 2×2 block, about as much as 150 taps, and its own dispatch and readback
-//! ([`MAX_TAIL_LEVELS`]).
+//! run), at 1.65e-3 and 1.57e-3 on city + sun: each gather pays a set-up for every 2×2 block
+//! it walks (a fit of two sizes at 512² put it near 150 taps' worth) and its own dispatch,
+//! readback and addition ([`MAX_TAIL_LEVELS`]).
 
 use serde::Serialize;
 
@@ -51,7 +51,7 @@ pub const MIN_SPLIT_SAVING: f64 = 0.2;
 /// level's whole cone.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Split {
-    /// Pyramid levels the tail is gathered from, beyond the core's (1 or 2).
+    /// Pyramid levels the tail is gathered from, beyond the core's (at most [`MAX_TAIL_LEVELS`]).
     pub tail_levels: u32,
     /// Where the weight starts passing from the core to the first tail gather, radians.
     pub from_rad: f64,
