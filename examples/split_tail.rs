@@ -4,7 +4,8 @@
 //! moments over a cone cut short of the schedule's), as split (both baked on the device), and
 //! split with the ramp at other places (in f64 on the host, over a sample of the level's
 //! texels: where the weight passes from the core to the tail, in the tail source's texels).
-//! A measurement, not a test.
+//! Each level is also baked alone, cut and split, three times each in turn, and timed (its
+//! pipelines built first). A measurement, not a test.
 //!
 //! `cargo run --release --example split_tail -- [INPUT] [SIZE] [sun]` (defaults: the bundled
 //! city.exr, 256; `sun` composites a 1° disc of 3e4 at 0.3, 0.8, −0.5 onto it).
@@ -103,8 +104,8 @@ fn main() -> cubefilter::Result<()> {
         }
         let exact = &exact.levels[m];
         println!(
-            "level {m} ({}², {:?}): cut at {:.1}°: {:.3e}, {:.0} taps a texel; split ({} tail \
-             levels, from {:.1}° to {:.1}° and twice as far): {:.3e}, {:.0} taps",
+            "level {m} ({}², {:?}): cut at {:.1}°: {:.3e}, {:.0} taps a texel; split (tail \
+             levels: {}, band from {:.1}° to {:.1}°): {:.3e}, {:.0} taps",
             lp.face_size,
             lp.source,
             cut.half_angle_rad.to_degrees(),
