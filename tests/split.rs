@@ -1,5 +1,5 @@
 //! GGX levels split into a core and a tail from a coarser pyramid level (`plan::split_tail`):
-//! the two executors agree on them, and on a sun map the split is closer to the exact bake
+//! the two executors agree on them (a tail gathered at half the level's size among them), and on a sun map the split is closer to the exact bake
 //! than the cut cone it replaces, with fewer taps.
 
 mod common;
@@ -40,15 +40,18 @@ fn only(plan: &Plan, levels: Vec<LevelPlan>) -> Plan {
 #[test]
 fn gpu_split_bakes_match_cpu() {
     let Some(gpu) = gpu() else { return };
-    let base = city_with_sun(128);
-    let plan = first_choice(128);
+    let base = city_with_sun(256);
+    let plan = first_choice(256);
     let split: Vec<LevelPlan> = plan
         .levels
         .iter()
         .filter(|l| l.split.is_some())
         .cloned()
         .collect();
-    assert_eq!(split.len(), 2, "levels 1 and 2 split at 128²");
+    assert_eq!(split.len(), 2, "levels 1 and 2 split at 256²");
+    // Level 1's tail is gathered at half its size and upsampled, level 2's at its own.
+    let halved: Vec<bool> = split.iter().map(|l| l.split.unwrap().tail_halved).collect();
+    assert_eq!(halved, [true, false]);
     let plan = only(&plan, split);
     let was = gpu.sources_on_host();
     for host_sources in [true, false] {
@@ -83,8 +86,7 @@ fn gpu_split_bakes_match_cpu() {
         }
         // Both gathers' taps are counted.
         for (r, lp) in reports.iter().zip(&plan.levels) {
-            let texels = 6.0 * (lp.face_size as f64).powi(2);
-            let expected = lp.expected_taps * texels;
+            let expected = lp.level_taps();
             let inside = r.texels_inside as f64;
             assert!(
                 inside > 0.7 * expected && inside < 1.3 * expected,

@@ -341,7 +341,7 @@ fn run_level<P: Passes>(
                 };
                 let gathered = lp.gathered();
                 // A split level's core is its taps' share of the level's work.
-                let share = gathered.expected_taps / lp.expected_taps;
+                let share = gathered.level_taps() / lp.level_taps();
                 let work = &mut |f: f64| work(f * share);
                 let (l, c) = passes.gather(&gathered, &kept.weighted[&lp.source], moments, work)?;
                 level = Some(l);
@@ -400,9 +400,10 @@ fn run_level<P: Passes>(
     Ok((texels, level, counts, seam_before))
 }
 
-/// The tail of split level `lp` gathered from its own (coarser) sources and added to
-/// `level`, its core, on the host (every part is divided by the whole lobe's integral, so the
-/// level is their sum); returns the sum's texels and the tail's tap counts.
+/// The tail of split level `lp` gathered from its own (coarser) sources, at half the level's
+/// size and upsampled where it is halved, and added to `level`, its core, on the host (every
+/// part is divided by the whole lobe's integral, so the level is their sum); returns the sum's
+/// texels and the tail's tap counts.
 fn add_tail<P: Passes>(
     passes: &mut P,
     kept: &mut Kept<P>,
@@ -414,9 +415,9 @@ fn add_tail<P: Passes>(
     let mut sum = passes.read(level, size)?;
     let mut counts = TapCounts::default();
     // The work done so far: the core's share, then each tail gather's.
-    let mut done = lp.gathered().expected_taps / lp.expected_taps;
+    let mut done = lp.gathered().level_taps() / lp.level_taps();
     for tail in lp.tail_gathers() {
-        let share = tail.expected_taps / lp.expected_taps;
+        let share = tail.level_taps() / lp.level_taps();
         let work = &mut |f: f64| work(done + f * share);
         kept.weight(passes, &tail)?;
         let moments = match tail.source {
@@ -426,7 +427,12 @@ fn add_tail<P: Passes>(
         let (t, c) = passes.gather(&tail, &kept.weighted[&tail.source], moments, work)?;
         done += share;
         counts += c;
-        for (s, a) in sum.texels.iter_mut().zip(&passes.read(&t, size)?.texels) {
+        // A tail gathered at half the level's size is upsampled to it (`Split::tail_halved`).
+        let mut tail_texels = passes.read(&t, tail.face_size)?;
+        if tail.face_size < size {
+            tail_texels = crate::geometry::upsample(&tail_texels, size);
+        }
+        for (s, a) in sum.texels.iter_mut().zip(&tail_texels.texels) {
             for (s, a) in s.iter_mut().zip(a).take(3) {
                 *s += a;
             }

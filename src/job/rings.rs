@@ -135,6 +135,9 @@ pub struct Rings {
     band: (f64, f64),
     /// The lobe's weight at the band's inner edge (the most a wrongly counted light weighs).
     rim_weight: f64,
+    /// cos θ bounds of a split level's halved tail's band (`Split::tail_halved`): its ramp, a
+    /// tail-source texel wider each side, where the upsampled tail errs round a light.
+    tail_cos: Option<(f64, f64)>,
     /// cos θ of the baked cone's half-angle and of the exact one's (an annulus where the
     /// baked cone is cut short).
     cut_cos: f64,
@@ -182,15 +185,23 @@ impl Rings {
         let rim_weight = weight(inner);
         let rim_area = std::f64::consts::TAU * (inner.cos() - outer.cos());
         let annulus = if full > cut { integral(cut, full) } else { 0.0 };
+        // A tail gathered at half the level's size and upsampled misplaces some of what the
+        // lights give where it rises: counted as the lobe's weight there.
+        let tail = baked.split.filter(|s| s.tail_halved).map(|s| {
+            let h = 2.0 / (baked.source_size / 2).max(1) as f64;
+            ((s.from_rad - h).max(0.0), s.to_rad + h)
+        });
+        let tail_ring = tail.map_or(0.0, |(from, to)| integral(from, to));
         Some(Rings {
             lights,
             rim_cos: (outer.cos(), inner.cos()),
-            band: (inner, outer.max(full)),
+            band: (tail.map_or(inner, |t| t.0.min(inner)), outer.max(full)),
             rim_weight,
+            tail_cos: tail.map(|(from, to)| (to.cos(), from.cos())),
             cut_cos: cut.cos(),
             full_cos: full.cos(),
             falloff,
-            per_energy: (rim_weight * rim_area + annulus) / lobe,
+            per_energy: (rim_weight * rim_area + annulus + tail_ring) / lobe,
             predicted: baked.predicted_error,
         })
     }
@@ -269,7 +280,8 @@ impl Rings {
             if c >= self.rim_cos.0 && c <= self.rim_cos.1 {
                 r += l.energy * self.rim_weight;
             }
-            if c < self.cut_cos && c > self.full_cos {
+            let in_tail = self.tail_cos.is_some_and(|(lo, hi)| c >= lo && c <= hi);
+            if (c < self.cut_cos && c > self.full_cos) || in_tail {
                 r += l.energy * self.falloff.weight(2.0 - 2.0 * c);
             }
         }
@@ -282,7 +294,7 @@ mod tests {
     use super::*;
     use crate::job::sample::Sample;
     use crate::measure::scenes::add_sun;
-    use crate::plan::{Plan, Settings};
+    use crate::plan::{LevelPlan, Plan, Settings};
 
     const SUN: DVec3 = DVec3::new(0.3, 0.8, -0.5);
 
@@ -412,5 +424,40 @@ mod tests {
         let (plain, followed) = (within(false), within(true));
         assert!(followed >= 38, "with the rings {followed} of 40 within 1.5");
         assert!(plain < followed, "without {plain} of 40 within 1.5");
+    }
+
+    /// A split level whose tail is gathered at half its size and upsampled (the ggx preset's
+    /// level 1 at 256²) has a ring at the tail's ramp round the sun, and the same level with
+    /// its tail at its own size has none there.
+    #[test]
+    fn a_halved_tail_rings_its_ramp() {
+        let base = sun_map(256);
+        let mut settings = Settings::ggx();
+        settings.max_error = Some(0.01);
+        let plan = Plan::first_choice(256, &settings).unwrap();
+        let halved = plan.levels[1].clone();
+        let split = halved.split.expect("level 1 is split");
+        assert!(split.tail_halved);
+        let whole = LevelPlan {
+            split: Some(crate::plan::Split {
+                tail_halved: false,
+                ..split
+            }),
+            ..halved.clone()
+        };
+        let lights = lights_by_size(&base, &[halved.source_size])[&halved.source_size].clone();
+        let exact = plan.exact_level(1);
+        // A direction at `theta` from the sun.
+        let sun = lights[0].dir;
+        let side = sun.cross(DVec3::Z).normalize();
+        let at = |theta: f64| sun * theta.cos() + side * theta.sin();
+        let mid = 0.5 * (split.from_rad + split.to_rad);
+        let near = 0.25 * split.from_rad;
+        let rings = Rings::new(lights.clone(), &halved, &exact).expect("a sun makes rings");
+        assert!(rings.at(at(mid)) > 0.0);
+        assert_eq!(rings.at(at(near)), 0.0);
+        let plain = Rings::new(lights, &whole, &exact).expect("a sun makes rings");
+        assert_eq!(plain.at(at(mid)), 0.0);
+        assert!(rings.per_energy > plain.per_energy);
     }
 }

@@ -17,7 +17,7 @@ pub use settings::*;
 pub use source::*;
 pub use split::{
     split_tail, Ramp, Split, MAX_TAIL_LEVELS, MIN_SPLIT_SAVING, MIN_TAIL_SIZE, RAMP_FROM_TEXELS,
-    RAMP_TO_TEXELS,
+    RAMP_TO_TEXELS, TAIL_HALVING_MAX_SHARE, TAIL_HALVING_MIN_RATIO,
 };
 pub use tiles::{TileRect, Tiles};
 

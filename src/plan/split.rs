@@ -20,6 +20,13 @@
 //! | 1 (P2, tail P3 from 7.2° to 10.7°) | 3.01e-3, 3.58e-3 | 1.49e-3, 3.14e-3 | 964 → 653 | 109–114 → 91–102 |
 //! | 2 (P3, tail P4 from 14.3° to 21.5°) | 3.23e-3, 1.97e-3 | 1.29e-3, 2.15e-3 | 1510 → 884 | 39–40 → 32–33 |
 //!
+//! Where the level's face is at least [`TAIL_HALVING_MIN_RATIO`] times the tail source's and
+//! the tail holds at most [`TAIL_HALVING_MAX_SHARE`] of the lobe (level 1 at 256²), the tail is
+//! gathered at half the level's size and upsampled, a quarter of its taps: level 1 on city +
+//! sun 1.49e-3 → 1.71e-3, lobby and forest within 0.1 %. The upsampling errs in a ring round
+//! each bright light, at the tail's ramp, which the check's sample then follows
+//! (`job::rings`): without that, its estimate of level 1 on a sun map was 1.80 of the truth.
+//!
 //! A second tail level (P4 then P5, each band twice as far out) took the taps to 538 and 587
 //! but not the time (114–118 ms and 36–40 ms, against 117–120 and 45–46 ms cut in the same
 //! run), at 1.65e-3 and 1.57e-3 on city + sun: each gather pays a set-up for every 2×2 block
@@ -28,7 +35,7 @@
 
 use serde::Serialize;
 
-use super::{cone_texels, Kernel, LevelPlan, Source};
+use super::{cone_texels, ggx_weight, Kernel, LevelPlan, Source};
 use crate::geometry::cube::angle_to_chord2;
 
 /// Where the weight starts passing from one gather to the next coarser one, in the coarser
@@ -43,6 +50,18 @@ pub const MAX_TAIL_LEVELS: u32 = 1;
 pub const MIN_TAIL_SIZE: u32 = 8;
 /// Share of the level's taps a split must save to be made.
 pub const MIN_SPLIT_SAVING: f64 = 0.2;
+/// A split level's tail is gathered at half the level's size and upsampled where the level's
+/// face is at least this many times its tail source's: the tail is smooth at the scale of its
+/// ramp, two of its source's texels, which then are four of the level's texels and two of the
+/// halved gather's. At 128² the ggx preset's level 1 (64², tail from 32²: a ratio of 2) halved
+/// went from 6.8e-4 to 2.1e-3 on city + sun…
+pub const TAIL_HALVING_MIN_RATIO: u32 = 4;
+/// …and where the tail holds at most this share of the lobe's integral: the upsampling errs in a
+/// ring round each bright light, as much as the tail weighs there. At 256² the ggx preset's
+/// level 1 (3.5 % in its tail) halved went from 1.49e-3 to 1.71e-3 on city + sun and stayed
+/// within 1 % on lobby and forest; level 2 (11.5 %) went from 1.29e-3 to 2.24e-3 on city + sun,
+/// and the check's estimate of it fell to 0.65 of the truth there and on venice + sun.
+pub const TAIL_HALVING_MAX_SHARE: f64 = 0.05;
 
 /// A level gathered in parts ([`split_tail`]): its core from the level's own source
 /// (pyramid level p), its tail from levels p + 1, …, p + `tail_levels`, each over a cone twice
@@ -57,6 +76,9 @@ pub struct Split {
     pub from_rad: f64,
     /// Where it has passed: the core's cone, radians.
     pub to_rad: f64,
+    /// The tail's gathers are made at half the level's face size and upsampled
+    /// ([`TAIL_HALVING_MIN_RATIO`], [`TAIL_HALVING_MAX_SHARE`]).
+    pub tail_halved: bool,
 }
 
 impl Split {
@@ -123,8 +145,13 @@ impl LevelPlan {
                 } else {
                     split.band(k)[1]
                 };
+                let size_gathered = self.upsample_from.unwrap_or(self.face_size);
                 LevelPlan {
-                    face_size: self.upsample_from.unwrap_or(self.face_size),
+                    face_size: if split.tail_halved {
+                        size_gathered / 2
+                    } else {
+                        size_gathered
+                    },
                     upsample_from: None,
                     source: Source::Pyramid(p + k),
                     source_size: size,
@@ -190,11 +217,15 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
     if tail_levels == 0 {
         return cut;
     }
-    let split = Split {
+    let mut split = Split {
         tail_levels,
         from_rad: RAMP_FROM_TEXELS * texel(1),
         to_rad: RAMP_TO_TEXELS * texel(1),
+        tail_halved: false,
     };
+    split.tail_halved = cut.face_size >= TAIL_HALVING_MIN_RATIO * (cut.source_size / 2)
+        && cut.face_size.is_multiple_of(2)
+        && tail_share(uncut, split) <= TAIL_HALVING_MAX_SHARE;
     let level = LevelPlan {
         half_angle_rad: uncut.half_angle_rad,
         box_radius_texels: uncut.box_radius_texels,
@@ -202,12 +233,13 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
         split: Some(split),
         ..cut.clone()
     };
+    // Taps per texel of the level: a halved tail's over a quarter of the texels.
     let core = level.clone().core_of(split);
     let taps = core.expected_taps
         + level
             .tail_gathers()
             .iter()
-            .map(|t| t.expected_taps)
+            .map(|t| t.expected_taps * (t.face_size as f64 / cut.face_size as f64).powi(2))
             .sum::<f64>();
     if taps > (1.0 - MIN_SPLIT_SAVING) * cut.expected_taps {
         return cut;
@@ -216,6 +248,26 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
         expected_taps: taps,
         ..level
     }
+}
+
+/// The share of `level`'s lobe integral (GGX, over its whole cone) that `split`'s tail holds:
+/// ∫ w·(1 − the core's share) dΩ over ∫ w dΩ, by the midpoint rule in θ.
+fn tail_share(level: &LevelPlan, split: Split) -> f64 {
+    let core = Ramp {
+        rise: None,
+        fall: Some(split.band(0)),
+    };
+    let steps = 2048;
+    let h = level.half_angle_rad / steps as f64;
+    let (mut tail, mut whole) = (0.0, 0.0);
+    for k in 0..steps {
+        let theta = (k as f64 + 0.5) * h;
+        let c2 = angle_to_chord2(theta);
+        let w = ggx_weight(level.cosine_power, c2) * theta.sin();
+        whole += w;
+        tail += w * (1.0 - core.factor(c2));
+    }
+    tail / whole
 }
 
 #[cfg(test)]
@@ -231,6 +283,7 @@ mod tests {
             tail_levels: 2,
             from_rad: 0.12,
             to_rad: 0.18,
+            tail_halved: false,
         };
         let core = Ramp {
             rise: None,
@@ -304,8 +357,19 @@ mod tests {
                 assert!((t.half_angle_rad - 2.0 * cone).abs() < 1e-12);
                 cone = t.half_angle_rad;
             }
-            let taps = core.expected_taps + tails.iter().map(|t| t.expected_taps).sum::<f64>();
-            assert_eq!(taps, lp.expected_taps);
+            // Level 1's tail (3.5 % of its lobe) is gathered at half its size, level 2's (11.5 %)
+            // at its own.
+            let halved = lp.split.unwrap().tail_halved;
+            assert_eq!(halved, m == 1, "level {m}");
+            let scale = if halved { 0.25 } else { 1.0 };
+            let size = if halved {
+                lp.face_size / 2
+            } else {
+                lp.face_size
+            };
+            assert!(tails.iter().all(|t| t.face_size == size));
+            let taps: f64 = tails.iter().map(|t| t.expected_taps * scale).sum();
+            assert!((core.expected_taps + taps - lp.expected_taps).abs() < 1e-9);
             let passes = lp.passes();
             let coarsest = Pass::Moments(p + MAX_TAIL_LEVELS);
             for pass in [Pass::Moments(p), coarsest, Pass::Gather, Pass::Tail] {
