@@ -1,6 +1,7 @@
 //! GGX levels split into a core and a tail from a coarser pyramid level (`plan::split_tail`):
-//! the two executors agree on them (a tail gathered at half the level's size among them), and on a sun map the split is closer to the exact bake
-//! than the cut cone it replaces, with fewer taps.
+//! the two executors agree on them (a tail gathered at half the level's size among them), and
+//! on a sun map the split is closer to the exact bake than the cut cone it replaces, with
+//! fewer taps.
 
 mod common;
 
