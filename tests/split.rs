@@ -144,3 +144,26 @@ fn a_split_level_errs_less_than_the_cut_cone_with_fewer_taps() {
         );
     }
 }
+
+/// The dry run says which levels are split and where a tail is gathered at half the level's
+/// size: at 256² levels 1 (halved) and 2.
+#[test]
+fn the_dry_run_shows_the_split_levels() {
+    let rows = dry_run_rows(&[
+        hdri("city.exr").to_str().unwrap(),
+        "--size",
+        "256",
+        "--preset",
+        "ggx",
+        "--max-error",
+        "0.01",
+    ]);
+    let note = |m: usize| rows[m].join(" ");
+    assert!(
+        note(1).contains("tail from 32² past 7.2°, gathered at 64² and upsampled"),
+        "{}",
+        note(1)
+    );
+    assert!(note(2).contains("tail from 16² past 14.3°)"), "{}", note(2));
+    assert!(!note(3).contains("tail"), "{}", note(3));
+}

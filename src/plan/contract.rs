@@ -62,8 +62,12 @@ impl Plan {
                         .iter()
                         .map(|t| format!("{}²", t.source_size))
                         .collect();
+                    let halved = match split.tail_halved {
+                        true => format!(", gathered at {}² and upsampled", l.face_size / 2),
+                        false => String::new(),
+                    };
                     format!(
-                        "  (core to {:.1}°, tail from {} past {:.1}°{})",
+                        "  (core to {:.1}°, tail from {} past {:.1}°{}{halved})",
                         split.to_rad.to_degrees(),
                         tails.join(", "),
                         split.from_rad.to_degrees(),
