@@ -91,10 +91,10 @@ struct GatherParams {
     // but where a patched level gathers only some tiles; probes ignore them).
     col_offset: u32,
     col_count: u32,
-    // GGX: a split lobe's share, the weight times (1 − clamp(a·c² + b, 0, 1))·(1 − clamp(a′·c²
-    // + b′, 0, 1)) for (a, b, a′, b′) (plan::Ramp in src/plan/split.rs; zero where the lobe is
-    // whole).
-    ramp: vec4<f32>,
+    // GGX: a split lobe's share, the weight times 1 − clamp(a·c² + b, 0, 1) for (a, b)
+    // (plan::Ramp in src/plan/split.rs; zero where the lobe is whole).
+    ramp: vec2<f32>,
+    _pad_ramp: vec2<f32>,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
@@ -283,7 +283,7 @@ struct KernelConstants {
     power: f32,
     chord2_max: f32,
     // GGX: a split lobe's share (GatherParams.ramp).
-    ramp: vec4<f32>,
+    ramp: vec2<f32>,
 }
 
 fn kernel_constants() -> KernelConstants {
@@ -314,8 +314,7 @@ fn kernel_weight(c2: f32, k: KernelConstants, widen: f32) -> f32 {
         let kr2 = c2 * k.power;
         let q = 1.0 + kr2;
         let r = 1.0 / (q * q);
-        let bands = clamp(c2 * k.ramp.xz + k.ramp.yw, vec2(0.0), vec2(1.0));
-        let share = (1.0 - bands.x) * (1.0 - bands.y);
+        let share = 1.0 - clamp(c2 * k.ramp.x + k.ramp.y, 0.0, 1.0);
         return max(1.0 - 0.5 * c2, 0.0) * share * r * max(1.0 + widen * (2.0 * kr2 - 1.0) * r, 0.0);
     }
     var u: f32;

@@ -262,14 +262,11 @@ pub fn source_label(source: Source, moments: bool) -> String {
 }
 
 /// A level's source as [`source_label`] names it, the tail's source where it is split, and the
-/// size it was gathered at where it was upsampled: "P6 moments at 256²", "P2 moments, tail P3–P4".
+/// size it was gathered at where it was upsampled: "P6 moments at 256²", "P2 moments, tail P3".
 pub fn level_source_label(lp: &crate::plan::LevelPlan) -> String {
     let mut label = source_label(lp.source, lp.moments);
-    if let (Some(split), crate::plan::Source::Pyramid(p)) = (lp.split, lp.source) {
-        label = match split.tail_levels {
-            1 => format!("{label}, tail P{}", p + 1),
-            k => format!("{label}, tail P{}–P{}", p + 1, p + k),
-        };
+    if let Some(tail) = lp.tail_gathered() {
+        label = format!("{label}, tail {}", source_label(tail.source, false));
     }
     match lp.upsample_from {
         Some(size) => format!("{label} at {size}²"),

@@ -79,6 +79,7 @@ fn gather_params_layout_matches_wgsl() {
         col_offset,
         col_count,
         ramp,
+        _pad_ramp,
     );
     assert_eq!(
         wgsl, rust,

@@ -347,14 +347,20 @@ fn run_level<P: Passes>(
                 level = Some(l);
                 counts = c;
             }
-            // A split level's tail, added to its core.
+            // A split level's tail, added to its core. The sum goes back into the executor's
+            // copy only where a later pass or level reads it.
             Pass::Tail => {
                 let l = level
                     .as_mut()
                     .expect("a split level's core is gathered before its tail");
-                let (sum, c) = add_tail(passes, kept, lp, l, work)?;
+                let last = lp.passes().last() == Some(&Pass::Tail);
+                let write_back = kept_for_later || !last;
+                let (sum, c) = add_tail(passes, kept, lp, l, write_back, work)?;
                 counts += c;
-                if lp.passes().last() == Some(&Pass::Tail) {
+                if !write_back {
+                    level = None;
+                }
+                if last {
                     texels = Some(sum);
                 }
             }
@@ -400,44 +406,45 @@ fn run_level<P: Passes>(
     Ok((texels, level, counts, seam_before))
 }
 
-/// The tail of split level `lp` gathered from its own (coarser) sources, at half the level's
-/// size and upsampled where it is halved, and added to `level`, its core, on the host (every
-/// part is divided by the whole lobe's integral, so the level is their sum); returns the sum's
-/// texels and the tail's tap counts.
+/// The tail of split level `lp` gathered from its own (coarser) source, at half the level's
+/// size and upsampled where it is halved, and added to `level`, its core, on the host (both
+/// parts are divided by the whole lobe's integral, so the level is their sum); the sum is
+/// written back into `level` where `write_back`. Returns the sum's texels and the tail's tap
+/// counts.
 fn add_tail<P: Passes>(
     passes: &mut P,
     kept: &mut Kept<P>,
     lp: &LevelPlan,
     level: &mut P::Level,
+    write_back: bool,
     work: &mut dyn FnMut(f64),
 ) -> Result<(CubeLevel, TapCounts), P::Error> {
+    let tail = lp
+        .tail_gathered()
+        .expect("a level with a tail pass is split");
     let size = lp.gathered().face_size;
     let mut sum = passes.read(level, size)?;
-    let mut counts = TapCounts::default();
-    // The work done so far: the core's share, then each tail gather's.
-    let mut done = lp.gathered().level_taps() / lp.level_taps();
-    for tail in lp.tail_gathers() {
-        let share = tail.level_taps() / lp.level_taps();
-        let work = &mut |f: f64| work(done + f * share);
-        kept.weight(passes, &tail)?;
-        let moments = match tail.source {
-            Source::Pyramid(p) => kept.moment_taps.get(&p),
-            _ => None,
-        };
-        let (t, c) = passes.gather(&tail, &kept.weighted[&tail.source], moments, work)?;
-        done += share;
-        counts += c;
-        // A tail gathered at half the level's size is upsampled to it (`Split::tail_halved`).
-        let mut tail_texels = passes.read(&t, tail.face_size)?;
-        if tail.face_size < size {
-            tail_texels = crate::geometry::upsample(&tail_texels, size);
-        }
-        for (s, a) in sum.texels.iter_mut().zip(&tail_texels.texels) {
-            for (s, a) in s.iter_mut().zip(a).take(3) {
-                *s += a;
-            }
+    // The core's share of the level's work is done.
+    let done = lp.gathered().level_taps() / lp.level_taps();
+    let work = &mut |f: f64| work(done + f * (1.0 - done));
+    kept.weight(passes, &tail)?;
+    let moments = match tail.source {
+        Source::Pyramid(p) => kept.moment_taps.get(&p),
+        _ => None,
+    };
+    let (t, counts) = passes.gather(&tail, &kept.weighted[&tail.source], moments, work)?;
+    // A tail gathered at half the level's size is upsampled to it (`Split::tail_halved`).
+    let mut tail_texels = passes.read(&t, tail.face_size)?;
+    if tail.face_size < size {
+        tail_texels = crate::geometry::upsample(&tail_texels, size);
+    }
+    for (s, a) in sum.texels.iter_mut().zip(&tail_texels.texels) {
+        for (s, a) in s.iter_mut().zip(a).take(3) {
+            *s += a;
         }
     }
-    passes.write(level, &sum)?;
+    if write_back {
+        passes.write(level, &sum)?;
+    }
     Ok((sum, counts))
 }

@@ -79,9 +79,11 @@ pub struct GatherParams {
     /// Output columns this tile covers (the face size but where a patched level gathers some
     /// tiles; probes ignore it).
     pub col_count: u32,
-    /// GGX: a split lobe's share, the weight times (1 − clamp(a·c² + b, 0, 1))·(1 − clamp(a′·c²
-    /// + b′, 0, 1)) for (a, b, a′, b′) (`plan::Ramp`; zero where the lobe is whole).
-    pub ramp: [f32; 4],
+    /// GGX: a split lobe's share, the weight times 1 − clamp(a·c² + b, 0, 1) for (a, b)
+    /// (`plan::Ramp`; zero where the lobe is whole).
+    pub ramp: [f32; 2],
+    /// Pads the uniforms to the WGSL struct's size.
+    pub _pad_ramp: [f32; 2],
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -176,7 +178,7 @@ impl GatherParams {
             col_count: lp.face_size,
             ramp: lp
                 .ramp
-                .map_or([0.0; 4], |r| r.chord2_coefficients().map(|c| c as f32)),
+                .map_or([0.0; 2], |r| r.chord2_coefficients().map(|c| c as f32)),
             ..Default::default()
         }
     }

@@ -84,17 +84,17 @@ fn builds(
                 // A split level's tail: its gather, and its source weighted where the device
                 // weighs it.
                 Pass::Tail => {
-                    for tail in lp.tail_gathers() {
-                        if !host_sources {
-                            let (size, solid_angle) =
-                                (tail.source_size, tail.solid_angle_weighting);
-                            let first = FirstUse::Weight { size, solid_angle };
-                            add_use(Build::Weight(table_textured(size)), first);
-                            add_use(table(size), FirstUse::None);
-                        }
-                        let (b, first) = gather_use(tail);
-                        add_use(b, first);
+                    let tail = lp
+                        .tail_gathered()
+                        .expect("a level with a tail pass is split");
+                    if !host_sources {
+                        let (size, solid_angle) = (tail.source_size, tail.solid_angle_weighting);
+                        let first = FirstUse::Weight { size, solid_angle };
+                        add_use(Build::Weight(table_textured(size)), first);
+                        add_use(table(size), FirstUse::None);
                     }
+                    let (b, first) = gather_use(tail);
+                    add_use(b, first);
                 }
                 Pass::Weight | Pass::Reduce(_)
                     if host_sources && matches!(lp.source, Source::Base | Source::Pyramid(_)) => {}

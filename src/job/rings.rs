@@ -187,10 +187,14 @@ impl Rings {
         let annulus = if full > cut { integral(cut, full) } else { 0.0 };
         // A tail gathered at half the level's size and upsampled misplaces some of what the
         // lights give where it rises: counted as the lobe's weight there.
-        let tail = baked.split.filter(|s| s.tail_halved).map(|s| {
-            let h = 2.0 / (baked.source_size / 2).max(1) as f64;
-            ((s.from_rad - h).max(0.0), s.to_rad + h)
-        });
+        let tail = baked
+            .split
+            .filter(|s| s.tail_halved)
+            .zip(baked.tail_gathered())
+            .map(|(s, tail)| {
+                let h = 2.0 / tail.source_size as f64;
+                ((s.from_rad - h).max(0.0), s.to_rad + h)
+            });
         let tail_ring = tail.map_or(0.0, |(from, to)| integral(from, to));
         Some(Rings {
             lights,

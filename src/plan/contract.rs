@@ -31,8 +31,7 @@ impl Plan {
                 Source::Pyramid(p) if l.moments => format!("P{p} {}² moments", l.source_size),
                 Source::Pyramid(p) => format!("P{p} {}²", l.source_size),
             };
-            let _ =
-                writeln!(
+            let _ = writeln!(
                 s,
                 "{:>5} {:>6} {:>13} {:>11.4} {:>11.4} {:>10} {:>16} {:>9.2} {:>10.0} {:>10.2e}{}",
                 l.level,
@@ -56,22 +55,16 @@ impl Plan {
                     "  (then mean of six)".to_string()
                 } else if let Some(size) = l.upsample_from {
                     format!("  (gathered at {size}², upsampled)")
-                } else if let Some(split) = l.split {
-                    let tails: Vec<String> = l
-                        .tail_gathers()
-                        .iter()
-                        .map(|t| format!("{}²", t.source_size))
-                        .collect();
+                } else if let (Some(split), Some(tail)) = (l.split, l.tail_gathered()) {
                     let halved = match split.tail_halved {
-                        true => format!(", gathered at {}² and upsampled", l.face_size / 2),
+                        true => format!(", gathered at {}² and upsampled", tail.face_size),
                         false => String::new(),
                     };
                     format!(
-                        "  (core to {:.1}°, tail from {} past {:.1}°{}{halved})",
+                        "  (core to {:.1}°, tail from {}² past {:.1}°{halved})",
                         split.to_rad.to_degrees(),
-                        tails.join(", "),
+                        tail.source_size,
                         split.from_rad.to_degrees(),
-                        if tails.len() > 1 { ", each twice as far" } else { "" }
                     )
                 } else {
                     String::new()

@@ -16,8 +16,8 @@ pub use kernel::*;
 pub use settings::*;
 pub use source::*;
 pub use split::{
-    split_tail, Ramp, Split, MAX_TAIL_LEVELS, MIN_SPLIT_SAVING, MIN_TAIL_SIZE, RAMP_FROM_TEXELS,
-    RAMP_TO_TEXELS, TAIL_HALVING_MAX_SHARE, TAIL_HALVING_MIN_RATIO,
+    split_tail, Ramp, Split, MIN_SPLIT_SAVING, MIN_TAIL_SIZE, RAMP_FROM_TEXELS, RAMP_TO_TEXELS,
+    TAIL_HALVING_MAX_SHARE, TAIL_HALVING_MIN_RATIO,
 };
 pub use tiles::{TileRect, Tiles};
 
@@ -125,7 +125,7 @@ pub struct LevelPlan {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub split: Option<Split>,
     /// This gather's share of a split lobe ([`Ramp`]): set on the gathers a split level makes
-    /// ([`LevelPlan::gathered`], [`LevelPlan::tail_gathers`]), `None` elsewhere.
+    /// ([`LevelPlan::gathered`], [`LevelPlan::tail_gathered`]), `None` elsewhere.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ramp: Option<Ramp>,
 }
@@ -144,7 +144,7 @@ pub enum Pass {
     /// The angular-extent gather (gather.wgsl), at the level's gather size
     /// ([`LevelPlan::gathered`]).
     Gather,
-    /// A split level's tail gathered and added to its core (`LevelPlan::split`, `tail_gathers`).
+    /// A split level's tail gathered and added to its core (`LevelPlan::split`, `tail_gathered`).
     Tail,
     /// The gathered level upsampled to the level's face size (`LevelPlan::upsample_from`).
     Upsample,
@@ -219,10 +219,8 @@ impl LevelPlan {
                     passes.push(Pass::Moments(p));
                 }
             }
-            for tail in self.tail_gathers() {
-                if let Source::Pyramid(q) = tail.source {
-                    passes.extend([Pass::Reduce(q), Pass::Moments(q)]);
-                }
+            if let Some(Source::Pyramid(q)) = self.tail_gathered().map(|t| t.source) {
+                passes.extend([Pass::Reduce(q), Pass::Moments(q)]);
             }
             passes.extend([Pass::Weight, Pass::Gather]);
             if self.split.is_some() {

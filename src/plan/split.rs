@@ -27,25 +27,22 @@
 //! each bright light, at the tail's ramp, which the check's sample then follows
 //! (`job::rings`): without that, its estimate of level 1 on a sun map was 1.80 of the truth.
 //!
-//! A second tail level (P4 then P5, each band twice as far out) took the taps to 538 and 587
-//! but not the time (114–118 ms and 36–40 ms, against 117–120 and 45–46 ms cut in the same
-//! run), at 1.65e-3 and 1.57e-3 on city + sun: each gather pays a set-up for every 2×2 block
-//! it walks (a fit of two sizes at 512² put it near 150 taps' worth) and its own dispatch,
-//! readback and addition ([`MAX_TAIL_LEVELS`]).
+//! The tail comes from one coarser level. A second (P4 then P5, each band twice as far out,
+//! measured and not kept: docs/measurements.md) took the taps to 538 and 587 but not the time
+//! (114–118 ms and 36–40 ms, against 117–120 and 45–46 ms cut in the same run), at 1.65e-3 and
+//! 1.57e-3 on city + sun: each gather pays a set-up for every 2×2 block it walks (a fit of two
+//! sizes at 512² put it near 150 taps' worth) and its own dispatch, readback and addition.
 
 use serde::Serialize;
 
 use super::{cone_texels, ggx_weight, Kernel, LevelPlan, Source};
 use crate::geometry::cube::angle_to_chord2;
 
-/// Where the weight starts passing from one gather to the next coarser one, in the coarser
-/// source's texels at a face centre (2/N radians each).
+/// Where the weight starts passing from the core to the tail, in the tail source's texels at
+/// a face centre (2/N radians each).
 pub const RAMP_FROM_TEXELS: f64 = 2.0;
-/// Where it has passed: the finer gather's cone.
+/// Where it has passed: the core's cone.
 pub const RAMP_TO_TEXELS: f64 = 3.0;
-/// Most pyramid levels coarser than the core a level's tail is gathered from: one (a second
-/// saved taps but not time on lavapipe, see the module's notes).
-pub const MAX_TAIL_LEVELS: u32 = 1;
 /// Smallest face of a tail's source.
 pub const MIN_TAIL_SIZE: u32 = 8;
 /// Share of the level's taps a split must save to be made.
@@ -63,133 +60,109 @@ pub const TAIL_HALVING_MIN_RATIO: u32 = 4;
 /// and the check's estimate of it fell to 0.65 of the truth there and on venice + sun.
 pub const TAIL_HALVING_MAX_SHARE: f64 = 0.05;
 
-/// A level gathered in parts ([`split_tail`]): its core from the level's own source
-/// (pyramid level p), its tail from levels p + 1, …, p + `tail_levels`, each over a cone twice
-/// as wide as the one before it; between gather k and k + 1 the weight passes from the one to
-/// the other from `from_rad`·2^k to `to_rad`·2^k ([`Ramp`]), the last gather reaching the
-/// level's whole cone.
+/// A level gathered in two parts ([`split_tail`]): its core from the level's own source
+/// (pyramid level p) out to `to_rad`, its tail from level p + 1 over the level's whole cone,
+/// the weight passing from the one to the other between `from_rad` and `to_rad` ([`Ramp`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Split {
-    /// Pyramid levels the tail is gathered from, beyond the core's (at most [`MAX_TAIL_LEVELS`]).
-    pub tail_levels: u32,
-    /// Where the weight starts passing from the core to the first tail gather, radians.
+    /// Where the weight starts passing from the core to the tail, radians.
     pub from_rad: f64,
     /// Where it has passed: the core's cone, radians.
     pub to_rad: f64,
-    /// The tail's gathers are made at half the level's face size and upsampled
+    /// The tail is gathered at half the level's face size and upsampled
     /// ([`TAIL_HALVING_MIN_RATIO`], [`TAIL_HALVING_MAX_SHARE`]).
     pub tail_halved: bool,
 }
 
 impl Split {
-    /// The band of the boundary between gather `k` and `k + 1`, radians.
-    fn band(&self, k: u32) -> [f64; 2] {
-        let scale = f64::from(1u32 << k);
-        [self.from_rad * scale, self.to_rad * scale]
+    /// The core's share (`tail` false) or the tail's of the weight.
+    fn ramp(&self, tail: bool) -> Ramp {
+        Ramp {
+            from_rad: self.from_rad,
+            to_rad: self.to_rad,
+            tail,
+        }
     }
 }
 
-/// A gather's share of a split lobe: its weight times the product of a rise from 0 to 1 over
-/// the band it shares with the finer gather inside it and a fall from 1 to 0 over the band it
-/// shares with the coarser one outside, each linear in c² (the squared chord the weight is
-/// evaluated at: a moments tap's energy centroid). Next to each other, the two gathers' shares
-/// add up to 1 in their band; bands do not overlap, so the shares add up to 1 everywhere.
+/// A gather's share of a split lobe, linear in c² (the squared chord the weight is evaluated
+/// at: a moments tap's energy centroid) between `from_rad` and `to_rad`: the core's falls from
+/// 1 to 0 there, the tail's rises from 0 to 1, and the two add up to 1 at every angle.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Ramp {
-    /// Where the share rises from 0 to 1, radians (`None`: the core, 1 from the centre).
-    pub rise: Option<[f64; 2]>,
-    /// Where it falls from 1 to 0, radians (`None`: the last gather, 1 to the rim).
-    pub fall: Option<[f64; 2]>,
+    /// Where the band starts, radians.
+    pub from_rad: f64,
+    /// Where it ends, radians.
+    pub to_rad: f64,
+    /// The tail's share, else the core's.
+    pub tail: bool,
 }
 
 impl Ramp {
-    /// (a, b) of the fall's factor and then of the rise's, each 1 − clamp(a·c² + b, 0, 1):
-    /// what the shader receives (zero coefficients leave the weight as it is).
-    pub fn chord2_coefficients(&self) -> [f64; 4] {
-        let chords = |[from, to]: [f64; 2]| (angle_to_chord2(from), angle_to_chord2(to));
-        let fall = self.fall.map_or([0.0; 2], |band| {
-            let (lo, hi) = chords(band);
-            let a = 1.0 / (hi - lo);
-            [a, -lo * a]
-        });
-        let rise = self.rise.map_or([0.0; 2], |band| {
-            let (lo, hi) = chords(band);
-            let a = 1.0 / (hi - lo);
+    /// (a, b) of the share 1 − clamp(a·c² + b, 0, 1): what the shader receives (zero
+    /// coefficients leave the weight as it is).
+    pub fn chord2_coefficients(&self) -> [f64; 2] {
+        let (lo, hi) = (angle_to_chord2(self.from_rad), angle_to_chord2(self.to_rad));
+        let a = 1.0 / (hi - lo);
+        if self.tail {
             [-a, hi * a]
-        });
-        [fall[0], fall[1], rise[0], rise[1]]
+        } else {
+            [a, -lo * a]
+        }
     }
 
     /// The share at squared chord `c2`.
     pub fn factor(&self, c2: f64) -> f64 {
-        let [fa, fb, ra, rb] = self.chord2_coefficients();
-        (1.0 - (fa * c2 + fb).clamp(0.0, 1.0)) * (1.0 - (ra * c2 + rb).clamp(0.0, 1.0))
+        let [a, b] = self.chord2_coefficients();
+        1.0 - (a * c2 + b).clamp(0.0, 1.0)
     }
 }
 
 impl LevelPlan {
-    /// The tail's gathers of a split level ([`Split`]), the finest first: from pyramid levels
-    /// p + 1, p + 2, … by moments, each over a cone twice as wide as the one before it (the
-    /// last over the level's), at the size the level is gathered at; none where the level is
-    /// not split.
-    pub fn tail_gathers(&self) -> Vec<LevelPlan> {
+    /// The tail's gather of a split level ([`Split`]): from pyramid level p + 1 by moments over
+    /// the level's cone, at the size the level is gathered at (half that where the tail is
+    /// halved); `None` where the level is not split.
+    pub fn tail_gathered(&self) -> Option<LevelPlan> {
         let (Some(split), Source::Pyramid(p)) = (self.split, self.source) else {
-            return Vec::new();
+            return None;
         };
-        (1..=split.tail_levels)
-            .map(|k| {
-                let size = (self.source_size >> k).max(1);
-                let last = k == split.tail_levels;
-                let cone = if last {
-                    self.half_angle_rad
-                } else {
-                    split.band(k)[1]
-                };
-                let size_gathered = self.upsample_from.unwrap_or(self.face_size);
-                LevelPlan {
-                    face_size: if split.tail_halved {
-                        size_gathered / 2
-                    } else {
-                        size_gathered
-                    },
-                    upsample_from: None,
-                    source: Source::Pyramid(p + k),
-                    source_size: size,
-                    half_angle_rad: cone,
-                    box_radius_texels: cone / (2.0 / size as f64),
-                    expected_taps: cone_texels(cone, size).max(1.0),
-                    split: None,
-                    ramp: Some(Ramp {
-                        rise: Some(split.band(k - 1)),
-                        fall: (!last).then(|| split.band(k)),
-                    }),
-                    ..self.clone()
-                }
-            })
-            .collect()
+        let size = (self.source_size / 2).max(1);
+        let gathered = self.upsample_from.unwrap_or(self.face_size);
+        let cone = self.half_angle_rad;
+        Some(LevelPlan {
+            face_size: if split.tail_halved {
+                gathered / 2
+            } else {
+                gathered
+            },
+            upsample_from: None,
+            source: Source::Pyramid(p + 1),
+            source_size: size,
+            box_radius_texels: cone / (2.0 / size as f64),
+            expected_taps: cone_texels(cone, size).max(1.0),
+            split: None,
+            ramp: Some(split.ramp(true)),
+            ..self.clone()
+        })
     }
 
-    /// The core's gather of a split level: the level's own source, its cone cut at the first
-    /// band's end, the weight times the core's share.
+    /// The core's gather of a split level: the level's own source, its cone cut at the ramp's
+    /// end, the weight times the core's share.
     pub(super) fn core_of(mut self, split: Split) -> LevelPlan {
         let cone = split.to_rad;
         self.half_angle_rad = cone;
         self.box_radius_texels = cone / (2.0 / self.source_size as f64);
         self.expected_taps = cone_texels(cone, self.source_size).max(1.0);
-        self.ramp = Some(Ramp {
-            rise: None,
-            fall: Some(split.band(0)),
-        });
+        self.ramp = Some(split.ramp(false));
         self
     }
 }
 
 /// `cut`, a GGX level the first choice gathers by moments from a pyramid level over a cone cut
 /// short of `uncut`'s (the same level's schedule cone: [`truncated_cone`](super::truncated_cone)),
-/// split instead where that saves [`MIN_SPLIT_SAVING`] of its taps: its tail from up to
-/// [`MAX_TAIL_LEVELS`] coarser pyramid levels of at least [`MIN_TAIL_SIZE`]² over `uncut`'s
-/// whole cone, no longer cut; a coarser level joins where its band ends inside the cut
-/// cone. The level keeps `uncut`'s cone and lobe integral and `cut`'s predicted error (the
+/// split instead where that saves [`MIN_SPLIT_SAVING`] of its taps and the ramp ends inside the
+/// cut cone: its tail from the next coarser pyramid level, of at least [`MIN_TAIL_SIZE`]², over
+/// `uncut`'s whole cone, no longer cut. The level keeps `uncut`'s cone and lobe integral and `cut`'s predicted error (the
 /// split's measured error was below the cut's, see the module's table); its expected taps are
 /// its gathers'. Levels gathered at a smaller size (`upsample_from`), patched, or with an
 /// edge fixup or a mean of six are left as they are.
@@ -206,24 +179,20 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
     if !eligible {
         return cut;
     }
-    let texel = |k: u32| 2.0 / (cut.source_size >> k) as f64;
-    // Coarser levels while their size allows and their band ends inside the cut cone.
-    let fits = |k: u32| {
-        cut.source_size.is_multiple_of(1 << k)
-            && cut.source_size >> k >= MIN_TAIL_SIZE
-            && RAMP_TO_TEXELS * texel(k) < cut.half_angle_rad
-    };
-    let tail_levels = (1..=MAX_TAIL_LEVELS).take_while(|&k| fits(k)).count() as u32;
-    if tail_levels == 0 {
+    let tail_size = cut.source_size / 2;
+    let texel = 2.0 / tail_size as f64;
+    let fits = cut.source_size.is_multiple_of(2)
+        && tail_size >= MIN_TAIL_SIZE
+        && RAMP_TO_TEXELS * texel < cut.half_angle_rad;
+    if !fits {
         return cut;
     }
     let mut split = Split {
-        tail_levels,
-        from_rad: RAMP_FROM_TEXELS * texel(1),
-        to_rad: RAMP_TO_TEXELS * texel(1),
+        from_rad: RAMP_FROM_TEXELS * texel,
+        to_rad: RAMP_TO_TEXELS * texel,
         tail_halved: false,
     };
-    split.tail_halved = cut.face_size >= TAIL_HALVING_MIN_RATIO * (cut.source_size / 2)
+    split.tail_halved = cut.face_size >= TAIL_HALVING_MIN_RATIO * tail_size
         && cut.face_size.is_multiple_of(2)
         && tail_share(uncut, split) <= TAIL_HALVING_MAX_SHARE;
     let level = LevelPlan {
@@ -235,12 +204,9 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
     };
     // Taps per texel of the level: a halved tail's over a quarter of the texels.
     let core = level.clone().core_of(split);
+    let tail = level.tail_gathered().expect("the level is split");
     let taps = core.expected_taps
-        + level
-            .tail_gathers()
-            .iter()
-            .map(|t| t.expected_taps * (t.face_size as f64 / cut.face_size as f64).powi(2))
-            .sum::<f64>();
+        + tail.expected_taps * (tail.face_size as f64 / cut.face_size as f64).powi(2);
     if taps > (1.0 - MIN_SPLIT_SAVING) * cut.expected_taps {
         return cut;
     }
@@ -253,10 +219,7 @@ pub fn split_tail(cut: LevelPlan, uncut: &LevelPlan) -> LevelPlan {
 /// The share of `level`'s lobe integral (GGX, over its whole cone) that `split`'s tail holds:
 /// ∫ w·(1 − the core's share) dΩ over ∫ w dΩ, by the midpoint rule in θ.
 fn tail_share(level: &LevelPlan, split: Split) -> f64 {
-    let core = Ramp {
-        rise: None,
-        fall: Some(split.band(0)),
-    };
+    let core = split.ramp(false);
     let steps = 2048;
     let h = level.half_angle_rad / steps as f64;
     let (mut tail, mut whole) = (0.0, 0.0);
@@ -273,34 +236,22 @@ fn tail_share(level: &LevelPlan, split: Split) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Pass, Plan, Settings};
+    use crate::plan::{Pass, Plan, Settings, GGX_TRUNCATION_SHARE};
 
-    /// The shares of a split level's gathers add up to 1 at every angle: 1 for the core inside
-    /// its band and 0 past it, 0 for the last gather inside its band and 1 past it.
+    /// The core's and the tail's shares add up to 1 at every angle: the core's is 1 inside the
+    /// ramp and 0 past it.
     #[test]
     fn the_shares_add_up_to_one() {
         let split = Split {
-            tail_levels: 2,
             from_rad: 0.12,
             to_rad: 0.18,
             tail_halved: false,
         };
-        let core = Ramp {
-            rise: None,
-            fall: Some(split.band(0)),
-        };
-        let middle = Ramp {
-            rise: Some(split.band(0)),
-            fall: Some(split.band(1)),
-        };
-        let last = Ramp {
-            rise: Some(split.band(1)),
-            fall: None,
-        };
+        let (core, tail) = (split.ramp(false), split.ramp(true));
         for k in 0..=600 {
             let theta = k as f64 * 0.6 / 600.0;
             let c2 = angle_to_chord2(theta);
-            let shares = [core, middle, last].map(|r| r.factor(c2));
+            let shares = [core.factor(c2), tail.factor(c2)];
             let sum: f64 = shares.iter().sum();
             assert!((sum - 1.0).abs() < 1e-12, "θ {theta}: {shares:?}");
             if theta <= split.from_rad {
@@ -309,16 +260,13 @@ mod tests {
             if theta >= split.to_rad {
                 assert_eq!(shares[0], 0.0, "θ {theta}");
             }
-            if theta >= 2.0 * split.to_rad {
-                assert_eq!(shares[2], 1.0, "θ {theta}");
-            }
         }
     }
 
     /// The ggx preset's first choice under `--max-error 0.01` at 256² splits the levels it used
     /// to cut (1 and 2), each over its whole cone with fewer taps than the cut, its tail from
-    /// the next [`MAX_TAIL_LEVELS`] pyramid levels; nothing of the cmft preset. A split level's
-    /// passes make every source and gather the tail.
+    /// the next pyramid level; nothing of the cmft preset. A split level's passes make both
+    /// sources and gather the tail.
     #[test]
     fn ggx_first_choice_splits_its_cut_levels() {
         let mut settings = Settings::ggx();
@@ -337,42 +285,38 @@ mod tests {
             let Source::Pyramid(p) = lp.source else {
                 panic!("level {m} reads {:?}", lp.source)
             };
-            assert_eq!(lp.split.unwrap().tail_levels, MAX_TAIL_LEVELS);
             assert_eq!(
                 lp.half_angle_rad,
                 schedule.levels[m as usize].half_angle_rad
             );
             let core = lp.gathered();
-            let tails = lp.tail_gathers();
+            let tail = lp.tail_gathered().unwrap();
             assert_eq!(core.half_angle_rad, lp.split.unwrap().to_rad);
-            let sources: Vec<Source> = tails.iter().map(|t| t.source).collect();
-            let expected: Vec<Source> = (1..=MAX_TAIL_LEVELS)
-                .map(|k| Source::Pyramid(p + k))
-                .collect();
-            assert_eq!(sources, expected);
-            let last = tails.last().unwrap();
-            assert_eq!(last.half_angle_rad, lp.half_angle_rad);
-            let mut cone = core.half_angle_rad;
-            for t in &tails[..tails.len() - 1] {
-                assert!((t.half_angle_rad - 2.0 * cone).abs() < 1e-12);
-                cone = t.half_angle_rad;
-            }
+            assert_eq!(tail.source, Source::Pyramid(p + 1));
+            assert_eq!(tail.half_angle_rad, lp.half_angle_rad);
+            assert!(core.ramp.is_some_and(|r| !r.tail) && tail.ramp.is_some_and(|r| r.tail));
             // Level 1's tail (3.5 % of its lobe) is gathered at half its size, level 2's (11.5 %)
             // at its own.
             let halved = lp.split.unwrap().tail_halved;
             assert_eq!(halved, m == 1, "level {m}");
-            let scale = if halved { 0.25 } else { 1.0 };
-            let size = if halved {
-                lp.face_size / 2
-            } else {
-                lp.face_size
+            let (scale, size) = match halved {
+                true => (0.25, lp.face_size / 2),
+                false => (1.0, lp.face_size),
             };
-            assert!(tails.iter().all(|t| t.face_size == size));
-            let taps: f64 = tails.iter().map(|t| t.expected_taps * scale).sum();
-            assert!((core.expected_taps + taps - lp.expected_taps).abs() < 1e-9);
+            assert_eq!(tail.face_size, size);
+            let taps = core.expected_taps + tail.expected_taps * scale;
+            assert!((taps - lp.expected_taps).abs() < 1e-9);
+            let uncut = plan.level_with_moments(lp.level, lp.source, true);
+            let cut = crate::plan::truncated_cone(uncut, GGX_TRUNCATION_SHARE * 0.01);
+            assert!(cut.half_angle_rad < lp.half_angle_rad, "level {m}");
+            assert!(lp.expected_taps < cut.expected_taps, "level {m}");
             let passes = lp.passes();
-            let coarsest = Pass::Moments(p + MAX_TAIL_LEVELS);
-            for pass in [Pass::Moments(p), coarsest, Pass::Gather, Pass::Tail] {
+            for pass in [
+                Pass::Moments(p),
+                Pass::Moments(p + 1),
+                Pass::Gather,
+                Pass::Tail,
+            ] {
                 assert!(passes.contains(&pass), "level {m}: {passes:?}");
             }
         }
