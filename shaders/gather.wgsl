@@ -81,7 +81,8 @@ struct GatherParams {
     lobe_integral: f32,
     // Cosine power: n·log2(1 − c²/2) = c²·(s₀ + c²·(s₁ + …)), s_k = −n·log2(e)/(2^(k+1)·(k+1))
     // (ln(1 − x)'s series with n, log2(e) and x = c²/2 folded in, in f64 on the CPU), in
-    // `series[k / 4][k % 4]` for k < 10; `series[2].z` = n.
+    // `series[k / 4][k % 4]` for k < 10; `series[2].z` = n; `series[2].w` 1 where the cone reaches
+    // x = 1/4, past the series (`power_log`), else 0.
     series: array<vec4<f32>, 3>,
     // The source window: global rows [src_row_first, src_row_end) of the source (row g is row
     // g mod N of face g / N; src/gpu/window.rs). Taps outside it are another item's.
@@ -250,10 +251,17 @@ fn power_log_10(c2: f32, k: KernelConstants) -> f32 {
 }
 
 // On all of [0, 2]: the series below x = 1/4, the built-in log above (reached only by wide
-// lobes, whose small n keeps the log's error small). Branch-free: lanes disagree.
+// lobes, whose small n keeps the log's error small), branch-free where the level's cone reaches
+// past the series. Elsewhere (`series[2].w` = 0) the series alone, as `power_log_10`, so that a
+// plan's narrow and wide cones may share this variant's pipeline (src/gpu/prepare.rs,
+// `share_series`); lavapipe still computes the logarithm for the lanes it masks off.
 fn power_log(c2: f32, k: KernelConstants) -> f32 {
+    let series = power_log_10(c2, k);
+    if (k.series[2].w == 0.0) {
+        return series;
+    }
     let x = 0.5 * c2;
-    return select(power_log_10(c2, k), k.series[2].z * log2(1.0 - x), x >= 0.25);
+    return select(series, k.series[2].z * log2(1.0 - x), x >= 0.25);
 }
 
 // 2^u for u in [−126, 0] (a weight's exponent), without the built-in's range checks or a

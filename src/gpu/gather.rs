@@ -17,6 +17,7 @@ use super::device::{
 };
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
+use super::series::SharedSeries;
 use super::source_texture::SourceViews;
 use super::timer::PassTimer;
 use super::window::RowWindow;
@@ -170,7 +171,13 @@ impl GatherParams {
             region_cos: cone.cos as f32,
             lobe_integral: lp.lobe_integral as f32,
             series: if lp.kernel == Kernel::CosinePower {
-                power_series(lp.cosine_power)
+                let mut series = power_series(lp.cosine_power);
+                series[2][3] = if super::series::reaches_past_series(lp) {
+                    1.0
+                } else {
+                    0.0
+                };
+                series
             } else {
                 Default::default()
             },
@@ -218,6 +225,9 @@ pub struct GatherPipelines {
     probes: std::sync::Mutex<
         std::collections::HashMap<(u32, ProbeWalk, bool, bool), wgpu::ComputePipeline>,
     >,
+    /// The variants whose small [`KERNEL_POWER_10`] levels run on the [`KERNEL_POWER`]
+    /// pipeline (`series::SharedSeries`).
+    pub(super) shared_series: SharedSeries,
 }
 
 /// The ids of gather.wgsl's `KERNEL` override, by the names of its `KERNEL_*` constants
@@ -290,33 +300,6 @@ pub enum ProbeWalk {
     Texel = 1,
 }
 
-/// A level's gather with fewer expected inside-cone taps than this runs its narrow cosine-power
-/// lobe on the 10-term series, not on the 4- or 6-term one: a pipeline costs lavapipe 40–60 ms
-/// of CPU to build (each run: its shader cache keeps only the machine code), while the shorter
-/// series save at most a few percent of a gather this small (5e7 taps: about 0.1 s here). A
-/// pyramid bake then builds two gather pipelines instead of four; gathers from the base keep
-/// their own.
-pub const SMALL_GATHER_TAPS: f64 = 5e7;
-
-/// The shader's kernel id for a level: the kernel, with cosine power split by how far into
-/// ln(1 − x)'s series its cone reaches (x = 1 − cos θ; see `kernel_weight` in gather.wgsl),
-/// small gathers sharing the 10-term variant ([`SMALL_GATHER_TAPS`]).
-pub fn shader_kernel(lp: &LevelPlan) -> u32 {
-    let x_max = 1.0 - lp.half_angle_rad.cos();
-    let large = lp.level_taps() >= SMALL_GATHER_TAPS;
-    match lp.kernel {
-        Kernel::Disc => KERNEL_DISC,
-        Kernel::Cone => KERNEL_CONE,
-        Kernel::Cosine => KERNEL_COSINE,
-        Kernel::Gaussian => KERNEL_GAUSSIAN,
-        Kernel::CosinePower if large && x_max < 0.02 => KERNEL_POWER_4,
-        Kernel::CosinePower if large && x_max < 0.0625 => KERNEL_POWER_6,
-        Kernel::CosinePower if x_max < 0.25 => KERNEL_POWER_10,
-        Kernel::CosinePower => KERNEL_POWER,
-        Kernel::Ggx => KERNEL_GGX,
-    }
-}
-
 /// The entry point of a schedule and its output texels per workgroup along x and y.
 pub(super) fn entry_point(schedule: Schedule) -> (&'static str, u32) {
     let e = ENTRY_POINTS
@@ -349,6 +332,7 @@ impl GatherPipelines {
             layout,
             pipelines: Default::default(),
             probes: Default::default(),
+            shared_series: Default::default(),
         }
     }
 
@@ -412,7 +396,7 @@ impl GatherPipelines {
         pipelines.entry(key).or_insert(built).clone()
     }
 
-    /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
+    /// The pipeline of shader kernel id `kernel` (see `series::shader_kernel`) under `schedule`,
     /// reading energy moments if `moments` and its source from textures if `textured`:
     /// compiled on first use, then cached.
     pub fn pipeline(
@@ -528,13 +512,12 @@ impl Gpu {
                     .collect()
             })
             .collect();
-        let pipeline = self.gather.pipeline(
-            &self.device,
-            shader_kernel(lp),
-            cut.schedule,
-            moments.is_some(),
-            views.textured(),
-        );
+        let variant = (cut.schedule, moments.is_some(), views.textured());
+        let kernel = self.gather.shared_series.kernel(lp, variant);
+        let (schedule, moments_bound, textured) = variant;
+        let pipeline =
+            self.gather
+                .pipeline(&self.device, kernel, schedule, moments_bound, textured);
         self.note_device_memory();
         let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
         self.dispatch_gather(

@@ -14,6 +14,7 @@ use super::reduce::{
     ReduceParams, MOMENTS_BASE, MOMENTS_BASE_HALVED, MOMENTS_FINAL, MOMENTS_REDUCE, REDUCE,
 };
 use super::schedule::{self, Schedule};
+use super::series::{self, SharedSeries, Variant};
 use super::{fixup, gather, shaders, source_texture, Gpu, GpuOptions};
 
 /// One thing to build.
@@ -61,12 +62,14 @@ enum FirstUse {
 /// compile) first; `textured` tells whether a gather over a source of a face size reads it as
 /// a texture, `host_sources` whether the sources read from the base or its pyramid, and the
 /// moments, are made on the host (`Gpu::sources_on_host`: no reduce, moments or weight pass
-/// for them).
+/// for them). The gathers' variants that `series` shares between narrow and wide cones are
+/// shared first, so that a plan with both builds one ([`SharedSeries::share`]).
 fn builds(
     plan: &Plan,
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
     host_sources: bool,
+    series: &SharedSeries,
 ) -> Vec<(Build, FirstUse)> {
     let mut uses: Vec<(Build, FirstUse)> = Vec::new();
     let mut add_use = |b: Build, first: FirstUse| uses.push((b, first));
@@ -158,7 +161,28 @@ fn builds(
             add_use(b, first);
         }
     }
+    share_series(&mut uses, series);
     first_uses(uses)
+}
+
+/// The gathers of `uses` on the kernels they run once `series` shares what they allow
+/// ([`SharedSeries::share`]): a small 10-term level of a shared variant on the full kernel.
+fn share_series(uses: &mut [(Build, FirstUse)], series: &SharedSeries) {
+    let gathers: Vec<(u32, Variant, f64)> = uses
+        .iter()
+        .filter_map(|(b, first)| match (b, first) {
+            (Build::Gather(k, s, m, t), FirstUse::Gather(lp)) => {
+                Some((*k, (*s, *m, *t), lp.level_taps()))
+            }
+            _ => None,
+        })
+        .collect();
+    series.share(&gathers);
+    for (b, first) in uses.iter_mut() {
+        if let (Build::Gather(k, s, m, t), FirstUse::Gather(lp)) = (b, &*first) {
+            *k = series.kernel(lp, (*s, *m, *t));
+        }
+    }
 }
 
 /// The pipeline of the gather `lp`, with that first use.
@@ -174,7 +198,7 @@ fn gather_build(
         options.schedule,
     );
     let t = textured(lp.source_size);
-    let b = Build::Gather(gather::shader_kernel(&lp), s, lp.moments, t);
+    let b = Build::Gather(series::shader_kernel(&lp), s, lp.moments, t);
     (b, FirstUse::Gather(lp))
 }
 
@@ -193,11 +217,12 @@ fn also_builds(
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
     host_sources: bool,
+    series: &SharedSeries,
 ) -> Vec<(Build, FirstUse)> {
     let more = also
         .plans
         .iter()
-        .flat_map(|p| builds(p, options, textured, host_sources));
+        .flat_map(|p| builds(p, options, textured, host_sources, series));
     let probes = also
         .probes
         .iter()
@@ -233,6 +258,7 @@ impl Gpu {
                 options,
                 &|n| self.texture_source_fits(n),
                 self.sources_on_host(),
+                &self.gather.shared_series,
             ),
             options,
         )
@@ -245,7 +271,8 @@ impl Gpu {
     /// being busy while the input loads).
     pub fn prepare_also(&self, also: &Also, options: &GpuOptions) -> Result<()> {
         let textured = |n| self.texture_source_fits(n);
-        let built = also_builds(also, options, &textured, self.sources_on_host());
+        let series = &self.gather.shared_series;
+        let built = also_builds(also, options, &textured, self.sources_on_host(), series);
         self.prepare_builds(built, options)
     }
 
@@ -534,164 +561,5 @@ impl Gpu {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::plan::{Settings, SourcePolicy};
-
-    /// The gather kernels a plan's builds use.
-    fn gather_kernels(settings: &Settings) -> Vec<u32> {
-        let plan = Plan::new(256, settings).unwrap();
-        builds(&plan, &GpuOptions::default(), &|_| true, false)
-            .iter()
-            .filter_map(|(b, _)| match b {
-                Build::Gather(kernel, ..) => Some(*kernel),
-                _ => None,
-            })
-            .collect()
-    }
-
-    /// Where the sources are made on the host (`Gpu::sources_on_host`), a pyramid bake by
-    /// moments builds its gathers and nothing of the reduce, moments or weight passes; made
-    /// by the passes, it builds those too.
-    #[test]
-    fn sources_made_on_the_host_build_no_table_pass() {
-        let mut settings = Settings::cmft();
-        settings.source = Some(SourcePolicy::Pyramid);
-        settings.pyramid_moments = true;
-        settings.check_accuracy = false;
-        let plan = Plan::new(64, &settings).unwrap();
-        let table_passes = |host: bool| {
-            builds(&plan, &GpuOptions::default(), &|_| true, host)
-                .iter()
-                .filter(|(b, _)| !matches!(b, Build::Gather(..)))
-                .count()
-        };
-        let gathers = builds(&plan, &GpuOptions::default(), &|_| true, true)
-            .iter()
-            .filter(|(b, _)| matches!(b, Build::Gather(..)))
-            .count();
-        assert!(gathers > 0);
-        assert_eq!(table_passes(true), 0);
-        assert!(table_passes(false) > 0);
-    }
-
-    /// A 256² pyramid bake's narrow cosine-power lobes (every gather small) share the 10-term
-    /// series, so fewer pipelines are built; the exact bake's large level 0 keeps the 4-term one.
-    #[test]
-    fn small_gathers_share_one_series_variant() {
-        use super::gather::{KERNEL_POWER_10, KERNEL_POWER_4, KERNEL_POWER_6};
-        let mut settings = Settings::cmft();
-        settings.source = Some(SourcePolicy::Pyramid);
-        settings.check_accuracy = false;
-        let pyramid = gather_kernels(&settings);
-        assert!(pyramid.contains(&KERNEL_POWER_10), "{pyramid:?}");
-        assert!(!pyramid.contains(&KERNEL_POWER_4) && !pyramid.contains(&KERNEL_POWER_6));
-        settings.source = Some(SourcePolicy::Exact);
-        settings.check_accuracy = true;
-        let exact = gather_kernels(&settings);
-        assert!(exact.contains(&KERNEL_POWER_4), "{exact:?}");
-    }
-
-    /// Each pipeline is warmed for its first use in the plan: a gather for the first level it
-    /// gathers, the pyramid's halving for the base, a probe for the first checked level.
-    #[test]
-    fn each_pipeline_is_warmed_for_its_first_use() {
-        let mut settings = Settings::cmft();
-        settings.source = Some(SourcePolicy::Pyramid);
-        let plan = Plan::new(64, &settings).unwrap();
-        let builds = builds(&plan, &GpuOptions::default(), &|_| true, false);
-        let first_gather = plan.levels.iter().find(|l| !l.copy_source).unwrap();
-        let first_checked = plan
-            .levels
-            .iter()
-            .find(|l| matches!(l.source, Source::Pyramid(_)))
-            .unwrap();
-        let mut seen = (false, false, false);
-        for (b, first) in &builds {
-            match (b, first) {
-                (Build::Gather(..), FirstUse::Gather(lp)) => {
-                    if lp.level == first_gather.level {
-                        assert_eq!(lp.face_size, first_gather.gathered().face_size);
-                        seen.0 = true;
-                    }
-                }
-                (Build::Reduce(REDUCE, _), FirstUse::Reduce { size, halves }) => {
-                    assert!(*halves && *size == 64, "{size} {halves}");
-                    seen.1 = true;
-                }
-                (Build::Probe(..), FirstUse::Probe(lp)) => {
-                    // The exact gather of the level it checks.
-                    assert_eq!(lp.source, Source::Base);
-                    seen.2 |= lp.level == first_checked.level;
-                }
-                // One weight pipeline: warmed for the first gathered level's source.
-                (Build::Weight(_), FirstUse::Weight { size, solid_angle }) => {
-                    assert!(*solid_angle && *size == first_gather.source_size);
-                }
-                (Build::Table(..), FirstUse::None) => {}
-                other => panic!("a build warmed for another kind of use: {other:?}"),
-            }
-        }
-        assert_eq!(seen, (true, true, true), "{builds:?}");
-        // CubeMapGen's edge fixup, warmed for the first level that has one.
-        let plan = Plan::new(64, &Settings::cubemapgen()).unwrap();
-        let fixed = plan
-            .levels
-            .iter()
-            .find(|l| l.fixup.mode.is_edge_pass())
-            .unwrap();
-        let all = super::builds(&plan, &GpuOptions::default(), &|_| true, false);
-        let fixup = all.iter().find(|(b, _)| *b == Build::Fixup).unwrap();
-        match fixup.1 {
-            FirstUse::Fixup { size, fixup } => {
-                assert_eq!((size, fixup), (fixed.face_size, fixed.fixup));
-            }
-            ref other => panic!("the fixup warmed for {other:?}"),
-        }
-    }
-
-    /// A probe by moments (the check's reference for a moments level) builds the probe
-    /// pipeline reading moments, warmed for that probe, beside the exact one.
-    #[test]
-    fn a_probe_by_moments_builds_its_moments_pipeline() {
-        let plan = Plan::new(64, &Settings::cmft()).unwrap();
-        let exact = plan.exact_level(4);
-        let by_moments = plan.level_with_moments(4, Source::Pyramid(1), true);
-        let probes = [exact.clone(), by_moments.clone()];
-        let also = Also {
-            plans: &[],
-            probes: &probes,
-            sh: None,
-        };
-        let built: Vec<(Build, FirstUse)> =
-            also_builds(&also, &GpuOptions::default(), &|_| true, false);
-        let moments: Vec<bool> = built
-            .iter()
-            .map(|(b, first)| match (b, first) {
-                (Build::Probe(_, _, moments, true), FirstUse::Probe(lp)) => {
-                    assert_eq!(lp.moments, *moments);
-                    *moments
-                }
-                other => panic!("{other:?}"),
-            })
-            .collect();
-        assert_eq!(moments, vec![false, true]);
-    }
-
-    /// A pyramid bake builds the check's pipelines only where it measures its error.
-    #[test]
-    fn the_check_pipelines_are_built_only_for_a_checked_bake() {
-        let mut settings = Settings::cmft();
-        settings.source = Some(SourcePolicy::Pyramid);
-        let probes = |s: &Settings| {
-            let plan = Plan::new(64, s).unwrap();
-            builds(&plan, &GpuOptions::default(), &|_| true, false)
-                .iter()
-                .filter(|(b, _)| matches!(b, Build::Probe(..)))
-                .count()
-        };
-        assert!(probes(&settings) > 0);
-        settings.check_accuracy = false;
-        assert_eq!(probes(&settings), 0);
-    }
-}
+#[path = "prepare_tests.rs"]
+mod tests;

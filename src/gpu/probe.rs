@@ -17,12 +17,14 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{
-    shader_kernel, GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10,
-    KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
+    GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4,
+    KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
 use super::schedule::{self, Schedule};
+use super::series::shader_kernel;
 use super::source_texture::SourceViews;
+use super::spread::Spread;
 use super::window::RowWindow;
 use super::{readback, Gpu, GpuOptions};
 
@@ -152,6 +154,8 @@ struct ProbeWork {
     /// Per listed texel, `lanes` slots of Σ w·rgb·Ω, Σ w·Ω (gather.wgsl's `probe_store`).
     sums: wgpu::Buffer,
     lanes: u32,
+    /// The order the texels are listed in on the device ([`Spread`]).
+    listed_order: Spread,
     /// Kept alive until the work is submitted.
     _buffers: Vec<wgpu::Buffer>,
 }
@@ -219,6 +223,7 @@ impl Gpu {
                     false => {
                         let (b, w) = values.next().expect("one result per probe with texels");
                         let sums: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
+                        let sums = w.listed_order.unspread(&sums, w.lanes as usize);
                         finish_sums(&sums, w.lanes, base, p, &mut sources)
                     }
                 })
@@ -266,9 +271,10 @@ impl Gpu {
             &bytes,
             wgpu::BufferUsages::STORAGE,
         );
+        let listed_order = Spread::new(texels.len());
         let list = init(
             "cubefilter.probe.texels",
-            bytemuck::cast_slice(texels),
+            bytemuck::cast_slice(&listed_order.spread(texels)),
             wgpu::BufferUsages::STORAGE,
         );
         let lanes = match cut.walk {
@@ -309,6 +315,7 @@ impl Gpu {
             item_visits: cut.per_texel * cut.per_tile as f64,
             sums,
             lanes,
+            listed_order,
             _buffers: vec![params, list],
         }
     }
