@@ -18,6 +18,7 @@ use super::device::{
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
 use super::series::SharedSeries;
+pub use super::series::{shader_kernel, SERIES_REACH, SMALL_GATHER_TAPS};
 use super::source_texture::SourceViews;
 use super::timer::PassTimer;
 use super::window::RowWindow;
@@ -396,7 +397,7 @@ impl GatherPipelines {
         pipelines.entry(key).or_insert(built).clone()
     }
 
-    /// The pipeline of shader kernel id `kernel` (see `series::shader_kernel`) under `schedule`,
+    /// The pipeline of shader kernel id `kernel` (see [`shader_kernel`]) under `schedule`,
     /// reading energy moments if `moments` and its source from textures if `textured`:
     /// compiled on first use, then cached.
     pub fn pipeline(

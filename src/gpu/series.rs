@@ -20,7 +20,7 @@ use super::schedule::Schedule;
 /// series save at most a few percent of a gather this small (5e7 taps: about 0.1 s here). A
 /// pyramid bake then builds two gather pipelines instead of four; gathers from the base keep
 /// their own. Such a level may also run on its plan's [`KERNEL_POWER`] pipeline
-/// ([`SharedSeries`]).
+/// (`gpu::series::SharedSeries`).
 pub const SMALL_GATHER_TAPS: f64 = 5e7;
 
 /// x = 1 − cos θ up to which gather.wgsl's `power_log_10` holds (10 terms of ln(1 − x)'s
