@@ -304,6 +304,8 @@ struct RowSums {
     tap_weight: Vec<f32>,
     tap_u: Vec<f64>,
     tap_theta: Vec<f64>,
+    /// Per tap of the tap row at hand on ±Y, where its θ falls between the source's rows.
+    tap_rows: Vec<RowPair>,
     /// The rows and weight of each tap of one tap column of a texel row (side faces).
     column: Vec<(RowPair, f32)>,
 }
@@ -317,6 +319,7 @@ impl RowSums {
             tap_weight: vec![0.0; taps],
             tap_u: vec![0.0; taps],
             tap_theta: vec![0.0; taps],
+            tap_rows: vec![RowPair::default(); taps],
             column: Vec::with_capacity(MAX_TAPS_PER_AXIS as usize),
         }
     }
@@ -449,9 +452,22 @@ impl FaceTaps {
         }
         let first = &texels[0];
         let taps = self.axis.offsets[first.start]..self.axis.offsets[first.end];
+        let count = self.axis.coords.len();
         for j in self.axis.texel(y as usize) {
             let b = self.axis.coords[j];
             self.tap_row(b, taps.clone(), sums);
+            if self.columns.is_some() {
+                for i in taps.clone() {
+                    sums.tap_rows[i] = source.locate(sums.tap_theta[i]);
+                }
+            } else {
+                // On ±Y a tap and its mirror at −a have one θ (`tap_row`): located once.
+                for m in taps.start..taps.end.min(count.div_ceil(2)) {
+                    let rows = source.locate(sums.tap_theta[m]);
+                    sums.tap_rows[m] = rows;
+                    sums.tap_rows[count - 1 - m] = rows;
+                }
+            }
             for x in xs() {
                 let (value_sum, mirror_sum, weight_sum) =
                     (&mut sums.value[x], &mut sums.mirror[x], &mut sums.weight[x]);
@@ -459,8 +475,7 @@ impl FaceTaps {
                 // then added to the f64 sums: rounding stays below 1e-6 of the texel's value.
                 let (mut values, mut mirrored, mut weights) = ([0.0f32; 4], [0.0f32; 4], 0.0f32);
                 for i in self.axis.texel(x) {
-                    let (weight, u, theta) = (sums.tap_weight[i], sums.tap_u[i], sums.tap_theta[i]);
-                    let rows = source.locate(theta);
+                    let (weight, u, rows) = (sums.tap_weight[i], sums.tap_u[i], sums.tap_rows[i]);
                     let value = source.sample_at(rows, u);
                     for c in 0..4 {
                         values[c] += weight * value[c];
