@@ -253,8 +253,8 @@ fn power_log_10(c2: f32, k: KernelConstants) -> f32 {
 // On all of [0, 2]: the series below x = 1/4, the built-in log above (reached only by wide
 // lobes, whose small n keeps the log's error small), branch-free where the level's cone reaches
 // past the series. Elsewhere (`series[2].w` = 0) the series alone, as `power_log_10`, so that a
-// plan's narrow and wide cones may share this variant's pipeline (src/gpu/prepare.rs,
-// `share_series`); lavapipe still computes the logarithm for the lanes it masks off.
+// plan's narrow and wide cones may share this variant's pipeline (src/gpu/series.rs,
+// `SharedSeries`); lavapipe still computes the logarithm for the lanes it masks off.
 fn power_log(c2: f32, k: KernelConstants) -> f32 {
     let series = power_log_10(c2, k);
     if (k.series[2].w == 0.0) {

@@ -64,6 +64,52 @@ fn small_gathers_share_one_series_variant() {
     assert!(exact.contains(&KERNEL_POWER_4), "{exact:?}");
 }
 
+/// The default bake's plan (128², from the base) has narrow and wide cosine-power cones under
+/// one block walk gathering box averages: they share the full kernel's pipeline, where each
+/// level's own kernel would build two; the 512² `--max-error` plan, by moments, keeps both.
+#[test]
+fn a_box_plan_shares_one_cosine_power_pipeline_per_walk() {
+    use super::gather::{KERNEL_POWER, KERNEL_POWER_10};
+    let gathers = |plan: &Plan| -> Vec<(u32, Schedule, bool)> {
+        plan_builds(plan, false)
+            .iter()
+            .filter_map(|(b, _)| match b {
+                Build::Gather(k, s, m, _) => Some((*k, *s, *m)),
+                _ => None,
+            })
+            .collect()
+    };
+    // A walk built on both the 10-term and the full kernel.
+    let both = |built: &[(u32, Schedule, bool)]| {
+        built.iter().any(|a| {
+            a.0 == KERNEL_POWER_10
+                && built
+                    .iter()
+                    .any(|b| b.0 == KERNEL_POWER && b.1 == a.1 && b.2 == a.2)
+        })
+    };
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Exact);
+    let plan = Plan::new(128, &settings).unwrap();
+    let own: Vec<u32> = plan
+        .levels
+        .iter()
+        .map(|l| series::shader_kernel(&l.gathered()))
+        .collect();
+    assert!(
+        own.contains(&KERNEL_POWER_10) && own.contains(&KERNEL_POWER),
+        "{own:?}"
+    );
+    let built = gathers(&plan);
+    assert!(!both(&built), "{built:?}");
+    assert!(built.iter().any(|g| g.0 == KERNEL_POWER_10), "{built:?}");
+    let mut settings = Settings::cmft();
+    settings.max_error = Some(0.005);
+    let plan = Plan::first_choice(512, &settings).unwrap();
+    let built = gathers(&plan);
+    assert!(both(&built), "{built:?}");
+}
+
 /// Each pipeline is warmed for its first use in the plan: a gather for the first level it
 /// gathers, the pyramid's halving for the base, a probe for the first checked level.
 #[test]

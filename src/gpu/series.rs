@@ -66,7 +66,8 @@ pub type Variant = (Schedule, bool, bool);
 /// `bench --source pyramid` at 512² gathered level 1 (1.8e7 taps) in 37–46 ms against
 /// 28–33 ms. By moments, the 512² `--max-error 0.005` bake's gathers took 254 ms against
 /// 233 ms, which ate the build saved (0.685 s against 0.680 s whole process), so moments
-/// variants are not shared. Large levels keep their own variant.
+/// variants are not shared. Large levels keep their own variant. A variant once shared stays
+/// so for the device's later plans (refinements, a batch's other maps): its pipeline is built.
 #[derive(Debug, Default)]
 pub struct SharedSeries(Mutex<HashSet<Variant>>);
 

@@ -304,7 +304,8 @@ struct RowSums {
     tap_weight: Vec<f32>,
     tap_u: Vec<f64>,
     tap_theta: Vec<f64>,
-    /// Per tap of the tap row at hand on ±Y, where its θ falls between the source's rows.
+    /// Per tap of the tap row at hand, where its θ falls between the source's rows
+    /// ([`FaceTaps::integrate_row`]; on ±Y once for a tap and its mirror).
     tap_rows: Vec<RowPair>,
     /// The rows and weight of each tap of one tap column of a texel row (side faces).
     column: Vec<(RowPair, f32)>,
