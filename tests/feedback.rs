@@ -114,15 +114,28 @@ fn a_gpu_level_reports_its_work_as_it_goes() {
             })
         })
         .unwrap();
-    let level0: Vec<_> = events.iter().take_while(|e| e.1.is_some()).collect();
+    // Level 0's work, in order: the next level's gather may be handed over before level 0 is
+    // read and reported, so its work can come before level 0's end, but not before its work.
+    let level0: Vec<_> = events
+        .iter()
+        .filter(|e| e == &&(0, e.1) && e.1.is_some())
+        .collect();
     assert!(level0.len() >= 3, "{events:?}");
-    assert!(level0.iter().all(|e| e.0 == 0));
     assert!(level0.windows(2).all(|w| w[0].1 < w[1].1), "{events:?}");
     assert_eq!(level0.last().unwrap().1, Some(1.0));
+    let end = events
+        .iter()
+        .position(|e| *e == (0, None))
+        .expect("level 0 ends");
     assert_eq!(
-        events[level0.len()],
-        (0, None),
-        "the level's end follows its work"
+        events[..end].iter().filter(|e| e.0 == 0).count(),
+        level0.len(),
+        "the level's end follows its work: {events:?}"
+    );
+    let first_of_1 = events.iter().position(|e| e.0 == 1).expect("level 1 works");
+    assert!(
+        events[..first_of_1].iter().filter(|e| e.0 == 0).count() == level0.len(),
+        "level 1's work follows level 0's: {events:?}"
     );
 }
 

@@ -40,12 +40,13 @@ fn a_4096_chain_is_planned_and_refused_where_it_cannot_fit() {
 fn pyramid_and_chain_memory_is_counted() {
     let level = |n: u64| 16 * 6 * n * n;
     // cmft exact at 64: base, weighted base + its texture copy + solid-angle table (an f32 per
-    // texel, a quarter of a level), and 4 × the 64² output (output, partial sums, readback
-    // copy, and the per-texel tap counts with their readback copy).
+    // texel, a quarter of a level), 4 × the 64² output (output, partial sums, readback copy,
+    // and the per-texel tap counts with their readback copy), and the next level's gather in
+    // flight while one is read, with its read queued behind it (at most 3 × the 64² output).
     let exact = MemoryPlan::new(&Plan::new(64, &Settings::cmft()).unwrap());
     assert_eq!(
         exact.peak_bytes,
-        level(64) + 2 * level(64) + level(64) / 4 + 4 * level(64)
+        level(64) + 2 * level(64) + level(64) / 4 + 4 * level(64) + 3 * level(64)
     );
     // The same with a pyramid: its reduced levels and their weighted copies and tables come in.
     let mut s = Settings::cmft();
@@ -72,7 +73,11 @@ fn copied_levels_weight_nothing_and_the_check_is_counted_after_the_bake() {
     let exact = MemoryPlan::new(&Plan::new(64, &Settings::ggx()).unwrap());
     assert_eq!(
         exact.peak_bytes,
-        level(64) + 2 * level(64) + level(64) / 4 + (4 * level(32)).max(2 * level(64))
+        level(64)
+            + 2 * level(64)
+            + level(64) / 4
+            + (4 * level(32)).max(2 * level(64))
+            + 3 * level(32)
     );
     // The same measured against exact (pyramid sources): the check then holds the base, its
     // weighted copy and that copy's texture, and the base's table, after the bake is done.

@@ -68,7 +68,8 @@ impl Feedback {
         }
         match &self.bar {
             Some(bar) => {
-                bar.set_position((l.level as u64 + 1) * STEPS);
+                // The next level's gather may have moved the bar on already.
+                bar.set_position(bar.position().max((l.level as u64 + 1) * STEPS));
                 bar.set_message(line);
             }
             None => eprintln!("{line}"),

@@ -22,6 +22,9 @@ pub trait Passes {
     type Moments;
     /// What a pass can fail with ([`crate::Error`] on the GPU, none on the CPU).
     type Error;
+    /// A gather's tap counts as it returns them: known, or to be read with the level's texels
+    /// ([`counts`](Passes::counts)).
+    type Counts;
 
     /// The base, as the executor holds levels.
     fn upload(&mut self, base: &CubeLevel) -> Result<Self::Level, Self::Error>;
@@ -63,14 +66,19 @@ pub trait Passes {
         size: u32,
         solid_angle: bool,
     ) -> Result<Self::Level, Self::Error>;
-    /// The gather of level `lp` over its weighted source; `work` hears the fraction done.
+    /// The gather of level `lp` over its weighted source; `work` hears the fraction done. The
+    /// executor may return before the level is made (the GPU's queue runs it), so that the
+    /// walk can make the next level's sources and hand the device its gather meanwhile: the
+    /// level is made by the time it is read.
     fn gather(
         &mut self,
         lp: &LevelPlan,
         weighted: &Self::Level,
         moments: Option<&Self::Moments>,
         work: &mut dyn FnMut(f64),
-    ) -> Result<(Self::Level, TapCounts), Self::Error>;
+    ) -> Result<(Self::Level, Self::Counts), Self::Error>;
+    /// A gather's tap counts (read once its level is made).
+    fn counts(&mut self, counts: Self::Counts) -> Result<TapCounts, Self::Error>;
     /// The edge fixup of level `lp`, in place.
     fn fixup(&mut self, level: &mut Self::Level, lp: &LevelPlan) -> Result<(), Self::Error>;
     /// The level's texels.
@@ -248,6 +256,12 @@ impl<P: Passes> Kept<'_, P> {
 /// Runs `plan` over `base` with `passes`; `progress` hears each level's work and its end.
 /// `host` holds what was made on the host of `base`'s pyramid (by the caller's other bakes and
 /// probes of it), and gets what this walk makes there.
+///
+/// Each level's passes run up to its gather (`start_level`); its texels are read, and the
+/// passes after the gather run (`finish_level`), once the next level's gather is handed to
+/// the executor: a GPU then gathers the next level while the host reads, upsamples and
+/// measures this one (a level that gathers from the one before it, CubeMapGen's chain, waits
+/// for it to be finished first).
 pub fn walk<P: Passes>(
     passes: &mut P,
     base: &CubeLevel,
@@ -267,143 +281,274 @@ pub fn walk<P: Passes>(
         weighted: HashMap::new(),
         outputs: HashMap::new(),
     };
-    let mut levels = Vec::with_capacity(plan.levels.len());
-    let mut reports = Vec::with_capacity(plan.levels.len());
+    let mut done = Finished {
+        levels: Vec::with_capacity(plan.levels.len()),
+        reports: Vec::with_capacity(plan.levels.len()),
+    };
+    let mut started: Option<Started<P>> = None;
     for lp in &plan.levels {
-        let start = Instant::now();
-        let mut work = |fraction| {
-            progress(Progress::Work {
-                level: lp.level,
-                fraction,
-            })
-        };
+        if let Some(s) = started.take_if(|s| lp.source == Source::Level(s.lp.level)) {
+            finish_level(passes, &mut kept, s, progress, &mut done)?;
+        }
         // Whether a later level gathers from this one (CubeMapGen's chain).
         let kept_for_later = plan
             .levels
             .iter()
             .any(|l| l.source == Source::Level(lp.level));
-        let (texels, level, counts, seam_before) =
-            run_level(passes, &mut kept, base, lp, kept_for_later, &mut work)?;
-        let mut report = LevelReport::new(lp, counts, start.elapsed().as_secs_f64() * 1e3);
-        report.device_milliseconds = passes.take_device_milliseconds();
-        if !lp.copy_source {
-            report.schedule = passes.schedule_name(&lp.gathered());
-        }
-        report.seam_before = seam_before;
-        report.seam_after = Some(seam_stats(&texels));
-        progress(Progress::Level(&report));
-        reports.push(report);
-        levels.push(texels);
-        // Keep a level only if a later level gathers from it.
-        if let (true, Some(level)) = (kept_for_later, level) {
-            kept.outputs.insert(lp.level, level);
+        let next = start_level(passes, &mut kept, lp, kept_for_later, progress)?;
+        if let Some(s) = started.replace(next) {
+            finish_level(passes, &mut kept, s, progress, &mut done)?;
         }
     }
-    Ok((Cubemap { levels }, reports))
+    if let Some(s) = started {
+        finish_level(passes, &mut kept, s, progress, &mut done)?;
+    }
+    Ok((
+        Cubemap {
+            levels: done.levels,
+        },
+        done.reports,
+    ))
 }
 
-/// What one level's passes made: its texels, the level as the executor holds it (none for a
-/// copy of the base that nothing changes or reads again), the gather's tap counts, and the seam
-/// metric before the first pass that changed the seams.
-type LevelResult<P> = (
-    CubeLevel,
-    Option<<P as Passes>::Level>,
-    TapCounts,
-    Option<crate::measure::seam::SeamStats>,
-);
+/// The levels finished so far, in order, and their reports.
+struct Finished {
+    levels: Vec<CubeLevel>,
+    reports: Vec<LevelReport>,
+}
 
-fn run_level<P: Passes>(
+/// A level whose passes have run up to its gather (handed to the executor, perhaps not yet
+/// made), and what they made.
+struct Started<'p, P: Passes> {
+    lp: &'p LevelPlan,
+    kept_for_later: bool,
+    /// Passes run so far.
+    done: usize,
+    state: LevelState<P>,
+    /// Time the walk spent on the level so far.
+    spent: std::time::Duration,
+}
+
+/// What a level's passes have made so far.
+struct LevelState<P: Passes> {
+    /// The level as the executor holds it (none for a copy of the base that nothing changes
+    /// or reads again, nor once a last pass made it on the host).
+    level: Option<P::Level>,
+    /// Its texels, where a pass made them on the host.
+    texels: Option<CubeLevel>,
+    /// The gathers' tap counts (the core's and a split level's tail's).
+    counts: Vec<P::Counts>,
+    /// The seam metric before the first pass that changed the seams.
+    seam_before: Option<crate::measure::seam::SeamStats>,
+}
+
+/// Runs `lp`'s passes up to and including its gather: those that do not need its texels.
+fn start_level<'p, P: Passes>(
+    passes: &mut P,
+    kept: &mut Kept<P>,
+    lp: &'p LevelPlan,
+    kept_for_later: bool,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Started<'p, P>, P::Error> {
+    let start = Instant::now();
+    let before_texels = |p: &Pass| {
+        matches!(
+            p,
+            Pass::Reduce(_) | Pass::Moments(_) | Pass::Weight | Pass::Copy | Pass::Gather
+        )
+    };
+    let all = lp.passes();
+    let done = all
+        .iter()
+        .position(|p| !before_texels(p))
+        .unwrap_or(all.len());
+    let mut state = LevelState {
+        level: None,
+        texels: None,
+        counts: Vec::new(),
+        seam_before: None,
+    };
+    let level = (lp, kept_for_later);
+    run_passes(passes, kept, level, 0..done, &mut state, progress)?;
+    Ok(Started {
+        lp,
+        kept_for_later,
+        done,
+        state,
+        spent: start.elapsed(),
+    })
+}
+
+/// Runs the rest of a started level's passes, reads it, and reports it (`progress` hears it).
+fn finish_level<P: Passes>(
+    passes: &mut P,
+    kept: &mut Kept<P>,
+    started: Started<P>,
+    progress: &mut dyn FnMut(Progress),
+    done: &mut Finished,
+) -> Result<(), P::Error> {
+    let start = Instant::now();
+    let Started {
+        lp,
+        kept_for_later,
+        done: first,
+        mut state,
+        spent,
+    } = started;
+    let rest = first..lp.passes().len();
+    run_passes(
+        passes,
+        kept,
+        (lp, kept_for_later),
+        rest,
+        &mut state,
+        progress,
+    )?;
+    let texels = match state.texels.take() {
+        Some(t) => t,
+        None => passes.read(
+            state
+                .level
+                .as_ref()
+                .expect("every level is gathered or copied"),
+            lp.face_size,
+        )?,
+    };
+    let mut counts = TapCounts::default();
+    for c in state.counts {
+        counts += passes.counts(c)?;
+    }
+    let ms = (spent + start.elapsed()).as_secs_f64() * 1e3;
+    let mut report = LevelReport::new(lp, counts, ms);
+    report.device_milliseconds = passes.take_device_milliseconds();
+    if !lp.copy_source {
+        report.schedule = passes.schedule_name(&lp.gathered());
+    }
+    report.seam_before = state.seam_before;
+    report.seam_after = Some(seam_stats(&texels));
+    progress(Progress::Level(&report));
+    done.reports.push(report);
+    done.levels.push(texels);
+    // Keep a level only if a later level gathers from it.
+    if let (true, Some(level)) = (kept_for_later, state.level) {
+        kept.outputs.insert(lp.level, level);
+    }
+    Ok(())
+}
+
+/// Passes `range` of `level` (its plan, and whether a later level gathers from it) on what
+/// its passes before made (`state`), `progress` hearing their work.
+fn run_passes<P: Passes>(
+    passes: &mut P,
+    kept: &mut Kept<P>,
+    (lp, kept_for_later): (&LevelPlan, bool),
+    range: std::ops::Range<usize>,
+    state: &mut LevelState<P>,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(), P::Error> {
+    let all = lp.passes();
+    let only = all.len() == 1;
+    let base = kept.texels;
+    let mut work = |fraction| {
+        progress(Progress::Work {
+            level: lp.level,
+            fraction,
+        })
+    };
+    for &pass in &all[range] {
+        let level = (lp, kept_for_later, only);
+        run_pass(passes, kept, base, level, pass, state, &mut work)?;
+    }
+    Ok(())
+}
+
+/// One pass of `level` (its plan, whether a later level gathers from it, and whether this is
+/// its one pass), on what its passes before made (`state`).
+fn run_pass<P: Passes>(
     passes: &mut P,
     kept: &mut Kept<P>,
     base: &CubeLevel,
-    lp: &LevelPlan,
-    kept_for_later: bool,
+    (lp, kept_for_later, only): (&LevelPlan, bool, bool),
+    pass: Pass,
+    state: &mut LevelState<P>,
     work: &mut dyn FnMut(f64),
-) -> Result<LevelResult<P>, P::Error> {
+) -> Result<(), P::Error> {
     let n = lp.face_size;
-    let mut level: Option<P::Level> = None;
-    let mut texels: Option<CubeLevel> = None;
-    let mut counts = TapCounts::default();
-    let mut seam_before = None;
-    for pass in lp.passes() {
-        match pass {
-            Pass::Reduce(p) => kept.reduce_to(passes, p)?,
-            Pass::Moments(p) => kept.moments_to(passes, p)?,
-            Pass::Weight => kept.weight(passes, lp)?,
-            // A copy that no later pass changes and no later level reads is the base itself:
-            // no upload, no readback (a 4096² level 0 is 1.5 GiB each way).
-            Pass::Copy if !kept_for_later && lp.passes().len() == 1 => texels = Some(base.clone()),
-            Pass::Copy => level = Some(passes.copy(base, lp)?),
-            Pass::Gather => {
-                let moments = match lp.source {
-                    Source::Pyramid(p) if lp.moments => kept.moment_taps.get(&p),
-                    _ => None,
-                };
-                let gathered = lp.gathered();
-                // A split level's core is its taps' share of the level's work.
-                let share = gathered.level_taps() / lp.level_taps();
-                let work = &mut |f: f64| work(f * share);
-                let (l, c) = passes.gather(&gathered, &kept.weighted[&lp.source], moments, work)?;
-                level = Some(l);
-                counts = c;
+    match pass {
+        Pass::Reduce(p) => kept.reduce_to(passes, p)?,
+        Pass::Moments(p) => kept.moments_to(passes, p)?,
+        Pass::Weight => kept.weight(passes, lp)?,
+        // A copy that no later pass changes and no later level reads is the base itself:
+        // no upload, no readback (a 4096² level 0 is 1.5 GiB each way).
+        Pass::Copy if !kept_for_later && only => state.texels = Some(base.clone()),
+        Pass::Copy => state.level = Some(passes.copy(base, lp)?),
+        Pass::Gather => {
+            let moments = match lp.source {
+                Source::Pyramid(p) if lp.moments => kept.moment_taps.get(&p),
+                _ => None,
+            };
+            let gathered = lp.gathered();
+            // A split level's core is its taps' share of the level's work.
+            let share = gathered.level_taps() / lp.level_taps();
+            let work = &mut |f: f64| work(f * share);
+            let (l, c) = passes.gather(&gathered, &kept.weighted[&lp.source], moments, work)?;
+            state.level = Some(l);
+            state.counts.push(c);
+        }
+        // A split level's tail, added to its core. The sum goes back into the executor's
+        // copy only where a later pass or level reads it.
+        Pass::Tail => {
+            let l = state
+                .level
+                .as_mut()
+                .expect("a split level's core is gathered before its tail");
+            let last = lp.passes().last() == Some(&Pass::Tail);
+            let write_back = kept_for_later || !last;
+            let (sum, c) = add_tail(passes, kept, lp, l, write_back, work)?;
+            state.counts.push(c);
+            if !write_back {
+                state.level = None;
             }
-            // A split level's tail, added to its core. The sum goes back into the executor's
-            // copy only where a later pass or level reads it.
-            Pass::Tail => {
-                let l = level
-                    .as_mut()
-                    .expect("a split level's core is gathered before its tail");
-                let last = lp.passes().last() == Some(&Pass::Tail);
-                let write_back = kept_for_later || !last;
-                let (sum, c) = add_tail(passes, kept, lp, l, write_back, work)?;
-                counts += c;
-                if !write_back {
-                    level = None;
-                }
-                if last {
-                    texels = Some(sum);
-                }
+            if last {
+                state.texels = Some(sum);
             }
-            // Upsampled on the host (`geometry::upsample`), and put back where a later pass or
-            // level needs the executor's own copy.
-            Pass::Upsample => {
-                let l = level
-                    .take()
-                    .expect("a level is gathered before it is upsampled");
-                let small = passes.read(&l, lp.gathered().face_size)?;
-                let up = crate::geometry::upsample(&small, n);
-                let last = lp.passes().last() == Some(&Pass::Upsample);
-                if kept_for_later || !last {
-                    level = Some(passes.copy(&up, lp)?);
-                }
-                if last {
-                    texels = Some(up);
-                }
+        }
+        // Upsampled on the host (`geometry::upsample`), and put back where a later pass or
+        // level needs the executor's own copy.
+        Pass::Upsample => {
+            let l = state
+                .level
+                .take()
+                .expect("a level is gathered before it is upsampled");
+            let small = passes.read(&l, lp.gathered().face_size)?;
+            let up = crate::geometry::upsample(&small, n);
+            let last = lp.passes().last() == Some(&Pass::Upsample);
+            if kept_for_later || !last {
+                state.level = Some(passes.copy(&up, lp)?);
             }
-            Pass::Fixup | Pass::AverageFaces => {
-                let l = level.as_mut().expect("a level is made before its fixup");
-                if seam_before.is_none() {
-                    seam_before = Some(seam_stats(&passes.read(l, n)?));
-                }
-                if pass == Pass::Fixup {
-                    passes.fixup(l, lp)?;
-                } else {
-                    let mut t = passes.read(l, n)?;
-                    average_faces(&mut t);
-                    passes.write(l, &t)?;
-                    texels = Some(t);
-                }
+            if last {
+                state.texels = Some(up);
+            }
+        }
+        Pass::Fixup | Pass::AverageFaces => {
+            let l = state
+                .level
+                .as_mut()
+                .expect("a level is made before its fixup");
+            if state.seam_before.is_none() {
+                state.seam_before = Some(seam_stats(&passes.read(l, n)?));
+            }
+            if pass == Pass::Fixup {
+                passes.fixup(l, lp)?;
+            } else {
+                let mut t = passes.read(l, n)?;
+                average_faces(&mut t);
+                passes.write(l, &t)?;
+                state.texels = Some(t);
             }
         }
     }
-    let texels = match texels {
-        Some(t) => t,
-        None => passes.read(
-            level.as_ref().expect("every level is gathered or copied"),
-            n,
-        )?,
-    };
-    Ok((texels, level, counts, seam_before))
+    Ok(())
 }
 
 /// The tail of split level `lp` gathered from its own (coarser) source, at half the level's
@@ -418,7 +563,7 @@ fn add_tail<P: Passes>(
     level: &mut P::Level,
     write_back: bool,
     work: &mut dyn FnMut(f64),
-) -> Result<(CubeLevel, TapCounts), P::Error> {
+) -> Result<(CubeLevel, P::Counts), P::Error> {
     let tail = lp
         .tail_gathered()
         .expect("a level with a tail pass is split");

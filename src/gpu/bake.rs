@@ -1,6 +1,8 @@
 //! The GPU executor's passes over a plan (`exec::walk` walks them): each a dispatch on a
 //! device buffer, inside the memory plan, error scopes and device-loss checks of [`Gpu::bake`].
 
+use std::collections::HashMap;
+
 use crate::exec::walk::{walk, Passes};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::pyramid::HostPyramid;
@@ -9,7 +11,9 @@ use crate::report::{LevelReport, Progress, TapCounts};
 use crate::{Error, Result};
 
 use super::device::checked;
-use super::memory::MemoryPlan;
+use super::gather::{sum_counts, LevelCounts};
+use super::memory::{MemoryPlan, QUEUED_READ_BYTES};
+use super::readback::QueuedRead;
 use super::source_texture::{SourceTextures, SourceViews};
 use super::table_pass::{self, TableSource};
 use super::{readback, schedule, Gpu, GpuOptions};
@@ -61,6 +65,8 @@ impl Gpu {
             device_ms: None,
             textures: SourceTextures::default(),
             base_texture: None,
+            queued: Vec::new(),
+            counted: HashMap::new(),
         };
         let result = checked(&self.device, "", || {
             walk(&mut passes, base, plan, host, progress)
@@ -90,6 +96,20 @@ struct GpuPasses<'a> {
     /// Where the table passes read the base as a texture: the buffer that stands for the base
     /// in the walk (holding nothing), and the texture it was written into.
     base_texture: Option<(wgpu::Buffer, wgpu::TextureView)>,
+    /// Gathered levels whose texels and tap counts are read behind their gathers, not yet
+    /// taken (`readback::QueuedRead`): the walk hands the device the next level's gather
+    /// before it reads this one.
+    queued: Vec<(wgpu::Buffer, QueuedRead)>,
+    /// Tap counts read with their levels' texels, by level, until the walk asks for them.
+    counted: HashMap<wgpu::Buffer, TapCounts>,
+}
+
+/// A gather's tap counts on the GPU: read, or read with its level's texels (the level).
+pub enum GpuCounts {
+    /// Read with the gather.
+    Read(TapCounts),
+    /// Read behind the gather, with the level (`GpuPasses::queued`).
+    WithLevel(wgpu::Buffer),
 }
 
 impl GpuPasses<'_> {
@@ -106,6 +126,23 @@ impl GpuPasses<'_> {
         stands_for
     }
 
+    /// Takes `level`'s queued read where it has one: its tap counts kept for
+    /// [`Passes::counts`], its texels returned (as they were when gathered).
+    fn settle(&mut self, level: &wgpu::Buffer) -> Result<Option<Vec<[f32; 4]>>> {
+        let Some(at) = self.queued.iter().position(|(l, _)| l == level) else {
+            return Ok(None);
+        };
+        let (level, read) = self.queued.swap_remove(at);
+        let timeout = self.options.timeout;
+        let mut parts = read.finish(&self.gpu.device, timeout)?.into_iter();
+        let (texels, counts) = (parts.next(), parts.next());
+        let (Some(texels), Some(counts)) = (texels, counts) else {
+            return Err(Error::Gpu("a queued read came back short".into()));
+        };
+        self.counted.insert(level, sum_counts(&counts));
+        Ok(Some(bytemuck::pod_collect_to_vec(&texels)))
+    }
+
     /// What a table pass reads for `level`: the base's texture where `level` stands for it.
     fn table_source<'b>(&'b self, level: &'b wgpu::Buffer) -> TableSource<'b> {
         match &self.base_texture {
@@ -119,6 +156,7 @@ impl Passes for GpuPasses<'_> {
     type Level = wgpu::Buffer;
     type Moments = wgpu::Buffer;
     type Error = Error;
+    type Counts = GpuCounts;
 
     /// Only the table passes (pyramid, moments, weight) read the uploaded base. Where they
     /// read textures it is written straight into one, and a buffer holding nothing stands for
@@ -180,7 +218,7 @@ impl Passes for GpuPasses<'_> {
         weighted: &wgpu::Buffer,
         moments: Option<&wgpu::Buffer>,
         work: &mut dyn FnMut(f64),
-    ) -> Result<(wgpu::Buffer, TapCounts)> {
+    ) -> Result<(wgpu::Buffer, GpuCounts)> {
         let g = self.gpu;
         let n = lp.source_size;
         let src = self.textures.view(g, weighted, n);
@@ -192,10 +230,35 @@ impl Passes for GpuPasses<'_> {
             },
             None => SourceViews::BUFFERS,
         };
+        // Levels up to QUEUED_READ_BYTES are read behind their gathers (counted in the
+        // memory plan); larger ones are read when the walk asks, in pieces.
+        let bytes = 16 * crate::geometry::cube::FACES as u64 * (lp.face_size as u64).pow(2);
+        let queued = self.options.read_behind && bytes <= QUEUED_READ_BYTES;
         let (level, counts, device_ms) =
-            g.gather_level(lp, weighted, moments, views, self.options, work)?;
+            g.gather_level(lp, weighted, moments, views, self.options, queued, work)?;
         self.device_ms = device_ms.map(|ms| ms + self.device_ms.unwrap_or(0.0));
-        Ok((level, counts))
+        match counts {
+            LevelCounts::Read(c) => Ok((level, GpuCounts::Read(c))),
+            LevelCounts::Queued { counts, encoder } => {
+                let sizes = [bytes, counts.size()];
+                let read =
+                    QueuedRead::behind(&g.device, &g.queue, encoder, &[&level, &counts], &sizes);
+                self.queued.push((level.clone(), read));
+                Ok((level.clone(), GpuCounts::WithLevel(level)))
+            }
+        }
+    }
+
+    fn counts(&mut self, counts: GpuCounts) -> Result<TapCounts> {
+        match counts {
+            GpuCounts::Read(c) => Ok(c),
+            GpuCounts::WithLevel(level) => {
+                self.settle(&level)?;
+                self.counted
+                    .remove(&level)
+                    .ok_or_else(|| Error::Gpu("a level's tap counts were read twice".into()))
+            }
+        }
     }
 
     fn take_device_milliseconds(&mut self) -> Option<f64> {
@@ -203,6 +266,7 @@ impl Passes for GpuPasses<'_> {
     }
 
     fn fixup(&mut self, level: &mut wgpu::Buffer, lp: &LevelPlan) -> Result<()> {
+        self.settle(level)?;
         let g = self.gpu;
         let windows = g.binding_limits().windows(lp.face_size, 1);
         g.fixup_pipelines()
@@ -210,10 +274,19 @@ impl Passes for GpuPasses<'_> {
     }
 
     fn read(&mut self, level: &wgpu::Buffer, size: u32) -> Result<CubeLevel> {
+        if let Some(texels) = self.settle(level)? {
+            if texels.len() == crate::geometry::cube::FACES * (size as usize).pow(2) {
+                return Ok(CubeLevel {
+                    face_size: size,
+                    texels,
+                });
+            }
+        }
         readback::read_level(&self.gpu.device, &self.gpu.queue, level, size)
     }
 
     fn write(&mut self, level: &mut wgpu::Buffer, texels: &CubeLevel) -> Result<()> {
+        self.settle(level)?;
         self.gpu
             .queue
             .write_buffer(level, 0, bytemuck::cast_slice(&texels.texels));

@@ -451,9 +451,37 @@ pub(super) struct GatherBindings<'a> {
     pub views: SourceViews<'a>,
 }
 
+/// A level's tap counts ([`Gpu::gather_level`]): read, or left in their buffer (visited and
+/// inside per output texel, two u32s each) with the encoder of the gather's last dispatches,
+/// unsubmitted, for a read to be recorded behind them.
+pub(super) enum LevelCounts {
+    Read(TapCounts),
+    Queued {
+        counts: wgpu::Buffer,
+        encoder: wgpu::CommandEncoder,
+    },
+}
+
+/// The tap counts of a level from its counts buffer's bytes.
+pub(super) fn sum_counts(bytes: &[u8]) -> TapCounts {
+    let counters: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(bytes);
+    counters.iter().fold(TapCounts::default(), |mut c, p| {
+        c += TapCounts {
+            visited: p[0] as u64,
+            inside: p[1] as u64,
+        };
+        c
+    })
+}
+
 impl Gpu {
     /// One level's gather: output rows in tiles, each tile's taps in chunks, submissions
-    /// bounded by the visit budget. Returns the level's buffer and its tap counts.
+    /// bounded by the visit budget. Returns the level's buffer and its tap counts; where
+    /// `queued` (and the device has no timestamp queries to read), its last dispatches are
+    /// left unsubmitted and the counts in their buffer, for a read recorded behind them
+    /// (`readback::QueuedRead`).
+    // The level, its sources, and how to run it.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn gather_level(
         &self,
         lp: &LevelPlan,
@@ -461,8 +489,9 @@ impl Gpu {
         moments: Option<&wgpu::Buffer>,
         views: SourceViews,
         options: &GpuOptions,
+        queued: bool,
         work: &mut dyn FnMut(f64),
-    ) -> Result<(wgpu::Buffer, TapCounts, Option<f64>)> {
+    ) -> Result<(wgpu::Buffer, LevelCounts, Option<f64>)> {
         let n = lp.face_size;
         let dst = self.level_buffer(&format!("cubefilter.level{}", lp.level), n, None)?;
         let cut = GatherWork::new(self, lp, options);
@@ -521,34 +550,27 @@ impl Gpu {
                 .pipeline(&self.device, kernel, schedule, moments_bound, textured);
         self.note_device_memory();
         let mut timer = PassTimer::new(self, cut.items(), &label("timestamps"));
-        self.dispatch_gather(
+        let queued = queued && timer.is_none();
+        let last = self.dispatch_gather(
             &cut,
             &pipeline,
             &bind_groups,
             options,
             &label,
             &mut timer,
+            queued,
             work,
         )?;
+        if let Some(encoder) = last {
+            return Ok((dst, LevelCounts::Queued { counts, encoder }, None));
+        }
         let device_ms = match &timer {
             Some(t) => t.read(self)?,
             None => None,
         };
-        let mut counters = vec![[0u32; 2]; (counts_size / 8) as usize];
-        readback::read_into(
-            &self.device,
-            &self.queue,
-            &counts,
-            bytemuck::cast_slice_mut(&mut counters),
-        )?;
-        let counts = counters.iter().fold(TapCounts::default(), |mut c, p| {
-            c += TapCounts {
-                visited: p[0] as u64,
-                inside: p[1] as u64,
-            };
-            c
-        });
-        Ok((dst, counts, device_ms))
+        let mut counters = vec![0u8; counts_size as usize];
+        readback::read_into(&self.device, &self.queue, &counts, &mut counters)?;
+        Ok((dst, LevelCounts::Read(sum_counts(&counters)), device_ms))
     }
 
     pub(super) fn gather_bind_group<'a>(
@@ -597,8 +619,11 @@ impl Gpu {
     }
 
     /// Batches the level's items into submissions of at most the visit budget, each waited
-    /// for (its time feeds the throughput estimate that sizes the next); each submission's
-    /// pass is timed by `timer` where there is one.
+    /// for (its time feeds the throughput estimate that sizes the next); where `leave_last`,
+    /// the last batch's encoder is returned unsubmitted, for the level's read to be recorded
+    /// behind it (lavapipe holds back a submission while one runs, so a read submitted apart
+    /// would keep the host waiting for the gather). Each submission's pass is timed by `timer`
+    /// where there is one.
     // The level's work and its bindings, and what watches it: options, labels, timer, progress.
     #[allow(clippy::too_many_arguments)]
     fn dispatch_gather(
@@ -609,8 +634,9 @@ impl Gpu {
         options: &GpuOptions,
         label: &dyn Fn(&str) -> String,
         timer: &mut Option<PassTimer>,
+        leave_last: bool,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<()> {
+    ) -> Result<Option<wgpu::CommandEncoder>> {
         let group = work.group();
         let items = work.items();
         let mut item = 0u32;
@@ -647,13 +673,19 @@ impl Gpu {
                     );
                 }
             }
+            item = batch_end;
+            if leave_last && item == items {
+                // Handed over: what is left is the device's.
+                self.left_unwaited();
+                progress(1.0);
+                return Ok(Some(encoder));
+            }
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
             self.measured(visits, submitted.elapsed());
-            item = batch_end;
             progress(item as f64 / items as f64);
         }
-        Ok(())
+        Ok(None)
     }
 }

@@ -17,6 +17,10 @@ pub struct MemoryPlan {
     pub largest_buffer_bytes: u64,
 }
 
+/// Largest gathered level whose texels and tap counts are read behind its gather (the walk
+/// goes on to the next level's meanwhile): 8 MiB, a 256² level.
+pub const QUEUED_READ_BYTES: u64 = 8 << 20;
+
 impl MemoryPlan {
     /// The memory `plan` needs on the device.
     pub fn new(plan: &Plan) -> MemoryPlan {
@@ -77,7 +81,16 @@ impl MemoryPlan {
         // a texel, and their readback copy). A copied one: its upload and readback copy.
         let largest_gathered = largest(&mut gathered.iter().copied());
         let largest_copy = largest(&mut plan.levels.iter().filter(|l| l.copy_source));
-        let outputs = (4 * largest_gathered).max(2 * largest_copy);
+        // While a level is read, the next one's gather is in flight with its read queued behind
+        // it (a level of at most QUEUED_READ_BYTES: output, staging copy, and its tap counts
+        // and their copy).
+        let in_flight = 3 * largest(
+            &mut gathered
+                .iter()
+                .copied()
+                .filter(|l| level_bytes(l.gathered().face_size) <= QUEUED_READ_BYTES),
+        );
+        let outputs = (4 * largest_gathered).max(2 * largest_copy) + in_flight;
         let bake = base + pyramid + moments + weighted_and_tables + chain + outputs;
         // The accuracy check runs after the bake's buffers are gone: the base, its weighted
         // copy and that copy's texture per solid-angle weighting of the checked levels, and

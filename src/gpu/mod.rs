@@ -67,6 +67,11 @@ pub struct GpuOptions {
     /// quarters (`FLAG_MIRROR`, `FLAG_MIRROR_Y` in shaders/gather.wgsl) where that applies; off
     /// for tests that compare both ways.
     pub mirror: bool,
+    /// Read a gathered level (up to `memory::QUEUED_READ_BYTES`) behind its gather, recorded
+    /// with its last dispatches, so that the walk hands over the next level's gather before
+    /// it reads this one (`exec::walk`); off, every level is waited for and then read, as
+    /// tests that compare both ways need.
+    pub read_behind: bool,
 }
 
 impl Default for GpuOptions {
@@ -79,6 +84,7 @@ impl Default for GpuOptions {
             min_quad_efficiency: 0.75,
             schedule: None,
             mirror: true,
+            read_behind: true,
         }
     }
 }
@@ -159,6 +165,8 @@ pub struct Gpu {
     loop_budget: u32,
     /// Measured throughput (a guess by adapter type until the first submissions are timed).
     throughput: Mutex<Throughput>,
+    /// A submission was left without a wait since the last timed one ([`Gpu::measured`]).
+    unwaited: std::sync::atomic::AtomicBool,
     /// Most bytes one binding holds: the adapter's limit, or less where
     /// [`limit_bindings`](Gpu::limit_bindings) asked for it.
     binding_bytes: std::sync::atomic::AtomicU64,
@@ -329,6 +337,7 @@ impl Gpu {
             lost,
             loop_budget,
             throughput,
+            unwaited: Default::default(),
             binding_bytes: std::sync::atomic::AtomicU64::new(u64::MAX),
             device_peak: Default::default(),
             device_reserved_peak: Default::default(),
@@ -367,11 +376,26 @@ impl Gpu {
         (0.5 * rate * options.max_ms_per_submit).clamp(1e4, options.max_visits_per_submit)
     }
 
-    /// Folds a timed submission into the throughput estimate (`Throughput::fold`).
+    /// Folds a timed submission into the throughput estimate (`Throughput::fold`), unless a
+    /// submission before it was left without a wait ([`left_unwaited`](Self::left_unwaited)):
+    /// its wait then covered that one's work too.
     fn measured(&self, visits: f64, elapsed: Duration) {
+        if self
+            .unwaited
+            .swap(false, std::sync::atomic::Ordering::Relaxed)
+        {
+            return;
+        }
         let ms = elapsed.as_secs_f64() * 1e3;
         let mut t = self.throughput.lock().expect("throughput poisoned");
         t.fold(visits, ms);
+    }
+
+    /// Says that a submission was left without a wait (a gather whose read is queued behind
+    /// it): the next timed one is not folded into the throughput estimate.
+    fn left_unwaited(&self) {
+        self.unwaited
+            .store(true, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// What one binding may hold here: the adapter's limits, within any smaller limit set by

@@ -21,12 +21,13 @@ use super::gather::{
     KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
 use super::gather_items::{item_params, walk_chunks_in, Tile};
+use super::readback::QueuedRead;
 use super::schedule::{self, Schedule};
 use super::series::shader_kernel;
 use super::source_texture::SourceViews;
 use super::spread::Spread;
 use super::window::RowWindow;
-use super::{readback, Gpu, GpuOptions};
+use super::{Gpu, GpuOptions};
 
 /// The shader kernel a probe of `lp` runs: cosine power always by the full `power_log` (its
 /// series below x = 1/4, the logarithm beyond; as accurate as the split variants everywhere),
@@ -211,10 +212,13 @@ impl Gpu {
                 work.push(w);
             }
             self.note_device_memory();
-            self.run_probes(&work, options)?;
+            let last = self.run_probes(&work, options)?;
             let sizes: Vec<u64> = work.iter().map(|w| w.sums.size()).collect();
             let buffers: Vec<&wgpu::Buffer> = work.iter().map(|w| &w.sums).collect();
-            let bytes = readback::read_buffers(&self.device, &self.queue, &buffers, &sizes)?;
+            // Read behind the last submission's dispatches, in it: one wait for both.
+            let (device, queue) = (&self.device, &self.queue);
+            let read = QueuedRead::behind(device, queue, last, &buffers, &sizes);
+            let bytes = read.finish(device, options.timeout)?;
             let mut values = bytes.into_iter().zip(&work);
             Ok(probes
                 .iter()
@@ -328,8 +332,10 @@ impl Gpu {
         probe_items(&cut.level, 1, cut.per_tile, &ranges, cut.chunks, cut.group).0
     }
 
-    /// Every probe's items in order, in submissions of at most the visit budget.
-    fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<()> {
+    /// Every probe's items in order, in submissions of at most the visit budget, each waited
+    /// for but the last, whose encoder is returned unsubmitted (for the probes' read to be
+    /// recorded behind it).
+    fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<wgpu::CommandEncoder> {
         let all: Vec<(&ProbeWork, ProbeItem)> = work
             .iter()
             .flat_map(|w| w.items.iter().map(move |&i| (w, i)))
@@ -359,13 +365,21 @@ impl Gpu {
                     pass.dispatch_workgroups(item.groups, 1, 1);
                 }
             }
+            if end == all.len() {
+                return Ok(encoder);
+            }
             let index = self.queue.submit([encoder.finish()]);
             wait_for(&self.device, index, options.timeout)?;
             self.check_lost()?;
             self.measured(visits, submitted.elapsed());
             next = end;
         }
-        Ok(())
+        // No items: nothing to submit but the read.
+        Ok(self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cubefilter.probe"),
+            }))
     }
 }
 

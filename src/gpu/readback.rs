@@ -75,45 +75,108 @@ pub fn read_buffers(
     buffers: &[&wgpu::Buffer],
     sizes: &[u64],
 ) -> Result<Vec<Vec<u8>>> {
-    let total: u64 = sizes.iter().sum();
-    if total == 0 {
-        return Ok(sizes.iter().map(|_| Vec::new()).collect());
+    QueuedRead::new(device, queue, buffers, sizes).finish(device, READ_TIMEOUT)
+}
+
+/// How long a read waits for the device, where its caller sets no timeout of its own.
+const READ_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
+
+/// The copies of [`read_buffers`] submitted into one staging buffer, mapped once the device
+/// gets to them, and read back later ([`finish`](Self::finish)): the host goes on meanwhile,
+/// and so does the device with whatever is submitted after (the wait is for this submission
+/// alone).
+pub struct QueuedRead {
+    /// The staging buffer and the submission that fills it; `None` where there is nothing.
+    staging: Option<(wgpu::Buffer, wgpu::SubmissionIndex)>,
+    mapped: std::sync::mpsc::Receiver<std::result::Result<(), wgpu::BufferAsyncError>>,
+    sizes: Vec<u64>,
+}
+
+impl QueuedRead {
+    /// Submits the copies of the first `sizes[k]` bytes of each of `buffers` (COPY_SRC usage,
+    /// sizes multiples of 4) into one staging buffer, and its mapping.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        buffers: &[&wgpu::Buffer],
+        sizes: &[u64],
+    ) -> Self {
+        let encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("cubefilter.readback"),
+        });
+        Self::behind(device, queue, encoder, buffers, sizes)
     }
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("cubefilter.readback"),
-        size: total,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("cubefilter.readback"),
-    });
-    let mut at = 0;
-    for (b, &size) in buffers.iter().zip(sizes) {
-        encoder.copy_buffer_to_buffer(b, 0, &staging, at, size);
-        at += size;
+
+    /// [`new`](Self::new), the copies recorded into `encoder` after what it holds, and
+    /// submitted with it.
+    pub fn behind(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        mut encoder: wgpu::CommandEncoder,
+        buffers: &[&wgpu::Buffer],
+        sizes: &[u64],
+    ) -> Self {
+        let (tx, mapped) = std::sync::mpsc::channel();
+        let total: u64 = sizes.iter().sum();
+        let sizes = sizes.to_vec();
+        if total == 0 {
+            queue.submit([encoder.finish()]);
+            return QueuedRead {
+                staging: None,
+                mapped,
+                sizes,
+            };
+        }
+        let staging = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cubefilter.readback"),
+            size: total,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut at = 0;
+        for (b, &size) in buffers.iter().zip(&sizes) {
+            encoder.copy_buffer_to_buffer(b, 0, &staging, at, size);
+            at += size;
+        }
+        let index = queue.submit([encoder.finish()]);
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        QueuedRead {
+            staging: Some((staging, index)),
+            mapped,
+            sizes,
+        }
     }
-    let index = queue.submit([encoder.finish()]);
-    let (tx, rx) = std::sync::mpsc::channel();
-    staging.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    wait(device, index)?;
-    rx.recv()
-        .map_err(|_| Error::Gpu("buffer map callback never ran".into()))?
-        .map_err(|e| Error::Gpu(format!("mapping the readback buffer failed: {e}")))?;
-    let bytes = staging
-        .get_mapped_range(..)
-        .map_err(|e| Error::Gpu(format!("reading the mapped buffer failed: {e}")))?
-        .to_vec();
-    staging.unmap();
-    let mut out = Vec::with_capacity(sizes.len());
-    let mut at = 0usize;
-    for &size in sizes {
-        out.push(bytes[at..at + size as usize].to_vec());
-        at += size as usize;
+
+    /// Waits (at most `timeout`) for the copies and returns each buffer's bytes.
+    pub fn finish(
+        self,
+        device: &wgpu::Device,
+        timeout: std::time::Duration,
+    ) -> Result<Vec<Vec<u8>>> {
+        let Some((staging, index)) = self.staging else {
+            return Ok(self.sizes.iter().map(|_| Vec::new()).collect());
+        };
+        super::device::wait_for(device, index, timeout)?;
+        self.mapped
+            .recv()
+            .map_err(|_| Error::Gpu("buffer map callback never ran".into()))?
+            .map_err(|e| Error::Gpu(format!("mapping the readback buffer failed: {e}")))?;
+        let mut out = Vec::with_capacity(self.sizes.len());
+        {
+            let bytes = staging
+                .get_mapped_range(..)
+                .map_err(|e| Error::Gpu(format!("reading the mapped buffer failed: {e}")))?;
+            let mut at = 0usize;
+            for &size in &self.sizes {
+                out.push(bytes[at..at + size as usize].to_vec());
+                at += size as usize;
+            }
+        }
+        staging.unmap();
+        Ok(out)
     }
-    Ok(out)
 }
 
 /// Reads a level buffer (6·N² RGBA f32 texels) back as a `CubeLevel`.

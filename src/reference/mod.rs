@@ -198,6 +198,7 @@ impl Passes for CpuPasses {
     type Level = CubeLevel;
     type Moments = Vec<[f64; 4]>;
     type Error = Infallible;
+    type Counts = TapCounts;
 
     fn upload(&mut self, base: &CubeLevel) -> Result<CubeLevel, Infallible> {
         Ok(base.clone())
@@ -281,6 +282,10 @@ impl Passes for CpuPasses {
             lp,
             walk,
         ))
+    }
+
+    fn counts(&mut self, counts: TapCounts) -> Result<TapCounts, Infallible> {
+        Ok(counts)
     }
 
     fn fixup(&mut self, level: &mut CubeLevel, lp: &LevelPlan) -> Result<(), Infallible> {
