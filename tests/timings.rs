@@ -193,6 +193,10 @@ fn bench_sweep_prints_a_row_per_size_with_its_memory() {
 }
 
 /// A library bake (`job::bake_file`, as an engine calls it) reports its stages from the call.
+/// The run is short (about 80 ms, most of it the decode), so a thread descheduled for 4 ms
+/// between two stages, as the suite's other tests loading both cores once made it, is 5 % of
+/// it: the better of two runs is checked. Unmeasured work between stages would show in both
+/// (their gap is 0.1–0.2 ms on an idle machine).
 #[test]
 fn a_library_bake_reports_its_stages() {
     use cubefilter::job::{bake_file, LoadOptions, OutputOptions};
@@ -202,16 +206,33 @@ fn a_library_bake_reports_its_stages() {
         face_size: Some(16),
         ..LoadOptions::default()
     };
-    let outcome = bake_file(
-        &cubefilter::reference::Reference::default(),
-        &hdri("night.exr"),
-        &dir.join("night.ktx2"),
-        &load,
-        &Settings::default(),
-        &OutputOptions::default(),
-    )
-    .unwrap();
-    let timings = serde_json::to_value(&outcome.report.timings).unwrap();
+    let run = || {
+        let outcome = bake_file(
+            &cubefilter::reference::Reference::default(),
+            &hdri("night.exr"),
+            &dir.join("night.ktx2"),
+            &load,
+            &Settings::default(),
+            &OutputOptions::default(),
+        )
+        .unwrap();
+        serde_json::to_value(&outcome.report.timings).unwrap()
+    };
+    let gap = |t: &serde_json::Value| {
+        let total = t["total_milliseconds"].as_f64().unwrap();
+        let stages = t["stages"].as_array().unwrap();
+        let sum: f64 = stages
+            .iter()
+            .map(|s| s["milliseconds"].as_f64().unwrap())
+            .sum();
+        (total - sum).abs() / total
+    };
+    let (first, second) = (run(), run());
+    let timings = if gap(&first) <= gap(&second) {
+        first
+    } else {
+        second
+    };
     check_stages_add_up(&timings, "bake_file");
     for stage in ["preflight", "decode", "resample", "bake", "encode"] {
         assert!(stage_ms(&timings, stage).is_some(), "no {stage}: {timings}");
