@@ -26,6 +26,17 @@ fn bake_report(input: &Path, dir: &Path, cache: &str) -> (serde_json::Value, f64
     (serde_json::from_str(&report).unwrap(), wall_ms)
 }
 
+/// The stages' milliseconds added up, and the total.
+fn stages_and_total(timings: &serde_json::Value) -> (f64, f64) {
+    let total = timings["total_milliseconds"].as_f64().unwrap();
+    let stages = timings["stages"].as_array().unwrap();
+    let sum: f64 = stages
+        .iter()
+        .map(|s| s["milliseconds"].as_f64().unwrap())
+        .sum();
+    (sum, total)
+}
+
 fn stage_ms(timings: &serde_json::Value, name: &str) -> Option<f64> {
     timings["stages"]
         .as_array()?
@@ -37,12 +48,7 @@ fn stage_ms(timings: &serde_json::Value, name: &str) -> Option<f64> {
 /// The stages of one bake are timed each on its own, the total from the process's start: what
 /// no stage accounts for is the gap between them, and it must stay under 5 % of the total.
 fn check_stages_add_up(timings: &serde_json::Value, what: &str) {
-    let total = timings["total_milliseconds"].as_f64().unwrap();
-    let stages = timings["stages"].as_array().unwrap();
-    let sum: f64 = stages
-        .iter()
-        .map(|s| s["milliseconds"].as_f64().unwrap())
-        .sum();
+    let (sum, total) = stages_and_total(timings);
     assert!(total > 0.0, "{what}: {timings}");
     assert!(
         (sum - total).abs() <= 0.05 * total,
@@ -219,12 +225,7 @@ fn a_library_bake_reports_its_stages() {
         serde_json::to_value(&outcome.report.timings).unwrap()
     };
     let gap = |t: &serde_json::Value| {
-        let total = t["total_milliseconds"].as_f64().unwrap();
-        let stages = t["stages"].as_array().unwrap();
-        let sum: f64 = stages
-            .iter()
-            .map(|s| s["milliseconds"].as_f64().unwrap())
-            .sum();
+        let (sum, total) = stages_and_total(t);
         (total - sum).abs() / total
     };
     let (first, second) = (run(), run());
