@@ -8,6 +8,7 @@
 
 mod common;
 
+use cubefilter::gpu::memory::QUEUED_READ_BYTES;
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Pass, Plan, Settings};
 
@@ -20,29 +21,35 @@ fn levels_read_behind_their_gathers_are_the_levels_waited_for() {
     cmft.max_error = Some(0.005);
     let mut ggx = Settings::ggx();
     ggx.max_error = Some(0.01);
+    // Each plan with the passes after a gather that it is here for.
     let cases = [
         (
             "cmft --max-error 0.005",
             Plan::first_choice(256, &cmft).unwrap(),
+            &[Pass::Upsample, Pass::AverageFaces][..],
         ),
         (
             "cubemapgen",
             Plan::new(64, &Settings::cubemapgen()).unwrap(),
+            &[Pass::Fixup][..],
         ),
         (
             "ggx --max-error 0.01",
             Plan::first_choice(128, &ggx).unwrap(),
+            &[Pass::Tail, Pass::Copy][..],
         ),
     ];
-    for (what, plan) in &cases {
-        let passes: Vec<_> = plan.levels.iter().flat_map(|l| l.passes()).collect();
-        let has = |p: Pass| passes.contains(&p);
-        let shown = match *what {
-            "cubemapgen" => has(Pass::Fixup),
-            "cmft --max-error 0.005" => has(Pass::Upsample) && has(Pass::AverageFaces),
-            _ => has(Pass::Tail) && has(Pass::Copy),
-        };
-        assert!(shown, "{what}: the plan lacks the passes it is here for");
+    for (what, plan, wanted) in &cases {
+        let passes: Vec<Pass> = plan.levels.iter().flat_map(|l| l.passes()).collect();
+        assert!(
+            wanted.iter().all(|p| passes.contains(p)),
+            "{what}: the plan lacks the passes it is here for"
+        );
+        // Every level is small enough to be read behind its gather where that is on.
+        for lp in plan.levels.iter().filter(|l| !l.copy_source) {
+            let bytes = 16 * 6 * (lp.gathered().face_size as u64).pow(2);
+            assert!(bytes <= QUEUED_READ_BYTES, "{what} level {}", lp.level);
+        }
         let base = smooth_cube_with_sun(plan.base_size);
         let bake = |read_behind: bool| {
             let options = GpuOptions {

@@ -322,8 +322,8 @@ struct Finished {
 struct Started<'p, P: Passes> {
     lp: &'p LevelPlan,
     kept_for_later: bool,
-    /// Passes run so far.
-    done: usize,
+    /// The first of its passes not run yet.
+    next_pass: usize,
     state: LevelState<P>,
     /// Time the walk spent on the level so far.
     spent: std::time::Duration,
@@ -358,7 +358,7 @@ fn start_level<'p, P: Passes>(
         )
     };
     let all = lp.passes();
-    let done = all
+    let next_pass = all
         .iter()
         .position(|p| !before_texels(p))
         .unwrap_or(all.len());
@@ -369,11 +369,11 @@ fn start_level<'p, P: Passes>(
         seam_before: None,
     };
     let level = (lp, kept_for_later);
-    run_passes(passes, kept, level, 0..done, &mut state, progress)?;
+    run_passes(passes, kept, level, 0..next_pass, &mut state, progress)?;
     Ok(Started {
         lp,
         kept_for_later,
-        done,
+        next_pass,
         state,
         spent: start.elapsed(),
     })
@@ -391,11 +391,11 @@ fn finish_level<P: Passes>(
     let Started {
         lp,
         kept_for_later,
-        done: first,
+        next_pass,
         mut state,
         spent,
     } = started;
-    let rest = first..lp.passes().len();
+    let rest = next_pass..lp.passes().len();
     run_passes(
         passes,
         kept,
@@ -448,7 +448,6 @@ fn run_passes<P: Passes>(
 ) -> Result<(), P::Error> {
     let all = lp.passes();
     let only = all.len() == 1;
-    let base = kept.texels;
     let mut work = |fraction| {
         progress(Progress::Work {
             level: lp.level,
@@ -457,7 +456,7 @@ fn run_passes<P: Passes>(
     };
     for &pass in &all[range] {
         let level = (lp, kept_for_later, only);
-        run_pass(passes, kept, base, level, pass, state, &mut work)?;
+        run_pass(passes, kept, level, pass, state, &mut work)?;
     }
     Ok(())
 }
@@ -467,13 +466,12 @@ fn run_passes<P: Passes>(
 fn run_pass<P: Passes>(
     passes: &mut P,
     kept: &mut Kept<P>,
-    base: &CubeLevel,
     (lp, kept_for_later, only): (&LevelPlan, bool, bool),
     pass: Pass,
     state: &mut LevelState<P>,
     work: &mut dyn FnMut(f64),
 ) -> Result<(), P::Error> {
-    let n = lp.face_size;
+    let (n, base) = (lp.face_size, kept.texels);
     match pass {
         Pass::Reduce(p) => kept.reduce_to(passes, p)?,
         Pass::Moments(p) => kept.moments_to(passes, p)?,

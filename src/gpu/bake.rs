@@ -232,15 +232,14 @@ impl Passes for GpuPasses<'_> {
         };
         // Levels up to QUEUED_READ_BYTES are read behind their gathers (counted in the
         // memory plan); larger ones are read when the walk asks, in pieces.
-        let bytes = 16 * crate::geometry::cube::FACES as u64 * (lp.face_size as u64).pow(2);
-        let queued = self.options.read_behind && bytes <= QUEUED_READ_BYTES;
+        let queued = self.options.read_behind && g.level_bytes(lp.face_size)? <= QUEUED_READ_BYTES;
         let (level, counts, device_ms) =
             g.gather_level(lp, weighted, moments, views, self.options, queued, work)?;
         self.device_ms = device_ms.map(|ms| ms + self.device_ms.unwrap_or(0.0));
         match counts {
             LevelCounts::Read(c) => Ok((level, GpuCounts::Read(c))),
             LevelCounts::Queued { counts, encoder } => {
-                let sizes = [bytes, counts.size()];
+                let sizes = [level.size(), counts.size()];
                 let read =
                     QueuedRead::behind(&g.device, &g.queue, encoder, &[&level, &counts], &sizes);
                 self.queued.push((level.clone(), read));
@@ -274,15 +273,13 @@ impl Passes for GpuPasses<'_> {
     }
 
     fn read(&mut self, level: &wgpu::Buffer, size: u32) -> Result<CubeLevel> {
-        if let Some(texels) = self.settle(level)? {
-            if texels.len() == crate::geometry::cube::FACES * (size as usize).pow(2) {
-                return Ok(CubeLevel {
-                    face_size: size,
-                    texels,
-                });
-            }
+        match self.settle(level)? {
+            Some(texels) => Ok(CubeLevel {
+                face_size: size,
+                texels,
+            }),
+            None => readback::read_level(&self.gpu.device, &self.gpu.queue, level, size),
         }
-        readback::read_level(&self.gpu.device, &self.gpu.queue, level, size)
     }
 
     fn write(&mut self, level: &mut wgpu::Buffer, texels: &CubeLevel) -> Result<()> {

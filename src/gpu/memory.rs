@@ -82,14 +82,14 @@ impl MemoryPlan {
         let largest_gathered = largest(&mut gathered.iter().copied());
         let largest_copy = largest(&mut plan.levels.iter().filter(|l| l.copy_source));
         // While a level is read, the next one's gather is in flight with its read queued behind
-        // it (a level of at most QUEUED_READ_BYTES: output, staging copy, and its tap counts
-        // and their copy).
-        let in_flight = 3 * largest(
-            &mut gathered
-                .iter()
-                .copied()
-                .filter(|l| level_bytes(l.gathered().face_size) <= QUEUED_READ_BYTES),
-        );
+        // it (a level gathered at most QUEUED_READ_BYTES large, at its gathered size: output,
+        // staging copy, and its tap counts and their copy).
+        let in_flight = 3 * gathered
+            .iter()
+            .map(|l| level_bytes(l.gathered().face_size))
+            .filter(|&b| b <= QUEUED_READ_BYTES)
+            .max()
+            .unwrap_or(0);
         let outputs = (4 * largest_gathered).max(2 * largest_copy) + in_flight;
         let bake = base + pyramid + moments + weighted_and_tables + chain + outputs;
         // The accuracy check runs after the bake's buffers are gone: the base, its weighted
