@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
 use crate::geometry::pyramid::HostPyramid;
-use crate::measure::seam::seam_stats;
+use crate::measure::seam::{seam_stats, SeamStats};
 use crate::plan::{LevelPlan, Pass, Plan, Source};
 use crate::report::{LevelReport, Progress, TapCounts};
 
@@ -92,6 +92,14 @@ pub trait Passes {
     /// The device's own time for the gathers since this was last asked, milliseconds, where
     /// the executor measures it (GPU timestamp queries); `None` elsewhere.
     fn take_device_milliseconds(&mut self) -> Option<f64> {
+        None
+    }
+    /// What makes level `lp` whole on the host, where the walk is to make it so rather than
+    /// by these passes: the GPU executor on a CPU adapter hands the f64 reference's maker
+    /// (`gpu::GpuOptions::host_levels`) for a plan's small
+    /// levels where that leaves a pipeline unbuilt (`gpu::prepare::host_levels`). Only for
+    /// levels [`host_makeable`].
+    fn host_maker(&self, _lp: &LevelPlan) -> Option<MakeHostLevel> {
         None
     }
     /// Whether the sources a gather reads from the base or its pyramid, and their moments, are
@@ -290,6 +298,17 @@ pub fn walk<P: Passes>(
         if let Some(s) = started.take_if(|s| lp.source == Source::Level(s.lp.level)) {
             finish_level(passes, &mut kept, s, progress, &mut done)?;
         }
+        if let Some(make) = passes.host_maker(lp) {
+            // Made while the device gathers the level before it, which is finished first.
+            let start = Instant::now();
+            let made = make(kept.texels, kept.host, lp);
+            let spent = start.elapsed();
+            if let Some(s) = started.take() {
+                finish_level(passes, &mut kept, s, progress, &mut done)?;
+            }
+            finish_host_level(lp, made, spent, progress, &mut done);
+            continue;
+        }
         // Whether a later level gathers from this one (CubeMapGen's chain).
         let kept_for_later = plan
             .levels
@@ -434,6 +453,53 @@ fn finish_level<P: Passes>(
         kept.outputs.insert(lp.level, level);
     }
     Ok(())
+}
+
+/// A level made whole on the host ([`MakeHostLevel`]): its texels, its gather's tap counts,
+/// and the seam metric before the first pass that changed the seams.
+pub type HostLevel = (CubeLevel, TapCounts, Option<SeamStats>);
+
+/// Makes level `lp` of a bake whole on the host from the base and its pyramid made there
+/// (`reference::host_level`, in f64).
+pub type MakeHostLevel = fn(&CubeLevel, &mut HostPyramid, &LevelPlan) -> HostLevel;
+
+/// Whether level `lp` of `plan` can be made whole on the host ([`MakeHostLevel`]): gathered
+/// from the base or a pyramid level, and not a copy, a split level, a patch, nor the source of
+/// a later level.
+pub fn host_makeable(plan: &Plan, lp: &LevelPlan) -> bool {
+    matches!(lp.source, Source::Base | Source::Pyramid(_))
+        && !lp.copy_source
+        && lp.tiles.is_none()
+        && !lp.passes().contains(&Pass::Tail)
+        && !plan
+            .levels
+            .iter()
+            .any(|l| l.source == Source::Level(lp.level))
+}
+
+/// Reports a level made on the host (`progress` hears it) and adds it to `done`.
+fn finish_host_level(
+    lp: &LevelPlan,
+    (texels, counts, seam_before): (
+        CubeLevel,
+        TapCounts,
+        Option<crate::measure::seam::SeamStats>,
+    ),
+    spent: std::time::Duration,
+    progress: &mut dyn FnMut(Progress),
+    done: &mut Finished,
+) {
+    progress(Progress::Work {
+        level: lp.level,
+        fraction: 1.0,
+    });
+    let mut report = LevelReport::new(lp, counts, spent.as_secs_f64() * 1e3);
+    report.schedule = Some("host");
+    report.seam_before = seam_before;
+    report.seam_after = Some(seam_stats(&texels));
+    progress(Progress::Level(&report));
+    done.reports.push(report);
+    done.levels.push(texels);
 }
 
 /// Passes `range` of `level` (its plan, and whether a later level gathers from it) on what

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use crate::exec::walk::{walk, Passes};
+use crate::exec::walk::{walk, MakeHostLevel, Passes};
 use crate::geometry::cubemap::{CubeLevel, Cubemap};
 use crate::geometry::pyramid::HostPyramid;
 use crate::plan::{LevelPlan, Plan};
@@ -59,9 +59,13 @@ impl Gpu {
     ) -> Result<(Cubemap, Vec<LevelReport>)> {
         crate::exec::check_base(base, plan)?;
         self.check_memory(plan)?;
+        let textured = |n| self.texture_source_fits(n);
+        let host_levels =
+            super::prepare::host_levels(plan, options, &textured, self.sources_on_host());
         let mut passes = GpuPasses {
             gpu: self,
             options,
+            host_levels,
             device_ms: None,
             textures: SourceTextures::default(),
             base_texture: None,
@@ -89,6 +93,8 @@ impl Gpu {
 struct GpuPasses<'a> {
     gpu: &'a Gpu,
     options: &'a GpuOptions,
+    /// The levels the walk makes on the host (`prepare::host_levels`).
+    host_levels: Vec<u32>,
     /// Device time of the gathers since the walk last took it, where the device times them.
     device_ms: Option<f64>,
     /// The sources the gathers read, copied into textures.
@@ -292,6 +298,12 @@ impl Passes for GpuPasses<'_> {
 
     fn sources_on_host(&self) -> bool {
         self.gpu.sources_on_host()
+    }
+
+    fn host_maker(&self, lp: &LevelPlan) -> Option<MakeHostLevel> {
+        self.options
+            .host_levels
+            .filter(|_| self.host_levels.contains(&lp.level))
     }
 
     /// Weighted on the host as the weight pass weighs it (the same bits) and written straight

@@ -72,6 +72,11 @@ pub struct GpuOptions {
     /// it reads this one (`exec::walk`); off, every level is waited for and then read, as
     /// tests that compare both ways need.
     pub read_behind: bool,
+    /// What makes a plan's small levels whole on the host, on a CPU adapter (lavapipe), where
+    /// that leaves a gather pipeline unbuilt (`prepare::host_levels`): the job layer hands the
+    /// f64 reference's (`reference::host_level`), which this layer does not import. `None`
+    /// (the default): the device gathers every level, as tests of its kernels need.
+    pub host_levels: Option<crate::exec::walk::MakeHostLevel>,
 }
 
 impl Default for GpuOptions {
@@ -85,6 +90,7 @@ impl Default for GpuOptions {
             schedule: None,
             mirror: true,
             read_behind: true,
+            host_levels: None,
         }
     }
 }

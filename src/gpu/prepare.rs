@@ -77,8 +77,11 @@ fn builds(
     let table_textured = |n: u32| super::table_pass::reads_textures(n, textured(n));
     let table = |n: u32| Build::Table(n, table_textured(n));
     let gather_use = |lp| gather_build(lp, options, textured);
+    let on_host = host_levels(plan, options, textured, host_sources);
     for lp in &plan.levels {
-        for pass in lp.passes() {
+        // A level the walk makes on the host runs none of these passes.
+        let made_here = !on_host.contains(&lp.level);
+        for pass in lp.passes().into_iter().filter(|_| made_here) {
             match pass {
                 Pass::Gather => {
                     let (b, first) = gather_use(lp.gathered());
@@ -150,19 +153,25 @@ fn builds(
         if let Source::Level(_) = lp.source {
             add_use(table(lp.source_size), FirstUse::None);
         }
-        // A pyramid level is checked by exact gathers over the weighted base (job::accuracy),
-        // unless the check is off.
-        if plan.settings.check_accuracy
-            && !lp.copy_source
-            && matches!(lp.source, Source::Pyramid(_))
-        {
-            // The probes weigh the base on the host as they upload it.
-            let (b, first) = probe_build(plan.exact_level(lp.level), textured);
+        if let Some((b, first)) = check_build(plan, lp, textured) {
             add_use(b, first);
         }
     }
     share_series(&mut uses, series);
     first_uses(uses)
+}
+
+/// The probe pipeline that checks level `lp` of `plan`: a pyramid level is checked by exact
+/// gathers over the weighted base (job::accuracy), unless the check is off. (The probes weigh
+/// the base on the host as they upload it.)
+fn check_build(
+    plan: &Plan,
+    lp: &LevelPlan,
+    textured: &dyn Fn(u32) -> bool,
+) -> Option<(Build, FirstUse)> {
+    let checked =
+        plan.settings.check_accuracy && !lp.copy_source && matches!(lp.source, Source::Pyramid(_));
+    checked.then(|| probe_build(plan.exact_level(lp.level), textured))
 }
 
 /// The gathers of `uses` on the kernels they run once `series` shares what they allow
@@ -183,6 +192,59 @@ fn share_series(uses: &mut [(Build, FirstUse)], series: &SharedSeries) {
             *k = series.kernel(lp, (*s, *m, *t));
         }
     }
+}
+
+/// Most taps a level the walk makes on the host may gather ([`host_levels`]). The f64 gather
+/// takes about 5.6 ms on two cores for the 4e5 taps of a 256² pyramid bake's 8² level, but
+/// 17 ms for the 9.8e5 exact taps of the default bake's 2² level, which lavapipe's `wide`
+/// walk gathers in 2 ms: with that level on the host the default bake was no faster.
+pub(super) const HOST_GATHER_TAPS: f64 = 5e5;
+
+/// The levels of `plan` the walk makes whole on the host (`Passes::host_maker`), where
+/// the sources are made there (`host_sources`: a CPU adapter) and `options` allow it: the
+/// small ones (at most [`HOST_GATHER_TAPS`] taps each, [`host_makeable`]) whose gather
+/// variant none of the larger levels needs, so that its pipeline is not built. On
+/// lavapipe a gather pipeline costs 30–60 ms of a core to build, and a 256² bake's four
+/// smallest levels 10–13 ms of f64 on two cores.
+///
+/// [`host_makeable`]: crate::exec::walk::host_makeable
+pub(super) fn host_levels(
+    plan: &Plan,
+    options: &GpuOptions,
+    textured: &dyn Fn(u32) -> bool,
+    host_sources: bool,
+) -> Vec<u32> {
+    if !host_sources || options.host_levels.is_none() {
+        return Vec::new();
+    }
+    let variant = |lp: &LevelPlan| {
+        let s = schedule::schedule(
+            lp,
+            options.all_texels,
+            options.min_quad_efficiency,
+            options.schedule,
+        );
+        (s, lp.moments, textured(lp.source_size))
+    };
+    let (small, rest): (Vec<&LevelPlan>, Vec<&LevelPlan>) = plan
+        .levels
+        .iter()
+        .filter(|lp| !lp.copy_source)
+        .partition(|lp| {
+            crate::exec::walk::host_makeable(plan, lp)
+                && lp.gathered().level_taps() <= HOST_GATHER_TAPS
+        });
+    let rest: Vec<Variant> = rest
+        .iter()
+        .flat_map(|lp| [Some(lp.gathered()), lp.tail_gathered()])
+        .flatten()
+        .map(|lp| variant(&lp))
+        .collect();
+    small
+        .iter()
+        .filter(|lp| !rest.contains(&variant(&lp.gathered())))
+        .map(|lp| lp.level)
+        .collect()
 }
 
 /// The pipeline of the gather `lp`, with that first use.

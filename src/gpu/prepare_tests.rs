@@ -217,3 +217,37 @@ fn the_check_pipelines_are_built_only_for_a_checked_bake() {
     settings.check_accuracy = false;
     assert_eq!(probes(&settings), 0);
 }
+
+/// A 256² pyramid bake whose sources are made on the host, given a maker of host levels: its
+/// four smallest levels (per texel, a variant no larger level needs) are made on the host, and
+/// their pipeline is not built. Without a maker, without host sources, or where larger levels
+/// need the variant (the exact bake's), the device makes every level.
+#[test]
+fn small_levels_of_a_variant_of_their_own_are_made_on_the_host() {
+    let mut settings = Settings::cmft();
+    settings.source = Some(SourcePolicy::Pyramid);
+    settings.check_accuracy = false;
+    let plan = Plan::new(256, &settings).unwrap();
+    let maker = GpuOptions {
+        host_levels: Some(|_, _, _| unreachable!("nothing is made here")),
+        ..GpuOptions::default()
+    };
+    let device = GpuOptions::default();
+    let levels =
+        |plan: &Plan, options: &GpuOptions, host| host_levels(plan, options, &|_| true, host);
+    assert_eq!(levels(&plan, &maker, true), [5, 6, 7, 8]);
+    assert!(levels(&plan, &device, true).is_empty());
+    assert!(levels(&plan, &maker, false).is_empty());
+    let per_texel = |options: &GpuOptions| {
+        builds(&plan, options, &|_| true, true, &Default::default())
+            .iter()
+            .filter(|(b, _)| matches!(b, Build::Gather(_, Schedule::PerTexel, ..)))
+            .count()
+    };
+    assert_eq!(per_texel(&maker), 0);
+    assert!(per_texel(&device) > 0);
+    settings.source = Some(SourcePolicy::Exact);
+    settings.check_accuracy = true;
+    let exact = Plan::new(256, &settings).unwrap();
+    assert!(levels(&exact, &maker, true).is_empty());
+}

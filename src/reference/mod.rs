@@ -10,13 +10,14 @@ pub mod weight;
 
 use std::convert::Infallible;
 
-use crate::exec::walk::Passes;
+use crate::exec::walk::{HostLevel, Passes};
 use crate::exec::{Executor, Probe};
 use crate::geometry::cube::{self, FACES};
-use crate::geometry::cubemap::{CubeLevel, Cubemap};
+use crate::geometry::cubemap::{average_faces, CubeLevel, Cubemap};
 use crate::geometry::pyramid::HostPyramid;
 use crate::geometry::region;
-use crate::plan::{LevelPlan, Plan, Source};
+use crate::measure::seam::seam_stats;
+use crate::plan::{LevelPlan, Pass, Plan, Source};
 use crate::report::{LevelReport, Progress, TapCounts};
 use crate::Result;
 
@@ -301,6 +302,48 @@ impl Passes for CpuPasses {
         level.clone_from(texels);
         Ok(())
     }
+}
+
+/// Level `lp` made whole on the host, in f64, from `host`, the base's pyramid and moments made
+/// on the host: its gather over its source (the base or a pyramid level), then its passes after
+/// the gather (upsampling, the edge fixup, face averaging), as this executor makes them. The
+/// walk makes a level so where its executor hands it this ([`Passes::host_maker`]: lavapipe's
+/// small levels, `gpu::GpuOptions::host_levels`), a
+/// [`MakeHostLevel`](crate::exec::walk::MakeHostLevel).
+///
+/// Only for levels [`host_makeable`](crate::exec::walk::host_makeable): no copy, no split tail,
+/// no patch, read by no later level.
+pub fn host_level(base: &CubeLevel, host: &mut HostPyramid, lp: &LevelPlan) -> HostLevel {
+    let p = match lp.source {
+        Source::Base => 0,
+        Source::Pyramid(p) => p,
+        Source::Level(_) => unreachable!("a level read from another is not made on the host"),
+    };
+    let moments = lp.moments.then(|| host.moments(base, p).to_vec());
+    let src = host.level(base, p);
+    let gathered = lp.gathered();
+    let table = cube::texel_table(src.face_size);
+    let (mut texels, counts) =
+        filter_level_with(src, &table, moments.as_deref(), &gathered, Walk::Regions);
+    let mut seam_before = None;
+    for pass in lp.passes() {
+        match pass {
+            Pass::Reduce(_) | Pass::Moments(_) | Pass::Weight | Pass::Gather => {}
+            Pass::Upsample => texels = crate::geometry::upsample(&texels, lp.face_size),
+            Pass::Fixup | Pass::AverageFaces => {
+                seam_before.get_or_insert_with(|| seam_stats(&texels));
+                if pass == Pass::Fixup {
+                    fixup::apply(&mut texels, &lp.fixup);
+                } else {
+                    average_faces(&mut texels);
+                }
+            }
+            Pass::Copy | Pass::Tail => {
+                unreachable!("a copy or a split level is not made on the host")
+            }
+        }
+    }
+    (texels, counts, seam_before)
 }
 
 /// One level's gather over every output texel (a patched level's listed tiles only, the rest

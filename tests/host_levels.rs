@@ -1,0 +1,86 @@
+//! Small levels made on the host (`GpuOptions::host_levels`, which the job layer sets): on a
+//! CPU adapter, a plan's small levels whose gather variant no larger level needs are made whole
+//! in f64 (`reference::host_level`) instead of by a pipeline built for them alone. Against the
+//! device making every level: the same tap counts, texels within f32 rounding, those levels
+//! reported as made on the host, and the rest bit for bit the same.
+
+mod common;
+
+use cubefilter::gpu::GpuOptions;
+use cubefilter::plan::{Plan, Settings, SourcePolicy};
+use cubefilter::reference::host_level;
+
+use common::*;
+
+#[test]
+fn small_levels_made_on_the_host_are_the_device_levels() {
+    let Some(gpu) = gpu() else { return };
+    let mut pyramid = Settings::cmft();
+    pyramid.source = Some(SourcePolicy::Pyramid);
+    let mut moments = Settings::cmft();
+    moments.max_error = Some(0.005);
+    let cases = [
+        ("cmft --source pyramid", Plan::new(256, &pyramid).unwrap()),
+        (
+            "cmft --max-error 0.005 (moments)",
+            Plan::first_choice(256, &moments).unwrap(),
+        ),
+    ];
+    for (what, plan) in &cases {
+        let base = smooth_cube_with_sun(plan.base_size);
+        let bake = |host: bool| {
+            let options = GpuOptions {
+                host_levels: host.then_some(host_level as _),
+                ..GpuOptions::default()
+            };
+            gpu.bake(&base, plan, &options, &mut |_| {}).unwrap()
+        };
+        let (device, device_reports) = bake(false);
+        let (hosted, hosted_reports) = bake(true);
+        let on_host: Vec<u32> = hosted_reports
+            .iter()
+            .filter(|r| r.schedule == Some("host"))
+            .map(|r| r.level)
+            .collect();
+        assert!(
+            device_reports.iter().all(|r| r.schedule != Some("host")),
+            "{what}: the device-only bake made a level on the host"
+        );
+        if !gpu.sources_on_host() {
+            // A hardware GPU makes every level itself.
+            assert!(on_host.is_empty(), "{what}: {on_host:?} made on the host");
+            continue;
+        }
+        // A 256² bake's four smallest levels (8² to 1², per texel on the device) need a
+        // pipeline of their own; levels 0–4 walk quads.
+        assert_eq!(on_host, [5, 6, 7, 8], "{what}: levels made on the host");
+        for (l, (h, d)) in hosted_reports.iter().zip(&device_reports).enumerate() {
+            let taps = |r: &cubefilter::report::LevelReport| (r.texels_visited, r.texels_inside);
+            assert_eq!(taps(h), taps(d), "{what} level {l}: tap counts");
+            let (a, e) = (&hosted.levels[l], &device.levels[l]);
+            if on_host.contains(&(l as u32)) {
+                // f64 against the device's f32 sums.
+                let c = compare_level(a, e, 2e-5, 1e-6);
+                assert_eq!(
+                    c.failures,
+                    0,
+                    "{}",
+                    c.describe(&format!("{what} level {l}"))
+                );
+                assert!(
+                    c.rel_l1 < 2e-6,
+                    "{}",
+                    c.describe(&format!("{what} level {l}"))
+                );
+                assert_eq!(
+                    h.seam_before.is_some(),
+                    d.seam_before.is_some(),
+                    "{what} level {l}"
+                );
+                assert!(h.seam_after.is_some(), "{what} level {l}");
+            } else {
+                assert_eq!(a.texels, e.texels, "{what} level {l}: device levels differ");
+            }
+        }
+    }
+}
