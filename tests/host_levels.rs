@@ -1,10 +1,12 @@
-//! Small levels made on the host (`GpuOptions::host_levels`, which the job layer sets): on a
-//! CPU adapter, a plan's small levels whose gather variant no larger level needs are made whole
-//! in f64 (`reference::host_level`) instead of by a pipeline built for them alone. Against the
-//! device making every level: the same tap counts, texels within f32 rounding, those levels
-//! reported as made on the host, and the rest bit for bit the same.
+//! Small levels made on the host (`GpuOptions::host_levels`, which the CLI sets for a single
+//! input): on a CPU adapter, a plan's small levels whose gather variant no larger level needs
+//! are made whole in f64 (`reference::host_level`) instead of by a pipeline built for them
+//! alone. Against the device making every level: the same tap counts, texels within f32
+//! rounding, those levels reported as made on the host, and the rest bit for bit the same.
 
 mod common;
+
+use std::path::Path;
 
 use cubefilter::gpu::GpuOptions;
 use cubefilter::plan::{Plan, Settings, SourcePolicy};
@@ -82,5 +84,45 @@ fn small_levels_made_on_the_host_are_the_device_levels() {
                 assert_eq!(a.texels, e.texels, "{what} level {l}: device levels differ");
             }
         }
+    }
+}
+
+/// The walk column of each level of the report at `path`.
+fn walks(path: &Path) -> Vec<String> {
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    report["levels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["schedule"].as_str().unwrap_or("").to_string())
+        .collect()
+}
+
+/// `cubefilter bake` of one input makes its small levels on the host (on a CPU adapter); a
+/// batch, which builds each pipeline once for all its maps, gathers them on the device.
+#[test]
+fn the_cli_makes_one_inputs_small_levels_on_the_host_and_not_a_batchs() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("host_levels_cli");
+    let args = ["--size", "256", "--source", "pyramid", "--no-check"];
+    let one = dir.join("one.ktx2");
+    run_ok(cubefilter().arg("bake").args(args).arg("-o").arg(&one));
+    let batch = dir.join("batch");
+    let inputs = [hdri("city.exr"), hdri("forest.exr")];
+    run_ok(
+        cubefilter()
+            .arg("bake")
+            .args(&inputs)
+            .args(args)
+            .arg("--out-dir")
+            .arg(&batch),
+    );
+    let hosted = |walks: &[String]| walks.iter().filter(|w| *w == "host").count();
+    let one = walks(&dir.join("one.ktx2.report.json"));
+    let expected = if gpu.sources_on_host() { 4 } else { 0 };
+    assert_eq!(hosted(&one), expected, "one input: {one:?}");
+    for name in ["city", "forest"] {
+        let map = walks(&batch.join(format!("{name}.ktx2.report.json")));
+        assert_eq!(hosted(&map), 0, "batch, {name}: {map:?}");
     }
 }

@@ -143,7 +143,10 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
     if let [job] = &jobs[..] {
         // A bad header fails before a device is opened, and the host memory is checked before
         // any pixel is decoded; the device opens and builds the plan's pipelines on another
-        // thread while the input loads and resamples.
+        // thread while the input loads and resamples. One input builds each pipeline for
+        // itself alone, so on lavapipe its small levels are made on the host where that saves
+        // one; a batch builds it once for all its maps.
+        let gpu_options = single_input(gpu_options);
         let mut timings = Timings::since(origin);
         timings.record("start", origin.elapsed().as_secs_f64() * 1e3);
         let open = || executor(args.backend, gpu_options, gpu_flag.as_deref());
@@ -181,6 +184,15 @@ pub(crate) fn run_bake(args: BakeArgs, origin: Instant) -> Result<()> {
         created.remove_empty();
     }
     result
+}
+
+/// `options` for a run that bakes one input: its small levels made on the host where that
+/// leaves a pipeline unbuilt (`GpuOptions::host_levels`, on a CPU adapter).
+pub(crate) fn single_input(options: GpuOptions) -> GpuOptions {
+    GpuOptions {
+        host_levels: Some(cubefilter::reference::host_level),
+        ..options
+    }
 }
 
 /// Saves what the executor caches for later runs and leaves the rest to the process's exit:

@@ -218,7 +218,8 @@ fn print_whole(
     gather_s: f64,
 ) -> Result<()> {
     let load = bench::measure_load_options(input, args.size);
-    let open = || executor(args.backend, GpuOptions::default(), None);
+    let options = super::bake::single_input(GpuOptions::default());
+    let open = || executor(args.backend, options.clone(), None);
     let cpu = args.backend == BackendArg::Cpu;
     let mut all: Vec<_> = bench::bench_whole(&open, input, &load, settings, cpu, runs)?
         .into_iter()

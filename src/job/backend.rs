@@ -34,12 +34,7 @@ pub fn executor(
     let gpu = |g: Gpu| -> Box<dyn Executor + Send> {
         Box::new(GpuExecutor {
             gpu: g,
-            // On a CPU adapter, the small levels are made on the host where that saves a
-            // pipeline (`GpuOptions::host_levels`).
-            options: GpuOptions {
-                host_levels: Some(crate::reference::host_level),
-                ..options.clone()
-            },
+            options: options.clone(),
         })
     };
     match choice {
