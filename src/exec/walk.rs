@@ -95,10 +95,9 @@ pub trait Passes {
         None
     }
     /// What makes level `lp` whole on the host, where the walk is to make it so rather than
-    /// by these passes: the GPU executor on a CPU adapter hands the f64 reference's maker
-    /// (`gpu::GpuOptions::host_levels`) for a plan's small
-    /// levels where that leaves a pipeline unbuilt (`gpu::prepare::host_levels`). Only for
-    /// levels [`host_makeable`].
+    /// by these passes: the GPU executor on a CPU adapter hands over the f64 reference's
+    /// (`gpu::GpuOptions::host_levels`) for a plan's small levels where that leaves a pipeline
+    /// unbuilt (`gpu::prepare::host_levels`). Only for levels [`host_makeable`].
     fn host_maker(&self, _lp: &LevelPlan) -> Option<MakeHostLevel> {
         None
     }
@@ -480,11 +479,7 @@ pub fn host_makeable(plan: &Plan, lp: &LevelPlan) -> bool {
 /// Reports a level made on the host (`progress` hears it) and adds it to `done`.
 fn finish_host_level(
     lp: &LevelPlan,
-    (texels, counts, seam_before): (
-        CubeLevel,
-        TapCounts,
-        Option<crate::measure::seam::SeamStats>,
-    ),
+    (texels, counts, seam_before): HostLevel,
     spent: std::time::Duration,
     progress: &mut dyn FnMut(Progress),
     done: &mut Finished,
