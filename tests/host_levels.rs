@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 
 use cubefilter::gpu::GpuOptions;
-use cubefilter::plan::{Plan, Settings, SourcePolicy};
+use cubefilter::plan::{Fixup, FixupMode, Plan, Settings, SourcePolicy};
 use cubefilter::reference::host_level;
 
 use common::*;
@@ -21,11 +21,21 @@ fn small_levels_made_on_the_host_are_the_device_levels() {
     pyramid.source = Some(SourcePolicy::Pyramid);
     let mut moments = Settings::cmft();
     moments.max_error = Some(0.005);
+    // The edge fixup on the host too (cmft's own is none).
+    let mut fixed = pyramid.clone();
+    fixed.fixup = Fixup {
+        mode: FixupMode::PullHermite,
+        width_texels: 2,
+    };
     let cases = [
         ("cmft --source pyramid", Plan::new(256, &pyramid).unwrap()),
         (
             "cmft --max-error 0.005 (moments)",
             Plan::first_choice(256, &moments).unwrap(),
+        ),
+        (
+            "cmft --source pyramid --fixup pull-hermite --fixup-width 2",
+            Plan::new(256, &fixed).unwrap(),
         ),
     ];
     for (what, plan) in &cases {
