@@ -308,11 +308,7 @@ pub fn walk<P: Passes>(
             finish_host_level(lp, made, spent, progress, &mut done);
             continue;
         }
-        // Whether a later level gathers from this one (CubeMapGen's chain).
-        let kept_for_later = plan
-            .levels
-            .iter()
-            .any(|l| l.source == Source::Level(lp.level));
+        let kept_for_later = read_later(plan, lp);
         let next = start_level(passes, &mut kept, lp, kept_for_later, progress)?;
         if let Some(s) = started.replace(next) {
             finish_level(passes, &mut kept, s, progress, &mut done)?;
@@ -357,7 +353,7 @@ struct LevelState<P: Passes> {
     /// The gathers' tap counts (the core's and a split level's tail's).
     counts: Vec<P::Counts>,
     /// The seam metric before the first pass that changed the seams.
-    seam_before: Option<crate::measure::seam::SeamStats>,
+    seam_before: Option<SeamStats>,
 }
 
 /// Runs `lp`'s passes up to and including its gather: those that do not need its texels.
@@ -470,10 +466,14 @@ pub fn host_makeable(plan: &Plan, lp: &LevelPlan) -> bool {
         && !lp.copy_source
         && lp.tiles.is_none()
         && !lp.passes().contains(&Pass::Tail)
-        && !plan
-            .levels
-            .iter()
-            .any(|l| l.source == Source::Level(lp.level))
+        && !read_later(plan, lp)
+}
+
+/// Whether a later level of `plan` gathers from level `lp` (CubeMapGen's chain).
+fn read_later(plan: &Plan, lp: &LevelPlan) -> bool {
+    plan.levels
+        .iter()
+        .any(|l| l.source == Source::Level(lp.level))
 }
 
 /// Reports a level made on the host (`progress` hears it) and adds it to `done`.

@@ -370,9 +370,13 @@ pub(crate) fn table_buffer(device: &wgpu::Device, face_size: u32) -> wgpu::Buffe
     })
 }
 
+/// Longest wait for one submission where the caller sets none of its own
+/// (`GpuOptions::timeout` defaults to it).
+pub(crate) const WAIT_TIMEOUT: Duration = Duration::from_secs(120);
+
 /// Blocks until submission `index` is done.
 pub(crate) fn wait(device: &wgpu::Device, index: wgpu::SubmissionIndex) -> Result<()> {
-    wait_for(device, index, Duration::from_secs(120))
+    wait_for(device, index, WAIT_TIMEOUT)
 }
 
 pub(crate) fn wait_for(

@@ -87,7 +87,7 @@ impl Default for GpuOptions {
             max_ms_per_submit: 250.0,
             max_visits_per_submit: 1.5e8,
             all_texels: false,
-            timeout: Duration::from_secs(120),
+            timeout: device::WAIT_TIMEOUT,
             min_quad_efficiency: 0.75,
             schedule: None,
             mirror: true,

@@ -217,15 +217,7 @@ pub(super) fn host_levels(
     if !host_sources || options.host_levels.is_none() {
         return Vec::new();
     }
-    let variant = |lp: &LevelPlan| {
-        let s = schedule::schedule(
-            lp,
-            options.all_texels,
-            options.min_quad_efficiency,
-            options.schedule,
-        );
-        (s, lp.moments, textured(lp.source_size))
-    };
+    let variant = |lp: &LevelPlan| gather_variant(lp, options, textured);
     let (small, rest): (Vec<&LevelPlan>, Vec<&LevelPlan>) = plan
         .levels
         .iter()
@@ -247,20 +239,26 @@ pub(super) fn host_levels(
         .collect()
 }
 
+/// The pipeline variant of the gather `lp` besides its kernel: schedule, moments, texture
+/// source.
+fn gather_variant(lp: &LevelPlan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> Variant {
+    let s = schedule::schedule(
+        lp,
+        options.all_texels,
+        options.min_quad_efficiency,
+        options.schedule,
+    );
+    (s, lp.moments, textured(lp.source_size))
+}
+
 /// The pipeline of the gather `lp`, with that first use.
 fn gather_build(
     lp: LevelPlan,
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
 ) -> (Build, FirstUse) {
-    let s = schedule::schedule(
-        &lp,
-        options.all_texels,
-        options.min_quad_efficiency,
-        options.schedule,
-    );
-    let t = textured(lp.source_size);
-    let b = Build::Gather(series::shader_kernel(&lp), s, lp.moments, t);
+    let (s, m, t) = gather_variant(&lp, options, textured);
+    let b = Build::Gather(series::shader_kernel(&lp), s, m, t);
     (b, FirstUse::Gather(lp))
 }
 

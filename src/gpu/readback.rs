@@ -75,11 +75,8 @@ pub fn read_buffers(
     buffers: &[&wgpu::Buffer],
     sizes: &[u64],
 ) -> Result<Vec<Vec<u8>>> {
-    QueuedRead::new(device, queue, buffers, sizes).finish(device, READ_TIMEOUT)
+    QueuedRead::new(device, queue, buffers, sizes).finish(device, super::device::WAIT_TIMEOUT)
 }
-
-/// How long a read waits for the device, where its caller sets no timeout of its own.
-const READ_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(120);
 
 /// The copies of [`read_buffers`] submitted into one staging buffer, mapped once the device
 /// gets to them, and read back later ([`finish`](Self::finish)): the host goes on meanwhile,
