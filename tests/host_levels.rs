@@ -1,7 +1,8 @@
 //! Small levels made on the host (`GpuOptions::host_levels`, which the CLI sets for a single
-//! input): on a CPU adapter, a plan's small levels whose gather variant no larger level needs
-//! are made whole in f64 (`reference::host_level`) instead of by a pipeline built for them
-//! alone. Against the device making every level: the same tap counts, texels within f32
+//! input): on a CPU adapter, a plan's small levels whose gather pipeline (variant and kernel)
+//! no larger level needs are made whole on the host (`reference::host_level`: cosine power in
+//! f32, eight taps an instruction, `reference::lanes`) instead of by a pipeline built for
+//! them alone. Against the device making every level: the same tap counts, texels within f32
 //! rounding, those levels reported as made on the host, and the rest bit for bit the same.
 
 mod common;
@@ -37,6 +38,10 @@ fn small_levels_made_on_the_host_are_the_device_levels() {
             "cmft --source pyramid --fixup pull-hermite --fixup-width 2",
             Plan::new(256, &fixed).unwrap(),
         ),
+        (
+            "cmft --max-error 0.005 at 512²",
+            Plan::first_choice(512, &moments).unwrap(),
+        ),
     ];
     for (what, plan) in &cases {
         let base = smooth_cube_with_sun(plan.base_size);
@@ -64,14 +69,26 @@ fn small_levels_made_on_the_host_are_the_device_levels() {
             continue;
         }
         // A 256² bake's four smallest levels (8² to 1², per texel on the device) need a
-        // pipeline of their own; levels 0–4 walk quads.
+        // pipeline of their own; levels 0–4 walk quads. At 512² levels 5 and 6 walk quads
+        // too, but on the full kernel (their cones reach past the series), which no larger
+        // level runs.
         assert_eq!(on_host, [5, 6, 7, 8], "{what}: levels made on the host");
         for (l, (h, d)) in hosted_reports.iter().zip(&device_reports).enumerate() {
-            let taps = |r: &cubefilter::report::LevelReport| (r.texels_visited, r.texels_inside);
-            assert_eq!(taps(h), taps(d), "{what} level {l}: tap counts");
+            // The same taps inside; a quad walk visits its blocks' union of regions, the host
+            // each texel's own (as the device does per texel).
+            assert_eq!(
+                h.texels_inside, d.texels_inside,
+                "{what} level {l}: taps inside"
+            );
+            assert!(
+                h.texels_visited <= d.texels_visited,
+                "{what} level {l}: visited {} against {}",
+                h.texels_visited,
+                d.texels_visited
+            );
             let (a, e) = (&hosted.levels[l], &device.levels[l]);
             if on_host.contains(&(l as u32)) {
-                // f64 against the device's f32 sums.
+                // The host's sums against the device's, both in f32.
                 let c = compare_level(a, e, 2e-5, 1e-6);
                 assert_eq!(
                     c.failures,

@@ -194,18 +194,37 @@ fn share_series(uses: &mut [(Build, FirstUse)], series: &SharedSeries) {
     }
 }
 
-/// Most taps a level the walk makes on the host may gather ([`host_levels`]). The f64 gather
-/// takes about 5.6 ms on two cores for the 4e5 taps of a 256² pyramid bake's 8² level, but
-/// 17 ms for the 9.8e5 exact taps of the default bake's 2² level, which lavapipe's `wide`
-/// walk gathers in 2 ms: with that level on the host the default bake was no faster.
+/// Most taps a level the walk makes on the host may gather ([`host_levels`]) where it takes
+/// the f64 gather (kernels other than cosine power). That takes about 5.6 ms on two cores for
+/// the 4e5 taps of a 256² pyramid bake's 8² level, but 17 ms for the 9.8e5 exact taps of the
+/// default bake's 2² level, which lavapipe's `wide` walk gathers in 2 ms: with that level on
+/// the host the default bake was no faster.
 pub(super) const HOST_GATHER_TAPS: f64 = 5e5;
+
+/// Most taps a cosine-power level the walk makes on the host may gather: the host gathers
+/// those in f32, eight taps an instruction (`reference::lanes`), at 1.5–2e8 taps/s on this
+/// machine's two cores against 3–8e7 for the f64 gather. The 1.8e6 taps of a 512² measured
+/// bake's 16² level take about 10 ms so, where the pipeline they spare costs 80–100 ms of a
+/// core to build.
+pub(super) const HOST_F32_GATHER_TAPS: f64 = 3e6;
+
+/// Most taps level `lp` may gather to be made on the host.
+fn host_gather_taps(lp: &LevelPlan) -> f64 {
+    match lp.kernel {
+        crate::plan::Kernel::CosinePower => HOST_F32_GATHER_TAPS,
+        _ => HOST_GATHER_TAPS,
+    }
+}
 
 /// The levels of `plan` the walk makes whole on the host (`Passes::host_maker`), where
 /// the sources are made there (`host_sources`: a CPU adapter) and `options` allow it: the
-/// small ones (at most [`HOST_GATHER_TAPS`] taps each, [`host_makeable`]) whose gather
-/// variant none of the larger levels needs, so that its pipeline is not built. On
-/// lavapipe a gather pipeline costs 30–60 ms of a core to build, and a 256² bake's four
-/// smallest levels 10–13 ms of f64 on two cores.
+/// small ones (at most [`HOST_F32_GATHER_TAPS`] taps each for cosine power, else
+/// [`HOST_GATHER_TAPS`]; [`host_makeable`]) whose gather pipeline, variant and kernel, none of
+/// the larger levels needs, so that it is not built. On lavapipe a gather pipeline costs
+/// 30–100 ms of a core to build, and a 256² bake's four smallest levels about 3 ms on two
+/// cores. A level whose variant a larger level walks may still go, where its kernel is its
+/// own: a 512² measured bake's 16² and 8² levels walk quads by moments as levels 0–4 do, but
+/// on the full kernel, their cones reaching past the series.
 ///
 /// [`host_makeable`]: crate::exec::walk::host_makeable
 pub(super) fn host_levels(
@@ -217,24 +236,30 @@ pub(super) fn host_levels(
     if !host_sources || options.host_levels.is_none() {
         return Vec::new();
     }
-    let variant = |lp: &LevelPlan| gather_variant(lp, options, textured);
+    // A gather's pipeline: its kernel and variant.
+    let build = |lp: &LevelPlan| {
+        (
+            series::shader_kernel(lp),
+            gather_variant(lp, options, textured),
+        )
+    };
     let (small, rest): (Vec<&LevelPlan>, Vec<&LevelPlan>) = plan
         .levels
         .iter()
         .filter(|lp| !lp.copy_source)
         .partition(|lp| {
             crate::exec::walk::host_makeable(plan, lp)
-                && lp.gathered().level_taps() <= HOST_GATHER_TAPS
+                && lp.gathered().level_taps() <= host_gather_taps(lp)
         });
-    let rest: Vec<Variant> = rest
+    let rest: Vec<(u32, Variant)> = rest
         .iter()
         .flat_map(|lp| [Some(lp.gathered()), lp.tail_gathered()])
         .flatten()
-        .map(|lp| variant(&lp))
+        .map(|lp| build(&lp))
         .collect();
     small
         .iter()
-        .filter(|lp| !rest.contains(&variant(&lp.gathered())))
+        .filter(|lp| !rest.contains(&build(&lp.gathered())))
         .map(|lp| lp.level)
         .collect()
 }

@@ -222,6 +222,8 @@ fn the_check_pipelines_are_built_only_for_a_checked_bake() {
 /// four smallest levels (per texel, a variant no larger level needs) are made on the host, and
 /// their pipeline is not built. Without a maker, without host sources, or where larger levels
 /// need the variant (the exact bake's), the device makes every level.
+/// A pipeline is a variant and a kernel: small levels on a kernel of their own are made on
+/// the host too.
 #[test]
 fn small_levels_of_a_variant_of_their_own_are_made_on_the_host() {
     let mut settings = Settings::cmft();
@@ -250,4 +252,19 @@ fn small_levels_of_a_variant_of_their_own_are_made_on_the_host() {
     settings.check_accuracy = true;
     let exact = Plan::new(256, &settings).unwrap();
     assert!(levels(&exact, &maker, true).is_empty());
+    // A 512² measured bake's levels 5 and 6 walk quads by moments as levels 0–4 do, but on the
+    // full kernel (their cones reach past the series), which no larger level runs: made on
+    // the host (cosine power, in f32, up to 3e6 taps), they spare that pipeline.
+    settings.source = None;
+    settings.max_error = Some(0.005);
+    let measured = Plan::first_choice(512, &settings).unwrap();
+    assert_eq!(levels(&measured, &maker, true), [5, 6, 7, 8]);
+    let full_kernel = |options: &GpuOptions| {
+        builds(&measured, options, &|_| true, true, &Default::default())
+            .iter()
+            .filter(|(b, _)| matches!(b, Build::Gather(super::gather::KERNEL_POWER, ..)))
+            .count()
+    };
+    assert_eq!(full_kernel(&maker), 0);
+    assert!(full_kernel(&device) > 0);
 }

@@ -159,41 +159,11 @@ pub fn gather(
             *weight_sum += w;
         }
     };
-    for (face, basis) in FACE_BASIS.iter().enumerate() {
-        let local = DVec3::new(
-            axis.dot(basis.right),
-            axis.dot(basis.down),
-            axis.dot(basis.forward),
-        );
-        let (row_first, row_last) = if walk == Walk::AllTexels || cone.whole_faces {
-            (0, n as i64 - 1)
-        } else {
-            if !region::may_reach_face(local, cone) {
-                continue;
-            }
-            let (v0, v1) = region::face_rows(local, cone);
-            if v0 > v1 {
-                continue;
-            }
-            region::texel_range(v0, v1, n)
-        };
-        for y in row_first..=row_last {
-            let (x_first, x_last) = if walk == Walk::AllTexels || cone.whole_faces {
-                (0, n as i64 - 1)
-            } else {
-                let b = cube::texel_center(y as u32, n);
-                let (u0, u1) = region::line_span(local[0], local[1], local[2], b, cone);
-                if u0 > u1 {
-                    continue;
-                }
-                region::texel_range(u0, u1, n)
-            };
-            let row = (face * n as usize + y as usize) * n as usize;
-            for x in x_first..=x_last {
-                tap(row + x as usize, &mut counts, &mut sum, &mut weight_sum);
-            }
+    region_rows(axis, n, cone, walk, |row| {
+        for idx in row {
+            tap(idx, &mut counts, &mut sum, &mut weight_sum);
         }
-    }
+    });
     let normaliser = match moments {
         Some(m) => m.lobe_integral,
         None => weight_sum,
@@ -212,4 +182,54 @@ pub fn gather(
         [v[0] as f64, v[1] as f64, v[2] as f64, 1.0]
     };
     (value, counts)
+}
+
+/// The source texels a gather around `axis` visits over an `n`² source, row by row: per face
+/// the rows its cone region (`cone`, see `region`) reaches, and in each the span of texels
+/// whose centres may lie inside, as a range of indices into the level's texels (every texel
+/// of every face for [`Walk::AllTexels`] or a cone taking whole faces).
+pub fn region_rows(
+    axis: DVec3,
+    n: u32,
+    cone: &RegionCone,
+    walk: Walk,
+    mut row: impl FnMut(std::ops::Range<usize>),
+) {
+    let everything = walk == Walk::AllTexels || cone.whole_faces;
+    for (face, basis) in FACE_BASIS.iter().enumerate() {
+        let local = DVec3::new(
+            axis.dot(basis.right),
+            axis.dot(basis.down),
+            axis.dot(basis.forward),
+        );
+        let (row_first, row_last) = if everything {
+            (0, n as i64 - 1)
+        } else {
+            if !region::may_reach_face(local, cone) {
+                continue;
+            }
+            let (v0, v1) = region::face_rows(local, cone);
+            if v0 > v1 {
+                continue;
+            }
+            region::texel_range(v0, v1, n)
+        };
+        for y in row_first..=row_last {
+            let (x_first, x_last) = if everything {
+                (0, n as i64 - 1)
+            } else {
+                let b = cube::texel_center(y as u32, n);
+                let (u0, u1) = region::line_span(local[0], local[1], local[2], b, cone);
+                if u0 > u1 {
+                    continue;
+                }
+                region::texel_range(u0, u1, n)
+            };
+            if x_first > x_last {
+                continue;
+            }
+            let start = (face * n as usize + y as usize) * n as usize;
+            row(start + x_first as usize..start + x_last as usize + 1);
+        }
+    }
 }

@@ -1,9 +1,11 @@
 //! The CPU reference executor: the plan run in f64 with simple loops, one file per pass,
 //! mirroring `shaders/`. Tests use it as the oracle; `--backend cpu` uses it where no adapter
-//! exists.
+//! exists. Beside it, `lanes` gathers the cosine-power levels that a GPU executor on a CPU
+//! adapter has made on the host ([`host_level`]) in f32, eight taps at a time.
 
 pub mod fixup;
 pub mod gather;
+pub mod lanes;
 pub mod reduce;
 pub mod sh;
 pub mod weight;
@@ -304,9 +306,10 @@ impl Passes for CpuPasses {
     }
 }
 
-/// Level `lp` made whole on the host, in f64, from `host`, the base's pyramid and moments made
-/// on the host: its gather over its source (the base or a pyramid level), then its passes after
-/// the gather (upsampling, the edge fixup, face averaging), as this executor makes them. The
+/// Level `lp` made whole on the host from `host`, the base's pyramid and moments made on the
+/// host: its gather over its source (the base or a pyramid level; cosine power in f32 by
+/// [`lanes`], 3–4× the f64 gather's speed, the other kernels in f64), then its passes after the
+/// gather (upsampling, the edge fixup, face averaging), as this executor makes them. The
 /// walk makes a level so where its executor hands it this ([`Passes::host_maker`]: lavapipe's
 /// small levels, `gpu::GpuOptions::host_levels`), a
 /// [`MakeHostLevel`](crate::exec::walk::MakeHostLevel).
@@ -314,17 +317,14 @@ impl Passes for CpuPasses {
 /// Only for levels [`host_makeable`](crate::exec::walk::host_makeable): no copy, no split tail,
 /// no patch, read by no later level.
 pub fn host_level(base: &CubeLevel, host: &mut HostPyramid, lp: &LevelPlan) -> HostLevel {
-    let p = match lp.source {
-        Source::Base => 0,
-        Source::Pyramid(p) => p,
-        Source::Level(_) => unreachable!("a level read from another is not made on the host"),
-    };
-    let moments = lp.moments.then(|| host.moments(base, p).to_vec());
-    let src = host.level(base, p);
+    let (src, moments) = host_source(base, host, lp);
     let gathered = lp.gathered();
     let table = cube::texel_table(src.face_size);
-    let (mut texels, counts) =
-        filter_level_with(src, &table, moments.as_deref(), &gathered, Walk::Regions);
+    let (mut texels, counts) = if lanes::applies(&gathered) {
+        lanes::filter_level(src, &table, moments.as_deref(), &gathered)
+    } else {
+        filter_level_with(src, &table, moments.as_deref(), &gathered, Walk::Regions)
+    };
     let mut seam_before = None;
     for pass in lp.passes() {
         match pass {
@@ -344,6 +344,22 @@ pub fn host_level(base: &CubeLevel, host: &mut HostPyramid, lp: &LevelPlan) -> H
         }
     }
     (texels, counts, seam_before)
+}
+
+/// What level `lp` gathers from on the host, out of `host`, `base`'s pyramid made there: the
+/// base or a pyramid level, and its energy moments where `lp` gathers by moments.
+pub fn host_source<'a>(
+    base: &'a CubeLevel,
+    host: &'a mut HostPyramid,
+    lp: &LevelPlan,
+) -> (&'a CubeLevel, Option<Vec<[f64; 4]>>) {
+    let p = match lp.source {
+        Source::Base => 0,
+        Source::Pyramid(p) => p,
+        Source::Level(_) => unreachable!("a level read from another is not gathered on the host"),
+    };
+    let moments = lp.moments.then(|| host.moments(base, p).to_vec());
+    (host.level(base, p), moments)
 }
 
 /// One level's gather over every output texel (a patched level's listed tiles only, the rest
@@ -367,7 +383,6 @@ pub fn filter_level_with(
     lp: &LevelPlan,
     walk: Walk,
 ) -> (CubeLevel, TapCounts) {
-    let n = lp.face_size;
     let falloff = Falloff::new(lp);
     let moments = moments.filter(|_| lp.moments).map(|texels| Moments {
         texels,
@@ -377,6 +392,28 @@ pub fn filter_level_with(
     // inside the cone whose texel centre is not (or the other way round) sits at the rim, where
     // the lobe is at most ε of its peak; leaving it out changes no measured error.
     let cone = region::region_cone(lp.half_angle_rad, src.face_size);
+    on_all_cores(lp, |axis| {
+        let (v, counts) = gather::gather(
+            src,
+            table,
+            &falloff,
+            &cone,
+            lp.solid_angle_weighting,
+            moments,
+            axis,
+            walk,
+        );
+        ([v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32], counts)
+    })
+}
+
+/// Level `lp`'s texels, each made by `texel` from its direction, split across the machine's
+/// cores (a patched level's listed tiles only, the rest left zero), with their tap counts.
+pub(crate) fn on_all_cores(
+    lp: &LevelPlan,
+    texel: impl Fn(glam::DVec3) -> ([f32; 4], TapCounts) + Sync,
+) -> (CubeLevel, TapCounts) {
+    let n = lp.face_size;
     let total = FACES * (n * n) as usize;
     let threads = std::thread::available_parallelism()
         .map(|t| t.get())
@@ -390,8 +427,7 @@ pub fn filter_level_with(
             .chunks_mut(chunk)
             .enumerate()
             .map(|(c, out)| {
-                let falloff = &falloff;
-                let cone = &cone;
+                let texel = &texel;
                 s.spawn(move || {
                     let mut counts = TapCounts::default();
                     for (k, o) in out.iter_mut().enumerate() {
@@ -411,18 +447,9 @@ pub fn filter_level_with(
                             n,
                             lp.fixup.mode.direction_mode(),
                         );
-                        let (v, c2) = gather::gather(
-                            src,
-                            table,
-                            falloff,
-                            cone,
-                            lp.solid_angle_weighting,
-                            moments,
-                            axis,
-                            walk,
-                        );
-                        counts += c2;
-                        *o = [v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32];
+                        let (value, c) = texel(axis);
+                        counts += c;
+                        *o = value;
                     }
                     counts
                 })
