@@ -455,7 +455,7 @@ fn finish_level<P: Passes>(
 pub type HostLevel = (CubeLevel, TapCounts, Option<SeamStats>);
 
 /// Makes level `lp` of a bake whole on the host from the base and its pyramid made there
-/// (`reference::host_level`, in f64).
+/// (`reference::host_level`: cosine power in f32, eight taps at a time; other kernels in f64).
 pub type MakeHostLevel = fn(&CubeLevel, &mut HostPyramid, &LevelPlan) -> HostLevel;
 
 /// Whether level `lp` of `plan` can be made whole on the host ([`MakeHostLevel`]): gathered
