@@ -226,11 +226,26 @@ fn compute_face_solid_angles(face_size: u32) -> Vec<f64> {
     let (n, size) = (face_size as usize, face_size as f64);
     let corner = |k: usize| 2.0 * k as f64 / size - 1.0;
     // area_element(x, y) = area_element(y, x) bit for bit (x·y and x² + y² are the same
-    // products and sums either way): half the corners are the others' mirror images.
+    // products and sums either way), and area_element(−x, y) = −area_element(x, y) (atan2 is
+    // odd in its first argument): a corner whose coordinate is exactly the negative of another's
+    // (every one, for a power-of-two size, whose coordinates are dyadic) takes that one's term.
+    // So about an eighth of the (N + 1)² terms are computed, from the last row and column down.
+    let folded: Vec<(usize, f64)> = (0..=n)
+        .map(|k| match n - k {
+            m if m > k && corner(m) == -corner(k) => (m, -1.0),
+            _ => (k, 1.0),
+        })
+        .collect();
     let mut corners = vec![0.0; (n + 1) * (n + 1)];
-    for j in 0..=n {
-        for i in 0..=j {
-            let a = area_element(corner(i), corner(j));
+    for j in (0..=n).rev() {
+        for i in (0..=j).rev() {
+            let ((fi, si), (fj, sj)) = (folded[i], folded[j]);
+            let a = if (fi, fj) == (i, j) {
+                area_element(corner(i), corner(j))
+            } else {
+                // Made already: folded indices are no smaller, and both halves are written.
+                si * sj * corners[fj * (n + 1) + fi]
+            };
             corners[j * (n + 1) + i] = a;
             corners[i * (n + 1) + j] = a;
         }
@@ -309,7 +324,7 @@ mod tests {
 
     #[test]
     fn face_solid_angles_are_each_texels_bit_for_bit() {
-        for n in [1, 2, 3, 7, 64] {
+        for n in [1, 2, 3, 7, 10, 64, 100, 128] {
             let table = face_solid_angles(n);
             assert_eq!(table.len(), (n * n) as usize);
             for (k, &w) in table.iter().enumerate() {
