@@ -240,14 +240,18 @@ fn integrate(
             scope.spawn(|| {
                 let mut sums = RowSums::new(row_len, faces[0].axis.coords.len());
                 let mut rows = [(); 8].map(|_| vec![[0.0f32; 4]; row_len]);
-                // The guards are dropped inside `and_then`, so a lock is held only to take an
-                // item or to copy one. A poisoned lock means another worker panicked; the scope
-                // re-raises it.
-                let next_item = || {
-                    items
-                        .lock()
-                        .ok()
-                        .and_then(|mut items| items.next().copied())
+                // Items are taken a band at a time ([`RESAMPLE_BAND`]), and a lock is held only
+                // to take a band or to copy an item. A poisoned lock means another worker
+                // panicked; the scope re-raises it.
+                let mut band = Vec::new().into_iter();
+                let mut next_item = || {
+                    if band.len() == 0 {
+                        let mut items = items.lock().ok()?;
+                        let taken: Vec<Work> =
+                            items.by_ref().take(RESAMPLE_BAND).copied().collect();
+                        band = taken.into_iter();
+                    }
+                    band.next()
                 };
                 while let Some(item) = next_item() {
                     let ranges = item.texels(n);
@@ -309,11 +313,15 @@ struct RowSums {
     tap_rows: Vec<RowPair>,
     /// The rows and weight of each tap of one tap column of a texel row (side faces).
     column: Vec<(RowPair, f32)>,
+    /// The side faces' source rows interpolated per tap column, for row y and for its mirror
+    /// N − 1 − y (see [`ColumnRows`]).
+    rows: [ColumnRows; 2],
 }
 
 impl RowSums {
     fn new(n: usize, taps: usize) -> Self {
         Self {
+            rows: [ColumnRows::new(n, taps), ColumnRows::new(n, taps)],
             value: vec![[0.0; 4]; n],
             mirror: vec![[0.0; 4]; n],
             weight: vec![0.0; n],
@@ -597,83 +605,19 @@ fn integrate_side_rows(
             }
             weight += column_weight as f64;
             let (direct, mirrored) = values.split_at_mut(4);
-            for f in 0..4 {
-                let u = columns[f][i].u;
-                add_column(source, &sums.column, u, |p| p, &mut direct[f]);
-                if mirror {
-                    let flip = |p| source.mirrored(p);
-                    add_column(source, &sums.column, u, flip, &mut mirrored[f]);
-                }
+            let us: [f64; 4] = std::array::from_fn(|f| columns[f][i].u);
+            let [rows, mirrored_rows] = &mut sums.rows;
+            let taps = &sums.column;
+            add_columns(source, taps, us, (i, rows), |p| p, direct);
+            if mirror {
+                let flip = |p| source.mirrored(p);
+                add_columns(source, taps, us, (i, mirrored_rows), flip, mirrored);
             }
         }
         let made = if mirror { 8 } else { 4 };
         for (row, value) in rows.iter_mut().zip(&values).take(made) {
             row[x] = value.map(|v| (v / weight) as f32);
         }
-    }
-}
-
-/// Adds to `value` one tap column's taps `column` (rows and weights, each pair taken through
-/// `rows`) at longitude `u`, each source row interpolated in u once.
-#[inline(always)]
-fn add_column(
-    source: &TapSource,
-    column: &[(RowPair, f32)],
-    u: f64,
-    rows: impl Fn(RowPair) -> RowPair,
-    value: &mut [f64; 4],
-) {
-    let mut cache = RowCache::default();
-    let mut sum = [0.0f32; 4];
-    for &(pair, w) in column {
-        let pair = rows(pair);
-        let top = cache.get(pair.top, || source.row_at(pair.top, u));
-        let v = if pair.bottom == pair.top {
-            top
-        } else {
-            pair.blend(
-                top,
-                cache.get(pair.bottom, || source.row_at(pair.bottom, u)),
-            )
-        };
-        for c in 0..4 {
-            sum[c] += w * v[c];
-        }
-    }
-    for c in 0..4 {
-        value[c] += sum[c] as f64;
-    }
-}
-
-/// The last two source rows interpolated at one u, by row index: down a tap column the rows
-/// only move on, so each is interpolated once.
-struct RowCache {
-    rows: [(u32, [f32; 4]); 2],
-    /// The slot used last (the other is replaced on a miss).
-    last: usize,
-}
-
-impl Default for RowCache {
-    fn default() -> Self {
-        Self {
-            rows: [(u32::MAX, [0.0; 4]); 2],
-            last: 0,
-        }
-    }
-}
-
-impl RowCache {
-    #[inline]
-    fn get(&mut self, k: u32, value: impl FnOnce() -> [f32; 4]) -> [f32; 4] {
-        for slot in 0..2 {
-            if self.rows[slot].0 == k {
-                self.last = slot;
-                return self.rows[slot].1;
-            }
-        }
-        self.last = 1 - self.last;
-        self.rows[self.last] = (k, value());
-        self.rows[self.last].1
     }
 }
 
@@ -686,6 +630,10 @@ struct Column {
     /// 1 / |xz|, the inverse distance from the Y axis in the face plane.
     inv_horizontal: f64,
 }
+
+#[path = "resample_columns.rs"]
+mod columns;
+use columns::{add_columns, ColumnRows, RESAMPLE_BAND};
 
 #[path = "resample_stream.rs"]
 mod stream;
