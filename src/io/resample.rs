@@ -32,7 +32,9 @@ const MAX_TAPS_PER_AXIS: u32 = 16;
 /// than half the cube's texels ([`latlong_halvings`]), so S stays between 9 and 18 however
 /// large the map; and rows near the poles, whose pixels are narrower by sin θ, are averaged down in
 /// u (see `TapSource`). Without either, a bright pixel can fall between taps and vanish.
-/// Rows of texels are resampled in parallel on all cores.
+/// Rows of texels are resampled in parallel on all cores, each core a band of neighbouring rows
+/// at a time, whose taps read a source row interpolated once where the texels are smaller
+/// than the map's pixels (`ColumnRows`).
 ///
 /// Panics if `face_size` is 0 or the image is empty; [`detect_layout`](super::detect_layout) rejects empty images,
 /// and the caller validates the requested size.
