@@ -338,6 +338,39 @@ mod tests {
         agrees_with_the_f64_gather(9, SourcePolicy::Exact);
     }
 
+    /// The walk compiled for AVX2 and the one for the baseline's SSE2 (what a CPU without AVX2
+    /// runs, which the other tests do not reach on one with it) give the same bits: the same
+    /// arithmetic, in the same order, without fused multiply-adds.
+    #[test]
+    fn both_compilations_of_the_walk_give_the_same_bits() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let src = CubeLevel::from_fn(16, |f, x, y| {
+                let v = 0.3 + ((f as u32 * 5 + x * 3 + y * 7) % 13) as f32;
+                [v, 0.25 * v, 1e-5 * v, 1.0]
+            });
+            let table = cube::texel_table(16);
+            let mut settings = Settings::cmft();
+            settings.source = Some(SourcePolicy::Exact);
+            let plan = Plan::new(16, &settings).expect("a plan");
+            for lp in &plan.levels {
+                let taps = Taps::new(&src, &table, None, lp);
+                let cone = region::region_cone(lp.half_angle_rad, 16);
+                let axis = DVec3::new(0.3, -0.5, 0.8).normalize();
+                let mut rows = Vec::new();
+                region_rows(axis, 16, &cone, Walk::Regions, |row| rows.push(row));
+                let a = [axis.x as f32, axis.y as f32, axis.z as f32];
+                let c2 = lp.chord2_max() as f32;
+                let plain = walk_rows(&taps, &rows, a, c2);
+                // SAFETY: the CPU has AVX2, as just detected.
+                let wide = unsafe { walk_rows_avx2(&taps, &rows, a, c2) };
+                let bits = |s: &Sums| (s.value.map(f64::to_bits), s.weight.to_bits());
+                assert_eq!(bits(&plain), bits(&wide), "level {}", lp.level);
+                assert_eq!(plain.counts, wide.counts, "level {}", lp.level);
+            }
+        }
+    }
+
     /// The polynomials hold to f32 accuracy over the range a gather meets them.
     #[test]
     fn logarithm_and_exponential_hold_to_f32_accuracy() {
