@@ -208,9 +208,17 @@ pub(super) const HOST_GATHER_TAPS: f64 = 5e5;
 /// core to build.
 pub(super) const HOST_F32_GATHER_TAPS: f64 = 3e6;
 
-/// Most taps level `lp` may gather to be made on the host.
+/// Largest source a level made on the host may gather from: the host walk keeps per-texel
+/// tables of its source (directions and solid angles; for f32, what each tap needs), 30–50
+/// bytes a texel, made for each level, so a few taps over a large base would cost more there
+/// than they save.
+pub(super) const HOST_SOURCE_SIZE: u32 = 256;
+
+/// Most taps level `lp` may gather to be made on the host (none from a source larger than
+/// [`HOST_SOURCE_SIZE`]).
 fn host_gather_taps(lp: &LevelPlan) -> f64 {
     match lp.kernel {
+        _ if lp.gathered().source_size > HOST_SOURCE_SIZE => 0.0,
         crate::plan::Kernel::CosinePower => HOST_F32_GATHER_TAPS,
         _ => HOST_GATHER_TAPS,
     }

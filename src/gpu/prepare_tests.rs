@@ -267,4 +267,11 @@ fn small_levels_of_a_variant_of_their_own_are_made_on_the_host() {
     };
     assert_eq!(full_kernel(&maker), 0);
     assert!(full_kernel(&device) > 0);
+    // The same plan's small levels over a source larger than HOST_SOURCE_SIZE (as a base of
+    // 1024² would be) stay on the device, however few their taps.
+    let mut large = measured.clone();
+    for lp in &mut large.levels {
+        lp.source_size = 4 * HOST_SOURCE_SIZE;
+    }
+    assert!(levels(&large, &maker, true).is_empty());
 }
