@@ -9,7 +9,6 @@
 //! ```
 use std::time::Instant;
 
-use cubefilter::geometry::cube;
 use cubefilter::geometry::pyramid::HostPyramid;
 use cubefilter::io::{read_latlong_cube, LatLongConvention};
 use cubefilter::plan::{Plan, Settings, SourcePolicy};
@@ -41,14 +40,13 @@ fn main() {
         let plan = Plan::new(size, &settings).expect("a plan");
         let mut host = HostPyramid::default();
         for lp in plan.levels.iter().map(|lp| lp.gathered()) {
-            let (src, m) = reference::host_source(&base, &mut host, &lp);
-            let table = cube::texel_table(src.face_size);
+            let (src, table, m) = reference::host_source(&base, &mut host, &lp);
             let start = Instant::now();
             let (f64s, want) =
-                reference::filter_level_with(src, &table, m.as_deref(), &lp, Walk::Regions);
+                reference::filter_level_with(src, table, m.as_deref(), &lp, Walk::Regions);
             let f64_ms = start.elapsed().as_secs_f64() * 1e3;
             let start = Instant::now();
-            let (f32s, got) = lanes::filter_level(src, &table, m.as_deref(), &lp);
+            let (f32s, got) = lanes::filter_level(src, table, m.as_deref(), &lp);
             let f32_ms = start.elapsed().as_secs_f64() * 1e3;
             let worst = f64s
                 .texels

@@ -118,7 +118,7 @@ fn a_gpu_level_reports_its_work_as_it_goes() {
     // read and reported, so its work can come before level 0's end, but not before its work.
     let level0: Vec<_> = events
         .iter()
-        .filter(|e| e == &&(0, e.1) && e.1.is_some())
+        .filter(|e| e.0 == 0 && e.1.is_some())
         .collect();
     assert!(level0.len() >= 3, "{events:?}");
     assert!(level0.windows(2).all(|w| w[0].1 < w[1].1), "{events:?}");

@@ -95,7 +95,7 @@ pub trait Passes {
         None
     }
     /// What makes level `lp` whole on the host, where the walk is to make it so rather than
-    /// by these passes: the GPU executor on a CPU adapter hands over the f64 reference's
+    /// by these passes: the GPU executor on a CPU adapter hands over the reference's
     /// (`gpu::GpuOptions::host_levels`) for a plan's small levels where that leaves a pipeline
     /// unbuilt (`gpu::prepare::host_levels`). Only for levels [`host_makeable`].
     fn host_maker(&self, _lp: &LevelPlan) -> Option<MakeHostLevel> {
@@ -331,6 +331,22 @@ struct Finished {
     reports: Vec<LevelReport>,
 }
 
+impl Finished {
+    /// Adds a level and its report, with the seam metric of its texels as made; `progress`
+    /// hears the report.
+    fn push(
+        &mut self,
+        mut report: LevelReport,
+        texels: CubeLevel,
+        progress: &mut dyn FnMut(Progress),
+    ) {
+        report.seam_after = Some(seam_stats(&texels));
+        progress(Progress::Level(&report));
+        self.reports.push(report);
+        self.levels.push(texels);
+    }
+}
+
 /// A level whose passes have run up to its gather (handed to the executor, perhaps not yet
 /// made), and what they made.
 struct Started<'p, P: Passes> {
@@ -439,10 +455,7 @@ fn finish_level<P: Passes>(
         report.schedule = passes.schedule_name(&lp.gathered());
     }
     report.seam_before = state.seam_before;
-    report.seam_after = Some(seam_stats(&texels));
-    progress(Progress::Level(&report));
-    done.reports.push(report);
-    done.levels.push(texels);
+    done.push(report, texels, progress);
     // Keep a level only if a later level gathers from it.
     if let (true, Some(level)) = (kept_for_later, state.level) {
         kept.outputs.insert(lp.level, level);
@@ -491,10 +504,7 @@ fn finish_host_level(
     let mut report = LevelReport::new(lp, counts, spent.as_secs_f64() * 1e3);
     report.schedule = Some("host");
     report.seam_before = seam_before;
-    report.seam_after = Some(seam_stats(&texels));
-    progress(Progress::Level(&report));
-    done.reports.push(report);
-    done.levels.push(texels);
+    done.push(report, texels, progress);
 }
 
 /// Passes `range` of `level` (its plan, and whether a later level gathers from it) on what

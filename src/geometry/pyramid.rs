@@ -160,6 +160,8 @@ pub struct HostPyramid {
     moments: BTreeMap<u32, Vec<[f64; 4]>>,
     /// The finest level whose moments the job will ask for ([`plan_moments`](Self::plan_moments)).
     planned: Option<u32>,
+    /// The normalizer / solid-angle tables of the levels asked for with theirs, by level.
+    tables: BTreeMap<u32, Vec<cube::TexelInfo>>,
 }
 
 impl HostPyramid {
@@ -216,6 +218,20 @@ impl HostPyramid {
     /// shared).
     pub fn levels_with_moments(&self) -> Vec<u32> {
         self.moments.keys().copied().collect()
+    }
+
+    /// Pyramid level `k` of `base` ([`level`](Self::level)) and the normalizer / solid-angle
+    /// table of its size (`cube::texel_table`), made once for all the levels that gather
+    /// from it (on lavapipe, a bake's small levels made on the host).
+    pub fn level_and_table<'a>(
+        &'a mut self,
+        base: &'a CubeLevel,
+        k: u32,
+    ) -> (&'a CubeLevel, &'a [cube::TexelInfo]) {
+        let n = self.level(base, k).face_size;
+        self.tables.entry(k).or_insert_with(|| cube::texel_table(n));
+        let level = if k == 0 { base } else { &self.levels[&k] };
+        (level, &self.tables[&k])
     }
 
     /// Pyramid level `k` of `base` and its energy moments ([`level`](Self::level),

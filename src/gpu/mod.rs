@@ -74,10 +74,11 @@ pub struct GpuOptions {
     pub read_behind: bool,
     /// What makes a plan's small levels whole on the host, on a CPU adapter (lavapipe), where
     /// that leaves a gather pipeline unbuilt (`prepare::host_levels`): the reference's
-    /// (`reference::host_level`, cosine power in f32, which this layer does not import). The CLI hands it over for a
-    /// single input's bake, which builds each pipeline for itself alone; a batch builds the
-    /// pipeline once for all its maps, where the host would make the levels again for each.
-    /// `None` (the default): the device gathers every level, as tests of its kernels need.
+    /// (`reference::host_level`, cosine power in f32, which this layer does not import). The
+    /// CLI hands it over for a single input's bake, which builds each pipeline for itself
+    /// alone; a batch builds the pipeline once for all its maps, where the host would make the
+    /// levels again for each. `None` (the default): the device gathers every level, as tests
+    /// of its kernels need.
     pub host_levels: Option<crate::exec::walk::MakeHostLevel>,
 }
 

@@ -217,10 +217,12 @@ pub(super) const HOST_SOURCE_SIZE: u32 = 256;
 /// Most taps level `lp` may gather to be made on the host (none from a source larger than
 /// [`HOST_SOURCE_SIZE`]).
 fn host_gather_taps(lp: &LevelPlan) -> f64 {
-    match lp.kernel {
-        _ if lp.gathered().source_size > HOST_SOURCE_SIZE => 0.0,
-        crate::plan::Kernel::CosinePower => HOST_F32_GATHER_TAPS,
-        _ => HOST_GATHER_TAPS,
+    if lp.gathered().source_size > HOST_SOURCE_SIZE {
+        0.0
+    } else if lp.kernel == crate::plan::Kernel::CosinePower {
+        HOST_F32_GATHER_TAPS
+    } else {
+        HOST_GATHER_TAPS
     }
 }
 
@@ -245,12 +247,7 @@ pub(super) fn host_levels(
         return Vec::new();
     }
     // A gather's pipeline: its kernel and variant.
-    let build = |lp: &LevelPlan| {
-        (
-            series::shader_kernel(lp),
-            gather_variant(lp, options, textured),
-        )
-    };
+    let build = |lp: LevelPlan| gather_build(lp, options, textured).0;
     let (small, rest): (Vec<&LevelPlan>, Vec<&LevelPlan>) = plan
         .levels
         .iter()
@@ -259,39 +256,34 @@ pub(super) fn host_levels(
             crate::exec::walk::host_makeable(plan, lp)
                 && lp.gathered().level_taps() <= host_gather_taps(lp)
         });
-    let rest: Vec<(u32, Variant)> = rest
+    let rest: Vec<Build> = rest
         .iter()
         .flat_map(|lp| [Some(lp.gathered()), lp.tail_gathered()])
         .flatten()
-        .map(|lp| build(&lp))
+        .map(build)
         .collect();
     small
         .iter()
-        .filter(|lp| !rest.contains(&build(&lp.gathered())))
+        .filter(|lp| !rest.contains(&build(lp.gathered())))
         .map(|lp| lp.level)
         .collect()
 }
 
-/// The pipeline variant of the gather `lp` besides its kernel: schedule, moments, texture
-/// source.
-fn gather_variant(lp: &LevelPlan, options: &GpuOptions, textured: &dyn Fn(u32) -> bool) -> Variant {
-    let s = schedule::schedule(
-        lp,
-        options.all_texels,
-        options.min_quad_efficiency,
-        options.schedule,
-    );
-    (s, lp.moments, textured(lp.source_size))
-}
-
-/// The pipeline of the gather `lp`, with that first use.
+/// The pipeline of the gather `lp` (its kernel and variant: schedule, moments, texture
+/// source), with that first use.
 fn gather_build(
     lp: LevelPlan,
     options: &GpuOptions,
     textured: &dyn Fn(u32) -> bool,
 ) -> (Build, FirstUse) {
-    let (s, m, t) = gather_variant(&lp, options, textured);
-    let b = Build::Gather(series::shader_kernel(&lp), s, m, t);
+    let s = schedule::schedule(
+        &lp,
+        options.all_texels,
+        options.min_quad_efficiency,
+        options.schedule,
+    );
+    let t = textured(lp.source_size);
+    let b = Build::Gather(series::shader_kernel(&lp), s, lp.moments, t);
     (b, FirstUse::Gather(lp))
 }
 

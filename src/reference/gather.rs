@@ -164,11 +164,26 @@ pub fn gather(
             tap(idx, &mut counts, &mut sum, &mut weight_sum);
         }
     });
-    let normaliser = match moments {
-        Some(m) => m.lobe_integral,
-        None => weight_sum,
-    };
-    let value = if weight_sum > 0.0 {
+    let lobe_integral = moments.map(|m| m.lobe_integral);
+    (
+        filtered_value(sum, weight_sum, lobe_integral, src, axis),
+        counts,
+    )
+}
+
+/// An output texel's value from its gather's sums (Σ w·rgb, Σ w): divided by the lobe's
+/// integral for a moments gather (`lobe_integral`), else by the weights' sum; where no texel
+/// centre was inside (a cone narrower than the gap between them) the limit of the filter as
+/// θ → 0, the texel of `src` that the direction `axis` falls in.
+pub fn filtered_value(
+    sum: [f64; 3],
+    weight_sum: f64,
+    lobe_integral: Option<f64>,
+    src: &CubeLevel,
+    axis: DVec3,
+) -> [f64; 4] {
+    if weight_sum > 0.0 {
+        let normaliser = lobe_integral.unwrap_or(weight_sum);
         [
             sum[0] / normaliser,
             sum[1] / normaliser,
@@ -176,12 +191,9 @@ pub fn gather(
             1.0,
         ]
     } else {
-        // A cone narrower than the gap between texel centres holds none of them: the limit of
-        // the filter as θ → 0 is the texel the direction falls in.
-        let v = src.texels[cube::nearest_texel(axis, n)];
+        let v = src.texels[cube::nearest_texel(axis, src.face_size)];
         [v[0] as f64, v[1] as f64, v[2] as f64, 1.0]
-    };
-    (value, counts)
+    }
 }
 
 /// The source texels a gather around `axis` visits over an `n`² source, row by row: per face

@@ -17,14 +17,13 @@ use std::ops::Range;
 
 use glam::DVec3;
 
-use crate::geometry::cube;
 use crate::geometry::cube::TexelInfo;
 use crate::geometry::cubemap::CubeLevel;
 use crate::geometry::region::{self, RegionCone};
 use crate::plan::{moments_widening, Kernel, LevelPlan};
 use crate::report::TapCounts;
 
-use super::gather::{moment_tap, region_rows, Walk};
+use super::gather::{filtered_value, moment_tap, region_rows, Walk};
 use super::weight::texel_weight;
 
 /// Source texels a step of a row's walk takes.
@@ -103,17 +102,8 @@ pub fn filter_level(
     let normaliser = moments.map(|_| lp.lobe_integral);
     super::on_all_cores(lp, |axis| {
         let sums = texel_sums(&taps, axis, &cone, src.face_size, chord2_max);
-        let (weight, counts) = (sums.weight, sums.counts);
-        let value = if weight > 0.0 {
-            let d = normaliser.unwrap_or(weight);
-            sums.value.map(|v| (v / d) as f32)
-        } else {
-            // No texel centre inside a cone narrower than their spacing: the texel the
-            // direction falls in, as the f64 gather takes it.
-            let v = src.texels[cube::nearest_texel(axis, src.face_size)];
-            [v[0], v[1], v[2]]
-        };
-        ([value[0], value[1], value[2], 1.0], counts)
+        let v = filtered_value(sums.value, sums.weight, normaliser, src, axis);
+        (v.map(|c| c as f32), sums.counts)
     })
 }
 
@@ -283,6 +273,7 @@ fn exp_neg(y: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::cube;
     use crate::geometry::pyramid::HostPyramid;
     use crate::plan::{Plan, Settings, SourcePolicy};
 
@@ -310,11 +301,10 @@ mod tests {
             );
             let mut host = HostPyramid::default();
             for lp in plan.levels.iter().map(|lp| lp.gathered()) {
-                let (src, m) = super::super::host_source(&base, &mut host, &lp);
-                let table = cube::texel_table(src.face_size);
+                let (src, table, m) = super::super::host_source(&base, &mut host, &lp);
                 let (f64s, want) =
-                    super::super::filter_level_with(src, &table, m.as_deref(), &lp, Walk::Regions);
-                let (f32s, got) = filter_level(src, &table, m.as_deref(), &lp);
+                    super::super::filter_level_with(src, table, m.as_deref(), &lp, Walk::Regions);
+                let (f32s, got) = filter_level(src, table, m.as_deref(), &lp);
                 let what = format!("{size}², {policy:?}, moments {moments}, level {}", lp.level);
                 assert_eq!(
                     (got.visited, got.inside),

@@ -308,7 +308,7 @@ impl Passes for CpuPasses {
 
 /// Level `lp` made whole on the host from `host`, the base's pyramid and moments made on the
 /// host: its gather over its source (the base or a pyramid level; cosine power in f32 by
-/// [`lanes`], 3–4× the f64 gather's speed, the other kernels in f64), then its passes after the
+/// [`lanes`], 2.5–5× the f64 gather's speed, the other kernels in f64), then its passes after the
 /// gather (upsampling, the edge fixup, face averaging), as this executor makes them. The
 /// walk makes a level so where its executor hands it this ([`Passes::host_maker`]: lavapipe's
 /// small levels, `gpu::GpuOptions::host_levels`), a
@@ -317,13 +317,12 @@ impl Passes for CpuPasses {
 /// Only for levels [`host_makeable`](crate::exec::walk::host_makeable): no copy, no split tail,
 /// no patch, read by no later level.
 pub fn host_level(base: &CubeLevel, host: &mut HostPyramid, lp: &LevelPlan) -> HostLevel {
-    let (src, moments) = host_source(base, host, lp);
+    let (src, table, moments) = host_source(base, host, lp);
     let gathered = lp.gathered();
-    let table = cube::texel_table(src.face_size);
     let (mut texels, counts) = if lanes::applies(&gathered) {
-        lanes::filter_level(src, &table, moments.as_deref(), &gathered)
+        lanes::filter_level(src, table, moments.as_deref(), &gathered)
     } else {
-        filter_level_with(src, &table, moments.as_deref(), &gathered, Walk::Regions)
+        filter_level_with(src, table, moments.as_deref(), &gathered, Walk::Regions)
     };
     let mut seam_before = None;
     for pass in lp.passes() {
@@ -347,19 +346,21 @@ pub fn host_level(base: &CubeLevel, host: &mut HostPyramid, lp: &LevelPlan) -> H
 }
 
 /// What level `lp` gathers from on the host, out of `host`, `base`'s pyramid made there: the
-/// base or a pyramid level, and its energy moments where `lp` gathers by moments.
+/// base or a pyramid level, its normalizer / solid-angle table, and its energy moments where
+/// `lp` gathers by moments.
 pub fn host_source<'a>(
     base: &'a CubeLevel,
     host: &'a mut HostPyramid,
     lp: &LevelPlan,
-) -> (&'a CubeLevel, Option<Vec<[f64; 4]>>) {
+) -> (&'a CubeLevel, &'a [cube::TexelInfo], Option<Vec<[f64; 4]>>) {
     let p = match lp.source {
         Source::Base => 0,
         Source::Pyramid(p) => p,
         Source::Level(_) => unreachable!("a level read from another is not gathered on the host"),
     };
     let moments = lp.moments.then(|| host.moments(base, p).to_vec());
-    (host.level(base, p), moments)
+    let (level, table) = host.level_and_table(base, p);
+    (level, table, moments)
 }
 
 /// One level's gather over every output texel (a patched level's listed tiles only, the rest
