@@ -95,7 +95,14 @@ struct GatherParams {
     // GGX: a split lobe's share, the weight times 1 − clamp(a·c² + b, 0, 1) for (a, b)
     // (plan::Ramp in src/plan/split.rs; zero where the lobe is whole).
     ramp: vec2<f32>,
-    _pad_ramp: vec2<f32>,
+    // Probes: the source window's rows are walked in runs of `probe_run_rows` rows (0: the
+    // window whole), one run per workgroup row of the dispatch (its y), so that a few texels'
+    // long walks fill the device's cores; run y is run `probe_run_base` + y of the
+    // `probe_runs` of every texel, whose sums are stored apart (`probe_slot`).
+    probe_runs: u32,
+    probe_run_rows: u32,
+    probe_run_base: u32,
+    _pad_probe: array<u32, 3>,
 }
 
 const FLAG_ALL_TEXELS: u32 = 2u;
@@ -555,10 +562,10 @@ fn precise_chord2(p: vec3<f32>, q: vec3<f32>) -> f32 {
 // lanes of `gather_wide` and `gather_wide_quad` pass (lane, WIDE_LANES), and `visited` counts
 // the whole walk either way. With `by_rows` they pick its share of the rows instead, each
 // walked whole (`gather_probe`), and `visited` counts this invocation's rows.
-// Only the source window's global rows [src_row_first, src_row_end) are walked. `point0` is
+// Only the global rows `rows_in` of the source window are walked (`window_rows`, or a probe's
+// run of them, `probe_rows`). `point0` is
 // axes[0]'s face-plane point, for the precise inside test of one texel's walk (FLAG_PRECISE_RIM).
-fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool, mirror: u32) -> Walked {
-    let rows_in = vec2(params.src_row_first, params.src_row_end);
+fn accumulate(walk_axis: vec3<f32>, cone: RegionCone, axes: array<vec3<f32>, 4>, point0: vec3<f32>, count: u32, first: u32, stride: u32, by_rows: bool, mirror: u32, rows_in: vec2<u32>) -> Walked {
     let n = params.src_size;
     let chunk_first = params.chunk_index * params.chunk_taps;
     let chunk_end = chunk_first + params.chunk_taps;
@@ -821,7 +828,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let point = output_point(face, x, y, n_dst, params.direction_mode);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u, window_rows());
     finish((face * n_dst + y) * n_dst + x, axis, walked.t0, walked.visited);
 }
 
@@ -842,7 +849,7 @@ fn gather_quad(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let b = quad_block(gid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false, mirror);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, 0u, 1u, false, mirror, window_rows());
     let taps = array(walked.t0, walked.t1, walked.t2, walked.t3);
     let images = array(Sums4(walked.t0.sum, walked.t1.sum, walked.t2.sum, walked.t3.sum), walked.m, walked.y, walked.z);
     for (var image = 0u; image < 4u; image++) {
@@ -957,7 +964,7 @@ var<workgroup> wide_inside: array<u32, WIDE_LANES>;
 // texels k, k + WIDE_LANES, … of every row of this chunk, and the parts meet in workgroup
 // memory. Valid in lane 0; called in uniform control flow (it holds a barrier).
 fn wide_walk(axis: vec3<f32>, point: vec3<f32>, lane: u32) -> Walked {
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false, 0u);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, false, 0u, window_rows());
     wide_sum[lane] = walked.t0.sum;
     wide_inside[lane] = walked.t0.inside;
     workgroupBarrier();
@@ -1007,26 +1014,48 @@ fn probe_point(k: u32) -> vec3<f32> {
 // One listed texel per invocation, texels [row_offset, row_offset + row_count) of the list, each
 // walking its own cone as in `gather` (narrow cones, whose rows are short).
 @compute @workgroup_size(64, 1, 1)
-fn gather_probe_texel(@builtin(global_invocation_id) gid: vec3<u32>) {
-    probe_own_walk(gid.x);
+fn gather_probe_texel(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+    probe_own_walk(gid.x, wid.y);
 }
 
-// Listed texel row_offset + i, walking its own cone.
-fn probe_own_walk(i: u32) {
+// Listed texel row_offset + i, walking its own cone over run `run` of the window's rows.
+fn probe_own_walk(i: u32, run: u32) {
     if (i >= params.row_count) {
         return;
     }
     let k = i + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u);
-    probe_store(k, walked.t0);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, 0u, 1u, false, 0u, probe_rows(run));
+    probe_store(probe_slot(k, run, 1u, 0u), walked.t0);
 }
 
-// A probe's sums, left unfinished: lane `lane` of listed texel k's walk adds its Σ w·rgb·Ω,
-// Σ w·Ω to accum[k·lanes + lane] (its walk's first item stores them), and the host adds the
-// lanes, divides, and takes the nearest base texel where no texel centre was inside
-// (src/gpu/probe.rs). No lane waits for another: a workgroup barrier makes lavapipe compile the
+// The source window's rows, [src_row_first, src_row_end): every tap a gather item may walk.
+fn window_rows() -> vec2<u32> {
+    return vec2(params.src_row_first, params.src_row_end);
+}
+
+// Run `run` of a probe's dispatch: its `probe_run_rows` rows of the window (the window whole
+// where that is 0).
+fn probe_rows(run: u32) -> vec2<u32> {
+    let rows = params.probe_run_rows;
+    if (rows == 0u) {
+        return window_rows();
+    }
+    let first = params.src_row_first + run * rows;
+    return vec2(first, min(first + rows, params.src_row_end));
+}
+
+// Where lane `lane` (of `lanes`) of listed texel k's walk over run `run` of the dispatch keeps
+// its sums: each texel's runs side by side, each run's lanes side by side.
+fn probe_slot(k: u32, run: u32, lanes: u32, lane: u32) -> u32 {
+    return (k * params.probe_runs + params.probe_run_base + run) * lanes + lane;
+}
+
+// A probe's sums, left unfinished: a lane of a listed texel's walk over one run of rows adds
+// its Σ w·rgb·Ω, Σ w·Ω to its slot (`probe_slot`; where an item's walk is chunked, its first
+// chunk stores them), and the host adds the runs (in f32, in order), then the lanes, divides,
+// and takes the nearest base texel where no texel centre was inside (src/gpu/probe.rs). No lane waits for another: a workgroup barrier makes lavapipe compile the
 // walk as a coroutine, which took it 80–150 ms against 30–45 ms without.
 fn probe_store(slot: u32, taps: Taps) {
     var sum = taps.sum;
@@ -1049,8 +1078,8 @@ fn gather_probe(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
     let k = wid.x + params.row_offset;
     let point = probe_point(k);
     let axis = normalize(point);
-    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true, 0u);
-    probe_store(k * WIDE_LANES + lane, walked.t0);
+    let walked = accumulate(axis, level_cone(), array(axis, axis, axis, axis), point, 1u, lane, WIDE_LANES, true, 0u, probe_rows(wid.y));
+    probe_store(probe_slot(k, wid.y, WIDE_LANES, lane), walked.t0);
 }
 
 // Rows 4 image + k: texel k's image under the reflections of `image` (FLAG_MIRROR, FLAG_MIRROR_Y).
@@ -1071,7 +1100,7 @@ fn gather_wide_quad(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invoca
         return;
     }
     let b = quad_block(wid.z + params.face_first, x0, y0, last_row);
-    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES, false, mirror);
+    let walked = accumulate(b.centre, b.cone, b.axes, b.axes[0], 4u, lane, WIDE_LANES, false, mirror, window_rows());
     wide_quad_sum[0][lane] = walked.t0.sum;
     wide_quad_sum[1][lane] = walked.t1.sum;
     wide_quad_sum[2][lane] = walked.t2.sum;

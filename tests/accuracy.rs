@@ -475,11 +475,7 @@ fn gpu_probes_match_the_f64_reference_on_every_walk() {
         .iter()
         .map(|lp| (0..6 * lp.face_size * lp.face_size).step_by(5).collect())
         .collect();
-    let probes: Vec<cubefilter::exec::Probe> = levels
-        .iter()
-        .zip(&lists)
-        .map(|(level, texels)| cubefilter::exec::Probe { level, texels })
-        .collect();
+    let probes = probes_of(&levels, &lists);
     let on_gpu = gpu.probe(&base, &probes).unwrap();
     let on_cpu = Reference::default().probe(&base, &probes).unwrap();
     let mut worst = 0.0f64;

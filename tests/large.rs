@@ -10,7 +10,9 @@ mod common;
 
 use std::sync::OnceLock;
 
-use common::{assert_patch_matches, gpu, patched_plan, smooth_cube, smooth_cube_with_sun};
+use common::{
+    assert_patch_matches, gpu, patched_plan, probes_of, smooth_cube, smooth_cube_with_sun,
+};
 use cubefilter::exec::{Executor, Probe};
 use cubefilter::gpu::{Gpu, GpuOptions};
 use cubefilter::measure::scenes::add_sun;
@@ -68,11 +70,7 @@ fn every_level_matches_f64(g: &Gpu, n: u32, settings: &Settings, per_level: u32)
         .map(|l| plan.exact_level(l.level))
         .collect();
     let lists: Vec<Vec<u32>> = levels.iter().map(|l| sample(l, per_level, sun)).collect();
-    let probes: Vec<Probe> = levels
-        .iter()
-        .zip(&lists)
-        .map(|(level, texels)| Probe { level, texels })
-        .collect();
+    let probes = probes_of(&levels, &lists);
     let on_gpu = g.probe(&base, &probes, &GpuOptions::default()).unwrap();
     let in_f64 = Reference::default().probe(&base, &probes).unwrap();
     for ((lp, a), b) in levels.iter().zip(&on_gpu).zip(&in_f64) {

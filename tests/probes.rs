@@ -196,3 +196,40 @@ fn moments_levels_of_the_first_choice_take_a_reference_by_moments() {
         assert!(moments_references(&unchecked).is_empty());
     }
 }
+
+#[test]
+fn gpu_probes_of_a_few_wide_texels_match_the_f64_reference() {
+    // At 512² a wide cone's walk is longer than lavapipe's loop limit lets one dispatch run,
+    // so it is cut into runs of source rows, which a probe of a few texels dispatches together
+    // (a row of workgroups each, their sums kept apart and added on the host). The values are
+    // the f64 reference's all the same.
+    let Some(gpu) = gpu_executor() else {
+        return;
+    };
+    let (mut base, _) = load_cube(&hdri("city.exr"), Some(512));
+    add_sun(
+        &mut base,
+        DVec3::new(0.3, 0.8, 0.5),
+        1.0,
+        [3e4, 2.9e4, 2.6e4],
+    );
+    let plan = Plan::new(512, &Settings::cmft()).unwrap();
+    let levels: Vec<_> = [3u32, 5, 8].map(|m| plan.exact_level(m)).to_vec();
+    let lists: Vec<Vec<u32>> = levels
+        .iter()
+        .map(|lp| {
+            let total = 6 * lp.face_size * lp.face_size;
+            (0..3)
+                .map(|k| (k * total / 3 + total / 7) % total)
+                .collect()
+        })
+        .collect();
+    let probes = probes_of(&levels, &lists);
+    let on_gpu = gpu.probe(&base, &probes).unwrap();
+    let on_cpu = Reference::default().probe(&base, &probes).unwrap();
+    for (k, (g, c)) in on_gpu.iter().zip(&on_cpu).enumerate() {
+        assert_eq!(g.len(), 3);
+        let worst = worst_relative(g, c, 1e-3);
+        assert!(worst <= 1e-5, "probe {k}: {worst:.2e}: gpu {g:?} f64 {c:?}");
+    }
+}

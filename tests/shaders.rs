@@ -79,7 +79,10 @@ fn gather_params_layout_matches_wgsl() {
         col_offset,
         col_count,
         ramp,
-        _pad_ramp,
+        probe_runs,
+        probe_run_rows,
+        probe_run_base,
+        _pad_probe,
     );
     assert_eq!(
         wgsl, rust,

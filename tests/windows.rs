@@ -8,7 +8,7 @@ mod common;
 
 use std::sync::OnceLock;
 
-use common::{compare_level, gpu, noise_cube, smooth_cube_with_sun, EVERY_SCHEDULE};
+use common::{compare_level, gpu, noise_cube, probes_of, smooth_cube_with_sun, EVERY_SCHEDULE};
 use cubefilter::exec::Probe;
 use cubefilter::gpu::fixup::FixupPipelines;
 use cubefilter::gpu::readback::read_level;
@@ -249,11 +249,7 @@ fn probes_and_sh_through_windows_match_whole_bindings() {
         .iter()
         .map(|lp| (0..6 * lp.face_size * lp.face_size).step_by(7).collect())
         .collect();
-    let probes: Vec<Probe> = levels
-        .iter()
-        .zip(&lists)
-        .map(|(level, texels)| Probe { level, texels })
-        .collect();
+    let probes = probes_of(&levels, &lists);
     let options = GpuOptions::default();
     let a = w.probe(&base, &probes, &options).unwrap();
     let b = whole.probe(&base, &probes, &options).unwrap();

@@ -12,9 +12,7 @@ use crate::plan::{ggx_k, Kernel, LevelPlan};
 use crate::report::TapCounts;
 use crate::Result;
 
-use super::device::{
-    params_entry, shader_module, storage_entry, storage_texture_entry, wait_for, PassLayout,
-};
+use super::device::{params_entry, storage_entry, storage_texture_entry, wait_for, PassLayout};
 use super::gather_items::GatherWork;
 use super::schedule::{self, Schedule};
 use super::series::SharedSeries;
@@ -22,7 +20,7 @@ pub use super::series::{shader_kernel, SERIES_REACH, SMALL_GATHER_TAPS};
 use super::source_texture::SourceViews;
 use super::timer::PassTimer;
 use super::window::RowWindow;
-use super::{readback, shaders, Gpu, GpuOptions};
+use super::{readback, shaders, specialize, Gpu, GpuOptions};
 
 /// Uniforms of one gather tile. Keep in sync with `GatherParams` in shaders/gather.wgsl
 /// (checked against naga's layouter in tests/shaders.rs).
@@ -84,8 +82,16 @@ pub struct GatherParams {
     /// GGX: a split lobe's share, the weight times 1 − clamp(a·c² + b, 0, 1) for (a, b)
     /// (`plan::Ramp`; zero where the lobe is whole).
     pub ramp: [f32; 2],
+    /// Probes: every listed texel's walk is cut into this many runs of source rows, whose sums
+    /// are kept apart (1 elsewhere).
+    pub probe_runs: u32,
+    /// Probes: rows per run of the source window, one run per workgroup row of a dispatch (0:
+    /// the window whole, as the gathers walk it).
+    pub probe_run_rows: u32,
+    /// Probes: the index among `probe_runs` of the dispatch's first run.
+    pub probe_run_base: u32,
     /// Pads the uniforms to the WGSL struct's size.
-    pub _pad_ramp: [f32; 2],
+    pub _pad_probe: [u32; 3],
 }
 
 /// `flags` bit: walk every source texel (the brute-force check), not the cone's regions.
@@ -187,6 +193,7 @@ impl GatherParams {
             ramp: lp
                 .ramp
                 .map_or([0.0; 2], |r| r.chord2_coefficients().map(|c| c as f32)),
+            probe_runs: 1,
             ..Default::default()
         }
     }
@@ -215,7 +222,9 @@ pub const PARAMS_STRIDE: u64 = 256;
 /// each pipeline's inner loop has no kernel branch).
 pub struct GatherPipelines {
     pub(super) layout: PassLayout,
-    module: wgpu::ShaderModule,
+    /// gather.wgsl in naga's IR, from which each pipeline's shader is specialised
+    /// (`specialize`), and as one module with overrides where that fails.
+    shader: specialize::Shader,
     /// By (shader kernel id, schedule), each compiled on first use and kept: a driver such as
     /// lavapipe compiles every pipeline to machine code, and a bake needs only a few.
     pipelines: std::sync::Mutex<
@@ -329,7 +338,7 @@ impl GatherPipelines {
             ],
         );
         GatherPipelines {
-            module: shader_module(device, "gather", shaders::GATHER_WGSL),
+            shader: specialize::Shader::new("gather", shaders::GATHER_WGSL),
             layout,
             pipelines: Default::default(),
             probes: Default::default(),
@@ -382,17 +391,17 @@ impl GatherPipelines {
         if let Some(p) = cache.lock().expect("pipeline cache poisoned").get(&key) {
             return p.clone();
         }
+        let constants = [
+            ("KERNEL", overrides.kernel as f64),
+            ("MOMENTS", overrides.moments as u32 as f64),
+            ("TEXTURE_SOURCE", overrides.textured as u32 as f64),
+        ];
+        let (module, constants) = self.shader.module(device, label, entry, &constants);
         let options = wgpu::PipelineCompilationOptions {
-            constants: &[
-                ("KERNEL", overrides.kernel as f64),
-                ("MOMENTS", overrides.moments as u32 as f64),
-                ("TEXTURE_SOURCE", overrides.textured as u32 as f64),
-            ],
+            constants,
             zero_initialize_workgroup_memory: false,
         };
-        let built = self
-            .layout
-            .pipeline(device, label, &self.module, entry, options);
+        let built = self.layout.pipeline(device, label, &module, entry, options);
         let mut pipelines = cache.lock().expect("pipeline cache poisoned");
         pipelines.entry(key).or_insert(built).clone()
     }

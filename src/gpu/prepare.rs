@@ -290,7 +290,7 @@ fn gather_build(
 /// The probe pipeline of level `lp` (gathered from the base, or by moments from a pyramid
 /// level), with that first use.
 fn probe_build(lp: LevelPlan, textured: &dyn Fn(u32) -> bool) -> (Build, FirstUse) {
-    let (kernel, walk) = super::probe::variant(&lp);
+    let (kernel, walk) = super::probe_cut::variant(&lp);
     let b = Build::Probe(kernel, walk, lp.moments, textured(lp.source_size));
     (b, FirstUse::Probe(lp))
 }

@@ -16,133 +16,13 @@ use crate::plan::{LevelPlan, Source};
 use crate::Result;
 
 use super::device::{checked, wait_for};
-use super::gather::{
-    GatherBindings, GatherParams, ProbeWalk, KERNEL_POWER, KERNEL_POWER_10, KERNEL_POWER_4,
-    KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
-};
-use super::gather_items::{item_params, walk_chunks_in, Tile};
+use super::gather::{GatherBindings, ProbeWalk};
+use super::probe_cut::{add_runs, row_ranges, ProbeItem};
 use super::readback::QueuedRead;
-use super::schedule::{self, Schedule};
-use super::series::shader_kernel;
+use super::schedule;
 use super::source_texture::SourceViews;
 use super::spread::Spread;
-use super::window::RowWindow;
 use super::{Gpu, GpuOptions};
-
-/// The shader kernel a probe of `lp` runs: cosine power always by the full `power_log` (its
-/// series below x = 1/4, the logarithm beyond; as accurate as the split variants everywhere),
-/// so that one pipeline serves every level of a check.
-fn probe_kernel(lp: &LevelPlan) -> u32 {
-    match shader_kernel(lp) {
-        KERNEL_POWER_4 | KERNEL_POWER_6 | KERNEL_POWER_10 => KERNEL_POWER,
-        k => k,
-    }
-}
-
-/// Every item's uniforms (PARAMS_STRIDE apart) and its (offset, workgroups, source window):
-/// tiles of `per_tile` listed texels, each walk over every row range of `ranges` (each inside
-/// the source window of the binding it names) in `chunks`, `group` texels per workgroup.
-fn probe_items(
-    level: &GatherParams,
-    count: u32,
-    per_tile: u32,
-    ranges: &[(RowWindow, usize)],
-    chunks: u32,
-    group: u32,
-) -> (Vec<u8>, Vec<ProbeItem>) {
-    let tiles: Vec<Tile> = (0..count.div_ceil(per_tile))
-        .map(|t| Tile {
-            row_offset: t * per_tile,
-            row_count: per_tile.min(count - t * per_tile),
-            col_offset: 0,
-            col_count: level.dst_size,
-            face_first: 0,
-            faces: 1,
-            window: 0,
-            flags: 0,
-        })
-        .collect();
-    let windows: Vec<RowWindow> = ranges.iter().map(|r| r.0).collect();
-    let (bytes, params) = item_params(level, &tiles, &[], &windows, chunks);
-    let per_window = chunks as usize;
-    let items = params
-        .iter()
-        .enumerate()
-        .map(|(k, p)| ProbeItem {
-            offset: (k as u64 * PARAMS_STRIDE) as u32,
-            groups: p.row_count.div_ceil(group),
-            window: ranges[(k / per_window) % ranges.len()].1,
-        })
-        .collect();
-    (bytes, items)
-}
-
-/// The source rows a probe's walks are split into: each window's rows in runs of at most
-/// `rows` (all of them where `rows` is `None`), with the index of the window whose binding
-/// they are read through. A run's walk visits only its own rows: unlike chunks of a walk's
-/// taps, which each count the taps of every row before their own (the rows' spans computed
-/// again and again: at 4096², 180 chunks of a hemisphere's walk over its 12 000 rows), a
-/// run costs its taps and the region set-up of its faces.
-fn row_ranges(src_windows: &[RowWindow], rows: Option<u32>) -> Vec<(RowWindow, usize)> {
-    src_windows
-        .iter()
-        .enumerate()
-        .flat_map(|(k, w)| {
-            let step = rows.unwrap_or(w.end_row - w.first_row).max(1);
-            (w.first_row..w.end_row)
-                .step_by(step as usize)
-                .map(move |first| {
-                    let end_row = (first + step).min(w.end_row);
-                    (
-                        RowWindow {
-                            first_row: first,
-                            end_row,
-                            ..*w
-                        },
-                        k,
-                    )
-                })
-        })
-        .collect()
-}
-
-/// One dispatch of a probe: its uniforms' offset, workgroups, and source window.
-#[derive(Clone, Copy, Debug)]
-struct ProbeItem {
-    offset: u32,
-    groups: u32,
-    window: usize,
-}
-
-/// The pipeline a probe of `lp` runs: its shader kernel ([`probe_kernel`]) and how its
-/// texels' walks are spread over a workgroup's lanes. (A lockstep walk, four listed texels per
-/// invocation sharing each load of the whole source, measured 3–4× slower than the wide walk
-/// on lavapipe at 256² and 1024², and was taken out.)
-pub(super) fn variant(lp: &LevelPlan) -> (u32, ProbeWalk) {
-    let walk = if lp.box_radius_texels >= WIDE_RADIUS_TEXELS || lp.half_angle_rad >= WIDE_HALF_ANGLE
-    {
-        ProbeWalk::Wide
-    } else {
-        ProbeWalk::Texel
-    };
-    (probe_kernel(lp), walk)
-}
-
-/// Half-angle from which a probe's lanes share each texel's walk whatever the source's size:
-/// a cone of 60° holds a quarter of the sphere.
-const WIDE_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
-
-/// Cone radius, in source texels at a face centre, from which a probe's lanes share each
-/// texel's walk (`gather_probe`) rather than each walking its own (`gather_probe_texel`).
-/// Listed texels lie far apart, so lanes walking their own cones load from far apart and
-/// diverge: at 256² the check's levels 0–2 (radii 14–33 texels) ran at 0.6–0.9e8 exact
-/// visits/s so, against 2.2–4.4e8 for the wide levels; walked wide, a batch of the twelve
-/// bundled maps spent 1.18–1.20 s checking against 1.28–1.32 s (two alternating batches), and
-/// 1024² was unchanged (1.96–2.07 s against 1.95–2.09 s).
-const WIDE_RADIUS_TEXELS: f64 = 8.0;
-
-/// Most workgroups one dispatch may have along x (WebGPU's limit).
-const MAX_GROUPS: u32 = 65535;
 
 /// One probe's work on the device: its bind group and pipeline, and per item (a tile of its
 /// texels, one chunk of their walks) the uniforms' offset and workgroup count.
@@ -151,10 +31,13 @@ struct ProbeWork {
     /// One per source window.
     bind_groups: Vec<wgpu::BindGroup>,
     items: Vec<ProbeItem>,
-    item_visits: f64,
-    /// Per listed texel, `lanes` slots of Σ w·rgb·Ω, Σ w·Ω (gather.wgsl's `probe_store`).
+    /// Visits of one run of a tile's walks (an item walks `ProbeItem::runs` of them).
+    run_visits: f64,
+    /// Per listed texel, per run, `lanes` slots of Σ w·rgb·Ω, Σ w·Ω (gather.wgsl's
+    /// `probe_slot`).
     sums: wgpu::Buffer,
     lanes: u32,
+    runs: u32,
     /// The order the texels are listed in on the device ([`Spread`]).
     listed_order: Spread,
     /// Kept alive until the work is submitted.
@@ -227,7 +110,9 @@ impl Gpu {
                     false => {
                         let (b, w) = values.next().expect("one result per probe with texels");
                         let sums: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&b);
-                        let sums = w.listed_order.unspread(&sums, w.lanes as usize);
+                        let per_texel = (w.lanes * w.runs) as usize;
+                        let sums = w.listed_order.unspread(&sums, per_texel);
+                        let sums = add_runs(&sums, w.runs as usize, w.lanes as usize);
                         finish_sums(&sums, w.lanes, base, p, &mut sources)
                     }
                 })
@@ -250,10 +135,9 @@ impl Gpu {
     ) -> ProbeWork {
         let count = texels.len() as u32;
         let cut = self.probe_cut(lp, count, options);
-        let (level, chunks) = (&cut.level, cut.chunks);
         let src_windows = self.source_windows(lp.source_size);
-        let ranges = row_ranges(&src_windows, cut.rows_per_item);
-        let (bytes, items) = probe_items(level, count, cut.per_tile, &ranges, chunks, cut.group);
+        let runs = row_ranges(&src_windows, cut.rows_per_item);
+        let (bytes, items) = self.cut_items(&cut, count, &runs, options);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -287,7 +171,8 @@ impl Gpu {
         };
         // The probe entry points write only their sums, at accum (where a bind group without
         // one binds dst, as it also does counts).
-        let sums = storage("cubefilter.probe.sums", 16 * (count * lanes) as u64);
+        let slots = count * lanes * runs.len() as u32;
+        let sums = storage("cubefilter.probe.sums", 16 * slots as u64);
         let bind_groups = src_windows
             .iter()
             .map(|&src_window| {
@@ -316,9 +201,10 @@ impl Gpu {
             ),
             bind_groups,
             items,
-            item_visits: cut.per_texel * cut.per_tile as f64,
+            run_visits: cut.per_texel * cut.per_tile as f64,
             sums,
             lanes,
+            runs: runs.len() as u32,
             listed_order,
             _buffers: vec![params, list],
         }
@@ -328,13 +214,12 @@ impl Gpu {
     /// binds them: what the probe pipeline's warming dispatch reads (`Gpu::prepare`).
     pub(super) fn probe_params(&self, lp: &LevelPlan, options: &GpuOptions) -> Vec<u8> {
         let cut = self.probe_cut(lp, 1, options);
-        let ranges = row_ranges(&self.source_windows(lp.source_size), cut.rows_per_item);
-        probe_items(&cut.level, 1, cut.per_tile, &ranges, cut.chunks, cut.group).0
+        let runs = row_ranges(&self.source_windows(lp.source_size), cut.rows_per_item);
+        self.cut_items(&cut, 1, &runs, options).0
     }
 
-    /// Every probe's items in order, in submissions of at most the visit budget, each waited
-    /// for but the last, whose encoder is returned unsubmitted (for the probes' read to be
-    /// recorded behind it).
+    /// [`probe_items`] for `count` texels cut as `cut`, over `runs`: as many runs a dispatch as
+    /// the visit budget allows.
     fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<wgpu::CommandEncoder> {
         let all: Vec<(&ProbeWork, ProbeItem)> = work
             .iter()
@@ -344,8 +229,9 @@ impl Gpu {
         while next < all.len() {
             let budget = self.visit_budget(options);
             let (mut end, mut visits) = (next, 0.0);
-            while end < all.len() && (end == next || visits + all[end].0.item_visits <= budget) {
-                visits += all[end].0.item_visits;
+            let item_visits = |(w, i): &(&ProbeWork, ProbeItem)| w.run_visits * i.runs as f64;
+            while end < all.len() && (end == next || visits + item_visits(&all[end]) <= budget) {
+                visits += item_visits(&all[end]);
                 end += 1;
             }
             let submitted = Instant::now();
@@ -362,7 +248,7 @@ impl Gpu {
                 for (w, item) in &all[next..end] {
                     pass.set_pipeline(&w.pipeline);
                     pass.set_bind_group(0, &w.bind_groups[item.window], &[item.offset]);
-                    pass.dispatch_workgroups(item.groups, 1, 1);
+                    pass.dispatch_workgroups(item.groups, item.runs, 1);
                 }
             }
             if end == all.len() {
@@ -504,132 +390,5 @@ impl ProbeSources<'_> {
             Source::Pyramid(k) => self.host.level(base, k),
             _ => base,
         }
-    }
-}
-
-/// How a probe of `count` texels is cut up ([`Gpu::probe_cut`]).
-struct ProbeCut {
-    kernel: u32,
-    walk: ProbeWalk,
-    /// The level's uniforms, chunk size set.
-    level: GatherParams,
-    chunks: u32,
-    /// Source rows per item, where a walk is split by rows (see [`row_ranges`]) rather than
-    /// into chunks of its taps.
-    rows_per_item: Option<u32>,
-    /// Estimated visits of one texel's item.
-    per_texel: f64,
-    /// Listed texels per workgroup.
-    group: u32,
-    /// Listed texels per tile (per item).
-    per_tile: u32,
-}
-
-impl Gpu {
-    /// The walk, chunks and tiles of a probe of `count` texels of `lp`.
-    fn probe_cut(&self, lp: &LevelPlan, count: u32, options: &GpuOptions) -> ProbeCut {
-        // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's
-        // long rows among a workgroup's lanes.
-        let (kernel, walk) = variant(lp);
-        let schedule = match walk {
-            ProbeWalk::Wide => Schedule::Wide,
-            ProbeWalk::Texel => Schedule::PerTexel,
-        };
-        let invocations = PROBE_ENTRY_POINTS[walk as usize].1[0];
-        let visits = schedule::estimated_visits(lp, false, schedule);
-        let n = lp.source_size;
-        let budget = self.loop_budget * 64 / invocations;
-        let (chunk_taps, chunks, rows_per_item, per_texel) = match walk {
-            ProbeWalk::Wide => {
-                // Each lane walks every WIDE_LANES-th row whole (gather.wgsl's `gather_probe`):
-                // at most ⌈rows / WIDE_LANES⌉ rows of the walk's widest (a cone spans as many
-                // columns of a face as rows), an iteration each and one more; the face loop and
-                // set-up take the rest of a 64-iteration margin. Where the whole walk does not
-                // fit, it is split into runs of source rows (see [`row_ranges`]).
-                let (_, max_rows) = schedule::walk_bounds(lp, false, schedule);
-                let widest = (max_rows / 6).clamp(1, n);
-                let lanes = schedule::WIDE_LANES;
-                let rows = lanes * (budget.saturating_sub(64) / (widest + 1)).max(1);
-                if max_rows <= rows {
-                    (u32::MAX, 1, None, visits)
-                } else {
-                    let run_visits = (rows as f64 * widest as f64).min(visits);
-                    (u32::MAX, 1, Some(rows), run_visits)
-                }
-            }
-            ProbeWalk::Texel => {
-                let (chunk_taps, chunks) =
-                    walk_chunks_in(self, lp, false, schedule, invocations, false);
-                // A walk longer than one chunk is split into runs of source rows instead, as
-                // many as the loop budget allows: per row, one iteration per tap and one more.
-                let rows = (budget.saturating_sub(64) / (n + 1)).max(1);
-                if chunks > 1 && rows < 6 * n {
-                    let run_visits = (rows as f64 * n as f64).min(visits);
-                    (u32::MAX, 1, Some(rows), run_visits)
-                } else {
-                    (chunk_taps, chunks, None, visits / chunks as f64)
-                }
-            }
-        };
-        // Listed texels per workgroup: one for the wide walk, one per invocation otherwise.
-        let group = match walk {
-            ProbeWalk::Wide => 1,
-            ProbeWalk::Texel => invocations,
-        };
-        let per_tile = ((self.visit_budget(options) / per_texel.max(1.0)).floor() as u32)
-            .clamp(1, count.min(MAX_GROUPS * group));
-        let level = GatherParams {
-            chunk_taps,
-            ..GatherParams::for_level(lp, false)
-        };
-        ProbeCut {
-            kernel,
-            walk,
-            level,
-            chunks,
-            rows_per_item,
-            per_texel,
-            group,
-            per_tile,
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Runs of rows cover each window's rows exactly once, in order, each naming its window's
-    /// binding; without a run length, one run per window.
-    #[test]
-    fn row_ranges_cover_every_window_once() {
-        let window = |first_row, end_row, base| RowWindow {
-            first_row,
-            end_row,
-            base,
-            face_size: 16,
-        };
-        let windows = [window(0, 40, 0), window(40, 96, 512)];
-        assert_eq!(
-            row_ranges(&windows, None),
-            vec![(windows[0], 0), (windows[1], 1)]
-        );
-        let runs = row_ranges(&windows, Some(16));
-        let rows: Vec<(u32, u32, u32, usize)> = runs
-            .iter()
-            .map(|(w, k)| (w.first_row, w.end_row, w.base, *k))
-            .collect();
-        assert_eq!(
-            rows,
-            vec![
-                (0, 16, 0, 0),
-                (16, 32, 0, 0),
-                (32, 40, 0, 0),
-                (40, 56, 512, 1),
-                (56, 72, 512, 1),
-                (72, 88, 512, 1),
-                (88, 96, 512, 1),
-            ]
-        );
     }
 }

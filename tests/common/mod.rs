@@ -446,3 +446,15 @@ pub fn gpu_executor_with(
 pub fn gpu_executor() -> Option<cubefilter::gpu::GpuExecutor> {
     gpu_executor_with(Default::default())
 }
+
+/// One probe per level, `levels[k]` at `lists[k]`'s texels.
+pub fn probes_of<'a>(
+    levels: &'a [cubefilter::plan::LevelPlan],
+    lists: &'a [Vec<u32>],
+) -> Vec<cubefilter::exec::Probe<'a>> {
+    levels
+        .iter()
+        .zip(lists)
+        .map(|(level, texels)| cubefilter::exec::Probe { level, texels })
+        .collect()
+}
