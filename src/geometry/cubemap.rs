@@ -35,6 +35,33 @@ impl CubeLevel {
         Self { face_size, texels }
     }
 
+    /// [`from_fn`](Self::from_fn) on the machine's cores, faces split among them: the same
+    /// texels, for a level large enough to pay for the threads.
+    pub fn from_fn_par(face_size: u32, f: impl Fn(usize, u32, u32) -> [f32; 4] + Sync) -> Self {
+        let n = face_size as usize;
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+        if threads < 2 || n * n * FACES < 1 << 16 {
+            return Self::from_fn(face_size, f);
+        }
+        let mut texels = vec![[0.0f32; 4]; FACES * n * n];
+        let rows_per = (FACES * n).div_ceil(threads);
+        std::thread::scope(|s| {
+            for (c, chunk) in texels.chunks_mut(rows_per * n).enumerate() {
+                let f = &f;
+                s.spawn(move || {
+                    for (r, row) in chunk.chunks_mut(n).enumerate() {
+                        let global = c * rows_per + r;
+                        let (face, y) = (global / n, (global % n) as u32);
+                        for (x, t) in row.iter_mut().enumerate() {
+                            *t = f(face, x as u32, y);
+                        }
+                    }
+                });
+            }
+        });
+        Self { face_size, texels }
+    }
+
     /// The position of texel (face, x, y) in `texels`.
     #[inline]
     pub fn index(&self, face: usize, x: u32, y: u32) -> usize {
@@ -61,10 +88,11 @@ impl CubeLevel {
         let n = self.face_size;
         let omega = super::cube::face_solid_angles(n);
         let mut e = [0.0f64; 3];
-        for (i, t) in self.texels.iter().enumerate() {
-            let w = omega[i % (n * n) as usize];
-            for ch in 0..3 {
-                e[ch] += w * t[ch] as f64;
+        for face in self.texels.chunks_exact((n * n) as usize) {
+            for (t, w) in face.iter().zip(omega.iter()) {
+                for ch in 0..3 {
+                    e[ch] += w * t[ch] as f64;
+                }
             }
         }
         e

@@ -18,7 +18,7 @@ pub fn reduce(child: &CubeLevel) -> CubeLevel {
     debug_assert!(m.is_multiple_of(2), "only even faces halve exactly");
     let n = m / 2;
     let omega = cube::face_solid_angles(m);
-    CubeLevel::from_fn(n, |face, x, y| {
+    CubeLevel::from_fn_par(n, |face, x, y| {
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0;
         for k in 0..4u32 {

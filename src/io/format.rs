@@ -93,30 +93,27 @@ pub(crate) fn encode_texels(texels: &[[f32; 4]], format: OutputFormat, out: &mut
         }
         OutputFormat::Rgba16Float => {
             // In runs through scratch, converted a slice at a time (the CPU's own conversion,
-            // several values an instruction, where it has one): a 512² chain is 8.4 million
-            // values, which one at a time took 50 ms.
+            // several values an instruction, where it has one), clamped and counted without a
+            // branch: a 512² chain is 8.4 million values, which one at a time took 50 ms, and
+            // with a branch per value 9–10 ms.
             const RUN: usize = 4096;
             let values = texels.as_flattened();
             let (mut wide, mut narrow) = ([0.0f32; RUN], [f16::ZERO; RUN]);
+            let mut bits = [0u16; RUN];
             for run in values.chunks(RUN) {
                 for (w, &value) in wide.iter_mut().zip(run) {
                     // Clamp before converting: f16 rounds anything ≥ 65520 to infinity. NaN
                     // passes through as NaN (sanitised inputs have none; hiding one would hide
                     // a bug).
-                    *w = if value.abs() > F16_MAX {
-                        clamped += 1;
-                        value.clamp(-F16_MAX, F16_MAX)
-                    } else {
-                        value
-                    };
+                    clamped += (value.abs() > F16_MAX) as u64;
+                    *w = value.clamp(-F16_MAX, F16_MAX);
                 }
                 let k = run.len();
                 narrow[..k].convert_from_f32_slice(&wide[..k]);
-                let start = out.len();
-                out.resize(start + 2 * k, 0);
-                for (bytes, h) in out[start..].chunks_exact_mut(2).zip(&narrow[..k]) {
-                    bytes.copy_from_slice(&h.to_le_bytes());
+                for (b, h) in bits.iter_mut().zip(&narrow[..k]) {
+                    *b = h.to_bits().to_le();
                 }
+                out.extend_from_slice(bytemuck::cast_slice(&bits[..k]));
             }
         }
         OutputFormat::Rgb9e5 => {
