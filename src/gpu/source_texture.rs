@@ -33,8 +33,89 @@ use super::Gpu;
 /// Bytes of one RGBA f32 texel.
 const TEXEL_BYTES: u32 = 16;
 
-/// Texels [`Gpu::texture_from_host`] writes at a time, at most (whole rows; 1 MiB).
+/// Texels [`Gpu::texture_from_host`] makes at a time, at most (whole rows; 1 MiB).
 const HOST_RUN_TEXELS: usize = 1 << 16;
+
+/// Most bytes of rows [`Gpu::texture_from_host`] stages at once: a 512² level (24 MiB) in one
+/// buffer, larger ones in several, one after another.
+const HOST_STAGING_BYTES: usize = 32 << 20;
+
+/// Global rows `first..first + count` of a level of face size `side` made by `fill` (whole rows
+/// of one face at a time, at most `run_rows`) and copied into `view`, which holds them from
+/// its start.
+fn stage_rows_into(
+    mut view: wgpu::BufferViewMut,
+    first: usize,
+    count: usize,
+    side: usize,
+    run_rows: usize,
+    fill: &(impl Fn(usize, &mut [[f32; 4]]) + Sync),
+) {
+    let row_bytes = side * TEXEL_BYTES as usize;
+    let mut scratch = vec![[0.0f32; 4]; run_rows.min(count) * side];
+    let mut row = first;
+    while row < first + count {
+        let face_end = (row / side + 1) * side;
+        let rows = run_rows.min(face_end - row).min(first + count - row);
+        let run = &mut scratch[..rows * side];
+        fill(row * side, run);
+        let at = (row - first) * row_bytes;
+        view.slice(at..at + rows * row_bytes)
+            .copy_from_slice(bytemuck::cast_slice(run));
+        row += rows;
+    }
+}
+
+/// Copies global rows `first_row..first_row + rows` of a level of face size `n` (row g is row
+/// g mod n of face g / n) from `buffer`, which holds them from its start, into `texture`, face
+/// f in layer f: a copy per face's stretch of rows, or per row where a row's bytes are not a
+/// multiple of 256 (N not a multiple of 16), which needs no row pitch.
+fn copy_rows(
+    encoder: &mut wgpu::CommandEncoder,
+    buffer: &wgpu::Buffer,
+    texture: &wgpu::Texture,
+    n: u32,
+    first_row: u32,
+    rows: u32,
+) {
+    let row_bytes = n * TEXEL_BYTES;
+    let aligned = row_bytes.is_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let mut row = first_row;
+    while row < first_row + rows {
+        let face_end = (row / n + 1) * n;
+        let count = if aligned {
+            face_end.min(first_row + rows) - row
+        } else {
+            1
+        };
+        encoder.copy_buffer_to_texture(
+            wgpu::TexelCopyBufferInfo {
+                buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: (row - first_row) as u64 * row_bytes as u64,
+                    bytes_per_row: (count > 1).then_some(row_bytes),
+                    rows_per_image: None,
+                },
+            },
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d {
+                    x: 0,
+                    y: row % n,
+                    z: row / n,
+                },
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::Extent3d {
+                width: n,
+                height: count,
+                depth_or_array_layers: 1,
+            },
+        );
+        row += count;
+    }
+}
 
 /// What a gather reads its source through: the texture views where the source is copied into
 /// textures, or nothing (the storage buffers).
@@ -153,44 +234,7 @@ impl Gpu {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("cubefilter.source_texture.copy"),
             });
-        let row_bytes = n * TEXEL_BYTES;
-        let copy = |encoder: &mut wgpu::CommandEncoder, first_row: u32, rows: u32, layers: u32| {
-            let (face, row) = (first_row / n, first_row % n);
-            encoder.copy_buffer_to_texture(
-                wgpu::TexelCopyBufferInfo {
-                    buffer,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: first_row as u64 * row_bytes as u64,
-                        bytes_per_row: (rows > 1 || layers > 1).then_some(row_bytes),
-                        rows_per_image: (layers > 1).then_some(n),
-                    },
-                },
-                wgpu::TexelCopyTextureInfo {
-                    texture: &texture,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d {
-                        x: 0,
-                        y: row,
-                        z: face,
-                    },
-                    aspect: wgpu::TextureAspect::All,
-                },
-                wgpu::Extent3d {
-                    width: n,
-                    height: rows,
-                    depth_or_array_layers: layers,
-                },
-            );
-        };
-        if row_bytes.is_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) {
-            copy(&mut encoder, 0, n, FACES as u32);
-        } else {
-            // Rows whose length is not a multiple of 256 bytes (N not a multiple of 16): one
-            // copy per row, which needs no row pitch.
-            for g in 0..FACES as u32 * n {
-                copy(&mut encoder, g, 1, 1);
-            }
-        }
+        copy_rows(&mut encoder, buffer, &texture, n, 0, FACES as u32 * n);
         self.queue.submit([encoder.finish()]);
         self.note_device_memory();
         texture.create_view(&wgpu::TextureViewDescriptor {
@@ -202,14 +246,17 @@ impl Gpu {
 
     /// A texture of a level of face size `n` made on the host, face f in layer f: `fill(first,
     /// run)` writes its texels `first..first + run.len()` (face by face, row-major) in runs of
-    /// whole rows, each written straight into the texture (`Queue::write_texture`). No storage
-    /// buffer lies between, as none is read where a gather reads textures: what the accuracy
-    /// check's probes read their host-made sources through (src/gpu/probe.rs).
+    /// whole rows of one face, each copied into a staging buffer mapped at its creation (up to
+    /// [`HOST_STAGING_BYTES`] of rows), which the queue then copies into the texture. No
+    /// storage buffer lies between, as none is read where a gather reads textures: what the
+    /// accuracy check's probes read their host-made sources through (src/gpu/probe.rs).
+    /// Written a run at a time through `Queue::write_texture` instead, each run took staging
+    /// memory of its own: the 512² base's 25 MB spent 35 ms of a core in copies and faults.
     pub(super) fn texture_from_host(
         &self,
         label: &str,
         n: u32,
-        mut fill: impl FnMut(usize, &mut [[f32; 4]]),
+        fill: impl Fn(usize, &mut [[f32; 4]]) + Sync,
     ) -> wgpu::TextureView {
         let texture = rgba32f_array(
             &self.device,
@@ -219,36 +266,59 @@ impl Gpu {
             wgpu::TextureUsages::COPY_DST,
         );
         let side = n as usize;
-        let rows = (HOST_RUN_TEXELS / side).clamp(1, side);
-        let mut scratch = vec![[0.0f32; 4]; rows * side];
-        for face in 0..FACES {
-            for row in (0..side).step_by(rows) {
-                let count = rows.min(side - row);
-                let run = &mut scratch[..count * side];
-                fill((face * side + row) * side, run);
-                self.queue.write_texture(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: &texture,
-                        mip_level: 0,
-                        origin: wgpu::Origin3d {
-                            x: 0,
-                            y: row as u32,
-                            z: face as u32,
-                        },
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    bytemuck::cast_slice(run),
-                    wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(n * TEXEL_BYTES),
-                        rows_per_image: None,
-                    },
-                    wgpu::Extent3d {
-                        width: n,
-                        height: count as u32,
-                        depth_or_array_layers: 1,
-                    },
-                );
+        let row_bytes = side * TEXEL_BYTES as usize;
+        let all_rows = FACES * side;
+        let stage_rows = (HOST_STAGING_BYTES / row_bytes).clamp(1, all_rows);
+        let run_rows = (HOST_RUN_TEXELS / side).clamp(1, side);
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+        for first_row in (0..all_rows).step_by(stage_rows) {
+            let rows = stage_rows.min(all_rows - first_row);
+            let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cubefilter.source_texture.staging"),
+                size: (rows * row_bytes) as u64,
+                usage: wgpu::BufferUsages::MAP_WRITE | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: true,
+            });
+            // The stage's rows split among the cores, each part made and copied (its fresh
+            // pages faulted in) by its own thread, through a view of its own bytes.
+            let parts = threads.min(rows.div_ceil(run_rows)).max(1);
+            let per = rows.div_ceil(parts);
+            let view_of = |part: usize| {
+                let end = (part + per).min(rows);
+                staging
+                    .slice((part * row_bytes) as u64..(end * row_bytes) as u64)
+                    .get_mapped_range_mut()
+                    .expect("a buffer mapped at creation maps whole")
+            };
+            if parts == 1 {
+                stage_rows_into(view_of(0), first_row, rows, side, run_rows, &fill);
+            } else {
+                std::thread::scope(|s| {
+                    for part in (0..rows).step_by(per) {
+                        let (view, fill) = (view_of(part), &fill);
+                        let (first, count) = (first_row + part, per.min(rows - part));
+                        s.spawn(move || stage_rows_into(view, first, count, side, run_rows, fill));
+                    }
+                });
+            }
+            staging.unmap();
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("cubefilter.source_texture.upload"),
+                });
+            copy_rows(
+                &mut encoder,
+                &staging,
+                &texture,
+                n,
+                first_row as u32,
+                rows as u32,
+            );
+            let index = self.queue.submit([encoder.finish()]);
+            // One staging buffer alive at a time.
+            if first_row + rows < all_rows {
+                let _ = super::device::wait(&self.device, index);
             }
         }
         self.note_device_memory();

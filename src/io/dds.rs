@@ -15,7 +15,7 @@ use ddsfile::{
     MiscFlag,
 };
 
-use super::format::{decode_texels, encode_texels};
+use super::format::{decode_texels, encode_each};
 use super::ktx2::validate_chain;
 use super::{write_atomically, EncodeStats, OutputFormat};
 use crate::geometry::cube::FACES;
@@ -80,13 +80,9 @@ pub fn write_dds_to(
     header.write(w).map_err(dds_error)?;
     header10.write(w).map_err(dds_error)?;
     let mut stats = EncodeStats::default();
-    let mut buffer = Vec::new();
     for face in 0..FACES {
-        for level in &cube.levels {
-            buffer.clear();
-            stats.clamped += encode_texels(level.face(face), format, &mut buffer);
-            w.write_all(&buffer)?;
-        }
+        let levels: Vec<&[[f32; 4]]> = cube.levels.iter().map(|l| l.face(face)).collect();
+        stats.clamped += encode_each(&levels, format, &mut |b| w.write_all(b))?;
     }
     Ok(stats)
 }

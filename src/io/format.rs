@@ -80,6 +80,47 @@ pub struct EncodeStats {
     pub clamped: u64,
 }
 
+/// Texels from which [`encode_each`] encodes two slices side by side: two 128² faces.
+const SIDE_BY_SIDE_TEXELS: usize = 1 << 15;
+
+/// Encodes `slices` in `format` one after another ([`encode_texels`]), handing each one's bytes
+/// to `write` in order, two at a time on two threads where they are large (a 512² chain is
+/// 8.4 million values, 8–10 ms on one core); returns how many values were clamped.
+pub(crate) fn encode_each(
+    slices: &[&[[f32; 4]]],
+    format: OutputFormat,
+    write: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
+) -> std::io::Result<u64> {
+    let mut clamped = 0;
+    let (mut first, mut second) = (Vec::new(), Vec::new());
+    let mut k = 0;
+    while k < slices.len() {
+        first.clear();
+        let pair = slices
+            .get(k + 1)
+            .filter(|next| slices[k].len() + next.len() >= SIDE_BY_SIDE_TEXELS);
+        match pair {
+            Some(next) => {
+                second.clear();
+                clamped += std::thread::scope(|s| {
+                    let other = s.spawn(|| encode_texels(next, format, &mut second));
+                    let here = encode_texels(slices[k], format, &mut first);
+                    here + other.join().expect("encoding a face panicked")
+                });
+                write(&first)?;
+                write(&second)?;
+                k += 2;
+            }
+            None => {
+                clamped += encode_texels(slices[k], format, &mut first);
+                write(&first)?;
+                k += 1;
+            }
+        }
+    }
+    Ok(clamped)
+}
+
 /// Appends `texels` in `format`, little-endian as KTX2 and DDS both require, and returns how
 /// many channel values were clamped to the format's range.
 pub(crate) fn encode_texels(texels: &[[f32; 4]], format: OutputFormat, out: &mut Vec<u8>) -> u64 {
@@ -176,6 +217,36 @@ mod tests {
             assert_eq!(encode_texels(&texels, format, &mut bytes), 0, "{format:?}");
             assert_eq!(bytes.len(), 2 * format.texel_bytes());
             assert_eq!(decode_texels(&bytes, format), texels, "{format:?}");
+        }
+    }
+
+    /// Slices encoded two at a time on two threads (large ones) or alone (small ones) come
+    /// out in order, as one after another would, with the clamped values counted once.
+    #[test]
+    fn slices_side_by_side_encode_as_one_after_another() {
+        let big = |seed: usize| -> Vec<[f32; 4]> {
+            (0..SIDE_BY_SIDE_TEXELS)
+                .map(|i| {
+                    let v = ((i * 7919 + seed * 104_729) % 1000) as f32 * 97.5 - 100.0;
+                    [v, -v, v * 3.0, 1.0]
+                })
+                .collect()
+        };
+        let (a, b, c) = (big(1), big(2), vec![[7e4, 1.0, -2.0, 0.5]; 5]);
+        let slices: Vec<&[[f32; 4]]> = vec![&a, &c, &b, &a, &c];
+        for format in [OutputFormat::Rgba16Float, OutputFormat::Rgba32Float] {
+            let (mut one_by_one, mut clamped) = (Vec::new(), 0);
+            for s in &slices {
+                clamped += encode_texels(s, format, &mut one_by_one);
+            }
+            let mut side_by_side = Vec::new();
+            let counted = encode_each(&slices, format, &mut |bytes| {
+                side_by_side.extend_from_slice(bytes);
+                Ok(())
+            })
+            .unwrap();
+            assert_eq!(counted, clamped, "{format:?}");
+            assert!(side_by_side == one_by_one, "{format:?}");
         }
     }
 

@@ -21,7 +21,7 @@ use ::ktx2::{
     ColorModel, ColorPrimaries, Format, Header, Index, LevelIndex, Reader, TransferFunction,
 };
 
-use super::format::{decode_texels, encode_texels};
+use super::format::{decode_texels, encode_each};
 use super::{write_atomically, EncodeStats, OutputFormat};
 use crate::geometry::cube::FACES;
 use crate::{CubeLevel, Cubemap, Error, Result};
@@ -195,17 +195,14 @@ impl Layout {
         let mut stats = EncodeStats::default();
         w.write_all(&self.prefix)?;
         let mut written = self.prefix.len() as u64;
-        let mut buffer = Vec::new();
         for (k, level) in cube.levels.iter().enumerate().rev() {
             let entry = &self.levels[k];
             let padding = entry.byte_offset - written;
             w.write_all(&[0u8; 16][..padding as usize])?;
-            // One face at a time keeps the staging buffer small for large levels.
-            for face in 0..FACES {
-                buffer.clear();
-                stats.clamped += encode_texels(level.face(face), self.format, &mut buffer);
-                w.write_all(&buffer)?;
-            }
+            // A face at a time (two side by side) keeps the staging buffers small for large
+            // levels.
+            let faces: Vec<&[[f32; 4]]> = (0..FACES).map(|f| level.face(f)).collect();
+            stats.clamped += encode_each(&faces, self.format, &mut |b| w.write_all(b))?;
             written = entry.byte_offset + entry.byte_length;
         }
         debug_assert_eq!(written, self.file_length);

@@ -416,9 +416,14 @@ fn mark_exact(reports: &mut [LevelReport], levels: &[u32], history: &HashMap<u32
 
 /// Each level's energy against the base's, and the share of the sphere its cones leave out.
 fn describe_levels(base: &CubeLevel, plan: &Plan, cube: &Cubemap, reports: &mut [LevelReport]) {
-    let base_mean = solid_angle_mean(base);
-    for (report, level) in reports.iter_mut().zip(&cube.levels) {
-        report.energy = (base_mean > 0.0).then(|| solid_angle_mean(level) / base_mean);
+    // The base's beside the levels' (at 512², 1.6 and 2.1 million texels).
+    let (base_mean, means) = std::thread::scope(|s| {
+        let levels = s.spawn(|| cube.levels.iter().map(solid_angle_mean).collect::<Vec<_>>());
+        let base_mean = solid_angle_mean(base);
+        (base_mean, levels.join().expect("a level's energy panicked"))
+    });
+    for (report, mean) in reports.iter_mut().zip(means) {
+        report.energy = (base_mean > 0.0).then(|| mean / base_mean);
     }
     for (report, lp) in reports.iter_mut().zip(&plan.levels) {
         report.unsampled = unsampled_share(lp).filter(|&u| u > 1e-3);
