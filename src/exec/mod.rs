@@ -261,15 +261,6 @@ fn check_size(level: &CubeLevel) -> Result<()> {
 /// naming it and counting the others.
 fn check_values(level: &CubeLevel) -> Result<()> {
     let bad = |v: f32| !(0.0..=io::MAX_VALUE).contains(&v);
-    // Without a branch a texel first (a 512² base is 1.6 million of them): NaN is not in range.
-    let fine = |v: f32| (0.0..=io::MAX_VALUE).contains(&v);
-    if level
-        .texels
-        .iter()
-        .fold(true, |ok, t| ok & fine(t[0]) & fine(t[1]) & fine(t[2]))
-    {
-        return Ok(());
-    }
     let mut count = 0usize;
     let mut first = None;
     for (i, t) in level.texels.iter().enumerate() {
