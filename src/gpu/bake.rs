@@ -174,7 +174,7 @@ impl Passes for GpuPasses<'_> {
         if !table_pass::reads_textures(n, g.texture_source_fits(n)) {
             return g.level_buffer("cubefilter.level.base", n, Some(&base.texels));
         }
-        let view = g.texture_of_texels("cubefilter.level.base", n, &base.texels);
+        let view = g.texture_of_texels("cubefilter.level.base", n, &base.texels)?;
         let stands_for = g.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cubefilter.level.base.texture"),
             size: 16,
@@ -314,7 +314,7 @@ impl Passes for GpuPasses<'_> {
         if !g.texture_source_fits(level.face_size) {
             return g.weighted_on_host(level, solid_angle);
         }
-        let view = g.weighted_texture_on_host(level, solid_angle);
+        let view = g.weighted_texture_on_host(level, solid_angle)?;
         Ok(self.stand_in_for(view))
     }
 
@@ -326,7 +326,7 @@ impl Passes for GpuPasses<'_> {
         if !g.texture_source_fits(size) {
             return g.level_buffer("cubefilter.moment_taps.host", size, Some(&taps));
         }
-        let view = g.texture_of_texels("cubefilter.moment_taps.host", size, &taps);
+        let view = g.texture_of_texels("cubefilter.moment_taps.host", size, &taps)?;
         Ok(self.stand_in_for(view))
     }
 

@@ -347,9 +347,11 @@ impl DeviceSource {
     ) -> Result<DeviceSource> {
         let n = level.face_size;
         if gpu.texture_source_fits(n) {
-            let moments = moments.map(|m| gpu.texture_of_texels("cubefilter.probe.moments", n, m));
+            let moments = moments
+                .map(|m| gpu.texture_of_texels("cubefilter.probe.moments", n, m))
+                .transpose()?;
             return Ok(DeviceSource::Textures {
-                src: gpu.weighted_texture_on_host(level, solid_angle),
+                src: gpu.weighted_texture_on_host(level, solid_angle)?,
                 moments,
             });
         }

@@ -26,6 +26,7 @@
 use std::collections::HashMap;
 
 use crate::geometry::cube::FACES;
+use crate::Result;
 
 use super::window::RowWindow;
 use super::Gpu;
@@ -257,7 +258,7 @@ impl Gpu {
         label: &str,
         n: u32,
         fill: impl Fn(usize, &mut [[f32; 4]]) + Sync,
-    ) -> wgpu::TextureView {
+    ) -> Result<wgpu::TextureView> {
         let texture = rgba32f_array(
             &self.device,
             label,
@@ -318,11 +319,11 @@ impl Gpu {
             let index = self.queue.submit([encoder.finish()]);
             // One staging buffer alive at a time.
             if first_row + rows < all_rows {
-                let _ = super::device::wait(&self.device, index);
+                super::device::wait(&self.device, index)?;
             }
         }
         self.note_device_memory();
-        array_view(&texture)
+        Ok(array_view(&texture))
     }
 
     /// A texture holding `texels`, a level of face size `n` (face by face, row-major), written
@@ -332,7 +333,7 @@ impl Gpu {
         label: &str,
         n: u32,
         texels: &[[f32; 4]],
-    ) -> wgpu::TextureView {
+    ) -> Result<wgpu::TextureView> {
         self.texture_from_host(label, n, |first, run| {
             run.copy_from_slice(&texels[first..first + run.len()])
         })

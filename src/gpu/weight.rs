@@ -166,7 +166,7 @@ impl Gpu {
         &self,
         level: &CubeLevel,
         solid_angle: bool,
-    ) -> wgpu::TextureView {
+    ) -> Result<wgpu::TextureView> {
         let omega = face_omega(level.face_size);
         self.texture_from_host("cubefilter.weighted.host", level.face_size, |first, run| {
             weigh_run(level, &omega, solid_angle, first, run)
