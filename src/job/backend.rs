@@ -70,6 +70,11 @@ pub fn open_while_loading(
     mut timings: Timings,
 ) -> Result<(Box<dyn Executor + Send>, Loaded)> {
     let shape = timings.time("probe", || probe_input(input, load))?;
+    // The main thread's time from here to the device's join, less the load's own stages, is
+    // its wait for the device: the plan and the memory check before the load (a fraction of a
+    // millisecond) go to it too, and so does a start of the load delayed by the device's
+    // thread, which a busy machine may run first (up to 14 ms of a 50 ms bake under load).
+    let section = Instant::now();
     let plan = Plan::first_choice(shape.face_size, settings)?;
     let host_fits = memory::available_bytes().is_none_or(|available| {
         // The device is not open yet: its buffers are counted by the preflight that follows.
@@ -100,9 +105,9 @@ pub fn open_while_loading(
             Ok::<_, Error>((executor, device_ms, ms(start)))
         });
         let loaded = host_fits.then(|| load_input_timed(input, load, &mut loading));
-        let start = Instant::now();
         let opened = opening.join();
-        loading.record("wait for the device", ms(start));
+        let waited = ms(section) - loading.stages_milliseconds();
+        loading.record("wait for the device", waited.max(0.0));
         (opened, loaded)
     });
     let (executor, device_ms, pipelines_ms) =
