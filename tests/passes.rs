@@ -60,11 +60,12 @@ fn weight_pass_matches_its_mirror() {
 
 /// The accuracy check weighs the base on the host as it uploads it (`Gpu::weight_level_on_host`
 /// reads that upload back): the same bits as weight.wgsl on the device, at sizes that are not
-/// powers of two, and at 41² over three of the upload's runs of 4096 texels.
+/// powers of two, at 41² over its six runs (a face each), and at 150² over two threads' parts
+/// of the mapping (`source_texture::fill_mapped`, from 2 × 65536 texels).
 #[test]
 fn the_host_weighting_is_the_weight_pass_bit_for_bit() {
     let Some(gpu) = gpu() else { return };
-    for (n, solid_angle) in [(1, true), (5, true), (41, true), (41, false)] {
+    for (n, solid_angle) in [(1, true), (5, true), (41, true), (41, false), (150, true)] {
         let level = input(n);
         let host = gpu.weight_level_on_host(&level, solid_angle).unwrap();
         let device = gpu.weight_level(&level, solid_angle).unwrap();

@@ -35,8 +35,8 @@ impl CubeLevel {
         Self { face_size, texels }
     }
 
-    /// [`from_fn`](Self::from_fn) on the machine's cores, faces split among them: the same
-    /// texels, for a level large enough to pay for the threads.
+    /// [`from_fn`](Self::from_fn) on the machine's cores, faces split among them
+    /// ([`for_each_face`]): the same texels, for a level large enough to pay for the threads.
     pub fn from_fn_par(face_size: u32, f: impl Fn(usize, u32, u32) -> [f32; 4] + Sync) -> Self {
         let n = face_size as usize;
         let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
@@ -44,21 +44,16 @@ impl CubeLevel {
             return Self::from_fn(face_size, f);
         }
         let mut texels = vec![[0.0f32; 4]; FACES * n * n];
-        let rows_per = (FACES * n).div_ceil(threads);
-        std::thread::scope(|s| {
-            for (c, chunk) in texels.chunks_mut(rows_per * n).enumerate() {
-                let f = &f;
-                s.spawn(move || {
-                    for (r, row) in chunk.chunks_mut(n).enumerate() {
-                        let global = c * rows_per + r;
-                        let (face, y) = (global / n, (global % n) as u32);
-                        for (x, t) in row.iter_mut().enumerate() {
-                            *t = f(face, x as u32, y);
-                        }
-                    }
-                });
-            }
-        });
+        for_each_face(
+            &mut texels,
+            threads,
+            || (),
+            |_, face, part| {
+                for (i, t) in part.iter_mut().enumerate() {
+                    *t = f(face, (i % n) as u32, (i / n) as u32);
+                }
+            },
+        );
         Self { face_size, texels }
     }
 

@@ -114,7 +114,6 @@ pub(super) fn item_params(
     chunks: u32,
 ) -> (Vec<u8>, Vec<GatherParams>) {
     let count = tiles.len() * src_windows.len() * chunks as usize;
-    let mut bytes = vec![0u8; count * PARAMS_STRIDE as usize];
     let mut items = Vec::with_capacity(count);
     let windowed = src_windows.len() > 1;
     for tile in tiles {
@@ -144,14 +143,20 @@ pub(super) fn item_params(
                     flags,
                     ..*level
                 };
-                let at = items.len() * PARAMS_STRIDE as usize;
-                bytes[at..at + std::mem::size_of::<GatherParams>()]
-                    .copy_from_slice(bytemuck::bytes_of(&p));
                 items.push(p);
             }
         }
     }
-    (bytes, items)
+    (packed_params(&items), items)
+}
+
+/// `params` as the uniforms buffer binds them, item k at k·PARAMS_STRIDE (dynamic offsets).
+pub(super) fn packed_params(params: &[GatherParams]) -> Vec<u8> {
+    let mut bytes = vec![0u8; params.len() * PARAMS_STRIDE as usize];
+    for (at, p) in bytes.chunks_exact_mut(PARAMS_STRIDE as usize).zip(params) {
+        at[..std::mem::size_of::<GatherParams>()].copy_from_slice(bytemuck::bytes_of(p));
+    }
+    bytes
 }
 
 /// The pieces of a patched level's listed tiles (`LevelPlan::tiles`) in the whole level's

@@ -17,7 +17,7 @@ use crate::Result;
 
 use super::device::{checked, wait_for};
 use super::gather::{GatherBindings, ProbeWalk};
-use super::probe_cut::{add_runs, row_ranges, ProbeItem};
+use super::probe_cut::{add_runs, ProbeItem};
 use super::readback::QueuedRead;
 use super::schedule;
 use super::source_texture::SourceViews;
@@ -136,8 +136,7 @@ impl Gpu {
         let count = texels.len() as u32;
         let cut = self.probe_cut(lp, count, options);
         let src_windows = self.source_windows(lp.source_size);
-        let runs = row_ranges(&src_windows, cut.rows_per_item);
-        let (bytes, items) = self.cut_items(&cut, count, &runs, options);
+        let (bytes, items, runs) = self.cut_items(&cut, count, &src_windows, options);
         let storage = |label: &str, size: u64| {
             self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -171,7 +170,7 @@ impl Gpu {
         };
         // The probe entry points write only their sums, at accum (where a bind group without
         // one binds dst, as it also does counts).
-        let slots = count * lanes * runs.len() as u32;
+        let slots = count * lanes * runs;
         let sums = storage("cubefilter.probe.sums", 16 * slots as u64);
         let bind_groups = src_windows
             .iter()
@@ -204,7 +203,7 @@ impl Gpu {
             run_visits: cut.per_texel * cut.per_tile as f64,
             sums,
             lanes,
-            runs: runs.len() as u32,
+            runs,
             listed_order,
             _buffers: vec![params, list],
         }
@@ -214,12 +213,13 @@ impl Gpu {
     /// binds them: what the probe pipeline's warming dispatch reads (`Gpu::prepare`).
     pub(super) fn probe_params(&self, lp: &LevelPlan, options: &GpuOptions) -> Vec<u8> {
         let cut = self.probe_cut(lp, 1, options);
-        let runs = row_ranges(&self.source_windows(lp.source_size), cut.rows_per_item);
-        self.cut_items(&cut, 1, &runs, options).0
+        let windows = self.source_windows(lp.source_size);
+        self.cut_items(&cut, 1, &windows, options).0
     }
 
-    /// [`probe_items`] for `count` texels cut as `cut`, over `runs`: as many runs a dispatch as
-    /// the visit budget allows.
+    /// Every probe's items in order, in submissions of at most the visit budget, each waited
+    /// for but the last, whose encoder is returned unsubmitted (for the probes' read to be
+    /// recorded behind it).
     fn run_probes(&self, work: &[ProbeWork], options: &GpuOptions) -> Result<wgpu::CommandEncoder> {
         let all: Vec<(&ProbeWork, ProbeItem)> = work
             .iter()

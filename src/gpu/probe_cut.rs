@@ -6,7 +6,7 @@ use super::gather::{
     GatherParams, ProbeWalk, FLAG_FIRST_CHUNK, FLAG_LAST_CHUNK, KERNEL_POWER, KERNEL_POWER_10,
     KERNEL_POWER_4, KERNEL_POWER_6, PARAMS_STRIDE, PROBE_ENTRY_POINTS,
 };
-use super::gather_items::walk_chunks_in;
+use super::gather_items::{packed_params, walk_chunks_in};
 use super::schedule::{self, Schedule};
 use super::series::shader_kernel;
 use super::window::RowWindow;
@@ -46,8 +46,7 @@ fn probe_items(
             _ => batches.push((k, 1)),
         }
     }
-    let mut bytes = Vec::new();
-    let mut items = Vec::new();
+    let (mut params, mut items) = (Vec::new(), Vec::new());
     for row_offset in (0..count).step_by(per_tile.max(1) as usize) {
         let row_count = per_tile.min(count - row_offset);
         for &(first, n) in &batches {
@@ -77,20 +76,17 @@ fn probe_items(
                     probe_run_base: first as u32,
                     ..*level
                 };
-                let offset = bytes.len();
-                bytes.resize(offset + PARAMS_STRIDE as usize, 0);
-                bytes[offset..offset + std::mem::size_of::<GatherParams>()]
-                    .copy_from_slice(bytemuck::bytes_of(&p));
                 items.push(ProbeItem {
-                    offset: offset as u32,
+                    offset: (params.len() as u64 * PARAMS_STRIDE) as u32,
                     groups: row_count.div_ceil(cut.group),
                     runs: n as u32,
                     window: binding,
                 });
+                params.push(p);
             }
         }
     }
-    (bytes, items)
+    (packed_params(&params), items)
 }
 
 /// The source rows a probe's walks are split into: each window's rows in runs of at most
@@ -99,7 +95,7 @@ fn probe_items(
 /// taps, which each count the taps of every row before their own (the rows' spans computed
 /// again and again: at 4096², 180 chunks of a hemisphere's walk over its 12 000 rows), a
 /// run costs its taps and the region set-up of its faces.
-pub(super) fn row_ranges(src_windows: &[RowWindow], rows: Option<u32>) -> Vec<(RowWindow, usize)> {
+fn row_ranges(src_windows: &[RowWindow], rows: Option<u32>) -> Vec<(RowWindow, usize)> {
     src_windows
         .iter()
         .enumerate()
@@ -159,7 +155,7 @@ const WIDE_HALF_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
 /// 1024² was unchanged (1.96–2.07 s against 1.95–2.09 s).
 const WIDE_RADIUS_TEXELS: f64 = 8.0;
 
-/// Most workgroups one dispatch may have along x (WebGPU's limit).
+/// Most workgroups one dispatch may have along x, or y (WebGPU's limit).
 const MAX_GROUPS: u32 = 65535;
 
 /// Each listed texel's runs of `lanes` slots (`sums`, texel after texel) added up into one
@@ -201,21 +197,23 @@ pub(super) struct ProbeCut {
 }
 
 impl Gpu {
+    /// [`probe_items`] for `count` texels cut as `cut`, over the source `windows` cut into runs
+    /// ([`row_ranges`]): as many runs a dispatch as the visit budget allows. Also the runs of
+    /// every texel's walk, one slot of sums each.
     pub(super) fn cut_items(
         &self,
         cut: &ProbeCut,
         count: u32,
-        runs: &[(RowWindow, usize)],
+        windows: &[RowWindow],
         options: &GpuOptions,
-    ) -> (Vec<u8>, Vec<ProbeItem>) {
+    ) -> (Vec<u8>, Vec<ProbeItem>, u32) {
+        let runs = row_ranges(windows, cut.rows_per_item);
         let run_visits = cut.per_texel * cut.per_tile as f64;
         let per_item = (self.visit_budget(options) / run_visits.max(1.0)).floor() as u32;
-        probe_items(cut, count, runs, per_item.clamp(1, u16::MAX as u32))
+        let (bytes, items) = probe_items(cut, count, &runs, per_item.clamp(1, MAX_GROUPS));
+        (bytes, items, runs.len() as u32)
     }
 
-    /// Every probe's items in order, in submissions of at most the visit budget, each waited
-    /// for but the last, whose encoder is returned unsubmitted (for the probes' read to be
-    /// recorded behind it).
     /// The walk, chunks and tiles of a probe of `count` texels of `lp`.
     pub(super) fn probe_cut(&self, lp: &LevelPlan, count: u32, options: &GpuOptions) -> ProbeCut {
         // Narrow cones walk short rows: one invocation per texel; wide ones share a texel's

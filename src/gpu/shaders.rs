@@ -70,11 +70,17 @@ pub fn validate(
 ) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
     let module = naga::front::wgsl::parse_str(source)
         .map_err(|e| e.emit_to_string_with_path(source, name))?;
-    let info = naga::valid::Validator::new(
+    let info = validator()
+        .validate(&module)
+        .map_err(|e| e.emit_to_string_with_path(source, name))?;
+    Ok((module, info))
+}
+
+/// A validator with every check and capability (a device's own capabilities are checked by
+/// wgpu when it builds a module).
+pub fn validator() -> naga::valid::Validator {
+    naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::all(),
     )
-    .validate(&module)
-    .map_err(|e| e.emit_to_string_with_path(source, name))?;
-    Ok((module, info))
 }

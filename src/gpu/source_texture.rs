@@ -67,6 +67,43 @@ fn stage_rows_into(
     }
 }
 
+/// Global rows `first_row..first_row + rows` of a level of face size `side`, made by `fill`
+/// (`fill(first, run)` writes texels `first..first + run.len()`, face by face, row-major, in
+/// runs of whole rows of one face), written into `buffer`, mapped at its creation and holding
+/// them from its start. Where they are more than a run's worth, the cores share them, each
+/// part made and copied (its fresh pages faulted in) by its own thread, through a view of its
+/// own bytes.
+pub(super) fn fill_mapped(
+    buffer: &wgpu::Buffer,
+    first_row: usize,
+    rows: usize,
+    side: usize,
+    fill: &(impl Fn(usize, &mut [[f32; 4]]) + Sync),
+) {
+    let row_bytes = side * TEXEL_BYTES as usize;
+    let run_rows = (HOST_RUN_TEXELS / side).clamp(1, side);
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let parts = threads.min(rows * side / HOST_RUN_TEXELS).max(1);
+    let per = rows.div_ceil(parts);
+    let view_of = |part: usize| {
+        let end = (part + per).min(rows);
+        buffer
+            .slice((part * row_bytes) as u64..(end * row_bytes) as u64)
+            .get_mapped_range_mut()
+            .expect("a buffer mapped at creation maps whole")
+    };
+    if parts == 1 {
+        return stage_rows_into(view_of(0), first_row, rows, side, run_rows, fill);
+    }
+    std::thread::scope(|s| {
+        for part in (0..rows).step_by(per) {
+            let view = view_of(part);
+            let (first, count) = (first_row + part, per.min(rows - part));
+            s.spawn(move || stage_rows_into(view, first, count, side, run_rows, fill));
+        }
+    });
+}
+
 /// Copies global rows `first_row..first_row + rows` of a level of face size `n` (row g is row
 /// g mod n of face g / n) from `buffer`, which holds them from its start, into `texture`, face
 /// f in layer f: a copy per face's stretch of rows, or per row where a row's bytes are not a
@@ -270,8 +307,6 @@ impl Gpu {
         let row_bytes = side * TEXEL_BYTES as usize;
         let all_rows = FACES * side;
         let stage_rows = (HOST_STAGING_BYTES / row_bytes).clamp(1, all_rows);
-        let run_rows = (HOST_RUN_TEXELS / side).clamp(1, side);
-        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
         for first_row in (0..all_rows).step_by(stage_rows) {
             let rows = stage_rows.min(all_rows - first_row);
             let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -280,28 +315,7 @@ impl Gpu {
                 usage: wgpu::BufferUsages::MAP_WRITE | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: true,
             });
-            // The stage's rows split among the cores, each part made and copied (its fresh
-            // pages faulted in) by its own thread, through a view of its own bytes.
-            let parts = threads.min(rows.div_ceil(run_rows)).max(1);
-            let per = rows.div_ceil(parts);
-            let view_of = |part: usize| {
-                let end = (part + per).min(rows);
-                staging
-                    .slice((part * row_bytes) as u64..(end * row_bytes) as u64)
-                    .get_mapped_range_mut()
-                    .expect("a buffer mapped at creation maps whole")
-            };
-            if parts == 1 {
-                stage_rows_into(view_of(0), first_row, rows, side, run_rows, &fill);
-            } else {
-                std::thread::scope(|s| {
-                    for part in (0..rows).step_by(per) {
-                        let (view, fill) = (view_of(part), &fill);
-                        let (first, count) = (first_row + part, per.min(rows - part));
-                        s.spawn(move || stage_rows_into(view, first, count, side, run_rows, fill));
-                    }
-                });
-            }
+            fill_mapped(&staging, first_row, rows, side, &fill);
             staging.unmap();
             let mut encoder = self
                 .device

@@ -85,11 +85,7 @@ impl Shader {
         }
         cut_decided_branches(&mut module);
         naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
-        let mut validator = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        );
-        validator.validate(&module).ok()?;
+        super::shaders::validator().validate(&module).ok()?;
         Some(module)
     }
 }
@@ -104,23 +100,34 @@ fn cut_decided_branches(module: &mut Module) {
         entry_points,
         ..
     } = module;
-    let known = |expressions: &naga::Arena<Expression>, h| match expressions[h] {
+    let bodies = functions
+        .iter_mut()
+        .map(|(_, f)| f)
+        .chain(entry_points.iter_mut().map(|e| &mut e.function));
+    for f in bodies {
+        let known = |h| constant_bool(constants, global_expressions, &f.expressions, h);
+        cut_block(&mut f.body, &known);
+        // A `let` in a branch cut away would keep its value, and what that calls, alive
+        // through `compact`; the names only label the SPIR-V.
+        f.named_expressions.clear();
+    }
+}
+
+/// The value of condition `h` (in a function's `expressions`) where it is a constant: a literal,
+/// or a module constant (an override folded in) whose value is one.
+fn constant_bool(
+    constants: &naga::Arena<naga::Constant>,
+    global_expressions: &naga::Arena<Expression>,
+    expressions: &naga::Arena<Expression>,
+    h: naga::Handle<Expression>,
+) -> Option<bool> {
+    match expressions[h] {
         Expression::Literal(Literal::Bool(b)) => Some(b),
         Expression::Constant(c) => match global_expressions[constants[c].init] {
             Expression::Literal(Literal::Bool(b)) => Some(b),
             _ => None,
         },
         _ => None,
-    };
-    let bodies = functions
-        .iter_mut()
-        .map(|(_, f)| f)
-        .chain(entry_points.iter_mut().map(|e| &mut e.function));
-    for f in bodies {
-        cut_block(&mut f.body, &|h| known(&f.expressions, h));
-        // A `let` in a branch cut away would keep its value, and what that calls, alive
-        // through `compact`; the names only label the SPIR-V.
-        f.named_expressions.clear();
     }
 }
 
@@ -211,25 +218,14 @@ mod tests {
             .map(|(_, f)| f)
             .chain(m.entry_points.iter().map(|e| &e.function))
             .any(|f| {
-                let known = |h: naga::Handle<Expression>| match f.expressions[h] {
-                    Expression::Literal(Literal::Bool(b)) => Some(b),
-                    Expression::Constant(c) => match m.global_expressions[m.constants[c].init] {
-                        Expression::Literal(Literal::Bool(b)) => Some(b),
-                        _ => None,
-                    },
-                    _ => None,
-                };
+                let known =
+                    |h| constant_bool(&m.constants, &m.global_expressions, &f.expressions, h);
                 decided_left(&f.body, &known)
             })
     }
 
     fn spirv_words(m: &Module, entry: &str) -> usize {
-        let info = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        )
-        .validate(m)
-        .expect("valid");
+        let info = crate::gpu::shaders::validator().validate(m).expect("valid");
         let options = naga::back::spv::PipelineOptions {
             shader_stage: naga::ShaderStage::Compute,
             entry_point: entry.into(),

@@ -34,9 +34,6 @@ pub struct WeightParams {
     pub _pad4: u32,
 }
 
-/// Texels weighed at a time on the host: a small scratch between the level and the mapping.
-const HOST_RUN: usize = 4096;
-
 /// Each texel's solid angle on one face of size `n`, as the table of the weight pass holds it
 /// (exact in f64, stored as f32; the same on every face).
 pub fn face_omega(n: u32) -> Vec<f32> {
@@ -123,9 +120,10 @@ impl Gpu {
 
 impl Gpu {
     /// `level` weighted as [`weight_source`](Self::weight_source) weighs it (the same bits),
-    /// made on the host while it is copied into the buffer, in runs through a small scratch: the copy is one the upload makes anyway, while the pass would upload the raw
-    /// level and load two storage buffers per texel, which lavapipe does lane by lane (about
-    /// 10 ms at 256², 16× that at 1024²). For the accuracy check where its probes read buffers
+    /// made on the host while it is copied into the buffer, in runs through a small scratch and
+    /// on the cores side by side (`source_texture::fill_mapped`): the copy is one the upload
+    /// makes anyway, while the pass would upload the raw level and load two storage buffers per
+    /// texel, which lavapipe does lane by lane (about 10 ms at 256², 16× that at 1024²). For the accuracy check where its probes read buffers
     /// (where they read textures, [`weighted_texture_on_host`](Self::weighted_texture_on_host)).
     pub(super) fn weighted_on_host(
         &self,
@@ -142,19 +140,10 @@ impl Gpu {
             mapped_at_creation: true,
         });
         let omega = face_omega(n);
-        let mut scratch = vec![[0.0f32; 4]; HOST_RUN.min(level.texels.len())];
-        {
-            let mut view = buffer
-                .get_mapped_range_mut(..)
-                .expect("a buffer mapped at creation maps whole");
-            for first in (0..level.texels.len()).step_by(HOST_RUN) {
-                let run = &mut scratch[..HOST_RUN.min(level.texels.len() - first)];
-                weigh_run(level, &omega, solid_angle, first, run);
-                let at = first * 16;
-                view.slice(at..at + run.len() * 16)
-                    .copy_from_slice(bytemuck::cast_slice(run));
-            }
-        }
+        let side = n as usize;
+        super::source_texture::fill_mapped(&buffer, 0, FACES * side, side, &|first, run| {
+            weigh_run(level, &omega, solid_angle, first, run)
+        });
         buffer.unmap();
         Ok(buffer)
     }
