@@ -81,11 +81,13 @@ pub fn level_moments(level: &CubeLevel, table: &[cube::TexelInfo]) -> Vec<[f64; 
 /// shaders/reduce.wgsl.
 pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
     let n = m / 2;
-    let mut parent = vec![[0.0f64; 4]; FACES * (n * n) as usize];
+    // Each parent summed apart and then stored: its memory's first touch is a write (see
+    // `base_moments`).
+    let mut parent = Vec::with_capacity(FACES * (n * n) as usize);
     for face in 0..FACES {
         for y in 0..n {
             for x in 0..n {
-                let out = &mut parent[(face * n as usize + y as usize) * n as usize + x as usize];
+                let mut out = [0.0f64; 4];
                 for k in 0..4u32 {
                     let (cx, cy) = (2 * x + k % 2, 2 * y + k / 2);
                     let c = child[(face * m as usize + cy as usize) * m as usize + cx as usize];
@@ -93,6 +95,7 @@ pub fn reduce_moments(child: &[[f64; 4]], m: u32) -> Vec<[f64; 4]> {
                         out[i] += c[i];
                     }
                 }
+                parent.push(out);
             }
         }
     }
@@ -125,22 +128,29 @@ pub fn base_moments(base: &CubeLevel, k: u32) -> Vec<[f64; 4]> {
         for (c, sums) in moments.chunks_mut(per).enumerate() {
             let omega = &omega;
             s.spawn(move || {
+                // A parent row's sums are made in a row of the thread's own and then stored:
+                // added to in place, the fresh (zero-page) memory of `moments` took a
+                // copy-on-write fault per page, each flushing the other cores' TLBs (2 % of a
+                // 512² bake's samples on a 2-core VM).
+                let mut row_sums = vec![[0.0f64; 4]; n];
                 for (r, out) in sums.chunks_mut(n).enumerate() {
                     let row = c * per / n + r;
                     let (face, py) = (row / n, row % n);
+                    row_sums.fill([0.0; 4]);
                     for y in (py * block..(py + 1) * block).map(|y| y as u32) {
                         let texels = &base.texels[(face * m as usize + y as usize) * m as usize..];
                         for (x, v) in (0..m).zip(texels) {
                             let w = omega[(y * m + x) as usize];
                             let e = moment_luminance(*v) * w;
                             let d = cube::texel_direction(face, x, y, m);
-                            let sums = &mut out[x as usize >> k];
+                            let sums = &mut row_sums[x as usize >> k];
                             sums[0] += e * d.x;
                             sums[1] += e * d.y;
                             sums[2] += e * d.z;
                             sums[3] += e;
                         }
                     }
+                    out.copy_from_slice(&row_sums);
                 }
             });
         }

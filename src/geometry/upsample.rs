@@ -41,32 +41,52 @@ fn axis_taps(n_out: u32, n_src: u32) -> Vec<AxisTaps> {
 }
 
 /// One source row's Catmull-Rom sums along the row for each output column (Σ_p w_p·t) and the
-/// least of those four taps (zero where the column's taps leave the face).
-type RowSums = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+/// least of those four taps, per channel, each `n` long (meaningful only at the columns whose
+/// taps lie on the face): planar, so that the vertical sums below run along contiguous columns.
+#[derive(Clone, Default)]
+struct RowSums {
+    sums: [Vec<f64>; 3],
+    least: [Vec<f64>; 3],
+}
+
+impl RowSums {
+    /// Source row `src`'s sums at the columns `columns` (each with its first tap and weights).
+    fn fill(&mut self, src: &[[f32; 4]], n: usize, columns: &[(usize, usize, [f64; 4])]) {
+        for c in 0..3 {
+            self.sums[c].resize(n, 0.0);
+            self.least[c].resize(n, f64::MAX);
+        }
+        for &(x, i, w) in columns {
+            for c in 0..3 {
+                let mut sum = 0.0f64;
+                let mut low = f64::MAX;
+                for (wp, t) in w.iter().zip(&src[i..i + 4]) {
+                    sum += wp * t[c] as f64;
+                    low = low.min(t[c] as f64);
+                }
+                self.sums[c][x] = sum;
+                self.least[c][x] = low;
+            }
+        }
+    }
+}
 
 /// Face `face` of `level` upsampled into `out` (`n`² texels): Catmull-Rom, separably (each
 /// source row's sums along it once per output column, then four rows' per output), where the
 /// 4×4 texels lie on the face; elsewhere the seamless bilinear sample. Output rows are made in
 /// order, so only the four source rows they read are held (a 4096² level 0 gathered at 1024²
-/// would hold 200 MB per face otherwise).
+/// would hold 200 MB per face otherwise). The columns whose taps lie on the face are one run
+/// (the first tap grows with the column), walked without a branch.
 fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[f32; 4]]) {
     let n = taps.len();
     let m = level.face_size as usize;
-    let row_sums = |j: usize| -> RowSums {
-        let src = &level.texels[(face * m + j) * m..(face * m + j + 1) * m];
-        let mut sums = vec![[0.0f64; 3]; n];
-        let mut least = vec![[f64::MAX; 3]; n];
-        for ((tap, sum), low) in taps.iter().zip(&mut sums).zip(&mut least) {
-            let Some((i, w)) = tap else { continue };
-            for (wp, t) in w.iter().zip(&src[*i..*i + 4]) {
-                for c in 0..3 {
-                    sum[c] += wp * t[c] as f64;
-                    low[c] = low[c].min(t[c] as f64);
-                }
-            }
-        }
-        (sums, least)
-    };
+    let columns: Vec<(usize, usize, [f64; 4])> = taps
+        .iter()
+        .enumerate()
+        .filter_map(|(x, t)| t.map(|(i, w)| (x, i, w)))
+        .collect();
+    let inner = columns.first().map_or(0..0, |f| f.0..f.0 + columns.len());
+    debug_assert!(columns.iter().zip(inner.clone()).all(|(c, x)| c.0 == x));
     let seamless = |x: usize, y: usize| {
         let v = sample(
             level,
@@ -75,8 +95,10 @@ fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[
         );
         [v[0] as f32, v[1] as f32, v[2] as f32, 1.0]
     };
-    // Source rows `first`.. of the window, as the output rows reach them.
+    // Source rows `first`.. of the window, as the output rows reach them; `spare` keeps the
+    // rows' buffers once they leave it.
     let mut window: std::collections::VecDeque<RowSums> = Default::default();
+    let mut spare: Vec<RowSums> = Vec::new();
     let mut first = 0usize;
     for (y, out_row) in out.chunks_mut(n).enumerate() {
         let Some((j, w)) = taps[y] else {
@@ -86,39 +108,55 @@ fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[
             continue;
         };
         while !window.is_empty() && first < j {
-            window.pop_front();
+            spare.extend(window.pop_front());
             first += 1;
         }
         if window.is_empty() {
             first = j;
         }
         while window.len() < 4 {
-            window.push_back(row_sums(first + window.len()));
+            let row = first + window.len();
+            let mut sums = spare.pop().unwrap_or_default();
+            sums.fill(&level.texels[(face * m + row) * m..][..m], n, &columns);
+            window.push_back(sums);
         }
-        // The four rows' sums and least taps, each n long. Each texel's sum is made in the
-        // order of its taps (from 0, as a running sum), so that the level is the same whatever
-        // the loop's shape.
-        let sums: [&[[f64; 3]]; 4] = [0, 1, 2, 3].map(|q| &window[q].0[..n]);
-        let least: [&[[f64; 3]]; 4] = [0, 1, 2, 3].map(|q| &window[q].1[..n]);
-        for (x, t) in out_row.iter_mut().enumerate() {
-            if taps[x].is_none() {
-                *t = seamless(x, y);
-                continue;
-            }
+        for x in (0..inner.start).chain(inner.end..n) {
+            out_row[x] = seamless(x, y);
+        }
+        let rows: [&RowSums; 4] = [0, 1, 2, 3].map(|q| &window[q]);
+        vertical_sums(&rows, w, inner.clone(), out_row);
+    }
+}
+
+/// Output columns `inner` of one row from its four source rows' sums (weights `w`): each
+/// channel's sum made in the order of its taps (from 0, as a running sum, so that the level is
+/// the same whatever the loop's shape), no lower than the least of its 16 taps where that is
+/// below 0.
+fn vertical_sums(
+    rows: &[&RowSums; 4],
+    w: [f64; 4],
+    inner: std::ops::Range<usize>,
+    out_row: &mut [[f32; 4]],
+) {
+    let out = &mut out_row[inner.clone()];
+    for c in 0..3 {
+        let s: [&[f64]; 4] = rows.map(|r| &r.sums[c][inner.clone()]);
+        let l: [&[f64]; 4] = rows.map(|r| &r.least[c][inner.clone()]);
+        for (x, t) in out.iter_mut().enumerate() {
             // Catmull-Rom's negative lobes undershoot beside a bright texel; no lower than its
             // taps, a level of non-negative light stays non-negative (and the error can only
             // shrink, as the true value is no lower either for a lobe of non-negative weights).
-            let (mut v, mut low) = ([0.0f64; 3], [f64::MAX; 3]);
-            for q in 0..4 {
-                let (s, l) = (sums[q][x], least[q][x]);
-                for c in 0..3 {
-                    v[c] += w[q] * s[c];
-                    low[c] = low[c].min(l[c]);
-                }
-            }
-            let v = [0, 1, 2].map(|c| v[c].max(low[c].min(0.0)));
-            *t = [v[0] as f32, v[1] as f32, v[2] as f32, 1.0];
+            let mut v = 0.0f64;
+            v += w[0] * s[0][x];
+            v += w[1] * s[1][x];
+            v += w[2] * s[2][x];
+            v += w[3] * s[3][x];
+            let low = f64::MAX.min(l[0][x]).min(l[1][x]).min(l[2][x]).min(l[3][x]);
+            t[c] = v.max(low.min(0.0)) as f32;
         }
+    }
+    for t in out.iter_mut() {
+        t[3] = 1.0;
     }
 }
 
