@@ -37,9 +37,14 @@ const TEXEL_BYTES: u32 = 16;
 /// Texels [`Gpu::texture_from_host`] makes at a time, at most (whole rows; 1 MiB).
 const HOST_RUN_TEXELS: usize = 1 << 16;
 
-/// Most bytes of rows [`Gpu::texture_from_host`] stages at once: a 512² level (24 MiB) in one
-/// buffer, larger ones in several, one after another.
-const HOST_STAGING_BYTES: usize = 32 << 20;
+/// Most bytes of rows [`Gpu::texture_from_host`] stages at once, in buffers one after another:
+/// small enough that each stage's memory, freed once the queue has copied it, is taken again
+/// by the next rather than faulted in afresh (the driver's `malloc`: glibc maps a block above
+/// its threshold, which grows to at most 32 MiB, on its own, and unmaps it when it is freed).
+/// The check's probe sources at 512² (the 24 MiB weighted base and the references' levels),
+/// six bakes each: 30–35 ms in one 24 MiB stage, 19–25 ms in 4 MiB stages; at 1024² about
+/// 100 ms either way.
+const HOST_STAGING_BYTES: usize = 4 << 20;
 
 /// Global rows `first..first + count` of a level of face size `side` made by `fill` (whole rows
 /// of one face at a time, at most `run_rows`) and copied into `view`, which holds them from
