@@ -50,10 +50,10 @@ const RENDER_NODE_DRIVERS: &str = "*intel*,*radeon*,*nouveau*,*freedreno*,*panfr
 /// ignore it) to leave out the drivers of [`RENDER_NODE_DRIVERS`] where the machine has no
 /// render node, as in CI and containers without a GPU, unless the user chose drivers
 /// themselves. Here (four Mesa drivers installed, lavapipe the one that finds a device) opening
-/// the device went from 69 to 51 ms (medians of eight alternating 256² bakes). Set here, before
-/// any thread.
+/// the device went from 53 to 43 ms (medians of twelve alternating 256² bakes). Set here,
+/// before any thread.
 fn skip_drivers_without_devices() {
-    let render_nodes = std::fs::read_dir("/dev/dri").map_or(Vec::new(), |entries| {
+    let dev_dri = std::fs::read_dir("/dev/dri").map_or(Vec::new(), |entries| {
         entries
             .flatten()
             .map(|e| e.file_name().to_string_lossy().into_owned())
@@ -68,7 +68,7 @@ fn skip_drivers_without_devices() {
     ]
     .iter()
     .any(|v| std::env::var_os(v).is_some());
-    if let Some(disabled) = drivers_to_skip(&render_nodes, chosen) {
+    if let Some(disabled) = drivers_to_skip(&dev_dri, chosen) {
         std::env::set_var("VK_LOADER_DRIVERS_DISABLE", disabled);
     }
 }
