@@ -6,36 +6,20 @@
 //!
 //! `cargo run --release --example host_pyramid_time -- [SIZE] [LEVEL]` (defaults 512 and 2).
 
-use std::path::Path;
 use std::time::Instant;
 
+#[path = "shared/host_timing.rs"]
+mod host_timing;
+
 use cubefilter::geometry::pyramid::{base_moments, reduce, HostPyramid};
-use cubefilter::job::{load_input, LoadOptions};
+use host_timing::{best_of, checksum, city, level_checksum, number_arg};
 
 fn main() -> cubefilter::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let number = |i: usize, default: u32| {
-        args.get(i)
-            .map_or(default, |a| a.parse().expect("a whole number"))
-    };
-    let (size, level) = (number(0, 512), number(1, 2));
-    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hdri/city.exr");
-    let (base, _) = load_input(&input, Some(size), &LoadOptions::default().sanitize)?;
+    let (size, level) = (number_arg(0, 512), number_arg(1, 2));
+    let base = city(size)?;
     let best = |what: &str, f: &dyn Fn() -> u64| {
-        let mut times = Vec::new();
-        let mut sum = 0;
-        for _ in 0..5 {
-            let start = Instant::now();
-            sum = f();
-            times.push(start.elapsed().as_secs_f64() * 1e3);
-        }
-        let best = times.iter().copied().fold(f64::MAX, f64::min);
+        let (best, times, sum) = best_of(5, f);
         println!("{what:>34}: best {best:7.2} ms of {times:.1?}, checksum {sum:016x}");
-    };
-    let bits = |values: &mut dyn Iterator<Item = u64>| {
-        values.fold(0u64, |h, b| {
-            h.rotate_left(5) ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        })
     };
     println!("city.exr at {size}², moments and halvings to level {level}");
     let start = Instant::now();
@@ -48,16 +32,14 @@ fn main() -> cubefilter::Result<()> {
     );
     best("base_moments", &|| {
         let m = base_moments(&base, level);
-        bits(&mut m.iter().flatten().map(|v| v.to_bits()))
+        checksum(m.iter().flatten().map(|v| v.to_bits()))
     });
     best("HostPyramid::level", &|| {
         let mut host = HostPyramid::default();
-        let l = host.level(&base, level);
-        bits(&mut l.texels.iter().flatten().map(|v| v.to_bits() as u64))
+        level_checksum(host.level(&base, level))
     });
     best("reduce (one halving of the base)", &|| {
-        let l = reduce(&base);
-        bits(&mut l.texels.iter().flatten().map(|v| v.to_bits() as u64))
+        level_checksum(&reduce(&base))
     });
     Ok(())
 }

@@ -20,13 +20,6 @@ use glam::DVec3;
 
 use common::*;
 
-/// A bundled map at `n`² with a 1° sun of 3e4 composited on (1e4–1e5 × the map's mean).
-fn sun_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
-    let (mut cube, _) = load_cube(&hdri(name), Some(n));
-    add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
-    cube
-}
-
 /// A bundled map with a disc of 3° and 3e3 composited on: at 64² and 128² a moments first
 /// choice misses 0.005 on some levels next to it, where a 1° sun of 3e4 it keeps within 0.001
 /// on every level at 64² (so that no refinement would run).

@@ -7,7 +7,6 @@ mod common;
 
 use cubefilter::exec::{Executor, Probe};
 use cubefilter::job::two_level::{moments_references, reference_plan};
-use cubefilter::measure::scenes::add_sun;
 use cubefilter::plan::{LevelPlan, Plan, Settings, Source};
 use cubefilter::reference::Reference;
 use cubefilter::CubeLevel;
@@ -55,13 +54,7 @@ fn probes_by_moments_are_the_moments_bake_at_those_texels() {
     let Some(gpu) = gpu_executor() else {
         return;
     };
-    let (mut base, _) = load_cube(&hdri("city.exr"), Some(64));
-    add_sun(
-        &mut base,
-        DVec3::new(0.3, 0.8, 0.5),
-        1.0,
-        [3e4, 2.9e4, 2.6e4],
-    );
+    let base = sun_map("city.exr", 64, DVec3::new(0.3, 0.8, 0.5));
     let plan = Plan::new(64, &Settings::cmft()).unwrap();
     let cpu = Reference::default();
     let mut compared = 0;
@@ -206,13 +199,7 @@ fn gpu_probes_of_a_few_wide_texels_match_the_f64_reference() {
     let Some(gpu) = gpu_executor() else {
         return;
     };
-    let (mut base, _) = load_cube(&hdri("city.exr"), Some(512));
-    add_sun(
-        &mut base,
-        DVec3::new(0.3, 0.8, 0.5),
-        1.0,
-        [3e4, 2.9e4, 2.6e4],
-    );
+    let base = sun_map("city.exr", 512, DVec3::new(0.3, 0.8, 0.5));
     let plan = Plan::new(512, &Settings::cmft()).unwrap();
     let levels: Vec<_> = [3u32, 5, 8].map(|m| plan.exact_level(m)).to_vec();
     let lists: Vec<Vec<u32>> = levels

@@ -17,10 +17,7 @@ use common::*;
 
 /// City with a 1° sun of 3e4 at face size `n`.
 fn city_with_sun(n: u32) -> CubeLevel {
-    let mut base = load_cube(&hdri("city.exr"), Some(n)).0;
-    let sun = DVec3::new(0.3, 0.8, -0.5).normalize();
-    cubefilter::measure::scenes::add_sun(&mut base, sun, 1.0, [3e4, 2.9e4, 2.6e4]);
-    base
+    sun_map("city.exr", n, DVec3::new(0.3, 0.8, -0.5).normalize())
 }
 
 /// The ggx preset's first choice under `--max-error 0.01` at face size `n`.

@@ -40,6 +40,26 @@ fn axis_taps(n_out: u32, n_src: u32) -> Vec<AxisTaps> {
         .collect()
 }
 
+/// The output columns whose four taps lie on the face, the same on every face and row: each
+/// with its first tap and weights, and as one run (the first tap grows with the column).
+struct OnFace {
+    columns: Vec<(usize, usize, [f64; 4])>,
+    inner: std::ops::Range<usize>,
+}
+
+impl OnFace {
+    fn new(taps: &[AxisTaps]) -> Self {
+        let columns: Vec<(usize, usize, [f64; 4])> = taps
+            .iter()
+            .enumerate()
+            .filter_map(|(x, t)| t.map(|(i, w)| (x, i, w)))
+            .collect();
+        let inner = columns.first().map_or(0..0, |f| f.0..f.0 + columns.len());
+        debug_assert!(columns.iter().zip(inner.clone()).all(|(c, x)| c.0 == x));
+        Self { columns, inner }
+    }
+}
+
 /// One source row's Catmull-Rom sums along the row for each output column (Σ_p w_p·t) and the
 /// least of those four taps, per channel, each `n` long (meaningful only at the columns whose
 /// taps lie on the face): planar, so that the vertical sums below run along contiguous columns.
@@ -75,18 +95,17 @@ impl RowSums {
 /// source row's sums along it once per output column, then four rows' per output), where the
 /// 4×4 texels lie on the face; elsewhere the seamless bilinear sample. Output rows are made in
 /// order, so only the four source rows they read are held (a 4096² level 0 gathered at 1024²
-/// would hold 200 MB per face otherwise). The columns whose taps lie on the face are one run
-/// (the first tap grows with the column), walked without a branch.
-fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[f32; 4]]) {
+/// would hold 200 MB per face otherwise). The columns on the face (`on_face`) are walked as one
+/// run, without a branch.
+fn upsample_face(
+    level: &CubeLevel,
+    face: usize,
+    (taps, on_face): (&[AxisTaps], &OnFace),
+    out: &mut [[f32; 4]],
+) {
     let n = taps.len();
     let m = level.face_size as usize;
-    let columns: Vec<(usize, usize, [f64; 4])> = taps
-        .iter()
-        .enumerate()
-        .filter_map(|(x, t)| t.map(|(i, w)| (x, i, w)))
-        .collect();
-    let inner = columns.first().map_or(0..0, |f| f.0..f.0 + columns.len());
-    debug_assert!(columns.iter().zip(inner.clone()).all(|(c, x)| c.0 == x));
+    let inner = on_face.inner.clone();
     let seamless = |x: usize, y: usize| {
         let v = sample(
             level,
@@ -117,7 +136,11 @@ fn upsample_face(level: &CubeLevel, face: usize, taps: &[AxisTaps], out: &mut [[
         while window.len() < 4 {
             let row = first + window.len();
             let mut sums = spare.pop().unwrap_or_default();
-            sums.fill(&level.texels[(face * m + row) * m..][..m], n, &columns);
+            sums.fill(
+                &level.texels[(face * m + row) * m..][..m],
+                n,
+                &on_face.columns,
+            );
             window.push_back(sums);
         }
         for x in (0..inner.start).chain(inner.end..n) {
@@ -167,13 +190,14 @@ pub fn upsample(level: &CubeLevel, face_size: u32) -> CubeLevel {
     assert!(face_size >= level.face_size, "upsampling to a smaller face");
     let n = face_size as usize;
     let taps = axis_taps(face_size, level.face_size);
+    let on_face = OnFace::new(&taps);
     let mut texels = vec![[0.0f32; 4]; FACES * n * n];
     let threads = std::thread::available_parallelism().map_or(1, |p| p.get());
     for_each_face(
         &mut texels,
         threads,
         || (),
-        |_, face, out| upsample_face(level, face, &taps, out),
+        |_, face, out| upsample_face(level, face, (&taps, &on_face), out),
     );
     CubeLevel { face_size, texels }
 }

@@ -97,6 +97,14 @@ pub fn smooth_cube(n: u32) -> CubeLevel {
     })
 }
 
+/// A bundled map at `n`² with a 1° sun of 3e4 composited on (1e4–1e5 × the map's mean) toward
+/// `dir`: a scene with an outdoor sun, which the bundled set lacks.
+pub fn sun_map(name: &str, n: u32, dir: DVec3) -> CubeLevel {
+    let (mut cube, _) = load_cube(&hdri(name), Some(n));
+    cubefilter::measure::scenes::add_sun(&mut cube, dir, 1.0, [3e4, 2.9e4, 2.6e4]);
+    cube
+}
+
 /// A smooth cube plus one bright texel: what filters see in real maps.
 pub fn smooth_cube_with_sun(n: u32) -> CubeLevel {
     let mut level = smooth_cube(n);
